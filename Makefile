@@ -1,0 +1,38 @@
+# Set-up and main commands. Needs only Python 3.11 (python3) on the machine.
+PYTHON ?= python3
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+PIP    := $(PY) -m pip
+PKGS   := src/cnc_interp src/cnc_axis_drive src/cnc_analysis src/cnc_bringup
+ARGS   ?=
+
+.PHONY: all setup run test bench clean
+
+all: run
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+
+$(VENV)/.deps: requirements.txt | $(PY)
+	$(PIP) install --quiet --upgrade pip==25.3
+	$(PIP) install --quiet -r requirements.txt
+	touch $@
+
+# Non-editable install: puts the ament index markers, package.xml and presets
+# into $(VENV)/share, then the ros2-run launchers into $(VENV)/lib/<pkg>/.
+setup: $(VENV)/.deps
+	$(PIP) install --quiet --no-deps --no-build-isolation --force-reinstall $(PKGS)
+	$(PY) -m cnc_bringup.ament_layout > /dev/null
+
+# The main job: the paper's 44 mm circle at 2000 mm/min on the paper machine.
+run: setup
+	$(VENV)/bin/cnc-batch $(ARGS)
+
+test: setup
+	$(PY) -m pytest -q tests $(ARGS)
+
+bench: setup
+	$(PY) bench/core_speed.py
+
+clean:
+	rm -rf $(VENV) build src/*/build src/*/*.egg-info

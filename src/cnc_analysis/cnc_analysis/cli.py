@@ -1,0 +1,102 @@
+"""``cnc-batch``: the batch simulation of a program on a machine preset,
+without ROS; prints the summary table (and writes summary.json with --out)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from cnc_interp.geometry import circle_program
+from cnc_interp.interpolators import SCHEMES, TS_RULES
+
+
+def add_run_arguments(ap: argparse.ArgumentParser) -> None:
+    """Options shared by cnc-batch and cnc-sim."""
+    ap.add_argument("--machine", default="paper", help="machine preset name (paper, mismatched) or a parameter YAML file")
+    ap.add_argument("--program", default=None, help="G-code file (default: the circle given by --diameter)")
+    ap.add_argument("--diameter", type=float, default=44.0, help="test circle diameter [mm] (default 44)")
+    ap.add_argument("--cw", action="store_true", help="run the test circle clockwise (default CCW)")
+    ap.add_argument("--feed", type=float, default=2000.0, help="feed F [mm/min] (default 2000)")
+    ap.add_argument("--ts-rule", choices=TS_RULES, default="paper", help="sampling-period rule (default paper: Ts = BLU pi / F)")
+    ap.add_argument("--ts", type=float, default=None, help="sampling period [ms] for --ts-rule fixed")
+    ap.add_argument("--chord-tol", type=float, default=1.0, help="chord error tolerance [um] for --ts-rule chord")
+    ap.add_argument("--scheme", choices=SCHEMES, default="exact", help="circular interpolation scheme")
+    ap.add_argument("--no-quantize", action="store_true", help="do not quantise setpoints to BLU words")
+    ap.add_argument("--accel", type=float, default=None, help="trapezoidal ramps with this acceleration [mm/s^2] (default off)")
+    ap.add_argument("--settle", type=float, default=0.1, help="hold the end point this long [s] after the program")
+    ap.add_argument("--kpy-ratio", type=float, default=None, help="set Kpy = ratio * Kpx")
+
+
+def program_from_args(args):
+    if args.program:
+        from cnc_interp.gcode import read_program  # noqa: PLC0415  (G-code issue)
+
+        return read_program(args.program, default_feed_mm_min=args.feed)
+    return circle_program(args.diameter, args.feed, ccw=not args.cw)
+
+
+def machine_from_args(args):
+    from .machine import load_machine
+
+    m = load_machine(args.machine)
+    if args.kpy_ratio is not None:
+        if not args.kpy_ratio > 0:
+            raise ValueError(f"--kpy-ratio must be > 0, got {args.kpy_ratio}")
+        m = m.replace_axis("y", kp_bit_per_m=m.x.kp_bit_per_m * args.kpy_ratio)
+    return m
+
+
+def interp_options(args) -> dict:
+    return dict(
+        ts_rule=args.ts_rule,
+        ts_s=None if args.ts is None else args.ts * 1e-3,
+        chord_tol_m=args.chord_tol * 1e-6,
+        scheme=args.scheme,
+        quantize_setpoints=not args.no_quantize,
+        accel_m_s2=None if args.accel is None else args.accel * 1e-3,
+        settle_s=args.settle,
+    )
+
+
+def batch_main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="cnc-batch", description=__doc__)
+    add_run_arguments(ap)
+    ap.add_argument("--out", type=Path, default=None, help="write summary.json into this new directory")
+    args = ap.parse_args(argv)
+    from .batch import simulate
+    from .summary import format_summary, summarize
+
+    try:
+        if args.out is not None and args.out.exists():
+            raise ValueError(f"output directory {args.out} already exists; not overwriting it")
+        prog = program_from_args(args)
+        machine = machine_from_args(args)
+        result = simulate(prog, machine, **interp_options(args))
+    except ValueError as exc:
+        print(f"cnc-batch: error: {exc}", file=sys.stderr)
+        return 2
+    s = summarize(result)
+    print(format_summary(s))
+    if args.out is not None:
+        args.out.mkdir(parents=True)
+        (args.out / "summary.json").write_text(json.dumps(s, indent=2, default=_json_default))
+        print(f"\nwrote {args.out / 'summary.json'}")
+    return 0
+
+
+def _json_default(o):
+    import numpy as np
+
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, (np.floating,)):
+        return float(o)
+    if isinstance(o, (tuple, np.ndarray)):
+        return list(o)
+    raise TypeError(f"not JSON serialisable: {type(o)}")
+
+
+if __name__ == "__main__":
+    sys.exit(batch_main())

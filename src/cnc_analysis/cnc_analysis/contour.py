@@ -1,0 +1,47 @@
+"""Contour error: the signed perpendicular distance from the actual point to
+the programmed path (exact for lines and arcs), positive outside the part.
+
+Not to be confused with the tracking (following) error of each axis,
+``cmd - pos``, which :mod:`cnc_analysis.batch` names ``ferr``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cnc_interp.geometry import Arc, Program
+
+
+def contour_error(program: Program, pts: np.ndarray, segment_hint: np.ndarray | None = None, window: int = 2) -> np.ndarray:
+    """Signed distance [m] of each point (N, 2) to the nearest cutting segment.
+
+    With ``segment_hint`` (the segment each sample was commanded on), only the
+    segments within ``window`` of the hint are searched (O(N)); samples
+    commanded on a rapid (G0) move are NaN. Without a hint every cutting
+    segment is searched.
+    """
+    pts = np.asarray(pts, dtype=float)
+    segs = program.segments
+    out_sign = program.outside_sign()
+    cut = np.array([not getattr(s, "rapid", False) for s in segs])
+    n = pts.shape[0]
+    best = np.full(n, np.inf)
+    val = np.full(n, np.nan)
+    if segment_hint is not None:
+        hint = np.asarray(segment_hint, dtype=np.int64)
+    for i, s in enumerate(segs):
+        if not cut[i]:
+            continue
+        if segment_hint is None:
+            idx = np.arange(n)
+        else:
+            idx = np.nonzero((np.abs(hint - i) <= window) & cut[hint])[0]
+        if idx.size == 0:
+            continue
+        d = s.distance(pts[idx])
+        if not isinstance(s, Arc):
+            d = d * out_sign
+        better = np.abs(d) < best[idx]
+        best[idx[better]] = np.abs(d[better])
+        val[idx[better]] = d[better]
+    return val

@@ -1,0 +1,77 @@
+"""A two-axis machine: one :class:`DriveParams` per axis, read from a preset.
+
+Presets are ROS 2 parameter files (``/**: ros__parameters:``) with an ``x:``
+and a ``y:`` section of drive parameters and an optional ``machine:`` section
+(``name``, ``fmax_mm_min``); the axis_drive nodes read the very same file.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from cnc_axis_drive.params import DriveParams, ros_parameters
+
+AXES = ("x", "y")
+
+
+@dataclass(frozen=True)
+class Machine:
+    x: DriveParams
+    y: DriveParams
+    name: str = "machine"
+    fmax_mm_min: float = 10000.0
+    source: str = ""
+
+    def axis(self, name: str) -> DriveParams:
+        if name not in AXES:
+            raise ValueError(f"axis must be 'x' or 'y', got {name!r}")
+        return getattr(self, name)
+
+    def replace_axis(self, name: str, **changes) -> "Machine":
+        """A copy with drive parameters of one axis changed (validated)."""
+        import dataclasses
+
+        return dataclasses.replace(self, **{name: self.axis(name).replace(**changes)})
+
+    @property
+    def blu_m(self) -> tuple[float, float]:
+        return (self.x.blu_m, self.y.blu_m)
+
+
+def preset_path(name_or_path: str | Path) -> Path:
+    """A preset by name (``paper``, ``mismatched``) or a path to a YAML file."""
+    p = Path(name_or_path)
+    if p.suffix in (".yaml", ".yml") or p.exists():
+        if not p.is_file():
+            raise ValueError(f"machine file {p} does not exist")
+        return p
+    from importlib import resources
+
+    cfg = resources.files("cnc_bringup") / "config"
+    cand = cfg / f"{name_or_path}_machine.yaml"
+    if not cand.is_file():
+        names = sorted(f.name[: -len("_machine.yaml")] for f in cfg.iterdir() if f.name.endswith("_machine.yaml"))
+        raise ValueError(f"unknown machine preset {name_or_path!r}; presets: {', '.join(names)} (or give a .yaml path)")
+    return Path(str(cand))
+
+
+def load_machine(name_or_path: str | Path = "paper") -> Machine:
+    import yaml
+
+    path = preset_path(name_or_path)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ValueError(f"machine file {path} is not valid YAML: {exc}") from None
+    params = ros_parameters(doc, path)
+    axes = {}
+    for ax in AXES:
+        if not isinstance(params.get(ax), dict):
+            raise ValueError(f"machine file {path} has no '{ax}:' section under ros__parameters")
+        axes[ax] = DriveParams.from_mapping(params[ax], where=f"{path} ({ax} axis)")
+    meta = params.get("machine") or {}
+    return Machine(
+        axes["x"], axes["y"], name=str(meta.get("name", path.stem)),
+        fmax_mm_min=float(meta.get("fmax_mm_min", 10000.0)), source=str(path),
+    )

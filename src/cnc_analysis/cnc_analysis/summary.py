@@ -1,0 +1,184 @@
+"""The end-of-run summary: one JSON-able dict, and its table for the terminal.
+
+The same function serves the batch simulation, the live analysis node and
+the offline analysis of a bag, so all three print the same figures.
+Values are SI (metres, seconds); the table shows micrometres.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cnc_interp.geometry import Arc
+
+from . import predict
+from .batch import SimResult
+from .iso230 import circle_metrics
+from .machine import AXES
+
+SUMMARY_VERSION = 1
+
+
+def circle_samples(result: SimResult, skip_s: float | None = None) -> tuple[np.ndarray, Arc, float] | None:
+    """Table positions on the program's test circle after the start
+    transient (``skip_s``, default 6 / min K_s), or None without a circle."""
+    arc = result.program.circle()
+    if arc is None:
+        return None
+    i = result.program.segments.index(arc)
+    if skip_s is None:
+        skip_s = 6.0 / min(result.machine.x.ks_per_s, result.machine.y.ks_per_s)
+    on = np.nonzero(result.segment == i)[0]
+    on = on[on < result.n_program_samples]
+    if on.size < 8:
+        return None
+    t0 = on[0] * result.ts_ns * 1e-9
+    keep = on[(on * result.ts_ns * 1e-9) >= t0 + skip_s]
+    if keep.size < 8:
+        keep = on
+    return result.actual_xy[keep], arc, float(skip_s)
+
+
+def summarize(result: SimResult, extra: dict | None = None) -> dict:
+    m = result.machine
+    prog = result.program
+    cut = np.array([not getattr(s, "rapid", False) for s in prog.segments])
+    ce = result.contour_error()
+    sel = np.isfinite(ce)
+    feed = max((s.feed_m_s for s in prog.segments if not getattr(s, "rapid", False)), default=0.0)
+    out: dict = {
+        "summary_version": SUMMARY_VERSION,
+        "program": {
+            "name": prog.name,
+            "source": prog.source,
+            "segments": len(prog.segments),
+            "cutting_segments": int(cut.sum()),
+            "length_m": prog.length,
+            "feed_m_s": feed,
+        },
+        "sampling": {
+            "ts_ns": result.ts_ns,
+            **{k: v for k, v in result.config.items() if k != "ts_ns"},
+            "n_samples": int(result.k.size),
+            "n_program_samples": int(result.n_program_samples),
+        },
+        "machine": {"name": m.name, "source": m.source},
+        "axes": {},
+        "contour_error": {
+            "max_abs_m": float(np.max(np.abs(ce[sel]))) if sel.any() else 0.0,
+            "rms_m": float(np.sqrt(np.mean(ce[sel] ** 2))) if sel.any() else 0.0,
+            "max_outside_m": float(np.max(ce[sel])) if sel.any() else 0.0,
+            "max_inside_m": float(-np.min(ce[sel])) if sel.any() else 0.0,
+            "samples": int(sel.sum()),
+        },
+    }
+    for ax in AXES:
+        p = m.axis(ax)
+        a = result.axis(ax)
+        fault = a.fault_sample
+        out["axes"][ax] = {
+            "kp_bit_per_m": p.kp_bit_per_m,
+            "kff": p.kff,
+            **p.derived(),
+            "steady_following_error_at_feed_m": p.following_error_m(feed),
+            "max_following_error_m": float(np.max(np.abs(a.ferr_m))),
+            "max_abs_dac_v": float(np.max(np.abs(a.dac_v))),
+            "max_abs_current_a": float(np.max(np.abs(a.current_a))),
+            "saturated_samples": int(np.count_nonzero(a.saturated)),
+            "fault_sample": fault,
+        }
+    circ = circle_samples(result)
+    if circ is not None:
+        pts, arc, skip = circ
+        cm = circle_metrics(pts, arc.radius, arc.center)
+        w = arc.feed_m_s / arc.radius
+        loss_x = predict.radius_loss_m(m.x, result.ts_ns, arc.radius, arc.feed_m_s)
+        loss_y = predict.radius_loss_m(m.y, result.ts_ns, arc.radius, arc.feed_m_s)
+        out["circle"] = {
+            **cm.to_dict(),
+            "direction": "CCW" if arc.ccw else "CW",
+            "feed_m_s": arc.feed_m_s,
+            "omega_rad_s": w,
+            "transient_skipped_s": skip,
+            "radius_loss_m": arc.radius - cm.mean_radius_about_nominal_center_m,
+            "predicted": {
+                "radius_loss_m": 0.5 * (loss_x + loss_y),
+                "radius_loss_x_m": loss_x,
+                "radius_loss_y_m": loss_y,
+                "radius_loss_continuous_m": 0.5 * (
+                    predict.radius_loss_continuous_m(m.x, arc.radius, arc.feed_m_s)
+                    + predict.radius_loss_continuous_m(m.y, arc.radius, arc.feed_m_s)
+                ),
+                "mismatch_ellipse_m": predict.mismatch_ellipse_m(arc.feed_m_s, m.x.ks_per_s, m.y.ks_per_s),
+            },
+        }
+    if extra:
+        out.update(extra)
+    return out
+
+
+def _um(v) -> str:
+    return "-" if v is None else f"{v * 1e6:10.3f}"
+
+
+def format_summary(s: dict) -> str:
+    """A readable table of :func:`summarize`'s dict (micrometres)."""
+    lines = []
+    pr, sa = s["program"], s["sampling"]
+    lines.append(f"program   {pr['name']}  ({pr['segments']} segments, {pr['length_m'] * 1e3:.3f} mm, "
+                 f"F {pr['feed_m_s'] * 6e4:.0f} mm/min)")
+    lines.append(f"machine   {s['machine']['name']}   Ts {sa['ts_ns'] / 1e3:.3f} us ({sa.get('ts_rule', '?')} rule), "
+                 f"scheme {sa.get('scheme', '?')}, {sa['n_samples']} samples")
+    lines.append("")
+    lines.append(f"{'axis':<34}{'X':>12}{'Y':>12}")
+    ax = s["axes"]
+
+    def row(label, key, scale=1.0, fmt="{:12.4g}"):
+        vals = []
+        for a in ("x", "y"):
+            v = ax[a].get(key)
+            vals.append(" " * 11 + "-" if v is None else fmt.format(v * scale))
+        lines.append(f"{label:<34}{vals[0]}{vals[1]}")
+
+    row("Kp [bit/m]", "kp_bit_per_m")
+    row("BLU [um]", "blu_m", 1e6, "{:12.3f}")
+    row("tau velocity loop [ms]", "tau_s", 1e3, "{:12.4f}")
+    row("K_omega [rad/s/V]", "k_omega_rad_s_per_v", 1.0, "{:12.3f}")
+    row("K_s servo gain [1/s]", "ks_per_s", 1.0, "{:12.3f}")
+    row("F/K_s following error [um]", "steady_following_error_at_feed_m", 1e6, "{:12.3f}")
+    row("max following error [um]", "max_following_error_m", 1e6, "{:12.3f}")
+    row("max |DAC| [V]", "max_abs_dac_v", 1.0, "{:12.4f}")
+    row("saturated samples", "saturated_samples", 1.0, "{:12.0f}")
+    lines.append(f"{'fault at sample':<34}{str(ax['x']['fault_sample'] or '-'):>12}{str(ax['y']['fault_sample'] or '-'):>12}")
+    ce = s["contour_error"]
+    lines.append("")
+    lines.append(f"contour error  max |e| {ce['max_abs_m'] * 1e6:.3f} um   RMS {ce['rms_m'] * 1e6:.3f} um   "
+                 f"outside {ce['max_outside_m'] * 1e6:.3f} um   inside {ce['max_inside_m'] * 1e6:.3f} um")
+    c = s.get("circle")
+    if c:
+        pdx = c["predicted"]
+        lines.append("")
+        lines.append(f"circle test (ISO 230-4), {c['direction']}, R {c['nominal_radius_m'] * 1e3:.3f} mm, "
+                     f"first {c['transient_skipped_s'] * 1e3:.0f} ms skipped, {c['n_points']} points")
+        lines.append(f"  {'':<36}{'simulated':>12}{'closed form':>14}")
+        lines.append(f"  {'radius loss [um]':<36}{c['radius_loss_m'] * 1e6:12.4f}{pdx['radius_loss_m'] * 1e6:14.4f}")
+        lines.append(f"  {'45-deg mismatch ellipse [um]':<36}{c['ellipse_amplitude_m'] * 1e6:12.4f}"
+                     f"{pdx['mismatch_ellipse_m'] * 1e6:14.4f}")
+        lines.append(f"  {'ellipse major axis [deg]':<36}{c['ellipse_orientation_deg']:12.1f}")
+        lines.append(f"  {'LSC radius [mm]':<36}{c['lsc_radius_m'] * 1e3:12.6f}")
+        lines.append(f"  {'LSC centre offset [um]':<36}{c['center_offset_m'] * 1e6:12.4f}")
+        lines.append(f"  {'radial deviation F max / min [um]':<36}{c['radial_deviation_max_m'] * 1e6:12.4f}"
+                     f"{c['radial_deviation_min_m'] * 1e6:14.4f}")
+        lines.append(f"  {'circular deviation G [um]':<36}{c['circular_deviation_m'] * 1e6:12.4f}")
+        if c.get("hysteresis_m") is not None:
+            lines.append(f"  {'circular hysteresis H [um]':<36}{c['hysteresis_m'] * 1e6:12.4f}")
+    if s.get("gaps") is not None:
+        lines.append("")
+        lines.append(f"samples received {s.get('received', '?')}, gaps {s['gaps']}")
+    return "\n".join(lines)
+
+
+def finite_or_none(v):
+    return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v

@@ -1,0 +1,343 @@
+"""DC servo feed drive: position controller, DAC, amplifier, motor, screw, encoder.
+
+The linear continuous part (paper Fig. 4) with the DAC voltage ``u`` and a
+load torque ``tau_l`` as inputs, states ``x = [i, omega, theta]`` (motor
+current [A] only when the armature inductance L > 0; motor speed [rad/s];
+motor angle [rad])::
+
+    L di/dt   = Ka (u - Kth omega) - R i - Kv omega
+    J domega/dt = Kt i - B omega - tau_l
+    dtheta/dt = omega
+
+With L = 0 the current is algebraic, ``i = (Ka (u - Kth omega) - Kv omega) / R``,
+and the velocity loop is first order: ``omega = K_omega u / (tau s + 1)``.
+It is discretised once per drive with an exact zero-order hold::
+
+    x[k+1] = Ad x[k] + Bd [u[k], tau_l[k]]      Ad, Bd = expm([[A, B], [0, 0]] Ts)
+
+What happens within one sample k (at ``t_k = k Ts``):
+
+1. the setpoint ``p_k`` (and its velocity ``v_k``) is read;
+2. the encoder is sampled: ``enc_k = BLU round(Kg theta(t_k) / BLU)``;
+3. the controller (LinuxCNC pid structure, output in DAC bits)::
+
+       e_k    = p_k - enc_k                       following error [m]
+       word_k = Kp e_k + Kd (e_k - e_{k-1}) / Ts  (eq. 25)
+                + kff  v_k / (Kc K_omega Kg)      velocity feed-forward
+                + kaff tau a_k / (Kc K_omega Kg)  acceleration feed-forward,
+                                                  a_k = (v_k - v_{k-1}) / Ts
+       word_k rounded to an integer and clamped to the DAC word (dac_bits)
+       u_k    = Kc word_k, clamped to +-Umax      (saturated flag)
+
+   If ``|e_k|`` exceeds ``ferror_limit_m`` the drive faults: the output is
+   disabled (u = 0) from this sample on and the fault flag stays set.
+4. the DAC holds ``u_k`` over [t_k, t_k+1) (zero-order hold); with
+   ``delay_samples = 1`` it holds ``u_{k-1}`` instead (one-sample computation
+   delay).
+5. The plant advances exactly to t_{k+1}. Coulomb friction is a torque held
+   over the sample, ``Fc sign(omega_k)``; at rest it holds the motor while the
+   motor torque is below Fc (stiction), and a speed that friction would carry
+   through zero is stopped at zero. Backlash is a dead band between the motor
+   (where the encoder sits) and the table, applied at the sample boundary.
+
+The outputs of sample k describe the drive at t_k: encoder and table position,
+speed, motor current with ``u_k`` applied, DAC output. The same compiled
+kernel serves one step (:meth:`DcServoDrive.step`, the node) and whole runs
+(:meth:`DcServoDrive.run`, the batch simulation). Set ``NUMBA_DISABLE_JIT=1``
+to run the kernels as plain Python.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from scipy.linalg import expm
+
+from .params import DriveParams
+
+# parameter vector layout (floats handed to the kernel)
+P_TS, P_KP, P_KD, P_FFV, P_FFA, P_KC, P_UMAX, P_WORDMAX, P_BLU, P_QENC = range(10)
+P_KG, P_FERR, P_FC, P_BACKLASH, P_DELAY, P_R, P_KA, P_KTH, P_KV, P_KT, P_HASL = range(10, 21)
+N_P = 21
+
+# state vector layout
+S_I, S_W, S_TH, S_XL, S_EPREV, S_VPREV, S_UPREV, S_FAULT, S_K = range(9)
+N_S = 9
+
+# output vector layout of one sample
+O_ENC, O_LOAD, O_VEL, O_CUR, O_DAC, O_WORD, O_FERR, O_FLAGS = range(8)
+N_O = 8
+OUTPUT_NAMES = ("enc_m", "load_m", "vel_m_s", "current_a", "dac_v", "dac_word", "ferr_m", "flags")
+
+FLAG_SATURATED = 1
+FLAG_FAULT = 2
+FLAG_FAULT_TRIPPED = 4
+
+
+@njit(cache=True)
+def _step(p, Ad, Bd, st, cmd, vcmd, out):
+    """One control period, in place on ``st`` and ``out`` (see module doc)."""
+    ts = p[P_TS]
+    kg = p[P_KG]
+    th = st[S_TH]
+    w = st[S_W]
+    if p[P_QENC] > 0.5:
+        blu = p[P_BLU]
+        enc = blu * np.rint(kg * th / blu)
+    else:
+        enc = kg * th
+    e = cmd - enc
+    first = st[S_K] < 0.5
+    flags = 0.0
+    if st[S_FAULT] < 0.5 and p[P_FERR] > 0.0 and abs(e) > p[P_FERR]:
+        st[S_FAULT] = 1.0
+        flags += FLAG_FAULT_TRIPPED
+    if st[S_FAULT] > 0.5:
+        word = 0.0
+        u = 0.0
+        flags += FLAG_FAULT
+    else:
+        de = 0.0 if first else (e - st[S_EPREV]) / ts
+        acc = vcmd / ts if first else (vcmd - st[S_VPREV]) / ts
+        word = p[P_KP] * e + p[P_KD] * de + p[P_FFV] * vcmd + p[P_FFA] * acc
+        wmax = p[P_WORDMAX]
+        if wmax > 0.0:
+            word = np.rint(word)
+            if word > wmax:
+                word = wmax
+            elif word < -wmax:
+                word = -wmax
+        u = p[P_KC] * word
+        umax = p[P_UMAX]
+        if u > umax:
+            u = umax
+            flags += FLAG_SATURATED
+        elif u < -umax:
+            u = -umax
+            flags += FLAG_SATURATED
+    u_applied = u
+    if p[P_DELAY] > 0.5:
+        u_applied = st[S_UPREV]
+    # motor current at t_k with the held voltage applied
+    if p[P_HASL] > 0.5:
+        cur = st[S_I]
+    else:
+        cur = (p[P_KA] * (u_applied - p[P_KTH] * w) - p[P_KV] * w) / p[P_R]
+    out[O_ENC] = enc
+    out[O_LOAD] = st[S_XL]
+    out[O_VEL] = kg * w
+    out[O_CUR] = cur
+    out[O_DAC] = u
+    out[O_WORD] = word
+    out[O_FERR] = e
+    out[O_FLAGS] = flags
+    # friction torque held over the sample
+    fc = p[P_FC]
+    tl = 0.0
+    stick = False
+    if fc > 0.0:
+        if abs(w) > 1e-9:
+            tl = fc if w > 0.0 else -fc
+        else:
+            tm = p[P_KT] * cur
+            if abs(tm) <= fc:
+                tl = tm
+                stick = True
+            else:
+                tl = fc if tm > 0.0 else -fc
+    # exact ZOH step of the linear part
+    n = Ad.shape[0]
+    off = 3 - n  # state index of the first discretised state (0 with L, 1 without)
+    x0 = st[off]
+    x1 = st[off + 1]
+    x2 = st[off + 2] if n == 3 else 0.0
+    nx = np.empty(3)
+    for r in range(n):
+        acc_r = Bd[r, 0] * u_applied + Bd[r, 1] * tl
+        acc_r += Ad[r, 0] * x0 + Ad[r, 1] * x1
+        if n == 3:
+            acc_r += Ad[r, 2] * x2
+        nx[r] = acc_r
+    for r in range(n):
+        st[off + r] = nx[r]
+    if stick:
+        st[S_W] = 0.0
+        st[S_TH] = th
+    elif fc > 0.0 and w != 0.0 and st[S_W] * w < 0.0:
+        st[S_W] = 0.0  # friction does not reverse the motion
+    # backlash: table follows the motor through a dead band
+    xm = kg * st[S_TH]
+    half = 0.5 * p[P_BACKLASH]
+    if xm - st[S_XL] > half:
+        st[S_XL] = xm - half
+    elif xm - st[S_XL] < -half:
+        st[S_XL] = xm + half
+    st[S_EPREV] = e
+    st[S_VPREV] = vcmd
+    st[S_UPREV] = u
+    st[S_K] += 1.0
+
+
+@njit(cache=True)
+def _run(p, Ad, Bd, st, cmd, vcmd, out):
+    """``_step`` for every sample of ``cmd``; ``out`` is (N, N_O)."""
+    for k in range(cmd.shape[0]):
+        _step(p, Ad, Bd, st, cmd[k], vcmd[k], out[k])
+
+
+@njit(cache=True)
+def _open_loop(Ad, Bd, x, u, out):
+    """Plant only: apply DAC voltages ``u[k]`` (ZOH), record speed omega_k."""
+    n = Ad.shape[0]
+    nx = np.empty(n)
+    for k in range(u.shape[0]):
+        out[k] = x[n - 2]
+        for r in range(n):
+            s = Bd[r, 0] * u[k]
+            for c in range(n):
+                s += Ad[r, c] * x[c]
+            nx[r] = s
+        for r in range(n):
+            x[r] = nx[r]
+
+
+def continuous_model(params: DriveParams) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous ``(A, B)`` of the linear part; inputs ``[u, tau_l]``."""
+    R, J, B = params.r_ohm, params.j_kg_m2, params.b_nm_s_per_rad
+    Kt, Kv, Ka, Kth, L = params.kt_nm_per_a, params.kv_v_s_per_rad, params.ka, params.kth_v_s_per_rad, params.l_h
+    if L > 0.0:
+        A = np.array(
+            [
+                [-R / L, -(Kv + Ka * Kth) / L, 0.0],
+                [Kt / J, -B / J, 0.0],
+                [0.0, 1.0, 0.0],
+            ]
+        )
+        Bm = np.array([[Ka / L, 0.0], [0.0, -1.0 / J], [0.0, 0.0]])
+    else:
+        beq = params.b_eq_nm_s_per_rad
+        A = np.array([[-beq / J, 0.0], [1.0, 0.0]])
+        Bm = np.array([[Kt * Ka / (R * J), -1.0 / J], [0.0, 0.0]])
+    return A, Bm
+
+
+def zoh(A: np.ndarray, B: np.ndarray, ts_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation via one matrix exponential."""
+    n, m = B.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n] = A
+    M[:n, n:] = B
+    E = expm(M * ts_s)
+    return np.ascontiguousarray(E[:n, :n]), np.ascontiguousarray(E[:n, n:])
+
+
+@dataclass(frozen=True)
+class DriveOutput:
+    """One sample of a drive, at t_k (see the module docstring)."""
+
+    enc_m: float
+    load_m: float
+    vel_m_s: float
+    current_a: float
+    dac_v: float
+    dac_word: float
+    ferr_m: float
+    saturated: bool
+    fault: bool
+    fault_tripped: bool
+
+    @classmethod
+    def from_array(cls, o: np.ndarray) -> "DriveOutput":
+        f = int(o[O_FLAGS])
+        return cls(
+            float(o[O_ENC]), float(o[O_LOAD]), float(o[O_VEL]), float(o[O_CUR]), float(o[O_DAC]),
+            float(o[O_WORD]), float(o[O_FERR]),
+            bool(f & FLAG_SATURATED), bool(f & FLAG_FAULT), bool(f & FLAG_FAULT_TRIPPED),
+        )
+
+
+class DcServoDrive:
+    """One axis, discretised at ``ts_ns`` [ns] once at construction.
+
+    ``state = drive.initial_state(pos_m)``; then per sample
+    ``state, out = drive.step(state, cmd_m, vel_m_s)`` or for a whole array
+    ``state, outs = drive.run(state, cmd, vel)`` (same kernel).
+    """
+
+    def __init__(self, params: DriveParams, ts_ns: int):
+        if not isinstance(params, DriveParams):
+            raise TypeError("params must be a DriveParams")
+        if int(ts_ns) != ts_ns or ts_ns <= 0:
+            raise ValueError(f"ts_ns (sampling period) must be a positive integer [ns], got {ts_ns!r}")
+        self.params = params
+        self.ts_ns = int(ts_ns)
+        self.ts_s = self.ts_ns * 1e-9
+        self.A, self.B = continuous_model(params)
+        self.Ad, self.Bd = zoh(self.A, self.B, self.ts_s)
+        bps = params.bits_per_m_s
+        p = np.zeros(N_P)
+        p[P_TS] = self.ts_s
+        p[P_KP] = params.kp_bit_per_m
+        p[P_KD] = params.kd_bit_s_per_m
+        p[P_FFV] = params.kff * bps
+        p[P_FFA] = params.kaff * params.tau_s * bps
+        p[P_KC] = params.kc_v_per_bit
+        p[P_UMAX] = params.umax_v
+        p[P_WORDMAX] = float(2 ** (params.dac_bits - 1) - 1) if params.dac_bits else 0.0
+        p[P_BLU] = params.blu_m
+        p[P_QENC] = 1.0 if params.quantize_encoder else 0.0
+        p[P_KG] = params.kg_m_per_rad
+        p[P_FERR] = params.ferror_limit_m
+        p[P_FC] = params.coulomb_nm
+        p[P_BACKLASH] = params.backlash_m
+        p[P_DELAY] = float(params.delay_samples)
+        p[P_R] = params.r_ohm
+        p[P_KA] = params.ka
+        p[P_KTH] = params.kth_v_s_per_rad
+        p[P_KV] = params.kv_v_s_per_rad
+        p[P_KT] = params.kt_nm_per_a
+        p[P_HASL] = 1.0 if params.l_h > 0 else 0.0
+        p.setflags(write=False)
+        self.pvec = p
+
+    def initial_state(self, pos_m: float) -> np.ndarray:
+        """At rest, motor and table at ``pos_m`` [m], no fault."""
+        if not math.isfinite(pos_m):
+            raise ValueError(f"initial position must be finite [m], got {pos_m!r}")
+        st = np.zeros(N_S)
+        st[S_TH] = pos_m / self.params.kg_m_per_rad
+        st[S_XL] = pos_m
+        return st
+
+    def step(self, state: np.ndarray, cmd_m: float, vel_m_s: float = 0.0) -> tuple[np.ndarray, DriveOutput]:
+        st = np.array(state, dtype=float)
+        out = np.empty(N_O)
+        _step(self.pvec, self.Ad, self.Bd, st, float(cmd_m), float(vel_m_s), out)
+        return st, DriveOutput.from_array(out)
+
+    def step_array(self, state: np.ndarray, cmd_m: float, vel_m_s: float, out: np.ndarray) -> None:
+        """In-place form of :meth:`step` for the node's hot path."""
+        _step(self.pvec, self.Ad, self.Bd, state, cmd_m, vel_m_s, out)
+
+    def run(self, state: np.ndarray, cmd_m: np.ndarray, vel_m_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """All samples; returns the final state and outputs (N, N_O)."""
+        st = np.array(state, dtype=float)
+        cmd = np.ascontiguousarray(cmd_m, dtype=float)
+        vel = np.ascontiguousarray(vel_m_s, dtype=float)
+        if cmd.shape != vel.shape or cmd.ndim != 1:
+            raise ValueError("cmd_m and vel_m_s must be 1-D arrays of equal length")
+        out = np.empty((cmd.shape[0], N_O))
+        _run(self.pvec, self.Ad, self.Bd, st, cmd, vel, out)
+        return st, out
+
+    def open_loop_speed(self, u_v: np.ndarray) -> np.ndarray:
+        """Motor speed [rad/s] at each sample for DAC voltages ``u_v`` held
+        over each sample, from rest (the velocity loop alone)."""
+        u = np.ascontiguousarray(u_v, dtype=float)
+        x = np.zeros(self.Ad.shape[0])
+        out = np.empty(u.shape[0])
+        _open_loop(self.Ad, self.Bd, x, u, out)
+        return out

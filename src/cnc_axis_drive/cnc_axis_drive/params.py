@@ -1,0 +1,247 @@
+"""Typed, validated parameters of one DC servo feed drive (paper section 3).
+
+Every quantity carries its unit in its name. The position gain is held as
+``kp_bit_per_m`` (DAC bits per metre of following error); it can be given as
+the servo (position-loop) gain ``ks_per_s`` instead, see
+:meth:`DriveParams.from_mapping` and DESIGN errata 2: the paper's printed
+Kp = 2730.7 bit/m would give K_s = 0.02 1/s, so presets use eq. (27).
+
+Derived figures (users tune with them)::
+
+    BLU     = Kg / (Ke q)                         [m]    (4 um, 1 um with x4)
+    B_eq    = B + Kt (Kv + Ka Kth) / R            [N m s/rad]
+    tau     = J / B_eq                            [s]    (3.0 ms)
+    K_omega = Kt Ka / (R B_eq)                    [rad/s per V] (32.9)
+    K_s     = Kp Kc K_omega Kg                    [1/s]
+    e_ss    = F / K_s                             [m]    steady following error
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+# name: (unit, description, min, min_inclusive, max)
+PARAM_SPECS: dict[str, tuple[str, str, float, bool, float]] = {
+    "r_ohm": ("ohm", "motor armature resistance R", 0.0, False, math.inf),
+    "j_kg_m2": ("kg m^2", "rotor and load inertia J, referred to the motor", 0.0, False, math.inf),
+    "b_nm_s_per_rad": ("N m s/rad", "viscous friction B", 0.0, True, math.inf),
+    "kt_nm_per_a": ("N m/A", "motor torque constant Kt", 0.0, False, math.inf),
+    "kv_v_s_per_rad": ("V s/rad", "motor back-emf (velocity) constant Kv", 0.0, True, math.inf),
+    "ka": ("V/V", "amplifier gain Ka", 0.0, False, math.inf),
+    "kth_v_s_per_rad": ("V s/rad", "tachometer gain Kth", 0.0, True, math.inf),
+    "kp_bit_per_m": ("bit/m", "position controller proportional gain Kp", 0.0, False, math.inf),
+    "kd_bit_s_per_m": ("bit s/m", "position controller derivative gain Kd", 0.0, True, math.inf),
+    "kff": ("1", "velocity feed-forward gain (FF1), 1 = full: the DAC word that holds the commanded velocity", 0.0, True, 2.0),
+    "kaff": ("1", "acceleration feed-forward gain (FF2), 1 = full: tau times the commanded acceleration", 0.0, True, 2.0),
+    "kc_v_per_bit": ("V/bit", "DAC gain Kc", 0.0, False, math.inf),
+    "ke_pulses_per_rad": ("pulse/rad", "encoder gain Ke (lines per radian of the motor)", 0.0, False, math.inf),
+    "kg_m_per_rad": ("m/rad", "lead screw gain Kg (pitch / 2 pi)", 0.0, False, math.inf),
+    "umax_v": ("V", "DAC output saturation +-Umax", 0.0, False, math.inf),
+    "l_h": ("H", "armature inductance L (0 = neglected, as in the paper)", 0.0, True, math.inf),
+    "quadrature": ("1", "encoder edge multiplication (1 or 4)", 1.0, True, 4.0),
+    "dac_bits": ("bit", "DAC word length incl. sign (0 = ideal, unquantised DAC)", 0.0, True, 32.0),
+    "quantize_encoder": ("bool", "quantise the encoder to whole counts (BLU)", 0.0, True, 1.0),
+    "ferror_limit_m": ("m", "following-error alarm limit (0 = off); over it the drive disables its output", 0.0, True, math.inf),
+    "coulomb_nm": ("N m", "Coulomb (dry) friction torque on the motor shaft", 0.0, True, math.inf),
+    "backlash_m": ("m", "backlash between motor (encoder) and table", 0.0, True, math.inf),
+    "delay_samples": ("sample", "computation delay: 0 = DAC updated at the sample, 1 = one sample later", 0.0, True, 1.0),
+}
+
+_INT_FIELDS = {"quadrature", "dac_bits", "delay_samples"}
+_BOOL_FIELDS = {"quantize_encoder"}
+
+
+@dataclass(frozen=True)
+class DriveParams:
+    """Parameters of one axis. Defaults are the paper's drive (section 3)
+    with Kp from eq. (27) (1 mm following error at F/Fmax = 0.2 of Umax)."""
+
+    r_ohm: float = 0.18
+    j_kg_m2: float = 0.26e-2
+    b_nm_s_per_rad: float = 0.75e-4
+    kt_nm_per_a: float = 0.6
+    kv_v_s_per_rad: float = 0.2
+    ka: float = 8.557
+    kth_v_s_per_rad: float = 0.007
+    kp_bit_per_m: float = 2.0 / 0.000144 / 1e-3  # eq. (27): 2 V per 1 mm following error
+    kd_bit_s_per_m: float = 0.0
+    kff: float = 0.0
+    kaff: float = 0.0
+    kc_v_per_bit: float = 0.000144
+    ke_pulses_per_rad: float = 2500.0 / (2.0 * math.pi)
+    kg_m_per_rad: float = 0.01 / (2.0 * math.pi)
+    umax_v: float = 10.0
+    l_h: float = 0.0
+    quadrature: int = 1
+    dac_bits: int = 18
+    quantize_encoder: bool = True
+    ferror_limit_m: float = 0.005
+    coulomb_nm: float = 0.0
+    backlash_m: float = 0.0
+    delay_samples: int = 0
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            name = f.name
+            unit, desc, lo, lo_incl, hi = PARAM_SPECS[name]
+            v = getattr(self, name)
+            if name in _BOOL_FIELDS:
+                if not isinstance(v, (bool, int)) or v not in (0, 1, True, False):
+                    raise ValueError(f"{name} ({desc}) must be true or false, got {v!r}")
+                object.__setattr__(self, name, bool(v))
+                continue
+            try:
+                x = float(v)
+            except (TypeError, ValueError):
+                raise ValueError(f"{name} [{unit}] ({desc}) must be a number, got {v!r}") from None
+            if math.isnan(x) or math.isinf(x):
+                raise ValueError(f"{name} [{unit}] ({desc}) must be finite, got {v!r}")
+            if (x < lo) or (x == lo and not lo_incl) or x > hi:
+                lo_txt = f">= {lo:g}" if lo_incl else f"> {lo:g}"
+                rng = lo_txt if hi == math.inf else f"{lo_txt} and <= {hi:g}"
+                raise ValueError(f"{name} [{unit}] ({desc}) must be {rng}, got {v!r}")
+            if name in _INT_FIELDS:
+                if x != int(x):
+                    raise ValueError(f"{name} [{unit}] ({desc}) must be a whole number, got {v!r}")
+                x = int(x)
+            object.__setattr__(self, name, x)
+        if self.quadrature not in (1, 2, 4):
+            raise ValueError(f"quadrature [1] must be 1, 2 or 4, got {self.quadrature!r}")
+        if self.dac_bits == 1:
+            raise ValueError("dac_bits [bit] must be 0 (ideal) or >= 2 (sign + magnitude), got 1")
+
+    # ------------------------------------------------------------- derived
+    @property
+    def blu_m(self) -> float:
+        """Basic length unit: one encoder count at the table [m]."""
+        return self.kg_m_per_rad / (self.ke_pulses_per_rad * self.quadrature)
+
+    @property
+    def b_eq_nm_s_per_rad(self) -> float:
+        """Equivalent damping of the velocity loop: B + Kt (Kv + Ka Kth) / R."""
+        return self.b_nm_s_per_rad + self.kt_nm_per_a * (self.kv_v_s_per_rad + self.ka * self.kth_v_s_per_rad) / self.r_ohm
+
+    @property
+    def tau_s(self) -> float:
+        """Velocity-loop time constant J / B_eq [s] (with L = 0)."""
+        return self.j_kg_m2 / self.b_eq_nm_s_per_rad
+
+    @property
+    def k_omega(self) -> float:
+        """Velocity-loop static gain Kt Ka / (R B_eq) [rad/s per V]."""
+        return self.kt_nm_per_a * self.ka / (self.r_ohm * self.b_eq_nm_s_per_rad)
+
+    @property
+    def ks_per_s(self) -> float:
+        """Servo (position-loop) gain K_s = Kp Kc K_omega Kg [1/s]."""
+        return self.kp_bit_per_m * self.kc_v_per_bit * self.k_omega * self.kg_m_per_rad
+
+    @property
+    def bits_per_m_s(self) -> float:
+        """DAC bits that hold 1 m/s at steady state: 1 / (Kc K_omega Kg)."""
+        return 1.0 / (self.kc_v_per_bit * self.k_omega * self.kg_m_per_rad)
+
+    @property
+    def vmax_m_s(self) -> float:
+        """Table speed at the DAC's Umax [m/s]."""
+        return self.umax_v * self.k_omega * self.kg_m_per_rad
+
+    def following_error_m(self, feed_m_s: float) -> float:
+        """Steady following error F / K_s [m] at ``feed_m_s`` (no feed-forward)."""
+        return (1.0 - self.kff) * feed_m_s / self.ks_per_s
+
+    def kp_for_ks(self, ks_per_s: float) -> float:
+        """The Kp [bit/m] that gives servo gain ``ks_per_s`` [1/s] on this drive."""
+        return float(ks_per_s) / (self.kc_v_per_bit * self.k_omega * self.kg_m_per_rad)
+
+    def with_ks(self, ks_per_s: float) -> "DriveParams":
+        """A copy with the position gain set by the servo gain K_s [1/s]."""
+        _positive("ks_per_s", "1/s", ks_per_s)
+        return dataclasses.replace(self, kp_bit_per_m=self.kp_for_ks(ks_per_s))
+
+    def replace(self, **changes) -> "DriveParams":
+        """A validated copy with ``changes`` (``ks_per_s`` allowed, as in
+        :meth:`from_mapping`)."""
+        d = self.to_dict()
+        d.update(changes)
+        if "ks_per_s" in changes:
+            d.pop("kp_bit_per_m")
+        return DriveParams.from_mapping(d)
+
+    def derived(self) -> dict[str, float]:
+        """The figures every run prints."""
+        return {
+            "blu_m": self.blu_m,
+            "b_eq_nm_s_per_rad": self.b_eq_nm_s_per_rad,
+            "tau_s": self.tau_s,
+            "k_omega_rad_s_per_v": self.k_omega,
+            "ks_per_s": self.ks_per_s,
+            "vmax_m_s": self.vmax_m_s,
+        }
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_mapping(cls, m: dict, where: str = "") -> "DriveParams":
+        """Build from a mapping of parameter names; the position gain may be
+        ``kp_bit_per_m`` or ``ks_per_s`` (not both). Unknown keys raise."""
+        m = dict(m)
+        ctx = f" in {where}" if where else ""
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(m) - known - {"ks_per_s"}
+        if unknown:
+            raise ValueError(f"unknown drive parameter(s) {sorted(unknown)}{ctx}; known: {sorted(known | {'ks_per_s'})}")
+        ks = m.pop("ks_per_s", None)
+        if ks is not None and "kp_bit_per_m" in m:
+            raise ValueError(f"give the position gain as kp_bit_per_m or ks_per_s, not both{ctx}")
+        try:
+            p = cls(**m)
+            if ks is not None:
+                p = p.with_ks(ks)
+        except ValueError as exc:
+            raise ValueError(f"{exc}{ctx}") from None
+        return p
+
+
+def _positive(name: str, unit: str, v) -> float:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} [{unit}] must be a number, got {v!r}") from None
+    if not math.isfinite(x) or x <= 0:
+        raise ValueError(f"{name} [{unit}] must be a finite number > 0, got {v!r}")
+    return x
+
+
+def load_axis_params(path: str | Path, axis: str) -> DriveParams:
+    """Read one axis of a machine preset: a ROS 2 parameter file in the
+    ``/**: ros__parameters: {x: {...}, y: {...}}`` form."""
+    import yaml
+
+    path = Path(path)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ValueError(f"cannot read machine file {path}: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise ValueError(f"machine file {path} is not valid YAML: {exc}") from None
+    params = ros_parameters(doc, path)
+    if axis not in params or not isinstance(params[axis], dict):
+        raise ValueError(f"machine file {path} has no '{axis}:' section under ros__parameters")
+    return DriveParams.from_mapping(params[axis], where=f"{path} ({axis} axis)")
+
+
+def ros_parameters(doc, path) -> dict:
+    """The merged ``ros__parameters`` of all node sections of a parameter file."""
+    if not isinstance(doc, dict):
+        raise ValueError(f"{path}: expected a mapping of node names to 'ros__parameters'")
+    out: dict = {}
+    for node, body in doc.items():
+        if not isinstance(body, dict) or "ros__parameters" not in body:
+            raise ValueError(f"{path}: section {node!r} has no 'ros__parameters'")
+        out.update(body["ros__parameters"] or {})
+    return out

@@ -1,0 +1,270 @@
+"""Path geometry of a 2-axis part program: G1 lines and G2/G3 arcs.
+
+Everything here is SI (metres, metres per second, radians). Conversions from
+the user's units (mm, mm/min) happen at the interface, in
+:func:`circle_program` and in the G-code reader.
+
+A :class:`Program` is a list of segments, each carrying its own feed. Each
+segment knows its length, the point at a path parameter ``s`` (arc length from
+its start), and the signed perpendicular distance of any point from itself,
+which is what the contour error is made of.
+
+Sign convention of distances (the ballbar convention): for an arc, positive is
+outside the circle (``r - R``). For a line, positive is to the right of the
+direction of travel, which is the outside of a counter-clockwise contour; the
+program flips it for clockwise contours (see :meth:`Program.outside_sign`) so
+that "positive = outside" holds along a whole closed part.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+MM = 1e-3
+MM_PER_MIN = 1e-3 / 60.0
+
+
+def _finite_point(name: str, p) -> tuple[float, float]:
+    x, y = float(p[0]), float(p[1])
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise ValueError(f"{name} must be a finite point [m], got {p!r}")
+    return (x, y)
+
+
+def _check_feed(feed_m_s: float) -> float:
+    f = float(feed_m_s)
+    if not math.isfinite(f) or f <= 0.0:
+        raise ValueError(f"feed must be a positive finite number [m/s], got {feed_m_s!r}")
+    return f
+
+
+@dataclass(frozen=True)
+class Line:
+    """Straight segment (G0/G1) from ``start`` to ``end`` [m] at ``feed_m_s``."""
+
+    start: tuple[float, float]
+    end: tuple[float, float]
+    feed_m_s: float
+    rapid: bool = False
+    line_no: int = 0
+
+    def __post_init__(self):
+        object.__setattr__(self, "start", _finite_point("line start", self.start))
+        object.__setattr__(self, "end", _finite_point("line end", self.end))
+        object.__setattr__(self, "feed_m_s", _check_feed(self.feed_m_s))
+
+    @property
+    def length(self) -> float:
+        return math.hypot(self.end[0] - self.start[0], self.end[1] - self.start[1])
+
+    @property
+    def direction(self) -> np.ndarray:
+        d = np.subtract(self.end, self.start)
+        n = np.hypot(d[0], d[1])
+        return d / n if n > 0 else np.array([1.0, 0.0])
+
+    def point_at(self, s) -> np.ndarray:
+        """Points at arc length ``s`` [m] from the start; shape (..., 2)."""
+        s = np.asarray(s, dtype=float)
+        return np.asarray(self.start) + s[..., None] * self.direction
+
+    def tangent_at(self, s) -> np.ndarray:
+        s = np.asarray(s, dtype=float)
+        return np.broadcast_to(self.direction, s.shape + (2,)).copy()
+
+    def signed_distance(self, pts) -> np.ndarray:
+        """Perpendicular distance [m] of ``pts`` (N, 2) from the infinite line,
+        positive to the right of the direction of travel."""
+        p = np.asarray(pts, dtype=float)
+        d = self.direction
+        rel = p - np.asarray(self.start)
+        return rel[..., 0] * d[1] - rel[..., 1] * d[0]
+
+    def distance(self, pts) -> np.ndarray:
+        """Signed distance to the *segment* (end points included): the
+        perpendicular distance where the foot lies on the segment, else the
+        distance to the nearer end point with the side's sign."""
+        p = np.asarray(pts, dtype=float)
+        d = self.direction
+        rel = p - np.asarray(self.start)
+        along = rel[..., 0] * d[0] + rel[..., 1] * d[1]
+        perp = rel[..., 0] * d[1] - rel[..., 1] * d[0]
+        L = self.length
+        over = np.where(along < 0, along, np.where(along > L, along - L, 0.0))
+        sign = np.where(perp >= 0, 1.0, -1.0)
+        return np.where(over == 0.0, perp, sign * np.hypot(perp, over))
+
+
+@dataclass(frozen=True)
+class Arc:
+    """Circular arc (G2 = clockwise, G3 = counter-clockwise) about ``center``.
+
+    ``sweep`` is the signed angle travelled [rad], positive counter-clockwise;
+    a full circle has ``|sweep| = 2 pi`` and ``end == start``.
+    """
+
+    start: tuple[float, float]
+    end: tuple[float, float]
+    center: tuple[float, float]
+    ccw: bool
+    feed_m_s: float
+    full_circle: bool = False
+    line_no: int = 0
+    radius: float = field(init=False)
+    start_angle: float = field(init=False)
+    sweep: float = field(init=False)
+
+    def __post_init__(self):
+        s = _finite_point("arc start", self.start)
+        e = _finite_point("arc end", self.end)
+        c = _finite_point("arc centre", self.center)
+        object.__setattr__(self, "start", s)
+        object.__setattr__(self, "end", e)
+        object.__setattr__(self, "center", c)
+        object.__setattr__(self, "feed_m_s", _check_feed(self.feed_m_s))
+        r = math.hypot(s[0] - c[0], s[1] - c[1])
+        if r <= 0.0:
+            raise ValueError("arc radius must be > 0 [m]: the centre equals the start point")
+        a0 = math.atan2(s[1] - c[1], s[0] - c[0])
+        a1 = math.atan2(e[1] - c[1], e[0] - c[0])
+        if self.full_circle:
+            sweep = 2 * math.pi
+        else:
+            sweep = (a1 - a0) % (2 * math.pi) if self.ccw else (a0 - a1) % (2 * math.pi)
+            if sweep == 0.0:
+                sweep = 2 * math.pi  # start == end: a full circle (RS274 convention)
+        object.__setattr__(self, "radius", r)
+        object.__setattr__(self, "start_angle", a0)
+        object.__setattr__(self, "sweep", sweep if self.ccw else -sweep)
+
+    @property
+    def direction_sign(self) -> float:
+        return 1.0 if self.ccw else -1.0
+
+    @property
+    def length(self) -> float:
+        return abs(self.sweep) * self.radius
+
+    def angle_at(self, s) -> np.ndarray:
+        return self.start_angle + self.direction_sign * np.asarray(s, dtype=float) / self.radius
+
+    def point_at(self, s) -> np.ndarray:
+        a = self.angle_at(s)
+        c = np.asarray(self.center)
+        return c + self.radius * np.stack([np.cos(a), np.sin(a)], axis=-1)
+
+    def tangent_at(self, s) -> np.ndarray:
+        a = self.angle_at(s)
+        sg = self.direction_sign
+        return np.stack([-sg * np.sin(a), sg * np.cos(a)], axis=-1)
+
+    def signed_distance(self, pts) -> np.ndarray:
+        """Radial distance [m] from the full circle, positive outside."""
+        p = np.asarray(pts, dtype=float)
+        return np.hypot(p[..., 0] - self.center[0], p[..., 1] - self.center[1]) - self.radius
+
+    def distance(self, pts) -> np.ndarray:
+        """Signed distance to the arc itself: radial where the point's angle
+        lies within the sweep, else the distance to the nearer end point
+        (signed by the side of the circle)."""
+        p = np.asarray(pts, dtype=float)
+        radial = self.signed_distance(p)
+        if self.full_circle or abs(abs(self.sweep) - 2 * math.pi) < 1e-12:
+            return radial
+        ang = np.arctan2(p[..., 1] - self.center[1], p[..., 0] - self.center[0])
+        rel = ((ang - self.start_angle) * self.direction_sign) % (2 * math.pi)
+        inside = rel <= abs(self.sweep)
+        d0 = np.hypot(p[..., 0] - self.start[0], p[..., 1] - self.start[1])
+        d1 = np.hypot(p[..., 0] - self.end[0], p[..., 1] - self.end[1])
+        sign = np.where(radial >= 0, 1.0, -1.0)
+        return np.where(inside, radial, sign * np.minimum(d0, d1))
+
+
+Segment = Line | Arc
+
+
+@dataclass(frozen=True)
+class Program:
+    """An ordered list of segments, each starting where the previous ended."""
+
+    segments: tuple
+    name: str = "program"
+    source: str = ""
+
+    def __post_init__(self):
+        segs = tuple(self.segments)
+        if not segs:
+            raise ValueError(f"program {self.name!r} has no motion segments")
+        for i in range(1, len(segs)):
+            a, b = segs[i - 1].end, segs[i].start
+            if math.hypot(a[0] - b[0], a[1] - b[1]) > 1e-9:
+                raise ValueError(
+                    f"program {self.name!r}: segment {i} starts at {b} but segment {i-1} ends at {a}"
+                )
+        object.__setattr__(self, "segments", segs)
+
+    @property
+    def start(self) -> tuple[float, float]:
+        return self.segments[0].start
+
+    @property
+    def length(self) -> float:
+        return sum(s.length for s in self.segments)
+
+    @property
+    def is_single_circle(self) -> bool:
+        """True when the cutting moves are one full circle (a circle test)."""
+        cuts = [s for s in self.segments if not getattr(s, "rapid", False)]
+        arcs = [s for s in cuts if isinstance(s, Arc)]
+        return len(arcs) == 1 and abs(abs(arcs[0].sweep) - 2 * math.pi) < 1e-9 and all(
+            isinstance(s, Arc) or s.length < arcs[0].radius for s in cuts
+        )
+
+    def circle(self) -> Arc | None:
+        """The largest full-circle arc of the program, if any (for circle tests)."""
+        full = [s for s in self.segments if isinstance(s, Arc) and abs(abs(s.sweep) - 2 * math.pi) < 1e-9]
+        return max(full, key=lambda a: a.radius) if full else None
+
+    def outside_sign(self) -> float:
+        """+1 if the cutting path turns counter-clockwise overall (positive
+        signed area), else -1: multiplies line distances so that positive
+        contour error means outside the part for lines and arcs alike."""
+        pts = []
+        for seg in self.segments:
+            if getattr(seg, "rapid", False):
+                continue
+            s = np.linspace(0.0, seg.length, 16)
+            pts.append(seg.point_at(s))
+        if not pts:
+            return 1.0
+        p = np.concatenate(pts)
+        area = 0.5 * np.sum(p[:-1, 0] * p[1:, 1] - p[1:, 0] * p[:-1, 1])
+        area += 0.5 * (p[-1, 0] * p[0, 1] - p[0, 0] * p[-1, 1])
+        return 1.0 if area >= 0 else -1.0
+
+
+def circle_program(
+    diameter_mm: float = 44.0,
+    feed_mm_min: float = 2000.0,
+    ccw: bool = True,
+    center_mm: tuple[float, float] = (0.0, 0.0),
+    start_angle_deg: float = 0.0,
+) -> Program:
+    """A full circle test (the paper's part: 44 mm at 2000 mm/min).
+
+    Starts and ends at ``start_angle_deg`` on the circle, measured
+    counter-clockwise from +X; the machine is assumed at rest there.
+    """
+    d = float(diameter_mm)
+    if not math.isfinite(d) or d <= 0:
+        raise ValueError(f"circle diameter must be > 0 [mm], got {diameter_mm!r}")
+    r = 0.5 * d * MM
+    cx, cy = center_mm[0] * MM, center_mm[1] * MM
+    a = math.radians(start_angle_deg)
+    p0 = (cx + r * math.cos(a), cy + r * math.sin(a))
+    arc = Arc(p0, p0, (cx, cy), ccw, _check_feed(feed_mm_min * MM_PER_MIN), full_circle=True)
+    name = f"circle D{d:g} F{feed_mm_min:g} {'CCW' if ccw else 'CW'}"
+    return Program((arc,), name=name)

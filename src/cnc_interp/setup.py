@@ -1,0 +1,26 @@
+from glob import glob
+
+from setuptools import setup
+
+package_name = "cnc_interp"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=[package_name],
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=False,
+    maintainer="CNC contouring emulator maintainers",
+    maintainer_email="maintainers@cnc-contouring.invalid",
+    description="Program geometry, G-code reading and reference-word interpolation for the CNC contouring emulator; the interpolator node.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            'interpolator = cnc_interp.interpolator_node:main',
+        ],
+    },
+)

@@ -1,0 +1,35 @@
+"""Shared test set-up: per-worker ROS isolation and a few fixtures."""
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# Every test process gets its own ROS domain, and discovery stays on this host.
+_worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
+_wid = int("".join(c for c in _worker if c.isdigit()) or 0)
+os.environ["ROS_DOMAIN_ID"] = str(100 + (_wid * 7 + os.getpid()) % 100)
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+
+
+@pytest.fixture
+def ideal_params():
+    """The paper's drive with quantisation switched off (a linear loop)."""
+    from cnc_axis_drive.params import DriveParams
+
+    return DriveParams(dac_bits=0, quantize_encoder=False, ferror_limit_m=0.0)
+
+
+@pytest.fixture
+def ideal_machine(ideal_params):
+    from cnc_analysis.machine import Machine
+
+    return Machine(ideal_params, ideal_params, name="ideal paper")
+
+
+def pytest_report_header(config):
+    return f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} python={sys.executable}"
