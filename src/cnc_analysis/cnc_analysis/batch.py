@@ -134,9 +134,25 @@ def simulate_interpolated(interp: Interpolator, machine: Machine, config: dict |
     )
 
 
-def simulate(program: Program, machine: Machine, **interp_options) -> SimResult:
+def simulate(program: Program, machine: Machine, *, check_stability: bool = True, cross_coupling=None,
+             **interp_options) -> SimResult:
     """Batch simulation of ``program`` on ``machine``; options as
-    :func:`make_interpolator` (``ts_rule``, ``ts_s``, ``scheme``, ...)."""
+    :func:`make_interpolator` (``ts_rule``, ``ts_s``, ``scheme``, ...).
+
+    ``check_stability``: refuse an unstable loop before running
+    (:func:`cnc_analysis.stability.check_machine`; warns if badly damped).
+    ``cross_coupling``: a :class:`cnc_analysis.crosscoupling.CrossCouplingParams`
+    to run both axes with cross-coupled contour control."""
     interp = make_interpolator(program, machine, **interp_options)
     cfg = {"ts_rule": interp_options.get("ts_rule", "paper")}
+    if check_stability:
+        from .stability import check_machine
+
+        check_machine(machine, interp.ts_ns)
+    if cross_coupling is not None:
+        from .crosscoupling import check_cross_coupling, simulate_coupled
+
+        if check_stability:
+            check_cross_coupling(machine, interp.ts_ns, cross_coupling)
+        return simulate_coupled(interp, machine, cross_coupling, cfg)
     return simulate_interpolated(interp, machine, cfg)

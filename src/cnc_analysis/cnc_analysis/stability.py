@@ -1,0 +1,213 @@
+"""Stability of the sampled position loop of each axis, checked before a run.
+
+The linear part of one axis (quantisation, saturation, friction and the
+following-error alarm left out) is the drive's exact ZOH plant
+``x[k+1] = Ad x[k] + Bd[:, u] u_applied[k]`` (states ``[omega, theta]``, or
+``[i, omega, theta]`` with an inductance) with the encoder ``y[k] = Kg theta[k]``
+and the controller of :mod:`cnc_axis_drive.dc_servo` (eq. 25, LinuxCNC
+structure)::
+
+    e[k]  = r[k] - y[k]
+    u[k]  = Kc (Kp e[k] + Kd (e[k] - e[k-1]) / Ts)
+    u_applied[k] = u[k]            (delay_samples = 0)
+                 = u[k-1]          (delay_samples = 1)
+
+Feed-forward acts on the reference only and does not move the poles. With
+the augmented state ``xi = [x, e_prev (if Kd), u_prev (if delay)]`` the loop
+is ``xi[k+1] = Phi xi[k] + Gamma r[k]``, ``y[k] = H xi[k]``
+(:func:`axis_loop`); its closed-loop poles are ``eig(Phi)``.
+
+For each pole ``z`` the equivalent continuous pole is ``s = ln(z) / Ts`` and
+its damping ratio ``zeta = -Re(s) / |s|`` (1 for a pole on the positive real
+axis, including z = 0). The loop is stable when the spectral radius
+``max |z| < 1``. For the paper's drive (tau = 3.0 ms, no delay) the limit is
+``K_s Ts`` = 2.04 at Ts = 0.377 ms (K_s about 5400 1/s), 2.12 at 1 ms and 2.72
+at 5 ms; for ``Ts >> tau`` it tends to ``2 Ts / (Ts - 2 tau)`` (the sampled
+integrator with the velocity loop's lag); a one-sample delay lowers it.
+
+:func:`check_machine` refuses unstable settings with
+:class:`UnstableSettingError` (a ``ValueError``) and warns
+(:class:`BadlyDampedWarning`) when the least damped pole has
+``zeta < min_damping`` (default 0.3).
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cnc_axis_drive.dc_servo import continuous_model, zoh
+from cnc_axis_drive.params import DriveParams
+
+from .machine import AXES, Machine
+
+MIN_DAMPING = 0.3
+
+
+class UnstableSettingError(ValueError):
+    """A setting whose sampled position loop has a pole on or outside |z| = 1."""
+
+
+class BadlyDampedWarning(UserWarning):
+    """A stable setting whose least damped closed-loop pole has a small damping ratio."""
+
+
+def axis_loop(params: DriveParams, ts_ns: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(Phi, Gamma, H)`` of one axis' closed position loop (module doc):
+    ``xi[k+1] = Phi xi[k] + Gamma r[k]``, encoder ``y[k] = H xi[k]``."""
+    if int(ts_ns) != ts_ns or ts_ns <= 0:
+        raise ValueError(f"ts_ns (sampling period) must be a positive integer [ns], got {ts_ns!r}")
+    ts = ts_ns * 1e-9
+    A, B = continuous_model(params)
+    Ad, Bd = zoh(A, B, ts)
+    n = Ad.shape[0]
+    bu = Bd[:, 0]
+    c = np.zeros(n)
+    c[n - 1] = params.kg_m_per_rad
+    kc = params.kc_v_per_bit
+    kd_ts = params.kd_bit_s_per_m / ts
+    has_d = params.kd_bit_s_per_m > 0.0
+    has_delay = params.delay_samples > 0
+    i_e = n if has_d else None
+    i_u = n + (1 if has_d else 0) if has_delay else None
+    m = n + int(has_d) + int(has_delay)
+    # u[k] = gu . xi + hu r  (controller output, volts)
+    gu = np.zeros(m)
+    gu[:n] = -kc * (params.kp_bit_per_m + kd_ts) * c
+    if has_d:
+        gu[i_e] = -kc * kd_ts
+    hu = kc * (params.kp_bit_per_m + kd_ts)
+    Phi = np.zeros((m, m))
+    Gam = np.zeros(m)
+    Phi[:n, :n] = Ad
+    if has_delay:
+        Phi[:n, i_u] = bu
+        Phi[i_u, :] = gu
+        Gam[i_u] = hu
+    else:
+        Phi[:n, :] += np.outer(bu, gu)
+        Gam[:n] = bu * hu
+    if has_d:
+        Phi[i_e, :n] = -c  # e_prev[k+1] = e[k] = r[k] - c x[k]
+        Gam[i_e] = 1.0
+    H = np.zeros(m)
+    H[:n] = c
+    return Phi, Gam, H
+
+
+def damping_ratio(z: complex, ts_s: float) -> float:
+    """Damping ratio of the continuous pole ``ln(z)/Ts`` equivalent to ``z``."""
+    if abs(z) == 0.0:
+        return 1.0
+    s = cmath.log(z) / ts_s
+    if abs(s) == 0.0:
+        return 0.0  # z = 1: a pure integrator, undamped
+    return float(-s.real / abs(s))
+
+
+@dataclass(frozen=True)
+class AxisStability:
+    """Closed-loop figures of one axis' sampled loop."""
+
+    axis: str
+    ts_ns: int
+    ks_per_s: float
+    ks_ts: float  # K_s * Ts [1]
+    poles: tuple  # complex closed-loop poles
+    spectral_radius: float  # max |z|
+    min_damping: float  # least damping ratio over the poles
+    least_damped_pole: complex
+
+    @property
+    def stable(self) -> bool:
+        return self.spectral_radius < 1.0
+
+    def describe(self) -> str:
+        z = self.least_damped_pole
+        return (f"{self.axis.upper()} axis at Ts = {self.ts_ns * 1e-6:.3f} ms: K_s*Ts = {self.ks_ts:.3g}, "
+                f"largest closed-loop pole |z| = {self.spectral_radius:.4g}, least damping ratio "
+                f"{self.min_damping:.3f} (pole {z.real:.4g}{z.imag:+.4g}j)")
+
+
+@dataclass(frozen=True)
+class StabilityReport:
+    ts_ns: int
+    axes: dict
+    min_damping_required: float
+    warnings: tuple = field(default_factory=tuple)
+
+    @property
+    def stable(self) -> bool:
+        return all(a.stable for a in self.axes.values())
+
+    def to_dict(self) -> dict:
+        return {
+            "ts_ns": self.ts_ns,
+            "min_damping_required": self.min_damping_required,
+            "warnings": list(self.warnings),
+            **{ax: {"ks_ts": a.ks_ts, "spectral_radius": a.spectral_radius, "min_damping": a.min_damping,
+                    "stable": a.stable} for ax, a in self.axes.items()},
+        }
+
+
+def axis_stability(params: DriveParams, ts_ns: int, axis: str = "x") -> AxisStability:
+    Phi, _, _ = axis_loop(params, ts_ns)
+    ts = ts_ns * 1e-9
+    poles = np.linalg.eigvals(Phi)
+    damp = [damping_ratio(complex(z), ts) for z in poles]
+    i = int(np.argmin(damp))
+    return AxisStability(
+        axis=axis, ts_ns=int(ts_ns), ks_per_s=params.ks_per_s, ks_ts=params.ks_per_s * ts,
+        poles=tuple(complex(z) for z in poles), spectral_radius=float(np.max(np.abs(poles))),
+        min_damping=float(damp[i]), least_damped_pole=complex(poles[i]),
+    )
+
+
+def check_machine(machine: Machine, ts_ns: int, *, min_damping: float = MIN_DAMPING, warn: bool = True) -> StabilityReport:
+    """Poles of both axes' loops at ``ts_ns``; raise :class:`UnstableSettingError`
+    naming the axis and the figures if any loop is unstable, warn
+    (:class:`BadlyDampedWarning`) if its damping ratio is below ``min_damping``."""
+    if not (0.0 <= min_damping < 1.0):
+        raise ValueError(f"min_damping [1] must be >= 0 and < 1, got {min_damping!r}")
+    axes = {ax: axis_stability(machine.axis(ax), ts_ns, ax) for ax in AXES}
+    for ax, a in axes.items():
+        if not a.stable:
+            raise UnstableSettingError(
+                f"{ax.upper()} axis unstable at Ts = {ts_ns * 1e-6:.3f} ms: K_s*Ts = {a.ks_ts:.3g}, "
+                f"largest closed-loop pole |z| = {a.spectral_radius:.4g} (must be < 1); "
+                f"lower Kp{ax} (K_s = {a.ks_per_s:.4g} 1/s) or the sampling period"
+            )
+    msgs = []
+    for ax, a in axes.items():
+        if a.min_damping < min_damping:
+            msgs.append(
+                f"{ax.upper()} axis badly damped at Ts = {ts_ns * 1e-6:.3f} ms: damping ratio "
+                f"{a.min_damping:.3f} < {min_damping:g} (K_s*Ts = {a.ks_ts:.3g}, |z| = {a.spectral_radius:.4g}); "
+                f"expect overshoot and ringing at corners"
+            )
+    if warn:
+        for msg in msgs:
+            warnings.warn(msg, BadlyDampedWarning, stacklevel=2)
+    return StabilityReport(int(ts_ns), axes, float(min_damping), tuple(msgs))
+
+
+def stability_limit_ks(params: DriveParams, ts_ns: int, hi: float = 1e5) -> float:
+    """The servo gain K_s [1/s] at which this axis' loop reaches |z| = 1 at
+    ``ts_ns`` (bisection on Kp, everything else as in ``params``)."""
+    def radius(ks):
+        return axis_stability(params.with_ks(ks), ts_ns).spectral_radius
+
+    lo = 1e-6
+    if radius(hi) < 1.0:
+        return math.inf
+    for _ in range(80):
+        mid = math.sqrt(lo * hi)
+        if radius(mid) < 1.0:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
