@@ -1,0 +1,270 @@
+"""The ``analysis`` node: pairs setpoints and feedbacks by sample index,
+publishes the contour error live, records every topic of the run to a rosbag2
+MCAP bag (from raw subscriptions), and at program end writes ``summary.json``
+next to the bag and exits.
+
+Output directory layout (``out_dir`` must not hold a bag already)::
+
+    <out_dir>/bag/metadata.yaml, <out_dir>/bag/bag_0.mcap
+    <out_dir>/summary.json
+
+It acknowledges on ``/cnc/analysis/ack`` the highest k it holds complete, so
+the interpolator never runs more than a window ahead of it. On Ctrl-C it
+closes the bag (so it opens and holds every sample recorded so far) and writes
+a summary of the complete samples, marked ``"interrupted": true``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Vector3Stamped
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String, UInt64
+
+from cnc_interp import contract as c
+from cnc_interp.ros_main import run_node
+from cnc_interp.spec import interpolator_from_run_info
+
+from .bagio import RUN_TOPICS, BagRecorder, RunSamples, machine_from_params, result_from_samples
+from .contour import contour_error
+from .machine import AXES
+from .summary import format_summary, summarize
+
+PARAMS = {
+    "out_dir": ("", "run output directory: the bag goes to <out_dir>/bag, the summary to <out_dir>/summary.json"),
+    "window": (c.DEFAULT_WINDOW, "lockstep window [samples] (QoS depth)"),
+    "end_timeout_s": (10.0, "after program end, give up waiting for missing samples after this long without progress [s]"),
+    "exit_on_end": (True, "exit once the summary is written"),
+}
+
+
+class AnalysisNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("analysis", **kwargs)
+        for name, (default, desc) in PARAMS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=desc, read_only=True))
+        out = self.get_parameter("out_dir").value
+        if not out:
+            raise ValueError("parameter out_dir is required (the run's output directory)")
+        self.out_dir = Path(out)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        if (self.out_dir / "summary.json").exists():
+            raise ValueError(f"{self.out_dir / 'summary.json'} already exists; not overwriting a recorded run")
+        self.bag = BagRecorder(self.out_dir / "bag")
+        self.window = int(self.get_parameter("window").value)
+        self.end_timeout_s = float(self.get_parameter("end_timeout_s").value)
+        self.exit_on_end = bool(self.get_parameter("exit_on_end").value)
+        self.exit_code = 0
+        self.done = False
+        self.finished = False
+
+        self.info: dict | None = None
+        self.interp = None
+        self.samples: RunSamples | None = None
+        self.params: dict = {}
+        self.machine_name = "machine"
+        self.fault_samples: dict = {}
+        self.program_end: dict | None = None
+        self.pending: list[tuple[str, bytes]] = []
+        self.received = {t: 0 for t in (c.TOPIC_SETPOINT, c.feedback_topic("x"), c.feedback_topic("y"))}
+        self.duplicates = dict.fromkeys(self.received, 0)
+        self.out_of_range = 0
+        self.ce_done = 0  # contour error published for samples < ce_done
+        self.acked = -1
+        self.last_progress = time.monotonic()
+        self.summary: dict | None = None
+
+        dq, lq = c.data_qos(self.window), c.latched_qos()
+        self.pub_ce = self.create_publisher(Vector3Stamped, c.TOPIC_CONTOUR_ERROR, dq)
+        self.pub_ack = self.create_publisher(UInt64, c.TOPIC_ANALYSIS_ACK, c.ack_qos())
+        self.pub_summary = self.create_publisher(String, c.TOPIC_SUMMARY, lq)
+        raw = lambda topic: (lambda data: self._on_raw(topic, data))  # noqa: E731
+        self.create_subscription(String, c.TOPIC_RUN_INFO, raw(c.TOPIC_RUN_INFO), lq, raw=True)
+        for ax in AXES:
+            self.create_subscription(String, c.drive_params_topic(ax), raw(c.drive_params_topic(ax)), lq, raw=True)
+            self.create_subscription(JointState, c.feedback_topic(ax), raw(c.feedback_topic(ax)), dq, raw=True)
+        self.create_subscription(JointState, c.TOPIC_SETPOINT, raw(c.TOPIC_SETPOINT), dq, raw=True)
+        self.create_subscription(DiagnosticArray, c.TOPIC_DIAGNOSTICS, raw(c.TOPIC_DIAGNOSTICS), 100, raw=True)
+        self.create_subscription(Clock, c.TOPIC_CLOCK, raw(c.TOPIC_CLOCK), 100, raw=True)
+        self.create_subscription(String, c.TOPIC_PROGRAM_END, raw(c.TOPIC_PROGRAM_END), lq, raw=True)
+        self.create_timer(0.25, self._watchdog)
+        self.get_logger().info(f"recording to {self.bag.path}")
+
+    # ------------------------------------------------------------ input
+    def _now_ns(self) -> int:
+        return time.time_ns()
+
+    def _on_raw(self, topic: str, data: bytes):
+        if self.finished:
+            return
+        self.bag.write(topic, self._now_ns(), data)
+        if topic in self.received:
+            if self.samples is None:
+                self.pending.append((topic, data))
+            else:
+                self._on_sample(topic, data)
+        elif topic == c.TOPIC_RUN_INFO:
+            self._on_run_info(json.loads(deserialize_message(data, String).data))
+        elif topic == c.TOPIC_PROGRAM_END:
+            self.program_end = json.loads(deserialize_message(data, String).data)
+            self._check_end()
+        elif topic == c.TOPIC_DIAGNOSTICS:
+            for st in deserialize_message(data, DiagnosticArray).status:
+                ax = st.hardware_id.removeprefix("axis_")
+                for kv in st.values:
+                    if kv.key == "fault_sample" and int(kv.value) >= 0 and ax in AXES:
+                        self.fault_samples[ax] = int(kv.value)
+        elif topic in (c.drive_params_topic("x"), c.drive_params_topic("y")):
+            d = json.loads(deserialize_message(data, String).data)
+            self.params[d["axis"]] = d["params"]
+            self.machine_name = d.get("machine", self.machine_name)
+
+    def _on_run_info(self, info: dict):
+        if self.info is not None:
+            return
+        self.info = info
+        self.interp = interpolator_from_run_info(info)
+        self.ts_ns = int(info["ts_ns"])
+        self.samples = RunSamples(int(info["n_samples"]))
+        self.outside = self.interp.program.outside_sign()
+        pending, self.pending = self.pending, []
+        for topic, data in pending:
+            self._on_sample(topic, data)
+
+    def _on_sample(self, topic: str, data: bytes):
+        msg = deserialize_message(data, JointState)
+        k = c.k_of(msg.header.stamp.sec, msg.header.stamp.nanosec, self.ts_ns)
+        s = self.samples
+        if not 0 <= k < s.n:
+            self.out_of_range += 1
+            return
+        self.received[topic] += 1
+        if topic == c.TOPIC_SETPOINT:
+            bit = 1
+            s.sp[k] = (msg.position[0], msg.position[1], msg.velocity[0], msg.velocity[1])
+        else:
+            ax = "x" if topic == c.feedback_topic("x") else "y"
+            bit = 2 if ax == "x" else 4
+            s.fb[ax][k] = (msg.position[0], msg.position[1], msg.velocity[0], msg.effort[0], msg.effort[1])
+        if s.have[k] & bit:
+            self.duplicates[topic] += 1
+        s.have[k] |= bit
+        if s.have[k] == 7:
+            self._advance()
+
+    def _advance(self):
+        """Publish the contour error of newly complete samples and acknowledge."""
+        s = self.samples
+        k = self.ce_done
+        while k < s.n and s.have[k] == 7:
+            k += 1
+        if k == self.ce_done:
+            return
+        lo, hi = self.ce_done, k
+        pts = np.column_stack([s.fb["x"][lo:hi, 1], s.fb["y"][lo:hi, 1]])
+        ce = contour_error(self.interp.program, pts, self.interp.segment[lo:hi])
+        ferr_x = s.sp[lo:hi, 0] - s.fb["x"][lo:hi, 0]
+        ferr_y = s.sp[lo:hi, 1] - s.fb["y"][lo:hi, 0]
+        m = Vector3Stamped()
+        for i in range(hi - lo):
+            sec, nsec = c.stamp_of(lo + i, self.ts_ns)
+            m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
+            m.vector.x = float(ce[i]) if np.isfinite(ce[i]) else 0.0
+            m.vector.y = float(ferr_x[i])
+            m.vector.z = float(ferr_y[i])
+            self.pub_ce.publish(m)
+            self.bag.write_vector3(c.TOPIC_CONTOUR_ERROR, self._now_ns(), (sec, nsec), (m.vector.x, m.vector.y, m.vector.z))
+        self.ce_done = hi
+        self.last_progress = time.monotonic()
+        if hi - 1 - self.acked >= c.ACK_EVERY or hi == s.n:
+            self.acked = hi - 1
+            self.pub_ack.publish(UInt64(data=self.acked))
+        self._check_end()
+
+    # ------------------------------------------------------------ the end
+    def _check_end(self):
+        if self.finished or self.samples is None or self.program_end is None:
+            return
+        if self.ce_done >= self.samples.n and all(ax in self.params for ax in AXES):
+            self.finish()
+
+    def _watchdog(self):
+        if self.finished:
+            # linger until the other nodes have seen the summary and left (at most 3 s)
+            others = self.count_publishers(c.TOPIC_SETPOINT) + sum(self.count_publishers(c.feedback_topic(a)) for a in AXES)
+            if self.exit_on_end and (others == 0 or time.monotonic() > self.linger_until):
+                self.done = True
+            return
+        if self.samples is not None and self.acked >= 0:
+            # re-send the acknowledgement now and then: a lost one must not stall the run
+            self.pub_ack.publish(UInt64(data=self.acked))
+        if self.program_end is not None and time.monotonic() - self.last_progress > self.end_timeout_s:
+            self.get_logger().error(
+                f"program ended but only {self.ce_done} of {self.samples.n if self.samples else '?'} samples are complete "
+                f"after {self.end_timeout_s:.0f} s: finishing with gaps"
+            )
+            self.finish()
+
+    def finish(self, interrupted: bool = False):
+        """Write the summary and close the bag (also on Ctrl-C)."""
+        if self.finished:
+            return
+        self.finished = True
+        summary = None
+        n_ok = self.samples.complete_prefix() if self.samples is not None else 0
+        if self.samples is not None and n_ok >= 2 and all(ax in self.params for ax in AXES):
+            machine = machine_from_params(self.params["x"], self.params["y"], self.machine_name)
+            result = result_from_samples(self.info, machine, self.samples, n_ok, self.fault_samples)
+            n = self.samples.n
+            missing = {t: n - v + self.duplicates[t] for t, v in self.received.items()}
+            summary = summarize(result, extra={
+                "graph": {
+                    "received": dict(self.received),
+                    "missing": missing,
+                    "duplicates": dict(self.duplicates),
+                    "out_of_range": self.out_of_range,
+                    "complete_samples": n_ok,
+                    "program_end": self.program_end,
+                    "bag": str(self.bag.path),
+                },
+                "gaps": int(sum(missing.values())),
+                "received": n_ok,
+                "interrupted": bool(interrupted),
+            })
+            text = json.dumps(summary, indent=2, default=c._default)
+            (self.out_dir / "summary.json").write_text(text)
+            self.bag.write_string(c.TOPIC_SUMMARY, self._now_ns(), c.dumps(summary))
+            self.summary = summary
+            if not interrupted:
+                self.get_logger().info("summary:\n" + format_summary(summary))
+        self.bag.close()
+        if summary is not None and not interrupted:
+            self.pub_summary.publish(String(data=c.dumps(summary)))
+            if summary["gaps"]:
+                self.exit_code = 3
+        elif not interrupted:
+            self.exit_code = 3
+        self.linger_until = time.monotonic() + 3.0
+        if interrupted:
+            self.done = True
+
+    def close(self, interrupted: bool = False):
+        self.finish(interrupted=interrupted)
+
+
+def main(args=None) -> int:
+    return run_node(AnalysisNode, "analysis", args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,222 @@
+"""rosbag2 MCAP bags of a run: writing (from raw CDR bytes) and reading back
+into a :class:`SimResult`, so the offline analysis gives the live summary.
+
+A bag is a directory with ``metadata.yaml`` and one ``.mcap`` file, written by
+rosbags (metadata version 8, readable by ROS 2 Jazzy and Kilted). Messages
+arrive as the raw CDR bytes of the subscriptions (``raw=True``); the few
+messages the analysis writes itself are serialised with rosbags.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cnc_axis_drive.params import DriveParams
+from cnc_interp import contract as c
+from cnc_interp.spec import interpolator_from_run_info
+
+from .batch import AxisResult, SimResult
+from .machine import AXES, Machine
+
+BAG_VERSION = 8
+
+#: every topic of a run and its type (rosbag2 "pkg/msg/Type" names)
+RUN_TOPICS = {
+    c.TOPIC_RUN_INFO: "std_msgs/msg/String",
+    c.drive_params_topic("x"): "std_msgs/msg/String",
+    c.drive_params_topic("y"): "std_msgs/msg/String",
+    c.TOPIC_SETPOINT: "sensor_msgs/msg/JointState",
+    c.feedback_topic("x"): "sensor_msgs/msg/JointState",
+    c.feedback_topic("y"): "sensor_msgs/msg/JointState",
+    c.TOPIC_CONTOUR_ERROR: "geometry_msgs/msg/Vector3Stamped",
+    c.TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+    c.TOPIC_CLOCK: "rosgraph_msgs/msg/Clock",
+    c.TOPIC_PROGRAM_END: "std_msgs/msg/String",
+    c.TOPIC_SUMMARY: "std_msgs/msg/String",
+}
+
+
+def typestore():
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+class BagRecorder:
+    """Writes a run's topics into a new bag directory (never overwrites)."""
+
+    def __init__(self, path: str | Path, topics: dict[str, str] = RUN_TOPICS):
+        from rosbags.rosbag2 import StoragePlugin, Writer
+
+        self.path = Path(path)
+        if self.path.exists():
+            raise ValueError(f"bag directory {self.path} already exists; not overwriting it")
+        self.store = typestore()
+        self.writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        self.conns = {}
+        for topic, msgtype in topics.items():
+            self.conns[topic] = self.writer.add_connection(topic, msgtype, typestore=self.store)
+        self.counts = {t: 0 for t in topics}
+        self.closed = False
+
+    def write(self, topic: str, t_ns: int, data: bytes) -> None:
+        self.writer.write(self.conns[topic], int(t_ns), bytes(data))
+        self.counts[topic] += 1
+
+    def write_string(self, topic: str, t_ns: int, text: str) -> None:
+        String = self.store.types["std_msgs/msg/String"]
+        self.write(topic, t_ns, self.store.serialize_cdr(String(data=text), "std_msgs/msg/String"))
+
+    def write_vector3(self, topic: str, t_ns: int, k_stamp: tuple[int, int], xyz) -> None:
+        st = self.store.types
+        msg = st["geometry_msgs/msg/Vector3Stamped"](
+            header=st["std_msgs/msg/Header"](stamp=st["builtin_interfaces/msg/Time"](sec=k_stamp[0], nanosec=k_stamp[1]), frame_id=""),
+            vector=st["geometry_msgs/msg/Vector3"](x=float(xyz[0]), y=float(xyz[1]), z=float(xyz[2])),
+        )
+        self.write(topic, t_ns, self.store.serialize_cdr(msg, "geometry_msgs/msg/Vector3Stamped"))
+
+    def close(self) -> None:
+        if not self.closed:
+            self.closed = True
+            self.writer.close()
+
+
+@dataclass
+class RunSamples:
+    """Samples of a run by index k, as the analysis holds them."""
+
+    n: int
+    sp: np.ndarray = field(init=False)  # (n, 4): x, y, vx, vy
+    fb: dict = field(init=False)  # axis -> (n, 5): enc, load, vel, current, dac
+    have: np.ndarray = field(init=False)  # bit 1 setpoint, 2 x feedback, 4 y feedback
+
+    def __post_init__(self):
+        self.sp = np.full((self.n, 4), np.nan)
+        self.fb = {ax: np.full((self.n, 5), np.nan) for ax in AXES}
+        self.have = np.zeros(self.n, dtype=np.uint8)
+
+    def complete_prefix(self) -> int:
+        """Number of leading samples that have all three messages."""
+        bad = np.nonzero(self.have != 7)[0]
+        return int(bad[0]) if bad.size else self.n
+
+
+def machine_from_params(px: dict, py: dict, name: str = "machine") -> Machine:
+    return Machine(
+        DriveParams.from_mapping(px, where="x drive_params"), DriveParams.from_mapping(py, where="y drive_params"), name=name,
+    )
+
+
+def result_from_samples(info: dict, machine: Machine, s: RunSamples, n_used: int | None = None,
+                        fault_samples: dict | None = None) -> SimResult:
+    """A :class:`SimResult` of the first ``n_used`` samples of a graph run."""
+    interp = interpolator_from_run_info(info)
+    n = s.n if n_used is None else n_used
+    axes = {}
+    for i, ax in enumerate(AXES):
+        p = machine.axis(ax)
+        f = s.fb[ax][:n]
+        cmd = s.sp[:n, i].copy()
+        dac = f[:, 4].copy()
+        flags = np.where(np.abs(dac) >= p.umax_v * (1 - 1e-12), 1, 0).astype(np.int64)
+        k0 = (fault_samples or {}).get(ax)
+        if k0 is not None and k0 < n:
+            flags[k0:] |= 2
+            flags[k0] |= 4
+        axes[ax] = AxisResult(
+            cmd_m=cmd, vel_cmd_m_s=s.sp[:n, 2 + i].copy(), enc_m=f[:, 0].copy(), load_m=f[:, 1].copy(),
+            vel_m_s=f[:, 2].copy(), current_a=f[:, 3].copy(), dac_v=dac, dac_word=dac / p.kc_v_per_bit,
+            ferr_m=cmd - f[:, 0], flags=flags,
+        )
+    cfg = {k: info.get(k) for k in ("ts_rule", "scheme", "blu_m", "accel_m_s2", "settle_s", "mode", "window")}
+    return SimResult(
+        k=np.arange(n), ts_ns=int(info["ts_ns"]), x=axes["x"], y=axes["y"], segment=interp.segment[:n],
+        n_program_samples=min(interp.n_program_samples, n), program=interp.program, machine=machine, config=cfg,
+    )
+
+
+@dataclass
+class BagContents:
+    info: dict
+    machine: Machine
+    samples: RunSamples
+    counts: dict
+    duplicates: dict
+    program_end: dict | None
+    summary: dict | None
+    fault_samples: dict
+
+
+def read_bag(path: str | Path) -> BagContents:
+    """Read a bag this project recorded (any rosbag2 reader would do too)."""
+    from rosbags.highlevel import AnyReader
+
+    path = Path(path)
+    if not (path / "metadata.yaml").is_file():
+        raise ValueError(f"{path} is not a rosbag2 bag directory (no metadata.yaml)")
+    info = None
+    params = {}
+    end = summary = None
+    counts: dict = {}
+    fault_samples: dict = {}
+    buffered = []
+    with AnyReader([path], default_typestore=typestore()) as reader:
+        for conn, _t, raw in reader.messages(connections=reader.connections):
+            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+            msg = reader.deserialize(raw, conn.msgtype)
+            if conn.topic == c.TOPIC_RUN_INFO:
+                info = json.loads(msg.data)
+            elif conn.topic in (c.drive_params_topic("x"), c.drive_params_topic("y")):
+                d = json.loads(msg.data)
+                params[d["axis"]] = d["params"]
+                params["machine_name"] = d.get("machine", "from bag")
+            elif conn.topic == c.TOPIC_PROGRAM_END:
+                end = json.loads(msg.data)
+            elif conn.topic == c.TOPIC_SUMMARY:
+                summary = json.loads(msg.data)
+            elif conn.topic == c.TOPIC_DIAGNOSTICS:
+                for st in msg.status:
+                    vals = {kv.key: kv.value for kv in st.values}
+                    ax = st.hardware_id.removeprefix("axis_")
+                    fs = int(vals.get("fault_sample", -1))
+                    if fs >= 0 and ax in AXES:
+                        fault_samples[ax] = fs
+            elif conn.topic in (c.TOPIC_SETPOINT, c.feedback_topic("x"), c.feedback_topic("y")):
+                buffered.append((conn.topic, msg))
+    if info is None:
+        raise ValueError(f"bag {path} has no {c.TOPIC_RUN_INFO} message: not a run of this project")
+    missing = [ax for ax in AXES if ax not in params]
+    if missing:
+        raise ValueError(f"bag {path} has no drive parameters for axis {', '.join(missing)}")
+    ts_ns = int(info["ts_ns"])
+    s = RunSamples(int(info["n_samples"]))
+    dup = {c.TOPIC_SETPOINT: 0, c.feedback_topic("x"): 0, c.feedback_topic("y"): 0}
+    for topic, msg in buffered:
+        k = c.k_of(msg.header.stamp.sec, msg.header.stamp.nanosec, ts_ns)
+        if not 0 <= k < s.n:
+            continue
+        if topic == c.TOPIC_SETPOINT:
+            bit = 1
+            s.sp[k] = (msg.position[0], msg.position[1], msg.velocity[0], msg.velocity[1])
+        else:
+            ax = "x" if topic == c.feedback_topic("x") else "y"
+            bit = 2 if ax == "x" else 4
+            s.fb[ax][k] = (msg.position[0], msg.position[1], msg.velocity[0], msg.effort[0], msg.effort[1])
+        if s.have[k] & bit:
+            dup[topic] += 1
+        s.have[k] |= bit
+    machine = machine_from_params(params["x"], params["y"], name=params.get("machine_name", "from bag"))
+    return BagContents(info, machine, s, counts, dup, end, summary, fault_samples)
+
+
+def result_from_bag(path: str | Path) -> tuple[SimResult, BagContents]:
+    bag = read_bag(path)
+    n = bag.samples.complete_prefix()
+    if n < 2:
+        raise ValueError(f"bag {path} holds fewer than 2 complete samples")
+    return result_from_samples(bag.info, bag.machine, bag.samples, n, bag.fault_samples), bag

@@ -1,0 +1,245 @@
+"""The ``axis_drive`` node: one DC servo feed drive, started once per axis.
+
+``ros2 run cnc_axis_drive axis_drive --ros-args -p axis:=x --params-file <preset>``
+
+Every drive parameter is a ROS parameter ``<axis>.<name>`` (the preset's
+``x:``/``y:`` sections) with a descriptor giving its unit and range, and is
+validated on set (the whole parameter set must make a valid
+:class:`DriveParams`; a refused change says why). One core step per setpoint
+(:meth:`DcServoDrive.step_array`, the kernel the batch simulation runs);
+publishes ``/cnc/<axis>/feedback`` with the setpoint's stamp, and
+``/diagnostics`` (following-error fault, DAC saturation, gaps and
+out-of-order samples). The sampling period comes from ``/cnc/run_info``;
+setpoints that arrive before it are held until it does.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import sys
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from cnc_interp import contract as c
+from cnc_interp.ros_main import run_node
+
+from .dc_servo import FLAG_FAULT_TRIPPED, FLAG_SATURATED, N_O, O_CUR, O_DAC, O_ENC, O_FLAGS, O_LOAD, O_VEL, DcServoDrive
+from .params import _BOOL_FIELDS, _INT_FIELDS, PARAM_SPECS, DriveParams
+
+DIAG_PERIOD_S = 1.0
+
+
+def _descriptor(name: str) -> ParameterDescriptor:
+    unit, desc, lo, lo_incl, hi = PARAM_SPECS[name]
+    d = ParameterDescriptor(description=f"{desc} [{unit}]")
+    if name in _BOOL_FIELDS:
+        d.type = ParameterType.PARAMETER_BOOL
+    elif name in _INT_FIELDS:
+        d.type = ParameterType.PARAMETER_INTEGER
+        d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+    else:
+        d.type = ParameterType.PARAMETER_DOUBLE
+        d.dynamic_typing = True  # a YAML "10" is as good as "10.0"
+        if math.isfinite(hi):
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+        elif lo_incl:
+            d.additional_constraints = f">= {lo:g}"
+        else:
+            d.additional_constraints = f"> {lo:g}"
+    return d
+
+
+class AxisDriveNode(Node):
+    def __init__(self, axis: str | None = None, **kwargs):
+        super().__init__(kwargs.pop("node_name", None) or f"{axis or 'axis'}_drive", **kwargs)
+        self.declare_parameter("axis", axis or "x", ParameterDescriptor(description="which axis: x or y", read_only=True))
+        self.axis = self.get_parameter("axis").value
+        if self.axis not in c.AXES:
+            raise ValueError(f"parameter axis must be 'x' or 'y', got {self.axis!r}")
+        self.declare_parameter("window", c.DEFAULT_WINDOW, ParameterDescriptor(description="lockstep window [samples] (QoS depth)", read_only=True))
+        self.declare_parameter("machine.name", "machine", ParameterDescriptor(description="machine preset name (for reports)", read_only=True))
+        self.declare_parameter("exit_on_end", True, ParameterDescriptor(description="exit when the run's summary is published", read_only=True))
+        defaults = DriveParams()
+        for f in dataclasses.fields(DriveParams):
+            self.declare_parameter(f"{self.axis}.{f.name}", getattr(defaults, f.name), _descriptor(f.name))
+        self.declare_parameter(
+            f"{self.axis}.ks_per_s", 0.0,
+            ParameterDescriptor(description="servo gain K_s [1/s]; > 0 sets Kp from it, 0 = use kp_bit_per_m",
+                                type=ParameterType.PARAMETER_DOUBLE, dynamic_typing=True),
+        )
+        self.params = self._params_from(self._current_values())  # ValueError: exit 2 at start-up
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        window = int(self.get_parameter("window").value)
+        self.exit_on_end = bool(self.get_parameter("exit_on_end").value)
+        self.exit_code = 0
+        self.done = False
+        self.drive: DcServoDrive | None = None
+        self.state: np.ndarray | None = None
+        self.out = np.zeros(N_O)
+        self.next_k = 0
+        self.pending: list[JointState] = []
+        self.counts = {"samples": 0, "gaps": 0, "missing": 0, "out_of_order": 0, "saturated": 0}
+        self.fault_sample: int | None = None
+        self.was_saturated = False
+        self.index = c.AXES.index(self.axis)
+
+        self.pub_fb = self.create_publisher(JointState, c.feedback_topic(self.axis), c.data_qos(window))
+        self.pub_params = self.create_publisher(String, c.drive_params_topic(self.axis), c.latched_qos())
+        self.pub_diag = self.create_publisher(DiagnosticArray, c.TOPIC_DIAGNOSTICS, 50)
+        self.create_subscription(String, c.TOPIC_RUN_INFO, self._on_run_info, c.latched_qos())
+        self.create_subscription(JointState, c.TOPIC_SETPOINT, self._on_setpoint, c.data_qos(window))
+        self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_qos())
+        self.create_timer(DIAG_PERIOD_S, self._publish_diagnostics)
+        self._fb = JointState()
+        self._fb.name = [self.axis, f"{self.axis}_load"]
+        self._publish_params()
+        p = self.params
+        self.get_logger().info(
+            f"{self.axis} drive: K_s = {p.ks_per_s:.3f} 1/s, tau = {p.tau_s * 1e3:.3f} ms, "
+            f"K_omega = {p.k_omega:.3f} rad/s/V, BLU = {p.blu_m * 1e6:.3f} um"
+        )
+
+    # ------------------------------------------------------------ parameters
+    def _current_values(self) -> dict:
+        return {n: p.value for n, p in self.get_parameters_by_prefix(self.axis).items()}
+
+    def _params_from(self, values: dict) -> DriveParams:
+        values = dict(values)
+        ks = values.pop("ks_per_s", 0.0)
+        if ks:
+            values.pop("kp_bit_per_m", None)
+            values["ks_per_s"] = ks
+        return DriveParams.from_mapping(values, where=f"{self.axis} axis parameters")
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        values = self._current_values()
+        pre = f"{self.axis}."
+        for p in params:
+            if p.name.startswith(pre):
+                values[p.name[len(pre):]] = p.value
+        try:
+            new = self._params_from(values)
+        except ValueError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.params = new
+        if self.drive is not None:
+            self.drive = DcServoDrive(new, self.drive.ts_ns)  # the state carries over
+        self._publish_params()
+        return SetParametersResult(successful=True)
+
+    def _publish_params(self):
+        machine = self.get_parameter("machine.name").value
+        self.pub_params.publish(String(data=c.dumps({"axis": self.axis, "machine": machine, "params": self.params.to_dict()})))
+
+    # ------------------------------------------------------------ samples
+    def _on_run_info(self, msg: String):
+        info = json.loads(msg.data)
+        ts_ns = int(info["ts_ns"])
+        if self.drive is None or self.drive.ts_ns != ts_ns:
+            self.drive = DcServoDrive(self.params, ts_ns)
+        pending, self.pending = self.pending, []
+        for m in pending:
+            self._on_setpoint(m)
+
+    def _on_setpoint(self, msg: JointState):
+        if self.drive is None:
+            self.pending.append(msg)
+            return
+        k = c.k_of(msg.header.stamp.sec, msg.header.stamp.nanosec, self.drive.ts_ns)
+        if k < self.next_k:
+            self.counts["out_of_order"] += 1
+            self._event(DiagnosticStatus.WARN, f"sample {k} arrived after {self.next_k - 1}: ignored", k)
+            return
+        pos = msg.position[self.index]
+        if self.state is None:
+            self.state = self.drive.initial_state(pos)
+        if k > self.next_k:
+            self.counts["gaps"] += 1
+            self.counts["missing"] += k - self.next_k
+            self._event(DiagnosticStatus.ERROR, f"samples {self.next_k}..{k - 1} missing", k)
+        self.drive.step_array(self.state, pos, msg.velocity[self.index], self.out)
+        self.next_k = k + 1
+        self.counts["samples"] += 1
+        o = self.out
+        fb = self._fb
+        fb.header.stamp = msg.header.stamp
+        fb.position = [o[O_ENC], o[O_LOAD]]
+        fb.velocity = [o[O_VEL], o[O_VEL]]
+        fb.effort = [o[O_CUR], o[O_DAC]]
+        self.pub_fb.publish(fb)
+        flags = int(o[O_FLAGS])
+        sat = bool(flags & FLAG_SATURATED)
+        if sat:
+            self.counts["saturated"] += 1
+        if sat and not self.was_saturated:
+            self._event(DiagnosticStatus.WARN, f"DAC saturated at +-{self.params.umax_v:g} V", k)
+        self.was_saturated = sat
+        if flags & FLAG_FAULT_TRIPPED:
+            self.fault_sample = k
+            self._event(
+                DiagnosticStatus.ERROR,
+                f"following error {abs(o[6]) * 1e3:.3f} mm over the limit {self.params.ferror_limit_m * 1e3:.3f} mm: "
+                "output disabled", k,
+            )
+
+    def _on_summary(self, msg: String):
+        if self.exit_on_end:
+            self.done = True
+
+    # ------------------------------------------------------------ diagnostics
+    def _status(self, level, message: str, k: int | None = None) -> DiagnosticStatus:
+        st = DiagnosticStatus(level=level, name=f"cnc/{self.axis}_drive", message=message, hardware_id=f"axis_{self.axis}")
+        vals = dict(self.counts)
+        vals["next_sample"] = self.next_k
+        vals["fault_sample"] = -1 if self.fault_sample is None else self.fault_sample
+        if k is not None:
+            vals["sample"] = k
+        st.values = [KeyValue(key=key, value=str(v)) for key, v in vals.items()]
+        return st
+
+    def _event(self, level, message: str, k: int):
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [self._status(level, message, k)]
+        self.pub_diag.publish(arr)
+        log = self.get_logger().error if level == DiagnosticStatus.ERROR else self.get_logger().warning
+        log(f"sample {k}: {message}")
+
+    def _publish_diagnostics(self):
+        if self.fault_sample is not None:
+            level, text = DiagnosticStatus.ERROR, f"following-error fault at sample {self.fault_sample}: output disabled"
+        elif self.counts["gaps"] or self.counts["out_of_order"]:
+            level, text = DiagnosticStatus.ERROR, f"{self.counts['missing']} samples missing, {self.counts['out_of_order']} out of order"
+        elif self.was_saturated:
+            level, text = DiagnosticStatus.WARN, "DAC saturated"
+        else:
+            level, text = DiagnosticStatus.OK, f"{self.counts['samples']} samples"
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [self._status(level, text)]
+        self.pub_diag.publish(arr)
+
+
+def _axis_from_argv(argv) -> str | None:
+    """The ``axis:=...`` given with ``-p``, to name the node before rclpy parses it."""
+    for a in argv:
+        if a.startswith("axis:="):
+            return a.split(":=", 1)[1]
+    return None
+
+
+def main(args=None) -> int:
+    axis = _axis_from_argv(sys.argv if args is None else args)
+    return run_node(lambda: AxisDriveNode(axis), "axis_drive", args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,125 @@
+"""The graph's topic contract: names, QoS, stamps and run descriptions.
+
+Every node imports its topic names and QoS from here, so the contract is
+written down once (and in the README's topic table). Only standard
+``common_interfaces`` types are used.
+
+=========================== ============================ =====================================
+topic                       type                         content
+=========================== ============================ =====================================
+/cnc/setpoint               sensor_msgs/JointState       name [x, y]; position [m]; velocity [m/s];
+                                                         stamp t_k = k Ts
+/cnc/<axis>/feedback        sensor_msgs/JointState       name [<axis>, <axis>_load]; position
+                                                         [encoder m, table m]; velocity [m/s, m/s];
+                                                         effort [motor current A, DAC output V];
+                                                         stamp t_k (the setpoint's)
+/cnc/contour_error          geometry_msgs/Vector3Stamped x: contour error [m] (+ outside),
+                                                         y, z: following error X, Y [m]; stamp t_k
+/cnc/run_info               std_msgs/String (latched)    JSON: program, Ts, sample count, options
+/cnc/<axis>/drive_params    std_msgs/String (latched)    JSON: the drive's parameters
+/cnc/analysis/ack           std_msgs/UInt64              highest k the analysis holds complete
+/cnc/program_end            std_msgs/String (latched)    JSON: samples published, timing figures
+/cnc/summary                std_msgs/String (latched)    JSON: the end-of-run summary
+/diagnostics                diagnostic_msgs/DiagnosticArray  faults, saturation, gaps
+/clock                      rosgraph_msgs/Clock          simulated time (lockstep mode)
+=========================== ============================ =====================================
+
+The sample index travels in the stamp: ``stamp_ns = k * ts_ns`` exactly, so
+``k = stamp_ns // ts_ns``. Data topics are reliable and transient-local with a
+depth larger than the lockstep window, so a sample is never lost silently: a
+subscriber that matches late still gets the window's history, and a gap in k
+is counted.
+"""
+
+from __future__ import annotations
+
+import json
+
+TOPIC_SETPOINT = "/cnc/setpoint"
+TOPIC_CONTOUR_ERROR = "/cnc/contour_error"
+TOPIC_RUN_INFO = "/cnc/run_info"
+TOPIC_ANALYSIS_ACK = "/cnc/analysis/ack"
+TOPIC_PROGRAM_END = "/cnc/program_end"
+TOPIC_SUMMARY = "/cnc/summary"
+TOPIC_DIAGNOSTICS = "/diagnostics"
+TOPIC_CLOCK = "/clock"
+
+AXES = ("x", "y")
+DEFAULT_WINDOW = 64
+ACK_EVERY = 8  # the analysis acknowledges every this many samples
+
+
+def feedback_topic(axis: str) -> str:
+    return f"/cnc/{axis}/feedback"
+
+
+def drive_params_topic(axis: str) -> str:
+    return f"/cnc/{axis}/drive_params"
+
+
+def data_depth(window: int) -> int:
+    """History depth of the data topics: more than a window in flight."""
+    return int(window) * 2 + 4 * ACK_EVERY + 16
+
+
+def data_qos(window: int = DEFAULT_WINDOW):
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=data_depth(window),
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
+
+
+def latched_qos():
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=1,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
+
+
+def ack_qos():
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=16,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+    )
+
+
+def stamp_of(k: int, ts_ns: int) -> tuple[int, int]:
+    """``(sec, nanosec)`` of sample k."""
+    return divmod(int(k) * int(ts_ns), 1_000_000_000)
+
+
+def k_of(sec: int, nanosec: int, ts_ns: int) -> int:
+    """Sample index of a stamp made by :func:`stamp_of`."""
+    ns = int(sec) * 1_000_000_000 + int(nanosec)
+    k, rem = divmod(ns, int(ts_ns))
+    if rem:
+        raise ValueError(f"stamp {sec}.{nanosec:09d} is not a whole number of samples of {ts_ns} ns")
+    return k
+
+
+def dumps(obj) -> str:
+    return json.dumps(obj, sort_keys=True, default=_default)
+
+
+def _default(o):
+    import numpy as np
+
+    if isinstance(o, np.integer):
+        return int(o)
+    if isinstance(o, np.floating):
+        return float(o)
+    if isinstance(o, (tuple, np.ndarray)):
+        return list(o)
+    raise TypeError(f"not JSON serialisable: {type(o)}")

@@ -1,0 +1,271 @@
+"""The ``interpolator`` node: the CNC's reference-word interpolator.
+
+Publishes one ``/cnc/setpoint`` per sample k (stamp ``k Ts``), ``/clock`` in
+lockstep mode, the run description on ``/cnc/run_info`` and, after the last
+sample, ``/cnc/program_end``. It reads the program (a circle spec or a G-code
+file), the feed, the Ts rule and the scheme from its parameters, and the BLU
+of each axis from the machine preset's ``x.*``/``y.*`` entries (pass the same
+``--params-file`` as to the drives).
+
+Timing modes:
+
+- ``lockstep``: as fast as the graph allows; never more than ``window``
+  samples ahead of the slowest of the two drives and the analysis (each
+  acknowledges what it has), so nothing is dropped however fast it runs.
+- ``realtime``: a wall-clock timer publishes every sample when it falls due;
+  samples published late (more than one period after their due time) are
+  counted, with the worst lateness, and reported in ``/cnc/program_end``.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String, UInt64
+
+from . import contract as c
+from .interpolators import SCHEMES, TS_RULES
+from .ros_main import run_node
+from .spec import blu_of, circle_spec, gcode_spec, make_run_info
+
+PARAMS = {
+    # name: (default, description)
+    "program": ("", "G-code program file; empty: the test circle below"),
+    "circle_diameter_mm": (44.0, "test circle diameter [mm]"),
+    "circle_ccw": (True, "test circle counter-clockwise (G3) if true, clockwise (G2) if false"),
+    "feed_mm_min": (2000.0, "feed F [mm/min] (the circle's, or the G-code default before any F word)"),
+    "ts_rule": ("paper", "sampling-period rule: paper (Ts = BLU pi / F), chord, fixed"),
+    "ts_ms": (1.0, "sampling period [ms] for ts_rule fixed"),
+    "chord_tol_um": (1.0, "chord (sagitta) tolerance [um] for ts_rule chord"),
+    "scheme": ("exact", "circular interpolation scheme: " + ", ".join(SCHEMES)),
+    "quantize_setpoints": (True, "quantise setpoints to BLU words"),
+    "accel_mm_s2": (0.0, "trapezoidal ramp acceleration [mm/s^2]; 0 = none (as in the paper)"),
+    "settle_s": (0.1, "hold the end point this long [s] after the program"),
+    "timing_mode": ("lockstep", "lockstep (as fast as the graph allows) or realtime (wall clock)"),
+    "window": (c.DEFAULT_WINDOW, "lockstep: most samples ahead of the slowest acknowledgement"),
+    "wait_for_analysis": (True, "count the analysis node in the flow control and wait for it at start"),
+    "start_timeout_s": (30.0, "give up if the drives (and analysis) are not there after this [s]"),
+    "exit_on_end": (True, "exit once the run's summary is published (or all samples acknowledged)"),
+}
+AXIS_PARAMS = {
+    "kg_m_per_rad": (0.01 / (2 * 3.141592653589793), "lead screw gain Kg [m/rad] (for the BLU)"),
+    "ke_pulses_per_rad": (2500 / (2 * 3.141592653589793), "encoder gain Ke [pulse/rad] (for the BLU)"),
+    "quadrature": (1, "encoder edge multiplication (for the BLU)"),
+}
+
+
+class InterpolatorNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("interpolator", **kwargs)
+        for name, (default, desc) in PARAMS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=desc, read_only=True))
+        for ax in c.AXES:
+            for name, (default, desc) in AXIS_PARAMS.items():
+                self.declare_parameter(f"{ax}.{name}", default, ParameterDescriptor(description=desc, read_only=True))
+        self.add_on_set_parameters_callback(lambda params: SetParametersResult(
+            successful=False, reason="the interpolator's parameters are fixed for a run; restart it to change them"))
+        g = lambda n: self.get_parameter(n).value  # noqa: E731
+        self.mode = g("timing_mode")
+        if self.mode not in ("lockstep", "realtime"):
+            raise ValueError(f"parameter timing_mode must be 'lockstep' or 'realtime', got {self.mode!r}")
+        if g("ts_rule") not in TS_RULES:
+            raise ValueError(f"parameter ts_rule must be one of {', '.join(TS_RULES)}, got {g('ts_rule')!r}")
+        if g("scheme") not in SCHEMES:
+            raise ValueError(f"parameter scheme must be one of {', '.join(SCHEMES)}, got {g('scheme')!r}")
+        self.window = int(g("window"))
+        if self.window < 1:
+            raise ValueError(f"parameter window must be >= 1 [samples], got {self.window}")
+        feed = float(g("feed_mm_min"))
+        if g("program"):
+            spec = gcode_spec(g("program"), default_feed_mm_min=feed)
+        else:
+            if not feed > 0:
+                raise ValueError(f"parameter feed_mm_min must be > 0 [mm/min], got {feed}")
+            spec = circle_spec(g("circle_diameter_mm"), feed, g("circle_ccw"))
+        blu = tuple(
+            blu_of(g(f"{ax}.kg_m_per_rad"), g(f"{ax}.ke_pulses_per_rad"), g(f"{ax}.quadrature")) for ax in c.AXES
+        )
+        accel = float(g("accel_mm_s2"))
+        self.info, self.interp = make_run_info(
+            spec, blu_m=blu, ts_rule=g("ts_rule"), ts_s=float(g("ts_ms")) * 1e-3,
+            chord_tol_m=float(g("chord_tol_um")) * 1e-6, scheme=g("scheme"),
+            quantize_setpoints=bool(g("quantize_setpoints")), accel_m_s2=accel * 1e-3 if accel > 0 else None,
+            settle_s=float(g("settle_s")), mode=self.mode, window=self.window,
+        )
+        self.ts_ns = self.interp.ts_ns
+        self.n = self.interp.n_samples
+        self.wait_for_analysis = bool(g("wait_for_analysis"))
+        self.start_timeout_s = float(g("start_timeout_s"))
+        self.exit_on_end = bool(g("exit_on_end"))
+        self.exit_code = 0
+        self.done = False
+
+        self.pub_sp = self.create_publisher(JointState, c.TOPIC_SETPOINT, c.data_qos(self.window))
+        self.pub_info = self.create_publisher(String, c.TOPIC_RUN_INFO, c.latched_qos())
+        self.pub_end = self.create_publisher(String, c.TOPIC_PROGRAM_END, c.latched_qos())
+        self.pub_clock = self.create_publisher(Clock, c.TOPIC_CLOCK, 10) if self.mode == "lockstep" else None
+        self.acks = {ax: -1 for ax in c.AXES}
+        self.acks["analysis"] = -1
+        for ax in c.AXES:
+            self.create_subscription(JointState, c.feedback_topic(ax), self._on_feedback(ax), c.data_qos(self.window))
+        self.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, self._on_ack, c.ack_qos())
+        self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_qos())
+
+        self.pub_info.publish(String(data=c.dumps(self.info)))
+        self.next_k = 0
+        self.started = False
+        self.ended = False
+        self.t_wall0 = 0.0
+        self.late = 0
+        self.max_late_s = 0.0
+        self.t_create = time.monotonic()
+        self._msg = JointState()
+        self._msg.name = ["x", "y"]
+        self._clock_every = max(1, round(1_000_000 / self.ts_ns))
+        self._start_timer = self.create_timer(0.05, self._try_start)
+        self._rt_timer = None
+        self.get_logger().info(
+            f"{self.info['program_name']}: {self.n} samples at Ts = {self.ts_ns / 1e3:.3f} us "
+            f"({self.info['ts_rule']} rule), scheme {self.info['scheme']}, {self.mode}"
+        )
+
+    # ------------------------------------------------------------ start-up
+    def _peers_ready(self) -> bool:
+        need = 2 + (1 if self.wait_for_analysis else 0)
+        if self.pub_sp.get_subscription_count() < need:
+            return False
+        if any(self.count_publishers(c.feedback_topic(ax)) < 1 for ax in c.AXES):
+            return False
+        if self.wait_for_analysis and self.count_publishers(c.TOPIC_ANALYSIS_ACK) < 1:
+            return False
+        return True
+
+    def _try_start(self):
+        if self.started:
+            return
+        if not self._peers_ready():
+            if time.monotonic() - self.t_create > self.start_timeout_s:
+                who = "two axis drives" + (" and the analysis" if self.wait_for_analysis else "")
+                self.get_logger().fatal(
+                    f"no {who} on {c.TOPIC_SETPOINT} after {self.start_timeout_s:.0f} s "
+                    f"({self.pub_sp.get_subscription_count()} subscriptions); giving up"
+                )
+                self.exit_code = 3
+                self.done = True
+            return
+        self.started = True
+        self._start_timer.cancel()
+        self.t_wall0 = time.monotonic()
+        if self.mode == "lockstep":
+            self._pump()
+        else:
+            self._rt_timer = self.create_timer(max(self.ts_ns * 1e-9, 5e-4), self._realtime_tick)
+
+    # ------------------------------------------------------------ publishing
+    def _publish(self, k: int):
+        pos, vel = self.interp.sample(k)
+        m = self._msg
+        sec, nsec = c.stamp_of(k, self.ts_ns)
+        m.header.stamp.sec = sec
+        m.header.stamp.nanosec = nsec
+        m.position = [float(pos[0]), float(pos[1])]
+        m.velocity = [float(vel[0]), float(vel[1])]
+        self.pub_sp.publish(m)
+        if self.pub_clock is not None and k % self._clock_every == 0:
+            clk = Clock()
+            clk.clock.sec = sec
+            clk.clock.nanosec = nsec
+            self.pub_clock.publish(clk)
+
+    def _slowest_ack(self) -> int:
+        if self.wait_for_analysis:
+            return min(self.acks.values())
+        return min(self.acks["x"], self.acks["y"])
+
+    def _pump(self):
+        if not self.started or self.ended:
+            return
+        limit = min(self.n - 1, self._slowest_ack() + self.window)
+        while self.next_k <= limit:
+            self._publish(self.next_k)
+            self.next_k += 1
+        if self.next_k >= self.n:
+            self._end()
+
+    def _realtime_tick(self):
+        if self.ended:
+            return
+        now = time.monotonic() - self.t_wall0
+        due = min(self.n - 1, int(now / (self.ts_ns * 1e-9)))
+        # flow control still applies: a drive that cannot keep up stalls the
+        # stream (counted as late samples), it never loses one
+        limit = min(due, self._slowest_ack() + max(self.window, c.data_depth(self.window) // 2))
+        while self.next_k <= limit:
+            lateness = now - self.next_k * self.ts_ns * 1e-9
+            if lateness > self.ts_ns * 1e-9:
+                self.late += 1
+                self.max_late_s = max(self.max_late_s, lateness)
+            self._publish(self.next_k)
+            self.next_k += 1
+        if self.next_k >= self.n:
+            self._end()
+
+    def _end(self):
+        self.ended = True
+        if self._rt_timer is not None:
+            self._rt_timer.cancel()
+        wall = time.monotonic() - self.t_wall0
+        end = {
+            "n_samples": self.n,
+            "mode": self.mode,
+            "wall_s": wall,
+            "machine_s": self.n * self.ts_ns * 1e-9,
+            "late_samples": self.late,
+            "max_late_s": self.max_late_s,
+        }
+        self.pub_end.publish(String(data=c.dumps(end)))
+        self.get_logger().info(
+            f"program end: {self.n} samples, {end['machine_s']:.3f} s of machine time in {wall:.3f} s"
+            + (f", {self.late} late (worst {self.max_late_s * 1e3:.2f} ms)" if self.mode == "realtime" else "")
+        )
+        self._check_finished()
+
+    # ------------------------------------------------------------ acknowledgements
+    def _on_feedback(self, axis):
+        def cb(msg: JointState):
+            k = c.k_of(msg.header.stamp.sec, msg.header.stamp.nanosec, self.ts_ns)
+            if k > self.acks[axis]:
+                self.acks[axis] = k
+            if self.mode == "lockstep":
+                self._pump()
+            self._check_finished()
+
+        return cb
+
+    def _on_ack(self, msg: UInt64):
+        if msg.data > self.acks["analysis"]:
+            self.acks["analysis"] = int(msg.data)
+        if self.mode == "lockstep":
+            self._pump()
+
+    def _on_summary(self, msg: String):
+        if self.exit_on_end:
+            self.done = True
+
+    def _check_finished(self):
+        if self.ended and self.exit_on_end and not self.wait_for_analysis:
+            if min(self.acks["x"], self.acks["y"]) >= self.n - 1:
+                self.done = True
+
+
+def main(args=None) -> int:
+    return run_node(InterpolatorNode, "interpolator", args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,107 @@
+"""A run description (``run_info``) and the one function that turns it into
+an :class:`Interpolator`.
+
+The interpolator node publishes its run_info on ``/cnc/run_info``; the
+analysis node, the offline analysis and the replay rebuild the very same
+interpolator from it, so every sample k means the same point everywhere.
+The run_info is plain JSON: a G-code program travels as its text.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from .geometry import Program, circle_program
+from .interpolators import Interpolator, sampling_period_ns
+
+RUN_INFO_VERSION = 1
+
+
+def circle_spec(diameter_mm: float = 44.0, feed_mm_min: float = 2000.0, ccw: bool = True) -> dict:
+    return {"kind": "circle", "diameter_mm": float(diameter_mm), "feed_mm_min": float(feed_mm_min), "ccw": bool(ccw)}
+
+
+def gcode_spec(path: str | Path, default_feed_mm_min: float | None = None) -> dict:
+    """A G-code program spec; the file is read now and travels as text."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise ValueError(f"cannot read program file {p}: {exc.strerror}") from None
+    return {"kind": "gcode", "path": str(p), "text": text, "default_feed_mm_min": default_feed_mm_min}
+
+
+def build_program(spec: dict) -> Program:
+    kind = spec.get("kind")
+    if kind == "circle":
+        return circle_program(spec["diameter_mm"], spec["feed_mm_min"], ccw=spec["ccw"])
+    if kind == "gcode":
+        from .gcode import parse_program
+
+        return parse_program(spec["text"], name=spec.get("path", "<program>"), default_feed_mm_min=spec.get("default_feed_mm_min"))
+    raise ValueError(f"unknown program kind {kind!r} (expected 'circle' or 'gcode')")
+
+
+def blu_of(kg_m_per_rad: float, ke_pulses_per_rad: float, quadrature: int) -> float:
+    """BLU [m] of an axis: one encoder count at the table, Kg / (Ke q)."""
+    return kg_m_per_rad / (ke_pulses_per_rad * quadrature)
+
+
+def make_run_info(
+    program_spec: dict,
+    *,
+    blu_m: tuple[float, float],
+    ts_rule: str = "paper",
+    ts_s: float | None = None,
+    chord_tol_m: float = 1e-6,
+    scheme: str = "exact",
+    quantize_setpoints: bool = True,
+    accel_m_s2: float | None = None,
+    settle_s: float = 0.1,
+    mode: str = "lockstep",
+    window: int = 64,
+) -> tuple[dict, Interpolator]:
+    """Resolve a program and options into a run_info dict and its interpolator."""
+    program = build_program(program_spec)
+    bx, by = float(blu_m[0]), float(blu_m[1])
+    ts_ns = sampling_period_ns(ts_rule, program, blu_m=min(bx, by), chord_tol_m=chord_tol_m, ts_s=ts_s)
+    info = {
+        "version": RUN_INFO_VERSION,
+        "program": program_spec,
+        "program_name": program.name,
+        "ts_rule": ts_rule,
+        "ts_ns": ts_ns,
+        "scheme": scheme,
+        "blu_m": [bx, by] if quantize_setpoints else None,
+        "accel_m_s2": accel_m_s2,
+        "settle_s": float(settle_s),
+        "mode": mode,
+        "window": int(window),
+    }
+    interp = interpolator_from_run_info(info)
+    info["n_samples"] = interp.n_samples
+    info["n_program_samples"] = interp.n_program_samples
+    return info, interp
+
+
+def interpolator_from_run_info(info: dict) -> Interpolator:
+    if info.get("version") != RUN_INFO_VERSION:
+        raise ValueError(f"run_info version {info.get('version')!r} is not {RUN_INFO_VERSION}")
+    program = build_program(info["program"])
+    blu = info.get("blu_m")
+    interp = Interpolator(
+        program, int(info["ts_ns"]), info["scheme"], blu_m=None if blu is None else tuple(blu),
+        accel_m_s2=info.get("accel_m_s2"), settle_s=float(info.get("settle_s", 0.1)),
+    )
+    n = info.get("n_samples")
+    if n is not None and n != interp.n_samples:
+        raise ValueError(f"run_info says {n} samples but the program gives {interp.n_samples}")
+    return interp
+
+
+def check_finite(name: str, value: float, unit: str, positive: bool = True) -> float:
+    v = float(value)
+    if not math.isfinite(v) or (positive and v <= 0):
+        raise ValueError(f"{name} [{unit}] must be a finite number{' > 0' if positive else ''}, got {value!r}")
+    return v
