@@ -1,6 +1,11 @@
 """Contour error: the signed perpendicular distance from the actual point to
 the programmed path (exact for lines and arcs), positive outside the part.
 
+"Outside" is the right of travel of a contour with the material on its left
+(outer contour CCW, holes CW, the usual laser convention), oriented by
+:meth:`Program.outside_sign`: for lines and arcs alike, so the sign does not
+flip where segments meet. For a single circle it is ``r - R``.
+
 Not to be confused with the tracking (following) error of each axis,
 ``cmd - pos``, which :mod:`cnc_analysis.batch` names ``ferr``.
 """
@@ -39,8 +44,11 @@ def contour_error(program: Program, pts: np.ndarray, segment_hint: np.ndarray | 
         if idx.size == 0:
             continue
         d = s.distance(pts[idx])
-        if not isinstance(s, Arc):
-            d = d * out_sign
+        # lines: + right of travel; arcs: + outside the circle, which is right
+        # of travel only for a CCW arc. Turn arcs to "right of travel" too so
+        # that the sign is continuous where a CW arc meets a line (a concave
+        # fillet of a CCW contour, a CW hole), then orient by the program.
+        d = d * (out_sign if not isinstance(s, Arc) else out_sign * s.direction_sign)
         better = np.abs(d) < best[idx]
         best[idx[better]] = np.abs(d[better])
         val[idx[better]] = d[better]
