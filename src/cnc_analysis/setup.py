@@ -22,6 +22,7 @@ setup(
         "console_scripts": [
             'analysis = cnc_analysis.analysis_node:main',
             'cnc-batch = cnc_analysis.cli:batch_main',
+            'cnc-study = cnc_analysis.study:main',
         ],
     },
 )
