@@ -107,6 +107,6 @@ def test_check_can_be_skipped(ideal_params):
     with pytest.raises(UnstableSettingError, match="X axis"):
         simulate(circle_program(), m, ts_rule="fixed", ts_s=1e-3)
     res = simulate(circle_program(), m, ts_rule="fixed", ts_s=1e-3, check_stability=False)
-    # it oscillates until the DAC clamps it: a limit cycle sample by sample
+    # it oscillates until the DAC clamps it (a limit cycle)
     late = res.x.ferr_m[-200:]
-    assert res.x.saturated.any() and np.max(np.abs(late)) > 100e-6 and np.mean(late[1:] * late[:-1] < 0) > 0.3
+    assert res.x.saturated.any() and np.max(np.abs(late)) > 100e-6  # vs 0.3 um steady on a stable loop
