@@ -32,6 +32,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt64
 
 from cnc_interp import contract as c
+from cnc_interp.cdr import pack_vector3_stamped, parse_joint_state
 from cnc_interp.ros_main import run_node
 from cnc_interp.spec import interpolator_from_run_info
 
@@ -80,6 +81,7 @@ class AnalysisNode(Node):
         self.duplicates = dict.fromkeys(self.received, 0)
         self.out_of_range = 0
         self.ce_done = 0  # contour error published for samples < ce_done
+        self.complete_to = 0  # samples < complete_to have setpoint and both feedbacks
         self.acked = -1
         self.last_progress = time.monotonic()
         self.summary: dict | None = None
@@ -142,8 +144,8 @@ class AnalysisNode(Node):
             self._on_sample(topic, data)
 
     def _on_sample(self, topic: str, data: bytes):
-        msg = deserialize_message(data, JointState)
-        k = c.k_of(msg.header.stamp.sec, msg.header.stamp.nanosec, self.ts_ns)
+        sec, nsec, pos, vel, eff = parse_joint_state(data)
+        k = c.k_of(sec, nsec, self.ts_ns)
         s = self.samples
         if not 0 <= k < s.n:
             self.out_of_range += 1
@@ -151,26 +153,27 @@ class AnalysisNode(Node):
         self.received[topic] += 1
         if topic == c.TOPIC_SETPOINT:
             bit = 1
-            s.sp[k] = (msg.position[0], msg.position[1], msg.velocity[0], msg.velocity[1])
+            s.sp[k] = (pos[0], pos[1], vel[0], vel[1])
         else:
             ax = "x" if topic == c.feedback_topic("x") else "y"
             bit = 2 if ax == "x" else 4
-            s.fb[ax][k] = (msg.position[0], msg.position[1], msg.velocity[0], msg.effort[0], msg.effort[1])
+            s.fb[ax][k] = (pos[0], pos[1], vel[0], eff[0], eff[1])
         if s.have[k] & bit:
             self.duplicates[topic] += 1
         s.have[k] |= bit
         if s.have[k] == 7:
-            self._advance()
+            while self.complete_to < s.n and s.have[self.complete_to] == 7:
+                self.complete_to += 1
+            if self.complete_to - self.ce_done >= c.ACK_EVERY or self.complete_to == s.n:
+                self._advance()
 
     def _advance(self):
-        """Publish the contour error of newly complete samples and acknowledge."""
+        """Publish the contour error of newly complete samples (in blocks of
+        ACK_EVERY, to share the numpy work) and acknowledge them."""
         s = self.samples
-        k = self.ce_done
-        while k < s.n and s.have[k] == 7:
-            k += 1
-        if k == self.ce_done:
+        lo, hi = self.ce_done, self.complete_to
+        if hi == lo:
             return
-        lo, hi = self.ce_done, k
         pts = np.column_stack([s.fb["x"][lo:hi, 1], s.fb["y"][lo:hi, 1]])
         ce = contour_error(self.interp.program, pts, self.interp.segment[lo:hi])
         ferr_x = s.sp[lo:hi, 0] - s.fb["x"][lo:hi, 0]
@@ -183,7 +186,8 @@ class AnalysisNode(Node):
             m.vector.y = float(ferr_x[i])
             m.vector.z = float(ferr_y[i])
             self.pub_ce.publish(m)
-            self.bag.write_vector3(c.TOPIC_CONTOUR_ERROR, self._now_ns(), (sec, nsec), (m.vector.x, m.vector.y, m.vector.z))
+            self.bag.write(c.TOPIC_CONTOUR_ERROR, self._now_ns(),
+                           pack_vector3_stamped(sec, nsec, m.vector.x, m.vector.y, m.vector.z))
         self.ce_done = hi
         self.last_progress = time.monotonic()
         if hi - 1 - self.acked >= c.ACK_EVERY or hi == s.n:

@@ -72,14 +72,6 @@ class BagRecorder:
         String = self.store.types["std_msgs/msg/String"]
         self.write(topic, t_ns, self.store.serialize_cdr(String(data=text), "std_msgs/msg/String"))
 
-    def write_vector3(self, topic: str, t_ns: int, k_stamp: tuple[int, int], xyz) -> None:
-        st = self.store.types
-        msg = st["geometry_msgs/msg/Vector3Stamped"](
-            header=st["std_msgs/msg/Header"](stamp=st["builtin_interfaces/msg/Time"](sec=k_stamp[0], nanosec=k_stamp[1]), frame_id=""),
-            vector=st["geometry_msgs/msg/Vector3"](x=float(xyz[0]), y=float(xyz[1]), z=float(xyz[2])),
-        )
-        self.write(topic, t_ns, self.store.serialize_cdr(msg, "geometry_msgs/msg/Vector3Stamped"))
-
     def close(self) -> None:
         if not self.closed:
             self.closed = True

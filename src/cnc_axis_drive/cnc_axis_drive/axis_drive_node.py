@@ -59,8 +59,11 @@ def _descriptor(name: str) -> ParameterDescriptor:
 class AxisDriveNode(Node):
     def __init__(self, axis: str | None = None, **kwargs):
         super().__init__(kwargs.pop("node_name", None) or f"{axis or 'axis'}_drive", **kwargs)
-        self.declare_parameter("axis", axis or "x", ParameterDescriptor(description="which axis: x or y", read_only=True))
+        self.declare_parameter("axis", axis or "x", ParameterDescriptor(
+            description="which axis: x or y", read_only=True, dynamic_typing=True))
         self.axis = self.get_parameter("axis").value
+        if self.axis is True:
+            self.axis = "y"  # `-p axis:=y` reaches rclpy as YAML 1.1's boolean true
         if self.axis not in c.AXES:
             raise ValueError(f"parameter axis must be 'x' or 'y', got {self.axis!r}")
         self.declare_parameter("window", c.DEFAULT_WINDOW, ParameterDescriptor(description="lockstep window [samples] (QoS depth)", read_only=True))

@@ -126,7 +126,8 @@ class InterpolatorNode(Node):
         self.t_create = time.monotonic()
         self._msg = JointState()
         self._msg.name = ["x", "y"]
-        self._clock_every = max(1, round(1_000_000 / self.ts_ns))
+        self._clock_msg = Clock()
+        self._clock_every = max(1, round(1_000_000 / self.ts_ns))  # /clock at about 1 kHz of machine time
         self._start_timer = self.create_timer(0.05, self._try_start)
         self._rt_timer = None
         self.get_logger().info(
@@ -177,7 +178,7 @@ class InterpolatorNode(Node):
         m.velocity = [float(vel[0]), float(vel[1])]
         self.pub_sp.publish(m)
         if self.pub_clock is not None and k % self._clock_every == 0:
-            clk = Clock()
+            clk = self._clock_msg
             clk.clock.sec = sec
             clk.clock.nanosec = nsec
             self.pub_clock.publish(clk)

@@ -6,6 +6,7 @@ Works on rclpy 7.x (Jazzy) and 9.x (Kilted): ``rclpy.init()`` with
 
 from __future__ import annotations
 
+import os
 import sys
 
 import rclpy
@@ -13,11 +14,25 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 
 
-def spin_until_done(node, context) -> None:
-    """Spin ``node`` until its ``done`` flag is set or the context shuts down."""
+def make_executor(context):
+    """rclpy's EventsExecutor where this rclpy has it (Kilted; much less
+    overhead per callback), else the SingleThreadedExecutor (Jazzy).
+    ``CNC_EXECUTOR=single`` forces the latter. Results do not depend on it."""
+    if os.environ.get("CNC_EXECUTOR", "") != "single":
+        try:
+            from rclpy.experimental import EventsExecutor
+
+            return EventsExecutor(context=context)
+        except ImportError:
+            pass
     from rclpy.executors import SingleThreadedExecutor
 
-    ex = SingleThreadedExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
+def spin_until_done(node, context) -> None:
+    """Spin ``node`` until its ``done`` flag is set or the context shuts down."""
+    ex = make_executor(context)
     ex.add_node(node)
     try:
         while context.ok() and not node.done:

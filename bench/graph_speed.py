@@ -1,0 +1,188 @@
+"""Graph speed: end-to-end samples per second of the runner (cnc-sim) in
+lockstep mode, next to a raw rclpy publish/subscribe baseline with the same
+message type, QoS, flow control and number of processes, measured in the same
+run; and the real-time factor at Ts = 1 ms and at the paper's Ts.
+
+Baseline graph (4 processes, like the real one): a source publishes
+JointState setpoints no more than a window ahead of the acknowledgements; two
+relays answer each with a JointState (as the drives do); a sink subscribes to
+all three raw and acknowledges every 8 samples (as the analysis does). No
+simulation, no bag, no contour error: only rclpy and the middleware.
+
+    python bench/graph_speed.py [--samples N]
+
+The last line is one JSON object with ``graph_samples_per_s``,
+``baseline_samples_per_s``, ``ratio``, ``rtf_ts_1ms``, ``rtf_ts_paper``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROLE_CODE = r'''
+import sys, time
+import rclpy
+from rclpy.context import Context
+from sensor_msgs.msg import JointState
+from std_msgs.msg import UInt64
+from cnc_interp import contract as c
+from cnc_interp.ros_main import make_executor
+
+role, n, window = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+ctx = Context(); rclpy.init(context=ctx)
+node = rclpy.create_node("bench_" + role, context=ctx)
+dq = c.data_qos(window)
+state = {"done": False, "t0": None}
+if role == "source":
+    pub = node.create_publisher(JointState, c.TOPIC_SETPOINT, dq)
+    acks = {"x": -1, "y": -1, "a": -1}
+    nxt = [0]
+    msg = JointState(); msg.name = ["x", "y"]
+    def pump():
+        lim = min(n - 1, min(acks.values()) + window)
+        while nxt[0] <= lim:
+            k = nxt[0]
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1000, 10**9)
+            msg.position = [k * 1e-6, -k * 1e-6]; msg.velocity = [0.03, 0.0]
+            pub.publish(msg); nxt[0] += 1
+    def on(ax):
+        def cb(m):
+            k = (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) // 1000
+            acks[ax] = max(acks[ax], k); pump()
+            if min(acks.values()) >= n - 1: state["done"] = True
+        return cb
+    for ax in ("x", "y"):
+        node.create_subscription(JointState, c.feedback_topic(ax), on(ax), dq)
+    def on_ack(m):
+        acks["a"] = max(acks["a"], m.data); pump()
+        if min(acks.values()) >= n - 1: state["done"] = True
+    node.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, on_ack, c.ack_qos())
+    def start():
+        if state["t0"] is None and pub.get_subscription_count() >= 3 and node.count_publishers(c.TOPIC_ANALYSIS_ACK) >= 1 \
+                and all(node.count_publishers(c.feedback_topic(a)) >= 1 for a in ("x", "y")):
+            state["t0"] = time.monotonic(); pump()
+    node.create_timer(0.05, start)
+elif role in ("x", "y"):
+    i = 0 if role == "x" else 1
+    pub = node.create_publisher(JointState, c.feedback_topic(role), dq)
+    fb = JointState(); fb.name = [role, role + "_load"]
+    def cb(m):
+        fb.header.stamp = m.header.stamp
+        p = m.position[i]
+        fb.position = [p, p]; fb.velocity = [0.0, 0.0]; fb.effort = [0.0, 0.0]
+        pub.publish(fb)
+        k = (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) // 1000
+        if k >= n - 1: state["done"] = True
+    node.create_subscription(JointState, c.TOPIC_SETPOINT, cb, dq)
+else:
+    pub = node.create_publisher(UInt64, c.TOPIC_ANALYSIS_ACK, c.ack_qos())
+    have = bytearray(n); upto = [0]; acked = [-1]
+    def mk(bit):
+        def cb(raw):
+            from cnc_interp.cdr import parse_joint_state
+            sec, nsec, *_ = parse_joint_state(raw)
+            k = (sec * 10**9 + nsec) // 1000
+            have[k] |= bit
+            while upto[0] < n and have[upto[0]] == 7: upto[0] += 1
+            if upto[0] - 1 - acked[0] >= c.ACK_EVERY or upto[0] == n:
+                acked[0] = upto[0] - 1; pub.publish(UInt64(data=acked[0]))
+            if upto[0] == n: state["done"] = True
+        return cb
+    node.create_subscription(JointState, c.TOPIC_SETPOINT, mk(1), dq, raw=True)
+    node.create_subscription(JointState, c.feedback_topic("x"), mk(2), dq, raw=True)
+    node.create_subscription(JointState, c.feedback_topic("y"), mk(4), dq, raw=True)
+ex = make_executor(ctx); ex.add_node(node)
+t_end = time.monotonic() + 300
+while not state["done"] and time.monotonic() < t_end:
+    ex.spin_once(timeout_sec=0.1)
+if role == "source":
+    print("ELAPSED", time.monotonic() - state["t0"], flush=True)
+t_linger = time.monotonic() + 1.0
+while time.monotonic() < t_linger:
+    ex.spin_once(timeout_sec=0.05)
+node.destroy_node(); rclpy.try_shutdown(context=ctx)
+'''
+
+
+def _env() -> dict:
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(random.Random(os.getpid()).randint(150, 200) % 102)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    return env
+
+
+def baseline(n: int, window: int) -> float:
+    env = _env()
+    procs = [subprocess.Popen([sys.executable, "-c", ROLE_CODE, role, str(n), str(window)], env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, start_new_session=True)
+             for role in ("sink", "x", "y", "source")]
+    try:
+        out, _ = procs[-1].communicate(timeout=600)
+        for p in procs[:-1]:
+            p.wait(timeout=30)
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
+    line = [ln for ln in out.splitlines() if ln.startswith("ELAPSED")]
+    if not line:
+        raise RuntimeError("baseline source printed no timing")
+    return n / float(line[0].split()[1])
+
+
+def graph(args: list[str]) -> tuple[int, float, float]:
+    """(samples, machine seconds, wall seconds of the samples) of one cnc-sim run."""
+    tmp = Path(tempfile.mkdtemp(prefix="cnc-bench-"))
+    out = tmp / "run"
+    try:
+        t0 = time.monotonic()
+        r = subprocess.run([sys.executable, "-m", "cnc_bringup.runner", "--out", str(out), "--no-plots", "--progress", "off",
+                            *args], capture_output=True, text=True, timeout=900, env=_env())
+        total = time.monotonic() - t0
+        if r.returncode != 0:
+            raise RuntimeError(f"cnc-sim failed ({r.returncode}):\n{r.stderr[-2000:]}")
+        s = json.loads((out / "summary.json").read_text())
+        end = s["graph"]["program_end"]
+        return s["sampling"]["n_samples"], end["machine_s"], end["wall_s"] or total
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def main() -> dict:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--window", type=int, default=64)
+    a = ap.parse_args()
+    n_paper, machine_paper, wall_paper = graph(["--window", str(a.window)])  # the paper's Ts (377 us)
+    n_1ms, machine_1ms, wall_1ms = graph(["--ts-rule", "fixed", "--ts", "1", "--window", str(a.window)])
+    base = baseline(n_paper, a.window)
+    g = n_paper / wall_paper
+    res = {
+        "samples": n_paper,
+        "graph_samples_per_s": g,
+        "baseline_samples_per_s": base,
+        "ratio": g / base,
+        "rtf_ts_1ms": machine_1ms / wall_1ms,
+        "rtf_ts_paper": machine_paper / wall_paper,
+    }
+    print(f"graph (cnc-sim, lockstep, 44 mm circle)  {g:10.0f} samples/s   ({n_paper} samples)")
+    print(f"raw rclpy baseline (same msgs, 4 procs)  {base:10.0f} samples/s")
+    print(f"ratio                                    {g / base:10.2f}        (goal >= 0.5)")
+    print(f"real-time factor at Ts = 1 ms            {res['rtf_ts_1ms']:10.2f}        ({machine_1ms:.3f} s in {wall_1ms:.3f} s)")
+    print(f"real-time factor at the paper's Ts       {res['rtf_ts_paper']:10.2f}        ({machine_paper:.3f} s in {wall_paper:.3f} s; goal >= 1)")
+    print(json.dumps(res))
+    return res
+
+
+if __name__ == "__main__":
+    main()

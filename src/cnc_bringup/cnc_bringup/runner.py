@@ -1,0 +1,370 @@
+"""``cnc-sim``: the project's main job. Starts the node graph (analysis, the
+two axis drives, the interpolator) as separate processes, as a launch file
+would, waits for the end of the program, stops every process cleanly and
+prints the summary.
+
+Default with no arguments: the paper's 44 mm circle at F = 2000 mm/min on the
+paper's machine, Ts by the paper's rule, lockstep timing. The output
+directory (``--out DIR``, default ``runs/<date>-<time>-<machine>``) must not
+exist; it receives the bag (``bag/``), ``summary.json``, the effective machine
+parameter file, the run's node logs and, unless ``--no-plots``, the plots and
+the HTML report.
+
+Each run uses its own ROS_DOMAIN_ID (unless ``--domain-id``) and keeps
+discovery on this host. A node that fails ends the run with a non-zero exit
+and says which node failed. Ctrl-C stops every node; the bag is closed and
+holds every sample recorded so far.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from cnc_analysis.cli import add_run_arguments, interp_options, machine_from_args
+from cnc_analysis.machine import AXES, Machine
+from cnc_interp.spec import circle_spec, gcode_spec, make_run_info
+
+NODE_ORDER = ("analysis", "x_drive", "y_drive", "interpolator")
+
+
+def machine_yaml(m: Machine) -> str:
+    """The machine as a ROS 2 parameter file (the preset form)."""
+    import yaml
+
+    body = {"machine": {"name": m.name, "fmax_mm_min": m.fmax_mm_min}}
+    for ax in AXES:
+        body[ax] = m.axis(ax).to_dict()
+    head = f"# effective machine of this run (from {m.source or 'built-in defaults'})\n"
+    return head + yaml.safe_dump({"/**": {"ros__parameters": body}}, sort_keys=False)
+
+
+@dataclass
+class Proc:
+    name: str
+    popen: subprocess.Popen
+    log: Path
+    log_file: object = field(repr=False, default=None)
+
+    def tail(self, n: int = 15) -> str:
+        try:
+            lines = self.log.read_text(errors="replace").splitlines()
+        except OSError:
+            return ""
+        return "\n".join("    " + ln for ln in lines[-n:])
+
+
+def node_commands(args, run_dir: Path, params_file: Path, info: dict) -> dict[str, list[str]]:
+    py = sys.executable
+    ra = ["--ros-args", "--params-file", str(params_file)]
+    window = str(info["window"])
+    interp_p = {
+        "ts_rule": info["ts_rule"],
+        "scheme": info["scheme"],
+        "quantize_setpoints": "true" if info["blu_m"] is not None else "false",
+        "settle_s": repr(float(info["settle_s"])),
+        "timing_mode": info["mode"],
+        "window": window,
+        "feed_mm_min": repr(float(args.feed)),
+        "circle_diameter_mm": repr(float(args.diameter)),
+        "circle_ccw": "false" if args.cw else "true",
+        "chord_tol_um": repr(float(args.chord_tol)),
+    }
+    if args.ts is not None:
+        interp_p["ts_ms"] = repr(float(args.ts))
+    if args.accel is not None:
+        interp_p["accel_mm_s2"] = repr(float(args.accel))
+    if args.program:
+        interp_p["program"] = str(Path(args.program).resolve())
+    cmds = {
+        "analysis": [py, "-m", "cnc_analysis.analysis_node", *ra, "-r", "__node:=analysis",
+                     "-p", f"out_dir:={run_dir}", "-p", f"window:={window}"],
+        "interpolator": [py, "-m", "cnc_interp.interpolator_node", *ra, "-r", "__node:=interpolator",
+                         *sum((["-p", f"{k}:={v}"] for k, v in interp_p.items()), [])],
+    }
+    for ax in AXES:
+        cmds[f"{ax}_drive"] = [py, "-m", "cnc_axis_drive.axis_drive_node", *ra, "-r", f"__node:={ax}_drive",
+                               "-p", f"axis:={ax}", "-p", f"window:={window}"]
+    return cmds
+
+
+def stop_all(procs: list[Proc], grace_s: float = 5.0) -> None:
+    """SIGINT to each process group, then SIGKILL what is left after ``grace_s``."""
+    for p in procs:
+        if p.popen.poll() is None:
+            try:
+                os.killpg(p.popen.pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
+    deadline = time.monotonic() + grace_s
+    for p in procs:
+        left = max(0.0, deadline - time.monotonic())
+        try:
+            p.popen.wait(timeout=left)
+        except subprocess.TimeoutExpired:
+            try:
+                os.killpg(p.popen.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            p.popen.wait()
+    for p in procs:
+        # the group may hold children the leader left behind
+        try:
+            os.killpg(p.popen.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        if p.log_file:
+            p.log_file.close()
+
+
+class Progress:
+    """Samples acknowledged by the analysis, as a bar on a terminal."""
+
+    def __init__(self, total: int, enabled: bool):
+        self.total = total
+        self.bar = None
+        self.ctx = self.node = None
+        if not enabled:
+            return
+        try:
+            import rclpy
+            from rclpy.context import Context
+            from std_msgs.msg import UInt64
+            from tqdm import tqdm
+
+            from cnc_interp import contract as c
+
+            self.ctx = Context()
+            rclpy.init(context=self.ctx)
+            self.node = rclpy.create_node("cnc_sim_progress", context=self.ctx, enable_rosout=False,
+                                          start_parameter_services=False)
+            self.done = 0
+            self.node.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, self._on_ack, c.ack_qos())
+            self.bar = tqdm(total=total, unit="sample", desc="cnc-sim", leave=False, dynamic_ncols=True)
+        except Exception:  # noqa: BLE001 - a progress bar must never fail a run
+            self.close()
+
+    def _on_ack(self, msg):
+        k = int(msg.data) + 1
+        if self.bar is not None and k > self.done:
+            self.bar.update(k - self.done)
+            self.done = k
+
+    def poll(self, timeout_s: float) -> None:
+        if self.node is None:
+            time.sleep(timeout_s)
+            return
+        from rclpy.executors import SingleThreadedExecutor
+
+        if not hasattr(self, "_ex"):
+            self._ex = SingleThreadedExecutor(context=self.ctx)
+            self._ex.add_node(self.node)
+        self._ex.spin_once(timeout_sec=timeout_s)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+        if self.node is not None:
+            self.node.destroy_node()
+            self.node = None
+        if self.ctx is not None:
+            import rclpy
+
+            rclpy.try_shutdown(context=self.ctx)
+            self.ctx = None
+
+
+def parse_args(argv=None):
+    ap = argparse.ArgumentParser(prog="cnc-sim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_run_arguments(ap)
+    ap.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="timing mode (default lockstep)")
+    ap.add_argument("--window", type=int, default=64, help="lockstep window [samples] (default 64)")
+    ap.add_argument("--out", type=Path, default=None, help="output directory (must not exist)")
+    ap.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one per run)")
+    ap.add_argument("--timeout", type=float, default=None, help="give up after this many seconds (default 120 + 20 x machine time)")
+    ap.add_argument("--no-plots", action="store_true", help="do not write plots and the HTML report")
+    ap.add_argument("--progress", choices=("auto", "on", "off"), default="auto", help="progress bar (auto: on a terminal)")
+    return ap.parse_args(argv)
+
+
+def prepare(args):
+    """Everything that can be checked before a process starts."""
+    machine = machine_from_args(args)
+    if args.program:
+        spec = gcode_spec(args.program, default_feed_mm_min=args.feed)
+    else:
+        spec = circle_spec(args.diameter, args.feed, ccw=not args.cw)
+    opts = interp_options(args)
+    info, interp = make_run_info(
+        spec, blu_m=machine.blu_m, ts_rule=opts["ts_rule"], ts_s=opts["ts_s"], chord_tol_m=opts["chord_tol_m"],
+        scheme=opts["scheme"], quantize_setpoints=opts["quantize_setpoints"], accel_m_s2=opts["accel_m_s2"],
+        settle_s=opts["settle_s"], mode=args.mode, window=args.window,
+    )
+    if args.window < 1:
+        raise ValueError(f"--window must be >= 1 [samples], got {args.window}")
+    try:
+        from cnc_analysis.stability import check_machine
+    except ImportError:  # pragma: no cover - the stability module ships with cnc_analysis
+        check_machine = None
+    if check_machine is not None:
+        check_machine(machine, info["ts_ns"])
+    return machine, info, interp
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    try:
+        machine, info, interp = prepare(args)
+        if args.domain_id is not None and not 0 <= args.domain_id <= 232:
+            raise ValueError(f"--domain-id must be within 0..232, got {args.domain_id}")
+        stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+        run_dir = args.out or Path("runs") / f"{stamp}-{machine.name}"
+        if run_dir.exists():
+            raise ValueError(f"output directory {run_dir} already exists; not overwriting it (choose another --out)")
+    except ValueError as exc:
+        print(f"cnc-sim: error: {exc}", file=sys.stderr)
+        return 2
+    run_dir.mkdir(parents=True)
+    run_dir = run_dir.resolve()
+    (run_dir / "logs").mkdir()
+    params_file = run_dir / "machine.yaml"
+    params_file.write_text(machine_yaml(machine))
+    (run_dir / "run_info.json").write_text(json.dumps(info, indent=2))
+
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(args.domain_id if args.domain_id is not None else random.Random(os.getpid() ^ time.time_ns()).randint(1, 101))
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["PYTHONUNBUFFERED"] = "1"
+    machine_s = info["n_samples"] * info["ts_ns"] * 1e-9
+    timeout = args.timeout if args.timeout is not None else 120.0 + 20.0 * machine_s
+    print(f"cnc-sim: {info['program_name']} on {machine.name}, {info['n_samples']} samples "
+          f"({machine_s:.3f} s of machine time, Ts = {info['ts_ns'] / 1e3:.3f} us), {args.mode}, "
+          f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, output {run_dir}", flush=True)
+
+    procs: list[Proc] = []
+    interrupted = False
+
+    def on_sigint(signum, frame):
+        nonlocal interrupted
+        interrupted = True
+
+    old = signal.signal(signal.SIGINT, on_sigint)
+    old_term = signal.signal(signal.SIGTERM, on_sigint)
+    os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    show = args.progress == "on" or (args.progress == "auto" and sys.stderr.isatty())
+    progress = Progress(info["n_samples"], show)
+    code = 0
+    t0 = time.monotonic()
+    try:
+        for name, cmd in node_commands(args, run_dir, params_file, info).items():
+            log = run_dir / "logs" / f"{name}.log"
+            fh = open(log, "w")
+            popen = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env, start_new_session=True,
+                                     stdin=subprocess.DEVNULL)
+            procs.append(Proc(name, popen, log, fh))
+        by_name = {p.name: p for p in procs}
+        failed = None
+        while True:
+            if interrupted:
+                break
+            rc = by_name["analysis"].popen.poll()
+            if rc is not None:
+                break
+            failed = next((p for p in procs if p.popen.poll() not in (None, 0)), None)
+            if failed is not None:
+                break
+            if time.monotonic() - t0 > timeout:
+                print(f"cnc-sim: error: the run did not finish within {timeout:.0f} s; stopping it", file=sys.stderr)
+                code = 1
+                break
+            progress.poll(0.1)
+        if interrupted:
+            print("\ncnc-sim: interrupted; stopping every node", file=sys.stderr)
+            stop_all(procs, grace_s=10.0)
+            _report_partial(run_dir)
+            return 130
+        if failed is not None:
+            stop_all(procs)
+            print(f"cnc-sim: error: node {failed.name} failed (exit code {failed.popen.returncode}); "
+                  f"last lines of {failed.log}:\n{failed.tail()}", file=sys.stderr)
+            return 1
+        if code:
+            stop_all(procs)
+            return code
+        rc = by_name["analysis"].popen.returncode
+        # the others leave by themselves once they see the summary
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline and any(p.popen.poll() is None for p in procs):
+            time.sleep(0.05)
+        stop_all(procs)
+        bad = [p for p in procs if p.name != "analysis" and p.popen.returncode not in (0, -signal.SIGINT, 130)]
+        wall = time.monotonic() - t0
+    finally:
+        progress.close()
+        signal.signal(signal.SIGINT, old)
+        signal.signal(signal.SIGTERM, old_term)
+        if procs and any(p.popen.poll() is None for p in procs):
+            stop_all(procs)
+    summary_path = run_dir / "summary.json"
+    if rc != 0 or not summary_path.exists():
+        a = by_name["analysis"]
+        print(f"cnc-sim: error: node analysis failed (exit code {rc}); last lines of {a.log}:\n{a.tail()}", file=sys.stderr)
+        return 1
+    from cnc_analysis.summary import format_summary
+
+    summary = json.loads(summary_path.read_text())
+    print()
+    print(format_summary(summary))
+    print(f"\n{info['n_samples']} samples, {machine_s:.3f} s of machine time in {wall:.2f} s of wall time "
+          f"(real-time factor {machine_s / wall:.2f})")
+    if not args.no_plots:
+        _artifacts(run_dir, summary)
+    print(f"output: {run_dir}")
+    if bad:
+        for p in bad:
+            print(f"cnc-sim: warning: node {p.name} exited with code {p.popen.returncode}:\n{p.tail()}", file=sys.stderr)
+    return 0
+
+
+def _artifacts(run_dir: Path, summary: dict) -> None:
+    try:
+        from cnc_analysis.report import write_run_artifacts
+    except ImportError:
+        return
+    from cnc_analysis.bagio import result_from_bag
+
+    result, _ = result_from_bag(run_dir / "bag")
+    paths = write_run_artifacts(result, summary, run_dir)
+    rep = paths.get("report") if isinstance(paths, dict) else None
+    if rep:
+        print(f"report: {rep}")
+
+
+def _report_partial(run_dir: Path) -> None:
+    bag = run_dir / "bag"
+    if (bag / "metadata.yaml").exists():
+        try:
+            from cnc_analysis.bagio import read_bag
+
+            b = read_bag(bag)
+            n = b.samples.complete_prefix()
+            print(f"cnc-sim: the bag {bag} holds {n} complete samples of {b.samples.n}", file=sys.stderr)
+        except ValueError as exc:
+            print(f"cnc-sim: the bag {bag} could not be read back: {exc}", file=sys.stderr)
+    else:
+        print(f"cnc-sim: no bag was written to {bag}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
