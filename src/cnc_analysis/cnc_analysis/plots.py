@@ -123,6 +123,12 @@ def _offset_mm(v_m: float) -> str:
     return f"\u2212 {v_m * 1e3:.4f} mm" if v_m >= 0 else f"+ {-v_m * 1e3:.4f} mm"
 
 
+def _tx(s) -> str:
+    """User text (program and machine names) safe for matplotlib: a '$'
+    would start mathtext."""
+    return str(s).replace("$", r"\$")
+
+
 def _xy(line) -> tuple[np.ndarray, np.ndarray]:
     """The data of a Line2D, as drawn."""
     return np.asarray(line.get_xdata(), dtype=float), np.asarray(line.get_ydata(), dtype=float)
@@ -221,7 +227,7 @@ def trajectory_plot(result, out_dir, *, stem: str = "trajectory", half_width_m: 
     return draw_trajectory(
         result.program, result.command_xy, result.actual_xy, k, float(ce[k]), out_dir, stem=stem,
         half_width_m=half_width_m, step_m=step, formats=formats,
-        title=title or f"{result.program.name} on {result.machine.name}",
+        title=title or _tx(f"{result.program.name} on {result.machine.name}"),
     )
 
 
@@ -358,7 +364,7 @@ def polar_plot(result, out_dir, pair=None, *, stem: str = "polar", magnification
     """Ballbar-style polar plot of the circle test of ``result`` (and of
     ``pair``, overlaid); see :func:`draw_polar`."""
     runs, arc, skip = polar_runs(result, pair)
-    name = title or f"{result.program.name.replace(' CCW', '').replace(' CW', '')} on {result.machine.name}"
+    name = title or _tx(f"{result.program.name.replace(' CCW', '').replace(' CW', '')} on {result.machine.name}")
     return draw_polar(runs, arc.radius, arc.center, out_dir, stem=stem, magnification=magnification,
                       formats=formats, title=name, note=f"first {skip * 1e3:.0f} ms of each run skipped")
 
@@ -413,10 +419,12 @@ def draw_polar(runs, nominal_radius_m: float, nominal_center=(0.0, 0.0), out_dir
         ln, = ax.plot(q["theta"], rho(q["dr"]), color=col, lw=1.2,
                       label=f"{q['label']}: G = {(q['dr'].max() - q['dr'].min()) * 1e6:.3f} {UM}")
         lines[q["label"]] = ln
-        ax.plot(full, np.full_like(full, rho(q["lsc_dr"])), color=col, lw=0.9, ls="--",
-                label=f"{q['label']} least-squares circle, R {q['lsc_dr'] * 1e6:+.3f} {UM}")
-        for edge in (q["dr"].min(), q["dr"].max()):
-            ax.plot(full, np.full_like(full, rho(edge)), color=col, lw=0.7, ls=":")
+        lsc, = ax.plot(full, np.full_like(full, rho(q["lsc_dr"])), color=col, lw=0.9, ls="--",
+                       label=f"{q['label']} least-squares circle, R {q['lsc_dr'] * 1e6:+.3f} {UM}")
+        band = [ax.plot(full, np.full_like(full, rho(edge)), color=col, lw=0.7, ls=":")[0]
+                for edge in (q["dr"].min(), q["dr"].max())]
+        lines[q["label"] + " lsc"] = lsc
+        lines[q["label"] + " band"] = band
         ax.fill_between(full, rho(q["dr"].min()), rho(q["dr"].max()), color=col, alpha=0.08, lw=0,
                         label=f"{q['label']} G band (min / max radius)")
     r_ticks = rho(ticks * 1e-6)
@@ -438,7 +446,11 @@ def draw_polar(runs, nominal_radius_m: float, nominal_center=(0.0, 0.0), out_dir
     series = {}
     for q in per:
         th_d, rho_d = _xy(lines[q["label"]])
-        series[q["label"]] = {"theta_rad": th_d, "rho_mm": rho_d, "dr_um": (rho_d - R * 1e3) / M * 1e3}
+        series[q["label"]] = {
+            "theta_rad": th_d, "rho_mm": rho_d, "dr_um": (rho_d - R * 1e3) / M * 1e3,
+            "lsc_rho_mm": float(np.mean(_xy(lines[q["label"] + " lsc"])[1])),
+            "band_rho_mm": tuple(float(np.mean(_xy(b)[1])) for b in lines[q["label"] + " band"]),
+        }
     meta = {
         "magnification": M,
         "nominal_radius_m": R,
@@ -473,7 +485,7 @@ def axis_plot(result, out_dir, *, stem: str = "axes", formats=FORMATS, title: st
                     "fault_sample": a.fault_sample, "umax_v": p.umax_v, "ferror_limit_m": p.ferror_limit_m}
     t_end = result.n_program_samples * result.ts_ns * 1e-9
     return draw_axes(result.t_s, axes, out_dir, stem=stem, t_program_end_s=t_end, formats=formats,
-                     title=title or f"{result.program.name} on {result.machine.name}")
+                     title=title or _tx(f"{result.program.name} on {result.machine.name}"))
 
 
 def draw_axes(t_s, axes: dict, out_dir, *, stem="axes", t_program_end_s=None, formats=FORMATS, title="") -> PlotData:
@@ -584,7 +596,7 @@ def contour_plot(result, out_dir, *, stem: str = "contour", formats=FORMATS, tit
             acc += seg.length
             bounds.append(acc * 1e3)
         x_unit = "mm"
-    name = title or f"{prog.name} on {result.machine.name}"
+    name = title or _tx(f"{prog.name} on {result.machine.name}")
     return draw_contour(x, ce, xc, ce_cmd, out_dir, stem=stem, xlabel=xlabel, x_unit=x_unit,
                         segment_bounds=bounds, skip_until=skip_x, formats=formats, title=name)
 
