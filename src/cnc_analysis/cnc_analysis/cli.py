@@ -63,7 +63,9 @@ def interp_options(args) -> dict:
 def batch_main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="cnc-batch", description=__doc__)
     add_run_arguments(ap)
-    ap.add_argument("--out", type=Path, default=None, help="write summary.json into this new directory")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="write summary.json, plots/ (PNG, SVG) and report.html into this new directory")
+    ap.add_argument("--no-plots", action="store_true", help="with --out, write summary.json only (no plots, no report)")
     args = ap.parse_args(argv)
     from .batch import simulate
     from .summary import format_summary, summarize
@@ -83,6 +85,11 @@ def batch_main(argv=None) -> int:
         args.out.mkdir(parents=True)
         (args.out / "summary.json").write_text(json.dumps(s, indent=2, default=_json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
+        if not args.no_plots:
+            from .report import write_run_artifacts
+
+            art = write_run_artifacts(result, s, args.out)
+            print(f"wrote {len(art['plots'])} plots into {args.out / 'plots'} and {art['report']}")
     return 0
 
 
