@@ -109,4 +109,4 @@ def test_check_can_be_skipped(ideal_params):
     res = simulate(circle_program(), m, ts_rule="fixed", ts_s=1e-3, check_stability=False)
     # it oscillates until the DAC clamps it (a limit cycle)
     late = res.x.ferr_m[-200:]
-    assert res.x.saturated.any() and np.max(np.abs(late)) > 100e-6  # vs 0.3 um steady on a stable loop
+    assert res.x.saturated.any() and np.max(np.abs(late)) > 100e-6  # a stable loop settles within a BLU

@@ -68,6 +68,8 @@ METRICS = {
     "deviation_y_axis_m": ("radial deviation at the Y-axis crossings [um]", 1e6),
     "max_following_error_x_m": ("max following error X [um]", 1e6),
     "max_following_error_y_m": ("max following error Y [um]", 1e6),
+    "steady_following_error_x_m": ("max following error X on the steady circle [um]", 1e6),
+    "steady_following_error_y_m": ("max following error Y on the steady circle [um]", 1e6),
 }
 DEFAULT_PLOT_METRICS = ("max_contour_error_m", "circular_deviation_m", "ellipse_amplitude_m", "radius_loss_m")
 
@@ -197,8 +199,10 @@ def circle_figures(result) -> dict:
     circ = circle_samples(result)
     if circ is None:
         raise ValueError("the study needs a program with a full circle")
-    pts, arc, _ = circ
+    pts, arc, skip = circ
     cm = circle_metrics(pts, arc.radius, arc.center)
+    on = np.nonzero(result.segment[: result.n_program_samples] == result.program.segments.index(arc))[0]
+    on = on[on * (result.ts_ns * 1e-9) >= on[0] * (result.ts_ns * 1e-9) + skip]
     c = np.asarray(arc.center)
     dr = np.hypot(pts[:, 0] - c[0], pts[:, 1] - c[1]) - arc.radius
     dev_x, dev_y = axis_crossing_deviation(pts, arc.center, arc.radius)
@@ -213,6 +217,8 @@ def circle_figures(result) -> dict:
         "deviation_y_axis_m": dev_y,
         "max_following_error_x_m": float(np.max(np.abs(result.x.ferr_m[:n]))),
         "max_following_error_y_m": float(np.max(np.abs(result.y.ferr_m[:n]))),
+        "steady_following_error_x_m": float(np.max(np.abs(result.x.ferr_m[on]))),
+        "steady_following_error_y_m": float(np.max(np.abs(result.y.ferr_m[on]))),
         "saturated_samples": int(np.count_nonzero(result.x.saturated) + np.count_nonzero(result.y.saturated)),
         "fault": bool(result.x.fault_sample is not None or result.y.fault_sample is not None),
     }
