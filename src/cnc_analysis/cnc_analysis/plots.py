@@ -106,14 +106,14 @@ def _new_figure(w_in: float, h_in: float) -> Figure:
     return fig
 
 
-def _save(fig: Figure, out_dir, stem: str, formats=FORMATS) -> dict:
+def _save(fig: Figure, out_dir, stem: str, formats=FORMATS, dpi: int = DPI) -> dict:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = {}
     for fmt in formats:
         p = out / f"{stem}.{fmt}"
         meta = {"Date": None} if fmt == "svg" else {}
-        fig.savefig(p, format=fmt, dpi=DPI, metadata=meta)
+        fig.savefig(p, format=fmt, dpi=dpi, metadata=meta)
         paths[fmt] = p
     return paths
 
@@ -209,7 +209,7 @@ def _circle_test(result):
 
 
 def trajectory_plot(result, out_dir, *, stem: str = "trajectory", half_width_m: float | None = None,
-                    formats=FORMATS, title: str | None = None) -> PlotData:
+                    formats=FORMATS, dpi: int = DPI, title: str | None = None) -> PlotData:
     """Programmed path, setpoints and actual (table) path of ``result``:
     the whole part, and a detail window centred on the largest contour error.
 
@@ -226,13 +226,13 @@ def trajectory_plot(result, out_dir, *, stem: str = "trajectory", half_width_m: 
         if result.n_program_samples > 2 else 0.0
     return draw_trajectory(
         result.program, result.command_xy, result.actual_xy, k, float(ce[k]), out_dir, stem=stem,
-        half_width_m=half_width_m, step_m=step, formats=formats,
+        half_width_m=half_width_m, step_m=step, formats=formats, dpi=dpi,
         title=title or _tx(f"{result.program.name} on {result.machine.name}"),
     )
 
 
 def draw_trajectory(program, cmd_xy, act_xy, k_max: int, e_max_m: float, out_dir, *, stem="trajectory",
-                    half_width_m=None, step_m: float = 0.0, formats=FORMATS, title: str = "") -> PlotData:
+                    half_width_m=None, step_m: float = 0.0, formats=FORMATS, dpi: int = DPI, title: str = "") -> PlotData:
     """Draw the whole path and the detail around sample ``k_max`` (contour
     error ``e_max_m``) from plain arrays (N, 2) [m]."""
     act = np.asarray(act_xy, dtype=float)
@@ -300,7 +300,7 @@ def draw_trajectory(program, cmd_xy, act_xy, k_max: int, e_max_m: float, out_dir
     ax1.legend(loc="upper left", fontsize=8, framealpha=0.9)
     full_title = f"Programmed and actual trajectory: {title}" if title else "Programmed and actual trajectory"
     fig.suptitle(full_title, fontsize=12)
-    paths = _save(fig, out_dir, stem, formats)
+    paths = _save(fig, out_dir, stem, formats, dpi)
     series = {
         "whole_programmed_mm": np.column_stack(_xy(l_prog0)),
         "whole_actual_mm": np.column_stack(_xy(l_act0)),
@@ -360,17 +360,17 @@ def polar_runs(result, pair=None) -> tuple[list[PolarRun], Arc, float]:
 
 
 def polar_plot(result, out_dir, pair=None, *, stem: str = "polar", magnification: float | None = None,
-               formats=FORMATS, title: str | None = None) -> PlotData:
+               formats=FORMATS, dpi: int = DPI, title: str | None = None) -> PlotData:
     """Ballbar-style polar plot of the circle test of ``result`` (and of
     ``pair``, overlaid); see :func:`draw_polar`."""
     runs, arc, skip = polar_runs(result, pair)
     name = title or _tx(f"{result.program.name.replace(' CCW', '').replace(' CW', '')} on {result.machine.name}")
     return draw_polar(runs, arc.radius, arc.center, out_dir, stem=stem, magnification=magnification,
-                      formats=formats, title=name, note=f"first {skip * 1e3:.0f} ms of each run skipped")
+                      formats=formats, dpi=dpi, title=name, note=f"first {skip * 1e3:.0f} ms of each run skipped")
 
 
 def draw_polar(runs, nominal_radius_m: float, nominal_center=(0.0, 0.0), out_dir=".", *, stem="polar",
-               magnification: float | None = None, formats=FORMATS, title: str = "", note: str = "") -> PlotData:
+               magnification: float | None = None, formats=FORMATS, dpi: int = DPI, title: str = "", note: str = "") -> PlotData:
     """Radial deviation of ``runs`` (:class:`PolarRun`) about their LSC centre
     (one run: its own; two: their common centre, as for the hysteresis H),
     drawn at ``rho = R + M dr`` (module doc), with the nominal circle, the
@@ -431,18 +431,21 @@ def draw_polar(runs, nominal_radius_m: float, nominal_center=(0.0, 0.0), out_dir
     ax.set_rorigin(0.0)
     ax.set_rlim(0.0, float(r_ticks[-1]) + 0.15 * (float(r_ticks[-1]) - float(r_ticks[0]) + 1e-9) + 0.02 * R * 1e3)
     ax.set_rticks(r_ticks)
-    ax.set_yticklabels([f"{t:+g}" if t else "0" for t in ticks], fontsize=8)
+    labels = [f"{t:+g}" if t else "0" for t in ticks]
+    labels[-1] += f" {UM}"
+    ax.set_yticklabels(labels, fontsize=8)
+    for lbl in ax.get_yticklabels():
+        lbl.set_bbox({"facecolor": "white", "alpha": 0.75, "edgecolor": "none", "pad": 0.6})
     ax.set_rlabel_position(100.0)
     ax.set_thetagrids(np.arange(0, 360, 45))
     ax.grid(True, alpha=0.4)
     centre_txt = "its LSC centre" if len(runs) == 1 else "the common LSC centre of both runs"
     full_title = (f"Radial deviation {TIMES}{M:g} about the nominal radius: {title}\n"
-                  f"radial ticks: deviation in {UM} ({div:g} {UM}/div), about {centre_txt}")
+                  f"radial ticks: deviation in {UM} ({div:g} {UM}/div), about {centre_txt}"
+                  + (f"; {note}" if note else ""))
     ax.set_title(full_title, fontsize=10, pad=14)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.05), ncol=2, fontsize=8, frameon=False)
-    if note:
-        fig.text(0.01, 0.005, note, fontsize=7, color="0.35")
-    paths = _save(fig, out_dir, stem, formats)
+    paths = _save(fig, out_dir, stem, formats, dpi)
     series = {}
     for q in per:
         th_d, rho_d = _xy(lines[q["label"]])
@@ -472,7 +475,7 @@ def draw_polar(runs, nominal_radius_m: float, nominal_center=(0.0, 0.0), out_dir
 # per-axis following error and DAC
 
 
-def axis_plot(result, out_dir, *, stem: str = "axes", formats=FORMATS, title: str | None = None) -> PlotData:
+def axis_plot(result, out_dir, *, stem: str = "axes", formats=FORMATS, dpi: int = DPI, title: str | None = None) -> PlotData:
     """Following error (cmd - encoder) and DAC output of both axes against
     time, with the saturated samples, the fault trip and the end of the
     program marked."""
@@ -484,11 +487,11 @@ def axis_plot(result, out_dir, *, stem: str = "axes", formats=FORMATS, title: st
         axes[ax] = {"ferr_m": a.ferr_m, "dac_v": a.dac_v, "saturated": a.saturated, "fault": a.fault,
                     "fault_sample": a.fault_sample, "umax_v": p.umax_v, "ferror_limit_m": p.ferror_limit_m}
     t_end = result.n_program_samples * result.ts_ns * 1e-9
-    return draw_axes(result.t_s, axes, out_dir, stem=stem, t_program_end_s=t_end, formats=formats,
+    return draw_axes(result.t_s, axes, out_dir, stem=stem, t_program_end_s=t_end, formats=formats, dpi=dpi,
                      title=title or _tx(f"{result.program.name} on {result.machine.name}"))
 
 
-def draw_axes(t_s, axes: dict, out_dir, *, stem="axes", t_program_end_s=None, formats=FORMATS, title="") -> PlotData:
+def draw_axes(t_s, axes: dict, out_dir, *, stem="axes", t_program_end_s=None, formats=FORMATS, dpi: int = DPI, title="") -> PlotData:
     """``axes``: ``{'x': {...}, 'y': {...}}`` with ``ferr_m``, ``dac_v``,
     ``saturated`` and ``fault`` arrays, and ``fault_sample``, ``umax_v``,
     ``ferror_limit_m`` (None or 0 when unknown)."""
@@ -551,7 +554,7 @@ def draw_axes(t_s, axes: dict, out_dir, *, stem="axes", t_program_end_s=None, fo
         axx.legend(loc="best", fontsize=8)
     full_title = f"Feed drives: {title}" if title else "Feed drives"
     fig.suptitle(full_title, fontsize=12)
-    paths = _save(fig, out_dir, stem, formats)
+    paths = _save(fig, out_dir, stem, formats, dpi)
     series = {k: np.asarray(v.get_ydata(), dtype=float) for k, v in drawn.items()}
     series["t_s"] = np.asarray(drawn[next(iter(drawn))].get_xdata(), dtype=float)
     series.update(markers)
@@ -564,7 +567,7 @@ def draw_axes(t_s, axes: dict, out_dir, *, stem="axes", t_program_end_s=None, fo
 # contour error along the path
 
 
-def contour_plot(result, out_dir, *, stem: str = "contour", formats=FORMATS, title: str | None = None) -> PlotData:
+def contour_plot(result, out_dir, *, stem: str = "contour", formats=FORMATS, dpi: int = DPI, title: str | None = None) -> PlotData:
     """Contour error of the table (and of the setpoints, i.e. the
     interpolator's own error with BLU quantisation) along the path: against
     the angle travelled for a circle test, against path length otherwise."""
@@ -598,11 +601,11 @@ def contour_plot(result, out_dir, *, stem: str = "contour", formats=FORMATS, tit
         x_unit = "mm"
     name = title or _tx(f"{prog.name} on {result.machine.name}")
     return draw_contour(x, ce, xc, ce_cmd, out_dir, stem=stem, xlabel=xlabel, x_unit=x_unit,
-                        segment_bounds=bounds, skip_until=skip_x, formats=formats, title=name)
+                        segment_bounds=bounds, skip_until=skip_x, formats=formats, dpi=dpi, title=name)
 
 
 def draw_contour(x, ce_m, x_cmd, ce_cmd_m, out_dir, *, stem="contour", xlabel="", x_unit="", segment_bounds=(),
-                 skip_until=None, formats=FORMATS, title="") -> PlotData:
+                 skip_until=None, formats=FORMATS, dpi: int = DPI, title="") -> PlotData:
     """Contour error [um] of the table against ``x``; ``ce_cmd_m`` of the
     setpoints for comparison (None to leave out)."""
     x = np.asarray(x, dtype=float)
@@ -635,7 +638,7 @@ def draw_contour(x, ce_m, x_cmd, ce_cmd_m, out_dir, *, stem="contour", xlabel=""
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, fontsize=8, frameon=False)
     full_title = f"Contour error along the path: {title}" if title else "Contour error along the path"
     ax.set_title(full_title, fontsize=11)
-    paths = _save(fig, out_dir, stem, formats)
+    paths = _save(fig, out_dir, stem, formats, dpi)
     series = {"x": np.asarray(la.get_xdata(), dtype=float), "error_um": np.asarray(la.get_ydata(), dtype=float)}
     if lc is not None:
         series["x_setpoints"] = np.asarray(lc.get_xdata(), dtype=float)
