@@ -158,11 +158,11 @@ def _tokenize(code: str, src: str, n: int) -> list[_Word]:
         m = _WORD_RE.match(s, i)
         if m is None:
             ch = s[i]
+            if ch in "#[" or (ch.isalpha() and s[i + 1:i + 2] in ("#", "[")):
+                raise GCodeError(src, n, "parameters and expressions are not supported", s[i : i + 12])
             if ch.isalpha():
                 tail = re.match(r"[A-Z][^A-Z]*", s[i:]).group(0)
                 raise GCodeError(src, n, f"word '{ch}' has no valid number", tail)
-            if ch in "#[":
-                raise GCodeError(src, n, "parameters and expressions are not supported", s[i : i + 12])
             raise GCodeError(src, n, f"unexpected character {ch!r}", s[max(0, i - 6) : i + 1])
         words.append(_Word(m.group(1), float(m.group(2)), m.group(0)))
         i = m.end()
