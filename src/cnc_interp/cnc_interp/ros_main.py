@@ -7,9 +7,11 @@ Works on rclpy 7.x (Jazzy) and 9.x (Kilted): ``rclpy.init()`` with
 from __future__ import annotations
 
 import os
+import signal
 import sys
 
 import rclpy
+from rclpy.signals import SignalHandlerOptions
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 
@@ -30,12 +32,20 @@ def make_executor(context):
     return SingleThreadedExecutor(context=context)
 
 
+_STOP = {"signal": None}
+
+
+def _on_signal(signum, frame):
+    _STOP["signal"] = signum
+
+
 def spin_until_done(node, context) -> None:
-    """Spin ``node`` until its ``done`` flag is set or the context shuts down."""
+    """Spin ``node`` until its ``done`` flag is set, a SIGINT/SIGTERM arrives
+    (between callbacks, never inside one) or the context shuts down."""
     ex = make_executor(context)
     ex.add_node(node)
     try:
-        while context.ok() and not node.done:
+        while context.ok() and not node.done and _STOP["signal"] is None:
             ex.spin_once(timeout_sec=0.1)
     finally:
         ex.remove_node(node)
@@ -47,7 +57,15 @@ def run_node(factory, name: str, args=None) -> int:
     A bad parameter (``ValueError`` while building) prints a clear error and
     exits 2 before anything starts.
     """
-    rclpy.init(args=args)
+    try:
+        # our own handlers: a signal only sets a flag the spin loop reads, so a
+        # callback (a bag write, say) is never cut in half
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        signal.signal(signal.SIGINT, _on_signal)
+        signal.signal(signal.SIGTERM, _on_signal)
+    except RuntimeError as exc:  # rcl refuses the arguments or the parameter file
+        print(f"{name}: error: {exc}", file=sys.stderr)
+        return 2
     node = None
     code = 0
     try:
@@ -58,8 +76,8 @@ def run_node(factory, name: str, args=None) -> int:
             return 2
         spin_until_done(node, node.context)
         code = getattr(node, "exit_code", 0)
-        if not getattr(node, "done", True):
-            code = 130  # the context was shut down from outside (SIGINT)
+        if _STOP["signal"] is not None or not getattr(node, "done", True):
+            code = 130  # stopped from outside (SIGINT, SIGTERM)
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 130
     finally:

@@ -11,7 +11,7 @@
     machine:
       name: mismatched
       fmax_mm_min: 10000.0
-    x: &axis
+    x:
       r_ohm: 0.18
       j_kg_m2: 0.0026
       b_nm_s_per_rad: 0.000075
@@ -36,6 +36,26 @@
       backlash_m: 0.0
       delay_samples: 0
     y:
-      <<: *axis
+      r_ohm: 0.18
       j_kg_m2: 0.0045                  # heavier gantry
+      b_nm_s_per_rad: 0.000075
+      kt_nm_per_a: 0.6
+      kv_v_s_per_rad: 0.2
       ka: 5.187                        # lower amplifier gain: K_omega 21.95 rad/s/V
+      kth_v_s_per_rad: 0.007
+      kp_bit_per_m: 13888888.888888889
+      kd_bit_s_per_m: 0.0
+      kff: 0.0
+      kaff: 0.0
+      kc_v_per_bit: 0.000144
+      ke_pulses_per_rad: 397.88735772973837
+      kg_m_per_rad: 0.0015915494309189533
+      umax_v: 10.0
+      l_h: 0.0
+      quadrature: 1
+      dac_bits: 18
+      quantize_encoder: true
+      ferror_limit_m: 0.005
+      coulomb_nm: 0.0
+      backlash_m: 0.0
+      delay_samples: 0

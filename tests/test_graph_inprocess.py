@@ -1,0 +1,129 @@
+"""The node graph in one process (rclpy executors, own Context): its samples
+equal the batch simulation's, in lockstep and in realtime mode; parameters
+are validated at run time."""
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from rclpy.parameter import Parameter  # noqa: E402
+
+from cnc_analysis.analysis_node import AnalysisNode  # noqa: E402
+from cnc_analysis.batch import simulate_interpolated  # noqa: E402
+from cnc_analysis.machine import load_machine  # noqa: E402
+from cnc_axis_drive.axis_drive_node import AxisDriveNode  # noqa: E402
+from cnc_interp.interpolator_node import InterpolatorNode  # noqa: E402
+from cnc_interp.ros_main import make_executor  # noqa: E402
+from cnc_interp.spec import interpolator_from_run_info  # noqa: E402
+from rosutil import ros_context, spin_until  # noqa: E402
+
+pytestmark = pytest.mark.timeout(180)
+
+
+def P(**kw):
+    return [Parameter(k, value=v) for k, v in kw.items()]
+
+
+def preset_overrides(machine, axis=None):
+    out = []
+    for ax in ("x", "y") if axis is None else (axis,):
+        for k, v in machine.axis(ax).to_dict().items():
+            out.append(Parameter(f"{ax}.{k}", value=v))
+    return out
+
+
+def run_graph(tmp_path, mode, machine_name="mismatched", **interp):
+    machine = load_machine(machine_name)
+    with ros_context() as ctx:
+        nodes = [
+            InterpolatorNode(context=ctx, parameter_overrides=P(timing_mode=mode, **interp) + [
+                Parameter(f"{ax}.{k}", value=machine.axis(ax).to_dict()[k])
+                for ax in ("x", "y") for k in ("kg_m_per_rad", "ke_pulses_per_rad", "quadrature")]),
+            AxisDriveNode("x", context=ctx, parameter_overrides=preset_overrides(machine, "x")),
+            AxisDriveNode("y", context=ctx, parameter_overrides=preset_overrides(machine, "y")),
+            AnalysisNode(context=ctx, parameter_overrides=P(out_dir=str(tmp_path / "run"))),
+        ]
+        ex = make_executor(ctx)
+        for n in nodes:
+            ex.add_node(n)
+        try:
+            assert spin_until(ex, lambda: nodes[3].summary is not None, 120), "the graph did not finish"
+            spin_until(ex, lambda: nodes[0].done and nodes[1].done, 5)
+            return machine, nodes, nodes[0].info, nodes[3]
+        finally:
+            for n in nodes:
+                ex.remove_node(n)
+                n.destroy_node()
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_graph_samples_equal_batch(tmp_path, mode):
+    interp = dict(circle_diameter_mm=10.0, feed_mm_min=3000.0, ts_rule="fixed", ts_ms=1.0, settle_s=0.05)
+    machine, nodes, info, an = run_graph(tmp_path, mode, **interp)
+    batch = simulate_interpolated(interpolator_from_run_info(info), machine)
+    s = an.samples
+    assert s.complete_prefix() == s.n == batch.k.size
+    assert an.summary["gaps"] == 0
+    for i, ax in enumerate("xy"):
+        b = batch.axis(ax)
+        assert np.array_equal(s.sp[:, i], b.cmd_m)
+        assert np.max(np.abs(s.fb[ax][:, 0] - b.enc_m)) <= 1e-12
+        assert np.max(np.abs(s.fb[ax][:, 1] - b.load_m)) <= 1e-12
+        assert np.max(np.abs(s.fb[ax][:, 2] - b.vel_m_s)) <= 1e-12
+        assert np.max(np.abs(s.fb[ax][:, 3] - b.current_a)) <= 1e-9
+        assert np.max(np.abs(s.fb[ax][:, 4] - b.dac_v)) <= 1e-12
+    # the live summary's contour error is the batch's
+    ce = batch.contour_error()
+    assert an.summary["contour_error"]["max_abs_m"] == pytest.approx(np.nanmax(np.abs(ce)), rel=1e-9)
+    if mode == "realtime":
+        end = an.summary["graph"]["program_end"]
+        assert end["mode"] == "realtime"
+        assert end["wall_s"] >= 0.9 * end["machine_s"]  # it kept to the wall clock
+
+
+def test_invalid_parameters_refused_at_run_time():
+    with ros_context() as ctx:
+        node = AxisDriveNode("x", context=ctx)
+        try:
+            ks0 = node.params.ks_per_s
+            res = node.set_parameters([Parameter("x.r_ohm", value=-0.5)])
+            assert not res[0].successful and "r_ohm" in res[0].reason and "ohm" in res[0].reason
+            res = node.set_parameters([Parameter("x.kff", value=float("nan"))])
+            assert not res[0].successful and "kff" in res[0].reason
+            assert node.params.r_ohm == 0.18  # nothing changed
+            res = node.set_parameters([Parameter("x.ks_per_s", value=50.0)])
+            assert res[0].successful
+            assert node.params.ks_per_s == pytest.approx(50.0) != ks0
+        finally:
+            node.destroy_node()
+
+
+def test_invalid_parameter_at_start_up_raises_naming_it():
+    with ros_context() as ctx:
+        with pytest.raises(ValueError, match="umax_v"):
+            AxisDriveNode("y", context=ctx, parameter_overrides=[Parameter("y.umax_v", value=0.0)])
+        with pytest.raises(ValueError, match="timing_mode"):
+            InterpolatorNode(context=ctx, parameter_overrides=P(timing_mode="fast"))
+
+
+@pytest.mark.parametrize("preset", ["paper", "mismatched"])
+def test_presets_are_read_by_rcl_exactly_as_by_the_core(preset):
+    """rcl's own YAML parser (no anchors or aliases) takes every preset, and
+    the drive node ends up with the parameters the core reads."""
+    from rclpy.context import Context
+
+    from cnc_analysis.machine import load_machine, preset_path
+
+    m = load_machine(preset)
+    ctx = Context()
+    rclpy.init(context=ctx, args=["--ros-args", "--params-file", str(preset_path(preset))])
+    try:
+        for ax in ("x", "y"):
+            node = AxisDriveNode(ax, context=ctx)
+            try:
+                assert node.params == m.axis(ax)
+            finally:
+                node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
