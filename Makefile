@@ -6,7 +6,7 @@ PIP    := $(PY) -m pip
 PKGS   := src/cnc_interp src/cnc_axis_drive src/cnc_analysis src/cnc_bringup
 ARGS   ?=
 
-.PHONY: all setup run test bench clean
+.PHONY: all setup run batch test bench clean
 
 all: run
 
@@ -24,8 +24,13 @@ setup: $(VENV)/.deps
 	$(PIP) install --quiet --no-deps --no-build-isolation --force-reinstall $(PKGS)
 	$(PY) -m cnc_bringup.ament_layout > /dev/null
 
-# The main job: the paper's 44 mm circle at 2000 mm/min on the paper machine.
+# The main job: the node graph on the paper's 44 mm circle at 2000 mm/min on
+# the paper machine; output in runs/<date>-<time>-paper/ (bag, summary, report).
 run: setup
+	AMENT_PREFIX_PATH=$(abspath $(VENV)) $(VENV)/bin/cnc-sim $(ARGS)
+
+# The same job as a batch simulation, without ROS.
+batch: setup
 	$(VENV)/bin/cnc-batch $(ARGS)
 
 test: setup
@@ -33,6 +38,8 @@ test: setup
 
 bench: setup
 	$(PY) bench/core_speed.py
+	$(PY) bench/graph_speed.py
+	$(PY) bench/sweep_speed.py
 
 clean:
 	rm -rf $(VENV) build src/*/build src/*/*.egg-info

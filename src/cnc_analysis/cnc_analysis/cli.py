@@ -31,9 +31,16 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
 
 def program_from_args(args):
     if args.program:
-        from cnc_interp.gcode import read_program  # noqa: PLC0415  (G-code issue)
+        import warnings
 
-        return read_program(args.program, default_feed_mm_min=args.feed)
+        from cnc_interp.gcode import read_program
+
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            prog = read_program(args.program, default_feed_mm_min=args.feed)
+        for w in caught:
+            print(f"warning: {w.message}", file=sys.stderr)
+        return prog
     return circle_program(args.diameter, args.feed, ccw=not args.cw)
 
 

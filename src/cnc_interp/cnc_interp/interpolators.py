@@ -247,7 +247,9 @@ class Interpolator:
         Trapezoidal ramps at start and end of each move; ``None`` (default, as
         in the paper) starts each move at full feed.
     settle_s : float
-        Hold the end point this long [s] after the program so the drives settle.
+        Hold the end point this long [s] after the program so the drives
+        settle; also the dwell after each rapid (G0) that precedes a cut
+        (exact stop, like a laser cutter's pierce dwell).
 
     Sample ``k`` (``k = 0 .. n_samples - 1``) is at ``t_k = k ts``: ``pos[k]``
     [m] (quantised if ``blu_m``), ``vel[k] = (p[k+1] - p[k]) / Ts`` [m/s] (the
@@ -294,7 +296,9 @@ class Interpolator:
     def _build(self):
         pts = [np.asarray(self.program.start, dtype=float)[None, :]]
         seg = [np.zeros(1, dtype=np.int64)]
-        for i, sg in enumerate(self.program.segments):
+        n_settle = int(math.ceil(self.settle_s / self.ts_s - 1e-9)) if self.settle_s > 0 else 0
+        segs = self.program.segments
+        for i, sg in enumerate(segs):
             s = path_steps(sg.length, sg.feed_m_s, self.ts_s, self.accel_m_s2)
             if isinstance(sg, Arc):
                 p = arc_points(sg, s, self.scheme, self.n_arc_correction)
@@ -303,7 +307,12 @@ class Interpolator:
             p[-1] = sg.end  # a block ends on its programmed target
             pts.append(p)
             seg.append(np.full(s.size, i, dtype=np.int64))
-        n_settle = int(math.ceil(self.settle_s / self.ts_s - 1e-9)) if self.settle_s > 0 else 0
+            if n_settle and getattr(sg, "rapid", False) and i + 1 < len(segs) and not getattr(segs[i + 1], "rapid", False):
+                # exact stop after a rapid (the pierce dwell of a laser cutter): the
+                # axes catch up before the cut starts, so the rapid's lag is not
+                # carried into the contour
+                pts.append(np.repeat(np.asarray(sg.end, dtype=float)[None, :], n_settle, 0))
+                seg.append(np.full(n_settle, i, dtype=np.int64))
         if n_settle:
             pts.append(np.repeat(np.asarray(self.program.segments[-1].end, dtype=float)[None, :], n_settle, 0))
             seg.append(np.full(n_settle, len(self.program.segments) - 1, dtype=np.int64))
