@@ -23,6 +23,8 @@ setup(
             'analysis = cnc_analysis.analysis_node:main',
             'cnc-batch = cnc_analysis.cli:batch_main',
             'cnc-study = cnc_analysis.study:main',
+            'cnc-analyze = cnc_analysis.offline:analyze_main',
+            'cnc-compare = cnc_analysis.offline:compare_main',
         ],
     },
 )
