@@ -33,15 +33,15 @@ def preset_overrides(machine, axis=None):
     return out
 
 
-def run_graph(tmp_path, mode, machine_name="mismatched", **interp):
+def run_graph(tmp_path, mode, machine_name="mismatched", drive_extra=(), **interp):
     machine = load_machine(machine_name)
     with ros_context() as ctx:
         nodes = [
             InterpolatorNode(context=ctx, parameter_overrides=P(timing_mode=mode, **interp) + [
                 Parameter(f"{ax}.{k}", value=machine.axis(ax).to_dict()[k])
                 for ax in ("x", "y") for k in ("kg_m_per_rad", "ke_pulses_per_rad", "quadrature")]),
-            AxisDriveNode("x", context=ctx, parameter_overrides=preset_overrides(machine, "x")),
-            AxisDriveNode("y", context=ctx, parameter_overrides=preset_overrides(machine, "y")),
+            AxisDriveNode("x", context=ctx, parameter_overrides=preset_overrides(machine, "x") + list(drive_extra)),
+            AxisDriveNode("y", context=ctx, parameter_overrides=preset_overrides(machine, "y") + list(drive_extra)),
             AnalysisNode(context=ctx, parameter_overrides=P(out_dir=str(tmp_path / "run"))),
         ]
         ex = make_executor(ctx)
@@ -80,6 +80,25 @@ def test_graph_samples_equal_batch(tmp_path, mode):
         end = an.summary["graph"]["program_end"]
         assert end["mode"] == "realtime"
         assert end["wall_s"] >= 0.9 * end["machine_s"]  # it kept to the wall clock
+
+
+def test_cross_coupled_graph_equals_the_coupled_batch(tmp_path):
+    from cnc_analysis.crosscoupling import CrossCouplingParams, simulate_coupled
+
+    interp = dict(circle_diameter_mm=10.0, feed_mm_min=3000.0, ts_rule="fixed", ts_ms=1.0, settle_s=0.05)
+    machine, nodes, info, an = run_graph(tmp_path, "lockstep", drive_extra=[Parameter("cross_coupling.kcc", value=2.0)],
+                                         **interp)
+    it = interpolator_from_run_info(info)
+    coupled = simulate_coupled(it, machine, CrossCouplingParams(kcc=2.0, delay_samples=1))
+    plain = simulate_interpolated(it, machine)
+    s = an.samples
+    assert s.complete_prefix() == s.n
+    for ax in "xy":
+        assert np.max(np.abs(s.fb[ax][:, 0] - coupled.axis(ax).enc_m)) <= 1e-12
+        assert np.max(np.abs(s.fb[ax][:, 1] - coupled.axis(ax).load_m)) <= 1e-12
+        assert np.max(np.abs(s.fb[ax][:, 4] - coupled.axis(ax).dac_v)) <= 1e-12
+    # and the coupling did something: the contour error is smaller than uncoupled
+    assert np.nanmax(np.abs(coupled.contour_error())) < 0.6 * np.nanmax(np.abs(plain.contour_error()))
 
 
 def test_invalid_parameters_refused_at_run_time():

@@ -109,6 +109,8 @@ def test_refuses_existing_output_directory(tmp_path):
     (["--machine", "nonesuch"], "nonesuch"),
     (["--ts-rule", "fixed"], "ts_s"),
     (["--kpy-ratio", "0"], "kpy-ratio"),
+    (["--ts-rule", "fixed", "--ts", "30"], "X axis unstable at Ts = 30.000 ms: K_s*Ts = 3.14"),
+    (["--kcc", "-1"], "kcc"),
 ])
 def test_bad_input_refused_before_start(tmp_path, bad, needle):
     r = cnc_sim("--out", str(tmp_path / "r"), *bad, timeout=60)

@@ -27,6 +27,20 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--accel", type=float, default=None, help="trapezoidal ramps with this acceleration [mm/s^2] (default off)")
     ap.add_argument("--settle", type=float, default=0.1, help="hold the end point this long [s] after the program")
     ap.add_argument("--kpy-ratio", type=float, default=None, help="set Kpy = ratio * Kpx")
+    ap.add_argument("--kcc", type=float, default=0.0,
+                    help="cross-coupled contour control gain (Koren), 0 = off; corrections from the encoders of sample k-1")
+
+
+def cross_coupling_from_args(args):
+    """The cross-coupling parameters of ``--kcc``, or None when off."""
+    if not args.kcc:
+        return None
+    from cnc_axis_drive.cross_coupling import CrossCouplingParams
+
+    try:
+        return CrossCouplingParams(kcc=args.kcc, delay_samples=1)
+    except ValueError as exc:
+        raise ValueError(f"--kcc: {exc}") from None
 
 
 def program_from_args(args):
@@ -82,7 +96,7 @@ def batch_main(argv=None) -> int:
             raise ValueError(f"output directory {args.out} already exists; not overwriting it")
         prog = program_from_args(args)
         machine = machine_from_args(args)
-        result = simulate(prog, machine, **interp_options(args))
+        result = simulate(prog, machine, cross_coupling=cross_coupling_from_args(args), **interp_options(args))
     except ValueError as exc:
         print(f"cnc-batch: error: {exc}", file=sys.stderr)
         return 2

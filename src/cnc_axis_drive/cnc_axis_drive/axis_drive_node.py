@@ -29,7 +29,9 @@ from std_msgs.msg import String
 
 from cnc_interp import contract as c
 from cnc_interp.ros_main import run_node
+from cnc_interp.spec import interpolator_from_run_info
 
+from .cross_coupling import CrossCouplingParams, cross_coupling_correction, path_table
 from .dc_servo import FLAG_FAULT_TRIPPED, FLAG_SATURATED, N_O, O_CUR, O_DAC, O_ENC, O_FLAGS, O_LOAD, O_VEL, DcServoDrive
 from .params import _BOOL_FIELDS, _INT_FIELDS, PARAM_SPECS, DriveParams
 
@@ -77,7 +79,14 @@ class AxisDriveNode(Node):
             ParameterDescriptor(description="servo gain K_s [1/s]; > 0 sets Kp from it, 0 = use kp_bit_per_m",
                                 type=ParameterType.PARAMETER_DOUBLE, dynamic_typing=True),
         )
+        self.declare_parameter("cross_coupling.kcc", 0.0, ParameterDescriptor(
+            description="cross-coupled contour control gain [1] (Koren): metres of command per metre of contour "
+                        "error, shared by both drives; 0 = off", type=ParameterType.PARAMETER_DOUBLE, dynamic_typing=True,
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=100.0, step=0.0)]))
+        self.declare_parameter("cross_coupling.max_correction_m", 0.001, ParameterDescriptor(
+            description="largest cross-coupling correction [m]", type=ParameterType.PARAMETER_DOUBLE, dynamic_typing=True))
         self.params = self._params_from(self._current_values())  # ValueError: exit 2 at start-up
+        self.cc = self._cc_from({n: p.value for n, p in self.get_parameters_by_prefix("cross_coupling").items()})
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         window = int(self.get_parameter("window").value)
@@ -101,6 +110,13 @@ class AxisDriveNode(Node):
         self.create_subscription(JointState, c.TOPIC_SETPOINT, self._on_setpoint, c.data_qos(window))
         self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_qos())
         self.create_timer(DIAG_PERIOD_S, self._publish_diagnostics)
+        self.other = "y" if self.axis == "x" else "x"
+        self.other_enc: dict[int, float] = {}  # the other axis' encoder by sample (cross-coupling)
+        self.segment = self.paths = None
+        self.held: list[JointState] = []
+        self._window = window
+        self._sub_other = None
+        self._ensure_coupling_subscription()
         self._fb = JointState()
         self._fb.name = [self.axis, f"{self.axis}_load"]
         self._publish_params()
@@ -122,17 +138,28 @@ class AxisDriveNode(Node):
             values["ks_per_s"] = ks
         return DriveParams.from_mapping(values, where=f"{self.axis} axis parameters")
 
+    @staticmethod
+    def _cc_from(values: dict) -> CrossCouplingParams:
+        # the graph can only couple on the encoders of sample k-1 (see cross_coupling.py)
+        return CrossCouplingParams(kcc=values["kcc"], delay_samples=1, max_correction_m=values["max_correction_m"])
+
     def _on_set_parameters(self, params) -> SetParametersResult:
         values = self._current_values()
+        cc_values = {n: p.value for n, p in self.get_parameters_by_prefix("cross_coupling").items()}
         pre = f"{self.axis}."
         for p in params:
             if p.name.startswith(pre):
                 values[p.name[len(pre):]] = p.value
+            elif p.name.startswith("cross_coupling."):
+                cc_values[p.name[len("cross_coupling."):]] = p.value
         try:
             new = self._params_from(values)
+            cc = self._cc_from(cc_values)
         except ValueError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         self.params = new
+        self.cc = cc
+        self._ensure_coupling_subscription()
         if self.drive is not None:
             self.drive = DcServoDrive(new, self.drive.ts_ns)  # the state carries over
         self._publish_params()
@@ -140,22 +167,56 @@ class AxisDriveNode(Node):
 
     def _publish_params(self):
         machine = self.get_parameter("machine.name").value
-        self.pub_params.publish(String(data=c.dumps({"axis": self.axis, "machine": machine, "params": self.params.to_dict()})))
+        self.pub_params.publish(String(data=c.dumps({
+            "axis": self.axis, "machine": machine, "params": self.params.to_dict(), "cross_coupling": self.cc.to_dict(),
+        })))
 
     # ------------------------------------------------------------ samples
+    def _ensure_coupling_subscription(self):
+        if self.cc.kcc > 0 and self._sub_other is None:
+            self._sub_other = self.create_subscription(
+                JointState, c.feedback_topic(self.other), self._on_other_feedback, c.data_qos(self._window))
+
     def _on_run_info(self, msg: String):
         info = json.loads(msg.data)
         ts_ns = int(info["ts_ns"])
         if self.drive is None or self.drive.ts_ns != ts_ns:
             self.drive = DcServoDrive(self.params, ts_ns)
+            interp = interpolator_from_run_info(info)
+            self.segment = interp.segment
+            self.paths = path_table(interp.program)
         pending, self.pending = self.pending, []
         for m in pending:
             self._on_setpoint(m)
+
+    def _on_other_feedback(self, msg: JointState):
+        st = msg.header.stamp
+        self.other_enc[st.sec * 1_000_000_000 + st.nanosec] = msg.position[0]  # by stamp: Ts may not be known yet
+        if self.drive is not None:
+            self._drain()
+
+    def _drain(self):
+        while self.held and self._ready(self.held[0]):
+            self._process(self.held.pop(0))
+
+    def _ready(self, msg: JointState) -> bool:
+        """With cross-coupling on, sample k waits for the other axis' encoder of k-1."""
+        if self.cc.kcc <= 0:
+            return True
+        k = c.k_of(msg.header.stamp.sec, msg.header.stamp.nanosec, self.drive.ts_ns)
+        return k == 0 or (k - 1) * self.drive.ts_ns in self.other_enc
 
     def _on_setpoint(self, msg: JointState):
         if self.drive is None:
             self.pending.append(msg)
             return
+        if self.cc.kcc <= 0 and not self.held:
+            self._process(msg)  # the hot path: no coupling, nothing held
+            return
+        self.held.append(msg)
+        self._drain()
+
+    def _process(self, msg: JointState):
         k = c.k_of(msg.header.stamp.sec, msg.header.stamp.nanosec, self.drive.ts_ns)
         if k < self.next_k:
             self.counts["out_of_order"] += 1
@@ -168,6 +229,10 @@ class AxisDriveNode(Node):
             self.counts["gaps"] += 1
             self.counts["missing"] += k - self.next_k
             self._event(DiagnosticStatus.ERROR, f"samples {self.next_k}..{k - 1} missing", k)
+        if self.cc.kcc > 0 and k > 0:
+            own, other = self.out[O_ENC], self.other_enc.pop((k - 1) * self.drive.ts_ns)
+            ex, ey = (own, other) if self.axis == "x" else (other, own)
+            pos = pos + cross_coupling_correction(ex, ey, self.paths[self.segment[k]], self.cc)[self.index]
         self.drive.step_array(self.state, pos, msg.velocity[self.index], self.out)
         self.next_k = k + 1
         self.counts["samples"] += 1

@@ -30,18 +30,20 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from cnc_analysis.cli import add_run_arguments, interp_options, machine_from_args
+from cnc_analysis.cli import add_run_arguments, cross_coupling_from_args, interp_options, machine_from_args
 from cnc_analysis.machine import AXES, Machine
 from cnc_interp.spec import circle_spec, gcode_spec, make_run_info
 
 NODE_ORDER = ("analysis", "x_drive", "y_drive", "interpolator")
 
 
-def machine_yaml(m: Machine) -> str:
+def machine_yaml(m: Machine, cross_coupling=None) -> str:
     """The machine as a ROS 2 parameter file (the preset form)."""
     import yaml
 
     body = {"machine": {"name": m.name, "fmax_mm_min": m.fmax_mm_min}}
+    if cross_coupling is not None:
+        body["cross_coupling"] = {"kcc": cross_coupling.kcc, "max_correction_m": cross_coupling.max_correction_m}
     for ax in AXES:
         body[ax] = m.axis(ax).to_dict()
     head = f"# effective machine of this run (from {m.source or 'built-in defaults'})\n"
@@ -216,15 +218,26 @@ def prepare(args):
         from cnc_analysis.stability import check_machine
     except ImportError:  # pragma: no cover - the stability module ships with cnc_analysis
         check_machine = None
-    if check_machine is not None:
-        check_machine(machine, info["ts_ns"])
-    return machine, info, interp
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        if check_machine is not None:
+            check_machine(machine, info["ts_ns"])
+    for w in caught:
+        print(f"cnc-sim: warning: {w.message}", file=sys.stderr)
+    cc = cross_coupling_from_args(args)
+    if cc is not None:
+        from cnc_analysis.crosscoupling import check_cross_coupling
+
+        check_cross_coupling(machine, info["ts_ns"], cc)
+    return machine, info, cc
 
 
 def main(argv=None) -> int:
     args = parse_args(argv)
     try:
-        machine, info, interp = prepare(args)
+        machine, info, cc = prepare(args)
         if args.domain_id is not None and not 0 <= args.domain_id <= 232:
             raise ValueError(f"--domain-id must be within 0..232, got {args.domain_id}")
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
@@ -238,7 +251,7 @@ def main(argv=None) -> int:
     run_dir = run_dir.resolve()
     (run_dir / "logs").mkdir()
     params_file = run_dir / "machine.yaml"
-    params_file.write_text(machine_yaml(machine))
+    params_file.write_text(machine_yaml(machine, cc))
     (run_dir / "run_info.json").write_text(json.dumps(info, indent=2))
 
     env = dict(os.environ)

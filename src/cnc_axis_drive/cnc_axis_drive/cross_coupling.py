@@ -1,0 +1,156 @@
+"""Cross-coupled contour control (Koren 1980), the controller part: the
+contour-error estimate from both axes' encoders and the path, and the
+correction added to each axis' position command. See
+:mod:`cnc_analysis.crosscoupling` for the coupled batch simulation, its
+stability check and the full description; the axis_drive nodes apply the
+very same :func:`cross_coupling_correction` in the graph.
+
+In the graph (``delay_samples = 1``) each drive holds setpoint k until it has
+the other axis' feedback of sample k-1; both drives then compute the same
+``eps`` from the two encoder readings of sample k-1 and the path of setpoint
+k, and each adds its own component of ``kcc eps n`` to its command.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from numba import njit
+
+from cnc_interp.geometry import Arc, Program
+
+from .dc_servo import P_BLU, P_KG, P_QENC, S_TH
+
+# path row layout: [type, a, b, c, d]
+PATH_NONE, PATH_LINE, PATH_ARC = 0.0, 1.0, 2.0  # line: q_x, q_y, t_x, t_y; arc: c_x, c_y, R, 0
+N_PATH = 5
+
+_CC_SPECS = {
+    # name: (unit, description, min, min_inclusive, max)
+    "kcc": ("1", "cross-coupling gain: metres of command per metre of contour error", 0.0, True, 100.0),
+    "delay_samples": ("sample", "0 = encoders of sample k (one controller), 1 = of sample k-1 (the graph)", 0.0, True, 1.0),
+    "max_correction_m": ("m", "largest correction vector length", 0.0, False, math.inf),
+}
+
+
+@dataclass(frozen=True)
+class CrossCouplingParams:
+    """Cross-coupled contour control, validated like the drive parameters."""
+
+    kcc: float = 1.0
+    delay_samples: int = 1
+    max_correction_m: float = 0.001
+
+    def __post_init__(self):
+        for name, (unit, desc, lo, lo_incl, hi) in _CC_SPECS.items():
+            v = getattr(self, name)
+            try:
+                x = float(v)
+            except (TypeError, ValueError):
+                raise ValueError(f"{name} [{unit}] ({desc}) must be a number, got {v!r}") from None
+            if not math.isfinite(x):
+                raise ValueError(f"{name} [{unit}] ({desc}) must be finite, got {v!r}")
+            if x < lo or (x == lo and not lo_incl) or x > hi:
+                lo_txt = f">= {lo:g}" if lo_incl else f"> {lo:g}"
+                rng = lo_txt if hi == math.inf else f"{lo_txt} and <= {hi:g}"
+                raise ValueError(f"{name} [{unit}] ({desc}) must be {rng}, got {v!r}")
+            if name == "delay_samples":
+                if x != int(x):
+                    raise ValueError(f"{name} [{unit}] must be 0 or 1, got {v!r}")
+                x = int(x)
+            object.__setattr__(self, name, x)
+
+    def vector(self) -> np.ndarray:
+        """``[kcc, delay, max_correction_m]`` as the kernel takes it."""
+        return np.array([self.kcc, float(self.delay_samples), self.max_correction_m])
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_mapping(cls, m: dict, where: str = "") -> "CrossCouplingParams":
+        unknown = set(m) - set(_CC_SPECS)
+        if unknown:
+            raise ValueError(f"unknown cross-coupling parameter(s) {sorted(unknown)}{' in ' + where if where else ''}; "
+                             f"known: {sorted(_CC_SPECS)}")
+        return cls(**m)
+
+
+def path_row(segment) -> np.ndarray:
+    """The kernel's description of one segment (rapids get no correction)."""
+    r = np.zeros(N_PATH)
+    if getattr(segment, "rapid", False):
+        r[0] = PATH_NONE
+    elif isinstance(segment, Arc):
+        r[:4] = (PATH_ARC, segment.center[0], segment.center[1], segment.radius)
+    else:
+        L = segment.length
+        if L <= 0.0:
+            return r
+        r[:5] = (PATH_LINE, segment.start[0], segment.start[1],
+                 (segment.end[0] - segment.start[0]) / L, (segment.end[1] - segment.start[1]) / L)
+    return r
+
+
+def path_table(program: Program) -> np.ndarray:
+    """(n_segments, 5) rows of :func:`path_row`, indexed by the interpolator's ``segment``."""
+    return np.ascontiguousarray(np.array([path_row(s) for s in program.segments]).reshape(-1, N_PATH))
+
+
+@njit(cache=True)
+def _correction(row, px, py, kcc, maxc, out2):
+    """``out2 = kcc eps n`` for the encoder point ``(px, py)`` (module doc)."""
+    out2[0] = 0.0
+    out2[1] = 0.0
+    typ = row[0]
+    if typ == PATH_LINE:
+        nx = -row[4]
+        ny = row[3]
+        eps = nx * (row[1] - px) + ny * (row[2] - py)
+    elif typ == PATH_ARC:
+        dx = px - row[1]
+        dy = py - row[2]
+        r = math.sqrt(dx * dx + dy * dy)
+        if r <= 0.0:
+            return
+        nx = dx / r
+        ny = dy / r
+        eps = row[3] - r
+    else:
+        return
+    d = kcc * eps
+    if d > maxc:
+        d = maxc
+    elif d < -maxc:
+        d = -maxc
+    out2[0] = d * nx
+    out2[1] = d * ny
+
+
+@njit(cache=True)
+def _encoder(p, st):
+    """The encoder reading ``_step`` takes at the start of its sample."""
+    kg = p[P_KG]
+    th = st[S_TH]
+    if p[P_QENC] > 0.5:
+        blu = p[P_BLU]
+        return blu * np.rint(kg * th / blu)
+    return kg * th
+
+
+def cross_coupling_correction(enc_x_m: float, enc_y_m: float, path, params: CrossCouplingParams) -> tuple[float, float]:
+    """The correction ``(dx, dy)`` [m] to add to the setpoint of both axes.
+
+    ``enc_x_m``, ``enc_y_m``: the encoder positions the correction is built
+    from (sample k-1's feedback with ``delay_samples = 1``); ``path``: a
+    segment (``Line``/``Arc``) or its row from :func:`path_table` (the segment
+    of the setpoint being corrected). The very function the batch kernel runs.
+    """
+    row = path if isinstance(path, np.ndarray) else path_row(path)
+    out = np.zeros(2)
+    if params.kcc > 0.0:
+        _correction(np.ascontiguousarray(row, dtype=float), float(enc_x_m), float(enc_y_m),
+                    params.kcc, params.max_correction_m, out)
+    return float(out[0]), float(out[1])
