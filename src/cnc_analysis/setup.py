@@ -21,6 +21,7 @@ setup(
     entry_points={
         "console_scripts": [
             'analysis = cnc_analysis.analysis_node:main',
+            'replay = cnc_analysis.replay_node:main',
             'cnc-batch = cnc_analysis.cli:batch_main',
             'cnc-study = cnc_analysis.study:main',
             'cnc-analyze = cnc_analysis.offline:analyze_main',

@@ -24,6 +24,7 @@ setup(
     entry_points={
         "console_scripts": [
             'cnc-sim = cnc_bringup.runner:main',
+            'cnc-replay = cnc_bringup.replay:main',
         ],
     },
 )

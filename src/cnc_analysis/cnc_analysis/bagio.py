@@ -142,6 +142,8 @@ class BagContents:
     program_end: dict | None
     summary: dict | None
     fault_samples: dict
+    setpoint_log_ns: np.ndarray  # receive time of each setpoint k in the bag (NaN where missing)
+    cross_coupling: dict | None = None
 
 
 def read_bag(path: str | Path) -> BagContents:
@@ -158,7 +160,7 @@ def read_bag(path: str | Path) -> BagContents:
     fault_samples: dict = {}
     buffered = []
     with AnyReader([path], default_typestore=typestore()) as reader:
-        for conn, _t, raw in reader.messages(connections=reader.connections):
+        for conn, t_log, raw in reader.messages(connections=reader.connections):
             counts[conn.topic] = counts.get(conn.topic, 0) + 1
             msg = reader.deserialize(raw, conn.msgtype)
             if conn.topic == c.TOPIC_RUN_INFO:
@@ -167,6 +169,7 @@ def read_bag(path: str | Path) -> BagContents:
                 d = json.loads(msg.data)
                 params[d["axis"]] = d["params"]
                 params["machine_name"] = d.get("machine", "from bag")
+                params["cross_coupling"] = d.get("cross_coupling")
             elif conn.topic == c.TOPIC_PROGRAM_END:
                 end = json.loads(msg.data)
             elif conn.topic == c.TOPIC_SUMMARY:
@@ -179,7 +182,7 @@ def read_bag(path: str | Path) -> BagContents:
                     if fs >= 0 and ax in AXES:
                         fault_samples[ax] = fs
             elif conn.topic in (c.TOPIC_SETPOINT, c.feedback_topic("x"), c.feedback_topic("y")):
-                buffered.append((conn.topic, msg))
+                buffered.append((conn.topic, msg, t_log))
     if info is None:
         raise ValueError(f"bag {path} has no {c.TOPIC_RUN_INFO} message: not a run of this project")
     missing = [ax for ax in AXES if ax not in params]
@@ -188,12 +191,14 @@ def read_bag(path: str | Path) -> BagContents:
     ts_ns = int(info["ts_ns"])
     s = RunSamples(int(info["n_samples"]))
     dup = {c.TOPIC_SETPOINT: 0, c.feedback_topic("x"): 0, c.feedback_topic("y"): 0}
-    for topic, msg in buffered:
+    log_ns = np.full(s.n, np.nan)
+    for topic, msg, t_log in buffered:
         k = c.k_of(msg.header.stamp.sec, msg.header.stamp.nanosec, ts_ns)
         if not 0 <= k < s.n:
             continue
         if topic == c.TOPIC_SETPOINT:
             bit = 1
+            log_ns[k] = t_log
             s.sp[k] = (msg.position[0], msg.position[1], msg.velocity[0], msg.velocity[1])
         else:
             ax = "x" if topic == c.feedback_topic("x") else "y"
@@ -203,7 +208,7 @@ def read_bag(path: str | Path) -> BagContents:
             dup[topic] += 1
         s.have[k] |= bit
     machine = machine_from_params(params["x"], params["y"], name=params.get("machine_name", "from bag"))
-    return BagContents(info, machine, s, counts, dup, end, summary, fault_samples)
+    return BagContents(info, machine, s, counts, dup, end, summary, fault_samples, log_ns, params.get("cross_coupling"))
 
 
 def result_from_bag(path: str | Path) -> tuple[SimResult, BagContents]:

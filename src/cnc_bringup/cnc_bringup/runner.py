@@ -65,10 +65,21 @@ class Proc:
         return "\n".join("    " + ln for ln in lines[-n:])
 
 
-def node_commands(args, run_dir: Path, params_file: Path, info: dict) -> dict[str, list[str]]:
+def node_commands(args, run_dir: Path, params_file: Path, info: dict, replay_bag: Path | None = None) -> dict[str, list[str]]:
+    """The four processes of a run (the replay node in the interpolator's place)."""
     py = sys.executable
     ra = ["--ros-args", "--params-file", str(params_file)]
     window = str(info["window"])
+    cmds = {"analysis": [py, "-m", "cnc_analysis.analysis_node", *ra, "-r", "__node:=analysis",
+                         "-p", f"out_dir:={run_dir}", "-p", f"window:={window}"]}
+    for ax in AXES:
+        cmds[f"{ax}_drive"] = [py, "-m", "cnc_axis_drive.axis_drive_node", *ra, "-r", f"__node:={ax}_drive",
+                               "-p", f"axis:={ax}", "-p", f"window:={window}"]
+    if replay_bag is not None:
+        cmds["interpolator"] = [py, "-m", "cnc_analysis.replay_node", *ra, "-r", "__node:=replay",
+                                "-p", f"replay_bag:={replay_bag}", "-p", f"timing_mode:={info['mode']}",
+                                "-p", f"window:={window}"]
+        return cmds
     interp_p = {
         "ts_rule": info["ts_rule"],
         "scheme": info["scheme"],
@@ -87,15 +98,8 @@ def node_commands(args, run_dir: Path, params_file: Path, info: dict) -> dict[st
         interp_p["accel_mm_s2"] = repr(float(args.accel))
     if args.program:
         interp_p["program"] = str(Path(args.program).resolve())
-    cmds = {
-        "analysis": [py, "-m", "cnc_analysis.analysis_node", *ra, "-r", "__node:=analysis",
-                     "-p", f"out_dir:={run_dir}", "-p", f"window:={window}"],
-        "interpolator": [py, "-m", "cnc_interp.interpolator_node", *ra, "-r", "__node:=interpolator",
-                         *sum((["-p", f"{k}:={v}"] for k, v in interp_p.items()), [])],
-    }
-    for ax in AXES:
-        cmds[f"{ax}_drive"] = [py, "-m", "cnc_axis_drive.axis_drive_node", *ra, "-r", f"__node:={ax}_drive",
-                               "-p", f"axis:={ax}", "-p", f"window:={window}"]
+    cmds["interpolator"] = [py, "-m", "cnc_interp.interpolator_node", *ra, "-r", "__node:=interpolator",
+                            *sum((["-p", f"{k}:={v}"] for k, v in interp_p.items()), [])]
     return cmds
 
 
@@ -214,23 +218,8 @@ def prepare(args):
     )
     if args.window < 1:
         raise ValueError(f"--window must be >= 1 [samples], got {args.window}")
-    try:
-        from cnc_analysis.stability import check_machine
-    except ImportError:  # pragma: no cover - the stability module ships with cnc_analysis
-        check_machine = None
-    import warnings
-
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        if check_machine is not None:
-            check_machine(machine, info["ts_ns"])
-    for w in caught:
-        print(f"cnc-sim: warning: {w.message}", file=sys.stderr)
     cc = cross_coupling_from_args(args)
-    if cc is not None:
-        from cnc_analysis.crosscoupling import check_cross_coupling
-
-        check_cross_coupling(machine, info["ts_ns"], cc)
+    check_stable(machine, info["ts_ns"], cc)
     return machine, info, cc
 
 
@@ -238,6 +227,32 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     try:
         machine, info, cc = prepare(args)
+    except ValueError as exc:
+        print(f"cnc-sim: error: {exc}", file=sys.stderr)
+        return 2
+    return execute(args, machine, info, cc)
+
+
+def check_stable(machine: Machine, ts_ns: int, cc, prog: str = "cnc-sim") -> None:
+    """Refuse (ValueError) unstable loops, print a warning for badly damped ones."""
+    import warnings
+
+    from cnc_analysis.stability import check_machine
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_machine(machine, ts_ns)
+    for w in caught:
+        print(f"{prog}: warning: {w.message}", file=sys.stderr)
+    if cc is not None:
+        from cnc_analysis.crosscoupling import check_cross_coupling
+
+        check_cross_coupling(machine, ts_ns, cc)
+
+
+def execute(args, machine: Machine, info: dict, cc, replay_bag: Path | None = None, prog: str = "cnc-sim") -> int:
+    """Start the graph for a prepared run, wait for its end, stop it, report."""
+    try:
         if args.domain_id is not None and not 0 <= args.domain_id <= 232:
             raise ValueError(f"--domain-id must be within 0..232, got {args.domain_id}")
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
@@ -245,7 +260,7 @@ def main(argv=None) -> int:
         if run_dir.exists():
             raise ValueError(f"output directory {run_dir} already exists; not overwriting it (choose another --out)")
     except ValueError as exc:
-        print(f"cnc-sim: error: {exc}", file=sys.stderr)
+        print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
     run_dir.mkdir(parents=True)
     run_dir = run_dir.resolve()
@@ -260,8 +275,9 @@ def main(argv=None) -> int:
     env["PYTHONUNBUFFERED"] = "1"
     machine_s = info["n_samples"] * info["ts_ns"] * 1e-9
     timeout = args.timeout if args.timeout is not None else 120.0 + 20.0 * machine_s
-    print(f"cnc-sim: {info['program_name']} on {machine.name}, {info['n_samples']} samples "
-          f"({machine_s:.3f} s of machine time, Ts = {info['ts_ns'] / 1e3:.3f} us), {args.mode}, "
+    what = f"replay of {replay_bag}" if replay_bag else info["program_name"]
+    print(f"{prog}: {what} on {machine.name}, {info['n_samples']} samples "
+          f"({machine_s:.3f} s of machine time, Ts = {info['ts_ns'] / 1e3:.3f} us), {info['mode']}, "
           f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, output {run_dir}", flush=True)
 
     procs: list[Proc] = []
@@ -280,7 +296,7 @@ def main(argv=None) -> int:
     code = 0
     t0 = time.monotonic()
     try:
-        for name, cmd in node_commands(args, run_dir, params_file, info).items():
+        for name, cmd in node_commands(args, run_dir, params_file, info, replay_bag).items():
             log = run_dir / "logs" / f"{name}.log"
             fh = open(log, "w")
             popen = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env, start_new_session=True,
@@ -298,18 +314,18 @@ def main(argv=None) -> int:
             if failed is not None:
                 break
             if time.monotonic() - t0 > timeout:
-                print(f"cnc-sim: error: the run did not finish within {timeout:.0f} s; stopping it", file=sys.stderr)
+                print(f"{prog}: error: the run did not finish within {timeout:.0f} s; stopping it", file=sys.stderr)
                 code = 1
                 break
             progress.poll(0.1)
         if interrupted:
-            print("\ncnc-sim: interrupted; stopping every node", file=sys.stderr)
+            print(f"\n{prog}: interrupted; stopping every node", file=sys.stderr)
             stop_all(procs, grace_s=10.0)
             _report_partial(run_dir)
             return 130
         if failed is not None:
             stop_all(procs)
-            print(f"cnc-sim: error: node {failed.name} failed (exit code {failed.popen.returncode}); "
+            print(f"{prog}: error: node {failed.name} failed (exit code {failed.popen.returncode}); "
                   f"last lines of {failed.log}:\n{failed.tail()}", file=sys.stderr)
             return 1
         if code:
@@ -332,7 +348,7 @@ def main(argv=None) -> int:
     summary_path = run_dir / "summary.json"
     if rc != 0 or not summary_path.exists():
         a = by_name["analysis"]
-        print(f"cnc-sim: error: node analysis failed (exit code {rc}); last lines of {a.log}:\n{a.tail()}", file=sys.stderr)
+        print(f"{prog}: error: node analysis failed (exit code {rc}); last lines of {a.log}:\n{a.tail()}", file=sys.stderr)
         return 1
     from cnc_analysis.summary import format_summary
 
@@ -346,7 +362,7 @@ def main(argv=None) -> int:
     print(f"output: {run_dir}")
     if bad:
         for p in bad:
-            print(f"cnc-sim: warning: node {p.name} exited with code {p.popen.returncode}:\n{p.tail()}", file=sys.stderr)
+            print(f"{prog}: warning: node {p.name} exited with code {p.popen.returncode}:\n{p.tail()}", file=sys.stderr)
     return 0
 
 
@@ -381,3 +397,48 @@ def _report_partial(run_dir: Path) -> None:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def replay_main(argv=None) -> int:
+    """``cnc-replay``: the setpoints of a recorded bag into drives with other
+    parameters; a new bag, summary and report, as cnc-sim writes them."""
+    ap = argparse.ArgumentParser(prog="cnc-replay", description=replay_main.__doc__)
+    ap.add_argument("bag", type=Path, help="a bag directory (or a run directory holding bag/) recorded by this project")
+    ap.add_argument("--machine", default=None, help="machine preset or parameter file (default: the recorded drives' parameters)")
+    ap.add_argument("--kpy-ratio", type=float, default=None, help="set Kpy = ratio * Kpx")
+    ap.add_argument("--kcc", type=float, default=None, help="cross-coupling gain (default: as recorded)")
+    ap.add_argument("--timing", choices=("lockstep", "realtime", "original"), default="lockstep",
+                    help="lockstep (default), realtime (k Ts) or original (as recorded)")
+    ap.add_argument("--window", type=int, default=64, help="lockstep window [samples]")
+    ap.add_argument("--out", type=Path, default=None, help="output directory (must not exist)")
+    ap.add_argument("--domain-id", type=int, default=None)
+    ap.add_argument("--timeout", type=float, default=None)
+    ap.add_argument("--no-plots", action="store_true")
+    ap.add_argument("--progress", choices=("auto", "on", "off"), default="auto")
+    args = ap.parse_args(argv)
+    from cnc_analysis.bagio import read_bag
+    from cnc_analysis.machine import load_machine
+    from cnc_axis_drive.cross_coupling import CrossCouplingParams
+
+    try:
+        bag_path = args.bag / "bag" if (args.bag / "bag" / "metadata.yaml").is_file() else args.bag
+        bag = read_bag(bag_path)
+        machine = load_machine(args.machine) if args.machine else bag.machine
+        if args.kpy_ratio is not None:
+            if not args.kpy_ratio > 0:
+                raise ValueError(f"--kpy-ratio must be > 0, got {args.kpy_ratio}")
+            machine = machine.replace_axis("y", kp_bit_per_m=machine.x.kp_bit_per_m * args.kpy_ratio)
+        if args.kcc is not None:
+            cc = CrossCouplingParams(kcc=args.kcc, delay_samples=1) if args.kcc else None
+        else:
+            rec = bag.cross_coupling or {}
+            cc = CrossCouplingParams(kcc=rec["kcc"], delay_samples=1, max_correction_m=rec["max_correction_m"]) \
+                if rec.get("kcc") else None
+        if args.window < 1:
+            raise ValueError(f"--window must be >= 1 [samples], got {args.window}")
+        info = dict(bag.info, mode=args.timing, window=args.window)
+        check_stable(machine, int(info["ts_ns"]), cc, "cnc-replay")
+    except ValueError as exc:
+        print(f"cnc-replay: error: {exc}", file=sys.stderr)
+        return 2
+    return execute(args, machine, info, cc, replay_bag=bag_path.resolve(), prog="cnc-replay")

@@ -22,6 +22,7 @@ from __future__ import annotations
 import sys
 import time
 
+import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -60,26 +61,41 @@ AXIS_PARAMS = {
 
 
 class InterpolatorNode(Node):
+    """See the module docstring. Subclasses (the bag replay) override
+    :meth:`_make_source` and may add timing modes."""
+
+    NODE_NAME = "interpolator"
+    MODES = ("lockstep", "realtime")
+
     def __init__(self, **kwargs):
-        super().__init__("interpolator", **kwargs)
+        super().__init__(kwargs.pop("node_name", self.NODE_NAME), **kwargs)
         for name, (default, desc) in PARAMS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=desc, read_only=True))
         for ax in c.AXES:
             for name, (default, desc) in AXIS_PARAMS.items():
                 self.declare_parameter(f"{ax}.{name}", default, ParameterDescriptor(description=desc, read_only=True))
-        self.add_on_set_parameters_callback(lambda params: SetParametersResult(
-            successful=False, reason="the interpolator's parameters are fixed for a run; restart it to change them"))
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         self.mode = g("timing_mode")
-        if self.mode not in ("lockstep", "realtime"):
-            raise ValueError(f"parameter timing_mode must be 'lockstep' or 'realtime', got {self.mode!r}")
+        if self.mode not in self.MODES:
+            raise ValueError(f"parameter timing_mode must be one of {', '.join(self.MODES)}, got {self.mode!r}")
+        self.window = int(g("window"))
+        if self.window < 1:
+            raise ValueError(f"parameter window must be >= 1 [samples], got {self.window}")
+        self.due_times_s = None  # realtime: sample k falls due at k Ts unless a source says otherwise
+        self.info, self.interp = self._make_source(g)
+        # declared (and overridden) above; from now on nothing changes during a run
+        self.add_on_set_parameters_callback(lambda params: SetParametersResult(
+            successful=False, reason="the interpolator's parameters are fixed for a run; restart it to change them"))
+        self.ts_ns = self.interp.ts_ns
+        self.n = self.interp.n_samples
+        self._init_graph(g)
+
+    def _make_source(self, g):
+        """``(run_info, source)``: the source has ``sample(k)``, ``n_samples``, ``ts_ns``."""
         if g("ts_rule") not in TS_RULES:
             raise ValueError(f"parameter ts_rule must be one of {', '.join(TS_RULES)}, got {g('ts_rule')!r}")
         if g("scheme") not in SCHEMES:
             raise ValueError(f"parameter scheme must be one of {', '.join(SCHEMES)}, got {g('scheme')!r}")
-        self.window = int(g("window"))
-        if self.window < 1:
-            raise ValueError(f"parameter window must be >= 1 [samples], got {self.window}")
         feed = float(g("feed_mm_min"))
         if g("program"):
             spec = gcode_spec(g("program"), default_feed_mm_min=feed)
@@ -91,14 +107,14 @@ class InterpolatorNode(Node):
             blu_of(g(f"{ax}.kg_m_per_rad"), g(f"{ax}.ke_pulses_per_rad"), g(f"{ax}.quadrature")) for ax in c.AXES
         )
         accel = float(g("accel_mm_s2"))
-        self.info, self.interp = make_run_info(
+        return make_run_info(
             spec, blu_m=blu, ts_rule=g("ts_rule"), ts_s=float(g("ts_ms")) * 1e-3,
             chord_tol_m=float(g("chord_tol_um")) * 1e-6, scheme=g("scheme"),
             quantize_setpoints=bool(g("quantize_setpoints")), accel_m_s2=accel * 1e-3 if accel > 0 else None,
             settle_s=float(g("settle_s")), mode=self.mode, window=self.window,
         )
-        self.ts_ns = self.interp.ts_ns
-        self.n = self.interp.n_samples
+
+    def _init_graph(self, g):
         self.wait_for_analysis = bool(g("wait_for_analysis"))
         self.start_timeout_s = float(g("start_timeout_s"))
         self.exit_on_end = bool(g("exit_on_end"))
@@ -164,7 +180,7 @@ class InterpolatorNode(Node):
         self.t_wall0 = time.monotonic()
         if self.mode == "lockstep":
             self._pump()
-        else:
+        else:  # realtime, or a source's own timing
             self._rt_timer = self.create_timer(max(self.ts_ns * 1e-9, 5e-4), self._realtime_tick)
 
     # ------------------------------------------------------------ publishing
@@ -202,12 +218,16 @@ class InterpolatorNode(Node):
         if self.ended:
             return
         now = time.monotonic() - self.t_wall0
-        due = min(self.n - 1, int(now / (self.ts_ns * 1e-9)))
+        if self.due_times_s is None:
+            due = min(self.n - 1, int(now / (self.ts_ns * 1e-9)))
+        else:
+            due = int(np.searchsorted(self.due_times_s, now, side="right")) - 1
         # flow control still applies: a drive that cannot keep up stalls the
         # stream (counted as late samples), it never loses one
         limit = min(due, self._slowest_ack() + max(self.window, c.data_depth(self.window) // 2))
         while self.next_k <= limit:
-            lateness = now - self.next_k * self.ts_ns * 1e-9
+            t_due = self.next_k * self.ts_ns * 1e-9 if self.due_times_s is None else self.due_times_s[self.next_k]
+            lateness = now - t_due
             if lateness > self.ts_ns * 1e-9:
                 self.late += 1
                 self.max_late_s = max(self.max_late_s, lateness)
@@ -232,7 +252,7 @@ class InterpolatorNode(Node):
         self.pub_end.publish(String(data=c.dumps(end)))
         self.get_logger().info(
             f"program end: {self.n} samples, {end['machine_s']:.3f} s of machine time in {wall:.3f} s"
-            + (f", {self.late} late (worst {self.max_late_s * 1e3:.2f} ms)" if self.mode == "realtime" else "")
+            + (f", {self.late} late (worst {self.max_late_s * 1e3:.2f} ms)" if self.mode != "lockstep" else "")
         )
         self._check_finished()
 

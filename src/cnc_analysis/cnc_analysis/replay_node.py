@@ -1,0 +1,81 @@
+"""The ``replay`` node: the setpoints of a recorded bag, published as the
+interpolator would, into axis drives started with other parameters.
+
+"What would this recorded program have done with Kpy = 1.5 Kpx?": start the
+drives with the new parameters and this node in place of the interpolator
+(``cnc-replay`` does it all). It republishes the bag's ``/cnc/run_info``
+(marked as a replay) and its ``/cnc/setpoint`` samples, sample for sample,
+with the interpolator's flow control. Timing modes: ``lockstep`` (default),
+``realtime`` (sample k at k Ts) and ``original`` (each sample at the moment
+it was recorded, relative to the first).
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor
+
+from cnc_interp.interpolator_node import InterpolatorNode
+from cnc_interp.ros_main import run_node
+
+from .bagio import read_bag
+
+
+@dataclass(frozen=True)
+class RecordedSetpoints:
+    """The interpolator's interface (``sample(k)``) over recorded arrays."""
+
+    ts_ns: int
+    pos: np.ndarray
+    vel: np.ndarray
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.pos.shape[0])
+
+    def sample(self, k: int):
+        return self.pos[k], self.vel[k]
+
+
+def recorded_source(bag_path: str, mode: str, window: int) -> tuple[dict, RecordedSetpoints, np.ndarray]:
+    """``(run_info, setpoints, due times [s])`` of a recorded bag."""
+    bag = read_bag(bag_path)
+    s = bag.samples
+    have_sp = (s.have & 1).astype(bool)
+    if not have_sp.all():
+        missing = np.nonzero(~have_sp)[0]
+        raise ValueError(f"bag {bag_path} lacks {missing.size} of its {s.n} setpoints (first missing: k = {missing[0]}); "
+                         "only complete recordings can be replayed")
+    info = dict(bag.info)
+    info.update(mode=mode, window=int(window), replayed_from=str(bag_path))
+    src = RecordedSetpoints(int(info["ts_ns"]), np.ascontiguousarray(s.sp[:, :2]), np.ascontiguousarray(s.sp[:, 2:]))
+    due = (bag.setpoint_log_ns - bag.setpoint_log_ns[0]) * 1e-9
+    return info, src, due
+
+
+class ReplayNode(InterpolatorNode):
+    NODE_NAME = "replay"
+    MODES = ("lockstep", "realtime", "original")
+
+    def _make_source(self, g):
+        self.declare_parameter("replay_bag", "", ParameterDescriptor(
+            description="the bag directory whose setpoints are replayed", read_only=True))
+        path = self.get_parameter("replay_bag").value
+        if not path:
+            raise ValueError("parameter replay_bag is required (a bag directory recorded by this project)")
+        info, src, due = recorded_source(path, self.mode, self.window)
+        if self.mode == "original":
+            self.due_times_s = due
+        self.get_logger().info(f"replaying {src.n_samples} setpoints of {path}")
+        return info, src
+
+
+def main(args=None) -> int:
+    return run_node(ReplayNode, "replay", args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
