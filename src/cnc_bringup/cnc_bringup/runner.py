@@ -355,8 +355,13 @@ def execute(args, machine: Machine, info: dict, cc, replay_bag: Path | None = No
     summary = json.loads(summary_path.read_text())
     print()
     print(format_summary(summary))
-    print(f"\n{info['n_samples']} samples, {machine_s:.3f} s of machine time in {wall:.2f} s of wall time "
-          f"(real-time factor {machine_s / wall:.2f})")
+    end = (summary.get("graph") or {}).get("program_end") or {}
+    stream = end.get("wall_s")
+    if stream:
+        print(f"\n{info['n_samples']} samples, {machine_s:.3f} s of machine time streamed in {stream:.2f} s "
+              f"(real-time factor {machine_s / stream:.2f}); {wall:.2f} s with start-up and shut-down")
+    else:
+        print(f"\n{info['n_samples']} samples, {machine_s:.3f} s of machine time in {wall:.2f} s of wall time")
     if not args.no_plots:
         _artifacts(run_dir, summary)
     print(f"output: {run_dir}")
