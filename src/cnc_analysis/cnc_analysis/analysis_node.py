@@ -36,7 +36,7 @@ from cnc_interp.cdr import pack_vector3_stamped, parse_joint_state
 from cnc_interp.ros_main import run_node
 from cnc_interp.spec import interpolator_from_run_info
 
-from .bagio import RUN_TOPICS, BagRecorder, RunSamples, machine_from_params, result_from_samples
+from .bagio import BagRecorder, RunSamples, graph_extra, machine_from_params, result_from_samples
 from .contour import contour_error
 from .machine import AXES
 from .summary import format_summary, summarize
@@ -229,23 +229,10 @@ class AnalysisNode(Node):
         if self.samples is not None and n_ok >= 2 and all(ax in self.params for ax in AXES):
             machine = machine_from_params(self.params["x"], self.params["y"], self.machine_name)
             result = result_from_samples(self.info, machine, self.samples, n_ok, self.fault_samples)
-            n = self.samples.n
-            missing = {t: n - v + self.duplicates[t] for t, v in self.received.items()}
-            summary = summarize(result, extra={
-                "graph": {
-                    "received": dict(self.received),
-                    "missing": missing,
-                    "duplicates": dict(self.duplicates),
-                    "out_of_range": self.out_of_range,
-                    "complete_samples": n_ok,
-                    "program_end": self.program_end,
-                    "bag": str(self.bag.path),
-                },
-                "gaps": int(sum(missing.values())),
-                "received": n_ok,
-                "interrupted": bool(interrupted),
-            })
-            text = json.dumps(summary, indent=2, default=c._default)
+            summary = summarize(result, extra=graph_extra(
+                self.samples.n, n_ok, self.received, self.duplicates, self.out_of_range, self.program_end,
+                self.bag.path, interrupted))
+            text = json.dumps(summary, indent=2, default=c.json_default)
             (self.out_dir / "summary.json").write_text(text)
             self.bag.write_string(c.TOPIC_SUMMARY, self._now_ns(), c.dumps(summary))
             self.summary = summary

@@ -132,6 +132,27 @@ def result_from_samples(info: dict, machine: Machine, s: RunSamples, n_used: int
     )
 
 
+def graph_extra(n: int, n_ok: int, received: dict, duplicates: dict, out_of_range: int, program_end: dict | None,
+                bag: Path, interrupted: bool) -> dict:
+    """The graph's entries of a run summary (live and offline alike): what
+    arrived per topic, what is missing (gaps), duplicates, complete samples."""
+    missing = {t: int(n - v + duplicates[t]) for t, v in received.items()}
+    return {
+        "graph": {
+            "received": {t: int(v) for t, v in received.items()},
+            "missing": missing,
+            "duplicates": {t: int(v) for t, v in duplicates.items()},
+            "out_of_range": int(out_of_range),
+            "complete_samples": int(n_ok),
+            "program_end": program_end,
+            "bag": str(bag),
+        },
+        "gaps": int(sum(missing.values())),
+        "received": int(n_ok),
+        "interrupted": bool(interrupted),
+    }
+
+
 @dataclass
 class BagContents:
     info: dict

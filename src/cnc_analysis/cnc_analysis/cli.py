@@ -8,6 +8,7 @@ import json
 import sys
 from pathlib import Path
 
+from cnc_interp.contract import json_default
 from cnc_interp.geometry import circle_program
 from cnc_interp.interpolators import SCHEMES, TS_RULES
 
@@ -104,7 +105,7 @@ def batch_main(argv=None) -> int:
     print(format_summary(s))
     if args.out is not None:
         args.out.mkdir(parents=True)
-        (args.out / "summary.json").write_text(json.dumps(s, indent=2, default=_json_default))
+        (args.out / "summary.json").write_text(json.dumps(s, indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
         if not args.no_plots:
             from .report import write_run_artifacts
@@ -112,18 +113,6 @@ def batch_main(argv=None) -> int:
             art = write_run_artifacts(result, s, args.out)
             print(f"wrote {len(art['plots'])} plots into {args.out / 'plots'} and {art['report']}")
     return 0
-
-
-def _json_default(o):
-    import numpy as np
-
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, (np.floating,)):
-        return float(o)
-    if isinstance(o, (tuple, np.ndarray)):
-        return list(o)
-    raise TypeError(f"not JSON serialisable: {type(o)}")
 
 
 if __name__ == "__main__":

@@ -36,6 +36,9 @@ from pathlib import Path
 
 import numpy as np
 
+from cnc_interp.contract import json_default
+
+from .bagio import graph_extra
 
 MM = 1e-3
 UM = "\u00b5m"
@@ -118,23 +121,9 @@ def graph_figures(bag, bag_dir: Path, n_ok: int) -> dict:
     bits = {c.TOPIC_SETPOINT: 1, c.feedback_topic("x"): 2, c.feedback_topic("y"): 4}
     received = {t: int(np.count_nonzero(s.have & b)) + int(bag.duplicates[t]) for t, b in bits.items()}
     out_of_range = sum(int(bag.counts.get(t, 0)) - received[t] for t in bits)
-    missing = {t: n - v + int(bag.duplicates[t]) for t, v in received.items()}
     live = bag.summary or {}
     interrupted = bool(live.get("interrupted", False)) if bag.summary is not None else True
-    return {
-        "graph": {
-            "received": received,
-            "missing": missing,
-            "duplicates": {t: int(v) for t, v in bag.duplicates.items()},
-            "out_of_range": int(out_of_range),
-            "complete_samples": int(n_ok),
-            "program_end": bag.program_end,
-            "bag": str(bag_dir.resolve()),
-        },
-        "gaps": int(sum(missing.values())),
-        "received": int(n_ok),
-        "interrupted": interrupted,
-    }
+    return graph_extra(n, n_ok, received, bag.duplicates, out_of_range, bag.program_end, bag_dir.resolve(), interrupted)
 
 
 def analyze_bag(path) -> OfflineRun:
@@ -152,7 +141,7 @@ def analyze_bag(path) -> OfflineRun:
     n_ok = int(result.k.size)
     summary = summarize(result, extra=graph_figures(bag, bag_dir, n_ok))
     # through JSON, as the live summary.json is (tuples become lists)
-    summary = json.loads(json.dumps(summary, default=_json_default))
+    summary = json.loads(json.dumps(summary, default=json_default))
     return OfflineRun(Path(path), bag_dir, run_dir, result, bag, summary, n_ok, bag.samples.n)
 
 
@@ -258,7 +247,7 @@ def analyze_main(argv=None) -> int:
         except FileExistsError:
             print(f"cnc-analyze: error: output directory {args.out} already exists; not overwriting it", file=sys.stderr)
             return 2
-        (args.out / "summary.json").write_text(json.dumps(run.summary, indent=2, default=_json_default))
+        (args.out / "summary.json").write_text(json.dumps(run.summary, indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
         if not args.no_plots:
             from .report import write_run_artifacts
@@ -599,24 +588,12 @@ def compare_main(argv=None) -> int:
         else:
             no = [s.label for s in (a, b) if s.pts is None]
             print(f"\nno radial plot: {', '.join(no)} has no test circle")
-        (args.out / "comparison.json").write_text(json.dumps(cmp, indent=2, default=_json_default))
+        (args.out / "comparison.json").write_text(json.dumps(cmp, indent=2, default=json_default))
         print(f"wrote {args.out / 'comparison.json'}")
     return 0
 
 
 # ----------------------------------------------------------------------------
-
-
-def _json_default(o):
-    if isinstance(o, np.integer):
-        return int(o)
-    if isinstance(o, np.floating):
-        return float(o)
-    if isinstance(o, (tuple, np.ndarray)):
-        return list(o)
-    if isinstance(o, Path):
-        return str(o)
-    raise TypeError(f"not JSON serialisable: {type(o)}")
 
 
 def main(argv=None) -> int:

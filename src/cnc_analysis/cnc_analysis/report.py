@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cnc_interp.contract import json_default
 from cnc_interp.geometry import Arc
 
 AXES = ("x", "y")
@@ -485,19 +486,9 @@ def render_html(result, summary: dict, plot_paths: dict | None = None, *, pair_s
               f"<p>command: <code>{_e(' '.join(command))}</code></p>",
               f"<p>report written {_e(now.isoformat(timespec='seconds'))}</p>",
               "<details><summary>summary (JSON)</summary>",
-              f"<pre>{_e(json.dumps(s, indent=2, default=_json_default))}</pre></details>",
+              f"<pre>{_e(json.dumps(s, indent=2, default=json_default))}</pre></details>",
               "</body></html>"]
     return "\n".join(parts)
-
-
-def _json_default(o):
-    if isinstance(o, np.integer):
-        return int(o)
-    if isinstance(o, np.floating):
-        return float(o)
-    if isinstance(o, (tuple, np.ndarray)):
-        return list(o)
-    return str(o)
 
 
 def write_run_artifacts(result, summary: dict, out_dir, pair=None, *, formats=("png", "svg"),

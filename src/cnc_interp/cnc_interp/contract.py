@@ -62,37 +62,30 @@ def data_depth(window: int) -> int:
     return int(window) * 2 + 4 * ACK_EVERY + 16
 
 
-def data_qos(window: int = DEFAULT_WINDOW):
+def _reliable_qos(depth: int, transient_local: bool):
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
-        depth=data_depth(window),
+        depth=depth,
         reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if transient_local else DurabilityPolicy.VOLATILE,
     )
+
+
+def data_qos(window: int = DEFAULT_WINDOW):
+    """Setpoints, feedback, contour error: reliable, transient-local, deep."""
+    return _reliable_qos(data_depth(window), True)
 
 
 def latched_qos():
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=1,
-        reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL,
-    )
+    """Run info, parameters, program end, summary: the last one, for late joiners."""
+    return _reliable_qos(1, True)
 
 
 def ack_qos():
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=16,
-        reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.VOLATILE,
-    )
+    """Acknowledgements: reliable, only the newest matters."""
+    return _reliable_qos(16, False)
 
 
 def stamp_of(k: int, ts_ns: int) -> tuple[int, int]:
@@ -110,10 +103,13 @@ def k_of(sec: int, nanosec: int, ts_ns: int) -> int:
 
 
 def dumps(obj) -> str:
-    return json.dumps(obj, sort_keys=True, default=_default)
+    return json.dumps(obj, sort_keys=True, default=json_default)
 
 
-def _default(o):
+def json_default(o):
+    """``json.dumps(default=...)`` for numpy scalars and arrays, tuples, paths."""
+    from pathlib import PurePath
+
     import numpy as np
 
     if isinstance(o, np.integer):
@@ -122,4 +118,6 @@ def _default(o):
         return float(o)
     if isinstance(o, (tuple, np.ndarray)):
         return list(o)
+    if isinstance(o, PurePath):
+        return str(o)
     raise TypeError(f"not JSON serialisable: {type(o)}")
