@@ -21,6 +21,7 @@ $(VENV)/.deps: requirements.txt | $(PY)
 # Non-editable install: puts the ament index markers, package.xml and presets
 # into $(VENV)/share, then the ros2-run launchers into $(VENV)/lib/<pkg>/.
 setup: $(VENV)/.deps
+	rm -rf $(addsuffix /build,$(PKGS))
 	$(PIP) install --quiet --no-deps --no-build-isolation --force-reinstall $(PKGS)
 	$(PY) -m cnc_bringup.ament_layout > /dev/null
 

@@ -4,12 +4,17 @@ message type, QoS, flow control and number of processes, measured in the same
 run; and the real-time factor at Ts = 1 ms and at the paper's Ts.
 
 Baseline graph (4 processes, like the real one): a source publishes
-JointState setpoints no more than a window ahead of the acknowledgements; two
-relays answer each with a JointState (as the drives do); a sink subscribes to
-all three raw and acknowledges every 8 samples (as the analysis does). No
-simulation, no bag, no contour error: only rclpy and the middleware.
+JointState setpoints no more than a window ahead of the sink's
+acknowledgement; two relays answer each with a JointState (as the drives do);
+a sink subscribes to all three raw and acknowledges every 8 samples it holds
+complete (as the analysis does). No simulation, no bag, no contour error, no
+/clock: only rclpy and the middleware with the graph's flow control.
 
-    python bench/graph_speed.py [--samples N]
+    python bench/graph_speed.py [--window N] [--repeat 3]
+
+Each figure is the median of ``--repeat`` runs: on a 2-core machine four
+processes share the cores with the middleware's threads, and single runs
+scatter by +-30 %.
 
 The last line is one JSON object with ``graph_samples_per_s``,
 ``baseline_samples_per_s``, ``ratio``, ``rtf_ts_1ms``, ``rtf_ts_paper``.
@@ -29,6 +34,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from cnc_interp import contract as c
+
 ROLE_CODE = r'''
 import sys, time
 import rclpy
@@ -45,7 +52,7 @@ dq = c.data_qos(window)
 state = {"done": False, "t0": None}
 if role == "source":
     pub = node.create_publisher(JointState, c.TOPIC_SETPOINT, dq)
-    acks = {"x": -1, "y": -1, "a": -1}
+    acks = {"a": -1}  # as the interpolator: the sink's acknowledgement covers the relays
     nxt = [0]
     msg = JointState(); msg.name = ["x", "y"]
     def pump():
@@ -55,14 +62,6 @@ if role == "source":
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1000, 10**9)
             msg.position = [k * 1e-6, -k * 1e-6]; msg.velocity = [0.03, 0.0]
             pub.publish(msg); nxt[0] += 1
-    def on(ax):
-        def cb(m):
-            k = (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) // 1000
-            acks[ax] = max(acks[ax], k); pump()
-            if min(acks.values()) >= n - 1: state["done"] = True
-        return cb
-    for ax in ("x", "y"):
-        node.create_subscription(JointState, c.feedback_topic(ax), on(ax), dq)
     def on_ack(m):
         acks["a"] = max(acks["a"], m.data); pump()
         if min(acks.values()) >= n - 1: state["done"] = True
@@ -161,11 +160,18 @@ def graph(args: list[str]) -> tuple[int, float, float]:
 
 def main() -> dict:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--window", type=int, default=64)
+    ap.add_argument("--window", type=int, default=c.DEFAULT_WINDOW)
+    ap.add_argument("--repeat", type=int, default=3, help="runs of each measurement; the median is reported")
     a = ap.parse_args()
-    n_paper, machine_paper, wall_paper = graph(["--window", str(a.window)])  # the paper's Ts (377 us)
-    n_1ms, machine_1ms, wall_1ms = graph(["--ts-rule", "fixed", "--ts", "1", "--window", str(a.window)])
-    base = baseline(n_paper, a.window)
+    import statistics
+
+    def median_run(extra):
+        runs = [graph([*extra, "--window", str(a.window)]) for _ in range(a.repeat)]
+        return sorted(runs, key=lambda r: r[2])[len(runs) // 2]  # the median wall time
+
+    n_paper, machine_paper, wall_paper = median_run([])  # the paper's Ts (377 us)
+    n_1ms, machine_1ms, wall_1ms = median_run(["--ts-rule", "fixed", "--ts", "1"])
+    base = statistics.median(baseline(n_paper, a.window) for _ in range(a.repeat))
     g = n_paper / wall_paper
     res = {
         "samples": n_paper,

@@ -19,6 +19,7 @@ import dataclasses
 import json
 import math
 import sys
+from typing import NamedTuple
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -28,6 +29,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from cnc_interp import contract as c
+from cnc_interp.cdr import parse_joint_state
 from cnc_interp.ros_main import run_node
 from cnc_interp.spec import interpolator_from_run_info
 
@@ -36,6 +38,15 @@ from .dc_servo import FLAG_FAULT_TRIPPED, FLAG_SATURATED, N_O, O_CUR, O_DAC, O_E
 from .params import _BOOL_FIELDS, _INT_FIELDS, PARAM_SPECS, DriveParams
 
 DIAG_PERIOD_S = 1.0
+
+
+class Setpoint(NamedTuple):
+    """One /cnc/setpoint sample, decoded from its CDR bytes."""
+
+    sec: int
+    nanosec: int
+    position: tuple
+    velocity: tuple
 
 
 def _descriptor(name: str) -> ParameterDescriptor:
@@ -97,7 +108,7 @@ class AxisDriveNode(Node):
         self.state: np.ndarray | None = None
         self.out = np.zeros(N_O)
         self.next_k = 0
-        self.pending: list[JointState] = []
+        self.pending: list[Setpoint] = []
         self.counts = {"samples": 0, "gaps": 0, "missing": 0, "out_of_order": 0, "saturated": 0}
         self.fault_sample: int | None = None
         self.was_saturated = False
@@ -107,13 +118,13 @@ class AxisDriveNode(Node):
         self.pub_params = self.create_publisher(String, c.drive_params_topic(self.axis), c.latched_qos())
         self.pub_diag = self.create_publisher(DiagnosticArray, c.TOPIC_DIAGNOSTICS, 50)
         self.create_subscription(String, c.TOPIC_RUN_INFO, self._on_run_info, c.latched_qos())
-        self.create_subscription(JointState, c.TOPIC_SETPOINT, self._on_setpoint, c.data_qos(window))
+        self.create_subscription(JointState, c.TOPIC_SETPOINT, self._on_setpoint, c.data_qos(window), raw=True)
         self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_qos())
         self.create_timer(DIAG_PERIOD_S, self._publish_diagnostics)
         self.other = "y" if self.axis == "x" else "x"
         self.other_enc: dict[int, float] = {}  # the other axis' encoder by sample (cross-coupling)
         self.segment = self.paths = None
-        self.held: list[JointState] = []
+        self.held: list[Setpoint] = []
         self._window = window
         self._sub_other = None
         self._ensure_coupling_subscription()
@@ -187,7 +198,7 @@ class AxisDriveNode(Node):
             self.paths = path_table(interp.program)
         pending, self.pending = self.pending, []
         for m in pending:
-            self._on_setpoint(m)
+            self._accept(m)
 
     def _on_other_feedback(self, msg: JointState):
         st = msg.header.stamp
@@ -199,14 +210,18 @@ class AxisDriveNode(Node):
         while self.held and self._ready(self.held[0]):
             self._process(self.held.pop(0))
 
-    def _ready(self, msg: JointState) -> bool:
+    def _ready(self, msg: "Setpoint") -> bool:
         """With cross-coupling on, sample k waits for the other axis' encoder of k-1."""
         if self.cc.kcc <= 0:
             return True
-        k = c.k_of(msg.header.stamp.sec, msg.header.stamp.nanosec, self.drive.ts_ns)
+        k = c.k_of(msg.sec, msg.nanosec, self.drive.ts_ns)
         return k == 0 or (k - 1) * self.drive.ts_ns in self.other_enc
 
-    def _on_setpoint(self, msg: JointState):
+    def _on_setpoint(self, raw: bytes):
+        sec, nsec, pos, vel, _ = parse_joint_state(raw)  # a few us against tens for a JointState object
+        self._accept(Setpoint(sec, nsec, pos, vel))
+
+    def _accept(self, msg: Setpoint):
         if self.drive is None:
             self.pending.append(msg)
             return
@@ -216,8 +231,8 @@ class AxisDriveNode(Node):
         self.held.append(msg)
         self._drain()
 
-    def _process(self, msg: JointState):
-        k = c.k_of(msg.header.stamp.sec, msg.header.stamp.nanosec, self.drive.ts_ns)
+    def _process(self, msg: "Setpoint"):
+        k = c.k_of(msg.sec, msg.nanosec, self.drive.ts_ns)
         if k < self.next_k:
             self.counts["out_of_order"] += 1
             self._event(DiagnosticStatus.WARN, f"sample {k} arrived after {self.next_k - 1}: ignored", k)
@@ -238,7 +253,8 @@ class AxisDriveNode(Node):
         self.counts["samples"] += 1
         o = self.out
         fb = self._fb
-        fb.header.stamp = msg.header.stamp
+        fb.header.stamp.sec = msg.sec
+        fb.header.stamp.nanosec = msg.nanosec
         fb.position = [o[O_ENC], o[O_LOAD]]
         fb.velocity = [o[O_VEL], o[O_VEL]]
         fb.effort = [o[O_CUR], o[O_DAC]]

@@ -32,6 +32,7 @@ from pathlib import Path
 
 from cnc_analysis.cli import add_run_arguments, cross_coupling_from_args, interp_options, machine_from_args
 from cnc_analysis.machine import AXES, Machine
+from cnc_interp import contract as c
 from cnc_interp.spec import circle_spec, gcode_spec, make_run_info
 
 NODE_ORDER = ("analysis", "x_drive", "y_drive", "interpolator")
@@ -147,8 +148,6 @@ class Progress:
             from std_msgs.msg import UInt64
             from tqdm import tqdm
 
-            from cnc_interp import contract as c
-
             self.ctx = Context()
             rclpy.init(context=self.ctx)
             self.node = rclpy.create_node("cnc_sim_progress", context=self.ctx, enable_rosout=False,
@@ -194,7 +193,7 @@ def parse_args(argv=None):
     ap = argparse.ArgumentParser(prog="cnc-sim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_run_arguments(ap)
     ap.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="timing mode (default lockstep)")
-    ap.add_argument("--window", type=int, default=64, help="lockstep window [samples] (default 64)")
+    ap.add_argument("--window", type=int, default=c.DEFAULT_WINDOW, help=f"lockstep window [samples] (default {c.DEFAULT_WINDOW})")
     ap.add_argument("--out", type=Path, default=None, help="output directory (must not exist)")
     ap.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one per run)")
     ap.add_argument("--timeout", type=float, default=None, help="give up after this many seconds (default 120 + 20 x machine time)")
@@ -414,7 +413,7 @@ def replay_main(argv=None) -> int:
     ap.add_argument("--kcc", type=float, default=None, help="cross-coupling gain (default: as recorded)")
     ap.add_argument("--timing", choices=("lockstep", "realtime", "original"), default="lockstep",
                     help="lockstep (default), realtime (k Ts) or original (as recorded)")
-    ap.add_argument("--window", type=int, default=64, help="lockstep window [samples]")
+    ap.add_argument("--window", type=int, default=c.DEFAULT_WINDOW, help="lockstep window [samples]")
     ap.add_argument("--out", type=Path, default=None, help="output directory (must not exist)")
     ap.add_argument("--domain-id", type=int, default=None)
     ap.add_argument("--timeout", type=float, default=None)

@@ -45,7 +45,7 @@ TOPIC_DIAGNOSTICS = "/diagnostics"
 TOPIC_CLOCK = "/clock"
 
 AXES = ("x", "y")
-DEFAULT_WINDOW = 64
+DEFAULT_WINDOW = 256  # measured: 64 leaves the graph latency-bound at the paper's Ts
 ACK_EVERY = 8  # the analysis acknowledges every this many samples
 
 

@@ -10,8 +10,11 @@ of each axis from the machine preset's ``x.*``/``y.*`` entries (pass the same
 Timing modes:
 
 - ``lockstep``: as fast as the graph allows; never more than ``window``
-  samples ahead of the slowest of the two drives and the analysis (each
-  acknowledges what it has), so nothing is dropped however fast it runs.
+  samples ahead of the analysis' acknowledgement, so nothing is dropped
+  however fast it runs. The analysis acknowledges a sample only once it holds
+  its setpoint and both drives' feedback, so the drives are covered too;
+  without the analysis (``wait_for_analysis`` false) the drives' feedback is
+  the acknowledgement.
 - ``realtime``: a wall-clock timer publishes every sample when it falls due;
   samples published late (more than one period after their due time) are
   counted, with the worst lateness, and reported in ``/cnc/program_end``.
@@ -127,8 +130,12 @@ class InterpolatorNode(Node):
         self.pub_clock = self.create_publisher(Clock, c.TOPIC_CLOCK, 10) if self.mode == "lockstep" else None
         self.acks = {ax: -1 for ax in c.AXES}
         self.acks["analysis"] = -1
-        for ax in c.AXES:
-            self.create_subscription(JointState, c.feedback_topic(ax), self._on_feedback(ax), c.data_qos(self.window))
+        if not self.wait_for_analysis:
+            # without the analysis the drives' feedback is the acknowledgement; with it,
+            # the analysis acknowledges only samples it holds with both feedbacks, which
+            # covers the drives too and spares this node two receptions per sample
+            for ax in c.AXES:
+                self.create_subscription(JointState, c.feedback_topic(ax), self._on_feedback(ax), c.data_qos(self.window))
         self.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, self._on_ack, c.ack_qos())
         self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_qos())
 
@@ -201,7 +208,7 @@ class InterpolatorNode(Node):
 
     def _slowest_ack(self) -> int:
         if self.wait_for_analysis:
-            return min(self.acks.values())
+            return self.acks["analysis"]
         return min(self.acks["x"], self.acks["y"])
 
     def _pump(self):

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from .contract import DEFAULT_WINDOW
 from .geometry import Program, circle_program
 from .interpolators import Interpolator, sampling_period_ns
 
@@ -60,7 +61,7 @@ def make_run_info(
     accel_m_s2: float | None = None,
     settle_s: float = 0.1,
     mode: str = "lockstep",
-    window: int = 64,
+    window: int = DEFAULT_WINDOW,
 ) -> tuple[dict, Interpolator]:
     """Resolve a program and options into a run_info dict and its interpolator."""
     program = build_program(program_spec)
