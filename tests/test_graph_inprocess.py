@@ -82,6 +82,44 @@ def test_graph_samples_equal_batch(tmp_path, mode):
         assert end["wall_s"] >= 0.9 * end["machine_s"]  # it kept to the wall clock
 
 
+PART = """(a small part: lines, arcs both ways, a rapid and a hole)
+G21 G90 G17
+G0 X0 Y0
+F3000
+G1 X10 Y0
+G3 X15 Y5 I0 J5
+G1 X15 Y10
+G3 X10 Y15 R5
+G1 X0 Y15
+G1 X0 Y0
+G0 X5 Y7
+M3
+G2 X5 Y7 I2 J0
+M5
+M2
+"""
+
+
+def test_part_program_graph_equals_batch(tmp_path):
+    prog = tmp_path / "part.ngc"
+    prog.write_text(PART)
+    machine, nodes, info, an = run_graph(tmp_path, "lockstep", machine_name="paper", program=str(prog),
+                                         ts_rule="fixed", ts_ms=1.0, settle_s=0.05)
+    assert info["program"]["kind"] == "gcode" and info["program"]["text"] == PART
+    batch = simulate_interpolated(interpolator_from_run_info(info), machine)
+    segs = batch.program.segments  # the G0 to X0 Y0 has no length: the machine starts there
+    assert len(segs) == 8 and sum(getattr(sg, "rapid", False) for sg in segs) == 1
+    s = an.samples
+    assert s.complete_prefix() == s.n == batch.k.size
+    for i, ax in enumerate("xy"):
+        assert np.array_equal(s.sp[:, i], batch.axis(ax).cmd_m)
+        assert np.max(np.abs(s.fb[ax][:, 1] - batch.axis(ax).load_m)) <= 1e-12
+    # the live contour error follows the part segment by segment, as the batch's does
+    ce = batch.contour_error()
+    assert an.summary["contour_error"]["max_abs_m"] == pytest.approx(np.nanmax(np.abs(ce)), rel=1e-9)
+    assert an.summary["contour_error"]["samples"] == np.count_nonzero(np.isfinite(ce))
+
+
 def test_cross_coupled_graph_equals_the_coupled_batch(tmp_path):
     from cnc_analysis.crosscoupling import CrossCouplingParams, simulate_coupled
 
