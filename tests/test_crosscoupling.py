@@ -31,7 +31,6 @@ from cnc_analysis.iso230 import circle_metrics
 from cnc_analysis.machine import Machine, load_machine
 from cnc_analysis.predict import closed_loop_response
 from cnc_analysis.stability import UnstableSettingError
-from cnc_axis_drive.dc_servo import O_ENC
 from cnc_interp.geometry import MM_PER_MIN, Line, Program, circle_program
 from cnc_interp.interpolators import Interpolator
 

@@ -52,7 +52,6 @@ bit for bit.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
 
 import numpy as np
 from numba import njit
@@ -62,7 +61,6 @@ from cnc_axis_drive.cross_coupling import (  # noqa: F401  (re-exported: the con
     path_row, path_table,
 )
 from cnc_axis_drive.dc_servo import O_ENC, N_O, DcServoDrive, _step
-from cnc_interp.geometry import Program
 
 from .machine import AXES, Machine
 

@@ -420,7 +420,7 @@ def write_iges_points(path, pts_mm, *, units: str = "mm", z_mm: float = 0.0) -> 
     d_lines, p_lines = [], []
     for i, (x, y, z) in enumerate(p):
         de = 2 * i + 1
-        rec = _pack([f"116,", f"{x:.15G},", f"{y:.15G},", f"{z:.15G},", "0;"], 64)
+        rec = _pack(["116,", f"{x:.15G},", f"{y:.15G},", f"{z:.15G},", "0;"], 64)
         pd0 = len(p_lines) + 1
         for r in rec:
             p_lines.append(f"{r:<64}{de:>8}")

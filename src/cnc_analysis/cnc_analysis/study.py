@@ -42,7 +42,7 @@ import numpy as np
 from numba import njit, prange
 
 from cnc_axis_drive.dc_servo import N_O, N_S, DcServoDrive
-from cnc_interp.geometry import MM_PER_MIN, circle_program
+from cnc_interp.geometry import circle_program
 
 from .crosscoupling import CrossCouplingParams, _run_coupled, check_cross_coupling, path_table
 from .machine import AXES, Machine, load_machine

@@ -7,8 +7,6 @@ Values are SI (metres, seconds); the table shows micrometres.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from cnc_interp.geometry import Arc
@@ -178,7 +176,3 @@ def format_summary(s: dict) -> str:
         lines.append("")
         lines.append(f"samples received {s.get('received', '?')}, gaps {s['gaps']}")
     return "\n".join(lines)
-
-
-def finite_or_none(v):
-    return None if v is None or (isinstance(v, float) and not math.isfinite(v)) else v

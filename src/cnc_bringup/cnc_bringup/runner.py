@@ -139,12 +139,13 @@ class Progress:
     def __init__(self, total: int, enabled: bool):
         self.total = total
         self.bar = None
-        self.ctx = self.node = None
+        self.ctx = self.node = self.executor = None
         if not enabled:
             return
         try:
             import rclpy
             from rclpy.context import Context
+            from rclpy.executors import SingleThreadedExecutor
             from std_msgs.msg import UInt64
             from tqdm import tqdm
 
@@ -154,6 +155,8 @@ class Progress:
                                           start_parameter_services=False)
             self.done = 0
             self.node.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, self._on_ack, c.ack_qos())
+            self.executor = SingleThreadedExecutor(context=self.ctx)
+            self.executor.add_node(self.node)
             self.bar = tqdm(total=total, unit="sample", desc="cnc-sim", leave=False, dynamic_ncols=True)
         except Exception:  # noqa: BLE001 - a progress bar must never fail a run
             self.close()
@@ -165,20 +168,18 @@ class Progress:
             self.done = k
 
     def poll(self, timeout_s: float) -> None:
-        if self.node is None:
+        if self.executor is None:
             time.sleep(timeout_s)
-            return
-        from rclpy.executors import SingleThreadedExecutor
-
-        if not hasattr(self, "_ex"):
-            self._ex = SingleThreadedExecutor(context=self.ctx)
-            self._ex.add_node(self.node)
-        self._ex.spin_once(timeout_sec=timeout_s)
+        else:
+            self.executor.spin_once(timeout_sec=timeout_s)
 
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
             self.bar = None
+        if self.executor is not None:
+            self.executor.shutdown()
+            self.executor = None
         if self.node is not None:
             self.node.destroy_node()
             self.node = None

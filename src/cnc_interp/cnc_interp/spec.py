@@ -9,7 +9,6 @@ The run_info is plain JSON: a G-code program travels as its text.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 from .contract import DEFAULT_WINDOW
@@ -99,10 +98,3 @@ def interpolator_from_run_info(info: dict) -> Interpolator:
     if n is not None and n != interp.n_samples:
         raise ValueError(f"run_info says {n} samples but the program gives {interp.n_samples}")
     return interp
-
-
-def check_finite(name: str, value: float, unit: str, positive: bool = True) -> float:
-    v = float(value)
-    if not math.isfinite(v) or (positive and v <= 0):
-        raise ValueError(f"{name} [{unit}] must be a finite number{' > 0' if positive else ''}, got {value!r}")
-    return v
