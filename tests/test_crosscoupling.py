@@ -209,3 +209,16 @@ def test_line_contour_error_reduced():
 def test_unstable_gain_refused():
     with pytest.raises(UnstableSettingError, match=r"kcc = 20.*\|z\| = 1\.0"):
         simulate(circle_program(), load_machine("mismatched"), cross_coupling=CrossCouplingParams(kcc=20.0))
+
+
+def test_summary_predicts_the_coupled_ellipse():
+    """The summary's closed-form column follows the coupling (first order,
+    1 / (1 + kcc)), and keeps the uncoupled figure beside it."""
+    from cnc_analysis.summary import summarize
+
+    m = load_machine("mismatched")
+    res = simulate(circle_program(44, 2000), m, ts_rule="fixed", ts_s=1e-3,
+                   cross_coupling=CrossCouplingParams(kcc=2.0, delay_samples=1))
+    c = summarize(res)["circle"]
+    assert c["predicted"]["mismatch_ellipse_uncoupled_m"] == pytest.approx(3 * c["predicted"]["mismatch_ellipse_m"])
+    assert c["ellipse_amplitude_m"] == pytest.approx(c["predicted"]["mismatch_ellipse_m"], rel=0.05)

@@ -73,6 +73,7 @@ class AnalysisNode(Node):
         self.interp = None
         self.samples: RunSamples | None = None
         self.params: dict = {}
+        self.cross_coupling: dict | None = None
         self.machine_name = "machine"
         self.fault_samples: dict = {}
         self.program_end: dict | None = None
@@ -129,6 +130,7 @@ class AnalysisNode(Node):
         elif topic in (c.drive_params_topic("x"), c.drive_params_topic("y")):
             d = json.loads(deserialize_message(data, String).data)
             self.params[d["axis"]] = d["params"]
+            self.cross_coupling = d.get("cross_coupling")
             self.machine_name = d.get("machine", self.machine_name)
 
     def _on_run_info(self, info: dict):
@@ -228,7 +230,7 @@ class AnalysisNode(Node):
         n_ok = self.samples.complete_prefix() if self.samples is not None else 0
         if self.samples is not None and n_ok >= 2 and all(ax in self.params for ax in AXES):
             machine = machine_from_params(self.params["x"], self.params["y"], self.machine_name)
-            result = result_from_samples(self.info, machine, self.samples, n_ok, self.fault_samples)
+            result = result_from_samples(self.info, machine, self.samples, n_ok, self.fault_samples, self.cross_coupling)
             summary = summarize(result, extra=graph_extra(
                 self.samples.n, n_ok, self.received, self.duplicates, self.out_of_range, self.program_end,
                 self.bag.path, interrupted))

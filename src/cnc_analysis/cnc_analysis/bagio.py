@@ -105,7 +105,7 @@ def machine_from_params(px: dict, py: dict, name: str = "machine") -> Machine:
 
 
 def result_from_samples(info: dict, machine: Machine, s: RunSamples, n_used: int | None = None,
-                        fault_samples: dict | None = None) -> SimResult:
+                        fault_samples: dict | None = None, cross_coupling: dict | None = None) -> SimResult:
     """A :class:`SimResult` of the first ``n_used`` samples of a graph run."""
     interp = interpolator_from_run_info(info)
     n = s.n if n_used is None else n_used
@@ -126,6 +126,8 @@ def result_from_samples(info: dict, machine: Machine, s: RunSamples, n_used: int
             ferr_m=cmd - f[:, 0], flags=flags,
         )
     cfg = {k: info.get(k) for k in ("ts_rule", "scheme", "blu_m", "accel_m_s2", "settle_s", "mode", "window")}
+    if cross_coupling and cross_coupling.get("kcc"):
+        cfg["cross_coupling"] = dict(cross_coupling)
     return SimResult(
         k=np.arange(n), ts_ns=int(info["ts_ns"]), x=axes["x"], y=axes["y"], segment=interp.segment[:n],
         n_program_samples=min(interp.n_program_samples, n), program=interp.program, machine=machine, config=cfg,
@@ -237,4 +239,4 @@ def result_from_bag(path: str | Path) -> tuple[SimResult, BagContents]:
     n = bag.samples.complete_prefix()
     if n < 2:
         raise ValueError(f"bag {path} holds fewer than 2 complete samples")
-    return result_from_samples(bag.info, bag.machine, bag.samples, n, bag.fault_samples), bag
+    return result_from_samples(bag.info, bag.machine, bag.samples, n, bag.fault_samples, bag.cross_coupling), bag

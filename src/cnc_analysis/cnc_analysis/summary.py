@@ -112,6 +112,14 @@ def summarize(result: SimResult, extra: dict | None = None) -> dict:
                 "mismatch_ellipse_m": predict.mismatch_ellipse_m(arc.feed_m_s, m.x.ks_per_s, m.y.ks_per_s),
             },
         }
+        kcc = (result.config.get("cross_coupling") or {}).get("kcc", 0.0)
+        if kcc:
+            # cross-coupled control raises the radial loop gain about (1 + kcc) times: the
+            # ellipse shrinks by about 1 / (1 + kcc) (tests/test_crosscoupling.py has the exact form)
+            pdx = out["circle"]["predicted"]
+            pdx["mismatch_ellipse_uncoupled_m"] = pdx["mismatch_ellipse_m"]
+            pdx["mismatch_ellipse_m"] = pdx["mismatch_ellipse_m"] / (1.0 + kcc)
+            out["cross_coupling"] = result.config["cross_coupling"]
     if extra:
         out.update(extra)
     return out
