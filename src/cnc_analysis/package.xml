@@ -12,10 +12,14 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>cnc_interp</exec_depend>
   <exec_depend>cnc_axis_drive</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <!-- from pip (requirements.txt): rosbags, mcap, mcap-ros2-support -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -7,6 +7,7 @@
   <maintainer email="maintainers@cnc-contouring.invalid">CNC contouring emulator maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>cnc_interp</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
@@ -14,6 +15,8 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- not in rosdep on every platform: pip install -r requirements.txt -->
+  <exec_depend>python3-numba</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
