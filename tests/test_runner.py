@@ -172,3 +172,12 @@ def test_ctrl_c_stops_every_node_and_keeps_the_bag(tmp_path):
     assert have_sp[: have_sp.sum()].all()
     s = json.loads((out / "summary.json").read_text())
     assert s["interrupted"] is True and s["received"] == n
+
+
+def test_bad_gcode_refused_naming_file_line_and_word(tmp_path):
+    prog = tmp_path / "bad.ngc"
+    prog.write_text("G21 G90\nG1 X10 Y0 F1000\nG2 X20 Y0.5 I5 J0\nM2\n")
+    r = cnc_sim("--out", str(tmp_path / "r"), "--program", str(prog), timeout=60)
+    assert r.returncode == 2
+    assert f"{prog}:3:" in r.stderr and "'X20'" in r.stderr
+    assert not (tmp_path / "r").exists()
