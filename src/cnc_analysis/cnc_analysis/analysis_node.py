@@ -37,6 +37,7 @@ from cnc_interp.ros_main import run_node
 from cnc_interp.spec import interpolator_from_run_info
 
 from .bagio import BagRecorder, RunSamples, graph_extra, machine_from_params, result_from_samples
+from .batch import lag_window_m
 from .contour import contour_error
 from .machine import AXES
 from .summary import format_summary, summarize
@@ -74,6 +75,7 @@ class AnalysisNode(Node):
         self.samples: RunSamples | None = None
         self.params: dict = {}
         self.cross_coupling: dict | None = None
+        self._lag: float | None = None
         self.machine_name = "machine"
         self.fault_samples: dict = {}
         self.program_end: dict | None = None
@@ -177,7 +179,8 @@ class AnalysisNode(Node):
         if hi == lo:
             return
         pts = np.column_stack([s.fb["x"][lo:hi, 1], s.fb["y"][lo:hi, 1]])
-        ce = contour_error(self.interp.program, pts, self.interp.segment[lo:hi])
+        ce = contour_error(self.interp.program, pts, self.interp.segment[lo:hi], path_s=self.interp.path_s[lo:hi],
+                           lag_m=self._lag_m())
         ferr_x = s.sp[lo:hi, 0] - s.fb["x"][lo:hi, 0]
         ferr_y = s.sp[lo:hi, 1] - s.fb["y"][lo:hi, 0]
         m = Vector3Stamped()
@@ -196,6 +199,14 @@ class AnalysisNode(Node):
             self.acked = hi - 1
             self.pub_ack.publish(UInt64(data=self.acked))
         self._check_end()
+
+    def _lag_m(self) -> float | None:
+        """The contour error's look-back along the path (as the batch's), once
+        both drives' parameters are known."""
+        if self._lag is None and all(ax in self.params for ax in AXES):
+            machine = machine_from_params(self.params["x"], self.params["y"], self.machine_name)
+            self._lag = lag_window_m(machine, self.interp.program)
+        return self._lag
 
     # ------------------------------------------------------------ the end
     def _check_end(self):

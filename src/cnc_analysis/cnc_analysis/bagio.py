@@ -131,6 +131,7 @@ def result_from_samples(info: dict, machine: Machine, s: RunSamples, n_used: int
     return SimResult(
         k=np.arange(n), ts_ns=int(info["ts_ns"]), x=axes["x"], y=axes["y"], segment=interp.segment[:n],
         n_program_samples=min(interp.n_program_samples, n), program=interp.program, machine=machine, config=cfg,
+        path_s=interp.path_s[:n],
     )
 
 

@@ -72,6 +72,7 @@ class SimResult:
     program: Program
     machine: Machine
     config: dict = field(default_factory=dict)
+    path_s: np.ndarray | None = None  # commanded position along the path [m]
 
     @property
     def t_s(self) -> np.ndarray:
@@ -91,7 +92,18 @@ class SimResult:
 
     def contour_error(self) -> np.ndarray:
         """Signed contour error [m] of the table against the programmed path."""
-        return contour_error(self.program, self.actual_xy, self.segment)
+        return contour_error(self.program, self.actual_xy, self.segment, path_s=self.path_s,
+                             lag_m=lag_window_m(self.machine, self.program))
+
+
+def lag_window_m(machine: Machine, program: Program) -> float:
+    """How far back along the path the table may trail its command while
+    cutting: four times the steady following error F / K_s of the slower axis
+    at the highest cutting feed, plus ten BLU (for the contour error's choice
+    of segment)."""
+    feed = max((s.feed_m_s for s in program.segments if not getattr(s, "rapid", False)), default=0.0)
+    ks = min(machine.x.ks_per_s, machine.y.ks_per_s)
+    return 4.0 * feed / ks + 10.0 * max(machine.blu_m)
 
 
 def make_interpolator(
@@ -131,6 +143,7 @@ def simulate_interpolated(interp: Interpolator, machine: Machine, config: dict |
     return SimResult(
         k=np.arange(interp.n_samples), ts_ns=interp.ts_ns, x=axes["x"], y=axes["y"], segment=interp.segment,
         n_program_samples=interp.n_program_samples, program=interp.program, machine=machine, config=cfg,
+        path_s=interp.path_s,
     )
 
 

@@ -17,13 +17,21 @@ import numpy as np
 from cnc_interp.geometry import Arc, Program
 
 
-def contour_error(program: Program, pts: np.ndarray, segment_hint: np.ndarray | None = None, window: int = 2) -> np.ndarray:
+def contour_error(program: Program, pts: np.ndarray, segment_hint: np.ndarray | None = None, window: int = 2,
+                  path_s: np.ndarray | None = None, lag_m: float | None = None) -> np.ndarray:
     """Signed distance [m] of each point (N, 2) to the nearest cutting segment.
 
     With ``segment_hint`` (the segment each sample was commanded on), only the
     segments within ``window`` of the hint are searched (O(N)); samples
     commanded on a rapid (G0) move are NaN. Without a hint every cutting
     segment is searched.
+
+    With ``path_s`` (each sample's commanded position along the path [m]) and
+    ``lag_m`` (how far the table can trail its command, a few F / K_s), a
+    segment is a candidate only where the path passes within the lag behind
+    the command (and a quarter of it ahead): the table trails its setpoint
+    along the path, so a point near the end of a tangent lead-in inside a
+    circle is not taken for the circle's end, nor the other way round.
     """
     pts = np.asarray(pts, dtype=float)
     segs = program.segments
@@ -34,11 +42,19 @@ def contour_error(program: Program, pts: np.ndarray, segment_hint: np.ndarray | 
     val = np.full(n, np.nan)
     if segment_hint is not None:
         hint = np.asarray(segment_hint, dtype=np.int64)
+    by_progress = segment_hint is not None and path_s is not None and lag_m is not None
+    if by_progress:
+        ps = np.asarray(path_s, dtype=float)
+        ends = np.cumsum([sg.length for sg in segs])
+        starts = ends - np.array([sg.length for sg in segs])
     for i, s in enumerate(segs):
         if not cut[i]:
             continue
         if segment_hint is None:
             idx = np.arange(n)
+        elif by_progress:
+            near = (starts[i] <= ps + 0.25 * lag_m) & (ends[i] >= ps - lag_m)
+            idx = np.nonzero(((hint == i) | near) & cut[hint])[0]
         else:
             idx = np.nonzero((np.abs(hint - i) <= window) & cut[hint])[0]
         if idx.size == 0:

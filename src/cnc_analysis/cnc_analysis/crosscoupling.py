@@ -121,7 +121,7 @@ def simulate_coupled(interp, machine: Machine, cc: CrossCouplingParams, config: 
         x=AxisResult.from_outputs(cmd[:, 0].copy(), vel[:, 0].copy(), outx),
         y=AxisResult.from_outputs(cmd[:, 1].copy(), vel[:, 1].copy(), outy),
         segment=interp.segment, n_program_samples=interp.n_program_samples, program=interp.program,
-        machine=machine, config=cfg,
+        machine=machine, config=cfg, path_s=interp.path_s,
     )
     return (res, corr) if return_correction else res
 

@@ -159,7 +159,7 @@ def simulate_many(interps, machines, ccs=None, chunk: int = 64, progress=None):
                     x=AxisResult.from_outputs(it.pos[:, 0], it.vel[:, 0], outx[j, :n]),
                     y=AxisResult.from_outputs(it.pos[:, 1], it.vel[:, 1], outy[j, :n]),
                     segment=it.segment, n_program_samples=it.n_program_samples, program=it.program,
-                    machine=machines[i], config=cfg,
+                    machine=machines[i], config=cfg, path_s=it.path_s,
                 )
             if progress is not None:
                 progress(m)

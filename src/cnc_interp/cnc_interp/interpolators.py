@@ -255,7 +255,8 @@ class Interpolator:
     [m] (quantised if ``blu_m``), ``vel[k] = (p[k+1] - p[k]) / Ts`` [m/s] (the
     average velocity over the coming sample, eq. 10, from unquantised points;
     0 on the last sample), ``segment[k]`` the index of the segment the sample
-    lies on. ``pos[0]`` is the program's start point. The same arrays serve the
+    lies on, ``path_s[k]`` its position along the programmed path [m] (arc
+    length from the program start). ``pos[0]`` is the program's start point. The same arrays serve the
     node (:meth:`sample`) and the batch simulation.
     """
 
@@ -296,6 +297,8 @@ class Interpolator:
     def _build(self):
         pts = [np.asarray(self.program.start, dtype=float)[None, :]]
         seg = [np.zeros(1, dtype=np.int64)]
+        along = [np.zeros(1)]  # commanded path position: arc length from the program start
+        s0 = 0.0
         n_settle = int(math.ceil(self.settle_s / self.ts_s - 1e-9)) if self.settle_s > 0 else 0
         segs = self.program.segments
         for i, sg in enumerate(segs):
@@ -307,15 +310,19 @@ class Interpolator:
             p[-1] = sg.end  # a block ends on its programmed target
             pts.append(p)
             seg.append(np.full(s.size, i, dtype=np.int64))
+            along.append(s0 + s)
+            s0 += sg.length
             if n_settle and getattr(sg, "rapid", False) and i + 1 < len(segs) and not getattr(segs[i + 1], "rapid", False):
                 # exact stop after a rapid (the pierce dwell of a laser cutter): the
                 # axes catch up before the cut starts, so the rapid's lag is not
                 # carried into the contour
                 pts.append(np.repeat(np.asarray(sg.end, dtype=float)[None, :], n_settle, 0))
                 seg.append(np.full(n_settle, i, dtype=np.int64))
+                along.append(np.full(n_settle, s0))
         if n_settle:
             pts.append(np.repeat(np.asarray(self.program.segments[-1].end, dtype=float)[None, :], n_settle, 0))
             seg.append(np.full(n_settle, len(self.program.segments) - 1, dtype=np.int64))
+            along.append(np.full(n_settle, s0))
         exact = np.concatenate(pts)
         vel = np.zeros_like(exact)
         vel[:-1] = np.diff(exact, axis=0) / self.ts_s
@@ -327,8 +334,9 @@ class Interpolator:
             self.pos = exact
         self.vel = vel
         self.segment = np.concatenate(seg)
+        self.path_s = np.concatenate(along)
         self.n_program_samples = exact.shape[0] - n_settle
-        for a in (self.pos, self.vel, self.segment, self.pos_unquantised):
+        for a in (self.pos, self.vel, self.segment, self.pos_unquantised, self.path_s):
             a.setflags(write=False)
 
     @property
