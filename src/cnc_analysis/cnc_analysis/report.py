@@ -512,7 +512,7 @@ def write_run_artifacts(result, summary: dict, out_dir, pair=None, *, formats=("
     plots = plot_run(result, out / "plots", pair, formats=fm)
     paths = {name: dict(pd.paths) for name, pd in plots.items()}
     pair_summary = summarize(pair) if pair is not None else None
-    hyst = None
+    hyst = (summary.get("circle") or {}).get("hysteresis_m")  # a program that runs both directions
     if pair is not None:
         pf = pair_figures(result, pair)
         hyst = pf["hysteresis_m"] if pf else None

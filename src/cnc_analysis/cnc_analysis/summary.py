@@ -13,19 +13,19 @@ from cnc_interp.geometry import Arc
 
 from . import predict
 from .batch import SimResult
-from .iso230 import circle_metrics
+from .iso230 import circle_metrics, hysteresis
 from .machine import AXES
 
 SUMMARY_VERSION = 1
 
 
-def circle_samples(result: SimResult, skip_s: float | None = None) -> tuple[np.ndarray, Arc, float] | None:
-    """Table positions on the program's test circle after the start
-    transient (``skip_s``, default 6 / min K_s), or None without a circle."""
-    arc = result.program.circle()
+def circle_samples(result: SimResult, skip_s: float | None = None, arc: Arc | None = None) -> tuple[np.ndarray, Arc, float] | None:
+    """Table positions on the program's test circle (or on ``arc``) after the
+    start transient (``skip_s``, default 6 / min K_s), or None without a circle."""
+    arc = result.program.circle() if arc is None else arc
     if arc is None:
         return None
-    i = result.program.segments.index(arc)
+    i = next(j for j, s in enumerate(result.program.segments) if s is arc)
     if skip_s is None:
         skip_s = 6.0 / min(result.machine.x.ks_per_s, result.machine.y.ks_per_s)
     on = np.nonzero(result.segment == i)[0]
@@ -112,6 +112,14 @@ def summarize(result: SimResult, extra: dict | None = None) -> dict:
                 "mismatch_ellipse_m": predict.mismatch_ellipse_m(arc.feed_m_s, m.x.ks_per_s, m.y.ks_per_s),
             },
         }
+        pair = prog.circle_pair()
+        if pair is not None:
+            both = [circle_samples(result, arc=a) for a in pair]
+            if all(b is not None for b in both):
+                out["circle"]["hysteresis_m"] = hysteresis(both[1][0], both[0][0])
+                out["circle_pair"] = {
+                    ("CCW" if a.ccw else "CW"): circle_metrics(p, a.radius, a.center).to_dict() for p, a, _ in both
+                }
         kcc = (result.config.get("cross_coupling") or {}).get("kcc", 0.0)
         if kcc:
             # cross-coupled control raises the radial loop gain about (1 + kcc) times: the
@@ -179,7 +187,10 @@ def format_summary(s: dict) -> str:
                      f"{c['radial_deviation_min_m'] * 1e6:14.4f}")
         lines.append(f"  {'circular deviation G [um]':<36}{c['circular_deviation_m'] * 1e6:12.4f}")
         if c.get("hysteresis_m") is not None:
-            lines.append(f"  {'circular hysteresis H [um]':<36}{c['hysteresis_m'] * 1e6:12.4f}")
+            lines.append(f"  {'circular hysteresis H (CW/CCW) [um]':<36}{c['hysteresis_m'] * 1e6:12.4f}")
+        for d, cm in (s.get("circle_pair") or {}).items():
+            lines.append(f"  {d + ': G / ellipse / major axis':<36}{cm['circular_deviation_m'] * 1e6:12.4f}"
+                         f"{cm['ellipse_amplitude_m'] * 1e6:14.4f}{cm['ellipse_orientation_deg']:10.1f} deg")
     if s.get("gaps") is not None:
         lines.append("")
         lines.append(f"samples received {s.get('received', '?')}, gaps {s['gaps']}")

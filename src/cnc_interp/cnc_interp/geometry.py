@@ -228,6 +228,17 @@ class Program:
         full = [s for s in self.segments if isinstance(s, Arc) and abs(abs(s.sweep) - 2 * math.pi) < 1e-9]
         return max(full, key=lambda a: a.radius) if full else None
 
+    def circle_pair(self) -> tuple[Arc, Arc] | None:
+        """``(ccw, cw)``: two full circles of the same centre and radius run in
+        opposite directions (an ISO 230-4 pair), or None."""
+        full = [s for s in self.segments if isinstance(s, Arc) and abs(abs(s.sweep) - 2 * math.pi) < 1e-9]
+        for i, a in enumerate(full):
+            for b in full[i + 1:]:
+                same = math.hypot(a.center[0] - b.center[0], a.center[1] - b.center[1]) < 1e-9 and abs(a.radius - b.radius) < 1e-9
+                if same and a.ccw != b.ccw:
+                    return (a, b) if a.ccw else (b, a)
+        return None
+
     def outside_sign(self) -> float:
         """+1 if the cutting path turns counter-clockwise overall (positive
         signed area), else -1: multiplies line distances so that positive
