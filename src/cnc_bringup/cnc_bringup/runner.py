@@ -27,6 +27,7 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -211,11 +212,15 @@ def prepare(args):
     else:
         spec = circle_spec(args.diameter, args.feed, ccw=not args.cw)
     opts = interp_options(args)
-    info, interp = make_run_info(
-        spec, blu_m=machine.blu_m, ts_rule=opts["ts_rule"], ts_s=opts["ts_s"], chord_tol_m=opts["chord_tol_m"],
-        scheme=opts["scheme"], quantize_setpoints=opts["quantize_setpoints"], accel_m_s2=opts["accel_m_s2"],
-        settle_s=opts["settle_s"], mode=args.mode, window=args.window,
-    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        info, interp = make_run_info(
+            spec, blu_m=machine.blu_m, ts_rule=opts["ts_rule"], ts_s=opts["ts_s"], chord_tol_m=opts["chord_tol_m"],
+            scheme=opts["scheme"], quantize_setpoints=opts["quantize_setpoints"], accel_m_s2=opts["accel_m_s2"],
+            settle_s=opts["settle_s"], mode=args.mode, window=args.window,
+        )
+    for w in caught:
+        print(f"cnc-sim: warning: {w.message}", file=sys.stderr)
     if args.window < 1:
         raise ValueError(f"--window must be >= 1 [samples], got {args.window}")
     cc = cross_coupling_from_args(args)
@@ -235,8 +240,6 @@ def main(argv=None) -> int:
 
 def check_stable(machine: Machine, ts_ns: int, cc, prog: str = "cnc-sim") -> None:
     """Refuse (ValueError) unstable loops, print a warning for badly damped ones."""
-    import warnings
-
     from cnc_analysis.stability import check_machine
 
     with warnings.catch_warnings(record=True) as caught:

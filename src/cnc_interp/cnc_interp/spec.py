@@ -9,6 +9,7 @@ The run_info is plain JSON: a G-code program travels as its text.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 from .contract import DEFAULT_WINDOW
@@ -86,9 +87,13 @@ def make_run_info(
 
 
 def interpolator_from_run_info(info: dict) -> Interpolator:
+    """The run's interpolator, rebuilt (the program's G-code warnings were
+    given when the run was made, so they are not repeated here)."""
     if info.get("version") != RUN_INFO_VERSION:
         raise ValueError(f"run_info version {info.get('version')!r} is not {RUN_INFO_VERSION}")
-    program = build_program(info["program"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        program = build_program(info["program"])
     blu = info.get("blu_m")
     interp = Interpolator(
         program, int(info["ts_ns"]), info["scheme"], blu_m=None if blu is None else tuple(blu),
