@@ -11,7 +11,8 @@ ROOT = Path(__file__).resolve().parents[1]
 # Every test process gets its own ROS domain, and discovery stays on this host.
 _worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
 _wid = int("".join(c for c in _worker if c.isdigit()) or 0)
-os.environ["ROS_DOMAIN_ID"] = str(100 + (_wid * 7 + os.getpid()) % 100)
+# 1..101: the IDs whose ports stay clear of the ephemeral range (ROS 2 docs)
+os.environ["ROS_DOMAIN_ID"] = str(1 + (_wid * 13 + os.getpid()) % 101)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 
