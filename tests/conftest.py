@@ -34,3 +34,22 @@ def ideal_machine(ideal_params):
 
 def pytest_report_header(config):
     return f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} python={sys.executable}"
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _stop_leftover_processes(tmp_path_factory):
+    """Whatever a test started that still runs at the end (a node of a runner
+    killed by a timeout, say) is stopped: every run writes below basetemp,
+    and every node's command line names its run directory."""
+    yield
+    import signal
+
+    from rosutil import processes_mentioning
+
+    base = str(tmp_path_factory.getbasetemp())
+    for line in processes_mentioning(base):
+        pid = int(line.split(":", 1)[0])
+        try:
+            os.killpg(os.getpgid(pid), signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
