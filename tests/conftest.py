@@ -50,6 +50,10 @@ def _stop_leftover_processes(tmp_path_factory):
     for line in processes_mentioning(base):
         pid = int(line.split(":", 1)[0])
         try:
-            os.killpg(os.getpgid(pid), signal.SIGKILL)
+            pgid = os.getpgid(pid)
+            if pgid == os.getpgid(0):
+                os.kill(pid, signal.SIGKILL)  # in pytest's own group: that process alone
+            else:
+                os.killpg(pgid, signal.SIGKILL)
         except (ProcessLookupError, PermissionError):
             pass
