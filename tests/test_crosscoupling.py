@@ -144,8 +144,10 @@ def test_kernel_applies_the_pure_function(delay):
         assert cross_coupling_correction(enc[0], enc[1], row, cc) == (corr[k, 0], corr[k, 1])
     if delay:
         assert corr[0, 0] == 0.0 and corr[0, 1] == 0.0
-    # the drive saw cmd + correction
-    assert np.array_equal(res.x.ferr_m, (res.x.cmd_m + corr[:, 0]) - res.x.enc_m)
+    # the drive saw cmd + correction: its DAC word is Kp (cmd + d - enc), rounded
+    assert np.array_equal(res.x.dac_word, np.rint(m.x.kp_bit_per_m * ((res.x.cmd_m + corr[:, 0]) - res.x.enc_m)))
+    # the following error is reported against the interpolator's setpoint, as the graph does
+    assert np.array_equal(res.x.ferr_m, res.x.cmd_m - res.x.enc_m)
 
 
 @pytest.mark.parametrize("kcc,delay", [(1.0, 1), (3.0, 1), (3.0, 0)])

@@ -135,8 +135,24 @@ def test_cross_coupled_graph_equals_the_coupled_batch(tmp_path):
         assert np.max(np.abs(s.fb[ax][:, 0] - coupled.axis(ax).enc_m)) <= 1e-12
         assert np.max(np.abs(s.fb[ax][:, 1] - coupled.axis(ax).load_m)) <= 1e-12
         assert np.max(np.abs(s.fb[ax][:, 4] - coupled.axis(ax).dac_v)) <= 1e-12
+    # the same following error (setpoint - encoder) and summary figures
+    from cnc_analysis.summary import summarize
+
+    live = an.summary
+    off = summarize(coupled)
+    for ax in "xy":
+        assert live["axes"][ax]["max_following_error_m"] == pytest.approx(off["axes"][ax]["max_following_error_m"], rel=1e-12)
+    assert live["contour_error"] == pytest.approx(off["contour_error"], rel=1e-9)
+    assert live["circle"]["predicted"]["mismatch_ellipse_m"] == pytest.approx(off["circle"]["predicted"]["mismatch_ellipse_m"])
     # and the coupling did something: the contour error is smaller than uncoupled
     assert np.nanmax(np.abs(coupled.contour_error())) < 0.6 * np.nanmax(np.abs(plain.contour_error()))
+
+
+@pytest.mark.parametrize("window", [1, 4])
+def test_small_windows_do_not_stall(tmp_path, window):
+    interp = dict(circle_diameter_mm=4.0, feed_mm_min=3000.0, ts_rule="fixed", ts_ms=1.0, settle_s=0.02, window=window)
+    machine, nodes, info, an = run_graph(tmp_path, "lockstep", **interp)
+    assert an.samples.complete_prefix() == an.samples.n and an.summary["gaps"] == 0
 
 
 def test_invalid_parameters_refused_at_run_time():
@@ -152,6 +168,10 @@ def test_invalid_parameters_refused_at_run_time():
             res = node.set_parameters([Parameter("x.ks_per_s", value=50.0)])
             assert res[0].successful
             assert node.params.ks_per_s == pytest.approx(50.0) != ks0
+            # while K_s gives the gain, a Kp change is refused, with the way out
+            res = node.set_parameters([Parameter("x.kp_bit_per_m", value=2e7)])
+            assert not res[0].successful and "ks_per_s" in res[0].reason
+            assert node.params.ks_per_s == pytest.approx(50.0)
         finally:
             node.destroy_node()
 

@@ -5,7 +5,7 @@ next to the bag and exits.
 
 Output directory layout (``out_dir`` must not hold a bag already)::
 
-    <out_dir>/bag/metadata.yaml, <out_dir>/bag/bag_0.mcap
+    <out_dir>/bag/metadata.yaml, <out_dir>/bag/bag.mcap
     <out_dir>/summary.json
 
 It acknowledges on ``/cnc/analysis/ack`` the highest k it holds complete, so
@@ -86,6 +86,7 @@ class AnalysisNode(Node):
         self.ce_done = 0  # contour error published for samples < ce_done
         self.complete_to = 0  # samples < complete_to have setpoint and both feedbacks
         self.acked = -1
+        self.block = c.ACK_EVERY
         self.last_progress = time.monotonic()
         self.summary: dict | None = None
 
@@ -133,6 +134,7 @@ class AnalysisNode(Node):
             d = json.loads(deserialize_message(data, String).data)
             self.params[d["axis"]] = d["params"]
             self.cross_coupling = d.get("cross_coupling")
+            self._lag = None  # recomputed from the new parameters
             self.machine_name = d.get("machine", self.machine_name)
 
     def _on_run_info(self, info: dict):
@@ -142,6 +144,8 @@ class AnalysisNode(Node):
         self.interp = interpolator_from_run_info(info)
         self.ts_ns = int(info["ts_ns"])
         self.samples = RunSamples(int(info["n_samples"]))
+        # acknowledge in blocks, but never so seldom that a small window stalls
+        self.block = max(1, min(c.ACK_EVERY, int(info.get("window", c.DEFAULT_WINDOW)) // 2))
         self.outside = self.interp.program.outside_sign()
         pending, self.pending = self.pending, []
         for topic, data in pending:
@@ -168,7 +172,7 @@ class AnalysisNode(Node):
         if s.have[k] == 7:
             while self.complete_to < s.n and s.have[self.complete_to] == 7:
                 self.complete_to += 1
-            if self.complete_to - self.ce_done >= c.ACK_EVERY or self.complete_to == s.n:
+            if self.complete_to - self.ce_done >= self.block or self.complete_to == s.n:
                 self._advance()
 
     def _advance(self):
@@ -176,8 +180,8 @@ class AnalysisNode(Node):
         ACK_EVERY, to share the numpy work) and acknowledge them."""
         s = self.samples
         lo, hi = self.ce_done, self.complete_to
-        if hi == lo:
-            return
+        if hi == lo or self._lag_m() is None:
+            return  # the drives' parameters (latched) come first: the segment rule needs them
         pts = np.column_stack([s.fb["x"][lo:hi, 1], s.fb["y"][lo:hi, 1]])
         ce = contour_error(self.interp.program, pts, self.interp.segment[lo:hi], path_s=self.interp.path_s[lo:hi],
                            lag_m=self._lag_m())
@@ -187,7 +191,7 @@ class AnalysisNode(Node):
         for i in range(hi - lo):
             sec, nsec = c.stamp_of(lo + i, self.ts_ns)
             m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
-            m.vector.x = float(ce[i]) if np.isfinite(ce[i]) else 0.0
+            m.vector.x = float(ce[i])  # NaN on rapids (G0): no contour there
             m.vector.y = float(ferr_x[i])
             m.vector.z = float(ferr_y[i])
             self.pub_ce.publish(m)
@@ -195,7 +199,7 @@ class AnalysisNode(Node):
                            pack_vector3_stamped(sec, nsec, m.vector.x, m.vector.y, m.vector.z))
         self.ce_done = hi
         self.last_progress = time.monotonic()
-        if hi - 1 - self.acked >= c.ACK_EVERY or hi == s.n:
+        if hi - 1 - self.acked >= self.block or hi == s.n:
             self.acked = hi - 1
             self.pub_ack.publish(UInt64(data=self.acked))
         self._check_end()
@@ -222,9 +226,11 @@ class AnalysisNode(Node):
             if self.exit_on_end and (others == 0 or time.monotonic() > self.linger_until):
                 self.done = True
             return
-        if self.samples is not None and self.acked >= 0:
-            # re-send the acknowledgement now and then: a lost one must not stall the run
-            self.pub_ack.publish(UInt64(data=self.acked))
+        if self.samples is not None:
+            self._advance()  # whatever is complete but not yet a whole block
+            if self.acked >= 0:
+                # re-send the acknowledgement now and then: a lost one must not stall the run
+                self.pub_ack.publish(UInt64(data=self.acked))
         if self.program_end is not None and time.monotonic() - self.last_progress > self.end_timeout_s:
             self.get_logger().error(
                 f"program ended but only {self.ce_done} of {self.samples.n if self.samples else '?'} samples are complete "

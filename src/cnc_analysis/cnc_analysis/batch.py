@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cnc_axis_drive.dc_servo import (
-    FLAG_FAULT, FLAG_FAULT_TRIPPED, FLAG_SATURATED, O_CUR, O_DAC, O_ENC, O_FERR, O_FLAGS, O_LOAD, O_VEL, O_WORD,
+    FLAG_FAULT, FLAG_FAULT_TRIPPED, FLAG_SATURATED, O_CUR, O_DAC, O_ENC, O_FLAGS, O_LOAD, O_VEL, O_WORD,
     DcServoDrive,
 )
 from cnc_interp.geometry import Program
@@ -34,7 +34,7 @@ class AxisResult:
     current_a: np.ndarray
     dac_v: np.ndarray
     dac_word: np.ndarray
-    ferr_m: np.ndarray  # tracking (following) error cmd - enc, as the controller sees it
+    ferr_m: np.ndarray  # tracking (following) error: setpoint - encoder
     flags: np.ndarray  # bit 1 saturated, 2 fault, 4 fault tripped this sample
 
     @property
@@ -52,9 +52,14 @@ class AxisResult:
 
     @classmethod
     def from_outputs(cls, cmd, vel, out: np.ndarray) -> "AxisResult":
+        """From the kernel's outputs for the setpoints ``cmd``. The following
+        error is ``cmd - enc`` against the interpolator's setpoint (equal to
+        the kernel's own without cross-coupling, which adds a correction to
+        the command the drive sees), as the graph's analysis computes it."""
+        cmd = np.asarray(cmd)
         return cls(
-            np.asarray(cmd), np.asarray(vel), out[:, O_ENC].copy(), out[:, O_LOAD].copy(), out[:, O_VEL].copy(),
-            out[:, O_CUR].copy(), out[:, O_DAC].copy(), out[:, O_WORD].copy(), out[:, O_FERR].copy(),
+            cmd, np.asarray(vel), out[:, O_ENC].copy(), out[:, O_LOAD].copy(), out[:, O_VEL].copy(),
+            out[:, O_CUR].copy(), out[:, O_DAC].copy(), out[:, O_WORD].copy(), cmd - out[:, O_ENC],
             out[:, O_FLAGS].astype(np.int64),
         )
 

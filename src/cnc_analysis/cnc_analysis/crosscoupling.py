@@ -33,13 +33,11 @@ Timing (``delay_samples``):
 
 - ``1`` (default): the correction for sample k uses the encoders of sample
   k-1, i.e. the feedback both drives already published, and the path of
-  setpoint k. No correction at k = 0. This is what a ROS graph can reproduce
-  exactly: a node (the interpolator, or a coupler between interpolator and
-  drives) holds setpoint k until it has ``/cnc/x/feedback`` and
-  ``/cnc/y/feedback`` of sample k-1, calls :func:`cross_coupling_correction`
-  with their encoder positions and the path row of setpoint k
-  (:func:`path_table`), and publishes ``pos + (dx, dy)`` as setpoint k
-  (velocity unchanged). The window of unacknowledged samples is then 1.
+  setpoint k. No correction at k = 0. This is what the ROS graph does: each
+  axis_drive node holds setpoint k until it has the other axis' feedback of
+  sample k-1, computes :func:`cross_coupling_correction` from the two encoder
+  readings and the path row of setpoint k (:func:`path_table`), and adds its
+  own component to its command (the lockstep window is unchanged).
 - ``0``: both encoders sampled at t_k, then the correction, then both
   controllers, as one controller does it. The graph cannot reproduce it with
   one drive node per axis (each drive samples its encoder inside its step).

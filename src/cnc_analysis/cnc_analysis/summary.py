@@ -165,7 +165,8 @@ def format_summary(s: dict) -> str:
     row("max following error [um]", "max_following_error_m", 1e6, "{:12.3f}")
     row("max |DAC| [V]", "max_abs_dac_v", 1.0, "{:12.4f}")
     row("saturated samples", "saturated_samples", 1.0, "{:12.0f}")
-    lines.append(f"{'fault at sample':<34}{str(ax['x']['fault_sample'] or '-'):>12}{str(ax['y']['fault_sample'] or '-'):>12}")
+    faults = ["-" if ax[a]["fault_sample"] is None else str(ax[a]["fault_sample"]) for a in ("x", "y")]
+    lines.append(f"{'fault at sample':<34}{faults[0]:>12}{faults[1]:>12}")
     ce = s["contour_error"]
     lines.append("")
     lines.append(f"contour error  max |e| {ce['max_abs_m'] * 1e6:.3f} um   RMS {ce['rms_m'] * 1e6:.3f} um   "

@@ -163,6 +163,11 @@ class AxisDriveNode(Node):
                 values[p.name[len(pre):]] = p.value
             elif p.name.startswith("cross_coupling."):
                 cc_values[p.name[len("cross_coupling."):]] = p.value
+        names = {p.name for p in params}
+        if f"{pre}kp_bit_per_m" in names and values.get("ks_per_s") and f"{pre}ks_per_s" not in names:
+            return SetParametersResult(successful=False, reason=(
+                f"{pre}ks_per_s = {values['ks_per_s']:g} 1/s sets the position gain; set {pre}ks_per_s "
+                f"to 0 to give it as {pre}kp_bit_per_m"))
         try:
             new = self._params_from(values)
             cc = self._cc_from(cc_values)

@@ -21,7 +21,7 @@ from numba import njit
 
 from cnc_interp.geometry import Arc, Program
 
-from .dc_servo import P_BLU, P_KG, P_QENC, S_TH
+from .dc_servo import S_TH, encoder_reading
 
 # path row layout: [type, a, b, c, d]
 PATH_NONE, PATH_LINE, PATH_ARC = 0.0, 1.0, 2.0  # line: q_x, q_y, t_x, t_y; arc: c_x, c_y, R, 0
@@ -132,12 +132,7 @@ def _correction(row, px, py, kcc, maxc, out2):
 @njit(cache=True)
 def _encoder(p, st):
     """The encoder reading ``_step`` takes at the start of its sample."""
-    kg = p[P_KG]
-    th = st[S_TH]
-    if p[P_QENC] > 0.5:
-        blu = p[P_BLU]
-        return blu * np.rint(kg * th / blu)
-    return kg * th
+    return encoder_reading(p, st[S_TH])
 
 
 def cross_coupling_correction(enc_x_m: float, enc_y_m: float, path, params: CrossCouplingParams) -> tuple[float, float]:

@@ -78,17 +78,24 @@ FLAG_FAULT_TRIPPED = 4
 
 
 @njit(cache=True)
+def encoder_reading(p, th):
+    """The encoder at motor angle ``th`` [rad], in metres of table travel:
+    ``BLU round(Kg th / BLU)`` (or ``Kg th`` with quantisation off)."""
+    kg = p[P_KG]
+    if p[P_QENC] > 0.5:
+        blu = p[P_BLU]
+        return blu * np.rint(kg * th / blu)
+    return kg * th
+
+
+@njit(cache=True)
 def _step(p, Ad, Bd, st, cmd, vcmd, out):
     """One control period, in place on ``st`` and ``out`` (see module doc)."""
     ts = p[P_TS]
     kg = p[P_KG]
     th = st[S_TH]
     w = st[S_W]
-    if p[P_QENC] > 0.5:
-        blu = p[P_BLU]
-        enc = blu * np.rint(kg * th / blu)
-    else:
-        enc = kg * th
+    enc = encoder_reading(p, th)
     e = cmd - enc
     first = st[S_K] < 0.5
     flags = 0.0
@@ -130,7 +137,7 @@ def _step(p, Ad, Bd, st, cmd, vcmd, out):
     out[O_LOAD] = st[S_XL]
     out[O_VEL] = kg * w
     out[O_CUR] = cur
-    out[O_DAC] = u
+    out[O_DAC] = u_applied  # what the DAC holds over this sample (u_{k-1} with a one-sample delay)
     out[O_WORD] = word
     out[O_FERR] = e
     out[O_FLAGS] = flags

@@ -41,7 +41,7 @@ PARAM_SPECS: dict[str, tuple[str, str, float, bool, float]] = {
     "kg_m_per_rad": ("m/rad", "lead screw gain Kg (pitch / 2 pi)", 0.0, False, math.inf),
     "umax_v": ("V", "DAC output saturation +-Umax", 0.0, False, math.inf),
     "l_h": ("H", "armature inductance L (0 = neglected, as in the paper)", 0.0, True, math.inf),
-    "quadrature": ("1", "encoder edge multiplication (1 or 4)", 1.0, True, 4.0),
+    "quadrature": ("1", "encoder edge multiplication (1, 2 or 4)", 1.0, True, 4.0),
     "dac_bits": ("bit", "DAC word length incl. sign (0 = ideal, unquantised DAC)", 0.0, True, 32.0),
     "quantize_encoder": ("bool", "quantise the encoder to whole counts (BLU)", 0.0, True, 1.0),
     "ferror_limit_m": ("m", "following-error alarm limit (0 = off); over it the drive disables its output", 0.0, True, math.inf),

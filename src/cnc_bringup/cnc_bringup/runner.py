@@ -124,12 +124,9 @@ def stop_all(procs: list[Proc], grace_s: float = 5.0) -> None:
             except ProcessLookupError:
                 pass
             p.popen.wait()
+    # (no sweep of the groups after this: once a leader is reaped its group id
+    # may be reused; the nodes start no processes of their own)
     for p in procs:
-        # the group may hold children the leader left behind
-        try:
-            os.killpg(p.popen.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
         if p.log_file:
             p.log_file.close()
 
@@ -403,8 +400,6 @@ def _report_partial(run_dir: Path) -> None:
         print(f"cnc-sim: no bag was written to {bag}", file=sys.stderr)
 
 
-if __name__ == "__main__":
-    sys.exit(main())
 
 
 def replay_main(argv=None) -> int:
@@ -450,3 +445,7 @@ def replay_main(argv=None) -> int:
         print(f"cnc-replay: error: {exc}", file=sys.stderr)
         return 2
     return execute(args, machine, info, cc, replay_bag=bag_path.resolve(), prog="cnc-replay")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

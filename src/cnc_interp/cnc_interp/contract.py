@@ -10,10 +10,11 @@ topic                       type                         content
 /cnc/setpoint               sensor_msgs/JointState       name [x, y]; position [m]; velocity [m/s];
                                                          stamp t_k = k Ts
 /cnc/<axis>/feedback        sensor_msgs/JointState       name [<axis>, <axis>_load]; position
-                                                         [encoder m, table m]; velocity [m/s, m/s];
-                                                         effort [motor current A, DAC output V];
+                                                         [encoder m, table m]; velocity: motor speed
+                                                         Kg omega [m/s] in both; effort [motor
+                                                         current A, DAC output held V];
                                                          stamp t_k (the setpoint's)
-/cnc/contour_error          geometry_msgs/Vector3Stamped x: contour error [m] (+ outside),
+/cnc/contour_error          geometry_msgs/Vector3Stamped x: contour error [m] (+ outside, NaN on G0),
                                                          y, z: following error X, Y [m]; stamp t_k
 /cnc/run_info               std_msgs/String (latched)    JSON: program, Ts, sample count, options
 /cnc/<axis>/drive_params    std_msgs/String (latched)    JSON: the drive's parameters

@@ -493,19 +493,23 @@ def parse_program(text: str, name: str = "<string>", default_feed_mm_min: float 
     return _emit(parse_gcode(text, name, default_feed_mm_min=default_feed_mm_min, **options))
 
 
-def read_gcode(path: str | Path, default_feed_mm_min: float | None = None, **options) -> ParsedProgram:
-    """Read a G-code file to a :class:`ParsedProgram` (``Program.source`` is
-    the path, ``Program.name`` the file name). Options as :func:`parse_gcode`."""
-    p = Path(path)
+def read_text(path: str | Path) -> str:
+    """A G-code file's text: UTF-8, or Latin-1 for comments in an 8-bit code page."""
     try:
-        data = p.read_bytes()
+        data = Path(path).read_bytes()
     except OSError as exc:
         raise GCodeError(str(path), 0, f"cannot read the G-code file: {exc.strerror or exc}") from exc
     try:
-        text = data.decode("utf-8")
+        return data.decode("utf-8")
     except UnicodeDecodeError:
-        text = data.decode("latin-1")  # comments in an 8-bit code page
-    return parse_gcode(text, p.name, default_feed_mm_min=default_feed_mm_min, source=str(path), **options)
+        return data.decode("latin-1")
+
+
+def read_gcode(path: str | Path, default_feed_mm_min: float | None = None, **options) -> ParsedProgram:
+    """Read a G-code file to a :class:`ParsedProgram` (``Program.source`` is
+    the path, ``Program.name`` the file name). Options as :func:`parse_gcode`."""
+    return parse_gcode(read_text(path), Path(path).name, default_feed_mm_min=default_feed_mm_min, source=str(path),
+                       **options)
 
 
 def read_program(path: str | Path, default_feed_mm_min: float | None = None, **options) -> Program:

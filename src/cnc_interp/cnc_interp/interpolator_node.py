@@ -188,7 +188,8 @@ class InterpolatorNode(Node):
         if self.mode == "lockstep":
             self._pump()
         else:  # realtime, or a source's own timing
-            self._rt_timer = self.create_timer(max(self.ts_ns * 1e-9, 5e-4), self._realtime_tick)
+            self._rt_period_s = max(self.ts_ns * 1e-9, 5e-4)  # rclpy timers faster than 2 kHz only burn CPU
+            self._rt_timer = self.create_timer(self._rt_period_s, self._realtime_tick)
 
     # ------------------------------------------------------------ publishing
     def _publish(self, k: int):
@@ -235,7 +236,8 @@ class InterpolatorNode(Node):
         while self.next_k <= limit:
             t_due = self.next_k * self.ts_ns * 1e-9 if self.due_times_s is None else self.due_times_s[self.next_k]
             lateness = now - t_due
-            if lateness > self.ts_ns * 1e-9:
+            # late: more than one sample after the tick that should have sent it
+            if lateness > self._rt_period_s + self.ts_ns * 1e-9:
                 self.late += 1
                 self.max_late_s = max(self.max_late_s, lateness)
             self._publish(self.next_k)

@@ -68,23 +68,27 @@ def run_node(factory, name: str, args=None) -> int:
         return 2
     node = None
     code = 0
+    crashed = True  # until the spin ends normally: an exception in a callback is not a finished run
     try:
         try:
             node = factory()
         except (ValueError, ParameterException) as exc:
+            crashed = False
             print(f"{name}: error: {exc}", file=sys.stderr)
             return 2
         spin_until_done(node, node.context)
+        crashed = False
         code = getattr(node, "exit_code", 0)
         if _STOP["signal"] is not None or not getattr(node, "done", True):
             code = 130  # stopped from outside (SIGINT, SIGTERM)
     except (KeyboardInterrupt, ExternalShutdownException):
+        crashed = False
         code = 130
     finally:
         if node is not None:
             close = getattr(node, "close", None)
             if close is not None:
-                close(interrupted=code == 130)
+                close(interrupted=crashed or code == 130)
             node.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -25,12 +25,9 @@ def circle_spec(diameter_mm: float = 44.0, feed_mm_min: float = 2000.0, ccw: boo
 
 def gcode_spec(path: str | Path, default_feed_mm_min: float | None = None) -> dict:
     """A G-code program spec; the file is read now and travels as text."""
-    p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise ValueError(f"cannot read program file {p}: {exc.strerror}") from None
-    return {"kind": "gcode", "path": str(p), "text": text, "default_feed_mm_min": default_feed_mm_min}
+    from .gcode import read_text
+
+    return {"kind": "gcode", "path": str(path), "text": read_text(path), "default_feed_mm_min": default_feed_mm_min}
 
 
 def build_program(spec: dict) -> Program:
@@ -40,7 +37,10 @@ def build_program(spec: dict) -> Program:
     if kind == "gcode":
         from .gcode import parse_program
 
-        return parse_program(spec["text"], name=spec.get("path", "<program>"), default_feed_mm_min=spec.get("default_feed_mm_min"))
+        path = spec.get("path", "<program>")
+        # as cnc_interp.gcode.read_program names it: the file name, the path as source
+        return parse_program(spec["text"], name=Path(path).name, source=path,
+                             default_feed_mm_min=spec.get("default_feed_mm_min"))
     raise ValueError(f"unknown program kind {kind!r} (expected 'circle' or 'gcode')")
 
 
