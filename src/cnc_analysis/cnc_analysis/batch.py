@@ -79,6 +79,20 @@ class SimResult:
     config: dict = field(default_factory=dict)
     path_s: np.ndarray | None = None  # commanded position along the path [m]
 
+    @classmethod
+    def from_axes(cls, interp: Interpolator, machine: Machine, x: AxisResult, y: AxisResult,
+                  config: dict | None = None) -> "SimResult":
+        """A run of both axes on the setpoints of ``interp`` (its sampling,
+        scheme and path go into the result and its config)."""
+        cfg = {"ts_ns": interp.ts_ns, "scheme": interp.scheme, "blu_m": interp.blu_m,
+               "accel_m_s2": interp.accel_m_s2, "settle_s": interp.settle_s}
+        cfg.update(config or {})
+        return cls(
+            k=np.arange(interp.n_samples), ts_ns=interp.ts_ns, x=x, y=y, segment=interp.segment,
+            n_program_samples=interp.n_program_samples, program=interp.program, machine=machine, config=cfg,
+            path_s=interp.path_s,
+        )
+
     @property
     def t_s(self) -> np.ndarray:
         return self.k * (self.ts_ns * 1e-9)
@@ -142,14 +156,7 @@ def simulate_interpolated(interp: Interpolator, machine: Machine, config: dict |
         vel = np.ascontiguousarray(interp.vel[:, i])
         _, out = drive.run(drive.initial_state(float(cmd[0])), cmd, vel)
         axes[ax] = AxisResult.from_outputs(cmd, vel, out)
-    cfg = {"ts_ns": interp.ts_ns, "scheme": interp.scheme, "blu_m": interp.blu_m,
-           "accel_m_s2": interp.accel_m_s2, "settle_s": interp.settle_s}
-    cfg.update(config or {})
-    return SimResult(
-        k=np.arange(interp.n_samples), ts_ns=interp.ts_ns, x=axes["x"], y=axes["y"], segment=interp.segment,
-        n_program_samples=interp.n_program_samples, program=interp.program, machine=machine, config=cfg,
-        path_s=interp.path_s,
-    )
+    return SimResult.from_axes(interp, machine, axes["x"], axes["y"], config)
 
 
 def simulate(program: Program, machine: Machine, *, check_stability: bool = True, cross_coupling=None,

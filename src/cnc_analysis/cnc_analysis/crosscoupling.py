@@ -110,16 +110,10 @@ def simulate_coupled(interp, machine: Machine, cc: CrossCouplingParams, config: 
     _run_coupled(drives[0].pvec, drives[0].Ad, drives[0].Bd, stx, drives[1].pvec, drives[1].Ad, drives[1].Bd, sty,
                  cmd, vel, np.ascontiguousarray(interp.segment, dtype=np.int64), path_table(interp.program),
                  cc.vector(), outx, outy, corr)
-    cfg = {"ts_ns": interp.ts_ns, "scheme": interp.scheme, "blu_m": interp.blu_m,
-           "accel_m_s2": interp.accel_m_s2, "settle_s": interp.settle_s}
-    cfg.update(config or {})
-    cfg["cross_coupling"] = cc.to_dict()
-    res = SimResult(
-        k=np.arange(n), ts_ns=interp.ts_ns,
-        x=AxisResult.from_outputs(cmd[:, 0].copy(), vel[:, 0].copy(), outx),
-        y=AxisResult.from_outputs(cmd[:, 1].copy(), vel[:, 1].copy(), outy),
-        segment=interp.segment, n_program_samples=interp.n_program_samples, program=interp.program,
-        machine=machine, config=cfg, path_s=interp.path_s,
+    res = SimResult.from_axes(
+        interp, machine, AxisResult.from_outputs(cmd[:, 0].copy(), vel[:, 0].copy(), outx),
+        AxisResult.from_outputs(cmd[:, 1].copy(), vel[:, 1].copy(), outy),
+        {**(config or {}), "cross_coupling": cc.to_dict()},
     )
     return (res, corr) if return_correction else res
 

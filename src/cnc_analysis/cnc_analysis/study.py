@@ -150,16 +150,10 @@ def simulate_many(interps, machines, ccs=None, chunk: int = 64, progress=None):
             for j, i in enumerate(part):
                 it = interps[i]
                 n = it.n_samples
-                cfg = {"ts_ns": it.ts_ns, "scheme": it.scheme, "blu_m": it.blu_m, "accel_m_s2": it.accel_m_s2,
-                       "settle_s": it.settle_s}
-                if ccs is not None and ccs[i] is not None:
-                    cfg["cross_coupling"] = ccs[i].to_dict()
-                done[i] = SimResult(
-                    k=np.arange(n), ts_ns=it.ts_ns,
-                    x=AxisResult.from_outputs(it.pos[:, 0], it.vel[:, 0], outx[j, :n]),
-                    y=AxisResult.from_outputs(it.pos[:, 1], it.vel[:, 1], outy[j, :n]),
-                    segment=it.segment, n_program_samples=it.n_program_samples, program=it.program,
-                    machine=machines[i], config=cfg, path_s=it.path_s,
+                cfg = {"cross_coupling": ccs[i].to_dict()} if ccs is not None and ccs[i] is not None else None
+                done[i] = SimResult.from_axes(
+                    it, machines[i], AxisResult.from_outputs(it.pos[:, 0], it.vel[:, 0], outx[j, :n]),
+                    AxisResult.from_outputs(it.pos[:, 1], it.vel[:, 1], outy[j, :n]), cfg,
                 )
             if progress is not None:
                 progress(m)

@@ -22,6 +22,7 @@ Timing modes:
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 
@@ -57,8 +58,8 @@ PARAMS = {
     "exit_on_end": (True, "exit once the run's summary is published (or all samples acknowledged)"),
 }
 AXIS_PARAMS = {
-    "kg_m_per_rad": (0.01 / (2 * 3.141592653589793), "lead screw gain Kg [m/rad] (for the BLU)"),
-    "ke_pulses_per_rad": (2500 / (2 * 3.141592653589793), "encoder gain Ke [pulse/rad] (for the BLU)"),
+    "kg_m_per_rad": (0.01 / (2 * math.pi), "lead screw gain Kg [m/rad] (for the BLU)"),
+    "ke_pulses_per_rad": (2500 / (2 * math.pi), "encoder gain Ke [pulse/rad] (for the BLU)"),
     "quadrature": (1, "encoder edge multiplication (for the BLU)"),
 }
 
