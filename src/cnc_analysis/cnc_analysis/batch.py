@@ -16,7 +16,8 @@ from cnc_axis_drive.dc_servo import (
     DcServoDrive,
 )
 from cnc_interp.geometry import Program
-from cnc_interp.interpolators import Interpolator, sampling_period_ns
+from cnc_interp.interpolators import Interpolator
+from cnc_interp.spec import interpolator_for
 
 from .contour import contour_error
 from .machine import AXES, Machine
@@ -137,12 +138,11 @@ def make_interpolator(
     accel_m_s2: float | None = None,
     settle_s: float = 0.1,
 ) -> Interpolator:
-    """The interpolator a run of ``program`` on ``machine`` uses (the paper
-    rule takes the finer BLU of the two axes)."""
-    ts_ns = sampling_period_ns(ts_rule, program, blu_m=min(machine.blu_m), chord_tol_m=chord_tol_m, ts_s=ts_s)
-    return Interpolator(
-        program, ts_ns, scheme, blu_m=machine.blu_m if quantize_setpoints else None,
-        accel_m_s2=accel_m_s2, settle_s=settle_s,
+    """The interpolator a run of ``program`` on ``machine`` uses: the
+    graph's (:func:`cnc_interp.spec.interpolator_for`) for the machine's BLU."""
+    return interpolator_for(
+        program, blu_m=machine.blu_m, ts_rule=ts_rule, ts_s=ts_s, chord_tol_m=chord_tol_m, scheme=scheme,
+        quantize_setpoints=quantize_setpoints, accel_m_s2=accel_m_s2, settle_s=settle_s,
     )
 
 

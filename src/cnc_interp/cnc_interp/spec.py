@@ -65,25 +65,49 @@ def make_run_info(
 ) -> tuple[dict, Interpolator]:
     """Resolve a program and options into a run_info dict and its interpolator."""
     program = build_program(program_spec)
-    bx, by = float(blu_m[0]), float(blu_m[1])
-    ts_ns = sampling_period_ns(ts_rule, program, blu_m=min(bx, by), chord_tol_m=chord_tol_m, ts_s=ts_s)
+    interp = interpolator_for(
+        program, blu_m=blu_m, ts_rule=ts_rule, ts_s=ts_s, chord_tol_m=chord_tol_m, scheme=scheme,
+        quantize_setpoints=quantize_setpoints, accel_m_s2=accel_m_s2, settle_s=settle_s,
+    )
     info = {
         "version": RUN_INFO_VERSION,
         "program": program_spec,
         "program_name": program.name,
         "ts_rule": ts_rule,
-        "ts_ns": ts_ns,
+        "ts_ns": interp.ts_ns,
         "scheme": scheme,
-        "blu_m": [bx, by] if quantize_setpoints else None,
+        "blu_m": [float(blu_m[0]), float(blu_m[1])] if quantize_setpoints else None,
         "accel_m_s2": accel_m_s2,
         "settle_s": float(settle_s),
         "mode": mode,
         "window": int(window),
+        "n_samples": interp.n_samples,
+        "n_program_samples": interp.n_program_samples,
     }
-    interp = interpolator_from_run_info(info)
-    info["n_samples"] = interp.n_samples
-    info["n_program_samples"] = interp.n_program_samples
     return info, interp
+
+
+def interpolator_for(
+    program: Program,
+    *,
+    blu_m: tuple[float, float],
+    ts_rule: str = "paper",
+    ts_s: float | None = None,
+    chord_tol_m: float = 1e-6,
+    scheme: str = "exact",
+    quantize_setpoints: bool = True,
+    accel_m_s2: float | None = None,
+    settle_s: float = 0.1,
+) -> Interpolator:
+    """The interpolator of ``program`` for axes of BLU ``blu_m`` (x, y): the
+    one rule the graph and the batch simulation share (the paper's Ts rule
+    takes the finer BLU of the two axes)."""
+    bx, by = float(blu_m[0]), float(blu_m[1])
+    ts_ns = sampling_period_ns(ts_rule, program, blu_m=min(bx, by), chord_tol_m=chord_tol_m, ts_s=ts_s)
+    return Interpolator(
+        program, ts_ns, scheme, blu_m=(bx, by) if quantize_setpoints else None,
+        accel_m_s2=accel_m_s2, settle_s=settle_s,
+    )
 
 
 def interpolator_from_run_info(info: dict) -> Interpolator:
