@@ -3,7 +3,7 @@
 <package format="3">
   <name>cnc_interp</name>
   <version>0.1.0</version>
-  <description>Program geometry, G-code reading and reference-word interpolation for the CNC contouring emulator; the interpolator node.</description>
+  <description>Program geometry, G-code and DXF reading and reference-word interpolation for the CNC contouring emulator; the interpolator node.</description>
   <maintainer email="maintainers@cnc-contouring.invalid">CNC contouring emulator maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -14,6 +14,9 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-shapely</exec_depend>
+  <exec_depend>python3-ezdxf-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

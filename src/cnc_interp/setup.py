@@ -12,15 +12,16 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=["setuptools"],
+    install_requires=["setuptools", "ezdxf", "shapely", "scipy"],
     zip_safe=False,
     maintainer="CNC contouring emulator maintainers",
     maintainer_email="maintainers@cnc-contouring.invalid",
-    description="Program geometry, G-code reading and reference-word interpolation for the CNC contouring emulator; the interpolator node.",
+    description="Program geometry, G-code and DXF reading and reference-word interpolation for the CNC contouring emulator; the interpolator node.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
             'interpolator = cnc_interp.interpolator_node:main',
+            'cnc-gcode = cnc_interp.dxf_cli:gcode_main',
         ],
     },
 )

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from cnc_interp.contract import json_default
+from cnc_interp.dxf_cli import add_dxf_arguments, dxf_options_from_args, is_dxf
 from cnc_interp.geometry import circle_program
 from cnc_interp.interpolators import SCHEMES, TS_RULES
 
@@ -16,7 +17,7 @@ from cnc_interp.interpolators import SCHEMES, TS_RULES
 def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     """Options shared by cnc-batch and cnc-sim."""
     ap.add_argument("--machine", default="paper", help="machine preset name (paper, mismatched) or a parameter YAML file")
-    ap.add_argument("--program", default=None, help="G-code file (default: the circle given by --diameter)")
+    ap.add_argument("--program", default=None, help="G-code file or DXF drawing (.dxf) (default: the circle given by --diameter)")
     ap.add_argument("--diameter", type=float, default=44.0, help="test circle diameter [mm] (default 44)")
     ap.add_argument("--cw", action="store_true", help="run the test circle clockwise (default CCW)")
     ap.add_argument("--feed", type=float, default=2000.0, help="feed F [mm/min] (default 2000)")
@@ -30,6 +31,7 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--kpy-ratio", type=float, default=None, help="set Kpy = ratio * Kpx")
     ap.add_argument("--kcc", type=float, default=0.0,
                     help="cross-coupled contour control gain (Koren), 0 = off; corrections from the encoders of sample k-1")
+    add_dxf_arguments(ap)
 
 
 def cross_coupling_from_args(args):
@@ -49,10 +51,14 @@ def program_from_args(args):
         import warnings
 
         from cnc_interp.gcode import read_program
+        from cnc_interp.spec import build_program, dxf_spec
 
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            prog = read_program(args.program, default_feed_mm_min=args.feed)
+            if is_dxf(args.program):
+                prog = build_program(dxf_spec(args.program, args.feed, dxf_options_from_args(args)))
+            else:
+                prog = read_program(args.program, default_feed_mm_min=args.feed)
         for w in caught:
             print(f"warning: {w.message}", file=sys.stderr)
         return prog

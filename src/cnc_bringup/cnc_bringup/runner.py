@@ -34,7 +34,8 @@ from pathlib import Path
 from cnc_analysis.cli import add_run_arguments, cross_coupling_from_args, interp_options, machine_from_args
 from cnc_analysis.machine import AXES, Machine
 from cnc_interp import contract as c
-from cnc_interp.spec import circle_spec, gcode_spec, make_run_info
+from cnc_interp.dxf_cli import dxf_options_from_args, is_dxf, node_parameter_values
+from cnc_interp.spec import circle_spec, file_spec, make_run_info
 
 NODE_ORDER = ("analysis", "x_drive", "y_drive", "interpolator")
 
@@ -100,6 +101,8 @@ def node_commands(args, run_dir: Path, params_file: Path, info: dict, replay_bag
         interp_p["accel_mm_s2"] = repr(float(args.accel))
     if args.program:
         interp_p["program"] = str(Path(args.program).resolve())
+        if is_dxf(args.program):
+            interp_p.update(node_parameter_values(args))
     cmds["interpolator"] = [py, "-m", "cnc_interp.interpolator_node", *ra, "-r", "__node:=interpolator",
                             *sum((["-p", f"{k}:={v}"] for k, v in interp_p.items()), [])]
     return cmds
@@ -204,13 +207,13 @@ def parse_args(argv=None):
 def prepare(args):
     """Everything that can be checked before a process starts."""
     machine = machine_from_args(args)
-    if args.program:
-        spec = gcode_spec(args.program, default_feed_mm_min=args.feed)
-    else:
-        spec = circle_spec(args.diameter, args.feed, ccw=not args.cw)
     opts = interp_options(args)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
+        if args.program:
+            spec = file_spec(args.program, default_feed_mm_min=args.feed, dxf_options=dxf_options_from_args(args))
+        else:
+            spec = circle_spec(args.diameter, args.feed, ccw=not args.cw)
         info, interp = make_run_info(
             spec, blu_m=machine.blu_m, ts_rule=opts["ts_rule"], ts_s=opts["ts_s"], chord_tol_m=opts["chord_tol_m"],
             scheme=opts["scheme"], quantize_setpoints=opts["quantize_setpoints"], accel_m_s2=opts["accel_m_s2"],

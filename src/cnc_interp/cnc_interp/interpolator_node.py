@@ -36,11 +36,12 @@ from std_msgs.msg import String, UInt64
 from . import contract as c
 from .interpolators import SCHEMES, TS_RULES
 from .ros_main import run_node
-from .spec import blu_of, circle_spec, gcode_spec, make_run_info
+from .dxf_cli import dxf_options_from_params, is_dxf, node_parameters
+from .spec import blu_of, circle_spec, file_spec, make_run_info
 
 PARAMS = {
     # name: (default, description)
-    "program": ("", "G-code program file; empty: the test circle below"),
+    "program": ("", "G-code program file or DXF drawing (.dxf, read with the dxf_* parameters); empty: the test circle below"),
     "circle_diameter_mm": (44.0, "test circle diameter [mm]"),
     "circle_ccw": (True, "test circle counter-clockwise (G3) if true, clockwise (G2) if false"),
     "feed_mm_min": (2000.0, "feed F [mm/min] (the circle's, or the G-code default before any F word)"),
@@ -57,6 +58,7 @@ PARAMS = {
     "start_timeout_s": (30.0, "give up if the drives (and analysis) are not there after this [s]"),
     "exit_on_end": (True, "exit once the run's summary is published (or all samples acknowledged)"),
 }
+PARAMS.update(node_parameters())
 AXIS_PARAMS = {
     "kg_m_per_rad": (0.01 / (2 * math.pi), "lead screw gain Kg [m/rad] (for the BLU)"),
     "ke_pulses_per_rad": (2500 / (2 * math.pi), "encoder gain Ke [pulse/rad] (for the BLU)"),
@@ -102,7 +104,8 @@ class InterpolatorNode(Node):
             raise ValueError(f"parameter scheme must be one of {', '.join(SCHEMES)}, got {g('scheme')!r}")
         feed = float(g("feed_mm_min"))
         if g("program"):
-            spec = gcode_spec(g("program"), default_feed_mm_min=feed)
+            dxf = dxf_options_from_params(g) if is_dxf(g("program")) else None
+            spec = file_spec(g("program"), default_feed_mm_min=feed, dxf_options=dxf)
         else:
             if not feed > 0:
                 raise ValueError(f"parameter feed_mm_min must be > 0 [mm/min], got {feed}")

@@ -4,7 +4,8 @@ an :class:`Interpolator`.
 The interpolator node publishes its run_info on ``/cnc/run_info``; the
 analysis node, the offline analysis and the replay rebuild the very same
 interpolator from it, so every sample k means the same point everywhere.
-The run_info is plain JSON: a G-code program travels as its text.
+The run_info is plain JSON: a G-code program travels as its text, a DXF
+drawing as the G-code it became (with its options, for the record).
 """
 
 from __future__ import annotations
@@ -30,18 +31,38 @@ def gcode_spec(path: str | Path, default_feed_mm_min: float | None = None) -> di
     return {"kind": "gcode", "path": str(path), "text": read_text(path), "default_feed_mm_min": default_feed_mm_min}
 
 
+def dxf_spec(path: str | Path, default_feed_mm_min: float | None = None, options=None) -> dict:
+    """A DXF drawing's spec: converted now (its warnings issued as
+    :class:`cnc_interp.dxf_program.DxfWarning`), it travels as its G-code."""
+    from .dxf_program import DxfOptions, DxfWarning, dxf_to_gcode
+
+    options = options or DxfOptions()
+    feed = 2000.0 if default_feed_mm_min is None else float(default_feed_mm_min)
+    text, notes = dxf_to_gcode(path, options, feed)
+    for w in notes:
+        warnings.warn(w, DxfWarning, stacklevel=2)
+    return {"kind": "dxf", "path": str(path), "feed_mm_min": feed, "options": options.to_dict(), "text": text}
+
+
+def file_spec(path: str | Path, default_feed_mm_min: float | None = None, dxf_options=None) -> dict:
+    """The spec of a program file: a DXF drawing (``.dxf``) or G-code."""
+    if Path(str(path)).suffix.lower() == ".dxf":
+        return dxf_spec(path, default_feed_mm_min, dxf_options)
+    return gcode_spec(path, default_feed_mm_min)
+
+
 def build_program(spec: dict) -> Program:
     kind = spec.get("kind")
     if kind == "circle":
         return circle_program(spec["diameter_mm"], spec["feed_mm_min"], ccw=spec["ccw"])
-    if kind == "gcode":
+    if kind in ("gcode", "dxf"):
         from .gcode import parse_program
 
         path = spec.get("path", "<program>")
         # as cnc_interp.gcode.read_program names it: the file name, the path as source
         return parse_program(spec["text"], name=Path(path).name, source=path,
                              default_feed_mm_min=spec.get("default_feed_mm_min"))
-    raise ValueError(f"unknown program kind {kind!r} (expected 'circle' or 'gcode')")
+    raise ValueError(f"unknown program kind {kind!r} (expected 'circle', 'gcode' or 'dxf')")
 
 
 def blu_of(kg_m_per_rad: float, ke_pulses_per_rad: float, quadrature: int) -> float:

@@ -1,0 +1,446 @@
+"""From loose drawing edges to the cut: chaining, nesting, direction, order,
+start point, kerf offset and lead-in/lead-out (what a laser cutter's
+software does with a DXF). Lengths in mm.
+
+1. **Chaining.** End points closer than ``join_tol_mm`` are one node
+   (clusters of a k-d tree's pairs). Edges meeting two at a node form a
+   chain; a chain that returns to its first node is a closed contour. The
+   nodes are the clusters' mean points and each edge is snapped onto them
+   (an arc's centre moves onto the perpendicular bisector of its new chord,
+   so both ends stay on its circle). Chains that do not close, or that meet
+   a third edge at a node, are *open* and skipped with a warning naming
+   their entities.
+2. **Nesting.** A contour's depth is the number of contours containing it
+   (shapely, on a polygon of the contour within 1 um of its arcs).
+   Even depth: an outer contour (a part); odd: a hole. Contours that cross
+   themselves or each other are refused.
+3. **Direction.** Outer contours run counter-clockwise and holes clockwise
+   (``outer_ccw``; ``False`` swaps both), from the exact signed area
+   ``sum (x0 y1 - x1 y0) / 2 + sum r^2 (phi - sin phi) / 2`` over lines and
+   arcs. With the defaults the part's material is on the left of travel and
+   the scrap on the right, always.
+4. **Kerf.** ``kerf_mm / 2`` offset towards the scrap (see :mod:`.offset`).
+5. **Order.** Greedy nearest start point from where the head is (X0 Y0 at
+   first), among the contours whose inner contours are all cut: every hole
+   and inner part is cut before the contour around it (a part that drops
+   out of the sheet is never cut into afterwards).
+6. **Start point.** ``start_at='midpoint'``: the midpoint of the edge
+   nearest to the head (the contour is split there; a lead there enters
+   along a smooth part of the contour); ``'vertex'``: the nearest end point
+   of an edge. A full circle starts at its point nearest to the head.
+7. **Leads.** From the scrap side: ``lead='line'``, a straight lead-in of
+   ``lead_in_mm`` perpendicular to the contour; ``lead='arc'``, a quarter
+   arc of that radius tangent to the contour at the start. The lead-out
+   mirrors it at the end. A lead that would cut into the part's material
+   (closer than ``MATERIAL_MARGIN_MM`` inside it, e.g. in a hole smaller
+   than the lead) is halved until it fits, or dropped, with a warning.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .edges import TWO_PI, Edge, arc_from_tangent
+
+
+#: a lead may come this close [mm] to the part before it counts as cutting into it
+MATERIAL_MARGIN_MM = 0.005
+
+
+class ContourError(ValueError):
+    """A drawing whose contours cannot be cut (one line)."""
+
+
+@dataclass(frozen=True)
+class CutOptions:
+    """How contours are made and cut (module doc). Lengths in mm."""
+
+    join_tol_mm: float = 0.01
+    outer_ccw: bool = True
+    start_at: str = "midpoint"
+    lead: str = "line"
+    lead_in_mm: float = 0.0
+    lead_out_mm: float = 0.0
+    kerf_mm: float = 0.0
+
+    def __post_init__(self):
+        for name in ("join_tol_mm", "lead_in_mm", "lead_out_mm", "kerf_mm"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ContourError(f"{_OPTION_NAMES[name]} must be >= 0 [mm], got {v!r}")
+        if not self.join_tol_mm > 0:
+            raise ContourError(f"--join-tol must be > 0 [mm], got {self.join_tol_mm!r}")
+        if self.start_at not in ("midpoint", "vertex"):
+            raise ContourError(f"--start-at must be midpoint or vertex, got {self.start_at!r}")
+        if self.lead not in ("line", "arc"):
+            raise ContourError(f"--lead must be line or arc, got {self.lead!r}")
+
+
+_OPTION_NAMES = {"join_tol_mm": "--join-tol", "lead_in_mm": "--lead-in", "lead_out_mm": "--lead-out", "kerf_mm": "--kerf"}
+
+
+@dataclass
+class Contour:
+    """A closed chain of edges (head to tail), with its nesting."""
+
+    edges: list
+    depth: int = 0
+    inner: set = field(default_factory=set)  # indices of contours inside this one
+    polygon: object = None
+
+    @property
+    def refs(self) -> str:
+        seen = []
+        for e in self.edges:
+            if e.ref not in seen:
+                seen.append(e.ref)
+        return ", ".join(seen[:3]) + (f" and {len(seen) - 3} more" if len(seen) > 3 else "")
+
+    @property
+    def is_hole(self) -> bool:
+        return self.depth % 2 == 1
+
+    @property
+    def area(self) -> float:
+        return sum(e.area_term() for e in self.edges)
+
+
+@dataclass(frozen=True)
+class Cut:
+    """One contour as it is cut: lead-in, contour, lead-out."""
+
+    lead_in: tuple
+    edges: tuple
+    lead_out: tuple
+    ref: str
+    is_hole: bool
+
+    @property
+    def start(self) -> tuple[float, float]:
+        return (self.lead_in or self.edges)[0].start
+
+    @property
+    def all_edges(self) -> tuple:
+        return self.lead_in + self.edges + self.lead_out
+
+
+# ----------------------------------------------------------------- 1. chaining
+
+
+def _nodes(edges, tol: float):
+    """Node index of each edge's start and end, and the nodes' mean points."""
+    from scipy.spatial import cKDTree
+
+    pts = np.array([p for e in edges for p in (e.start, e.end)], dtype=float)
+    parent = list(range(len(pts)))
+
+    def find(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for i, j in cKDTree(pts).query_pairs(tol):
+        ri, rj = find(i), find(j)
+        if ri != rj:
+            parent[max(ri, rj)] = min(ri, rj)
+    roots = [find(i) for i in range(len(pts))]
+    ids = {r: k for k, r in enumerate(dict.fromkeys(roots))}
+    node = np.array([ids[r] for r in roots])
+    mean = np.zeros((len(ids), 2))
+    np.add.at(mean, node, pts)
+    mean /= np.bincount(node)[:, None]
+    return node.reshape(-1, 2), mean
+
+
+def _snap(e: Edge, p, q) -> Edge:
+    """``e`` with its ends moved to ``p`` and ``q`` (arcs: module doc 1)."""
+    p, q = (float(p[0]), float(p[1])), (float(q[0]), float(q[1]))
+    if p == e.start and q == e.end:
+        return e
+    if not e.is_arc:
+        return Edge(p, q, None, 0.0, e.ref)
+    c = e.center
+    if e.is_full_circle:
+        return Edge(p, p, (c[0] + p[0] - e.start[0], c[1] + p[1] - e.start[1]), e.sweep_rad, e.ref)
+    m = (0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1]))
+    ch = math.hypot(q[0] - p[0], q[1] - p[1])
+    u = ((q[0] - p[0]) / ch, (q[1] - p[1]) / ch)
+    along = (c[0] - m[0]) * u[0] + (c[1] - m[1]) * u[1]
+    c = (c[0] - along * u[0], c[1] - along * u[1])
+    a0 = math.atan2(p[1] - c[1], p[0] - c[0])
+    a1 = math.atan2(q[1] - c[1], q[0] - c[0])
+    sw = (a1 - a0) % TWO_PI if e.sweep_rad > 0 else -((a0 - a1) % TWO_PI)
+    return Edge(p, q, c, sw, e.ref)
+
+
+def chain(edges, join_tol_mm: float):
+    """``(closed, open, max_gap_mm)``: closed contours (lists of edges, each
+    starting where the previous ended, the last ending at the first's
+    start) and open chains, from edges in any order and direction."""
+    edges = list(edges)
+    node, mean = _nodes(edges, join_tol_mm)
+    gap = 0.0
+    for i, e in enumerate(edges):
+        for k, p in enumerate((e.start, e.end)):
+            gap = max(gap, math.hypot(p[0] - mean[node[i, k], 0], p[1] - mean[node[i, k], 1]))
+    inc: dict[int, list] = {}
+    for i in range(len(edges)):
+        for k in (0, 1):
+            inc.setdefault(int(node[i, k]), []).append((i, k))
+    used = [False] * len(edges)
+
+    def oriented(i, forward):
+        e = edges[i]
+        a, b = (node[i, 0], node[i, 1]) if forward else (node[i, 1], node[i, 0])
+        e = e if forward else e.reversed()
+        return _snap(e, mean[a], mean[b]), int(a), int(b)
+
+    def walk(i, forward):
+        """Oriented edges from edge i onward, and whether it closed."""
+        out = []
+        e, a, b = oriented(i, forward)
+        first = a
+        used[i] = True
+        out.append(e)
+        cur, cur_end = i, (1 if forward else 0)
+        while True:
+            if b == first and len(inc[b]) == 2:
+                return out, True
+            if len(inc[b]) != 2:
+                return out, False
+            (j, kj), = [x for x in inc[b] if x != (cur, cur_end)]
+            if used[j]:
+                return out, False
+            e, a, b = oriented(j, kj == 0)
+            used[j] = True
+            out.append(e)
+            cur, cur_end = j, (1 if kj == 0 else 0)
+
+    closed, open_ = [], []
+    for i in range(len(edges)):
+        if used[i]:
+            continue
+        fwd, ok = walk(i, True)
+        if ok:
+            closed.append(fwd)
+            continue
+        # extend backwards from the first edge's start
+        back = []
+        a = int(node[i, 0])
+        if len(inc[a]) == 2:
+            (j, kj), = [x for x in inc[a] if x != (i, 0)]
+            if not used[j]:
+                back, _ = walk(j, kj == 0)
+        open_.append([e.reversed() for e in reversed(back)] + fwd)
+    return closed, open_, gap
+
+
+# ----------------------------------------------------------------- 2. nesting
+
+
+def _polygon(edges):
+    from shapely.geometry import Polygon
+
+    pts = np.concatenate([e.polyline()[:-1] for e in edges])
+    return Polygon(pts)
+
+
+def _check_simple(c: Contour, src: str):
+    from shapely.validation import explain_validity
+
+    poly = c.polygon
+    if abs(c.area) <= 1e-12:
+        raise ContourError(f"{src}: contour of {c.refs} encloses no area")
+    if not poly.is_valid:
+        why = explain_validity(poly)
+        at = why[why.find("[") + 1: why.find("]")].split() if "[" in why else []
+        where = f" at ({float(at[0]):.4g}, {float(at[1]):.4g}) mm" if len(at) == 2 else ""
+        raise ContourError(f"{src}: contour of {c.refs} crosses itself{where}")
+
+
+def nest(closed, src: str = "drawing") -> list[Contour]:
+    """Contours with their depth and inner contours (module doc 2)."""
+    cs = [Contour(list(edges)) for edges in closed]
+    for c in cs:
+        c.polygon = _polygon(c.edges)
+        _check_simple(c, src)
+    from shapely.strtree import STRtree
+
+    tree = STRtree([c.polygon for c in cs])
+    for i, c in enumerate(cs):
+        for j in tree.query(c.polygon):
+            j = int(j)
+            if j == i:
+                continue
+            o = cs[j]
+            if o.polygon.contains(c.polygon):
+                c.depth += 1
+                o.inner.add(i)
+            elif not c.polygon.contains(o.polygon) and c.polygon.boundary.intersects(o.polygon.boundary) and i < j:
+                p = c.polygon.boundary.intersection(o.polygon.boundary).representative_point()
+                raise ContourError(f"{src}: contours of {c.refs} and of {o.refs} cross at ({p.x:.4g}, {p.y:.4g}) mm")
+    # only the direct parent's inner list matters for the order, but any superset is fine
+    return cs
+
+
+def orient(cs: list[Contour], outer_ccw: bool = True) -> None:
+    """Outer contours CCW and holes CW (or the other way round), in place."""
+    for c in cs:
+        want_ccw = outer_ccw != c.is_hole
+        if (c.area > 0) != want_ccw:
+            c.edges = [e.reversed() for e in reversed(c.edges)]
+
+
+def scrap_on_right(c: Contour, outer_ccw: bool = True) -> bool:
+    """With the contour oriented by :func:`orient`: is the scrap on the right
+    of travel? (Outer CCW: the part is inside, on the left.)"""
+    return outer_ccw
+
+
+# ----------------------------------------------------------------- 5./6. order and start
+
+
+def _rotate_to(edges, u_edge: int, u: float):
+    """The closed chain started at fraction ``u`` of edge ``u_edge``."""
+    e = edges[u_edge]
+    if e.is_full_circle:
+        a = e.start_angle + u * e.sweep_rad
+        r = e.radius
+        p = (e.center[0] + r * math.cos(a), e.center[1] + r * math.sin(a))
+        return [Edge(p, p, e.center, e.sweep_rad, e.ref)]
+    if u <= 0.0:
+        return edges[u_edge:] + edges[:u_edge]
+    a, b = e.split(u)
+    return [b] + edges[u_edge + 1:] + edges[:u_edge] + [a]
+
+
+def start_candidates(edges, start_at: str, head):
+    """``(distance, edge index, fraction)`` of the contour's start point
+    nearest to ``head`` (module doc 6)."""
+    best = None
+    for i, e in enumerate(edges):
+        if e.is_full_circle:
+            c = e.center
+            ang = math.atan2(head[1] - c[1], head[0] - c[0]) if (head[0], head[1]) != tuple(c) else e.start_angle
+            u = ((ang - e.start_angle) / e.sweep_rad) % 1.0
+            p = e.point(u)
+            cand = [(math.hypot(p[0] - head[0], p[1] - head[1]), i, u)]
+        else:
+            u = 0.5 if start_at == "midpoint" else 0.0
+            p = e.point(u)
+            cand = [(math.hypot(p[0] - head[0], p[1] - head[1]), i, u)]
+        for cd in cand:
+            if best is None or cd[0] < best[0] - 1e-12:
+                best = cd
+    return best
+
+
+def order(cs: list[Contour], start_at: str, head=(0.0, 0.0)):
+    """``[(contour index, edges started at the chosen point)]`` in cutting
+    order (module doc 5, 6)."""
+    done: set[int] = set()
+    out = []
+    while len(done) < len(cs):
+        best = None
+        for i, c in enumerate(cs):
+            if i in done or not c.inner <= done:
+                continue
+            d, k, u = start_candidates(c.edges, start_at, head)
+            if best is None or d < best[0] - 1e-12:
+                best = (d, i, k, u)
+        _, i, k, u = best
+        edges = _rotate_to(cs[i].edges, k, u)
+        out.append((i, edges))
+        done.add(i)
+        head = edges[-1].end
+    return out
+
+
+# ----------------------------------------------------------------- 7. leads
+
+
+def lead_edges(p, t, length: float, kind: str, scrap_right: bool, into: bool, ref: str) -> list[Edge]:
+    """A lead of ``length`` [mm] ending (``into``) or starting at ``p`` with
+    the contour's tangent ``t`` there, on the scrap side (module doc 7)."""
+    if length <= 0:
+        return []
+    n = (t[1], -t[0]) if scrap_right else (-t[1], t[0])
+    far = (p[0] + length * n[0], p[1] + length * n[1])
+    if kind == "line":
+        return [Edge(far, tuple(p), None, 0.0, ref)] if into else [Edge(tuple(p), far, None, 0.0, ref)]
+    c = far
+    if into:
+        q = (c[0] - length * t[0], c[1] - length * t[1])
+        return [arc_from_tangent(p, (-t[0], -t[1]), q, ref).reversed()]
+    q = (c[0] + length * t[0], c[1] + length * t[1])
+    return [arc_from_tangent(p, t, q, ref)]
+
+
+def _leads_fit(lead: list[Edge], material) -> bool:
+    from shapely.geometry import LineString
+
+    if not lead:
+        return True
+    pts = np.concatenate([e.polyline() for e in lead])
+    inside = LineString(pts).intersection(material)
+    return inside.length <= 1e-6
+
+
+def make_cuts(cs: list[Contour], opts: CutOptions, src: str = "drawing") -> tuple[list[Cut], list[str]]:
+    """The contours in cutting order with their leads, and the warnings."""
+    from shapely import symmetric_difference_all
+
+    material = symmetric_difference_all([c.polygon for c in cs]).buffer(-MATERIAL_MARGIN_MM)
+    warn = []
+    cuts = []
+    right = scrap_on_right(None, opts.outer_ccw)
+    for i, edges in order(cs, opts.start_at):
+        c = cs[i]
+        p0 = edges[0].start
+        t0 = edges[0].tangent(0.0)
+        t1 = edges[-1].tangent(1.0)
+        leads = []
+        for name, length, into, t in (("lead-in", opts.lead_in_mm, True, t0), ("lead-out", opts.lead_out_mm, False, t1)):
+            L = length
+            lead = lead_edges(p0, t, L, opts.lead, right, into, c.edges[0].ref)
+            while lead and not _leads_fit(lead, material) and L > 0.05 * length:
+                L *= 0.5
+                lead = lead_edges(p0, t, L, opts.lead, right, into, c.edges[0].ref)
+            if lead and not _leads_fit(lead, material):
+                lead = []
+                warn.append(f"{src}: contour of {c.refs}: no {name} fits on its scrap side; cut without one")
+            elif L < length:
+                warn.append(f"{src}: contour of {c.refs}: {name} shortened to {L:.3g} mm to stay off the part")
+            leads.append(tuple(lead))
+        cuts.append(Cut(leads[0], tuple(edges), leads[1], c.refs, c.is_hole))
+    return cuts, warn
+
+
+def contours_of(edges, opts: CutOptions, src: str = "drawing") -> tuple[list[Cut], list[str]]:
+    """Steps 1-7 of the module doc: loose edges to the cuts, in order."""
+    closed, open_, gap = chain(edges, opts.join_tol_mm)
+    warn = []
+    if open_:
+        def describe(ch):
+            refs = list(dict.fromkeys(e.ref for e in ch))
+            s, t = ch[0].start, ch[-1].end
+            return (f"{', '.join(refs[:3])}{' ...' if len(refs) > 3 else ''} "
+                    f"(ends at ({s[0]:.4g}, {s[1]:.4g}) and ({t[0]:.4g}, {t[1]:.4g}) mm)")
+        if not closed:
+            raise ContourError(f"{src}: no closed contour: {len(open_)} open contour{'s' if len(open_) > 1 else ''}, "
+                               f"e.g. {describe(open_[0])}; close it in the drawing or raise --join-tol "
+                               f"(now {opts.join_tol_mm:g} mm)")
+        warn.append(f"{src}: skipped {len(open_)} open contour{'s' if len(open_) > 1 else ''}: "
+                    + "; ".join(describe(ch) for ch in open_[:5]) + (" ..." if len(open_) > 5 else ""))
+    cs = nest(closed, src)
+    orient(cs, opts.outer_ccw)
+    if opts.kerf_mm > 0:
+        from .offset import offset_contours
+
+        offset_contours(cs, 0.5 * opts.kerf_mm, scrap_on_right(None, opts.outer_ccw), src)
+    cuts, w = make_cuts(cs, opts, src)
+    return cuts, warn + w

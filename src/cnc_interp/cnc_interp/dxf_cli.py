@@ -1,0 +1,111 @@
+"""The DXF options of the command lines and of the interpolator node, and
+``cnc-gcode part.dxf --out part.ngc`` (the G-code a drawing becomes).
+
+One table (:data:`OPTIONS`) gives each option's command-line flag, node
+parameter, default and meaning, so that ``cnc-batch``, ``cnc-sim`` (which
+passes them on to the interpolator node) and ``cnc-gcode`` read a drawing
+with the same settings.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from pathlib import Path
+
+from .contours import CutOptions
+from .dxf_program import DxfOptions
+
+# field: (flag, node parameter, type, default, help)
+OPTIONS = {
+    "layers": ("--layers", "dxf_layers", str, "", "DXF layers to cut, comma-separated (default: all)"),
+    "units": ("--dxf-units", "dxf_units", str, "", "drawing units, overriding $INSUNITS: mm, cm, m, inch, ft, um, mil"),
+    "tol_mm": ("--dxf-tol", "dxf_tol_mm", float, 0.001, "largest distance of the arcs from an ellipse or spline [mm] (default 0.001)"),
+    "join_tol_mm": ("--join-tol", "dxf_join_tol_mm", float, 0.01, "end points closer than this are joined [mm] (default 0.01)"),
+    "kerf_mm": ("--kerf", "kerf_mm", float, 0.0, "kerf width [mm]: contours offset by half of it towards the scrap (default 0)"),
+    "lead_in_mm": ("--lead-in", "lead_in_mm", float, 0.0, "lead-in length (line) or radius (arc) [mm] (default 0: none)"),
+    "lead_out_mm": ("--lead-out", "lead_out_mm", float, 0.0, "lead-out length or radius [mm] (default 0: none)"),
+    "lead": ("--lead", "lead_shape", str, "line", "lead shape: line (perpendicular) or arc (tangent quarter arc)"),
+    "direction": ("--direction", "outer_direction", str, "ccw", "direction of outer contours, ccw or cw; holes the other way"),
+    "start_at": ("--start-at", "start_at", str, "midpoint", "contour start: midpoint (of the nearest edge) or vertex"),
+}
+
+
+def is_dxf(path) -> bool:
+    return Path(str(path)).suffix.lower() == ".dxf"
+
+
+def add_dxf_arguments(ap: argparse.ArgumentParser) -> None:
+    g = ap.add_argument_group("DXF drawings (--program part.dxf; docs/dxf.md)")
+    for flag, _, typ, default, help_ in OPTIONS.values():
+        g.add_argument(flag, type=typ, default=default, help=help_)
+
+
+def _options(get) -> DxfOptions:
+    """DxfOptions from ``get(field)`` (a flag's or parameter's value)."""
+    direction = str(get("direction")).lower()
+    if direction not in ("ccw", "cw"):
+        raise ValueError(f"--direction must be ccw or cw, got {direction!r}")
+    cut = CutOptions(join_tol_mm=float(get("join_tol_mm")), outer_ccw=direction == "ccw", start_at=str(get("start_at")),
+                     lead=str(get("lead")), lead_in_mm=float(get("lead_in_mm")), lead_out_mm=float(get("lead_out_mm")),
+                     kerf_mm=float(get("kerf_mm")))
+    layers = tuple(x.strip() for x in str(get("layers")).split(",") if x.strip())
+    return DxfOptions(layers, str(get("units")) or None, float(get("tol_mm")), cut)
+
+
+def dxf_options_from_args(args) -> DxfOptions:
+    return _options(lambda f: getattr(args, OPTIONS[f][0][2:].replace("-", "_")))
+
+
+def dxf_options_from_params(get_param) -> DxfOptions:
+    """From the node's parameters (``get_param(name)`` gives the value)."""
+    return _options(lambda f: get_param(OPTIONS[f][1]))
+
+
+def node_parameters() -> dict:
+    """``name: (default, description)`` of the interpolator node's DXF parameters."""
+    return {p: (d, h) for _, p, _, d, h in OPTIONS.values()}
+
+
+def node_parameter_values(args) -> dict:
+    """The node parameters (as ``-p name:=value`` strings) of the flags in ``args``."""
+    out = {}
+    for f, (flag, p, typ, _, _) in OPTIONS.items():
+        v = getattr(args, flag[2:].replace("-", "_"))
+        out[p] = repr(float(v)) if typ is float else f"'{v}'"
+    return out
+
+
+def gcode_main(argv=None) -> int:
+    """``cnc-gcode``: write the G-code that a DXF drawing becomes."""
+    ap = argparse.ArgumentParser(prog="cnc-gcode", description="Write the G-code a DXF drawing becomes: the same "
+                                 "program that --program part.dxf runs in cnc-batch, cnc-sim and cnc-study.")
+    ap.add_argument("dxf", type=Path, help="the drawing (.dxf)")
+    ap.add_argument("--out", type=Path, default=None, help="the G-code file to write (default: standard output)")
+    ap.add_argument("--feed", type=float, default=2000.0, help="feed F [mm/min] (default 2000)")
+    add_dxf_arguments(ap)
+    args = ap.parse_args(argv)
+    from .dxf_program import dxf_to_gcode
+
+    try:
+        if args.out is not None and args.out.exists():
+            raise ValueError(f"{args.out} already exists; not overwriting it")
+        text, warn = dxf_to_gcode(args.dxf, dxf_options_from_args(args), args.feed)
+    except ValueError as exc:
+        print(f"cnc-gcode: error: {exc}", file=sys.stderr)
+        return 2
+    for w in warn:
+        print(f"cnc-gcode: warning: {w}", file=sys.stderr)
+    if args.out is None:
+        sys.stdout.write(text)
+    else:
+        args.out.write_text(text)
+        n = sum(1 for ln in text.splitlines() if ln.startswith(("G0 ", "G1 ", "G2 ", "G3 ")))
+        print(f"wrote {args.out} ({n} moves)")
+    return 0
+
+
+if __name__ == "__main__":
+    warnings.simplefilter("default")
+    sys.exit(gcode_main())
