@@ -113,16 +113,22 @@ def _fit(point, tangent, ta, tb, tol, ref, n_check, max_turn, depth, out, span):
 
 
 def tangent_from_derivative(deriv: Callable[[float], tuple[float, float]], span: float):
-    """A ``tangent(t, side)`` for :func:`fit_biarcs` from the first derivative;
-    where it vanishes (a cusp or a repeated control point) the direction of a
-    short chord on ``side`` (+1 forward, -1 backward) is used."""
+    """A ``tangent(t, side)`` for :func:`fit_biarcs` from the first
+    derivative: the derivative at ``t`` itself where the curve is smooth;
+    at a kink (the derivative just on ``side`` (+1 after, -1 before) points
+    elsewhere) the one-sided direction; where the derivative vanishes (a
+    cusp or a repeated control point) the direction just on ``side``."""
 
     def tangent(t: float, side: int):
-        for h in (1e-10, 1e-8, 1e-6, 1e-4):
-            d = deriv(t + side * h * span)
-            u = _unit(d)
-            if u is not None:
-                return u
-        return None
+        here = _unit(deriv(t))
+        for h in (1e-9, 1e-7, 1e-5, 1e-3):
+            near = _unit(deriv(t + side * h * span))
+            if near is not None:
+                break
+        if here is None:
+            return near
+        if near is None or here[0] * near[0] + here[1] * near[1] > 1.0 - 1e-6:
+            return here
+        return near
 
     return tangent

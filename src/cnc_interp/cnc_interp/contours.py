@@ -253,13 +253,13 @@ def _check_simple(c: Contour, src: str):
     from shapely.validation import explain_validity
 
     poly = c.polygon
-    if abs(c.area) <= 1e-12:
-        raise ContourError(f"{src}: contour of {c.refs} encloses no area")
     if not poly.is_valid:
         why = explain_validity(poly)
         at = why[why.find("[") + 1: why.find("]")].split() if "[" in why else []
         where = f" at ({float(at[0]):.4g}, {float(at[1]):.4g}) mm" if len(at) == 2 else ""
         raise ContourError(f"{src}: contour of {c.refs} crosses itself{where}")
+    if abs(c.area) <= 1e-12:
+        raise ContourError(f"{src}: contour of {c.refs} encloses no area")
 
 
 def nest(closed, src: str = "drawing") -> list[Contour]:
@@ -392,9 +392,10 @@ def _leads_fit(lead: list[Edge], material) -> bool:
 
 def make_cuts(cs: list[Contour], opts: CutOptions, src: str = "drawing") -> tuple[list[Cut], list[str]]:
     """The contours in cutting order with their leads, and the warnings."""
-    from shapely import symmetric_difference_all
+    from functools import reduce
 
-    material = symmetric_difference_all([c.polygon for c in cs]).buffer(-MATERIAL_MARGIN_MM)
+    # nested, non-crossing contours: the material is the XOR of their areas
+    material = reduce(lambda a, b: a.symmetric_difference(b), [c.polygon for c in cs]).buffer(-MATERIAL_MARGIN_MM)
     warn = []
     cuts = []
     right = scrap_on_right(None, opts.outer_ccw)
