@@ -14,7 +14,7 @@ import time
 import control
 import numpy as np
 
-from cnc_axis_drive.dc_servo import DcServoDrive
+from cnc_axis_drive.drive import DcServoDrive
 from cnc_axis_drive.params import DriveParams
 
 N = 50_000

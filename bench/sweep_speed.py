@@ -17,9 +17,9 @@ import time
 
 import numpy as np
 
-from cnc_analysis.batch import make_interpolator, simulate
-from cnc_analysis.machine import load_machine
-from cnc_analysis.study import configure, simulate_many
+from cnc_analysis.simulation.batch import make_interpolator, simulate
+from cnc_analysis.simulation.machine import load_machine
+from cnc_analysis.simulation.sweep import configure, simulate_many
 from cnc_interp.geometry import circle_program
 
 N_CONFIGS = 1000

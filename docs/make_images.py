@@ -16,9 +16,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from cnc_analysis import plots
-from cnc_analysis.batch import simulate
-from cnc_analysis.cli import add_run_arguments, interp_options, machine_from_args, program_from_args
+from cnc_analysis.presentation import plots
+from cnc_analysis.simulation.batch import simulate
+from cnc_analysis.cli.run_args import add_run_arguments, interp_options, machine_from_args, program_from_args
 
 OUT = Path(__file__).resolve().parent / "images"
 DPI = 80  # keeps each PNG well under 200 kB

@@ -3,11 +3,11 @@ recommends the Kpy/Kpx that equalises them (1.5 on the mismatched machine)."""
 
 import pytest
 
-from cnc_analysis.advisor import advise_points, advise_result
-from cnc_analysis.batch import simulate
-from cnc_analysis.machine import load_machine
-from cnc_analysis.stability import BadlyDampedWarning
-from cnc_analysis.summary import circle_samples
+from cnc_analysis.advice.advisor import advise_points, advise_result
+from cnc_analysis.simulation.batch import simulate
+from cnc_analysis.simulation.machine import load_machine
+from cnc_analysis.metrics.stability import BadlyDampedWarning
+from cnc_analysis.metrics.summary import circle_samples
 from cnc_interp.geometry import circle_program
 
 

@@ -7,7 +7,7 @@ rclpy = pytest.importorskip("rclpy")
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from cnc_interp.cdr import pack_vector3_stamped, parse_joint_state  # noqa: E402
+from cnc_interp.ros.cdr import pack_vector3_stamped, parse_joint_state  # noqa: E402
 
 
 @pytest.mark.parametrize("names,frame", [(["x", "y"], ""), (["x", "x_load"], "base"), (["axis_with_long_name"], "odd7")])

@@ -4,10 +4,10 @@ direction's figures and the circular hysteresis H of the pair."""
 import numpy as np
 import pytest
 
-from cnc_analysis.batch import simulate
-from cnc_analysis.machine import load_machine
-from cnc_analysis.predict import mismatch_ellipse_m
-from cnc_analysis.summary import format_summary, summarize
+from cnc_analysis.simulation.batch import simulate
+from cnc_analysis.simulation.machine import load_machine
+from cnc_analysis.metrics.predict import mismatch_ellipse_m
+from cnc_analysis.metrics.summary import format_summary, summarize
 from cnc_interp.gcode import read_program
 
 PAIR = "src/cnc_bringup/cnc_bringup/programs/circle44_ccw_cw.ngc"
@@ -47,7 +47,7 @@ def test_matched_axes_have_no_hysteresis_but_quantisation(pair_program):
 
 
 def test_report_states_the_pair_hysteresis(pair_program, tmp_path):
-    from cnc_analysis.report import write_run_artifacts
+    from cnc_analysis.presentation.report import write_run_artifacts
 
     res = simulate(pair_program, load_machine("mismatched"), ts_rule="fixed", ts_s=1e-3)
     s = summarize(res)

@@ -7,9 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from cnc_analysis.batch import lag_window_m, simulate
-from cnc_analysis.contour import contour_error
-from cnc_analysis.machine import load_machine
+from cnc_analysis.metrics.contour import lag_window_m
+from cnc_analysis.simulation.batch import simulate
+from cnc_analysis.metrics.contour import contour_error
+from cnc_analysis.simulation.machine import load_machine
 from cnc_interp.geometry import MM_PER_MIN, Arc, Line, Program
 
 R = 0.022

@@ -23,14 +23,14 @@ import math
 import numpy as np
 import pytest
 
-from cnc_analysis.batch import simulate
-from cnc_analysis.crosscoupling import (
+from cnc_analysis.simulation.batch import simulate
+from cnc_analysis.simulation.coupled import (
     CrossCouplingParams, cross_coupling_correction, path_row, simulate_coupled,
 )
-from cnc_analysis.iso230 import circle_metrics
-from cnc_analysis.machine import Machine, load_machine
-from cnc_analysis.predict import closed_loop_response
-from cnc_analysis.stability import UnstableSettingError
+from cnc_analysis.metrics.iso230 import circle_metrics
+from cnc_analysis.simulation.machine import Machine, load_machine
+from cnc_analysis.metrics.predict import closed_loop_response
+from cnc_analysis.metrics.stability import UnstableSettingError
 from cnc_interp.geometry import MM_PER_MIN, Line, Program, circle_program
 from cnc_interp.interpolators import Interpolator
 
@@ -216,7 +216,7 @@ def test_unstable_gain_refused():
 def test_summary_predicts_the_coupled_ellipse():
     """The summary's closed-form column follows the coupling (first order,
     1 / (1 + kcc)), and keeps the uncoupled figure beside it."""
-    from cnc_analysis.summary import summarize
+    from cnc_analysis.metrics.summary import summarize
 
     m = load_machine("mismatched")
     res = simulate(circle_program(44, 2000), m, ts_rule="fixed", ts_s=1e-3,

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from cnc_axis_drive.dc_servo import DcServoDrive
+from cnc_axis_drive.drive import DcServoDrive
 from cnc_axis_drive.params import DriveParams
 
 # paper values, section 3
@@ -57,7 +57,7 @@ def test_inductance_adds_a_fast_pole_only():
 
 
 def test_straight_line_zero_contour_error_and_tracking_share(ideal_machine):
-    from cnc_analysis.batch import simulate
+    from cnc_analysis.simulation.batch import simulate
     from cnc_interp.geometry import MM_PER_MIN, Line, Program
 
     phi = math.radians(30)

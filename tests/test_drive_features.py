@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from cnc_axis_drive.dc_servo import DcServoDrive
+from cnc_axis_drive.drive import DcServoDrive
 from cnc_axis_drive.params import DriveParams
 
 TS = 1_000_000

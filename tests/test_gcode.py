@@ -215,7 +215,7 @@ def test_contour_error_sign_is_continuous_at_a_concave_cw_fillet():
     """A CCW contour with a concave (CW) fillet between two lines: a point
     displaced 1 um to the scrap side must read +1 um on the line and on the
     arc alike (before the fix the arc read -1 um: a jump of 2 um)."""
-    from cnc_analysis.contour import contour_error
+    from cnc_analysis.metrics.contour import contour_error
 
     # CCW square 0..40 whose top edge has a notch corner: ... -> (30, 40) down to (30,34),
     # CW fillet R4 to (26, 30), then left.
@@ -239,7 +239,7 @@ def test_contour_error_sign_is_continuous_at_a_concave_cw_fillet():
 
 @pytest.fixture(scope="module")
 def paper():
-    from cnc_analysis.machine import load_machine
+    from cnc_analysis.simulation.machine import load_machine
 
     return load_machine("paper")
 
@@ -252,8 +252,8 @@ def _read_quiet(name):
 
 @pytest.mark.parametrize("name,ccw", [("circle44_ccw.ngc", True), ("circle44_cw.ngc", False)])
 def test_circle_programs(paper, name, ccw):
-    from cnc_analysis.batch import simulate
-    from cnc_analysis.summary import summarize
+    from cnc_analysis.simulation.batch import simulate
+    from cnc_analysis.metrics.summary import summarize
 
     prog = _read_quiet(name)
     assert prog.source == str(PROGRAMS / name) and prog.name == name
@@ -301,7 +301,7 @@ def test_laser_part_contour_error_continuous_across_joints(paper):
        (setpoint and encoder quantisation), its 99th percentile. A sign flip
        or a wrong nearest segment moves e by 2|e| in one sample instead.
     """
-    from cnc_analysis.batch import simulate
+    from cnc_analysis.simulation.batch import simulate
 
     prog = _read_quiet("laser_part.ngc")
     res = simulate(prog, paper, ts_rule="fixed", ts_s=1e-3)

@@ -9,13 +9,13 @@ rclpy = pytest.importorskip("rclpy")
 
 from rclpy.parameter import Parameter  # noqa: E402
 
-from cnc_analysis.analysis_node import AnalysisNode  # noqa: E402
-from cnc_analysis.batch import simulate_interpolated  # noqa: E402
-from cnc_analysis.machine import load_machine  # noqa: E402
+from cnc_analysis.nodes.analysis import AnalysisNode  # noqa: E402
+from cnc_analysis.simulation.batch import simulate_interpolated  # noqa: E402
+from cnc_analysis.simulation.machine import load_machine  # noqa: E402
 from cnc_axis_drive.axis_drive_node import AxisDriveNode  # noqa: E402
 from cnc_interp.interpolator_node import InterpolatorNode  # noqa: E402
-from cnc_interp.ros_main import make_executor  # noqa: E402
-from cnc_interp.spec import interpolator_from_run_info  # noqa: E402
+from cnc_interp.ros.main import make_executor  # noqa: E402
+from cnc_interp.runspec import interpolator_from_run_info  # noqa: E402
 from rosutil import ros_context, spin_until  # noqa: E402
 
 pytestmark = pytest.mark.timeout(180)
@@ -121,7 +121,7 @@ def test_part_program_graph_equals_batch(tmp_path):
 
 
 def test_cross_coupled_graph_equals_the_coupled_batch(tmp_path):
-    from cnc_analysis.crosscoupling import CrossCouplingParams, simulate_coupled
+    from cnc_analysis.simulation.coupled import CrossCouplingParams, simulate_coupled
 
     interp = dict(circle_diameter_mm=10.0, feed_mm_min=3000.0, ts_rule="fixed", ts_ms=1.0, settle_s=0.05)
     machine, nodes, info, an = run_graph(tmp_path, "lockstep", drive_extra=[Parameter("cross_coupling.kcc", value=2.0)],
@@ -136,7 +136,7 @@ def test_cross_coupled_graph_equals_the_coupled_batch(tmp_path):
         assert np.max(np.abs(s.fb[ax][:, 1] - coupled.axis(ax).load_m)) <= 1e-12
         assert np.max(np.abs(s.fb[ax][:, 4] - coupled.axis(ax).dac_v)) <= 1e-12
     # the same following error (setpoint - encoder) and summary figures
-    from cnc_analysis.summary import summarize
+    from cnc_analysis.metrics.summary import summarize
 
     live = an.summary
     off = summarize(coupled)
@@ -190,7 +190,7 @@ def test_presets_are_read_by_rcl_exactly_as_by_the_core(preset):
     the drive node ends up with the parameters the core reads."""
     from rclpy.context import Context
 
-    from cnc_analysis.machine import load_machine, preset_path
+    from cnc_analysis.simulation.machine import load_machine, preset_path
 
     m = load_machine(preset)
     ctx = Context()

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from cnc_analysis.iso230 import circle_metrics, fit_circle, hysteresis
-from cnc_analysis.contour import contour_error
+from cnc_analysis.metrics.iso230 import circle_metrics, fit_circle, hysteresis
+from cnc_analysis.metrics.contour import contour_error
 from cnc_interp.geometry import Arc, Line, Program
 
 

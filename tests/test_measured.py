@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from cnc_analysis.measured import (
+from cnc_analysis.io.measured import (
     MeasuredDataError, compare_radial, measured_circle_report, parse_csv_points, parse_iges, read_csv_points,
     read_iges_points, read_points, write_csv_points, write_iges_points,
 )
@@ -168,9 +168,9 @@ def test_compare_radial_measured_ellipse_against_simulated_circle():
     """A measured cloud (ellipse about an arbitrary CMM origin) against a
     simulated circle test of the paper machine: both radial deviations on one
     angle grid, each about its own LSC centre."""
-    from cnc_analysis.batch import simulate
-    from cnc_analysis.machine import load_machine
-    from cnc_analysis.summary import circle_samples
+    from cnc_analysis.simulation.batch import simulate
+    from cnc_analysis.simulation.machine import load_machine
+    from cnc_analysis.metrics.summary import circle_samples
     from cnc_interp.geometry import circle_program
 
     res = simulate(circle_program(44.0, 2000.0), load_machine("paper"), ts_rule="fixed", ts_s=1e-3)
@@ -186,7 +186,7 @@ def test_compare_radial_measured_ellipse_against_simulated_circle():
     assert cmp_.measured_dr_m == pytest.approx(expect, abs=0.002 * amp * MM)
     # the simulated profile is the run's own test circle, about its LSC centre
     pts, arc, _ = circle_samples(res)
-    from cnc_analysis.iso230 import fit_circle, radial_profile
+    from cnc_analysis.metrics.iso230 import fit_circle, radial_profile
 
     cx, cy, _ = fit_circle(pts)
     _, r = radial_profile(pts, (cx, cy), 360)

@@ -65,8 +65,8 @@ def assert_same_summary(got: dict, want: dict):
 
 
 def circle_points(run):
-    from cnc_analysis.bagio import result_from_bag
-    from cnc_analysis.summary import circle_samples
+    from cnc_analysis.io.bags import result_from_bag
+    from cnc_analysis.metrics.summary import circle_samples
 
     result, _ = result_from_bag(run / "bag")
     pts, arc, _ = circle_samples(result)
@@ -74,8 +74,8 @@ def circle_points(run):
 
 
 def test_analyze_gives_the_live_summary(run, live, tmp_path, capsys):
-    from cnc_analysis.offline import analyze_main
-    from cnc_analysis.summary import format_summary
+    from cnc_analysis.cli.offline import analyze_main
+    from cnc_analysis.metrics.summary import format_summary
 
     out = tmp_path / "analysed"
     assert analyze_main([str(run), "--out", str(out)]) == 0
@@ -93,14 +93,14 @@ def test_analyze_gives_the_live_summary(run, live, tmp_path, capsys):
 
 @pytest.mark.parametrize("which", ["bag", "bag/bag.mcap"])
 def test_analyze_takes_the_bag_directory_or_its_mcap(run, live, which):
-    from cnc_analysis.offline import analyze_bag
+    from cnc_analysis.cli.offline import analyze_bag
 
     assert_same_summary(analyze_bag(run / which).summary, live)
 
 
 @pytest.mark.parametrize("tool", ["analyze", "compare"])
 def test_out_refuses_an_existing_directory_and_leaves_it(run, tmp_path, capsys, tool):
-    from cnc_analysis.offline import analyze_main, compare_main
+    from cnc_analysis.cli.offline import analyze_main, compare_main
 
     out = tmp_path / "exists"
     out.mkdir()
@@ -115,7 +115,7 @@ def test_out_refuses_an_existing_directory_and_leaves_it(run, tmp_path, capsys, 
 
 
 def test_a_path_that_is_not_a_bag_is_named(tmp_path, capsys):
-    from cnc_analysis.offline import analyze_main
+    from cnc_analysis.cli.offline import analyze_main
 
     empty = tmp_path / "not_a_bag"
     empty.mkdir()
@@ -126,7 +126,7 @@ def test_a_path_that_is_not_a_bag_is_named(tmp_path, capsys):
         err = capsys.readouterr().err
         assert err.startswith("cnc-analyze: error:") and str(p) in err
     # the module entry point exits non-zero too
-    r = subprocess.run([sys.executable, "-m", "cnc_analysis.offline", "analyze", str(empty)],
+    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.offline", "analyze", str(empty)],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and str(empty) in r.stderr and "Traceback" not in r.stderr
 
@@ -136,9 +136,9 @@ def test_an_interrupted_bag_is_analysed_over_its_complete_prefix(run, tmp_path, 
     summary, Y feedback stopping 20 samples before the others."""
     from rosbags.highlevel import AnyReader
 
-    from cnc_analysis.bagio import BagRecorder, read_bag, result_from_samples, typestore
-    from cnc_analysis.offline import analyze_main
-    from cnc_analysis.summary import summarize
+    from cnc_analysis.io.bags import BagRecorder, read_bag, result_from_samples, typestore
+    from cnc_analysis.cli.offline import analyze_main
+    from cnc_analysis.metrics.summary import summarize
 
     info = json.loads((run / "run_info.json").read_text())
     ts, n = info["ts_ns"], info["n_samples"]
@@ -173,7 +173,7 @@ def test_an_interrupted_bag_is_analysed_over_its_complete_prefix(run, tmp_path, 
 
 
 def test_compare_a_run_with_itself_gives_zero_differences(run, tmp_path, capsys):
-    from cnc_analysis.offline import compare_main
+    from cnc_analysis.cli.offline import compare_main
 
     out = tmp_path / "cmp"
     assert compare_main([str(run), str(run / "bag"), "--out", str(out)]) == 0
@@ -188,8 +188,8 @@ def test_compare_a_run_with_itself_gives_zero_differences(run, tmp_path, capsys)
 
 @pytest.mark.parametrize("fmt", ["csv", "igs"])
 def test_compare_with_a_cloud_of_its_own_table_positions(run, live, tmp_path, capsys, fmt):
-    from cnc_analysis.measured import write_csv_points, write_iges_points
-    from cnc_analysis.offline import compare_main
+    from cnc_analysis.io.measured import write_csv_points, write_iges_points
+    from cnc_analysis.cli.offline import compare_main
 
     pts, _ = circle_points(run)
     cloud = tmp_path / f"table.{fmt}"
@@ -212,7 +212,7 @@ def test_compare_with_a_cloud_of_its_own_table_positions(run, live, tmp_path, ca
 
 
 def test_compare_names_a_bad_cloud_file(run, tmp_path, capsys):
-    from cnc_analysis.offline import compare_main
+    from cnc_analysis.cli.offline import compare_main
 
     bad = tmp_path / "bad.csv"
     bad.write_text("x,y\n1,2\n3,oops\n")
@@ -233,8 +233,8 @@ def _independent_fit(p):
 
 
 def test_comparison_plot_data_are_the_radial_deviations(run, tmp_path):
-    from cnc_analysis.measured import write_csv_points
-    from cnc_analysis.offline import draw_radial_comparison, side_from_points, side_from_run
+    from cnc_analysis.io.measured import write_csv_points
+    from cnc_analysis.cli.offline import draw_radial_comparison, side_from_points, side_from_run
 
     pts, arc = circle_points(run)
     # a cloud that differs: the run's points pushed out by 3 um plus a 2 um lobe at 3 theta

@@ -60,7 +60,7 @@ def test_position_gain_as_kp_or_ks():
 
 
 def test_presets_load_and_say_what_they_are(tmp_path):
-    from cnc_analysis.machine import load_machine, preset_path
+    from cnc_analysis.simulation.machine import load_machine, preset_path
 
     paper = load_machine("paper")
     assert paper.x == paper.y
@@ -78,9 +78,9 @@ def test_presets_load_and_say_what_they_are(tmp_path):
 
 CORE_MODULES = [
     "cnc_interp.geometry", "cnc_interp.interpolators",
-    "cnc_axis_drive.params", "cnc_axis_drive.dc_servo",
-    "cnc_analysis.machine", "cnc_analysis.contour", "cnc_analysis.iso230", "cnc_analysis.predict",
-    "cnc_analysis.batch", "cnc_analysis.summary", "cnc_analysis.cli",
+    "cnc_axis_drive.params", "cnc_axis_drive.linear_model", "cnc_axis_drive.kernel", "cnc_axis_drive.drive",
+    "cnc_analysis.simulation.machine", "cnc_analysis.metrics.contour", "cnc_analysis.metrics.iso230", "cnc_analysis.metrics.predict",
+    "cnc_analysis.simulation.batch", "cnc_analysis.metrics.summary", "cnc_analysis.cli.run_args",
 ]
 
 

@@ -8,11 +8,11 @@ import re
 import numpy as np
 import pytest
 
-from cnc_analysis import plots
-from cnc_analysis.batch import simulate
-from cnc_analysis.iso230 import fit_circle, hysteresis
-from cnc_analysis.machine import load_machine
-from cnc_analysis.summary import circle_samples, summarize
+from cnc_analysis.presentation import plots
+from cnc_analysis.simulation.batch import simulate
+from cnc_analysis.metrics.iso230 import fit_circle, hysteresis
+from cnc_analysis.simulation.machine import load_machine
+from cnc_analysis.metrics.summary import circle_samples, summarize
 from cnc_interp.geometry import MM, MM_PER_MIN, Arc, Line, Program, circle_program
 
 TS = dict(ts_rule="fixed", ts_s=1e-3)

@@ -29,7 +29,7 @@ def recorded(tmp_path_factory):
 
 
 def test_replay_with_unchanged_parameters_reproduces_the_feedback(recorded, tmp_path):
-    from cnc_analysis.bagio import read_bag
+    from cnc_analysis.io.bags import read_bag
 
     out = tmp_path / "same"
     r = run("cnc_bringup.replay", str(recorded), "--out", str(out))
@@ -44,7 +44,7 @@ def test_replay_with_unchanged_parameters_reproduces_the_feedback(recorded, tmp_
 
 
 def test_replay_with_kpy_raised_follows_the_closed_form(recorded, tmp_path):
-    from cnc_analysis.predict import mismatch_ellipse_m
+    from cnc_analysis.metrics.predict import mismatch_ellipse_m
 
     out = tmp_path / "kpy15"
     r = run("cnc_bringup.replay", str(recorded), "--out", str(out), "--kpy-ratio", "1.5")

@@ -8,12 +8,15 @@ import re
 
 import pytest
 
-from cnc_analysis import report
-from cnc_analysis.batch import simulate
-from cnc_analysis.machine import load_machine
-from cnc_analysis.progress import is_enabled, progress
-from cnc_analysis.report import diagnose, fmt_um, interpolator_figures, write_run_artifacts
-from cnc_analysis.summary import summarize
+from cnc_analysis.presentation import report
+from cnc_analysis.simulation.batch import simulate
+from cnc_analysis.simulation.machine import load_machine
+from cnc_analysis.presentation.progress import is_enabled, progress
+from cnc_analysis.advice.diagnosis import diagnose
+from cnc_analysis.metrics.interpolator_error import interpolator_figures
+from cnc_analysis.presentation.report import write_run_artifacts
+from cnc_analysis.presentation.units import fmt_um
+from cnc_analysis.metrics.summary import summarize
 from cnc_interp.geometry import circle_program
 
 TS = dict(ts_rule="fixed", ts_s=1e-3)
@@ -154,7 +157,7 @@ def test_diagnose_fault_and_saturation(paper_run):
 
 
 def test_cnc_batch_writes_plots_and_report(tmp_path, capsys):
-    from cnc_analysis.cli import batch_main
+    from cnc_analysis.cli.run_args import batch_main
 
     small = ["--diameter", "10", "--ts-rule", "fixed", "--ts", "1"]
     assert batch_main(["--out", str(tmp_path / "a"), *small]) == 0

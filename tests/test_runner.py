@@ -82,8 +82,8 @@ def test_bag_opens_with_mcap_reader_and_metadata_is_rosbag2(small_run):
 
 
 def test_offline_summary_of_the_bag_equals_the_live_one(small_run):
-    from cnc_analysis.bagio import result_from_bag
-    from cnc_analysis.summary import summarize
+    from cnc_analysis.io.bags import result_from_bag
+    from cnc_analysis.metrics.summary import summarize
 
     out, _ = small_run
     live = json.loads((out / "summary.json").read_text())
@@ -119,7 +119,7 @@ def test_bad_input_refused_before_start(tmp_path, bad, needle):
 
 def test_bad_machine_file_refused_before_start(tmp_path):
     bad = tmp_path / "bad_machine.yaml"
-    from cnc_analysis.machine import preset_path
+    from cnc_analysis.simulation.machine import preset_path
 
     doc = yaml.safe_load(preset_path("paper").read_text())
     doc["/**"]["ros__parameters"]["y"] = dict(doc["/**"]["ros__parameters"]["x"], umax_v=-1.0)
@@ -149,7 +149,7 @@ def test_a_failing_node_is_named_and_ends_the_run(tmp_path):
 
 
 def test_ctrl_c_stops_every_node_and_keeps_the_bag(tmp_path):
-    from cnc_analysis.bagio import read_bag
+    from cnc_analysis.io.bags import read_bag
 
     out = tmp_path / "interrupted"
     cmd = [sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--domain-id", DOMAIN, "--out", str(out),

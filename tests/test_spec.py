@@ -3,7 +3,7 @@
 import pytest
 
 from cnc_interp.gcode import read_program
-from cnc_interp.spec import build_program, circle_spec, gcode_spec, interpolator_from_run_info, make_run_info
+from cnc_interp.runspec import build_program, circle_spec, gcode_spec, interpolator_from_run_info, make_run_info
 
 
 def test_gcode_spec_reads_the_file_as_the_batch_does(tmp_path):

@@ -15,10 +15,10 @@ import control
 import numpy as np
 import pytest
 
-from cnc_analysis.batch import simulate
-from cnc_analysis.machine import Machine, load_machine
-from cnc_analysis.predict import closed_loop_response
-from cnc_analysis.stability import (
+from cnc_analysis.simulation.batch import simulate
+from cnc_analysis.simulation.machine import Machine, load_machine
+from cnc_analysis.metrics.predict import closed_loop_response
+from cnc_analysis.metrics.stability import (
     BadlyDampedWarning, UnstableSettingError, axis_loop, axis_stability, check_machine, damping_ratio,
     stability_limit_ks,
 )

@@ -6,12 +6,13 @@ import math
 import numpy as np
 import pytest
 
-from cnc_analysis.batch import simulate
-from cnc_analysis.iso230 import circle_metrics
-from cnc_analysis.machine import Machine, load_machine
-from cnc_analysis.predict import closed_loop_response, steady_circle
-from cnc_analysis.study import configure, format_paper_table, main, paper_study, run_study, simulate_many
-from cnc_analysis.batch import make_interpolator
+from cnc_analysis.simulation.batch import simulate
+from cnc_analysis.metrics.iso230 import circle_metrics
+from cnc_analysis.simulation.machine import Machine, load_machine
+from cnc_analysis.metrics.predict import closed_loop_response, steady_circle
+from cnc_analysis.cli.study import format_paper_table, main, paper_study
+from cnc_analysis.simulation.sweep import configure, run_study, simulate_many
+from cnc_analysis.simulation.batch import make_interpolator
 from cnc_interp.geometry import MM_PER_MIN, circle_program
 
 FIELDS = ("enc_m", "load_m", "vel_m_s", "current_a", "dac_v", "dac_word", "ferr_m", "flags")
@@ -39,7 +40,7 @@ def test_sweep_equals_single_runs_bit_for_bit():
 def test_best_ratio_on_the_mismatched_machine():
     m = load_machine("mismatched")
     equal_ks = m.x.ks_per_s / m.y.ks_per_s  # Kpy/Kpx that makes K_sy = K_sx
-    st = run_study(m, {"kpy_ratio": list(np.linspace(1.0, 2.0, 21))}, show_progress=False)
+    st = run_study(m, {"kpy_ratio": list(np.linspace(1.0, 2.0, 21))})
     best = st.best["kpy_ratio"]
     print(f"best Kpy/Kpx {best:.3f} (G {st.best['circular_deviation_m'] * 1e6:.2f} um); K_s equal at {equal_ks:.4f}")
     assert abs(best / equal_ks - 1) <= 0.05
@@ -56,8 +57,7 @@ def test_velocity_feed_forward_against_the_closed_forms():
     ideal = Machine(m.x.replace(**lin), m.y.replace(**lin))
     ts_ns = 1_000_000
     R, feed = 0.022, 2000 * MM_PER_MIN
-    st = run_study(ideal, {"kff": [0.0, 0.5, 1.0]}, ts_rule="fixed", ts_s=1e-3, quantize_setpoints=False,
-                   show_progress=False)
+    st = run_study(ideal, {"kff": [0.0, 0.5, 1.0]}, ts_rule="fixed", ts_s=1e-3, quantize_setpoints=False)
     rows = {r["kff"]: r for r in st.rows}
     n_steps = math.ceil(2 * math.pi * R / (feed * 1e-3) - 1e-9)
     w = 2 * math.pi / (n_steps * 1e-3)
@@ -81,7 +81,7 @@ def test_velocity_feed_forward_against_the_closed_forms():
 
 
 def test_unstable_grid_points_are_kept_and_refused():
-    st = run_study(load_machine("paper"), {"ks_per_s": [100.0, 6000.0]}, show_progress=False)
+    st = run_study(load_machine("paper"), {"ks_per_s": [100.0, 6000.0]})
     assert st.rows[0]["status"] == "ok" and st.rows[1]["status"] == "unstable"
     assert "X axis unstable" in st.rows[1]["message"] and st.best is st.rows[0]
 

@@ -1,13 +1,13 @@
 from glob import glob
 
-from setuptools import setup
+from setuptools import find_packages, setup
 
 package_name = "cnc_analysis"
 
 setup(
     name=package_name,
     version="0.1.0",
-    packages=[package_name],
+    packages=find_packages(include=[package_name, package_name + ".*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -20,12 +20,12 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            'analysis = cnc_analysis.analysis_node:main',
-            'replay = cnc_analysis.replay_node:main',
-            'cnc-batch = cnc_analysis.cli:batch_main',
-            'cnc-study = cnc_analysis.study:main',
-            'cnc-analyze = cnc_analysis.offline:analyze_main',
-            'cnc-compare = cnc_analysis.offline:compare_main',
+            'analysis = cnc_analysis.nodes.analysis:main',
+            'replay = cnc_analysis.nodes.replay:main',
+            'cnc-batch = cnc_analysis.cli.run_args:batch_main',
+            'cnc-study = cnc_analysis.cli.study:main',
+            'cnc-analyze = cnc_analysis.cli.offline:analyze_main',
+            'cnc-compare = cnc_analysis.cli.offline:compare_main',
         ],
     },
 )

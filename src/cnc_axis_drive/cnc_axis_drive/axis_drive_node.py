@@ -28,13 +28,14 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from cnc_interp import contract as c
-from cnc_interp.cdr import parse_joint_state
-from cnc_interp.ros_main import run_node
-from cnc_interp.spec import interpolator_from_run_info
+from cnc_interp.ros import contract as c
+from cnc_interp.ros.cdr import parse_joint_state
+from cnc_interp.ros.main import run_node
+from cnc_interp.runspec import interpolator_from_run_info
 
 from .cross_coupling import CrossCouplingParams, cross_coupling_correction, path_table
-from .dc_servo import FLAG_FAULT_TRIPPED, FLAG_SATURATED, N_O, O_CUR, O_DAC, O_ENC, O_FLAGS, O_LOAD, O_VEL, DcServoDrive
+from .drive import DcServoDrive
+from .kernel import FLAG_FAULT_TRIPPED, FLAG_SATURATED, N_O, O_CUR, O_DAC, O_ENC, O_FLAGS, O_LOAD, O_VEL
 from .params import _BOOL_FIELDS, _INT_FIELDS, PARAM_SPECS, DriveParams
 
 DIAG_PERIOD_S = 1.0

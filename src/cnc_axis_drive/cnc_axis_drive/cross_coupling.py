@@ -1,7 +1,7 @@
 """Cross-coupled contour control (Koren 1980), the controller part: the
 contour-error estimate from both axes' encoders and the path, and the
 correction added to each axis' position command. See
-:mod:`cnc_analysis.crosscoupling` for the coupled batch simulation, its
+:mod:`cnc_analysis.simulation.coupled` for the coupled batch simulation, its
 stability check and the full description; the axis_drive nodes apply the
 very same :func:`cross_coupling_correction` in the graph.
 
@@ -21,7 +21,7 @@ from numba import njit
 
 from cnc_interp.geometry import Arc, Program
 
-from .dc_servo import S_TH, encoder_reading
+from .kernel import S_TH, encoder_reading
 
 # path row layout: [type, a, b, c, d]
 PATH_NONE, PATH_LINE, PATH_ARC = 0.0, 1.0, 2.0  # line: q_x, q_y, t_x, t_y; arc: c_x, c_y, R, 0

@@ -31,10 +31,10 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from cnc_analysis.cli import add_run_arguments, cross_coupling_from_args, interp_options, machine_from_args
-from cnc_analysis.machine import AXES, Machine
-from cnc_interp import contract as c
-from cnc_interp.spec import circle_spec, gcode_spec, make_run_info
+from cnc_analysis.cli.run_args import add_run_arguments, cross_coupling_from_args, interp_options, machine_from_args
+from cnc_analysis.simulation.machine import AXES, Machine
+from cnc_interp.ros import contract as c
+from cnc_interp.runspec import circle_spec, gcode_spec, make_run_info
 
 NODE_ORDER = ("analysis", "x_drive", "y_drive", "interpolator")
 
@@ -72,13 +72,13 @@ def node_commands(args, run_dir: Path, params_file: Path, info: dict, replay_bag
     py = sys.executable
     ra = ["--ros-args", "--params-file", str(params_file)]
     window = str(info["window"])
-    cmds = {"analysis": [py, "-m", "cnc_analysis.analysis_node", *ra, "-r", "__node:=analysis",
+    cmds = {"analysis": [py, "-m", "cnc_analysis.nodes.analysis", *ra, "-r", "__node:=analysis",
                          "-p", f"out_dir:={run_dir}", "-p", f"window:={window}"]}
     for ax in AXES:
         cmds[f"{ax}_drive"] = [py, "-m", "cnc_axis_drive.axis_drive_node", *ra, "-r", f"__node:={ax}_drive",
                                "-p", f"axis:={ax}", "-p", f"window:={window}"]
     if replay_bag is not None:
-        cmds["interpolator"] = [py, "-m", "cnc_analysis.replay_node", *ra, "-r", "__node:=replay",
+        cmds["interpolator"] = [py, "-m", "cnc_analysis.nodes.replay", *ra, "-r", "__node:=replay",
                                 "-p", f"replay_bag:={replay_bag}", "-p", f"timing_mode:={info['mode']}",
                                 "-p", f"window:={window}"]
         return cmds
@@ -237,7 +237,7 @@ def main(argv=None) -> int:
 
 def check_stable(machine: Machine, ts_ns: int, cc, prog: str = "cnc-sim") -> None:
     """Refuse (ValueError) unstable loops, print a warning for badly damped ones."""
-    from cnc_analysis.stability import check_machine
+    from cnc_analysis.metrics.stability import check_machine
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -245,7 +245,7 @@ def check_stable(machine: Machine, ts_ns: int, cc, prog: str = "cnc-sim") -> Non
     for w in caught:
         print(f"{prog}: warning: {w.message}", file=sys.stderr)
     if cc is not None:
-        from cnc_analysis.crosscoupling import check_cross_coupling
+        from cnc_analysis.simulation.coupled import check_cross_coupling
 
         check_cross_coupling(machine, ts_ns, cc)
 
@@ -350,7 +350,7 @@ def execute(args, machine: Machine, info: dict, cc, replay_bag: Path | None = No
         a = by_name["analysis"]
         print(f"{prog}: error: node analysis failed (exit code {rc}); last lines of {a.log}:\n{a.tail()}", file=sys.stderr)
         return 1
-    from cnc_analysis.summary import format_summary
+    from cnc_analysis.metrics.summary import format_summary
 
     summary = json.loads(summary_path.read_text())
     print()
@@ -373,10 +373,10 @@ def execute(args, machine: Machine, info: dict, cc, replay_bag: Path | None = No
 
 def _artifacts(run_dir: Path, summary: dict) -> None:
     try:
-        from cnc_analysis.report import write_run_artifacts
+        from cnc_analysis.presentation.report import write_run_artifacts
     except ImportError:
         return
-    from cnc_analysis.bagio import result_from_bag
+    from cnc_analysis.io.bags import result_from_bag
 
     result, _ = result_from_bag(run_dir / "bag")
     paths = write_run_artifacts(result, summary, run_dir)
@@ -389,7 +389,7 @@ def _report_partial(run_dir: Path) -> None:
     bag = run_dir / "bag"
     if (bag / "metadata.yaml").exists():
         try:
-            from cnc_analysis.bagio import read_bag
+            from cnc_analysis.io.bags import read_bag
 
             b = read_bag(bag)
             n = b.samples.complete_prefix()
@@ -419,8 +419,8 @@ def replay_main(argv=None) -> int:
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--progress", choices=("auto", "on", "off"), default="auto")
     args = ap.parse_args(argv)
-    from cnc_analysis.bagio import read_bag
-    from cnc_analysis.machine import load_machine
+    from cnc_analysis.io.bags import read_bag
+    from cnc_analysis.simulation.machine import load_machine
     from cnc_axis_drive.cross_coupling import CrossCouplingParams
 
     try:

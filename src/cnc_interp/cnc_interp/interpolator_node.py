@@ -33,10 +33,10 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt64
 
-from . import contract as c
-from .interpolators import SCHEMES, TS_RULES
-from .ros_main import run_node
-from .spec import blu_of, circle_spec, gcode_spec, make_run_info
+from cnc_interp.ros import contract as c
+from cnc_interp.interpolators import SCHEMES, TS_RULES
+from cnc_interp.ros.main import run_node
+from cnc_interp.runspec import blu_of, circle_spec, gcode_spec, make_run_info
 
 PARAMS = {
     # name: (default, description)

@@ -12,9 +12,9 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-from .contract import DEFAULT_WINDOW
-from .geometry import Program, circle_program
-from .interpolators import Interpolator, sampling_period_ns
+from cnc_interp.ros.contract import DEFAULT_WINDOW
+from cnc_interp.geometry import Program, circle_program
+from cnc_interp.interpolators import Interpolator, sampling_period_ns
 
 RUN_INFO_VERSION = 1
 
@@ -25,7 +25,7 @@ def circle_spec(diameter_mm: float = 44.0, feed_mm_min: float = 2000.0, ccw: boo
 
 def gcode_spec(path: str | Path, default_feed_mm_min: float | None = None) -> dict:
     """A G-code program spec; the file is read now and travels as text."""
-    from .gcode import read_text
+    from cnc_interp.gcode import read_text
 
     return {"kind": "gcode", "path": str(path), "text": read_text(path), "default_feed_mm_min": default_feed_mm_min}
 
@@ -35,7 +35,7 @@ def build_program(spec: dict) -> Program:
     if kind == "circle":
         return circle_program(spec["diameter_mm"], spec["feed_mm_min"], ccw=spec["ccw"])
     if kind == "gcode":
-        from .gcode import parse_program
+        from cnc_interp.gcode import parse_program
 
         path = spec.get("path", "<program>")
         # as cnc_interp.gcode.read_program names it: the file name, the path as source

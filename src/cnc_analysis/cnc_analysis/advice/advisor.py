@@ -17,7 +17,7 @@ Two estimates, depending on what the data hold:
     Without time there is no phase, but the 45-degree part of the radial
     error's second harmonic is the lag difference:
     ``b2 = s (F/2) (1/K_sx - 1/K_sy)`` (``s`` = +1 CCW, -1 CW; ``b2`` the
-    ``sin 2 theta`` coefficient; see :mod:`cnc_analysis.predict`). That fixes
+    ``sin 2 theta`` coefficient; see :mod:`cnc_analysis.metrics.predict`). That fixes
     only the difference of the two lags, so one gain must be known (the X
     axis' by default, from the machine's settings). The radius loss would fix
     the other, but at workshop feeds it is far below the encoder's BLU
@@ -38,8 +38,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .iso230 import circle_metrics
-from .machine import Machine
+from cnc_analysis.metrics.iso230 import circle_metrics
+from cnc_analysis.simulation.machine import Machine
 
 
 @dataclass(frozen=True)
@@ -135,7 +135,7 @@ def estimate_from_points(points, *, center, radius_m: float, feed_m_s: float, cc
 
 def estimate_from_result(result) -> GainEstimate:
     """The ``phase`` estimate of a :class:`~cnc_analysis.batch.SimResult` circle run."""
-    from .summary import circle_samples
+    from cnc_analysis.metrics.summary import circle_samples
 
     circ = circle_samples(result)
     if circ is None:
@@ -155,7 +155,7 @@ def estimate_from_result(result) -> GainEstimate:
 
 
 def _predict(machine: Machine, ts_ns: int, radius_m: float, feed_m_s: float, ccw: bool) -> dict:
-    from .predict import steady_circle
+    from cnc_analysis.metrics.predict import steady_circle
 
     pts = steady_circle(machine.x, machine.y, ts_ns, radius_m, feed_m_s, ccw=ccw)
     cm = circle_metrics(pts, radius_m)
@@ -180,7 +180,7 @@ def advise(est: GainEstimate, *, machine: Machine | None = None, ts_ns: int | No
     if machine is not None:
         machine_after = machine.replace_axis(slow, kp_bit_per_m=machine.axis(slow).kp_bit_per_m * up)
         if ts_ns is not None:
-            from .stability import UnstableSettingError, check_machine
+            from cnc_analysis.metrics.stability import UnstableSettingError, check_machine
 
             try:
                 rep = check_machine(machine_after, ts_ns, min_damping=min_damping, warn=False)
@@ -232,8 +232,8 @@ def verify_advice(machine: Machine, machine_after: Machine, ts_ns: int, radius_m
     """Re-simulate the circle on the machine before and after the change."""
     from cnc_interp.geometry import MM_PER_MIN, circle_program
 
-    from .batch import simulate
-    from .study import circle_figures
+    from cnc_analysis.simulation.batch import simulate
+    from cnc_analysis.metrics.circle import circle_figures
 
     prog = circle_program(2e3 * radius_m, feed_m_s / MM_PER_MIN, ccw=ccw)
     out = {}

@@ -36,9 +36,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_interp.contract import json_default
+from cnc_interp.ros.contract import json_default
 
-from .bagio import graph_extra
+from cnc_analysis.io.bags import graph_extra
 
 MM = 1e-3
 UM = "\u00b5m"
@@ -114,7 +114,7 @@ def graph_figures(bag, bag_dir: Path, n_ok: int) -> dict:
     bag holds that summary; a bag without one was never finished, so it was
     interrupted.
     """
-    from cnc_interp import contract as c
+    from cnc_interp.ros import contract as c
 
     s = bag.samples
     n = s.n
@@ -128,8 +128,8 @@ def graph_figures(bag, bag_dir: Path, n_ok: int) -> dict:
 
 def analyze_bag(path) -> OfflineRun:
     """Read a recorded run and summarise it as the live analysis did."""
-    from .bagio import result_from_bag
-    from .summary import summarize
+    from cnc_analysis.io.bags import result_from_bag
+    from cnc_analysis.metrics.summary import summarize
 
     bag_dir, run_dir = resolve_bag(path)
     try:
@@ -233,7 +233,7 @@ def analyze_main(argv=None) -> int:
     except ValueError as exc:
         print(f"cnc-analyze: error: {exc}", file=sys.stderr)
         return 2
-    from .summary import format_summary
+    from cnc_analysis.metrics.summary import format_summary
 
     print(f"cnc-analyze: {run.bag_dir}" + (f" (run directory {run.run_dir})" if run.run_dir else ""))
     print()
@@ -250,7 +250,7 @@ def analyze_main(argv=None) -> int:
         (args.out / "summary.json").write_text(json.dumps(run.summary, indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
         if not args.no_plots:
-            from .report import write_run_artifacts
+            from cnc_analysis.presentation.report import write_run_artifacts
 
             art = write_run_artifacts(run.result, run.summary, args.out)
             print(f"wrote {len(art['plots'])} plots into {args.out / 'plots'} and {art['report']}")
@@ -303,7 +303,7 @@ CIRCLE_KEYS = ("n_points", "nominal_radius_m", "lsc_radius_m", "center_offset_m"
 
 
 def side_from_run(path, label: str) -> Side:
-    from .summary import circle_samples
+    from cnc_analysis.metrics.summary import circle_samples
 
     run = analyze_bag(path)
     s = run.summary
@@ -329,7 +329,7 @@ def side_from_run(path, label: str) -> Side:
 
 
 def side_from_points(path, label: str, diameter_mm: float, center_mm=(0.0, 0.0), diameter_from: str = "") -> Side:
-    from .measured import measured_circle_report, read_points
+    from cnc_analysis.io.measured import measured_circle_report, read_points
 
     pts = read_points(path)
     rep = measured_circle_report(pts, diameter_mm, center_mm)
@@ -353,7 +353,7 @@ def is_measured(path) -> bool:
 def radial_deviation(side: Side) -> tuple[np.ndarray, np.ndarray]:
     """``(theta_deg, dr_m)`` of the side's circle points about their own LSC
     centre, sorted by angle in [0, 360) (module docstring)."""
-    from .iso230 import fit_circle
+    from cnc_analysis.metrics.iso230 import fit_circle
 
     p = np.asarray(side.pts, dtype=float)
     cx, cy, _ = fit_circle(p)
@@ -399,7 +399,7 @@ def draw_radial_comparison(a: Side, b: Side, out_dir, *, stem: str = "radial_com
     """Radial deviation of both inputs against angle on the same axes (the
     programmed circle at 0), and below it B - A in common angle bins.
     Returns a :class:`plots.PlotData` with the arrays as drawn."""
-    from .plots import C_ACT, C_ALT, C_PROG, PlotData, _new_figure, _save, _tx, _xy
+    from cnc_analysis.presentation.plots import C_ACT, C_ALT, C_PROG, PlotData, _new_figure, _save, _tx, _xy
 
     fig = _new_figure(11.0, 6.8)
     ax, axd = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [2.2, 1.0]})
@@ -443,7 +443,7 @@ def _wrap_deg(d: float) -> float:
 
 def compare_sides(a: Side, b: Side) -> dict:
     """The comparison as plain data: each figure of A and B and B - A."""
-    from .iso230 import hysteresis
+    from cnc_analysis.metrics.iso230 import hysteresis
 
     rows = {}
     for key, *_ in FIGURES:
@@ -597,12 +597,12 @@ def compare_main(argv=None) -> int:
 
 
 def main(argv=None) -> int:
-    """``python -m cnc_analysis.offline analyze|compare ...`` (the console
+    """``python -m cnc_analysis.cli.offline analyze|compare ...`` (the console
     scripts without an install)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     cmds = {"analyze": analyze_main, "compare": compare_main}
     if not argv or argv[0] not in cmds:
-        print("usage: python -m cnc_analysis.offline {analyze,compare} ...", file=sys.stderr)
+        print("usage: python -m cnc_analysis.cli.offline {analyze,compare} ...", file=sys.stderr)
         return 2
     return cmds[argv[0]](argv[1:])
 

@@ -8,7 +8,7 @@ import json
 import sys
 from pathlib import Path
 
-from cnc_interp.contract import json_default
+from cnc_interp.ros.contract import json_default
 from cnc_interp.geometry import circle_program
 from cnc_interp.interpolators import SCHEMES, TS_RULES
 
@@ -60,7 +60,7 @@ def program_from_args(args):
 
 
 def machine_from_args(args):
-    from .machine import load_machine
+    from cnc_analysis.simulation.machine import load_machine
 
     m = load_machine(args.machine)
     if args.kpy_ratio is not None:
@@ -89,8 +89,8 @@ def batch_main(argv=None) -> int:
                     help="write summary.json, plots/ (PNG, SVG) and report.html into this new directory")
     ap.add_argument("--no-plots", action="store_true", help="with --out, write summary.json only (no plots, no report)")
     args = ap.parse_args(argv)
-    from .batch import simulate
-    from .summary import format_summary, summarize
+    from cnc_analysis.simulation.batch import simulate
+    from cnc_analysis.metrics.summary import format_summary, summarize
 
     try:
         if args.out is not None and args.out.exists():
@@ -108,7 +108,7 @@ def batch_main(argv=None) -> int:
         (args.out / "summary.json").write_text(json.dumps(s, indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
         if not args.no_plots:
-            from .report import write_run_artifacts
+            from cnc_analysis.presentation.report import write_run_artifacts
 
             art = write_run_artifacts(result, s, args.out)
             print(f"wrote {len(art['plots'])} plots into {args.out / 'plots'} and {art['report']}")

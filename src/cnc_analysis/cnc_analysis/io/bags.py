@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from cnc_axis_drive.params import DriveParams
-from cnc_interp import contract as c
-from cnc_interp.spec import interpolator_from_run_info
+from cnc_interp.ros import contract as c
+from cnc_interp.runspec import interpolator_from_run_info
 
-from .batch import AxisResult, SimResult
-from .machine import AXES, Machine
+from cnc_analysis.simulation.result import AxisResult, SimResult
+from cnc_analysis.simulation.machine import AXES, Machine
 
 BAG_VERSION = 8
 

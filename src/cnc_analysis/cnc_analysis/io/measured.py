@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .iso230 import CircleMetrics, circle_metrics, fit_circle, radial_profile
+from cnc_analysis.metrics.iso230 import CircleMetrics, circle_metrics, fit_circle, radial_profile
 
 MM = 1e-3
 
@@ -521,7 +521,7 @@ class RadialComparison:
 def _simulated_circle_points(simulated):
     if isinstance(simulated, np.ndarray) or isinstance(simulated, (list, tuple)):
         return np.asarray(simulated, dtype=float), None
-    from .summary import circle_samples  # noqa: PLC0415  (keeps this module light)
+    from cnc_analysis.metrics.summary import circle_samples  # noqa: PLC0415  (keeps this module light)
 
     got = circle_samples(simulated)
     if got is None:

@@ -7,7 +7,7 @@ the programmed path (exact for lines and arcs), positive outside the part.
 flip where segments meet. For a single circle it is ``r - R``.
 
 Not to be confused with the tracking (following) error of each axis,
-``cmd - pos``, which :mod:`cnc_analysis.batch` names ``ferr``.
+``cmd - pos``, which :mod:`cnc_analysis.simulation.batch` names ``ferr``.
 """
 
 from __future__ import annotations
@@ -69,3 +69,13 @@ def contour_error(program: Program, pts: np.ndarray, segment_hint: np.ndarray | 
         best[idx[better]] = np.abs(d[better])
         val[idx[better]] = d[better]
     return val
+
+
+def lag_window_m(machine: Machine, program: Program) -> float:
+    """How far back along the path the table may trail its command while
+    cutting: four times the steady following error F / K_s of the slower axis
+    at the highest cutting feed, plus ten BLU (for the contour error's choice
+    of segment)."""
+    feed = max((s.feed_m_s for s in program.segments if not getattr(s, "rapid", False)), default=0.0)
+    ks = min(machine.x.ks_per_s, machine.y.ks_per_s)
+    return 4.0 * feed / ks + 10.0 * max(machine.blu_m)

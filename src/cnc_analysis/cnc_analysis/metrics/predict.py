@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from cnc_axis_drive.dc_servo import continuous_model, zoh
+from cnc_axis_drive.linear_model import continuous_model, zoh
 from cnc_axis_drive.params import DriveParams
 
 

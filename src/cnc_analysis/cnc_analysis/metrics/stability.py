@@ -4,7 +4,7 @@ The linear part of one axis (quantisation, saturation, friction and the
 following-error alarm left out) is the drive's exact ZOH plant
 ``x[k+1] = Ad x[k] + Bd[:, u] u_applied[k]`` (states ``[omega, theta]``, or
 ``[i, omega, theta]`` with an inductance) with the encoder ``y[k] = Kg theta[k]``
-and the controller of :mod:`cnc_axis_drive.dc_servo` (eq. 25, LinuxCNC
+and the controller of :mod:`cnc_axis_drive.kernel` (eq. 25, LinuxCNC
 structure)::
 
     e[k]  = r[k] - y[k]
@@ -40,10 +40,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cnc_axis_drive.dc_servo import continuous_model, zoh
+from cnc_axis_drive.linear_model import continuous_model, zoh
 from cnc_axis_drive.params import DriveParams
 
-from .machine import AXES, Machine
+from cnc_analysis.simulation.machine import AXES, Machine
 
 MIN_DAMPING = 0.3
 

@@ -11,10 +11,10 @@ import numpy as np
 
 from cnc_interp.geometry import Arc
 
-from . import predict
-from .batch import SimResult
-from .iso230 import circle_metrics, hysteresis
-from .machine import AXES
+from cnc_analysis.metrics import predict
+from cnc_analysis.simulation.result import SimResult
+from cnc_analysis.metrics.iso230 import circle_metrics, hysteresis
+from cnc_analysis.simulation.machine import AXES
 
 SUMMARY_VERSION = 1
 

@@ -31,16 +31,16 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt64
 
-from cnc_interp import contract as c
-from cnc_interp.cdr import pack_vector3_stamped, parse_joint_state
-from cnc_interp.ros_main import run_node
-from cnc_interp.spec import interpolator_from_run_info
+from cnc_interp.ros import contract as c
+from cnc_interp.ros.cdr import pack_vector3_stamped, parse_joint_state
+from cnc_interp.ros.main import run_node
+from cnc_interp.runspec import interpolator_from_run_info
 
-from .bagio import BagRecorder, RunSamples, graph_extra, machine_from_params, result_from_samples
-from .batch import lag_window_m
-from .contour import contour_error
-from .machine import AXES
-from .summary import format_summary, summarize
+from cnc_analysis.io.bags import BagRecorder, RunSamples, graph_extra, machine_from_params, result_from_samples
+from cnc_analysis.metrics.contour import lag_window_m
+from cnc_analysis.metrics.contour import contour_error
+from cnc_analysis.simulation.machine import AXES
+from cnc_analysis.metrics.summary import format_summary, summarize
 
 PARAMS = {
     "out_dir": ("", "run output directory: the bag goes to <out_dir>/bag, the summary to <out_dir>/summary.json"),

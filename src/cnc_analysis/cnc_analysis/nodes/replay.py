@@ -19,9 +19,9 @@ import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 
 from cnc_interp.interpolator_node import InterpolatorNode
-from cnc_interp.ros_main import run_node
+from cnc_interp.ros.main import run_node
 
-from .bagio import read_bag
+from cnc_analysis.io.bags import read_bag
 
 
 @dataclass(frozen=True)

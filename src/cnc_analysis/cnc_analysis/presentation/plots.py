@@ -42,7 +42,7 @@ from matplotlib.figure import Figure
 
 from cnc_interp.geometry import Arc
 
-from .iso230 import fit_circle
+from cnc_analysis.metrics.iso230 import fit_circle
 
 FORMATS = ("png", "svg")
 DPI = 100
@@ -199,7 +199,7 @@ def path_position(program, pts: np.ndarray, segment_hint: np.ndarray, window: in
 
 def _circle_test(result):
     """``(points, arc, skip_s)`` of the circle test of ``result`` or None."""
-    from .summary import circle_samples
+    from cnc_analysis.metrics.summary import circle_samples
 
     return circle_samples(result)
 
@@ -465,7 +465,7 @@ def draw_polar(runs, nominal_radius_m: float, nominal_center=(0.0, 0.0), out_dir
                               "g_m": float(q["dr"].max() - q["dr"].min())} for q in per},
     }
     if len(runs) == 2:
-        from .iso230 import hysteresis
+        from cnc_analysis.metrics.iso230 import hysteresis
 
         meta["hysteresis_m"] = hysteresis(runs[0].pts, runs[1].pts)
     return PlotData("polar", full_title, paths, series, meta)
@@ -573,7 +573,7 @@ def contour_plot(result, out_dir, *, stem: str = "contour", formats=FORMATS, dpi
     the angle travelled for a circle test, against path length otherwise."""
     prog = result.program
     ce = result.contour_error()
-    from .contour import contour_error as _ce
+    from cnc_analysis.metrics.contour import contour_error as _ce
 
     ce_cmd = _ce(prog, result.command_xy, result.segment)
     which, s = path_position(prog, result.actual_xy, result.segment)

@@ -7,123 +7,17 @@ and a batch run of the same configuration give the same samples.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
-from cnc_axis_drive.dc_servo import (
-    FLAG_FAULT, FLAG_FAULT_TRIPPED, FLAG_SATURATED, O_CUR, O_DAC, O_ENC, O_FLAGS, O_LOAD, O_VEL, O_WORD,
-    DcServoDrive,
-)
+from cnc_axis_drive.drive import DcServoDrive
 from cnc_interp.geometry import Program
 from cnc_interp.interpolators import Interpolator
-from cnc_interp.spec import interpolator_for
+from cnc_interp.runspec import interpolator_for
 
-from .contour import contour_error
-from .machine import AXES, Machine
-
-
-@dataclass(frozen=True)
-class AxisResult:
-    """Signals of one axis, one entry per sample [SI units]."""
-
-    cmd_m: np.ndarray  # setpoint (as sent to the drive)
-    vel_cmd_m_s: np.ndarray  # reference velocity
-    enc_m: np.ndarray  # encoder position (quantised)
-    load_m: np.ndarray  # table position (what a ballbar sees)
-    vel_m_s: np.ndarray  # table speed (motor side)
-    current_a: np.ndarray
-    dac_v: np.ndarray
-    dac_word: np.ndarray
-    ferr_m: np.ndarray  # tracking (following) error: setpoint - encoder
-    flags: np.ndarray  # bit 1 saturated, 2 fault, 4 fault tripped this sample
-
-    @property
-    def saturated(self) -> np.ndarray:
-        return (self.flags & FLAG_SATURATED) != 0
-
-    @property
-    def fault(self) -> np.ndarray:
-        return (self.flags & FLAG_FAULT) != 0
-
-    @property
-    def fault_sample(self) -> int | None:
-        k = np.nonzero(self.flags & FLAG_FAULT_TRIPPED)[0]
-        return int(k[0]) if k.size else None
-
-    @classmethod
-    def from_outputs(cls, cmd, vel, out: np.ndarray) -> "AxisResult":
-        """From the kernel's outputs for the setpoints ``cmd``. The following
-        error is ``cmd - enc`` against the interpolator's setpoint (equal to
-        the kernel's own without cross-coupling, which adds a correction to
-        the command the drive sees), as the graph's analysis computes it."""
-        cmd = np.asarray(cmd)
-        return cls(
-            cmd, np.asarray(vel), out[:, O_ENC].copy(), out[:, O_LOAD].copy(), out[:, O_VEL].copy(),
-            out[:, O_CUR].copy(), out[:, O_DAC].copy(), out[:, O_WORD].copy(), cmd - out[:, O_ENC],
-            out[:, O_FLAGS].astype(np.int64),
-        )
-
-
-@dataclass(frozen=True)
-class SimResult:
-    """A whole run. ``k`` is the sample index, ``t_s = k Ts``."""
-
-    k: np.ndarray
-    ts_ns: int
-    x: AxisResult
-    y: AxisResult
-    segment: np.ndarray
-    n_program_samples: int
-    program: Program
-    machine: Machine
-    config: dict = field(default_factory=dict)
-    path_s: np.ndarray | None = None  # commanded position along the path [m]
-
-    @classmethod
-    def from_axes(cls, interp: Interpolator, machine: Machine, x: AxisResult, y: AxisResult,
-                  config: dict | None = None) -> "SimResult":
-        """A run of both axes on the setpoints of ``interp`` (its sampling,
-        scheme and path go into the result and its config)."""
-        cfg = {"ts_ns": interp.ts_ns, "scheme": interp.scheme, "blu_m": interp.blu_m,
-               "accel_m_s2": interp.accel_m_s2, "settle_s": interp.settle_s}
-        cfg.update(config or {})
-        return cls(
-            k=np.arange(interp.n_samples), ts_ns=interp.ts_ns, x=x, y=y, segment=interp.segment,
-            n_program_samples=interp.n_program_samples, program=interp.program, machine=machine, config=cfg,
-            path_s=interp.path_s,
-        )
-
-    @property
-    def t_s(self) -> np.ndarray:
-        return self.k * (self.ts_ns * 1e-9)
-
-    def axis(self, name: str) -> AxisResult:
-        return getattr(self, name)
-
-    @property
-    def actual_xy(self) -> np.ndarray:
-        """Table positions (N, 2) [m]."""
-        return np.column_stack([self.x.load_m, self.y.load_m])
-
-    @property
-    def command_xy(self) -> np.ndarray:
-        return np.column_stack([self.x.cmd_m, self.y.cmd_m])
-
-    def contour_error(self) -> np.ndarray:
-        """Signed contour error [m] of the table against the programmed path."""
-        return contour_error(self.program, self.actual_xy, self.segment, path_s=self.path_s,
-                             lag_m=lag_window_m(self.machine, self.program))
-
-
-def lag_window_m(machine: Machine, program: Program) -> float:
-    """How far back along the path the table may trail its command while
-    cutting: four times the steady following error F / K_s of the slower axis
-    at the highest cutting feed, plus ten BLU (for the contour error's choice
-    of segment)."""
-    feed = max((s.feed_m_s for s in program.segments if not getattr(s, "rapid", False)), default=0.0)
-    ks = min(machine.x.ks_per_s, machine.y.ks_per_s)
-    return 4.0 * feed / ks + 10.0 * max(machine.blu_m)
+from cnc_analysis.metrics.stability import check_machine
+from cnc_analysis.simulation.coupled import check_cross_coupling, simulate_coupled
+from cnc_analysis.simulation.machine import AXES, Machine
+from cnc_analysis.simulation.result import AxisResult, SimResult
 
 
 def make_interpolator(
@@ -171,12 +65,8 @@ def simulate(program: Program, machine: Machine, *, check_stability: bool = True
     interp = make_interpolator(program, machine, **interp_options)
     cfg = {"ts_rule": interp_options.get("ts_rule", "paper")}
     if check_stability:
-        from .stability import check_machine
-
         check_machine(machine, interp.ts_ns)
     if cross_coupling is not None:
-        from .crosscoupling import check_cross_coupling, simulate_coupled
-
         if check_stability:
             check_cross_coupling(machine, interp.ts_ns, cross_coupling)
         return simulate_coupled(interp, machine, cross_coupling, cfg)

@@ -58,9 +58,12 @@ from cnc_axis_drive.cross_coupling import (  # noqa: F401  (re-exported: the con
     N_PATH, PATH_ARC, PATH_LINE, PATH_NONE, CrossCouplingParams, _correction, _encoder, cross_coupling_correction,
     path_row, path_table,
 )
-from cnc_axis_drive.dc_servo import O_ENC, N_O, DcServoDrive, _step
+from cnc_axis_drive.drive import DcServoDrive
+from cnc_axis_drive.kernel import N_O, O_ENC, _step
 
-from .machine import AXES, Machine
+from cnc_analysis.metrics.stability import UnstableSettingError, axis_loop
+from cnc_analysis.simulation.machine import AXES, Machine
+from cnc_analysis.simulation.result import AxisResult, SimResult
 
 @njit(cache=True)
 def _run_coupled(px, adx, bdx, stx, py, ady, bdy, sty, cmd, vel, seg, paths, cc, outx, outy, corr):
@@ -94,8 +97,6 @@ def simulate_coupled(interp, machine: Machine, cc: CrossCouplingParams, config: 
     """Both drives on the setpoints of ``interp`` with cross-coupled control;
     a :class:`~cnc_analysis.batch.SimResult` whose ``cmd_m`` is the
     interpolator's setpoint (the drive saw ``cmd_m + correction``)."""
-    from .batch import AxisResult, SimResult
-
     if not isinstance(cc, CrossCouplingParams):
         raise TypeError("cross_coupling must be a CrossCouplingParams")
     drives = [DcServoDrive(machine.axis(ax), interp.ts_ns) for ax in AXES]
@@ -126,8 +127,6 @@ def coupled_loop_matrix(machine: Machine, ts_ns: int, cc: CrossCouplingParams, n
     normal ``n = (cos a, sin a)`` (exact for a line, the frozen-angle
     linearisation for an arc): ``r = -kcc n n^T y`` (y the encoders, of
     sample k-1 with ``delay_samples = 1``)."""
-    from .stability import axis_loop
-
     (Px, Gx, Hx), (Py, Gy, Hy) = (axis_loop(machine.axis(ax), ts_ns) for ax in AXES)
     mx, my = Px.shape[0], Py.shape[0]
     n = np.array([math.cos(normal_angle_rad), math.sin(normal_angle_rad)])
@@ -155,8 +154,6 @@ def coupled_loop_matrix(machine: Machine, ts_ns: int, cc: CrossCouplingParams, n
 def check_cross_coupling(machine: Machine, ts_ns: int, cc: CrossCouplingParams, n_angles: int = 36) -> float:
     """Largest |z| of the coupled loop over normal directions 0..180 degrees;
     raises :class:`~cnc_analysis.stability.UnstableSettingError` if >= 1."""
-    from .stability import UnstableSettingError
-
     worst, worst_a = 0.0, 0.0
     for a in np.linspace(0.0, math.pi, n_angles, endpoint=False):
         r = float(np.max(np.abs(np.linalg.eigvals(coupled_loop_matrix(machine, ts_ns, cc, a)))))

@@ -7,7 +7,7 @@ or for a whole session with the environment variable ``CNC_PROGRESS=0``
 (``CNC_PROGRESS=1`` forces it on). No global state: each call returns its own
 bar.
 
-    from cnc_analysis.progress import progress
+    from cnc_analysis.presentation.progress import progress
 
     for feed in progress(feeds, desc="feeds", unit="run"):
         ...
