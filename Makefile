@@ -1,6 +1,9 @@
 # Set-up and main commands. Needs only Python 3.11 (python3) on the machine.
 PYTHON ?= python3
 VENV   ?= .venv
+# The pins: requirements.txt is ROS 2 Jazzy; REQ=requirements-kilted.txt (with
+# another VENV) gives the Kilted alternative.
+REQ    ?= requirements.txt
 PY     := $(VENV)/bin/python
 PIP    := $(PY) -m pip
 PKGS   := src/cnc_interp src/cnc_axis_drive src/cnc_analysis src/cnc_bringup
@@ -13,9 +16,12 @@ all: run
 $(PY):
 	$(PYTHON) -m venv $(VENV)
 
-$(VENV)/.deps: requirements.txt | $(PY)
+# A venv is made from one set of pins: when they change it is made anew, so
+# that the wheels of two ROS distributions never share one site-packages.
+$(VENV)/.deps: $(REQ) | $(PY)
+	@if [ -f $@ ]; then echo "$(REQ) changed: making $(VENV) anew"; rm -rf $(VENV); $(PYTHON) -m venv $(VENV); fi
 	$(PIP) install --quiet --upgrade pip==25.3
-	$(PIP) install --quiet -r requirements.txt
+	$(PIP) install --quiet -r $(REQ)
 	touch $@
 
 # Non-editable install: puts the ament index markers, package.xml and presets
