@@ -242,7 +242,7 @@ def test_mirrored_insert_keeps_holes_cw(tmp_path):
 
 
 def _batch(tmp_path, name, *args):
-    from cnc_analysis.cli import batch_main
+    from cnc_analysis.cli.run_args import batch_main
 
     out = tmp_path / name
     rc = batch_main(["--ts-rule", "fixed", "--ts", "1", "--out", str(out), "--no-plots", *args])
@@ -258,7 +258,7 @@ def _drop_names(s):
 
 
 def test_dxf_and_its_gcode_and_the_hand_gcode_give_the_same_samples(tmp_path, ideal_machine):
-    from cnc_analysis.batch import simulate
+    from cnc_analysis.simulation.batch import simulate
     from cnc_interp.dxf_cli import gcode_main
 
     dxf = plate(tmp_path)
@@ -275,7 +275,7 @@ def test_dxf_and_its_gcode_and_the_hand_gcode_give_the_same_samples(tmp_path, id
 
 
 def test_graph_rebuilds_the_identical_program_from_run_info(tmp_path):
-    from cnc_interp.spec import dxf_spec, interpolator_from_run_info, make_run_info
+    from cnc_interp.runspec import dxf_spec, interpolator_from_run_info, make_run_info
 
     dxf = plate(tmp_path)
     opts = DxfOptions(("CUT",), None, 0.001, CutOptions(lead_in_mm=2.0, lead="arc", kerf_mm=0.2))
@@ -452,7 +452,7 @@ def test_gaps_within_the_join_tolerance_close_beyond_it_do_not(tmp_path):
 
 
 def _cli_error(tmp_path, capsys, path, *args):
-    from cnc_analysis.cli import batch_main
+    from cnc_analysis.cli.run_args import batch_main
 
     rc = batch_main(["--program", str(path), "--ts-rule", "fixed", "--ts", "1", *args])
     err = capsys.readouterr().err.strip()
@@ -499,7 +499,7 @@ def test_zero_length_entity(tmp_path, capsys):
 
 
 def test_unsupported_entities_listed_and_skipped(tmp_path, capsys):
-    from cnc_analysis.cli import batch_main
+    from cnc_analysis.cli.run_args import batch_main
 
     doc, msp = new_doc()
     msp.add_circle((0, 0), 5)

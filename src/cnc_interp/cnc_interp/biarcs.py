@@ -29,7 +29,7 @@ from typing import Callable
 
 import numpy as np
 
-from .edges import Edge, arc_from_tangent
+from cnc_interp.edges import Edge, arc_from_tangent
 
 #: deepest bisection of one curve piece (2^-24 of its parameter range)
 MAX_DEPTH = 24

@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .edges import TWO_PI, Edge, arc_from_tangent
+from cnc_interp.edges import TWO_PI, Edge, arc_from_tangent
 
 
 #: a lead may come this close [mm] to the part before it counts as cutting into it
@@ -440,7 +440,7 @@ def contours_of(edges, opts: CutOptions, src: str = "drawing") -> tuple[list[Cut
     cs = nest(closed, src)
     orient(cs, opts.outer_ccw)
     if opts.kerf_mm > 0:
-        from .offset import offset_contours
+        from cnc_interp.offset import offset_contours
 
         offset_contours(cs, 0.5 * opts.kerf_mm, scrap_on_right(None, opts.outer_ccw), src)
     cuts, w = make_cuts(cs, opts, src)

@@ -31,8 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .biarcs import fit_biarcs, tangent_from_derivative
-from .edges import TWO_PI, Edge
+from cnc_interp.biarcs import fit_biarcs, tangent_from_derivative
+from cnc_interp.edges import TWO_PI, Edge
 
 #: Entities shorter than this [mm] are zero-length (1 nm, as the G-code reader's moves).
 ZERO_LENGTH_MM = 1e-6

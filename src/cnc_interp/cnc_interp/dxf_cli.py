@@ -14,8 +14,8 @@ import sys
 import warnings
 from pathlib import Path
 
-from .contours import CutOptions
-from .dxf_program import DxfOptions
+from cnc_interp.contours import CutOptions
+from cnc_interp.dxf_program import DxfOptions
 
 # field: (flag, node parameter, type, default, help)
 OPTIONS = {
@@ -86,7 +86,7 @@ def gcode_main(argv=None) -> int:
     ap.add_argument("--feed", type=float, default=2000.0, help="feed F [mm/min] (default 2000)")
     add_dxf_arguments(ap)
     args = ap.parse_args(argv)
-    from .dxf_program import dxf_to_gcode
+    from cnc_interp.dxf_program import dxf_to_gcode
 
     try:
         if args.out is not None and args.out.exists():

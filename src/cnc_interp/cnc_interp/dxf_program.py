@@ -21,9 +21,9 @@ import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from .contours import CutOptions, contours_of
-from .dxf import read_drawing
-from .geometry import Program
+from cnc_interp.contours import CutOptions, contours_of
+from cnc_interp.dxf import read_drawing
+from cnc_interp.geometry import Program
 
 
 class DxfWarning(UserWarning):
@@ -102,6 +102,6 @@ def read_dxf_program(path: str | Path, options: DxfOptions = DxfOptions(), feed_
     """The :class:`Program` of the drawing at ``path`` (the G-code reader's
     reading of :func:`dxf_to_gcode`, as every run builds it from its spec);
     skipped items are issued as :class:`DxfWarning`."""
-    from .spec import build_program, dxf_spec
+    from cnc_interp.runspec import build_program, dxf_spec
 
     return build_program(dxf_spec(path, feed_mm_min, options))

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 
-from .edges import TWO_PI, Edge
+from cnc_interp.edges import TWO_PI, Edge
 
 
 class OffsetError(ValueError):
@@ -165,7 +165,7 @@ def offset_contours(cs, d: float, scrap_right: bool, src: str = "drawing") -> No
     """Offset every contour (:class:`cnc_interp.contours.Contour`, oriented)
     by ``d`` towards its scrap side, in place; refuse a result that crosses
     itself or another contour."""
-    from .contours import ContourError, _check_simple, _polygon
+    from cnc_interp.contours import ContourError, _check_simple, _polygon
 
     try:
         for c in cs:
