@@ -7,7 +7,10 @@
 job, the paper's 44 mm circle at F = 2000 mm/min with the default options of
 `cnc-batch`, on the `paper` and on the `mismatched` machine, and draws the
 trajectory detail and the magnified polar plot of each; for the mismatched
-machine also the CW/CCW pair, where the ellipse flips its tilt.
+machine also the CW/CCW pair, where the ellipse flips its tilt; and the
+sample drawing `laser_plate.dxf` cut on the paper machine (`LASER_PLATE`
+below: its trajectory with the detail at the largest contour error, and the
+contour error along the path).
 """
 
 from __future__ import annotations
@@ -21,6 +24,10 @@ from cnc_analysis.simulation.batch import simulate
 from cnc_analysis.cli.run_args import add_run_arguments, interp_options, machine_from_args, program_from_args
 
 OUT = Path(__file__).resolve().parent / "images"
+PROGRAMS = Path(__file__).resolve().parents[1] / "src" / "cnc_bringup" / "cnc_bringup" / "programs"
+#: the README's DXF run: `cnc-batch --program laser_plate.dxf` with these options
+LASER_PLATE = ["--program", str(PROGRAMS / "laser_plate.dxf"), "--layers", "CUT", "--kerf", "0.2",
+               "--lead-in", "2", "--lead", "arc", "--lead-out", "1", "--ts-rule", "fixed", "--ts", "0.5"]
 DPI = 80  # keeps each PNG well under 200 kB
 
 
@@ -44,6 +51,9 @@ def main() -> int:
     cw = run(["--machine", "mismatched", "--cw"])
     written += plots.polar_plot(res, OUT, pair=cw, stem="mismatched_polar_cw_ccw", formats=("png",),
                                 dpi=DPI).paths.values()
+    res = run(LASER_PLATE)
+    written += plots.trajectory_plot(res, OUT, stem="laser_plate_trajectory", formats=("png",), dpi=DPI).paths.values()
+    written += plots.contour_plot(res, OUT, stem="laser_plate_contour", formats=("png",), dpi=DPI).paths.values()
     for p in written:
         print(f"{p}  {p.stat().st_size / 1024:.0f} kB")
     return 0

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from cnc_axis_drive.cross_coupling import CrossCouplingParams
+from cnc_interp.dxf_cli import add_dxf_arguments, dxf_options_from_args
 
 from cnc_analysis.presentation.progress import progress
 from cnc_analysis.presentation.study_plot import plot_study
@@ -129,6 +130,29 @@ def format_paper_table(rows: list[dict]) -> str:
 # ----------------------------------------------------------------- command
 
 
+def program_for_feed(args):
+    """``feed -> Program`` of ``--program`` (a DXF drawing is converted at
+    each swept feed; G-code keeps its own F words), or None."""
+    if not args.program:
+        return None
+    from cnc_interp.runspec import build_program, file_spec
+
+    opts = dxf_options_from_args(args)
+    told = set()
+
+    def make(feed_mm_min: float):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            prog = build_program(file_spec(args.program, feed_mm_min, opts))
+        for w in caught:
+            if str(w.message) not in told:
+                told.add(str(w.message))
+                print(f"cnc-study: warning: {w.message}", file=sys.stderr)
+        return prog
+
+    return make
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="cnc-study", description="Sweep one or two parameters over circle tests "
                                  "(batch simulation, all cores); writes study.csv and study.png, names the best setting.")
@@ -136,6 +160,8 @@ def main(argv=None) -> int:
     ap.add_argument("--machine", default="mismatched", help="machine preset (paper, mismatched) or a parameter YAML file")
     ap.add_argument("--sweep", action="append", default=[], metavar="NAME=A:B:N|V1,V2,...",
                     help=f"parameter and values (once or twice); names: {', '.join(SWEEP_PARAMS)}")
+    ap.add_argument("--program", default=None, help="G-code file or DXF drawing (.dxf) with a full circle, whose "
+                    "largest circle is measured (default: the test circle of --diameter)")
     ap.add_argument("--diameter", type=float, default=44.0, help="circle diameter [mm]")
     ap.add_argument("--feed", type=float, default=2000.0, help="feed F [mm/min] when not swept")
     ap.add_argument("--cw", action="store_true", help="clockwise circle")
@@ -143,6 +169,7 @@ def main(argv=None) -> int:
     ap.add_argument("--kcc", type=float, default=None, help="cross-coupling gain for every configuration")
     ap.add_argument("--objective", default="circular_deviation_m", choices=list(METRICS), help="figure to minimise")
     ap.add_argument("--out", type=Path, default=None, help="write study.csv and study.png into this directory")
+    add_dxf_arguments(ap)
     args = ap.parse_args(argv)
     warnings.simplefilter("default")
     try:
@@ -168,7 +195,7 @@ def main(argv=None) -> int:
             study = run_study(load_machine(args.machine), sweeps, diameter_mm=args.diameter, feed_mm_min=args.feed,
                               ccw=not args.cw, ts_rule="fixed" if args.ts else "paper",
                               ts_s=args.ts * 1e-3 if args.ts else None, objective=args.objective, cross_coupling=cc,
-                              progress=bar.update)
+                              progress=bar.update, program_for_feed=program_for_feed(args))
     except ValueError as exc:
         print(f"cnc-study: error: {exc}", file=sys.stderr)
         return 2

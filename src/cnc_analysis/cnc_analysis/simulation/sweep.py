@@ -226,10 +226,12 @@ class StudyResult:
 def run_study(machine: Machine, sweeps: dict, *, diameter_mm: float = 44.0, feed_mm_min: float = 2000.0,
               ccw: bool = True, ts_rule: str = "paper", ts_s: float | None = None, objective: str = "circular_deviation_m",
               cross_coupling: CrossCouplingParams | None = None, quantize_setpoints: bool = True,
-              progress=None, chunk: int = 64) -> StudyResult:
+              progress=None, chunk: int = 64, program_for_feed=None) -> StudyResult:
     """Sweep ``sweeps`` (name -> values; one or two names) over their grid.
     ``progress``: a callable taking the number of configurations just finished
-    (a progress bar's ``update``), or None."""
+    (a progress bar's ``update``), or None. ``program_for_feed``: a callable
+    giving the program to run at a feed [mm/min] (a part with a full circle,
+    whose circle is measured), instead of the test circle."""
     if not 1 <= len(sweeps) <= 2:
         raise ValueError(f"sweep one or two parameters, got {len(sweeps)}")
     if objective not in METRICS:
@@ -239,10 +241,11 @@ def run_study(machine: Machine, sweeps: dict, *, diameter_mm: float = 44.0, feed
     rows, run_cfg, interps = [], [], {}
     for values in grid:
         cfg = configure(machine, values, feed_mm_min=feed_mm_min, ts_s=ts_s, cross_coupling=cross_coupling)
-        prog = circle_program(diameter_mm, cfg.feed_mm_min, ccw=ccw)
         rule = "fixed" if cfg.ts_s is not None else ts_rule
         key = (cfg.feed_mm_min, rule, cfg.ts_s)
         if key not in interps:
+            prog = (program_for_feed(cfg.feed_mm_min) if program_for_feed is not None
+                    else circle_program(diameter_mm, cfg.feed_mm_min, ccw=ccw))
             interps[key] = make_interpolator(prog, cfg.machine, ts_rule=rule, ts_s=cfg.ts_s,
                                              quantize_setpoints=quantize_setpoints)
         it = interps[key]
