@@ -538,3 +538,29 @@ def test_bad_options(tmp_path, capsys):
     assert "--dxf-units" in _cli_error(tmp_path, capsys, p, "--dxf-units", "furlong")
     assert "--direction" in _cli_error(tmp_path, capsys, p, "--direction", "up")
     assert "--dxf-tol" in _cli_error(tmp_path, capsys, p, "--dxf-tol", "0")
+
+
+def test_cnc_study_on_a_drawing_measures_its_circle_as_on_its_gcode(tmp_path, capsys):
+    from cnc_analysis.cli.study import main as study_main
+    from cnc_interp.dxf_cli import gcode_main
+
+    doc, msp = new_doc()
+    msp.add_lwpolyline([(-15, -15), (15, -15), (15, 15), (-15, 15)], close=True)
+    msp.add_circle((0, 0), 10)
+    dxf = save(doc, tmp_path)
+    ngc = tmp_path / "part.ngc"
+    assert gcode_main([str(dxf), "--lead-in", "2", "--out", str(ngc)]) == 0
+    common = ["--machine", "mismatched", "--sweep", "kpy_ratio=1.0,1.5", "--ts", "1"]
+    assert study_main([*common, "--program", str(dxf), "--lead-in", "2", "--out", str(tmp_path / "a")]) == 0
+    assert study_main([*common, "--program", str(ngc), "--out", str(tmp_path / "b")]) == 0
+    a, b = ((tmp_path / d / "study.csv").read_text() for d in "ab")
+    assert a == b
+    # the mismatched machine's 45-degree ellipse (F/2)|1/K_sx - 1/K_sy| on the part's D20 hole, gone at Kpy = 1.5 Kpx
+    rows = [ln.split(",") for ln in a.splitlines()]
+    col = rows[0].index("ellipse_amplitude_um")
+    from cnc_analysis.simulation.machine import load_machine
+
+    m = load_machine("mismatched")
+    want = 0.5 * (2000 / 60) * abs(1 / m.x.ks_per_s - 1 / m.y.ks_per_s) * 1e3  # um
+    assert float(rows[1][col]) == pytest.approx(want, rel=0.05)
+    assert float(rows[2][col]) < 0.1 * want

@@ -204,3 +204,38 @@ def test_presets_are_read_by_rcl_exactly_as_by_the_core(preset):
                 node.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_dxf_drawing_graph_equals_batch(tmp_path):
+    """The interpolator node reads a DXF with its dxf_* parameters and cuts
+    the very program cnc-batch makes of it with the same flags."""
+    import argparse
+
+    import ezdxf
+
+    from cnc_analysis.cli.run_args import add_run_arguments, interp_options, program_from_args
+    from cnc_analysis.simulation.batch import simulate
+
+    doc = ezdxf.new("R2010")
+    doc.units = ezdxf.units.MM
+    msp = doc.modelspace()
+    msp.add_lwpolyline([(0, 0), (20, 0), (20, 10), (0, 10)], close=True, dxfattribs={"layer": "CUT"})
+    msp.add_circle((6, 5), 2, dxfattribs={"layer": "CUT"})
+    msp.add_circle((30, 5), 2, dxfattribs={"layer": "OTHER"})
+    path = tmp_path / "part.dxf"
+    doc.saveas(path)
+    machine, nodes, info, an = run_graph(
+        tmp_path, "lockstep", machine_name="paper", program=str(path), feed_mm_min=3000.0, ts_rule="fixed", ts_ms=1.0,
+        settle_s=0.05, dxf_layers="CUT", kerf_mm=0.2, lead_in_mm=1.0, lead_shape="arc")
+    assert info["program"]["kind"] == "dxf" and info["program"]["options"]["layers"] == ["CUT"]
+    ap = argparse.ArgumentParser()
+    add_run_arguments(ap)
+    args = ap.parse_args(["--machine", "paper", "--program", str(path), "--feed", "3000", "--ts-rule", "fixed", "--ts", "1",
+                          "--settle", "0.05", "--layers", "CUT", "--kerf", "0.2", "--lead-in", "1", "--lead", "arc"])
+    batch = simulate(program_from_args(args), machine, **interp_options(args))
+    assert batch.program == interpolator_from_run_info(info).program
+    s = an.samples
+    assert s.complete_prefix() == s.n == batch.k.size
+    for i, ax in enumerate("xy"):
+        assert np.array_equal(s.sp[:, i], batch.axis(ax).cmd_m)
+        assert np.max(np.abs(s.fb[ax][:, 1] - batch.axis(ax).load_m)) <= 1e-12

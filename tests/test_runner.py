@@ -181,3 +181,29 @@ def test_bad_gcode_refused_naming_file_line_and_word(tmp_path):
     assert r.returncode == 2
     assert f"{prog}:3:" in r.stderr and "'X20'" in r.stderr
     assert not (tmp_path / "r").exists()
+
+
+def test_dxf_program_through_cnc_sim_as_cnc_batch_cuts_it(tmp_path):
+    """cnc-sim passes the DXF flags to the interpolator node (-p dxf_*): the
+    graph's run_info carries the same G-code that cnc-gcode writes."""
+    import ezdxf
+
+    from cnc_interp.dxf_cli import gcode_main
+
+    doc = ezdxf.new("R2010")
+    doc.units = ezdxf.units.MM
+    doc.modelspace().add_lwpolyline([(0, 0), (12, 0), (12, 8), (0, 8)], close=True, dxfattribs={"layer": "CUT"})
+    doc.modelspace().add_circle((20, 4), 2, dxfattribs={"layer": "NOTES"})
+    dxf = tmp_path / "part.dxf"
+    doc.saveas(dxf)
+    flags = ["--layers", "CUT", "--kerf", "0.3", "--lead-in", "1", "--lead", "arc", "--direction", "cw"]
+    out = tmp_path / "r"
+    r = cnc_sim("--out", str(out), "--no-plots", "--program", str(dxf), "--feed", "3000", "--ts-rule", "fixed", "--ts", "1",
+                "--settle", "0.05", *flags)
+    assert r.returncode == 0, r.stderr[-3000:]
+    info = json.loads((out / "run_info.json").read_text())
+    ngc = tmp_path / "part.ngc"
+    assert gcode_main([str(dxf), "--feed", "3000", "--out", str(ngc), *flags]) == 0
+    assert info["program"]["kind"] == "dxf" and info["program"]["text"] == ngc.read_text()
+    s = json.loads((out / "summary.json").read_text())
+    assert s["gaps"] == 0 and s["sampling"]["n_samples"] == info["n_samples"]
