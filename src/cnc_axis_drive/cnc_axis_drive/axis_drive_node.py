@@ -299,8 +299,12 @@ class AxisDriveNode(Node):
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [self._status(level, message, k)]
         self.pub_diag.publish(arr)
-        log = self.get_logger().error if level == DiagnosticStatus.ERROR else self.get_logger().warning
-        log(f"sample {k}: {message}")
+        # one call site per severity: rclpy refuses a call site whose severity changes
+        # ("Logger severity cannot be changed between calls")
+        if level == DiagnosticStatus.ERROR:
+            self.get_logger().error(f"sample {k}: {message}")
+        else:
+            self.get_logger().warning(f"sample {k}: {message}")
 
     def _publish_diagnostics(self):
         if self.fault_sample is not None:
