@@ -48,6 +48,7 @@ PARAMS = {
     "end_timeout_s": (10.0, "after program end, give up waiting for missing samples after this long without progress [s]"),
     "exit_on_end": (True, "exit once the summary is written"),
 }
+CHECKPOINT_S = 1.0  # the bag's metadata.yaml and file are brought up to date this often [s]
 
 
 class AnalysisNode(Node):
@@ -89,6 +90,7 @@ class AnalysisNode(Node):
         self.block = c.ACK_EVERY
         self.last_progress = time.monotonic()
         self.summary: dict | None = None
+        self.next_checkpoint = time.monotonic() + CHECKPOINT_S
 
         dq, lq = c.data_qos(self.window), c.latched_qos()
         self.pub_ce = self.create_publisher(Vector3Stamped, c.TOPIC_CONTOUR_ERROR, dq)
@@ -226,6 +228,10 @@ class AnalysisNode(Node):
             if self.exit_on_end and (others == 0 or time.monotonic() > self.linger_until):
                 self.done = True
             return
+        now = time.monotonic()
+        if now >= self.next_checkpoint:
+            self.next_checkpoint = now + CHECKPOINT_S
+            self.bag.checkpoint()  # a crash loses at most the last CHECKPOINT_S of the recording
         if self.samples is not None:
             self._advance()  # whatever is complete but not yet a whole block
             if self.acked >= 0:

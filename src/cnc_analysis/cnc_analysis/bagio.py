@@ -10,6 +10,7 @@ messages the analysis writes itself are serialised with rosbags.
 from __future__ import annotations
 
 import json
+import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -63,6 +64,14 @@ class BagRecorder:
             self.conns[topic] = self.writer.add_connection(topic, msgtype, typestore=self.store)
         self.counts = {t: 0 for t in topics}
         self.closed = False
+        self.checkpoint()  # metadata.yaml from the start: a crashed recording stays a bag
+
+    def checkpoint(self) -> None:
+        """Every message so far on disk and in metadata.yaml (see :mod:`bag_recovery`)."""
+        if not self.closed:
+            from .bag_recovery import checkpoint
+
+            checkpoint(self.writer, self.counts)
 
     def write(self, topic: str, t_ns: int, data: bytes) -> None:
         self.writer.write(self.conns[topic], int(t_ns), bytes(data))
@@ -168,47 +177,105 @@ class BagContents:
     fault_samples: dict
     setpoint_log_ns: np.ndarray  # receive time of each setpoint k in the bag (NaN where missing)
     cross_coupling: dict | None = None
+    recovered: str | None = None  # for an unclosed bag: what was recovered (see bag_messages)
+
+
+def bag_messages(path: str | Path):
+    """``(messages, recovered)``: every message of the bag at ``path`` as
+    ``(topic, message type, log time [ns], CDR bytes)`` in file order, and
+    None for a closed bag, or for an unclosed or truncated one (a crashed
+    recorder) the messages of its complete prefix (:func:`bag_recovery.scan_mcap`)
+    and a line saying so. Raises ValueError naming the path when it is no bag."""
+    from .bag_recovery import is_closed, mcap_file, scan_mcap
+
+    path = Path(path)
+    if not path.is_dir():
+        raise ValueError(f"{path} is not a rosbag2 bag directory")
+    mcap = mcap_file(path)
+    if mcap is None:
+        if (path / "metadata.yaml").is_file():
+            raise ValueError(f"bag {path} has a metadata.yaml but not one .mcap file (only MCAP bags are read)")
+        raise ValueError(f"{path} is not a rosbag2 bag directory (no metadata.yaml, no .mcap file)")
+    if (path / "metadata.yaml").is_file() and is_closed(mcap):
+        from rosbags.highlevel import AnyReader
+
+        try:
+            with AnyReader([path], default_typestore=typestore()) as reader:
+                return [(conn.topic, conn.msgtype, t, raw)
+                        for conn, t, raw in reader.messages(connections=reader.connections)], None
+        except Exception as exc:  # noqa: BLE001 - a damaged closed bag: read what the file holds
+            why = f"{type(exc).__name__}: {exc}"
+        else:  # pragma: no cover
+            why = ""
+    else:
+        why = "not closed (the recorder was stopped before it finished)" if mcap.stat().st_size else "empty"
+    scan = scan_mcap(mcap)
+    msgs = [(*scan.channels[cid], t, raw) for cid, t, raw in scan.messages]
+    note = (f"bag {path}: {why}; recovered its complete prefix, {len(msgs)} messages "
+            f"({scan.end} of {scan.size} bytes" + (f", stopped at {scan.stopped_by})" if scan.stopped_by else ")"))
+    return msgs, note
+
+
+def joint_state_fields(raw: bytes, topic: str, path: Path) -> tuple:
+    """``(sec, nanosec, position, velocity, effort)`` of a recorded setpoint or
+    feedback (:func:`cnc_interp.cdr.parse_joint_state`), checked for the
+    entries the run's contract puts there."""
+    from cnc_interp.cdr import parse_joint_state
+
+    try:
+        f = parse_joint_state(raw)
+    except (ValueError, struct.error) as exc:
+        raise ValueError(f"bag {path}: a {topic} message is not a JointState ({exc})") from None
+    need = (2, 2, 0) if topic == c.TOPIC_SETPOINT else (2, 1, 2)
+    if any(len(v) < n for v, n in zip(f[2:], need)):
+        raise ValueError(f"bag {path}: a {topic} message has too few entries for this project's runs")
+    return f
 
 
 def read_bag(path: str | Path) -> BagContents:
-    """Read a bag this project recorded (any rosbag2 reader would do too)."""
-    from rosbags.highlevel import AnyReader
-
+    """Read a bag this project recorded (any rosbag2 reader would do too);
+    an unclosed one over its complete prefix (``BagContents.recovered``)."""
     path = Path(path)
-    if not (path / "metadata.yaml").is_file():
-        raise ValueError(f"{path} is not a rosbag2 bag directory (no metadata.yaml)")
+    store = typestore()
     info = None
     params = {}
     end = summary = None
     counts: dict = {}
     fault_samples: dict = {}
     buffered = []
-    with AnyReader([path], default_typestore=typestore()) as reader:
-        for conn, t_log, raw in reader.messages(connections=reader.connections):
-            counts[conn.topic] = counts.get(conn.topic, 0) + 1
-            msg = reader.deserialize(raw, conn.msgtype)
-            if conn.topic == c.TOPIC_RUN_INFO:
+    messages, recovered = bag_messages(path)
+    for topic, msgtype, t_log, raw in messages:
+        counts[topic] = counts.get(topic, 0) + 1
+        if topic in (c.TOPIC_SETPOINT, c.feedback_topic("x"), c.feedback_topic("y")):
+            buffered.append((topic, joint_state_fields(raw, topic, path), t_log))
+            continue
+        if topic not in RUN_TOPICS or msgtype != RUN_TOPICS[topic]:
+            continue
+        try:
+            msg = store.deserialize_cdr(raw, msgtype)
+            if topic == c.TOPIC_RUN_INFO:
                 info = json.loads(msg.data)
-            elif conn.topic in (c.drive_params_topic("x"), c.drive_params_topic("y")):
+            elif topic in (c.drive_params_topic("x"), c.drive_params_topic("y")):
                 d = json.loads(msg.data)
                 params[d["axis"]] = d["params"]
                 params["machine_name"] = d.get("machine", "from bag")
                 params["cross_coupling"] = d.get("cross_coupling")
-            elif conn.topic == c.TOPIC_PROGRAM_END:
+            elif topic == c.TOPIC_PROGRAM_END:
                 end = json.loads(msg.data)
-            elif conn.topic == c.TOPIC_SUMMARY:
+            elif topic == c.TOPIC_SUMMARY:
                 summary = json.loads(msg.data)
-            elif conn.topic == c.TOPIC_DIAGNOSTICS:
+            elif topic == c.TOPIC_DIAGNOSTICS:
                 for st in msg.status:
                     vals = {kv.key: kv.value for kv in st.values}
                     ax = st.hardware_id.removeprefix("axis_")
                     fs = int(vals.get("fault_sample", -1))
                     if fs >= 0 and ax in AXES:
                         fault_samples[ax] = fs
-            elif conn.topic in (c.TOPIC_SETPOINT, c.feedback_topic("x"), c.feedback_topic("y")):
-                buffered.append((conn.topic, msg, t_log))
+        except (ValueError, KeyError, TypeError, AttributeError, IndexError, struct.error) as exc:
+            raise ValueError(f"bag {path}: a {topic} message cannot be read ({type(exc).__name__}: {exc})") from None
     if info is None:
-        raise ValueError(f"bag {path} has no {c.TOPIC_RUN_INFO} message: not a run of this project")
+        raise ValueError(f"bag {path} has no {c.TOPIC_RUN_INFO} message: not a run of this project"
+                         + (f" ({recovered})" if recovered else ""))
     missing = [ax for ax in AXES if ax not in params]
     if missing:
         raise ValueError(f"bag {path} has no drive parameters for axis {', '.join(missing)}")
@@ -216,23 +283,24 @@ def read_bag(path: str | Path) -> BagContents:
     s = RunSamples(int(info["n_samples"]))
     dup = {c.TOPIC_SETPOINT: 0, c.feedback_topic("x"): 0, c.feedback_topic("y"): 0}
     log_ns = np.full(s.n, np.nan)
-    for topic, msg, t_log in buffered:
-        k = c.k_of(msg.header.stamp.sec, msg.header.stamp.nanosec, ts_ns)
+    for topic, (sec, nsec, pos, vel, eff), t_log in buffered:
+        k = c.k_of(sec, nsec, ts_ns)
         if not 0 <= k < s.n:
             continue
         if topic == c.TOPIC_SETPOINT:
             bit = 1
             log_ns[k] = t_log
-            s.sp[k] = (msg.position[0], msg.position[1], msg.velocity[0], msg.velocity[1])
+            s.sp[k] = (pos[0], pos[1], vel[0], vel[1])
         else:
             ax = "x" if topic == c.feedback_topic("x") else "y"
             bit = 2 if ax == "x" else 4
-            s.fb[ax][k] = (msg.position[0], msg.position[1], msg.velocity[0], msg.effort[0], msg.effort[1])
+            s.fb[ax][k] = (pos[0], pos[1], vel[0], eff[0], eff[1])
         if s.have[k] & bit:
             dup[topic] += 1
         s.have[k] |= bit
     machine = machine_from_params(params["x"], params["y"], name=params.get("machine_name", "from bag"))
-    return BagContents(info, machine, s, counts, dup, end, summary, fault_samples, log_ns, params.get("cross_coupling"))
+    return BagContents(info, machine, s, counts, dup, end, summary, fault_samples, log_ns, params.get("cross_coupling"),
+                       recovered)
 
 
 def result_from_bag(path: str | Path) -> tuple[SimResult, BagContents]:

@@ -88,6 +88,9 @@ def batch_main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=None,
                     help="write summary.json, plots/ (PNG, SVG) and report.html into this new directory")
     ap.add_argument("--no-plots", action="store_true", help="with --out, write summary.json only (no plots, no report)")
+    ap.add_argument("--bag", action="store_true",
+                    help="with --out, also write the run as the bag its graph run records (DIR/bag, for cnc-analyze, "
+                         "cnc-replay, ros2 bag, Foxglove)")
     args = ap.parse_args(argv)
     from .batch import simulate
     from .summary import format_summary, summarize
@@ -95,6 +98,8 @@ def batch_main(argv=None) -> int:
     try:
         if args.out is not None and args.out.exists():
             raise ValueError(f"output directory {args.out} already exists; not overwriting it")
+        if args.bag and args.out is None:
+            raise ValueError("--bag needs --out DIR (the bag goes to DIR/bag)")
         prog = program_from_args(args)
         machine = machine_from_args(args)
         result = simulate(prog, machine, cross_coupling=cross_coupling_from_args(args), **interp_options(args))
@@ -107,12 +112,35 @@ def batch_main(argv=None) -> int:
         args.out.mkdir(parents=True)
         (args.out / "summary.json").write_text(json.dumps(s, indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
+        if args.bag:
+            from .bag_writer import write_result_bag
+
+            bag = write_result_bag(result, run_info_from_args(args, machine), args.out / "bag")
+            print(f"wrote {bag}")
         if not args.no_plots:
             from .report import write_run_artifacts
 
             art = write_run_artifacts(result, s, args.out)
             print(f"wrote {len(art['plots'])} plots into {args.out / 'plots'} and {art['report']}")
     return 0
+
+
+def run_info_from_args(args, machine, mode: str = "batch") -> dict:
+    """The run_info (:func:`cnc_interp.spec.make_run_info`) of the options' run."""
+    import warnings
+
+    from cnc_interp.spec import circle_spec, gcode_spec, make_run_info
+
+    spec = gcode_spec(args.program, default_feed_mm_min=args.feed) if args.program else \
+        circle_spec(args.diameter, args.feed, ccw=not args.cw)
+    o = interp_options(args)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # given once already, when the program was read
+        info, _ = make_run_info(spec, blu_m=machine.blu_m, ts_rule=o["ts_rule"], ts_s=o["ts_s"],
+                                chord_tol_m=o["chord_tol_m"], scheme=o["scheme"],
+                                quantize_setpoints=o["quantize_setpoints"], accel_m_s2=o["accel_m_s2"],
+                                settle_s=o["settle_s"], mode=mode)
+    return info
 
 
 if __name__ == "__main__":

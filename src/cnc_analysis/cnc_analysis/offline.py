@@ -56,24 +56,23 @@ def resolve_bag(path) -> tuple[Path, Path | None]:
     """``(bag_dir, run_dir)`` for a bag directory, its ``.mcap`` file or a run
     directory holding ``bag/`` (``run_dir`` None for a bare bag). Raises
     ValueError naming ``path``."""
+    from .bag_recovery import mcap_file
+
     p = Path(path)
     if not p.exists():
         raise ValueError(f"{p}: no such file or directory")
     if p.is_file():
-        if p.suffix == ".mcap" and (p.parent / "metadata.yaml").is_file():
-            p = p.parent
+        if p.suffix == ".mcap" and mcap_file(p.parent) == p:
+            p = p.parent  # the bag's .mcap on its own: its directory is the bag
         else:
-            raise ValueError(f"{p} is not a rosbag2 bag of this project (give the bag directory or the run directory)")
-    if (p / "metadata.yaml").is_file():
-        run = p.parent if (p.parent / "run_info.json").is_file() else None
-        return p, run
-    if (p / "bag" / "metadata.yaml").is_file():
-        return p / "bag", p
+            raise ValueError(f"{p} is not a rosbag2 bag of this project (give the bag directory, its .mcap file "
+                             "or the run directory)")
+    # a bag directory: metadata.yaml, or an .mcap alone (a recording killed before it wrote one)
     for d in (p, p / "bag"):
-        if d.is_dir() and any(d.glob("*.mcap")):
-            raise ValueError(f"{d} holds an .mcap file but no metadata.yaml: the recording was not closed "
-                             f"(was it killed?); it cannot be read as a rosbag2 bag")
-    raise ValueError(f"{p} is neither a rosbag2 bag directory (no metadata.yaml) nor a run directory holding bag/")
+        if d.is_dir() and ((d / "metadata.yaml").is_file() or mcap_file(d) is not None):
+            run = d.parent if (d.parent / "run_info.json").is_file() else None
+            return d, run
+    raise ValueError(f"{p} is neither a rosbag2 bag directory (no metadata.yaml, no .mcap) nor a run directory holding bag/")
 
 
 # ----------------------------------------------------------------------------
@@ -236,6 +235,8 @@ def analyze_main(argv=None) -> int:
     from .summary import format_summary
 
     print(f"cnc-analyze: {run.bag_dir}" + (f" (run directory {run.run_dir})" if run.run_dir else ""))
+    if run.bag.recovered:
+        print(f"cnc-analyze: {run.bag.recovered}")
     print()
     print(format_summary(run.summary))
     print(format_graph(run))

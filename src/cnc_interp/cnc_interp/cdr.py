@@ -62,3 +62,34 @@ _V3S = struct.Struct("<4siII4x3d")  # encapsulation, sec, nanosec, frame_id "" (
 def pack_vector3_stamped(sec: int, nanosec: int, x: float, y: float, z: float) -> bytes:
     """A serialised ``geometry_msgs/Vector3Stamped`` with an empty frame_id."""
     return _V3S.pack(_ENCAP_LE, sec, nanosec, 1, x, y, z)
+
+
+def _pad(buf: bytearray, n: int) -> None:
+    r = (len(buf) - 4) % n
+    if r:
+        buf.extend(b"\0" * (n - r))
+
+
+def _put_string(buf: bytearray, text: str) -> None:
+    _pad(buf, 4)
+    b = text.encode()
+    buf.extend(_U32.pack(len(b) + 1))
+    buf.extend(b + b"\0")
+
+
+def pack_joint_state(sec: int, nanosec: int, frame_id: str, name, position, velocity, effort) -> bytes:
+    """A serialised ``sensor_msgs/JointState`` (the inverse of :func:`parse_joint_state`)."""
+    buf = bytearray(_ENCAP_LE)
+    buf.extend(_STAMP.pack(sec, nanosec))
+    _put_string(buf, frame_id)
+    _pad(buf, 4)
+    buf.extend(_U32.pack(len(name)))
+    for n in name:
+        _put_string(buf, n)
+    for seq in (position, velocity, effort):
+        _pad(buf, 4)
+        buf.extend(_U32.pack(len(seq)))
+        if len(seq):
+            _pad(buf, 8)
+            buf.extend(struct.pack(f"<{len(seq)}d", *seq))
+    return bytes(buf)
