@@ -20,9 +20,9 @@ pytestmark = pytest.mark.timeout(240)
 
 @pytest.fixture(scope="module")
 def batch_run():
-    from cnc_analysis.batch import simulate
-    from cnc_analysis.machine import load_machine
-    from cnc_interp.spec import circle_spec, make_run_info
+    from cnc_analysis.simulation.batch import simulate
+    from cnc_analysis.simulation.machine import load_machine
+    from cnc_interp.runspec import circle_spec, make_run_info
 
     m = load_machine("mismatched")
     info, _ = make_run_info(circle_spec(10.0, 3000.0), blu_m=m.blu_m, ts_rule="fixed", ts_s=1e-3, settle_s=0.05)
@@ -35,14 +35,14 @@ def batch_run():
 
 @pytest.fixture(scope="module")
 def closed_bag(batch_run, tmp_path_factory):
-    from cnc_analysis.bag_writer import write_result_bag
+    from cnc_analysis.io.bag_writer import write_result_bag
 
     r, info = batch_run
     return write_result_bag(r, info, tmp_path_factory.mktemp("bags") / "bag", checkpoint_every=40)
 
 
 def test_a_bag_written_from_a_batch_run_reads_back_sample_for_sample(batch_run, closed_bag):
-    from cnc_analysis.bagio import read_bag
+    from cnc_analysis.io.bags import read_bag
 
     r, info = batch_run
     b = read_bag(closed_bag)
@@ -54,7 +54,7 @@ def test_a_bag_written_from_a_batch_run_reads_back_sample_for_sample(batch_run, 
 
 
 def test_metadata_is_written_at_the_start_and_refreshed(tmp_path):
-    from cnc_analysis.bagio import BagRecorder
+    from cnc_analysis.io.bags import BagRecorder
 
     rec = BagRecorder(tmp_path / "bag")
     meta = lambda: yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]  # noqa: E731
@@ -97,8 +97,8 @@ def test_a_truncated_bag_gives_exactly_the_messages_of_its_whole_chunks(closed_b
     before the cut (counted with the mcap library's own readers)."""
     from mcap.reader import make_reader
 
-    from cnc_analysis.bag_recovery import scan_mcap
-    from cnc_analysis.bagio import bag_messages
+    from cnc_analysis.io.bag_recovery import scan_mcap
+    from cnc_analysis.io.bags import bag_messages
 
     src = closed_bag / "bag.mcap"
     data = src.read_bytes()
@@ -124,11 +124,11 @@ def test_a_truncated_bag_gives_exactly_the_messages_of_its_whole_chunks(closed_b
 
 CRASH = textwrap.dedent("""
     import os, signal, sys, json
-    from cnc_analysis.bagio import BagRecorder, read_bag
-    from cnc_interp.cdr import pack_joint_state
+    from cnc_analysis.io.bags import BagRecorder, read_bag
+    from cnc_interp.ros.cdr import pack_joint_state
     src = read_bag(sys.argv[1])
     rec = BagRecorder(sys.argv[2])
-    import cnc_interp.contract as c
+    import cnc_interp.ros.contract as c
     from rosbags.typesys import Stores, get_typestore
     rec.write_string(c.TOPIC_RUN_INFO, 1, json.dumps(src.info))
     for ax in ("x", "y"):
@@ -150,8 +150,8 @@ CRASH = textwrap.dedent("""
 
 
 def test_a_recorder_killed_with_sigkill_leaves_a_bag_that_is_analysed(closed_bag, batch_run, tmp_path, capsys):
-    from cnc_analysis.bagio import read_bag
-    from cnc_analysis.offline import analyze_main
+    from cnc_analysis.io.bags import read_bag
+    from cnc_analysis.cli.offline import analyze_main
 
     r, _ = batch_run
     bag = tmp_path / "killed"
@@ -173,7 +173,7 @@ def test_a_recorder_killed_with_sigkill_leaves_a_bag_that_is_analysed(closed_bag
 
 
 @pytest.mark.parametrize("content", [b"", b"\x89MCAP0\r\n", bytes(range(256)) * 40, b"\x89MCAP0\r\n" + os.urandom(3000)])
-@pytest.mark.parametrize("tool", ["cnc_analysis.offline", "replay"])
+@pytest.mark.parametrize("tool", ["cnc_analysis.cli.offline", "replay"])
 def test_empty_or_random_mcap_gives_one_line(tmp_path, content, tool):
     bag = tmp_path / "bag"
     bag.mkdir()
@@ -181,7 +181,7 @@ def test_empty_or_random_mcap_gives_one_line(tmp_path, content, tool):
     if tool == "replay":
         cmd = [sys.executable, "-m", "cnc_bringup.replay", str(bag), "--out", str(tmp_path / "o")]
     else:
-        cmd = [sys.executable, "-c", "import sys; from cnc_analysis.offline import analyze_main; sys.exit(analyze_main(sys.argv[1:]))",
+        cmd = [sys.executable, "-c", "import sys; from cnc_analysis.cli.offline import analyze_main; sys.exit(analyze_main(sys.argv[1:]))",
                str(bag)]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2, r.stderr
@@ -197,7 +197,7 @@ def test_kill_9_of_the_analysis_node_keeps_the_recording(tmp_path):
     complete prefix of the recording."""
     from rosutil import processes_mentioning, ros_env, started
 
-    from cnc_analysis.offline import analyze_bag
+    from cnc_analysis.cli.offline import analyze_bag
 
     out = tmp_path / "run"
     cmd = [sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--no-plots",
@@ -213,7 +213,7 @@ def test_kill_9_of_the_analysis_node_keeps_the_recording(tmp_path):
                     break
             time.sleep(0.1)
         assert count > 3000, "the run did not record enough before the kill"
-        analysis = [ln for ln in processes_mentioning(str(out)) if "analysis_node" in ln]
+        analysis = [ln for ln in processes_mentioning(str(out)) if "__node:=analysis" in ln]
         assert len(analysis) == 1
         os.kill(int(analysis[0].split(":", 1)[0]), signal.SIGKILL)
         _so, se = p.communicate(timeout=60)
@@ -229,8 +229,8 @@ def test_kill_9_of_the_analysis_node_keeps_the_recording(tmp_path):
 def test_cnc_batch_bag_reads_back_as_the_batch_summary(tmp_path):
     """``cnc-batch --bag``: cnc-analyze of the bag gives the batch run's own
     summary figure for figure (the graph's entries aside)."""
-    from cnc_analysis.cli import batch_main
-    from cnc_analysis.offline import analyze_bag
+    from cnc_analysis.cli.run_args import batch_main
+    from cnc_analysis.cli.offline import analyze_bag
 
     out = tmp_path / "b"
     assert batch_main(["--machine", "mismatched", "--diameter", "10", "--feed", "3000", "--ts-rule", "fixed",

@@ -19,7 +19,7 @@ SMALL = ["--diameter", "10", "--feed", "3000", "--ts-rule", "fixed", "--ts", "1"
 
 def weak_machine(tmp_path):
     """The paper preset with umax_v 0.5 V and ferror_limit_m 2 mm (the issue's reproduction)."""
-    from cnc_analysis.machine import preset_path
+    from cnc_analysis.simulation.machine import preset_path
 
     doc = yaml.safe_load(preset_path("paper").read_text())
     for ax in ("x", "y"):
@@ -31,7 +31,7 @@ def weak_machine(tmp_path):
 
 def test_saturation_warning_then_fault_error_keeps_the_drive_alive(tmp_path):
     machine = weak_machine(tmp_path)
-    b = subprocess.run([sys.executable, "-m", "cnc_analysis.cli", "--machine", str(machine), *SMALL,
+    b = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.run_args", "--machine", str(machine), *SMALL,
                         "--out", str(tmp_path / "batch"), "--no-plots"], capture_output=True, text=True, timeout=120)
     assert b.returncode == 0, b.stderr
     sb = json.loads((tmp_path / "batch" / "summary.json").read_text())

@@ -56,7 +56,7 @@ def resolve_bag(path) -> tuple[Path, Path | None]:
     """``(bag_dir, run_dir)`` for a bag directory, its ``.mcap`` file or a run
     directory holding ``bag/`` (``run_dir`` None for a bare bag). Raises
     ValueError naming ``path``."""
-    from .bag_recovery import mcap_file
+    from cnc_analysis.io.bag_recovery import mcap_file
 
     p = Path(path)
     if not p.exists():

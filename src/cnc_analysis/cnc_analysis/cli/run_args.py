@@ -113,7 +113,7 @@ def batch_main(argv=None) -> int:
         (args.out / "summary.json").write_text(json.dumps(s, indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
         if args.bag:
-            from .bag_writer import write_result_bag
+            from cnc_analysis.io.bag_writer import write_result_bag
 
             bag = write_result_bag(result, run_info_from_args(args, machine), args.out / "bag")
             print(f"wrote {bag}")
@@ -126,10 +126,10 @@ def batch_main(argv=None) -> int:
 
 
 def run_info_from_args(args, machine, mode: str = "batch") -> dict:
-    """The run_info (:func:`cnc_interp.spec.make_run_info`) of the options' run."""
+    """The run_info (:func:`cnc_interp.runspec.make_run_info`) of the options' run."""
     import warnings
 
-    from cnc_interp.spec import circle_spec, gcode_spec, make_run_info
+    from cnc_interp.runspec import circle_spec, gcode_spec, make_run_info
 
     spec = gcode_spec(args.program, default_feed_mm_min=args.feed) if args.program else \
         circle_spec(args.diameter, args.feed, ccw=not args.cw)

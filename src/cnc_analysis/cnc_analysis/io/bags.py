@@ -218,9 +218,9 @@ def bag_messages(path: str | Path):
 
 def joint_state_fields(raw: bytes, topic: str, path: Path) -> tuple:
     """``(sec, nanosec, position, velocity, effort)`` of a recorded setpoint or
-    feedback (:func:`cnc_interp.cdr.parse_joint_state`), checked for the
+    feedback (:func:`cnc_interp.ros.cdr.parse_joint_state`), checked for the
     entries the run's contract puts there."""
-    from cnc_interp.cdr import parse_joint_state
+    from cnc_interp.ros.cdr import parse_joint_state
 
     try:
         f = parse_joint_state(raw)

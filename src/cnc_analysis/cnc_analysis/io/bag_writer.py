@@ -13,11 +13,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cnc_interp import contract as c
-from cnc_interp.cdr import pack_joint_state
+from cnc_interp.ros import contract as c
+from cnc_interp.ros.cdr import pack_joint_state
 
-from .bagio import BagRecorder
-from .machine import AXES
+from cnc_analysis.io.bags import BagRecorder
+from cnc_analysis.simulation.machine import AXES
 
 
 def write_result_bag(result, info: dict, path: str | Path, *, run_id: str = "", checkpoint_every: int = 0) -> Path:

@@ -15,7 +15,7 @@ keep such a recording usable:
   ``ros2 bag reindex`` does, and keeps every record that lies wholly inside
   the file and parses; it stops at the first one that does not (a cut in the
   middle of a chunk, a torn write). The messages of that complete prefix are
-  what :func:`cnc_analysis.bagio.read_bag` reads from an unclosed bag.
+  what :func:`cnc_analysis.io.bags.read_bag` reads from an unclosed bag.
 """
 
 from __future__ import annotations
