@@ -16,9 +16,9 @@ import argparse
 import sys
 from pathlib import Path
 
+from cnc_analysis.cli.run_args import add_run_arguments, machine_from_args, run_spec_from_args
 from cnc_analysis.presentation import plots
-from cnc_analysis.simulation.batch import simulate
-from cnc_analysis.cli.run_args import add_run_arguments, interp_options, machine_from_args, program_from_args
+from cnc_analysis.simulation.batch import simulate_spec
 
 OUT = Path(__file__).resolve().parent / "images"
 DPI = 80  # keeps each PNG well under 200 kB
@@ -29,7 +29,8 @@ def run(argv):
     ap = argparse.ArgumentParser()
     add_run_arguments(ap)
     args = ap.parse_args(argv)
-    return simulate(program_from_args(args), machine_from_args(args), **interp_options(args))
+    machine = machine_from_args(args)
+    return simulate_spec(run_spec_from_args(args, machine.blu_m), machine)
 
 
 def main() -> int:

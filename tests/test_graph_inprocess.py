@@ -15,7 +15,6 @@ from cnc_analysis.simulation.machine import load_machine  # noqa: E402
 from cnc_axis_drive.axis_drive_node import AxisDriveNode  # noqa: E402
 from cnc_interp.interpolator_node import InterpolatorNode  # noqa: E402
 from cnc_interp.ros.main import make_executor  # noqa: E402
-from cnc_interp.runspec import interpolator_from_run_info  # noqa: E402
 from rosutil import ros_context, spin_until  # noqa: E402
 
 pytestmark = pytest.mark.timeout(180)
@@ -50,7 +49,7 @@ def run_graph(tmp_path, mode, machine_name="mismatched", drive_extra=(), **inter
         try:
             assert spin_until(ex, lambda: nodes[3].summary is not None, 120), "the graph did not finish"
             spin_until(ex, lambda: nodes[0].done and nodes[1].done, 5)
-            return machine, nodes, nodes[0].info, nodes[3]
+            return machine, nodes, nodes[0].spec, nodes[3]
         finally:
             for n in nodes:
                 ex.remove_node(n)
@@ -60,8 +59,8 @@ def run_graph(tmp_path, mode, machine_name="mismatched", drive_extra=(), **inter
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_graph_samples_equal_batch(tmp_path, mode):
     interp = dict(circle_diameter_mm=10.0, feed_mm_min=3000.0, ts_rule="fixed", ts_ms=1.0, settle_s=0.05)
-    machine, nodes, info, an = run_graph(tmp_path, mode, **interp)
-    batch = simulate_interpolated(interpolator_from_run_info(info), machine)
+    machine, nodes, spec, an = run_graph(tmp_path, mode, **interp)
+    batch = simulate_interpolated(spec.interpolator, machine)
     s = an.samples
     assert s.complete_prefix() == s.n == batch.k.size
     assert an.summary["gaps"] == 0
@@ -103,10 +102,10 @@ M2
 def test_part_program_graph_equals_batch(tmp_path):
     prog = tmp_path / "part.ngc"
     prog.write_text(PART)
-    machine, nodes, info, an = run_graph(tmp_path, "lockstep", machine_name="paper", program=str(prog),
+    machine, nodes, spec, an = run_graph(tmp_path, "lockstep", machine_name="paper", program=str(prog),
                                          ts_rule="fixed", ts_ms=1.0, settle_s=0.05)
-    assert info["program"]["kind"] == "gcode" and info["program"]["text"] == PART
-    batch = simulate_interpolated(interpolator_from_run_info(info), machine)
+    assert spec.program_source.kind == "gcode" and spec.program_source.text == PART
+    batch = simulate_interpolated(spec.interpolator, machine)
     segs = batch.program.segments  # the G0 to X0 Y0 has no length: the machine starts there
     assert len(segs) == 8 and sum(getattr(sg, "rapid", False) for sg in segs) == 1
     s = an.samples
@@ -124,9 +123,9 @@ def test_cross_coupled_graph_equals_the_coupled_batch(tmp_path):
     from cnc_analysis.simulation.coupled import CrossCouplingParams, simulate_coupled
 
     interp = dict(circle_diameter_mm=10.0, feed_mm_min=3000.0, ts_rule="fixed", ts_ms=1.0, settle_s=0.05)
-    machine, nodes, info, an = run_graph(tmp_path, "lockstep", drive_extra=[Parameter("cross_coupling.kcc", value=2.0)],
+    machine, nodes, spec, an = run_graph(tmp_path, "lockstep", drive_extra=[Parameter("cross_coupling.kcc", value=2.0)],
                                          **interp)
-    it = interpolator_from_run_info(info)
+    it = spec.interpolator
     coupled = simulate_coupled(it, machine, CrossCouplingParams(kcc=2.0, delay_samples=1))
     plain = simulate_interpolated(it, machine)
     s = an.samples

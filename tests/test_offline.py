@@ -166,7 +166,7 @@ def test_an_interrupted_bag_is_analysed_over_its_complete_prefix(run, tmp_path, 
     assert s["gaps"] == sum(n - v for v in keep.values())
     # the figures are those of the first 280 samples of the full recording
     full = read_bag(run / "bag")
-    want = summarize(result_from_samples(full.info, full.machine, full.samples, 280, full.fault_samples))
+    want = summarize(result_from_samples(full.spec, full.machine, full.samples, 280, full.fault_samples))
     want = json.loads(json.dumps(want, default=list))
     assert s["sampling"]["n_samples"] == 280 and s["contour_error"]["samples"] == 280
     assert_same_summary({k: s[k] for k in want}, want)

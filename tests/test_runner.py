@@ -40,6 +40,24 @@ def test_runner_prints_the_summary_table(small_run):
     assert processes_mentioning(str(out)) == []  # every node is gone
 
 
+def test_run_info_bag_and_summary_carry_the_same_run_spec(small_run):
+    from cnc_analysis.io.bags import read_bag
+    from cnc_interp.runspec import RunSpec
+
+    out, _ = small_run
+    written = json.loads((out / "run_info.json").read_text())
+    bag = read_bag(out / "bag")
+    summary = json.loads((out / "summary.json").read_text())
+    assert written == bag.info == summary["run_spec"]
+    spec = RunSpec.from_dict(written)
+    assert spec == bag.spec and spec.to_dict() == written
+    # the options as given on the command line (SMALL), in SI units
+    o = spec.options
+    assert (o.ts_rule, o.ts_s, o.settle_s) == ("fixed", 1e-3, 0.05)
+    assert spec.program_source == spec.program_source.circle(10.0, 3000.0, ccw=True)
+    assert spec.interpolator.ts_ns == 1_000_000 and spec.mode == "lockstep"
+
+
 def test_bag_holds_every_sample_once(small_run):
     from rosbags.highlevel import AnyReader
 

@@ -110,3 +110,30 @@ def test_check_can_be_skipped(ideal_params):
     # it oscillates until the DAC clamps it (a limit cycle)
     late = res.x.ferr_m[-200:]
     assert res.x.saturated.any() and np.max(np.abs(late)) > 100e-6  # a stable loop settles within a BLU
+
+
+@pytest.mark.parametrize("ts_ns", [376_991, 1_000_000, 5_000_000])
+def test_discrete_axis_characteristic_polynomial_is_the_closed_form(ts_ns):
+    """DiscreteAxis (one per drive and Ts) gives the module docstring's
+    z^2 + (K b1 - 1 - a) z + (a + K b0) with K = K_s, the loop gain of
+    K_s / (s (tau s + 1))."""
+    from cnc_axis_drive.drive import DcServoDrive
+    from cnc_axis_drive.linear_model import DiscreteAxis
+
+    p = DriveParams()
+    ts = ts_ns * 1e-9
+    tau = p.tau_s
+    a = math.exp(-ts / tau)
+    b1 = ts - tau * (1 - a)
+    b0 = tau * (1 - a) - a * ts
+    k = p.ks_per_s
+    want = [1.0, k * b1 - 1 - a, a + k * b0]
+    da = DiscreteAxis.of(p, ts_ns)
+    assert np.allclose(da.characteristic_polynomial, want, rtol=1e-9, atol=1e-12)
+    # the drive's kernel steps with the very same Ad, Bd, and they are python-control's ZOH
+    drive = DcServoDrive(p, ts_ns)
+    assert drive.axis.Ad.tobytes() == da.Ad.tobytes() and drive.Bd.tobytes() == da.Bd.tobytes()
+    ref = control.c2d(control.ss(da.A, da.B, np.eye(da.A.shape[0]), 0), ts, "zoh")
+    assert np.allclose(da.Ad, ref.A, rtol=1e-12, atol=1e-12) and np.allclose(da.Bd, ref.B, rtol=1e-9, atol=1e-15)
+    with pytest.raises(ValueError, match="ts_ns"):
+        DiscreteAxis.of(p, 0)

@@ -16,7 +16,6 @@ setpoints that arrive before it are held until it does.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import sys
 from typing import NamedTuple
@@ -31,7 +30,7 @@ from std_msgs.msg import String
 from cnc_interp.ros import contract as c
 from cnc_interp.ros.cdr import parse_joint_state
 from cnc_interp.ros.main import run_node
-from cnc_interp.runspec import interpolator_from_run_info
+from cnc_interp.runspec import RunSpec
 
 from .cross_coupling import CrossCouplingParams, cross_coupling_correction, path_table
 from .drive import DcServoDrive
@@ -195,11 +194,10 @@ class AxisDriveNode(Node):
                 JointState, c.feedback_topic(self.other), self._on_other_feedback, c.data_qos(self._window))
 
     def _on_run_info(self, msg: String):
-        info = json.loads(msg.data)
-        ts_ns = int(info["ts_ns"])
+        interp = RunSpec.from_json(msg.data).interpolator
+        ts_ns = interp.ts_ns
         if self.drive is None or self.drive.ts_ns != ts_ns:
             self.drive = DcServoDrive(self.params, ts_ns)
-            interp = interpolator_from_run_info(info)
             self.segment = interp.segment
             self.paths = path_table(interp.program)
         pending, self.pending = self.pending, []

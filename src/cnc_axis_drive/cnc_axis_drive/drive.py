@@ -17,7 +17,7 @@ from .kernel import (
     O_VEL, O_WORD, P_BACKLASH, P_BLU, P_DELAY, P_FC, P_FERR, P_FFA, P_FFV, P_HASL, P_KA, P_KC, P_KD, P_KG, P_KP,
     P_KT, P_KTH, P_KV, P_QENC, P_R, P_TS, P_UMAX, P_WORDMAX, S_TH, S_XL, _open_loop, _run, _step,
 )
-from .linear_model import continuous_model, zoh
+from .linear_model import DiscreteAxis
 from .params import DriveParams
 
 
@@ -55,15 +55,11 @@ class DcServoDrive:
     """
 
     def __init__(self, params: DriveParams, ts_ns: int):
-        if not isinstance(params, DriveParams):
-            raise TypeError("params must be a DriveParams")
-        if int(ts_ns) != ts_ns or ts_ns <= 0:
-            raise ValueError(f"ts_ns (sampling period) must be a positive integer [ns], got {ts_ns!r}")
+        self.axis = DiscreteAxis.of(params, ts_ns)  # checks params and Ts; Ad, Bd computed once
         self.params = params
-        self.ts_ns = int(ts_ns)
-        self.ts_s = self.ts_ns * 1e-9
-        self.A, self.B = continuous_model(params)
-        self.Ad, self.Bd = zoh(self.A, self.B, self.ts_s)
+        self.ts_ns = self.axis.ts_ns
+        self.ts_s = self.axis.ts_s
+        self.A, self.B, self.Ad, self.Bd = self.axis.A, self.axis.B, self.axis.Ad, self.axis.Bd
         bps = params.bits_per_m_s
         p = np.zeros(N_P)
         p[P_TS] = self.ts_s

@@ -31,10 +31,13 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from cnc_analysis.cli.run_args import add_run_arguments, cross_coupling_from_args, interp_options, machine_from_args
+from cnc_analysis.cli.run_args import (
+    add_run_arguments, check_window, cross_coupling_from_args, machine_from_args, print_warnings, run_spec_from_args,
+    with_kpy_ratio,
+)
 from cnc_analysis.simulation.machine import AXES, Machine
 from cnc_interp.ros import contract as c
-from cnc_interp.runspec import circle_spec, gcode_spec, make_run_info
+from cnc_interp.runspec import RunSpec
 
 NODE_ORDER = ("analysis", "x_drive", "y_drive", "interpolator")
 
@@ -67,11 +70,12 @@ class Proc:
         return "\n".join("    " + ln for ln in lines[-n:])
 
 
-def node_commands(args, run_dir: Path, params_file: Path, info: dict, replay_bag: Path | None = None) -> dict[str, list[str]]:
-    """The four processes of a run (the replay node in the interpolator's place)."""
+def node_commands(run_dir: Path, params_file: Path, spec: RunSpec, replay_bag: Path | None = None) -> dict[str, list[str]]:
+    """The four processes of a run (the replay node in the interpolator's place).
+    The interpolator reads the run spec from ``run_dir/run_info.json``."""
     py = sys.executable
     ra = ["--ros-args", "--params-file", str(params_file)]
-    window = str(info["window"])
+    window = str(spec.window)
     cmds = {"analysis": [py, "-m", "cnc_analysis.nodes.analysis", *ra, "-r", "__node:=analysis",
                          "-p", f"out_dir:={run_dir}", "-p", f"window:={window}"]}
     for ax in AXES:
@@ -79,29 +83,11 @@ def node_commands(args, run_dir: Path, params_file: Path, info: dict, replay_bag
                                "-p", f"axis:={ax}", "-p", f"window:={window}"]
     if replay_bag is not None:
         cmds["interpolator"] = [py, "-m", "cnc_analysis.nodes.replay", *ra, "-r", "__node:=replay",
-                                "-p", f"replay_bag:={replay_bag}", "-p", f"timing_mode:={info['mode']}",
+                                "-p", f"replay_bag:={replay_bag}", "-p", f"timing_mode:={spec.mode}",
                                 "-p", f"window:={window}"]
         return cmds
-    interp_p = {
-        "ts_rule": info["ts_rule"],
-        "scheme": info["scheme"],
-        "quantize_setpoints": "true" if info["blu_m"] is not None else "false",
-        "settle_s": repr(float(info["settle_s"])),
-        "timing_mode": info["mode"],
-        "window": window,
-        "feed_mm_min": repr(float(args.feed)),
-        "circle_diameter_mm": repr(float(args.diameter)),
-        "circle_ccw": "false" if args.cw else "true",
-        "chord_tol_um": repr(float(args.chord_tol)),
-    }
-    if args.ts is not None:
-        interp_p["ts_ms"] = repr(float(args.ts))
-    if args.accel is not None:
-        interp_p["accel_mm_s2"] = repr(float(args.accel))
-    if args.program:
-        interp_p["program"] = str(Path(args.program).resolve())
     cmds["interpolator"] = [py, "-m", "cnc_interp.interpolator_node", *ra, "-r", "__node:=interpolator",
-                            *sum((["-p", f"{k}:={v}"] for k, v in interp_p.items()), [])]
+                            "-p", f"run_spec:={run_dir / 'run_info.json'}"]
     return cmds
 
 
@@ -202,37 +188,28 @@ def parse_args(argv=None):
 
 
 def prepare(args):
-    """Everything that can be checked before a process starts."""
+    """Everything that can be checked before a process starts: the machine,
+    the run spec (made here, once) and the cross-coupling."""
     machine = machine_from_args(args)
-    if args.program:
-        spec = gcode_spec(args.program, default_feed_mm_min=args.feed)
-    else:
-        spec = circle_spec(args.diameter, args.feed, ccw=not args.cw)
-    opts = interp_options(args)
+    check_window(args.window)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        info, interp = make_run_info(
-            spec, blu_m=machine.blu_m, ts_rule=opts["ts_rule"], ts_s=opts["ts_s"], chord_tol_m=opts["chord_tol_m"],
-            scheme=opts["scheme"], quantize_setpoints=opts["quantize_setpoints"], accel_m_s2=opts["accel_m_s2"],
-            settle_s=opts["settle_s"], mode=args.mode, window=args.window,
-        )
-    for w in caught:
-        print(f"cnc-sim: warning: {w.message}", file=sys.stderr)
-    if args.window < 1:
-        raise ValueError(f"--window must be >= 1 [samples], got {args.window}")
+        spec = run_spec_from_args(args, machine.blu_m, mode=args.mode, window=args.window)
+        spec.interpolator  # noqa: B018  (built now: G-code warnings and errors before any process starts)
+    print_warnings(caught, "cnc-sim")
     cc = cross_coupling_from_args(args)
-    check_stable(machine, info["ts_ns"], cc)
-    return machine, info, cc
+    check_stable(machine, spec.interpolator.ts_ns, cc)
+    return machine, spec, cc
 
 
 def main(argv=None) -> int:
     args = parse_args(argv)
     try:
-        machine, info, cc = prepare(args)
+        machine, spec, cc = prepare(args)
     except ValueError as exc:
         print(f"cnc-sim: error: {exc}", file=sys.stderr)
         return 2
-    return execute(args, machine, info, cc)
+    return execute(args, machine, spec, cc)
 
 
 def check_stable(machine: Machine, ts_ns: int, cc, prog: str = "cnc-sim") -> None:
@@ -250,7 +227,7 @@ def check_stable(machine: Machine, ts_ns: int, cc, prog: str = "cnc-sim") -> Non
         check_cross_coupling(machine, ts_ns, cc)
 
 
-def execute(args, machine: Machine, info: dict, cc, replay_bag: Path | None = None, prog: str = "cnc-sim") -> int:
+def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None = None, prog: str = "cnc-sim") -> int:
     """Start the graph for a prepared run, wait for its end, stop it, report."""
     try:
         if args.domain_id is not None and not 0 <= args.domain_id <= 232:
@@ -267,17 +244,18 @@ def execute(args, machine: Machine, info: dict, cc, replay_bag: Path | None = No
     (run_dir / "logs").mkdir()
     params_file = run_dir / "machine.yaml"
     params_file.write_text(machine_yaml(machine, cc))
-    (run_dir / "run_info.json").write_text(json.dumps(info, indent=2))
+    (run_dir / "run_info.json").write_text(spec.to_json(indent=2))
+    it = spec.interpolator
 
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(args.domain_id if args.domain_id is not None else random.Random(os.getpid() ^ time.time_ns()).randint(1, 101))
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["PYTHONUNBUFFERED"] = "1"
-    machine_s = info["n_samples"] * info["ts_ns"] * 1e-9
+    machine_s = it.n_samples * it.ts_s
     timeout = args.timeout if args.timeout is not None else 120.0 + 20.0 * machine_s
-    what = f"replay of {replay_bag}" if replay_bag else info["program_name"]
-    print(f"{prog}: {what} on {machine.name}, {info['n_samples']} samples "
-          f"({machine_s:.3f} s of machine time, Ts = {info['ts_ns'] / 1e3:.3f} us), {info['mode']}, "
+    what = f"replay of {replay_bag}" if replay_bag else spec.program.name
+    print(f"{prog}: {what} on {machine.name}, {it.n_samples} samples "
+          f"({machine_s:.3f} s of machine time, Ts = {it.ts_ns / 1e3:.3f} us), {spec.mode}, "
           f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, output {run_dir}", flush=True)
 
     procs: list[Proc] = []
@@ -292,11 +270,11 @@ def execute(args, machine: Machine, info: dict, cc, replay_bag: Path | None = No
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     show = args.progress == "on" or (args.progress == "auto" and sys.stderr.isatty())
-    progress = Progress(info["n_samples"], show)
+    progress = Progress(it.n_samples, show)
     code = 0
     t0 = time.monotonic()
     try:
-        for name, cmd in node_commands(args, run_dir, params_file, info, replay_bag).items():
+        for name, cmd in node_commands(run_dir, params_file, spec, replay_bag).items():
             log = run_dir / "logs" / f"{name}.log"
             fh = open(log, "w")
             popen = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env, start_new_session=True,
@@ -358,10 +336,10 @@ def execute(args, machine: Machine, info: dict, cc, replay_bag: Path | None = No
     end = (summary.get("graph") or {}).get("program_end") or {}
     stream = end.get("wall_s")
     if stream:
-        print(f"\n{info['n_samples']} samples, {machine_s:.3f} s of machine time streamed in {stream:.2f} s "
+        print(f"\n{it.n_samples} samples, {machine_s:.3f} s of machine time streamed in {stream:.2f} s "
               f"(real-time factor {machine_s / stream:.2f}); {wall:.2f} s with start-up and shut-down")
     else:
-        print(f"\n{info['n_samples']} samples, {machine_s:.3f} s of machine time in {wall:.2f} s of wall time")
+        print(f"\n{it.n_samples} samples, {machine_s:.3f} s of machine time in {wall:.2f} s of wall time")
     if not args.no_plots:
         _artifacts(run_dir, summary)
     print(f"output: {run_dir}")
@@ -427,24 +405,20 @@ def replay_main(argv=None) -> int:
         bag_path = args.bag / "bag" if (args.bag / "bag" / "metadata.yaml").is_file() else args.bag
         bag = read_bag(bag_path)
         machine = load_machine(args.machine) if args.machine else bag.machine
-        if args.kpy_ratio is not None:
-            if not args.kpy_ratio > 0:
-                raise ValueError(f"--kpy-ratio must be > 0, got {args.kpy_ratio}")
-            machine = machine.replace_axis("y", kp_bit_per_m=machine.x.kp_bit_per_m * args.kpy_ratio)
+        machine = with_kpy_ratio(machine, args.kpy_ratio)
         if args.kcc is not None:
             cc = CrossCouplingParams(kcc=args.kcc, delay_samples=1) if args.kcc else None
         else:
             rec = bag.cross_coupling or {}
             cc = CrossCouplingParams(kcc=rec["kcc"], delay_samples=1, max_correction_m=rec["max_correction_m"]) \
                 if rec.get("kcc") else None
-        if args.window < 1:
-            raise ValueError(f"--window must be >= 1 [samples], got {args.window}")
-        info = dict(bag.info, mode=args.timing, window=args.window)
-        check_stable(machine, int(info["ts_ns"]), cc, "cnc-replay")
+        check_window(args.window)
+        spec = bag.spec.replace(mode=args.timing, window=args.window, replayed_from=str(bag_path.resolve()))
+        check_stable(machine, spec.interpolator.ts_ns, cc, "cnc-replay")
     except ValueError as exc:
         print(f"cnc-replay: error: {exc}", file=sys.stderr)
         return 2
-    return execute(args, machine, info, cc, replay_bag=bag_path.resolve(), prog="cnc-replay")
+    return execute(args, machine, spec, cc, replay_bag=bag_path.resolve(), prog="cnc-replay")
 
 
 if __name__ == "__main__":

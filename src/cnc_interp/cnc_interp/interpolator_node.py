@@ -2,10 +2,14 @@
 
 Publishes one ``/cnc/setpoint`` per sample k (stamp ``k Ts``), ``/clock`` in
 lockstep mode, the run description on ``/cnc/run_info`` and, after the last
-sample, ``/cnc/program_end``. It reads the program (a circle spec or a G-code
-file), the feed, the Ts rule and the scheme from its parameters, and the BLU
-of each axis from the machine preset's ``x.*``/``y.*`` entries (pass the same
-``--params-file`` as to the drives).
+sample, ``/cnc/program_end``. The run comes as one
+:class:`~cnc_interp.runspec.RunSpec`: the runner writes it to ``run_info.json``
+and passes that file as the parameter ``run_spec``; the node builds no second
+description of the run. Started alone (``ros2 run cnc_interp interpolator``)
+without ``run_spec`` it makes the spec from its other parameters (program or
+circle, feed, Ts rule, scheme) and the BLU of each axis from the machine
+preset's ``x.*``/``y.*`` entries (pass the same ``--params-file`` as to the
+drives).
 
 Timing modes:
 
@@ -36,10 +40,12 @@ from std_msgs.msg import String, UInt64
 from cnc_interp.ros import contract as c
 from cnc_interp.interpolators import SCHEMES, TS_RULES
 from cnc_interp.ros.main import run_node
-from cnc_interp.runspec import blu_of, circle_spec, gcode_spec, make_run_info
+from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec, blu_of
 
 PARAMS = {
     # name: (default, description)
+    "run_spec": ("", "run description file (JSON, as cnc-sim writes run_info.json); if given, the parameters "
+                     "program .. window below are not read"),
     "program": ("", "G-code program file; empty: the test circle below"),
     "circle_diameter_mm": (44.0, "test circle diameter [mm]"),
     "circle_ccw": (True, "test circle counter-clockwise (G3) if true, clockwise (G2) if false"),
@@ -79,14 +85,11 @@ class InterpolatorNode(Node):
             for name, (default, desc) in AXIS_PARAMS.items():
                 self.declare_parameter(f"{ax}.{name}", default, ParameterDescriptor(description=desc, read_only=True))
         g = lambda n: self.get_parameter(n).value  # noqa: E731
-        self.mode = g("timing_mode")
-        if self.mode not in self.MODES:
-            raise ValueError(f"parameter timing_mode must be one of {', '.join(self.MODES)}, got {self.mode!r}")
-        self.window = int(g("window"))
-        if self.window < 1:
-            raise ValueError(f"parameter window must be >= 1 [samples], got {self.window}")
         self.due_times_s = None  # realtime: sample k falls due at k Ts unless a source says otherwise
-        self.info, self.interp = self._make_source(g)
+        self.spec, self.interp = self._make_source(g)
+        self.mode, self.window = self.spec.mode, self.spec.window
+        if self.mode not in self.MODES:
+            raise ValueError(f"timing mode must be one of {', '.join(self.MODES)}, got {self.mode!r}")
         # declared (and overridden) above; from now on nothing changes during a run
         self.add_on_set_parameters_callback(lambda params: SetParametersResult(
             successful=False, reason="the interpolator's parameters are fixed for a run; restart it to change them"))
@@ -95,28 +98,48 @@ class InterpolatorNode(Node):
         self._init_graph(g)
 
     def _make_source(self, g):
-        """``(run_info, source)``: the source has ``sample(k)``, ``n_samples``, ``ts_ns``."""
+        """``(spec, source)``: the run's :class:`RunSpec` and what publishes its
+        samples (``sample(k)``, ``n_samples``, ``ts_ns``), here its interpolator."""
+        path = g("run_spec")
+        if path:
+            try:
+                text = open(path, encoding="utf-8").read()
+            except OSError as exc:
+                raise ValueError(f"parameter run_spec: cannot read {path}: {exc.strerror}") from None
+            spec = RunSpec.from_json(text)
+        else:
+            spec = self._spec_from_parameters(g)
+        return spec, spec.interpolator
+
+    @staticmethod
+    def _spec_from_parameters(g) -> RunSpec:
+        """The spec of a node started without ``run_spec`` (units converted here)."""
+        mode, window = g("timing_mode"), int(g("window"))
+        if mode not in ("lockstep", "realtime"):
+            raise ValueError(f"parameter timing_mode must be one of lockstep, realtime, got {mode!r}")
+        if window < 1:
+            raise ValueError(f"parameter window must be >= 1 [samples], got {window}")
         if g("ts_rule") not in TS_RULES:
             raise ValueError(f"parameter ts_rule must be one of {', '.join(TS_RULES)}, got {g('ts_rule')!r}")
         if g("scheme") not in SCHEMES:
             raise ValueError(f"parameter scheme must be one of {', '.join(SCHEMES)}, got {g('scheme')!r}")
         feed = float(g("feed_mm_min"))
         if g("program"):
-            spec = gcode_spec(g("program"), default_feed_mm_min=feed)
+            source = ProgramSource.gcode(g("program"), default_feed_mm_min=feed)
         else:
             if not feed > 0:
                 raise ValueError(f"parameter feed_mm_min must be > 0 [mm/min], got {feed}")
-            spec = circle_spec(g("circle_diameter_mm"), feed, g("circle_ccw"))
+            source = ProgramSource.circle(g("circle_diameter_mm"), feed, g("circle_ccw"))
         blu = tuple(
             blu_of(g(f"{ax}.kg_m_per_rad"), g(f"{ax}.ke_pulses_per_rad"), g(f"{ax}.quadrature")) for ax in c.AXES
         )
         accel = float(g("accel_mm_s2"))
-        return make_run_info(
-            spec, blu_m=blu, ts_rule=g("ts_rule"), ts_s=float(g("ts_ms")) * 1e-3,
-            chord_tol_m=float(g("chord_tol_um")) * 1e-6, scheme=g("scheme"),
-            quantize_setpoints=bool(g("quantize_setpoints")), accel_m_s2=accel * 1e-3 if accel > 0 else None,
-            settle_s=float(g("settle_s")), mode=self.mode, window=self.window,
+        options = InterpOptions(
+            ts_rule=g("ts_rule"), ts_s=float(g("ts_ms")) * 1e-3, chord_tol_m=float(g("chord_tol_um")) * 1e-6,
+            scheme=g("scheme"), quantize_setpoints=bool(g("quantize_setpoints")),
+            accel_m_s2=accel * 1e-3 if accel > 0 else None, settle_s=float(g("settle_s")),
         )
+        return RunSpec(source, options, blu, mode=mode, window=window)
 
     def _init_graph(self, g):
         self.wait_for_analysis = bool(g("wait_for_analysis"))
@@ -140,7 +163,7 @@ class InterpolatorNode(Node):
         self.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, self._on_ack, c.ack_qos())
         self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_qos())
 
-        self.pub_info.publish(String(data=c.dumps(self.info)))
+        self.pub_info.publish(String(data=self.spec.to_json()))
         self.next_k = 0
         self.started = False
         self.ended = False
@@ -155,8 +178,8 @@ class InterpolatorNode(Node):
         self._start_timer = self.create_timer(0.05, self._try_start)
         self._rt_timer = None
         self.get_logger().info(
-            f"{self.info['program_name']}: {self.n} samples at Ts = {self.ts_ns / 1e3:.3f} us "
-            f"({self.info['ts_rule']} rule), scheme {self.info['scheme']}, {self.mode}"
+            f"{self.spec.program.name}: {self.n} samples at Ts = {self.ts_ns / 1e3:.3f} us "
+            f"({self.spec.options.ts_rule} rule), scheme {self.spec.options.scheme}, {self.mode}"
         )
 
     # ------------------------------------------------------------ start-up

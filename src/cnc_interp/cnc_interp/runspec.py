@@ -1,129 +1,227 @@
-"""A run description (``run_info``) and the one function that turns it into
-an :class:`Interpolator`.
+"""The description of one run, made once and handed to everyone: :class:`RunSpec`.
 
-The interpolator node publishes its run_info on ``/cnc/run_info``; the
-analysis node, the offline analysis and the replay rebuild the very same
-interpolator from it, so every sample k means the same point everywhere.
-The run_info is plain JSON: a G-code program travels as its text.
+A run is a program (:class:`ProgramSource`: the test circle, or a G-code file
+that travels as its text) plus every interpolation and timing option
+(:class:`InterpOptions`, the one list of them), the BLU of each axis and the
+graph's timing mode and window. Whoever starts a run makes the spec once
+(the runner ``cnc-sim``, the batch ``cnc-batch``, a study); it builds its
+:class:`~cnc_interp.interpolators.Interpolator` once (:attr:`RunSpec.interpolator`).
+
+The spec is plain JSON (:meth:`RunSpec.to_dict` / :meth:`RunSpec.from_dict`):
+the runner writes it to ``run_info.json``, hands that file to the
+interpolator node, the node publishes it on ``/cnc/run_info`` (so it lands in
+the bag), the drives and the analysis read it from there, and the summary
+carries it again. Everywhere it reads back into an equal spec, so every sample
+k means the same point everywhere. Besides the spec's own fields the JSON
+holds what follows from them (``ts_ns``, ``n_samples``, ``n_program_samples``,
+``program_name``) for readers that do not rebuild the interpolator; reading it
+back checks them, so a spec never silently means another run.
+
+Units: SI throughout (m, s, m/s^2); the CLI's mm, ms and um are converted
+once, in :func:`cnc_analysis.cli.run_args.run_spec_from_args`.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import json
+import math
 import warnings
+from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
-from cnc_interp.ros.contract import DEFAULT_WINDOW
 from cnc_interp.geometry import Program, circle_program
-from cnc_interp.interpolators import Interpolator, sampling_period_ns
+from cnc_interp.interpolators import SCHEMES, TS_RULES, Interpolator, sampling_period_ns
+from cnc_interp.ros.contract import DEFAULT_WINDOW
 
-RUN_INFO_VERSION = 1
-
-
-def circle_spec(diameter_mm: float = 44.0, feed_mm_min: float = 2000.0, ccw: bool = True) -> dict:
-    return {"kind": "circle", "diameter_mm": float(diameter_mm), "feed_mm_min": float(feed_mm_min), "ccw": bool(ccw)}
+RUN_SPEC_VERSION = 2
+MODES = ("lockstep", "realtime", "original")  # "original": a replay at the recorded instants
 
 
-def gcode_spec(path: str | Path, default_feed_mm_min: float | None = None) -> dict:
-    """A G-code program spec; the file is read now and travels as text."""
-    from cnc_interp.gcode import read_text
+@dataclass(frozen=True)
+class ProgramSource:
+    """Where a run's program comes from, in a form that travels as JSON.
 
-    return {"kind": "gcode", "path": str(path), "text": read_text(path), "default_feed_mm_min": default_feed_mm_min}
+    ``kind = "circle"``: the test circle (``diameter_mm``, ``feed_mm_min``,
+    ``ccw``); ``kind = "gcode"``: a G-code file, read once when the spec is
+    made (``path`` for its name, ``text`` its content, ``default_feed_mm_min``
+    the feed before any F word).
+    """
 
+    kind: str
+    diameter_mm: float | None = None
+    feed_mm_min: float | None = None
+    ccw: bool = True
+    path: str | None = None
+    text: str | None = None
+    default_feed_mm_min: float | None = None
 
-def build_program(spec: dict) -> Program:
-    kind = spec.get("kind")
-    if kind == "circle":
-        return circle_program(spec["diameter_mm"], spec["feed_mm_min"], ccw=spec["ccw"])
-    if kind == "gcode":
-        from cnc_interp.gcode import parse_program
+    def __post_init__(self):
+        if self.kind not in ("circle", "gcode"):
+            raise ValueError(f"unknown program kind {self.kind!r} (expected 'circle' or 'gcode')")
 
-        path = spec.get("path", "<program>")
+    @classmethod
+    def circle(cls, diameter_mm: float = 44.0, feed_mm_min: float = 2000.0, ccw: bool = True) -> "ProgramSource":
+        return cls("circle", diameter_mm=float(diameter_mm), feed_mm_min=float(feed_mm_min), ccw=bool(ccw))
+
+    @classmethod
+    def gcode(cls, path: str | Path, default_feed_mm_min: float | None = None) -> "ProgramSource":
+        """A G-code program; the file is read now (UTF-8, else Latin-1)."""
+        from cnc_interp.gcode import read_text  # gcode imports geometry only; kept lazy so a circle needs no parser
+
+        return cls("gcode", path=str(path), text=read_text(path), default_feed_mm_min=default_feed_mm_min)
+
+    def build(self) -> Program:
+        """The program (G-code warnings are given here)."""
+        if self.kind == "circle":
+            return circle_program(self.diameter_mm, self.feed_mm_min, ccw=self.ccw)
+        from cnc_interp.gcode import parse_program  # as in gcode(): a circle needs no parser
+
+        path = self.path or "<program>"
         # as cnc_interp.gcode.read_program names it: the file name, the path as source
-        return parse_program(spec["text"], name=Path(path).name, source=path,
-                             default_feed_mm_min=spec.get("default_feed_mm_min"))
-    raise ValueError(f"unknown program kind {kind!r} (expected 'circle' or 'gcode')")
+        return parse_program(self.text, name=Path(path).name, source=path, default_feed_mm_min=self.default_feed_mm_min)
+
+    def to_dict(self) -> dict:
+        if self.kind == "circle":
+            return {"kind": "circle", "diameter_mm": self.diameter_mm, "feed_mm_min": self.feed_mm_min, "ccw": self.ccw}
+        return {"kind": "gcode", "path": self.path, "text": self.text, "default_feed_mm_min": self.default_feed_mm_min}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "ProgramSource":
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(d) - names
+        if unknown:
+            raise ValueError(f"unknown program field(s) {sorted(unknown)}")
+        return cls(**d)
+
+
+@dataclass(frozen=True)
+class InterpOptions:
+    """Every option of the interpolation and its timing (SI units).
+
+    ``ts_rule``: ``paper`` (eq. 24, Ts = BLU pi / F), ``chord`` (chord error
+    within ``chord_tol_m``) or ``fixed`` (``ts_s``); ``scheme``: the circular
+    interpolation scheme; ``quantize_setpoints``: round setpoints to BLU
+    words; ``accel_m_s2``: trapezoidal ramps (None: full feed at once, as in
+    the paper); ``settle_s``: hold the end point this long after the program.
+    """
+
+    ts_rule: str = "paper"
+    ts_s: float | None = None
+    chord_tol_m: float = 1e-6
+    scheme: str = "exact"
+    quantize_setpoints: bool = True
+    accel_m_s2: float | None = None
+    settle_s: float = 0.1
+
+    def __post_init__(self):
+        if self.ts_rule not in TS_RULES:
+            raise ValueError(f"unknown sampling-period rule {self.ts_rule!r}; choose one of {', '.join(TS_RULES)}")
+        if self.scheme not in SCHEMES:
+            raise ValueError(f"unknown interpolation scheme {self.scheme!r}; choose one of {', '.join(SCHEMES)}")
+
+    def interpolator(self, program: Program, blu_m: tuple[float, float]) -> Interpolator:
+        """The interpolator of ``program`` for axes of BLU ``blu_m`` (x, y) [m]:
+        the one rule the graph and the batch simulation share (the paper's Ts
+        rule takes the finer BLU of the two axes)."""
+        bx, by = float(blu_m[0]), float(blu_m[1])
+        ts_ns = sampling_period_ns(self.ts_rule, program, blu_m=min(bx, by), chord_tol_m=self.chord_tol_m,
+                                   ts_s=self.ts_s)
+        return Interpolator(program, ts_ns, self.scheme, blu_m=(bx, by) if self.quantize_setpoints else None,
+                            accel_m_s2=self.accel_m_s2, settle_s=self.settle_s)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run: program, options, the axes' BLU [m], graph timing mode and
+    lockstep window [samples]; ``replayed_from``: the bag a replay came from."""
+
+    program_source: ProgramSource
+    options: InterpOptions = field(default_factory=InterpOptions)
+    blu_m: tuple[float, float] = (4e-6, 4e-6)
+    mode: str = "lockstep"
+    window: int = DEFAULT_WINDOW
+    replayed_from: str | None = None
+
+    def __post_init__(self):
+        b = tuple(float(v) for v in self.blu_m)
+        if len(b) != 2 or not all(math.isfinite(v) and v > 0 for v in b):
+            raise ValueError(f"blu_m must be two lengths > 0 [m], got {self.blu_m!r}")
+        object.__setattr__(self, "blu_m", b)  # normalise a list to a tuple (frozen)
+        if self.mode not in MODES:
+            raise ValueError(f"timing mode must be one of {', '.join(MODES)}, got {self.mode!r}")
+        if int(self.window) != self.window or self.window < 1:
+            raise ValueError(f"window must be an integer >= 1 [samples], got {self.window!r}")
+
+    @cached_property
+    def program(self) -> Program:
+        return self.program_source.build()
+
+    @cached_property
+    def interpolator(self) -> Interpolator:
+        """Built once, on first use."""
+        return self.options.interpolator(self.program, self.blu_m)
+
+    def replace(self, **changes) -> "RunSpec":
+        """A copy with ``changes``; the interpolator is rebuilt only if the
+        program, options or BLU change."""
+        new = dataclasses.replace(self, **changes)
+        if "interpolator" in self.__dict__ and not {"program_source", "options", "blu_m"} & set(changes):
+            new.__dict__["program"] = self.program
+            new.__dict__["interpolator"] = self.interpolator
+        return new
+
+    def to_dict(self) -> dict:
+        it = self.interpolator
+        d = {
+            "version": RUN_SPEC_VERSION,
+            "program": self.program_source.to_dict(),
+            "options": self.options.to_dict(),
+            "blu_m": list(self.blu_m),
+            "mode": self.mode,
+            "window": int(self.window),
+            # follows from the above; checked when read back
+            "program_name": self.program.name,
+            "ts_ns": it.ts_ns,
+            "n_samples": it.n_samples,
+            "n_program_samples": it.n_program_samples,
+        }
+        if self.replayed_from is not None:
+            d["replayed_from"] = self.replayed_from
+        return d
+
+    def to_json(self, indent: int | None = None) -> str:
+        return json.dumps(self.to_dict(), indent=indent)
+
+    @classmethod
+    def from_dict(cls, d: dict, *, quiet: bool = True) -> "RunSpec":
+        """The spec of ``d`` (as :meth:`to_dict` wrote it), its interpolator
+        built and checked against the recorded ``ts_ns`` and sample counts.
+        ``quiet``: do not repeat the program's G-code warnings (they were
+        given when the run was made)."""
+        if d.get("version") != RUN_SPEC_VERSION:
+            raise ValueError(f"run spec version {d.get('version')!r} is not {RUN_SPEC_VERSION}")
+        spec = cls(ProgramSource.from_dict(d["program"]), InterpOptions(**d["options"]), tuple(d["blu_m"]),
+                   d.get("mode", "lockstep"), int(d.get("window", DEFAULT_WINDOW)), d.get("replayed_from"))
+        with warnings.catch_warnings():
+            if quiet:
+                warnings.simplefilter("ignore")
+            it = spec.interpolator
+        for key, have in (("ts_ns", it.ts_ns), ("n_samples", it.n_samples), ("n_program_samples", it.n_program_samples)):
+            if key in d and d[key] != have:
+                raise ValueError(f"run spec says {key} = {d[key]} but the program gives {have} samples"
+                                 if key != "ts_ns" else f"run spec says ts_ns = {d[key]} but its options give {have}")
+        return spec
+
+    @classmethod
+    def from_json(cls, text: str, *, quiet: bool = True) -> "RunSpec":
+        return cls.from_dict(json.loads(text), quiet=quiet)
 
 
 def blu_of(kg_m_per_rad: float, ke_pulses_per_rad: float, quadrature: int) -> float:
     """BLU [m] of an axis: one encoder count at the table, Kg / (Ke q)."""
     return kg_m_per_rad / (ke_pulses_per_rad * quadrature)
-
-
-def make_run_info(
-    program_spec: dict,
-    *,
-    blu_m: tuple[float, float],
-    ts_rule: str = "paper",
-    ts_s: float | None = None,
-    chord_tol_m: float = 1e-6,
-    scheme: str = "exact",
-    quantize_setpoints: bool = True,
-    accel_m_s2: float | None = None,
-    settle_s: float = 0.1,
-    mode: str = "lockstep",
-    window: int = DEFAULT_WINDOW,
-) -> tuple[dict, Interpolator]:
-    """Resolve a program and options into a run_info dict and its interpolator."""
-    program = build_program(program_spec)
-    interp = interpolator_for(
-        program, blu_m=blu_m, ts_rule=ts_rule, ts_s=ts_s, chord_tol_m=chord_tol_m, scheme=scheme,
-        quantize_setpoints=quantize_setpoints, accel_m_s2=accel_m_s2, settle_s=settle_s,
-    )
-    info = {
-        "version": RUN_INFO_VERSION,
-        "program": program_spec,
-        "program_name": program.name,
-        "ts_rule": ts_rule,
-        "ts_ns": interp.ts_ns,
-        "scheme": scheme,
-        "blu_m": [float(blu_m[0]), float(blu_m[1])] if quantize_setpoints else None,
-        "accel_m_s2": accel_m_s2,
-        "settle_s": float(settle_s),
-        "mode": mode,
-        "window": int(window),
-        "n_samples": interp.n_samples,
-        "n_program_samples": interp.n_program_samples,
-    }
-    return info, interp
-
-
-def interpolator_for(
-    program: Program,
-    *,
-    blu_m: tuple[float, float],
-    ts_rule: str = "paper",
-    ts_s: float | None = None,
-    chord_tol_m: float = 1e-6,
-    scheme: str = "exact",
-    quantize_setpoints: bool = True,
-    accel_m_s2: float | None = None,
-    settle_s: float = 0.1,
-) -> Interpolator:
-    """The interpolator of ``program`` for axes of BLU ``blu_m`` (x, y): the
-    one rule the graph and the batch simulation share (the paper's Ts rule
-    takes the finer BLU of the two axes)."""
-    bx, by = float(blu_m[0]), float(blu_m[1])
-    ts_ns = sampling_period_ns(ts_rule, program, blu_m=min(bx, by), chord_tol_m=chord_tol_m, ts_s=ts_s)
-    return Interpolator(
-        program, ts_ns, scheme, blu_m=(bx, by) if quantize_setpoints else None,
-        accel_m_s2=accel_m_s2, settle_s=settle_s,
-    )
-
-
-def interpolator_from_run_info(info: dict) -> Interpolator:
-    """The run's interpolator, rebuilt (the program's G-code warnings were
-    given when the run was made, so they are not repeated here)."""
-    if info.get("version") != RUN_INFO_VERSION:
-        raise ValueError(f"run_info version {info.get('version')!r} is not {RUN_INFO_VERSION}")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        program = build_program(info["program"])
-    blu = info.get("blu_m")
-    interp = Interpolator(
-        program, int(info["ts_ns"]), info["scheme"], blu_m=None if blu is None else tuple(blu),
-        accel_m_s2=info.get("accel_m_s2"), settle_s=float(info.get("settle_s", 0.1)),
-    )
-    n = info.get("n_samples")
-    if n is not None and n != interp.n_samples:
-        raise ValueError(f"run_info says {n} samples but the program gives {interp.n_samples}")
-    return interp

@@ -6,11 +6,17 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from pathlib import Path
 
-from cnc_interp.ros.contract import json_default
-from cnc_interp.geometry import circle_program
+from cnc_axis_drive.cross_coupling import CrossCouplingParams
 from cnc_interp.interpolators import SCHEMES, TS_RULES
+from cnc_interp.ros.contract import json_default
+from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
+
+from cnc_analysis.metrics.summary import format_summary, summarize
+from cnc_analysis.simulation.batch import simulate_spec
+from cnc_analysis.simulation.machine import load_machine
 
 
 def add_run_arguments(ap: argparse.ArgumentParser) -> None:
@@ -36,42 +42,41 @@ def cross_coupling_from_args(args):
     """The cross-coupling parameters of ``--kcc``, or None when off."""
     if not args.kcc:
         return None
-    from cnc_axis_drive.cross_coupling import CrossCouplingParams
-
     try:
         return CrossCouplingParams(kcc=args.kcc, delay_samples=1)
     except ValueError as exc:
         raise ValueError(f"--kcc: {exc}") from None
 
 
-def program_from_args(args):
+def program_source_from_args(args) -> ProgramSource:
+    """``--program`` (read now) or the test circle of ``--diameter``, ``--feed``, ``--cw``."""
     if args.program:
-        import warnings
+        return ProgramSource.gcode(args.program, default_feed_mm_min=args.feed)
+    return ProgramSource.circle(args.diameter, args.feed, ccw=not args.cw)
 
-        from cnc_interp.gcode import read_program
 
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            prog = read_program(args.program, default_feed_mm_min=args.feed)
-        for w in caught:
-            print(f"warning: {w.message}", file=sys.stderr)
-        return prog
-    return circle_program(args.diameter, args.feed, ccw=not args.cw)
+def with_kpy_ratio(machine, kpy_ratio: float | None):
+    """``machine`` with Kpy = ``kpy_ratio`` Kpx (``--kpy-ratio``), or as it is for None."""
+    if kpy_ratio is None:
+        return machine
+    if not kpy_ratio > 0:
+        raise ValueError(f"--kpy-ratio must be > 0, got {kpy_ratio}")
+    return machine.replace_axis("y", kp_bit_per_m=machine.x.kp_bit_per_m * kpy_ratio)
+
+
+def check_window(window: int) -> None:
+    if window < 1:
+        raise ValueError(f"--window must be >= 1 [samples], got {window}")
 
 
 def machine_from_args(args):
-    from cnc_analysis.simulation.machine import load_machine
-
-    m = load_machine(args.machine)
-    if args.kpy_ratio is not None:
-        if not args.kpy_ratio > 0:
-            raise ValueError(f"--kpy-ratio must be > 0, got {args.kpy_ratio}")
-        m = m.replace_axis("y", kp_bit_per_m=m.x.kp_bit_per_m * args.kpy_ratio)
-    return m
+    return with_kpy_ratio(load_machine(args.machine), args.kpy_ratio)
 
 
-def interp_options(args) -> dict:
-    return dict(
+def interp_options(args) -> InterpOptions:
+    """The options in SI units: ``--ts`` [ms], ``--chord-tol`` [um] and
+    ``--accel`` [mm/s^2] are converted here, once."""
+    return InterpOptions(
         ts_rule=args.ts_rule,
         ts_s=None if args.ts is None else args.ts * 1e-3,
         chord_tol_m=args.chord_tol * 1e-6,
@@ -82,6 +87,16 @@ def interp_options(args) -> dict:
     )
 
 
+def run_spec_from_args(args, blu_m: tuple[float, float], **graph) -> RunSpec:
+    """The run of the options (``graph``: ``mode``, ``window`` of cnc-sim)."""
+    return RunSpec(program_source_from_args(args), interp_options(args), blu_m, **graph)
+
+
+def print_warnings(caught, prog: str) -> None:
+    for w in caught:
+        print(f"{prog}: warning: {w.message}", file=sys.stderr)
+
+
 def batch_main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="cnc-batch", description=__doc__)
     add_run_arguments(ap)
@@ -89,15 +104,16 @@ def batch_main(argv=None) -> int:
                     help="write summary.json, plots/ (PNG, SVG) and report.html into this new directory")
     ap.add_argument("--no-plots", action="store_true", help="with --out, write summary.json only (no plots, no report)")
     args = ap.parse_args(argv)
-    from cnc_analysis.simulation.batch import simulate
-    from cnc_analysis.metrics.summary import format_summary, summarize
-
     try:
         if args.out is not None and args.out.exists():
             raise ValueError(f"output directory {args.out} already exists; not overwriting it")
-        prog = program_from_args(args)
         machine = machine_from_args(args)
-        result = simulate(prog, machine, cross_coupling=cross_coupling_from_args(args), **interp_options(args))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            spec = run_spec_from_args(args, machine.blu_m)
+            spec.interpolator  # noqa: B018  (built now, so the G-code warnings are caught here)
+        print_warnings(caught, "cnc-batch")
+        result = simulate_spec(spec, machine, cross_coupling=cross_coupling_from_args(args))
     except ValueError as exc:
         print(f"cnc-batch: error: {exc}", file=sys.stderr)
         return 2
@@ -108,7 +124,7 @@ def batch_main(argv=None) -> int:
         (args.out / "summary.json").write_text(json.dumps(s, indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
         if not args.no_plots:
-            from cnc_analysis.presentation.report import write_run_artifacts
+            from cnc_analysis.presentation.report import write_run_artifacts  # keeps matplotlib out of this import
 
             art = write_run_artifacts(result, s, args.out)
             print(f"wrote {len(art['plots'])} plots into {args.out / 'plots'} and {art['report']}")

@@ -17,7 +17,7 @@ import numpy as np
 
 from cnc_axis_drive.params import DriveParams
 from cnc_interp.ros import contract as c
-from cnc_interp.runspec import interpolator_from_run_info
+from cnc_interp.runspec import RunSpec
 
 from cnc_analysis.simulation.result import AxisResult, SimResult
 from cnc_analysis.simulation.machine import AXES, Machine
@@ -104,10 +104,10 @@ def machine_from_params(px: dict, py: dict, name: str = "machine") -> Machine:
     )
 
 
-def result_from_samples(info: dict, machine: Machine, s: RunSamples, n_used: int | None = None,
+def result_from_samples(spec: RunSpec, machine: Machine, s: RunSamples, n_used: int | None = None,
                         fault_samples: dict | None = None, cross_coupling: dict | None = None) -> SimResult:
     """A :class:`SimResult` of the first ``n_used`` samples of a graph run."""
-    interp = interpolator_from_run_info(info)
+    interp = spec.interpolator
     n = s.n if n_used is None else n_used
     axes = {}
     for i, ax in enumerate(AXES):
@@ -125,13 +125,15 @@ def result_from_samples(info: dict, machine: Machine, s: RunSamples, n_used: int
             vel_m_s=f[:, 2].copy(), current_a=f[:, 3].copy(), dac_v=dac, dac_word=dac / p.kc_v_per_bit,
             ferr_m=cmd - f[:, 0], flags=flags,
         )
-    cfg = {k: info.get(k) for k in ("ts_rule", "scheme", "blu_m", "accel_m_s2", "settle_s", "mode", "window")}
+    o = spec.options
+    cfg = {"ts_rule": o.ts_rule, "scheme": o.scheme, "blu_m": list(spec.blu_m) if o.quantize_setpoints else None,
+           "accel_m_s2": o.accel_m_s2, "settle_s": o.settle_s, "mode": spec.mode, "window": spec.window}
     if cross_coupling and cross_coupling.get("kcc"):
         cfg["cross_coupling"] = dict(cross_coupling)
     return SimResult(
-        k=np.arange(n), ts_ns=int(info["ts_ns"]), x=axes["x"], y=axes["y"], segment=interp.segment[:n],
+        k=np.arange(n), ts_ns=interp.ts_ns, x=axes["x"], y=axes["y"], segment=interp.segment[:n],
         n_program_samples=min(interp.n_program_samples, n), program=interp.program, machine=machine, config=cfg,
-        path_s=interp.path_s[:n],
+        path_s=interp.path_s[:n], spec=spec,
     )
 
 
@@ -158,7 +160,8 @@ def graph_extra(n: int, n_ok: int, received: dict, duplicates: dict, out_of_rang
 
 @dataclass
 class BagContents:
-    info: dict
+    info: dict  # the run spec as recorded (JSON)
+    spec: RunSpec  # ... and read back
     machine: Machine
     samples: RunSamples
     counts: dict
@@ -212,8 +215,9 @@ def read_bag(path: str | Path) -> BagContents:
     missing = [ax for ax in AXES if ax not in params]
     if missing:
         raise ValueError(f"bag {path} has no drive parameters for axis {', '.join(missing)}")
-    ts_ns = int(info["ts_ns"])
-    s = RunSamples(int(info["n_samples"]))
+    spec = RunSpec.from_dict(info)
+    ts_ns = spec.interpolator.ts_ns
+    s = RunSamples(spec.interpolator.n_samples)
     dup = {c.TOPIC_SETPOINT: 0, c.feedback_topic("x"): 0, c.feedback_topic("y"): 0}
     log_ns = np.full(s.n, np.nan)
     for topic, msg, t_log in buffered:
@@ -232,7 +236,7 @@ def read_bag(path: str | Path) -> BagContents:
             dup[topic] += 1
         s.have[k] |= bit
     machine = machine_from_params(params["x"], params["y"], name=params.get("machine_name", "from bag"))
-    return BagContents(info, machine, s, counts, dup, end, summary, fault_samples, log_ns, params.get("cross_coupling"))
+    return BagContents(info, spec, machine, s, counts, dup, end, summary, fault_samples, log_ns, params.get("cross_coupling"))
 
 
 def result_from_bag(path: str | Path) -> tuple[SimResult, BagContents]:
@@ -240,4 +244,4 @@ def result_from_bag(path: str | Path) -> tuple[SimResult, BagContents]:
     n = bag.samples.complete_prefix()
     if n < 2:
         raise ValueError(f"bag {path} holds fewer than 2 complete samples")
-    return result_from_samples(bag.info, bag.machine, bag.samples, n, bag.fault_samples, bag.cross_coupling), bag
+    return result_from_samples(bag.spec, bag.machine, bag.samples, n, bag.fault_samples, bag.cross_coupling), bag

@@ -25,21 +25,17 @@ import math
 
 import numpy as np
 
-from cnc_axis_drive.linear_model import continuous_model, zoh
+from cnc_axis_drive.linear_model import DiscreteAxis
 from cnc_axis_drive.params import DriveParams
 
 
 def closed_loop_response(params: DriveParams, ts_ns: int, w_rad_s) -> np.ndarray:
     """``G(e^{j w Ts})`` of the sampled position loop (see module doc)."""
-    ts = ts_ns * 1e-9
-    A, B = continuous_model(params)
-    Ad, Bd = zoh(A, B, ts)
-    n = Ad.shape[0]
+    da = DiscreteAxis.of(params, ts_ns)
+    ts = da.ts_s
     w = np.atleast_1d(np.asarray(w_rad_s, dtype=float))
     z = np.exp(1j * w * ts)
-    c = np.zeros(n)
-    c[n - 1] = params.kg_m_per_rad  # theta -> table position
-    P = np.array([c @ np.linalg.solve(zi * np.eye(n) - Ad, Bd[:, 0]) for zi in z])
+    P = da.plant_response(z)
     kc = params.kc_v_per_bit
     C = kc * (params.kp_bit_per_m + params.kd_bit_s_per_m * (1 - 1 / z) / ts)
     bps = params.bits_per_m_s

@@ -1,21 +1,9 @@
 """Stability of the sampled position loop of each axis, checked before a run.
 
-The linear part of one axis (quantisation, saturation, friction and the
-following-error alarm left out) is the drive's exact ZOH plant
-``x[k+1] = Ad x[k] + Bd[:, u] u_applied[k]`` (states ``[omega, theta]``, or
-``[i, omega, theta]`` with an inductance) with the encoder ``y[k] = Kg theta[k]``
-and the controller of :mod:`cnc_axis_drive.kernel` (eq. 25, LinuxCNC
-structure)::
-
-    e[k]  = r[k] - y[k]
-    u[k]  = Kc (Kp e[k] + Kd (e[k] - e[k-1]) / Ts)
-    u_applied[k] = u[k]            (delay_samples = 0)
-                 = u[k-1]          (delay_samples = 1)
-
-Feed-forward acts on the reference only and does not move the poles. With
-the augmented state ``xi = [x, e_prev (if Kd), u_prev (if delay)]`` the loop
-is ``xi[k+1] = Phi xi[k] + Gamma r[k]``, ``y[k] = H xi[k]``
-(:func:`axis_loop`); its closed-loop poles are ``eig(Phi)``.
+The sampled position loop of one axis, ``xi[k+1] = Phi xi[k] + Gamma r[k]``,
+is built once per drive and sampling period by
+:class:`cnc_axis_drive.linear_model.DiscreteAxis` (its docstring has the
+equations); its closed-loop poles are ``eig(Phi)``.
 
 For each pole ``z`` the equivalent continuous pole is ``s = ln(z) / Ts`` and
 its damping ratio ``zeta = -Re(s) / |s|`` (1 for a pole on the positive real
@@ -40,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cnc_axis_drive.linear_model import continuous_model, zoh
+from cnc_axis_drive.linear_model import DiscreteAxis
 from cnc_axis_drive.params import DriveParams
 
 from cnc_analysis.simulation.machine import AXES, Machine
@@ -57,46 +45,9 @@ class BadlyDampedWarning(UserWarning):
 
 
 def axis_loop(params: DriveParams, ts_ns: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(Phi, Gamma, H)`` of one axis' closed position loop (module doc):
-    ``xi[k+1] = Phi xi[k] + Gamma r[k]``, encoder ``y[k] = H xi[k]``."""
-    if int(ts_ns) != ts_ns or ts_ns <= 0:
-        raise ValueError(f"ts_ns (sampling period) must be a positive integer [ns], got {ts_ns!r}")
-    ts = ts_ns * 1e-9
-    A, B = continuous_model(params)
-    Ad, Bd = zoh(A, B, ts)
-    n = Ad.shape[0]
-    bu = Bd[:, 0]
-    c = np.zeros(n)
-    c[n - 1] = params.kg_m_per_rad
-    kc = params.kc_v_per_bit
-    kd_ts = params.kd_bit_s_per_m / ts
-    has_d = params.kd_bit_s_per_m > 0.0
-    has_delay = params.delay_samples > 0
-    i_e = n if has_d else None
-    i_u = n + (1 if has_d else 0) if has_delay else None
-    m = n + int(has_d) + int(has_delay)
-    # u[k] = gu . xi + hu r  (controller output, volts)
-    gu = np.zeros(m)
-    gu[:n] = -kc * (params.kp_bit_per_m + kd_ts) * c
-    if has_d:
-        gu[i_e] = -kc * kd_ts
-    hu = kc * (params.kp_bit_per_m + kd_ts)
-    Phi = np.zeros((m, m))
-    Gam = np.zeros(m)
-    Phi[:n, :n] = Ad
-    if has_delay:
-        Phi[:n, i_u] = bu
-        Phi[i_u, :] = gu
-        Gam[i_u] = hu
-    else:
-        Phi[:n, :] += np.outer(bu, gu)
-        Gam[:n] = bu * hu
-    if has_d:
-        Phi[i_e, :n] = -c  # e_prev[k+1] = e[k] = r[k] - c x[k]
-        Gam[i_e] = 1.0
-    H = np.zeros(m)
-    H[:n] = c
-    return Phi, Gam, H
+    """``(Phi, Gamma, H)`` of one axis' closed position loop
+    (:attr:`cnc_axis_drive.linear_model.DiscreteAxis.loop`)."""
+    return DiscreteAxis.of(params, ts_ns).loop
 
 
 def damping_ratio(z: complex, ts_s: float) -> float:
@@ -154,10 +105,13 @@ class StabilityReport:
         }
 
 
-def axis_stability(params: DriveParams, ts_ns: int, axis: str = "x") -> AxisStability:
-    Phi, _, _ = axis_loop(params, ts_ns)
-    ts = ts_ns * 1e-9
-    poles = np.linalg.eigvals(Phi)
+def axis_stability(params: DriveParams | DiscreteAxis, ts_ns: int | None = None, axis: str = "x") -> AxisStability:
+    """Poles and damping of one axis' sampled loop (a :class:`DiscreteAxis`,
+    or drive parameters and Ts [ns])."""
+    da = params if isinstance(params, DiscreteAxis) else DiscreteAxis.of(params, ts_ns)
+    params, ts_ns = da.params, da.ts_ns
+    ts = da.ts_s
+    poles = da.poles
     damp = [damping_ratio(complex(z), ts) for z in poles]
     i = int(np.argmin(damp))
     return AxisStability(

@@ -128,6 +128,8 @@ def summarize(result: SimResult, extra: dict | None = None) -> dict:
             pdx["mismatch_ellipse_uncoupled_m"] = pdx["mismatch_ellipse_m"]
             pdx["mismatch_ellipse_m"] = pdx["mismatch_ellipse_m"] / (1.0 + kcc)
             out["cross_coupling"] = result.config["cross_coupling"]
+    if result.spec is not None:
+        out["run_spec"] = result.spec.to_dict()
     if extra:
         out.update(extra)
     return out

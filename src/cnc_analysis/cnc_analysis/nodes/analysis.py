@@ -34,7 +34,7 @@ from std_msgs.msg import String, UInt64
 from cnc_interp.ros import contract as c
 from cnc_interp.ros.cdr import pack_vector3_stamped, parse_joint_state
 from cnc_interp.ros.main import run_node
-from cnc_interp.runspec import interpolator_from_run_info
+from cnc_interp.runspec import RunSpec
 
 from cnc_analysis.io.bags import BagRecorder, RunSamples, graph_extra, machine_from_params, result_from_samples
 from cnc_analysis.metrics.contour import lag_window_m
@@ -70,7 +70,7 @@ class AnalysisNode(Node):
         self.done = False
         self.finished = False
 
-        self.info: dict | None = None
+        self.spec: RunSpec | None = None
         self.interp = None
         self.samples: RunSamples | None = None
         self.params: dict = {}
@@ -138,14 +138,14 @@ class AnalysisNode(Node):
             self.machine_name = d.get("machine", self.machine_name)
 
     def _on_run_info(self, info: dict):
-        if self.info is not None:
+        if self.spec is not None:
             return
-        self.info = info
-        self.interp = interpolator_from_run_info(info)
-        self.ts_ns = int(info["ts_ns"])
-        self.samples = RunSamples(int(info["n_samples"]))
+        self.spec = RunSpec.from_dict(info)
+        self.interp = self.spec.interpolator
+        self.ts_ns = self.interp.ts_ns
+        self.samples = RunSamples(self.interp.n_samples)
         # acknowledge in blocks, but never so seldom that a small window stalls
-        self.block = max(1, min(c.ACK_EVERY, int(info.get("window", c.DEFAULT_WINDOW)) // 2))
+        self.block = max(1, min(c.ACK_EVERY, self.spec.window // 2))
         self.outside = self.interp.program.outside_sign()
         pending, self.pending = self.pending, []
         for topic, data in pending:
@@ -247,7 +247,7 @@ class AnalysisNode(Node):
         n_ok = self.samples.complete_prefix() if self.samples is not None else 0
         if self.samples is not None and n_ok >= 2 and all(ax in self.params for ax in AXES):
             machine = machine_from_params(self.params["x"], self.params["y"], self.machine_name)
-            result = result_from_samples(self.info, machine, self.samples, n_ok, self.fault_samples, self.cross_coupling)
+            result = result_from_samples(self.spec, machine, self.samples, n_ok, self.fault_samples, self.cross_coupling)
             summary = summarize(result, extra=graph_extra(
                 self.samples.n, n_ok, self.received, self.duplicates, self.out_of_range, self.program_end,
                 self.bag.path, interrupted))

@@ -20,6 +20,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 
 from cnc_interp.interpolator_node import InterpolatorNode
 from cnc_interp.ros.main import run_node
+from cnc_interp.runspec import RunSpec
 
 from cnc_analysis.io.bags import read_bag
 
@@ -40,8 +41,9 @@ class RecordedSetpoints:
         return self.pos[k], self.vel[k]
 
 
-def recorded_source(bag_path: str, mode: str, window: int) -> tuple[dict, RecordedSetpoints, np.ndarray]:
-    """``(run_info, setpoints, due times [s])`` of a recorded bag."""
+def recorded_source(bag_path: str, mode: str, window: int) -> tuple[RunSpec, RecordedSetpoints, np.ndarray]:
+    """``(run spec, setpoints, due times [s])`` of a recorded bag: the
+    recorded spec with this replay's timing mode and window."""
     bag = read_bag(bag_path)
     s = bag.samples
     have_sp = (s.have & 1).astype(bool)
@@ -49,11 +51,10 @@ def recorded_source(bag_path: str, mode: str, window: int) -> tuple[dict, Record
         missing = np.nonzero(~have_sp)[0]
         raise ValueError(f"bag {bag_path} lacks {missing.size} of its {s.n} setpoints (first missing: k = {missing[0]}); "
                          "only complete recordings can be replayed")
-    info = dict(bag.info)
-    info.update(mode=mode, window=int(window), replayed_from=str(bag_path))
-    src = RecordedSetpoints(int(info["ts_ns"]), np.ascontiguousarray(s.sp[:, :2]), np.ascontiguousarray(s.sp[:, 2:]))
+    spec = bag.spec.replace(mode=mode, window=int(window), replayed_from=str(bag_path))
+    src = RecordedSetpoints(spec.interpolator.ts_ns, np.ascontiguousarray(s.sp[:, :2]), np.ascontiguousarray(s.sp[:, 2:]))
     due = (bag.setpoint_log_ns - bag.setpoint_log_ns[0]) * 1e-9
-    return info, src, due
+    return spec, src, due
 
 
 class ReplayNode(InterpolatorNode):
@@ -66,11 +67,16 @@ class ReplayNode(InterpolatorNode):
         path = self.get_parameter("replay_bag").value
         if not path:
             raise ValueError("parameter replay_bag is required (a bag directory recorded by this project)")
-        info, src, due = recorded_source(path, self.mode, self.window)
-        if self.mode == "original":
+        mode, window = g("timing_mode"), int(g("window"))
+        if mode not in self.MODES:
+            raise ValueError(f"parameter timing_mode must be one of {', '.join(self.MODES)}, got {mode!r}")
+        if window < 1:
+            raise ValueError(f"parameter window must be >= 1 [samples], got {window}")
+        spec, src, due = recorded_source(path, mode, window)
+        if mode == "original":
             self.due_times_s = due
         self.get_logger().info(f"replaying {src.n_samples} setpoints of {path}")
-        return info, src
+        return spec, src
 
 
 def main(args=None) -> int:

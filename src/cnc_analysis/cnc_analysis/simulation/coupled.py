@@ -60,8 +60,9 @@ from cnc_axis_drive.cross_coupling import (  # noqa: F401  (re-exported: the con
 )
 from cnc_axis_drive.drive import DcServoDrive
 from cnc_axis_drive.kernel import N_O, O_ENC, _step
+from cnc_axis_drive.linear_model import DiscreteAxis
 
-from cnc_analysis.metrics.stability import UnstableSettingError, axis_loop
+from cnc_analysis.metrics.stability import UnstableSettingError
 from cnc_analysis.simulation.machine import AXES, Machine
 from cnc_analysis.simulation.result import AxisResult, SimResult
 
@@ -93,7 +94,8 @@ def _run_coupled(px, adx, bdx, stx, py, ady, bdy, sty, cmd, vel, seg, paths, cc,
             _step(py, ady, bdy, sty, cmd[k, 1], vel[k, 1], outy[k])
 
 
-def simulate_coupled(interp, machine: Machine, cc: CrossCouplingParams, config: dict | None = None, *, return_correction: bool = False):
+def simulate_coupled(interp, machine: Machine, cc: CrossCouplingParams, config: dict | None = None, *,
+                     return_correction: bool = False, spec=None):
     """Both drives on the setpoints of ``interp`` with cross-coupled control;
     a :class:`~cnc_analysis.batch.SimResult` whose ``cmd_m`` is the
     interpolator's setpoint (the drive saw ``cmd_m + correction``)."""
@@ -114,7 +116,7 @@ def simulate_coupled(interp, machine: Machine, cc: CrossCouplingParams, config: 
     res = SimResult.from_axes(
         interp, machine, AxisResult.from_outputs(cmd[:, 0].copy(), vel[:, 0].copy(), outx),
         AxisResult.from_outputs(cmd[:, 1].copy(), vel[:, 1].copy(), outy),
-        {**(config or {}), "cross_coupling": cc.to_dict()},
+        {**(config or {}), "cross_coupling": cc.to_dict()}, spec,
     )
     return (res, corr) if return_correction else res
 
@@ -122,12 +124,16 @@ def simulate_coupled(interp, machine: Machine, cc: CrossCouplingParams, config: 
 # ---------------------------------------------------------------- stability
 
 
-def coupled_loop_matrix(machine: Machine, ts_ns: int, cc: CrossCouplingParams, normal_angle_rad: float) -> np.ndarray:
+def coupled_loop_matrix(machine: Machine, ts_ns: int, cc: CrossCouplingParams, normal_angle_rad: float,
+                        axes: tuple[DiscreteAxis, DiscreteAxis] | None = None) -> np.ndarray:
     """The closed-loop matrix of both axes with the correction along a frozen
     normal ``n = (cos a, sin a)`` (exact for a line, the frozen-angle
     linearisation for an arc): ``r = -kcc n n^T y`` (y the encoders, of
-    sample k-1 with ``delay_samples = 1``)."""
-    (Px, Gx, Hx), (Py, Gy, Hy) = (axis_loop(machine.axis(ax), ts_ns) for ax in AXES)
+    sample k-1 with ``delay_samples = 1``). ``axes``: both axes' sampled
+    loops, if already built."""
+    if axes is None:
+        axes = tuple(DiscreteAxis.of(machine.axis(ax), ts_ns) for ax in AXES)
+    (Px, Gx, Hx), (Py, Gy, Hy) = (a.loop for a in axes)
     mx, my = Px.shape[0], Py.shape[0]
     n = np.array([math.cos(normal_angle_rad), math.sin(normal_angle_rad)])
     K = -cc.kcc * np.outer(n, n)  # r = K y
@@ -155,8 +161,9 @@ def check_cross_coupling(machine: Machine, ts_ns: int, cc: CrossCouplingParams, 
     """Largest |z| of the coupled loop over normal directions 0..180 degrees;
     raises :class:`~cnc_analysis.stability.UnstableSettingError` if >= 1."""
     worst, worst_a = 0.0, 0.0
+    axes = tuple(DiscreteAxis.of(machine.axis(ax), ts_ns) for ax in AXES)  # sampled once for every direction
     for a in np.linspace(0.0, math.pi, n_angles, endpoint=False):
-        r = float(np.max(np.abs(np.linalg.eigvals(coupled_loop_matrix(machine, ts_ns, cc, a)))))
+        r = float(np.max(np.abs(np.linalg.eigvals(coupled_loop_matrix(machine, ts_ns, cc, a, axes)))))
         if r > worst:
             worst, worst_a = r, a
     if worst >= 1.0:

@@ -16,6 +16,7 @@ from cnc_axis_drive.kernel import (
 )
 from cnc_interp.geometry import Program
 from cnc_interp.interpolators import Interpolator
+from cnc_interp.runspec import RunSpec
 
 from cnc_analysis.metrics.contour import contour_error, lag_window_m
 from cnc_analysis.simulation.machine import Machine
@@ -77,10 +78,11 @@ class SimResult:
     machine: Machine
     config: dict = field(default_factory=dict)
     path_s: np.ndarray | None = None  # commanded position along the path [m]
+    spec: RunSpec | None = None  # the run's description, when the run was made from one
 
     @classmethod
     def from_axes(cls, interp: Interpolator, machine: Machine, x: AxisResult, y: AxisResult,
-                  config: dict | None = None) -> "SimResult":
+                  config: dict | None = None, spec: RunSpec | None = None) -> "SimResult":
         """A run of both axes on the setpoints of ``interp`` (its sampling,
         scheme and path go into the result and its config)."""
         cfg = {"ts_ns": interp.ts_ns, "scheme": interp.scheme, "blu_m": interp.blu_m,
@@ -89,7 +91,7 @@ class SimResult:
         return cls(
             k=np.arange(interp.n_samples), ts_ns=interp.ts_ns, x=x, y=y, segment=interp.segment,
             n_program_samples=interp.n_program_samples, program=interp.program, machine=machine, config=cfg,
-            path_s=interp.path_s,
+            path_s=interp.path_s, spec=spec,
         )
 
     @property
