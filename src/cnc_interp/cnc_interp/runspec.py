@@ -36,7 +36,8 @@ from cnc_interp.interpolators import SCHEMES, TS_RULES, Interpolator, sampling_p
 from cnc_interp.ros.contract import DEFAULT_WINDOW
 
 RUN_SPEC_VERSION = 2
-MODES = ("lockstep", "realtime", "original")  # "original": a replay at the recorded instants
+# "original": a replay at the recorded instants; "batch": a batch run written as a bag (cnc-batch --bag)
+MODES = ("lockstep", "realtime", "original", "batch")
 
 
 @dataclass(frozen=True)

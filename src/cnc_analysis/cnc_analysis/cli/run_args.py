@@ -103,10 +103,15 @@ def batch_main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=None,
                     help="write summary.json, plots/ (PNG, SVG) and report.html into this new directory")
     ap.add_argument("--no-plots", action="store_true", help="with --out, write summary.json only (no plots, no report)")
+    ap.add_argument("--bag", action="store_true",
+                    help="with --out, also write the run as the bag its graph run records (DIR/bag, for cnc-analyze, "
+                         "cnc-replay, ros2 bag, Foxglove)")
     args = ap.parse_args(argv)
     try:
         if args.out is not None and args.out.exists():
             raise ValueError(f"output directory {args.out} already exists; not overwriting it")
+        if args.bag and args.out is None:
+            raise ValueError("--bag needs --out DIR (the bag goes to DIR/bag)")
         machine = machine_from_args(args)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -123,6 +128,11 @@ def batch_main(argv=None) -> int:
         args.out.mkdir(parents=True)
         (args.out / "summary.json").write_text(json.dumps(s, indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
+        if args.bag:
+            from cnc_analysis.io.bag_writer import write_result_bag
+
+            bag = write_result_bag(result, spec.replace(mode="batch"), args.out / "bag")
+            print(f"wrote {bag}")
         if not args.no_plots:
             from cnc_analysis.presentation.report import write_run_artifacts  # keeps matplotlib out of this import
 
