@@ -251,8 +251,9 @@ def _batch(tmp_path, name, *args):
 
 
 def _drop_names(s):
+    """The summary without what names the file (its program and run spec)."""
     s = dict(s)
-    for k in ("program", "program_name", "source"):
+    for k in ("program", "program_name", "source", "run_spec"):
         s.pop(k, None)
     return s
 
@@ -272,37 +273,36 @@ def test_dxf_and_its_gcode_and_the_hand_gcode_give_the_same_samples(tmp_path, id
     s_dxf = _batch(tmp_path, "dxf", "--program", str(dxf), "--layers", "CUT")
     s_ngc = _batch(tmp_path, "ngc", "--program", str(ngc))
     assert _drop_names(s_dxf) == _drop_names(s_ngc)
+    assert s_dxf["run_spec"]["program"]["text"] == s_ngc["run_spec"]["program"]["text"] == ngc.read_text()
 
 
 def test_graph_rebuilds_the_identical_program_from_run_info(tmp_path):
-    from cnc_interp.runspec import dxf_spec, interpolator_from_run_info, make_run_info
+    from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
     dxf = plate(tmp_path)
     opts = DxfOptions(("CUT",), None, 0.001, CutOptions(lead_in_mm=2.0, lead="arc", kerf_mm=0.2))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DxfWarning)
-        spec = dxf_spec(dxf, 1500.0, opts)
-    info, interp = make_run_info(spec, blu_m=(4e-6, 4e-6), ts_rule="fixed", ts_s=1e-3)
+        spec = RunSpec(ProgramSource.dxf(dxf, 1500.0, opts), InterpOptions(ts_rule="fixed", ts_s=1e-3), (4e-6, 4e-6))
+    text = spec.to_json()
     dxf.unlink()  # the nodes never read the drawing: it travels as its G-code
-    again = interpolator_from_run_info(json.loads(json.dumps(info)))
-    assert again.program == interp.program
-    assert np.array_equal(again.pos, interp.pos)
-    assert info["program"]["kind"] == "dxf" and info["program"]["options"]["kerf_mm"] == 0.2
+    again = RunSpec.from_json(text)
+    assert again == spec and again.program == spec.program
+    assert np.array_equal(again.interpolator.pos, spec.interpolator.pos)
+    d = json.loads(text)["program"]
+    assert d["kind"] == "dxf" and d["dxf_options"]["kerf_mm"] == 0.2 and d["default_feed_mm_min"] == 1500.0
 
 
 def test_node_parameters_follow_the_flags():
     import argparse
 
-    from cnc_interp.dxf_cli import add_dxf_arguments, dxf_options_from_args, dxf_options_from_params, node_parameter_values
+    from cnc_interp.dxf_cli import OPTIONS, add_dxf_arguments, dxf_options_from_args, dxf_options_from_params
 
     ap = argparse.ArgumentParser()
     add_dxf_arguments(ap)
     args = ap.parse_args(["--layers", "CUT,HOLES", "--kerf", "0.3", "--lead-in", "2", "--lead", "arc", "--direction", "cw",
                           "--dxf-units", "inch", "--start-at", "vertex"])
-    vals = node_parameter_values(args)
-    import yaml
-
-    params = {k: yaml.safe_load(v) for k, v in vals.items()}  # as ROS reads '-p name:=value'
+    params = {p: getattr(args, flag[2:].replace("-", "_")) for flag, p, *_ in OPTIONS.values()}
     assert dxf_options_from_params(params.__getitem__) == dxf_options_from_args(args)
     o = dxf_options_from_args(args)
     assert o.layers == ("CUT", "HOLES") and o.units == "inch" and not o.cut.outer_ccw and o.cut.kerf_mm == 0.3

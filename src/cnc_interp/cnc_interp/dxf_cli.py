@@ -2,9 +2,10 @@
 ``cnc-gcode part.dxf --out part.ngc`` (the G-code a drawing becomes).
 
 One table (:data:`OPTIONS`) gives each option's command-line flag, node
-parameter, default and meaning, so that ``cnc-batch``, ``cnc-sim`` (which
-passes them on to the interpolator node) and ``cnc-gcode`` read a drawing
-with the same settings.
+parameter, default and meaning, so that ``cnc-batch``, ``cnc-sim``,
+``cnc-study``, ``cnc-gcode`` and an interpolator node started on its own
+(``ros2 run cnc_interp interpolator --ros-args -p program:=part.dxf``) read a
+drawing with the same settings.
 """
 
 from __future__ import annotations
@@ -66,15 +67,6 @@ def dxf_options_from_params(get_param) -> DxfOptions:
 def node_parameters() -> dict:
     """``name: (default, description)`` of the interpolator node's DXF parameters."""
     return {p: (d, h) for _, p, _, d, h in OPTIONS.values()}
-
-
-def node_parameter_values(args) -> dict:
-    """The node parameters (as ``-p name:=value`` strings) of the flags in ``args``."""
-    out = {}
-    for f, (flag, p, typ, _, _) in OPTIONS.items():
-        v = getattr(args, flag[2:].replace("-", "_"))
-        out[p] = repr(float(v)) if typ is float else f"'{v}'"
-    return out
 
 
 def gcode_main(argv=None) -> int:

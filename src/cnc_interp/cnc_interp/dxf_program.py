@@ -102,6 +102,6 @@ def read_dxf_program(path: str | Path, options: DxfOptions = DxfOptions(), feed_
     """The :class:`Program` of the drawing at ``path`` (the G-code reader's
     reading of :func:`dxf_to_gcode`, as every run builds it from its spec);
     skipped items are issued as :class:`DxfWarning`."""
-    from cnc_interp.runspec import build_program, dxf_spec
+    from cnc_interp.runspec import ProgramSource
 
-    return build_program(dxf_spec(path, feed_mm_min, options))
+    return ProgramSource.dxf(path, feed_mm_min, options).build()

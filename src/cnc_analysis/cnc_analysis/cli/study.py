@@ -135,7 +135,7 @@ def program_for_feed(args):
     each swept feed; G-code keeps its own F words), or None."""
     if not args.program:
         return None
-    from cnc_interp.runspec import build_program, file_spec
+    from cnc_interp.runspec import ProgramSource
 
     opts = dxf_options_from_args(args)
     told = set()
@@ -143,7 +143,7 @@ def program_for_feed(args):
     def make(feed_mm_min: float):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            prog = build_program(file_spec(args.program, feed_mm_min, opts))
+            prog = ProgramSource.file(args.program, feed_mm_min, opts).build()
         for w in caught:
             if str(w.message) not in told:
                 told.add(str(w.message))
