@@ -509,7 +509,7 @@ def test_unsupported_entities_listed_and_skipped(tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc == 0
     line, = [ln for ln in err.splitlines() if "unsupported" in ln]
-    assert line.startswith("warning: ") and "skipped 2 unsupported entities" in line
+    assert line.startswith("cnc-batch: warning: ") and "skipped 2 unsupported entities" in line
     assert f"TEXT #{t.dxf.handle} (layer NOTES)" in line and f"POINT #{pt.dxf.handle} (layer 0)" in line
 
 
@@ -564,3 +564,19 @@ def test_cnc_study_on_a_drawing_measures_its_circle_as_on_its_gcode(tmp_path, ca
     want = 0.5 * (2000 / 60) * abs(1 / m.x.ks_per_s - 1 / m.y.ks_per_s) * 1e3  # um
     assert float(rows[1][col]) == pytest.approx(want, rel=0.05)
     assert float(rows[2][col]) < 0.1 * want
+
+
+def test_the_shipped_laser_plate(tmp_path):
+    """The sample drawing: 9 contours on layer CUT (8 holes, then the outline),
+    every lead whole except in the two D3.2 pilot holes, where a 2 mm arc
+    lead cannot fit; the NOTES layer is reported when not left out."""
+    from pathlib import Path
+
+    sample = Path(__file__).resolve().parents[1] / "src" / "cnc_bringup" / "cnc_bringup" / "programs" / "laser_plate.dxf"
+    opts = DxfOptions(("CUT",), None, 0.001, CutOptions(kerf_mm=0.2, lead_in_mm=2.0, lead="arc", lead_out_mm=1.0))
+    text, warn = dxf_to_gcode(sample, opts)
+    cuts = [ln for ln in text.splitlines() if ln.startswith("(cut ")]
+    assert len(cuts) == 9 and all("hole" in c for c in cuts[:8]) and "outer contour, LWPOLYLINE" in cuts[8]
+    assert len(warn) == 2 and all("CIRCLE in block MOUNT" in w and "lead-in shortened" in w for w in warn), warn
+    _, warn = dxf_to_gcode(sample, DxfOptions())
+    assert any("TEXT" in w and "layer NOTES" in w for w in warn) and any("open contour" in w and "layer NOTES" in w for w in warn)

@@ -12,7 +12,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=["setuptools", "ezdxf", "shapely", "scipy"],
+    install_requires=["setuptools", "ezdxf", "shapely"],
     zip_safe=False,
     maintainer="CNC contouring emulator maintainers",
     maintainer_email="maintainers@cnc-contouring.invalid",

@@ -3,7 +3,7 @@ start point, kerf offset and lead-in/lead-out (what a laser cutter's
 software does with a DXF). Lengths in mm.
 
 1. **Chaining.** End points closer than ``join_tol_mm`` are one node
-   (clusters of a k-d tree's pairs). Edges meeting two at a node form a
+   (clusters of the pairs found on a grid of that cell size). Edges meeting two at a node form a
    chain; a chain that returns to its first node is a closed contour. The
    nodes are the clusters' mean points and each edge is snapped onto them
    (an arc's centre moves onto the perpendicular bisector of its new chord,
@@ -27,7 +27,9 @@ software does with a DXF). Lengths in mm.
 6. **Start point.** ``start_at='midpoint'``: the midpoint of the edge
    nearest to the head (the contour is split there; a lead there enters
    along a smooth part of the contour); ``'vertex'``: the nearest end point
-   of an edge. A full circle starts at its point nearest to the head.
+   of an edge. A full circle starts at its point nearest to the head. With
+   leads, the nearest such point where the leads fit whole (of the 24
+   nearest; step 7).
 7. **Leads.** From the scrap side: ``lead='line'``, a straight lead-in of
    ``lead_in_mm`` perpendicular to the contour; ``lead='arc'``, a quarter
    arc of that radius tangent to the contour at the start. The lead-out
@@ -46,6 +48,8 @@ import numpy as np
 from cnc_interp.edges import TWO_PI, Edge, arc_from_tangent
 
 
+#: start points tried for a contour whose leads do not fit at the nearest one
+MAX_START_TRIES = 24
 #: a lead may come this close [mm] to the part before it counts as cutting into it
 MATERIAL_MARGIN_MM = 0.005
 
@@ -130,10 +134,23 @@ class Cut:
 # ----------------------------------------------------------------- 1. chaining
 
 
+def _close_pairs(pts: np.ndarray, tol: float):
+    """Index pairs (i < j) of points at most ``tol`` apart (a grid of cells
+    of side ``tol``: each point against its own and the 8 neighbouring cells)."""
+    cells: dict[tuple[int, int], list[int]] = {}
+    keys = np.floor(pts / tol).astype(np.int64)
+    for i, (cx, cy) in enumerate(keys):
+        cells.setdefault((int(cx), int(cy)), []).append(i)
+    for i, (cx, cy) in enumerate(keys):
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                for j in cells.get((int(cx) + dx, int(cy) + dy), ()):
+                    if j > i and math.hypot(pts[i, 0] - pts[j, 0], pts[i, 1] - pts[j, 1]) <= tol:
+                        yield i, j
+
+
 def _nodes(edges, tol: float):
     """Node index of each edge's start and end, and the nodes' mean points."""
-    from scipy.spatial import cKDTree
-
     pts = np.array([p for e in edges for p in (e.start, e.end)], dtype=float)
     parent = list(range(len(pts)))
 
@@ -143,7 +160,7 @@ def _nodes(edges, tol: float):
             i = parent[i]
         return i
 
-    for i, j in cKDTree(pts).query_pairs(tol):
+    for i, j in _close_pairs(pts, tol):
         ri, rj = find(i), find(j)
         if ri != rj:
             parent[max(ri, rj)] = min(ri, rj)
@@ -318,30 +335,28 @@ def _rotate_to(edges, u_edge: int, u: float):
     return [b] + edges[u_edge + 1:] + edges[:u_edge] + [a]
 
 
-def start_candidates(edges, start_at: str, head):
-    """``(distance, edge index, fraction)`` of the contour's start point
-    nearest to ``head`` (module doc 6)."""
-    best = None
+def start_candidates(edges, start_at: str, head) -> list:
+    """``[(distance, edge index, fraction)]`` of the contour's possible start
+    points, nearest to ``head`` first (module doc 6)."""
+    out = []
     for i, e in enumerate(edges):
         if e.is_full_circle:
             c = e.center
             ang = math.atan2(head[1] - c[1], head[0] - c[0]) if (head[0], head[1]) != tuple(c) else e.start_angle
             u = ((ang - e.start_angle) / e.sweep_rad) % 1.0
-            p = e.point(u)
-            cand = [(math.hypot(p[0] - head[0], p[1] - head[1]), i, u)]
         else:
             u = 0.5 if start_at == "midpoint" else 0.0
-            p = e.point(u)
-            cand = [(math.hypot(p[0] - head[0], p[1] - head[1]), i, u)]
-        for cd in cand:
-            if best is None or cd[0] < best[0] - 1e-12:
-                best = cd
-    return best
+        p = e.point(u)
+        out.append((math.hypot(p[0] - head[0], p[1] - head[1]), i, u))
+    out.sort(key=lambda cd: (round(cd[0], 12), cd[1]))
+    return out
 
 
-def order(cs: list[Contour], start_at: str, head=(0.0, 0.0)):
+def order(cs: list[Contour], start_at: str, head=(0.0, 0.0), accept=None):
     """``[(contour index, edges started at the chosen point)]`` in cutting
-    order (module doc 5, 6)."""
+    order (module doc 5, 6). ``accept(i, edges)``: whether a start suits
+    contour i (its leads fit); the nearest start that does is taken, else
+    the nearest."""
     done: set[int] = set()
     out = []
     while len(done) < len(cs):
@@ -349,11 +364,19 @@ def order(cs: list[Contour], start_at: str, head=(0.0, 0.0)):
         for i, c in enumerate(cs):
             if i in done or not c.inner <= done:
                 continue
-            d, k, u = start_candidates(c.edges, start_at, head)
-            if best is None or d < best[0] - 1e-12:
-                best = (d, i, k, u)
-        _, i, k, u = best
-        edges = _rotate_to(cs[i].edges, k, u)
+            cands = start_candidates(c.edges, start_at, head)
+            if best is None or cands[0][0] < best[0] - 1e-12:
+                best = (cands[0][0], i, cands)
+        _, i, cands = best
+        edges = None
+        if accept is not None:
+            for _, k, u in cands[:MAX_START_TRIES]:
+                trial = _rotate_to(cs[i].edges, k, u)
+                if accept(i, trial):
+                    edges = trial
+                    break
+        if edges is None:
+            edges = _rotate_to(cs[i].edges, cands[0][1], cands[0][2])
         out.append((i, edges))
         done.add(i)
         head = edges[-1].end
@@ -386,8 +409,8 @@ def _leads_fit(lead: list[Edge], material) -> bool:
     if not lead:
         return True
     pts = np.concatenate([e.polyline() for e in lead])
-    inside = LineString(pts).intersection(material)
-    return inside.length <= 1e-6
+    line = LineString(pts)
+    return not material.intersects(line) or line.intersection(material).length <= 1e-6
 
 
 def make_cuts(cs: list[Contour], opts: CutOptions, src: str = "drawing") -> tuple[list[Cut], list[str]]:
@@ -395,11 +418,23 @@ def make_cuts(cs: list[Contour], opts: CutOptions, src: str = "drawing") -> tupl
     from functools import reduce
 
     # nested, non-crossing contours: the material is the XOR of their areas
+    import shapely
+
     material = reduce(lambda a, b: a.symmetric_difference(b), [c.polygon for c in cs]).buffer(-MATERIAL_MARGIN_MM)
+    shapely.prepare(material)
     warn = []
     cuts = []
     right = scrap_on_right(None, opts.outer_ccw)
-    for i, edges in order(cs, opts.start_at):
+
+    def full_leads_fit(i, edges):
+        p0 = edges[0].start
+        ref = cs[i].edges[0].ref
+        return all(_leads_fit(lead_edges(p0, t, length, opts.lead, right, into, ref), material)
+                   for length, into, t in ((opts.lead_in_mm, True, edges[0].tangent(0.0)),
+                                           (opts.lead_out_mm, False, edges[-1].tangent(1.0))))
+
+    leads_wanted = opts.lead_in_mm > 0 or opts.lead_out_mm > 0
+    for i, edges in order(cs, opts.start_at, accept=full_leads_fit if leads_wanted else None):
         c = cs[i]
         p0 = edges[0].start
         t0 = edges[0].tangent(0.0)

@@ -38,9 +38,12 @@ def is_dxf(path) -> bool:
 
 
 def add_dxf_arguments(ap: argparse.ArgumentParser) -> None:
+    """The DXF flags; one the parser has already (``--kerf`` of the G-code
+    reader's cutter compensation, same meaning: the kerf width) is shared."""
     g = ap.add_argument_group("DXF drawings (--program part.dxf; docs/dxf.md)")
     for flag, _, typ, default, help_ in OPTIONS.values():
-        g.add_argument(flag, type=typ, default=default, help=help_)
+        if flag not in ap._option_string_actions:
+            g.add_argument(flag, type=typ, default=default, help=help_)
 
 
 def _options(get) -> DxfOptions:
@@ -55,8 +58,13 @@ def _options(get) -> DxfOptions:
     return DxfOptions(layers, str(get("units")) or None, float(get("tol_mm")), cut)
 
 
+def _arg(args, f):
+    v = getattr(args, OPTIONS[f][0][2:].replace("-", "_"))
+    return OPTIONS[f][3] if v is None else v  # a shared flag whose default is None
+
+
 def dxf_options_from_args(args) -> DxfOptions:
-    return _options(lambda f: getattr(args, OPTIONS[f][0][2:].replace("-", "_")))
+    return _options(lambda f: _arg(args, f))
 
 
 def dxf_options_from_params(get_param) -> DxfOptions:
