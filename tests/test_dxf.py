@@ -57,6 +57,19 @@ def assert_same_segments(a, b, tol_m=1e-9):
             assert s.rapid == t.rapid
 
 
+def assert_same_samples(a, b, machine):
+    """The two programs through the batch simulation (setpoints not
+    quantised, so segments equal within 1e-9 m cannot flip a BLU word)."""
+    from cnc_analysis.simulation.batch import simulate
+
+    # Ts not a divisor of the lengths: a segment of exactly n steps would be one sample
+    # more or less for a length 1e-13 m longer or shorter
+    ra, rb = (simulate(p, machine, ts_rule="fixed", ts_s=1.9e-3, quantize_setpoints=False) for p in (a, b))
+    assert ra.k.size == rb.k.size
+    for ax in "xy":
+        assert np.max(np.abs(ra.axis(ax).load_m - rb.axis(ax).load_m)) <= 1e-9
+
+
 def n(v):
     return f"{v:.12f}"
 
@@ -96,22 +109,26 @@ def test_plate_with_holes_equals_its_gcode(tmp_path):
     assert prog.name == "plate.dxf"
 
 
-def test_slot_of_two_arcs_and_two_lines(tmp_path):
+def test_slot_of_two_arcs_and_two_lines(tmp_path, ideal_machine):
     doc, msp = new_doc()
     msp.add_line((30, 10), (10, 10))  # drawn in any direction and order
     msp.add_arc((30, 5), 5, -90, 90)
     msp.add_line((10, 0), (30, 0))
     msp.add_arc((10, 5), 5, 90, 270)
     want = hand("G0 X5 Y5\nG3 X10 Y0 I5 J0\nG1 X30 Y0\nG3 X30 Y10 I0 J5\nG1 X10 Y10\nG3 X5 Y5 I0 J-5\n")
-    assert_same_segments(program(save(doc, tmp_path)), want)
+    prog = program(save(doc, tmp_path))
+    assert_same_segments(prog, want)
+    assert_same_samples(prog, want, ideal_machine)
 
 
-def test_polyline_with_bulges(tmp_path):
+def test_polyline_with_bulges(tmp_path, ideal_machine):
     # bulge 1: a CCW half circle; bulge -tan(22.5 deg): a 90 deg CW arc
     doc, msp = new_doc()
     msp.add_lwpolyline([(0, 0, 0), (20, 0, 1), (20, 10, 0), (0, 10, -math.tan(math.pi / 8))], format="xyb", close=True)
     want = hand("G1 X20 Y0\nG3 X20 Y10 I0 J5\nG1 X0 Y10\nG2 X0 Y0 I-5 J-5\n")
-    assert_same_segments(program(save(doc, tmp_path), start_at="vertex"), want)
+    prog = program(save(doc, tmp_path), start_at="vertex")
+    assert_same_segments(prog, want)
+    assert_same_samples(prog, want, ideal_machine)
 
 
 def _arcs_on_circle(prog, c_mm, r_mm, total_sweep):
@@ -197,7 +214,7 @@ def _transform(x, y, at, rot_deg, scale):
     return (at[0] + scale * (c * x - s * y), at[1] + scale * (s * x + c * y))
 
 
-def test_insert_with_rotation_and_scale(tmp_path):
+def test_insert_with_rotation_and_scale(tmp_path, ideal_machine):
     doc, msp = new_doc()
     blk = doc.blocks.new("TAB")
     blk.add_lwpolyline([(0, 0), (10, 0), (10, 10), (0, 10)], close=True)
@@ -219,6 +236,7 @@ def test_insert_with_rotation_and_scale(tmp_path):
     text += f"G1 X{n(mids[i][0])} Y{n(mids[i][1])}\n"
     prog = program(save(doc, tmp_path), layers=["PARTS"])
     assert_same_segments(prog, hand(text))
+    assert_same_samples(prog, hand(text), ideal_machine)
 
 
 def test_mirrored_insert_keeps_holes_cw(tmp_path):
