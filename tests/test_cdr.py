@@ -41,3 +41,119 @@ def test_vector3_stamped_bytes_equal_rosbags():
 def test_not_cdr_is_refused():
     with pytest.raises(ValueError, match="CDR"):
         parse_joint_state(b"\x00\x00\x00\x00" + bytes(40))
+
+
+# ---------------------------------------------------------------- encoders
+import numpy as np  # noqa: E402
+
+from cnc_interp.ros.cdr import (  # noqa: E402
+    JointStateEncoder, Vector3StampedEncoder, joint_state_layout, parse_joint_states,
+)
+
+SHAPES = [
+    # names, frame_id, (n_pos, n_vel, n_eff): the graph's two (setpoint, feedback), odd string lengths for the padding
+    (["x", "y"], "", (2, 2, 0)),
+    (["x", "x_load"], "", (2, 2, 2)),
+    (["y", "y_load"], "run-20261216-070000-abcd", (2, 2, 2)),
+    (["a"], "f", (1, 0, 3)),
+    (["joint_1", "j2", "j3"], "odd7xyz", (3, 3, 0)),
+    ([], "", (0, 0, 0)),
+]
+
+
+def _joint_state(names, frame, counts, k):
+    m = JointState()
+    m.header.stamp.sec, m.header.stamp.nanosec = divmod(k * 376_991, 1_000_000_000)
+    m.header.frame_id = frame
+    m.name = list(names)
+    m.position = [0.022 * (i + 1) + k * 1e-7 for i in range(counts[0])]
+    m.velocity = [-0.0333 * (i + 1) for i in range(counts[1])]
+    m.effort = [1.5 * i - 0.25 for i in range(counts[2])]
+    return m
+
+
+@pytest.mark.parametrize("names,frame,counts", SHAPES)
+def test_joint_state_encoder_bytes_equal_rclpy(names, frame, counts):
+    enc = JointStateEncoder(names, *counts, frame_id=frame)
+    for k in (0, 1, 2653, 10**7):
+        m = _joint_state(names, frame, counts, k)
+        ref = bytes(serialize_message(m))
+        got = enc.pack(m.header.stamp.sec, m.header.stamp.nanosec, list(m.position), list(m.velocity), list(m.effort))
+        # every byte but the alignment padding (Fast-CDR leaves it as its buffer had it); rclpy's buffer may be
+        # longer than the message (the bytes past it are not part of it: its decoder stops where ours ends)
+        assert len(ref) >= len(got)
+        assert [b for i, b in enumerate(got) if i not in enc.padding] == \
+            [b for i, b in enumerate(ref[: len(got)]) if i not in enc.padding]
+        assert all(got[i] == 0 for i in enc.padding)
+        assert deserialize_message(got, JointState) == m
+        assert enc.layout == joint_state_layout(ref) and enc.layout.size == len(got)
+        if hasattr(enc, "pack2"):
+            e = list(m.effort) or [0.0, 0.0]
+            assert enc.pack2(m.header.stamp.sec, m.header.stamp.nanosec, *m.position, *m.velocity, *e) == got
+
+
+@pytest.mark.parametrize("names,frame,counts", SHAPES)
+def test_joint_state_encoder_bytes_equal_rosbags(names, frame, counts):
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    t = ts.types
+    msg = t["sensor_msgs/msg/JointState"](
+        header=t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=7, nanosec=123_456_789),
+                                        frame_id=frame),
+        name=list(names), position=np.array([1e-3, -2e-3, 4e-3][: counts[0]]),
+        velocity=np.array([0.5, 0.25, -1.0][: counts[1]]), effort=np.array([3.0, -10.0, 0.5][: counts[2]]),
+    )
+    ref = bytes(ts.serialize_cdr(msg, "sensor_msgs/msg/JointState"))
+    enc = JointStateEncoder(names, *counts, frame_id=frame)
+    assert enc.pack(7, 123_456_789, msg.position, msg.velocity, msg.effort) == ref
+
+
+def test_joint_state_encoder_refuses_wrong_lengths():
+    with pytest.raises(ValueError, match="2 values got 3"):
+        JointStateEncoder(["x", "y"], 2, 2, 0).pack(0, 0, [1.0, 2.0, 3.0], [0.0, 0.0])
+
+
+def test_parse_joint_states_equals_rclpy_per_message():
+    # a block of the graph's feedback, with one odd message (another frame_id) and one of other lengths in it
+    names, frame, counts = SHAPES[1]
+    msgs = [_joint_state(names, frame, counts, k) for k in range(40)]
+    msgs[7] = _joint_state(names, "other", counts, 7)
+    msgs[21] = _joint_state(["x"], "", (1, 1, 1), 21)
+    bufs = [bytes(serialize_message(m)) for m in msgs]
+    blk = parse_joint_states(bufs)
+    assert blk.position.shape == (40, 2)
+    for i, b in enumerate(bufs):
+        back = deserialize_message(b, JointState)
+        assert blk.stamp_ns[i] == back.header.stamp.sec * 10**9 + back.header.stamp.nanosec
+        for col, ref in ((blk.position, back.position), (blk.velocity, back.velocity), (blk.effort, back.effort)):
+            n = len(ref)
+            assert list(col[i, :n]) == list(ref)
+            assert np.all(np.isnan(col[i, n:]))
+
+
+def test_vector3_stamped_many_equal_rclpy():
+    from geometry_msgs.msg import Vector3Stamped
+
+    rng = np.random.default_rng(1)
+    xyz = rng.normal(size=(17, 3)) * 1e-5
+    xyz[3, 0] = np.nan  # the contour error on a rapid
+    stamps = np.arange(17, dtype=np.int64) * 376_991 + 999_999_000
+    for frame in ("", "run-abc"):
+        got = Vector3StampedEncoder(frame).pack_many(stamps, xyz)
+        for i in range(17):
+            m = Vector3Stamped()
+            m.header.stamp.sec, m.header.stamp.nanosec = divmod(int(stamps[i]), 10**9)
+            m.header.frame_id = frame
+            m.vector.x, m.vector.y, m.vector.z = (float(v) for v in xyz[i])
+            ref = bytes(serialize_message(m))
+            g = got[i]
+            pad = range(16 + len(frame) + 1, len(g) - 24)  # between the frame_id's NUL and the vector
+            assert len(ref) >= len(g) and g[: pad.start] == ref[: pad.start] and g[pad.stop:] == ref[pad.stop: len(g)]
+            assert all(g[j] == 0 for j in pad)
+            back = deserialize_message(g, Vector3Stamped)
+            assert (back.header.stamp.sec, back.header.stamp.nanosec, back.header.frame_id) == \
+                (m.header.stamp.sec, m.header.stamp.nanosec, frame)
+            assert np.array_equal([back.vector.x, back.vector.y, back.vector.z], xyz[i], equal_nan=True)
+            if frame == "":
+                assert got[i] == pack_vector3_stamped(m.header.stamp.sec, m.header.stamp.nanosec, *xyz[i])

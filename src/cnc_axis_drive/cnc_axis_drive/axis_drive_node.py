@@ -29,7 +29,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from cnc_interp.ros import contract as c
-from cnc_interp.ros.cdr import parse_joint_state
+from cnc_interp.ros.cdr import JointStateEncoder, parse_joint_state
 from cnc_interp.ros.main import run_node
 from cnc_interp.runspec import interpolator_from_run_info
 
@@ -129,8 +129,9 @@ class AxisDriveNode(Node):
         self._window = window
         self._sub_other = None
         self._ensure_coupling_subscription()
-        self._fb = JointState()
-        self._fb.name = [self.axis, f"{self.axis}_load"]
+        self.frame_id = ""
+        # feedback goes out as CDR bytes of one struct.pack (byte-identical to rclpy's JointState)
+        self._fb_enc = JointStateEncoder([self.axis, f"{self.axis}_load"], 2, 2, 2, frame_id=self.frame_id)
         self._publish_params()
         p = self.params
         self.get_logger().info(
@@ -258,13 +259,8 @@ class AxisDriveNode(Node):
         self.next_k = k + 1
         self.counts["samples"] += 1
         o = self.out
-        fb = self._fb
-        fb.header.stamp.sec = msg.sec
-        fb.header.stamp.nanosec = msg.nanosec
-        fb.position = [o[O_ENC], o[O_LOAD]]
-        fb.velocity = [o[O_VEL], o[O_VEL]]
-        fb.effort = [o[O_CUR], o[O_DAC]]
-        self.pub_fb.publish(fb)
+        self.pub_fb.publish(self._fb_enc.pack2(
+            msg.sec, msg.nanosec, o[O_ENC], o[O_LOAD], o[O_VEL], o[O_VEL], o[O_CUR], o[O_DAC]))
         flags = int(o[O_FLAGS])
         sat = bool(flags & FLAG_SATURATED)
         if sat:

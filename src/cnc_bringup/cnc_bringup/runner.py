@@ -33,6 +33,7 @@ from pathlib import Path
 
 from cnc_analysis.cli.run_args import add_run_arguments, cross_coupling_from_args, interp_options, machine_from_args
 from cnc_analysis.simulation.machine import AXES, Machine
+from cnc_interp.realtime import DEFAULT_MAX_LATE_FRACTION, realtime_verdict
 from cnc_interp.ros import contract as c
 from cnc_interp.runspec import circle_spec, gcode_spec, make_run_info
 
@@ -193,6 +194,10 @@ def parse_args(argv=None):
     add_run_arguments(ap)
     ap.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="timing mode (default lockstep)")
     ap.add_argument("--window", type=int, default=c.DEFAULT_WINDOW, help=f"lockstep window [samples] (default {c.DEFAULT_WINDOW})")
+    ap.add_argument("--max-late-fraction", type=float, default=DEFAULT_MAX_LATE_FRACTION * 100, metavar="PERCENT",
+                    help="realtime: fail the run (exit code 4) when more than this percentage of the samples were "
+                         "published more than one Ts after they fell due "
+                         f"(default {DEFAULT_MAX_LATE_FRACTION * 100:g} %%)")
     ap.add_argument("--out", type=Path, default=None, help="output directory (must not exist)")
     ap.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one per run)")
     ap.add_argument("--timeout", type=float, default=None, help="give up after this many seconds (default 120 + 20 x machine time)")
@@ -220,6 +225,8 @@ def prepare(args):
         print(f"cnc-sim: warning: {w.message}", file=sys.stderr)
     if args.window < 1:
         raise ValueError(f"--window must be >= 1 [samples], got {args.window}")
+    if not 0.0 <= getattr(args, "max_late_fraction", 0.0) <= 100.0:
+        raise ValueError(f"--max-late-fraction must be within 0..100 [%], got {args.max_late_fraction:g}")
     cc = cross_coupling_from_args(args)
     check_stable(machine, info["ts_ns"], cc)
     return machine, info, cc
@@ -368,6 +375,11 @@ def execute(args, machine: Machine, info: dict, cc, replay_bag: Path | None = No
     if bad:
         for p in bad:
             print(f"{prog}: warning: node {p.name} exited with code {p.popen.returncode}:\n{p.tail()}", file=sys.stderr)
+    if info["mode"] == "realtime" and getattr(args, "max_late_fraction", None) is not None:
+        why = realtime_verdict(summary.get("latency"), args.max_late_fraction / 100.0)
+        if why is not None:
+            print(f"{prog}: error: realtime run not kept: {why} (--max-late-fraction)", file=sys.stderr)
+            return 4
     return 0
 
 

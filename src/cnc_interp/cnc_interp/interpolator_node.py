@@ -15,15 +15,22 @@ Timing modes:
   its setpoint and both drives' feedback, so the drives are covered too;
   without the analysis (``wait_for_analysis`` false) the drives' feedback is
   the acknowledgement.
-- ``realtime``: a wall-clock timer publishes every sample when it falls due;
-  samples published late (more than one period after their due time) are
-  counted, with the worst lateness, and reported in ``/cnc/program_end``.
+- ``realtime``: a thread of its own sleeps until the next sample falls due
+  (``k Ts`` after the start) and publishes it, catching up after a stall in
+  bursts of at most ``window`` samples (:class:`cnc_interp.realtime.CatchUpSchedule`);
+  the lateness of every sample is measured and its latency report (p50, p99,
+  p99.9, max, histogram, the worst overruns) goes out in ``/cnc/program_end``.
+
+Setpoints go out as CDR bytes packed in one ``struct.pack``
+(:class:`cnc_interp.ros.cdr.JointStateEncoder`, byte-identical to rclpy's
+serialisation of the JointState), not as message objects.
 """
 
 from __future__ import annotations
 
 import math
 import sys
+import threading
 import time
 
 import numpy as np
@@ -35,6 +42,8 @@ from std_msgs.msg import String, UInt64
 
 from cnc_interp.ros import contract as c
 from cnc_interp.interpolators import SCHEMES, TS_RULES
+from cnc_interp.realtime import CatchUpSchedule, latency_report
+from cnc_interp.ros.cdr import JointStateEncoder
 from cnc_interp.ros.main import run_node
 from cnc_interp.runspec import blu_of, circle_spec, gcode_spec, make_run_info
 
@@ -52,7 +61,8 @@ PARAMS = {
     "accel_mm_s2": (0.0, "trapezoidal ramp acceleration [mm/s^2]; 0 = none (as in the paper)"),
     "settle_s": (0.1, "hold the end point this long [s] after the program"),
     "timing_mode": ("lockstep", "lockstep (as fast as the graph allows) or realtime (wall clock)"),
-    "window": (c.DEFAULT_WINDOW, "lockstep: most samples ahead of the slowest acknowledgement"),
+    "window": (c.DEFAULT_WINDOW, "lockstep: most samples ahead of the slowest acknowledgement; realtime: "
+               "the largest catch-up burst"),
     "wait_for_analysis": (True, "count the analysis node in the flow control and wait for it at start"),
     "start_timeout_s": (30.0, "give up if the drives (and analysis) are not there after this [s]"),
     "exit_on_end": (True, "exit once the run's summary is published (or all samples acknowledged)"),
@@ -148,12 +158,15 @@ class InterpolatorNode(Node):
         self.late = 0
         self.max_late_s = 0.0
         self.t_create = time.monotonic()
-        self._msg = JointState()
-        self._msg.name = ["x", "y"]
+        self.frame_id = ""
+        self._sp_enc = JointStateEncoder(["x", "y"], 2, 2, 0, frame_id=self.frame_id)
         self._clock_msg = Clock()
         self._clock_every = max(1, round(1_000_000 / self.ts_ns))  # /clock at about 1 kHz of machine time
         self._start_timer = self.create_timer(0.05, self._try_start)
-        self._rt_timer = None
+        self._rt_thread: threading.Thread | None = None
+        self._ack_event = threading.Event()  # realtime: an acknowledgement arrived
+        self._rt_stop = threading.Event()
+        self.lateness_s: np.ndarray | None = None
         self.get_logger().info(
             f"{self.info['program_name']}: {self.n} samples at Ts = {self.ts_ns / 1e3:.3f} us "
             f"({self.info['ts_rule']} rule), scheme {self.info['scheme']}, {self.mode}"
@@ -189,19 +202,17 @@ class InterpolatorNode(Node):
         if self.mode == "lockstep":
             self._pump()
         else:  # realtime, or a source's own timing
-            self._rt_period_s = max(self.ts_ns * 1e-9, 5e-4)  # rclpy timers faster than 2 kHz only burn CPU
-            self._rt_timer = self.create_timer(self._rt_period_s, self._realtime_tick)
+            # the publishing thread must get the GIL within a fraction of Ts when it
+            # wakes, not after CPython's default 5 ms switch interval
+            sys.setswitchinterval(min(sys.getswitchinterval(), 1e-4))
+            self._rt_thread = threading.Thread(target=self._realtime_loop, name="realtime", daemon=True)
+            self._rt_thread.start()
 
     # ------------------------------------------------------------ publishing
     def _publish(self, k: int):
         pos, vel = self.interp.sample(k)
-        m = self._msg
         sec, nsec = c.stamp_of(k, self.ts_ns)
-        m.header.stamp.sec = sec
-        m.header.stamp.nanosec = nsec
-        m.position = [float(pos[0]), float(pos[1])]
-        m.velocity = [float(vel[0]), float(vel[1])]
-        self.pub_sp.publish(m)
+        self.pub_sp.publish(self._sp_enc.pack2(sec, nsec, float(pos[0]), float(pos[1]), float(vel[0]), float(vel[1])))
         if self.pub_clock is not None and k % self._clock_every == 0:
             clk = self._clock_msg
             clk.clock.sec = sec
@@ -223,46 +234,69 @@ class InterpolatorNode(Node):
         if self.next_k >= self.n:
             self._end()
 
-    def _realtime_tick(self):
-        if self.ended:
-            return
-        now = time.monotonic() - self.t_wall0
-        if self.due_times_s is None:
-            due = min(self.n - 1, int(now / (self.ts_ns * 1e-9)))
-        else:
-            due = int(np.searchsorted(self.due_times_s, now, side="right")) - 1
-        # flow control still applies: a drive that cannot keep up stalls the
-        # stream (counted as late samples), it never loses one
-        limit = min(due, self._slowest_ack() + max(self.window, c.data_depth(self.window) // 2))
-        while self.next_k <= limit:
-            t_due = self.next_k * self.ts_ns * 1e-9 if self.due_times_s is None else self.due_times_s[self.next_k]
-            lateness = now - t_due
-            # late: more than one sample after the tick that should have sent it
-            if lateness > self._rt_period_s + self.ts_ns * 1e-9:
-                self.late += 1
-                self.max_late_s = max(self.max_late_s, lateness)
-            self._publish(self.next_k)
-            self.next_k += 1
+    def _flow_limit(self) -> int:
+        """Realtime: the highest k the subscribers' queues take. Flow control
+        still applies: a drive that cannot keep up stalls the stream (its
+        samples come out late), it never loses one."""
+        return self._slowest_ack() + max(self.window, c.data_depth(self.window) // 2)
+
+    def _realtime_loop(self):
+        """The realtime publisher (own thread): sleep until the next sample is
+        due, publish what the schedule releases, record each sample's lateness."""
+        sched = CatchUpSchedule(self.ts_ns * 1e-9, self.n, burst=self.window, due_s=self.due_times_s)
+        lat = np.full(self.n, np.nan)
+        self.lateness_s = lat
+        t0 = self.t_wall0
+        clock = time.monotonic
+        while not self._rt_stop.is_set() and self.next_k < self.n:
+            now = clock() - t0
+            limit = self._flow_limit()
+            burst = sched.release(now, self.next_k, limit)
+            if burst:
+                for k in burst:
+                    lat[k] = clock() - t0 - sched.due_time_s(k)
+                    self._publish(k)
+                self.next_k = burst.stop
+                continue
+            if self.next_k > limit:  # due, but the window is full: wait for an acknowledgement
+                self._ack_event.wait(0.01)
+                self._ack_event.clear()
+                continue
+            delay = sched.wake_s(self.next_k) - (clock() - t0)
+            if delay > 0:
+                time.sleep(delay)
         if self.next_k >= self.n:
             self._end()
 
+    def latency(self) -> dict | None:
+        """The latency report of the samples published so far (realtime)."""
+        if self.lateness_s is None:
+            return None
+        lat = self.lateness_s[: self.next_k]
+        due = None if self.due_times_s is None else np.asarray(self.due_times_s)
+        return latency_report(lat, self.ts_ns * 1e-9, due_s=due)
+
     def _end(self):
         self.ended = True
-        if self._rt_timer is not None:
-            self._rt_timer.cancel()
         wall = time.monotonic() - self.t_wall0
         end = {
             "n_samples": self.n,
             "mode": self.mode,
             "wall_s": wall,
             "machine_s": self.n * self.ts_ns * 1e-9,
-            "late_samples": self.late,
-            "max_late_s": self.max_late_s,
         }
+        lat = self.latency()
+        if lat is not None:
+            self.late = lat["late_samples"]
+            self.max_late_s = lat["max_s"]
+            end.update(late_samples=self.late, max_late_s=self.max_late_s, latency=lat)
+        else:
+            end.update(late_samples=0, max_late_s=0.0)
         self.pub_end.publish(String(data=c.dumps(end)))
         self.get_logger().info(
             f"program end: {self.n} samples, {end['machine_s']:.3f} s of machine time in {wall:.3f} s"
-            + (f", {self.late} late (worst {self.max_late_s * 1e3:.2f} ms)" if self.mode != "lockstep" else "")
+            + (f", {self.late} late (worst {self.max_late_s * 1e3:.3f} ms, p99 {lat['p99_s'] * 1e6:.0f} us)"
+               if lat is not None else "")
         )
         self._check_finished()
 
@@ -274,6 +308,8 @@ class InterpolatorNode(Node):
                 self.acks[axis] = k
             if self.mode == "lockstep":
                 self._pump()
+            else:
+                self._ack_event.set()
             self._check_finished()
 
         return cb
@@ -283,10 +319,22 @@ class InterpolatorNode(Node):
             self.acks["analysis"] = int(msg.data)
         if self.mode == "lockstep":
             self._pump()
+        else:
+            self._ack_event.set()
 
     def _on_summary(self, msg: String):
         if self.exit_on_end:
             self.done = True
+
+    def stop_realtime(self):
+        """Stop the realtime thread (on shutdown)."""
+        self._rt_stop.set()
+        if self._rt_thread is not None and self._rt_thread is not threading.current_thread():
+            self._rt_thread.join(timeout=2.0)
+
+    def destroy_node(self):
+        self.stop_realtime()
+        return super().destroy_node()
 
     def _check_finished(self):
         if self.ended and self.exit_on_end and not self.wait_for_analysis:

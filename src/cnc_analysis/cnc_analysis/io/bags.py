@@ -47,9 +47,15 @@ def typestore():
 
 
 class BagRecorder:
-    """Writes a run's topics into a new bag directory (never overwrites)."""
+    """Writes a run's topics into a new bag directory (never overwrites).
 
-    def __init__(self, path: str | Path, topics: dict[str, str] = RUN_TOPICS):
+    With ``background=True`` the writes go through a queue to a thread of
+    their own, so the caller (the analysis' executor) only hands the bytes
+    over; :meth:`close` writes what is queued, then closes the bag. An error
+    of the writer thread is raised by the next :meth:`write` or by
+    :meth:`close`."""
+
+    def __init__(self, path: str | Path, topics: dict[str, str] = RUN_TOPICS, background: bool = False):
         from rosbags.rosbag2 import StoragePlugin, Writer
 
         self.path = Path(path)
@@ -63,9 +69,36 @@ class BagRecorder:
             self.conns[topic] = self.writer.add_connection(topic, msgtype, typestore=self.store)
         self.counts = {t: 0 for t in topics}
         self.closed = False
+        self._queue = None
+        self._thread = None
+        self._error: BaseException | None = None
+        if background:
+            import queue
+            import threading
+
+            self._queue = queue.SimpleQueue()
+            self._thread = threading.Thread(target=self._drain, name="bag-writer", daemon=True)
+            self._thread.start()
+
+    def _drain(self) -> None:
+        q = self._queue
+        while True:
+            item = q.get()
+            if item is None:
+                return
+            if self._error is None:
+                try:
+                    self.writer.write(*item)
+                except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
+                    self._error = exc
 
     def write(self, topic: str, t_ns: int, data: bytes) -> None:
-        self.writer.write(self.conns[topic], int(t_ns), bytes(data))
+        if self._error is not None:
+            raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
+        if self._queue is not None:
+            self._queue.put((self.conns[topic], int(t_ns), bytes(data)))
+        else:
+            self.writer.write(self.conns[topic], int(t_ns), bytes(data))
         self.counts[topic] += 1
 
     def write_string(self, topic: str, t_ns: int, text: str) -> None:
@@ -75,7 +108,12 @@ class BagRecorder:
     def close(self) -> None:
         if not self.closed:
             self.closed = True
+            if self._thread is not None:
+                self._queue.put(None)
+                self._thread.join()
             self.writer.close()
+            if self._error is not None:
+                raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
 
 
 @dataclass
@@ -152,6 +190,8 @@ def graph_extra(n: int, n_ok: int, received: dict, duplicates: dict, out_of_rang
         },
         "gaps": int(sum(missing.values())),
         "received": int(n_ok),
+        # realtime: the interpolator's latency report (cnc_interp.realtime.latency_report)
+        "latency": (program_end or {}).get("latency"),
         "interrupted": bool(interrupted),
     }
 

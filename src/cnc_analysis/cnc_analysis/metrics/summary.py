@@ -195,4 +195,15 @@ def format_summary(s: dict) -> str:
     if s.get("gaps") is not None:
         lines.append("")
         lines.append(f"samples received {s.get('received', '?')}, gaps {s['gaps']}")
+    lat = s.get("latency")
+    if lat and lat.get("samples"):
+        lines.append("")
+        lines.append(f"realtime latency (publication after due time, {lat['samples']} samples): "
+                     f"p50 {lat['p50_s'] * 1e6:.0f} us   p99 {lat['p99_s'] * 1e6:.0f} us   "
+                     f"p99.9 {lat['p99_9_s'] * 1e6:.0f} us   max {lat['max_s'] * 1e6:.0f} us")
+        lines.append(f"  late (more than {lat['late_after_s'] * 1e6:.0f} us): {lat['late_samples']} samples "
+                     f"({lat['late_fraction'] * 100:.3f} %)")
+        for w in lat.get("worst_overruns", [])[:3]:
+            lines.append(f"  overrun: sample {w['sample']} (due {w['due_s'] * 1e3:.3f} ms) "
+                         f"{w['lateness_s'] * 1e6:.0f} us late")
     return "\n".join(lines)

@@ -9,7 +9,13 @@ Output directory layout (``out_dir`` must not hold a bag already)::
     <out_dir>/summary.json
 
 It acknowledges on ``/cnc/analysis/ack`` the highest k it holds complete, so
-the interpolator never runs more than a window ahead of it. On Ctrl-C it
+the interpolator never runs more than a window ahead of it.
+
+Per message the executor only queues the raw bytes (for the bag, written by
+a thread of its own, and for the analysis); the samples are decoded, stored,
+paired and their contour error computed per acknowledged block with numpy
+(:func:`cnc_interp.ros.cdr.parse_joint_states`), and the block's contour
+errors go out as CDR bytes made in one array. On Ctrl-C it
 closes the bag (so it opens and holds every sample recorded so far) and writes
 a summary of the complete samples, marked ``"interrupted": true``.
 """
@@ -32,7 +38,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt64
 
 from cnc_interp.ros import contract as c
-from cnc_interp.ros.cdr import pack_vector3_stamped, parse_joint_state
+from cnc_interp.ros.cdr import Vector3StampedEncoder, parse_joint_states
 from cnc_interp.ros.main import run_node
 from cnc_interp.runspec import interpolator_from_run_info
 
@@ -62,7 +68,9 @@ class AnalysisNode(Node):
         self.out_dir.mkdir(parents=True, exist_ok=True)
         if (self.out_dir / "summary.json").exists():
             raise ValueError(f"{self.out_dir / 'summary.json'} already exists; not overwriting a recorded run")
-        self.bag = BagRecorder(self.out_dir / "bag")
+        self.bag = BagRecorder(self.out_dir / "bag", background=True)
+        # the bag thread must not hold the GIL for CPython's default 5 ms when a message comes in
+        sys.setswitchinterval(min(sys.getswitchinterval(), 5e-4))
         self.window = int(self.get_parameter("window").value)
         self.end_timeout_s = float(self.get_parameter("end_timeout_s").value)
         self.exit_on_end = bool(self.get_parameter("exit_on_end").value)
@@ -79,8 +87,12 @@ class AnalysisNode(Node):
         self.machine_name = "machine"
         self.fault_samples: dict = {}
         self.program_end: dict | None = None
-        self.pending: list[tuple[str, bytes]] = []
+        self.inbox: dict[str, list[bytes]] = {}  # raw samples not yet decoded, by topic
+        self.inbox_n = 0
+        self.frame_id = ""
+        self._ce_enc = Vector3StampedEncoder(self.frame_id)
         self.received = {t: 0 for t in (c.TOPIC_SETPOINT, c.feedback_topic("x"), c.feedback_topic("y"))}
+        self.inbox = {t: [] for t in self.received}
         self.duplicates = dict.fromkeys(self.received, 0)
         self.out_of_range = 0
         self.ce_done = 0  # contour error published for samples < ce_done
@@ -115,10 +127,10 @@ class AnalysisNode(Node):
             return
         self.bag.write(topic, self._now_ns(), data)
         if topic in self.received:
-            if self.samples is None:
-                self.pending.append((topic, data))
-            else:
-                self._on_sample(topic, data)
+            self.inbox[topic].append(data)
+            self.inbox_n += 1
+            if self.samples is not None and self.inbox_n >= 3 * self.block:
+                self._take_inbox()
         elif topic == c.TOPIC_RUN_INFO:
             self._on_run_info(json.loads(deserialize_message(data, String).data))
         elif topic == c.TOPIC_PROGRAM_END:
@@ -147,33 +159,56 @@ class AnalysisNode(Node):
         # acknowledge in blocks, but never so seldom that a small window stalls
         self.block = max(1, min(c.ACK_EVERY, int(info.get("window", c.DEFAULT_WINDOW)) // 2))
         self.outside = self.interp.program.outside_sign()
-        pending, self.pending = self.pending, []
-        for topic, data in pending:
-            self._on_sample(topic, data)
+        self._take_inbox()
 
-    def _on_sample(self, topic: str, data: bytes):
-        sec, nsec, pos, vel, eff = parse_joint_state(data)
-        k = c.k_of(sec, nsec, self.ts_ns)
-        s = self.samples
-        if not 0 <= k < s.n:
-            self.out_of_range += 1
+    def _take_inbox(self):
+        """Decode and store every queued sample (per topic, as numpy columns),
+        then publish and acknowledge what became complete."""
+        if self.samples is None or not self.inbox_n:
             return
-        self.received[topic] += 1
+        for topic, bufs in self.inbox.items():
+            if bufs:
+                self.inbox[topic] = []
+                self._store(topic, bufs)
+        self.inbox_n = 0
+        s = self.samples
+        if self.complete_to < s.n and s.have[self.complete_to] == 7:
+            bad = np.flatnonzero(s.have[self.complete_to:] != 7)
+            self.complete_to = self.complete_to + int(bad[0]) if bad.size else s.n
+            if self.complete_to - self.ce_done >= self.block or self.complete_to == s.n:
+                self._advance()
+
+    def _store(self, topic: str, bufs: list[bytes]):
+        """Samples of one topic into :class:`RunSamples` (by their stamp's k)."""
+        blk = parse_joint_states(bufs)
+        k, rem = np.divmod(blk.stamp_ns, self.ts_ns)
+        if np.any(rem):
+            bad = int(blk.stamp_ns[np.flatnonzero(rem)[0]])
+            raise ValueError(f"stamp {bad // 1_000_000_000}.{bad % 1_000_000_000:09d} is not a whole number "
+                             f"of samples of {self.ts_ns} ns")
+        s = self.samples
+        ok = (k >= 0) & (k < s.n)
+        self.out_of_range += int(np.count_nonzero(~ok))
+        k = k[ok]
+        if not k.size:
+            return
+        self.received[topic] += int(k.size)
+        pos, vel, eff = blk.position[ok], blk.velocity[ok], blk.effort[ok]
         if topic == c.TOPIC_SETPOINT:
             bit = 1
-            s.sp[k] = (pos[0], pos[1], vel[0], vel[1])
+            s.sp[k, 0:2] = pos[:, 0:2]
+            s.sp[k, 2:4] = vel[:, 0:2]
         else:
             ax = "x" if topic == c.feedback_topic("x") else "y"
             bit = 2 if ax == "x" else 4
-            s.fb[ax][k] = (pos[0], pos[1], vel[0], eff[0], eff[1])
-        if s.have[k] & bit:
-            self.duplicates[topic] += 1
+            f = s.fb[ax]
+            f[k, 0:2] = pos[:, 0:2]
+            f[k, 2] = vel[:, 0]
+            f[k, 3:5] = eff[:, 0:2]
+        had = (s.have[k] & bit) != 0
+        fresh = k[~had]
+        self.duplicates[topic] += int(np.count_nonzero(had)) + int(fresh.size - np.unique(fresh).size)
         s.have[k] |= bit
-        if s.have[k] == 7:
-            while self.complete_to < s.n and s.have[self.complete_to] == 7:
-                self.complete_to += 1
-            if self.complete_to - self.ce_done >= self.block or self.complete_to == s.n:
-                self._advance()
 
     def _advance(self):
         """Publish the contour error of newly complete samples (in blocks of
@@ -185,18 +220,13 @@ class AnalysisNode(Node):
         pts = np.column_stack([s.fb["x"][lo:hi, 1], s.fb["y"][lo:hi, 1]])
         ce = contour_error(self.interp.program, pts, self.interp.segment[lo:hi], path_s=self.interp.path_s[lo:hi],
                            lag_m=self._lag_m())
-        ferr_x = s.sp[lo:hi, 0] - s.fb["x"][lo:hi, 0]
-        ferr_y = s.sp[lo:hi, 1] - s.fb["y"][lo:hi, 0]
-        m = Vector3Stamped()
-        for i in range(hi - lo):
-            sec, nsec = c.stamp_of(lo + i, self.ts_ns)
-            m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
-            m.vector.x = float(ce[i])  # NaN on rapids (G0): no contour there
-            m.vector.y = float(ferr_x[i])
-            m.vector.z = float(ferr_y[i])
-            self.pub_ce.publish(m)
-            self.bag.write(c.TOPIC_CONTOUR_ERROR, self._now_ns(),
-                           pack_vector3_stamped(sec, nsec, m.vector.x, m.vector.y, m.vector.z))
+        # x: contour error (NaN on rapids, G0: no contour there); y, z: following error X, Y
+        xyz = np.column_stack([ce, s.sp[lo:hi, 0] - s.fb["x"][lo:hi, 0], s.sp[lo:hi, 1] - s.fb["y"][lo:hi, 0]])
+        stamps = np.arange(lo, hi, dtype=np.int64) * self.ts_ns
+        t_ns = self._now_ns()
+        for data in self._ce_enc.pack_many(stamps, xyz):
+            self.pub_ce.publish(data)
+            self.bag.write(c.TOPIC_CONTOUR_ERROR, t_ns, data)
         self.ce_done = hi
         self.last_progress = time.monotonic()
         if hi - 1 - self.acked >= self.block or hi == s.n:
@@ -227,6 +257,7 @@ class AnalysisNode(Node):
                 self.done = True
             return
         if self.samples is not None:
+            self._take_inbox()
             self._advance()  # whatever is complete but not yet a whole block
             if self.acked >= 0:
                 # re-send the acknowledgement now and then: a lost one must not stall the run
@@ -240,6 +271,9 @@ class AnalysisNode(Node):
 
     def finish(self, interrupted: bool = False):
         """Write the summary and close the bag (also on Ctrl-C)."""
+        if self.finished:
+            return
+        self._take_inbox()  # what is still queued (this may finish the run by itself)
         if self.finished:
             return
         self.finished = True

@@ -231,6 +231,55 @@ def _program_rows(program, limit=200):
     return rows
 
 
+def _latency_svg(hist: dict, late_after_s: float, width: int = 640, height: int = 160) -> str:
+    """The latency histogram as an inline SVG (log count scale, as
+    LinuxCNC's latency-histogram shows it); the late threshold as a red line."""
+    counts = list(hist["counts"]) + [hist.get("over", 0)]
+    nb = len(counts)
+    top = max(1.0, math.log10(max(counts) + 1))
+    bw = (width - 40) / nb
+    bars = []
+    for i, n in enumerate(counts):
+        h = (height - 30) * math.log10(n + 1) / top
+        x = 30 + i * bw
+        color = "#c33" if i == nb - 1 else "#47a"
+        bars.append(f'<rect x="{x:.1f}" y="{height - 20 - h:.1f}" width="{max(bw - 1, 1):.1f}" height="{h:.1f}" '
+                    f'fill="{color}"><title>{_e(_bin_label(hist, i, nb))}: {n}</title></rect>')
+    xl = 30 + (late_after_s / hist["bin_s"]) * bw
+    top_us = hist["bin_s"] * (nb - 1) * 1e6
+    return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" role="img" '
+            f'aria-label="latency histogram">{"".join(bars)}'
+            f'<line x1="{xl:.1f}" y1="5" x2="{xl:.1f}" y2="{height - 20}" stroke="#c00" stroke-dasharray="4 3"/>'
+            f'<text x="30" y="{height - 5}" font-size="11">0</text>'
+            f'<text x="{width - 130}" y="{height - 5}" font-size="11">{top_us:.0f} {_e(UM[0])}s | over</text>'
+            f'<text x="{xl + 3:.1f}" y="15" font-size="11" fill="#c00">late</text></svg>')
+
+
+def _bin_label(hist: dict, i: int, nb: int) -> str:
+    b = hist["bin_s"] * 1e6
+    return f"over {b * (nb - 1):.0f} us" if i == nb - 1 else f"{b * i:.0f}..{b * (i + 1):.0f} us"
+
+
+def _latency_parts(lat: dict) -> list[str]:
+    us = lambda v: f"{v * 1e6:.1f}"  # noqa: E731
+    rows = [["p50", us(lat["p50_s"])], ["p99", us(lat["p99_s"])], ["p99.9", us(lat["p99_9_s"])],
+            ["max", us(lat["max_s"])], ["mean", us(lat["mean_s"])]]
+    out = ["<h2>Real-time latency</h2>",
+           f"<p>Lateness of each of the {lat['samples']} samples: the wall time it was published minus the time it "
+           f"fell due (k Ts after the start), as LinuxCNC's latency-histogram measures its servo thread. "
+           f"<b>{lat['late_samples']}</b> samples ({lat['late_fraction'] * 100:.3f} %) were late, more than "
+           f"{us(lat['late_after_s'])} {_e(UM[0])}s (one Ts) after due.</p>",
+           _table(["lateness", f"[{UM[0]}s]"], rows),
+           f"<figure>{_latency_svg(lat['histogram'], lat['late_after_s'])}<figcaption>samples per "
+           f"{us(lat['histogram']['bin_s'])} {_e(UM[0])}s bin (log scale); the dashed line is the late threshold, "
+           f"the last bar the samples beyond the range</figcaption></figure>"]
+    worst = lat.get("worst_overruns") or []
+    if worst:
+        out.append(_table(["overrun: sample", "due [ms]", f"lateness [{UM[0]}s]"],
+                          [[str(w["sample"]), f"{w['due_s'] * 1e3:.3f}", us(w["lateness_s"])] for w in worst]))
+    return out
+
+
 def render_html(result, summary: dict, plot_paths: dict | None = None, *, pair_summary: dict | None = None,
                 diagnostics: list[str] | None = None, interpolator: dict | None = None,
                 hysteresis_m: float | None = None, now: _dt.datetime | None = None,
@@ -258,6 +307,8 @@ def render_html(result, summary: dict, plot_paths: dict | None = None, *, pair_s
               _table(["", f"max |e| [{UM}]", f"RMS [{UM}]", f"max outside [{UM}]", f"max inside [{UM}]", "samples"],
                      [["table", fmt_um(ce["max_abs_m"]), fmt_um(ce["rms_m"]), fmt_um(ce["max_outside_m"]),
                        fmt_um(ce["max_inside_m"]), str(ce["samples"])]])]
+    if (s.get("latency") or {}).get("samples"):
+        parts += _latency_parts(s["latency"])
     if interpolator:
         parts.append(_table(["interpolator (no servo)", "value"], [
             ["scheme", interpolator["scheme"]],

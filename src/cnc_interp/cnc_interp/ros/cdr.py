@@ -1,17 +1,34 @@
 """Just enough CDR (XCDR1, little endian, as ROS 2 puts on the wire) to read
-the graph's ``sensor_msgs/JointState`` samples and to write the analysis'
+and write the graph's ``sensor_msgs/JointState`` samples and the analysis'
 ``geometry_msgs/Vector3Stamped`` without building message objects.
 
-The analysis node receives three JointStates per sample; decoding them with
-``struct`` costs a few microseconds against tens for
-``rclpy.serialization.deserialize_message``, and it is what lets the graph
-keep up with the machine in real time. Both functions are tested byte for
-byte against rclpy's and rosbags' own serialisers.
+Layout of a JointState (offsets count from the end of the 4-byte
+encapsulation header; a primitive of size n sits at an offset that is a
+multiple of n, zero bytes pad it there)::
+
+    int32 sec, uint32 nanosec            header.stamp
+    uint32 len, char[len]                header.frame_id (len counts the NUL)
+    uint32 count, count x (uint32 len, char[len])   name
+    uint32 n, [pad to 8], float64[n]     position, then velocity, then effort
+
+Every sample of a topic has the same frame_id, names and array lengths, so
+everything but the stamp and the doubles is the same bytes in every message:
+:class:`JointStateEncoder` packs those once and a sample is one
+``struct.pack`` (about 1 us against tens of microseconds for a JointState
+object that rclpy serialises), and :func:`parse_joint_states` reads a whole
+block of messages as numpy columns. All functions are tested byte for byte
+against rosbags' serialiser and against rclpy's (tests/test_cdr.py); rclpy
+(Fast-CDR) leaves its padding bytes as they were in its buffer and may hand
+out a few bytes more than the message, so there the test compares every
+byte but the padding, and rclpy's decoding of our bytes.
 """
 
 from __future__ import annotations
 
 import struct
+from typing import NamedTuple, Sequence
+
+import numpy as np
 
 _ENCAP_LE = b"\x00\x01\x00\x00"
 _U32 = struct.Struct("<I")
@@ -56,9 +73,224 @@ def parse_joint_state(buf) -> tuple[int, int, tuple, tuple, tuple]:
     return sec, nsec, pos, vel, eff
 
 
+def _pad(out: bytearray, n: int, pads: list | None = None) -> None:
+    """Zero bytes up to the next multiple of n (their offsets into ``pads``)."""
+    k = _align(len(out), n) - len(out)
+    if pads is not None:
+        pads.extend(range(len(out), len(out) + k))
+    out.extend(b"\x00" * k)
+
+
+def _put_string(out: bytearray, s: str, pads: list | None = None) -> None:
+    b = s.encode("utf-8") + b"\x00"
+    _pad(out, 4, pads)
+    out.extend(_U32.pack(len(b)))
+    out.extend(b)
+
+
+class JointStateLayout(NamedTuple):
+    """Where the doubles of a JointState with a given frame_id, names and
+    array lengths are: byte offsets of position, velocity, effort (each the
+    first double; -1 for an empty array), their lengths, the message size."""
+
+    offsets: tuple[int, int, int]
+    counts: tuple[int, int, int]
+    size: int
+
+
+class JointStateEncoder:
+    """Serialises JointStates of one fixed shape (frame_id, names, array
+    lengths) from a stamp and the doubles, in one ``struct.pack``.
+
+    The constant parts (encapsulation, frame_id, names, sequence lengths and
+    the zero padding before each double array) are packed once here; the
+    bytes equal rclpy's ``serialize_message`` of the same JointState."""
+
+    def __init__(self, names: Sequence[str], n_position: int, n_velocity: int, n_effort: int, frame_id: str = ""):
+        self.names = tuple(names)
+        self.frame_id = frame_id
+        counts = (int(n_position), int(n_velocity), int(n_effort))
+        fmt = ["<4siI"]
+        consts: list[bytes] = [_ENCAP_LE]
+        pads: list[int] = []
+        chunk = bytearray(_ENCAP_LE + bytes(8))  # stamp: variable, packed by 'iI'
+        mark = len(chunk)
+        _put_string(chunk, frame_id, pads)
+        _pad(chunk, 4, pads)
+        chunk.extend(_U32.pack(len(self.names)))
+        for name in self.names:
+            _put_string(chunk, name, pads)
+        offsets = []
+        for n in counts:
+            _pad(chunk, 4, pads)
+            chunk.extend(_U32.pack(n))
+            if n == 0:
+                offsets.append(-1)
+                continue
+            _pad(chunk, 8, pads)
+            const = bytes(chunk[mark:])
+            fmt.append(f"{len(const)}s{n}d")
+            consts.append(const)
+            offsets.append(len(chunk))
+            chunk.extend(bytes(8 * n))
+            mark = len(chunk)
+        tail = bytes(chunk[mark:])
+        if tail:
+            fmt.append(f"{len(tail)}s")
+        self._struct = struct.Struct("".join(fmt))
+        self._consts = consts
+        self._tail = tail
+        self.layout = JointStateLayout(tuple(offsets), counts, self._struct.size)
+        #: offsets of the alignment padding (zero here; rclpy's serialiser leaves whatever was in its buffer)
+        self.padding = tuple(pads)
+        # the graph's two shapes (setpoint: 2, 2, 0; feedback: 2, 2, 2) get a closure
+        # without argument juggling: ``pack2(sec, nsec, p0, p1, v0, v1[, e0, e1])``
+        c = consts
+        pk = self._struct.pack
+        if counts == (2, 2, 0):
+            self.pack2 = lambda sec, nsec, p0, p1, v0, v1, _e0=0.0, _e1=0.0: pk(
+                c[0], sec, nsec, c[1], p0, p1, c[2], v0, v1, tail)
+        elif counts == (2, 2, 2) and not tail:
+            self.pack2 = lambda sec, nsec, p0, p1, v0, v1, e0, e1: pk(
+                c[0], sec, nsec, c[1], p0, p1, c[2], v0, v1, c[3], e0, e1)
+
+    def pack(self, sec: int, nanosec: int, position=(), velocity=(), effort=()) -> bytes:
+        """The message's bytes; the arrays must have the encoder's lengths."""
+        args: list = [self._consts[0], sec, nanosec]
+        i = 1
+        for vals, n in zip((position, velocity, effort), self.layout.counts):
+            if len(vals) != n:
+                raise ValueError(f"JointState encoder for {n} values got {len(vals)}")
+            if n:
+                args.append(self._consts[i])
+                args.extend(float(v) for v in vals)
+                i += 1
+        if self._tail:
+            args.append(self._tail)
+        return self._struct.pack(*args)
+
+
+def joint_state_layout(buf) -> JointStateLayout:
+    """The :class:`JointStateLayout` of one serialised JointState."""
+    if bytes(buf[:4]) != _ENCAP_LE:
+        raise ValueError("not a little-endian CDR message")
+    off = 12
+    (ln,) = _U32.unpack_from(buf, off)
+    off += 4 + ln
+    off = _align(off, 4)
+    (n_names,) = _U32.unpack_from(buf, off)
+    off += 4
+    for _ in range(n_names):
+        off = _align(off, 4)
+        (ln,) = _U32.unpack_from(buf, off)
+        off += 4 + ln
+    offsets, counts = [], []
+    for _ in range(3):
+        off = _align(off, 4)
+        (n,) = _U32.unpack_from(buf, off)
+        off += 4
+        counts.append(n)
+        if n:
+            off = _align(off, 8)
+            offsets.append(off)
+            off += 8 * n
+        else:
+            offsets.append(-1)
+    return JointStateLayout(tuple(offsets), tuple(counts), off)
+
+
+class JointStateBlock(NamedTuple):
+    """A block of JointStates as columns: ``stamp_ns`` (m,) int64 and
+    ``position``, ``velocity``, ``effort`` (m, n) float64 (n = the most
+    values any message of the block has; NaN where a message has fewer)."""
+
+    stamp_ns: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+
+def parse_joint_states(bufs: Sequence[bytes]) -> JointStateBlock:
+    """Decode many serialised JointStates at once.
+
+    Messages of the first message's shape (same size, same bytes outside
+    the stamp and the doubles: frame_id, names, sequence lengths) are read
+    as numpy columns of one ``frombuffer``; any other message is decoded
+    with :func:`parse_joint_state`. The values are the same either way."""
+    m = len(bufs)
+    if m == 0:
+        e = np.empty((0, 0))
+        return JointStateBlock(np.empty(0, np.int64), e, e, e)
+    lay = joint_state_layout(bufs[0])
+    size = lay.size
+    same = [len(b) == size for b in bufs]
+    rows = [b for b, s in zip(bufs, same) if s]
+    raw = np.frombuffer(b"".join(rows), dtype=np.uint8).reshape(len(rows), size)
+    const = np.ones(size, dtype=bool)  # bytes that must equal the first message's
+    const[4:12] = False
+    for off, n in zip(lay.offsets, lay.counts):
+        if n:
+            const[off:off + 8 * n] = False
+    ok_rows = np.all(raw[:, const] == raw[0, const], axis=1)
+    ncol = list(lay.counts)
+    others = [b for b, s in zip(bufs, same) if not s] + [rows[i] for i in np.nonzero(~ok_rows)[0]]
+    parsed_others = [parse_joint_state(b) for b in others]
+    for p in parsed_others:
+        for j in range(3):
+            ncol[j] = max(ncol[j], len(p[2 + j]))
+    stamp = np.empty(m, np.int64)
+    cols = [np.full((m, n), np.nan) for n in ncol]
+    idx_same = np.nonzero(same)[0]
+    good = idx_same[ok_rows]
+    if good.size:
+        r = raw[ok_rows]
+        sec = r[:, 4:8].copy().view("<i4")[:, 0].astype(np.int64)
+        nsec = r[:, 8:12].copy().view("<u4")[:, 0].astype(np.int64)
+        stamp[good] = sec * 1_000_000_000 + nsec
+        for j, (off, n) in enumerate(zip(lay.offsets, lay.counts)):
+            if n:
+                cols[j][good, :n] = r[:, off:off + 8 * n].copy().view("<f8")
+    idx_others = list(np.nonzero(~np.array(same))[0]) + list(idx_same[~ok_rows])
+    for i, p in zip(idx_others, parsed_others):
+        stamp[i] = int(p[0]) * 1_000_000_000 + int(p[1])
+        for j in range(3):
+            cols[j][i, :len(p[2 + j])] = p[2 + j]
+    return JointStateBlock(stamp, *cols)
+
+
 _V3S = struct.Struct("<4siII4x3d")  # encapsulation, sec, nanosec, frame_id "" (len 1 + NUL + pad), x, y, z
 
 
 def pack_vector3_stamped(sec: int, nanosec: int, x: float, y: float, z: float) -> bytes:
     """A serialised ``geometry_msgs/Vector3Stamped`` with an empty frame_id."""
     return _V3S.pack(_ENCAP_LE, sec, nanosec, 1, x, y, z)
+
+
+class Vector3StampedEncoder:
+    """Serialised ``geometry_msgs/Vector3Stamped`` of one frame_id, many at once."""
+
+    def __init__(self, frame_id: str = ""):
+        chunk = bytearray(_ENCAP_LE + bytes(8))
+        _put_string(chunk, frame_id)
+        chunk.extend(b"\x00" * (_align(len(chunk), 8) - len(chunk)))
+        self._head = bytes(chunk[12:])
+        self.size = len(chunk) + 24
+        self._struct = struct.Struct(f"<4siI{len(self._head)}s3d")
+
+    def pack(self, sec: int, nanosec: int, x: float, y: float, z: float) -> bytes:
+        return self._struct.pack(_ENCAP_LE, sec, nanosec, self._head, x, y, z)
+
+    def pack_many(self, stamp_ns: np.ndarray, xyz: np.ndarray) -> list[bytes]:
+        """One message per row: ``stamp_ns`` (m,) int, ``xyz`` (m, 3) float,
+        built as one numpy array of m rows and cut into bytes."""
+        m = len(stamp_ns)
+        buf = np.zeros((m, self.size), dtype=np.uint8)
+        buf[:, :4] = np.frombuffer(_ENCAP_LE, np.uint8)
+        sec, nsec = np.divmod(np.asarray(stamp_ns, dtype=np.int64), 1_000_000_000)
+        buf[:, 4:8] = sec.astype("<i4").view(np.uint8).reshape(m, 4)
+        buf[:, 8:12] = nsec.astype("<u4").view(np.uint8).reshape(m, 4)
+        buf[:, 12:12 + len(self._head)] = np.frombuffer(self._head, np.uint8)
+        buf[:, self.size - 24:] = np.ascontiguousarray(xyz, dtype="<f8").view(np.uint8).reshape(m, 24)
+        flat = buf.tobytes()
+        s = self.size
+        return [flat[i * s:(i + 1) * s] for i in range(m)]
