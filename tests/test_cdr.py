@@ -114,13 +114,27 @@ def test_joint_state_encoder_refuses_wrong_lengths():
         JointStateEncoder(["x", "y"], 2, 2, 0).pack(0, 0, [1.0, 2.0, 3.0], [0.0, 0.0])
 
 
+def test_parse_joint_states_of_one_shape():
+    names, frame, counts = SHAPES[0]
+    enc = JointStateEncoder(names, *counts, frame_id=frame)
+    bufs = [enc.pack2(*divmod(k * 376_991, 10**9), k * 1e-6, -k * 1e-6, 0.03, -0.01) for k in range(64)]
+    blk = parse_joint_states(bufs)
+    assert list(blk.stamp_ns) == [k * 376_991 for k in range(64)]
+    assert np.array_equal(blk.position, [[k * 1e-6, -k * 1e-6] for k in range(64)])
+    assert np.array_equal(blk.velocity, [[0.03, -0.01]] * 64) and blk.effort.shape == (64, 0)
+
+
 def test_parse_joint_states_equals_rclpy_per_message():
     # a block of the graph's feedback, with one odd message (another frame_id) and one of other lengths in it
     names, frame, counts = SHAPES[1]
     msgs = [_joint_state(names, frame, counts, k) for k in range(40)]
     msgs[7] = _joint_state(names, "other", counts, 7)
     msgs[21] = _joint_state(["x"], "", (1, 1, 1), 21)
-    bufs = [bytes(serialize_message(m)) for m in msgs]
+    bufs = [bytes(serialize_message(m)) for m in msgs]  # rclpy's: garbage in the padding, a longer buffer
+    enc = JointStateEncoder(names, *counts, frame_id=frame)
+    for i in (3, 30, 31):  # and a few of our own bytes among them
+        m = msgs[i]
+        bufs[i] = enc.pack(m.header.stamp.sec, m.header.stamp.nanosec, m.position, m.velocity, m.effort)
     blk = parse_joint_states(bufs)
     assert blk.position.shape == (40, 2)
     for i, b in enumerate(bufs):

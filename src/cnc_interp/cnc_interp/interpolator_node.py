@@ -284,6 +284,7 @@ class InterpolatorNode(Node):
             "mode": self.mode,
             "wall_s": wall,
             "machine_s": self.n * self.ts_ns * 1e-9,
+            "t0_monotonic_s": self.t_wall0,  # the streaming's start on this host's monotonic clock (profiling)
         }
         lat = self.latency()
         if lat is not None:

@@ -210,51 +210,106 @@ class JointStateBlock(NamedTuple):
     effort: np.ndarray
 
 
+class _Shape(NamedTuple):
+    size: int
+    const_idx: np.ndarray  # byte offsets that every message of the shape has alike (not stamp, doubles, padding)
+    const_val: np.ndarray  # their values
+    dtype: np.dtype
+    counts: tuple[int, int, int]
+
+
+def _shape_of(buf: bytes) -> _Shape:
+    lay = joint_state_layout(buf)
+    names = parse_joint_state_names(buf)
+    frame = parse_frame_id(buf)
+    enc = JointStateEncoder(names, *lay.counts, frame_id=frame)
+    var = np.zeros(lay.size, dtype=bool)
+    var[4:12] = True
+    var[list(enc.padding)] = True
+    for off, n in zip(lay.offsets, lay.counts):
+        if n:
+            var[off:off + 8 * n] = True
+    idx = np.flatnonzero(~var)
+    fields = {"names": ["sec", "nsec"], "formats": ["<i4", "<u4"], "offsets": [4, 8], "itemsize": lay.size}
+    for name, off, n in zip(("position", "velocity", "effort"), lay.offsets, lay.counts):
+        if n:
+            fields["names"].append(name)
+            fields["formats"].append(("<f8", (n,)))
+            fields["offsets"].append(off)
+    ref = np.frombuffer(bytes(buf[: lay.size]), np.uint8)
+    return _Shape(lay.size, idx, ref[idx].copy(), np.dtype(fields), lay.counts)
+
+
+def parse_frame_id(buf) -> str:
+    (ln,) = _U32.unpack_from(buf, 12)
+    return bytes(buf[16:16 + ln - 1]).decode("utf-8")
+
+
+def parse_joint_state_names(buf) -> list[str]:
+    off = 12
+    (ln,) = _U32.unpack_from(buf, off)
+    off = _align(off + 4 + ln, 4)
+    (n_names,) = _U32.unpack_from(buf, off)
+    off += 4
+    out = []
+    for _ in range(n_names):
+        off = _align(off, 4)
+        (ln,) = _U32.unpack_from(buf, off)
+        out.append(bytes(buf[off + 4:off + 3 + ln]).decode("utf-8"))
+        off += 4 + ln
+    return out
+
+
+_SHAPES: dict[tuple[int, bytes], _Shape] = {}
+
+
 def parse_joint_states(bufs: Sequence[bytes]) -> JointStateBlock:
     """Decode many serialised JointStates at once.
 
     Messages of the first message's shape (same size, same bytes outside
-    the stamp and the doubles: frame_id, names, sequence lengths) are read
-    as numpy columns of one ``frombuffer``; any other message is decoded
-    with :func:`parse_joint_state`. The values are the same either way."""
+    the stamp, the doubles and the alignment padding: frame_id, names,
+    sequence lengths) are read as numpy columns of one ``frombuffer`` with a
+    structured dtype; any other message is decoded with
+    :func:`parse_joint_state`. The values are the same either way."""
     m = len(bufs)
     if m == 0:
         e = np.empty((0, 0))
         return JointStateBlock(np.empty(0, np.int64), e, e, e)
-    lay = joint_state_layout(bufs[0])
-    size = lay.size
-    same = [len(b) == size for b in bufs]
-    rows = [b for b, s in zip(bufs, same) if s]
-    raw = np.frombuffer(b"".join(rows), dtype=np.uint8).reshape(len(rows), size)
-    const = np.ones(size, dtype=bool)  # bytes that must equal the first message's
-    const[4:12] = False
-    for off, n in zip(lay.offsets, lay.counts):
-        if n:
-            const[off:off + 8 * n] = False
-    ok_rows = np.all(raw[:, const] == raw[0, const], axis=1)
-    ncol = list(lay.counts)
-    others = [b for b, s in zip(bufs, same) if not s] + [rows[i] for i in np.nonzero(~ok_rows)[0]]
-    parsed_others = [parse_joint_state(b) for b in others]
-    for p in parsed_others:
-        for j in range(3):
-            ncol[j] = max(ncol[j], len(p[2 + j]))
+    first = bufs[0]
+    key = (len(first), bytes(first[12:48]))
+    sh = _SHAPES.get(key)
+    if sh is None:
+        sh = _shape_of(first)
+        if len(_SHAPES) < 64:
+            _SHAPES[key] = sh
+    size = sh.size
+    same_len = [len(b) == size for b in bufs]
+    rows = bufs if all(same_len) else [b for b, o in zip(bufs, same_len) if o]
+    joined = b"".join(rows)
+    raw = np.frombuffer(joined, np.uint8).reshape(len(rows), size)
+    ok_rows = (raw[:, sh.const_idx] == sh.const_val).all(axis=1)
+    arr = np.frombuffer(joined, dtype=sh.dtype)
+    names = ("position", "velocity", "effort")
+    if len(rows) == m and ok_rows.all():
+        stamp = arr["sec"].astype(np.int64) * 1_000_000_000 + arr["nsec"]
+        cols = [arr[nm] if n else np.empty((m, 0)) for nm, n in zip(names, sh.counts)]
+        return JointStateBlock(stamp, *cols)
+    ok = np.zeros(m, dtype=bool)
+    ok[np.flatnonzero(same_len)[ok_rows]] = True
+    arr = arr[ok_rows]
+    others = [parse_joint_state(b) for b, o in zip(bufs, ok) if not o]
+    ncol = [max([n] + [len(p[2 + j]) for p in others]) for j, n in enumerate(sh.counts)]
+    good = np.flatnonzero(ok)
     stamp = np.empty(m, np.int64)
+    stamp[good] = arr["sec"].astype(np.int64) * 1_000_000_000 + arr["nsec"]
     cols = [np.full((m, n), np.nan) for n in ncol]
-    idx_same = np.nonzero(same)[0]
-    good = idx_same[ok_rows]
-    if good.size:
-        r = raw[ok_rows]
-        sec = r[:, 4:8].copy().view("<i4")[:, 0].astype(np.int64)
-        nsec = r[:, 8:12].copy().view("<u4")[:, 0].astype(np.int64)
-        stamp[good] = sec * 1_000_000_000 + nsec
-        for j, (off, n) in enumerate(zip(lay.offsets, lay.counts)):
-            if n:
-                cols[j][good, :n] = r[:, off:off + 8 * n].copy().view("<f8")
-    idx_others = list(np.nonzero(~np.array(same))[0]) + list(idx_same[~ok_rows])
-    for i, p in zip(idx_others, parsed_others):
+    for j, (nm, n) in enumerate(zip(names, sh.counts)):
+        if n:
+            cols[j][good, :n] = arr[nm]
+    for i, p in zip(np.flatnonzero(~ok), others):
         stamp[i] = int(p[0]) * 1_000_000_000 + int(p[1])
         for j in range(3):
-            cols[j][i, :len(p[2 + j])] = p[2 + j]
+            cols[j][i, : len(p[2 + j])] = p[2 + j]
     return JointStateBlock(stamp, *cols)
 
 

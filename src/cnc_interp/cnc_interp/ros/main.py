@@ -1,7 +1,14 @@
 """Spinning and ``main`` shared by the project's nodes (ros2/examples shape).
 
 Works on rclpy 7.x (Jazzy) and 9.x (Kilted): ``rclpy.init()`` with
-``try/finally rclpy.try_shutdown()``.
+``try/finally rclpy.try_shutdown()``. Both have rclpy's EventsExecutor.
+
+Profiling (docs/performance.md): with ``CNC_PROFILE_DIR=<dir>`` in the
+environment every node writes ``<dir>/<node>.cpu.json`` when it ends (the
+CPU seconds of its process, all threads, and its wall time); with
+``CNC_PROFILE=cprofile`` as well, its executor thread runs under cProfile and
+``<dir>/<node>.pstats`` holds the profile (``bench/profile_nodes.py`` runs a
+graph so and prints the cost per sample).
 """
 
 from __future__ import annotations
@@ -17,8 +24,8 @@ from rclpy.executors import ExternalShutdownException
 
 
 def make_executor(context):
-    """rclpy's EventsExecutor where this rclpy has it (Kilted; much less
-    overhead per callback), else the SingleThreadedExecutor (Jazzy).
+    """rclpy's EventsExecutor where this rclpy has it (Jazzy 7.1 and Kilted
+    have it; much less overhead per callback), else the SingleThreadedExecutor.
     ``CNC_EXECUTOR=single`` forces the latter. Results do not depend on it."""
     if os.environ.get("CNC_EXECUTOR", "") != "single":
         try:
@@ -41,7 +48,10 @@ def _on_signal(signum, frame):
 
 def spin_until_done(node, context) -> None:
     """Spin ``node`` until its ``done`` flag is set, a SIGINT/SIGTERM arrives
-    (between callbacks, never inside one) or the context shuts down."""
+    (between callbacks, never inside one) or the context shuts down.
+
+    ``spin_once`` blocks in the middleware's wait (no busy polling) for at
+    most 0.1 s, so an idle node uses no CPU and still sees its flags."""
     ex = make_executor(context)
     ex.add_node(node)
     try:
@@ -49,6 +59,55 @@ def spin_until_done(node, context) -> None:
             ex.spin_once(timeout_sec=0.1)
     finally:
         ex.remove_node(node)
+
+
+def _profiled_spin(node, context, name: str) -> None:
+    """:func:`spin_until_done`, measured when ``CNC_PROFILE_DIR`` is set."""
+    out = os.environ.get("CNC_PROFILE_DIR")
+    if not out:
+        spin_until_done(node, context)
+        return
+    import json
+    import time
+    from pathlib import Path
+
+    import threading
+
+    prof = None
+    if os.environ.get("CNC_PROFILE") == "cprofile":
+        import cProfile
+
+        prof = cProfile.Profile()
+    # the process' CPU seconds against the monotonic clock, every 20 ms, so that the
+    # CPU of the streaming alone (from the interpolator's program_end) can be read off
+    trace: list[tuple[float, float]] = []
+    stop = threading.Event()
+
+    def sample():
+        while not stop.wait(0.02):
+            trace.append((time.monotonic(), time.process_time()))
+
+    sampler = threading.Thread(target=sample, daemon=True)
+    t0, c0 = time.monotonic(), time.process_time()
+    trace.append((t0, c0))
+    sampler.start()
+    try:
+        if prof is not None:
+            prof.runcall(spin_until_done, node, context)
+        else:
+            spin_until_done(node, context)
+    finally:
+        stop.set()
+        sampler.join()
+        trace.append((time.monotonic(), time.process_time()))
+        wall, cpu = time.monotonic() - t0, time.process_time() - c0
+        d = Path(out)
+        d.mkdir(parents=True, exist_ok=True)
+        stem = node.get_name() if node is not None else name
+        (d / f"{stem}.cpu.json").write_text(json.dumps(
+            {"node": stem, "cpu_s": cpu, "wall_s": wall, "trace_monotonic_cpu_s": trace}))
+        if prof is not None:
+            prof.dump_stats(str(d / f"{stem}.pstats"))
 
 
 def run_node(factory, name: str, args=None) -> int:
@@ -76,7 +135,7 @@ def run_node(factory, name: str, args=None) -> int:
             crashed = False
             print(f"{name}: error: {exc}", file=sys.stderr)
             return 2
-        spin_until_done(node, node.context)
+        _profiled_spin(node, node.context, name)
         crashed = False
         code = getattr(node, "exit_code", 0)
         if _STOP["signal"] is not None or not getattr(node, "done", True):
