@@ -349,3 +349,18 @@ class Vector3StampedEncoder:
         flat = buf.tobytes()
         s = self.size
         return [flat[i * s:(i + 1) * s] for i in range(m)]
+
+
+_ENCODERS: dict[tuple, JointStateEncoder] = {}
+
+
+def pack_joint_state(sec: int, nanosec: int, frame_id: str, name, position, velocity, effort) -> bytes:
+    """A serialised ``sensor_msgs/JointState`` (the inverse of :func:`parse_joint_state`),
+    by a :class:`JointStateEncoder` of its shape (kept for the next message of that shape)."""
+    key = (frame_id, tuple(name), len(position), len(velocity), len(effort))
+    enc = _ENCODERS.get(key)
+    if enc is None:
+        enc = JointStateEncoder(name, len(position), len(velocity), len(effort), frame_id=frame_id)
+        if len(_ENCODERS) < 64:
+            _ENCODERS[key] = enc
+    return enc.pack(sec, nanosec, position, velocity, effort)
