@@ -1,7 +1,11 @@
 """Graph speed: end-to-end samples per second of the runner (cnc-sim) in
 lockstep mode, next to a raw rclpy publish/subscribe baseline with the same
 message type, QoS, flow control and number of processes, measured in the same
-run; and the real-time factor at Ts = 1 ms and at the paper's Ts.
+run; the real-time factor at Ts = 1 ms and at the paper's Ts; and the
+realtime mode's lateness (p99, late fraction: samples published more than
+one Ts after due) at the paper's Ts and at 1 ms, and at the paper's Ts with
+a CPU hog on one core (a busy loop pinned to core 0 that this script starts
+before the run and stops after it; bounded to 120 s in any case).
 
 Baseline graph (4 processes, like the real one): a source publishes
 JointState setpoints no more than a window ahead of the sink's
@@ -17,7 +21,10 @@ processes share the cores with the middleware's threads, and single runs
 scatter by +-30 %.
 
 The last line is one JSON object with ``graph_samples_per_s``,
-``baseline_samples_per_s``, ``ratio``, ``rtf_ts_1ms``, ``rtf_ts_paper``.
+``baseline_samples_per_s``, ``ratio``, ``rtf_ts_1ms``, ``rtf_ts_paper``,
+``realtime`` (per case: ``p99_s``, ``late_fraction``, ``p50_s``, ``max_s``)
+and ``load_avg`` (the 1-minute load average before and after: the figures
+of a shared machine are only comparable at the same load).
 """
 
 from __future__ import annotations
@@ -140,22 +147,48 @@ def baseline(n: int, window: int) -> float:
     return n / float(line[0].split()[1])
 
 
-def graph(args: list[str]) -> tuple[int, float, float]:
-    """(samples, machine seconds, wall seconds of the samples) of one cnc-sim run."""
+def run_sim(args: list[str]) -> dict:
+    """The summary of one cnc-sim run."""
     tmp = Path(tempfile.mkdtemp(prefix="cnc-bench-"))
     out = tmp / "run"
     try:
-        t0 = time.monotonic()
         r = subprocess.run([sys.executable, "-m", "cnc_bringup.runner", "--out", str(out), "--no-plots", "--progress", "off",
-                            *args], capture_output=True, text=True, timeout=900, env=_env())
-        total = time.monotonic() - t0
+                            "--max-late-fraction", "100", *args], capture_output=True, text=True, timeout=900, env=_env())
         if r.returncode != 0:
             raise RuntimeError(f"cnc-sim failed ({r.returncode}):\n{r.stderr[-2000:]}")
-        s = json.loads((out / "summary.json").read_text())
-        end = s["graph"]["program_end"]
-        return s["sampling"]["n_samples"], end["machine_s"], end["wall_s"] or total
+        return json.loads((out / "summary.json").read_text())
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def graph(args: list[str]) -> tuple[int, float, float]:
+    """(samples, machine seconds, wall seconds of the samples) of one cnc-sim run."""
+    s = run_sim(args)
+    end = s["graph"]["program_end"]
+    return s["sampling"]["n_samples"], end["machine_s"], end["wall_s"]
+
+
+HOG_CODE = """
+import os, sys, time
+os.sched_setaffinity(0, {0})
+t_end = time.monotonic() + float(sys.argv[1])
+while time.monotonic() < t_end:
+    pass
+"""
+
+
+def realtime(args: list[str], hog: bool = False) -> dict:
+    """The latency report of one ``--mode realtime`` run (with a CPU hog on core 0)."""
+    p = None
+    if hog:
+        p = subprocess.Popen([sys.executable, "-c", HOG_CODE, "120"], start_new_session=True)
+    try:
+        s = run_sim(["--mode", "realtime", *args])
+    finally:
+        if p is not None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+    return s["latency"]
 
 
 def main() -> dict:
@@ -169,10 +202,23 @@ def main() -> dict:
         runs = [graph([*extra, "--window", str(a.window)]) for _ in range(a.repeat)]
         return sorted(runs, key=lambda r: r[2])[len(runs) // 2]  # the median wall time
 
+    load0 = os.getloadavg()[0]
+    print(f"load average (1 min) at the start: {load0:.2f} on {os.cpu_count()} cores", flush=True)
     n_paper, machine_paper, wall_paper = median_run([])  # the paper's Ts (377 us)
     n_1ms, machine_1ms, wall_1ms = median_run(["--ts-rule", "fixed", "--ts", "1"])
     base = statistics.median(baseline(n_paper, a.window) for _ in range(a.repeat))
     g = n_paper / wall_paper
+
+    def median_rt(extra, hog=False):
+        reps = [realtime([*extra, "--window", str(a.window)], hog) for _ in range(a.repeat)]
+        return {key: statistics.median(r[key] for r in reps) for key in ("p50_s", "p99_s", "p99_9_s", "max_s", "late_fraction")}
+
+    rt = {
+        "ts_paper": median_rt([]),
+        "ts_1ms": median_rt(["--ts-rule", "fixed", "--ts", "1"]),
+        "ts_paper_cpu_hog": median_rt([], hog=True),
+    }
+    load1 = os.getloadavg()[0]
     res = {
         "samples": n_paper,
         "graph_samples_per_s": g,
@@ -180,12 +226,21 @@ def main() -> dict:
         "ratio": g / base,
         "rtf_ts_1ms": machine_1ms / wall_1ms,
         "rtf_ts_paper": machine_paper / wall_paper,
+        "realtime": rt,
+        "ts_paper_s": machine_paper / n_paper,
+        "load_avg": [load0, load1],
     }
     print(f"graph (cnc-sim, lockstep, 44 mm circle)  {g:10.0f} samples/s   ({n_paper} samples)")
     print(f"raw rclpy baseline (same msgs, 4 procs)  {base:10.0f} samples/s")
-    print(f"ratio                                    {g / base:10.2f}        (goal >= 0.5)")
+    print(f"ratio                                    {g / base:10.2f}        (goal >= 0.8)")
     print(f"real-time factor at Ts = 1 ms            {res['rtf_ts_1ms']:10.2f}        ({machine_1ms:.3f} s in {wall_1ms:.3f} s)")
-    print(f"real-time factor at the paper's Ts       {res['rtf_ts_paper']:10.2f}        ({machine_paper:.3f} s in {wall_paper:.3f} s; goal >= 1)")
+    print(f"real-time factor at the paper's Ts       {res['rtf_ts_paper']:10.2f}        ({machine_paper:.3f} s in {wall_paper:.3f} s; goal >= 2)")
+    ts_us = {"ts_paper": machine_paper / n_paper * 1e6, "ts_1ms": 1000.0, "ts_paper_cpu_hog": machine_paper / n_paper * 1e6}
+    for case, r in rt.items():
+        print(f"realtime {case:<18} p50 {r['p50_s'] * 1e6:8.0f} us  p99 {r['p99_s'] * 1e6:8.0f} us "
+              f"({r['p99_s'] * 1e6 / ts_us[case]:.2f} Ts)  max {r['max_s'] * 1e3:8.2f} ms  "
+              f"late {r['late_fraction'] * 100:7.3f} %")
+    print(f"load average (1 min): {load0:.2f} at the start, {load1:.2f} at the end")
     print(json.dumps(res))
     return res
 
