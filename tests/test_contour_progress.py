@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from cnc_analysis.metrics.contour import lag_window_m
+from cnc_analysis.metrics.contour import lag_window_m, run_contour_error
 from cnc_analysis.simulation.batch import simulate
 from cnc_analysis.metrics.contour import contour_error
 from cnc_analysis.simulation.machine import load_machine
@@ -51,7 +51,7 @@ def test_simulated_hole_contour_error_is_the_radial_error_on_the_circle():
     on_hole = (res.segment == 2) & (res.path_s > res.path_s[res.segment == 2].min() + lag)
     pts = res.actual_xy
     radial = np.hypot(pts[:, 0], pts[:, 1]) - R
-    assert np.allclose(res.contour_error()[on_hole], radial[on_hole], rtol=0, atol=1e-12)
+    assert np.allclose(run_contour_error(res)[on_hole], radial[on_hole], rtol=0, atol=1e-12)
 
 
 def test_lag_window_is_a_few_following_errors(ideal_machine):

@@ -33,6 +33,7 @@ from cnc_analysis.metrics.predict import closed_loop_response
 from cnc_analysis.metrics.stability import UnstableSettingError
 from cnc_interp.geometry import MM_PER_MIN, Line, Program, circle_program
 from cnc_interp.interpolators import Interpolator
+from cnc_analysis.metrics.contour import run_contour_error
 
 TS_NS = 1_000_000
 
@@ -199,7 +200,7 @@ def test_line_contour_error_reduced():
     prog = Program((Line((0.0, 0.0), (L * math.cos(phi), L * math.sin(phi)), 2000 * MM_PER_MIN),))
     res = [simulate(prog, m, ts_rule="fixed", ts_s=1e-3, cross_coupling=CrossCouplingParams(kcc=k)) for k in (0.0, 3.0)]
     # steady part of the line: the axes' different lags (F cos/K_sx vs F sin/K_sy) give a constant offset
-    e = [np.abs(r.contour_error()[200:1300]).mean() for r in res]
+    e = [np.abs(run_contour_error(r)[200:1300]).mean() for r in res]
     feed = 2000 * MM_PER_MIN
     offset = abs(feed * math.sin(phi) * math.cos(phi) * (1 / m.x.ks_per_s - 1 / m.y.ks_per_s))
     print(f"line at 30 deg: mean |contour error| {e[0] * 1e6:.2f} -> {e[1] * 1e6:.2f} um (closed form {offset * 1e6:.2f} um, "

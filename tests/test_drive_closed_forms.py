@@ -7,6 +7,7 @@ import pytest
 
 from cnc_axis_drive.drive import DcServoDrive
 from cnc_axis_drive.params import DriveParams
+from cnc_analysis.metrics.contour import run_contour_error
 
 # paper values, section 3
 R, J, B, KT, KV, KA, KTH = 0.18, 0.26e-2, 0.75e-4, 0.6, 0.2, 8.557, 0.007
@@ -67,7 +68,7 @@ def test_straight_line_zero_contour_error_and_tracking_share(ideal_machine):
     res = simulate(prog, ideal_machine, ts_rule="fixed", ts_s=1e-3, quantize_setpoints=False, settle_s=0.0)
     ks = ideal_machine.x.ks_per_s
     steady = (res.t_s > 0.3) & (res.k < res.n_program_samples - 2)
-    ce = res.contour_error()[steady]
+    ce = run_contour_error(res)[steady]
     assert np.max(np.abs(ce)) < 1e-9
     assert np.allclose(res.x.ferr_m[steady], feed * math.cos(phi) / ks, rtol=1e-6, atol=0)
     assert np.allclose(res.y.ferr_m[steady], feed * math.sin(phi) / ks, rtol=1e-6, atol=0)

@@ -301,11 +301,12 @@ def test_laser_part_contour_error_continuous_across_joints(paper):
        (setpoint and encoder quantisation), its 99th percentile. A sign flip
        or a wrong nearest segment moves e by 2|e| in one sample instead.
     """
+    from cnc_analysis.metrics.contour import run_contour_error
     from cnc_analysis.simulation.batch import simulate
 
     prog = _read_quiet("laser_part.ngc")
     res = simulate(prog, paper, ts_rule="fixed", ts_s=1e-3)
-    e = res.contour_error()
+    e = run_contour_error(res)
     seg = res.segment
     p = res.actual_xy
     de = np.abs(np.diff(e))

@@ -15,6 +15,7 @@ from cnc_analysis.simulation.machine import load_machine  # noqa: E402
 from cnc_axis_drive.axis_drive_node import AxisDriveNode  # noqa: E402
 from cnc_interp.interpolator_node import InterpolatorNode  # noqa: E402
 from cnc_interp.ros.main import make_executor  # noqa: E402
+from cnc_analysis.metrics.contour import run_contour_error  # noqa: E402
 from rosutil import ros_context, spin_until  # noqa: E402
 
 pytestmark = pytest.mark.timeout(180)
@@ -73,7 +74,7 @@ def test_graph_samples_equal_batch(tmp_path, mode):
         assert np.max(np.abs(s.fb[ax][:, 3] - b.current_a)) <= 1e-9
         assert np.max(np.abs(s.fb[ax][:, 4] - b.dac_v)) <= 1e-12
     # the live summary's contour error is the batch's
-    ce = batch.contour_error()
+    ce = run_contour_error(batch)
     assert an.summary["contour_error"]["max_abs_m"] == pytest.approx(np.nanmax(np.abs(ce)), rel=1e-9)
     if mode == "realtime":
         end = an.summary["graph"]["program_end"]
@@ -114,7 +115,7 @@ def test_part_program_graph_equals_batch(tmp_path):
         assert np.array_equal(s.sp[:, i], batch.axis(ax).cmd_m)
         assert np.max(np.abs(s.fb[ax][:, 1] - batch.axis(ax).load_m)) <= 1e-12
     # the live contour error follows the part segment by segment, as the batch's does
-    ce = batch.contour_error()
+    ce = run_contour_error(batch)
     assert an.summary["contour_error"]["max_abs_m"] == pytest.approx(np.nanmax(np.abs(ce)), rel=1e-9)
     assert an.summary["contour_error"]["samples"] == np.count_nonzero(np.isfinite(ce))
 
@@ -144,7 +145,7 @@ def test_cross_coupled_graph_equals_the_coupled_batch(tmp_path):
     assert live["contour_error"] == pytest.approx(off["contour_error"], rel=1e-9)
     assert live["circle"]["predicted"]["mismatch_ellipse_m"] == pytest.approx(off["circle"]["predicted"]["mismatch_ellipse_m"])
     # and the coupling did something: the contour error is smaller than uncoupled
-    assert np.nanmax(np.abs(coupled.contour_error())) < 0.6 * np.nanmax(np.abs(plain.contour_error()))
+    assert np.nanmax(np.abs(run_contour_error(coupled))) < 0.6 * np.nanmax(np.abs(run_contour_error(plain)))
 
 
 @pytest.mark.parametrize("window", [1, 4])

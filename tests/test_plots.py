@@ -14,6 +14,7 @@ from cnc_analysis.metrics.iso230 import fit_circle, hysteresis
 from cnc_analysis.simulation.machine import load_machine
 from cnc_analysis.metrics.summary import circle_samples, summarize
 from cnc_interp.geometry import MM, MM_PER_MIN, Arc, Line, Program, circle_program
+from cnc_analysis.metrics.contour import run_contour_error
 
 TS = dict(ts_rule="fixed", ts_s=1e-3)
 
@@ -131,7 +132,7 @@ def test_trajectory_detail_holds_the_largest_error(which, request, tmp_path):
     res = request.getfixturevalue(which)
     pd = plots.trajectory_plot(res, tmp_path)
     _files_ok(pd)
-    ce = res.contour_error()
+    ce = run_contour_error(res)
     k = int(np.nanargmax(np.abs(ce)))
     assert pd.meta["max_error_sample"] == k
     assert pd.meta["max_error_m"] == ce[k]
@@ -193,7 +194,7 @@ def test_contour_plot_circle_against_angle(ccw, tmp_path):
     assert pd.meta["x_unit"] == "deg"
     x, e = pd.series["x"], pd.series["error_um"]
     assert x.min() >= -1.0 and x.max() <= 360.0 + 1e-9 and x.max() > 355.0
-    ce = ccw.contour_error()
+    ce = run_contour_error(ccw)
     assert np.max(np.abs(e)) == pytest.approx(np.nanmax(np.abs(ce)) * 1e6, rel=1e-12)
     assert pd.meta["max_abs_error_m"] == pytest.approx(summarize(ccw)["contour_error"]["max_abs_m"], rel=1e-12)
     # the angle is the travelled angle of the table about the centre
@@ -208,7 +209,7 @@ def test_contour_plot_part_against_path_length(part, tmp_path):
     _files_ok(pd)
     assert pd.meta["x_unit"] == "mm"
     x, e = pd.series["x"], pd.series["error_um"]
-    ce = part.contour_error()
+    ce = run_contour_error(part)
     ok = np.isfinite(ce)
     assert x.size == ok.sum()  # the rapid lead-in is left out
     np.testing.assert_allclose(e, ce[ok] * 1e6)

@@ -23,6 +23,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import yaml
+
 # name: (unit, description, min, min_inclusive, max)
 PARAM_SPECS: dict[str, tuple[str, str, float, bool, float]] = {
     "r_ohm": ("ohm", "motor armature resistance R", 0.0, False, math.inf),
@@ -220,8 +222,6 @@ def _positive(name: str, unit: str, v) -> float:
 def load_axis_params(path: str | Path, axis: str) -> DriveParams:
     """Read one axis of a machine preset: a ROS 2 parameter file in the
     ``/**: ros__parameters: {x: {...}, y: {...}}`` form."""
-    import yaml
-
     path = Path(path)
     try:
         doc = yaml.safe_load(path.read_text())

@@ -31,11 +31,18 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import yaml
+
 from cnc_analysis.cli.run_args import (
     add_run_arguments, check_window, cross_coupling_from_args, machine_from_args, print_warnings, run_spec_from_args,
     with_kpy_ratio,
 )
-from cnc_analysis.simulation.machine import AXES, Machine
+from cnc_analysis.io.bags import read_bag, result_from_bag
+from cnc_analysis.metrics.stability import check_machine
+from cnc_analysis.metrics.summary import format_summary
+from cnc_analysis.simulation.coupled import check_cross_coupling
+from cnc_analysis.simulation.machine import AXES, Machine, load_machine
+from cnc_axis_drive.cross_coupling import CrossCouplingParams
 from cnc_interp.ros import contract as c
 from cnc_interp.runspec import RunSpec
 
@@ -44,8 +51,6 @@ NODE_ORDER = ("analysis", "x_drive", "y_drive", "interpolator")
 
 def machine_yaml(m: Machine, cross_coupling=None) -> str:
     """The machine as a ROS 2 parameter file (the preset form)."""
-    import yaml
-
     body = {"machine": {"name": m.name, "fmax_mm_min": m.fmax_mm_min}}
     if cross_coupling is not None:
         body["cross_coupling"] = {"kcc": cross_coupling.kcc, "max_correction_m": cross_coupling.max_correction_m}
@@ -127,6 +132,7 @@ class Progress:
         if not enabled:
             return
         try:
+            # rclpy only for the bar: the runner itself starts processes and imports no rclpy
             import rclpy
             from rclpy.context import Context
             from rclpy.executors import SingleThreadedExecutor
@@ -168,7 +174,7 @@ class Progress:
             self.node.destroy_node()
             self.node = None
         if self.ctx is not None:
-            import rclpy
+            import rclpy  # as above: only for the bar
 
             rclpy.try_shutdown(context=self.ctx)
             self.ctx = None
@@ -214,16 +220,12 @@ def main(argv=None) -> int:
 
 def check_stable(machine: Machine, ts_ns: int, cc, prog: str = "cnc-sim") -> None:
     """Refuse (ValueError) unstable loops, print a warning for badly damped ones."""
-    from cnc_analysis.metrics.stability import check_machine
-
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_machine(machine, ts_ns)
     for w in caught:
         print(f"{prog}: warning: {w.message}", file=sys.stderr)
     if cc is not None:
-        from cnc_analysis.simulation.coupled import check_cross_coupling
-
         check_cross_coupling(machine, ts_ns, cc)
 
 
@@ -328,8 +330,6 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
         a = by_name["analysis"]
         print(f"{prog}: error: node analysis failed (exit code {rc}); last lines of {a.log}:\n{a.tail()}", file=sys.stderr)
         return 1
-    from cnc_analysis.metrics.summary import format_summary
-
     summary = json.loads(summary_path.read_text())
     print()
     print(format_summary(summary))
@@ -351,11 +351,9 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
 
 def _artifacts(run_dir: Path, summary: dict) -> None:
     try:
-        from cnc_analysis.presentation.report import write_run_artifacts
+        from cnc_analysis.presentation.report import write_run_artifacts  # matplotlib only when plots are drawn
     except ImportError:
         return
-    from cnc_analysis.io.bags import result_from_bag
-
     result, _ = result_from_bag(run_dir / "bag")
     paths = write_run_artifacts(result, summary, run_dir)
     rep = paths.get("report") if isinstance(paths, dict) else None
@@ -367,8 +365,6 @@ def _report_partial(run_dir: Path) -> None:
     bag = run_dir / "bag"
     if (bag / "metadata.yaml").exists():
         try:
-            from cnc_analysis.io.bags import read_bag
-
             b = read_bag(bag)
             n = b.samples.complete_prefix()
             print(f"cnc-sim: the bag {bag} holds {n} complete samples of {b.samples.n}", file=sys.stderr)
@@ -397,10 +393,6 @@ def replay_main(argv=None) -> int:
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--progress", choices=("auto", "on", "off"), default="auto")
     args = ap.parse_args(argv)
-    from cnc_analysis.io.bags import read_bag
-    from cnc_analysis.simulation.machine import load_machine
-    from cnc_axis_drive.cross_coupling import CrossCouplingParams
-
     try:
         bag_path = args.bag / "bag" if (args.bag / "bag" / "metadata.yaml").is_file() else args.bag
         bag = read_bag(bag_path)

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
+from cnc_interp.gcode import parse_program, read_text
 from cnc_interp.geometry import Program, circle_program
 from cnc_interp.interpolators import SCHEMES, TS_RULES, Interpolator, sampling_period_ns
 from cnc_interp.ros.contract import DEFAULT_WINDOW
@@ -69,16 +70,12 @@ class ProgramSource:
     @classmethod
     def gcode(cls, path: str | Path, default_feed_mm_min: float | None = None) -> "ProgramSource":
         """A G-code program; the file is read now (UTF-8, else Latin-1)."""
-        from cnc_interp.gcode import read_text  # gcode imports geometry only; kept lazy so a circle needs no parser
-
         return cls("gcode", path=str(path), text=read_text(path), default_feed_mm_min=default_feed_mm_min)
 
     def build(self) -> Program:
         """The program (G-code warnings are given here)."""
         if self.kind == "circle":
             return circle_program(self.diameter_mm, self.feed_mm_min, ccw=self.ccw)
-        from cnc_interp.gcode import parse_program  # as in gcode(): a circle needs no parser
-
         path = self.path or "<program>"
         # as cnc_interp.gcode.read_program names it: the file name, the path as source
         return parse_program(self.text, name=Path(path).name, source=path, default_feed_mm_min=self.default_feed_mm_min)

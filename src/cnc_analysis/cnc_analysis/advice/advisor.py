@@ -38,7 +38,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cnc_interp.geometry import MM_PER_MIN, circle_program
+
+from cnc_analysis.metrics.circle import circle_figures
 from cnc_analysis.metrics.iso230 import circle_metrics
+from cnc_analysis.metrics.predict import steady_circle
+from cnc_analysis.metrics.stability import UnstableSettingError, check_machine
+from cnc_analysis.metrics.summary import circle_samples
+from cnc_analysis.simulation.batch import simulate
 from cnc_analysis.simulation.machine import Machine
 
 
@@ -135,8 +142,6 @@ def estimate_from_points(points, *, center, radius_m: float, feed_m_s: float, cc
 
 def estimate_from_result(result) -> GainEstimate:
     """The ``phase`` estimate of a :class:`~cnc_analysis.batch.SimResult` circle run."""
-    from cnc_analysis.metrics.summary import circle_samples
-
     circ = circle_samples(result)
     if circ is None:
         raise ValueError("the run has no full circle to analyse")
@@ -155,8 +160,6 @@ def estimate_from_result(result) -> GainEstimate:
 
 
 def _predict(machine: Machine, ts_ns: int, radius_m: float, feed_m_s: float, ccw: bool) -> dict:
-    from cnc_analysis.metrics.predict import steady_circle
-
     pts = steady_circle(machine.x, machine.y, ts_ns, radius_m, feed_m_s, ccw=ccw)
     cm = circle_metrics(pts, radius_m)
     return {"ellipse_amplitude_m": cm.ellipse_amplitude_m, "circular_deviation_m": cm.circular_deviation_m}
@@ -180,8 +183,6 @@ def advise(est: GainEstimate, *, machine: Machine | None = None, ts_ns: int | No
     if machine is not None:
         machine_after = machine.replace_axis(slow, kp_bit_per_m=machine.axis(slow).kp_bit_per_m * up)
         if ts_ns is not None:
-            from cnc_analysis.metrics.stability import UnstableSettingError, check_machine
-
             try:
                 rep = check_machine(machine_after, ts_ns, min_damping=min_damping, warn=False)
                 ok = not rep.warnings
@@ -230,11 +231,6 @@ def advise(est: GainEstimate, *, machine: Machine | None = None, ts_ns: int | No
 
 def verify_advice(machine: Machine, machine_after: Machine, ts_ns: int, radius_m: float, feed_m_s: float, ccw: bool) -> dict:
     """Re-simulate the circle on the machine before and after the change."""
-    from cnc_interp.geometry import MM_PER_MIN, circle_program
-
-    from cnc_analysis.simulation.batch import simulate
-    from cnc_analysis.metrics.circle import circle_figures
-
     prog = circle_program(2e3 * radius_m, feed_m_s / MM_PER_MIN, ccw=ccw)
     out = {}
     for tag, mm in (("before", machine), ("after", machine_after)):

@@ -38,7 +38,11 @@ import numpy as np
 
 from cnc_interp.ros.contract import json_default
 
-from cnc_analysis.io.bags import graph_extra
+from cnc_analysis.io.bag_recovery import mcap_file
+from cnc_analysis.io.bags import HAVE_BIT, graph_extra, result_from_bag
+from cnc_analysis.io.measured import measured_circle_report, read_points
+from cnc_analysis.metrics.iso230 import fit_circle, hysteresis
+from cnc_analysis.metrics.summary import circle_samples, format_summary, summarize
 
 MM = 1e-3
 UM = "\u00b5m"
@@ -56,8 +60,6 @@ def resolve_bag(path) -> tuple[Path, Path | None]:
     """``(bag_dir, run_dir)`` for a bag directory, its ``.mcap`` file or a run
     directory holding ``bag/`` (``run_dir`` None for a bare bag). Raises
     ValueError naming ``path``."""
-    from cnc_analysis.io.bag_recovery import mcap_file
-
     p = Path(path)
     if not p.exists():
         raise ValueError(f"{p}: no such file or directory")
@@ -113,13 +115,10 @@ def graph_figures(bag, bag_dir: Path, n_ok: int) -> dict:
     bag holds that summary; a bag without one was never finished, so it was
     interrupted.
     """
-    from cnc_interp.ros import contract as c
-
     s = bag.samples
     n = s.n
-    bits = {c.TOPIC_SETPOINT: 1, c.feedback_topic("x"): 2, c.feedback_topic("y"): 4}
-    received = {t: int(np.count_nonzero(s.have & b)) + int(bag.duplicates[t]) for t, b in bits.items()}
-    out_of_range = sum(int(bag.counts.get(t, 0)) - received[t] for t in bits)
+    received = {t: int(np.count_nonzero(s.have & b)) + int(bag.duplicates[t]) for t, b in HAVE_BIT.items()}
+    out_of_range = sum(int(bag.counts.get(t, 0)) - received[t] for t in HAVE_BIT)
     live = bag.summary or {}
     interrupted = bool(live.get("interrupted", False)) if bag.summary is not None else True
     return graph_extra(n, n_ok, received, bag.duplicates, out_of_range, bag.program_end, bag_dir.resolve(), interrupted)
@@ -127,9 +126,6 @@ def graph_figures(bag, bag_dir: Path, n_ok: int) -> dict:
 
 def analyze_bag(path) -> OfflineRun:
     """Read a recorded run and summarise it as the live analysis did."""
-    from cnc_analysis.io.bags import result_from_bag
-    from cnc_analysis.metrics.summary import summarize
-
     bag_dir, run_dir = resolve_bag(path)
     try:
         result, bag = result_from_bag(bag_dir)
@@ -232,8 +228,6 @@ def analyze_main(argv=None) -> int:
     except ValueError as exc:
         print(f"cnc-analyze: error: {exc}", file=sys.stderr)
         return 2
-    from cnc_analysis.metrics.summary import format_summary
-
     print(f"cnc-analyze: {run.bag_dir}" + (f" (run directory {run.run_dir})" if run.run_dir else ""))
     if run.bag.recovered:
         print(f"cnc-analyze: {run.bag.recovered}")
@@ -251,7 +245,7 @@ def analyze_main(argv=None) -> int:
         (args.out / "summary.json").write_text(json.dumps(run.summary, indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
         if not args.no_plots:
-            from cnc_analysis.presentation.report import write_run_artifacts
+            from cnc_analysis.presentation.report import write_run_artifacts  # matplotlib only when plots are drawn
 
             art = write_run_artifacts(run.result, run.summary, args.out)
             print(f"wrote {len(art['plots'])} plots into {args.out / 'plots'} and {art['report']}")
@@ -304,8 +298,6 @@ CIRCLE_KEYS = ("n_points", "nominal_radius_m", "lsc_radius_m", "center_offset_m"
 
 
 def side_from_run(path, label: str) -> Side:
-    from cnc_analysis.metrics.summary import circle_samples
-
     run = analyze_bag(path)
     s = run.summary
     figs = dict.fromkeys(k for k, *_ in FIGURES)
@@ -330,8 +322,6 @@ def side_from_run(path, label: str) -> Side:
 
 
 def side_from_points(path, label: str, diameter_mm: float, center_mm=(0.0, 0.0), diameter_from: str = "") -> Side:
-    from cnc_analysis.io.measured import measured_circle_report, read_points
-
     pts = read_points(path)
     rep = measured_circle_report(pts, diameter_mm, center_mm)
     m = rep.metrics.to_dict()
@@ -354,8 +344,6 @@ def is_measured(path) -> bool:
 def radial_deviation(side: Side) -> tuple[np.ndarray, np.ndarray]:
     """``(theta_deg, dr_m)`` of the side's circle points about their own LSC
     centre, sorted by angle in [0, 360) (module docstring)."""
-    from cnc_analysis.metrics.iso230 import fit_circle
-
     p = np.asarray(side.pts, dtype=float)
     cx, cy, _ = fit_circle(p)
     th = np.degrees(np.arctan2(p[:, 1] - cy, p[:, 0] - cx)) % 360.0
@@ -400,7 +388,9 @@ def draw_radial_comparison(a: Side, b: Side, out_dir, *, stem: str = "radial_com
     """Radial deviation of both inputs against angle on the same axes (the
     programmed circle at 0), and below it B - A in common angle bins.
     Returns a :class:`plots.PlotData` with the arrays as drawn."""
-    from cnc_analysis.presentation.plots import C_ACT, C_ALT, C_PROG, PlotData, _new_figure, _save, _tx, _xy
+    from cnc_analysis.presentation.plots import (  # matplotlib only when plots are drawn
+        C_ACT, C_ALT, C_PROG, PlotData, _new_figure, _save, _tx, _xy,
+    )
 
     fig = _new_figure(11.0, 6.8)
     ax, axd = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [2.2, 1.0]})
@@ -444,8 +434,6 @@ def _wrap_deg(d: float) -> float:
 
 def compare_sides(a: Side, b: Side) -> dict:
     """The comparison as plain data: each figure of A and B and B - A."""
-    from cnc_analysis.metrics.iso230 import hysteresis
-
     rows = {}
     for key, *_ in FIGURES:
         va, vb = a.figures.get(key), b.figures.get(key)

@@ -14,6 +14,7 @@ from cnc_interp.interpolators import SCHEMES, TS_RULES
 from cnc_interp.ros.contract import json_default
 from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
+from cnc_analysis.io.bag_writer import write_result_bag
 from cnc_analysis.metrics.summary import format_summary, summarize
 from cnc_analysis.simulation.batch import simulate_spec
 from cnc_analysis.simulation.machine import load_machine
@@ -129,8 +130,6 @@ def batch_main(argv=None) -> int:
         (args.out / "summary.json").write_text(json.dumps(s, indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
         if args.bag:
-            from cnc_analysis.io.bag_writer import write_result_bag
-
             bag = write_result_bag(result, spec.replace(mode="batch"), args.out / "bag")
             print(f"wrote {bag}")
         if not args.no_plots:

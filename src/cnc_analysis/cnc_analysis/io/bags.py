@@ -16,12 +16,17 @@ from pathlib import Path
 
 import numpy as np
 
+from cnc_axis_drive.kernel import (
+    FLAG_FAULT, FLAG_FAULT_TRIPPED, FLAG_SATURATED, N_O, O_CUR, O_DAC, O_ENC, O_FLAGS, O_LOAD, O_VEL, O_WORD,
+)
 from cnc_axis_drive.params import DriveParams
 from cnc_interp.ros import contract as c
+from cnc_interp.ros.cdr import parse_joint_state
 from cnc_interp.runspec import RunSpec
 
-from cnc_analysis.simulation.result import AxisResult, SimResult
+from cnc_analysis.io.bag_recovery import checkpoint, is_closed, mcap_file, scan_mcap
 from cnc_analysis.simulation.machine import AXES, Machine
+from cnc_analysis.simulation.result import AxisResult, SimResult
 
 BAG_VERSION = 8
 
@@ -42,7 +47,7 @@ RUN_TOPICS = {
 
 
 def typestore():
-    from rosbags.typesys import Stores, get_typestore
+    from rosbags.typesys import Stores, get_typestore  # rosbags only when a bag is read or written
 
     return get_typestore(Stores.ROS2_JAZZY)
 
@@ -51,7 +56,7 @@ class BagRecorder:
     """Writes a run's topics into a new bag directory (never overwrites)."""
 
     def __init__(self, path: str | Path, topics: dict[str, str] = RUN_TOPICS):
-        from rosbags.rosbag2 import StoragePlugin, Writer
+        from rosbags.rosbag2 import StoragePlugin, Writer  # rosbags only when a bag is read or written
 
         self.path = Path(path)
         if self.path.exists():
@@ -69,8 +74,6 @@ class BagRecorder:
     def checkpoint(self) -> None:
         """Every message so far on disk and in metadata.yaml (see :mod:`bag_recovery`)."""
         if not self.closed:
-            from .bag_recovery import checkpoint
-
             checkpoint(self.writer, self.counts)
 
     def write(self, topic: str, t_ns: int, data: bytes) -> None:
@@ -87,14 +90,37 @@ class BagRecorder:
             self.writer.close()
 
 
+# the named layout of the samples a graph run leaves (live in the analysis node, offline from its bag);
+# the messages carry them as the topic contract says (cnc_interp.ros.contract):
+#   setpoint JointState: position [x, y], velocity [vx, vy]
+#   feedback JointState: position [enc, load], velocity [vel, vel], effort [current, dac]
+SP_X, SP_Y, SP_VX, SP_VY = range(4)  # columns of RunSamples.sp [m, m, m/s, m/s]
+FB_ENC, FB_LOAD, FB_VEL, FB_CUR, FB_DAC = range(5)  # columns of RunSamples.fb[axis] [m, m, m/s, A, V]
+HAVE_SETPOINT, HAVE_X, HAVE_Y = 1, 2, 4  # presence bits of RunSamples.have
+HAVE_ALL = HAVE_SETPOINT | HAVE_X | HAVE_Y
+HAVE_BIT = {c.TOPIC_SETPOINT: HAVE_SETPOINT, c.feedback_topic("x"): HAVE_X, c.feedback_topic("y"): HAVE_Y}
+
+
 @dataclass
 class RunSamples:
-    """Samples of a run by index k, as the analysis holds them."""
+    """Samples of a run by index k, as the analysis holds them (layout above)."""
 
     n: int
-    sp: np.ndarray = field(init=False)  # (n, 4): x, y, vx, vy
-    fb: dict = field(init=False)  # axis -> (n, 5): enc, load, vel, current, dac
-    have: np.ndarray = field(init=False)  # bit 1 setpoint, 2 x feedback, 4 y feedback
+    sp: np.ndarray = field(init=False)  # (n, 4): SP_X, SP_Y, SP_VX, SP_VY
+    fb: dict = field(init=False)  # axis -> (n, 5): FB_ENC, FB_LOAD, FB_VEL, FB_CUR, FB_DAC
+    have: np.ndarray = field(init=False)  # HAVE_* bits
+
+    def store(self, topic: str, k: int, pos, vel, eff) -> bool:
+        """Hold sample ``k`` of ``topic`` (a setpoint or a feedback message's
+        fields); True if that sample was already held (a duplicate)."""
+        bit = HAVE_BIT[topic]
+        if bit == HAVE_SETPOINT:
+            self.sp[k] = (pos[0], pos[1], vel[0], vel[1])
+        else:
+            self.fb["x" if bit == HAVE_X else "y"][k] = (pos[0], pos[1], vel[0], eff[0], eff[1])
+        dup = bool(self.have[k] & bit)
+        self.have[k] |= bit
+        return dup
 
     def __post_init__(self):
         self.sp = np.full((self.n, 4), np.nan)
@@ -103,7 +129,7 @@ class RunSamples:
 
     def complete_prefix(self) -> int:
         """Number of leading samples that have all three messages."""
-        bad = np.nonzero(self.have != 7)[0]
+        bad = np.nonzero(self.have != HAVE_ALL)[0]
         return int(bad[0]) if bad.size else self.n
 
 
@@ -116,34 +142,31 @@ def machine_from_params(px: dict, py: dict, name: str = "machine") -> Machine:
 def result_from_samples(spec: RunSpec, machine: Machine, s: RunSamples, n_used: int | None = None,
                         fault_samples: dict | None = None, cross_coupling: dict | None = None) -> SimResult:
     """A :class:`SimResult` of the first ``n_used`` samples of a graph run."""
-    interp = spec.interpolator
     n = s.n if n_used is None else n_used
     axes = {}
-    for i, ax in enumerate(AXES):
+    for ax, i_cmd, i_vel in (("x", SP_X, SP_VX), ("y", SP_Y, SP_VY)):
         p = machine.axis(ax)
         f = s.fb[ax][:n]
-        cmd = s.sp[:n, i].copy()
-        dac = f[:, 4].copy()
-        flags = np.where(np.abs(dac) >= p.umax_v * (1 - 1e-12), 1, 0).astype(np.int64)
+        # the feedback in the kernel's output layout: the DAC word from the held voltage, the flags
+        # from saturation and the fault the drive reported on /diagnostics
+        out = np.zeros((n, N_O))
+        out[:, O_ENC], out[:, O_LOAD], out[:, O_VEL] = f[:, FB_ENC], f[:, FB_LOAD], f[:, FB_VEL]
+        out[:, O_CUR], out[:, O_DAC] = f[:, FB_CUR], f[:, FB_DAC]
+        out[:, O_WORD] = f[:, FB_DAC] / p.kc_v_per_bit
+        flags = np.where(np.abs(f[:, FB_DAC]) >= p.umax_v * (1 - 1e-12), FLAG_SATURATED, 0)
         k0 = (fault_samples or {}).get(ax)
         if k0 is not None and k0 < n:
-            flags[k0:] |= 2
-            flags[k0] |= 4
-        axes[ax] = AxisResult(
-            cmd_m=cmd, vel_cmd_m_s=s.sp[:n, 2 + i].copy(), enc_m=f[:, 0].copy(), load_m=f[:, 1].copy(),
-            vel_m_s=f[:, 2].copy(), current_a=f[:, 3].copy(), dac_v=dac, dac_word=dac / p.kc_v_per_bit,
-            ferr_m=cmd - f[:, 0], flags=flags,
-        )
+            flags[k0:] |= FLAG_FAULT
+            flags[k0] |= FLAG_FAULT_TRIPPED
+        out[:, O_FLAGS] = flags
+        axes[ax] = AxisResult.from_outputs(s.sp[:n, i_cmd].copy(), s.sp[:n, i_vel].copy(), out)
     o = spec.options
     cfg = {"ts_rule": o.ts_rule, "scheme": o.scheme, "blu_m": list(spec.blu_m) if o.quantize_setpoints else None,
            "accel_m_s2": o.accel_m_s2, "settle_s": o.settle_s, "mode": spec.mode, "window": spec.window}
     if cross_coupling and cross_coupling.get("kcc"):
         cfg["cross_coupling"] = dict(cross_coupling)
-    return SimResult(
-        k=np.arange(n), ts_ns=interp.ts_ns, x=axes["x"], y=axes["y"], segment=interp.segment[:n],
-        n_program_samples=min(interp.n_program_samples, n), program=interp.program, machine=machine, config=cfg,
-        path_s=interp.path_s[:n], spec=spec,
-    )
+    return SimResult.from_axes(spec.interpolator, machine, axes["x"], axes["y"], cfg, spec, n_samples=n,
+                               replace_config=True)
 
 
 def graph_extra(n: int, n_ok: int, received: dict, duplicates: dict, out_of_range: int, program_end: dict | None,
@@ -189,8 +212,6 @@ def bag_messages(path: str | Path):
     None for a closed bag, or for an unclosed or truncated one (a crashed
     recorder) the messages of its complete prefix (:func:`bag_recovery.scan_mcap`)
     and a line saying so. Raises ValueError naming the path when it is no bag."""
-    from .bag_recovery import is_closed, mcap_file, scan_mcap
-
     path = Path(path)
     if not path.is_dir():
         raise ValueError(f"{path} is not a rosbag2 bag directory")
@@ -200,7 +221,7 @@ def bag_messages(path: str | Path):
             raise ValueError(f"bag {path} has a metadata.yaml but not one .mcap file (only MCAP bags are read)")
         raise ValueError(f"{path} is not a rosbag2 bag directory (no metadata.yaml, no .mcap file)")
     if (path / "metadata.yaml").is_file() and is_closed(mcap):
-        from rosbags.highlevel import AnyReader
+        from rosbags.highlevel import AnyReader  # rosbags only when a bag is read or written
 
         try:
             with AnyReader([path], default_typestore=typestore()) as reader:
@@ -223,8 +244,6 @@ def joint_state_fields(raw: bytes, topic: str, path: Path) -> tuple:
     """``(sec, nanosec, position, velocity, effort)`` of a recorded setpoint or
     feedback (:func:`cnc_interp.ros.cdr.parse_joint_state`), checked for the
     entries the run's contract puts there."""
-    from cnc_interp.ros.cdr import parse_joint_state
-
     try:
         f = parse_joint_state(raw)
     except (ValueError, struct.error) as exc:
@@ -292,16 +311,8 @@ def read_bag(path: str | Path) -> BagContents:
         if not 0 <= k < s.n:
             continue
         if topic == c.TOPIC_SETPOINT:
-            bit = 1
             log_ns[k] = t_log
-            s.sp[k] = (pos[0], pos[1], vel[0], vel[1])
-        else:
-            ax = "x" if topic == c.feedback_topic("x") else "y"
-            bit = 2 if ax == "x" else 4
-            s.fb[ax][k] = (pos[0], pos[1], vel[0], eff[0], eff[1])
-        if s.have[k] & bit:
-            dup[topic] += 1
-        s.have[k] |= bit
+        dup[topic] += s.store(topic, k, pos, vel, eff)
     machine = machine_from_params(params["x"], params["y"], name=params.get("machine_name", "from bag"))
     return BagContents(info, spec, machine, s, counts, dup, end, summary, fault_samples, log_ns,
                        params.get("cross_coupling"), recovered)

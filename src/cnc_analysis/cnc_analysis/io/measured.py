@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from cnc_analysis.metrics.iso230 import CircleMetrics, circle_metrics, fit_circle, radial_profile
+from cnc_analysis.metrics.summary import circle_samples
 
 MM = 1e-3
 
@@ -521,8 +522,6 @@ class RadialComparison:
 def _simulated_circle_points(simulated):
     if isinstance(simulated, np.ndarray) or isinstance(simulated, (list, tuple)):
         return np.asarray(simulated, dtype=float), None
-    from cnc_analysis.metrics.summary import circle_samples  # noqa: PLC0415  (keeps this module light)
-
     got = circle_samples(simulated)
     if got is None:
         raise ValueError("the simulated run has no full circle to compare with (Program.circle() is None)")

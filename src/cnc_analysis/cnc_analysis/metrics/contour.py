@@ -79,3 +79,12 @@ def lag_window_m(machine: Machine, program: Program) -> float:
     feed = max((s.feed_m_s for s in program.segments if not getattr(s, "rapid", False)), default=0.0)
     ks = min(machine.x.ks_per_s, machine.y.ks_per_s)
     return 4.0 * feed / ks + 10.0 * max(machine.blu_m)
+
+
+def run_contour_error(result) -> np.ndarray:
+    """Signed contour error [m] of a run's table positions against its
+    programmed path (a :class:`~cnc_analysis.simulation.result.SimResult`),
+    segment chosen by the commanded path position within the lag window."""
+    return contour_error(result.program, result.actual_xy, result.segment, path_s=result.path_s,
+                         lag_m=lag_window_m(result.machine, result.program))
+

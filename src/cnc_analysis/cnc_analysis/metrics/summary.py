@@ -43,7 +43,7 @@ def summarize(result: SimResult, extra: dict | None = None) -> dict:
     m = result.machine
     prog = result.program
     cut = np.array([not getattr(s, "rapid", False) for s in prog.segments])
-    ce = result.contour_error()
+    ce = run_contour_error(result)
     sel = np.isfinite(ce)
     feed = max((s.feed_m_s for s in prog.segments if not getattr(s, "rapid", False)), default=0.0)
     out: dict = {

@@ -36,7 +36,7 @@ from cnc_interp.ros.cdr import pack_vector3_stamped, parse_joint_state
 from cnc_interp.ros.main import run_node
 from cnc_interp.runspec import RunSpec
 
-from cnc_analysis.io.bags import BagRecorder, RunSamples, graph_extra, machine_from_params, result_from_samples
+from cnc_analysis.io.bags import HAVE_ALL, BagRecorder, RunSamples, graph_extra, machine_from_params, result_from_samples
 from cnc_analysis.metrics.contour import lag_window_m
 from cnc_analysis.metrics.contour import contour_error
 from cnc_analysis.simulation.machine import AXES
@@ -161,18 +161,9 @@ class AnalysisNode(Node):
             self.out_of_range += 1
             return
         self.received[topic] += 1
-        if topic == c.TOPIC_SETPOINT:
-            bit = 1
-            s.sp[k] = (pos[0], pos[1], vel[0], vel[1])
-        else:
-            ax = "x" if topic == c.feedback_topic("x") else "y"
-            bit = 2 if ax == "x" else 4
-            s.fb[ax][k] = (pos[0], pos[1], vel[0], eff[0], eff[1])
-        if s.have[k] & bit:
-            self.duplicates[topic] += 1
-        s.have[k] |= bit
-        if s.have[k] == 7:
-            while self.complete_to < s.n and s.have[self.complete_to] == 7:
+        self.duplicates[topic] += s.store(topic, k, pos, vel, eff)
+        if s.have[k] == HAVE_ALL:
+            while self.complete_to < s.n and s.have[self.complete_to] == HAVE_ALL:
                 self.complete_to += 1
             if self.complete_to - self.ce_done >= self.block or self.complete_to == s.n:
                 self._advance()

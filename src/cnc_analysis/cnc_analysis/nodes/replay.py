@@ -22,7 +22,7 @@ from cnc_interp.interpolator_node import InterpolatorNode
 from cnc_interp.ros.main import run_node
 from cnc_interp.runspec import RunSpec
 
-from cnc_analysis.io.bags import read_bag
+from cnc_analysis.io.bags import HAVE_SETPOINT, SP_VX, SP_VY, SP_X, SP_Y, read_bag
 
 
 @dataclass(frozen=True)
@@ -46,13 +46,14 @@ def recorded_source(bag_path: str, mode: str, window: int) -> tuple[RunSpec, Rec
     recorded spec with this replay's timing mode and window."""
     bag = read_bag(bag_path)
     s = bag.samples
-    have_sp = (s.have & 1).astype(bool)
+    have_sp = (s.have & HAVE_SETPOINT).astype(bool)
     if not have_sp.all():
         missing = np.nonzero(~have_sp)[0]
         raise ValueError(f"bag {bag_path} lacks {missing.size} of its {s.n} setpoints (first missing: k = {missing[0]}); "
                          "only complete recordings can be replayed")
     spec = bag.spec.replace(mode=mode, window=int(window), replayed_from=str(bag_path))
-    src = RecordedSetpoints(spec.interpolator.ts_ns, np.ascontiguousarray(s.sp[:, :2]), np.ascontiguousarray(s.sp[:, 2:]))
+    src = RecordedSetpoints(spec.interpolator.ts_ns, np.ascontiguousarray(s.sp[:, [SP_X, SP_Y]]),
+                             np.ascontiguousarray(s.sp[:, [SP_VX, SP_VY]]))
     due = (bag.setpoint_log_ns - bag.setpoint_log_ns[0]) * 1e-9
     return spec, src, due
 

@@ -42,7 +42,9 @@ from matplotlib.figure import Figure
 
 from cnc_interp.geometry import Arc
 
-from cnc_analysis.metrics.iso230 import fit_circle
+from cnc_analysis.metrics.contour import contour_error as _ce
+from cnc_analysis.metrics.iso230 import fit_circle, hysteresis
+from cnc_analysis.metrics.summary import circle_samples
 
 FORMATS = ("png", "svg")
 DPI = 100
@@ -199,8 +201,6 @@ def path_position(program, pts: np.ndarray, segment_hint: np.ndarray, window: in
 
 def _circle_test(result):
     """``(points, arc, skip_s)`` of the circle test of ``result`` or None."""
-    from cnc_analysis.metrics.summary import circle_samples
-
     return circle_samples(result)
 
 
@@ -217,7 +217,7 @@ def trajectory_plot(result, out_dir, *, stem: str = "trajectory", half_width_m: 
     times the largest error, at least 25 um and three path steps) drawn in
     micrometres about its centre.
     """
-    ce = result.contour_error()
+    ce = run_contour_error(result)
     ok = np.isfinite(ce)
     if not ok.any():
         raise ValueError("the run has no contour error samples (only rapids?) to draw a detail of")
@@ -465,8 +465,6 @@ def draw_polar(runs, nominal_radius_m: float, nominal_center=(0.0, 0.0), out_dir
                               "g_m": float(q["dr"].max() - q["dr"].min())} for q in per},
     }
     if len(runs) == 2:
-        from cnc_analysis.metrics.iso230 import hysteresis
-
         meta["hysteresis_m"] = hysteresis(runs[0].pts, runs[1].pts)
     return PlotData("polar", full_title, paths, series, meta)
 
@@ -572,9 +570,7 @@ def contour_plot(result, out_dir, *, stem: str = "contour", formats=FORMATS, dpi
     interpolator's own error with BLU quantisation) along the path: against
     the angle travelled for a circle test, against path length otherwise."""
     prog = result.program
-    ce = result.contour_error()
-    from cnc_analysis.metrics.contour import contour_error as _ce
-
+    ce = run_contour_error(result)
     ce_cmd = _ce(prog, result.command_xy, result.segment)
     which, s = path_position(prog, result.actual_xy, result.segment)
     which_c, s_c = path_position(prog, result.command_xy, result.segment)

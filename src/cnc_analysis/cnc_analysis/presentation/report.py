@@ -19,16 +19,22 @@ import platform
 import re
 import subprocess
 import sys
+from importlib.metadata import version
 from pathlib import Path
 
+import matplotlib
 import numpy as np
+import scipy
 
-from cnc_interp.ros.contract import json_default
+from cnc_axis_drive.params import PARAM_SPECS
 from cnc_interp.geometry import Arc
+from cnc_interp.ros.contract import json_default
 
 from cnc_analysis.advice.diagnosis import diagnose
 from cnc_analysis.metrics.circle import pair_figures
 from cnc_analysis.metrics.interpolator_error import interpolator_figures
+from cnc_analysis.metrics.summary import summarize
+from cnc_analysis.presentation.plots import plot_run
 from cnc_analysis.presentation.units import UM, fmt_um
 from cnc_analysis.simulation.machine import AXES
 
@@ -52,8 +58,6 @@ def _f(v, fmt="{:.4g}") -> str:
 def package_version() -> str:
     """This package's version: installed metadata, else its package.xml."""
     try:
-        from importlib.metadata import version
-
         return version("cnc_analysis")
     except Exception:  # noqa: BLE001  (not installed: running from the source tree)
         pass
@@ -79,9 +83,6 @@ def git_revision() -> str | None:
 
 
 def software_versions() -> dict:
-    import matplotlib
-    import scipy
-
     v = {
         "cnc_analysis": package_version(),
         "numpy": np.__version__,
@@ -145,8 +146,6 @@ def _img(path: Path) -> str:
 
 
 def _machine_rows(machine):
-    from cnc_axis_drive.params import PARAM_SPECS
-
     dx, dy = machine.x.to_dict(), machine.y.to_dict()
     rows, diff = [], []
     for i, (name, (unit, desc, *_)) in enumerate(PARAM_SPECS.items()):
@@ -318,9 +317,6 @@ def write_run_artifacts(result, summary: dict, out_dir, pair=None, *, formats=("
     on the polar plot and used for the hysteresis H. Returns
     ``{'plots': {name: {fmt: Path}}, 'report': Path}``.
     """
-    from cnc_analysis.presentation.plots import plot_run
-    from cnc_analysis.metrics.summary import summarize
-
     out = Path(out_dir)
     if not out.is_dir():
         raise ValueError(f"output directory {out} does not exist")

@@ -7,8 +7,12 @@ and a ``y:`` section of drive parameters and an optional ``machine:`` section
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
+
+import yaml
 
 from cnc_axis_drive.params import DriveParams, ros_parameters
 
@@ -30,8 +34,6 @@ class Machine:
 
     def replace_axis(self, name: str, **changes) -> "Machine":
         """A copy with drive parameters of one axis changed (validated)."""
-        import dataclasses
-
         return dataclasses.replace(self, **{name: self.axis(name).replace(**changes)})
 
     @property
@@ -46,8 +48,6 @@ def preset_path(name_or_path: str | Path) -> Path:
         if not p.is_file():
             raise ValueError(f"machine file {p} does not exist")
         return p
-    from importlib import resources
-
     cfg = resources.files("cnc_bringup") / "config"
     cand = cfg / f"{name_or_path}_machine.yaml"
     if not cand.is_file():
@@ -57,8 +57,6 @@ def preset_path(name_or_path: str | Path) -> Path:
 
 
 def load_machine(name_or_path: str | Path = "paper") -> Machine:
-    import yaml
-
     path = preset_path(name_or_path)
     try:
         doc = yaml.safe_load(path.read_text())

@@ -18,7 +18,6 @@ from cnc_interp.geometry import Program
 from cnc_interp.interpolators import Interpolator
 from cnc_interp.runspec import RunSpec
 
-from cnc_analysis.metrics.contour import contour_error, lag_window_m
 from cnc_analysis.simulation.machine import Machine
 
 
@@ -82,16 +81,25 @@ class SimResult:
 
     @classmethod
     def from_axes(cls, interp: Interpolator, machine: Machine, x: AxisResult, y: AxisResult,
-                  config: dict | None = None, spec: RunSpec | None = None) -> "SimResult":
+                  config: dict | None = None, spec: RunSpec | None = None, *, n_samples: int | None = None,
+                  replace_config: bool = False) -> "SimResult":
         """A run of both axes on the setpoints of ``interp`` (its sampling,
-        scheme and path go into the result and its config)."""
-        cfg = {"ts_ns": interp.ts_ns, "scheme": interp.scheme, "blu_m": interp.blu_m,
-               "accel_m_s2": interp.accel_m_s2, "settle_s": interp.settle_s}
-        cfg.update(config or {})
+        scheme and path go into the result and its config; ``config``
+        replaces them with ``replace_config``), over its first ``n_samples``
+        samples (all by default; a graph run may end early). The one
+        constructor of a result: the batch, coupled and sweep kernels and the
+        bag reader all call it."""
+        n = interp.n_samples if n_samples is None else int(n_samples)
+        if replace_config:
+            cfg = dict(config or {})
+        else:
+            cfg = {"ts_ns": interp.ts_ns, "scheme": interp.scheme, "blu_m": interp.blu_m,
+                   "accel_m_s2": interp.accel_m_s2, "settle_s": interp.settle_s}
+            cfg.update(config or {})
         return cls(
-            k=np.arange(interp.n_samples), ts_ns=interp.ts_ns, x=x, y=y, segment=interp.segment,
-            n_program_samples=interp.n_program_samples, program=interp.program, machine=machine, config=cfg,
-            path_s=interp.path_s, spec=spec,
+            k=np.arange(n), ts_ns=interp.ts_ns, x=x, y=y, segment=interp.segment[:n],
+            n_program_samples=min(interp.n_program_samples, n), program=interp.program, machine=machine, config=cfg,
+            path_s=interp.path_s[:n], spec=spec,
         )
 
     @property
@@ -110,7 +118,3 @@ class SimResult:
     def command_xy(self) -> np.ndarray:
         return np.column_stack([self.x.cmd_m, self.y.cmd_m])
 
-    def contour_error(self) -> np.ndarray:
-        """Signed contour error [m] of the table against the programmed path."""
-        return contour_error(self.program, self.actual_xy, self.segment, path_s=self.path_s,
-                             lag_m=lag_window_m(self.machine, self.program))

@@ -35,6 +35,9 @@ is counted.
 from __future__ import annotations
 
 import json
+from pathlib import PurePath
+
+import numpy as np
 
 TOPIC_SETPOINT = "/cnc/setpoint"
 TOPIC_CONTOUR_ERROR = "/cnc/contour_error"
@@ -64,7 +67,7 @@ def data_depth(window: int) -> int:
 
 
 def _reliable_qos(depth: int, transient_local: bool):
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # rclpy only for the nodes
 
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
@@ -109,10 +112,6 @@ def dumps(obj) -> str:
 
 def json_default(o):
     """``json.dumps(default=...)`` for numpy scalars and arrays, tuples, paths."""
-    from pathlib import PurePath
-
-    import numpy as np
-
     if isinstance(o, np.integer):
         return int(o)
     if isinstance(o, np.floating):

@@ -13,7 +13,7 @@ import sys
 import rclpy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 
 def make_executor(context):
@@ -22,13 +22,11 @@ def make_executor(context):
     ``CNC_EXECUTOR=single`` forces the latter. Results do not depend on it."""
     if os.environ.get("CNC_EXECUTOR", "") != "single":
         try:
-            from rclpy.experimental import EventsExecutor
+            from rclpy.experimental import EventsExecutor  # only in rclpy >= 9 (Kilted)
 
             return EventsExecutor(context=context)
         except ImportError:
             pass
-    from rclpy.executors import SingleThreadedExecutor
-
     return SingleThreadedExecutor(context=context)
 
 
