@@ -24,9 +24,8 @@ import numpy as np
 import pytest
 
 from cnc_analysis.simulation.batch import simulate
-from cnc_analysis.simulation.coupled import (
-    CrossCouplingParams, cross_coupling_correction, path_row, simulate_coupled,
-)
+from cnc_analysis.simulation.coupled import simulate_coupled
+from cnc_axis_drive.cross_coupling import CrossCouplingParams, cross_coupling_correction, path_row
 from cnc_analysis.metrics.iso230 import circle_metrics
 from cnc_analysis.simulation.machine import Machine, load_machine
 from cnc_analysis.metrics.predict import closed_loop_response

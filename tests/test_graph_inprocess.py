@@ -121,7 +121,8 @@ def test_part_program_graph_equals_batch(tmp_path):
 
 
 def test_cross_coupled_graph_equals_the_coupled_batch(tmp_path):
-    from cnc_analysis.simulation.coupled import CrossCouplingParams, simulate_coupled
+    from cnc_analysis.simulation.coupled import simulate_coupled
+    from cnc_axis_drive.cross_coupling import CrossCouplingParams
 
     interp = dict(circle_diameter_mm=10.0, feed_mm_min=3000.0, ts_rule="fixed", ts_ms=1.0, settle_s=0.05)
     machine, nodes, spec, an = run_graph(tmp_path, "lockstep", drive_extra=[Parameter("cross_coupling.kcc", value=2.0)],

@@ -55,7 +55,7 @@ def test_position_gain_as_kp_or_ks():
     p = DriveParams.from_mapping({"ks_per_s": 100.0})
     assert p.ks_per_s == pytest.approx(100.0, rel=1e-12)
     assert DriveParams(kp_bit_per_m=p.kp_bit_per_m).ks_per_s == pytest.approx(100.0, rel=1e-12)
-    # the paper's printed Kp read literally: K_s of 0.02 1/s (DESIGN errata 2)
+    # the paper's printed Kp read literally: K_s of 0.02 1/s (docs/errata.md#e2)
     assert DriveParams(kp_bit_per_m=2730.7).ks_per_s == pytest.approx(0.0206, rel=0.01)
 
 

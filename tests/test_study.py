@@ -102,7 +102,7 @@ def test_paper_study():
     rows = paper_study(show_progress=False)
     print("\n" + format_paper_table(rows))
     by = {(r["machine"], r["kpy_ratio"]): r for r in rows}
-    # identical axes: raising Kpy adds the ellipse (DESIGN errata 4); mismatched: 1.5 re-matches
+    # identical axes: raising Kpy adds the ellipse (docs/errata.md#e4); mismatched: 1.5 re-matches
     assert by[("paper", 1.5)]["ellipse_amplitude_m"] > 20 * by[("paper", 1.0)]["ellipse_amplitude_m"]
     assert by[("mismatched", 1.5)]["ellipse_amplitude_m"] < 0.05 * by[("mismatched", 1.0)]["ellipse_amplitude_m"]
     assert by[("mismatched", 1.5)]["best"] and by[("paper", 1.0)]["best"]

@@ -26,6 +26,7 @@ setup(
             'cnc-study = cnc_analysis.cli.study:main',
             'cnc-analyze = cnc_analysis.cli.offline:analyze_main',
             'cnc-compare = cnc_analysis.cli.offline:compare_main',
+            'cnc-advise = cnc_analysis.cli.advise:main',
         ],
     },
 )

@@ -3,7 +3,7 @@
 Every quantity carries its unit in its name. The position gain is held as
 ``kp_bit_per_m`` (DAC bits per metre of following error); it can be given as
 the servo (position-loop) gain ``ks_per_s`` instead, see
-:meth:`DriveParams.from_mapping` and DESIGN errata 2: the paper's printed
+:meth:`DriveParams.from_mapping` and docs/errata.md#e2: the paper's printed
 Kp = 2730.7 bit/m would give K_s = 0.02 1/s, so presets use eq. (27).
 
 Derived figures (users tune with them)::

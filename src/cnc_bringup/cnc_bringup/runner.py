@@ -38,6 +38,7 @@ from cnc_analysis.cli.run_args import (
     with_kpy_ratio,
 )
 from cnc_analysis.io.bags import read_bag, result_from_bag
+from cnc_analysis.io.outdir import make_new_dir
 from cnc_analysis.metrics.stability import check_machine
 from cnc_analysis.metrics.summary import format_summary
 from cnc_analysis.simulation.coupled import check_cross_coupling
@@ -236,13 +237,10 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
             raise ValueError(f"--domain-id must be within 0..232, got {args.domain_id}")
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
         run_dir = args.out or Path("runs") / f"{stamp}-{machine.name}"
-        if run_dir.exists():
-            raise ValueError(f"output directory {run_dir} already exists; not overwriting it (choose another --out)")
+        run_dir = make_new_dir(run_dir).resolve()
     except ValueError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
-    run_dir.mkdir(parents=True)
-    run_dir = run_dir.resolve()
     (run_dir / "logs").mkdir()
     params_file = run_dir / "machine.yaml"
     params_file.write_text(machine_yaml(machine, cc))

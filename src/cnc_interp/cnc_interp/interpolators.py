@@ -91,7 +91,7 @@ def sampling_period_ns(
     """The sampling period [ns] for ``program`` by ``rule``.
 
     - ``paper``: eq. (24), ``Ts = BLU pi / F`` at the highest cutting feed:
-      fixes the path step at ``pi * BLU`` (see DESIGN errata 3).
+      fixes the path step at ``pi * BLU`` (see docs/errata.md#e3).
     - ``chord``: the largest Ts whose chord (sagitta) error ``(F Ts)^2 / (8 R)``
       stays within ``chord_tol_m`` on every arc; ``max_ts_s`` without arcs.
     - ``fixed``: ``ts_s`` as given.

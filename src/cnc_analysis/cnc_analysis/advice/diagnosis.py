@@ -6,7 +6,7 @@ it dominates.
 Gain advice: the lag of an axis on a circle is ``w / K_s`` with
 ``K_s = Kp Kc K_omega Kg`` proportional to Kp, so the slow axis s re-matches
 the fast axis f when ``Kp_s`` rises by ``K_sf / K_ss - 1`` or ``Kp_f`` falls by
-``1 - K_ss / K_sf`` (DESIGN errata 4).
+``1 - K_ss / K_sf`` (docs/errata.md#e4).
 """
 
 from __future__ import annotations

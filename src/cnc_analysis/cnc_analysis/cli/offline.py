@@ -41,6 +41,7 @@ from cnc_interp.ros.contract import json_default
 from cnc_analysis.io.bag_recovery import mcap_file
 from cnc_analysis.io.bags import HAVE_BIT, graph_extra, result_from_bag
 from cnc_analysis.io.measured import measured_circle_report, read_points
+from cnc_analysis.io.outdir import make_new_dir, refuse_existing
 from cnc_analysis.metrics.iso230 import fit_circle, hysteresis
 from cnc_analysis.metrics.summary import circle_samples, format_summary, summarize
 
@@ -222,8 +223,7 @@ def analyze_main(argv=None) -> int:
     ap.add_argument("--no-plots", action="store_true", help="with --out, write summary.json only")
     args = ap.parse_args(argv)
     try:
-        if args.out is not None and args.out.exists():
-            raise ValueError(f"output directory {args.out} already exists; not overwriting it")
+        refuse_existing(args.out)
         run = analyze_bag(args.bag)
     except ValueError as exc:
         print(f"cnc-analyze: error: {exc}", file=sys.stderr)
@@ -238,9 +238,9 @@ def analyze_main(argv=None) -> int:
         print(ln)
     if args.out is not None:
         try:
-            args.out.mkdir(parents=True)
-        except FileExistsError:
-            print(f"cnc-analyze: error: output directory {args.out} already exists; not overwriting it", file=sys.stderr)
+            make_new_dir(args.out)
+        except ValueError as exc:
+            print(f"cnc-analyze: error: {exc}", file=sys.stderr)
             return 2
         (args.out / "summary.json").write_text(json.dumps(run.summary, indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
@@ -524,8 +524,7 @@ def compare_main(argv=None) -> int:
     ap.add_argument("--center", default="0,0", help="nominal centre of a measured contour 'x,y' [mm] (default 0,0)")
     args = ap.parse_args(argv)
     try:
-        if args.out is not None and args.out.exists():
-            raise ValueError(f"output directory {args.out} already exists; not overwriting it")
+        refuse_existing(args.out)
         labels = _parse_pair(args.labels, "--labels") if args.labels else _default_labels(args.a, args.b)
         if labels[0] == labels[1]:
             raise ValueError(f"--labels must name A and B differently, got {args.labels!r}")
@@ -566,9 +565,9 @@ def compare_main(argv=None) -> int:
         print(n, file=sys.stderr)
     if args.out is not None:
         try:
-            args.out.mkdir(parents=True)
-        except FileExistsError:
-            print(f"cnc-compare: error: output directory {args.out} already exists; not overwriting it", file=sys.stderr)
+            make_new_dir(args.out)
+        except ValueError as exc:
+            print(f"cnc-compare: error: {exc}", file=sys.stderr)
             return 2
         if a.pts is not None and b.pts is not None:
             pd = draw_radial_comparison(a, b, args.out)

@@ -15,6 +15,7 @@ from cnc_interp.ros.contract import json_default
 from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
 from cnc_analysis.io.bag_writer import write_result_bag
+from cnc_analysis.io.outdir import make_new_dir, refuse_existing
 from cnc_analysis.metrics.summary import format_summary, summarize
 from cnc_analysis.simulation.batch import simulate_spec
 from cnc_analysis.simulation.machine import load_machine
@@ -109,8 +110,7 @@ def batch_main(argv=None) -> int:
                          "cnc-replay, ros2 bag, Foxglove)")
     args = ap.parse_args(argv)
     try:
-        if args.out is not None and args.out.exists():
-            raise ValueError(f"output directory {args.out} already exists; not overwriting it")
+        refuse_existing(args.out)
         if args.bag and args.out is None:
             raise ValueError("--bag needs --out DIR (the bag goes to DIR/bag)")
         machine = machine_from_args(args)
@@ -126,7 +126,11 @@ def batch_main(argv=None) -> int:
     s = summarize(result)
     print(format_summary(s))
     if args.out is not None:
-        args.out.mkdir(parents=True)
+        try:
+            make_new_dir(args.out)
+        except ValueError as exc:
+            print(f"cnc-batch: error: {exc}", file=sys.stderr)
+            return 2
         (args.out / "summary.json").write_text(json.dumps(s, indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
         if args.bag:

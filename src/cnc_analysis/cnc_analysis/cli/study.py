@@ -22,7 +22,6 @@ from cnc_analysis.presentation.study_plot import plot_study
 from cnc_analysis.simulation.machine import load_machine
 from cnc_analysis.simulation.sweep import DEFAULT_PLOT_METRICS, METRICS, SWEEP_PARAMS, StudyResult, run_study
 
-
 _CSV_SETTINGS = ("ks_x_per_s", "ks_y_per_s", "kpy_over_kpx", "feed_mm_min", "ts_ms", "kcc", "min_damping", "status")
 
 

@@ -14,7 +14,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from typing import TYPE_CHECKING
+
 from cnc_interp.geometry import Arc, Program
+
+if TYPE_CHECKING:  # for the annotation only: the machine module imports nothing from here
+    from cnc_analysis.simulation.machine import Machine
 
 
 def contour_error(program: Program, pts: np.ndarray, segment_hint: np.ndarray | None = None, window: int = 2,

@@ -12,9 +12,10 @@ import numpy as np
 from cnc_interp.geometry import Arc
 
 from cnc_analysis.metrics import predict
-from cnc_analysis.simulation.result import SimResult
+from cnc_analysis.metrics.contour import run_contour_error
 from cnc_analysis.metrics.iso230 import circle_metrics, hysteresis
 from cnc_analysis.simulation.machine import AXES
+from cnc_analysis.simulation.result import SimResult
 
 SUMMARY_VERSION = 1
 

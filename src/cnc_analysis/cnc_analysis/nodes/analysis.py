@@ -36,11 +36,12 @@ from cnc_interp.ros.cdr import pack_vector3_stamped, parse_joint_state
 from cnc_interp.ros.main import run_node
 from cnc_interp.runspec import RunSpec
 
-from cnc_analysis.io.bags import HAVE_ALL, BagRecorder, RunSamples, graph_extra, machine_from_params, result_from_samples
-from cnc_analysis.metrics.contour import lag_window_m
-from cnc_analysis.metrics.contour import contour_error
-from cnc_analysis.simulation.machine import AXES
+from cnc_analysis.io.bags import (
+    HAVE_ALL, BagRecorder, RunSamples, graph_extra, machine_from_params, result_from_samples,
+)
+from cnc_analysis.metrics.contour import contour_error, lag_window_m
 from cnc_analysis.metrics.summary import format_summary, summarize
+from cnc_analysis.simulation.machine import AXES
 
 PARAMS = {
     "out_dir": ("", "run output directory: the bag goes to <out_dir>/bag, the summary to <out_dir>/summary.json"),

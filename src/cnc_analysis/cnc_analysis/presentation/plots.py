@@ -42,7 +42,7 @@ from matplotlib.figure import Figure
 
 from cnc_interp.geometry import Arc
 
-from cnc_analysis.metrics.contour import contour_error as _ce
+from cnc_analysis.metrics.contour import contour_error, run_contour_error
 from cnc_analysis.metrics.iso230 import fit_circle, hysteresis
 from cnc_analysis.metrics.summary import circle_samples
 
@@ -571,7 +571,7 @@ def contour_plot(result, out_dir, *, stem: str = "contour", formats=FORMATS, dpi
     the angle travelled for a circle test, against path length otherwise."""
     prog = result.program
     ce = run_contour_error(result)
-    ce_cmd = _ce(prog, result.command_xy, result.segment)
+    ce_cmd = contour_error(prog, result.command_xy, result.segment)
     which, s = path_position(prog, result.actual_xy, result.segment)
     which_c, s_c = path_position(prog, result.command_xy, result.segment)
     circle = prog.circle() if prog.is_single_circle else None

@@ -30,6 +30,7 @@ from cnc_axis_drive.params import PARAM_SPECS
 from cnc_interp.geometry import Arc
 from cnc_interp.ros.contract import json_default
 
+from cnc_analysis.advice.advisor import advise_result
 from cnc_analysis.advice.diagnosis import diagnose
 from cnc_analysis.metrics.circle import pair_figures
 from cnc_analysis.metrics.interpolator_error import interpolator_figures
@@ -233,9 +234,10 @@ def _program_rows(program, limit=200):
 def render_html(result, summary: dict, plot_paths: dict | None = None, *, pair_summary: dict | None = None,
                 diagnostics: list[str] | None = None, interpolator: dict | None = None,
                 hysteresis_m: float | None = None, now: _dt.datetime | None = None,
-                command: list[str] | None = None) -> str:
+                command: list[str] | None = None, advice=None) -> str:
     """The report page as a string. ``plot_paths``: ``{name: {'png': path}}``
-    (embedded as base64 PNG)."""
+    (embedded as base64 PNG); ``advice``: an :class:`~cnc_analysis.advice.advisor.Advice`
+    for the "Gain advice" section."""
     now = now or _dt.datetime.now(_dt.timezone.utc)
     s = summary
     prog, mach = result.program, result.machine
@@ -251,6 +253,11 @@ def render_html(result, summary: dict, plot_paths: dict | None = None, *, pair_s
         f' &middot; scheme {_e(s["sampling"].get("scheme", "?"))} &middot; {s["sampling"]["n_samples"]} samples</p>',
         "<h2>Diagnosis</h2>", '<ul class="diag">', *[f"<li>{_e(d)}</li>" for d in diags], "</ul>",
     ]
+    if advice is not None:
+        parts += ["<h2>Gain advice</h2>",
+                  "<p>Each axis' servo gain K_s estimated from this run's circle, and the change that "
+                  "re-matches them (also: <code>cnc-advise</code>).</p>",
+                  '<ul class="diag">', *[f"<li>{_e(ln)}</li>" for ln in advice.text.splitlines()], "</ul>"]
     ce = s["contour_error"]
     parts += ["<h2>Contour error</h2>",
               "<p>Signed perpendicular distance from the table to the programmed path, positive outside.</p>",
@@ -331,8 +338,13 @@ def write_run_artifacts(result, summary: dict, out_dir, pair=None, *, formats=("
         pf = pair_figures(result, pair)
         hyst = pf["hysteresis_m"] if pf else None
     interp = interpolator_figures(result)
+    # the advisor's estimate and recommendation with its closed-form prediction (no re-simulation here)
+    try:
+        advice = advise_result(result, verify=False) if result.program.circle() is not None else None
+    except ValueError:  # e.g. an interrupted run that never reached its steady circle
+        advice = None
     page = render_html(result, summary, paths, pair_summary=pair_summary, interpolator=interp,
-                       hysteresis_m=hyst, now=now)
+                       hysteresis_m=hyst, now=now, advice=advice)
     rp = out / "report.html"
     rp.write_text(page, encoding="utf-8")
     return {"plots": paths, "report": rp}

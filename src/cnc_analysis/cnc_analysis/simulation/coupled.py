@@ -54,10 +54,7 @@ import math
 import numpy as np
 from numba import njit
 
-from cnc_axis_drive.cross_coupling import (  # noqa: F401  (re-exported: the controller part lives with the drive)
-    N_PATH, PATH_ARC, PATH_LINE, PATH_NONE, CrossCouplingParams, _correction, _encoder, cross_coupling_correction,
-    path_row, path_table,
-)
+from cnc_axis_drive.cross_coupling import CrossCouplingParams, _correction, _encoder, path_table
 from cnc_axis_drive.drive import DcServoDrive
 from cnc_axis_drive.kernel import N_O, O_ENC, _step
 from cnc_axis_drive.linear_model import DiscreteAxis
@@ -65,6 +62,7 @@ from cnc_axis_drive.linear_model import DiscreteAxis
 from cnc_analysis.metrics.stability import UnstableSettingError
 from cnc_analysis.simulation.machine import AXES, Machine
 from cnc_analysis.simulation.result import AxisResult, SimResult
+
 
 @njit(cache=True)
 def _run_coupled(px, adx, bdx, stx, py, ady, bdy, sty, cmd, vel, seg, paths, cc, outx, outy, corr):

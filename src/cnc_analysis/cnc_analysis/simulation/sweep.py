@@ -31,12 +31,12 @@ from __future__ import annotations
 
 import itertools
 import math
-import sys
 from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit, prange
 
+from cnc_axis_drive.cross_coupling import CrossCouplingParams, path_table
 from cnc_axis_drive.drive import DcServoDrive
 from cnc_axis_drive.kernel import N_O, N_S
 from cnc_interp.geometry import circle_program
@@ -44,7 +44,7 @@ from cnc_interp.geometry import circle_program
 from cnc_analysis.metrics.circle import circle_figures
 from cnc_analysis.metrics.stability import UnstableSettingError, check_machine
 from cnc_analysis.simulation.batch import make_interpolator
-from cnc_analysis.simulation.coupled import CrossCouplingParams, _run_coupled, check_cross_coupling, path_table
+from cnc_analysis.simulation.coupled import _run_coupled, check_cross_coupling
 from cnc_analysis.simulation.machine import AXES, Machine
 from cnc_analysis.simulation.result import AxisResult, SimResult
 

@@ -3,7 +3,7 @@
 #
 # Position gain: the paper prints Kpx = 2730.7 bit/m. Read literally that
 # gives a servo gain K_s = Kp Kc K_omega Kg = 0.02 1/s, i.e. a following error
-# of metres at 2000 mm/min: impossible (DESIGN errata 2). We use the paper's
+# of metres at 2000 mm/min: impossible (docs/errata.md#e2). We use the paper's
 # own eq. (27) instead: 1 mm of following error at F = 2000 of Fmax = 10000
 # mm/min asks for F Umax / Fmax = 2 V, so Kp = 2 V / Kc per mm
 # = 1.3889e7 bit/m, K_s = 104.8 1/s, following error 0.32 mm at 2000 mm/min.
