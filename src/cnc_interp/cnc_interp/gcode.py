@@ -38,6 +38,7 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from . import textfile
 from .geometry import MM, MM_PER_MIN, Arc, Line, Program
 
 INCH_MM = 25.4
@@ -495,14 +496,7 @@ def parse_program(text: str, name: str = "<string>", default_feed_mm_min: float 
 
 def read_text(path: str | Path) -> str:
     """A G-code file's text: UTF-8, or Latin-1 for comments in an 8-bit code page."""
-    try:
-        data = Path(path).read_bytes()
-    except OSError as exc:
-        raise GCodeError(str(path), 0, f"cannot read the G-code file: {exc.strerror or exc}") from exc
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError:
-        return data.decode("latin-1")
+    return textfile.read_text(path, what="G-code file", error=GCodeError)
 
 
 def read_gcode(path: str | Path, default_feed_mm_min: float | None = None, **options) -> ParsedProgram:

@@ -23,8 +23,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-MM = 1e-3
-MM_PER_MIN = 1e-3 / 60.0
+MM = 1e-3  # m per mm
+MM_PER_MIN = 1e-3 / 60.0  # m/s per mm/min
+AXES = ("x", "y")  # the two axes of the program plane, in this order everywhere
 
 
 def _finite_point(name: str, p) -> tuple[float, float]:

@@ -26,7 +26,7 @@ from cnc_interp.geometry import MM, MM_PER_MIN
 
 from cnc_analysis.advice.advisor import advise_points, advise_result
 from cnc_analysis.cli.offline import resolve_bag
-from cnc_analysis.cli.run_args import add_run_arguments, machine_from_args, print_warnings, run_spec_from_args
+from cnc_analysis.cli.run_args import add_run_arguments, fail, machine_from_args, print_warnings, run_spec_from_args
 from cnc_analysis.io.bags import result_from_bag
 from cnc_analysis.io.measured import read_points
 from cnc_analysis.simulation.batch import simulate_spec
@@ -64,8 +64,7 @@ def main(argv=None) -> int:
             print_warnings(caught, "cnc-advise")
             adv = advise_result(result, verify=not args.no_verify)
     except ValueError as exc:
-        print(f"cnc-advise: error: {exc}", file=sys.stderr)
-        return 2
+        return fail("cnc-advise", exc)
     print(adv.text)
     return 0
 

@@ -36,17 +36,19 @@ from pathlib import Path
 
 import numpy as np
 
+from cnc_interp.geometry import MM
 from cnc_interp.ros.contract import json_default
 
+from cnc_analysis.cli.run_args import fail
 from cnc_analysis.io.bag_recovery import mcap_file
 from cnc_analysis.io.bags import HAVE_BIT, graph_extra, result_from_bag
 from cnc_analysis.io.measured import measured_circle_report, read_points
 from cnc_analysis.io.outdir import make_new_dir, refuse_existing
+from cnc_analysis.metrics import iso230
 from cnc_analysis.metrics.iso230 import fit_circle, hysteresis
 from cnc_analysis.metrics.summary import circle_samples, format_summary, summarize
+from cnc_analysis.presentation.units import UM
 
-MM = 1e-3
-UM = "\u00b5m"
 MEASURED_SUFFIXES = (".csv", ".txt", ".igs", ".iges")
 
 #: summary keys that hold wall-clock figures or paths (not results of the run)
@@ -226,8 +228,7 @@ def analyze_main(argv=None) -> int:
         refuse_existing(args.out)
         run = analyze_bag(args.bag)
     except ValueError as exc:
-        print(f"cnc-analyze: error: {exc}", file=sys.stderr)
-        return 2
+        return fail("cnc-analyze", exc)
     print(f"cnc-analyze: {run.bag_dir}" + (f" (run directory {run.run_dir})" if run.run_dir else ""))
     if run.bag.recovered:
         print(f"cnc-analyze: {run.bag.recovered}")
@@ -240,8 +241,7 @@ def analyze_main(argv=None) -> int:
         try:
             make_new_dir(args.out)
         except ValueError as exc:
-            print(f"cnc-analyze: error: {exc}", file=sys.stderr)
-            return 2
+            return fail("cnc-analyze", exc)
         (args.out / "summary.json").write_text(json.dumps(run.summary, indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
         if not args.no_plots:
@@ -346,8 +346,8 @@ def radial_deviation(side: Side) -> tuple[np.ndarray, np.ndarray]:
     centre, sorted by angle in [0, 360) (module docstring)."""
     p = np.asarray(side.pts, dtype=float)
     cx, cy, _ = fit_circle(p)
-    th = np.degrees(np.arctan2(p[:, 1] - cy, p[:, 0] - cx)) % 360.0
-    dr = np.hypot(p[:, 0] - cx, p[:, 1] - cy) - side.nominal_radius_m
+    th, dr = iso230.radial_deviation(p, (cx, cy), side.nominal_radius_m)
+    th = np.degrees(th) % 360.0
     order = np.argsort(th, kind="stable")
     return th[order], dr[order]
 
@@ -567,8 +567,7 @@ def compare_main(argv=None) -> int:
         try:
             make_new_dir(args.out)
         except ValueError as exc:
-            print(f"cnc-compare: error: {exc}", file=sys.stderr)
-            return 2
+            return fail("cnc-compare", exc)
         if a.pts is not None and b.pts is not None:
             pd = draw_radial_comparison(a, b, args.out)
             cmp["plot"] = {k: str(v) for k, v in pd.paths.items()}

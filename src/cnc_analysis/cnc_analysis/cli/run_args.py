@@ -94,6 +94,12 @@ def run_spec_from_args(args, blu_m: tuple[float, float], **graph) -> RunSpec:
     return RunSpec(program_source_from_args(args), interp_options(args), blu_m, **graph)
 
 
+def fail(prog: str, exc: Exception) -> int:
+    """One line naming the bad input, and the exit status of a refusal."""
+    print(f"{prog}: error: {exc}", file=sys.stderr)
+    return 2
+
+
 def print_warnings(caught, prog: str) -> None:
     for w in caught:
         print(f"{prog}: warning: {w.message}", file=sys.stderr)
@@ -121,16 +127,14 @@ def batch_main(argv=None) -> int:
         print_warnings(caught, "cnc-batch")
         result = simulate_spec(spec, machine, cross_coupling=cross_coupling_from_args(args))
     except ValueError as exc:
-        print(f"cnc-batch: error: {exc}", file=sys.stderr)
-        return 2
+        return fail("cnc-batch", exc)
     s = summarize(result)
     print(format_summary(s))
     if args.out is not None:
         try:
             make_new_dir(args.out)
         except ValueError as exc:
-            print(f"cnc-batch: error: {exc}", file=sys.stderr)
-            return 2
+            return fail("cnc-batch", exc)
         (args.out / "summary.json").write_text(json.dumps(s, indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
         if args.bag:

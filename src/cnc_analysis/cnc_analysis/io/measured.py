@@ -29,10 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
+from cnc_interp.geometry import MM
+from cnc_interp.textfile import read_text
+
 from cnc_analysis.metrics.iso230 import CircleMetrics, circle_metrics, fit_circle, radial_profile
 from cnc_analysis.metrics.summary import circle_samples
-
-MM = 1e-3
 
 #: IGES Global field 14 (units flag) -> metres per unit
 IGES_UNITS_M = {
@@ -51,17 +52,6 @@ class MeasuredDataError(ValueError):
     def __init__(self, source: str, line_no: int, message: str):
         self.source, self.line_no, self.message = source, int(line_no), message
         super().__init__(f"{source}:{line_no}: {message}" if line_no else f"{source}: {message}")
-
-
-def _read_text(path) -> str:
-    try:
-        data = Path(path).read_bytes()
-    except OSError as exc:
-        raise MeasuredDataError(str(path), 0, f"cannot read the file: {exc.strerror or exc}") from exc
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        return data.decode("latin-1")
 
 
 def _check_points(pts: np.ndarray, src: str) -> np.ndarray:
@@ -114,7 +104,7 @@ def parse_csv_points(text: str, name: str = "<string>") -> np.ndarray:
 
 def read_csv_points(path) -> np.ndarray:
     """Points (N, 2) [m] from a CSV file of x, y in mm."""
-    return parse_csv_points(_read_text(path), str(path))
+    return parse_csv_points(read_text(path, error=MeasuredDataError), str(path))
 
 
 def write_csv_points(path, pts_mm) -> None:
@@ -370,7 +360,7 @@ def parse_iges_points(text: str, name: str = "<string>") -> np.ndarray:
 
 def read_iges_points(path) -> np.ndarray:
     """Points (N, 2) [m] of the point entities (type 116) of an IGES file."""
-    return parse_iges_points(_read_text(path), str(path))
+    return parse_iges_points(read_text(path, error=MeasuredDataError), str(path))
 
 
 def _hstr(s: str) -> str:

@@ -1,8 +1,9 @@
 """Figures of one circle run, as the tuning study tabulates them [m, deg].
 
 On the steady part of the circle (after the start transient, see
-:func:`cnc_analysis.metrics.summary.circle_samples`): largest radial
-deviation |r - R|, circular deviation G, mismatch ellipse amplitude and tilt,
+:func:`cnc_analysis.metrics.summary.steady_circle_indices`): largest
+|contour error| (the summary's contour error on those samples; on a circle
+it is the radial deviation r - R), circular deviation G, mismatch ellipse amplitude and tilt,
 radius loss, the radial deviation where the circle crosses the X and the Y
 axis, and the largest following error of each axis.
 """
@@ -13,8 +14,9 @@ import math
 
 import numpy as np
 
-from cnc_analysis.metrics.iso230 import circle_metrics, harmonics, hysteresis
-from cnc_analysis.metrics.summary import circle_samples
+from cnc_analysis.metrics.contour import run_contour_error
+from cnc_analysis.metrics.iso230 import circle_metrics, harmonics, hysteresis, radial_deviation
+from cnc_analysis.metrics.summary import circle_samples, steady_circle_indices
 
 
 def axis_crossing_deviation(pts, center, radius) -> tuple[float, float]:
@@ -22,10 +24,8 @@ def axis_crossing_deviation(pts, center, radius) -> tuple[float, float]:
     and the Y axis (90 and 270 deg), the larger magnitude of each pair, from
     the harmonic fit (orders 0..2) of ``r - R`` about the nominal centre (so
     the encoder's quantisation steps do not decide it)."""
-    c = np.asarray(center, dtype=float)
-    p = np.asarray(pts, dtype=float)
-    th = np.arctan2(p[:, 1] - c[1], p[:, 0] - c[0])
-    a0, a1, b1, a2, b2 = harmonics(th, np.hypot(p[:, 0] - c[0], p[:, 1] - c[1]) - radius, 2)
+    th, dr_m = radial_deviation(pts, np.asarray(center, dtype=float), radius)
+    a0, a1, b1, a2, b2 = harmonics(th, dr_m, 2)
 
     def dr(t):
         return a0 + a1 * math.cos(t) + b1 * math.sin(t) + a2 * math.cos(2 * t) + b2 * math.sin(2 * t)
@@ -37,19 +37,16 @@ def axis_crossing_deviation(pts, center, radius) -> tuple[float, float]:
 
 def circle_figures(result) -> dict:
     """The study's figures of one circle run [m, deg] (module doc)."""
-    circ = circle_samples(result)
+    circ = steady_circle_indices(result)
     if circ is None:
         raise ValueError("the study needs a program with a full circle")
-    pts, arc, skip = circ
+    on, arc, _ = circ
+    pts = result.actual_xy[on]
     cm = circle_metrics(pts, arc.radius, arc.center)
-    on = np.nonzero(result.segment[: result.n_program_samples] == result.program.segments.index(arc))[0]
-    on = on[on * (result.ts_ns * 1e-9) >= on[0] * (result.ts_ns * 1e-9) + skip]
-    c = np.asarray(arc.center)
-    dr = np.hypot(pts[:, 0] - c[0], pts[:, 1] - c[1]) - arc.radius
     dev_x, dev_y = axis_crossing_deviation(pts, arc.center, arc.radius)
     n = result.n_program_samples
     return {
-        "max_contour_error_m": float(np.max(np.abs(dr))),
+        "max_contour_error_m": float(np.max(np.abs(run_contour_error(result)[on]))),
         "circular_deviation_m": cm.circular_deviation_m,
         "ellipse_amplitude_m": cm.ellipse_amplitude_m,
         "ellipse_orientation_deg": cm.ellipse_orientation_deg,

@@ -12,9 +12,9 @@ Not to be confused with the tracking (following) error of each axis,
 
 from __future__ import annotations
 
-import numpy as np
-
 from typing import TYPE_CHECKING
+
+import numpy as np
 
 from cnc_interp.geometry import Arc, Program
 
@@ -24,7 +24,16 @@ if TYPE_CHECKING:  # for the annotation only: the machine module imports nothing
 
 def contour_error(program: Program, pts: np.ndarray, segment_hint: np.ndarray | None = None, window: int = 2,
                   path_s: np.ndarray | None = None, lag_m: float | None = None) -> np.ndarray:
-    """Signed distance [m] of each point (N, 2) to the nearest cutting segment.
+    """Signed distance [m] of each point (N, 2) to the nearest cutting segment
+    (:func:`nearest_segment`, whose docstring gives the rule)."""
+    return nearest_segment(program, pts, segment_hint, window, path_s, lag_m)[1]
+
+
+def nearest_segment(program: Program, pts: np.ndarray, segment_hint: np.ndarray | None = None, window: int = 2,
+                    path_s: np.ndarray | None = None, lag_m: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``(which, e)``: for each point (N, 2) the cutting segment it is nearest
+    to (-1 where none) and its signed distance ``e`` [m] to it (NaN where none);
+    the one rule for the contour error and the plots' path position.
 
     With ``segment_hint`` (the segment each sample was commanded on), only the
     segments within ``window`` of the hint are searched (O(N)); samples
@@ -45,6 +54,7 @@ def contour_error(program: Program, pts: np.ndarray, segment_hint: np.ndarray | 
     n = pts.shape[0]
     best = np.full(n, np.inf)
     val = np.full(n, np.nan)
+    which = np.full(n, -1, dtype=np.int64)
     if segment_hint is not None:
         hint = np.asarray(segment_hint, dtype=np.int64)
     by_progress = segment_hint is not None and path_s is not None and lag_m is not None
@@ -73,7 +83,8 @@ def contour_error(program: Program, pts: np.ndarray, segment_hint: np.ndarray | 
         better = np.abs(d) < best[idx]
         best[idx[better]] = np.abs(d[better])
         val[idx[better]] = d[better]
-    return val
+        which[idx[better]] = i
+    return which, val
 
 
 def lag_window_m(machine: Machine, program: Program) -> float:

@@ -86,18 +86,31 @@ class CircleMetrics:
         return asdict(self)
 
 
+def polar_about(pts: np.ndarray, center) -> tuple[np.ndarray, np.ndarray]:
+    """``(theta [rad] in (-pi, pi], r [m])`` of points (N, 2) about ``center``."""
+    p = np.asarray(pts, dtype=float)
+    return np.arctan2(p[:, 1] - center[1], p[:, 0] - center[0]), np.hypot(p[:, 0] - center[0], p[:, 1] - center[1])
+
+
+def radial_deviation(pts: np.ndarray, center, radius_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(theta [rad], r - R [m])`` of points about ``center``: the radial
+    deviation from a circle of radius ``radius_m`` (the one definition the
+    metrics, the study and the plots share)."""
+    th, r = polar_about(pts, center)
+    return th, r - radius_m
+
+
 def circle_metrics(pts: np.ndarray, nominal_radius_m: float, nominal_center=(0.0, 0.0)) -> CircleMetrics:
     """ISO 230-4 figures of a measured or simulated circle (N, 2) [m]."""
     p = np.asarray(pts, dtype=float)
     cx, cy, r = fit_circle(p)
-    rad = np.hypot(p[:, 0] - cx, p[:, 1] - cy)
-    th = np.arctan2(p[:, 1] - cy, p[:, 0] - cx)
+    th, rad = polar_about(p, (cx, cy))
     coef = harmonics(th, rad - nominal_radius_m, 2)
     a2, b2 = coef[3], coef[4]
     orient = 0.5 * math.degrees(math.atan2(b2, a2))
     if orient <= -90.0:
         orient += 180.0
-    rn = np.hypot(p[:, 0] - nominal_center[0], p[:, 1] - nominal_center[1])
+    rn = polar_about(p, nominal_center)[1]
     return CircleMetrics(
         n_points=int(p.shape[0]),
         nominal_radius_m=float(nominal_radius_m),
@@ -117,9 +130,7 @@ def circle_metrics(pts: np.ndarray, nominal_radius_m: float, nominal_center=(0.0
 def radial_profile(pts: np.ndarray, center, n_bins: int = 720) -> tuple[np.ndarray, np.ndarray]:
     """Mean radius in ``n_bins`` equal angle bins about ``center``: (bin
     centres [rad] in [-pi, pi), radius [m]); empty bins are interpolated."""
-    p = np.asarray(pts, dtype=float)
-    th = np.arctan2(p[:, 1] - center[1], p[:, 0] - center[0])
-    r = np.hypot(p[:, 0] - center[0], p[:, 1] - center[1])
+    th, r = polar_about(pts, center)
     edges = np.linspace(-math.pi, math.pi, n_bins + 1)
     idx = np.clip(np.digitize(th, edges) - 1, 0, n_bins - 1)
     s = np.bincount(idx, r, n_bins)

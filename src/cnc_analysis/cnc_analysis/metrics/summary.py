@@ -23,6 +23,17 @@ SUMMARY_VERSION = 1
 def circle_samples(result: SimResult, skip_s: float | None = None, arc: Arc | None = None) -> tuple[np.ndarray, Arc, float] | None:
     """Table positions on the program's test circle (or on ``arc``) after the
     start transient (``skip_s``, default 6 / min K_s), or None without a circle."""
+    got = steady_circle_indices(result, skip_s, arc)
+    if got is None:
+        return None
+    keep, arc, skip_s = got
+    return result.actual_xy[keep], arc, skip_s
+
+
+def steady_circle_indices(result: SimResult, skip_s: float | None = None,
+                          arc: Arc | None = None) -> tuple[np.ndarray, Arc, float] | None:
+    """``(k, arc, skip_s)``: the sample indices of :func:`circle_samples`, the
+    one rule for the steady part of a circle test."""
     arc = result.program.circle() if arc is None else arc
     if arc is None:
         return None
@@ -37,7 +48,7 @@ def circle_samples(result: SimResult, skip_s: float | None = None, arc: Arc | No
     keep = on[(on * result.ts_ns * 1e-9) >= t0 + skip_s]
     if keep.size < 8:
         keep = on
-    return result.actual_xy[keep], arc, float(skip_s)
+    return keep, arc, float(skip_s)
 
 
 def summarize(result: SimResult, extra: dict | None = None) -> dict:

@@ -42,13 +42,13 @@ from matplotlib.figure import Figure
 
 from cnc_interp.geometry import Arc
 
-from cnc_analysis.metrics.contour import contour_error, run_contour_error
-from cnc_analysis.metrics.iso230 import fit_circle, hysteresis
+from cnc_analysis.metrics.contour import contour_error, nearest_segment, run_contour_error
+from cnc_analysis.metrics.iso230 import fit_circle, hysteresis, polar_about
 from cnc_analysis.metrics.summary import circle_samples
+from cnc_analysis.presentation.units import UM
 
 FORMATS = ("png", "svg")
 DPI = 100
-UM = "\u00b5m"
 TIMES = "\u00d7"
 
 # colours: X / CCW blue, Y / CW orange, programmed black, setpoints grey
@@ -157,23 +157,10 @@ def path_position(program, pts: np.ndarray, segment_hint: np.ndarray, window: in
     and the path length [m] from the program start to its foot point on that
     segment. Samples commanded on a rapid give segment -1 and NaN."""
     p = np.asarray(pts, dtype=float)
-    hint = np.asarray(segment_hint, dtype=np.int64)
     segs = program.segments
-    cut = np.array([not getattr(s, "rapid", False) for s in segs])
     start_len = np.concatenate([[0.0], np.cumsum([s.length for s in segs])])
     n = p.shape[0]
-    best = np.full(n, np.inf)
-    which = np.full(n, -1, dtype=np.int64)
-    for i, s in enumerate(segs):
-        if not cut[i]:
-            continue
-        idx = np.nonzero((np.abs(hint - i) <= window) & cut[hint])[0]
-        if idx.size == 0:
-            continue
-        d = np.abs(s.distance(p[idx]))
-        better = d < best[idx]
-        best[idx[better]] = d[better]
-        which[idx[better]] = i
+    which, _ = nearest_segment(program, p, segment_hint, window)
     s_out = np.full(n, np.nan)
     for i in np.unique(which[which >= 0]):
         seg = segs[i]
@@ -388,8 +375,7 @@ def draw_polar(runs, nominal_radius_m: float, nominal_center=(0.0, 0.0), out_dir
     per = []
     for r in runs:
         p = np.asarray(r.pts, dtype=float)
-        th = np.arctan2(p[:, 1] - cy, p[:, 0] - cx)
-        rad = np.hypot(p[:, 0] - cx, p[:, 1] - cy)
+        th, rad = polar_about(p, (cx, cy))
         # the geometric LSC radius about a given centre is the mean radius
         # (d/dr sum (r_i - r)^2 = 0); with one run this is its own LSC
         r_lsc = float(np.mean(rad))

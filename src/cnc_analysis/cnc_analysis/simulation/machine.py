@@ -15,8 +15,7 @@ from pathlib import Path
 import yaml
 
 from cnc_axis_drive.params import DriveParams, ros_parameters
-
-AXES = ("x", "y")
+from cnc_interp.geometry import AXES
 
 
 @dataclass(frozen=True)

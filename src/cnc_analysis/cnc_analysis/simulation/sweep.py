@@ -61,7 +61,7 @@ SWEEP_PARAMS = {
 
 METRICS = {
     # key: (label, scale to the table/plot unit)
-    "max_contour_error_m": ("max |contour error| [um]", 1e6),
+    "max_contour_error_m": ("max |contour error| on the steady circle [um]", 1e6),
     "circular_deviation_m": ("circular deviation G [um]", 1e6),
     "ellipse_amplitude_m": ("mismatch ellipse amplitude [um]", 1e6),
     "radius_loss_m": ("radius loss [um]", 1e6),

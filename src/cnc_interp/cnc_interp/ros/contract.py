@@ -39,6 +39,8 @@ from pathlib import PurePath
 
 import numpy as np
 
+from cnc_interp.geometry import AXES  # noqa: F401  (the joint names of the setpoint, part of the contract)
+
 TOPIC_SETPOINT = "/cnc/setpoint"
 TOPIC_CONTOUR_ERROR = "/cnc/contour_error"
 TOPIC_RUN_INFO = "/cnc/run_info"
@@ -48,7 +50,6 @@ TOPIC_SUMMARY = "/cnc/summary"
 TOPIC_DIAGNOSTICS = "/diagnostics"
 TOPIC_CLOCK = "/clock"
 
-AXES = ("x", "y")
 DEFAULT_WINDOW = 256  # measured: 64 leaves the graph latency-bound at the paper's Ts
 ACK_EVERY = 8  # the analysis acknowledges every this many samples
 
