@@ -222,6 +222,12 @@ def _positive(name: str, unit: str, v) -> float:
 def load_axis_params(path: str | Path, axis: str) -> DriveParams:
     """Read one axis of a machine preset: a ROS 2 parameter file in the
     ``/**: ros__parameters: {x: {...}, y: {...}}`` form."""
+    return axis_params(read_preset(path), path, axis)
+
+
+def read_preset(path: str | Path) -> dict:
+    """The merged ``ros__parameters`` of a machine preset file (the one
+    preset reader: the drives' and the machine's)."""
     path = Path(path)
     try:
         doc = yaml.safe_load(path.read_text())
@@ -229,8 +235,12 @@ def load_axis_params(path: str | Path, axis: str) -> DriveParams:
         raise ValueError(f"cannot read machine file {path}: {exc.strerror}") from None
     except yaml.YAMLError as exc:
         raise ValueError(f"machine file {path} is not valid YAML: {exc}") from None
-    params = ros_parameters(doc, path)
-    if axis not in params or not isinstance(params[axis], dict):
+    return ros_parameters(doc, path)
+
+
+def axis_params(params: dict, path: str | Path, axis: str) -> DriveParams:
+    """One axis' :class:`DriveParams` from a preset's ``ros__parameters``."""
+    if not isinstance(params.get(axis), dict):
         raise ValueError(f"machine file {path} has no '{axis}:' section under ros__parameters")
     return DriveParams.from_mapping(params[axis], where=f"{path} ({axis} axis)")
 

@@ -41,6 +41,8 @@ from cnc_analysis.io.bags import read_bag, result_from_bag
 from cnc_analysis.io.outdir import make_new_dir
 from cnc_analysis.metrics.stability import check_machine
 from cnc_analysis.metrics.summary import format_summary
+from cnc_analysis.presentation.progress import is_enabled as progress_enabled
+from cnc_analysis.presentation.progress import progress
 from cnc_analysis.simulation.coupled import check_cross_coupling
 from cnc_analysis.simulation.machine import AXES, Machine, load_machine
 from cnc_axis_drive.cross_coupling import CrossCouplingParams
@@ -138,7 +140,6 @@ class Progress:
             from rclpy.context import Context
             from rclpy.executors import SingleThreadedExecutor
             from std_msgs.msg import UInt64
-            from tqdm import tqdm
 
             self.ctx = Context()
             rclpy.init(context=self.ctx)
@@ -148,7 +149,7 @@ class Progress:
             self.node.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, self._on_ack, c.ack_qos())
             self.executor = SingleThreadedExecutor(context=self.ctx)
             self.executor.add_node(self.node)
-            self.bar = tqdm(total=total, unit="sample", desc="cnc-sim", leave=False, dynamic_ncols=True)
+            self.bar = progress(total=total, unit="sample", desc="cnc-sim", enabled=True)
         except Exception:  # noqa: BLE001 - a progress bar must never fail a run
             self.close()
 
@@ -269,8 +270,8 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
     old_term = signal.signal(signal.SIGTERM, on_sigint)
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    show = args.progress == "on" or (args.progress == "auto" and sys.stderr.isatty())
-    progress = Progress(it.n_samples, show)
+    show = progress_enabled(None if args.progress == "auto" else args.progress == "on")
+    bar = Progress(it.n_samples, show)
     code = 0
     t0 = time.monotonic()
     try:
@@ -295,7 +296,7 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
                 print(f"{prog}: error: the run did not finish within {timeout:.0f} s; stopping it", file=sys.stderr)
                 code = 1
                 break
-            progress.poll(0.1)
+            bar.poll(0.1)
         if interrupted:
             print(f"\n{prog}: interrupted; stopping every node", file=sys.stderr)
             stop_all(procs, grace_s=10.0)
@@ -318,7 +319,7 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
         bad = [p for p in procs if p.name != "analysis" and p.popen.returncode not in (0, -signal.SIGINT, 130)]
         wall = time.monotonic() - t0
     finally:
-        progress.close()
+        bar.close()
         signal.signal(signal.SIGINT, old)
         signal.signal(signal.SIGTERM, old_term)
         if procs and any(p.popen.poll() is None for p in procs):

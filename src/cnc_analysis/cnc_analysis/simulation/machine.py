@@ -12,9 +12,8 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-import yaml
 
-from cnc_axis_drive.params import DriveParams, ros_parameters
+from cnc_axis_drive.params import DriveParams, axis_params, read_preset
 from cnc_interp.geometry import AXES
 
 
@@ -57,16 +56,8 @@ def preset_path(name_or_path: str | Path) -> Path:
 
 def load_machine(name_or_path: str | Path = "paper") -> Machine:
     path = preset_path(name_or_path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ValueError(f"machine file {path} is not valid YAML: {exc}") from None
-    params = ros_parameters(doc, path)
-    axes = {}
-    for ax in AXES:
-        if not isinstance(params.get(ax), dict):
-            raise ValueError(f"machine file {path} has no '{ax}:' section under ros__parameters")
-        axes[ax] = DriveParams.from_mapping(params[ax], where=f"{path} ({ax} axis)")
+    params = read_preset(path)
+    axes = {ax: axis_params(params, path, ax) for ax in AXES}
     meta = params.get("machine") or {}
     return Machine(
         axes["x"], axes["y"], name=str(meta.get("name", path.stem)),
