@@ -27,7 +27,7 @@ The recommendation sets the slower axis' gain so both effective gains are
 equal (``Kpy/Kpx`` times ``K_sx,eff / K_sy,eff``), or, if that raised gain
 fails the stability check (damping ratio below 0.3), lowers the faster axis'
 instead. The predicted improvement comes from the linear closed forms
-(:func:`cnc_analysis.predict.steady_circle`) when the machine is known, and
+(:func:`cnc_analysis.metrics.predict.steady_circle`) when the machine is known, and
 the recommendation is checked by re-simulating it.
 """
 
@@ -141,7 +141,7 @@ def estimate_from_points(points, *, center, radius_m: float, feed_m_s: float, cc
 
 
 def estimate_from_result(result) -> GainEstimate:
-    """The ``phase`` estimate of a :class:`~cnc_analysis.batch.SimResult` circle run."""
+    """The ``phase`` estimate of a :class:`~cnc_analysis.simulation.result.SimResult` circle run."""
     circ = circle_samples(result)
     if circ is None:
         raise ValueError("the run has no full circle to analyse")

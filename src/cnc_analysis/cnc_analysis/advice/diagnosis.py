@@ -22,7 +22,7 @@ DOMINATES = 0.5  # a cause "dominates" when it is at least half the largest cont
 
 def diagnose(summary: dict, *, pair_summary: dict | None = None, interpolator: dict | None = None,
              hysteresis_m: float | None = None) -> list[str]:
-    """Plain-word findings from a :func:`~cnc_analysis.summary.summarize`
+    """Plain-word findings from a :func:`~cnc_analysis.metrics.summary.summarize`
     dict, most important first. ``pair_summary`` is the run in the other
     direction; ``interpolator`` the figures of :func:`interpolator_figures`
     (or ``summary['interpolator']`` when the summary carries them)."""

@@ -3,7 +3,7 @@ or of a run and a measured point cloud.
 
 - ``cnc-analyze BAG [--out DIR] [--no-plots]`` reads a bag this project
   recorded (the bag directory, its ``.mcap`` file, or a run directory holding
-  ``bag/``), rebuilds the run (:func:`bagio.result_from_bag`) and prints the
+  ``bag/``), rebuilds the run (:func:`cnc_analysis.io.bags.result_from_bag`) and prints the
   summary the live analysis node printed: the same :func:`summarize` on the
   same samples, plus the same graph figures (messages received, missing,
   duplicates), so ``DIR/summary.json`` equals the run's live
@@ -93,7 +93,7 @@ class OfflineRun:
     bag_dir: Path
     run_dir: Path | None
     result: object  # SimResult of the complete prefix
-    bag: object  # bagio.BagContents
+    bag: object  # cnc_analysis.io.bags.BagContents
     summary: dict
     n_complete: int
     n_samples: int

@@ -1,7 +1,7 @@
 """A batch run written as the bag a graph run of it records.
 
 The graph's samples equal the batch simulation's (tested), so a batch
-result can be written in the graph's bag layout (:data:`bagio.RUN_TOPICS`):
+result can be written in the graph's bag layout (:data:`cnc_analysis.io.bags.RUN_TOPICS`):
 run_info, both drives' parameters, every setpoint and both feedbacks per
 sample, with the stamps ``k Ts``. ``cnc-batch --bag`` writes one (to open a
 batch run in Foxglove or ``ros2 bag play``, or to analyse it with

@@ -10,7 +10,7 @@
 - :func:`contour_plot`: contour error along the path (against the angle
   travelled for a circle test, against path length otherwise).
 
-Each ``*_plot`` takes a :class:`~cnc_analysis.batch.SimResult` (or anything
+Each ``*_plot`` takes a :class:`~cnc_analysis.simulation.result.SimResult` (or anything
 with the same fields: a result rebuilt from a bag works alike), extracts plain
 arrays and hands them to a ``draw_*`` function that knows nothing about the
 simulator, so measured data (a CMM point cloud, a recorded bag) can be drawn

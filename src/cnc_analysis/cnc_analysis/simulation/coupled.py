@@ -95,7 +95,7 @@ def _run_coupled(px, adx, bdx, stx, py, ady, bdy, sty, cmd, vel, seg, paths, cc,
 def simulate_coupled(interp, machine: Machine, cc: CrossCouplingParams, config: dict | None = None, *,
                      return_correction: bool = False, spec=None):
     """Both drives on the setpoints of ``interp`` with cross-coupled control;
-    a :class:`~cnc_analysis.batch.SimResult` whose ``cmd_m`` is the
+    a :class:`~cnc_analysis.simulation.result.SimResult` whose ``cmd_m`` is the
     interpolator's setpoint (the drive saw ``cmd_m + correction``)."""
     if not isinstance(cc, CrossCouplingParams):
         raise TypeError("cross_coupling must be a CrossCouplingParams")
@@ -157,7 +157,7 @@ def coupled_loop_matrix(machine: Machine, ts_ns: int, cc: CrossCouplingParams, n
 
 def check_cross_coupling(machine: Machine, ts_ns: int, cc: CrossCouplingParams, n_angles: int = 36) -> float:
     """Largest |z| of the coupled loop over normal directions 0..180 degrees;
-    raises :class:`~cnc_analysis.stability.UnstableSettingError` if >= 1."""
+    raises :class:`~cnc_analysis.metrics.stability.UnstableSettingError` if >= 1."""
     worst, worst_a = 0.0, 0.0
     axes = tuple(DiscreteAxis.of(machine.axis(ax), ts_ns) for ax in AXES)  # sampled once for every direction
     for a in np.linspace(0.0, math.pi, n_angles, endpoint=False):

@@ -3,9 +3,9 @@
 Every configuration is a full batch simulation. The configurations run in one
 compiled kernel, :func:`_run_many`, parallel over configurations (numba
 ``prange``, all cores); per configuration it calls the cross-coupling kernel
-:func:`cnc_analysis.crosscoupling._run_coupled`, which calls the drive's own
+:func:`cnc_analysis.simulation.coupled._run_coupled`, which calls the drive's own
 per-sample ``_step`` with the drive's own ``pvec``, ``Ad``, ``Bd``: a swept
-configuration gives the samples of :func:`cnc_analysis.batch.simulate` for
+configuration gives the samples of :func:`cnc_analysis.simulation.batch.simulate` for
 the same configuration bit for bit (tests/test_study.py checks it).
 
 Sweepable parameters (:data:`SWEEP_PARAMS`), applied in this order to a copy
@@ -20,7 +20,7 @@ of the machine:
 - ``ts_ms``: a fixed sampling period [ms] (otherwise the ``ts_rule``).
 
 Figures per configuration (steady part of the circle, after the start
-transient, see :func:`cnc_analysis.summary.circle_samples`): largest
+transient, see :func:`cnc_analysis.metrics.summary.circle_samples`): largest
 |contour error|, circular deviation G, mismatch ellipse amplitude and tilt,
 radius loss, the radial deviation where the circle crosses the X axis and the
 Y axis, and the largest following error of each axis. Settings the stability
