@@ -10,7 +10,9 @@ messages the analysis writes itself are serialised with rosbags.
 from __future__ import annotations
 
 import json
+import queue
 import struct
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -52,10 +54,19 @@ def typestore():
     return get_typestore(Stores.ROS2_JAZZY)
 
 
-class BagRecorder:
-    """Writes a run's topics into a new bag directory (never overwrites)."""
+_CHECKPOINT = ("checkpoint",)
 
-    def __init__(self, path: str | Path, topics: dict[str, str] = RUN_TOPICS):
+
+class BagRecorder:
+    """Writes a run's topics into a new bag directory (never overwrites).
+
+    With ``background=True`` the writes go through a queue to a thread of
+    their own, so the caller (the analysis' executor) only hands the bytes
+    over; :meth:`close` writes what is queued, then closes the bag. An error
+    of the writer thread is raised by the next :meth:`write` or by
+    :meth:`close`."""
+
+    def __init__(self, path: str | Path, topics: dict[str, str] = RUN_TOPICS, background: bool = False):
         from rosbags.rosbag2 import StoragePlugin, Writer  # rosbags only when a bag is read or written
 
         self.path = Path(path)
@@ -69,15 +80,53 @@ class BagRecorder:
             self.conns[topic] = self.writer.add_connection(topic, msgtype, typestore=self.store)
         self.counts = {t: 0 for t in topics}
         self.closed = False
+        self._queue = None
+        self._thread = None
+        self._error: BaseException | None = None
+        self._on_disk = dict(self.counts)  # what the writer has written (the writer thread's, in background)
+        if background:
+            self._queue = queue.SimpleQueue()
+            self._thread = threading.Thread(target=self._drain, name="bag-writer", daemon=True)
+            self._thread.start()
         self.checkpoint()  # metadata.yaml from the start: a crashed recording stays a bag
 
+    def _drain(self) -> None:
+        q = self._queue
+        while True:
+            item = q.get()
+            if item is None:
+                return
+            if self._error is None:
+                try:
+                    if item == _CHECKPOINT:
+                        self._checkpoint_now()
+                    else:
+                        self.writer.write(item[0], item[1], item[2])
+                        self._on_disk[item[3]] += 1
+                except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
+                    self._error = exc
+
     def checkpoint(self) -> None:
-        """Every message so far on disk and in metadata.yaml (see :mod:`bag_recovery`)."""
-        if not self.closed:
-            checkpoint(self.writer, self.counts)
+        """Every message so far on disk and in metadata.yaml (see :mod:`bag_recovery`);
+        in background mode the writer thread does it after the messages queued before."""
+        if self.closed:
+            return
+        if self._queue is not None:
+            self._queue.put(_CHECKPOINT)
+        else:
+            self._checkpoint_now()
+
+    def _checkpoint_now(self) -> None:
+        checkpoint(self.writer, self._on_disk)
 
     def write(self, topic: str, t_ns: int, data: bytes) -> None:
-        self.writer.write(self.conns[topic], int(t_ns), bytes(data))
+        if self._error is not None:
+            raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
+        if self._queue is not None:
+            self._queue.put((self.conns[topic], int(t_ns), bytes(data), topic))
+        else:
+            self.writer.write(self.conns[topic], int(t_ns), bytes(data))
+            self._on_disk[topic] += 1
         self.counts[topic] += 1
 
     def write_string(self, topic: str, t_ns: int, text: str) -> None:
@@ -87,7 +136,12 @@ class BagRecorder:
     def close(self) -> None:
         if not self.closed:
             self.closed = True
+            if self._thread is not None:
+                self._queue.put(None)
+                self._thread.join()
             self.writer.close()
+            if self._error is not None:
+                raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
 
 
 # the named layout of the samples a graph run leaves (live in the analysis node, offline from its bag);
@@ -121,6 +175,24 @@ class RunSamples:
         dup = bool(self.have[k] & bit)
         self.have[k] |= bit
         return dup
+
+    def store_block(self, topic: str, k: np.ndarray, pos: np.ndarray, vel: np.ndarray, eff: np.ndarray) -> int:
+        """:meth:`store` for a block of messages of one topic at once (``k``
+        in range; ``pos``, ``vel``, ``eff`` with one row per message); returns
+        the number of duplicates (already held, or twice in the block)."""
+        bit = HAVE_BIT[topic]
+        if bit == HAVE_SETPOINT:
+            self.sp[k, SP_X:SP_Y + 1] = pos[:, 0:2]
+            self.sp[k, SP_VX:SP_VY + 1] = vel[:, 0:2]
+        else:
+            f = self.fb["x" if bit == HAVE_X else "y"]
+            f[k, FB_ENC:FB_LOAD + 1] = pos[:, 0:2]
+            f[k, FB_VEL] = vel[:, 0]
+            f[k, FB_CUR:FB_DAC + 1] = eff[:, 0:2]
+        had = (self.have[k] & bit) != 0
+        fresh = k[~had]
+        self.have[k] |= bit
+        return int(np.count_nonzero(had)) + int(fresh.size - np.unique(fresh).size)
 
     def __post_init__(self):
         self.sp = np.full((self.n, 4), np.nan)
@@ -186,6 +258,8 @@ def graph_extra(n: int, n_ok: int, received: dict, duplicates: dict, out_of_rang
         },
         "gaps": int(sum(missing.values())),
         "received": int(n_ok),
+        # realtime: the interpolator's latency report (cnc_interp.realtime.latency_report)
+        "latency": (program_end or {}).get("latency"),
         "interrupted": bool(interrupted),
     }
 
