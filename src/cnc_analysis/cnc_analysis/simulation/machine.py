@@ -7,12 +7,14 @@ and a ``y:`` section of drive parameters and an optional ``machine:`` section
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
-from cnc_axis_drive.params import DriveParams, ros_parameters
 
-AXES = ("x", "y")
+from cnc_axis_drive.params import DriveParams, axis_params, read_preset
+from cnc_interp.geometry import AXES
 
 
 @dataclass(frozen=True)
@@ -30,8 +32,6 @@ class Machine:
 
     def replace_axis(self, name: str, **changes) -> "Machine":
         """A copy with drive parameters of one axis changed (validated)."""
-        import dataclasses
-
         return dataclasses.replace(self, **{name: self.axis(name).replace(**changes)})
 
     @property
@@ -46,8 +46,6 @@ def preset_path(name_or_path: str | Path) -> Path:
         if not p.is_file():
             raise ValueError(f"machine file {p} does not exist")
         return p
-    from importlib import resources
-
     cfg = resources.files("cnc_bringup") / "config"
     cand = cfg / f"{name_or_path}_machine.yaml"
     if not cand.is_file():
@@ -57,19 +55,9 @@ def preset_path(name_or_path: str | Path) -> Path:
 
 
 def load_machine(name_or_path: str | Path = "paper") -> Machine:
-    import yaml
-
     path = preset_path(name_or_path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ValueError(f"machine file {path} is not valid YAML: {exc}") from None
-    params = ros_parameters(doc, path)
-    axes = {}
-    for ax in AXES:
-        if not isinstance(params.get(ax), dict):
-            raise ValueError(f"machine file {path} has no '{ax}:' section under ros__parameters")
-        axes[ax] = DriveParams.from_mapping(params[ax], where=f"{path} ({ax} axis)")
+    params = read_preset(path)
+    axes = {ax: axis_params(params, path, ax) for ax in AXES}
     meta = params.get("machine") or {}
     return Machine(
         axes["x"], axes["y"], name=str(meta.get("name", path.stem)),
