@@ -112,7 +112,7 @@ def test_full_circles():
 def test_syntax_tolerated():
     text = """%
 (header comment) ; and more
-n10 g1 x 1 0 . 5 y-.5 f 1 0 0 *57
+n10 g1 x 1 0 . 5 y-.5 f 1 0 0
 N20 G01 X20(inline comment)Y0
 /N30 G1 X30
 N40 G1 X30 Z-1
@@ -127,83 +127,128 @@ N70 G1 X99
     assert [s.line_no for s in segs] == [3, 4, 5]
     assert r.end_line == 8
     w = "\n".join(r.warnings)
-    assert "t.ngc:5: block delete" in w and "t.ngc:6: Z words ignored" in w and "t.ngc:9: 1 line after the program end (line 8) ignored" in w
+    assert "t.ngc:6: Z motion ignored" in w and "t.ngc:9: 1 line after the program end (line 8) ignored" in w
+    # block delete on: the '/' line is skipped
+    r2 = parse_gcode(text, "t.ngc", block_delete=True)
+    assert [xy(s.end) for s in r2.program.segments] == [pytest.approx((10.5, -0.5)), pytest.approx((20, 0)),
+                                                        pytest.approx((30, 0))]
+    assert [s.line_no for s in r2.program.segments] == [3, 4, 6]
 
 
-def test_m_s_t_words_warn_and_default_feed():
-    with pytest.warns(GCodeWarning) as rec:
-        p = parse_program("M3 S12000 T1\nG1 X5\nM5\nM2\n", "w.ngc", default_feed_mm_min=1500)
-    msgs = [str(r.message) for r in rec]
-    assert any(m.startswith("w.ngc:1: M3 ignored") for m in msgs)
-    assert any("w.ngc:1: S word ignored" in m for m in msgs) and any("T word ignored" in m for m in msgs)
-    assert any(m.startswith("w.ngc:3: M5 ignored") for m in msgs)
-    assert any("default feed 1500" in m for m in msgs)
-    assert p.segments[0].feed_m_s == pytest.approx(1500 * MM_PER_MIN)
+def test_laser_power_from_m3_m4_m5_and_s():
+    p = quiet("F1000 S300\nG1 X5\nM3 G1 X10\nM4 S800 G1 X15\nM5 G1 X20\nM2\n")
+    assert [(s.laser_mode, s.power, s.laser_on) for s in p.segments] == [
+        ("off", 300.0, False), ("M3", 300.0, True), ("M4", 800.0, True), ("off", 800.0, False)]
 
 
-def test_repeated_warnings_grouped_with_lines():
-    r = parse_gcode("F100\nM3\nG1 X1\nM3\nG1 X2\nM3\n", "g.ngc")
-    assert r.warnings == ("g.ngc:2: M3 ignored (M codes other than M2/M30 are not emulated) (also lines 4, 6)",)
+def test_tool_change_and_coolant_warn_once_each():
+    r = parse_gcode("T1 M6\nM8\nF100 G1 X5\nT2 M6\nM9\nM2\n", "w.ngc")
+    assert r.warnings == (
+        "w.ngc:1: tool change (T, M6, M61) ignored: a laser has one beam (the tool sets only the G41/G42 kerf) "
+        "(also line 4)",
+        "w.ngc:2: coolant/air assist (M7/M8/M9) ignored (also line 5)",
+    )
 
 
-def test_arc_end_tolerance_and_centre_correction():
-    # 1 um off a 10 mm radius: accepted, centre moved so both ends are on the circle
-    (_, a) = quiet("F100 G1 X10\nG3 X0 Y10.001 I-10 J0\n").segments
-    c = np.asarray(a.center)
-    assert np.hypot(*(np.asarray(a.end) - c)) == pytest.approx(a.radius, abs=1e-15)
-    assert np.hypot(*c) < 2e-6  # moved by about the error
-    with pytest.raises(GCodeError, match=r"0.003 mm off the circle"):
-        quiet("F100 G1 X10\nG3 X0 Y10.003 I-10 J0\n")
-    # the relative part: 1e-4 of a 100 mm radius is 10 um
-    quiet("F100 G1 X100\nG3 X0 Y100.008 I-100 J0\n")
+def test_arc_end_point_tolerance_and_spiral_as_linuxcnc():
+    # LinuxCNC (interp_arc.cc): refused when |r_end - r_start| > 100 * 0.0283 mm,
+    # or when it exceeds both 0.0283 mm (2 * 0.01 * sqrt 2) and 0.1 % of the radius
+    (_, a, step) = quiet("F100 G1 X10\nG3 X0 Y10.001 I-10 J0\n").segments
+    assert xy(a.center) == pytest.approx((0, 0), abs=1e-12)  # the programmed centre is kept
+    assert a.radius == pytest.approx(10 * MM) and xy(a.end) == pytest.approx((0, 10), abs=1e-9)
+    assert step.spiral_closure and xy(step.end) == pytest.approx((0, 10.001), abs=1e-12)
+    assert step.length == pytest.approx(0.001 * MM)
+    with pytest.raises(GCodeError, match=r"differs from the radius to the start point by 0.03 mm"):
+        quiet("F100 G1 X10\nG3 X0 Y10.03 I-10 J0\n")
+    # the relative part: 0.1 % of a 100 mm radius is 0.1 mm
+    quiet("F100 G1 X100\nG3 X0 Y100.09 I-100 J0\n")
     with pytest.raises(GCodeError):
-        quiet("F100 G1 X100\nG3 X0 Y100.012 I-100 J0\n")
+        quiet("F100 G1 X100\nG3 X0 Y100.11 I-100 J0\n")
+    # and never more than 2.83 mm
+    quiet("F100 G1 X10000\nG3 X0 Y10002.8 I-10000 J0\n")
+    with pytest.raises(GCodeError):
+        quiet("F100 G1 X10000\nG3 X0 Y10002.9 I-10000 J0\n")
 
 
-# (program, line, word, message fragment)
+# (program, line, word, message fragment); word None: not checked
 MALFORMED = [
-    ("G21\nG1 X10\n", 2, "G1", "no feed rate"),
-    ("F100\nG1 X10\nG2 X20.05 Y0 I5 J0\n", 3, "X20.05", "0.05 mm off the circle"),
-    ("F100\nG18\n", 2, "G18", "only the XY plane"),
+    ("G21\nG1 X10\n", 2, "G1", "cannot do G1 with zero feed rate"),
+    ("F0\nG1 X1\n", 2, "G1", "cannot do G1 with zero feed rate"),
+    ("F100\nG1 X10\nG2 X20.05 Y0 I5 J0\n", 3, "X20.05", "radius to the end point differs"),
+    ("F100\nG18\nG2 X1 I1\n", 3, "G2", "not possible on an XY machine"),
+    ("F100\nG19 G3 X1 J1\n", 2, "G3", "not possible on an XY machine"),
+    ("F100\nG33 X1 K1\n", 2, "G33", "threading"),
     ("F100\nG1 X1\nG1 X2 X3\n", 3, "X3", "given twice"),
-    ("F100\nG0 G1 X1\n", 2, "G1", "two motion codes"),
+    ("F100\nG0 G1 X1\n", 2, "G1", "two G codes of the motion group"),
     ("F100\n(open comment\n", 2, "(open comment", "unclosed comment"),
     ("F100\nG1 X1 (a (b) c)\n", 2, "(a (", "nested comment"),
-    ("F100\nG1 Xabc\n", 2, "X", "no valid number"),
-    ("F100\nX10\n", 2, "X10", "without an active motion mode"),
-    ("F100\nG1 X1\nG1 X5 R3\n", 3, "R3", "only used with G2/G3"),
-    ("F100\nG2 X10 Y0 R4\n", 2, "R4", "further away than the diameter"),
+    ("F100\nG1 Xabc\n", 2, None, "unknown word or function"),
+    ("F100\nX10\n", 2, "X10", "axis words without a G code that uses them"),
+    ("F100\nG1 X1\nG1 X5 R3\n", 3, "R3", "R word with G1"),
+    ("F100\nG2 X10 Y0 R4\n", 2, "R4", "too small to reach the end point"),
     ("F100\nG2 X10 Y0 I5 J0 R5\n", 2, "R5", "either I/J or R"),
     ("F100\nG2 X10 Y0\n", 2, "G2", "needs I/J"),
     ("F100\nG3 R5\n", 2, "R5", "cannot be a full circle"),
     ("F100\nG2 X10 I5 K1\n", 2, "K1", "K word"),
-    ("F100\nG41 G1 X1\n", 2, "G41", "cutter radius compensation"),
     ("F100\nG1 A10\n", 2, "A10", "axis A"),
-    ("F100\nG1 X#1\n", 2, "X#1", "parameters and expressions"),
-    ("F0\nG1 X1\n", 1, "F0", "must be > 0"),
-    ("F100\nG90.1\nG2 X10 I5\n", 3, "G2", "needs both I and J"),
-    ("F100\nG1 X1 E5\n", 2, "E5", "unsupported word E"),
-    ("F100\nG1 X1\nG2 X1 Y0 I0 J0\n", 3, "I0", "radius 0"),
-    ("F100\nG12 X1\n", 2, "G12", "unsupported G code"),
+    ("F100\nG1 W10\n", 2, "W10", "axis W"),
+    ("F100\nG1 X[1/0]\n", 2, None, "divide by zero"),
+    ("F100\nG1 X#<nope>\n", 2, "#<nope>", "not defined"),
+    ("F-5\nG1 X1\n", 1, "F-5", "negative feed"),
+    ("F0.0000001\nG1 X1\n", 2, "G1", "below the smallest feed"),
+    ("F100\nG90.1\nG2 X10 I5\n", 3, "G2", "J word missing"),
+    ("F100\nG1 X1 E5\n", 2, "E5", "E word with no M code"),
+    ("F100\nG1 X1\nG2 X1 Y0 I0 J0\n", 3, "I0", "zero-radius arc"),
+    ("F100\nG12 X1\n", 2, "G12", "unknown G code G12"),
+    ("F100\nM10\n", 2, "M10", "unknown M code M10"),
+    ("F100\nG1 X1 *57\n", 2, None, "bad character"),
+    ("F100\nG1 X1\x00\n", 2, "G1 X1\\x00", "not G-code"),
+    ("F100\nG1 X\u00e9\n", 2, None, "not G-code"),
+    ("F100\nG1 X1e999\n", 2, None, "E word with no M code"),
+    ("F100\nG1 X[10**400]\n", 2, None, "too large"),
+    ("F100\nG1 X99999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999"
+     "999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999"
+     "9999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999999\n",
+     2, None, "too large"),
+    ("o100 while [1]\no100 endwhile\n", 1, None, "an endless loop"),
+    ("F100\no100 if [1]\nG1 X1\n", 2, "O100 IF", "never closed"),
+    ("F100\no100 endwhile\n", 2, "O100 ENDWHILE", "without a matching"),
+    ("F100\no<sq> call\n", 2, None, "unknown subroutine o<sq>"),
     ("(only comments)\nM30\n", 0, "", "no motion"),
+    ("G0 X10\nG0 Y10\nM2\n", 0, "", "only rapid G0 moves"),
 ]
 
 
 @pytest.mark.parametrize("text,line,word,fragment", MALFORMED, ids=[m[3] for m in MALFORMED])
 def test_malformed_programs_name_file_line_word(tmp_path, text, line, word, fragment):
     f = tmp_path / "bad.ngc"
-    f.write_text(text)
+    f.write_bytes(text.encode("utf-8"))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GCodeWarning)
         with pytest.raises(GCodeError) as ei:
-            read_program(f)
+            read_program(f, max_blocks=10_000)
     e = ei.value
-    assert e.line_no == line and e.source == str(f)
+    assert e.line_no == line, str(e)
+    assert e.source == str(f)
     assert fragment in str(e)
-    assert str(e).startswith(f"{f}:{line}: " if line else f"{f}: ")
+    assert str(e).startswith(f"{f}:{e.line_no}: " if e.line_no else f"{f}: ")
+    assert str(e).isprintable()
     if word:
         assert e.word == word and str(e).endswith(f"(word '{word}')")
     assert isinstance(e, ValueError)  # cli.py reports ValueError and exits 2
+
+
+def test_endless_loop_is_refused_not_hung():
+    with pytest.raises(GCodeError, match="more than 1,000 blocks executed"):
+        parse_gcode("F100\no1 while [1]\nG1 X1\nG1 X2\no1 endwhile\nM2\n", "loop.ngc", max_blocks=1000)
+
+
+def test_feed_clamped_to_machine_maximum_with_one_warning():
+    r = parse_gcode("G1 F1e9 X1\nG1 F1000000000 X2\nG1 F500 X3\nM2\n".replace("F1e9", "F1000000000"), "f.ngc",
+                    max_feed_mm_min=6000)
+    assert [s.feed_m_s / MM_PER_MIN for s in r.program.segments] == pytest.approx([6000, 6000, 500])
+    assert r.warnings == ("f.ngc:1: feed above the machine's maximum 6000 mm/min: clamped to it, as a controller does "
+                          "(also line 2)",)
 
 
 def test_missing_file_is_a_gcode_error(tmp_path):

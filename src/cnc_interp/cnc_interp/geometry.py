@@ -9,6 +9,28 @@ segment knows its length, the point at a path parameter ``s`` (arc length from
 its start), and the signed perpendicular distance of any point from itself,
 which is what the contour error is made of.
 
+Cutting state per segment (set by the G-code reader, defaults for programs
+built in code such as :func:`circle_program`; read by the planner):
+
+- ``power``: the ``S`` word in effect (laser power, in the program's S units);
+- ``laser_mode``: ``"off"`` (no ``M3``/``M4`` in effect, or ``M5``), ``"M3"``
+  (constant power) or ``"M4"`` (dynamic power, scaled with speed as in GRBL's
+  laser mode); :attr:`laser_on` is ``laser_mode != "off"``;
+- ``path_mode``: ``"G64"`` (blending), ``"G61"`` (exact path) or ``"G61.1"``
+  (exact stop); :attr:`exact_stop` is true for the two ``G61`` modes;
+- ``path_tol_m``: the ``G64 P`` blending tolerance [m] (0: none given, the
+  planner blends as fast as it can);
+- ``naive_tol_m``: the ``G64 Q`` naive-CAM tolerance [m] (LinuxCNC takes
+  ``Q = P`` when only ``P`` is given);
+- ``Line.spiral_closure``: the short radial step that ends a LinuxCNC
+  "spiral" arc (an arc whose end point is off its circle within the
+  tolerance, see ``docs/gcode.md``): the arc is kept on the circle through its
+  start point and this line goes to the programmed end point.
+
+Dwells (``G4 P``) are :class:`Dwell` entries of :attr:`Program.dwells`: the
+machine stands still ``duration_s`` after segment ``after_segment`` (-1: before
+the first segment).
+
 Sign convention of distances (the ballbar convention): for an arc, positive is
 outside the circle (``r - R``). For a line, positive is to the right of the
 direction of travel, which is the outside of a counter-clockwise contour; the
@@ -41,8 +63,36 @@ def _check_feed(feed_m_s: float) -> float:
     return f
 
 
+LASER_MODES = ("off", "M3", "M4")
+PATH_MODES = ("G64", "G61", "G61.1")
+
+
+def _check_cut_state(seg) -> None:
+    if seg.laser_mode not in LASER_MODES:
+        raise ValueError(f"laser_mode must be one of {LASER_MODES}, got {seg.laser_mode!r}")
+    if seg.path_mode not in PATH_MODES:
+        raise ValueError(f"path_mode must be one of {PATH_MODES}, got {seg.path_mode!r}")
+    for name in ("power", "path_tol_m", "naive_tol_m"):
+        v = getattr(seg, name)
+        if not (math.isfinite(v) and v >= 0.0):
+            raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+
+
+class _CutState:
+    """Properties shared by :class:`Line` and :class:`Arc`."""
+
+    @property
+    def laser_on(self) -> bool:
+        return self.laser_mode != "off"
+
+    @property
+    def exact_stop(self) -> bool:
+        """True in G61 (exact path) and G61.1 (exact stop): no blending."""
+        return self.path_mode != "G64"
+
+
 @dataclass(frozen=True)
-class Line:
+class Line(_CutState):
     """Straight segment (G0/G1) from ``start`` to ``end`` [m] at ``feed_m_s``."""
 
     start: tuple[float, float]
@@ -50,11 +100,18 @@ class Line:
     feed_m_s: float
     rapid: bool = False
     line_no: int = 0
+    power: float = 0.0
+    laser_mode: str = "off"
+    path_mode: str = "G64"
+    path_tol_m: float = 0.0
+    naive_tol_m: float = 0.0
+    spiral_closure: bool = False
 
     def __post_init__(self):
         object.__setattr__(self, "start", _finite_point("line start", self.start))
         object.__setattr__(self, "end", _finite_point("line end", self.end))
         object.__setattr__(self, "feed_m_s", _check_feed(self.feed_m_s))
+        _check_cut_state(self)
 
     @property
     def length(self) -> float:
@@ -99,7 +156,7 @@ class Line:
 
 
 @dataclass(frozen=True)
-class Arc:
+class Arc(_CutState):
     """Circular arc (G2 = clockwise, G3 = counter-clockwise) about ``center``.
 
     ``sweep`` is the signed angle travelled [rad], positive counter-clockwise;
@@ -113,6 +170,11 @@ class Arc:
     feed_m_s: float
     full_circle: bool = False
     line_no: int = 0
+    power: float = 0.0
+    laser_mode: str = "off"
+    path_mode: str = "G64"
+    path_tol_m: float = 0.0
+    naive_tol_m: float = 0.0
     radius: float = field(init=False)
     start_angle: float = field(init=False)
     sweep: float = field(init=False)
@@ -125,6 +187,7 @@ class Arc:
         object.__setattr__(self, "end", e)
         object.__setattr__(self, "center", c)
         object.__setattr__(self, "feed_m_s", _check_feed(self.feed_m_s))
+        _check_cut_state(self)
         r = math.hypot(s[0] - c[0], s[1] - c[1])
         if r <= 0.0:
             raise ValueError("arc radius must be > 0 [m]: the centre equals the start point")
@@ -187,14 +250,35 @@ Segment = Line | Arc
 
 
 @dataclass(frozen=True)
+class Dwell:
+    """A dwell (``G4 P``): stand still ``duration_s`` [s] after segment
+    ``after_segment`` (index into :attr:`Program.segments`; -1 = before the
+    first segment)."""
+
+    after_segment: int
+    duration_s: float
+    line_no: int = 0
+
+    def __post_init__(self):
+        if not (math.isfinite(self.duration_s) and self.duration_s >= 0.0):
+            raise ValueError(f"dwell duration must be a finite number >= 0 [s], got {self.duration_s!r}")
+
+
+@dataclass(frozen=True)
 class Program:
-    """An ordered list of segments, each starting where the previous ended."""
+    """An ordered list of segments, each starting where the previous ended,
+    and the dwells between them."""
 
     segments: tuple
     name: str = "program"
     source: str = ""
+    dwells: tuple = ()
 
     def __post_init__(self):
+        object.__setattr__(self, "dwells", tuple(self.dwells))
+        for d in self.dwells:
+            if not -1 <= d.after_segment < len(self.segments):
+                raise ValueError(f"program {self.name!r}: dwell after segment {d.after_segment} of {len(self.segments)}")
         segs = tuple(self.segments)
         if not segs:
             raise ValueError(f"program {self.name!r} has no motion segments")

@@ -1,0 +1,1094 @@
+"""The RS274NGC interpreter (LinuxCNC dialect) for a 2-axis XY machine.
+
+It executes blocks as LinuxCNC's interpreter does, in LinuxCNC's order within
+a block (O-word, comments, feed mode, F, S, T, M6/M61, M3/M4/M5, coolant,
+overrides, user M codes, G4 dwell, plane, units, cutter compensation, tool
+length, coordinate system, path control, distance modes, G10/G28/G30/G92,
+motion with G53, stop), keeps positions like LinuxCNC in *program
+coordinates* of the current units, and turns every motion into machine
+coordinates the way LinuxCNC's canonical layer does::
+
+    machine = R(theta) (program + g92) + g5x        (then x units -> mm)
+
+with the G54..G59.3 offset ``g5x``, its XY rotation ``theta`` (G10 L2 R) and
+the G92 offset ``g92``. The result is a list of :class:`Line`/:class:`Arc`
+segments in metres (machine coordinates) and the dwells.
+
+Cutter (kerf) compensation lives in :mod:`.comp`; the file structure (O-word
+matching) in :mod:`.source`; values and expressions in :mod:`.lexer`.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from ..geometry import MM, MM_PER_MIN, Arc, Dwell, Line
+from . import params as P
+from .comp import Compensator
+from .errors import GCodeError
+from .lexer import EvalError, OWord, ParamRef, ev
+from .source import NgcFile, read_source
+
+INCH_MM = 25.4
+#: Moves shorter than this [m] are dropped (far below any BLU).
+ZERO_LENGTH_M = 1e-9
+#: LinuxCNC's arc tolerances (interp_internal.hh), in mm and inch
+SPIRAL_ABS_TOL = {1.0: 2 * 0.01 * math.sqrt(2), INCH_MM: 2 * 0.001 * math.sqrt(2)}
+SPIRAL_REL_TOL = 0.001
+RADIUS_TOL = {1.0: 0.00005 * INCH_MM, INCH_MM: 0.00005}
+TINY = 1e-12
+
+AXES = "xyzabcuvw"
+ROTARY_OR_EXTRA = "abcuvw"
+
+# G codes (x10, as LinuxCNC keys them) by modal group
+MOTION = {0, 10, 20, 30, 330, 331, 382, 383, 384, 385, 730, 760, 800, 810, 820, 830, 840, 850, 860, 870, 880, 890,
+          50, 51, 52, 53, 54}
+GROUPS = {
+    "plane": {170, 180, 190, 171, 181, 191},
+    "distance": {900, 910},
+    "ijk": {901, 911},
+    "feed mode": {930, 940, 950},
+    "units": {200, 210},
+    "cutter comp": {400, 410, 411, 420, 421},
+    "tool length": {430, 431, 432, 490},
+    "retract": {980, 990},
+    "coord system": {540, 550, 560, 570, 580, 590, 591, 592, 593},
+    "path control": {610, 611, 640},
+    "spindle mode": {960, 970},
+    "lathe": {70, 80},
+    "non-modal": {40, 100, 280, 281, 300, 301, 520, 530, 920, 921, 922, 923},
+}
+GROUP_OF = {g: name for name, codes in GROUPS.items() for g in codes}
+for _g in MOTION:
+    GROUP_OF[_g] = "motion"
+COORD_INDEX = {540: 1, 550: 2, 560: 3, 570: 4, 580: 5, 590: 6, 591: 7, 592: 8, 593: 9}
+
+REFUSED_G = {
+    330: "G33 spindle-synchronised motion (threading) is not possible on a laser cutter",
+    331: "G33.1 rigid tapping is not possible on a laser cutter",
+    382: "G38.x probing is not emulated", 383: "G38.x probing is not emulated",
+    384: "G38.x probing is not emulated", 385: "G38.x probing is not emulated",
+    50: "G5 cubic splines are not supported (give lines and arcs)", 51: "G5.1 quadratic splines are not supported",
+    52: "G5.2 NURBS are not supported", 53: "G5.3 NURBS are not supported",
+    730: "canned cycles (G73, G76, G81-G89) are drilling/turning cycles, not supported on a laser cutter",
+    760: "canned cycles (G73, G76, G81-G89) are drilling/turning cycles, not supported on a laser cutter",
+    930: "inverse-time feed (G93) is not supported; use G94 (units per minute)",
+    950: "feed per revolution (G95) is not supported; use G94 (units per minute)",
+    520: "G52 local offsets are not supported; use G92 or G10 L2",
+    171: "G17.1/G18.1/G19.1 planes (UVW) are not supported",
+    181: "G17.1/G18.1/G19.1 planes (UVW) are not supported",
+    191: "G17.1/G18.1/G19.1 planes (UVW) are not supported",
+    960: "constant surface speed (G96) has no meaning on a laser cutter",
+}
+for _g in range(810, 900, 10):
+    REFUSED_G[_g] = REFUSED_G[730]
+
+# M codes by group; the ones only warned about are named
+M_GROUP = {0: "stop", 1: "stop", 2: "stop", 30: "stop", 60: "stop", 6: "tool", 61: "tool", 3: "spindle", 4: "spindle",
+           5: "spindle", 7: "coolant", 8: "coolant", 9: "coolant", 48: "override", 49: "override", 50: "override",
+           51: "override", 52: "override", 53: "override", 62: "io", 63: "io", 64: "io", 65: "io", 66: "io", 67: "io",
+           68: "io", 70: "state", 71: "state", 72: "state", 73: "state", 19: "spindle-orient"}
+M_NOTE = {
+    0: "program pause (M0/M1/M60): the emulator does not stop", 1: "program pause (M0/M1/M60): the emulator does not stop",
+    60: "program pause (M0/M1/M60): the emulator does not stop",
+    6: "tool change ignored (a laser has one beam; T selects the kerf width for G41/G42 from the tool table)",
+    7: "coolant/air assist (M7/M8/M9) ignored", 8: "coolant/air assist (M7/M8/M9) ignored",
+    9: "coolant/air assist (M7/M8/M9) ignored",
+    19: "spindle orientation (M19) ignored",
+    48: "override switches (M48-M53) ignored", 49: "override switches (M48-M53) ignored",
+    50: "override switches (M48-M53) ignored", 51: "override switches (M48-M53) ignored",
+    52: "override switches (M48-M53) ignored", 53: "override switches (M48-M53) ignored",
+    62: "digital/analog I/O (M62-M68) ignored", 63: "digital/analog I/O (M62-M68) ignored",
+    64: "digital/analog I/O (M62-M68) ignored", 65: "digital/analog I/O (M62-M68) ignored",
+    66: "digital/analog I/O (M62-M68) ignored", 67: "digital/analog I/O (M62-M68) ignored",
+    68: "digital/analog I/O (M62-M68) ignored",
+    70: "modal state save/restore (M70-M73) ignored", 71: "modal state save/restore (M70-M73) ignored",
+    72: "modal state save/restore (M70-M73) ignored", 73: "modal state save/restore (M70-M73) ignored",
+}
+
+
+class _Frame:
+    """A call frame: where to return, the caller's #1-#30, the named locals."""
+
+    __slots__ = ("file", "ret", "saved", "locals", "name", "repeats", "call_line")
+
+    def __init__(self, file, ret, saved, name, call_line=0):
+        self.file, self.ret, self.saved, self.name, self.call_line = file, ret, saved, name, call_line
+        self.locals: dict = {}
+        self.repeats: dict = {}
+
+
+class Interpreter:
+    """Executes files of blocks and collects segments (see the module doc).
+
+    Options (all in the user's units): ``rapid_feed_mm_min``; ``max_feed_mm_min``
+    (a programmed feed above it is clamped, one warning); ``min_feed_mm_min``
+    (a feed below it is refused); ``start_mm`` (machine position at the start);
+    ``native_units`` ("mm" or "inch": the machine units in which LinuxCNC keeps
+    #5161-#5390 and the tool table; LinuxCNC's standalone ``rs274`` uses inch);
+    ``tool_table`` ({tool: diameter in native units}); ``kerf_mm`` (a kerf
+    width used by G41/G42 when neither D nor a tool table gives one);
+    ``defines`` ({name: value} named parameters such as ``_hal[...]``);
+    ``subroutine_path`` (directories searched for ``<name>.ngc`` after the
+    program's own directory); ``block_delete`` (skip ``/`` blocks);
+    ``max_blocks`` (executed blocks before the run is refused as endless).
+    """
+
+    def __init__(self, src: str, *, rapid_feed_mm_min=10000.0, max_feed_mm_min=None, min_feed_mm_min=1.0,
+                 start_mm=(0.0, 0.0), native_units="mm", tool_table=None, kerf_mm=None, defines=None,
+                 subroutine_path=(), block_delete=False, max_blocks=20_000_000, program_dir=None):
+        self.src = src
+        self.rapid_feed = float(rapid_feed_mm_min)
+        self.max_feed = None if max_feed_mm_min is None else float(max_feed_mm_min)
+        self.min_feed = float(min_feed_mm_min)
+        if native_units not in ("mm", "inch"):
+            raise ValueError(f"native_units must be 'mm' or 'inch', got {native_units!r}")
+        self.native = INCH_MM if native_units == "inch" else 1.0
+        self.tool_table = dict(tool_table or {})
+        self.kerf_mm = kerf_mm
+        self.sub_path = [Path(p) for p in subroutine_path]
+        self.program_dir = Path(program_dir) if program_dir else None
+        self.block_delete = bool(block_delete)
+        self.max_blocks = int(max_blocks)
+        self.notes: dict = {}
+        self.segments: list = []
+        self.dwells: list = []
+        self.files: dict = {}
+        # numbered and named parameters
+        self.num: dict = {}
+        self.globals: dict = {}
+        for k, v in (defines or {}).items():
+            self.globals[normalise_name(k)] = float(v)
+        self.frames: list = []
+        self.value = 0.0
+        self.value_returned = 0.0
+        # modal state (program coordinates, current units)
+        self.units = 1.0  # mm per program unit
+        self.pos = [float(start_mm[0]), float(start_mm[1]), 0.0]
+        self.g5x = [0.0, 0.0, 0.0]
+        self.rot_deg = 0.0
+        self.g92 = [0.0, 0.0, 0.0]
+        self.coord_system = 1
+        self.plane = 170
+        self.absolute = True
+        self.ijk_absolute = False
+        self.motion = None
+        self.feed = 0.0
+        self.speed = 0.0
+        self.spindle = "off"
+        self.path_mode = "G64"
+        self.path_tol = 0.0  # current units
+        self.naive_tol = 0.0
+        self.tool = 0
+        self.selected_tool = 0
+        self.line_no = 0
+        self.cur_file: NgcFile | None = None
+        self.num[P.COORD_SYSTEM] = 1.0
+        self.comp = Compensator(self)
+        self.ended = None  # (file, index) of the program end
+
+    # ---------------------------------------------------------------- messages
+
+    def warn(self, message: str, line_no: int | None = None, path: str | None = None):
+        n = self.line_no if line_no is None else line_no
+        f = path or (self.cur_file.path if self.cur_file else self.src)
+        self.notes.setdefault(message, []).append((f, n))
+
+    def err(self, message: str, word: str = "", line_no: int | None = None) -> GCodeError:
+        n = self.line_no if line_no is None else line_no
+        f = self.cur_file.path if self.cur_file else self.src
+        return GCodeError(f, n, message, word)
+
+    def warning_texts(self) -> tuple:
+        out = []
+        for msg, where in self.notes.items():
+            f, n = where[0]
+            more = ""
+            if len(where) > 1:
+                lines = [str(m) for _, m in where[1:8]]
+                more = f" (also line{'s' if len(where) > 2 else ''} {', '.join(lines)}{', ...' if len(where) > 8 else ''})"
+            out.append(f"{f}:{n}: {msg}{more}")
+        return tuple(out)
+
+    # -------------------------------------------------------------- parameters
+
+    def _index(self, ref: ParamRef) -> int:
+        v = ev(ref.index, self)
+        k = round(v)
+        if abs(v - k) > 1e-4 or not 1 <= k < P.MAX_PARAMETERS:
+            raise self.err(f"parameter number #{v:g} out of range (1..{P.MAX_PARAMETERS - 1})", f"#{v:g}")
+        return int(k)
+
+    def param(self, ref: ParamRef) -> float:
+        if ref.name is None:
+            k = self._index(ref)
+            if P.POSITION_BASE <= k < P.POSITION_BASE + 3:
+                return self.pos[k - P.POSITION_BASE]
+            return self.num.get(k, 0.0)
+        name = ref.name
+        v = self._named(name)
+        if v is None:
+            hint = ""
+            if name.startswith("_hal[") or name.startswith("_ini["):
+                hint = f": give it with --define '{name}=VALUE'"
+            raise self.err(f"named parameter #<{name}> not defined{hint}", f"#<{name}>")
+        return v
+
+    def _named(self, name: str):
+        if name.startswith("_"):
+            if name in self.globals:
+                return self.globals[name]
+            f = PREDEFINED.get(name)
+            return None if f is None else float(f(self))
+        scope = self.frames[-1].locals if self.frames else self.globals_local
+        return scope.get(name)
+
+    def exists(self, ref: ParamRef) -> float:
+        return 0.0 if self._named(ref.name) is None else 1.0
+
+    def set_param(self, ref: ParamRef, value: float):
+        if ref.name is None:
+            k = self._index(ref)
+            if k in READ_ONLY_NUM or P.POSITION_BASE <= k < P.POSITION_BASE + 9:
+                raise self.err(f"parameter #{k} is read-only", f"#{k}")
+            self.num[k] = value
+            return
+        name = ref.name
+        if name.startswith("_"):
+            if name in PREDEFINED and name not in self.globals:
+                raise self.err(f"#<{name}> is a read-only predefined parameter", f"#<{name}>")
+            self.globals[name] = value
+        else:
+            (self.frames[-1].locals if self.frames else self.globals_local)[name] = value
+
+    globals_local: dict  # named locals at call level 0 (set in run)
+
+    # ----------------------------------------------------- coordinate systems
+
+    def native_to_units(self, v: float) -> float:
+        return v * self.native / self.units
+
+    def units_to_native(self, v: float) -> float:
+        return v * self.units / self.native
+
+    def from_prog(self, x: float, y: float) -> tuple[float, float]:
+        """Program coordinates (current units) -> machine [mm]."""
+        x += self.g92[0]
+        y += self.g92[1]
+        if self.rot_deg:
+            t = math.radians(self.rot_deg)
+            c, s = math.cos(t), math.sin(t)
+            x, y = x * c - y * s, x * s + y * c
+        return ((x + self.g5x[0]) * self.units, (y + self.g5x[1]) * self.units)
+
+    def to_prog(self, xm: float, ym: float) -> tuple[float, float]:
+        """Machine [mm] -> program coordinates (current units)."""
+        x = xm / self.units - self.g5x[0]
+        y = ym / self.units - self.g5x[1]
+        if self.rot_deg:
+            t = math.radians(self.rot_deg)
+            c, s = math.cos(t), math.sin(t)
+            x, y = x * c + y * s, -x * s + y * c
+        return (x - self.g92[0], y - self.g92[1])
+
+    def _change_offsets(self, g5x=None, rot=None, g92=None):
+        """Change offsets keeping the machine position (LinuxCNC updates the
+        program position the same way)."""
+        xm, ym = self.from_prog(self.pos[0], self.pos[1])
+        zm = self.pos[2] + self.g5x[2] + self.g92[2]
+        if g5x is not None:
+            self.g5x = list(g5x)
+        if rot is not None:
+            self.rot_deg = rot
+        if g92 is not None:
+            self.g92 = list(g92)
+        self.pos[0], self.pos[1] = self.to_prog(xm, ym)
+        self.pos[2] = zm - self.g5x[2] - self.g92[2]
+
+    def _select_coord_system(self, k: int):
+        base = P.coord_base(k)
+        self.coord_system = k
+        self.num[P.COORD_SYSTEM] = float(k)
+        g5x = [self.native_to_units(self.num.get(base + i, 0.0)) for i in range(3)]
+        self._change_offsets(g5x=g5x, rot=self.num.get(base + 9, 0.0))
+
+    # ------------------------------------------------------------------- run
+
+    def load(self, path: str, text: str) -> NgcFile:
+        f = read_source(text, path)
+        self.files[path] = f
+        return f
+
+    def run(self, main: NgcFile):
+        self.main = main
+        self.globals_local = {}
+        self.main_repeats = {}
+        self.cur_file = main
+        k = main.first
+        executed = 0
+        f = main
+        while True:
+            if k >= f.stop:
+                if self.frames:
+                    fr = self.frames[-1]
+                    raise GCodeError(f.path, fr.call_line, f"the subroutine o{fr.name} has no endsub")
+                break
+            blk = f.blocks[k]
+            if blk is None:
+                k += 1
+                continue
+            executed += 1
+            if executed > self.max_blocks:
+                raise GCodeError(f.path, k + 1, f"more than {self.max_blocks:,} blocks executed: an endless loop? "
+                                                "(the run is refused)")
+            self.line_no = k + 1
+            self.cur_file = f
+            if blk.delete and self.block_delete:
+                k += 1
+                continue
+            if blk.oword is not None:
+                res = self.oword(f, k, blk.oword)
+                if res is None:
+                    k += 1
+                else:
+                    f, k = res
+                    self.cur_file = f
+                continue
+            try:
+                end = self.block(blk)
+            except EvalError as exc:
+                raise self.err(str(exc)) from None
+            if end:
+                self.ended = (f, k)
+                break
+            k += 1
+        self.comp.flush()
+
+    # ---------------------------------------------------------------- O-words
+
+    def _cond(self, ow: OWord) -> float:
+        try:
+            return ev(ow.args[0], self)
+        except EvalError as exc:
+            raise self.err(str(exc), f"o{ow.label} {ow.keyword}") from None
+
+    def oword(self, f: NgcFile, k: int, ow: OWord):
+        """Execute an O-word at index ``k``; None to go on with k + 1, else
+        the (file, index) to go to."""
+        kw = ow.keyword
+        j = f.jumps.get(k)
+        if kw == "":
+            return None  # program number
+        if kw == "sub":
+            return f, j[1] + 1  # definitions are skipped when reached
+        if kw in ("endsub", "return"):
+            if not self.frames:
+                if kw == "endsub":
+                    return None
+                raise self.err("'return' outside a subroutine call", f"o{ow.label} return")
+            if ow.args:
+                self.value = self._cond(ow)
+                self.value_returned = 1.0
+            fr = self.frames.pop()
+            for i, v in enumerate(fr.saved):
+                self.num[i + 1] = v
+            return fr.ret
+        if kw == "call":
+            return self.call(f, k, ow)
+        if kw == "if":
+            _, nxt, endif = j
+            if self._cond(ow):
+                return None
+            return self._next_branch(f, nxt, endif)
+        if kw == "elseif":
+            # reached after a taken branch: leave the if
+            return f, j[2] + 1
+        if kw == "else":
+            return f, j[2] + 1
+        if kw == "endif":
+            return None
+        if kw == "while" and j[0] == "while":
+            return None if self._cond(ow) else (f, j[1] + 1)
+        if kw == "endwhile":
+            return f, j[1]
+        if kw == "do":
+            return None
+        if kw == "while":  # closing a do loop
+            return (f, j[1] + 1) if self._cond(ow) else None
+        if kw == "repeat":
+            n = self._cond(ow)
+            reps = self.frames[-1].repeats if self.frames else self.main_repeats
+            count = int(round(n))
+            if count <= 0:
+                return f, j[1] + 1
+            reps[k] = count
+            return None
+        if kw == "endrepeat":
+            reps = self.frames[-1].repeats if self.frames else self.main_repeats
+            start = j[1]
+            left = reps.get(start, 1) - 1
+            if left > 0:
+                reps[start] = left
+                return f, start + 1
+            reps.pop(start, None)
+            return None
+        if kw in ("break", "continue"):
+            start = j[1]
+            sk = f.jumps[start]
+            kind = sk[0]
+            end = sk[1]
+            if kw == "break":
+                if kind == "repeat":
+                    (self.frames[-1].repeats if self.frames else self.main_repeats).pop(start, None)
+                return f, end + 1
+            if kind == "while":
+                return f, start
+            return f, end  # do: evaluate the closing while; repeat: count down at endrepeat
+        raise self.err(f"unknown O-word statement {kw!r}", f"o{ow.label}")
+
+    main_repeats: dict = {}
+
+    def _next_branch(self, f: NgcFile, k: int, endif: int):
+        while k != endif:
+            blk = f.blocks[k]
+            ow = blk.oword
+            self.line_no = k + 1
+            if ow.keyword == "else":
+                return f, k + 1
+            if self._cond(ow):
+                return f, k + 1
+            k = f.jumps[k][1]
+        return f, endif + 1
+
+    def call(self, f: NgcFile, k: int, ow: OWord):
+        if len(self.frames) >= P.MAX_CALL_LEVELS:
+            raise self.err(f"subroutine calls nested more than {P.MAX_CALL_LEVELS} levels deep", f"o{ow.label} call")
+        if len(ow.args) > P.SUB_PARAMS:
+            raise self.err(f"more than {P.SUB_PARAMS} arguments in a call", f"o{ow.label} call")
+        try:
+            args = [ev(a, self) for a in ow.args]
+        except EvalError as exc:
+            raise self.err(str(exc), f"o{ow.label} call") from None
+        target = self.find_sub(f, ow.label)
+        if target is None:
+            raise self.err(f"unknown subroutine o{ow.label}: not in this file, and no file {ow.label.strip('<>')}.ngc "
+                           "beside the program or on the subroutine path", f"o{ow.label} call")
+        tf, (start, _end) = target
+        saved = [self.num.get(i, 0.0) for i in range(1, P.SUB_PARAMS + 1)]
+        for i in range(P.SUB_PARAMS):
+            self.num[i + 1] = args[i] if i < len(args) else 0.0
+        self.value_returned = 0.0
+        self.frames.append(_Frame(tf, (f, k + 1), saved, ow.label, k + 1))
+        return tf, start + 1
+
+    def find_sub(self, f: NgcFile, label: str):
+        for cand in (f, self.main):
+            if label in cand.subs:
+                return cand, cand.subs[label]
+        name = label.strip("<>")
+        dirs = [self.program_dir] if self.program_dir else []
+        dirs += self.sub_path
+        for d in dirs:
+            for fn in (f"{name}.ngc", f"{name}.NGC"):
+                p = d / fn
+                key = str(p)
+                if key in self.files:
+                    nf = self.files[key]
+                elif p.is_file():
+                    from ..gcode import read_text
+
+                    nf = self.load(key, read_text(p))
+                else:
+                    continue
+                if label in nf.subs:
+                    return nf, nf.subs[label]
+                raise GCodeError(key, 0, f"the file defines no 'o{label} sub'")
+        return None
+
+    # ----------------------------------------------------------------- blocks
+
+    def block(self, blk) -> bool:
+        """Execute one block of words; True if it ends the program."""
+        words: dict = {}
+        gcodes: list = []
+        mcodes: list = []
+        for letter, v, text in blk.words:
+            val = v if v.__class__ is float else v(self)
+            if not math.isfinite(val):
+                raise self.err("value is not a finite number", text)
+            if letter == "g":
+                gcodes.append((val, text))
+            elif letter == "m":
+                mcodes.append((val, text))
+            else:
+                if letter in words:
+                    raise self.err(f"word {letter.upper()} given twice in one block", text)
+                words[letter] = (val, text)
+        if blk.assigns:
+            vals = [(ref, v if v.__class__ is float else v(self)) for ref, v in blk.assigns]
+            for ref, val in vals:
+                self.set_param(ref, val)
+        if not (words or gcodes or mcodes):
+            return False
+        # -- G codes, one per modal group
+        groups: dict = {}
+        for val, text in gcodes:
+            g10 = round(val * 10)
+            if abs(val * 10 - g10) > 1e-3:
+                raise self.err(f"unknown G code G{val:g}", text)
+            grp = GROUP_OF.get(g10)
+            if grp is None:
+                raise self.err(f"unknown G code G{val:g}", text)
+            if g10 in REFUSED_G:
+                raise self.err(f"G{val:g}: {REFUSED_G[g10]}", text)
+            if grp in groups:
+                raise self.err(f"two G codes of the {grp} group in one block ({groups[grp][1]} and {text})", text)
+            groups[grp] = (g10, text)
+        ms: dict = {}
+        for val, text in mcodes:
+            m = round(val)
+            if abs(val - m) > 1e-4:
+                raise self.err(f"unknown M code M{val:g}", text)
+            grp = M_GROUP.get(m)
+            if grp is None:
+                if 100 <= m <= 199:
+                    grp = "user"
+                else:
+                    raise self.err(f"unknown M code M{m}", text)
+            if grp in ms:
+                raise self.err(f"two M codes of one group in one block ({ms[grp][1]} and {text})", text)
+            ms[grp] = (m, text)
+        if len(mcodes) > 4:
+            raise self.err("more than four M words in one block", mcodes[4][1])
+        for letter in ROTARY_OR_EXTRA:
+            if letter in words:
+                raise self.err(f"axis {letter.upper()} is not on this 2-axis XY machine", words[letter][1])
+        nonmodal = groups.get("non-modal", (None,))[0]
+        # words that need a user
+        uses_p = nonmodal in (40, 100) or groups.get("path control", (None,))[0] == 640 or \
+            groups.get("motion", (None,))[0] in (20, 30) or (self.motion in (20, 30) and "motion" not in groups) or \
+            bool(mcodes)
+        if "p" in words and not uses_p:
+            raise self.err("P word with no G or M code that uses it", words["p"][1])
+        if "q" in words and not (groups.get("path control", (None,))[0] == 640 or mcodes):
+            raise self.err("Q word with no G or M code that uses it", words["q"][1])
+        if "l" in words and nonmodal != 100 and not mcodes:
+            raise self.err("L word with no G10 to use it", words["l"][1])
+        if "e" in words and not mcodes:
+            raise self.err("E word with no M code that uses it", words["e"][1])
+        if "h" in words and groups.get("tool length", (None,))[0] not in (430, 431, 432):
+            raise self.err("H word with no G43 to use it", words["h"][1])
+        # -- 3..4: feed mode and F
+        if "feed mode" in groups:
+            pass  # only G94 gets here (G93/G95 are refused)
+        if "f" in words:
+            fv, ft = words["f"]
+            if fv < 0:
+                raise self.err("negative feed (F word)", ft)
+            self.feed = fv
+        # -- 5..6: S, T
+        if "s" in words:
+            sv, stt = words["s"]
+            if sv < 0:
+                raise self.err("negative spindle speed / laser power (S word)", stt)
+            self.speed = sv
+        if "t" in words:
+            tv, tt = words["t"]
+            if tv < 0 or abs(tv - round(tv)) > 1e-4:
+                raise self.err("T word must be a tool number >= 0", tt)
+            self.selected_tool = int(round(tv))
+        if "$" in words:
+            self.warn("spindle select ($ word) ignored (one laser)")
+        # -- 8: tool change
+        if "tool" in ms:
+            m, text = ms["tool"]
+            if m == 6:
+                self.tool = self.selected_tool
+            else:  # M61 Q
+                if "q" not in words:
+                    raise self.err("M61 needs a Q word (the tool number)", text)
+                self.tool = int(round(words["q"][0]))
+            self.num[P.TOOL_NUMBER] = float(self.tool)
+            self.warn("tool change (T, M6, M61) ignored: a laser has one beam (the tool sets only the G41/G42 kerf)")
+        # -- 9: spindle = laser
+        if "spindle" in ms:
+            m, _ = ms["spindle"]
+            self.spindle = {3: "M3", 4: "M4", 5: "off"}[m]
+        for grp in ("coolant", "override", "io", "state", "spindle-orient"):
+            if grp in ms:
+                self.warn(M_NOTE[ms[grp][0]])
+        if "user" in ms:
+            self.warn(f"user M code {ms['user'][1].upper()} ignored (no external M1xx program is run)")
+        if "stop" in ms and ms["stop"][0] in (0, 1, 60):
+            self.warn(M_NOTE[ms["stop"][0]])
+        # -- 14: dwell
+        if nonmodal == 40:
+            if "p" not in words:
+                raise self.err("G4 dwell needs a P word (seconds)", groups["non-modal"][1])
+            secs = words["p"][0]
+            if secs < 0:
+                raise self.err("negative dwell time", words["p"][1])
+            self.comp.dwell(secs)
+        # -- 15: plane
+        if "plane" in groups:
+            self.plane = groups["plane"][0]
+        # -- 16: units
+        if "units" in groups:
+            new = INCH_MM if groups["units"][0] == 200 else 1.0
+            if new != self.units:
+                if self.comp.active:
+                    raise self.err("cannot change units with cutter radius compensation on", groups["units"][1])
+                r = self.units / new
+                self.pos = [v * r for v in self.pos]
+                self.g5x = [v * r for v in self.g5x]
+                self.g92 = [v * r for v in self.g92]
+                self.path_tol *= r
+                self.naive_tol *= r
+                self.units = new
+        # -- 17: cutter compensation
+        if "cutter comp" in groups:
+            g, text = groups["cutter comp"]
+            self.comp.select(g, text, words)
+        elif "d" in words:
+            raise self.err("D word with no G41/G42 to use it", words["d"][1])
+        # -- 18: tool length
+        if "tool length" in groups:
+            self.warn("tool length offsets (G43/G49) ignored: Z is not emulated")
+        # -- 19: coordinate system
+        if "coord system" in groups:
+            g, text = groups["coord system"]
+            if self.comp.active:
+                raise self.err("cannot change the coordinate system with cutter radius compensation on", text)
+            self._select_coord_system(COORD_INDEX[g])
+        # -- 20: path control
+        if "path control" in groups:
+            g, _ = groups["path control"]
+            if g == 640:
+                p = words["p"][0] if "p" in words else 0.0
+                q = words["q"][0] if "q" in words else p
+                if p < 0 or q < 0:
+                    raise self.err("G64 P and Q must be >= 0", groups["path control"][1])
+                self.path_mode, self.path_tol, self.naive_tol = "G64", p, q
+            else:
+                self.path_mode = "G61" if g == 610 else "G61.1"
+        # -- 21-22: distance modes
+        if "distance" in groups:
+            self.absolute = groups["distance"][0] == 900
+        if "ijk" in groups:
+            self.ijk_absolute = groups["ijk"][0] == 901
+        # -- 24: G10, G28, G30, G92
+        axis_words = {a: words[a] for a in "xyz" if a in words}
+        if "@" in words or "^" in words:
+            self._polar(words, axis_words)
+        motion = groups.get("motion")
+        if nonmodal in (100, 280, 300, 920) and motion is not None and axis_words:
+            raise self.err("two G codes that both use axis words in one block", motion[1])
+        if nonmodal == 100:
+            self._g10(words, groups["non-modal"][1])
+        elif nonmodal in (280, 300):
+            self._g28(nonmodal, axis_words, groups["non-modal"][1])
+        elif nonmodal in (281, 301):
+            base = P.G28_BASE if nonmodal == 281 else P.G30_BASE
+            xm, ym = self.from_prog(self.pos[0], self.pos[1])
+            self.num[base] = xm / self.native
+            self.num[base + 1] = ym / self.native
+        elif nonmodal == 920:
+            self._g92(axis_words, groups["non-modal"][1])
+        elif nonmodal in (921, 922, 923):
+            self._g92_reset(nonmodal)
+        # -- 25: motion
+        if motion is not None:
+            g = motion[0]
+            self.motion = None if g == 800 else g
+        g53 = nonmodal == 530
+        if axis_words and nonmodal not in (100, 280, 300, 920):
+            if self.motion is None:
+                raise self.err("axis words without a G code that uses them (no G0/G1/G2/G3 in effect)",
+                               next(iter(axis_words.values()))[1])
+            self.move(words, axis_words, motion[1] if motion else next(iter(axis_words.values()))[1], g53)
+        elif motion is not None and self.motion in (20, 30) and not axis_words and ("i" in words or "j" in words):
+            # a full circle with only I/J (end point = start point)
+            self.move(words, {}, motion[1], g53)
+        else:
+            if motion is not None and self.motion in (20, 30) and "r" in words:
+                raise self.err(f"G{self.motion // 10} R arc without X or Y: an R arc cannot be a full circle; use I/J",
+                               words["r"][1])
+            for a in "ijkr":
+                if a in words and not (nonmodal == 100 and a == "r"):
+                    raise self.err(f"{a.upper()} word with no G2/G3 motion to use it", words[a][1])
+            if g53:
+                raise self.err("G53 without axis words", groups["non-modal"][1])
+        # -- 26: stop
+        if "stop" in ms and ms["stop"][0] in (2, 30):
+            return True
+        return False
+
+    # -------------------------------------------------------- G10, G28, G92
+
+    def _polar(self, words, axis_words):
+        """``@`` radius and ``^`` angle [deg] about the program origin; in G91
+        they add to the current point's radius and angle (as LinuxCNC)."""
+        if "x" in words or "y" in words:
+            raise self.err("polar coordinates (@ ^) together with X or Y", (words.get("@") or words["^"])[1])
+        cx, cy = self.pos[0], self.pos[1]
+        r0, a0 = math.hypot(cx, cy), math.atan2(cy, cx)
+        if self.absolute:
+            r = words["@"][0] if "@" in words else r0
+            a = math.radians(words["^"][0]) if "^" in words else a0
+        else:
+            r = r0 + (words["@"][0] if "@" in words else 0.0)
+            a = a0 + (math.radians(words["^"][0]) if "^" in words else 0.0)
+        text = (words.get("@") or words["^"])[1]
+        # as absolute X/Y words (the distance mode was applied here)
+        x, y = r * math.cos(a), r * math.sin(a)
+        if not self.absolute:
+            x, y = x - cx, y - cy
+        axis_words["x"] = (x, text)
+        axis_words["y"] = (y, text)
+
+    def _g10(self, words, text):
+        if "l" not in words:
+            raise self.err("G10 needs an L word (L2 or L20 for work offsets)", text)
+        L = round(words["l"][0])
+        if L in (1, 10, 11):
+            self.warn("G10 L1/L10/L11 (tool table) ignored")
+            return
+        if L not in (2, 20):
+            raise self.err(f"G10 L{L} is not supported (L2, L20)", words["l"][1])
+        if "p" not in words:
+            raise self.err(f"G10 L{L} needs a P word (coordinate system 0-9)", text)
+        p = round(words["p"][0])
+        if not 0 <= p <= 9 or abs(words["p"][0] - p) > 1e-4:
+            raise self.err("G10 P must be 0 (the current system) or 1-9 (G54-G59.3)", words["p"][1])
+        k = self.coord_system if p == 0 else p
+        base = P.coord_base(k)
+        for i, a in enumerate("xyz"):
+            if a not in words:
+                continue
+            v = words[a][0]
+            if L == 2:
+                off = v
+            else:
+                # L20: the current position becomes v in that system
+                cur = self.pos[i] + self.g92[i] + (self.g5x[i] if k == self.coord_system else
+                                                   self.native_to_units(self.num.get(base + i, 0.0)))
+                if k != self.coord_system:
+                    cur = self.pos[i] + self.g92[i] + self.g5x[i]
+                off = cur - v - self.g92[i]
+            self.num[base + i] = self.units_to_native(off)
+        if "r" in words:
+            self.num[base + 9] = words["r"][0]
+        if k == self.coord_system:
+            self._select_coord_system(k)
+
+    def _g28(self, g, axis_words, text):
+        base = P.G28_BASE if g == 280 else P.G30_BASE
+        # intermediate point (program coordinates, current distance mode)
+        tgt = list(self.pos)
+        for i, a in enumerate("xyz"):
+            if a in axis_words:
+                v = axis_words[a][0]
+                tgt[i] = v if self.absolute else self.pos[i] + v
+        if self.comp.active:
+            raise self.err("G28/G30 with cutter radius compensation on", text)
+        self.rapid_to(tgt[0], tgt[1], tgt[2])
+        home = [self.native_to_units(self.num.get(base + i, 0.0)) * self.units for i in range(3)]  # mm
+        hx, hy = self.to_prog(home[0], home[1])
+        end = list(self.pos)
+        if not axis_words:
+            end[0], end[1] = hx, hy
+        else:
+            if "x" in axis_words:
+                end[0] = hx
+            if "y" in axis_words:
+                end[1] = hy
+        self.rapid_to(end[0], end[1], end[2])
+
+    def _g92(self, axis_words, text):
+        if not axis_words:
+            raise self.err("G92 needs at least one axis word", text)
+        g92 = list(self.g92)
+        for i, a in enumerate("xyz"):
+            if a in axis_words:
+                g92[i] = self.pos[i] + self.g92[i] - axis_words[a][0]
+        self._change_offsets(g92=g92)
+        for i in range(3):
+            self.num[P.G92_BASE + i] = self.units_to_native(self.g92[i])
+        self.num[P.G92_FLAG] = 1.0
+
+    def _g92_reset(self, g):
+        if g in (921, 922):
+            self._change_offsets(g92=[0.0, 0.0, 0.0])
+            if g == 921:
+                for i in range(9):
+                    self.num[P.G92_BASE + i] = 0.0
+            self.num[P.G92_FLAG] = 0.0
+        else:  # G92.3: restore from the parameters
+            self._change_offsets(g92=[self.native_to_units(self.num.get(P.G92_BASE + i, 0.0)) for i in range(3)])
+            self.num[P.G92_FLAG] = 1.0
+
+    # ---------------------------------------------------------------- motion
+
+    def move(self, words, axis_words, mtext, g53):
+        tgt = list(self.pos)
+        if g53:
+            if not self.absolute:
+                raise self.err("G53 with incremental distance mode (G91)", mtext)
+            if self.motion not in (0, 10):
+                raise self.err("G53 only with G0 or G1", mtext)
+            if self.comp.active:
+                raise self.err("G53 with cutter radius compensation on", mtext)
+            xm, ym = self.from_prog(self.pos[0], self.pos[1])
+            if "x" in axis_words:
+                xm = axis_words["x"][0] * self.units
+            if "y" in axis_words:
+                ym = axis_words["y"][0] * self.units
+            tgt[0], tgt[1] = self.to_prog(xm, ym)
+            if "z" in axis_words:
+                tgt[2] = axis_words["z"][0] - self.g5x[2] - self.g92[2]
+        else:
+            for i, a in enumerate("xyz"):
+                if a in axis_words:
+                    v = axis_words[a][0]
+                    tgt[i] = v if self.absolute else self.pos[i] + v
+        m = self.motion
+        if m in (0, 10):
+            for a in "ijkr":
+                if a in words:
+                    raise self.err(f"{a.upper()} word with G{m // 10} (only G2/G3 use it)", words[a][1])
+            if m == 10:
+                self.check_feed(mtext)
+            self.comp.straight(m == 0, tgt, mtext)
+            return
+        if m in (20, 30):
+            if self.plane != 170:
+                raise self.err(f"G{m // 10} arcs in the {'XZ (G18)' if self.plane == 180 else 'YZ (G19)'} plane are "
+                               "not possible on an XY machine", mtext)
+            self.check_feed(mtext)
+            self.comp.arc(m == 30, tgt, words, mtext)
+            return
+        raise self.err(f"motion mode G{m / 10:g} is not supported", mtext)
+
+    def check_feed(self, mtext):
+        if self.feed <= 0.0:
+            raise self.err(f"cannot do G{self.motion // 10} with zero feed rate: give F before the first cutting move",
+                           mtext)
+        f = self.feed * self.units
+        if f < self.min_feed:
+            raise self.err(f"feed {f:.3g} mm/min is below the smallest feed this emulator runs "
+                           f"({self.min_feed:g} mm/min)", mtext)
+
+    def feed_m_s(self) -> float:
+        f = self.feed * self.units
+        if self.max_feed is not None and f > self.max_feed:
+            self.warn(f"feed above the machine's maximum {self.max_feed:g} mm/min: clamped to it, as a controller does")
+            f = self.max_feed
+        return f * MM_PER_MIN
+
+    def _cut_state(self) -> dict:
+        u = self.units * MM
+        return dict(power=self.speed, laser_mode=self.spindle, path_mode=self.path_mode,
+                    path_tol_m=self.path_tol * u, naive_tol_m=self.naive_tol * u)
+
+    def note_z(self, z_new):
+        if z_new != self.pos[2]:
+            self.warn("Z motion ignored (a 2-axis XY machine: focus/torch height is not emulated)")
+
+    # canonical motion, program coordinates in current units ----------------
+
+    def _append(self, seg):
+        self.segments.append(seg)
+
+    def _last_end(self, x, y):
+        if self.segments:
+            return self.segments[-1].end
+        xm, ym = self.from_prog(x, y)
+        return (xm * MM, ym * MM)
+
+    def rapid_to(self, x, y, z):
+        """STRAIGHT_TRAVERSE (no compensation)."""
+        self.emit_line(True, x, y, z)
+
+    def emit_line(self, rapid, x, y, z, line_no=None):
+        self.note_z(z)
+        start = self._last_end(self.pos[0], self.pos[1])
+        xm, ym = self.from_prog(x, y)
+        end = (xm * MM, ym * MM)
+        self.pos = [x, y, z]
+        if math.hypot(end[0] - start[0], end[1] - start[1]) <= ZERO_LENGTH_M:
+            return
+        feed = self.rapid_feed * MM_PER_MIN if rapid else self.feed_m_s()
+        self._append(Line(start, end, feed, rapid=rapid, line_no=self.line_no if line_no is None else line_no,
+                          **self._cut_state()))
+
+    def emit_arc(self, ccw, x, y, z, cx, cy, turns, line_no=None):
+        """ARC_FEED in XY: end (x, y), centre (cx, cy) in program coordinates;
+        ``turns`` >= 1 as LinuxCNC counts them (full circles + the partial arc)."""
+        if z != self.pos[2]:
+            self.warn("helix: the Z part of a G2/G3 is ignored, the XY arc is cut")
+        start = self._last_end(self.pos[0], self.pos[1])
+        xm, ym = self.from_prog(x, y)
+        cxm, cym = self.from_prog(cx, cy)
+        end = (xm * MM, ym * MM)
+        c = (cxm * MM, cym * MM)
+        self.pos = [x, y, z]
+        n = self.line_no if line_no is None else line_no
+        feed = self.feed_m_s()
+        st = self._cut_state()
+        same = math.hypot(end[0] - start[0], end[1] - start[1]) <= ZERO_LENGTH_M
+        full = turns if same else turns - 1
+        for _ in range(full):
+            self._append(Arc(start, start, c, ccw, feed, full_circle=True, line_no=n, **st))
+        if same:
+            return
+        r0 = math.hypot(start[0] - c[0], start[1] - c[1])
+        r1 = math.hypot(end[0] - c[0], end[1] - c[1])
+        if abs(r1 - r0) <= ZERO_LENGTH_M:
+            self._append(Arc(start, end, c, ccw, feed, line_no=n, **st))
+            return
+        # a LinuxCNC spiral: the arc on the start circle, then the radial step
+        on = (c[0] + (end[0] - c[0]) * r0 / r1, c[1] + (end[1] - c[1]) * r0 / r1)
+        if math.hypot(on[0] - start[0], on[1] - start[1]) <= ZERO_LENGTH_M:
+            arc = Arc(start, start, c, ccw, feed, full_circle=True, line_no=n, **st)
+        else:
+            arc = Arc(start, on, c, ccw, feed, line_no=n, **st)
+        self._append(arc)
+        self._append(Line(on, end, feed, line_no=n, spiral_closure=True, **st))
+        self.warn("arc end point off its circle (within LinuxCNC's tolerance): the arc ends with a radial step "
+                  "(LinuxCNC cuts a spiral)")
+
+    def emit_dwell(self, secs):
+        self.dwells.append(Dwell(len(self.segments) - 1, float(secs), self.line_no))
+
+    # arc geometry as LinuxCNC computes it ---------------------------------
+
+    def arc_center(self, ccw, sx, sy, ex, ey, words, mtext):
+        """Centre and turn count of a G2/G3 from (sx, sy) to (ex, ey) in
+        program coordinates (LinuxCNC's arc_data_ijk / arc_data_r)."""
+        g = "G3" if ccw else "G2"
+        turns = 1
+        if "p" in words:
+            pv, pt = words["p"]
+            turns = round(pv)
+            if turns < 1 or abs(pv - turns) > 1e-4:
+                raise self.err(f"{g} P (number of turns) must be a whole number >= 1", pt)
+        if "k" in words:
+            raise self.err(f"{g}: K word given for an arc in the XY plane (G17)", words["k"][1])
+        has_ij = "i" in words or "j" in words
+        rtol = RADIUS_TOL[self.units]
+        if "r" in words:
+            if has_ij:
+                # LinuxCNC: both R and I/J is an error
+                raise self.err(f"{g}: give either I/J or R, not both", words["r"][1])
+            rv, rt = words["r"]
+            if ex == sx and ey == sy:
+                raise self.err(f"{g}: an R arc cannot be a full circle (end point equals start point); use I/J", rt)
+            ar = abs(rv)
+            mx, my = (ex + sx) / 2.0, (ey + sy) / 2.0
+            half = math.hypot(mx - ex, my - ey)
+            if half - ar > rtol:
+                raise self.err(f"{g}: radius R{rv:g} is too small to reach the end point (chord {2 * half:.6g})", rt)
+            if ar == 0.0 or half / ar > 1 - TINY:
+                half = ar
+            if (not ccw and rv > 0) or (ccw and rv < 0):
+                theta = math.atan2(ey - sy, ex - sx) - math.pi / 2
+            else:
+                theta = math.atan2(ey - sy, ex - sx) + math.pi / 2
+            t2 = math.asin(half / ar) if ar > 0 else 0.0
+            off = ar * math.cos(t2)
+            return mx + off * math.cos(theta), my + off * math.sin(theta), turns
+        if not has_ij:
+            raise self.err(f"{g} needs I/J (centre) or R (radius)", mtext)
+        iv = words["i"][0] if "i" in words else None
+        jv = words["j"][0] if "j" in words else None
+        if self.ijk_absolute:
+            if iv is None or jv is None:
+                missing = "I" if iv is None else "J"
+                raise self.err(f"{g}: {missing} word missing in absolute centre arc (G90.1 needs both I and J)", mtext)
+            cx, cy = iv, jv
+        else:
+            cx = sx + (iv or 0.0)
+            cy = sy + (jv or 0.0)
+        r1 = math.hypot(cx - sx, cy - sy)
+        r2 = math.hypot(cx - ex, cy - ey)
+        ijw = words["i"][1] if "i" in words else words["j"][1]
+        if r1 < rtol or r2 < rtol:
+            raise self.err(f"{g}: zero-radius arc (the centre is on the start or end point)", ijw)
+        abs_err = abs(r1 - r2)
+        rel_err = abs_err / max(r1, r2)
+        atol = SPIRAL_ABS_TOL[self.units]
+        if abs_err > atol * 100.0 or (rel_err > SPIRAL_REL_TOL and abs_err > atol):
+            endw = words["x"][1] if "x" in words else (words["y"][1] if "y" in words else mtext)
+            u = "mm" if self.units == 1.0 else "inch"
+            raise self.err(f"{g}: radius to the end point differs from the radius to the start point by "
+                           f"{abs_err:.4g} {u} ({100 * rel_err:.3g} %; LinuxCNC allows {atol:.4g} {u} or "
+                           f"{100 * SPIRAL_REL_TOL:g} %)", endw)
+        return cx, cy, turns
+
+
+def normalise_name(name: str) -> str:
+    """A parameter name as LinuxCNC keys it: lower case, no spaces, without
+    ``#<`` ``>``."""
+    n = "".join(str(name).split()).lower()
+    if n.startswith("#<") and n.endswith(">"):
+        n = n[2:-1]
+    return n
+
+
+READ_ONLY_NUM = set()
+
+PREDEFINED = {
+    "_vmajor": lambda s: 2.0,
+    "_vminor": lambda s: 9.0,
+    "_line": lambda s: s.line_no,
+    "_motion_mode": lambda s: -1.0 if s.motion is None else s.motion,
+    "_plane": lambda s: s.plane,
+    "_ccomp": lambda s: s.comp.gcode,
+    "_metric": lambda s: 1.0 if s.units == 1.0 else 0.0,
+    "_imperial": lambda s: 1.0 if s.units != 1.0 else 0.0,
+    "_absolute": lambda s: 1.0 if s.absolute else 0.0,
+    "_incremental": lambda s: 0.0 if s.absolute else 1.0,
+    "_inverse_time": lambda s: 0.0,
+    "_units_per_minute": lambda s: 1.0,
+    "_units_per_rev": lambda s: 0.0,
+    "_coord_system": lambda s: {1: 540, 2: 550, 3: 560, 4: 570, 5: 580, 6: 590, 7: 591, 8: 592, 9: 593}[s.coord_system],
+    "_tool_offset": lambda s: 0.0,
+    "_retract_r_plane": lambda s: 0.0,
+    "_retract_old_z": lambda s: 1.0,
+    "_spindle_rpm_mode": lambda s: 1.0,
+    "_spindle_css_mode": lambda s: 0.0,
+    "_ijk_absolute_mode": lambda s: 1.0 if s.ijk_absolute else 0.0,
+    "_lathe_diameter_mode": lambda s: 0.0,
+    "_lathe_radius_mode": lambda s: 1.0,
+    "_spindle_on": lambda s: 0.0 if s.spindle == "off" else 1.0,
+    "_spindle_cw": lambda s: 1.0 if s.spindle == "M3" else 0.0,
+    "_mist": lambda s: 0.0,
+    "_flood": lambda s: 0.0,
+    "_speed_override": lambda s: 1.0,
+    "_feed_override": lambda s: 1.0,
+    "_adaptive_feed": lambda s: 0.0,
+    "_feed_hold": lambda s: 0.0,
+    "_feed": lambda s: s.feed,
+    "_rpm": lambda s: s.speed,
+    "_x": lambda s: s.pos[0],
+    "_y": lambda s: s.pos[1],
+    "_z": lambda s: s.pos[2],
+    "_a": lambda s: 0.0, "_b": lambda s: 0.0, "_c": lambda s: 0.0,
+    "_u": lambda s: 0.0, "_v": lambda s: 0.0, "_w": lambda s: 0.0,
+    "_abs_x": lambda s: s.from_prog(s.pos[0], s.pos[1])[0] / s.units,
+    "_abs_y": lambda s: s.from_prog(s.pos[0], s.pos[1])[1] / s.units,
+    "_abs_z": lambda s: s.pos[2] + s.g5x[2] + s.g92[2],
+    "_current_tool": lambda s: s.tool,
+    "_current_pocket": lambda s: s.tool,
+    "_selected_tool": lambda s: s.selected_tool,
+    "_selected_pocket": lambda s: s.selected_tool,
+    "_value": lambda s: s.value,
+    "_value_returned": lambda s: s.value_returned,
+    "_call_level": lambda s: len(s.frames),
+    "_remap_level": lambda s: 0.0,
+    "_task": lambda s: 0.0,
+}
+
+__all__ = ["Interpreter", "normalise_name", "INCH_MM", "ZERO_LENGTH_M"]
