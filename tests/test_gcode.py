@@ -92,7 +92,7 @@ def test_r_arcs_both_signs():
 
 
 def test_r_half_circle_and_inch_radius():
-    (a,) = quiet("G20 F10\nG2 X1 R0.5\n").segments  # half circle, diameter 1 inch
+    (a,) = quiet("G20\nF10\nG2 X1 R0.5\n").segments  # half circle, diameter 1 inch
     assert xy(a.center) == pytest.approx((12.7, 0)) and a.radius == pytest.approx(12.7 * MM)
     assert a.sweep == pytest.approx(-math.pi)
     assert a.feed_m_s == pytest.approx(254 * MM_PER_MIN)

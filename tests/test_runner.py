@@ -176,7 +176,7 @@ def test_ctrl_c_stops_every_node_and_keeps_the_bag(tmp_path):
 
 def test_bad_gcode_refused_naming_file_line_and_word(tmp_path):
     prog = tmp_path / "bad.ngc"
-    prog.write_text("G21 G90\nG1 X10 Y0 F1000\nG2 X20 Y0.5 I5 J0\nM2\n")
+    prog.write_text("G21 G90\nG1 X10 Y0 F1000\nG2 X20 Y2 I5 J0\nM2\n")  # 0.39 mm off: LinuxCNC refuses it
     r = cnc_sim("--out", str(tmp_path / "r"), "--program", str(prog), timeout=60)
     assert r.returncode == 2
     assert f"{prog}:3:" in r.stderr and "'X20'" in r.stderr

@@ -31,7 +31,8 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from cnc_analysis.cli.run_args import add_run_arguments, cross_coupling_from_args, interp_options, machine_from_args
+from cnc_analysis.cli.run_args import (add_run_arguments, cross_coupling_from_args, gcode_options, interp_options,
+                                       machine_from_args)
 from cnc_analysis.simulation.machine import AXES, Machine
 from cnc_interp.ros import contract as c
 from cnc_interp.runspec import circle_spec, gcode_spec, make_run_info
@@ -205,7 +206,7 @@ def prepare(args):
     """Everything that can be checked before a process starts."""
     machine = machine_from_args(args)
     if args.program:
-        spec = gcode_spec(args.program, default_feed_mm_min=args.feed)
+        spec = gcode_spec(args.program, **gcode_options(args, machine))
     else:
         spec = circle_spec(args.diameter, args.feed, ccw=not args.cw)
     opts = interp_options(args)

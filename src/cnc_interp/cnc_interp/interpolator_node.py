@@ -102,7 +102,7 @@ class InterpolatorNode(Node):
             raise ValueError(f"parameter scheme must be one of {', '.join(SCHEMES)}, got {g('scheme')!r}")
         feed = float(g("feed_mm_min"))
         if g("program"):
-            spec = gcode_spec(g("program"), default_feed_mm_min=feed)
+            spec = gcode_spec(g("program"))
         else:
             if not feed > 0:
                 raise ValueError(f"parameter feed_mm_min must be > 0 [mm/min], got {feed}")

@@ -23,11 +23,19 @@ def circle_spec(diameter_mm: float = 44.0, feed_mm_min: float = 2000.0, ccw: boo
     return {"kind": "circle", "diameter_mm": float(diameter_mm), "feed_mm_min": float(feed_mm_min), "ccw": bool(ccw)}
 
 
-def gcode_spec(path: str | Path, default_feed_mm_min: float | None = None) -> dict:
-    """A G-code program spec; the file is read now and travels as text."""
+def gcode_spec(path: str | Path, **options) -> dict:
+    """A G-code program spec; the file is read now and travels as text, with
+    the reader's options (:func:`cnc_interp.gcode.parse_gcode`; a tool table
+    file is read now too and travels as ``{tool: diameter}``)."""
     from cnc_interp.gcode import read_text
+    from cnc_interp.rs274.tools import read_tool_table
 
-    return {"kind": "gcode", "path": str(path), "text": read_text(path), "default_feed_mm_min": default_feed_mm_min}
+    opts = {k: v for k, v in options.items() if v is not None}
+    if isinstance(opts.get("tool_table"), (str, Path)):
+        opts["tool_table"] = {str(k): v for k, v in read_tool_table(opts["tool_table"]).items()}
+    if "subroutine_path" in opts:
+        opts["subroutine_path"] = [str(p) for p in opts["subroutine_path"]]
+    return {"kind": "gcode", "path": str(path), "text": read_text(path), "options": opts}
 
 
 def build_program(spec: dict) -> Program:
@@ -39,8 +47,10 @@ def build_program(spec: dict) -> Program:
 
         path = spec.get("path", "<program>")
         # as cnc_interp.gcode.read_program names it: the file name, the path as source
-        return parse_program(spec["text"], name=Path(path).name, source=path,
-                             default_feed_mm_min=spec.get("default_feed_mm_min"))
+        opts = dict(spec.get("options") or {})
+        if isinstance(opts.get("tool_table"), dict):
+            opts["tool_table"] = {int(k): float(v) for k, v in opts["tool_table"].items()}
+        return parse_program(spec["text"], name=Path(path).name, source=path, **opts)
     raise ValueError(f"unknown program kind {kind!r} (expected 'circle' or 'gcode')")
 
 

@@ -30,6 +30,17 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--kpy-ratio", type=float, default=None, help="set Kpy = ratio * Kpx")
     ap.add_argument("--kcc", type=float, default=0.0,
                     help="cross-coupled contour control gain (Koren), 0 = off; corrections from the encoders of sample k-1")
+    g = ap.add_argument_group("G-code (with --program)")
+    g.add_argument("--define", action="append", default=[], metavar="NAME=VALUE",
+                   help="set a named parameter before the program runs, e.g. --define '_hal[plasmac.cut-feed-rate]=2000' "
+                        "(repeatable)")
+    g.add_argument("--tool-table", default=None, metavar="FILE",
+                   help="LinuxCNC tool table (T1 P1 D0.2 ...): G41/G42 compensate by D/2 of the tool in use [mm]")
+    g.add_argument("--kerf", type=float, default=None, metavar="MM",
+                   help="kerf width [mm] for G41/G42 without a D word or tool table entry (compensates by half)")
+    g.add_argument("--subroutine-path", action="append", default=[], metavar="DIR",
+                   help="directory searched for O-word subroutine files <name>.ngc after the program's own (repeatable)")
+    g.add_argument("--block-delete", action="store_true", help="skip blocks that start with '/' (block delete on)")
 
 
 def cross_coupling_from_args(args):
@@ -44,7 +55,22 @@ def cross_coupling_from_args(args):
         raise ValueError(f"--kcc: {exc}") from None
 
 
-def program_from_args(args):
+def gcode_options(args, machine=None) -> dict:
+    """The G-code reader's options from the command line (and the machine's
+    maximum feed ``fmax_mm_min``: rapids run at it, faster feeds are clamped)."""
+    from cnc_interp.gcode import parse_defines
+
+    if args.kerf is not None and not (args.kerf >= 0 and args.kerf < float("inf")):
+        raise ValueError(f"--kerf must be a width >= 0 [mm], got {args.kerf}")
+    opts = dict(defines=parse_defines(args.define), tool_table=args.tool_table, kerf_mm=args.kerf,
+                subroutine_path=list(args.subroutine_path), block_delete=args.block_delete)
+    if machine is not None:
+        opts["max_feed_mm_min"] = machine.fmax_mm_min
+        opts["rapid_feed_mm_min"] = machine.fmax_mm_min
+    return opts
+
+
+def program_from_args(args, machine=None):
     if args.program:
         import warnings
 
@@ -52,7 +78,7 @@ def program_from_args(args):
 
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            prog = read_program(args.program, default_feed_mm_min=args.feed)
+            prog = read_program(args.program, **gcode_options(args, machine))
         for w in caught:
             print(f"warning: {w.message}", file=sys.stderr)
         return prog
@@ -95,8 +121,8 @@ def batch_main(argv=None) -> int:
     try:
         if args.out is not None and args.out.exists():
             raise ValueError(f"output directory {args.out} already exists; not overwriting it")
-        prog = program_from_args(args)
         machine = machine_from_args(args)
+        prog = program_from_args(args, machine)
         result = simulate(prog, machine, cross_coupling=cross_coupling_from_args(args), **interp_options(args))
     except ValueError as exc:
         print(f"cnc-batch: error: {exc}", file=sys.stderr)

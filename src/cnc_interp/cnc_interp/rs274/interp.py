@@ -176,6 +176,7 @@ class Interpreter:
         self.ijk_absolute = False
         self.motion = None
         self.feed = 0.0
+        self.feed_mm = 0.0
         self.speed = 0.0
         self.spindle = "off"
         self.path_mode = "G64"
@@ -588,6 +589,9 @@ class Interpreter:
             if fv < 0:
                 raise self.err("negative feed (F word)", ft)
             self.feed = fv
+            # LinuxCNC's canonical layer converts the feed when it is set
+            # (before this block's G20/G21): the mm/min stay if only the units change
+            self.feed_mm = fv * self.units
         # -- 5..6: S, T
         if "s" in words:
             sv, stt = words["s"]
@@ -599,6 +603,8 @@ class Interpreter:
             if tv < 0 or abs(tv - round(tv)) > 1e-4:
                 raise self.err("T word must be a tool number >= 0", tt)
             self.selected_tool = int(round(tv))
+            if self.tool_table and self.selected_tool and self.selected_tool not in self.tool_table:
+                raise self.err(f"tool {self.selected_tool} is not in the tool table", tt)
         if "$" in words:
             self.warn("spindle select ($ word) ignored (one laser)")
         # -- 8: tool change
@@ -849,10 +855,14 @@ class Interpreter:
             if "z" in axis_words:
                 tgt[2] = axis_words["z"][0] - self.g5x[2] - self.g92[2]
         else:
+            # with compensation on, missing and incremental axes start from
+            # the programmed point, not the tool's (LinuxCNC find_ends)
+            base = self.comp.prog if self.comp.on else self.pos
+            tgt = list(base)
             for i, a in enumerate("xyz"):
                 if a in axis_words:
                     v = axis_words[a][0]
-                    tgt[i] = v if self.absolute else self.pos[i] + v
+                    tgt[i] = v if self.absolute else base[i] + v
         m = self.motion
         if m in (0, 10):
             for a in "ijkr":
@@ -875,13 +885,13 @@ class Interpreter:
         if self.feed <= 0.0:
             raise self.err(f"cannot do G{self.motion // 10} with zero feed rate: give F before the first cutting move",
                            mtext)
-        f = self.feed * self.units
+        f = self.feed_mm
         if f < self.min_feed:
             raise self.err(f"feed {f:.3g} mm/min is below the smallest feed this emulator runs "
                            f"({self.min_feed:g} mm/min)", mtext)
 
     def feed_m_s(self) -> float:
-        f = self.feed * self.units
+        f = self.feed_mm
         if self.max_feed is not None and f > self.max_feed:
             self.warn(f"feed above the machine's maximum {self.max_feed:g} mm/min: clamped to it, as a controller does")
             f = self.max_feed
@@ -911,7 +921,7 @@ class Interpreter:
         """STRAIGHT_TRAVERSE (no compensation)."""
         self.emit_line(True, x, y, z)
 
-    def emit_line(self, rapid, x, y, z, line_no=None):
+    def emit_line(self, rapid, x, y, z, line_no=None, feed=None, state=None):
         self.note_z(z)
         start = self._last_end(self.pos[0], self.pos[1])
         xm, ym = self.from_prog(x, y)
@@ -919,11 +929,14 @@ class Interpreter:
         self.pos = [x, y, z]
         if math.hypot(end[0] - start[0], end[1] - start[1]) <= ZERO_LENGTH_M:
             return
-        feed = self.rapid_feed * MM_PER_MIN if rapid else self.feed_m_s()
+        if rapid:
+            feed = self.rapid_feed * MM_PER_MIN
+        elif feed is None:
+            feed = self.feed_m_s()
         self._append(Line(start, end, feed, rapid=rapid, line_no=self.line_no if line_no is None else line_no,
-                          **self._cut_state()))
+                          **(state or self._cut_state())))
 
-    def emit_arc(self, ccw, x, y, z, cx, cy, turns, line_no=None):
+    def emit_arc(self, ccw, x, y, z, cx, cy, turns, line_no=None, feed=None, state=None):
         """ARC_FEED in XY: end (x, y), centre (cx, cy) in program coordinates;
         ``turns`` >= 1 as LinuxCNC counts them (full circles + the partial arc)."""
         if z != self.pos[2]:
@@ -935,8 +948,8 @@ class Interpreter:
         c = (cxm * MM, cym * MM)
         self.pos = [x, y, z]
         n = self.line_no if line_no is None else line_no
-        feed = self.feed_m_s()
-        st = self._cut_state()
+        feed = self.feed_m_s() if feed is None else feed
+        st = state or self._cut_state()
         same = math.hypot(end[0] - start[0], end[1] - start[1]) <= ZERO_LENGTH_M
         full = turns if same else turns - 1
         for _ in range(full):
