@@ -76,7 +76,6 @@ REFUSED_G = {
     760: "canned cycles (G73, G76, G81-G89) are drilling/turning cycles, not supported on a laser cutter",
     930: "inverse-time feed (G93) is not supported; use G94 (units per minute)",
     950: "feed per revolution (G95) is not supported; use G94 (units per minute)",
-    520: "G52 local offsets are not supported; use G92 or G10 L2",
     171: "G17.1/G18.1/G19.1 planes (UVW) are not supported",
     181: "G17.1/G18.1/G19.1 planes (UVW) are not supported",
     191: "G17.1/G18.1/G19.1 planes (UVW) are not supported",
@@ -207,6 +206,13 @@ class Interpreter:
         for msg, where in self.notes.items():
             f, n = where[0]
             more = ""
+            seen = {where[0]}
+            rest = []
+            for w in where[1:]:
+                if w not in seen:
+                    seen.add(w)
+                    rest.append(w)
+            where = [where[0]] + rest
             if len(where) > 1:
                 lines = [str(m) for _, m in where[1:8]]
                 more = f" (also line{'s' if len(where) > 2 else ''} {', '.join(lines)}{', ...' if len(where) > 8 else ''})"
@@ -689,7 +695,7 @@ class Interpreter:
         if "@" in words or "^" in words:
             self._polar(words, axis_words)
         motion = groups.get("motion")
-        if nonmodal in (100, 280, 300, 920) and motion is not None and axis_words:
+        if nonmodal in (100, 280, 300, 520, 920) and motion is not None and axis_words:
             raise self.err("two G codes that both use axis words in one block", motion[1])
         if nonmodal == 100:
             self._g10(words, groups["non-modal"][1])
@@ -702,6 +708,8 @@ class Interpreter:
             self.num[base + 1] = ym / self.native
         elif nonmodal == 920:
             self._g92(axis_words, groups["non-modal"][1])
+        elif nonmodal == 520:
+            self._g52(axis_words, groups["non-modal"][1])
         elif nonmodal in (921, 922, 923):
             self._g92_reset(nonmodal)
         # -- 25: motion
@@ -709,7 +717,7 @@ class Interpreter:
             g = motion[0]
             self.motion = None if g == 800 else g
         g53 = nonmodal == 530
-        if axis_words and nonmodal not in (100, 280, 300, 920):
+        if axis_words and nonmodal not in (100, 280, 300, 520, 920):
             if self.motion is None:
                 raise self.err("axis words without a G code that uses them (no G0/G1/G2/G3 in effect)",
                                next(iter(axis_words.values()))[1])
@@ -813,12 +821,27 @@ class Interpreter:
         self.rapid_to(end[0], end[1], end[2])
 
     def _g92(self, axis_words, text):
+        if self.comp.active:
+            raise self.err("cannot change axis offsets with cutter radius compensation on", text)
         if not axis_words:
             raise self.err("G92 needs at least one axis word", text)
         g92 = list(self.g92)
         for i, a in enumerate("xyz"):
             if a in axis_words:
                 g92[i] = self.pos[i] + self.g92[i] - axis_words[a][0]
+        self._change_offsets(g92=g92)
+        for i in range(3):
+            self.num[P.G92_BASE + i] = self.units_to_native(self.g92[i])
+        self.num[P.G92_FLAG] = 1.0
+
+    def _g52(self, axis_words, text):
+        """G52: a local offset, kept in LinuxCNC's G92 offset (axis offset = the value)."""
+        if self.comp.active:
+            raise self.err("cannot change axis offsets with cutter radius compensation on", text)
+        g92 = list(self.g92)
+        for i, a in enumerate("xyz"):
+            if a in axis_words:
+                g92[i] = axis_words[a][0]
         self._change_offsets(g92=g92)
         for i in range(3):
             self.num[P.G92_BASE + i] = self.units_to_native(self.g92[i])
