@@ -27,6 +27,7 @@ holds metres and metres per second (``MM``, ``MM_PER_MIN``).
 
 from __future__ import annotations
 
+import gc
 import math
 import warnings
 from dataclasses import dataclass
@@ -145,8 +146,17 @@ def parse_gcode(
                      native_units=native_units, tool_table=table, kerf_mm=kerf_mm, defines=defs,
                      subroutine_path=subroutine_path, block_delete=block_delete, max_blocks=max_blocks,
                      program_dir=Path(source).parent if source else None)
-    main = it.load(src, text)
-    it.run(main)
+    # the blocks and segments are many small long-lived objects without
+    # cycles: the cyclic garbage collector would rescan them again and again
+    # (time growing faster than the program); it is off while reading
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        main = it.load(src, text)
+        it.run(main)
+    finally:
+        if was_enabled:
+            gc.enable()
     end_line = None
     if it.ended is not None and it.ended[0] is main:
         end_line = it.ended[1] + 1
