@@ -4,6 +4,8 @@ and S words, as a laser post writes them), against a baseline run in the
 same process: a bare regex tokenizer over the same text (the least any
 reader must do). Linear time shows as a constant per-block cost: the
 ``linearity`` figure is (time per block at 10^6) / (time per block at 10^4).
+Times are CPU times of this process (``time.process_time``), which a loaded
+machine disturbs far less than wall-clock time (also printed).
 
 Prints one line per size; the last line is one JSON object.
 """
@@ -50,19 +52,19 @@ def main() -> dict:
     rows = []
     for n in SIZES:
         text = program(n)
-        t0 = time.perf_counter()
+        w0, t0 = time.perf_counter(), time.process_time()
         parsed = parse_gcode(text, "bench.ngc")
-        t_read = time.perf_counter() - t0
-        t0 = time.perf_counter()
+        t_read, w_read = time.process_time() - t0, time.perf_counter() - w0
+        t0 = time.process_time()
         baseline(text)
-        t_base = time.perf_counter() - t0
-        row = {"blocks": n, "segments": len(parsed.program.segments), "read_s": round(t_read, 3),
-               "blocks_per_s": round(n / t_read), "baseline_s": round(t_base, 3),
+        t_base = time.process_time() - t0
+        row = {"blocks": n, "segments": len(parsed.program.segments), "read_cpu_s": round(t_read, 3),
+               "read_wall_s": round(w_read, 3), "blocks_per_s": round(n / t_read), "baseline_cpu_s": round(t_base, 3),
                "ratio_to_baseline": round(t_read / t_base, 1)}
         rows.append(row)
-        print(f"{n:>9} blocks: read {t_read:7.2f} s ({n / t_read:,.0f} blocks/s), "
+        print(f"{n:>9} blocks: read {t_read:7.2f} s CPU ({w_read:.2f} s wall, {n / t_read:,.0f} blocks/s), "
               f"bare tokenizer {t_base:6.2f} s, ratio {t_read / t_base:.1f}")
-    lin = (rows[-1]["read_s"] / rows[-1]["blocks"]) / (rows[0]["read_s"] / rows[0]["blocks"])
+    lin = (rows[-1]["read_cpu_s"] / rows[-1]["blocks"]) / (rows[0]["read_cpu_s"] / rows[0]["blocks"])
     result = {"bench": "gcode_read", "sizes": rows, "linearity": round(lin, 2)}
     print(json.dumps(result))
     return result
