@@ -158,7 +158,7 @@ def run_info_from_args(args, machine, mode: str = "batch") -> dict:
 
     from cnc_interp.runspec import circle_spec, gcode_spec, make_run_info
 
-    spec = gcode_spec(args.program, default_feed_mm_min=args.feed) if args.program else \
+    spec = gcode_spec(args.program, **gcode_options(args, machine)) if args.program else \
         circle_spec(args.diameter, args.feed, ccw=not args.cw)
     o = interp_options(args)
     with warnings.catch_warnings():
