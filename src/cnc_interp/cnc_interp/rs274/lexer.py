@@ -254,7 +254,7 @@ class _LineParser:
 
     def real_value(self):
         c = self.peek()
-        if c in "+-":
+        if c and c in "+-":
             self.i += 1
             nxt = self.peek()
             if nxt.isdigit() or nxt == ".":
@@ -478,6 +478,9 @@ def parse_line(raw: str, src: str, n: int) -> Block:
                 raise GCodeError(src, n, "number too large", m.group(0))
             words.append((m.group(1), v, m.group(0).upper()))
         return Block(n, words, [], comments=comments)
-    blk = _LineParser(s, src, n).block()
+    try:
+        blk = _LineParser(s, src, n).block()
+    except RecursionError:
+        raise GCodeError(src, n, "expression nested too deeply", s[:16]) from None
     blk.comments = comments
     return blk
