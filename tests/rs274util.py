@@ -50,9 +50,10 @@ class OracleRun:
     inch: bool  # any move in inch units (for the tolerance)
 
 
-def run_rs274(path: Path, tool_table: Path | None = None, cwd: Path | None = None, timeout_s: float = 20.0) -> OracleRun:
+def run_rs274(path: Path, tool_table: Path | None = None, cwd: Path | None = None, timeout_s: float = 20.0,
+              extra=()) -> OracleRun:
     """Run ``rs274`` on ``path`` and parse its canonical output."""
-    cmd = [RS274, "-g"]
+    cmd = [RS274, "-g", *extra]
     if tool_table is not None:
         cmd += ["-t", str(tool_table)]
     cmd.append(str(Path(path).name if cwd else path))

@@ -128,7 +128,9 @@ def test_linuxcnc_plasma_sample_with_its_hal_parameter_defined(path, tmp_path):
 
 
 def _own():
-    return sorted(p for p in SAMPLES.iterdir() if p.suffix in (".ngc", ".gcode", ".tap") and p.name != "refused.ngc")
+    # sub_*.ngc are subroutine files called by the others
+    return sorted(p for p in SAMPLES.iterdir() if p.suffix in (".ngc", ".gcode", ".tap")
+                  and p.name != "refused.ngc" and not p.name.startswith("sub_"))
 
 
 @pytest.mark.parametrize("path", _own(), ids=lambda p: p.name)
@@ -166,3 +168,17 @@ def test_refused_by_linuxcnc_refused_here_with_file_and_line(name, tmp_path):
     lines = REFUSED[name].splitlines()
     assert e.line_no >= 1 and lines[e.line_no - 1].strip().lower() == run.line_text.strip().lower(), \
         f"{e} vs rs274 at {run.line_text!r}"
+
+
+def test_subroutine_files_on_the_search_path(tmp_path):
+    """o<star> lives in tests/gcode_samples/lib/star.ngc: LinuxCNC finds it
+    through [RS274NGC]SUBROUTINE_PATH, this reader through --subroutine-path."""
+    main = tmp_path / "search_path.ngc"
+    main.write_text((SAMPLES / "search_path.ngc.txt").read_text())
+    ini = tmp_path / "subs.ini"
+    ini.write_text(f"[RS274NGC]\nSUBROUTINE_PATH = {SAMPLES / 'lib'}\n")
+    run = run_rs274(main, tool_table=TOOLS, cwd=tmp_path, extra=["-i", str(ini)])
+    assert run.ok, run.message
+    _check_same(main, run, subroutine_path=[SAMPLES / "lib"])
+    with pytest.raises(GCodeError, match="unknown subroutine o<star>"):
+        _ours(main)
