@@ -101,6 +101,11 @@ def node_commands(args, run_dir: Path, params_file: Path, info: dict, replay_bag
         interp_p["accel_mm_s2"] = repr(float(args.accel))
     if args.program:
         interp_p["program"] = str(Path(args.program).resolve())
+        opts = dict(info["program"].get("options") or {})
+        if opts.get("subroutine_path"):
+            opts["subroutine_path"] = [str(Path(d).resolve()) for d in opts["subroutine_path"]]
+        # a JSON text inside a YAML double-quoted string (a ROS string parameter)
+        interp_p["gcode_options"] = json.dumps(json.dumps(opts))
     cmds["interpolator"] = [py, "-m", "cnc_interp.interpolator_node", *ra, "-r", "__node:=interpolator",
                             *sum((["-p", f"{k}:={v}"] for k, v in interp_p.items()), [])]
     return cmds

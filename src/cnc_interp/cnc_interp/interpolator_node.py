@@ -22,6 +22,8 @@ Timing modes:
 
 from __future__ import annotations
 
+import json
+
 import math
 import sys
 import time
@@ -41,9 +43,11 @@ from cnc_interp.runspec import blu_of, circle_spec, gcode_spec, make_run_info
 PARAMS = {
     # name: (default, description)
     "program": ("", "G-code program file; empty: the test circle below"),
+    "gcode_options": ("", "JSON object: the G-code reader's options (defines, tool_table, kerf_mm, subroutine_path, "
+                          "max_feed_mm_min, rapid_feed_mm_min, block_delete), as cnc-sim passes them"),
     "circle_diameter_mm": (44.0, "test circle diameter [mm]"),
     "circle_ccw": (True, "test circle counter-clockwise (G3) if true, clockwise (G2) if false"),
-    "feed_mm_min": (2000.0, "feed F [mm/min] (the circle's, or the G-code default before any F word)"),
+    "feed_mm_min": (2000.0, "feed F [mm/min] of the test circle (a G-code program sets its feeds with F)"),
     "ts_rule": ("paper", "sampling-period rule: paper (Ts = BLU pi / F), chord, fixed"),
     "ts_ms": (1.0, "sampling period [ms] for ts_rule fixed"),
     "chord_tol_um": (1.0, "chord (sagitta) tolerance [um] for ts_rule chord"),
@@ -102,7 +106,13 @@ class InterpolatorNode(Node):
             raise ValueError(f"parameter scheme must be one of {', '.join(SCHEMES)}, got {g('scheme')!r}")
         feed = float(g("feed_mm_min"))
         if g("program"):
-            spec = gcode_spec(g("program"))
+            try:
+                opts = json.loads(g("gcode_options") or "{}")
+            except ValueError as exc:
+                raise ValueError(f"parameter gcode_options is not a JSON object: {exc}") from None
+            if not isinstance(opts, dict):
+                raise ValueError("parameter gcode_options must be a JSON object")
+            spec = gcode_spec(g("program"), **opts)
         else:
             if not feed > 0:
                 raise ValueError(f"parameter feed_mm_min must be > 0 [mm/min], got {feed}")
