@@ -386,3 +386,22 @@ def test_laser_part_contour_error_continuous_across_joints(paper):
         worst = np.nanmax(de[k - 1:k + 3 * n_lag])
         assert worst <= bound, f"jump of {worst * 1e6:.3f} um at the joint into line {b.line_no} (bound {bound * 1e6:.3f} um)"
     assert tangent_joints >= 15  # corners R5, fillets R4 and slot ends were all checked
+
+
+def test_path_control_and_dwells_kept_for_the_planner():
+    # as rs274 prints them: G64 P alone sets Q = P; G64 alone sets both 0
+    p = quiet("F100\nG64 P0.01 Q0.02 G1 X1\nG64 P0.05 G1 X2\nG61 G1 X3\nG61.1 G1 X4\nG64 G1 X5\nG20 G64 P0.001 G1 X1\n"
+              "G4 P0.5\nG4 P0.25\nM2\n")
+    s = p.segments
+    assert [x.path_mode for x in s] == ["G64", "G64", "G61", "G61.1", "G64", "G64"]
+    assert [x.exact_stop for x in s] == [False, False, True, True, False, False]
+    assert [x.path_tol_m for x in s] == pytest.approx([1e-5, 5e-5, 5e-5, 5e-5, 0.0, 0.0254e-3])
+    assert [x.naive_tol_m for x in s] == pytest.approx([2e-5, 5e-5, 5e-5, 5e-5, 0.0, 0.0254e-3])
+    assert [(d.after_segment, d.duration_s, d.line_no) for d in p.dwells] == [(5, 0.5, 8), (5, 0.25, 9)]
+
+
+def test_dwell_before_any_motion_and_negative_dwell():
+    p = quiet("G4 P2\nF100 G1 X1\nM2\n")
+    assert [(d.after_segment, d.duration_s) for d in p.dwells] == [(-1, 2.0)]
+    with pytest.raises(GCodeError, match="negative dwell"):
+        quiet("G4 P-1\nF100 G1 X1\nM2\n")
