@@ -405,3 +405,8 @@ def test_dwell_before_any_motion_and_negative_dwell():
     assert [(d.after_segment, d.duration_s) for d in p.dwells] == [(-1, 2.0)]
     with pytest.raises(GCodeError, match="negative dwell"):
         quiet("G4 P-1\nF100 G1 X1\nM2\n")
+
+
+def test_segment_budget_refuses_before_memory_runs_out():
+    with pytest.raises(GCodeError, match="more than 100 segments"):
+        parse_gcode("F100\no1 repeat [1000]\nG91 G1 X1\no1 endrepeat\nM2\n", "big.ngc", max_segments=100)

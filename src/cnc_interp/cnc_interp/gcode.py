@@ -38,8 +38,11 @@ from .rs274.errors import GCodeError, GCodeWarning
 from .rs274.interp import Interpreter, normalise_name
 from .rs274.tools import read_tool_table
 
-#: executed blocks before a program is refused as an endless loop
-MAX_BLOCKS = 20_000_000
+#: executed blocks before a program is refused as an endless loop (about
+#: 10 minutes of reading at 16,000 blocks/s)
+MAX_BLOCKS = 10_000_000
+#: segments before a program is refused for its memory (about 1.6 GB)
+MAX_SEGMENTS = 5_000_000
 
 
 @dataclass(frozen=True)
@@ -81,6 +84,7 @@ def parse_gcode(
     subroutine_path=(),
     block_delete: bool = False,
     max_blocks: int = MAX_BLOCKS,
+    max_segments: int = MAX_SEGMENTS,
 ) -> ParsedProgram:
     """Parse G-code ``text`` into a :class:`ParsedProgram` (no warnings issued).
 
@@ -122,6 +126,8 @@ def parse_gcode(
         Skip blocks starting with ``/`` (LinuxCNC's block delete switch on).
     max_blocks : int
         Executed blocks after which the program is refused (an endless loop).
+    max_segments : int
+        Segments after which the program is refused (its memory).
 
     Raises
     ------
@@ -145,6 +151,7 @@ def parse_gcode(
     it = Interpreter(src, rapid_feed_mm_min=rapid, max_feed_mm_min=fmax, min_feed_mm_min=fmin, start_mm=start_mm,
                      native_units=native_units, tool_table=table, kerf_mm=kerf_mm, defines=defs,
                      subroutine_path=subroutine_path, block_delete=block_delete, max_blocks=max_blocks,
+                     max_segments=max_segments,
                      program_dir=Path(source).parent if source else None)
     # the blocks and segments are many small long-lived objects without
     # cycles: the cyclic garbage collector would rescan them again and again

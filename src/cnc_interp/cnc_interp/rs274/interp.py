@@ -38,6 +38,8 @@ SPIRAL_ABS_TOL = {1.0: 2 * 0.01 * math.sqrt(2), INCH_MM: 2 * 0.001 * math.sqrt(2
 SPIRAL_REL_TOL = 0.001
 RADIUS_TOL = {1.0: 0.00005 * INCH_MM, INCH_MM: 0.00005}
 TINY = 1e-12
+#: memory of one segment (a Line with its tuples, measured with tracemalloc)
+SEGMENT_BYTES = 320
 
 AXES = "xyzabcuvw"
 ROTARY_OR_EXTRA = "abcuvw"
@@ -132,12 +134,14 @@ class Interpreter:
     ``defines`` ({name: value} named parameters such as ``_hal[...]``);
     ``subroutine_path`` (directories searched for ``<name>.ngc`` after the
     program's own directory); ``block_delete`` (skip ``/`` blocks);
-    ``max_blocks`` (executed blocks before the run is refused as endless).
+    ``max_blocks`` (executed blocks before the run is refused as endless);
+    ``max_segments`` (segments before the program is refused for its memory).
     """
 
     def __init__(self, src: str, *, rapid_feed_mm_min=10000.0, max_feed_mm_min=None, min_feed_mm_min=1.0,
                  start_mm=(0.0, 0.0), native_units="mm", tool_table=None, kerf_mm=None, defines=None,
-                 subroutine_path=(), block_delete=False, max_blocks=20_000_000, program_dir=None):
+                 subroutine_path=(), block_delete=False, max_blocks=10_000_000, max_segments=5_000_000,
+                 program_dir=None):
         self.src = src
         self.rapid_feed = float(rapid_feed_mm_min)
         self.max_feed = None if max_feed_mm_min is None else float(max_feed_mm_min)
@@ -151,6 +155,7 @@ class Interpreter:
         self.program_dir = Path(program_dir) if program_dir else None
         self.block_delete = bool(block_delete)
         self.max_blocks = int(max_blocks)
+        self.max_segments = int(max_segments)
         self.notes: dict = {}
         self.segments: list = []
         self.dwells: list = []
@@ -932,6 +937,9 @@ class Interpreter:
     # canonical motion, program coordinates in current units ----------------
 
     def _append(self, seg):
+        if len(self.segments) >= self.max_segments:
+            raise self.err(f"the program makes more than {self.max_segments:,} segments (about "
+                           f"{self.max_segments * SEGMENT_BYTES / 1e9:.1f} GB): refused; split the program")
         self.segments.append(seg)
 
     def _last_end(self, x, y):
