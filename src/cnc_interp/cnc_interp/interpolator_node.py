@@ -2,10 +2,14 @@
 
 Publishes one ``/cnc/setpoint`` per sample k (stamp ``k Ts``), ``/clock`` in
 lockstep mode, the run description on ``/cnc/run_info`` and, after the last
-sample, ``/cnc/program_end``. It reads the program (a circle spec or a G-code
-file), the feed, the Ts rule and the scheme from its parameters, and the BLU
-of each axis from the machine preset's ``x.*``/``y.*`` entries (pass the same
-``--params-file`` as to the drives).
+sample, ``/cnc/program_end``. The run comes as one
+:class:`~cnc_interp.runspec.RunSpec`: the runner writes it to ``run_info.json``
+and passes that file as the parameter ``run_spec``; the node builds no second
+description of the run. Started alone (``ros2 run cnc_interp interpolator``)
+without ``run_spec`` it makes the spec from its other parameters (program or
+circle, feed, Ts rule, scheme) and the BLU of each axis from the machine
+preset's ``x.*``/``y.*`` entries (pass the same ``--params-file`` as to the
+drives).
 
 Timing modes:
 
@@ -15,17 +19,22 @@ Timing modes:
   its setpoint and both drives' feedback, so the drives are covered too;
   without the analysis (``wait_for_analysis`` false) the drives' feedback is
   the acknowledgement.
-- ``realtime``: a wall-clock timer publishes every sample when it falls due;
-  samples published late (more than one period after their due time) are
-  counted, with the worst lateness, and reported in ``/cnc/program_end``.
+- ``realtime``: a thread of its own sleeps until the next sample falls due
+  (``k Ts`` after the start) and publishes it, catching up after a stall in
+  bursts of at most ``window`` samples (:class:`cnc_interp.realtime.CatchUpSchedule`);
+  the lateness of every sample is measured and its latency report (p50, p99,
+  p99.9, max, histogram, the worst overruns) goes out in ``/cnc/program_end``.
+
+Setpoints go out as CDR bytes packed in one ``struct.pack``
+(:class:`cnc_interp.ros.cdr.JointStateEncoder`, byte-identical to rclpy's
+serialisation of the JointState), not as message objects.
 """
 
 from __future__ import annotations
 
-import json
-
 import math
 import sys
+import threading
 import time
 
 import numpy as np
@@ -37,14 +46,16 @@ from std_msgs.msg import String, UInt64
 
 from cnc_interp.ros import contract as c
 from cnc_interp.interpolators import SCHEMES, TS_RULES
+from cnc_interp.realtime import CatchUpSchedule, latency_report
+from cnc_interp.ros.cdr import JointStateEncoder
 from cnc_interp.ros.main import run_node
-from cnc_interp.runspec import blu_of, circle_spec, gcode_spec, make_run_info
+from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec, blu_of
 
 PARAMS = {
     # name: (default, description)
+    "run_spec": ("", "run description file (JSON, as cnc-sim writes run_info.json); if given, the parameters "
+                     "program .. window below are not read"),
     "program": ("", "G-code program file; empty: the test circle below"),
-    "gcode_options": ("", "JSON object: the G-code reader's options (defines, tool_table, kerf_mm, subroutine_path, "
-                          "max_feed_mm_min, rapid_feed_mm_min, block_delete), as cnc-sim passes them"),
     "circle_diameter_mm": (44.0, "test circle diameter [mm]"),
     "circle_ccw": (True, "test circle counter-clockwise (G3) if true, clockwise (G2) if false"),
     "feed_mm_min": (2000.0, "feed F [mm/min] of the test circle (a G-code program sets its feeds with F)"),
@@ -56,7 +67,8 @@ PARAMS = {
     "accel_mm_s2": (0.0, "trapezoidal ramp acceleration [mm/s^2]; 0 = none (as in the paper)"),
     "settle_s": (0.1, "hold the end point this long [s] after the program"),
     "timing_mode": ("lockstep", "lockstep (as fast as the graph allows) or realtime (wall clock)"),
-    "window": (c.DEFAULT_WINDOW, "lockstep: most samples ahead of the slowest acknowledgement"),
+    "window": (c.DEFAULT_WINDOW, "lockstep: most samples ahead of the slowest acknowledgement; realtime: "
+               "the largest catch-up burst"),
     "wait_for_analysis": (True, "count the analysis node in the flow control and wait for it at start"),
     "start_timeout_s": (30.0, "give up if the drives (and analysis) are not there after this [s]"),
     "exit_on_end": (True, "exit once the run's summary is published (or all samples acknowledged)"),
@@ -83,14 +95,11 @@ class InterpolatorNode(Node):
             for name, (default, desc) in AXIS_PARAMS.items():
                 self.declare_parameter(f"{ax}.{name}", default, ParameterDescriptor(description=desc, read_only=True))
         g = lambda n: self.get_parameter(n).value  # noqa: E731
-        self.mode = g("timing_mode")
-        if self.mode not in self.MODES:
-            raise ValueError(f"parameter timing_mode must be one of {', '.join(self.MODES)}, got {self.mode!r}")
-        self.window = int(g("window"))
-        if self.window < 1:
-            raise ValueError(f"parameter window must be >= 1 [samples], got {self.window}")
         self.due_times_s = None  # realtime: sample k falls due at k Ts unless a source says otherwise
-        self.info, self.interp = self._make_source(g)
+        self.spec, self.interp = self._make_source(g)
+        self.mode, self.window = self.spec.mode, self.spec.window
+        if self.mode not in self.MODES:
+            raise ValueError(f"timing mode must be one of {', '.join(self.MODES)}, got {self.mode!r}")
         # declared (and overridden) above; from now on nothing changes during a run
         self.add_on_set_parameters_callback(lambda params: SetParametersResult(
             successful=False, reason="the interpolator's parameters are fixed for a run; restart it to change them"))
@@ -99,34 +108,48 @@ class InterpolatorNode(Node):
         self._init_graph(g)
 
     def _make_source(self, g):
-        """``(run_info, source)``: the source has ``sample(k)``, ``n_samples``, ``ts_ns``."""
+        """``(spec, source)``: the run's :class:`RunSpec` and what publishes its
+        samples (``sample(k)``, ``n_samples``, ``ts_ns``), here its interpolator."""
+        path = g("run_spec")
+        if path:
+            try:
+                text = open(path, encoding="utf-8").read()
+            except OSError as exc:
+                raise ValueError(f"parameter run_spec: cannot read {path}: {exc.strerror}") from None
+            spec = RunSpec.from_json(text)
+        else:
+            spec = self._spec_from_parameters(g)
+        return spec, spec.interpolator
+
+    @staticmethod
+    def _spec_from_parameters(g) -> RunSpec:
+        """The spec of a node started without ``run_spec`` (units converted here)."""
+        mode, window = g("timing_mode"), int(g("window"))
+        if mode not in ("lockstep", "realtime"):
+            raise ValueError(f"parameter timing_mode must be one of lockstep, realtime, got {mode!r}")
+        if window < 1:
+            raise ValueError(f"parameter window must be >= 1 [samples], got {window}")
         if g("ts_rule") not in TS_RULES:
             raise ValueError(f"parameter ts_rule must be one of {', '.join(TS_RULES)}, got {g('ts_rule')!r}")
         if g("scheme") not in SCHEMES:
             raise ValueError(f"parameter scheme must be one of {', '.join(SCHEMES)}, got {g('scheme')!r}")
         feed = float(g("feed_mm_min"))
         if g("program"):
-            try:
-                opts = json.loads(g("gcode_options") or "{}")
-            except ValueError as exc:
-                raise ValueError(f"parameter gcode_options is not a JSON object: {exc}") from None
-            if not isinstance(opts, dict):
-                raise ValueError("parameter gcode_options must be a JSON object")
-            spec = gcode_spec(g("program"), **opts)
+            source = ProgramSource.gcode(g("program"))
         else:
             if not feed > 0:
                 raise ValueError(f"parameter feed_mm_min must be > 0 [mm/min], got {feed}")
-            spec = circle_spec(g("circle_diameter_mm"), feed, g("circle_ccw"))
+            source = ProgramSource.circle(g("circle_diameter_mm"), feed, g("circle_ccw"))
         blu = tuple(
             blu_of(g(f"{ax}.kg_m_per_rad"), g(f"{ax}.ke_pulses_per_rad"), g(f"{ax}.quadrature")) for ax in c.AXES
         )
         accel = float(g("accel_mm_s2"))
-        return make_run_info(
-            spec, blu_m=blu, ts_rule=g("ts_rule"), ts_s=float(g("ts_ms")) * 1e-3,
-            chord_tol_m=float(g("chord_tol_um")) * 1e-6, scheme=g("scheme"),
-            quantize_setpoints=bool(g("quantize_setpoints")), accel_m_s2=accel * 1e-3 if accel > 0 else None,
-            settle_s=float(g("settle_s")), mode=self.mode, window=self.window,
+        options = InterpOptions(
+            ts_rule=g("ts_rule"), ts_s=float(g("ts_ms")) * 1e-3, chord_tol_m=float(g("chord_tol_um")) * 1e-6,
+            scheme=g("scheme"), quantize_setpoints=bool(g("quantize_setpoints")),
+            accel_m_s2=accel * 1e-3 if accel > 0 else None, settle_s=float(g("settle_s")),
         )
+        return RunSpec(source, options, blu, mode=mode, window=window)
 
     def _init_graph(self, g):
         self.wait_for_analysis = bool(g("wait_for_analysis"))
@@ -150,7 +173,7 @@ class InterpolatorNode(Node):
         self.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, self._on_ack, c.ack_qos())
         self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_qos())
 
-        self.pub_info.publish(String(data=c.dumps(self.info)))
+        self.pub_info.publish(String(data=self.spec.to_json()))
         self.next_k = 0
         self.started = False
         self.ended = False
@@ -158,15 +181,18 @@ class InterpolatorNode(Node):
         self.late = 0
         self.max_late_s = 0.0
         self.t_create = time.monotonic()
-        self._msg = JointState()
-        self._msg.name = ["x", "y"]
+        self.frame_id = ""
+        self._sp_enc = JointStateEncoder(["x", "y"], 2, 2, 0, frame_id=self.frame_id)
         self._clock_msg = Clock()
         self._clock_every = max(1, round(1_000_000 / self.ts_ns))  # /clock at about 1 kHz of machine time
         self._start_timer = self.create_timer(0.05, self._try_start)
-        self._rt_timer = None
+        self._rt_thread: threading.Thread | None = None
+        self._ack_event = threading.Event()  # realtime: an acknowledgement arrived
+        self._rt_stop = threading.Event()
+        self.lateness_s: np.ndarray | None = None
         self.get_logger().info(
-            f"{self.info['program_name']}: {self.n} samples at Ts = {self.ts_ns / 1e3:.3f} us "
-            f"({self.info['ts_rule']} rule), scheme {self.info['scheme']}, {self.mode}"
+            f"{self.spec.program.name}: {self.n} samples at Ts = {self.ts_ns / 1e3:.3f} us "
+            f"({self.spec.options.ts_rule} rule), scheme {self.spec.options.scheme}, {self.mode}"
         )
 
     # ------------------------------------------------------------ start-up
@@ -199,19 +225,17 @@ class InterpolatorNode(Node):
         if self.mode == "lockstep":
             self._pump()
         else:  # realtime, or a source's own timing
-            self._rt_period_s = max(self.ts_ns * 1e-9, 5e-4)  # rclpy timers faster than 2 kHz only burn CPU
-            self._rt_timer = self.create_timer(self._rt_period_s, self._realtime_tick)
+            # the publishing thread must get the GIL within a fraction of Ts when it
+            # wakes, not after CPython's default 5 ms switch interval
+            sys.setswitchinterval(min(sys.getswitchinterval(), 1e-4))
+            self._rt_thread = threading.Thread(target=self._realtime_loop, name="realtime", daemon=True)
+            self._rt_thread.start()
 
     # ------------------------------------------------------------ publishing
     def _publish(self, k: int):
         pos, vel = self.interp.sample(k)
-        m = self._msg
         sec, nsec = c.stamp_of(k, self.ts_ns)
-        m.header.stamp.sec = sec
-        m.header.stamp.nanosec = nsec
-        m.position = [float(pos[0]), float(pos[1])]
-        m.velocity = [float(vel[0]), float(vel[1])]
-        self.pub_sp.publish(m)
+        self.pub_sp.publish(self._sp_enc.pack2(sec, nsec, float(pos[0]), float(pos[1]), float(vel[0]), float(vel[1])))
         if self.pub_clock is not None and k % self._clock_every == 0:
             clk = self._clock_msg
             clk.clock.sec = sec
@@ -233,46 +257,70 @@ class InterpolatorNode(Node):
         if self.next_k >= self.n:
             self._end()
 
-    def _realtime_tick(self):
-        if self.ended:
-            return
-        now = time.monotonic() - self.t_wall0
-        if self.due_times_s is None:
-            due = min(self.n - 1, int(now / (self.ts_ns * 1e-9)))
-        else:
-            due = int(np.searchsorted(self.due_times_s, now, side="right")) - 1
-        # flow control still applies: a drive that cannot keep up stalls the
-        # stream (counted as late samples), it never loses one
-        limit = min(due, self._slowest_ack() + max(self.window, c.data_depth(self.window) // 2))
-        while self.next_k <= limit:
-            t_due = self.next_k * self.ts_ns * 1e-9 if self.due_times_s is None else self.due_times_s[self.next_k]
-            lateness = now - t_due
-            # late: more than one sample after the tick that should have sent it
-            if lateness > self._rt_period_s + self.ts_ns * 1e-9:
-                self.late += 1
-                self.max_late_s = max(self.max_late_s, lateness)
-            self._publish(self.next_k)
-            self.next_k += 1
+    def _flow_limit(self) -> int:
+        """Realtime: the highest k the subscribers' queues take. Flow control
+        still applies: a drive that cannot keep up stalls the stream (its
+        samples come out late), it never loses one."""
+        return self._slowest_ack() + max(self.window, c.data_depth(self.window) // 2)
+
+    def _realtime_loop(self):
+        """The realtime publisher (own thread): sleep until the next sample is
+        due, publish what the schedule releases, record each sample's lateness."""
+        sched = CatchUpSchedule(self.ts_ns * 1e-9, self.n, burst=self.window, due_s=self.due_times_s)
+        lat = np.full(self.n, np.nan)
+        self.lateness_s = lat
+        t0 = self.t_wall0
+        clock = time.monotonic
+        while not self._rt_stop.is_set() and self.next_k < self.n:
+            now = clock() - t0
+            limit = self._flow_limit()
+            burst = sched.release(now, self.next_k, limit)
+            if burst:
+                for k in burst:
+                    lat[k] = clock() - t0 - sched.due_time_s(k)
+                    self._publish(k)
+                self.next_k = burst.stop
+                continue
+            if self.next_k > limit:  # due, but the window is full: wait for an acknowledgement
+                self._ack_event.wait(0.01)
+                self._ack_event.clear()
+                continue
+            delay = sched.wake_s(self.next_k) - (clock() - t0)
+            if delay > 0:
+                time.sleep(delay)
         if self.next_k >= self.n:
             self._end()
 
+    def latency(self) -> dict | None:
+        """The latency report of the samples published so far (realtime)."""
+        if self.lateness_s is None:
+            return None
+        lat = self.lateness_s[: self.next_k]
+        due = None if self.due_times_s is None else np.asarray(self.due_times_s)
+        return latency_report(lat, self.ts_ns * 1e-9, due_s=due)
+
     def _end(self):
         self.ended = True
-        if self._rt_timer is not None:
-            self._rt_timer.cancel()
         wall = time.monotonic() - self.t_wall0
         end = {
             "n_samples": self.n,
             "mode": self.mode,
             "wall_s": wall,
             "machine_s": self.n * self.ts_ns * 1e-9,
-            "late_samples": self.late,
-            "max_late_s": self.max_late_s,
+            "t0_monotonic_s": self.t_wall0,  # the streaming's start on this host's monotonic clock (profiling)
         }
+        lat = self.latency()
+        if lat is not None:
+            self.late = lat["late_samples"]
+            self.max_late_s = lat["max_s"]
+            end.update(late_samples=self.late, max_late_s=self.max_late_s, latency=lat)
+        else:
+            end.update(late_samples=0, max_late_s=0.0)
         self.pub_end.publish(String(data=c.dumps(end)))
         self.get_logger().info(
             f"program end: {self.n} samples, {end['machine_s']:.3f} s of machine time in {wall:.3f} s"
-            + (f", {self.late} late (worst {self.max_late_s * 1e3:.2f} ms)" if self.mode != "lockstep" else "")
+            + (f", {self.late} late (worst {self.max_late_s * 1e3:.3f} ms, p99 {lat['p99_s'] * 1e6:.0f} us)"
+               if lat is not None else "")
         )
         self._check_finished()
 
@@ -284,6 +332,8 @@ class InterpolatorNode(Node):
                 self.acks[axis] = k
             if self.mode == "lockstep":
                 self._pump()
+            else:
+                self._ack_event.set()
             self._check_finished()
 
         return cb
@@ -293,10 +343,22 @@ class InterpolatorNode(Node):
             self.acks["analysis"] = int(msg.data)
         if self.mode == "lockstep":
             self._pump()
+        else:
+            self._ack_event.set()
 
     def _on_summary(self, msg: String):
         if self.exit_on_end:
             self.done = True
+
+    def stop_realtime(self):
+        """Stop the realtime thread (on shutdown)."""
+        self._rt_stop.set()
+        if self._rt_thread is not None and self._rt_thread is not threading.current_thread():
+            self._rt_thread.join(timeout=2.0)
+
+    def destroy_node(self):
+        self.stop_realtime()
+        return super().destroy_node()
 
     def _check_finished(self):
         if self.ended and self.exit_on_end and not self.wait_for_analysis:

@@ -6,11 +6,17 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from pathlib import Path
 
-from cnc_interp.ros.contract import json_default
-from cnc_interp.geometry import circle_program
+from cnc_axis_drive.cross_coupling import CrossCouplingParams
 from cnc_interp.interpolators import SCHEMES, TS_RULES
+from cnc_interp.ros.contract import json_default
+from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
+
+from cnc_analysis.metrics.summary import format_summary, summarize
+from cnc_analysis.simulation.batch import simulate_spec
+from cnc_analysis.simulation.machine import load_machine
 
 
 def add_run_arguments(ap: argparse.ArgumentParser) -> None:
@@ -48,8 +54,6 @@ def cross_coupling_from_args(args):
     """The cross-coupling parameters of ``--kcc``, or None when off."""
     if not args.kcc:
         return None
-    from cnc_axis_drive.cross_coupling import CrossCouplingParams
-
     try:
         return CrossCouplingParams(kcc=args.kcc, delay_samples=1)
     except ValueError as exc:
@@ -71,34 +75,36 @@ def gcode_options(args, machine=None) -> dict:
     return opts
 
 
-def program_from_args(args, machine=None):
+def program_source_from_args(args, machine=None) -> ProgramSource:
+    """``--program`` (read now, with the G-code options) or the test circle of
+    ``--diameter``, ``--feed``, ``--cw``."""
     if args.program:
-        import warnings
+        return ProgramSource.gcode(args.program, **gcode_options(args, machine))
+    return ProgramSource.circle(args.diameter, args.feed, ccw=not args.cw)
 
-        from cnc_interp.gcode import read_program
 
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            prog = read_program(args.program, **gcode_options(args, machine))
-        for w in caught:
-            print(f"warning: {w.message}", file=sys.stderr)
-        return prog
-    return circle_program(args.diameter, args.feed, ccw=not args.cw)
+def with_kpy_ratio(machine, kpy_ratio: float | None):
+    """``machine`` with Kpy = ``kpy_ratio`` Kpx (``--kpy-ratio``), or as it is for None."""
+    if kpy_ratio is None:
+        return machine
+    if not kpy_ratio > 0:
+        raise ValueError(f"--kpy-ratio must be > 0, got {kpy_ratio}")
+    return machine.replace_axis("y", kp_bit_per_m=machine.x.kp_bit_per_m * kpy_ratio)
+
+
+def check_window(window: int) -> None:
+    if window < 1:
+        raise ValueError(f"--window must be >= 1 [samples], got {window}")
 
 
 def machine_from_args(args):
-    from cnc_analysis.simulation.machine import load_machine
-
-    m = load_machine(args.machine)
-    if args.kpy_ratio is not None:
-        if not args.kpy_ratio > 0:
-            raise ValueError(f"--kpy-ratio must be > 0, got {args.kpy_ratio}")
-        m = m.replace_axis("y", kp_bit_per_m=m.x.kp_bit_per_m * args.kpy_ratio)
-    return m
+    return with_kpy_ratio(load_machine(args.machine), args.kpy_ratio)
 
 
-def interp_options(args) -> dict:
-    return dict(
+def interp_options(args) -> InterpOptions:
+    """The options in SI units: ``--ts`` [ms], ``--chord-tol`` [um] and
+    ``--accel`` [mm/s^2] are converted here, once."""
+    return InterpOptions(
         ts_rule=args.ts_rule,
         ts_s=None if args.ts is None else args.ts * 1e-3,
         chord_tol_m=args.chord_tol * 1e-6,
@@ -107,6 +113,16 @@ def interp_options(args) -> dict:
         accel_m_s2=None if args.accel is None else args.accel * 1e-3,
         settle_s=args.settle,
     )
+
+
+def run_spec_from_args(args, blu_m: tuple[float, float], machine=None, **graph) -> RunSpec:
+    """The run of the options (``graph``: ``mode``, ``window`` of cnc-sim)."""
+    return RunSpec(program_source_from_args(args, machine), interp_options(args), blu_m, **graph)
+
+
+def print_warnings(caught, prog: str) -> None:
+    for w in caught:
+        print(f"{prog}: warning: {w.message}", file=sys.stderr)
 
 
 def batch_main(argv=None) -> int:
@@ -119,17 +135,18 @@ def batch_main(argv=None) -> int:
                     help="with --out, also write the run as the bag its graph run records (DIR/bag, for cnc-analyze, "
                          "cnc-replay, ros2 bag, Foxglove)")
     args = ap.parse_args(argv)
-    from cnc_analysis.simulation.batch import simulate
-    from cnc_analysis.metrics.summary import format_summary, summarize
-
     try:
         if args.out is not None and args.out.exists():
             raise ValueError(f"output directory {args.out} already exists; not overwriting it")
         if args.bag and args.out is None:
             raise ValueError("--bag needs --out DIR (the bag goes to DIR/bag)")
         machine = machine_from_args(args)
-        prog = program_from_args(args, machine)
-        result = simulate(prog, machine, cross_coupling=cross_coupling_from_args(args), **interp_options(args))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            spec = run_spec_from_args(args, machine.blu_m, machine)
+            spec.interpolator  # noqa: B018  (built now, so the G-code warnings are caught here)
+        print_warnings(caught, "cnc-batch")
+        result = simulate_spec(spec, machine, cross_coupling=cross_coupling_from_args(args))
     except ValueError as exc:
         print(f"cnc-batch: error: {exc}", file=sys.stderr)
         return 2
@@ -142,32 +159,14 @@ def batch_main(argv=None) -> int:
         if args.bag:
             from cnc_analysis.io.bag_writer import write_result_bag
 
-            bag = write_result_bag(result, run_info_from_args(args, machine), args.out / "bag")
+            bag = write_result_bag(result, spec.replace(mode="batch"), args.out / "bag")
             print(f"wrote {bag}")
         if not args.no_plots:
-            from cnc_analysis.presentation.report import write_run_artifacts
+            from cnc_analysis.presentation.report import write_run_artifacts  # keeps matplotlib out of this import
 
             art = write_run_artifacts(result, s, args.out)
             print(f"wrote {len(art['plots'])} plots into {args.out / 'plots'} and {art['report']}")
     return 0
-
-
-def run_info_from_args(args, machine, mode: str = "batch") -> dict:
-    """The run_info (:func:`cnc_interp.runspec.make_run_info`) of the options' run."""
-    import warnings
-
-    from cnc_interp.runspec import circle_spec, gcode_spec, make_run_info
-
-    spec = gcode_spec(args.program, **gcode_options(args, machine)) if args.program else \
-        circle_spec(args.diameter, args.feed, ccw=not args.cw)
-    o = interp_options(args)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # given once already, when the program was read
-        info, _ = make_run_info(spec, blu_m=machine.blu_m, ts_rule=o["ts_rule"], ts_s=o["ts_s"],
-                                chord_tol_m=o["chord_tol_m"], scheme=o["scheme"],
-                                quantize_setpoints=o["quantize_setpoints"], accel_m_s2=o["accel_m_s2"],
-                                settle_s=o["settle_s"], mode=mode)
-    return info
 
 
 if __name__ == "__main__":

@@ -15,20 +15,21 @@ from pathlib import Path
 
 from cnc_interp.ros import contract as c
 from cnc_interp.ros.cdr import pack_joint_state
+from cnc_interp.runspec import RunSpec
 
 from cnc_analysis.io.bags import BagRecorder
 from cnc_analysis.simulation.machine import AXES
 
 
-def write_result_bag(result, info: dict, path: str | Path, *, run_id: str = "", checkpoint_every: int = 0) -> Path:
-    """Write ``result`` (a :class:`SimResult` of the run ``info``) as a bag
+def write_result_bag(result, spec: RunSpec, path: str | Path, *, run_id: str = "", checkpoint_every: int = 0) -> Path:
+    """Write ``result`` (a :class:`SimResult` of the run ``spec``) as a bag
     at ``path`` (must not exist). ``checkpoint_every`` > 0 brings the file and
     metadata.yaml up to date every that many samples, as the recording node
     does about once a second. Returns the bag directory."""
     rec = BagRecorder(path)
     ts = int(result.ts_ns)
     try:
-        rec.write_string(c.TOPIC_RUN_INFO, 0, c.dumps(info))
+        rec.write_string(c.TOPIC_RUN_INFO, 0, spec.to_json())
         cc = (result.config.get("cross_coupling") or {"kcc": 0.0, "delay_samples": 1, "max_correction_m": 0.001})
         for ax in AXES:
             rec.write_string(c.drive_params_topic(ax), 0, c.dumps({

@@ -18,7 +18,7 @@ import numpy as np
 
 from cnc_axis_drive.params import DriveParams
 from cnc_interp.ros import contract as c
-from cnc_interp.runspec import interpolator_from_run_info
+from cnc_interp.runspec import RunSpec
 
 from cnc_analysis.simulation.result import AxisResult, SimResult
 from cnc_analysis.simulation.machine import AXES, Machine
@@ -47,10 +47,19 @@ def typestore():
     return get_typestore(Stores.ROS2_JAZZY)
 
 
-class BagRecorder:
-    """Writes a run's topics into a new bag directory (never overwrites)."""
+_CHECKPOINT = ("checkpoint",)
 
-    def __init__(self, path: str | Path, topics: dict[str, str] = RUN_TOPICS):
+
+class BagRecorder:
+    """Writes a run's topics into a new bag directory (never overwrites).
+
+    With ``background=True`` the writes go through a queue to a thread of
+    their own, so the caller (the analysis' executor) only hands the bytes
+    over; :meth:`close` writes what is queued, then closes the bag. An error
+    of the writer thread is raised by the next :meth:`write` or by
+    :meth:`close`."""
+
+    def __init__(self, path: str | Path, topics: dict[str, str] = RUN_TOPICS, background: bool = False):
         from rosbags.rosbag2 import StoragePlugin, Writer
 
         self.path = Path(path)
@@ -64,17 +73,58 @@ class BagRecorder:
             self.conns[topic] = self.writer.add_connection(topic, msgtype, typestore=self.store)
         self.counts = {t: 0 for t in topics}
         self.closed = False
+        self._queue = None
+        self._thread = None
+        self._error: BaseException | None = None
+        self._on_disk = dict(self.counts)  # what the writer has written (the writer thread's, in background)
+        if background:
+            import queue
+            import threading
+
+            self._queue = queue.SimpleQueue()
+            self._thread = threading.Thread(target=self._drain, name="bag-writer", daemon=True)
+            self._thread.start()
         self.checkpoint()  # metadata.yaml from the start: a crashed recording stays a bag
 
-    def checkpoint(self) -> None:
-        """Every message so far on disk and in metadata.yaml (see :mod:`bag_recovery`)."""
-        if not self.closed:
-            from .bag_recovery import checkpoint
+    def _drain(self) -> None:
+        q = self._queue
+        while True:
+            item = q.get()
+            if item is None:
+                return
+            if self._error is None:
+                try:
+                    if item == _CHECKPOINT:
+                        self._checkpoint_now()
+                    else:
+                        self.writer.write(item[0], item[1], item[2])
+                        self._on_disk[item[3]] += 1
+                except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
+                    self._error = exc
 
-            checkpoint(self.writer, self.counts)
+    def checkpoint(self) -> None:
+        """Every message so far on disk and in metadata.yaml (see :mod:`bag_recovery`);
+        in background mode the writer thread does it after the messages queued before."""
+        if self.closed:
+            return
+        if self._queue is not None:
+            self._queue.put(_CHECKPOINT)
+        else:
+            self._checkpoint_now()
+
+    def _checkpoint_now(self) -> None:
+        from .bag_recovery import checkpoint
+
+        checkpoint(self.writer, self._on_disk)
 
     def write(self, topic: str, t_ns: int, data: bytes) -> None:
-        self.writer.write(self.conns[topic], int(t_ns), bytes(data))
+        if self._error is not None:
+            raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
+        if self._queue is not None:
+            self._queue.put((self.conns[topic], int(t_ns), bytes(data), topic))
+        else:
+            self.writer.write(self.conns[topic], int(t_ns), bytes(data))
+            self._on_disk[topic] += 1
         self.counts[topic] += 1
 
     def write_string(self, topic: str, t_ns: int, text: str) -> None:
@@ -84,7 +134,12 @@ class BagRecorder:
     def close(self) -> None:
         if not self.closed:
             self.closed = True
+            if self._thread is not None:
+                self._queue.put(None)
+                self._thread.join()
             self.writer.close()
+            if self._error is not None:
+                raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
 
 
 @dataclass
@@ -113,10 +168,10 @@ def machine_from_params(px: dict, py: dict, name: str = "machine") -> Machine:
     )
 
 
-def result_from_samples(info: dict, machine: Machine, s: RunSamples, n_used: int | None = None,
+def result_from_samples(spec: RunSpec, machine: Machine, s: RunSamples, n_used: int | None = None,
                         fault_samples: dict | None = None, cross_coupling: dict | None = None) -> SimResult:
     """A :class:`SimResult` of the first ``n_used`` samples of a graph run."""
-    interp = interpolator_from_run_info(info)
+    interp = spec.interpolator
     n = s.n if n_used is None else n_used
     axes = {}
     for i, ax in enumerate(AXES):
@@ -134,13 +189,15 @@ def result_from_samples(info: dict, machine: Machine, s: RunSamples, n_used: int
             vel_m_s=f[:, 2].copy(), current_a=f[:, 3].copy(), dac_v=dac, dac_word=dac / p.kc_v_per_bit,
             ferr_m=cmd - f[:, 0], flags=flags,
         )
-    cfg = {k: info.get(k) for k in ("ts_rule", "scheme", "blu_m", "accel_m_s2", "settle_s", "mode", "window")}
+    o = spec.options
+    cfg = {"ts_rule": o.ts_rule, "scheme": o.scheme, "blu_m": list(spec.blu_m) if o.quantize_setpoints else None,
+           "accel_m_s2": o.accel_m_s2, "settle_s": o.settle_s, "mode": spec.mode, "window": spec.window}
     if cross_coupling and cross_coupling.get("kcc"):
         cfg["cross_coupling"] = dict(cross_coupling)
     return SimResult(
-        k=np.arange(n), ts_ns=int(info["ts_ns"]), x=axes["x"], y=axes["y"], segment=interp.segment[:n],
+        k=np.arange(n), ts_ns=interp.ts_ns, x=axes["x"], y=axes["y"], segment=interp.segment[:n],
         n_program_samples=min(interp.n_program_samples, n), program=interp.program, machine=machine, config=cfg,
-        path_s=interp.path_s[:n],
+        path_s=interp.path_s[:n], spec=spec,
     )
 
 
@@ -161,13 +218,16 @@ def graph_extra(n: int, n_ok: int, received: dict, duplicates: dict, out_of_rang
         },
         "gaps": int(sum(missing.values())),
         "received": int(n_ok),
+        # realtime: the interpolator's latency report (cnc_interp.realtime.latency_report)
+        "latency": (program_end or {}).get("latency"),
         "interrupted": bool(interrupted),
     }
 
 
 @dataclass
 class BagContents:
-    info: dict
+    info: dict  # the run spec as recorded (JSON)
+    spec: RunSpec  # ... and read back
     machine: Machine
     samples: RunSamples
     counts: dict
@@ -279,8 +339,9 @@ def read_bag(path: str | Path) -> BagContents:
     missing = [ax for ax in AXES if ax not in params]
     if missing:
         raise ValueError(f"bag {path} has no drive parameters for axis {', '.join(missing)}")
-    ts_ns = int(info["ts_ns"])
-    s = RunSamples(int(info["n_samples"]))
+    spec = RunSpec.from_dict(info)
+    ts_ns = spec.interpolator.ts_ns
+    s = RunSamples(spec.interpolator.n_samples)
     dup = {c.TOPIC_SETPOINT: 0, c.feedback_topic("x"): 0, c.feedback_topic("y"): 0}
     log_ns = np.full(s.n, np.nan)
     for topic, (sec, nsec, pos, vel, eff), t_log in buffered:
@@ -299,8 +360,8 @@ def read_bag(path: str | Path) -> BagContents:
             dup[topic] += 1
         s.have[k] |= bit
     machine = machine_from_params(params["x"], params["y"], name=params.get("machine_name", "from bag"))
-    return BagContents(info, machine, s, counts, dup, end, summary, fault_samples, log_ns, params.get("cross_coupling"),
-                       recovered)
+    return BagContents(info, spec, machine, s, counts, dup, end, summary, fault_samples, log_ns,
+                       params.get("cross_coupling"), recovered)
 
 
 def result_from_bag(path: str | Path) -> tuple[SimResult, BagContents]:
@@ -308,4 +369,4 @@ def result_from_bag(path: str | Path) -> tuple[SimResult, BagContents]:
     n = bag.samples.complete_prefix()
     if n < 2:
         raise ValueError(f"bag {path} holds fewer than 2 complete samples")
-    return result_from_samples(bag.info, bag.machine, bag.samples, n, bag.fault_samples, bag.cross_coupling), bag
+    return result_from_samples(bag.spec, bag.machine, bag.samples, n, bag.fault_samples, bag.cross_coupling), bag
