@@ -43,6 +43,7 @@ SEGMENT_BYTES = 320
 
 AXES = "xyzabcuvw"
 ROTARY_OR_EXTRA = "abcuvw"
+_ROTARY_SET = frozenset(ROTARY_OR_EXTRA)
 
 # G codes (x10, as LinuxCNC keys them) by modal group
 MOTION = {0, 10, 20, 30, 330, 331, 382, 383, 384, 385, 730, 760, 800, 810, 820, 830, 840, 850, 860, 870, 880, 890,
@@ -574,16 +575,17 @@ class Interpreter:
             ms[grp] = (m, text)
         if len(mcodes) > 4:
             raise self.err("more than four M words in one block", mcodes[4][1])
-        for letter in ROTARY_OR_EXTRA:
-            if letter in words:
-                raise self.err(f"axis {letter.upper()} is not on this 2-axis XY machine", words[letter][1])
-        nonmodal = groups.get("non-modal", (None,))[0]
+        if not _ROTARY_SET.isdisjoint(words):
+            letter = next(a for a in ROTARY_OR_EXTRA if a in words)
+            raise self.err(f"axis {letter.upper()} is not on this 2-axis XY machine", words[letter][1])
+        nonmodal = groups["non-modal"][0] if "non-modal" in groups else None
         # words that need a user
-        uses_p = nonmodal in (40, 100) or groups.get("path control", (None,))[0] == 640 or \
-            groups.get("motion", (None,))[0] in (20, 30) or (self.motion in (20, 30) and "motion" not in groups) or \
-            bool(mcodes)
-        if "p" in words and not uses_p:
-            raise self.err("P word with no G or M code that uses it", words["p"][1])
+        if "p" in words:
+            uses_p = nonmodal in (40, 100) or groups.get("path control", (None,))[0] == 640 or \
+                groups.get("motion", (None,))[0] in (20, 30) or (self.motion in (20, 30) and "motion" not in groups) or \
+                bool(mcodes)
+            if not uses_p:
+                raise self.err("P word with no G or M code that uses it", words["p"][1])
         if "q" in words and not (groups.get("path control", (None,))[0] == 640 or mcodes):
             raise self.err("Q word with no G or M code that uses it", words["q"][1])
         if "l" in words and nonmodal != 100 and not mcodes:
@@ -926,9 +928,16 @@ class Interpreter:
         return f * MM_PER_MIN
 
     def _cut_state(self) -> dict:
-        u = self.units * MM
-        return dict(power=self.speed, laser_mode=self.spindle, path_mode=self.path_mode,
-                    path_tol_m=self.path_tol * u, naive_tol_m=self.naive_tol * u)
+        key = (self.speed, self.spindle, self.path_mode, self.path_tol, self.naive_tol, self.units)
+        if key != self._cut_key:
+            u = self.units * MM
+            self._cut_key = key
+            self._cut = dict(power=self.speed, laser_mode=self.spindle, path_mode=self.path_mode,
+                             path_tol_m=self.path_tol * u, naive_tol_m=self.naive_tol * u)
+        return self._cut
+
+    _cut_key = None
+    _cut: dict = {}
 
     def note_z(self, z_new):
         if z_new != self.pos[2]:
