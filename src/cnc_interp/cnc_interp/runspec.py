@@ -31,6 +31,8 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
+from cnc_interp.gcode import parse_program, read_text
+from cnc_interp.rs274.tools import read_tool_table
 from cnc_interp.geometry import Program, circle_program
 from cnc_interp.interpolators import SCHEMES, TS_RULES, Interpolator, sampling_period_ns
 from cnc_interp.ros.contract import DEFAULT_WINDOW
@@ -71,9 +73,6 @@ class ProgramSource:
     def gcode(cls, path: str | Path, **options) -> "ProgramSource":
         """A G-code program; the file (and a tool table file) is read now
         (UTF-8, else Latin-1). ``options`` as :func:`cnc_interp.gcode.parse_gcode`."""
-        from cnc_interp.gcode import read_text  # gcode imports geometry only; kept lazy so a circle needs no parser
-        from cnc_interp.rs274.tools import read_tool_table
-
         opts = {k: v for k, v in options.items() if v is not None}
         if isinstance(opts.get("tool_table"), (str, Path)):
             opts["tool_table"] = read_tool_table(opts["tool_table"])
@@ -89,8 +88,6 @@ class ProgramSource:
         """The program (G-code warnings are given here)."""
         if self.kind == "circle":
             return circle_program(self.diameter_mm, self.feed_mm_min, ccw=self.ccw)
-        from cnc_interp.gcode import parse_program  # as in gcode(): a circle needs no parser
-
         path = self.path or "<program>"
         # as cnc_interp.gcode.read_program names it: the file name, the path as source
         opts = dict(self.options or {})

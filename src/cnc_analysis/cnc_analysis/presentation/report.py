@@ -19,16 +19,23 @@ import platform
 import re
 import subprocess
 import sys
+from importlib.metadata import version
 from pathlib import Path
 
+import matplotlib
 import numpy as np
+import scipy
 
-from cnc_interp.ros.contract import json_default
+from cnc_axis_drive.params import PARAM_SPECS
 from cnc_interp.geometry import Arc
+from cnc_interp.ros.contract import json_default
 
+from cnc_analysis.advice.advisor import advise_result
 from cnc_analysis.advice.diagnosis import diagnose
 from cnc_analysis.metrics.circle import pair_figures
 from cnc_analysis.metrics.interpolator_error import interpolator_figures
+from cnc_analysis.metrics.summary import summarize
+from cnc_analysis.presentation.plots import plot_run
 from cnc_analysis.presentation.units import UM, fmt_um
 from cnc_analysis.simulation.machine import AXES
 
@@ -52,8 +59,6 @@ def _f(v, fmt="{:.4g}") -> str:
 def package_version() -> str:
     """This package's version: installed metadata, else its package.xml."""
     try:
-        from importlib.metadata import version
-
         return version("cnc_analysis")
     except Exception:  # noqa: BLE001  (not installed: running from the source tree)
         pass
@@ -79,9 +84,6 @@ def git_revision() -> str | None:
 
 
 def software_versions() -> dict:
-    import matplotlib
-    import scipy
-
     v = {
         "cnc_analysis": package_version(),
         "numpy": np.__version__,
@@ -145,8 +147,6 @@ def _img(path: Path) -> str:
 
 
 def _machine_rows(machine):
-    from cnc_axis_drive.params import PARAM_SPECS
-
     dx, dy = machine.x.to_dict(), machine.y.to_dict()
     rows, diff = [], []
     for i, (name, (unit, desc, *_)) in enumerate(PARAM_SPECS.items()):
@@ -283,9 +283,10 @@ def _latency_parts(lat: dict) -> list[str]:
 def render_html(result, summary: dict, plot_paths: dict | None = None, *, pair_summary: dict | None = None,
                 diagnostics: list[str] | None = None, interpolator: dict | None = None,
                 hysteresis_m: float | None = None, now: _dt.datetime | None = None,
-                command: list[str] | None = None) -> str:
+                command: list[str] | None = None, advice=None) -> str:
     """The report page as a string. ``plot_paths``: ``{name: {'png': path}}``
-    (embedded as base64 PNG)."""
+    (embedded as base64 PNG); ``advice``: an :class:`~cnc_analysis.advice.advisor.Advice`
+    for the "Gain advice" section."""
     now = now or _dt.datetime.now(_dt.timezone.utc)
     s = summary
     prog, mach = result.program, result.machine
@@ -301,6 +302,11 @@ def render_html(result, summary: dict, plot_paths: dict | None = None, *, pair_s
         f' &middot; scheme {_e(s["sampling"].get("scheme", "?"))} &middot; {s["sampling"]["n_samples"]} samples</p>',
         "<h2>Diagnosis</h2>", '<ul class="diag">', *[f"<li>{_e(d)}</li>" for d in diags], "</ul>",
     ]
+    if advice is not None:
+        parts += ["<h2>Gain advice</h2>",
+                  "<p>Each axis' servo gain K_s estimated from this run's circle, and the change that "
+                  "re-matches them (also: <code>cnc-advise</code>).</p>",
+                  '<ul class="diag">', *[f"<li>{_e(ln)}</li>" for ln in advice.text.splitlines()], "</ul>"]
     ce = s["contour_error"]
     parts += ["<h2>Contour error</h2>",
               "<p>Signed perpendicular distance from the table to the programmed path, positive outside.</p>",
@@ -369,9 +375,6 @@ def write_run_artifacts(result, summary: dict, out_dir, pair=None, *, formats=("
     on the polar plot and used for the hysteresis H. Returns
     ``{'plots': {name: {fmt: Path}}, 'report': Path}``.
     """
-    from cnc_analysis.presentation.plots import plot_run
-    from cnc_analysis.metrics.summary import summarize
-
     out = Path(out_dir)
     if not out.is_dir():
         raise ValueError(f"output directory {out} does not exist")
@@ -386,8 +389,13 @@ def write_run_artifacts(result, summary: dict, out_dir, pair=None, *, formats=("
         pf = pair_figures(result, pair)
         hyst = pf["hysteresis_m"] if pf else None
     interp = interpolator_figures(result)
+    # the advisor's estimate and recommendation with its closed-form prediction (no re-simulation here)
+    try:
+        advice = advise_result(result, verify=False) if result.program.circle() is not None else None
+    except ValueError:  # e.g. an interrupted run that never reached its steady circle
+        advice = None
     page = render_html(result, summary, paths, pair_summary=pair_summary, interpolator=interp,
-                       hysteresis_m=hyst, now=now)
+                       hysteresis_m=hyst, now=now, advice=advice)
     rp = out / "report.html"
     rp.write_text(page, encoding="utf-8")
     return {"plots": paths, "report": rp}
