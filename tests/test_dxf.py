@@ -308,7 +308,7 @@ def test_graph_rebuilds_the_identical_program_from_run_info(tmp_path):
     assert again == spec and again.program == spec.program
     assert np.array_equal(again.interpolator.pos, spec.interpolator.pos)
     d = json.loads(text)["program"]
-    assert d["kind"] == "dxf" and d["dxf_options"]["kerf_mm"] == 0.2 and d["default_feed_mm_min"] == 1500.0
+    assert d["kind"] == "dxf" and d["dxf_options"]["kerf_mm"] == 0.2 and d["feed_mm_min"] == 1500.0
 
 
 def test_node_parameters_follow_the_flags():

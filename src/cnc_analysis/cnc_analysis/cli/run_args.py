@@ -28,7 +28,9 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--program", default=None, help="G-code file or DXF drawing (.dxf) (default: the circle given by --diameter)")
     ap.add_argument("--diameter", type=float, default=44.0, help="test circle diameter [mm] (default 44)")
     ap.add_argument("--cw", action="store_true", help="run the test circle clockwise (default CCW)")
-    ap.add_argument("--feed", type=float, default=2000.0, help="feed F [mm/min] (default 2000)")
+    ap.add_argument("--feed", type=float, default=2000.0,
+                    help="feed F of the test circle and of a DXF drawing's cuts [mm/min] (default 2000); "
+                         "a G-code program sets its own feeds with F")
     ap.add_argument("--ts-rule", choices=TS_RULES, default="paper", help="sampling-period rule (default paper: Ts = BLU pi / F)")
     ap.add_argument("--ts", type=float, default=None, help="sampling period [ms] for --ts-rule fixed")
     ap.add_argument("--chord-tol", type=float, default=1.0, help="chord error tolerance [um] for --ts-rule chord")
@@ -39,6 +41,17 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--kpy-ratio", type=float, default=None, help="set Kpy = ratio * Kpx")
     ap.add_argument("--kcc", type=float, default=0.0,
                     help="cross-coupled contour control gain (Koren), 0 = off; corrections from the encoders of sample k-1")
+    g = ap.add_argument_group("G-code (with --program)")
+    g.add_argument("--define", action="append", default=[], metavar="NAME=VALUE",
+                   help="set a named parameter before the program runs, e.g. --define '_hal[plasmac.cut-feed-rate]=2000' "
+                        "(repeatable)")
+    g.add_argument("--tool-table", default=None, metavar="FILE",
+                   help="LinuxCNC tool table (T1 P1 D0.2 ...): G41/G42 compensate by D/2 of the tool in use [mm]")
+    g.add_argument("--kerf", type=float, default=None, metavar="MM",
+                   help="kerf width [mm] for G41/G42 without a D word or tool table entry (compensates by half)")
+    g.add_argument("--subroutine-path", action="append", default=[], metavar="DIR",
+                   help="directory searched for O-word subroutine files <name>.ngc after the program's own (repeatable)")
+    g.add_argument("--block-delete", action="store_true", help="skip blocks that start with '/' (block delete on)")
     add_dxf_arguments(ap)
 
 
@@ -52,12 +65,29 @@ def cross_coupling_from_args(args):
         raise ValueError(f"--kcc: {exc}") from None
 
 
-def program_source_from_args(args) -> ProgramSource:
-    """``--program`` (read now; a DXF drawing converted with the DXF flags)
-    or the test circle of ``--diameter``, ``--feed``, ``--cw``."""
+def gcode_options(args, machine=None) -> dict:
+    """The G-code reader's options from the command line (and the machine's
+    maximum feed ``fmax_mm_min``: rapids run at it, faster feeds are clamped)."""
+    from cnc_interp.gcode import parse_defines
+
+    if args.kerf is not None and not (args.kerf >= 0 and args.kerf < float("inf")):
+        raise ValueError(f"--kerf must be a width >= 0 [mm], got {args.kerf}")
+    opts = dict(defines=parse_defines(args.define), tool_table=args.tool_table, kerf_mm=args.kerf,
+                subroutine_path=list(args.subroutine_path), block_delete=args.block_delete)
+    if machine is not None:
+        opts["max_feed_mm_min"] = machine.fmax_mm_min
+        opts["rapid_feed_mm_min"] = machine.fmax_mm_min
+    return opts
+
+
+def program_source_from_args(args, machine=None) -> ProgramSource:
+    """``--program`` (read now, with the G-code options; a DXF drawing
+    converted with the DXF flags at ``--feed``) or the test circle of
+    ``--diameter``, ``--feed``, ``--cw``."""
+    if args.program and is_dxf(args.program):
+        return ProgramSource.dxf(args.program, args.feed, dxf_options_from_args(args))
     if args.program:
-        dxf = dxf_options_from_args(args) if is_dxf(args.program) else None
-        return ProgramSource.file(args.program, default_feed_mm_min=args.feed, dxf_options=dxf)
+        return ProgramSource.gcode(args.program, **gcode_options(args, machine))
     return ProgramSource.circle(args.diameter, args.feed, ccw=not args.cw)
 
 
@@ -93,9 +123,9 @@ def interp_options(args) -> InterpOptions:
     )
 
 
-def run_spec_from_args(args, blu_m: tuple[float, float], **graph) -> RunSpec:
+def run_spec_from_args(args, blu_m: tuple[float, float], machine=None, **graph) -> RunSpec:
     """The run of the options (``graph``: ``mode``, ``window`` of cnc-sim)."""
-    return RunSpec(program_source_from_args(args), interp_options(args), blu_m, **graph)
+    return RunSpec(program_source_from_args(args, machine), interp_options(args), blu_m, **graph)
 
 
 def fail(prog: str, exc: Exception) -> int:
@@ -126,7 +156,7 @@ def batch_main(argv=None) -> int:
         machine = machine_from_args(args)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            spec = run_spec_from_args(args, machine.blu_m)
+            spec = run_spec_from_args(args, machine.blu_m, machine)
             spec.interpolator  # noqa: B018  (built now, so the G-code warnings are caught here)
         print_warnings(caught, "cnc-batch")
         result = simulate_spec(spec, machine, cross_coupling=cross_coupling_from_args(args))

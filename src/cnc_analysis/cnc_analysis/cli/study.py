@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from cnc_axis_drive.cross_coupling import CrossCouplingParams
-from cnc_interp.dxf_cli import add_dxf_arguments, dxf_options_from_args
+from cnc_interp.dxf_cli import add_dxf_arguments, dxf_options_from_args, is_dxf
 
 from cnc_analysis.presentation.progress import progress
 from cnc_analysis.presentation.study_plot import plot_study
@@ -142,7 +142,9 @@ def program_for_feed(args):
     def make(feed_mm_min: float):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            prog = ProgramSource.file(args.program, feed_mm_min, opts).build()
+            src = (ProgramSource.dxf(args.program, feed_mm_min, opts) if is_dxf(args.program)
+                   else ProgramSource.gcode(args.program))
+            prog = src.build()
         for w in caught:
             if str(w.message) not in told:
                 told.add(str(w.message))
