@@ -250,6 +250,12 @@ class Interpolator:
         Hold the end point this long [s] after the program so the drives
         settle; also the dwell after each rapid (G0) that precedes a cut
         (exact stop, like a laser cutter's pierce dwell).
+    planner : cnc_interp.planner.PlannerConfig or None
+        ``None`` or mode ``none``: the paper's constant feed (``path_steps``
+        per block, with the optional ``accel_m_s2`` ramps). Otherwise the
+        samples follow the planned profile ``v(s)`` along the planned
+        (blended) path (:mod:`cnc_interp.planner`); ``accel_m_s2`` must then
+        be None (the machine limits set the acceleration).
 
     Sample ``k`` (``k = 0 .. n_samples - 1``) is at ``t_k = k ts``: ``pos[k]``
     [m] (quantised if ``blu_m``), ``vel[k] = (p[k+1] - p[k]) / Ts`` [m/s] (the
@@ -270,6 +276,7 @@ class Interpolator:
         accel_m_s2: float | None = None,
         settle_s: float = 0.1,
         n_arc_correction: int = 12,
+        planner=None,
     ):
         if int(ts_ns) != ts_ns or ts_ns <= 0:
             raise ValueError(f"ts_ns must be a positive integer [ns], got {ts_ns!r}")
@@ -292,6 +299,11 @@ class Interpolator:
         self.accel_m_s2 = accel_m_s2
         self.settle_s = float(settle_s)
         self.n_arc_correction = int(n_arc_correction)
+        self.planner = planner if planner is not None and planner.active else None
+        self.plan = None
+        self.planned_speed_m_s = None
+        if self.planner is not None and accel_m_s2 is not None:
+            raise ValueError("--accel ramps belong to planner none; the other planners take the machine limits")
         self._build()
 
     def _build(self):
@@ -301,7 +313,9 @@ class Interpolator:
         s0 = 0.0
         n_settle = int(math.ceil(self.settle_s / self.ts_s - 1e-9)) if self.settle_s > 0 else 0
         segs = self.program.segments
-        for i, sg in enumerate(segs):
+        if self.planner is not None:
+            self._build_planned(pts, seg, along, n_settle)
+        for i, sg in enumerate(segs if self.planner is None else ()):
             s = path_steps(sg.length, sg.feed_m_s, self.ts_s, self.accel_m_s2)
             if isinstance(sg, Arc):
                 p = arc_points(sg, s, self.scheme, self.n_arc_correction)
@@ -320,6 +334,8 @@ class Interpolator:
                 seg.append(np.full(n_settle, i, dtype=np.int64))
                 along.append(np.full(n_settle, s0))
         if n_settle:
+            if self.planner is not None:
+                s0 = self.program.length
             pts.append(np.repeat(np.asarray(self.program.segments[-1].end, dtype=float)[None, :], n_settle, 0))
             seg.append(np.full(n_settle, len(self.program.segments) - 1, dtype=np.int64))
             along.append(np.full(n_settle, s0))
@@ -338,6 +354,44 @@ class Interpolator:
         self.n_program_samples = exact.shape[0] - n_settle
         for a in (self.pos, self.vel, self.segment, self.pos_unquantised, self.path_s):
             a.setflags(write=False)
+
+    def _build_planned(self, pts, seg, along, n_settle):
+        """The planned profile at the samples, runs between stops each ending
+        on a sample; the pierce dwell after a rapid that precedes a cut."""
+        from .planner import plan
+
+        self.plan = plan(self.program, self.planner)
+        ps = self.plan.sample(self.ts_s)
+        pos = ps.pos
+        if self.scheme != "exact":
+            pos = pos.copy()
+            pc = self.plan.pieces
+            segs = self.program.segments
+            for p in np.flatnonzero(pc.is_arc & ~pc.blend):
+                idx = np.flatnonzero(ps.piece == p)
+                if idx.size:
+                    arc = segs[int(pc.seg[p])]
+                    s_local = ps.path_s[idx] - pc.sp0[p]
+                    pos[idx] = arc_points(arc, s_local, self.scheme, self.n_arc_correction)
+        rapid = self.plan.pieces.rapid
+        speed = [np.zeros(1)]
+        lo = 0
+        for r, e in enumerate(ps.run_end.tolist()):
+            pts.append(pos[lo:e + 1])
+            seg.append(ps.segment[lo:e + 1])
+            along.append(ps.path_s[lo:e + 1])
+            speed.append(ps.speed[lo:e + 1])
+            lo = e + 1
+            nxt = r + 1 < ps.run_end.size and not rapid[int(ps.run_first_piece[r + 1])]
+            if n_settle and nxt and rapid[int(ps.run_last_piece[r])]:
+                pts.append(np.repeat(pos[e][None, :], n_settle, 0))
+                seg.append(np.full(n_settle, ps.segment[e], dtype=np.int64))
+                along.append(np.full(n_settle, ps.path_s[e]))
+                speed.append(np.zeros(n_settle))
+        if n_settle:
+            speed.append(np.zeros(n_settle))
+        self.planned_speed_m_s = np.concatenate(speed)  # planned path speed at each sample [m/s]
+        self.planned_speed_m_s.setflags(write=False)
 
     @property
     def n_samples(self) -> int:

@@ -1,0 +1,69 @@
+"""What a run asks of the planner: the mode, the limits, the tolerances."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .limits import MachineLimits
+
+MODES = ("none", "exact-stop", "blend", "junction-deviation")
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """The planner stage of a run.
+
+    mode : one of :data:`MODES`; ``none`` is the paper's constant feed (no
+        planner at all).
+    limits : the machine's :class:`MachineLimits`.
+    path_tol_m : G64 P [m] for blocks that carry none (None: the preset's);
+        in ``junction-deviation`` mode grbl's junction deviation delta.
+    naive_tol_m : G64 Q [m], collinear merging (None: the preset's).
+    lookahead_blocks : plan over a window of this many blocks ahead, as a
+        controller with a finite queue does; 0 = the whole program.
+    """
+
+    mode: str
+    limits: MachineLimits | None = None
+    path_tol_m: float | None = None
+    naive_tol_m: float | None = None
+    lookahead_blocks: int = 0
+
+    def __post_init__(self):
+        if self.mode not in MODES:
+            raise ValueError(f"unknown planner {self.mode!r}; choose one of {', '.join(MODES)}")
+        if self.mode != "none" and self.limits is None:
+            raise ValueError(f"planner {self.mode!r} needs machine limits (a limits: section in the machine preset)")
+        for name in ("path_tol_m", "naive_tol_m"):
+            v = getattr(self, name)
+            if v is not None and (not math.isfinite(v) or v < 0):
+                raise ValueError(f"{name} must be >= 0 [m], got {v!r}")
+        if int(self.lookahead_blocks) != self.lookahead_blocks or self.lookahead_blocks < 0:
+            raise ValueError(f"look-ahead must be a whole number of blocks >= 0 (0 = whole program), got {self.lookahead_blocks!r}")
+        object.__setattr__(self, "lookahead_blocks", int(self.lookahead_blocks))
+
+    @property
+    def active(self) -> bool:
+        return self.mode != "none"
+
+    @property
+    def p_m(self) -> float:
+        return self.limits.path_tol_m if self.path_tol_m is None else float(self.path_tol_m)
+
+    @property
+    def q_m(self) -> float:
+        return self.limits.naive_tol_m if self.naive_tol_m is None else float(self.naive_tol_m)
+
+    def to_dict(self) -> dict:
+        return {"mode": self.mode, "limits": None if self.limits is None else self.limits.to_dict(),
+                "path_tol_m": self.path_tol_m, "naive_tol_m": self.naive_tol_m,
+                "lookahead_blocks": self.lookahead_blocks}
+
+    @classmethod
+    def from_dict(cls, d: dict | None) -> "PlannerConfig | None":
+        if not d:
+            return None
+        lim = d.get("limits")
+        return cls(d["mode"], None if lim is None else MachineLimits.from_dict(lim), d.get("path_tol_m"),
+                   d.get("naive_tol_m"), int(d.get("lookahead_blocks", 0)))
