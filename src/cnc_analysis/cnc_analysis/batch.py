@@ -86,7 +86,8 @@ class SimResult:
         """A run of both axes on the setpoints of ``interp`` (its sampling,
         scheme and path go into the result and its config)."""
         cfg = {"ts_ns": interp.ts_ns, "scheme": interp.scheme, "blu_m": interp.blu_m,
-               "accel_m_s2": interp.accel_m_s2, "settle_s": interp.settle_s}
+               "accel_m_s2": interp.accel_m_s2, "settle_s": interp.settle_s,
+               "planner": None if interp.planner is None else interp.planner.to_dict()}
         cfg.update(config or {})
         return cls(
             k=np.arange(interp.n_samples), ts_ns=interp.ts_ns, x=x, y=y, segment=interp.segment,
@@ -137,12 +138,13 @@ def make_interpolator(
     quantize_setpoints: bool = True,
     accel_m_s2: float | None = None,
     settle_s: float = 0.1,
+    planner=None,
 ) -> Interpolator:
     """The interpolator a run of ``program`` on ``machine`` uses: the
     graph's (:func:`cnc_interp.spec.interpolator_for`) for the machine's BLU."""
     return interpolator_for(
         program, blu_m=machine.blu_m, ts_rule=ts_rule, ts_s=ts_s, chord_tol_m=chord_tol_m, scheme=scheme,
-        quantize_setpoints=quantize_setpoints, accel_m_s2=accel_m_s2, settle_s=settle_s,
+        quantize_setpoints=quantize_setpoints, accel_m_s2=accel_m_s2, settle_s=settle_s, planner=planner,
     )
 
 

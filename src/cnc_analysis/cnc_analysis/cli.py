@@ -11,6 +11,7 @@ from pathlib import Path
 from cnc_interp.contract import json_default
 from cnc_interp.geometry import circle_program
 from cnc_interp.interpolators import SCHEMES, TS_RULES
+from cnc_interp.planner import MODES
 
 
 def add_run_arguments(ap: argparse.ArgumentParser) -> None:
@@ -28,6 +29,17 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--accel", type=float, default=None, help="trapezoidal ramps with this acceleration [mm/s^2] (default off)")
     ap.add_argument("--settle", type=float, default=0.1, help="hold the end point this long [s] after the program")
     ap.add_argument("--kpy-ratio", type=float, default=None, help="set Kpy = ratio * Kpx")
+    g = ap.add_argument_group("motion planning (docs/planner.md)")
+    g.add_argument("--planner", choices=MODES, default="none",
+                   help="none: the paper's constant feed (default); exact-stop (G61); blend (G64 P Q); "
+                        "junction-deviation (grbl); limits from the preset's limits: section")
+    g.add_argument("--blend-tol", type=float, default=None,
+                   help="G64 P [mm] for blocks without one (default: the preset's path_tol_m); "
+                        "junction-deviation: grbl's junction deviation")
+    g.add_argument("--naive-tol", type=float, default=None, help="G64 Q [mm]: merge collinear runs within it (default: the preset's)")
+    g.add_argument("--lookahead", type=int, default=0, help="look-ahead window [blocks]; 0 = the whole program (default)")
+    g.add_argument("--amax", type=float, default=None, help="override both axes' acceleration limit [mm/s^2]")
+    g.add_argument("--jmax", type=float, default=None, help="override both axes' jerk limit [mm/s^3]; 0 = none")
     ap.add_argument("--kcc", type=float, default=0.0,
                     help="cross-coupled contour control gain (Koren), 0 = off; corrections from the encoders of sample k-1")
 
@@ -70,8 +82,41 @@ def machine_from_args(args):
     return m
 
 
-def interp_options(args) -> dict:
+def planner_from_args(args, machine):
+    """The :class:`PlannerConfig` of ``--planner`` and its options, or None
+    for ``none``; the limits come from the machine preset."""
+    if getattr(args, "planner", "none") == "none":
+        return None
+    from cnc_interp.planner import PlannerConfig
+
+    lim = machine.limits
+    if lim is None:
+        raise ValueError(f"--planner {args.planner}: machine {machine.name!r} ({machine.source}) has no limits: section "
+                         "(per-axis vmax_m_s, amax_m_s2; see docs/planner.md)")
+    for opt, v in (("--blend-tol", args.blend_tol), ("--naive-tol", args.naive_tol)):
+        if v is not None and not v >= 0:
+            raise ValueError(f"{opt} must be >= 0 [mm], got {v}")
+    if args.lookahead < 0:
+        raise ValueError(f"--lookahead must be >= 0 [blocks] (0 = whole program), got {args.lookahead}")
+    if args.amax is not None:
+        if not args.amax > 0:
+            raise ValueError(f"--amax must be > 0 [mm/s^2], got {args.amax}")
+        lim = lim.replace(amax_m_s2=(args.amax * 1e-3,) * 2)
+    if args.jmax is not None:
+        if not args.jmax >= 0:
+            raise ValueError(f"--jmax must be >= 0 [mm/s^3] (0 = no jerk limit), got {args.jmax}")
+        lim = lim.replace(jmax_m_s3=(args.jmax * 1e-3,) * 2 if args.jmax > 0 else None)
+    return PlannerConfig(
+        args.planner, lim, None if args.blend_tol is None else args.blend_tol * 1e-3,
+        None if args.naive_tol is None else args.naive_tol * 1e-3, args.lookahead,
+    )
+
+
+def interp_options(args, machine=None) -> dict:
+    """The interpolator's options from the command line; the planner's
+    need the machine (its limits)."""
     return dict(
+        planner=None if machine is None else planner_from_args(args, machine),
         ts_rule=args.ts_rule,
         ts_s=None if args.ts is None else args.ts * 1e-3,
         chord_tol_m=args.chord_tol * 1e-6,
@@ -97,7 +142,7 @@ def batch_main(argv=None) -> int:
             raise ValueError(f"output directory {args.out} already exists; not overwriting it")
         prog = program_from_args(args)
         machine = machine_from_args(args)
-        result = simulate(prog, machine, cross_coupling=cross_coupling_from_args(args), **interp_options(args))
+        result = simulate(prog, machine, cross_coupling=cross_coupling_from_args(args), **interp_options(args, machine))
     except ValueError as exc:
         print(f"cnc-batch: error: {exc}", file=sys.stderr)
         return 2

@@ -1,8 +1,10 @@
 """A two-axis machine: one :class:`DriveParams` per axis, read from a preset.
 
 Presets are ROS 2 parameter files (``/**: ros__parameters:``) with an ``x:``
-and a ``y:`` section of drive parameters and an optional ``machine:`` section
-(``name``, ``fmax_mm_min``); the axis_drive nodes read the very same file.
+and a ``y:`` section of drive parameters, an optional ``machine:`` section
+(``name``, ``fmax_mm_min``) and an optional ``limits:`` section (per-axis
+vmax/amax/jmax for the motion planner, :class:`MachineLimits`); the
+axis_drive nodes read the very same file.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from cnc_axis_drive.params import DriveParams, ros_parameters
+from cnc_interp.planner import MachineLimits
 
 AXES = ("x", "y")
 
@@ -22,6 +25,7 @@ class Machine:
     name: str = "machine"
     fmax_mm_min: float = 10000.0
     source: str = ""
+    limits: MachineLimits | None = None  # the preset's limits: section (motion planning)
 
     def axis(self, name: str) -> DriveParams:
         if name not in AXES:
@@ -71,7 +75,9 @@ def load_machine(name_or_path: str | Path = "paper") -> Machine:
             raise ValueError(f"machine file {path} has no '{ax}:' section under ros__parameters")
         axes[ax] = DriveParams.from_mapping(params[ax], where=f"{path} ({ax} axis)")
     meta = params.get("machine") or {}
+    lim = params.get("limits")
     return Machine(
         axes["x"], axes["y"], name=str(meta.get("name", path.stem)),
         fmax_mm_min=float(meta.get("fmax_mm_min", 10000.0)), source=str(path),
+        limits=None if lim is None else MachineLimits.from_mapping(lim, where=f"{path} (limits)"),
     )

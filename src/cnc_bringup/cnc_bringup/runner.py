@@ -98,6 +98,8 @@ def node_commands(args, run_dir: Path, params_file: Path, info: dict, replay_bag
         interp_p["ts_ms"] = repr(float(args.ts))
     if args.accel is not None:
         interp_p["accel_mm_s2"] = repr(float(args.accel))
+    if info.get("planner"):
+        interp_p["planner_json"] = "'" + json.dumps(info["planner"]) + "'"  # a YAML string
     if args.program:
         interp_p["program"] = str(Path(args.program).resolve())
     cmds["interpolator"] = [py, "-m", "cnc_interp.interpolator_node", *ra, "-r", "__node:=interpolator",
@@ -208,13 +210,13 @@ def prepare(args):
         spec = gcode_spec(args.program, default_feed_mm_min=args.feed)
     else:
         spec = circle_spec(args.diameter, args.feed, ccw=not args.cw)
-    opts = interp_options(args)
+    opts = interp_options(args, machine)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         info, interp = make_run_info(
             spec, blu_m=machine.blu_m, ts_rule=opts["ts_rule"], ts_s=opts["ts_s"], chord_tol_m=opts["chord_tol_m"],
             scheme=opts["scheme"], quantize_setpoints=opts["quantize_setpoints"], accel_m_s2=opts["accel_m_s2"],
-            settle_s=opts["settle_s"], mode=args.mode, window=args.window,
+            settle_s=opts["settle_s"], mode=args.mode, window=args.window, planner=opts["planner"],
         )
     for w in caught:
         print(f"cnc-sim: warning: {w.message}", file=sys.stderr)

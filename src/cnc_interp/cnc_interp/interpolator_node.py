@@ -22,6 +22,7 @@ Timing modes:
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 import time
@@ -35,6 +36,7 @@ from std_msgs.msg import String, UInt64
 
 from . import contract as c
 from .interpolators import SCHEMES, TS_RULES
+from .planner import PlannerConfig
 from .ros_main import run_node
 from .spec import blu_of, circle_spec, gcode_spec, make_run_info
 
@@ -51,6 +53,7 @@ PARAMS = {
     "quantize_setpoints": (True, "quantise setpoints to BLU words"),
     "accel_mm_s2": (0.0, "trapezoidal ramp acceleration [mm/s^2]; 0 = none (as in the paper)"),
     "settle_s": (0.1, "hold the end point this long [s] after the program"),
+    "planner_json": ("", "the motion planner's configuration (JSON of cnc_interp.planner.PlannerConfig); empty: none"),
     "timing_mode": ("lockstep", "lockstep (as fast as the graph allows) or realtime (wall clock)"),
     "window": (c.DEFAULT_WINDOW, "lockstep: most samples ahead of the slowest acknowledgement"),
     "wait_for_analysis": (True, "count the analysis node in the flow control and wait for it at start"),
@@ -116,6 +119,7 @@ class InterpolatorNode(Node):
             chord_tol_m=float(g("chord_tol_um")) * 1e-6, scheme=g("scheme"),
             quantize_setpoints=bool(g("quantize_setpoints")), accel_m_s2=accel * 1e-3 if accel > 0 else None,
             settle_s=float(g("settle_s")), mode=self.mode, window=self.window,
+            planner=PlannerConfig.from_dict(json.loads(g("planner_json"))) if g("planner_json") else None,
         )
 
     def _init_graph(self, g):

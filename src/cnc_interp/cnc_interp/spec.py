@@ -15,6 +15,7 @@ from pathlib import Path
 from .contract import DEFAULT_WINDOW
 from .geometry import Program, circle_program
 from .interpolators import Interpolator, sampling_period_ns
+from .planner import PlannerConfig
 
 RUN_INFO_VERSION = 1
 
@@ -62,12 +63,13 @@ def make_run_info(
     settle_s: float = 0.1,
     mode: str = "lockstep",
     window: int = DEFAULT_WINDOW,
+    planner=None,
 ) -> tuple[dict, Interpolator]:
     """Resolve a program and options into a run_info dict and its interpolator."""
     program = build_program(program_spec)
     interp = interpolator_for(
         program, blu_m=blu_m, ts_rule=ts_rule, ts_s=ts_s, chord_tol_m=chord_tol_m, scheme=scheme,
-        quantize_setpoints=quantize_setpoints, accel_m_s2=accel_m_s2, settle_s=settle_s,
+        quantize_setpoints=quantize_setpoints, accel_m_s2=accel_m_s2, settle_s=settle_s, planner=planner,
     )
     info = {
         "version": RUN_INFO_VERSION,
@@ -83,6 +85,7 @@ def make_run_info(
         "window": int(window),
         "n_samples": interp.n_samples,
         "n_program_samples": interp.n_program_samples,
+        "planner": None if interp.planner is None else interp.planner.to_dict(),
     }
     return info, interp
 
@@ -98,6 +101,7 @@ def interpolator_for(
     quantize_setpoints: bool = True,
     accel_m_s2: float | None = None,
     settle_s: float = 0.1,
+    planner=None,
 ) -> Interpolator:
     """The interpolator of ``program`` for axes of BLU ``blu_m`` (x, y): the
     one rule the graph and the batch simulation share (the paper's Ts rule
@@ -106,7 +110,7 @@ def interpolator_for(
     ts_ns = sampling_period_ns(ts_rule, program, blu_m=min(bx, by), chord_tol_m=chord_tol_m, ts_s=ts_s)
     return Interpolator(
         program, ts_ns, scheme, blu_m=(bx, by) if quantize_setpoints else None,
-        accel_m_s2=accel_m_s2, settle_s=settle_s,
+        accel_m_s2=accel_m_s2, settle_s=settle_s, planner=planner,
     )
 
 
@@ -122,6 +126,7 @@ def interpolator_from_run_info(info: dict) -> Interpolator:
     interp = Interpolator(
         program, int(info["ts_ns"]), info["scheme"], blu_m=None if blu is None else tuple(blu),
         accel_m_s2=info.get("accel_m_s2"), settle_s=float(info.get("settle_s", 0.1)),
+        planner=PlannerConfig.from_dict(info.get("planner")),
     )
     n = info.get("n_samples")
     if n is not None and n != interp.n_samples:

@@ -11,6 +11,14 @@
     machine:
       name: mismatched
       fmax_mm_min: 10000.0
+    limits:                            # motion planning (--planner); docs/planner.md
+      # as the paper machine (paper_machine.yaml), Y with 1.73 times the
+      # inertia: amax_y = 3.0 / 1.73 = 1.73 m/s^2
+      x: {vmax_m_s: 0.16666666666666666, amax_m_s2: 3.0, jmax_m_s3: 0.0}
+      y: {vmax_m_s: 0.16666666666666666, amax_m_s2: 1.73, jmax_m_s3: 0.0}
+      rapid_m_s: 0.16666666666666666
+      path_tol_m: 5.0e-5
+      naive_tol_m: 0.0
     x:
       r_ohm: 0.18
       j_kg_m2: 0.0026

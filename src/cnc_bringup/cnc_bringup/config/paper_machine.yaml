@@ -13,6 +13,16 @@
     machine:
       name: paper
       fmax_mm_min: 10000.0
+    limits:                            # motion planning (--planner); docs/planner.md
+      # vmax: the machine's Fmax (10000 mm/min, where the DAC reaches Umax).
+      # amax: the alpha 6/3000 motor's 6 N m rated torque over the inertia J
+      # at the table, 6 / 0.0026 * Kg = 3.7 m/s^2; 3.0 m/s^2 (0.3 g) leaves
+      # torque for friction. No jerk limit (the paper gives none).
+      x: {vmax_m_s: 0.16666666666666666, amax_m_s2: 3.0, jmax_m_s3: 0.0}
+      y: {vmax_m_s: 0.16666666666666666, amax_m_s2: 3.0, jmax_m_s3: 0.0}
+      rapid_m_s: 0.16666666666666666   # G0 at Fmax
+      path_tol_m: 5.0e-5               # G64 P0.05 mm when the program gives none
+      naive_tol_m: 0.0                 # G64 Q: no merging
     x:
       r_ohm: 0.18                      # armature resistance R
       j_kg_m2: 0.0026                  # rotor + load inertia J

@@ -161,6 +161,7 @@ class Pieces:
 
     is_arc: np.ndarray
     p0: np.ndarray  # (n, 2) start point
+    p1: np.ndarray  # (n, 2) end point (a block's programmed target where it ends one)
     u: np.ndarray  # (n, 2) line direction
     center: np.ndarray
     radius: np.ndarray
@@ -284,6 +285,7 @@ def build_pieces(program, mode: str, p_default: float, q_default: float, jd_cap=
     N = 3 * n
     is_arc = np.zeros(N, dtype=bool)
     p0 = np.zeros((N, 2))
+    p1 = np.zeros((N, 2))
     u = np.zeros((N, 2))
     center = np.zeros((N, 2))
     radius = np.zeros(N)
@@ -302,6 +304,7 @@ def build_pieces(program, mode: str, p_default: float, q_default: float, jd_cap=
     k = 3 * np.arange(n) + 1  # bodies
     is_arc[k] = b.is_arc
     p0[k] = body_p0
+    p1[k] = np.where(b.is_arc[:, None], end, end - trim1[:, None] * t_out)
     u[k] = t_in
     center[k] = b.center
     radius[k] = b.radius
@@ -312,12 +315,15 @@ def build_pieces(program, mode: str, p_default: float, q_default: float, jd_cap=
     cap_after[k[:-1]] = np.where(blend, np.inf, cap)
     cap_after[k[-1]] = 0.0
     j = np.flatnonzero(blend)
-    for slot, p_start, ang, spa, spb, sg_idx in (
-        (3 * j + 2, A[j], a0[j], seg_end[j] - d[j] * plen[j] / llen[j], seg_end[j], b.index[j]),
-        (3 * (j + 1), M[j], amid[j], b.sp0[j + 1], b.sp0[j + 1] + d[j] * plen[j + 1] / llen[j + 1], b.index[j + 1]),
+    Bt = vtx + d[:, None] * t_in[1:]
+    for slot, p_start, p_end, ang, spa, spb, sg_idx in (
+        (3 * j + 2, A[j], M[j], a0[j], seg_end[j] - d[j] * plen[j] / llen[j], seg_end[j], b.index[j]),
+        (3 * (j + 1), M[j], Bt[j], amid[j], b.sp0[j + 1], b.sp0[j + 1] + d[j] * plen[j + 1] / llen[j + 1],
+         b.index[j + 1]),
     ):
         is_arc[slot] = True
         p0[slot] = p_start
+        p1[slot] = p_end
         center[slot] = C[j]
         radius[slot] = R[j]
         th0[slot] = ang
@@ -329,6 +335,6 @@ def build_pieces(program, mode: str, p_default: float, q_default: float, jd_cap=
         ctol[slot] = ptol[j]
         seg[slot] = sg_idx
     keep = length > 1e-15
-    return Pieces(is_arc[keep], p0[keep], u[keep], center[keep], radius[keep], th0[keep], sign[keep],
+    return Pieces(is_arc[keep], p0[keep], p1[keep], u[keep], center[keep], radius[keep], th0[keep], sign[keep],
                   length[keep], seg[keep], sp0[keep], sp1[keep], feed[keep], rapid[keep], isblend[keep],
                   cap_after[keep], ctol[keep])

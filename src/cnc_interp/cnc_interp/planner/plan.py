@@ -109,7 +109,9 @@ class Plan:
         end = first + r_n - 1
         s[end] = L[end]  # every run ends exactly on its target
         v = np.clip(v, 0.0, None) * sigma[run]
+        v[end] = 0.0  # a run ends at rest
         pos = self.pieces.point_at(p, s)
+        pos[end] = self.pieces.p1[p[end]]  # on the target exactly
         return PlanSamples(pos, p, self.pieces.seg[p], self.pieces.path_s_at(p, s), v, end,
                            runs[:, 1], runs[:, 0])
 

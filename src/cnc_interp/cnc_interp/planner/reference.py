@@ -1,0 +1,91 @@
+"""The fastest legal traversal of a planned path, by toppra (the reference
+the planner is measured against in the tests and bench/planner.py).
+
+toppra (time-optimal path parametrisation by reachability analysis) takes
+a geometric path ``q(s)`` and bounds on the joint velocities and
+accelerations, ``|q_i'(s) sd| <= vmax_i`` and
+``|q_i'(s) sdd + q_i''(s) sd^2| <= amax_i``, and returns the minimum-time
+``s(t)``. Here ``q`` is the planned (blended) path by arc length, ``q'`` its
+unit tangent, ``q''`` its curvature vector; the programmed feed F enters as
+the varying joint bound ``min(vmax_i, F |t_i|)`` (which is ``sd <= F``). The
+path is split at the plan's stops (corners it does not blend, cut/rapid
+changes); each run starts and ends at rest, as in the plan.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def _path_class():
+    from toppra.interpolator import AbstractGeometricPath
+
+    class PiecesPath(AbstractGeometricPath):
+        """Pieces ``lo..hi`` of a :class:`~.blend.Pieces` as one path by arc length."""
+
+        def __init__(self, pieces, lo: int, hi: int):
+            self.pc = pieces
+            self.idx = np.arange(lo, hi + 1)
+            self.cum = np.concatenate([[0.0], np.cumsum(pieces.length[lo:hi + 1])])
+
+        def locate(self, s):
+            s = np.atleast_1d(np.asarray(s, dtype=float))
+            k = np.clip(np.searchsorted(self.cum, s, side="right") - 1, 0, self.idx.size - 1)
+            return self.idx[k], np.clip(s - self.cum[k], 0.0, self.pc.length[self.idx[k]])
+
+        def __call__(self, ss, order=0):
+            scalar = np.ndim(ss) == 0
+            p, s = self.locate(ss)
+            f = (self.pc.point_at, self.pc.tangent_at, self.pc.curvature_at)[order]
+            out = f(p, s)
+            return out[0] if scalar else out
+
+        @property
+        def dof(self):
+            return 2
+
+        @property
+        def path_interval(self):
+            return np.array([0.0, self.cum[-1]])
+
+    return PiecesPath
+
+
+def toppra_time_s(plan, step_m: float = 2e-4, min_points: int = 20) -> float:
+    """The time-optimal cycle time [s] of ``plan``'s path under its limits
+    (the sum over its runs between stops). Grid: ``step_m`` apart, at least
+    ``min_points`` per piece (the time converges from above as it shrinks)."""
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    PiecesPath = _path_class()
+    lim = plan.config.limits
+    pc = plan.pieces
+    feed = np.where(pc.rapid, lim.rapid_m_s, pc.feed)
+    vmax = np.asarray(lim.vmax_m_s)
+    acc = constraint.JointAccelerationConstraint(np.asarray(lim.amax_m_s2))
+    total = 0.0
+    for lo, hi in plan.runs():
+        path = PiecesPath(pc, lo, hi)
+
+        def vlim(s, path=path):
+            p, loc = path.locate(s)
+            t = np.abs(pc.tangent_at(p, loc)[0])
+            up = np.maximum(np.minimum(vmax, feed[p[0]] * t), 1e-12)
+            return np.column_stack([-up, up])
+
+        vel = constraint.JointVelocityConstraintVarying(vlim)
+        grid = [np.array([0.0])]
+        for k in range(hi - lo + 1):
+            L = pc.length[lo + k]
+            m = max(min_points, int(math.ceil(L / step_m)))
+            grid.append(path.cum[k] + L * np.arange(1, m + 1) / m)
+        gp = np.concatenate(grid)
+        inst = algo.TOPPRA([vel, acc], path, gridpoints=gp, parametrizer="ParametrizeConstAccel")
+        traj = inst.compute_trajectory(0.0, 0.0)
+        if traj is None:
+            raise RuntimeError(f"toppra found no parametrisation of pieces {lo}..{hi}")
+        total += float(traj.duration)
+    return total

@@ -1,0 +1,282 @@
+"""The motion planner against the mathematics: the machine limits by finite
+differences of the setpoints, the tolerance P, exact stops, the trapezoid and
+blend closed forms, grbl's junction speed, and toppra's time optimum."""
+
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cnc_analysis.machine import load_machine
+from cnc_interp.gcode import parse_program, read_program
+from cnc_interp.geometry import Line, Program
+from cnc_interp.interpolators import Interpolator
+from cnc_interp.planner import MachineLimits, PlannerConfig, plan
+from cnc_interp.planner.blend import build_pieces
+
+PROGRAMS = sorted((Path(__file__).resolve().parents[1] / "src/cnc_bringup/cnc_bringup/programs").glob("*.ngc"))
+MM = 1e-3
+TS_NS = 500_000
+
+
+def program(path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return read_program(path)
+
+
+def gcode(text):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return parse_program(text)
+
+
+def interp(prog, mode, limits, ts_ns=TS_NS, **kw):
+    return Interpolator(prog, ts_ns, planner=PlannerConfig(mode, limits, **kw), settle_s=0.0)
+
+
+def fd(pos, ts, order):
+    return np.diff(pos, order, axis=0) / ts ** order
+
+
+def assert_within_limits(it, lim, jerk=False):
+    """|v_i|, |a_i| (and |j_i|) by finite differences of the unquantised
+    setpoints. The planned motion is C1 (C2 with jerk) between stops, so a
+    k-th difference over Ts^k is a weighted mean of the k-th derivative and
+    never exceeds its largest value: the bound holds to rounding."""
+    p, ts = it.pos_unquantised, it.ts_s
+    tol = 1 + 1e-6
+    assert np.all(np.abs(fd(p, ts, 1)) <= np.asarray(lim.vmax_m_s) * tol + 1e-12)
+    assert np.all(np.abs(fd(p, ts, 2)) <= np.asarray(lim.amax_m_s2) * tol + 1e-6)
+    if jerk:
+        assert np.all(np.abs(fd(p, ts, 3)) <= np.asarray(lim.jmax_m_s3) * tol + 1e-3)
+
+
+def distance_to_program(prog, pts):
+    d = np.full(len(pts), np.inf)
+    for sg in prog.segments:
+        d = np.minimum(d, np.abs(sg.distance(pts)))
+    return d
+
+
+LIMITS = {name: load_machine(name).limits for name in ("paper", "mismatched", "linuxcnc")}
+
+
+@pytest.mark.parametrize("preset", sorted(LIMITS))
+@pytest.mark.parametrize("mode", ["exact-stop", "blend"])
+@pytest.mark.parametrize("path", PROGRAMS, ids=lambda p: p.name)
+def test_setpoints_keep_the_axis_limits_and_the_tolerance(path, mode, preset):
+    lim = LIMITS[preset]
+    prog = program(path)
+    it = interp(prog, mode, lim)
+    assert_within_limits(it, lim)
+    # the setpoints never leave the programmed path by more than P
+    assert np.max(distance_to_program(prog, it.pos_unquantised)) <= lim.path_tol_m * (1 + 1e-9)
+    # and they reach F somewhere on a long cut (the limits are not merely starved)
+    assert np.max(it.planned_speed_m_s) == pytest.approx(max(min(s.feed_m_s, lim.v_iso_m_s) for s in prog.segments), rel=0.02)
+
+
+@pytest.mark.parametrize("path", PROGRAMS, ids=lambda p: p.name)
+def test_jerk_limited_exact_stop_keeps_jmax(path):
+    lim = LIMITS["linuxcnc"].replace(jmax_m_s3=(40.0, 60.0))
+    it = interp(program(path), "exact-stop", lim)
+    assert_within_limits(it, lim, jerk=True)
+
+
+def test_blended_path_of_the_part_stays_within_p_everywhere_not_only_at_samples():
+    lim = LIMITS["linuxcnc"]
+    prog = program(PROGRAMS[-1])
+    pl = plan(prog, PlannerConfig("blend", lim, path_tol_m=0.1 * MM))
+    pc = pl.pieces
+    assert np.count_nonzero(pc.blend) == 6  # its three line/line corners are blended (two halves each)
+    p = np.repeat(np.arange(len(pc)), 50)
+    s = np.tile(np.linspace(0, 1, 50), len(pc)) * pc.length[p]
+    d = distance_to_program(prog, pc.point_at(p, s))
+    assert np.max(d) <= 0.1 * MM * (1 + 1e-9)
+    assert np.max(d) >= 0.99 * 0.1 * MM  # some corner uses the whole tolerance
+    # tangent everywhere except at the plan's stops
+    for (lo, hi) in pl.runs():
+        for k in range(lo, hi):
+            t_end = pc.tangent_at(np.array([k]), np.array([pc.length[k]]))[0]
+            t_next = pc.tangent_at(np.array([k + 1]), np.array([0.0]))[0]
+            assert np.allclose(t_end, t_next, atol=1e-6)
+            assert np.allclose(pc.point_at(np.array([k]), np.array([pc.length[k]]))[0], pc.p0[k + 1], atol=1e-12)
+
+
+@pytest.mark.parametrize("path", PROGRAMS, ids=lambda p: p.name)
+def test_exact_stop_ends_every_block_on_its_target_at_rest(path):
+    prog = program(path)
+    it = interp(prog, "exact-stop", LIMITS["paper"])
+    segs = prog.segments
+    ends = np.flatnonzero(np.diff(it.segment) != 0)  # last sample of each block
+    assert ends.size == len([s for s in segs if s.length > 1e-12]) - 1
+    for k in ends:
+        assert tuple(it.pos_unquantised[k]) == segs[it.segment[k]].end
+        assert it.planned_speed_m_s[k] == 0.0
+    assert tuple(it.pos_unquantised[-1]) == segs[-1].end
+
+
+def one_line(length_mm, angle_deg, feed_mm_min):
+    a = math.radians(angle_deg)
+    end = (length_mm * MM * math.cos(a), length_mm * MM * math.sin(a))
+    return Program((Line((0.0, 0.0), end, feed_mm_min / 60e3),))
+
+
+@pytest.mark.parametrize("angle_deg", [0.0, 30.0, 90.0])
+def test_a_long_line_ramps_at_amax_and_cruises_at_f(angle_deg):
+    """Trapezoid closed form: T = L/F + F/a, s(t) = a t^2 / 2 on the ramp,
+    with a = min_i amax_i / |t_i| (the axis box)."""
+    lim = MachineLimits((0.2, 0.25), (2.0, 3.0))
+    L, F = 0.1, 0.1
+    prog = one_line(L / MM, angle_deg, F * 60e3)
+    t = np.array([math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))])
+    a = min(lim.amax_m_s2[i] / abs(t[i]) for i in range(2) if abs(t[i]) > 1e-12)
+    pl = plan(prog, PlannerConfig("exact-stop", lim))
+    T = L / F + F / a
+    assert pl.motion_time_s == pytest.approx(T, rel=1e-12)
+    it = interp(prog, "exact-stop", lim)
+    n = it.n_samples - 1
+    assert n == math.ceil(T / it.ts_s - 1e-9)
+    sigma = T / (n * it.ts_s)
+    k = np.arange(1, n + 1)
+    tk = k * it.ts_s * sigma
+    ramp = tk < F / a
+    s = np.hypot(*it.pos_unquantised[1:].T)
+    assert np.allclose(s[ramp], 0.5 * a * tk[ramp] ** 2, atol=1e-12)
+    cruise = (tk > F / a + 1e-9) & (tk < T - F / a - 1e-9)
+    assert np.allclose(it.planned_speed_m_s[1:][cruise], F * sigma, rtol=1e-12)
+
+
+def test_a_short_line_is_a_triangle():
+    lim = MachineLimits((0.2, 0.2), (2.0, 2.0))
+    L, F = 0.002, 0.1  # sqrt(a L) = 0.063 < F
+    pl = plan(one_line(L / MM, 0.0, F * 60e3), PlannerConfig("exact-stop", lim))
+    assert pl.motion_time_s == pytest.approx(2 * math.sqrt(L / 2.0), rel=1e-12)
+    assert pl.profile.vp[0] == pytest.approx(math.sqrt(2.0 * L), rel=1e-12)
+
+
+@pytest.mark.parametrize("radius_mm", [2.0, 5.0, 50.0])
+def test_arc_speed_is_at_most_sqrt_of_a_n_r(radius_mm):
+    """On a circle v^2/R <= a_n = (sqrt 3/2) amax: v = min(F, sqrt(a_n R))."""
+    lim = MachineLimits((0.3, 0.3), (2.0, 2.0))
+    F = 0.25
+    R = radius_mm * MM
+    prog = gcode(f"G21 G90 G0 X{radius_mm} Y0\nG3 X{radius_mm} Y0 I{-radius_mm} J0 F{F * 60e3}\n")
+    it = interp(prog, "exact-stop", lim)
+    vc = min(F, math.sqrt(math.sqrt(3) / 2 * 2.0 * R))
+    cut = it.segment == 1
+    assert np.max(it.planned_speed_m_s[cut]) <= vc * (1 + 1e-12)
+    assert np.max(it.planned_speed_m_s[cut]) == pytest.approx(vc, rel=2e-3)
+    assert_within_limits(it, lim)
+
+
+def test_a_90_degree_corner_has_the_closed_form_blend():
+    """G64 P at a 90-degree corner: R = P / (1 - cos 45deg), the arc's
+    farthest point exactly P from the lines, and the corner speed
+    sqrt((sqrt 3/2) amax R)."""
+    lim = MachineLimits((0.2, 0.2), (2.0, 2.0))
+    P = 0.05 * MM
+    prog = gcode("G21 G90 G1 X50 Y0 F6000\nG1 X50 Y30\n")
+    pl = plan(prog, PlannerConfig("blend", lim, path_tol_m=P))
+    pc = pl.pieces
+    assert np.count_nonzero(pc.blend) == 2
+    R = P / (1 - math.cos(math.pi / 4))
+    assert np.allclose(pc.radius[pc.blend], R, rtol=1e-12)
+    assert np.allclose(pc.center[pc.blend], [50 * MM - R, R], atol=1e-15)
+    # the two halves meet on the bisector, P from both lines
+    mid = pc.p0[np.flatnonzero(pc.blend)[1]]
+    assert 50 * MM - mid[0] == pytest.approx(P, rel=1e-9) and mid[1] == pytest.approx(P, rel=1e-9)
+    v = math.sqrt(math.sqrt(3) / 2 * 2.0 * R)
+    assert pl.v_junction[np.flatnonzero(pc.blend)[1]] == pytest.approx(v, rel=1e-12)
+    # and the time: two trapezoids from rest to v and back, against the closed forms
+    d = R  # tangent distance at 90 degrees: R tan 45deg
+    F = 0.1
+    t_line = lambda L: (L - (F * F) / 4.0 - (F * F - v * v) / 4.0) / F + F / 2.0 + (F - v) / 2.0  # noqa: E731
+    a_arc = math.sqrt(4.0 - (v * v / R) ** 2)
+    assert a_arc >= 1.0
+    T = t_line(0.05 - d) + t_line(0.03 - d) + (math.pi / 2) * R / v
+    assert pl.motion_time_s == pytest.approx(T, rel=1e-9)
+
+
+def test_grbl_junction_deviation_speed():
+    """grbl: v^2 = a delta sin(phi/2) / (1 - sin(phi/2)), a along the
+    junction unit vector (45 degrees at a square corner: sqrt 2 amax)."""
+    lim = MachineLimits((0.2, 0.2), (2.0, 2.0))
+    delta = 0.01 * MM
+    prog = gcode("G21 G90 G1 X50 Y0 F6000\nG1 X50 Y30\n")
+    pl = plan(prog, PlannerConfig("junction-deviation", lim, path_tol_m=delta))
+    sh = math.sin(math.pi / 4)
+    v = math.sqrt(2.0 * math.sqrt(2) * delta * sh / (1 - sh))
+    assert pl.v_junction[1] == pytest.approx(v, rel=1e-12)
+    # the velocity turns within one sample by 2 v sin(45deg) at most
+    it = interp(prog, "junction-deviation", lim, path_tol_m=delta)
+    dv = np.abs(np.diff(fd(it.pos_unquantised, it.ts_s, 1), axis=0))
+    assert np.max(dv) <= v * (1 + 1e-9) + 2 * 2.0 * it.ts_s
+    assert np.max(dv) >= 0.5 * v  # the corner is a velocity step, not a ramp
+
+
+def test_lookahead_window_limits_the_speed_on_short_blocks():
+    """Collinear 1 mm blocks: with N blocks of look-ahead the planner must be
+    able to stop within the N blocks ahead of a junction, v_j <= sqrt(2 a N L),
+    and peaks inside a block at sqrt(v_j^2 + a L); whole program: F."""
+    lim = MachineLimits((0.2, 0.2), (2.0, 2.0))
+    a, L = 2.0, 1 * MM
+    segs = tuple(Line((i * MM, 0.0), ((i + 1) * MM, 0.0), 0.1) for i in range(200))
+    prog = Program(segs)
+    times = []
+    for n in (1, 2, 0):
+        pl = plan(prog, PlannerConfig("blend", lim, lookahead_blocks=n))
+        vj = min(0.1, math.sqrt(2 * a * n * L)) if n else 0.1
+        assert np.max(pl.v_junction) == pytest.approx(vj, rel=1e-9)
+        assert np.max(pl.profile.vp) == pytest.approx(min(0.1, math.sqrt(vj * vj + a * L)), rel=1e-9)
+        times.append(pl.motion_time_s)
+    assert times[0] > times[1] > times[2] == pytest.approx(0.2 / 0.1 + 0.1 / a, rel=1e-9)
+
+
+def test_q_straightens_a_zigzag_within_q():
+    lim = MachineLimits((0.2, 0.2), (2.0, 2.0))
+    pts = [(i * 0.05, 0.004 * (-1) ** i) for i in range(101)]
+    text = "G21 G90 G0 X0 Y0.004\n" + "".join(f"G1 X{x} Y{y} F6000\n" for x, y in pts[1:])
+    prog = gcode(text)
+    without = plan(prog, PlannerConfig("blend", lim, path_tol_m=0.001 * MM, naive_tol_m=0.0))
+    merged = plan(prog, PlannerConfig("blend", lim, path_tol_m=0.001 * MM, naive_tol_m=0.01 * MM))
+    assert merged.motion_time_s < 0.8 * without.motion_time_s
+    assert not np.any(merged.pieces.blend[1:-1])  # the inner corners vanished
+    d = distance_to_program(prog, merged.pieces.p0)
+    assert np.max(d) <= 0.01 * MM
+
+
+def test_blend_beats_exact_stop_and_linuxcnc_on_the_part():
+    """At LinuxCNC's limits and 1 ms, laser_part.ngc under G64 P0.05:
+    LinuxCNC 2.9 took 24.121 s (measured headless, docs/planner.md)."""
+    lim = LIMITS["linuxcnc"]
+    prog = program(PROGRAMS[-1])
+    blend = interp(prog, "blend", lim, ts_ns=1_000_000)
+    stop = interp(prog, "exact-stop", lim, ts_ns=1_000_000)
+    t_blend = (blend.n_samples - 1) * blend.ts_s
+    assert t_blend < 24.121
+    assert t_blend < (stop.n_samples - 1) * stop.ts_s
+
+
+toppra = pytest.importorskip("toppra")
+
+
+@pytest.mark.parametrize("mode", ["blend", "exact-stop"])
+@pytest.mark.parametrize("path", PROGRAMS, ids=lambda p: p.name)
+def test_cycle_time_within_10_percent_of_toppra(path, mode):
+    from cnc_interp.planner.reference import toppra_time_s
+
+    pl = plan(program(path), PlannerConfig(mode, LIMITS["linuxcnc"]))
+    t_opt = toppra_time_s(pl)
+    assert pl.motion_time_s <= 1.10 * t_opt
+    assert pl.motion_time_s >= 0.99 * t_opt  # toppra is the optimum: nothing legal is much faster
+
+
+def test_toppra_agrees_with_the_trapezoid_closed_form():
+    from cnc_interp.planner.reference import toppra_time_s
+
+    lim = MachineLimits((0.2, 0.2), (2.0, 2.0))
+    pl = plan(one_line(100.0, 0.0, 6000.0), PlannerConfig("exact-stop", lim))
+    assert toppra_time_s(pl) == pytest.approx(0.1 / 0.1 + 0.1 / 2.0, rel=1e-3)
