@@ -184,7 +184,34 @@ def test_invalid_parameter_at_start_up_raises_naming_it():
             InterpolatorNode(context=ctx, parameter_overrides=P(timing_mode="fast"))
 
 
-@pytest.mark.parametrize("preset", ["paper", "mismatched"])
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_planned_part_graph_equals_batch(tmp_path, mode):
+    """With the planner on (G64 P blends, limits from the preset) the graph's
+    samples are still the batch's, sample for sample."""
+    import json
+
+    from cnc_interp.planner import PlannerConfig
+
+    prog = tmp_path / "part.ngc"
+    prog.write_text(PART)
+    cfg = PlannerConfig("blend", load_machine("linuxcnc").limits, path_tol_m=1e-4)
+    machine, nodes, info, an = run_graph(tmp_path, mode, machine_name="linuxcnc", program=str(prog),
+                                         ts_rule="fixed", ts_ms=1.0, settle_s=0.05,
+                                         planner_json=json.dumps(cfg.to_dict()))
+    assert info["planner"]["mode"] == "blend"
+    it = interpolator_from_run_info(info)
+    assert it.plan is not None and np.count_nonzero(it.plan.pieces.blend) > 0
+    batch = simulate_interpolated(it, machine)
+    s = an.samples
+    assert s.complete_prefix() == s.n == batch.k.size
+    for i, ax in enumerate("xy"):
+        assert np.array_equal(s.sp[:, i], batch.axis(ax).cmd_m)
+        assert np.max(np.abs(s.fb[ax][:, 1] - batch.axis(ax).load_m)) <= 1e-12
+    ce = batch.contour_error()
+    assert an.summary["contour_error"]["max_abs_m"] == pytest.approx(np.nanmax(np.abs(ce)), rel=1e-9)
+
+
+@pytest.mark.parametrize("preset", ["paper", "mismatched", "linuxcnc"])
 def test_presets_are_read_by_rcl_exactly_as_by_the_core(preset):
     """rcl's own YAML parser (no anchors or aliases) takes every preset, and
     the drive node ends up with the parameters the core reads."""

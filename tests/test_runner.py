@@ -181,3 +181,34 @@ def test_bad_gcode_refused_naming_file_line_and_word(tmp_path):
     assert r.returncode == 2
     assert f"{prog}:3:" in r.stderr and "'X20'" in r.stderr
     assert not (tmp_path / "r").exists()
+
+
+def test_planner_options_travel_to_the_graph(tmp_path):
+    """--planner and its options reach the interpolator node (the run_info
+    in the bag names them) and the graph's run equals the batch's."""
+    out = tmp_path / "planned"
+    r = cnc_sim("--out", str(out), "--no-plots", "--machine", "linuxcnc", *SMALL, "--planner", "exact-stop",
+                "--amax", "1500")
+    assert r.returncode == 0, r.stderr[-3000:]
+    s = json.loads((out / "summary.json").read_text())
+    b = subprocess.run([sys.executable, "-m", "cnc_analysis.cli", "--machine", "linuxcnc", *SMALL, "--planner",
+                        "exact-stop", "--amax", "1500", "--out", str(tmp_path / "batch"), "--no-plots"],
+                       capture_output=True, text=True, timeout=120)
+    assert b.returncode == 0, b.stderr[-3000:]
+    sb = json.loads((tmp_path / "batch" / "summary.json").read_text())
+    assert s["contour_error"]["max_abs_m"] == pytest.approx(sb["contour_error"]["max_abs_m"], rel=1e-9)
+    assert s["sampling"]["n_samples"] == sb["sampling"]["n_samples"]
+    assert s["sampling"]["planner"]["mode"] == "exact-stop"
+    assert s["sampling"]["planner"]["limits"]["amax_m_s2"] == [1.5, 1.5]
+
+
+@pytest.mark.parametrize("bad, needle", [
+    (["--planner", "blend", "--machine", "paper", "--blend-tol", "-1"], "--blend-tol"),
+    (["--planner", "blend", "--machine", "paper", "--lookahead", "-3"], "--lookahead"),
+    (["--planner", "exact-stop", "--machine", "paper", "--amax", "0"], "--amax"),
+])
+def test_bad_planner_options_refused_in_user_units(bad, needle):
+    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli", *SMALL, *bad], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2
+    assert needle in r.stderr and "Traceback" not in r.stderr
+

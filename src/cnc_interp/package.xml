@@ -14,6 +14,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>ruckig</exec_depend>   <!-- PyPI: jerk-limited exact stop -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -12,7 +12,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=["setuptools"],
+    install_requires=["setuptools", "numpy", "ruckig"],
     zip_safe=False,
     maintainer="CNC contouring emulator maintainers",
     maintainer_email="maintainers@cnc-contouring.invalid",

@@ -125,7 +125,7 @@ def result_from_samples(info: dict, machine: Machine, s: RunSamples, n_used: int
             vel_m_s=f[:, 2].copy(), current_a=f[:, 3].copy(), dac_v=dac, dac_word=dac / p.kc_v_per_bit,
             ferr_m=cmd - f[:, 0], flags=flags,
         )
-    cfg = {k: info.get(k) for k in ("ts_rule", "scheme", "blu_m", "accel_m_s2", "settle_s", "mode", "window")}
+    cfg = {k: info.get(k) for k in ("ts_rule", "scheme", "blu_m", "accel_m_s2", "settle_s", "mode", "window", "planner")}
     if cross_coupling and cross_coupling.get("kcc"):
         cfg["cross_coupling"] = dict(cross_coupling)
     return SimResult(
