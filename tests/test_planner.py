@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cnc_analysis.machine import load_machine
+from cnc_analysis.simulation.machine import load_machine
 from cnc_interp.gcode import parse_program, read_program
 from cnc_interp.geometry import Line, Program
 from cnc_interp.interpolators import Interpolator

@@ -82,8 +82,8 @@ def test_bag_opens_with_mcap_reader_and_metadata_is_rosbag2(small_run):
 
 
 def test_offline_summary_of_the_bag_equals_the_live_one(small_run):
-    from cnc_analysis.bagio import result_from_bag
-    from cnc_analysis.summary import summarize
+    from cnc_analysis.io.bags import result_from_bag
+    from cnc_analysis.metrics.summary import summarize
 
     out, _ = small_run
     live = json.loads((out / "summary.json").read_text())
@@ -119,7 +119,7 @@ def test_bad_input_refused_before_start(tmp_path, bad, needle):
 
 def test_bad_machine_file_refused_before_start(tmp_path):
     bad = tmp_path / "bad_machine.yaml"
-    from cnc_analysis.machine import preset_path
+    from cnc_analysis.simulation.machine import preset_path
 
     doc = yaml.safe_load(preset_path("paper").read_text())
     doc["/**"]["ros__parameters"]["y"] = dict(doc["/**"]["ros__parameters"]["x"], umax_v=-1.0)
@@ -149,7 +149,7 @@ def test_a_failing_node_is_named_and_ends_the_run(tmp_path):
 
 
 def test_ctrl_c_stops_every_node_and_keeps_the_bag(tmp_path):
-    from cnc_analysis.bagio import read_bag
+    from cnc_analysis.io.bags import read_bag
 
     out = tmp_path / "interrupted"
     cmd = [sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--domain-id", DOMAIN, "--out", str(out),
@@ -191,7 +191,7 @@ def test_planner_options_travel_to_the_graph(tmp_path):
                 "--amax", "1500")
     assert r.returncode == 0, r.stderr[-3000:]
     s = json.loads((out / "summary.json").read_text())
-    b = subprocess.run([sys.executable, "-m", "cnc_analysis.cli", "--machine", "linuxcnc", *SMALL, "--planner",
+    b = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.run_args", "--machine", "linuxcnc", *SMALL, "--planner",
                         "exact-stop", "--amax", "1500", "--out", str(tmp_path / "batch"), "--no-plots"],
                        capture_output=True, text=True, timeout=120)
     assert b.returncode == 0, b.stderr[-3000:]
@@ -208,7 +208,7 @@ def test_planner_options_travel_to_the_graph(tmp_path):
     (["--planner", "exact-stop", "--machine", "paper", "--amax", "0"], "--amax"),
 ])
 def test_bad_planner_options_refused_in_user_units(bad, needle):
-    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli", *SMALL, *bad], capture_output=True, text=True, timeout=60)
+    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.run_args", *SMALL, *bad], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2
     assert needle in r.stderr and "Traceback" not in r.stderr
 
