@@ -1,0 +1,114 @@
+"""Motion planner bench: cycle time against toppra's optimum on every shipped
+program, the LinuxCNC anchor on laser_part.ngc, and the planning rate at
+10^3 .. 10^6 blocks (it must stay flat: the planner is linear in blocks).
+
+    .venv/bin/python bench/planner.py [--quick]
+
+Prints tables and, as the last line, one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from cnc_analysis.simulation.machine import load_machine
+from cnc_interp.gcode import read_program
+from cnc_interp.geometry import Line, Program
+from cnc_interp.interpolators import Interpolator
+from cnc_interp.planner import PlannerConfig, plan
+from cnc_interp.planner.reference import toppra_time_s
+
+ROOT = Path(__file__).resolve().parents[1]
+PROGRAMS = sorted((ROOT / "src/cnc_bringup/cnc_bringup/programs").glob("*.ngc"))
+LINUXCNC = {"blend_p0.05_s": 24.121, "blend_p0.05_dev_mm": 0.0318, "as_is_s": 23.649}  # LinuxCNC 2.9, 1 ms
+
+
+def read(path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return read_program(path)
+
+
+def zigzag(n: int) -> Program:
+    """n lines of 0.5 .. 1.5 mm turning by 0 .. 60 degrees (a CAM-like polyline)."""
+    rng = np.random.default_rng(1)
+    ang = np.cumsum(rng.uniform(-math.pi / 3, math.pi / 3, n))
+    step = rng.uniform(0.5e-3, 1.5e-3, n)
+    pts = np.concatenate([[[0.0, 0.0]], np.cumsum(np.column_stack([step * np.cos(ang), step * np.sin(ang)]), 0)])
+    pts = [tuple(p) for p in pts.tolist()]
+    return Program(tuple(Line(pts[i], pts[i + 1], 0.1) for i in range(n)))
+
+
+def distance_to_program(prog, pts):
+    d = np.full(len(pts), np.inf)
+    for sg in prog.segments:
+        d = np.minimum(d, np.abs(sg.distance(pts)))
+    return d
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="rates up to 10^5 blocks only")
+    args = ap.parse_args(argv)
+    lim = load_machine("linuxcnc").limits
+    out = {"toppra": [], "rates": [], "laser_part": {}}
+
+    print("cycle time against toppra (LinuxCNC limits: 166.67 mm/s, 2000 mm/s^2)")
+    print(f"{'program':24s} {'mode':11s} {'planner s':>10s} {'toppra s':>10s} {'ratio':>7s}")
+    for path in PROGRAMS:
+        prog = read(path)
+        for mode in ("blend", "exact-stop"):
+            pl = plan(prog, PlannerConfig(mode, lim))
+            t_opt = toppra_time_s(pl)
+            r = pl.motion_time_s / t_opt
+            out["toppra"].append({"program": path.name, "mode": mode, "planner_s": pl.motion_time_s,
+                                  "toppra_s": t_opt, "ratio": r})
+            print(f"{path.name:24s} {mode:11s} {pl.motion_time_s:10.3f} {t_opt:10.3f} {r:7.4f}")
+    worst = max(e["ratio"] for e in out["toppra"])
+    out["toppra_worst_ratio"] = worst
+    print(f"worst ratio {worst:.4f} (acceptance <= 1.10, goal 1.05)\n")
+
+    prog = read(ROOT / "src/cnc_bringup/cnc_bringup/programs/laser_part.ngc")
+    print("laser_part.ngc at LinuxCNC's limits, Ts = 1 ms, no dwells (LinuxCNC 2.9: G64 P0.05 24.121 s, as is 23.649 s)")
+    print(f"{'planner':26s} {'cycle s':>8s} {'max dev mm':>10s} {'plan ms':>8s}")
+    rows = [("none (paper, constant F)", None), ("exact-stop", PlannerConfig("exact-stop", lim)),
+            ("blend P0.05", PlannerConfig("blend", lim, path_tol_m=5e-5)),
+            ("blend P0.01", PlannerConfig("blend", lim, path_tol_m=1e-5)),
+            ("junction-deviation 0.01", PlannerConfig("junction-deviation", lim, path_tol_m=1e-5))]
+    for name, cfg in rows:
+        t0 = time.perf_counter()
+        it = Interpolator(prog, 1_000_000, planner=cfg, settle_s=0.0)
+        dt = time.perf_counter() - t0
+        cyc = (it.n_samples - 1) * it.ts_s
+        dev = float(np.max(distance_to_program(prog, it.pos_unquantised)))
+        out["laser_part"][name] = {"cycle_s": cyc, "max_dev_mm": dev * 1e3, "build_s": dt}
+        print(f"{name:26s} {cyc:8.3f} {dev * 1e3:10.4f} {dt * 1e3:8.1f}")
+    out["laser_part"]["linuxcnc"] = LINUXCNC
+    print()
+
+    print("planning rate (blend, whole-program look-ahead), ratio to the rate at 10^3 blocks")
+    sizes = [10 ** 3, 10 ** 4, 10 ** 5] + ([] if args.quick else [10 ** 6])
+    base = None
+    for n in sizes:
+        prog = zigzag(n)
+        cfg = PlannerConfig("blend", lim)
+        t0 = time.perf_counter()
+        pl = plan(prog, cfg)
+        dt = time.perf_counter() - t0
+        rate = n / dt
+        base = base or rate
+        out["rates"].append({"blocks": n, "plan_s": dt, "blocks_per_s": rate, "ratio_to_1e3": rate / base})
+        print(f"{n:>8d} blocks  {dt:8.3f} s  {rate:10.0f} blocks/s  ratio {rate / base:5.2f}  ({pl.n_pieces} pieces)")
+    print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
