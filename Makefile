@@ -47,6 +47,7 @@ bench: setup
 	$(PY) bench/core_speed.py
 	$(PY) bench/graph_speed.py
 	$(PY) bench/sweep_speed.py
+	$(PY) bench/planner.py
 
 clean:
 	rm -rf $(VENV) build src/*/build src/*/*.egg-info
