@@ -280,3 +280,38 @@ def test_toppra_agrees_with_the_trapezoid_closed_form():
     lim = MachineLimits((0.2, 0.2), (2.0, 2.0))
     pl = plan(one_line(100.0, 0.0, 6000.0), PlannerConfig("exact-stop", lim))
     assert toppra_time_s(pl) == pytest.approx(0.1 / 0.1 + 0.1 / 2.0, rel=1e-3)
+
+
+def test_block_tolerances_and_exact_stop_win_over_the_defaults():
+    """Per-block G64 P (``path_tol_m``) and G61 (``exact_stop``), as the
+    G-code reader sets them, override the planner's P; 0 means 'not given'."""
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class CutLine(Line):
+        path_tol_m: float = 0.0
+        exact_stop: bool = False
+
+    lim = MachineLimits((0.2, 0.2), (2.0, 2.0))
+    pts = [(0, 0), (0.02, 0), (0.02, 0.02), (0, 0.02), (0, 0.04)]
+    tols = [0.01 * MM, 0.01 * MM, 0.0, 0.0]
+    stops = [False, False, True, False]
+    segs = tuple(CutLine(pts[i], pts[i + 1], 0.1, path_tol_m=tols[i], exact_stop=stops[i]) for i in range(4))
+    pl = plan(Program(segs), PlannerConfig("blend", lim, path_tol_m=0.05 * MM))
+    pc = pl.pieces
+    R = lambda p: p / (1 - math.cos(math.pi / 4))  # noqa: E731
+    radii = sorted(set(np.round(pc.radius[pc.blend], 15)))
+    # corner 1 between two blocks of P 0.01: R(0.01); corner 2 (P 0.01 and 'none'): the smaller, R(0.01);
+    # corner 3 after a G61 block: an exact stop, no blend
+    assert np.count_nonzero(pc.blend) == 4
+    assert np.allclose(radii, [R(0.01 * MM)])
+    assert np.count_nonzero(pl.v_junction[1:-1] == 0.0) == 1
+
+
+def test_jerk_limited_long_line_takes_the_s_curve_closed_form():
+    """Rest to rest with vmax, amax, jmax (v >= a^2/j, long enough to cruise):
+    T = L/v + v/a + a/j."""
+    lim = MachineLimits((0.2, 0.2), (2.0, 2.0), jmax_m_s3=(50.0, 50.0))
+    L, F = 0.1, 0.1
+    pl = plan(one_line(L / MM, 0.0, F * 60e3), PlannerConfig("exact-stop", lim))
+    assert pl.motion_time_s == pytest.approx(L / F + F / 2.0 + 2.0 / 50.0, rel=1e-9)

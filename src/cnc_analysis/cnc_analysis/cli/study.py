@@ -52,14 +52,14 @@ def format_table(study: StudyResult, metrics=DEFAULT_PLOT_METRICS) -> str:
     return "\n".join(lines)
 
 
-def parse_sweep(text: str) -> tuple[str, list]:
+def parse_sweep(text: str, allowed=SWEEP_PARAMS) -> tuple[str, list]:
     """``name=a:b:n`` (n values from a to b) or ``name=v1,v2,...``."""
     if "=" not in text:
         raise ValueError(f"--sweep wants name=start:stop:count or name=v1,v2,..., got {text!r}")
     name, spec = text.split("=", 1)
     name = name.strip()
-    if name not in SWEEP_PARAMS:
-        raise ValueError(f"unknown sweep parameter {name!r}; choose from {', '.join(SWEEP_PARAMS)}")
+    if name not in allowed:
+        raise ValueError(f"unknown sweep parameter {name!r}; choose from {', '.join(allowed)}")
     try:
         if ":" in spec:
             a, b, n = spec.split(":")
@@ -143,9 +143,17 @@ def main(argv=None) -> int:
     ap.add_argument("--kcc", type=float, default=None, help="cross-coupling gain for every configuration")
     ap.add_argument("--objective", default="circular_deviation_m", choices=list(METRICS), help="figure to minimise")
     ap.add_argument("--out", type=Path, default=None, help="write study.csv and study.png into this directory")
+    g = ap.add_argument_group("planner trade-off on a part (docs/planner.md)")
+    g.add_argument("--part", type=Path, default=None,
+                   help="G-code part: sweep the planner's amax [mm/s^2], jmax [mm/s^3], blend_tol [mm], feed [mm/min] "
+                        "with --sweep; prints cycle time, contour error and overburn, the Pareto front")
+    g.add_argument("--planner", default="blend", choices=("exact-stop", "blend", "junction-deviation"),
+                   help="planner of the --part study (default blend)")
     args = ap.parse_args(argv)
     warnings.simplefilter("default")
     try:
+        if args.part is not None:
+            return planner_study_main(args)
         if args.paper:
             rows = paper_study()
             print(format_paper_table(rows))
@@ -182,6 +190,41 @@ def main(argv=None) -> int:
         write_csv(study, args.out / "study.csv")
         plot_study(study).savefig(args.out / "study.png", dpi=120)
         print(f"wrote {args.out / 'study.csv'} and {args.out / 'study.png'}")
+    return 0
+
+
+def planner_study_main(args) -> int:
+    """``cnc-study --part FILE --sweep amax=...``: see
+    :mod:`cnc_analysis.simulation.planner_study`."""
+    from cnc_interp.gcode import read_program
+
+    from cnc_analysis.simulation.planner_study import PLANNER_SWEEP, plot_pareto, run_planner_study
+
+    if not args.sweep:
+        raise ValueError("--part needs at least one --sweep of " + ", ".join(PLANNER_SWEEP))
+    sweeps = dict(parse_sweep(s, PLANNER_SWEEP) for s in args.sweep)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        prog = read_program(args.part)
+    machine = load_machine(args.machine)
+    n_cfg = math.prod(len(v) for v in sweeps.values())
+    with progress(total=n_cfg, desc="planner sweep", unit="cfg") as bar:
+        rows = run_planner_study(machine, prog, args.planner, sweeps, ts_s=(args.ts or 1.0) * 1e-3,
+                                 progress=bar.update)
+    names = list(sweeps)
+    head = "".join(f"{n + ' [' + PLANNER_SWEEP[n][0] + ']':>18}" for n in names)
+    print(head + f"{'cycle [s]':>11}{'max |e| [um]':>14}{'worst corner [um]':>19}{'overburn':>10}  Pareto")
+    for r in rows:
+        print("".join(f"{r[n]:18.5g}" for n in names) + f"{r['cycle_s']:11.3f}{r['max_contour_error_m'] * 1e6:14.1f}"
+              f"{r['worst_corner_m'] * 1e6:19.1f}{r['worst_overburn']:10.2f}  {'*' if r['pareto'] else ''}")
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        with open(args.out / "planner_study.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, names + ["cycle_s", "max_contour_error_m", "worst_corner_m", "worst_overburn", "pareto"])
+            w.writeheader()
+            w.writerows(rows)
+        plot_pareto(rows, names).savefig(args.out / "planner_study.png", dpi=120)
+        print(f"wrote {args.out / 'planner_study.csv'} and {args.out / 'planner_study.png'}")
     return 0
 
 

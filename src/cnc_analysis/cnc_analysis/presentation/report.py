@@ -120,6 +120,8 @@ _FIG_CAPTIONS = {
     "trajectory_pair": "The other direction: programmed and actual trajectory.",
     "contour_pair": "The other direction: contour error along the path.",
     "axes_pair": "The other direction: following error and DAC output.",
+    "feed": "Feed along the path: programmed F, planned (setpoints) and achieved (table).",
+    "energy": "Laser energy per mm along the path against its nominal S/F (above 1: overburn where the head slows).",
 }
 
 
@@ -234,7 +236,7 @@ def _program_rows(program, limit=200):
 def render_html(result, summary: dict, plot_paths: dict | None = None, *, pair_summary: dict | None = None,
                 diagnostics: list[str] | None = None, interpolator: dict | None = None,
                 hysteresis_m: float | None = None, now: _dt.datetime | None = None,
-                command: list[str] | None = None) -> str:
+                command: list[str] | None = None, motion: dict | None = None) -> str:
     """The report page as a string. ``plot_paths``: ``{name: {'png': path}}``
     (embedded as base64 PNG)."""
     now = now or _dt.datetime.now(_dt.timezone.utc)
@@ -243,6 +245,10 @@ def render_html(result, summary: dict, plot_paths: dict | None = None, *, pair_s
     title = f"Contouring report: {prog.name} on {mach.name}"
     diags = diagnostics if diagnostics is not None else diagnose(
         s, pair_summary=pair_summary, interpolator=interpolator, hysteresis_m=hysteresis_m)
+    if motion is not None and diagnostics is None:
+        from cnc_analysis.presentation.motion_report import motion_diagnosis
+
+        diags = list(diags) + motion_diagnosis(motion, result.config.get("planner"))
     parts = [
         "<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
         f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>",
@@ -265,6 +271,10 @@ def render_html(result, summary: dict, plot_paths: dict | None = None, *, pair_s
             [f"chord error [{UM}]", fmt_um(interpolator["chord_error_m"])],
             [f"setpoints' largest contour error (with BLU rounding) [{UM}]", fmt_um(interpolator["setpoint_max_abs_m"])],
         ]))
+    if motion is not None:
+        from cnc_analysis.presentation.motion_report import motion_section
+
+        parts.append(motion_section(motion, result.config.get("planner")))
     circles = [c for c in (s.get("circle"), (pair_summary or {}).get("circle")) if c]
     if circles:
         parts += ["<h2>Circle test (ISO 230-4)</h2>",
@@ -328,6 +338,13 @@ def write_run_artifacts(result, summary: dict, out_dir, pair=None, *, formats=("
     if "png" not in fm:
         fm = ("png",) + fm  # the report embeds the PNGs
     plots = plot_run(result, out / "plots", pair, formats=fm)
+    from cnc_analysis.metrics.motion import motion_figures
+    from cnc_analysis.presentation.motion_plots import energy_plot, feed_plot
+
+    motion = motion_figures(result)
+    plots["feed"] = feed_plot(result, motion, out / "plots", formats=fm)
+    if motion["energy"]["worst_ratio"] is not None:
+        plots["energy"] = energy_plot(result, motion, out / "plots", formats=fm)
     paths = {name: dict(pd.paths) for name, pd in plots.items()}
     pair_summary = summarize(pair) if pair is not None else None
     hyst = (summary.get("circle") or {}).get("hysteresis_m")  # a program that runs both directions
@@ -336,7 +353,7 @@ def write_run_artifacts(result, summary: dict, out_dir, pair=None, *, formats=("
         hyst = pf["hysteresis_m"] if pf else None
     interp = interpolator_figures(result)
     page = render_html(result, summary, paths, pair_summary=pair_summary, interpolator=interp,
-                       hysteresis_m=hyst, now=now)
+                       hysteresis_m=hyst, now=now, motion=motion)
     rp = out / "report.html"
     rp.write_text(page, encoding="utf-8")
     return {"plots": paths, "report": rp}

@@ -59,7 +59,7 @@ class Blocks:
     sp0: np.ndarray  # programmed path position at the block's start [m]
     feed: np.ndarray
     rapid: np.ndarray
-    path_tol: np.ndarray  # per block G64 P [m], NaN: not given
+    path_tol: np.ndarray  # per block G64 P [m], NaN: not given (None or 0: the planner's default)
     naive_tol: np.ndarray
     exact_stop: np.ndarray
 
@@ -78,8 +78,8 @@ class Blocks:
                 rows.append((
                     i, arc, sg.start, sg.end, sg.center if arc else (0.0, 0.0), sg.radius if arc else 0.0,
                     sg.start_angle if arc else 0.0, sg.sweep if arc else 0.0, L, s0, sg.feed_m_s,
-                    bool(getattr(sg, "rapid", False)), np.nan if pt is None else float(pt),
-                    np.nan if nt is None else float(nt), bool(getattr(sg, "exact_stop", False)),
+                    bool(getattr(sg, "rapid", False)), np.nan if not pt else float(pt),
+                    np.nan if not nt else float(nt), bool(getattr(sg, "exact_stop", False)),
                 ))
             s0 += L
         if not rows:

@@ -1,0 +1,160 @@
+"""Motion figures of a run: cycle time, programmed / planned / achieved feed,
+limit use per axis, corner deviation per corner, laser energy per mm.
+
+Feeds per sample ``k`` (``Ts`` the sampling period):
+
+- programmed: the block's F (the rapid rate on G0);
+- planned: ``|v_cmd[k]|``, the setpoints' velocity (the planned profile
+  averaged over the sample);
+- achieved: ``|p_table[k+1] - p_table[k]| / Ts``.
+
+Limit use: peaks of ``|v_i|``, ``|a_i| = |v_i[k+1] - v_i[k]| / Ts`` and
+``|j_i|`` (one more difference) of the commanded velocity of each axis,
+against the preset's limits.
+
+Laser power per sample (the S word of the block): ``M3`` constant ``S``;
+``M4`` ``S min(1, v_planned / F)`` (grbl's laser mode); off on rapids and
+after ``M5``. A program without any M3/M4 is shown as a constant beam
+(relative power 1) on every cut. Energy per mm along the path, in bins of
+``bin_m`` of programmed path position: ``E / L = sum(P Ts) / sum(|dp_table|)``,
+reported against the nominal ``S / F`` (the energy per mm at the programmed
+feed): a ratio above 1 is overburn where the head slows with the beam on.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+CORNER_MIN_DEG = 5.0
+
+
+@dataclass(frozen=True)
+class Corner:
+    """One corner between two cutting blocks."""
+
+    line_no: int  # G-code line of the block that starts at the corner
+    segment: int
+    vertex_m: tuple[float, float]
+    turn_deg: float
+    planned_m: float  # closest approach of the setpoints to the vertex (the planned rounding)
+    actual_m: float  # closest approach of the table to the vertex
+    planned_speed_m_s: float  # planned speed where the setpoints pass closest to the corner
+
+
+def laser_power(program, segment: np.ndarray, speed_m_s: np.ndarray) -> tuple[np.ndarray, str]:
+    """Power per sample (S units, or relative 1) and what it was taken from."""
+    segs = program.segments
+    lasered = any(getattr(s, "laser_mode", "off") in ("M3", "M4") for s in segs)
+    mode = np.array([getattr(s, "laser_mode", "off") if lasered else ("off" if getattr(s, "rapid", False) else "M3")
+                     for s in segs])
+    s_word = np.array([float(getattr(s, "power", 0.0)) if lasered else 1.0 for s in segs])
+    feed = np.array([s.feed_m_s for s in segs])
+    m = mode[segment]
+    rapid = np.array([bool(getattr(s, "rapid", False)) for s in segs])[segment]
+    p = np.where(m == "M3", s_word[segment], 0.0)
+    p = np.where(m == "M4", s_word[segment] * np.minimum(1.0, speed_m_s / feed[segment]), p)
+    p = np.where(rapid, 0.0, p)
+    return p, ("program S words, M3/M4" if lasered else "no M3/M4 in the program: constant relative power 1 on cuts")
+
+
+def energy_per_mm(path_s: np.ndarray, power: np.ndarray, ts_s: float, step_m: np.ndarray,
+                  bin_m: float = 5e-4) -> tuple[np.ndarray, np.ndarray]:
+    """``(bin centres [m], energy per metre [power-units s / m])`` along the
+    programmed path; bins with no motion are NaN."""
+    if path_s.size == 0:
+        return np.zeros(0), np.zeros(0)
+    idx = np.floor(path_s / bin_m).astype(np.int64)
+    n = int(idx.max()) + 1
+    e = np.bincount(idx, weights=power * ts_s, minlength=n)
+    d = np.bincount(idx, weights=step_m, minlength=n)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        epm = np.where((d > 1e-12) & (e > 0), e / d, np.nan)
+    return (np.arange(n) + 0.5) * bin_m, epm
+
+
+def corners(result, planned_speed: np.ndarray) -> list[Corner]:
+    prog = result.program
+    segs = prog.segments
+    n = planned_speed.size
+    cmd, act, segment = result.command_xy[:n], result.actual_xy[:n], result.segment[:n]
+    out = []
+    for i in range(len(segs) - 1):
+        a, b = segs[i], segs[i + 1]
+        if getattr(a, "rapid", False) or getattr(b, "rapid", False) or a.length <= 0 or b.length <= 0:
+            continue
+        t1 = a.tangent_at(np.array([a.length]))[0]
+        t2 = b.tangent_at(np.array([0.0]))[0]
+        turn = math.degrees(math.atan2(abs(t1[0] * t2[1] - t1[1] * t2[0]), float(t1 @ t2)))
+        if turn < CORNER_MIN_DEG:
+            continue
+        near = (segment == i) | (segment == i + 1)
+        if not near.any():
+            continue
+        v = np.asarray(a.end)
+        dc = np.hypot(*(cmd[near] - v).T)
+        k = int(np.argmin(dc))
+        out.append(Corner(
+            int(getattr(b, "line_no", 0)), i + 1, (float(v[0]), float(v[1])), turn,
+            float(dc[k]), float(np.min(np.hypot(*(act[near] - v).T))), float(planned_speed[near][k]),
+        ))
+    return out
+
+
+def motion_figures(result, bin_m: float = 5e-4) -> dict:
+    """The figures of the module docstring as plain data (SI units)."""
+    ts = result.ts_ns * 1e-9
+    n = result.n_program_samples
+    vel = np.column_stack([result.x.vel_cmd_m_s, result.y.vel_cmd_m_s])[:n]
+    planned = np.hypot(vel[:, 0], vel[:, 1])
+    act = result.actual_xy[:n]
+    step = np.zeros(n)
+    step[:-1] = np.hypot(*np.diff(act, axis=0).T)
+    achieved = step / ts
+    segs = result.program.segments
+    seg = result.segment[:n]
+    programmed = np.array([s.feed_m_s for s in segs])[seg]
+    acc = np.abs(np.diff(vel, axis=0)) / ts
+    jerk = np.abs(np.diff(vel, 2, axis=0)) / ts ** 2
+    lim = getattr(result.machine, "limits", None)
+    use = {}
+    for i, ax in enumerate("xy"):
+        u = {"v_peak_m_s": float(np.max(np.abs(vel[:, i]))), "a_peak_m_s2": float(acc[:, i].max(initial=0.0)),
+             "j_peak_m_s3": float(jerk[:, i].max(initial=0.0))}
+        if lim is not None:
+            u["vmax_m_s"] = lim.vmax_m_s[i]
+            u["amax_m_s2"] = lim.amax_m_s2[i]
+            u["jmax_m_s3"] = None if lim.jmax_m_s3 is None else lim.jmax_m_s3[i]
+        use[ax] = u
+    power, power_src = laser_power(result.program, seg, planned)
+    path_s = result.path_s[:n] if result.path_s is not None else np.zeros(n)
+    centres, epm = energy_per_mm(path_s, power, ts, step, bin_m)
+    on = power > 0
+    nominal = np.where(on, power / np.maximum(programmed, 1e-12), np.nan)
+    nominal_epm = float(np.nanmedian(nominal)) if on.any() else float("nan")
+    # the nominal S/F of each bin's block, so the ratio is 1 at the programmed feed
+    bin_nom = np.full(centres.size, np.nan)
+    if on.any():
+        idx = np.floor(path_s[on] / bin_m).astype(np.int64)
+        s_over_f = np.array([(float(getattr(s, "power", 1.0)) or 1.0) / s.feed_m_s for s in segs])[seg[on]]
+        if not any(getattr(s, "laser_mode", "off") in ("M3", "M4") for s in segs):
+            s_over_f = 1.0 / programmed[on]
+        bin_nom[idx] = s_over_f
+    with np.errstate(invalid="ignore"):
+        ratio = epm / bin_nom
+    k = int(np.nanargmax(ratio)) if np.isfinite(ratio).any() else None
+    worst_line = None
+    if k is not None:
+        j = np.flatnonzero(np.floor(path_s / bin_m).astype(np.int64) == k)
+        worst_line = int(getattr(segs[int(seg[j[0]])], "line_no", 0)) if j.size else None
+    return {
+        "cycle_s": n * ts,
+        "feed": {"programmed_m_s": programmed, "planned_m_s": planned, "achieved_m_s": achieved, "path_s_m": path_s},
+        "limit_use": use,
+        "corners": corners(result, planned),
+        "energy": {"bin_centres_m": centres, "per_m": epm, "ratio_to_nominal": ratio, "nominal_per_m": nominal_epm,
+                   "worst_ratio": None if k is None else float(ratio[k]), "worst_line": worst_line,
+                   "worst_path_s_m": None if k is None else float(centres[k]), "source": power_src},
+    }
