@@ -47,10 +47,19 @@ def typestore():
     return get_typestore(Stores.ROS2_JAZZY)
 
 
-class BagRecorder:
-    """Writes a run's topics into a new bag directory (never overwrites)."""
+_CHECKPOINT = ("checkpoint",)
 
-    def __init__(self, path: str | Path, topics: dict[str, str] = RUN_TOPICS):
+
+class BagRecorder:
+    """Writes a run's topics into a new bag directory (never overwrites).
+
+    With ``background=True`` the writes go through a queue to a thread of
+    their own, so the caller (the analysis' executor) only hands the bytes
+    over; :meth:`close` writes what is queued, then closes the bag. An error
+    of the writer thread is raised by the next :meth:`write` or by
+    :meth:`close`."""
+
+    def __init__(self, path: str | Path, topics: dict[str, str] = RUN_TOPICS, background: bool = False):
         from rosbags.rosbag2 import StoragePlugin, Writer
 
         self.path = Path(path)
@@ -64,17 +73,58 @@ class BagRecorder:
             self.conns[topic] = self.writer.add_connection(topic, msgtype, typestore=self.store)
         self.counts = {t: 0 for t in topics}
         self.closed = False
+        self._queue = None
+        self._thread = None
+        self._error: BaseException | None = None
+        self._on_disk = dict(self.counts)  # what the writer has written (the writer thread's, in background)
+        if background:
+            import queue
+            import threading
+
+            self._queue = queue.SimpleQueue()
+            self._thread = threading.Thread(target=self._drain, name="bag-writer", daemon=True)
+            self._thread.start()
         self.checkpoint()  # metadata.yaml from the start: a crashed recording stays a bag
 
-    def checkpoint(self) -> None:
-        """Every message so far on disk and in metadata.yaml (see :mod:`bag_recovery`)."""
-        if not self.closed:
-            from .bag_recovery import checkpoint
+    def _drain(self) -> None:
+        q = self._queue
+        while True:
+            item = q.get()
+            if item is None:
+                return
+            if self._error is None:
+                try:
+                    if item == _CHECKPOINT:
+                        self._checkpoint_now()
+                    else:
+                        self.writer.write(item[0], item[1], item[2])
+                        self._on_disk[item[3]] += 1
+                except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
+                    self._error = exc
 
-            checkpoint(self.writer, self.counts)
+    def checkpoint(self) -> None:
+        """Every message so far on disk and in metadata.yaml (see :mod:`bag_recovery`);
+        in background mode the writer thread does it after the messages queued before."""
+        if self.closed:
+            return
+        if self._queue is not None:
+            self._queue.put(_CHECKPOINT)
+        else:
+            self._checkpoint_now()
+
+    def _checkpoint_now(self) -> None:
+        from .bag_recovery import checkpoint
+
+        checkpoint(self.writer, self._on_disk)
 
     def write(self, topic: str, t_ns: int, data: bytes) -> None:
-        self.writer.write(self.conns[topic], int(t_ns), bytes(data))
+        if self._error is not None:
+            raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
+        if self._queue is not None:
+            self._queue.put((self.conns[topic], int(t_ns), bytes(data), topic))
+        else:
+            self.writer.write(self.conns[topic], int(t_ns), bytes(data))
+            self._on_disk[topic] += 1
         self.counts[topic] += 1
 
     def write_string(self, topic: str, t_ns: int, text: str) -> None:
@@ -84,7 +134,12 @@ class BagRecorder:
     def close(self) -> None:
         if not self.closed:
             self.closed = True
+            if self._thread is not None:
+                self._queue.put(None)
+                self._thread.join()
             self.writer.close()
+            if self._error is not None:
+                raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
 
 
 @dataclass
@@ -164,6 +219,8 @@ def graph_extra(n: int, n_ok: int, received: dict, duplicates: dict, out_of_rang
         },
         "gaps": int(sum(missing.values())),
         "received": int(n_ok),
+        # realtime: the interpolator's latency report (cnc_interp.realtime.latency_report)
+        "latency": (program_end or {}).get("latency"),
         "interrupted": bool(interrupted),
     }
 
