@@ -31,11 +31,21 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import yaml
+
 from cnc_analysis.cli.run_args import (
     add_run_arguments, check_window, cross_coupling_from_args, machine_from_args, print_warnings, run_spec_from_args,
     with_kpy_ratio,
 )
-from cnc_analysis.simulation.machine import AXES, Machine
+from cnc_analysis.io.bags import read_bag, result_from_bag
+from cnc_analysis.io.outdir import make_new_dir
+from cnc_analysis.metrics.stability import check_machine
+from cnc_analysis.metrics.summary import format_summary
+from cnc_analysis.presentation.progress import is_enabled as progress_enabled
+from cnc_analysis.presentation.progress import progress
+from cnc_analysis.simulation.coupled import check_cross_coupling
+from cnc_analysis.simulation.machine import AXES, Machine, load_machine
+from cnc_axis_drive.cross_coupling import CrossCouplingParams
 from cnc_interp.realtime import DEFAULT_MAX_LATE_FRACTION, realtime_verdict
 from cnc_interp.ros import contract as c
 from cnc_interp.runspec import RunSpec
@@ -45,8 +55,6 @@ NODE_ORDER = ("analysis", "x_drive", "y_drive", "interpolator")
 
 def machine_yaml(m: Machine, cross_coupling=None) -> str:
     """The machine as a ROS 2 parameter file (the preset form)."""
-    import yaml
-
     body = {"machine": {"name": m.name, "fmax_mm_min": m.fmax_mm_min}}
     if cross_coupling is not None:
         body["cross_coupling"] = {"kcc": cross_coupling.kcc, "max_correction_m": cross_coupling.max_correction_m}
@@ -128,11 +136,11 @@ class Progress:
         if not enabled:
             return
         try:
+            # rclpy only for the bar: the runner itself starts processes and imports no rclpy
             import rclpy
             from rclpy.context import Context
             from rclpy.executors import SingleThreadedExecutor
             from std_msgs.msg import UInt64
-            from tqdm import tqdm
 
             self.ctx = Context()
             rclpy.init(context=self.ctx)
@@ -142,7 +150,7 @@ class Progress:
             self.node.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, self._on_ack, c.ack_qos())
             self.executor = SingleThreadedExecutor(context=self.ctx)
             self.executor.add_node(self.node)
-            self.bar = tqdm(total=total, unit="sample", desc="cnc-sim", leave=False, dynamic_ncols=True)
+            self.bar = progress(total=total, unit="sample", desc="cnc-sim", enabled=True)
         except Exception:  # noqa: BLE001 - a progress bar must never fail a run
             self.close()
 
@@ -169,7 +177,7 @@ class Progress:
             self.node.destroy_node()
             self.node = None
         if self.ctx is not None:
-            import rclpy
+            import rclpy  # as above: only for the bar
 
             rclpy.try_shutdown(context=self.ctx)
             self.ctx = None
@@ -221,16 +229,12 @@ def main(argv=None) -> int:
 
 def check_stable(machine: Machine, ts_ns: int, cc, prog: str = "cnc-sim") -> None:
     """Refuse (ValueError) unstable loops, print a warning for badly damped ones."""
-    from cnc_analysis.metrics.stability import check_machine
-
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_machine(machine, ts_ns)
     for w in caught:
         print(f"{prog}: warning: {w.message}", file=sys.stderr)
     if cc is not None:
-        from cnc_analysis.simulation.coupled import check_cross_coupling
-
         check_cross_coupling(machine, ts_ns, cc)
 
 
@@ -241,13 +245,10 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
             raise ValueError(f"--domain-id must be within 0..232, got {args.domain_id}")
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
         run_dir = args.out or Path("runs") / f"{stamp}-{machine.name}"
-        if run_dir.exists():
-            raise ValueError(f"output directory {run_dir} already exists; not overwriting it (choose another --out)")
+        run_dir = make_new_dir(run_dir).resolve()
     except ValueError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
-    run_dir.mkdir(parents=True)
-    run_dir = run_dir.resolve()
     (run_dir / "logs").mkdir()
     params_file = run_dir / "machine.yaml"
     params_file.write_text(machine_yaml(machine, cc))
@@ -276,8 +277,8 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
     old_term = signal.signal(signal.SIGTERM, on_sigint)
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    show = args.progress == "on" or (args.progress == "auto" and sys.stderr.isatty())
-    progress = Progress(it.n_samples, show)
+    show = progress_enabled(None if args.progress == "auto" else args.progress == "on")
+    bar = Progress(it.n_samples, show)
     code = 0
     t0 = time.monotonic()
     try:
@@ -302,7 +303,7 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
                 print(f"{prog}: error: the run did not finish within {timeout:.0f} s; stopping it", file=sys.stderr)
                 code = 1
                 break
-            progress.poll(0.1)
+            bar.poll(0.1)
         if interrupted:
             print(f"\n{prog}: interrupted; stopping every node", file=sys.stderr)
             stop_all(procs, grace_s=10.0)
@@ -325,7 +326,7 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
         bad = [p for p in procs if p.name != "analysis" and p.popen.returncode not in (0, -signal.SIGINT, 130)]
         wall = time.monotonic() - t0
     finally:
-        progress.close()
+        bar.close()
         signal.signal(signal.SIGINT, old)
         signal.signal(signal.SIGTERM, old_term)
         if procs and any(p.popen.poll() is None for p in procs):
@@ -335,8 +336,6 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
         a = by_name["analysis"]
         print(f"{prog}: error: node analysis failed (exit code {rc}); last lines of {a.log}:\n{a.tail()}", file=sys.stderr)
         return 1
-    from cnc_analysis.metrics.summary import format_summary
-
     summary = json.loads(summary_path.read_text())
     print()
     print(format_summary(summary))
@@ -363,11 +362,9 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
 
 def _artifacts(run_dir: Path, summary: dict) -> None:
     try:
-        from cnc_analysis.presentation.report import write_run_artifacts
+        from cnc_analysis.presentation.report import write_run_artifacts  # matplotlib only when plots are drawn
     except ImportError:
         return
-    from cnc_analysis.io.bags import result_from_bag
-
     result, _ = result_from_bag(run_dir / "bag")
     paths = write_run_artifacts(result, summary, run_dir)
     rep = paths.get("report") if isinstance(paths, dict) else None
@@ -379,8 +376,6 @@ def _report_partial(run_dir: Path) -> None:
     bag = run_dir / "bag"
     if (bag / "metadata.yaml").exists():
         try:
-            from cnc_analysis.io.bags import read_bag
-
             b = read_bag(bag)
             n = b.samples.complete_prefix()
             print(f"cnc-sim: the bag {bag} holds {n} complete samples of {b.samples.n}", file=sys.stderr)
@@ -409,10 +404,6 @@ def replay_main(argv=None) -> int:
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--progress", choices=("auto", "on", "off"), default="auto")
     args = ap.parse_args(argv)
-    from cnc_analysis.io.bags import read_bag
-    from cnc_analysis.simulation.machine import load_machine
-    from cnc_axis_drive.cross_coupling import CrossCouplingParams
-
     try:
         bag_path = args.bag / "bag" if (args.bag / "bag" / "metadata.yaml").is_file() else args.bag
         bag = read_bag(bag_path)

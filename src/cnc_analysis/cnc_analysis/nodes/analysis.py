@@ -42,11 +42,13 @@ from cnc_interp.ros.cdr import Vector3StampedEncoder, parse_joint_states
 from cnc_interp.ros.main import run_node
 from cnc_interp.runspec import RunSpec
 
-from cnc_analysis.io.bags import BagRecorder, RunSamples, graph_extra, machine_from_params, result_from_samples
-from cnc_analysis.metrics.contour import lag_window_m
-from cnc_analysis.metrics.contour import contour_error
-from cnc_analysis.simulation.machine import AXES
+from cnc_analysis.io.bags import (
+    FB_ENC, FB_LOAD, HAVE_ALL, SP_X, SP_Y, BagRecorder, RunSamples, graph_extra, machine_from_params,
+    result_from_samples,
+)
+from cnc_analysis.metrics.contour import contour_error, lag_window_m
 from cnc_analysis.metrics.summary import format_summary, summarize
+from cnc_analysis.simulation.machine import AXES
 
 PARAMS = {
     "out_dir": ("", "run output directory: the bag goes to <out_dir>/bag, the summary to <out_dir>/summary.json"),
@@ -174,8 +176,8 @@ class AnalysisNode(Node):
                 self._store(topic, bufs)
         self.inbox_n = 0
         s = self.samples
-        if self.complete_to < s.n and s.have[self.complete_to] == 7:
-            bad = np.flatnonzero(s.have[self.complete_to:] != 7)
+        if self.complete_to < s.n and s.have[self.complete_to] == HAVE_ALL:
+            bad = np.flatnonzero(s.have[self.complete_to:] != HAVE_ALL)
             self.complete_to = self.complete_to + int(bad[0]) if bad.size else s.n
             if self.complete_to - self.ce_done >= self.block or self.complete_to == s.n:
                 self._advance()
@@ -195,22 +197,7 @@ class AnalysisNode(Node):
         if not k.size:
             return
         self.received[topic] += int(k.size)
-        pos, vel, eff = blk.position[ok], blk.velocity[ok], blk.effort[ok]
-        if topic == c.TOPIC_SETPOINT:
-            bit = 1
-            s.sp[k, 0:2] = pos[:, 0:2]
-            s.sp[k, 2:4] = vel[:, 0:2]
-        else:
-            ax = "x" if topic == c.feedback_topic("x") else "y"
-            bit = 2 if ax == "x" else 4
-            f = s.fb[ax]
-            f[k, 0:2] = pos[:, 0:2]
-            f[k, 2] = vel[:, 0]
-            f[k, 3:5] = eff[:, 0:2]
-        had = (s.have[k] & bit) != 0
-        fresh = k[~had]
-        self.duplicates[topic] += int(np.count_nonzero(had)) + int(fresh.size - np.unique(fresh).size)
-        s.have[k] |= bit
+        self.duplicates[topic] += s.store_block(topic, k, blk.position[ok], blk.velocity[ok], blk.effort[ok])
 
     def _advance(self):
         """Publish the contour error of newly complete samples (in blocks of
@@ -219,11 +206,11 @@ class AnalysisNode(Node):
         lo, hi = self.ce_done, self.complete_to
         if hi == lo or self._lag_m() is None:
             return  # the drives' parameters (latched) come first: the segment rule needs them
-        pts = np.column_stack([s.fb["x"][lo:hi, 1], s.fb["y"][lo:hi, 1]])
+        pts = np.column_stack([s.fb["x"][lo:hi, FB_LOAD], s.fb["y"][lo:hi, FB_LOAD]])
         ce = contour_error(self.interp.program, pts, self.interp.segment[lo:hi], path_s=self.interp.path_s[lo:hi],
                            lag_m=self._lag_m())
         # x: contour error (NaN on rapids, G0: no contour there); y, z: following error X, Y
-        xyz = np.column_stack([ce, s.sp[lo:hi, 0] - s.fb["x"][lo:hi, 0], s.sp[lo:hi, 1] - s.fb["y"][lo:hi, 0]])
+        xyz = np.column_stack([ce, s.sp[lo:hi, SP_X] - s.fb["x"][lo:hi, FB_ENC], s.sp[lo:hi, SP_Y] - s.fb["y"][lo:hi, FB_ENC]])
         stamps = np.arange(lo, hi, dtype=np.int64) * self.ts_ns
         t_ns = self._now_ns()
         for data in self._ce_enc.pack_many(stamps, xyz):

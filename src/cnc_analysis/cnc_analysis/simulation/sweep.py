@@ -3,9 +3,9 @@
 Every configuration is a full batch simulation. The configurations run in one
 compiled kernel, :func:`_run_many`, parallel over configurations (numba
 ``prange``, all cores); per configuration it calls the cross-coupling kernel
-:func:`cnc_analysis.crosscoupling._run_coupled`, which calls the drive's own
+:func:`cnc_analysis.simulation.coupled._run_coupled`, which calls the drive's own
 per-sample ``_step`` with the drive's own ``pvec``, ``Ad``, ``Bd``: a swept
-configuration gives the samples of :func:`cnc_analysis.batch.simulate` for
+configuration gives the samples of :func:`cnc_analysis.simulation.batch.simulate` for
 the same configuration bit for bit (tests/test_study.py checks it).
 
 Sweepable parameters (:data:`SWEEP_PARAMS`), applied in this order to a copy
@@ -20,7 +20,7 @@ of the machine:
 - ``ts_ms``: a fixed sampling period [ms] (otherwise the ``ts_rule``).
 
 Figures per configuration (steady part of the circle, after the start
-transient, see :func:`cnc_analysis.summary.circle_samples`): largest
+transient, see :func:`cnc_analysis.metrics.summary.circle_samples`): largest
 |contour error|, circular deviation G, mismatch ellipse amplitude and tilt,
 radius loss, the radial deviation where the circle crosses the X axis and the
 Y axis, and the largest following error of each axis. Settings the stability
@@ -31,12 +31,12 @@ from __future__ import annotations
 
 import itertools
 import math
-import sys
 from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit, prange
 
+from cnc_axis_drive.cross_coupling import CrossCouplingParams, path_table
 from cnc_axis_drive.drive import DcServoDrive
 from cnc_axis_drive.kernel import N_O, N_S
 from cnc_interp.geometry import circle_program
@@ -44,7 +44,7 @@ from cnc_interp.geometry import circle_program
 from cnc_analysis.metrics.circle import circle_figures
 from cnc_analysis.metrics.stability import UnstableSettingError, check_machine
 from cnc_analysis.simulation.batch import make_interpolator
-from cnc_analysis.simulation.coupled import CrossCouplingParams, _run_coupled, check_cross_coupling, path_table
+from cnc_analysis.simulation.coupled import _run_coupled, check_cross_coupling
 from cnc_analysis.simulation.machine import AXES, Machine
 from cnc_analysis.simulation.result import AxisResult, SimResult
 
@@ -61,7 +61,7 @@ SWEEP_PARAMS = {
 
 METRICS = {
     # key: (label, scale to the table/plot unit)
-    "max_contour_error_m": ("max |contour error| [um]", 1e6),
+    "max_contour_error_m": ("max |contour error| on the steady circle [um]", 1e6),
     "circular_deviation_m": ("circular deviation G [um]", 1e6),
     "ellipse_amplitude_m": ("mismatch ellipse amplitude [um]", 1e6),
     "radius_loss_m": ("radius loss [um]", 1e6),
