@@ -14,6 +14,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from cnc_analysis.metrics.contour import run_contour_error
 from cnc_analysis.metrics.motion import motion_figures
 from cnc_analysis.simulation.batch import simulate_interpolated
 from cnc_analysis.simulation.machine import load_machine
@@ -44,7 +45,7 @@ def main():
         it = InterpOptions(ts_rule="fixed", ts_s=1e-3, planner=cfg).interpolator(prog, m.blu_m)
         r = simulate_interpolated(it, m)
         mf = motion_figures(r)
-        ce = r.contour_error()[: r.n_program_samples]
+        ce = run_contour_error(r)[: r.n_program_samples]
         worst = max(mf["corners"], key=lambda c: c.actual_m)
         e = mf["energy"]
         print(f"| {name} | {mf['cycle_s']:.3f} | {np.nanmax(np.abs(ce)) * 1e6:.1f} | "

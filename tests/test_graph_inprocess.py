@@ -210,7 +210,7 @@ def test_planned_part_graph_equals_batch(tmp_path, mode):
     for i, ax in enumerate("xy"):
         assert np.array_equal(s.sp[:, i], batch.axis(ax).cmd_m)
         assert np.max(np.abs(s.fb[ax][:, 1] - batch.axis(ax).load_m)) <= 1e-12
-    ce = batch.contour_error()
+    ce = run_contour_error(batch)
     assert an.summary["contour_error"]["max_abs_m"] == pytest.approx(np.nanmax(np.abs(ce)), rel=1e-9)
 
 

@@ -22,6 +22,7 @@ from cnc_interp.geometry import Program
 from cnc_interp.planner import PlannerConfig
 from cnc_interp.runspec import InterpOptions
 
+from cnc_analysis.metrics.contour import run_contour_error
 from cnc_analysis.metrics.motion import motion_figures
 from cnc_analysis.simulation.batch import simulate_interpolated
 from cnc_analysis.simulation.machine import Machine
@@ -85,7 +86,7 @@ def run_planner_study(machine: Machine, program: Program, mode: str, sweeps: dic
         it = InterpOptions(ts_rule="fixed", ts_s=ts_s, settle_s=settle_s, planner=cfg).interpolator(prog, machine.blu_m)
         res = simulate_interpolated(it, machine)
         mf = motion_figures(res)
-        ce = res.contour_error()[: res.n_program_samples]
+        ce = run_contour_error(res)[: res.n_program_samples]
         corners = mf["corners"]
         rows.append({**vals, "cycle_s": mf["cycle_s"],
                      "max_contour_error_m": float(np.nanmax(np.abs(ce))) if np.isfinite(ce).any() else 0.0,
