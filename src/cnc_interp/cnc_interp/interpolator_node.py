@@ -58,7 +58,7 @@ PARAMS = {
     "program": ("", "G-code program file; empty: the test circle below"),
     "circle_diameter_mm": (44.0, "test circle diameter [mm]"),
     "circle_ccw": (True, "test circle counter-clockwise (G3) if true, clockwise (G2) if false"),
-    "feed_mm_min": (2000.0, "feed F [mm/min] (the circle's, or the G-code default before any F word)"),
+    "feed_mm_min": (2000.0, "feed F [mm/min] of the test circle (a G-code program sets its feeds with F)"),
     "ts_rule": ("paper", "sampling-period rule: paper (Ts = BLU pi / F), chord, fixed"),
     "ts_ms": (1.0, "sampling period [ms] for ts_rule fixed"),
     "chord_tol_um": (1.0, "chord (sagitta) tolerance [um] for ts_rule chord"),
@@ -135,7 +135,7 @@ class InterpolatorNode(Node):
             raise ValueError(f"parameter scheme must be one of {', '.join(SCHEMES)}, got {g('scheme')!r}")
         feed = float(g("feed_mm_min"))
         if g("program"):
-            source = ProgramSource.gcode(g("program"), default_feed_mm_min=feed)
+            source = ProgramSource.gcode(g("program"))
         else:
             if not feed > 0:
                 raise ValueError(f"parameter feed_mm_min must be > 0 [mm/min], got {feed}")

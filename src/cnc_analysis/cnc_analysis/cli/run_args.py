@@ -29,7 +29,8 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--program", default=None, help="G-code file (default: the circle given by --diameter)")
     ap.add_argument("--diameter", type=float, default=44.0, help="test circle diameter [mm] (default 44)")
     ap.add_argument("--cw", action="store_true", help="run the test circle clockwise (default CCW)")
-    ap.add_argument("--feed", type=float, default=2000.0, help="feed F [mm/min] (default 2000)")
+    ap.add_argument("--feed", type=float, default=2000.0,
+                    help="feed F of the test circle [mm/min] (default 2000); a G-code program sets its own feeds with F")
     ap.add_argument("--ts-rule", choices=TS_RULES, default="paper", help="sampling-period rule (default paper: Ts = BLU pi / F)")
     ap.add_argument("--ts", type=float, default=None, help="sampling period [ms] for --ts-rule fixed")
     ap.add_argument("--chord-tol", type=float, default=1.0, help="chord error tolerance [um] for --ts-rule chord")
@@ -51,6 +52,17 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     g.add_argument("--jmax", type=float, default=None, help="override both axes' jerk limit [mm/s^3]; 0 = none")
     ap.add_argument("--kcc", type=float, default=0.0,
                     help="cross-coupled contour control gain (Koren), 0 = off; corrections from the encoders of sample k-1")
+    g = ap.add_argument_group("G-code (with --program)")
+    g.add_argument("--define", action="append", default=[], metavar="NAME=VALUE",
+                   help="set a named parameter before the program runs, e.g. --define '_hal[plasmac.cut-feed-rate]=2000' "
+                        "(repeatable)")
+    g.add_argument("--tool-table", default=None, metavar="FILE",
+                   help="LinuxCNC tool table (T1 P1 D0.2 ...): G41/G42 compensate by D/2 of the tool in use [mm]")
+    g.add_argument("--kerf", type=float, default=None, metavar="MM",
+                   help="kerf width [mm] for G41/G42 without a D word or tool table entry (compensates by half)")
+    g.add_argument("--subroutine-path", action="append", default=[], metavar="DIR",
+                   help="directory searched for O-word subroutine files <name>.ngc after the program's own (repeatable)")
+    g.add_argument("--block-delete", action="store_true", help="skip blocks that start with '/' (block delete on)")
 
 
 def cross_coupling_from_args(args):
@@ -63,10 +75,26 @@ def cross_coupling_from_args(args):
         raise ValueError(f"--kcc: {exc}") from None
 
 
-def program_source_from_args(args) -> ProgramSource:
-    """``--program`` (read now) or the test circle of ``--diameter``, ``--feed``, ``--cw``."""
+def gcode_options(args, machine=None) -> dict:
+    """The G-code reader's options from the command line (and the machine's
+    maximum feed ``fmax_mm_min``: rapids run at it, faster feeds are clamped)."""
+    from cnc_interp.gcode import parse_defines
+
+    if args.kerf is not None and not (args.kerf >= 0 and args.kerf < float("inf")):
+        raise ValueError(f"--kerf must be a width >= 0 [mm], got {args.kerf}")
+    opts = dict(defines=parse_defines(args.define), tool_table=args.tool_table, kerf_mm=args.kerf,
+                subroutine_path=list(args.subroutine_path), block_delete=args.block_delete)
+    if machine is not None:
+        opts["max_feed_mm_min"] = machine.fmax_mm_min
+        opts["rapid_feed_mm_min"] = machine.fmax_mm_min
+    return opts
+
+
+def program_source_from_args(args, machine=None) -> ProgramSource:
+    """``--program`` (read now, with the G-code options) or the test circle of
+    ``--diameter``, ``--feed``, ``--cw``."""
     if args.program:
-        return ProgramSource.gcode(args.program, default_feed_mm_min=args.feed)
+        return ProgramSource.gcode(args.program, **gcode_options(args, machine))
     return ProgramSource.circle(args.diameter, args.feed, ccw=not args.cw)
 
 
@@ -135,8 +163,8 @@ def interp_options(args, machine=None) -> InterpOptions:
 
 def run_spec_from_args(args, blu_m: tuple[float, float], machine=None, **graph) -> RunSpec:
     """The run of the options (``graph``: ``mode``, ``window`` of cnc-sim;
-    ``machine`` for the planner's limits)."""
-    return RunSpec(program_source_from_args(args), interp_options(args, machine), blu_m, **graph)
+    ``machine`` for the program's feed clamp and the planner's limits)."""
+    return RunSpec(program_source_from_args(args, machine), interp_options(args, machine), blu_m, **graph)
 
 
 def fail(prog: str, exc: Exception) -> int:
