@@ -44,20 +44,34 @@ class Corner:
     planned_speed_m_s: float  # planned speed where the setpoints pass closest to the corner
 
 
-def laser_power(program, segment: np.ndarray, speed_m_s: np.ndarray) -> tuple[np.ndarray, str]:
-    """Power per sample (S units, or relative 1) and what it was taken from."""
+def _laser_state(program):
+    """Per block: laser mode and S. Without any M3/M4 every cut counts as M3;
+    without any S > 0 under M3/M4 the power is relative (1)."""
     segs = program.segments
     lasered = any(getattr(s, "laser_mode", "off") in ("M3", "M4") for s in segs)
     mode = np.array([getattr(s, "laser_mode", "off") if lasered else ("off" if getattr(s, "rapid", False) else "M3")
                      for s in segs])
-    s_word = np.array([float(getattr(s, "power", 0.0)) if lasered else 1.0 for s in segs])
+    s_word = np.array([float(getattr(s, "power", 0.0)) for s in segs])
+    powered = bool(np.any(s_word[np.isin(mode, ("M3", "M4"))] > 0))
+    if not powered:
+        s_word = np.ones(len(segs))
+    src = ("program S words, M3/M4" if powered else
+           "M3/M4 of the program at relative power 1 (no S word)" if lasered else
+           "no M3/M4 in the program: constant relative power 1 on cuts")
+    return mode, s_word, src
+
+
+def laser_power(program, segment: np.ndarray, speed_m_s: np.ndarray) -> tuple[np.ndarray, str]:
+    """Power per sample (S units, or relative 1) and what it was taken from."""
+    segs = program.segments
+    mode, s_word, src = _laser_state(program)
     feed = np.array([s.feed_m_s for s in segs])
     m = mode[segment]
     rapid = np.array([bool(getattr(s, "rapid", False)) for s in segs])[segment]
     p = np.where(m == "M3", s_word[segment], 0.0)
     p = np.where(m == "M4", s_word[segment] * np.minimum(1.0, speed_m_s / feed[segment]), p)
     p = np.where(rapid, 0.0, p)
-    return p, ("program S words, M3/M4" if lasered else "no M3/M4 in the program: constant relative power 1 on cuts")
+    return p, src
 
 
 def energy_per_mm(path_s: np.ndarray, power: np.ndarray, ts_s: float, step_m: np.ndarray,
@@ -138,9 +152,8 @@ def motion_figures(result, bin_m: float = 5e-4) -> dict:
     bin_nom = np.full(centres.size, np.nan)
     if on.any():
         idx = np.floor(path_s[on] / bin_m).astype(np.int64)
-        s_over_f = np.array([(float(getattr(s, "power", 1.0)) or 1.0) / s.feed_m_s for s in segs])[seg[on]]
-        if not any(getattr(s, "laser_mode", "off") in ("M3", "M4") for s in segs):
-            s_over_f = 1.0 / programmed[on]
+        _, s_word, _ = _laser_state(result.program)
+        s_over_f = (s_word / np.array([s.feed_m_s for s in segs]))[seg[on]]
         bin_nom[idx] = s_over_f
     with np.errstate(invalid="ignore"):
         ratio = epm / bin_nom
