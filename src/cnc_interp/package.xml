@@ -16,6 +16,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-shapely</exec_depend>
   <exec_depend>python3-ezdxf-pip</exec_depend>
+  <exec_depend>ruckig</exec_depend>   <!-- PyPI: jerk-limited exact stop -->
 
   <test_depend>python3-pytest</test_depend>
 
