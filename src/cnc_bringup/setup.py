@@ -24,8 +24,8 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            'cnc-sim = cnc_bringup.runner:main',
-            'cnc-replay = cnc_bringup.replay:main',
+            'cnc-sim = cnc_bringup.entry:sim',
+            'cnc-replay = cnc_bringup.entry:replay',
         ],
     },
 )

@@ -29,7 +29,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from cnc_interp.ros import contract as c
-from cnc_interp.ros.cdr import parse_joint_state
+from cnc_interp.ros.cdr import frame_id_of, parse_joint_state
 from cnc_interp.ros.main import run_node
 from cnc_interp.runspec import interpolator_from_run_info
 
@@ -83,6 +83,9 @@ class AxisDriveNode(Node):
         self.declare_parameter("window", c.DEFAULT_WINDOW, ParameterDescriptor(description="lockstep window [samples] (QoS depth)", read_only=True))
         self.declare_parameter("machine.name", "machine", ParameterDescriptor(description="machine preset name (for reports)", read_only=True))
         self.declare_parameter("exit_on_end", True, ParameterDescriptor(description="exit when the run's summary is published", read_only=True))
+        self.declare_parameter(c.PARAM_RUN_ID, "", ParameterDescriptor(description=c.RUN_ID_DESCRIPTION, read_only=True))
+        self.run_id = str(self.get_parameter(c.PARAM_RUN_ID).value)
+        self.foreign = 0  # messages of another run, ignored
         defaults = DriveParams()
         for f in dataclasses.fields(DriveParams):
             self.declare_parameter(f"{self.axis}.{f.name}", getattr(defaults, f.name), _descriptor(f.name))
@@ -118,9 +121,9 @@ class AxisDriveNode(Node):
         self.pub_fb = self.create_publisher(JointState, c.feedback_topic(self.axis), c.data_qos(window))
         self.pub_params = self.create_publisher(String, c.drive_params_topic(self.axis), c.latched_qos())
         self.pub_diag = self.create_publisher(DiagnosticArray, c.TOPIC_DIAGNOSTICS, 50)
-        self.create_subscription(String, c.TOPIC_RUN_INFO, self._on_run_info, c.latched_qos())
-        self.create_subscription(JointState, c.TOPIC_SETPOINT, self._on_setpoint, c.data_qos(window), raw=True)
-        self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_qos())
+        self.create_subscription(String, c.TOPIC_RUN_INFO, self._on_run_info, c.latched_sub_qos())
+        self.create_subscription(JointState, c.TOPIC_SETPOINT, self._on_setpoint, c.data_sub_qos(window), raw=True)
+        self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_sub_qos())
         self.create_timer(DIAG_PERIOD_S, self._publish_diagnostics)
         self.other = "y" if self.axis == "x" else "x"
         self.other_enc: dict[int, float] = {}  # the other axis' encoder by sample (cross-coupling)
@@ -131,6 +134,7 @@ class AxisDriveNode(Node):
         self._ensure_coupling_subscription()
         self._fb = JointState()
         self._fb.name = [self.axis, f"{self.axis}_load"]
+        self._fb.header.frame_id = self.run_id
         self._publish_params()
         p = self.params
         self.get_logger().info(
@@ -185,17 +189,25 @@ class AxisDriveNode(Node):
     def _publish_params(self):
         machine = self.get_parameter("machine.name").value
         self.pub_params.publish(String(data=c.dumps({
-            "axis": self.axis, "machine": machine, "params": self.params.to_dict(), "cross_coupling": self.cc.to_dict(),
+            "axis": self.axis, "run_id": self.run_id, "machine": machine, "params": self.params.to_dict(), "cross_coupling": self.cc.to_dict(),
         })))
 
     # ------------------------------------------------------------ samples
     def _ensure_coupling_subscription(self):
         if self.cc.kcc > 0 and self._sub_other is None:
             self._sub_other = self.create_subscription(
-                JointState, c.feedback_topic(self.other), self._on_other_feedback, c.data_qos(self._window))
+                JointState, c.feedback_topic(self.other), self._on_other_feedback, c.data_sub_qos(self._window))
+
+    def _ignore(self, what: str) -> None:
+        """A message of another run (another graph on this ROS domain)."""
+        self.foreign += 1
+        if self.foreign == 1:
+            self.get_logger().warning(f"ignoring {what} of another run (this run is {self.run_id!r})")
 
     def _on_run_info(self, msg: String):
         info = json.loads(msg.data)
+        if not c.of_run(info, self.run_id):
+            return self._ignore(f"{c.TOPIC_RUN_INFO} {info.get('run_id', '')!r}")
         ts_ns = int(info["ts_ns"])
         if self.drive is None or self.drive.ts_ns != ts_ns:
             self.drive = DcServoDrive(self.params, ts_ns)
@@ -207,6 +219,8 @@ class AxisDriveNode(Node):
             self._accept(m)
 
     def _on_other_feedback(self, msg: JointState):
+        if msg.header.frame_id != self.run_id:
+            return self._ignore(f"{self.other} feedback")
         st = msg.header.stamp
         self.other_enc[st.sec * 1_000_000_000 + st.nanosec] = msg.position[0]  # by stamp: Ts may not be known yet
         if self.drive is not None:
@@ -224,6 +238,8 @@ class AxisDriveNode(Node):
         return k == 0 or (k - 1) * self.drive.ts_ns in self.other_enc
 
     def _on_setpoint(self, raw: bytes):
+        if frame_id_of(raw) != self.run_id:
+            return self._ignore(f"setpoints {frame_id_of(raw)!r}")
         sec, nsec, pos, vel, _ = parse_joint_state(raw)  # a few us against tens for a JointState object
         self._accept(Setpoint(sec, nsec, pos, vel))
 
@@ -270,7 +286,7 @@ class AxisDriveNode(Node):
         if sat:
             self.counts["saturated"] += 1
         if sat and not self.was_saturated:
-            self._event(DiagnosticStatus.WARN, f"DAC saturated at +-{self.params.umax_v:g} V", k)
+            self._event(DiagnosticStatus.WARN, f"DAC saturated at +-{self.params.dac_limit_v:g} V", k)
         self.was_saturated = sat
         if flags & FLAG_FAULT_TRIPPED:
             self.fault_sample = k
@@ -281,6 +297,8 @@ class AxisDriveNode(Node):
             )
 
     def _on_summary(self, msg: String):
+        if not c.of_run(json.loads(msg.data).get("graph") or {}, self.run_id):
+            return self._ignore(c.TOPIC_SUMMARY)
         if self.exit_on_end:
             self.done = True
 
@@ -298,6 +316,7 @@ class AxisDriveNode(Node):
     def _event(self, level, message: str, k: int):
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
+        arr.header.frame_id = self.run_id
         arr.status = [self._status(level, message, k)]
         self.pub_diag.publish(arr)
         # one call site per severity: rclpy refuses a call site whose severity changes
@@ -318,6 +337,7 @@ class AxisDriveNode(Node):
             level, text = DiagnosticStatus.OK, f"{self.counts['samples']} samples"
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
+        arr.header.frame_id = self.run_id
         arr.status = [self._status(level, text)]
         self.pub_diag.publish(arr)
 

@@ -73,7 +73,7 @@ class DcServoDrive:
         p[P_FFA] = params.kaff * params.tau_s * bps
         p[P_KC] = params.kc_v_per_bit
         p[P_UMAX] = params.umax_v
-        p[P_WORDMAX] = float(2 ** (params.dac_bits - 1) - 1) if params.dac_bits else 0.0
+        p[P_WORDMAX] = float(params.dac_word_max)
         p[P_BLU] = params.blu_m
         p[P_QENC] = 1.0 if params.quantize_encoder else 0.0
         p[P_KG] = params.kg_m_per_rad

@@ -27,7 +27,7 @@ What happens within one sample k (at ``t_k = k Ts``):
                 + kaff tau a_k / (Kc K_omega Kg)  acceleration feed-forward,
                                                   a_k = (v_k - v_{k-1}) / Ts
        word_k rounded to an integer and clamped to the DAC word (dac_bits)
-       u_k    = Kc word_k, clamped to +-Umax      (saturated flag)
+       u_k    = Kc word_k, clamped to +-Umax      (saturated flag: either clamp)
 
    If ``|e_k|`` exceeds ``ferror_limit_m`` the drive faults: the output is
    disabled (u = 0) from this sample on and the fault flag stays set.
@@ -105,19 +105,24 @@ def _step(p, Ad, Bd, st, cmd, vcmd, out):
         acc = vcmd / ts if first else (vcmd - st[S_VPREV]) / ts
         word = p[P_KP] * e + p[P_KD] * de + p[P_FFV] * vcmd + p[P_FFA] * acc
         wmax = p[P_WORDMAX]
+        sat = False
         if wmax > 0.0:
             word = np.rint(word)
-            if word > wmax:
+            if word > wmax:  # the DAC word clips: the output saturates as surely as at Umax
                 word = wmax
+                sat = True
             elif word < -wmax:
                 word = -wmax
+                sat = True
         u = p[P_KC] * word
         umax = p[P_UMAX]
         if u > umax:
             u = umax
-            flags += FLAG_SATURATED
+            sat = True
         elif u < -umax:
             u = -umax
+            sat = True
+        if sat:
             flags += FLAG_SATURATED
     u_applied = u
     if p[P_DELAY] > 0.5:

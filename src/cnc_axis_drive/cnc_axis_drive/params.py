@@ -115,6 +115,18 @@ class DriveParams:
 
     # ------------------------------------------------------------- derived
     @property
+    def dac_word_max(self) -> int:
+        """Largest DAC word magnitude, ``2^(dac_bits - 1) - 1`` (0 for an ideal DAC)."""
+        return 2 ** (self.dac_bits - 1) - 1 if self.dac_bits else 0
+
+    @property
+    def dac_limit_v(self) -> float:
+        """Largest |DAC output| [V]: Umax, or the word's full scale ``Kc (2^(bits-1) - 1)``
+        where that is lower (a 16-bit DAC whose full scale equals Umax, say)."""
+        w = self.dac_word_max
+        return min(self.umax_v, self.kc_v_per_bit * w) if w else self.umax_v
+
+    @property
     def blu_m(self) -> float:
         """Basic length unit: one encoder count at the table [m]."""
         return self.kg_m_per_rad / (self.ke_pulses_per_rad * self.quadrature)

@@ -32,8 +32,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from cnc_analysis.cli.run_args import add_run_arguments, cross_coupling_from_args, interp_options, machine_from_args
+from cnc_analysis.cli.option_checks import check_number, check_run_options
+from cnc_analysis.io.outdir import check_out_dir, make_out_dir
 from cnc_analysis.simulation.machine import AXES, Machine
 from cnc_interp.ros import contract as c
+from cnc_interp.ros.parent_watch import PARENT_ENV
 from cnc_interp.runspec import circle_spec, gcode_spec, make_run_info
 
 NODE_ORDER = ("analysis", "x_drive", "y_drive", "interpolator")
@@ -70,7 +73,7 @@ class Proc:
 def node_commands(args, run_dir: Path, params_file: Path, info: dict, replay_bag: Path | None = None) -> dict[str, list[str]]:
     """The four processes of a run (the replay node in the interpolator's place)."""
     py = sys.executable
-    ra = ["--ros-args", "--params-file", str(params_file)]
+    ra = ["--ros-args", "--params-file", str(params_file), "-p", f"{c.PARAM_RUN_ID}:={info['run_id']}"]
     window = str(info["window"])
     cmds = {"analysis": [py, "-m", "cnc_analysis.nodes.analysis", *ra, "-r", "__node:=analysis",
                          "-p", f"out_dir:={run_dir}", "-p", f"window:={window}"]}
@@ -111,6 +114,7 @@ def stop_all(procs: list[Proc], grace_s: float = 5.0) -> None:
         if p.popen.poll() is None:
             try:
                 os.killpg(p.popen.pid, signal.SIGINT)
+                os.killpg(p.popen.pid, signal.SIGCONT)  # a stopped node (SIGSTOP) must see it too
             except ProcessLookupError:
                 pass
     deadline = time.monotonic() + grace_s
@@ -134,8 +138,9 @@ def stop_all(procs: list[Proc], grace_s: float = 5.0) -> None:
 class Progress:
     """Samples acknowledged by the analysis, as a bar on a terminal."""
 
-    def __init__(self, total: int, enabled: bool):
+    def __init__(self, total: int, enabled: bool, run_id: str = ""):
         self.total = total
+        self.run_id = run_id
         self.bar = None
         self.ctx = self.node = self.executor = None
         if not enabled:
@@ -160,7 +165,10 @@ class Progress:
             self.close()
 
     def _on_ack(self, msg):
-        k = int(msg.data) + 1
+        k = c.ack_sample(msg.data, self.run_id)
+        if k is None:
+            return  # another run's
+        k += 1
         if self.bar is not None and k > self.done:
             self.bar.update(k - self.done)
             self.done = k
@@ -203,6 +211,7 @@ def parse_args(argv=None):
 
 def prepare(args):
     """Everything that can be checked before a process starts."""
+    check_run_options(args)
     machine = machine_from_args(args)
     if args.program:
         spec = gcode_spec(args.program, default_feed_mm_min=args.feed)
@@ -228,6 +237,16 @@ def prepare(args):
 def main(argv=None) -> int:
     args = parse_args(argv)
     try:
+        return _main(args)
+    except KeyboardInterrupt:  # before the nodes start (the run's own handler takes over then)
+        print("\ncnc-sim: interrupted before the run started", file=sys.stderr)
+        return 130
+
+
+def _main(args) -> int:
+    try:
+        if args.out is not None:
+            check_out_dir(args.out)  # before any work
         machine, info, cc = prepare(args)
     except ValueError as exc:
         print(f"cnc-sim: error: {exc}", file=sys.stderr)
@@ -256,23 +275,27 @@ def execute(args, machine: Machine, info: dict, cc, replay_bag: Path | None = No
         if args.domain_id is not None and not 0 <= args.domain_id <= 232:
             raise ValueError(f"--domain-id must be within 0..232, got {args.domain_id}")
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-        run_dir = args.out or Path("runs") / f"{stamp}-{machine.name}"
-        if run_dir.exists():
-            raise ValueError(f"output directory {run_dir} already exists; not overwriting it (choose another --out)")
+        run_dir = make_out_dir(args.out or Path("runs") / f"{stamp}-{machine.name}")
     except ValueError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
-    run_dir.mkdir(parents=True)
     run_dir = run_dir.resolve()
     (run_dir / "logs").mkdir()
     params_file = run_dir / "machine.yaml"
     params_file.write_text(machine_yaml(machine, cc))
+    info = dict(info, run_id=c.new_run_id())  # every message of this run carries it
     (run_dir / "run_info.json").write_text(json.dumps(info, indent=2))
 
     env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(args.domain_id if args.domain_id is not None else random.Random(os.getpid() ^ time.time_ns()).randint(1, 101))
+    if args.domain_id is not None:
+        env["ROS_DOMAIN_ID"] = str(args.domain_id)
+    else:
+        from .domain import free_domain
+
+        env["ROS_DOMAIN_ID"] = str(free_domain(rng=random.Random(os.getpid() ^ time.time_ns())))
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["PYTHONUNBUFFERED"] = "1"
+    env[PARENT_ENV] = str(os.getpid())  # each node ends when this runner dies (even by kill -9)
     machine_s = info["n_samples"] * info["ts_ns"] * 1e-9
     timeout = args.timeout if args.timeout is not None else 120.0 + 20.0 * machine_s
     what = f"replay of {replay_bag}" if replay_bag else info["program_name"]
@@ -285,14 +308,14 @@ def execute(args, machine: Machine, info: dict, cc, replay_bag: Path | None = No
 
     def on_sigint(signum, frame):
         nonlocal interrupted
-        interrupted = True
+        interrupted = signum
 
     old = signal.signal(signal.SIGINT, on_sigint)
     old_term = signal.signal(signal.SIGTERM, on_sigint)
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     show = args.progress == "on" or (args.progress == "auto" and sys.stderr.isatty())
-    progress = Progress(info["n_samples"], show)
+    progress = Progress(info["n_samples"], show, info["run_id"])
     code = 0
     t0 = time.monotonic()
     try:
@@ -304,6 +327,7 @@ def execute(args, machine: Machine, info: dict, cc, replay_bag: Path | None = No
             procs.append(Proc(name, popen, log, fh))
         by_name = {p.name: p for p in procs}
         failed = None
+        watch = StopWatch(limit_s=STALL_TIMEOUT_S)
         while True:
             if interrupted:
                 break
@@ -313,8 +337,16 @@ def execute(args, machine: Machine, info: dict, cc, replay_bag: Path | None = No
             failed = next((p for p in procs if p.popen.poll() not in (None, 0)), None)
             if failed is not None:
                 break
+            stopped = watch.stopped_too_long(procs)
+            if stopped is not None:
+                print(f"{prog}: error: node {stopped.name} has been stopped (SIGSTOP, state T) for more than "
+                      f"{watch.limit_s:g} s; ending the run", file=sys.stderr)
+                code = 1
+                break
             if time.monotonic() - t0 > timeout:
-                print(f"{prog}: error: the run did not finish within {timeout:.0f} s; stopping it", file=sys.stderr)
+                running = ", ".join(p.name for p in procs if p.popen.poll() is None)
+                print(f"{prog}: error: the run did not finish within {timeout:.0f} s (still running: {running}; "
+                      f"see {run_dir / 'logs'}); stopping it", file=sys.stderr)
                 code = 1
                 break
             progress.poll(0.1)
@@ -322,7 +354,7 @@ def execute(args, machine: Machine, info: dict, cc, replay_bag: Path | None = No
             print(f"\n{prog}: interrupted; stopping every node", file=sys.stderr)
             stop_all(procs, grace_s=10.0)
             _report_partial(run_dir)
-            return 130
+            return 128 + int(interrupted)  # 130 after Ctrl-C, 143 after SIGTERM
         if failed is not None:
             stop_all(procs)
             print(f"{prog}: error: node {failed.name} failed (exit code {failed.popen.returncode}); "
@@ -346,6 +378,13 @@ def execute(args, machine: Machine, info: dict, cc, replay_bag: Path | None = No
         if procs and any(p.popen.poll() is None for p in procs):
             stop_all(procs)
     summary_path = run_dir / "summary.json"
+    stalled = _stalled(summary_path) if rc == STALL_EXIT else None
+    if stalled:
+        print(f"{prog}: error: node {stalled['node']} stalled: nothing past sample {stalled['stalled_at_sample']} "
+              f"from it for {stalled['timeout_s']:g} s while the others were at {stalled['others_at_sample']}; "
+              f"the run was ended (summary of the complete samples in {summary_path}, see {run_dir / 'logs'})",
+              file=sys.stderr)
+        return 1
     if rc != 0 or not summary_path.exists():
         a = by_name["analysis"]
         print(f"{prog}: error: node analysis failed (exit code {rc}); last lines of {a.log}:\n{a.tail()}", file=sys.stderr)
@@ -363,12 +402,52 @@ def execute(args, machine: Machine, info: dict, cc, replay_bag: Path | None = No
     else:
         print(f"\n{info['n_samples']} samples, {machine_s:.3f} s of machine time in {wall:.2f} s of wall time")
     if not args.no_plots:
-        _artifacts(run_dir, summary)
+        try:
+            _artifacts(run_dir, summary)
+        except KeyboardInterrupt:
+            print(f"\n{prog}: interrupted while writing the plots and report; the bag and summary.json are complete "
+                  f"(cnc-analyze {run_dir} --out NEW_DIR writes them again)", file=sys.stderr)
+            return 130
     print(f"output: {run_dir}")
     if bad:
         for p in bad:
             print(f"{prog}: warning: node {p.name} exited with code {p.popen.returncode}:\n{p.tail()}", file=sys.stderr)
     return 0
+
+
+STALL_TIMEOUT_S = 5.0  # the analysis' stall_timeout_s, and how long a node may stay stopped (SIGSTOP)
+STALL_EXIT = 4  # the analysis' exit code after it named a stalled node
+
+
+def _stalled(summary_path: Path) -> dict | None:
+    try:
+        return json.loads(summary_path.read_text()).get("stalled")
+    except (OSError, ValueError):
+        return None
+
+
+class StopWatch:
+    """Nodes stopped (SIGSTOP: state T in /proc/<pid>/stat) for longer than ``limit_s``."""
+
+    def __init__(self, limit_s: float):
+        self.limit_s = limit_s
+        self.since: dict[int, float] = {}
+
+    def stopped_too_long(self, procs) -> "Proc | None":
+        now = time.monotonic()
+        for p in procs:
+            try:
+                with open(f"/proc/{p.popen.pid}/stat") as f:
+                    state = f.read().rsplit(")", 1)[1].split()[0]
+            except (OSError, IndexError):
+                state = "?"
+            if state in ("T", "t"):
+                t = self.since.setdefault(p.popen.pid, now)
+                if now - t > self.limit_s:
+                    return p
+            else:
+                self.since.pop(p.popen.pid, None)
+        return None
 
 
 def _artifacts(run_dir: Path, summary: dict) -> None:
@@ -387,7 +466,7 @@ def _artifacts(run_dir: Path, summary: dict) -> None:
 
 def _report_partial(run_dir: Path) -> None:
     bag = run_dir / "bag"
-    if (bag / "metadata.yaml").exists():
+    if bag.is_dir():
         try:
             from cnc_analysis.io.bags import read_bag
 
@@ -395,11 +474,9 @@ def _report_partial(run_dir: Path) -> None:
             n = b.samples.complete_prefix()
             print(f"cnc-sim: the bag {bag} holds {n} complete samples of {b.samples.n}", file=sys.stderr)
         except ValueError as exc:
-            print(f"cnc-sim: the bag {bag} could not be read back: {exc}", file=sys.stderr)
+            print(f"cnc-sim: the bag {bag} holds no complete sample yet ({exc})", file=sys.stderr)
     else:
-        print(f"cnc-sim: no bag was written to {bag}", file=sys.stderr)
-
-
+        print(f"cnc-sim: no bag was written to {bag} (stopped before the recording started)", file=sys.stderr)
 
 
 def replay_main(argv=None) -> int:
@@ -419,13 +496,16 @@ def replay_main(argv=None) -> int:
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--progress", choices=("auto", "on", "off"), default="auto")
     args = ap.parse_args(argv)
-    from cnc_analysis.io.bags import read_bag
+    from cnc_analysis.io.bags import check_replayable, read_bag
     from cnc_analysis.simulation.machine import load_machine
     from cnc_axis_drive.cross_coupling import CrossCouplingParams
 
     try:
+        if args.out is not None:
+            check_out_dir(args.out)  # before any work
         bag_path = args.bag / "bag" if (args.bag / "bag" / "metadata.yaml").is_file() else args.bag
         bag = read_bag(bag_path)
+        check_replayable(bag, bag_path)  # before a graph starts
         machine = load_machine(args.machine) if args.machine else bag.machine
         if args.kpy_ratio is not None:
             if not args.kpy_ratio > 0:
@@ -439,6 +519,7 @@ def replay_main(argv=None) -> int:
                 if rec.get("kcc") else None
         if args.window < 1:
             raise ValueError(f"--window must be >= 1 [samples], got {args.window}")
+        check_number("--timeout", args.timeout, "s", 0.0, False)
         info = dict(bag.info, mode=args.timing, window=args.window)
         check_stable(machine, int(info["ts_ns"]), cc, "cnc-replay")
     except ValueError as exc:

@@ -22,6 +22,7 @@ Timing modes:
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 import time
@@ -56,6 +57,7 @@ PARAMS = {
     "wait_for_analysis": (True, "count the analysis node in the flow control and wait for it at start"),
     "start_timeout_s": (30.0, "give up if the drives (and analysis) are not there after this [s]"),
     "exit_on_end": (True, "exit once the run's summary is published (or all samples acknowledged)"),
+    c.PARAM_RUN_ID: ("", c.RUN_ID_DESCRIPTION),
 }
 AXIS_PARAMS = {
     "kg_m_per_rad": (0.01 / (2 * math.pi), "lead screw gain Kg [m/rad] (for the BLU)"),
@@ -86,7 +88,10 @@ class InterpolatorNode(Node):
         if self.window < 1:
             raise ValueError(f"parameter window must be >= 1 [samples], got {self.window}")
         self.due_times_s = None  # realtime: sample k falls due at k Ts unless a source says otherwise
+        self.run_id = str(g(c.PARAM_RUN_ID))
+        self.foreign = 0
         self.info, self.interp = self._make_source(g)
+        self.info = dict(self.info, run_id=self.run_id)
         # declared (and overridden) above; from now on nothing changes during a run
         self.add_on_set_parameters_callback(lambda params: SetParametersResult(
             successful=False, reason="the interpolator's parameters are fixed for a run; restart it to change them"))
@@ -136,9 +141,9 @@ class InterpolatorNode(Node):
             # the analysis acknowledges only samples it holds with both feedbacks, which
             # covers the drives too and spares this node two receptions per sample
             for ax in c.AXES:
-                self.create_subscription(JointState, c.feedback_topic(ax), self._on_feedback(ax), c.data_qos(self.window))
+                self.create_subscription(JointState, c.feedback_topic(ax), self._on_feedback(ax), c.data_sub_qos(self.window))
         self.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, self._on_ack, c.ack_qos())
-        self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_qos())
+        self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_sub_qos())
 
         self.pub_info.publish(String(data=c.dumps(self.info)))
         self.next_k = 0
@@ -150,6 +155,7 @@ class InterpolatorNode(Node):
         self.t_create = time.monotonic()
         self._msg = JointState()
         self._msg.name = ["x", "y"]
+        self._msg.header.frame_id = self.run_id
         self._clock_msg = Clock()
         self._clock_every = max(1, round(1_000_000 / self.ts_ns))  # /clock at about 1 kHz of machine time
         self._start_timer = self.create_timer(0.05, self._try_start)
@@ -258,6 +264,7 @@ class InterpolatorNode(Node):
             "machine_s": self.n * self.ts_ns * 1e-9,
             "late_samples": self.late,
             "max_late_s": self.max_late_s,
+            "run_id": self.run_id,
         }
         self.pub_end.publish(String(data=c.dumps(end)))
         self.get_logger().info(
@@ -269,6 +276,8 @@ class InterpolatorNode(Node):
     # ------------------------------------------------------------ acknowledgements
     def _on_feedback(self, axis):
         def cb(msg: JointState):
+            if msg.header.frame_id != self.run_id:
+                return self._ignore(f"{axis} feedback")
             k = c.k_of(msg.header.stamp.sec, msg.header.stamp.nanosec, self.ts_ns)
             if k > self.acks[axis]:
                 self.acks[axis] = k
@@ -278,13 +287,24 @@ class InterpolatorNode(Node):
 
         return cb
 
+    def _ignore(self, what: str) -> None:
+        """A message of another run (another graph on this ROS domain)."""
+        self.foreign += 1
+        if self.foreign == 1:
+            self.get_logger().warning(f"ignoring {what} of another run (this run is {self.run_id!r})")
+
     def _on_ack(self, msg: UInt64):
-        if msg.data > self.acks["analysis"]:
-            self.acks["analysis"] = int(msg.data)
+        k = c.ack_sample(msg.data, self.run_id)
+        if k is None:
+            return self._ignore(c.TOPIC_ANALYSIS_ACK)
+        if k > self.acks["analysis"]:
+            self.acks["analysis"] = k
         if self.mode == "lockstep":
             self._pump()
 
     def _on_summary(self, msg: String):
+        if not c.of_run(json.loads(msg.data).get("graph") or {}, self.run_id):
+            return self._ignore(c.TOPIC_SUMMARY)
         if self.exit_on_end:
             self.done = True
 

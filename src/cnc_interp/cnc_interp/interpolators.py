@@ -114,6 +114,9 @@ def sampling_period_ns(
                 ts = min(ts, math.sqrt(8.0 * s.radius * chord_tol_m) / s.feed_m_s)
     else:
         raise ValueError(f"unknown sampling-period rule {rule!r}; choose one of {', '.join(TS_RULES)}")
+    if not ts * 1e9 < 2.0**62:  # the stamps k Ts are int64 nanoseconds
+        raise ValueError(f"sampling period Ts = {ts * 1e3:.6g} ms is longer than any run can be (stamps are "
+                         "64-bit nanoseconds); use a Ts of milliseconds")
     ns = int(round(ts * 1e9))
     if ns < 1:
         raise ValueError(f"sampling period {ts!r} s rounds to 0 ns")
@@ -130,7 +133,11 @@ def _step_count(length: float, feed: float, ts: float, accel: float | None) -> i
     else:
         v = min(feed, math.sqrt(accel * length))
         t = length / v + v / accel
-    return max(1, int(math.ceil(t / ts - 1e-9)))
+    steps = t / ts
+    if not math.isfinite(steps) or steps > 1e15:
+        raise ValueError(f"a move of {length * 1e3:.6g} mm at F {feed * 6e4:.6g} mm/min needs {steps:.3g} samples "
+                         f"of Ts = {ts * 1e3:.6g} ms: far more than any memory holds")
+    return max(1, int(math.ceil(steps - 1e-9)))
 
 
 def path_steps(length: float, feed: float, ts: float, accel: float | None = None) -> np.ndarray:
@@ -295,6 +302,18 @@ class Interpolator:
         self._build()
 
     def _build(self):
+        from .budget import check_samples
+
+        settle_steps = self.settle_s / self.ts_s
+        if not math.isfinite(settle_steps) or settle_steps > 1e15:
+            raise ValueError(f"a settle (hold) time of {self.settle_s:g} s at Ts = {self.ts_s * 1e3:.6g} ms needs "
+                             f"{settle_steps:.3g} samples: far more than any memory holds")
+        n_settle = int(math.ceil(settle_steps - 1e-9)) if self.settle_s > 0 else 0
+        segs = self.program.segments
+        n_total = 1 + sum(_step_count(sg.length, sg.feed_m_s, self.ts_s, self.accel_m_s2) for sg in segs) \
+            + n_settle * (1 + sum(1 for a, b in zip(segs, segs[1:])
+                                  if getattr(a, "rapid", False) and not getattr(b, "rapid", False)))
+        check_samples(n_total, self.ts_s)  # before anything is allocated
         pts = [np.asarray(self.program.start, dtype=float)[None, :]]
         seg = [np.zeros(1, dtype=np.int64)]
         along = [np.zeros(1)]  # commanded path position: arc length from the program start

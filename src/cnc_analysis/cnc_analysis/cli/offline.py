@@ -39,13 +39,14 @@ import numpy as np
 from cnc_interp.ros.contract import json_default
 
 from cnc_analysis.io.bags import graph_extra
+from cnc_analysis.io.outdir import check_out_dir, make_out_dir
 
 MM = 1e-3
 UM = "\u00b5m"
 MEASURED_SUFFIXES = (".csv", ".txt", ".igs", ".iges")
 
 #: summary keys that hold wall-clock figures or paths (not results of the run)
-NON_RESULT_KEYS = ("wall_s", "max_late_s", "late_samples", "bag")
+NON_RESULT_KEYS = ("wall_s", "max_late_s", "late_samples", "bag", "stalled")
 
 
 # ----------------------------------------------------------------------------
@@ -122,7 +123,8 @@ def graph_figures(bag, bag_dir: Path, n_ok: int) -> dict:
     out_of_range = sum(int(bag.counts.get(t, 0)) - received[t] for t in bits)
     live = bag.summary or {}
     interrupted = bool(live.get("interrupted", False)) if bag.summary is not None else True
-    return graph_extra(n, n_ok, received, bag.duplicates, out_of_range, bag.program_end, bag_dir.resolve(), interrupted)
+    return graph_extra(n, n_ok, received, bag.duplicates, out_of_range, bag.program_end, bag_dir.resolve(), interrupted,
+                       run_id=str(bag.info.get("run_id", "")))
 
 
 def analyze_bag(path) -> OfflineRun:
@@ -226,8 +228,8 @@ def analyze_main(argv=None) -> int:
     ap.add_argument("--no-plots", action="store_true", help="with --out, write summary.json only")
     args = ap.parse_args(argv)
     try:
-        if args.out is not None and args.out.exists():
-            raise ValueError(f"output directory {args.out} already exists; not overwriting it")
+        if args.out is not None:
+            check_out_dir(args.out)  # before any work
         run = analyze_bag(args.bag)
     except ValueError as exc:
         print(f"cnc-analyze: error: {exc}", file=sys.stderr)
@@ -244,9 +246,9 @@ def analyze_main(argv=None) -> int:
         print(ln)
     if args.out is not None:
         try:
-            args.out.mkdir(parents=True)
-        except FileExistsError:
-            print(f"cnc-analyze: error: output directory {args.out} already exists; not overwriting it", file=sys.stderr)
+            make_out_dir(args.out)
+        except ValueError as exc:
+            print(f"cnc-analyze: error: {exc}", file=sys.stderr)
             return 2
         (args.out / "summary.json").write_text(json.dumps(run.summary, indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
@@ -536,8 +538,8 @@ def compare_main(argv=None) -> int:
     ap.add_argument("--center", default="0,0", help="nominal centre of a measured contour 'x,y' [mm] (default 0,0)")
     args = ap.parse_args(argv)
     try:
-        if args.out is not None and args.out.exists():
-            raise ValueError(f"output directory {args.out} already exists; not overwriting it")
+        if args.out is not None:
+            check_out_dir(args.out)  # before any work
         labels = _parse_pair(args.labels, "--labels") if args.labels else _default_labels(args.a, args.b)
         if labels[0] == labels[1]:
             raise ValueError(f"--labels must name A and B differently, got {args.labels!r}")
@@ -578,9 +580,9 @@ def compare_main(argv=None) -> int:
         print(n, file=sys.stderr)
     if args.out is not None:
         try:
-            args.out.mkdir(parents=True)
-        except FileExistsError:
-            print(f"cnc-compare: error: output directory {args.out} already exists; not overwriting it", file=sys.stderr)
+            make_out_dir(args.out)
+        except ValueError as exc:
+            print(f"cnc-compare: error: {exc}", file=sys.stderr)
             return 2
         if a.pts is not None and b.pts is not None:
             pd = draw_radial_comparison(a, b, args.out)

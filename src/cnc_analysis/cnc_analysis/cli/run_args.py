@@ -9,6 +9,9 @@ import sys
 from pathlib import Path
 
 from cnc_interp.ros.contract import json_default
+
+from cnc_analysis.cli.option_checks import check_run_options
+from cnc_analysis.io.outdir import check_out_dir, make_out_dir
 from cnc_interp.geometry import circle_program
 from cnc_interp.interpolators import SCHEMES, TS_RULES
 
@@ -96,8 +99,9 @@ def batch_main(argv=None) -> int:
     from cnc_analysis.metrics.summary import format_summary, summarize
 
     try:
-        if args.out is not None and args.out.exists():
-            raise ValueError(f"output directory {args.out} already exists; not overwriting it")
+        check_run_options(args)
+        if args.out is not None:
+            check_out_dir(args.out)  # before any work
         if args.bag and args.out is None:
             raise ValueError("--bag needs --out DIR (the bag goes to DIR/bag)")
         prog = program_from_args(args)
@@ -109,7 +113,11 @@ def batch_main(argv=None) -> int:
     s = summarize(result)
     print(format_summary(s))
     if args.out is not None:
-        args.out.mkdir(parents=True)
+        try:
+            make_out_dir(args.out)
+        except ValueError as exc:
+            print(f"cnc-batch: error: {exc}", file=sys.stderr)
+            return 2
         (args.out / "summary.json").write_text(json.dumps(s, indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
         if args.bag:

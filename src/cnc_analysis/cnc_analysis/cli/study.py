@@ -17,6 +17,7 @@ import numpy as np
 
 from cnc_axis_drive.cross_coupling import CrossCouplingParams
 
+from cnc_analysis.io.outdir import check_out_dir, make_out_dir
 from cnc_analysis.presentation.progress import progress
 from cnc_analysis.presentation.study_plot import plot_study
 from cnc_analysis.simulation.machine import load_machine
@@ -52,6 +53,9 @@ def format_table(study: StudyResult, metrics=DEFAULT_PLOT_METRICS) -> str:
     return "\n".join(lines)
 
 
+MAX_CONFIGS = 100_000  # configurations per study: about 4 min of the parallel sweep at the paper's 11,000 samples
+
+
 def parse_sweep(text: str) -> tuple[str, list]:
     """``name=a:b:n`` (n values from a to b) or ``name=v1,v2,...``."""
     if "=" not in text:
@@ -66,9 +70,14 @@ def parse_sweep(text: str) -> tuple[str, list]:
             n = int(n)
             if n < 1:
                 raise ValueError
+            if n > MAX_CONFIGS:
+                raise OverflowError
             vals = list(np.linspace(float(a), float(b), n))
         else:
             vals = [float(v) for v in spec.split(",") if v.strip()]
+    except OverflowError:
+        raise ValueError(f"--sweep {name}: {n:,} values; a study runs at most {MAX_CONFIGS:,} configurations "
+                         "(each a whole circle simulation); use fewer points or split the range") from None
     except ValueError:
         raise ValueError(f"cannot read sweep values {spec!r} for {name}") from None
     if not vals or not all(math.isfinite(v) for v in vals):
@@ -146,11 +155,13 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     warnings.simplefilter("default")
     try:
+        if args.out is not None:
+            check_out_dir(args.out)  # before any work: a study never writes into an existing directory
         if args.paper:
             rows = paper_study()
             print(format_paper_table(rows))
             if args.out is not None:
-                args.out.mkdir(parents=True, exist_ok=True)
+                make_out_dir(args.out)
                 with open(args.out / "paper_study.csv", "w", newline="") as fh:
                     keys = ["machine", "kpy_ratio", "ks_x_per_s", "ks_y_per_s", *METRICS, "ellipse_orientation_deg",
                             "paper_x_um", "paper_y_um"]
@@ -161,9 +172,17 @@ def main(argv=None) -> int:
             return 0
         if not args.sweep:
             args.sweep = ["kpy_ratio=1.0:2.0:21"]
-        sweeps = dict(parse_sweep(s) for s in args.sweep)
+        parsed = [parse_sweep(s) for s in args.sweep]
+        sweeps = dict(parsed)
+        if len(sweeps) < len(parsed):
+            twice = sorted({n for n, _ in parsed if sum(m == n for m, _ in parsed) > 1})
+            raise ValueError(f"--sweep {', '.join(twice)} given more than once; give each parameter once "
+                             "(values as a:b:n or v1,v2,...)")
         cc = CrossCouplingParams(kcc=args.kcc) if args.kcc is not None else None
         n_cfg = math.prod(len(v) for v in sweeps.values())
+        if n_cfg > MAX_CONFIGS:
+            raise ValueError(f"--sweep: {' x '.join(f'{len(v):,}' for v in sweeps.values())} = {n_cfg:,} configurations; "
+                             f"a study runs at most {MAX_CONFIGS:,}; use fewer points")
         with progress(total=n_cfg, desc="sweep", unit="cfg") as bar:
             study = run_study(load_machine(args.machine), sweeps, diameter_mm=args.diameter, feed_mm_min=args.feed,
                               ccw=not args.cw, ts_rule="fixed" if args.ts else "paper",
@@ -178,7 +197,11 @@ def main(argv=None) -> int:
             print(f"refused: {r['message']}")
     print(study.best_text())
     if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
+        try:
+            make_out_dir(args.out)
+        except ValueError as exc:
+            print(f"cnc-study: error: {exc}", file=sys.stderr)
+            return 2
         write_csv(study, args.out / "study.csv")
         plot_study(study).savefig(args.out / "study.png", dpi=120)
         print(f"wrote {args.out / 'study.csv'} and {args.out / 'study.png'}")

@@ -124,7 +124,7 @@ def result_from_samples(info: dict, machine: Machine, s: RunSamples, n_used: int
         f = s.fb[ax][:n]
         cmd = s.sp[:n, i].copy()
         dac = f[:, 4].copy()
-        flags = np.where(np.abs(dac) >= p.umax_v * (1 - 1e-12), 1, 0).astype(np.int64)
+        flags = np.where(np.abs(dac) >= p.dac_limit_v * (1 - 1e-12), 1, 0).astype(np.int64)
         k0 = (fault_samples or {}).get(ax)
         if k0 is not None and k0 < n:
             flags[k0:] |= 2
@@ -145,7 +145,7 @@ def result_from_samples(info: dict, machine: Machine, s: RunSamples, n_used: int
 
 
 def graph_extra(n: int, n_ok: int, received: dict, duplicates: dict, out_of_range: int, program_end: dict | None,
-                bag: Path, interrupted: bool) -> dict:
+                bag: Path, interrupted: bool, run_id: str = "") -> dict:
     """The graph's entries of a run summary (live and offline alike): what
     arrived per topic, what is missing (gaps), duplicates, complete samples."""
     missing = {t: int(n - v + duplicates[t]) for t, v in received.items()}
@@ -158,6 +158,7 @@ def graph_extra(n: int, n_ok: int, received: dict, duplicates: dict, out_of_rang
             "complete_samples": int(n_ok),
             "program_end": program_end,
             "bag": str(bag),
+            "run_id": run_id,
         },
         "gaps": int(sum(missing.values())),
         "received": int(n_ok),
@@ -301,6 +302,17 @@ def read_bag(path: str | Path) -> BagContents:
     machine = machine_from_params(params["x"], params["y"], name=params.get("machine_name", "from bag"))
     return BagContents(info, machine, s, counts, dup, end, summary, fault_samples, log_ns, params.get("cross_coupling"),
                        recovered)
+
+
+def check_replayable(bag: BagContents, path) -> None:
+    """Refuse (ValueError) a bag that lacks setpoints: only a complete
+    recording can be replayed (cnc-replay checks before starting a graph)."""
+    have_sp = (bag.samples.have & 1).astype(bool)
+    if not have_sp.all():
+        missing = np.nonzero(~have_sp)[0]
+        raise ValueError(f"bag {path} lacks {missing.size} of its {bag.samples.n} setpoints (first missing: "
+                         f"k = {missing[0]}{'; the recording was interrupted' if bag.summary is None else ''}); "
+                         "only complete recordings can be replayed")
 
 
 def result_from_bag(path: str | Path) -> tuple[SimResult, BagContents]:

@@ -34,6 +34,16 @@ def contour_error(program: Program, pts: np.ndarray, segment_hint: np.ndarray | 
     circle is not taken for the circle's end, nor the other way round.
     """
     pts = np.asarray(pts, dtype=float)
+    if segment_hint is not None:  # O(samples + segments): see path_table
+        from cnc_analysis.metrics.path_table import nearest, path_table, progress_range
+
+        t = path_table(program)
+        hint = np.asarray(segment_hint, dtype=np.int64)
+        if path_s is not None and lag_m is not None:
+            lo, hi = progress_range(t, path_s, lag_m)
+        else:
+            lo, hi = hint - window, hint + window + 1
+        return nearest(t, pts.reshape(-1, 2), lo, hi, hint)
     segs = program.segments
     out_sign = program.outside_sign()
     cut = np.array([not getattr(s, "rapid", False) for s in segs])

@@ -195,6 +195,21 @@ def check_machine(machine: Machine, ts_ns: int, *, min_damping: float = MIN_DAMP
     return StabilityReport(int(ts_ns), axes, float(min_damping), tuple(msgs))
 
 
+def settling_time_s(params: DriveParams, ts_ns: int, fraction: float = 1e-3) -> float:
+    """Time [s] for the slowest closed-loop mode of one axis to decay to
+    ``fraction`` of its start: ``|z_max|^k = fraction``, i.e.
+    ``t = ln(1/fraction) tau_slow`` with ``tau_slow = -Ts / ln|z_max|``. For the
+    continuous loop ``tau s^2 + s + K_s`` this is ``ln(1/fraction) 2 tau`` when
+    underdamped (``4 tau K_s > 1``: the real part of the poles is ``-1/(2 tau)``),
+    not the ``1/K_s`` of a first-order loop. inf for an unstable loop."""
+    rho = axis_stability(params, ts_ns).spectral_radius
+    if rho >= 1.0:
+        return math.inf
+    if rho <= 0.0:
+        return ts_ns * 1e-9
+    return math.log(1.0 / fraction) * (-ts_ns * 1e-9 / math.log(rho))
+
+
 def stability_limit_ks(params: DriveParams, ts_ns: int, hi: float = 1e5) -> float:
     """The servo gain K_s [1/s] at which this axis' loop reaches |z| = 1 at
     ``ts_ns`` (bisection on Kp, everything else as in ``params``)."""

@@ -7,6 +7,8 @@ Values are SI (metres, seconds); the table shows micrometres.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from cnc_interp.geometry import Arc
@@ -19,6 +21,22 @@ from cnc_analysis.simulation.machine import AXES
 SUMMARY_VERSION = 1
 
 
+TRANSIENT_FRACTION = 1e-3  # the start transient is skipped until its slowest mode is down to this
+
+
+def transient_skip_s(machine, ts_ns: int) -> float:
+    """Start transient skipped by the circle metrics [s]: until the slowest
+    closed-loop mode of either axis has decayed to 1e-3 of its start
+    (:func:`stability.settling_time_s`; an underdamped loop decays with
+    ``-1/(2 tau)``, slower than ``K_s``), and never less than 6 / min K_s
+    (the first-order loop's 0.25 %)."""
+    from cnc_analysis.metrics.stability import settling_time_s
+
+    first_order = 6.0 / min(machine.x.ks_per_s, machine.y.ks_per_s)
+    slowest = max(settling_time_s(machine.axis(a), ts_ns, TRANSIENT_FRACTION) for a in AXES)
+    return max(first_order, slowest) if math.isfinite(slowest) else first_order
+
+
 def circle_samples(result: SimResult, skip_s: float | None = None, arc: Arc | None = None) -> tuple[np.ndarray, Arc, float] | None:
     """Table positions on the program's test circle (or on ``arc``) after the
     start transient (``skip_s``, default 6 / min K_s), or None without a circle."""
@@ -27,7 +45,7 @@ def circle_samples(result: SimResult, skip_s: float | None = None, arc: Arc | No
         return None
     i = next(j for j, s in enumerate(result.program.segments) if s is arc)
     if skip_s is None:
-        skip_s = 6.0 / min(result.machine.x.ks_per_s, result.machine.y.ks_per_s)
+        skip_s = transient_skip_s(result.machine, result.ts_ns)
     on = np.nonzero(result.segment == i)[0]
     on = on[on < result.n_program_samples]
     if on.size < 8:

@@ -32,7 +32,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt64
 
 from cnc_interp.ros import contract as c
-from cnc_interp.ros.cdr import pack_vector3_stamped, parse_joint_state
+from cnc_interp.ros.cdr import frame_id_of, pack_vector3_stamped_id, parse_joint_state
 from cnc_interp.ros.main import run_node
 from cnc_interp.runspec import interpolator_from_run_info
 
@@ -45,8 +45,11 @@ from cnc_analysis.metrics.summary import format_summary, summarize
 PARAMS = {
     "out_dir": ("", "run output directory: the bag goes to <out_dir>/bag, the summary to <out_dir>/summary.json"),
     "window": (c.DEFAULT_WINDOW, "lockstep window [samples] (QoS depth)"),
+    "stall_timeout_s": (5.0, "a node whose stream makes no progress this long while the others wait is named and the "
+                             "run ends [s]"),
     "end_timeout_s": (10.0, "after program end, give up waiting for missing samples after this long without progress [s]"),
     "exit_on_end": (True, "exit once the summary is written"),
+    c.PARAM_RUN_ID: ("", c.RUN_ID_DESCRIPTION),
 }
 CHECKPOINT_S = 1.0  # the bag's metadata.yaml and file are brought up to date this often [s]
 
@@ -66,7 +69,11 @@ class AnalysisNode(Node):
         self.bag = BagRecorder(self.out_dir / "bag")
         self.window = int(self.get_parameter("window").value)
         self.end_timeout_s = float(self.get_parameter("end_timeout_s").value)
+        self.stall_timeout_s = float(self.get_parameter("stall_timeout_s").value)
+        self.stalled: dict | None = None
         self.exit_on_end = bool(self.get_parameter("exit_on_end").value)
+        self.run_id = str(self.get_parameter(c.PARAM_RUN_ID).value)
+        self.foreign = 0  # messages of other runs, ignored
         self.exit_code = 0
         self.done = False
         self.finished = False
@@ -92,19 +99,20 @@ class AnalysisNode(Node):
         self.summary: dict | None = None
         self.next_checkpoint = time.monotonic() + CHECKPOINT_S
 
-        dq, lq = c.data_qos(self.window), c.latched_qos()
+        dq, lq, lqs = c.data_qos(self.window), c.latched_qos(), c.latched_sub_qos()
+        dqs = c.data_sub_qos(self.window)
         self.pub_ce = self.create_publisher(Vector3Stamped, c.TOPIC_CONTOUR_ERROR, dq)
         self.pub_ack = self.create_publisher(UInt64, c.TOPIC_ANALYSIS_ACK, c.ack_qos())
         self.pub_summary = self.create_publisher(String, c.TOPIC_SUMMARY, lq)
         raw = lambda topic: (lambda data: self._on_raw(topic, data))  # noqa: E731
-        self.create_subscription(String, c.TOPIC_RUN_INFO, raw(c.TOPIC_RUN_INFO), lq, raw=True)
+        self.create_subscription(String, c.TOPIC_RUN_INFO, raw(c.TOPIC_RUN_INFO), lqs, raw=True)
         for ax in AXES:
-            self.create_subscription(String, c.drive_params_topic(ax), raw(c.drive_params_topic(ax)), lq, raw=True)
-            self.create_subscription(JointState, c.feedback_topic(ax), raw(c.feedback_topic(ax)), dq, raw=True)
-        self.create_subscription(JointState, c.TOPIC_SETPOINT, raw(c.TOPIC_SETPOINT), dq, raw=True)
+            self.create_subscription(String, c.drive_params_topic(ax), raw(c.drive_params_topic(ax)), lqs, raw=True)
+            self.create_subscription(JointState, c.feedback_topic(ax), raw(c.feedback_topic(ax)), dqs, raw=True)
+        self.create_subscription(JointState, c.TOPIC_SETPOINT, raw(c.TOPIC_SETPOINT), dqs, raw=True)
         self.create_subscription(DiagnosticArray, c.TOPIC_DIAGNOSTICS, raw(c.TOPIC_DIAGNOSTICS), 100, raw=True)
         self.create_subscription(Clock, c.TOPIC_CLOCK, raw(c.TOPIC_CLOCK), 100, raw=True)
-        self.create_subscription(String, c.TOPIC_PROGRAM_END, raw(c.TOPIC_PROGRAM_END), lq, raw=True)
+        self.create_subscription(String, c.TOPIC_PROGRAM_END, raw(c.TOPIC_PROGRAM_END), lqs, raw=True)
         self.create_timer(0.25, self._watchdog)
         self.get_logger().info(f"recording to {self.bag.path}")
 
@@ -112,28 +120,49 @@ class AnalysisNode(Node):
     def _now_ns(self) -> int:
         return time.time_ns()
 
+    def _ignore(self, topic: str, run_id: str) -> None:
+        """A message of another run (another graph on this ROS domain): not recorded."""
+        self.foreign += 1
+        if self.foreign == 1:
+            self.get_logger().warning(f"ignoring {topic} of another run ({run_id!r}; this run is {self.run_id!r})")
+
     def _on_raw(self, topic: str, data: bytes):
         if self.finished:
             return
-        self.bag.write(topic, self._now_ns(), data)
         if topic in self.received:
+            fid = frame_id_of(data)
+            if fid != self.run_id:
+                return self._ignore(topic, fid)
+            self.bag.write(topic, self._now_ns(), data)
             if self.samples is None:
                 self.pending.append((topic, data))
             else:
                 self._on_sample(topic, data)
-        elif topic == c.TOPIC_RUN_INFO:
-            self._on_run_info(json.loads(deserialize_message(data, String).data))
+            return
+        if topic == c.TOPIC_CLOCK:  # rosgraph_msgs/Clock has no field for a run id
+            self.bag.write(topic, self._now_ns(), data)
+            return
+        if topic == c.TOPIC_DIAGNOSTICS:
+            diag = deserialize_message(data, DiagnosticArray)
+            if diag.header.frame_id != self.run_id:
+                return self._ignore(topic, diag.header.frame_id)
+        else:
+            d = json.loads(deserialize_message(data, String).data)
+            if not c.of_run(d, self.run_id):
+                return self._ignore(topic, d.get("run_id", "") if isinstance(d, dict) else "?")
+        self.bag.write(topic, self._now_ns(), data)
+        if topic == c.TOPIC_RUN_INFO:
+            self._on_run_info(d)
         elif topic == c.TOPIC_PROGRAM_END:
-            self.program_end = json.loads(deserialize_message(data, String).data)
+            self.program_end = d
             self._check_end()
         elif topic == c.TOPIC_DIAGNOSTICS:
-            for st in deserialize_message(data, DiagnosticArray).status:
+            for st in diag.status:
                 ax = st.hardware_id.removeprefix("axis_")
                 for kv in st.values:
                     if kv.key == "fault_sample" and int(kv.value) >= 0 and ax in AXES:
                         self.fault_samples[ax] = int(kv.value)
         elif topic in (c.drive_params_topic("x"), c.drive_params_topic("y")):
-            d = json.loads(deserialize_message(data, String).data)
             self.params[d["axis"]] = d["params"]
             self.cross_coupling = d.get("cross_coupling")
             self._lag = None  # recomputed from the new parameters
@@ -190,6 +219,7 @@ class AnalysisNode(Node):
         ferr_x = s.sp[lo:hi, 0] - s.fb["x"][lo:hi, 0]
         ferr_y = s.sp[lo:hi, 1] - s.fb["y"][lo:hi, 0]
         m = Vector3Stamped()
+        m.header.frame_id = self.run_id
         for i in range(hi - lo):
             sec, nsec = c.stamp_of(lo + i, self.ts_ns)
             m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
@@ -198,12 +228,12 @@ class AnalysisNode(Node):
             m.vector.z = float(ferr_y[i])
             self.pub_ce.publish(m)
             self.bag.write(c.TOPIC_CONTOUR_ERROR, self._now_ns(),
-                           pack_vector3_stamped(sec, nsec, m.vector.x, m.vector.y, m.vector.z))
+                           pack_vector3_stamped_id(sec, nsec, self.run_id, m.vector.x, m.vector.y, m.vector.z))
         self.ce_done = hi
         self.last_progress = time.monotonic()
         if hi - 1 - self.acked >= self.block or hi == s.n:
             self.acked = hi - 1
-            self.pub_ack.publish(UInt64(data=self.acked))
+            self.pub_ack.publish(UInt64(data=c.ack_word(self.acked, self.run_id)))
         self._check_end()
 
     def _lag_m(self) -> float | None:
@@ -236,13 +266,39 @@ class AnalysisNode(Node):
             self._advance()  # whatever is complete but not yet a whole block
             if self.acked >= 0:
                 # re-send the acknowledgement now and then: a lost one must not stall the run
-                self.pub_ack.publish(UInt64(data=self.acked))
+                self.pub_ack.publish(UInt64(data=c.ack_word(self.acked, self.run_id)))
+        if self.program_end is None and self.samples is not None and self.received[c.TOPIC_SETPOINT] \
+                and time.monotonic() - self.last_progress > self.stall_timeout_s:
+            self._on_stall()
+            return
         if self.program_end is not None and time.monotonic() - self.last_progress > self.end_timeout_s:
             self.get_logger().error(
                 f"program ended but only {self.ce_done} of {self.samples.n if self.samples else '?'} samples are complete "
                 f"after {self.end_timeout_s:.0f} s: finishing with gaps"
             )
             self.finish()
+
+    def _on_stall(self):
+        """No sample has become complete for stall_timeout_s: the stream that
+        stops first names the node (setpoints: the interpolator, feedback:
+        that axis' drive). The run ends with a summary of what is complete."""
+        s = self.samples
+        names = {c.TOPIC_SETPOINT: ("interpolator", 1, "setpoints"), c.feedback_topic("x"): ("x_drive", 2, "feedback"),
+                 c.feedback_topic("y"): ("y_drive", 4, "feedback")}
+        upto = {}
+        for topic, (_node, bit, _what) in names.items():
+            miss = np.nonzero((s.have & bit) == 0)[0]
+            upto[topic] = int(miss[0]) if miss.size else s.n
+        topic = min(upto, key=lambda t: (upto[t], t != c.TOPIC_SETPOINT))
+        node, _bit, what = names[topic]
+        ahead = max(upto.values())
+        self.stalled = {"node": node, "stalled_at_sample": upto[topic], "others_at_sample": ahead,
+                        "timeout_s": self.stall_timeout_s}
+        self.get_logger().error(
+            f"node {node} stalled: its {what} stop at sample {upto[topic]} (others are at {ahead}) and nothing "
+            f"has progressed for {self.stall_timeout_s:g} s; ending the run")
+        self.exit_code = 4
+        self.finish(interrupted=True)
 
     def finish(self, interrupted: bool = False):
         """Write the summary and close the bag (also on Ctrl-C)."""
@@ -256,7 +312,9 @@ class AnalysisNode(Node):
             result = result_from_samples(self.info, machine, self.samples, n_ok, self.fault_samples, self.cross_coupling)
             summary = summarize(result, extra=graph_extra(
                 self.samples.n, n_ok, self.received, self.duplicates, self.out_of_range, self.program_end,
-                self.bag.path, interrupted))
+                self.bag.path, interrupted, run_id=self.run_id))
+            if self.stalled is not None:
+                summary["stalled"] = self.stalled
             text = json.dumps(summary, indent=2, default=c.json_default)
             (self.out_dir / "summary.json").write_text(text)
             self.bag.write_string(c.TOPIC_SUMMARY, self._now_ns(), c.dumps(summary))

@@ -21,7 +21,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from cnc_interp.interpolator_node import InterpolatorNode
 from cnc_interp.ros.main import run_node
 
-from cnc_analysis.io.bags import read_bag
+from cnc_analysis.io.bags import check_replayable, read_bag
 
 
 @dataclass(frozen=True)
@@ -43,12 +43,8 @@ class RecordedSetpoints:
 def recorded_source(bag_path: str, mode: str, window: int) -> tuple[dict, RecordedSetpoints, np.ndarray]:
     """``(run_info, setpoints, due times [s])`` of a recorded bag."""
     bag = read_bag(bag_path)
+    check_replayable(bag, bag_path)
     s = bag.samples
-    have_sp = (s.have & 1).astype(bool)
-    if not have_sp.all():
-        missing = np.nonzero(~have_sp)[0]
-        raise ValueError(f"bag {bag_path} lacks {missing.size} of its {s.n} setpoints (first missing: k = {missing[0]}); "
-                         "only complete recordings can be replayed")
     info = dict(bag.info)
     info.update(mode=mode, window=int(window), replayed_from=str(bag_path))
     src = RecordedSetpoints(int(info["ts_ns"]), np.ascontiguousarray(s.sp[:, :2]), np.ascontiguousarray(s.sp[:, 2:]))

@@ -93,3 +93,21 @@ def pack_joint_state(sec: int, nanosec: int, frame_id: str, name, position, velo
             _pad(buf, 8)
             buf.extend(struct.pack(f"<{len(seq)}d", *seq))
     return bytes(buf)
+
+
+def frame_id_of(buf) -> str:
+    """``header.frame_id`` of any serialised message that starts with a std_msgs/Header."""
+    (ln,) = _U32.unpack_from(buf, 12)
+    return bytes(buf[16:16 + max(0, ln - 1)]).decode(errors="replace")
+
+
+def pack_vector3_stamped_id(sec: int, nanosec: int, frame_id: str, x: float, y: float, z: float) -> bytes:
+    """A serialised ``geometry_msgs/Vector3Stamped`` with ``frame_id``."""
+    if not frame_id:
+        return pack_vector3_stamped(sec, nanosec, x, y, z)
+    buf = bytearray(_ENCAP_LE)
+    buf.extend(_STAMP.pack(sec, nanosec))
+    _put_string(buf, frame_id)
+    _pad(buf, 8)
+    buf.extend(struct.pack("<3d", x, y, z))
+    return bytes(buf)

@@ -79,9 +79,29 @@ def data_qos(window: int = DEFAULT_WINDOW):
     return _reliable_qos(data_depth(window), True)
 
 
+def data_sub_qos(window: int = DEFAULT_WINDOW):
+    """Subscriptions to the data topics: as :func:`data_qos`, but the reader
+    keeps every sample it has not taken yet (KEEP_ALL; reliable delivery
+    then holds a writer back instead of a full reader dropping). With one run
+    per domain the lockstep window bounds the queue anyway; a second run on
+    the same domain (whose samples this run ignores) must not push this run's
+    samples out of it."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=data_depth(window),
+                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
 def latched_qos():
     """Run info, parameters, program end, summary: the last one, for late joiners."""
     return _reliable_qos(1, True)
+
+
+def latched_sub_qos():
+    """Subscriptions to the latched topics: each publisher's last message, and
+    room for several publishers' at once (another run on the same domain must
+    not push this run's run_info out of a depth-1 reader queue)."""
+    return _reliable_qos(16, True)
 
 
 def ack_qos():
@@ -122,3 +142,50 @@ def json_default(o):
     if isinstance(o, PurePath):
         return str(o)
     raise TypeError(f"not JSON serialisable: {type(o)}")
+
+
+# ---------------------------------------------------------------- run identity
+# Every message of a run names the run, so two runs that share a ROS domain
+# ignore each other: JointState, Vector3Stamped and DiagnosticArray carry the
+# run id in header.frame_id, the JSON messages (run_info, drive_params,
+# program_end, summary) as "run_id", and the acknowledgement word holds a
+# 16-bit tag of it above the sample index (ack = tag << 48 | k). Only
+# /clock (rosgraph_msgs/Clock) has no field for it. Nodes started without a
+# run id (ros2 run by hand) use "" and accept only "".
+
+PARAM_RUN_ID = "run_id"
+RUN_ID_DESCRIPTION = "the run's id: every message of the run carries it, messages of other runs are ignored"
+_K_BITS = 48
+_K_MASK = (1 << _K_BITS) - 1
+
+
+def new_run_id() -> str:
+    """A fresh run id (``r`` + 12 hex digits: never read as a number by a parameter parser)."""
+    import secrets
+
+    return "r" + secrets.token_hex(6)
+
+
+def run_tag(run_id: str) -> int:
+    """The 16-bit tag of a run id in the acknowledgement word (0 for "")."""
+    import zlib
+
+    return 0 if not run_id else (zlib.crc32(run_id.encode()) & 0xFFFF) or 1
+
+
+def ack_word(k: int, run_id: str) -> int:
+    """The /cnc/analysis/ack value for sample k of run ``run_id``."""
+    return (run_tag(run_id) << _K_BITS) | (int(k) & _K_MASK)
+
+
+def ack_sample(word: int, run_id: str) -> int | None:
+    """Sample index of an acknowledgement word, or None when another run sent it."""
+    word = int(word)
+    if word >> _K_BITS != run_tag(run_id):
+        return None
+    return word & _K_MASK
+
+
+def of_run(d: dict, run_id: str) -> bool:
+    """True when a JSON message (a dict) belongs to run ``run_id``."""
+    return isinstance(d, dict) and d.get("run_id", "") == run_id

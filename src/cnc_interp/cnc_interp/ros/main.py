@@ -15,6 +15,8 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 
+from cnc_interp.ros.parent_watch import parent_gone, watch_parent
+
 
 def make_executor(context):
     """rclpy's EventsExecutor where this rclpy has it (Kilted; much less
@@ -33,6 +35,7 @@ def make_executor(context):
 
 
 _STOP = {"signal": None}
+_PARENT = {"pid": None}
 
 
 def _on_signal(signum, frame):
@@ -44,9 +47,13 @@ def spin_until_done(node, context) -> None:
     (between callbacks, never inside one) or the context shuts down."""
     ex = make_executor(context)
     ex.add_node(node)
+    i = 0
     try:
         while context.ok() and not node.done and _STOP["signal"] is None:
             ex.spin_once(timeout_sec=0.1)
+            i += 1
+            if i % 64 == 0 and parent_gone(_PARENT["pid"]):
+                _STOP["signal"] = signal.SIGTERM  # the runner died: stop as on SIGTERM
     finally:
         ex.remove_node(node)
 
@@ -63,11 +70,15 @@ def run_node(factory, name: str, args=None) -> int:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         signal.signal(signal.SIGINT, _on_signal)
         signal.signal(signal.SIGTERM, _on_signal)
+        _PARENT["pid"] = watch_parent()
+        if parent_gone(_PARENT["pid"]):
+            _STOP["signal"] = signal.SIGTERM
     except RuntimeError as exc:  # rcl refuses the arguments or the parameter file
         print(f"{name}: error: {exc}", file=sys.stderr)
         return 2
     node = None
     code = 0
+    stopped = False  # stopped from outside (SIGINT, SIGTERM, the runner's death): a clean stop, exit 0
     crashed = True  # until the spin ends normally: an exception in a callback is not a finished run
     try:
         try:
@@ -80,15 +91,15 @@ def run_node(factory, name: str, args=None) -> int:
         crashed = False
         code = getattr(node, "exit_code", 0)
         if _STOP["signal"] is not None or not getattr(node, "done", True):
-            code = 130  # stopped from outside (SIGINT, SIGTERM)
+            stopped = True  # exit 0, as ros2/examples nodes do; the summary says "interrupted"
     except (KeyboardInterrupt, ExternalShutdownException):
         crashed = False
-        code = 130
+        stopped = True
     finally:
         if node is not None:
             close = getattr(node, "close", None)
             if close is not None:
-                close(interrupted=crashed or code == 130)
+                close(interrupted=crashed or stopped)
             node.destroy_node()
         rclpy.try_shutdown()
     return code

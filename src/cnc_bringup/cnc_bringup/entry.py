@@ -1,0 +1,24 @@
+"""The ``cnc-sim`` and ``cnc-replay`` commands as installed: the runner is
+imported here, inside a guard, so a Ctrl-C during the first fraction of a
+second (while numpy and the project load) ends with one line and exit code
+130, not a KeyboardInterrupt traceback. This module imports nothing heavy."""
+
+import sys
+
+
+def _run(prog: str, func: str) -> int:
+    try:
+        from cnc_bringup import runner
+
+        return getattr(runner, func)()
+    except KeyboardInterrupt:
+        print(f"\n{prog}: interrupted before the run started; nothing was written", file=sys.stderr)
+        return 130
+
+
+def sim() -> int:
+    return _run("cnc-sim", "main")
+
+
+def replay() -> int:
+    return _run("cnc-replay", "replay_main")

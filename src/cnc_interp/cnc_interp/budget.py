@@ -1,0 +1,47 @@
+"""How many samples a run may have: its memory, estimated before anything is
+allocated, against the memory this machine has available.
+
+A run holds every sample in memory a few times over: the interpolator's
+arrays (positions, velocities, segment, path position: about 64 bytes per
+sample), each drive's outputs and the run's result (about 2 x 160 bytes),
+the contour error and the summary's temporaries. ``bench/scale.py`` measures
+the peak of ``cnc-batch`` and of the offline analysis at 10^4..10^6 samples
+(README, "Scaling"); :data:`BYTES_PER_SAMPLE` is the larger of the two,
+rounded up. A run whose estimate exceeds :data:`USABLE_FRACTION` of
+``MemAvailable`` (``/proc/meminfo``) is refused with both figures and the
+ways out, instead of ending in a MemoryError after minutes of work.
+"""
+
+from __future__ import annotations
+
+BYTES_PER_SAMPLE = 1200  # measured peak (bench/scale.py) about 1,000 B/sample; with margin
+USABLE_FRACTION = 0.8
+
+
+def available_bytes() -> int | None:
+    """``MemAvailable`` of /proc/meminfo [bytes], None where there is none."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+def _gb(b: float) -> str:
+    return f"{b / 1e9:.1f} GB" if b >= 1e8 else f"{b / 1e6:.0f} MB"
+
+
+def check_samples(n_samples: int, ts_s: float, what: str = "the run") -> None:
+    """Refuse (ValueError) a run of ``n_samples`` samples that cannot fit in memory."""
+    need = float(n_samples) * BYTES_PER_SAMPLE
+    avail = available_bytes()
+    if avail is None or need <= USABLE_FRACTION * avail:
+        return
+    raise ValueError(
+        f"{what} has {n_samples:,} samples ({n_samples * ts_s:,.1f} s of machine time at Ts = {ts_s * 1e3:.4g} ms) "
+        f"and needs about {_gb(need)} of memory ({BYTES_PER_SAMPLE} bytes per sample), but {_gb(avail)} are available; "
+        f"lengthen Ts (--ts-rule fixed --ts MS, or a larger --chord-tol), raise the feed or shorten the program "
+        f"(at most about {int(USABLE_FRACTION * avail / BYTES_PER_SAMPLE):,} samples fit)")

@@ -1,0 +1,94 @@
+"""Issue 9, items 7 and 8: no run is started that cannot fit in memory (the
+estimate and the way out, before anything is allocated), and no node
+outlives its runner (kill -9 of cnc-sim)."""
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from rosutil import processes_mentioning, ros_env, started
+
+pytestmark = pytest.mark.timeout(240)
+
+
+def test_a_run_too_large_for_memory_is_refused_with_the_figure(monkeypatch):
+    from cnc_interp import budget
+    from cnc_interp.geometry import circle_program
+    from cnc_interp.interpolators import Interpolator
+
+    avail = budget.available_bytes()
+    assert avail and avail > 10**8  # /proc/meminfo is read
+    prog = circle_program(44.0, 2000.0)
+
+    def count(ts_s, settle_s):  # closed form: ceil(L / (F Ts)) samples per move, the start, the settle
+        return 1 + sum(math.ceil(s.length / (s.feed_m_s * ts_s) - 1e-9) for s in prog.segments) \
+            + math.ceil(settle_s / ts_s - 1e-9)
+
+    assert Interpolator(prog, 1_000_000, settle_s=0.1).n_samples == count(1e-3, 0.1)  # 1 ms: fits
+    monkeypatch.setattr(budget, "available_bytes", lambda: 10**9)
+    with pytest.raises(ValueError) as e:
+        Interpolator(prog, 1000, settle_s=0.1)  # 1 us: about 4.2 million samples, 5 GB
+    msg = str(e.value)
+    n = count(1e-6, 0.1)
+    assert f"{n:,} samples" in msg and f"{n * budget.BYTES_PER_SAMPLE / 1e9:.1f} GB of memory" in msg
+    assert "1.0 GB are available" in msg and "--ts" in msg
+
+
+@pytest.mark.parametrize("argv", [
+    ["--ts-rule", "fixed", "--ts", "0.000001", "--diameter", "440"],  # about 4e10 samples
+    ["--diameter", "1e308"],
+    ["--settle", "1e308"],
+    ["--ts-rule", "fixed", "--ts", "1e308"],
+])
+def test_cnc_batch_refuses_unbounded_runs_in_one_line(argv, tmp_path):
+    t0 = time.monotonic()
+    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.run_args", *argv], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 2, (r.stdout[-2000:], r.stderr[-2000:])
+    err = r.stderr.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in r.stderr and err[0].startswith("cnc-batch: error:"), r.stderr
+    assert time.monotonic() - t0 < 60  # refused, not attempted
+
+
+def test_cnc_study_refuses_a_sweep_of_1e8_configurations():
+    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.study", "--sweep", "kpy_ratio=1:2:100000000"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2, r.stderr[-2000:]
+    err = r.stderr.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in r.stderr and "100,000,000" in err[0], r.stderr
+
+
+def test_nodes_end_when_the_runner_is_killed(tmp_path):
+    """kill -9 of cnc-sim in the middle of the paper circle: every node ends
+    by itself (PR_SET_PDEATHSIG / parent watch) and the bag is left closed."""
+    from cnc_analysis.io.bags import read_bag
+
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--no-plots",
+           "--domain-id", os.environ["ROS_DOMAIN_ID"], "--out", str(out)]
+    with started(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env()) as p:
+        meta = out / "bag" / "metadata.yaml"
+        import yaml
+
+        t_end = time.monotonic() + 120
+        while time.monotonic() < t_end and p.poll() is None:
+            if meta.is_file() and yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]["message_count"] > 2000:
+                break
+            time.sleep(0.1)
+        nodes = processes_mentioning(str(out))
+        assert len(nodes) >= 4, nodes  # runner + 4 nodes
+        os.kill(p.pid, signal.SIGKILL)  # the runner alone, not its group
+        p.wait(timeout=10)
+        t_end = time.monotonic() + 30
+        while time.monotonic() < t_end and processes_mentioning(str(out)):
+            time.sleep(0.2)
+        assert processes_mentioning(str(out)) == []
+    b = read_bag(out / "bag")
+    assert b.recovered is None  # the analysis closed its bag on the way out
+    assert json.loads((out / "summary.json").read_text())["interrupted"] is True

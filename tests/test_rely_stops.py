@@ -1,0 +1,135 @@
+"""Issue 9, items 6, 13, 20 and 21: a stalled node is named and ends the run;
+bad --timeout values are refused; Ctrl-C at any moment gives one line, never a
+traceback; SIGTERM gives 143 from the runner and a clean exit 0 from a node;
+an interrupted bag is refused by cnc-replay before a graph starts."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from rosutil import processes_mentioning, ros_env, started
+
+pytestmark = pytest.mark.timeout(240)
+
+DOMAIN = str(int(os.environ["ROS_DOMAIN_ID"]))
+SMALL = ["--diameter", "10", "--feed", "3000", "--ts-rule", "fixed", "--ts", "1", "--settle", "0.05"]
+LONG = ["--mode", "realtime", "--ts-rule", "fixed", "--ts", "1", "--diameter", "200"]  # about 19 s of machine time
+RUNNER = [sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--no-plots", "--domain-id", DOMAIN]
+
+
+def _wait_for(out: Path, name: str, timeout_s: float = 60.0) -> int:
+    t_end = time.monotonic() + timeout_s
+    while time.monotonic() < t_end:
+        v = [ln for ln in processes_mentioning(str(out)) if f"__node:={name}" in ln]
+        if v:
+            return int(v[0].split(":")[0])
+        time.sleep(0.2)
+    raise AssertionError(f"{name} never started")
+
+
+def test_a_stopped_drive_is_named_and_ends_the_run(tmp_path):
+    out = tmp_path / "stalled"
+    with started([*RUNNER, "--out", str(out), *LONG], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                 env=ros_env()) as p:
+        pid = _wait_for(out, "y_drive")
+        time.sleep(3.0)
+        t0 = time.monotonic()
+        os.kill(pid, signal.SIGSTOP)
+        _, err = p.communicate(timeout=90)
+        took = time.monotonic() - t0
+    assert p.returncode == 1, err
+    assert "node y_drive" in err and ("stalled" in err or "stopped" in err), err
+    assert took < 30  # named after the stall timeout (5 s), not the run's timeout
+    assert processes_mentioning(str(out)) == []
+
+
+@pytest.mark.parametrize("bad", ["nan", "inf", "0", "-1"])
+def test_bad_timeout_is_refused(tmp_path, bad):
+    r = subprocess.run([*RUNNER, "--out", str(tmp_path / "o"), *SMALL, "--timeout", bad], capture_output=True,
+                       text=True, timeout=60, env=ros_env())
+    assert r.returncode == 2 and "--timeout" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("delay_s", [0.05, 0.3, 1.0])
+def test_ctrl_c_early_gives_one_line(tmp_path, delay_s):
+    exe = Path(sys.executable).parent / "cnc-sim"
+    out = tmp_path / "early"
+    with started([str(exe), "--progress", "off", "--no-plots", "--domain-id", DOMAIN, "--out", str(out), *LONG],
+                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env()) as p:
+        time.sleep(delay_s)
+        os.kill(p.pid, signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert processes_mentioning(str(out)) == []
+    if (out / "bag" / "bag.mcap").exists():
+        assert "no bag was written" not in err
+
+
+def test_ctrl_c_while_plots_are_written(tmp_path, monkeypatch, capsys):
+    from cnc_bringup import runner
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(runner, "_artifacts", interrupted)
+    out = tmp_path / "plots"
+    rc = runner.main(["--progress", "off", "--domain-id", DOMAIN, "--out", str(out), *SMALL])
+    err = capsys.readouterr().err
+    assert rc == 130 and "interrupted while writing the plots" in err and "cnc-analyze" in err
+    assert json.loads((out / "summary.json").read_text())["interrupted"] is False
+
+
+def test_sigterm_gives_143_and_the_nodes_stop_cleanly(tmp_path):
+    out = tmp_path / "term"
+    with started([*RUNNER, "--out", str(out), *LONG], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                 env=ros_env()) as p:
+        _wait_for(out, "interpolator")
+        mcap = out / "bag" / "bag.mcap"
+        t_end = time.monotonic() + 60
+        while time.monotonic() < t_end and not (mcap.exists() and mcap.stat().st_size > 100_000):
+            time.sleep(0.2)
+        os.kill(p.pid, signal.SIGTERM)
+        _, err = p.communicate(timeout=60)
+    assert p.returncode == 143, err
+    assert "Traceback" not in err
+    assert json.loads((out / "summary.json").read_text())["interrupted"] is True
+    assert processes_mentioning(str(out)) == []
+
+
+def test_a_node_stopped_by_sigterm_exits_0(tmp_path):
+    from cnc_analysis.simulation.machine import preset_path
+
+    cmd = [sys.executable, "-m", "cnc_axis_drive.axis_drive_node", "--ros-args", "--params-file",
+           str(preset_path("paper")), "-p", "axis:=x", "-r", f"__node:=x_drive_{tmp_path.name[-8:]}"]
+    with started(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                 env=ros_env(ROS_DOMAIN_ID=DOMAIN)) as p:
+        time.sleep(4.0)
+        assert p.poll() is None
+        os.kill(p.pid, signal.SIGTERM)
+        so, _ = p.communicate(timeout=30)
+    assert p.returncode == 0, so
+
+
+def test_replay_of_an_interrupted_bag_is_refused_before_start(tmp_path):
+    from cnc_analysis.cli.run_args import batch_main
+
+    b = tmp_path / "b"
+    assert batch_main([*SMALL, "--out", str(b), "--no-plots", "--bag"]) == 0
+    mcap = b / "bag" / "bag.mcap"
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[: len(data) // 2])  # as a recorder killed half way leaves it
+    out = tmp_path / "replayed"
+    t0 = time.monotonic()
+    r = subprocess.run([sys.executable, "-m", "cnc_bringup.replay", str(b), "--out", str(out), "--domain-id", DOMAIN],
+                       capture_output=True, text=True, timeout=60, env=ros_env())
+    assert r.returncode == 2, r.stderr
+    assert "lacks" in r.stderr and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not out.exists() and time.monotonic() - t0 < 30
