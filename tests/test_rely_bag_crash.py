@@ -22,15 +22,15 @@ pytestmark = pytest.mark.timeout(240)
 def batch_run():
     from cnc_analysis.simulation.batch import simulate
     from cnc_analysis.simulation.machine import load_machine
-    from cnc_interp.runspec import circle_spec, make_run_info
+    from cnc_interp.geometry import circle_program
+    from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
     m = load_machine("mismatched")
-    info, _ = make_run_info(circle_spec(10.0, 3000.0), blu_m=m.blu_m, ts_rule="fixed", ts_s=1e-3, settle_s=0.05)
-    from cnc_interp.geometry import circle_program
-
+    spec = RunSpec(ProgramSource.circle(10.0, 3000.0), InterpOptions(ts_rule="fixed", ts_s=1e-3, settle_s=0.05),
+                   m.blu_m, mode="batch")
     r = simulate(circle_program(10.0, 3000.0), m, ts_rule="fixed", ts_s=1e-3, settle_s=0.05)
-    assert r.k.size == info["n_samples"]
-    return r, info
+    assert r.k.size == spec.interpolator.n_samples
+    return r, spec
 
 
 @pytest.fixture(scope="module")
