@@ -44,10 +44,10 @@ def test_the_graph_bag_path_counts_the_same_saturated_samples(tmp_path):
     from cnc_analysis.io.bag_writer import write_result_bag
     from cnc_analysis.io.bags import result_from_bag
     from cnc_analysis.simulation.batch import simulate
-    from cnc_interp.runspec import circle_spec, make_run_info
+    from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
     m = _sixteen_bit_machine()
-    info, _ = make_run_info(circle_spec(44.0, 40000.0), blu_m=m.blu_m, ts_rule="fixed", ts_s=1e-3, settle_s=0.05)
+    info = RunSpec(ProgramSource.circle(44.0, 40000.0), InterpOptions(ts_rule="fixed", ts_s=1e-3, settle_s=0.05), m.blu_m)
     r = simulate(circle_program(44.0, 40000.0), m, ts_rule="fixed", ts_s=1e-3, settle_s=0.05, check_stability=False)
     assert r.x.saturated.sum() > 100
     g, _ = result_from_bag(write_result_bag(r, info, tmp_path / "bag"))

@@ -126,10 +126,10 @@ def test_replay_of_an_interrupted_bag_is_refused_before_start(tmp_path):
     from cnc_analysis.simulation.batch import simulate
     from cnc_analysis.simulation.machine import load_machine
     from cnc_interp.geometry import circle_program
-    from cnc_interp.runspec import circle_spec, make_run_info
+    from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
     m = load_machine("paper")
-    info, _ = make_run_info(circle_spec(10.0, 3000.0), blu_m=m.blu_m, ts_rule="fixed", ts_s=1e-3, settle_s=0.05)
+    info = RunSpec(ProgramSource.circle(10.0, 3000.0), InterpOptions(ts_rule="fixed", ts_s=1e-3, settle_s=0.05), m.blu_m)
     r = simulate(circle_program(10.0, 3000.0), m, ts_rule="fixed", ts_s=1e-3, settle_s=0.05)
     b = tmp_path / "b"
     write_result_bag(r, info, b / "bag", checkpoint_every=50)  # chunks as the recorder's, about one a second

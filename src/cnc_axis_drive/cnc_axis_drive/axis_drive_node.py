@@ -16,6 +16,7 @@ setpoints that arrive before it are held until it does.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import sys
 from typing import NamedTuple

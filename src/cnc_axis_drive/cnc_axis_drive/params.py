@@ -255,5 +255,8 @@ def ros_parameters(doc, path) -> dict:
     for node, body in doc.items():
         if not isinstance(body, dict) or "ros__parameters" not in body:
             raise ValueError(f"{path}: section {node!r} has no 'ros__parameters'")
-        out.update(body["ros__parameters"] or {})
+        params = body["ros__parameters"] or {}
+        if not isinstance(params, dict):
+            raise ValueError(f"{path}: 'ros__parameters' of section {node!r} must be a mapping, got {params!r}")
+        out.update(params)
     return out

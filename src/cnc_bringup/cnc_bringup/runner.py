@@ -247,11 +247,16 @@ def check_stable(machine: Machine, ts_ns: int, cc, prog: str = "cnc-sim") -> Non
         check_cross_coupling(machine, ts_ns, cc)
 
 
+def check_domain_id(domain_id) -> None:
+    """``--domain-id``: None (pick a free one) or a ROS domain id 0..232."""
+    if domain_id is not None and not 0 <= domain_id <= 232:
+        raise ValueError(f"--domain-id must be within 0..232, got {domain_id}")
+
+
 def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None = None, prog: str = "cnc-sim") -> int:
     """Start the graph for a prepared run, wait for its end, stop it, report."""
     try:
-        if args.domain_id is not None and not 0 <= args.domain_id <= 232:
-            raise ValueError(f"--domain-id must be within 0..232, got {args.domain_id}")
+        check_domain_id(args.domain_id)
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
         run_dir = make_out_dir(args.out or Path("runs") / f"{stamp}-{machine.name}")
     except ValueError as exc:

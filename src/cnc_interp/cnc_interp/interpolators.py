@@ -119,7 +119,7 @@ def sampling_period_ns(
                          "64-bit nanoseconds); use a Ts of milliseconds")
     ns = int(round(ts * 1e9))
     if ns < 1:
-        raise ValueError(f"sampling period {ts!r} s rounds to 0 ns")
+        raise ValueError(f"sampling period Ts = {ts * 1e3:.3g} ms rounds to 0 ns (Ts is a whole number of ns, >= 1 ns)")
     return ns
 
 

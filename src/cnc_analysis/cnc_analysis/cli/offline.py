@@ -544,6 +544,8 @@ def compare_main(argv=None) -> int:
         if labels[0] == labels[1]:
             raise ValueError(f"--labels must name A and B differently, got {args.labels!r}")
         center = _parse_pair(args.center, "--center", float)
+        if not all(math.isfinite(v) and abs(v) <= 1e6 for v in center):
+            raise ValueError(f"--center must be two finite numbers [mm] within +-1e6, got {args.center!r}")
         if args.diameter is not None and not (math.isfinite(args.diameter) and args.diameter > 0):
             raise ValueError(f"--diameter must be > 0 [mm], got {args.diameter}")
         paths = (args.a, args.b)

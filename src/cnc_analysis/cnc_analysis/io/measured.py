@@ -63,9 +63,28 @@ def _read_text(path) -> str:
         return data.decode("latin-1")
 
 
+MAX_COORD_M = 1e3  # 1 km: no machine coordinate is larger (and 1e300 overflows the fit)
+
+
 def _check_points(pts: np.ndarray, src: str) -> np.ndarray:
+    """At least 3 finite points of machine size that span a plane: a circle
+    can be fitted (identical or collinear points have no circle)."""
     if pts.shape[0] < 3:
         raise MeasuredDataError(src, 0, f"needs at least 3 points, found {pts.shape[0]}")
+    xy = pts[:, :2]
+    if not np.isfinite(xy).all():
+        raise MeasuredDataError(src, 0, "holds coordinates that are not finite numbers (nan, inf)")
+    big = float(np.max(np.abs(xy)))
+    if big > MAX_COORD_M:
+        raise MeasuredDataError(src, 0, f"holds a coordinate of {big * 1e3:.3g} mm: beyond any machine "
+                                f"(|x|, |y| <= {MAX_COORD_M * 1e3:g} mm); is the unit right?")
+    q = xy - xy.mean(axis=0)
+    sv = np.linalg.svd(q, compute_uv=False)
+    if sv[0] <= 1e-12:  # all within a picometre
+        raise MeasuredDataError(src, 0, f"all {pts.shape[0]} points are the same point: there is no circle to fit")
+    if sv[1] <= 1e-9 * sv[0]:
+        raise MeasuredDataError(src, 0, f"all {pts.shape[0]} points lie on one straight line: there is no circle "
+                                "to fit")
     return pts
 
 

@@ -43,6 +43,8 @@ def preset_path(name_or_path: str | Path) -> Path:
     """A preset by name (``paper``, ``mismatched``) or a path to a YAML file."""
     p = Path(name_or_path)
     if p.suffix in (".yaml", ".yml") or p.exists():
+        if p.is_dir():
+            raise ValueError(f"machine file {p} is a directory; give a preset name or a parameter .yaml file")
         if not p.is_file():
             raise ValueError(f"machine file {p} does not exist")
         return p
@@ -57,21 +59,15 @@ def preset_path(name_or_path: str | Path) -> Path:
 
 
 def load_machine(name_or_path: str | Path = "paper") -> Machine:
-    import yaml
+    from cnc_analysis.io.machine_file import machine_section, read_yaml_file
 
     path = preset_path(name_or_path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ValueError(f"machine file {path} is not valid YAML: {exc}") from None
+    doc = read_yaml_file(path)  # one line naming the file and line for a binary, invalid or duplicate-key file
     params = ros_parameters(doc, path)
     axes = {}
     for ax in AXES:
         if not isinstance(params.get(ax), dict):
             raise ValueError(f"machine file {path} has no '{ax}:' section under ros__parameters")
         axes[ax] = DriveParams.from_mapping(params[ax], where=f"{path} ({ax} axis)")
-    meta = params.get("machine") or {}
-    return Machine(
-        axes["x"], axes["y"], name=str(meta.get("name", path.stem)),
-        fmax_mm_min=float(meta.get("fmax_mm_min", 10000.0)), source=str(path),
-    )
+    name, fmax = machine_section(params.get("machine"), path)
+    return Machine(axes["x"], axes["y"], name=name, fmax_mm_min=fmax, source=str(path))

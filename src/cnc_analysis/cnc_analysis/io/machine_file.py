@@ -1,0 +1,84 @@
+"""A machine parameter file read strictly: one line naming the file (and
+line) for anything wrong with it.
+
+- not UTF-8 text (a binary file): the offending byte and its offset;
+- not YAML: ``file:line:column`` and the parser's problem, on one line;
+- a key given twice in one mapping: refused (YAML says keys are unique;
+  PyYAML would silently keep the last one), with both lines;
+- ``machine:`` keys other than ``name`` and ``fmax_mm_min`` are refused, as
+  unknown axis keys are; ``fmax_mm_min`` must be a number > 0 [mm/min].
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+MACHINE_KEYS = {"name": "machine name (for reports)", "fmax_mm_min": "highest feed [mm/min]"}
+
+
+def _loader():
+    import yaml
+
+    class StrictLoader(yaml.SafeLoader):
+        """SafeLoader that refuses duplicate keys."""
+
+    def construct_mapping(loader, node, deep=False):
+        seen = {}
+        for key_node, _value in node.value:
+            key = loader.construct_object(key_node, deep=deep)
+            try:
+                hash(key)
+            except TypeError:
+                continue  # the base constructor reports unhashable keys
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"key {key!r} given twice (first on line {seen[key] + 1}); give each key once",
+                    key_node.start_mark)
+            seen[key] = key_node.start_mark.line
+        return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+    StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, construct_mapping)
+    return StrictLoader
+
+
+def read_yaml_file(path: Path, what: str = "machine file"):
+    """The YAML document of ``path``; ValueError (one line, naming it) otherwise."""
+    import yaml
+
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise ValueError(f"{what} {path}: cannot read it ({exc.strerror or exc})") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{what} {path} is not a text file: byte 0x{data[exc.start]:02x} at offset {exc.start} "
+                         "is not UTF-8") from None
+    try:
+        return yaml.load(text, Loader=_loader())  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+        where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark is not None else str(path)
+        problem = getattr(exc, "problem", None) or str(exc)
+        context = getattr(exc, "context", None)
+        text = f"{problem} ({context})" if context and context not in problem else problem
+        raise ValueError(f"{what} {where}: not valid YAML: {' '.join(str(text).split())}") from None
+
+
+def machine_section(meta, path) -> tuple[str, float]:
+    """``(name, fmax_mm_min)`` of the ``machine:`` section (strict)."""
+    if meta is None:
+        meta = {}
+    if not isinstance(meta, dict):
+        raise ValueError(f"machine file {path}: 'machine:' must be a mapping (name, fmax_mm_min), got {meta!r}")
+    unknown = sorted(set(meta) - set(MACHINE_KEYS))
+    if unknown:
+        raise ValueError(f"machine file {path}: unknown key(s) {unknown} under 'machine:'; known: {sorted(MACHINE_KEYS)}")
+    name = str(meta.get("name", Path(path).stem))
+    fmax = meta.get("fmax_mm_min", 10000.0)
+    if isinstance(fmax, bool) or not isinstance(fmax, (int, float)):
+        raise ValueError(f"machine file {path}: machine.fmax_mm_min [mm/min] must be a number, got {fmax!r}")
+    if not (math.isfinite(fmax) and fmax > 0):
+        raise ValueError(f"machine file {path}: machine.fmax_mm_min must be > 0 [mm/min], got {fmax!r}")
+    return name, float(fmax)
