@@ -1,12 +1,14 @@
-"""The output directory of every command (``--out DIR``), one rule for all six.
+"""New output directories: a run's results never overwrite another's, one
+rule for all six commands with ``--out``.
 
-A command's output directory must be new: it is never overwritten, nor
-written into. :func:`check_out_dir` refuses, before any work is done, a path
-that exists, a path below a file, and a path whose nearest existing parent
-cannot be written (tried by making and removing a temporary directory there:
-this holds for read-only mounts and for root alike). :func:`make_out_dir`
-then creates it; an ``OSError`` of either (a full disk, a race with another
-process) becomes one line naming the option and the path.
+Every command checks before any work (:func:`refuse_existing`) and creates
+the directory when it writes (:func:`make_new_dir`), which checks again (a
+race with another process). Refused, with a ValueError naming the option and
+the path that the commands print as one line: a path that exists, a path
+below a file, and a path whose nearest existing parent cannot be written
+(tried by making and removing a temporary directory there: this holds for
+read-only mounts and for root alike); an ``OSError`` of the creation (a full
+disk) likewise.
 """
 
 from __future__ import annotations
@@ -28,7 +30,8 @@ def check_out_dir(path, option: str = "--out") -> Path:
     p = Path(path)
     if p.exists() or p.is_symlink():
         kind = "directory" if p.is_dir() else "file"
-        raise ValueError(f"{option} {p}: a {kind} of that name already exists; not overwriting it (choose a new {option})")
+        raise ValueError(f"{option} {p}: a {kind} of that name already exists; not overwriting it "
+                         f"(choose another {option})")
     base = _nearest_existing(p.parent if str(p.parent) else Path("."))
     if not base.is_dir():
         raise ValueError(f"{option} {p}: {base} is a file, not a directory")
@@ -39,16 +42,26 @@ def check_out_dir(path, option: str = "--out") -> Path:
     return p
 
 
-def make_out_dir(path, option: str = "--out") -> Path:
+def refuse_existing(path, option: str = "--out") -> None:
+    """ValueError if ``path`` (a planned output directory, None for none) cannot be made new."""
+    if path is not None:
+        check_out_dir(path, option)
+
+
+def make_new_dir(path, option: str = "--out") -> Path:
     """Check ``path`` (:func:`check_out_dir`) and create it with its parents."""
     p = check_out_dir(path, option)
     try:
         p.mkdir(parents=True)
     except FileExistsError:
-        raise ValueError(f"{option} {p}: it was created meanwhile by another process; not overwriting it") from None
+        raise ValueError(f"{option} {p}: it was created meanwhile by another process; already exists, "
+                         "not overwriting it") from None
     except OSError as exc:
         raise ValueError(f"{option} {p}: cannot create it ({_why(exc)})") from None
     return p
+
+
+make_out_dir = make_new_dir
 
 
 def _why(exc: OSError) -> str:

@@ -9,7 +9,13 @@ Output directory layout (``out_dir`` must not hold a bag already)::
     <out_dir>/summary.json
 
 It acknowledges on ``/cnc/analysis/ack`` the highest k it holds complete, so
-the interpolator never runs more than a window ahead of it. On Ctrl-C it
+the interpolator never runs more than a window ahead of it.
+
+Per message the executor only queues the raw bytes (for the bag, written by
+a thread of its own, and for the analysis); the samples are decoded, stored,
+paired and their contour error computed per acknowledged block with numpy
+(:func:`cnc_interp.ros.cdr.parse_joint_states`), and the block's contour
+errors go out as CDR bytes made in one array. On Ctrl-C it
 closes the bag (so it opens and holds every sample recorded so far) and writes
 a summary of the complete samples, marked ``"interrupted": true``.
 """
@@ -32,15 +38,17 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt64
 
 from cnc_interp.ros import contract as c
-from cnc_interp.ros.cdr import frame_id_of, pack_vector3_stamped_id, parse_joint_state
+from cnc_interp.ros.cdr import Vector3StampedEncoder, frame_id_of, parse_joint_states
 from cnc_interp.ros.main import run_node
 from cnc_interp.runspec import RunSpec
 
-from cnc_analysis.io.bags import BagRecorder, RunSamples, graph_extra, machine_from_params, result_from_samples
-from cnc_analysis.metrics.contour import lag_window_m
-from cnc_analysis.metrics.contour import contour_error
-from cnc_analysis.simulation.machine import AXES
+from cnc_analysis.io.bags import (
+    FB_ENC, FB_LOAD, HAVE_ALL, SP_X, SP_Y, BagRecorder, RunSamples, graph_extra, machine_from_params,
+    result_from_samples,
+)
+from cnc_analysis.metrics.contour import contour_error, lag_window_m
 from cnc_analysis.metrics.summary import format_summary, summarize
+from cnc_analysis.simulation.machine import AXES
 
 PARAMS = {
     "out_dir": ("", "run output directory: the bag goes to <out_dir>/bag, the summary to <out_dir>/summary.json"),
@@ -66,7 +74,9 @@ class AnalysisNode(Node):
         self.out_dir.mkdir(parents=True, exist_ok=True)
         if (self.out_dir / "summary.json").exists():
             raise ValueError(f"{self.out_dir / 'summary.json'} already exists; not overwriting a recorded run")
-        self.bag = BagRecorder(self.out_dir / "bag")
+        self.bag = BagRecorder(self.out_dir / "bag", background=True)
+        # the bag thread must not hold the GIL for CPython's default 5 ms when a message comes in
+        sys.setswitchinterval(min(sys.getswitchinterval(), 5e-4))
         self.window = int(self.get_parameter("window").value)
         self.end_timeout_s = float(self.get_parameter("end_timeout_s").value)
         self.stall_timeout_s = float(self.get_parameter("stall_timeout_s").value)
@@ -87,8 +97,12 @@ class AnalysisNode(Node):
         self.machine_name = "machine"
         self.fault_samples: dict = {}
         self.program_end: dict | None = None
-        self.pending: list[tuple[str, bytes]] = []
+        self.inbox: dict[str, list[bytes]] = {}  # raw samples not yet decoded, by topic
+        self.inbox_n = 0
+        self.frame_id = self.run_id  # every message of this run carries its id
+        self._ce_enc = Vector3StampedEncoder(self.frame_id)
         self.received = {t: 0 for t in (c.TOPIC_SETPOINT, c.feedback_topic("x"), c.feedback_topic("y"))}
+        self.inbox = {t: [] for t in self.received}
         self.duplicates = dict.fromkeys(self.received, 0)
         self.out_of_range = 0
         self.ce_done = 0  # contour error published for samples < ce_done
@@ -134,10 +148,10 @@ class AnalysisNode(Node):
             if fid != self.run_id:
                 return self._ignore(topic, fid)
             self.bag.write(topic, self._now_ns(), data)
-            if self.samples is None:
-                self.pending.append((topic, data))
-            else:
-                self._on_sample(topic, data)
+            self.inbox[topic].append(data)
+            self.inbox_n += 1
+            if self.samples is not None and self.inbox_n >= 3 * self.block:
+                self._take_inbox()
             return
         if topic == c.TOPIC_CLOCK:  # rosgraph_msgs/Clock has no field for a run id
             self.bag.write(topic, self._now_ns(), data)
@@ -178,33 +192,41 @@ class AnalysisNode(Node):
         # acknowledge in blocks, but never so seldom that a small window stalls
         self.block = max(1, min(c.ACK_EVERY, self.spec.window // 2))
         self.outside = self.interp.program.outside_sign()
-        pending, self.pending = self.pending, []
-        for topic, data in pending:
-            self._on_sample(topic, data)
+        self._take_inbox()
 
-    def _on_sample(self, topic: str, data: bytes):
-        sec, nsec, pos, vel, eff = parse_joint_state(data)
-        k = c.k_of(sec, nsec, self.ts_ns)
-        s = self.samples
-        if not 0 <= k < s.n:
-            self.out_of_range += 1
+    def _take_inbox(self):
+        """Decode and store every queued sample (per topic, as numpy columns),
+        then publish and acknowledge what became complete."""
+        if self.samples is None or not self.inbox_n:
             return
-        self.received[topic] += 1
-        if topic == c.TOPIC_SETPOINT:
-            bit = 1
-            s.sp[k] = (pos[0], pos[1], vel[0], vel[1])
-        else:
-            ax = "x" if topic == c.feedback_topic("x") else "y"
-            bit = 2 if ax == "x" else 4
-            s.fb[ax][k] = (pos[0], pos[1], vel[0], eff[0], eff[1])
-        if s.have[k] & bit:
-            self.duplicates[topic] += 1
-        s.have[k] |= bit
-        if s.have[k] == 7:
-            while self.complete_to < s.n and s.have[self.complete_to] == 7:
-                self.complete_to += 1
+        for topic, bufs in self.inbox.items():
+            if bufs:
+                self.inbox[topic] = []
+                self._store(topic, bufs)
+        self.inbox_n = 0
+        s = self.samples
+        if self.complete_to < s.n and s.have[self.complete_to] == HAVE_ALL:
+            bad = np.flatnonzero(s.have[self.complete_to:] != HAVE_ALL)
+            self.complete_to = self.complete_to + int(bad[0]) if bad.size else s.n
             if self.complete_to - self.ce_done >= self.block or self.complete_to == s.n:
                 self._advance()
+
+    def _store(self, topic: str, bufs: list[bytes]):
+        """Samples of one topic into :class:`RunSamples` (by their stamp's k)."""
+        blk = parse_joint_states(bufs)
+        k, rem = np.divmod(blk.stamp_ns, self.ts_ns)
+        if np.any(rem):
+            bad = int(blk.stamp_ns[np.flatnonzero(rem)[0]])
+            raise ValueError(f"stamp {bad // 1_000_000_000}.{bad % 1_000_000_000:09d} is not a whole number "
+                             f"of samples of {self.ts_ns} ns")
+        s = self.samples
+        ok = (k >= 0) & (k < s.n)
+        self.out_of_range += int(np.count_nonzero(~ok))
+        k = k[ok]
+        if not k.size:
+            return
+        self.received[topic] += int(k.size)
+        self.duplicates[topic] += s.store_block(topic, k, blk.position[ok], blk.velocity[ok], blk.effort[ok])
 
     def _advance(self):
         """Publish the contour error of newly complete samples (in blocks of
@@ -213,22 +235,16 @@ class AnalysisNode(Node):
         lo, hi = self.ce_done, self.complete_to
         if hi == lo or self._lag_m() is None:
             return  # the drives' parameters (latched) come first: the segment rule needs them
-        pts = np.column_stack([s.fb["x"][lo:hi, 1], s.fb["y"][lo:hi, 1]])
+        pts = np.column_stack([s.fb["x"][lo:hi, FB_LOAD], s.fb["y"][lo:hi, FB_LOAD]])
         ce = contour_error(self.interp.program, pts, self.interp.segment[lo:hi], path_s=self.interp.path_s[lo:hi],
                            lag_m=self._lag_m())
-        ferr_x = s.sp[lo:hi, 0] - s.fb["x"][lo:hi, 0]
-        ferr_y = s.sp[lo:hi, 1] - s.fb["y"][lo:hi, 0]
-        m = Vector3Stamped()
-        m.header.frame_id = self.run_id
-        for i in range(hi - lo):
-            sec, nsec = c.stamp_of(lo + i, self.ts_ns)
-            m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
-            m.vector.x = float(ce[i])  # NaN on rapids (G0): no contour there
-            m.vector.y = float(ferr_x[i])
-            m.vector.z = float(ferr_y[i])
-            self.pub_ce.publish(m)
-            self.bag.write(c.TOPIC_CONTOUR_ERROR, self._now_ns(),
-                           pack_vector3_stamped_id(sec, nsec, self.run_id, m.vector.x, m.vector.y, m.vector.z))
+        # x: contour error (NaN on rapids, G0: no contour there); y, z: following error X, Y
+        xyz = np.column_stack([ce, s.sp[lo:hi, SP_X] - s.fb["x"][lo:hi, FB_ENC], s.sp[lo:hi, SP_Y] - s.fb["y"][lo:hi, FB_ENC]])
+        stamps = np.arange(lo, hi, dtype=np.int64) * self.ts_ns
+        t_ns = self._now_ns()
+        for data in self._ce_enc.pack_many(stamps, xyz):
+            self.pub_ce.publish(data)
+            self.bag.write(c.TOPIC_CONTOUR_ERROR, t_ns, data)
         self.ce_done = hi
         self.last_progress = time.monotonic()
         if hi - 1 - self.acked >= self.block or hi == s.n:
@@ -263,6 +279,7 @@ class AnalysisNode(Node):
             self.next_checkpoint = now + CHECKPOINT_S
             self.bag.checkpoint()  # a crash loses at most the last CHECKPOINT_S of the recording
         if self.samples is not None:
+            self._take_inbox()
             self._advance()  # whatever is complete but not yet a whole block
             if self.acked >= 0:
                 # re-send the acknowledgement now and then: a lost one must not stall the run
@@ -302,6 +319,9 @@ class AnalysisNode(Node):
 
     def finish(self, interrupted: bool = False):
         """Write the summary and close the bag (also on Ctrl-C)."""
+        if self.finished:
+            return
+        self._take_inbox()  # what is still queued (this may finish the run by itself)
         if self.finished:
             return
         self.finished = True

@@ -22,7 +22,7 @@ from cnc_interp.interpolator_node import InterpolatorNode
 from cnc_interp.ros.main import run_node
 from cnc_interp.runspec import RunSpec
 
-from cnc_analysis.io.bags import check_replayable, read_bag
+from cnc_analysis.io.bags import SP_VX, SP_VY, SP_X, SP_Y, check_replayable, read_bag
 
 
 @dataclass(frozen=True)
@@ -47,8 +47,10 @@ def recorded_source(bag_path: str, mode: str, window: int) -> tuple[RunSpec, Rec
     bag = read_bag(bag_path)
     check_replayable(bag, bag_path)
     s = bag.samples
+    check_replayable(bag, bag_path)
     spec = bag.spec.replace(mode=mode, window=int(window), replayed_from=str(bag_path))
-    src = RecordedSetpoints(spec.interpolator.ts_ns, np.ascontiguousarray(s.sp[:, :2]), np.ascontiguousarray(s.sp[:, 2:]))
+    src = RecordedSetpoints(spec.interpolator.ts_ns, np.ascontiguousarray(s.sp[:, [SP_X, SP_Y]]),
+                             np.ascontiguousarray(s.sp[:, [SP_VX, SP_VY]]))
     due = (bag.setpoint_log_ns - bag.setpoint_log_ns[0]) * 1e-9
     return spec, src, due
 

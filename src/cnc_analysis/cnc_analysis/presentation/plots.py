@@ -10,7 +10,7 @@
 - :func:`contour_plot`: contour error along the path (against the angle
   travelled for a circle test, against path length otherwise).
 
-Each ``*_plot`` takes a :class:`~cnc_analysis.batch.SimResult` (or anything
+Each ``*_plot`` takes a :class:`~cnc_analysis.simulation.result.SimResult` (or anything
 with the same fields: a result rebuilt from a bag works alike), extracts plain
 arrays and hands them to a ``draw_*`` function that knows nothing about the
 simulator, so measured data (a CMM point cloud, a recorded bag) can be drawn
@@ -42,11 +42,13 @@ from matplotlib.figure import Figure
 
 from cnc_interp.geometry import Arc
 
-from cnc_analysis.metrics.iso230 import fit_circle
+from cnc_analysis.metrics.contour import contour_error, nearest_segment, run_contour_error
+from cnc_analysis.metrics.iso230 import fit_circle, hysteresis, polar_about
+from cnc_analysis.metrics.summary import circle_samples
+from cnc_analysis.presentation.units import UM
 
 FORMATS = ("png", "svg")
 DPI = 100
-UM = "\u00b5m"
 TIMES = "\u00d7"
 
 # colours: X / CCW blue, Y / CW orange, programmed black, setpoints grey
@@ -155,23 +157,10 @@ def path_position(program, pts: np.ndarray, segment_hint: np.ndarray, window: in
     and the path length [m] from the program start to its foot point on that
     segment. Samples commanded on a rapid give segment -1 and NaN."""
     p = np.asarray(pts, dtype=float)
-    hint = np.asarray(segment_hint, dtype=np.int64)
     segs = program.segments
-    cut = np.array([not getattr(s, "rapid", False) for s in segs])
     start_len = np.concatenate([[0.0], np.cumsum([s.length for s in segs])])
     n = p.shape[0]
-    best = np.full(n, np.inf)
-    which = np.full(n, -1, dtype=np.int64)
-    for i, s in enumerate(segs):
-        if not cut[i]:
-            continue
-        idx = np.nonzero((np.abs(hint - i) <= window) & cut[hint])[0]
-        if idx.size == 0:
-            continue
-        d = np.abs(s.distance(p[idx]))
-        better = d < best[idx]
-        best[idx[better]] = d[better]
-        which[idx[better]] = i
+    which, _ = nearest_segment(program, p, segment_hint, window)
     s_out = np.full(n, np.nan)
     for i in np.unique(which[which >= 0]):
         seg = segs[i]
@@ -199,8 +188,6 @@ def path_position(program, pts: np.ndarray, segment_hint: np.ndarray, window: in
 
 def _circle_test(result):
     """``(points, arc, skip_s)`` of the circle test of ``result`` or None."""
-    from cnc_analysis.metrics.summary import circle_samples
-
     return circle_samples(result)
 
 
@@ -217,7 +204,7 @@ def trajectory_plot(result, out_dir, *, stem: str = "trajectory", half_width_m: 
     times the largest error, at least 25 um and three path steps) drawn in
     micrometres about its centre.
     """
-    ce = result.contour_error()
+    ce = run_contour_error(result)
     ok = np.isfinite(ce)
     if not ok.any():
         raise ValueError("the run has no contour error samples (only rapids?) to draw a detail of")
@@ -388,8 +375,7 @@ def draw_polar(runs, nominal_radius_m: float, nominal_center=(0.0, 0.0), out_dir
     per = []
     for r in runs:
         p = np.asarray(r.pts, dtype=float)
-        th = np.arctan2(p[:, 1] - cy, p[:, 0] - cx)
-        rad = np.hypot(p[:, 0] - cx, p[:, 1] - cy)
+        th, rad = polar_about(p, (cx, cy))
         # the geometric LSC radius about a given centre is the mean radius
         # (d/dr sum (r_i - r)^2 = 0); with one run this is its own LSC
         r_lsc = float(np.mean(rad))
@@ -465,8 +451,6 @@ def draw_polar(runs, nominal_radius_m: float, nominal_center=(0.0, 0.0), out_dir
                               "g_m": float(q["dr"].max() - q["dr"].min())} for q in per},
     }
     if len(runs) == 2:
-        from cnc_analysis.metrics.iso230 import hysteresis
-
         meta["hysteresis_m"] = hysteresis(runs[0].pts, runs[1].pts)
     return PlotData("polar", full_title, paths, series, meta)
 
@@ -572,10 +556,8 @@ def contour_plot(result, out_dir, *, stem: str = "contour", formats=FORMATS, dpi
     interpolator's own error with BLU quantisation) along the path: against
     the angle travelled for a circle test, against path length otherwise."""
     prog = result.program
-    ce = result.contour_error()
-    from cnc_analysis.metrics.contour import contour_error as _ce
-
-    ce_cmd = _ce(prog, result.command_xy, result.segment)
+    ce = run_contour_error(result)
+    ce_cmd = contour_error(prog, result.command_xy, result.segment)
     which, s = path_position(prog, result.actual_xy, result.segment)
     which_c, s_c = path_position(prog, result.command_xy, result.segment)
     circle = prog.circle() if prog.is_single_circle else None
