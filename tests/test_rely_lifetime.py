@@ -33,7 +33,7 @@ def test_a_run_too_large_for_memory_is_refused_with_the_figure(monkeypatch):
     assert Interpolator(prog, 1_000_000, settle_s=0.1).n_samples == count(1e-3, 0.1)  # 1 ms: fits
     monkeypatch.setattr(budget, "available_bytes", lambda: 10**9)
     with pytest.raises(ValueError) as e:
-        Interpolator(prog, 1000, settle_s=0.1)  # 1 us: about 4.2 million samples, 5 GB
+        Interpolator(prog, 1000, settle_s=0.1)  # 1 us: about 4.2 million samples
     msg = str(e.value)
     n = count(1e-6, 0.1)
     assert f"{n:,} samples" in msg and f"{n * budget.BYTES_PER_SAMPLE / 1e9:.1f} GB of memory" in msg

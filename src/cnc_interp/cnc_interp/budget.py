@@ -14,7 +14,7 @@ ways out, instead of ending in a MemoryError after minutes of work.
 
 from __future__ import annotations
 
-BYTES_PER_SAMPLE = 1200  # measured peak (bench/scale.py) about 1,000 B/sample; with margin
+BYTES_PER_SAMPLE = 3000  # measured (bench/scale.py): cnc-batch about 280 B/sample, cnc-analyze about 2,600; with margin
 USABLE_FRACTION = 0.8
 
 

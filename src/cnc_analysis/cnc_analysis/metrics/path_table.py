@@ -128,12 +128,15 @@ def pair_distances(t: PathTable, pts: np.ndarray, pj: np.ndarray, pi: np.ndarray
     return d * t.factor[pi]
 
 
-def nearest(t: PathTable, pts: np.ndarray, lo: np.ndarray, hi: np.ndarray, hint: np.ndarray) -> np.ndarray:
-    """Per sample j, the signed distance to the nearest cutting segment among
-    ``[lo_j, hi_j)`` and ``hint_j`` (the first in program order on a tie);
-    NaN where the sample's own segment is a rapid or there is no candidate."""
+def nearest(t: PathTable, pts: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+            hint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(which, e)``: per sample j, the nearest cutting segment among
+    ``[lo_j, hi_j)`` and ``hint_j`` (the first in program order on a tie) and
+    the signed distance to it; -1 and NaN where the sample's own segment is a
+    rapid or there is no candidate."""
     n = pts.shape[0]
     val = np.full(n, np.nan)
+    which = np.full(n, -1, dtype=np.int64)
     S = t.cut.size
     for c0 in range(0, n, CHUNK):
         c1 = min(n, c0 + CHUNK)
@@ -159,13 +162,14 @@ def nearest(t: PathTable, pts: np.ndarray, lo: np.ndarray, hi: np.ndarray, hint:
             continue
         d = pair_distances(t, pts, pj, pi)
         order = np.lexsort((pi, np.abs(d), pj))  # by sample, then |d| (NaN last), then program order
-        pj, d = pj[order], d[order]
+        pj, pi, d = pj[order], pi[order], d[order]
         head = np.ones(pj.size, bool)
         head[1:] = pj[1:] != pj[:-1]
-        j, dj = pj[head], d[head]
+        j, ij, dj = pj[head], pi[head], d[head]
         ok = np.isfinite(dj)
         val[j[ok]] = dj[ok]
-    return val
+        which[j[ok]] = ij[ok]
+    return which, val
 
 
 def progress_range(t: PathTable, path_s: np.ndarray, lag_m: float) -> tuple[np.ndarray, np.ndarray]:
