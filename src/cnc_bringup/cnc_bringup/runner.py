@@ -216,7 +216,7 @@ def prepare(args):
     check_window(args.window)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        spec = run_spec_from_args(args, machine.blu_m, mode=args.mode, window=args.window)
+        spec = run_spec_from_args(args, machine.blu_m, machine, mode=args.mode, window=args.window)
         spec.interpolator  # noqa: B018  (built now: G-code warnings and errors before any process starts)
     print_warnings(caught, "cnc-sim")
     if not 0.0 <= getattr(args, "max_late_fraction", 0.0) <= 100.0:

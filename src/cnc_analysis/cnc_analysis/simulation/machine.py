@@ -1,8 +1,10 @@
 """A two-axis machine: one :class:`DriveParams` per axis, read from a preset.
 
 Presets are ROS 2 parameter files (``/**: ros__parameters:``) with an ``x:``
-and a ``y:`` section of drive parameters and an optional ``machine:`` section
-(``name``, ``fmax_mm_min``); the axis_drive nodes read the very same file.
+and a ``y:`` section of drive parameters, an optional ``machine:`` section
+(``name``, ``fmax_mm_min``) and an optional ``limits:`` section (per-axis
+vmax/amax/jmax for the motion planner, :class:`MachineLimits`); the
+axis_drive nodes read the very same file.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from pathlib import Path
 
 from cnc_axis_drive.params import DriveParams, axis_params, read_preset
 from cnc_interp.geometry import AXES
+from cnc_interp.planner import MachineLimits
 
 
 @dataclass(frozen=True)
@@ -24,6 +27,7 @@ class Machine:
     name: str = "machine"
     fmax_mm_min: float = 10000.0
     source: str = ""
+    limits: MachineLimits | None = None  # the preset's limits: section (motion planning)
 
     def axis(self, name: str) -> DriveParams:
         if name not in AXES:
@@ -65,4 +69,8 @@ def load_machine(name_or_path: str | Path = "paper") -> Machine:
     params = ros_parameters(read_yaml_file(path), path)
     axes = {ax: axis_params(params, path, ax) for ax in AXES}
     name, fmax = machine_section(params.get("machine"), path)
-    return Machine(axes["x"], axes["y"], name=name, fmax_mm_min=fmax, source=str(path))
+    lim = params.get("limits")
+    return Machine(
+        axes["x"], axes["y"], name=name, fmax_mm_min=fmax, source=str(path),
+        limits=None if lim is None else MachineLimits.from_mapping(lim, where=f"{path} (limits)"),
+    )

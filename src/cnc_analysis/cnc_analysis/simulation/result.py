@@ -94,7 +94,8 @@ class SimResult:
             cfg = dict(config or {})
         else:
             cfg = {"ts_ns": interp.ts_ns, "scheme": interp.scheme, "blu_m": interp.blu_m,
-                   "accel_m_s2": interp.accel_m_s2, "settle_s": interp.settle_s}
+                   "accel_m_s2": interp.accel_m_s2, "settle_s": interp.settle_s,
+                   "planner": None if interp.planner is None else interp.planner.to_dict()}
             cfg.update(config or {})
         return cls(
             k=np.arange(n), ts_ns=interp.ts_ns, x=x, y=y, segment=interp.segment[:n],
