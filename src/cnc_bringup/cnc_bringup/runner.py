@@ -33,12 +33,13 @@ from pathlib import Path
 
 import yaml
 
+from cnc_analysis.cli.option_checks import check_number, check_run_options
 from cnc_analysis.cli.run_args import (
     add_run_arguments, check_window, cross_coupling_from_args, machine_from_args, print_warnings, run_spec_from_args,
     with_kpy_ratio,
 )
-from cnc_analysis.io.bags import read_bag, result_from_bag
-from cnc_analysis.io.outdir import make_new_dir
+from cnc_analysis.io.bags import check_replayable, read_bag, result_from_bag
+from cnc_analysis.io.outdir import check_out_dir, make_new_dir
 from cnc_analysis.metrics.stability import check_machine
 from cnc_analysis.metrics.summary import format_summary
 from cnc_analysis.presentation.progress import is_enabled as progress_enabled
@@ -48,6 +49,7 @@ from cnc_analysis.simulation.machine import AXES, Machine, load_machine
 from cnc_axis_drive.cross_coupling import CrossCouplingParams
 from cnc_interp.realtime import DEFAULT_MAX_LATE_FRACTION, realtime_verdict
 from cnc_interp.ros import contract as c
+from cnc_interp.ros.parent_watch import PARENT_ENV
 from cnc_interp.runspec import RunSpec
 
 NODE_ORDER = ("analysis", "x_drive", "y_drive", "interpolator")
@@ -83,7 +85,7 @@ def node_commands(run_dir: Path, params_file: Path, spec: RunSpec, replay_bag: P
     """The four processes of a run (the replay node in the interpolator's place).
     The interpolator reads the run spec from ``run_dir/run_info.json``."""
     py = sys.executable
-    ra = ["--ros-args", "--params-file", str(params_file)]
+    ra = ["--ros-args", "--params-file", str(params_file), "-p", f"{c.PARAM_RUN_ID}:={spec.run_id}"]
     window = str(spec.window)
     cmds = {"analysis": [py, "-m", "cnc_analysis.nodes.analysis", *ra, "-r", "__node:=analysis",
                          "-p", f"out_dir:={run_dir}", "-p", f"window:={window}"]}
@@ -106,6 +108,7 @@ def stop_all(procs: list[Proc], grace_s: float = 5.0) -> None:
         if p.popen.poll() is None:
             try:
                 os.killpg(p.popen.pid, signal.SIGINT)
+                os.killpg(p.popen.pid, signal.SIGCONT)  # a stopped node (SIGSTOP) must see it too
             except ProcessLookupError:
                 pass
     deadline = time.monotonic() + grace_s
@@ -129,8 +132,9 @@ def stop_all(procs: list[Proc], grace_s: float = 5.0) -> None:
 class Progress:
     """Samples acknowledged by the analysis, as a bar on a terminal."""
 
-    def __init__(self, total: int, enabled: bool):
+    def __init__(self, total: int, enabled: bool, run_id: str = ""):
         self.total = total
+        self.run_id = run_id
         self.bar = None
         self.ctx = self.node = self.executor = None
         if not enabled:
@@ -155,7 +159,10 @@ class Progress:
             self.close()
 
     def _on_ack(self, msg):
-        k = int(msg.data) + 1
+        k = c.ack_sample(msg.data, self.run_id)
+        if k is None:
+            return  # another run's
+        k += 1
         if self.bar is not None and k > self.done:
             self.bar.update(k - self.done)
             self.done = k
@@ -201,8 +208,10 @@ def parse_args(argv=None):
 
 
 def prepare(args):
-    """Everything that can be checked before a process starts: the machine,
-    the run spec (made here, once) and the cross-coupling."""
+    """Everything that can be checked before a process starts: the options
+    (in the user's units), the machine, the run spec (made here, once) and
+    the cross-coupling."""
+    check_run_options(args)
     machine = machine_from_args(args)
     check_window(args.window)
     with warnings.catch_warnings(record=True) as caught:
@@ -220,6 +229,16 @@ def prepare(args):
 def main(argv=None) -> int:
     args = parse_args(argv)
     try:
+        return _main(args)
+    except KeyboardInterrupt:  # before the nodes start (the run's own handler takes over then)
+        print("\ncnc-sim: interrupted before the run started", file=sys.stderr)
+        return 130
+
+
+def _main(args) -> int:
+    try:
+        if args.out is not None:
+            check_out_dir(args.out)  # before any work
         machine, spec, cc = prepare(args)
     except ValueError as exc:
         print(f"cnc-sim: error: {exc}", file=sys.stderr)
@@ -238,11 +257,16 @@ def check_stable(machine: Machine, ts_ns: int, cc, prog: str = "cnc-sim") -> Non
         check_cross_coupling(machine, ts_ns, cc)
 
 
+def check_domain_id(domain_id) -> None:
+    """``--domain-id``: None (pick a free one) or a ROS domain id 0..232."""
+    if domain_id is not None and not 0 <= domain_id <= 232:
+        raise ValueError(f"--domain-id must be within 0..232, got {domain_id}")
+
+
 def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None = None, prog: str = "cnc-sim") -> int:
     """Start the graph for a prepared run, wait for its end, stop it, report."""
     try:
-        if args.domain_id is not None and not 0 <= args.domain_id <= 232:
-            raise ValueError(f"--domain-id must be within 0..232, got {args.domain_id}")
+        check_domain_id(args.domain_id)
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
         run_dir = args.out or Path("runs") / f"{stamp}-{machine.name}"
         run_dir = make_new_dir(run_dir).resolve()
@@ -252,13 +276,20 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
     (run_dir / "logs").mkdir()
     params_file = run_dir / "machine.yaml"
     params_file.write_text(machine_yaml(machine, cc))
+    spec = spec.replace(run_id=c.new_run_id())  # every message of this run carries it
     (run_dir / "run_info.json").write_text(spec.to_json(indent=2))
     it = spec.interpolator
 
     env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(args.domain_id if args.domain_id is not None else random.Random(os.getpid() ^ time.time_ns()).randint(1, 101))
+    if args.domain_id is not None:
+        env["ROS_DOMAIN_ID"] = str(args.domain_id)
+    else:
+        from .domain import free_domain
+
+        env["ROS_DOMAIN_ID"] = str(free_domain(rng=random.Random(os.getpid() ^ time.time_ns())))
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["PYTHONUNBUFFERED"] = "1"
+    env[PARENT_ENV] = str(os.getpid())  # each node ends when this runner dies (even by kill -9)
     machine_s = it.n_samples * it.ts_s
     timeout = args.timeout if args.timeout is not None else 120.0 + 20.0 * machine_s
     what = f"replay of {replay_bag}" if replay_bag else spec.program.name
@@ -271,14 +302,14 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
 
     def on_sigint(signum, frame):
         nonlocal interrupted
-        interrupted = True
+        interrupted = signum
 
     old = signal.signal(signal.SIGINT, on_sigint)
     old_term = signal.signal(signal.SIGTERM, on_sigint)
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     show = progress_enabled(None if args.progress == "auto" else args.progress == "on")
-    bar = Progress(it.n_samples, show)
+    bar = Progress(it.n_samples, show, spec.run_id)
     code = 0
     t0 = time.monotonic()
     try:
@@ -290,6 +321,7 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
             procs.append(Proc(name, popen, log, fh))
         by_name = {p.name: p for p in procs}
         failed = None
+        watch = StopWatch(limit_s=STALL_TIMEOUT_S)
         while True:
             if interrupted:
                 break
@@ -299,8 +331,16 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
             failed = next((p for p in procs if p.popen.poll() not in (None, 0)), None)
             if failed is not None:
                 break
+            stopped = watch.stopped_too_long(procs)
+            if stopped is not None:
+                print(f"{prog}: error: node {stopped.name} has been stopped (SIGSTOP, state T) for more than "
+                      f"{watch.limit_s:g} s; ending the run", file=sys.stderr)
+                code = 1
+                break
             if time.monotonic() - t0 > timeout:
-                print(f"{prog}: error: the run did not finish within {timeout:.0f} s; stopping it", file=sys.stderr)
+                running = ", ".join(p.name for p in procs if p.popen.poll() is None)
+                print(f"{prog}: error: the run did not finish within {timeout:.0f} s (still running: {running}; "
+                      f"see {run_dir / 'logs'}); stopping it", file=sys.stderr)
                 code = 1
                 break
             bar.poll(0.1)
@@ -308,7 +348,7 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
             print(f"\n{prog}: interrupted; stopping every node", file=sys.stderr)
             stop_all(procs, grace_s=10.0)
             _report_partial(run_dir)
-            return 130
+            return 128 + int(interrupted)  # 130 after Ctrl-C, 143 after SIGTERM
         if failed is not None:
             stop_all(procs)
             print(f"{prog}: error: node {failed.name} failed (exit code {failed.popen.returncode}); "
@@ -332,6 +372,13 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
         if procs and any(p.popen.poll() is None for p in procs):
             stop_all(procs)
     summary_path = run_dir / "summary.json"
+    stalled = _stalled(summary_path) if rc == STALL_EXIT else None
+    if stalled:
+        print(f"{prog}: error: node {stalled['node']} stalled: nothing past sample {stalled['stalled_at_sample']} "
+              f"from it for {stalled['timeout_s']:g} s while the others were at {stalled['others_at_sample']}; "
+              f"the run was ended (summary of the complete samples in {summary_path}, see {run_dir / 'logs'})",
+              file=sys.stderr)
+        return 1
     if rc != 0 or not summary_path.exists():
         a = by_name["analysis"]
         print(f"{prog}: error: node analysis failed (exit code {rc}); last lines of {a.log}:\n{a.tail()}", file=sys.stderr)
@@ -347,7 +394,12 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
     else:
         print(f"\n{it.n_samples} samples, {machine_s:.3f} s of machine time in {wall:.2f} s of wall time")
     if not args.no_plots:
-        _artifacts(run_dir, summary)
+        try:
+            _artifacts(run_dir, summary)
+        except KeyboardInterrupt:
+            print(f"\n{prog}: interrupted while writing the plots and report; the bag and summary.json are complete "
+                  f"(cnc-analyze {run_dir} --out NEW_DIR writes them again)", file=sys.stderr)
+            return 130
     print(f"output: {run_dir}")
     if bad:
         for p in bad:
@@ -358,6 +410,41 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
             print(f"{prog}: error: realtime run not kept: {why} (--max-late-fraction)", file=sys.stderr)
             return 4
     return 0
+
+
+STALL_TIMEOUT_S = 5.0  # the analysis' stall_timeout_s, and how long a node may stay stopped (SIGSTOP)
+STALL_EXIT = 4  # the analysis' exit code after it named a stalled node
+
+
+def _stalled(summary_path: Path) -> dict | None:
+    try:
+        return json.loads(summary_path.read_text()).get("stalled")
+    except (OSError, ValueError):
+        return None
+
+
+class StopWatch:
+    """Nodes stopped (SIGSTOP: state T in /proc/<pid>/stat) for longer than ``limit_s``."""
+
+    def __init__(self, limit_s: float):
+        self.limit_s = limit_s
+        self.since: dict[int, float] = {}
+
+    def stopped_too_long(self, procs) -> "Proc | None":
+        now = time.monotonic()
+        for p in procs:
+            try:
+                with open(f"/proc/{p.popen.pid}/stat") as f:
+                    state = f.read().rsplit(")", 1)[1].split()[0]
+            except (OSError, IndexError):
+                state = "?"
+            if state in ("T", "t"):
+                t = self.since.setdefault(p.popen.pid, now)
+                if now - t > self.limit_s:
+                    return p
+            else:
+                self.since.pop(p.popen.pid, None)
+        return None
 
 
 def _artifacts(run_dir: Path, summary: dict) -> None:
@@ -374,17 +461,15 @@ def _artifacts(run_dir: Path, summary: dict) -> None:
 
 def _report_partial(run_dir: Path) -> None:
     bag = run_dir / "bag"
-    if (bag / "metadata.yaml").exists():
+    if bag.is_dir():
         try:
             b = read_bag(bag)
             n = b.samples.complete_prefix()
             print(f"cnc-sim: the bag {bag} holds {n} complete samples of {b.samples.n}", file=sys.stderr)
         except ValueError as exc:
-            print(f"cnc-sim: the bag {bag} could not be read back: {exc}", file=sys.stderr)
+            print(f"cnc-sim: the bag {bag} holds no complete sample yet ({exc})", file=sys.stderr)
     else:
-        print(f"cnc-sim: no bag was written to {bag}", file=sys.stderr)
-
-
+        print(f"cnc-sim: no bag was written to {bag} (stopped before the recording started)", file=sys.stderr)
 
 
 def replay_main(argv=None) -> int:
@@ -405,8 +490,11 @@ def replay_main(argv=None) -> int:
     ap.add_argument("--progress", choices=("auto", "on", "off"), default="auto")
     args = ap.parse_args(argv)
     try:
+        if args.out is not None:
+            check_out_dir(args.out)  # before any work
         bag_path = args.bag / "bag" if (args.bag / "bag" / "metadata.yaml").is_file() else args.bag
         bag = read_bag(bag_path)
+        check_replayable(bag, bag_path)  # before a graph starts
         machine = load_machine(args.machine) if args.machine else bag.machine
         machine = with_kpy_ratio(machine, args.kpy_ratio)
         if args.kcc is not None:
@@ -416,6 +504,7 @@ def replay_main(argv=None) -> int:
             cc = CrossCouplingParams(kcc=rec["kcc"], delay_samples=1, max_correction_m=rec["max_correction_m"]) \
                 if rec.get("kcc") else None
         check_window(args.window)
+        check_number("--timeout", args.timeout, "s", 0.0, False)
         spec = bag.spec.replace(mode=args.timing, window=args.window, replayed_from=str(bag_path.resolve()))
         check_stable(machine, spec.interpolator.ts_ns, cc, "cnc-replay")
     except ValueError as exc:

@@ -32,6 +32,7 @@ serialisation of the JointState), not as message objects.
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 import threading
@@ -73,6 +74,7 @@ PARAMS = {
     "wait_for_analysis": (True, "count the analysis node in the flow control and wait for it at start"),
     "start_timeout_s": (30.0, "give up if the drives (and analysis) are not there after this [s]"),
     "exit_on_end": (True, "exit once the run's summary is published (or all samples acknowledged)"),
+    c.PARAM_RUN_ID: ("", c.RUN_ID_DESCRIPTION),
 }
 PARAMS.update(node_parameters())
 AXIS_PARAMS = {
@@ -98,7 +100,11 @@ class InterpolatorNode(Node):
                 self.declare_parameter(f"{ax}.{name}", default, ParameterDescriptor(description=desc, read_only=True))
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         self.due_times_s = None  # realtime: sample k falls due at k Ts unless a source says otherwise
+        self.foreign = 0
         self.spec, self.interp = self._make_source(g)
+        # the run's id: the runner's (parameter run_id), else the spec's; every message carries it
+        self.run_id = str(g(c.PARAM_RUN_ID)) or self.spec.run_id
+        self.spec = self.spec.replace(run_id=self.run_id)
         self.mode, self.window = self.spec.mode, self.spec.window
         if self.mode not in self.MODES:
             raise ValueError(f"timing mode must be one of {', '.join(self.MODES)}, got {self.mode!r}")
@@ -174,9 +180,9 @@ class InterpolatorNode(Node):
             # the analysis acknowledges only samples it holds with both feedbacks, which
             # covers the drives too and spares this node two receptions per sample
             for ax in c.AXES:
-                self.create_subscription(JointState, c.feedback_topic(ax), self._on_feedback(ax), c.data_qos(self.window))
+                self.create_subscription(JointState, c.feedback_topic(ax), self._on_feedback(ax), c.data_sub_qos(self.window))
         self.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, self._on_ack, c.ack_qos())
-        self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_qos())
+        self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_sub_qos())
 
         self.pub_info.publish(String(data=self.spec.to_json()))
         self.next_k = 0
@@ -186,7 +192,7 @@ class InterpolatorNode(Node):
         self.late = 0
         self.max_late_s = 0.0
         self.t_create = time.monotonic()
-        self.frame_id = ""
+        self.frame_id = self.run_id  # every message of this run carries its id
         self._sp_enc = JointStateEncoder(["x", "y"], 2, 2, 0, frame_id=self.frame_id)
         self._clock_msg = Clock()
         self._clock_every = max(1, round(1_000_000 / self.ts_ns))  # /clock at about 1 kHz of machine time
@@ -312,6 +318,9 @@ class InterpolatorNode(Node):
             "mode": self.mode,
             "wall_s": wall,
             "machine_s": self.n * self.ts_ns * 1e-9,
+            "late_samples": self.late,
+            "max_late_s": self.max_late_s,
+            "run_id": self.run_id,
             "t0_monotonic_s": self.t_wall0,  # the streaming's start on this host's monotonic clock (profiling)
         }
         lat = self.latency()
@@ -332,6 +341,8 @@ class InterpolatorNode(Node):
     # ------------------------------------------------------------ acknowledgements
     def _on_feedback(self, axis):
         def cb(msg: JointState):
+            if msg.header.frame_id != self.run_id:
+                return self._ignore(f"{axis} feedback")
             k = c.k_of(msg.header.stamp.sec, msg.header.stamp.nanosec, self.ts_ns)
             if k > self.acks[axis]:
                 self.acks[axis] = k
@@ -343,15 +354,26 @@ class InterpolatorNode(Node):
 
         return cb
 
+    def _ignore(self, what: str) -> None:
+        """A message of another run (another graph on this ROS domain)."""
+        self.foreign += 1
+        if self.foreign == 1:
+            self.get_logger().warning(f"ignoring {what} of another run (this run is {self.run_id!r})")
+
     def _on_ack(self, msg: UInt64):
-        if msg.data > self.acks["analysis"]:
-            self.acks["analysis"] = int(msg.data)
+        k = c.ack_sample(msg.data, self.run_id)
+        if k is None:
+            return self._ignore(c.TOPIC_ANALYSIS_ACK)
+        if k > self.acks["analysis"]:
+            self.acks["analysis"] = k
         if self.mode == "lockstep":
             self._pump()
         else:
             self._ack_event.set()
 
     def _on_summary(self, msg: String):
+        if not c.of_run(json.loads(msg.data).get("graph") or {}, self.run_id):
+            return self._ignore(c.TOPIC_SUMMARY)
         if self.exit_on_end:
             self.done = True
 

@@ -187,7 +187,9 @@ class InterpOptions:
 @dataclass(frozen=True)
 class RunSpec:
     """One run: program, options, the axes' BLU [m], graph timing mode and
-    lockstep window [samples]; ``replayed_from``: the bag a replay came from."""
+    lockstep window [samples]; ``replayed_from``: the bag a replay came from;
+    ``run_id``: the graph run's id (every message of the run carries it,
+    :mod:`cnc_interp.ros.contract`; "" outside a graph)."""
 
     program_source: ProgramSource
     options: InterpOptions = field(default_factory=InterpOptions)
@@ -195,6 +197,7 @@ class RunSpec:
     mode: str = "lockstep"
     window: int = DEFAULT_WINDOW
     replayed_from: str | None = None
+    run_id: str = ""
 
     def __post_init__(self):
         b = tuple(float(v) for v in self.blu_m)
@@ -241,6 +244,8 @@ class RunSpec:
         }
         if self.replayed_from is not None:
             d["replayed_from"] = self.replayed_from
+        if self.run_id:
+            d["run_id"] = self.run_id
         return d
 
     def to_json(self, indent: int | None = None) -> str:
@@ -255,7 +260,8 @@ class RunSpec:
         if d.get("version") != RUN_SPEC_VERSION:
             raise ValueError(f"run spec version {d.get('version')!r} is not {RUN_SPEC_VERSION}")
         spec = cls(ProgramSource.from_dict(d["program"]), InterpOptions(**d["options"]), tuple(d["blu_m"]),
-                   d.get("mode", "lockstep"), int(d.get("window", DEFAULT_WINDOW)), d.get("replayed_from"))
+                   d.get("mode", "lockstep"), int(d.get("window", DEFAULT_WINDOW)), d.get("replayed_from"),
+                   str(d.get("run_id", "")))
         with warnings.catch_warnings():
             if quiet:
                 warnings.simplefilter("ignore")

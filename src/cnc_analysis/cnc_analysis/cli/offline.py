@@ -52,7 +52,7 @@ from cnc_analysis.presentation.units import UM
 MEASURED_SUFFIXES = (".csv", ".txt", ".igs", ".iges")
 
 #: summary keys that hold wall-clock figures or paths (not results of the run)
-NON_RESULT_KEYS = ("wall_s", "max_late_s", "late_samples", "bag")
+NON_RESULT_KEYS = ("wall_s", "max_late_s", "late_samples", "bag", "stalled")
 
 
 # ----------------------------------------------------------------------------
@@ -124,7 +124,8 @@ def graph_figures(bag, bag_dir: Path, n_ok: int) -> dict:
     out_of_range = sum(int(bag.counts.get(t, 0)) - received[t] for t in HAVE_BIT)
     live = bag.summary or {}
     interrupted = bool(live.get("interrupted", False)) if bag.summary is not None else True
-    return graph_extra(n, n_ok, received, bag.duplicates, out_of_range, bag.program_end, bag_dir.resolve(), interrupted)
+    return graph_extra(n, n_ok, received, bag.duplicates, out_of_range, bag.program_end, bag_dir.resolve(), interrupted,
+                       run_id=str(bag.info.get("run_id", "")))
 
 
 def analyze_bag(path) -> OfflineRun:
@@ -529,6 +530,8 @@ def compare_main(argv=None) -> int:
         if labels[0] == labels[1]:
             raise ValueError(f"--labels must name A and B differently, got {args.labels!r}")
         center = _parse_pair(args.center, "--center", float)
+        if not all(math.isfinite(v) and abs(v) <= 1e6 for v in center):
+            raise ValueError(f"--center must be two finite numbers [mm] within +-1e6, got {args.center!r}")
         if args.diameter is not None and not (math.isfinite(args.diameter) and args.diameter > 0):
             raise ValueError(f"--diameter must be > 0 [mm], got {args.diameter}")
         paths = (args.a, args.b)

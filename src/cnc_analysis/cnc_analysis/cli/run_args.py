@@ -17,6 +17,7 @@ from cnc_interp.planner import PlannerConfig
 from cnc_interp.ros.contract import json_default
 from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
+from cnc_analysis.cli.option_checks import check_run_options
 from cnc_analysis.io.bag_writer import write_result_bag
 from cnc_analysis.io.outdir import make_new_dir, refuse_existing
 from cnc_analysis.metrics.summary import format_summary, summarize
@@ -195,6 +196,7 @@ def batch_main(argv=None) -> int:
                          "cnc-replay, ros2 bag, Foxglove)")
     args = ap.parse_args(argv)
     try:
+        check_run_options(args)
         refuse_existing(args.out)
         if args.bag and args.out is None:
             raise ValueError("--bag needs --out DIR (the bag goes to DIR/bag)")

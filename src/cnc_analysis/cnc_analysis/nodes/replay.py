@@ -22,7 +22,7 @@ from cnc_interp.interpolator_node import InterpolatorNode
 from cnc_interp.ros.main import run_node
 from cnc_interp.runspec import RunSpec
 
-from cnc_analysis.io.bags import HAVE_SETPOINT, SP_VX, SP_VY, SP_X, SP_Y, read_bag
+from cnc_analysis.io.bags import SP_VX, SP_VY, SP_X, SP_Y, check_replayable, read_bag
 
 
 @dataclass(frozen=True)
@@ -45,12 +45,9 @@ def recorded_source(bag_path: str, mode: str, window: int) -> tuple[RunSpec, Rec
     """``(run spec, setpoints, due times [s])`` of a recorded bag: the
     recorded spec with this replay's timing mode and window."""
     bag = read_bag(bag_path)
+    check_replayable(bag, bag_path)
     s = bag.samples
-    have_sp = (s.have & HAVE_SETPOINT).astype(bool)
-    if not have_sp.all():
-        missing = np.nonzero(~have_sp)[0]
-        raise ValueError(f"bag {bag_path} lacks {missing.size} of its {s.n} setpoints (first missing: k = {missing[0]}); "
-                         "only complete recordings can be replayed")
+    check_replayable(bag, bag_path)
     spec = bag.spec.replace(mode=mode, window=int(window), replayed_from=str(bag_path))
     src = RecordedSetpoints(spec.interpolator.ts_ns, np.ascontiguousarray(s.sp[:, [SP_X, SP_Y]]),
                              np.ascontiguousarray(s.sp[:, [SP_VX, SP_VY]]))

@@ -364,3 +364,9 @@ def pack_joint_state(sec: int, nanosec: int, frame_id: str, name, position, velo
         if len(_ENCODERS) < 64:
             _ENCODERS[key] = enc
     return enc.pack(sec, nanosec, position, velocity, effort)
+
+
+def frame_id_of(buf) -> str:
+    """``header.frame_id`` of any serialised message that starts with a std_msgs/Header."""
+    (ln,) = _U32.unpack_from(buf, 12)
+    return bytes(buf[16:16 + max(0, ln - 1)]).decode(errors="replace")
