@@ -52,11 +52,8 @@ def _doubles(buf, off: int) -> tuple[tuple, int]:
     return vals, off + 8 * n
 
 
-def parse_joint_state(buf) -> tuple[int, int, tuple, tuple, tuple]:
-    """``(sec, nanosec, position, velocity, effort)`` of a serialised JointState."""
-    if bytes(buf[:4]) != _ENCAP_LE:
-        raise ValueError("not a little-endian CDR message")
-    sec, nsec = _STAMP.unpack_from(buf, 4)
+def _after_names(buf) -> int:
+    """Offset just past a JointState's header frame_id and name sequence."""
     off = 12
     (ln,) = _U32.unpack_from(buf, off)  # frame_id, with its NUL
     off += 4 + ln
@@ -67,6 +64,15 @@ def parse_joint_state(buf) -> tuple[int, int, tuple, tuple, tuple]:
         off = _align(off, 4)
         (ln,) = _U32.unpack_from(buf, off)
         off += 4 + ln
+    return off
+
+
+def parse_joint_state(buf) -> tuple[int, int, tuple, tuple, tuple]:
+    """``(sec, nanosec, position, velocity, effort)`` of a serialised JointState."""
+    if bytes(buf[:4]) != _ENCAP_LE:
+        raise ValueError("not a little-endian CDR message")
+    sec, nsec = _STAMP.unpack_from(buf, 4)
+    off = _after_names(buf)
     pos, off = _doubles(buf, off)
     vel, off = _doubles(buf, off)
     eff, off = _doubles(buf, off)
@@ -174,16 +180,7 @@ def joint_state_layout(buf) -> JointStateLayout:
     """The :class:`JointStateLayout` of one serialised JointState."""
     if bytes(buf[:4]) != _ENCAP_LE:
         raise ValueError("not a little-endian CDR message")
-    off = 12
-    (ln,) = _U32.unpack_from(buf, off)
-    off += 4 + ln
-    off = _align(off, 4)
-    (n_names,) = _U32.unpack_from(buf, off)
-    off += 4
-    for _ in range(n_names):
-        off = _align(off, 4)
-        (ln,) = _U32.unpack_from(buf, off)
-        off += 4 + ln
+    off = _after_names(buf)
     offsets, counts = [], []
     for _ in range(3):
         off = _align(off, 4)
