@@ -60,6 +60,12 @@ PARAMS = {
     c.PARAM_RUN_ID: ("", c.RUN_ID_DESCRIPTION),
 }
 CHECKPOINT_S = 1.0  # the bag's metadata.yaml and file are brought up to date this often [s]
+# Once every sample is complete, the run waits this long at most for each
+# drive's diagnostics to report that it has processed them all: a drive's
+# fault event travels on /diagnostics, not with its feedback, and under load
+# it can arrive after the last feedback sample [s]. The drives publish their
+# status every second, so a drive that is alive answers well within it.
+DRIVE_REPORT_GRACE_S = 3.0
 
 
 class AnalysisNode(Node):
@@ -96,6 +102,8 @@ class AnalysisNode(Node):
         self._lag: float | None = None
         self.machine_name = "machine"
         self.fault_samples: dict = {}
+        self.drive_next_sample: dict = {}  # per axis: the next sample its drive expects, from its diagnostics
+        self.complete_since: float | None = None  # when every sample became complete (monotonic)
         self.program_end: dict | None = None
         self.inbox: dict[str, list[bytes]] = {}  # raw samples not yet decoded, by topic
         self.inbox_n = 0
@@ -176,6 +184,9 @@ class AnalysisNode(Node):
                 for kv in st.values:
                     if kv.key == "fault_sample" and int(kv.value) >= 0 and ax in AXES:
                         self.fault_samples[ax] = int(kv.value)
+                    elif kv.key == "next_sample" and ax in AXES:
+                        self.drive_next_sample[ax] = max(self.drive_next_sample.get(ax, 0), int(kv.value))
+            self._check_end()
         elif topic in (c.drive_params_topic("x"), c.drive_params_topic("y")):
             self.params[d["axis"]] = d["params"]
             self.cross_coupling = d.get("cross_coupling")
@@ -265,7 +276,13 @@ class AnalysisNode(Node):
         if self.finished or self.samples is None or self.program_end is None:
             return
         if self.ce_done >= self.samples.n and all(ax in self.params for ax in AXES):
-            self.finish()
+            # every drive's own report must cover the last sample, so that a fault
+            # event still in flight on /diagnostics is counted (graph == batch)
+            if self.complete_since is None:
+                self.complete_since = time.monotonic()
+            reported = all(self.drive_next_sample.get(ax, 0) >= self.samples.n for ax in AXES)
+            if reported or time.monotonic() - self.complete_since > DRIVE_REPORT_GRACE_S:
+                self.finish()
 
     def _watchdog(self):
         if self.finished:
@@ -281,6 +298,9 @@ class AnalysisNode(Node):
         if self.samples is not None:
             self._take_inbox()
             self._advance()  # whatever is complete but not yet a whole block
+            self._check_end()  # also ends a run waiting for a drive's report
+            if self.finished:
+                return
             if self.acked >= 0:
                 # re-send the acknowledgement now and then: a lost one must not stall the run
                 self.pub_ack.publish(UInt64(data=c.ack_word(self.acked, self.run_id)))
