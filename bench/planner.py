@@ -1,8 +1,10 @@
 """Motion planner bench: cycle time against toppra's optimum on every shipped
-program, the LinuxCNC anchor on laser_part.ngc, and the planning rate at
-10^3 .. 10^6 blocks (it must stay flat: the planner is linear in blocks).
+program and on every LinuxCNC sample program that moves in XY
+(/usr/share/linuxcnc/ncfiles, when installed), the LinuxCNC anchor on
+laser_part.ngc, and the planning rate at 10^3 .. 10^6 blocks (it must stay
+flat: the planner is linear in blocks).
 
-    .venv/bin/python bench/planner.py [--quick]
+    .venv/bin/python bench/planner.py [--quick] [--no-samples]
 
 Prints tables and, as the last line, one JSON object.
 """
@@ -19,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from cnc_analysis.simulation.machine import load_machine
-from cnc_interp.gcode import read_program
+from cnc_interp.gcode import GCodeError, read_gcode, read_program
 from cnc_interp.geometry import Line, Program
 from cnc_interp.interpolators import Interpolator
 from cnc_interp.planner import PlannerConfig, plan
@@ -27,6 +29,9 @@ from cnc_interp.planner.reference import toppra_time_s
 
 ROOT = Path(__file__).resolve().parents[1]
 PROGRAMS = sorted((ROOT / "src/cnc_bringup/cnc_bringup/programs").glob("*.ngc"))
+NCFILES = Path("/usr/share/linuxcnc/ncfiles")
+TOOLS = ROOT / "tests/gcode_samples/tools_inch.tbl"  # the rs274 oracle tests' reading of the samples
+HAL = {"_hal[plasmac.cut-feed-rate]": 2000.0}
 LINUXCNC = {"blend_p0.05_s": 24.121, "blend_p0.05_dev_mm": 0.0318, "as_is_s": 23.649}  # LinuxCNC 2.9, 1 ms
 
 
@@ -34,6 +39,26 @@ def read(path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return read_program(path)
+
+
+def linuxcnc_xy_samples():
+    """``[(name, Program)]`` of every LinuxCNC sample the G-code reader runs,
+    read as the rs274 oracle tests read them (native inch; the reader refuses
+    every sample that moves other axes, tests/test_rs274_oracle.py)."""
+    out = []
+    if not NCFILES.is_dir():
+        return out
+    for p in sorted(NCFILES.rglob("*.ngc")):
+        name = str(p.relative_to(NCFILES))
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                prog = read_gcode(p, native_units="inch", tool_table=TOOLS,
+                                  defines=HAL if name.startswith("plasmac/") else None).program
+        except GCodeError:
+            continue
+        out.append((name, prog))
+    return out
 
 
 def zigzag(n: int) -> Program:
@@ -56,24 +81,34 @@ def distance_to_program(prog, pts):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="rates up to 10^5 blocks only")
+    ap.add_argument("--no-samples", action="store_true", help="leave out LinuxCNC's sample programs (minutes of toppra)")
     args = ap.parse_args(argv)
     lim = load_machine("linuxcnc").limits
     out = {"toppra": [], "rates": [], "laser_part": {}}
 
     print("cycle time against toppra (LinuxCNC limits: 166.67 mm/s, 2000 mm/s^2)")
-    print(f"{'program':24s} {'mode':11s} {'planner s':>10s} {'toppra s':>10s} {'ratio':>7s}")
-    for path in PROGRAMS:
-        prog = read(path)
+    print(f"{'program':48s} {'mode':11s} {'planner s':>10s} {'toppra s':>10s} {'ratio':>7s}")
+    programs = [(p.name, read(p), 2e-4, 20) for p in PROGRAMS]
+    if args.no_samples:
+        print("(LinuxCNC samples left out: --no-samples)")
+    else:
+        samples = linuxcnc_xy_samples()
+        if not samples:
+            print(f"(LinuxCNC samples not installed: {NCFILES}; apt-get install linuxcnc-uspace)")
+        # toppra on a 1 mm grid, at least 5 points a piece: 3D_Chips.ngc has 5,000 pieces
+        programs += [(f"linuxcnc/{name}", prog, 1e-3, 5) for name, prog in samples]
+    for name, prog, step_m, min_points in programs:
         for mode in ("blend", "exact-stop"):
             pl = plan(prog, PlannerConfig(mode, lim))
-            t_opt = toppra_time_s(pl)
+            t_opt = toppra_time_s(pl, step_m=step_m, min_points=min_points)
             r = pl.motion_time_s / t_opt
-            out["toppra"].append({"program": path.name, "mode": mode, "planner_s": pl.motion_time_s,
-                                  "toppra_s": t_opt, "ratio": r})
-            print(f"{path.name:24s} {mode:11s} {pl.motion_time_s:10.3f} {t_opt:10.3f} {r:7.4f}")
-    worst = max(e["ratio"] for e in out["toppra"])
-    out["toppra_worst_ratio"] = worst
-    print(f"worst ratio {worst:.4f} (acceptance <= 1.10, goal 1.05)\n")
+            out["toppra"].append({"program": name, "mode": mode, "planner_s": pl.motion_time_s,
+                                  "toppra_s": t_opt, "ratio": r, "toppra_step_mm": step_m * 1e3})
+            print(f"{name:48s} {mode:11s} {pl.motion_time_s:10.3f} {t_opt:10.3f} {r:7.4f}", flush=True)
+    worst = max(out["toppra"], key=lambda e: e["ratio"])
+    out["toppra_worst_ratio"] = worst["ratio"]
+    out["toppra_worst"] = f"{worst['program']} {worst['mode']}"
+    print(f"worst ratio {worst['ratio']:.4f} ({worst['program']}, {worst['mode']}; acceptance <= 1.10, goal 1.05)\n")
 
     prog = read(ROOT / "src/cnc_bringup/cnc_bringup/programs/laser_part.ngc")
     print("laser_part.ngc at LinuxCNC's limits, Ts = 1 ms, no dwells (LinuxCNC 2.9: G64 P0.05 24.121 s, as is 23.649 s)")

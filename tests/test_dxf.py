@@ -14,7 +14,7 @@ from ezdxf.math import Matrix44
 from cnc_interp.contours import CutOptions
 from cnc_interp.dxf_program import DxfOptions, DxfWarning, dxf_to_gcode, read_dxf_program
 from cnc_interp.gcode import parse_program
-from cnc_interp.geometry import MM, Arc, Line
+from cnc_interp.geometry import MM, Arc, Line, Program
 
 F = 2000.0
 
@@ -452,6 +452,77 @@ def test_kerf_at_a_concave_corner_trims_and_a_narrow_slot_is_refused(tmp_path):
     msp.add_lwpolyline([(5, 5), (15, 5), (15, 5.3), (5, 5.3)], close=True, dxfattribs={"layer": "SLOTS"})
     with pytest.raises(ValueError, match=r"LWPOLYLINE #\w+ \(layer SLOTS\).*(narrower|crosses)"):
         program(save(doc, tmp_path, "slot.dxf"), kerf_mm=0.5)
+
+
+def plate_with_holes_and_slot(tmp_path):
+    """80 x 50 plate with a notch (two concave corners), two round holes and
+    a slot of two arcs and two lines."""
+    doc, msp = new_doc()
+    msp.add_lwpolyline([(0, 0), (80, 0), (80, 50), (50, 50), (50, 35), (30, 35), (30, 50), (0, 50)], close=True)
+    msp.add_circle((15, 20), 5)
+    msp.add_circle((65, 20), 6)
+    msp.add_line((30, 20), (50, 20))
+    msp.add_arc((50, 15), 5, -90, 90)
+    msp.add_line((50, 10), (30, 10))
+    msp.add_arc((30, 15), 5, 90, 270)
+    return save(doc, tmp_path, "slot_plate.dxf")
+
+
+def _cut_contours(prog):
+    """Per cut (the moves between two rapids), its contour: the cutting
+    moves without the lead-in and the lead-out."""
+    cuts, cur = [], []
+    for s in prog.segments:
+        if getattr(s, "rapid", False):
+            cuts.append(cur)
+            cur = []
+        else:
+            cur.append(s)
+    cuts.append(cur)
+    return [c[1:-1] for c in cuts if c]
+
+
+@pytest.mark.parametrize("direction", ["ccw", "cw"])
+def test_kerf_by_the_drawing_equals_kerf_by_g41_g42(tmp_path, direction):
+    """The same contours offset two ways: by the drawing's exact offset
+    (offset.py, checked against shapely's buffer) and by the G-code's own
+    G41.1/G42.1 D<kerf> (the reader's cutter compensation, LinuxCNC's
+    algorithm): every compensated move the same within 1e-9 m (the G-code's
+    1e-9 mm digits and the offset arithmetic), and both on shapely's
+    buffer of the drawn plate."""
+    import shapely
+    from shapely.geometry import Polygon
+
+    p = plate_with_holes_and_slot(tmp_path)
+    k = 0.4
+    cut = dict(kerf_mm=k, lead="arc", lead_in_mm=2.0, lead_out_mm=1.0, outer_ccw=direction == "ccw")
+    text, _ = dxf_to_gcode(p, DxfOptions(cut=CutOptions(kerf_by="g41", **cut)))
+    assert text.count("G42.1 D0.4 " if direction == "ccw" else "G41.1 D0.4 ") == 4 and text.count("G40") == 4
+    drawn = program(p, **cut)
+    by_g41 = program(p, kerf_by="g41", **cut)
+    a, b = _cut_contours(drawn), _cut_contours(by_g41)
+    assert len(a) == len(b) == 4
+    for ca, cb in zip(a, b):
+        assert_same_segments(Program(tuple(ca)), Program(tuple(cb)))
+    # 4 convex corners of the plate rounded with r = k/2, and its 2 concave corners trimmed
+    assert sum(isinstance(s, Arc) and s.radius == pytest.approx(k / 2 * MM, abs=1e-12) for c in b for s in c) == 6
+    # and both on shapely's offset of the drawn outline (outer k/2 out, holes k/2 in)
+    outline = Polygon([(0, 0), (80, 0), (80, 50), (50, 50), (50, 35), (30, 35), (30, 50), (0, 50)])
+    ref = shapely.union_all([outline.buffer(k / 2, quad_segs=256).exterior,
+                             shapely.Point(15, 20).buffer(5 - k / 2, quad_segs=256).exterior,
+                             shapely.Point(65, 20).buffer(6 - k / 2, quad_segs=256).exterior,
+                             shapely.LineString([(30, 15), (50, 15)]).buffer(5 - k / 2, quad_segs=256).exterior])
+    for prog in (drawn, by_g41):
+        pts = np.concatenate([s.point_at(np.linspace(0, s.length, 40)) for c in _cut_contours(prog) for s in c]) / MM
+        assert np.max(shapely.distance(ref, shapely.points(pts))) < 1e-4
+
+
+def test_kerf_by_g41_needs_an_arc_lead_in_longer_than_the_radius(tmp_path, capsys):
+    p = plate(tmp_path)
+    for extra in ([], ["--lead", "line", "--lead-in", "2"], ["--lead", "arc", "--lead-in", "0.1"]):
+        msg = _cli_error(tmp_path, capsys, p, "--kerf", "0.4", "--kerf-by", "g41", *extra)
+        assert "--kerf-by g41 needs an arc lead-in" in msg
+    assert "--kerf-by" in _cli_error(tmp_path, capsys, p, "--kerf-by", "cam")
 
 
 def test_gaps_within_the_join_tolerance_close_beyond_it_do_not(tmp_path):

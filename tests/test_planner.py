@@ -15,6 +15,7 @@ from cnc_interp.geometry import Line, Program
 from cnc_interp.interpolators import Interpolator
 from cnc_interp.planner import MachineLimits, PlannerConfig, plan
 from cnc_interp.planner.blend import build_pieces
+from plannerutil import assert_exact_stops, assert_within_limits, distance_to_program, fd
 
 PROGRAMS = sorted((Path(__file__).resolve().parents[1] / "src/cnc_bringup/cnc_bringup/programs").glob("*.ngc"))
 MM = 1e-3
@@ -35,30 +36,6 @@ def gcode(text):
 
 def interp(prog, mode, limits, ts_ns=TS_NS, **kw):
     return Interpolator(prog, ts_ns, planner=PlannerConfig(mode, limits, **kw), settle_s=0.0)
-
-
-def fd(pos, ts, order):
-    return np.diff(pos, order, axis=0) / ts ** order
-
-
-def assert_within_limits(it, lim, jerk=False):
-    """|v_i|, |a_i| (and |j_i|) by finite differences of the unquantised
-    setpoints. The planned motion is C1 (C2 with jerk) between stops, so a
-    k-th difference over Ts^k is a weighted mean of the k-th derivative and
-    never exceeds its largest value: the bound holds to rounding."""
-    p, ts = it.pos_unquantised, it.ts_s
-    tol = 1 + 1e-6
-    assert np.all(np.abs(fd(p, ts, 1)) <= np.asarray(lim.vmax_m_s) * tol + 1e-12)
-    assert np.all(np.abs(fd(p, ts, 2)) <= np.asarray(lim.amax_m_s2) * tol + 1e-6)
-    if jerk:
-        assert np.all(np.abs(fd(p, ts, 3)) <= np.asarray(lim.jmax_m_s3) * tol + 1e-3)
-
-
-def distance_to_program(prog, pts):
-    d = np.full(len(pts), np.inf)
-    for sg in prog.segments:
-        d = np.minimum(d, np.abs(sg.distance(pts)))
-    return d
 
 
 LIMITS = {name: load_machine(name).limits for name in ("paper", "mismatched", "linuxcnc")}
@@ -109,13 +86,7 @@ def test_blended_path_of_the_part_stays_within_p_everywhere_not_only_at_samples(
 def test_exact_stop_ends_every_block_on_its_target_at_rest(path):
     prog = program(path)
     it = interp(prog, "exact-stop", LIMITS["paper"])
-    segs = prog.segments
-    ends = np.flatnonzero(np.diff(it.segment) != 0)  # last sample of each block
-    assert ends.size == len([s for s in segs if s.length > 1e-12]) - 1
-    for k in ends:
-        assert tuple(it.pos_unquantised[k]) == segs[it.segment[k]].end
-        assert it.planned_speed_m_s[k] == 0.0
-    assert tuple(it.pos_unquantised[-1]) == segs[-1].end
+    assert_exact_stops(prog, it)
 
 
 def one_line(length_mm, angle_deg, feed_mm_min):

@@ -19,7 +19,10 @@ software does with a DXF). Lengths in mm.
    ``sum (x0 y1 - x1 y0) / 2 + sum r^2 (phi - sin phi) / 2`` over lines and
    arcs. With the defaults the part's material is on the left of travel and
    the scrap on the right, always.
-4. **Kerf.** ``kerf_mm / 2`` offset towards the scrap (see :mod:`.offset`).
+4. **Kerf.** ``kerf_mm / 2`` offset towards the scrap (see :mod:`.offset`),
+   or (``kerf_by='g41'``) left to the controller: the contours stay as
+   drawn and the G-code compensates them with G41.1/G42.1 (the G-code
+   reader's cutter compensation, LinuxCNC's algorithm); the same path.
 5. **Order.** Greedy nearest start point from where the head is (X0 Y0 at
    first), among the contours whose inner contours are all cut: every hole
    and inner part is cut before the contour around it (a part that drops
@@ -69,6 +72,7 @@ class CutOptions:
     lead_in_mm: float = 0.0
     lead_out_mm: float = 0.0
     kerf_mm: float = 0.0
+    kerf_by: str = "drawing"
 
     def __post_init__(self):
         for name in ("join_tol_mm", "lead_in_mm", "lead_out_mm", "kerf_mm"):
@@ -81,6 +85,15 @@ class CutOptions:
             raise ContourError(f"--start-at must be midpoint or vertex, got {self.start_at!r}")
         if self.lead not in ("line", "arc"):
             raise ContourError(f"--lead must be line or arc, got {self.lead!r}")
+        if self.kerf_by not in ("drawing", "g41"):
+            raise ContourError(f"--kerf-by must be drawing or g41, got {self.kerf_by!r}")
+        r = 0.5 * self.kerf_mm
+        if self.kerf_by == "g41" and r > 0 and not (self.lead == "arc" and self.lead_in_mm > r
+                                                    and (self.lead_out_mm == 0 or self.lead_out_mm > r)):
+            # a perpendicular entry leaves the kerf radius uncut where the contour closes
+            raise ContourError(f"--kerf-by g41 needs an arc lead-in (--lead arc) of radius above half the kerf "
+                               f"(--lead-in > {r:g} mm, and --lead-out 0 or > {r:g} mm): the G41/G42 entry move "
+                               f"must be tangent to the contour and longer than the compensation radius")
 
 
 _OPTION_NAMES = {"join_tol_mm": "--join-tol", "lead_in_mm": "--lead-in", "lead_out_mm": "--lead-out", "kerf_mm": "--kerf"}
@@ -121,6 +134,7 @@ class Cut:
     lead_out: tuple
     ref: str
     is_hole: bool
+    contour: int = -1  # index of the contour (as nested) it cuts
 
     @property
     def start(self) -> tuple[float, float]:
@@ -452,7 +466,7 @@ def make_cuts(cs: list[Contour], opts: CutOptions, src: str = "drawing") -> tupl
             elif L < length:
                 warn.append(f"{src}: contour of {c.refs}: {name} shortened to {L:.3g} mm to stay off the part")
             leads.append(tuple(lead))
-        cuts.append(Cut(leads[0], tuple(edges), leads[1], c.refs, c.is_hole))
+        cuts.append(Cut(leads[0], tuple(edges), leads[1], c.refs, c.is_hole, i))
     return cuts, warn
 
 
@@ -474,9 +488,54 @@ def contours_of(edges, opts: CutOptions, src: str = "drawing") -> tuple[list[Cut
                     + "; ".join(describe(ch) for ch in open_[:5]) + (" ..." if len(open_) > 5 else ""))
     cs = nest(closed, src)
     orient(cs, opts.outer_ccw)
+    drawn = [list(c.edges) for c in cs]
+    right = scrap_on_right(None, opts.outer_ccw)
     if opts.kerf_mm > 0:
         from cnc_interp.offset import offset_contours
 
-        offset_contours(cs, 0.5 * opts.kerf_mm, scrap_on_right(None, opts.outer_ccw), src)
+        offset_contours(cs, 0.5 * opts.kerf_mm, right, src)
     cuts, w = make_cuts(cs, opts, src)
+    if opts.kerf_mm > 0 and opts.kerf_by == "g41":
+        cuts = [drawn_cut(cut, drawn[cut.contour], 0.5 * opts.kerf_mm, right) for cut in cuts]
     return cuts, warn + w
+
+
+def _fraction_on(e: Edge, p) -> float:
+    """The fraction of ``e`` at its point nearest to ``p``."""
+    if not e.is_arc:
+        d = (e.end[0] - e.start[0], e.end[1] - e.start[1])
+        u = ((p[0] - e.start[0]) * d[0] + (p[1] - e.start[1]) * d[1]) / (d[0] * d[0] + d[1] * d[1])
+        return min(max(u, 0.0), 1.0)
+    ang = math.atan2(p[1] - e.center[1], p[0] - e.center[0])
+    s = 1.0 if e.sweep_rad > 0 else -1.0
+    return min(((ang - e.start_angle) * s) % TWO_PI / abs(e.sweep_rad), 1.0)
+
+
+def drawn_cut(cut: Cut, drawn: list[Edge], r: float, scrap_right: bool) -> Cut:
+    """For ``--kerf-by g41``: the cut of the contour as drawn that a
+    controller's cutter compensation by ``r`` turns into ``cut`` (a cut of
+    the offset contour, whose order, start point and leads were chosen as
+    for ``--kerf-by drawing``).
+
+    Every point ``p'`` of the offset contour is ``p + r n`` of a point ``p``
+    of the drawing (``n`` the unit normal towards the scrap at ``p'``; on a
+    corner's round ``p`` is the corner), so the drawn contour starts at
+    ``p = p' - r n``, with an arc lead-in (the compensation's entry move)
+    tangent to the offset contour's start tangent there: the entry arc ends
+    on ``p'`` and, at a corner, the compensation's own round about it
+    continues as the offset contour's does. The lead-out likewise."""
+    p1 = cut.edges[0].start
+    t0 = cut.edges[0].tangent(0.0)
+    t1 = cut.edges[-1].tangent(1.0)
+    n = (t0[1], -t0[0]) if scrap_right else (-t0[1], t0[0])
+    p = (p1[0] - r * n[0], p1[1] - r * n[1])
+    k = min(range(len(drawn)), key=lambda j: float(drawn[j].distance([p])[0]))
+    u = _fraction_on(drawn[k], p)
+    if not drawn[k].is_full_circle and u >= 1.0 - 1e-12:
+        k, u = (k + 1) % len(drawn), 0.0
+    edges = _rotate_to(drawn, k, 0.0 if u <= 1e-12 else u)
+    start = edges[0].start
+    ref = drawn[0].ref
+    lead_in = lead_edges(start, t0, cut.lead_in[0].radius if cut.lead_in else 0.0, "arc", scrap_right, True, ref)
+    lead_out = lead_edges(start, t1, cut.lead_out[0].radius if cut.lead_out else 0.0, "arc", scrap_right, False, ref)
+    return Cut(tuple(lead_in), tuple(edges), tuple(lead_out), cut.ref, cut.is_hole, cut.contour)

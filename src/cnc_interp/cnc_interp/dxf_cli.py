@@ -25,6 +25,8 @@ OPTIONS = {
     "tol_mm": ("--dxf-tol", "dxf_tol_mm", float, 0.001, "largest distance of the arcs from an ellipse or spline [mm] (default 0.001)"),
     "join_tol_mm": ("--join-tol", "dxf_join_tol_mm", float, 0.01, "end points closer than this are joined [mm] (default 0.01)"),
     "kerf_mm": ("--kerf", "kerf_mm", float, 0.0, "kerf width [mm]: contours offset by half of it towards the scrap (default 0)"),
+    "kerf_by": ("--kerf-by", "kerf_by", str, "drawing", "where the kerf is compensated: drawing (the G-code carries "
+                "the offset contours) or g41 (the drawn contours with G41.1/G42.1 D<kerf>; needs --lead arc)"),
     "lead_in_mm": ("--lead-in", "lead_in_mm", float, 0.0, "lead-in length (line) or radius (arc) [mm] (default 0: none)"),
     "lead_out_mm": ("--lead-out", "lead_out_mm", float, 0.0, "lead-out length or radius [mm] (default 0: none)"),
     "lead": ("--lead", "lead_shape", str, "line", "lead shape: line (perpendicular) or arc (tangent quarter arc)"),
@@ -53,7 +55,7 @@ def _options(get) -> DxfOptions:
         raise ValueError(f"--direction must be ccw or cw, got {direction!r}")
     cut = CutOptions(join_tol_mm=float(get("join_tol_mm")), outer_ccw=direction == "ccw", start_at=str(get("start_at")),
                      lead=str(get("lead")), lead_in_mm=float(get("lead_in_mm")), lead_out_mm=float(get("lead_out_mm")),
-                     kerf_mm=float(get("kerf_mm")))
+                     kerf_mm=float(get("kerf_mm")), kerf_by=str(get("kerf_by")))
     layers = tuple(x.strip() for x in str(get("layers")).split(",") if x.strip())
     return DxfOptions(layers, str(get("units")) or None, float(get("tol_mm")), cut)
 

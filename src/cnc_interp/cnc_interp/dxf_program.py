@@ -13,6 +13,14 @@ The G-code: ``G21 G90 G17 G90.1`` (mm, absolute, XY, absolute arc centres),
 the feed ``F``, then per contour a ``G0`` to its start, ``G1``/``G2``/``G3``
 moves (a full circle as one block) and ``M2`` at the end. Numbers are written
 to 1e-9 mm. Laser on/off are comments (the emulator does not switch a beam).
+
+With ``--kerf-by g41`` the contours are written as drawn and the G-code
+compensates the kerf itself: ``G42.1 D<kerf>`` (``G41.1`` with
+``--direction cw``: the scrap is then on the left of travel) on each
+contour's arc lead-in (the entry move, tangent to the contour), ``G40``
+after its lead-out. The G-code reader's cutter compensation (LinuxCNC's
+algorithm, :mod:`cnc_interp.rs274.comp`) then offsets the contour by half
+the kerf: the same path as the drawing's own offset (tests/test_dxf.py).
 """
 
 from __future__ import annotations
@@ -60,8 +68,10 @@ def _comment(text: str) -> str:
     return "(" + text.replace("(", "[").replace(")", "]") + ")"
 
 
-def write_gcode(cuts, feed_mm_min: float, header: list[str] = ()) -> str:
-    """The G-code of ``cuts`` (:class:`cnc_interp.contours.Cut`) at ``feed_mm_min``."""
+def write_gcode(cuts, feed_mm_min: float, header: list[str] = (), comp: tuple[str, float] | None = None) -> str:
+    """The G-code of ``cuts`` (:class:`cnc_interp.contours.Cut`) at
+    ``feed_mm_min``; ``comp = ("G41.1" or "G42.1", kerf_mm)`` compensates
+    each cut from its lead-in on (module doc)."""
     if not (math.isfinite(feed_mm_min) and feed_mm_min > 0):
         raise ValueError(f"--feed must be > 0 [mm/min], got {feed_mm_min!r}")
     out = [_comment(h) for h in header]
@@ -71,13 +81,16 @@ def write_gcode(cuts, feed_mm_min: float, header: list[str] = ()) -> str:
         p = cut.start
         out.append(f"G0 X{_num(p[0])} Y{_num(p[1])}")
         out.append(_comment("laser on"))
-        for e in cut.all_edges:
+        for k, e in enumerate(cut.all_edges):
             x, y = e.end
+            on = f"{comp[0]} D{_num(comp[1])} " if comp and k == 0 else ""
             if not e.is_arc:
-                out.append(f"G1 X{_num(x)} Y{_num(y)}")
+                out.append(f"{on}G1 X{_num(x)} Y{_num(y)}")
             else:
                 g = "G3" if e.sweep_rad > 0 else "G2"
-                out.append(f"{g} X{_num(x)} Y{_num(y)} I{_num(e.center[0])} J{_num(e.center[1])}")
+                out.append(f"{on}{g} X{_num(x)} Y{_num(y)} I{_num(e.center[0])} J{_num(e.center[1])}")
+        if comp:
+            out.append("G40")
         out.append(_comment("laser off"))
     out.append("M2")
     return "\n".join(out) + "\n"
@@ -93,9 +106,14 @@ def dxf_to_gcode(path: str | Path, options: DxfOptions = DxfOptions(), feed_mm_m
         f"{path.name}: {len(cuts)} contours, drawing units {drawing.unit_name}",
         f"layers {', '.join(options.layers) or 'all'}; curve tolerance {options.tol_mm:g} mm; join tolerance {c.join_tol_mm:g} mm",
         f"outer contours {'CCW' if c.outer_ccw else 'CW'}, holes {'CW' if c.outer_ccw else 'CCW'}; start at {c.start_at}; "
-        f"kerf {c.kerf_mm:g} mm; lead-in {c.lead_in_mm:g} mm, lead-out {c.lead_out_mm:g} mm ({c.lead})",
+        f"kerf {c.kerf_mm:g} mm{' by G41/G42' if c.kerf_by == 'g41' else ''}; lead-in {c.lead_in_mm:g} mm, lead-out {c.lead_out_mm:g} mm ({c.lead})",
     ]
-    return write_gcode(cuts, feed_mm_min, header), drawing.warnings + tuple(warn)
+    comp = None
+    if c.kerf_by == "g41" and c.kerf_mm > 0:
+        from cnc_interp.contours import scrap_on_right
+
+        comp = ("G42.1" if scrap_on_right(None, c.outer_ccw) else "G41.1", c.kerf_mm)
+    return write_gcode(cuts, feed_mm_min, header, comp), drawing.warnings + tuple(warn)
 
 
 def read_dxf_program(path: str | Path, options: DxfOptions = DxfOptions(), feed_mm_min: float = 2000.0) -> Program:

@@ -53,10 +53,39 @@ def _path_class():
     return PiecesPath
 
 
+def _gridpoints(cum: np.ndarray, step_m: float, min_points: int, ramp_m: float) -> np.ndarray:
+    """toppra's grid over a run whose pieces end at ``cum``: ``step_m`` apart
+    and at least ``min_points`` per piece, plus points at ``step 2^-k``
+    from both ends of the run down to a quarter of ``ramp_m`` (the shortest
+    ramp from rest to the run's speed, ``v^2 / (2 a)``; not below 2 nm,
+    where toppra's LP solver loses feasibility). toppra takes the
+    acceleration constant between grid points, so over a first interval
+    ``s1`` longer than the ramp it spends ``s1/F - F/(2 a)`` too long: on a
+    slow cut (F12: a ramp of 10 nm) a uniform grid of 0.2 mm would add
+    ``step/F`` = 1 s at each stop."""
+    L = np.diff(cum)
+    m = np.maximum(min_points, np.ceil(L / step_m)).astype(np.int64)
+    k = np.repeat(np.arange(L.size), m)
+    j = np.arange(m.sum()) - np.repeat(np.cumsum(m) - m, m) + 1
+    pts = cum[k] + L[k] * (j / m[k])
+    pts[np.cumsum(m) - 1] = cum[1:]  # each piece's end exactly on its boundary
+    total = cum[-1]
+    first = min(step_m, 0.5 * L[0], 0.5 * L[-1])
+    fine = first * 0.5 ** np.arange(0, 60)
+    fine = fine[fine >= min(1e-7, max(2e-9, 0.25 * ramp_m))]
+    gp = np.unique(np.concatenate([[0.0], pts, fine, total - fine]))
+    gp = gp[(gp >= 0.0) & (gp <= total)]
+    keep = np.concatenate([[True], np.diff(gp) > 1e-12 * max(total, 1e-3)])
+    gp = gp[keep]
+    gp[-1] = total
+    return gp
+
+
 def toppra_time_s(plan, step_m: float = 2e-4, min_points: int = 20) -> float:
     """The time-optimal cycle time [s] of ``plan``'s path under its limits
     (the sum over its runs between stops). Grid: ``step_m`` apart, at least
-    ``min_points`` per piece (the time converges from above as it shrinks)."""
+    ``min_points`` per piece (the time converges from above as it shrinks;
+    :func:`_gridpoints`)."""
     import toppra.algorithm as algo
     import toppra.constraint as constraint
 
@@ -77,12 +106,8 @@ def toppra_time_s(plan, step_m: float = 2e-4, min_points: int = 20) -> float:
             return np.column_stack([-up, up])
 
         vel = constraint.JointVelocityConstraintVarying(vlim)
-        grid = [np.array([0.0])]
-        for k in range(hi - lo + 1):
-            L = pc.length[lo + k]
-            m = max(min_points, int(math.ceil(L / step_m)))
-            grid.append(path.cum[k] + L * np.arange(1, m + 1) / m)
-        gp = np.concatenate(grid)
+        v_lo = float(np.min(np.minimum(feed[lo:hi + 1], lim.v_iso_m_s)))
+        gp = _gridpoints(path.cum, step_m, min_points, v_lo * v_lo / (2.0 * max(lim.amax_m_s2)))
         inst = algo.TOPPRA([vel, acc], path, gridpoints=gp, parametrizer="ParametrizeConstAccel")
         traj = inst.compute_trajectory(0.0, 0.0)
         if traj is None:
