@@ -67,7 +67,8 @@ def test_blended_path_of_the_part_stays_within_p_everywhere_not_only_at_samples(
     prog = program(PROGRAMS[-1])
     pl = plan(prog, PlannerConfig("blend", lim, path_tol_m=0.1 * MM))
     pc = pl.pieces
-    assert np.count_nonzero(pc.blend) == 6  # its three line/line corners are blended (two halves each)
+    # its three line/line corners and the three radial lead-ins onto the circles (line/arc), two halves each
+    assert np.count_nonzero(pc.blend) == 12
     p = np.repeat(np.arange(len(pc)), 50)
     s = np.tile(np.linspace(0, 1, 50), len(pc)) * pc.length[p]
     d = distance_to_program(prog, pc.point_at(p, s))
@@ -169,6 +170,59 @@ def test_a_90_degree_corner_has_the_closed_form_blend():
     assert a_arc >= 1.0
     T = t_line(0.05 - d) + t_line(0.03 - d) + (math.pi / 2) * R / v
     assert pl.motion_time_s == pytest.approx(T, rel=1e-9)
+
+
+C45 = math.sqrt(0.5)
+ARC_CORNERS = {
+    # a line into an arc turning the other way (offset circle R + rho), both sides
+    "line/arc, arc away": "G21 G90 G1 X50 Y0 F6000\nG3 X70 Y0 I10 J0\n",
+    "line/arc, arc away, left": "G21 G90 G1 X50 Y0 F6000\nG2 X70 Y0 I10 J0\n",
+    # a line into an arc turning the same way as the 45-degree corner (R - rho)
+    "line/arc, arc along": f"G21 G90 G1 X50 Y0 F6000\nG3 X{50 - 10 * C45 + 10 * C45:.12f} Y{10 * C45 + 10 * C45:.12f} "
+                           f"I{-10 * C45:.12f} J{10 * C45:.12f}\n",
+    "arc/line": "G21 G90 G0 X0 Y0\nG2 X20 Y20 I20 J0 F6000\nG1 X20 Y50\n",
+    "arc/arc": "G21 G90 G0 X0 Y0\nG3 X10 Y10 I0 J10 F6000\nG3 X20 Y20 I0 J10\n",
+}
+
+
+@pytest.mark.parametrize("name", list(ARC_CORNERS))
+def test_corners_with_arcs_are_blended_within_p(name):
+    """A corner between a line and an arc, or two arcs: a blend circle of
+    radius rho tangent to both (its centre rho from the line, |C - O| = R +- rho
+    from an arc's centre), within P of the programmed path and using most of
+    it, with the speed kept through the corner and the limits kept."""
+    lim = MachineLimits((0.2, 0.2), (2.0, 2.0))
+    P = 0.05 * MM
+    prog = gcode(ARC_CORNERS[name])
+    pl = plan(prog, PlannerConfig("blend", lim, path_tol_m=P))
+    pc = pl.pieces
+    assert np.count_nonzero(pc.blend) == 2
+    k = np.flatnonzero(pc.blend)
+    rho, C = pc.radius[k[0]], pc.center[k[0]]
+    assert np.allclose(pc.radius[k], rho) and np.allclose(pc.center[k], C)
+    cuts = [s for s in prog.segments if not getattr(s, "rapid", False)]
+    for sg in cuts:  # tangent to both blocks
+        if isinstance(sg, Line):
+            assert abs(sg.signed_distance(C)) == pytest.approx(rho, rel=1e-9)
+        else:
+            assert abs(math.hypot(C[0] - sg.center[0], C[1] - sg.center[1]) - sg.radius) == pytest.approx(rho, rel=1e-9)
+    # C1 through the corner, no stop there
+    run = [r for r in pl.runs() if r[0] <= k[0] <= r[1]][0]
+    assert run[0] < k[0] and k[1] < run[1]
+    for q in range(run[0], run[1]):
+        end = np.array([pc.length[q]])
+        assert np.allclose(pc.point_at(np.array([q]), end)[0], pc.p0[q + 1], atol=1e-12)
+        assert np.allclose(pc.tangent_at(np.array([q]), end)[0], pc.tangent_at(np.array([q + 1]), np.array([0.0]))[0],
+                           atol=1e-6)
+    assert pl.v_junction[k[1]] == pytest.approx(min(0.1, math.sqrt(math.sqrt(3) / 2 * 2.0 * rho)), rel=1e-9)
+    p = np.repeat(k, 400)
+    s = np.tile(np.linspace(0, 1, 400), 2) * pc.length[p]
+    d = distance_to_program(prog, pc.point_at(p, s))
+    assert 0.9 * P <= np.max(d) <= P
+    it = interp(prog, "blend", lim, path_tol_m=P)
+    assert_within_limits(it, lim)
+    assert np.max(distance_to_program(prog, it.pos_unquantised)) <= P
+    assert pl.motion_time_s < plan(prog, PlannerConfig("exact-stop", lim)).motion_time_s
 
 
 def test_grbl_junction_deviation_speed():

@@ -216,8 +216,9 @@ def build_pieces(program, mode: str, p_default: float, q_default: float, jd_cap=
 
     Junctions: a cut/rapid change, a block marked ``exact_stop`` (G61) and
     every junction in ``exact-stop`` mode stop; tangent junctions (turn below
-    :data:`SMOOTH_RAD`) are free; in ``blend`` mode line/line corners get a
-    tangent arc within P and other corners stop; in ``junction-deviation``
+    :data:`SMOOTH_RAD`) are free; in ``blend`` mode corners get a tangent
+    arc within P (line/line in closed form, with arcs by :mod:`.corner`) and
+    a corner no blend fits stops; in ``junction-deviation``
     mode every corner gets the speed ``jd_cap(theta, t_out, t_in, delta)``.
     """
     b = Blocks.of(program)
@@ -236,17 +237,46 @@ def build_pieces(program, mode: str, p_default: float, q_default: float, jd_cap=
     blend = np.zeros(n - 1, dtype=bool)
     d = np.zeros(n - 1)
     R = np.zeros(n - 1)
+    vtx = end[:-1]  # the corner vertex (end of block i)
+    # per corner: the blend's radius, centre, tangent points, start angle, sweep, and the lengths of
+    # the block before (trim_in) and after (trim_out) it replaces
+    C = np.zeros((n - 1, 2))
+    A = vtx.copy()
+    Bt = vtx.copy()
+    a0 = np.zeros(n - 1)
+    phi = np.zeros(n - 1)
+    trim_in = np.zeros(n - 1)
+    trim_out = np.zeros(n - 1)
     if mode == "blend":
         lines = ~b.is_arc[:-1] & ~b.is_arc[1:]
-        cand = lines & ~stop & ~smooth & (ptol > 0) & (theta < math.pi - 1e-6)
+        cand = ~stop & ~smooth & (ptol > 0) & (theta < math.pi - 1e-6)
         h = 0.5 * theta
         with np.errstate(divide="ignore", invalid="ignore"):
             rp = ptol / (1.0 - np.cos(h))
             d = np.minimum(np.minimum(rp * np.tan(h), 0.5 * llen[:-1]), 0.5 * llen[1:])
             R = d / np.tan(h)
-        blend = cand & (R > 1e-9)
+        blend = cand & lines & (R > 1e-9)
         d = np.where(blend, d, 0.0)
         R = np.where(blend, R, 0.0)
+        # line/line: the closed form (module doc)
+        A = vtx - d[:, None] * t_out[:-1]
+        Bt = vtx + d[:, None] * t_in[1:]
+        nrm = turn[:, None] * np.column_stack([-t_out[:-1, 1], t_out[:-1, 0]])  # towards the centre
+        C = A + R[:, None] * nrm
+        a0 = np.arctan2(A[:, 1] - C[:, 1], A[:, 0] - C[:, 0])
+        phi = np.where(blend, theta, 0.0)
+        trim_in, trim_out = d.copy(), d.copy()
+        # corners with an arc: found numerically (corner.py)
+        g = np.flatnonzero(cand & ~lines)
+        if g.size:
+            from .corner import blend_corners
+
+            ok, rho, Cg, T1, T2, a0g, phig, tin, tout = blend_corners(b, start, end, g, theta[g], turn[g], ptol[g])
+            g = g[ok & (rho > 1e-9)]
+            sel = ok & (rho > 1e-9)
+            blend[g] = True
+            R[g], C[g], A[g], Bt[g], a0[g], phi[g] = rho[sel], Cg[sel], T1[sel], T2[sel], a0g[sel], phig[sel]
+            trim_in[g], trim_out[g] = tin[sel], tout[sel]
         cap = np.where(blend | smooth, np.inf, 0.0)
     elif mode == "junction-deviation":
         kink = ~stop & ~smooth
@@ -259,24 +289,29 @@ def build_pieces(program, mode: str, p_default: float, q_default: float, jd_cap=
     else:
         raise ValueError(f"no planned path for planner mode {mode!r}")
 
-    # trim the lines by the blends at their ends
-    trim0 = np.concatenate([[0.0], d])
-    trim1 = np.concatenate([d, [0.0]])
-    body_p0 = np.where(b.is_arc[:, None], start, start + trim0[:, None] * t_in)
-    body_len = np.where(b.is_arc, b.length, llen - trim0 - trim1)
-    # programmed positions: a line's trimmed body maps onto its programmed span
+    # trim the blocks by the blends at their ends (a line along itself, an arc by angle)
+    trim0 = np.concatenate([[0.0], trim_out])
+    trim1 = np.concatenate([trim_in, [0.0]])
+    arc_sign = np.where(b.sweep >= 0, 1.0, -1.0)
+    Rb = np.where(b.is_arc, b.radius, 1.0)
+    ang0 = b.th0 + arc_sign * trim0 / Rb
+    ang1 = b.th0 + b.sweep - arc_sign * trim1 / Rb
+    arc_p0 = b.center + b.radius[:, None] * np.column_stack([np.cos(ang0), np.sin(ang0)])
+    arc_p1 = b.center + b.radius[:, None] * np.column_stack([np.cos(ang1), np.sin(ang1)])
+    arc0 = b.is_arc & (trim0 > 0)
+    arc1 = b.is_arc & (trim1 > 0)
+    body_p0 = np.where(arc0[:, None], arc_p0, np.where(b.is_arc[:, None], start, start + trim0[:, None] * t_in))
+    body_p1 = np.where(arc1[:, None], arc_p1, np.where(b.is_arc[:, None], end, end - trim1[:, None] * t_out))
+    body_len = np.where(b.is_arc, b.length, llen) - trim0 - trim1
+    # programmed positions: a line's trimmed body maps onto its programmed span; an arc is not moved
     plen = b.length
-    body_sp0 = b.sp0 + np.where(b.is_arc, 0.0, trim0 * plen / np.where(llen > 0, llen, 1.0))
-    body_sp1 = b.sp0 + plen - np.where(b.is_arc, 0.0, trim1 * plen / np.where(llen > 0, llen, 1.0))
+    scale = np.where(b.is_arc, 1.0, plen / np.where(llen > 0, llen, 1.0))
+    body_sp0 = b.sp0 + trim0 * scale
+    body_sp1 = b.sp0 + plen - trim1 * scale
 
-    # blend arcs: centre, start angle and the two halves
-    vtx = end[:-1]  # the corner vertex (end of block i)
-    A = vtx - d[:, None] * t_out[:-1]
-    nrm = turn[:, None] * np.column_stack([-t_out[:-1, 1], t_out[:-1, 0]])  # towards the centre
-    C = A + R[:, None] * nrm
-    a0 = np.arctan2(A[:, 1] - C[:, 1], A[:, 0] - C[:, 0])
-    amid = a0 + turn * 0.5 * theta
-    half = R * 0.5 * theta
+    # blend arcs: the two halves
+    amid = a0 + turn * 0.5 * phi
+    half = R * 0.5 * phi
     M = C + R[:, None] * np.column_stack([np.cos(amid), np.sin(amid)])
     feed_j = np.minimum(b.feed[:-1], b.feed[1:])
     seg_end = b.sp0[:-1] + plen[:-1]
@@ -304,21 +339,20 @@ def build_pieces(program, mode: str, p_default: float, q_default: float, jd_cap=
     k = 3 * np.arange(n) + 1  # bodies
     is_arc[k] = b.is_arc
     p0[k] = body_p0
-    p1[k] = np.where(b.is_arc[:, None], end, end - trim1[:, None] * t_out)
+    p1[k] = body_p1
     u[k] = t_in
     center[k] = b.center
     radius[k] = b.radius
-    th0[k] = b.th0
+    th0[k] = np.where(b.is_arc, ang0, b.th0)
     sign[k] = np.where(b.sweep >= 0, 1.0, -1.0)
     length[k] = body_len
     sp0[k], sp1[k] = body_sp0, body_sp1
     cap_after[k[:-1]] = np.where(blend, np.inf, cap)
     cap_after[k[-1]] = 0.0
     j = np.flatnonzero(blend)
-    Bt = vtx + d[:, None] * t_in[1:]
     for slot, p_start, p_end, ang, spa, spb, sg_idx in (
-        (3 * j + 2, A[j], M[j], a0[j], seg_end[j] - d[j] * plen[j] / llen[j], seg_end[j], b.index[j]),
-        (3 * (j + 1), M[j], Bt[j], amid[j], b.sp0[j + 1], b.sp0[j + 1] + d[j] * plen[j + 1] / llen[j + 1],
+        (3 * j + 2, A[j], M[j], a0[j], seg_end[j] - trim_in[j] * scale[j], seg_end[j], b.index[j]),
+        (3 * (j + 1), M[j], Bt[j], amid[j], b.sp0[j + 1], b.sp0[j + 1] + trim_out[j] * scale[j + 1],
          b.index[j + 1]),
     ):
         is_arc[slot] = True
