@@ -48,6 +48,7 @@ def typestore():
 
 
 _CHECKPOINT = ("checkpoint",)
+_DRAIN_PAUSE_S = 0.02  # the background writer's pause when its queue is empty
 
 
 class BagRecorder:
@@ -87,9 +88,18 @@ class BagRecorder:
         self.checkpoint()  # metadata.yaml from the start: a crashed recording stays a bag
 
     def _drain(self) -> None:
+        """The writer thread: everything queued, in order, then a pause, so the
+        thread takes the GIL once per batch and a put never has to wake it."""
+        import queue
+        import time
+
         q = self._queue
         while True:
-            item = q.get()
+            try:
+                item = q.get_nowait()
+            except queue.Empty:
+                time.sleep(_DRAIN_PAUSE_S)
+                continue
             if item is None:
                 return
             if self._error is None:
