@@ -6,7 +6,7 @@ it dominates.
 Gain advice: the lag of an axis on a circle is ``w / K_s`` with
 ``K_s = Kp Kc K_omega Kg`` proportional to Kp, so the slow axis s re-matches
 the fast axis f when ``Kp_s`` rises by ``K_sf / K_ss - 1`` or ``Kp_f`` falls by
-``1 - K_ss / K_sf`` (DESIGN errata 4).
+``1 - K_ss / K_sf`` (docs/errata.md#e4).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ DOMINATES = 0.5  # a cause "dominates" when it is at least half the largest cont
 
 def diagnose(summary: dict, *, pair_summary: dict | None = None, interpolator: dict | None = None,
              hysteresis_m: float | None = None) -> list[str]:
-    """Plain-word findings from a :func:`~cnc_analysis.summary.summarize`
+    """Plain-word findings from a :func:`~cnc_analysis.metrics.summary.summarize`
     dict, most important first. ``pair_summary`` is the run in the other
     direction; ``interpolator`` the figures of :func:`interpolator_figures`
     (or ``summary['interpolator']`` when the summary carries them)."""

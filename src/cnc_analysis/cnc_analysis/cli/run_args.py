@@ -14,6 +14,8 @@ from cnc_interp.interpolators import SCHEMES, TS_RULES
 from cnc_interp.ros.contract import json_default
 from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
+from cnc_analysis.io.bag_writer import write_result_bag
+from cnc_analysis.io.outdir import make_new_dir, refuse_existing
 from cnc_analysis.metrics.summary import format_summary, summarize
 from cnc_analysis.simulation.batch import simulate_spec
 from cnc_analysis.simulation.machine import load_machine
@@ -92,6 +94,12 @@ def run_spec_from_args(args, blu_m: tuple[float, float], **graph) -> RunSpec:
     return RunSpec(program_source_from_args(args), interp_options(args), blu_m, **graph)
 
 
+def fail(prog: str, exc: Exception) -> int:
+    """One line naming the bad input, and the exit status of a refusal."""
+    print(f"{prog}: error: {exc}", file=sys.stderr)
+    return 2
+
+
 def print_warnings(caught, prog: str) -> None:
     for w in caught:
         print(f"{prog}: warning: {w.message}", file=sys.stderr)
@@ -108,8 +116,7 @@ def batch_main(argv=None) -> int:
                          "cnc-replay, ros2 bag, Foxglove)")
     args = ap.parse_args(argv)
     try:
-        if args.out is not None and args.out.exists():
-            raise ValueError(f"output directory {args.out} already exists; not overwriting it")
+        refuse_existing(args.out)
         if args.bag and args.out is None:
             raise ValueError("--bag needs --out DIR (the bag goes to DIR/bag)")
         machine = machine_from_args(args)
@@ -120,17 +127,17 @@ def batch_main(argv=None) -> int:
         print_warnings(caught, "cnc-batch")
         result = simulate_spec(spec, machine, cross_coupling=cross_coupling_from_args(args))
     except ValueError as exc:
-        print(f"cnc-batch: error: {exc}", file=sys.stderr)
-        return 2
+        return fail("cnc-batch", exc)
     s = summarize(result)
     print(format_summary(s))
     if args.out is not None:
-        args.out.mkdir(parents=True)
+        try:
+            make_new_dir(args.out)
+        except ValueError as exc:
+            return fail("cnc-batch", exc)
         (args.out / "summary.json").write_text(json.dumps(s, indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
         if args.bag:
-            from cnc_analysis.io.bag_writer import write_result_bag
-
             bag = write_result_bag(result, spec.replace(mode="batch"), args.out / "bag")
             print(f"wrote {bag}")
         if not args.no_plots:

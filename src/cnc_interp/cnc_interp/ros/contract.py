@@ -35,6 +35,11 @@ is counted.
 from __future__ import annotations
 
 import json
+from pathlib import PurePath
+
+import numpy as np
+
+from cnc_interp.geometry import AXES  # noqa: F401  (the joint names of the setpoint, part of the contract)
 
 TOPIC_SETPOINT = "/cnc/setpoint"
 TOPIC_CONTOUR_ERROR = "/cnc/contour_error"
@@ -45,7 +50,6 @@ TOPIC_SUMMARY = "/cnc/summary"
 TOPIC_DIAGNOSTICS = "/diagnostics"
 TOPIC_CLOCK = "/clock"
 
-AXES = ("x", "y")
 DEFAULT_WINDOW = 256  # measured: 64 leaves the graph latency-bound at the paper's Ts
 ACK_EVERY = 8  # the analysis acknowledges every this many samples
 
@@ -64,7 +68,7 @@ def data_depth(window: int) -> int:
 
 
 def _reliable_qos(depth: int, transient_local: bool):
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # rclpy only for the nodes
 
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
@@ -109,10 +113,6 @@ def dumps(obj) -> str:
 
 def json_default(o):
     """``json.dumps(default=...)`` for numpy scalars and arrays, tuples, paths."""
-    from pathlib import PurePath
-
-    import numpy as np
-
     if isinstance(o, np.integer):
         return int(o)
     if isinstance(o, np.floating):
