@@ -32,8 +32,10 @@ from functools import cached_property
 from pathlib import Path
 
 from cnc_interp.gcode import parse_program, read_text
+from cnc_interp.rs274.tools import read_tool_table
 from cnc_interp.geometry import Program, circle_program
 from cnc_interp.interpolators import SCHEMES, TS_RULES, Interpolator, sampling_period_ns
+from cnc_interp.planner import PlannerConfig
 from cnc_interp.ros.contract import DEFAULT_WINDOW
 
 RUN_SPEC_VERSION = 2
@@ -47,8 +49,9 @@ class ProgramSource:
 
     ``kind = "circle"``: the test circle (``diameter_mm``, ``feed_mm_min``,
     ``ccw``); ``kind = "gcode"``: a G-code file, read once when the spec is
-    made (``path`` for its name, ``text`` its content, ``default_feed_mm_min``
-    the feed before any F word).
+    made (``path`` for its name, ``text`` its content, ``options`` the G-code
+    reader's options of :func:`cnc_interp.gcode.parse_gcode`, JSON-ready: a
+    tool table travels as ``{"tool": diameter}``).
     """
 
     kind: str
@@ -57,7 +60,7 @@ class ProgramSource:
     ccw: bool = True
     path: str | None = None
     text: str | None = None
-    default_feed_mm_min: float | None = None
+    options: dict = field(default_factory=dict)
 
     def __post_init__(self):
         if self.kind not in ("circle", "gcode"):
@@ -68,9 +71,19 @@ class ProgramSource:
         return cls("circle", diameter_mm=float(diameter_mm), feed_mm_min=float(feed_mm_min), ccw=bool(ccw))
 
     @classmethod
-    def gcode(cls, path: str | Path, default_feed_mm_min: float | None = None) -> "ProgramSource":
-        """A G-code program; the file is read now (UTF-8, else Latin-1)."""
-        return cls("gcode", path=str(path), text=read_text(path), default_feed_mm_min=default_feed_mm_min)
+    def gcode(cls, path: str | Path, **options) -> "ProgramSource":
+        """A G-code program; the file (and a tool table file) is read now
+        (UTF-8, else Latin-1). ``options`` as :func:`cnc_interp.gcode.parse_gcode`."""
+        opts = {k: v for k, v in options.items() if v is not None}
+        if isinstance(opts.get("tool_table"), (str, Path)):
+            opts["tool_table"] = read_tool_table(opts["tool_table"])
+        if isinstance(opts.get("tool_table"), dict):
+            opts["tool_table"] = {str(k): float(v) for k, v in opts["tool_table"].items()}
+        if "subroutine_path" in opts:
+            opts["subroutine_path"] = [str(Path(d).resolve()) for d in opts["subroutine_path"]]
+        if "defines" in opts:
+            opts["defines"] = {str(k): float(v) for k, v in opts["defines"].items()}
+        return cls("gcode", path=str(path), text=read_text(path), options=opts)
 
     def build(self) -> Program:
         """The program (G-code warnings are given here)."""
@@ -78,16 +91,23 @@ class ProgramSource:
             return circle_program(self.diameter_mm, self.feed_mm_min, ccw=self.ccw)
         path = self.path or "<program>"
         # as cnc_interp.gcode.read_program names it: the file name, the path as source
-        return parse_program(self.text, name=Path(path).name, source=path, default_feed_mm_min=self.default_feed_mm_min)
+        opts = dict(self.options or {})
+        if isinstance(opts.get("tool_table"), dict):
+            opts["tool_table"] = {int(k): float(v) for k, v in opts["tool_table"].items()}
+        return parse_program(self.text, name=Path(path).name, source=path, **opts)
 
     def to_dict(self) -> dict:
         if self.kind == "circle":
             return {"kind": "circle", "diameter_mm": self.diameter_mm, "feed_mm_min": self.feed_mm_min, "ccw": self.ccw}
-        return {"kind": "gcode", "path": self.path, "text": self.text, "default_feed_mm_min": self.default_feed_mm_min}
+        return {"kind": "gcode", "path": self.path, "text": self.text, "options": dict(self.options or {})}
 
     @classmethod
     def from_dict(cls, d: dict) -> "ProgramSource":
         names = {f.name for f in dataclasses.fields(cls)}
+        d = dict(d)
+        if d.pop("default_feed_mm_min", None) is not None:
+            raise ValueError("this run spec gives a default feed for its G-code program: no longer supported "
+                             "(a cutting move needs an F word, as in LinuxCNC)")
         unknown = set(d) - names
         if unknown:
             raise ValueError(f"unknown program field(s) {sorted(unknown)}")
@@ -102,7 +122,9 @@ class InterpOptions:
     within ``chord_tol_m``) or ``fixed`` (``ts_s``); ``scheme``: the circular
     interpolation scheme; ``quantize_setpoints``: round setpoints to BLU
     words; ``accel_m_s2``: trapezoidal ramps (None: full feed at once, as in
-    the paper); ``settle_s``: hold the end point this long after the program.
+    the paper); ``settle_s``: hold the end point this long after the program;
+    ``planner``: the motion planner (:class:`cnc_interp.planner.PlannerConfig`,
+    None = the paper's constant feed).
     """
 
     ts_rule: str = "paper"
@@ -112,8 +134,13 @@ class InterpOptions:
     quantize_setpoints: bool = True
     accel_m_s2: float | None = None
     settle_s: float = 0.1
+    planner: PlannerConfig | None = None
 
     def __post_init__(self):
+        if isinstance(self.planner, dict):  # read back from JSON
+            object.__setattr__(self, "planner", PlannerConfig.from_dict(self.planner))
+        if self.planner is not None and not self.planner.active:
+            object.__setattr__(self, "planner", None)
         if self.ts_rule not in TS_RULES:
             raise ValueError(f"unknown sampling-period rule {self.ts_rule!r}; choose one of {', '.join(TS_RULES)}")
         if self.scheme not in SCHEMES:
@@ -127,10 +154,12 @@ class InterpOptions:
         ts_ns = sampling_period_ns(self.ts_rule, program, blu_m=min(bx, by), chord_tol_m=self.chord_tol_m,
                                    ts_s=self.ts_s)
         return Interpolator(program, ts_ns, self.scheme, blu_m=(bx, by) if self.quantize_setpoints else None,
-                            accel_m_s2=self.accel_m_s2, settle_s=self.settle_s)
+                            accel_m_s2=self.accel_m_s2, settle_s=self.settle_s, planner=self.planner)
 
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        d["planner"] = None if self.planner is None else self.planner.to_dict()
+        return d
 
 
 @dataclass(frozen=True)

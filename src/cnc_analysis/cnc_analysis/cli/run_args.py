@@ -11,6 +11,8 @@ from pathlib import Path
 
 from cnc_axis_drive.cross_coupling import CrossCouplingParams
 from cnc_interp.interpolators import SCHEMES, TS_RULES
+from cnc_interp.planner import MODES as PLANNER_MODES
+from cnc_interp.planner import PlannerConfig
 from cnc_interp.ros.contract import json_default
 from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
@@ -27,7 +29,8 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--program", default=None, help="G-code file (default: the circle given by --diameter)")
     ap.add_argument("--diameter", type=float, default=44.0, help="test circle diameter [mm] (default 44)")
     ap.add_argument("--cw", action="store_true", help="run the test circle clockwise (default CCW)")
-    ap.add_argument("--feed", type=float, default=2000.0, help="feed F [mm/min] (default 2000)")
+    ap.add_argument("--feed", type=float, default=2000.0,
+                    help="feed F of the test circle [mm/min] (default 2000); a G-code program sets its own feeds with F")
     ap.add_argument("--ts-rule", choices=TS_RULES, default="paper", help="sampling-period rule (default paper: Ts = BLU pi / F)")
     ap.add_argument("--ts", type=float, default=None, help="sampling period [ms] for --ts-rule fixed")
     ap.add_argument("--chord-tol", type=float, default=1.0, help="chord error tolerance [um] for --ts-rule chord")
@@ -36,8 +39,30 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--accel", type=float, default=None, help="trapezoidal ramps with this acceleration [mm/s^2] (default off)")
     ap.add_argument("--settle", type=float, default=0.1, help="hold the end point this long [s] after the program")
     ap.add_argument("--kpy-ratio", type=float, default=None, help="set Kpy = ratio * Kpx")
+    g = ap.add_argument_group("motion planning (docs/planner.md)")
+    g.add_argument("--planner", choices=PLANNER_MODES, default="none",
+                   help="none: the paper's constant feed (default); exact-stop (G61); blend (G64 P Q); "
+                        "junction-deviation (grbl); limits from the preset's limits: section")
+    g.add_argument("--blend-tol", type=float, default=None,
+                   help="G64 P [mm] for blocks without one (default: the preset's path_tol_m); "
+                        "junction-deviation: grbl's junction deviation")
+    g.add_argument("--naive-tol", type=float, default=None, help="G64 Q [mm]: merge collinear runs within it (default: the preset's)")
+    g.add_argument("--lookahead", type=int, default=0, help="look-ahead window [blocks]; 0 = the whole program (default)")
+    g.add_argument("--amax", type=float, default=None, help="override both axes' acceleration limit [mm/s^2]")
+    g.add_argument("--jmax", type=float, default=None, help="override both axes' jerk limit [mm/s^3]; 0 = none")
     ap.add_argument("--kcc", type=float, default=0.0,
                     help="cross-coupled contour control gain (Koren), 0 = off; corrections from the encoders of sample k-1")
+    g = ap.add_argument_group("G-code (with --program)")
+    g.add_argument("--define", action="append", default=[], metavar="NAME=VALUE",
+                   help="set a named parameter before the program runs, e.g. --define '_hal[plasmac.cut-feed-rate]=2000' "
+                        "(repeatable)")
+    g.add_argument("--tool-table", default=None, metavar="FILE",
+                   help="LinuxCNC tool table (T1 P1 D0.2 ...): G41/G42 compensate by D/2 of the tool in use [mm]")
+    g.add_argument("--kerf", type=float, default=None, metavar="MM",
+                   help="kerf width [mm] for G41/G42 without a D word or tool table entry (compensates by half)")
+    g.add_argument("--subroutine-path", action="append", default=[], metavar="DIR",
+                   help="directory searched for O-word subroutine files <name>.ngc after the program's own (repeatable)")
+    g.add_argument("--block-delete", action="store_true", help="skip blocks that start with '/' (block delete on)")
 
 
 def cross_coupling_from_args(args):
@@ -50,10 +75,26 @@ def cross_coupling_from_args(args):
         raise ValueError(f"--kcc: {exc}") from None
 
 
-def program_source_from_args(args) -> ProgramSource:
-    """``--program`` (read now) or the test circle of ``--diameter``, ``--feed``, ``--cw``."""
+def gcode_options(args, machine=None) -> dict:
+    """The G-code reader's options from the command line (and the machine's
+    maximum feed ``fmax_mm_min``: rapids run at it, faster feeds are clamped)."""
+    from cnc_interp.gcode import parse_defines
+
+    if args.kerf is not None and not (args.kerf >= 0 and args.kerf < float("inf")):
+        raise ValueError(f"--kerf must be a width >= 0 [mm], got {args.kerf}")
+    opts = dict(defines=parse_defines(args.define), tool_table=args.tool_table, kerf_mm=args.kerf,
+                subroutine_path=list(args.subroutine_path), block_delete=args.block_delete)
+    if machine is not None:
+        opts["max_feed_mm_min"] = machine.fmax_mm_min
+        opts["rapid_feed_mm_min"] = machine.fmax_mm_min
+    return opts
+
+
+def program_source_from_args(args, machine=None) -> ProgramSource:
+    """``--program`` (read now, with the G-code options) or the test circle of
+    ``--diameter``, ``--feed``, ``--cw``."""
     if args.program:
-        return ProgramSource.gcode(args.program, default_feed_mm_min=args.feed)
+        return ProgramSource.gcode(args.program, **gcode_options(args, machine))
     return ProgramSource.circle(args.diameter, args.feed, ccw=not args.cw)
 
 
@@ -75,10 +116,41 @@ def machine_from_args(args):
     return with_kpy_ratio(load_machine(args.machine), args.kpy_ratio)
 
 
-def interp_options(args) -> InterpOptions:
+def planner_from_args(args, machine):
+    """The :class:`PlannerConfig` of ``--planner`` and its options (mm
+    converted to m here), or None for ``none``; the limits come from the
+    machine preset."""
+    if getattr(args, "planner", "none") == "none":
+        return None
+    lim = machine.limits
+    if lim is None:
+        raise ValueError(f"--planner {args.planner}: machine {machine.name!r} ({machine.source}) has no limits: section "
+                         "(per-axis vmax_m_s, amax_m_s2; see docs/planner.md)")
+    for opt, v in (("--blend-tol", args.blend_tol), ("--naive-tol", args.naive_tol)):
+        if v is not None and not v >= 0:
+            raise ValueError(f"{opt} must be >= 0 [mm], got {v}")
+    if args.lookahead < 0:
+        raise ValueError(f"--lookahead must be >= 0 [blocks] (0 = whole program), got {args.lookahead}")
+    if args.amax is not None:
+        if not args.amax > 0:
+            raise ValueError(f"--amax must be > 0 [mm/s^2], got {args.amax}")
+        lim = lim.replace(amax_m_s2=(args.amax * 1e-3,) * 2)
+    if args.jmax is not None:
+        if not args.jmax >= 0:
+            raise ValueError(f"--jmax must be >= 0 [mm/s^3] (0 = no jerk limit), got {args.jmax}")
+        lim = lim.replace(jmax_m_s3=(args.jmax * 1e-3,) * 2 if args.jmax > 0 else None)
+    return PlannerConfig(
+        args.planner, lim, None if args.blend_tol is None else args.blend_tol * 1e-3,
+        None if args.naive_tol is None else args.naive_tol * 1e-3, args.lookahead,
+    )
+
+
+def interp_options(args, machine=None) -> InterpOptions:
     """The options in SI units: ``--ts`` [ms], ``--chord-tol`` [um] and
-    ``--accel`` [mm/s^2] are converted here, once."""
+    ``--accel`` [mm/s^2] are converted here, once; the planner's need the
+    machine (its limits)."""
     return InterpOptions(
+        planner=None if machine is None else planner_from_args(args, machine),
         ts_rule=args.ts_rule,
         ts_s=None if args.ts is None else args.ts * 1e-3,
         chord_tol_m=args.chord_tol * 1e-6,
@@ -89,9 +161,10 @@ def interp_options(args) -> InterpOptions:
     )
 
 
-def run_spec_from_args(args, blu_m: tuple[float, float], **graph) -> RunSpec:
-    """The run of the options (``graph``: ``mode``, ``window`` of cnc-sim)."""
-    return RunSpec(program_source_from_args(args), interp_options(args), blu_m, **graph)
+def run_spec_from_args(args, blu_m: tuple[float, float], machine=None, **graph) -> RunSpec:
+    """The run of the options (``graph``: ``mode``, ``window`` of cnc-sim;
+    ``machine`` for the program's feed clamp and the planner's limits)."""
+    return RunSpec(program_source_from_args(args, machine), interp_options(args, machine), blu_m, **graph)
 
 
 def fail(prog: str, exc: Exception) -> int:
@@ -122,7 +195,7 @@ def batch_main(argv=None) -> int:
         machine = machine_from_args(args)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            spec = run_spec_from_args(args, machine.blu_m)
+            spec = run_spec_from_args(args, machine.blu_m, machine)
             spec.interpolator  # noqa: B018  (built now, so the G-code warnings are caught here)
         print_warnings(caught, "cnc-batch")
         result = simulate_spec(spec, machine, cross_coupling=cross_coupling_from_args(args))

@@ -244,7 +244,8 @@ def result_from_samples(spec: RunSpec, machine: Machine, s: RunSamples, n_used: 
         axes[ax] = AxisResult.from_outputs(s.sp[:n, i_cmd].copy(), s.sp[:n, i_vel].copy(), out)
     o = spec.options
     cfg = {"ts_rule": o.ts_rule, "scheme": o.scheme, "blu_m": list(spec.blu_m) if o.quantize_setpoints else None,
-           "accel_m_s2": o.accel_m_s2, "settle_s": o.settle_s, "mode": spec.mode, "window": spec.window}
+           "accel_m_s2": o.accel_m_s2, "settle_s": o.settle_s, "mode": spec.mode, "window": spec.window,
+           "planner": None if o.planner is None else o.planner.to_dict()}
     if cross_coupling and cross_coupling.get("kcc"):
         cfg["cross_coupling"] = dict(cross_coupling)
     return SimResult.from_axes(spec.interpolator, machine, axes["x"], axes["y"], cfg, spec, n_samples=n,
