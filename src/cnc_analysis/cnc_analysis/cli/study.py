@@ -16,7 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from cnc_axis_drive.cross_coupling import CrossCouplingParams
+from cnc_interp.dxf_cli import add_dxf_arguments, dxf_options_from_args, is_dxf
 
+from cnc_analysis.io.outdir import check_out_dir, make_out_dir
 from cnc_analysis.presentation.progress import progress
 from cnc_analysis.presentation.study_plot import plot_study
 from cnc_analysis.simulation.machine import load_machine
@@ -51,6 +53,9 @@ def format_table(study: StudyResult, metrics=DEFAULT_PLOT_METRICS) -> str:
     return "\n".join(lines)
 
 
+MAX_CONFIGS = 100_000  # configurations per study: about 4 min of the parallel sweep at the paper's 11,000 samples
+
+
 def parse_sweep(text: str, allowed=SWEEP_PARAMS) -> tuple[str, list]:
     """``name=a:b:n`` (n values from a to b) or ``name=v1,v2,...``."""
     if "=" not in text:
@@ -65,9 +70,14 @@ def parse_sweep(text: str, allowed=SWEEP_PARAMS) -> tuple[str, list]:
             n = int(n)
             if n < 1:
                 raise ValueError
+            if n > MAX_CONFIGS:
+                raise OverflowError
             vals = list(np.linspace(float(a), float(b), n))
         else:
             vals = [float(v) for v in spec.split(",") if v.strip()]
+    except OverflowError:
+        raise ValueError(f"--sweep {name}: {n:,} values; a study runs at most {MAX_CONFIGS:,} configurations "
+                         "(each a whole circle simulation); use fewer points or split the range") from None
     except ValueError:
         raise ValueError(f"cannot read sweep values {spec!r} for {name}") from None
     if not vals or not all(math.isfinite(v) for v in vals):
@@ -128,6 +138,31 @@ def format_paper_table(rows: list[dict]) -> str:
 # ----------------------------------------------------------------- command
 
 
+def program_for_feed(args):
+    """``feed -> Program`` of ``--program`` (a DXF drawing is converted at
+    each swept feed; G-code keeps its own F words), or None."""
+    if not args.program:
+        return None
+    from cnc_interp.runspec import ProgramSource
+
+    opts = dxf_options_from_args(args)
+    told = set()
+
+    def make(feed_mm_min: float):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            src = (ProgramSource.dxf(args.program, feed_mm_min, opts) if is_dxf(args.program)
+                   else ProgramSource.gcode(args.program))
+            prog = src.build()
+        for w in caught:
+            if str(w.message) not in told:
+                told.add(str(w.message))
+                print(f"cnc-study: warning: {w.message}", file=sys.stderr)
+        return prog
+
+    return make
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="cnc-study", description="Sweep one or two parameters over circle tests "
                                  "(batch simulation, all cores); writes study.csv and study.png, names the best setting.")
@@ -135,6 +170,8 @@ def main(argv=None) -> int:
     ap.add_argument("--machine", default="mismatched", help="machine preset (paper, mismatched) or a parameter YAML file")
     ap.add_argument("--sweep", action="append", default=[], metavar="NAME=A:B:N|V1,V2,...",
                     help=f"parameter and values (once or twice); names: {', '.join(SWEEP_PARAMS)}")
+    ap.add_argument("--program", default=None, help="G-code file or DXF drawing (.dxf) with a full circle, whose "
+                    "largest circle is measured (default: the test circle of --diameter)")
     ap.add_argument("--diameter", type=float, default=44.0, help="circle diameter [mm]")
     ap.add_argument("--feed", type=float, default=2000.0, help="feed F [mm/min] when not swept")
     ap.add_argument("--cw", action="store_true", help="clockwise circle")
@@ -142,6 +179,7 @@ def main(argv=None) -> int:
     ap.add_argument("--kcc", type=float, default=None, help="cross-coupling gain for every configuration")
     ap.add_argument("--objective", default="circular_deviation_m", choices=list(METRICS), help="figure to minimise")
     ap.add_argument("--out", type=Path, default=None, help="write study.csv and study.png into this directory")
+    add_dxf_arguments(ap)
     g = ap.add_argument_group("planner trade-off on a part (docs/planner.md)")
     g.add_argument("--part", type=Path, default=None,
                    help="G-code part: sweep the planner's amax [mm/s^2], jmax [mm/s^3], blend_tol [mm], feed [mm/min] "
@@ -151,13 +189,15 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     warnings.simplefilter("default")
     try:
+        if args.out is not None:
+            check_out_dir(args.out)  # before any work: a study never writes into an existing directory
         if args.part is not None:
             return planner_study_main(args)
         if args.paper:
             rows = paper_study()
             print(format_paper_table(rows))
             if args.out is not None:
-                args.out.mkdir(parents=True, exist_ok=True)
+                make_out_dir(args.out)
                 with open(args.out / "paper_study.csv", "w", newline="") as fh:
                     keys = ["machine", "kpy_ratio", "ks_x_per_s", "ks_y_per_s", *METRICS, "ellipse_orientation_deg",
                             "paper_x_um", "paper_y_um"]
@@ -168,14 +208,22 @@ def main(argv=None) -> int:
             return 0
         if not args.sweep:
             args.sweep = ["kpy_ratio=1.0:2.0:21"]
-        sweeps = dict(parse_sweep(s) for s in args.sweep)
+        parsed = [parse_sweep(s) for s in args.sweep]
+        sweeps = dict(parsed)
+        if len(sweeps) < len(parsed):
+            twice = sorted({n for n, _ in parsed if sum(m == n for m, _ in parsed) > 1})
+            raise ValueError(f"--sweep {', '.join(twice)} given more than once; give each parameter once "
+                             "(values as a:b:n or v1,v2,...)")
         cc = CrossCouplingParams(kcc=args.kcc) if args.kcc is not None else None
         n_cfg = math.prod(len(v) for v in sweeps.values())
+        if n_cfg > MAX_CONFIGS:
+            raise ValueError(f"--sweep: {' x '.join(f'{len(v):,}' for v in sweeps.values())} = {n_cfg:,} configurations; "
+                             f"a study runs at most {MAX_CONFIGS:,}; use fewer points")
         with progress(total=n_cfg, desc="sweep", unit="cfg") as bar:
             study = run_study(load_machine(args.machine), sweeps, diameter_mm=args.diameter, feed_mm_min=args.feed,
                               ccw=not args.cw, ts_rule="fixed" if args.ts else "paper",
                               ts_s=args.ts * 1e-3 if args.ts else None, objective=args.objective, cross_coupling=cc,
-                              progress=bar.update)
+                              progress=bar.update, program_for_feed=program_for_feed(args))
     except ValueError as exc:
         print(f"cnc-study: error: {exc}", file=sys.stderr)
         return 2
@@ -185,7 +233,11 @@ def main(argv=None) -> int:
             print(f"refused: {r['message']}")
     print(study.best_text())
     if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
+        try:
+            make_out_dir(args.out)
+        except ValueError as exc:
+            print(f"cnc-study: error: {exc}", file=sys.stderr)
+            return 2
         write_csv(study, args.out / "study.csv")
         plot_study(study).savefig(args.out / "study.png", dpi=120)
         print(f"wrote {args.out / 'study.csv'} and {args.out / 'study.png'}")

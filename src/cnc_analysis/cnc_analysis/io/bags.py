@@ -230,12 +230,13 @@ def result_from_samples(spec: RunSpec, machine: Machine, s: RunSamples, n_used: 
         p = machine.axis(ax)
         f = s.fb[ax][:n]
         # the feedback in the kernel's output layout: the DAC word from the held voltage, the flags
-        # from saturation and the fault the drive reported on /diagnostics
+        # from saturation (against the DAC's limit: Umax, or the word's full scale where lower)
+        # and the fault the drive reported on /diagnostics
         out = np.zeros((n, N_O))
         out[:, O_ENC], out[:, O_LOAD], out[:, O_VEL] = f[:, FB_ENC], f[:, FB_LOAD], f[:, FB_VEL]
         out[:, O_CUR], out[:, O_DAC] = f[:, FB_CUR], f[:, FB_DAC]
         out[:, O_WORD] = f[:, FB_DAC] / p.kc_v_per_bit
-        flags = np.where(np.abs(f[:, FB_DAC]) >= p.umax_v * (1 - 1e-12), FLAG_SATURATED, 0)
+        flags = np.where(np.abs(f[:, FB_DAC]) >= p.dac_limit_v * (1 - 1e-12), FLAG_SATURATED, 0)
         k0 = (fault_samples or {}).get(ax)
         if k0 is not None and k0 < n:
             flags[k0:] |= FLAG_FAULT
@@ -253,7 +254,7 @@ def result_from_samples(spec: RunSpec, machine: Machine, s: RunSamples, n_used: 
 
 
 def graph_extra(n: int, n_ok: int, received: dict, duplicates: dict, out_of_range: int, program_end: dict | None,
-                bag: Path, interrupted: bool) -> dict:
+                bag: Path, interrupted: bool, run_id: str = "") -> dict:
     """The graph's entries of a run summary (live and offline alike): what
     arrived per topic, what is missing (gaps), duplicates, complete samples."""
     missing = {t: int(n - v + duplicates[t]) for t, v in received.items()}
@@ -266,6 +267,7 @@ def graph_extra(n: int, n_ok: int, received: dict, duplicates: dict, out_of_rang
             "complete_samples": int(n_ok),
             "program_end": program_end,
             "bag": str(bag),
+            "run_id": run_id,
         },
         "gaps": int(sum(missing.values())),
         "received": int(n_ok),
@@ -401,6 +403,17 @@ def read_bag(path: str | Path) -> BagContents:
     machine = machine_from_params(params["x"], params["y"], name=params.get("machine_name", "from bag"))
     return BagContents(info, spec, machine, s, counts, dup, end, summary, fault_samples, log_ns,
                        params.get("cross_coupling"), recovered)
+
+
+def check_replayable(bag: BagContents, path) -> None:
+    """Refuse (ValueError) a bag that lacks setpoints: only a complete
+    recording can be replayed (cnc-replay checks before starting a graph)."""
+    have_sp = (bag.samples.have & 1).astype(bool)
+    if not have_sp.all():
+        missing = np.nonzero(~have_sp)[0]
+        raise ValueError(f"bag {path} lacks {missing.size} of its {bag.samples.n} setpoints (first missing: "
+                         f"k = {missing[0]}{'; the recording was interrupted' if bag.summary is None else ''}); "
+                         "only complete recordings can be replayed")
 
 
 def result_from_bag(path: str | Path) -> tuple[SimResult, BagContents]:

@@ -47,6 +47,8 @@ def preset_path(name_or_path: str | Path) -> Path:
     """A preset by name (``paper``, ``mismatched``) or a path to a YAML file."""
     p = Path(name_or_path)
     if p.suffix in (".yaml", ".yml") or p.exists():
+        if p.is_dir():
+            raise ValueError(f"machine file {p} is a directory; give a preset name or a parameter .yaml file")
         if not p.is_file():
             raise ValueError(f"machine file {p} does not exist")
         return p
@@ -59,13 +61,16 @@ def preset_path(name_or_path: str | Path) -> Path:
 
 
 def load_machine(name_or_path: str | Path = "paper") -> Machine:
+    from cnc_analysis.io.machine_file import machine_section, read_yaml_file
+    from cnc_axis_drive.params import ros_parameters
+
     path = preset_path(name_or_path)
-    params = read_preset(path)
+    # strict: one line naming the file (and line) for a binary, invalid or duplicate-key file
+    params = ros_parameters(read_yaml_file(path), path)
     axes = {ax: axis_params(params, path, ax) for ax in AXES}
-    meta = params.get("machine") or {}
+    name, fmax = machine_section(params.get("machine"), path)
     lim = params.get("limits")
     return Machine(
-        axes["x"], axes["y"], name=str(meta.get("name", path.stem)),
-        fmax_mm_min=float(meta.get("fmax_mm_min", 10000.0)), source=str(path),
+        axes["x"], axes["y"], name=name, fmax_mm_min=fmax, source=str(path),
         limits=None if lim is None else MachineLimits.from_mapping(lim, where=f"{path} (limits)"),
     )
