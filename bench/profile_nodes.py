@@ -29,13 +29,13 @@ from pathlib import Path
 import numpy as np
 
 
-def profile(extra: list[str], cprofile: bool) -> tuple[dict, dict, Path]:
+def profile(extra: list[str], cprofile: str) -> tuple[dict, dict, Path]:
     tmp = Path(tempfile.mkdtemp(prefix="cnc-profile-"))
     prof_dir = tmp / "profile"
     env = dict(os.environ, CNC_PROFILE_DIR=str(prof_dir), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                ROS_DOMAIN_ID=str(random.Random(os.getpid()).randint(150, 200) % 102))
     if cprofile:
-        env["CNC_PROFILE"] = "cprofile"
+        env["CNC_PROFILE"] = cprofile
     r = subprocess.run([sys.executable, "-m", "cnc_bringup.runner", "--out", str(tmp / "run"), "--no-plots",
                         "--progress", "off", *extra], capture_output=True, text=True, timeout=900, env=env)
     if r.returncode != 0:
@@ -59,12 +59,15 @@ def top_functions(pstats_path: Path, n_samples: int, top: int) -> list[tuple[flo
 def main() -> dict:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cprofile", action="store_true", help="also run the executors under cProfile and list functions")
+    ap.add_argument("--cpu", action="store_true",
+                    help="with --cprofile: time the functions by the thread's CPU clock, not the wall clock")
     ap.add_argument("--top", type=int, default=12, help="functions listed per node (with --cprofile)")
     ap.add_argument("rest", nargs=argparse.REMAINDER, help="cnc-sim options after --")
     a = ap.parse_args()
     extra = [x for x in a.rest if x != "--"]
     load = os.getloadavg()
-    summary, cpu, tmp = profile(extra, a.cprofile)
+    mode = ("cprofile-cpu" if a.cpu else "cprofile") if a.cprofile else ""
+    summary, cpu, tmp = profile(extra, mode)
     try:
         n = summary["sampling"]["n_samples"]
         end = summary["graph"]["program_end"]
@@ -85,6 +88,10 @@ def main() -> dict:
                                   "wall_s": d["wall_s"], "core_fraction": stream / end["wall_s"]}
             print(f"  {name:<14} {us:8.1f} us CPU per sample while streaming ({stream:.2f} s CPU, "
                   f"{100 * stream / end['wall_s']:.0f} % of a core; process total {d['cpu_s']:.2f} s)")
+            for thread, t_s in (d.get("threads_cpu_s") or {}).items():
+                if t_s is not None:  # a thread's CPU over the whole run (it streams for most of it)
+                    res["nodes"][name].setdefault("threads_cpu_us_per_sample", {})[thread] = t_s / n * 1e6
+                    print(f"  {'':<14} of which thread {thread}: {t_s / n * 1e6:.1f} us per sample (whole run)")
         if a.cprofile:
             for p in sorted((tmp / "profile").glob("*.pstats")):
                 print(f"\n{p.stem}: own time per sample [us], cumulative [us], function")

@@ -8,7 +8,11 @@ environment every node writes ``<dir>/<node>.cpu.json`` when it ends (the
 CPU seconds of its process, all threads, and its wall time); with
 ``CNC_PROFILE=cprofile`` as well, its executor thread runs under cProfile and
 ``<dir>/<node>.pstats`` holds the profile (``bench/profile_nodes.py`` runs a
-graph so and prints the cost per sample).
+graph so and prints the cost per sample); ``CNC_PROFILE=cprofile-cpu`` times
+the functions by the thread's CPU time instead of the wall clock (time blocked
+in the middleware's wait, or waiting for the GIL, then counts nothing). A node
+with a ``profile_extra()`` method adds what it returns to its ``.cpu.json``
+(the analysis: its bag writer thread's CPU).
 """
 
 from __future__ import annotations
@@ -79,10 +83,12 @@ def _profiled_spin(node, context, name: str) -> None:
     import threading
 
     prof = None
-    if os.environ.get("CNC_PROFILE") == "cprofile":
+    mode = os.environ.get("CNC_PROFILE", "")
+    if mode in ("cprofile", "cprofile-cpu"):
         import cProfile
 
-        prof = cProfile.Profile()
+        # the thread's CPU clock: what a function costs, not how long it was waited on
+        prof = cProfile.Profile(time.thread_time_ns, 1e-9) if mode == "cprofile-cpu" else cProfile.Profile()
     # the process' CPU seconds against the monotonic clock, every 20 ms, so that the
     # CPU of the streaming alone (from the interpolator's program_end) can be read off
     trace: list[tuple[float, float]] = []
@@ -109,8 +115,9 @@ def _profiled_spin(node, context, name: str) -> None:
         d = Path(out)
         d.mkdir(parents=True, exist_ok=True)
         stem = node.get_name() if node is not None else name
+        extra = node.profile_extra() if hasattr(node, "profile_extra") else {}
         (d / f"{stem}.cpu.json").write_text(json.dumps(
-            {"node": stem, "cpu_s": cpu, "wall_s": wall, "trace_monotonic_cpu_s": trace}))
+            {"node": stem, "cpu_s": cpu, "wall_s": wall, "trace_monotonic_cpu_s": trace, **extra}))
         if prof is not None:
             prof.dump_stats(str(d / f"{stem}.pstats"))
 
