@@ -56,16 +56,25 @@ def typestore():
 
 _CHECKPOINT = ("checkpoint",)
 _DRAIN_PAUSE_S = 0.02  # the background writer's pause when its queue is empty
+_HAND_OVER = 64  # background: messages handed to the writer thread at once (one queue put)
+# an MCAP Message record's head: opcode 0x05, record length (u64), channel id (u16),
+# sequence (u32, 0), log time and publish time (u64 ns), then the data
+_MCAP_MESSAGE = struct.Struct("<BQHIQQ")
+_MCAP_MESSAGE_FIELDS = 22  # the record's length without the data
+_MCAP_CHUNK_BYTES = 2**20  # rosbags' McapWriter closes a chunk past this many bytes
 
 
 class BagRecorder:
     """Writes a run's topics into a new bag directory (never overwrites).
 
     With ``background=True`` the writes go through a queue to a thread of
-    their own, so the caller (the analysis' executor) only hands the bytes
-    over; :meth:`close` writes what is queued, then closes the bag. An error
-    of the writer thread is raised by the next :meth:`write` or by
-    :meth:`close`."""
+    their own, so the caller (the analysis' executor) only appends the bytes
+    to a list, handed over :data:`_HAND_OVER` at a time (and at every
+    :meth:`checkpoint` and at :meth:`close`), in the order they came. The
+    thread writes each batch straight into the MCAP chunk (:meth:`_write_many`):
+    the same bytes rosbags' ``Writer.write`` writes, at a fraction of its cost.
+    :meth:`close` writes what is queued, then closes the bag. An error of the
+    writer thread is raised by a later :meth:`write` or by :meth:`close`."""
 
     def __init__(self, path: str | Path, topics: dict[str, str] = RUN_TOPICS, background: bool = False):
         from rosbags.rosbag2 import StoragePlugin, Writer  # rosbags only when a bag is read or written
@@ -76,6 +85,7 @@ class BagRecorder:
         self.store = typestore()
         self.writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
+        self._fast = _fast_mcap(self.writer)
         self.conns = {}
         for topic, msgtype in topics.items():
             self.conns[topic] = self.writer.add_connection(topic, msgtype, typestore=self.store)
@@ -83,10 +93,13 @@ class BagRecorder:
         self.closed = False
         self._queue = None
         self._thread = None
+        self._pending: list | None = None  # background: (topic, t_ns, data) not yet handed to the thread
         self._error: BaseException | None = None
         self._on_disk = dict(self.counts)  # what the writer has written (the writer thread's, in background)
+        self.writer_cpu_s: float | None = None  # the writer thread's CPU time, once it has ended (background)
         if background:
             self._queue = queue.SimpleQueue()
+            self._pending = []
             self._thread = threading.Thread(target=self._drain, name="bag-writer", daemon=True)
             self._thread.start()
         self.checkpoint()  # metadata.yaml from the start: a crashed recording stays a bag
@@ -94,7 +107,6 @@ class BagRecorder:
     def _drain(self) -> None:
         """The writer thread: everything queued, in order, then a pause, so the
         thread takes the GIL once per batch and a put never has to wake it."""
-        import queue
         import time
 
         q = self._queue
@@ -105,16 +117,74 @@ class BagRecorder:
                 time.sleep(_DRAIN_PAUSE_S)
                 continue
             if item is None:
+                self.writer_cpu_s = time.thread_time()
                 return
             if self._error is None:
                 try:
-                    if item == _CHECKPOINT:
+                    if item is _CHECKPOINT:
                         self._checkpoint_now()
                     else:
-                        self.writer.write(item[0], item[1], item[2])
-                        self._on_disk[item[3]] += 1
+                        self._write_many(item)
                 except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
                     self._error = exc
+
+    def _write_many(self, items: list) -> None:
+        """Write ``(topic, t_ns, data)`` messages in order: as rosbags'
+        ``Writer.write`` for each would (the same file, byte for byte:
+        tests/test_bag_writer_batch.py), with its bookkeeping of times, counts and
+        chunks done here, when the bag is rosbags' uncompressed MCAP (else by
+        ``Writer.write``)."""
+        w = self.writer
+        st = w.storage
+        on_disk = self._on_disk
+        if not self._fast:
+            for topic, t_ns, data in items:
+                w.write(self.conns[topic], int(t_ns), bytes(data))
+                on_disk[topic] += 1
+            return
+        conns, head = self.conns, _MCAP_MESSAGE.pack
+        w_counts, ch_stats = w.counts, st.channel_stats
+        chunk = st.chunk
+        pos = chunk.bio.tell()  # where the next record goes (what bio.tell() would say)
+        parts = []  # records not yet written to the chunk, from pos0 on
+        for topic, t_ns, data in items:
+            cid = conns[topic].id
+            t = int(t_ns)
+            # Writer.write
+            w_counts[cid] += 1
+            if t < w.min_timestamp:
+                w.min_timestamp = t
+            if t > w.max_timestamp:
+                w.max_timestamp = t
+            # McapWriter.write
+            if t < st.message_start_time:
+                st.message_start_time = t
+            if t > st.message_end_time:
+                st.message_end_time = t
+            ch_stats[cid] += 1
+            if t < chunk.message_start_time:
+                chunk.message_start_time = t
+            if t > chunk.message_end_time:
+                chunk.message_end_time = t
+            chunk.msgs[cid].append((t, pos))
+            n = len(data)
+            parts.append(head(0x05, _MCAP_MESSAGE_FIELDS + n, cid, 0, t, t))
+            parts.append(data)
+            pos += _MCAP_MESSAGE.size + n
+            on_disk[topic] += 1
+            if pos > _MCAP_CHUNK_BYTES:
+                chunk.bio.write(b"".join(parts))
+                parts = []
+                st.close_chunk()
+                chunk = st.chunk
+                pos = chunk.bio.tell()
+        if parts:
+            chunk.bio.write(b"".join(parts))
+
+    def _hand_over(self) -> None:
+        if self._pending:
+            self._queue.put(self._pending)
+            self._pending = []
 
     def checkpoint(self) -> None:
         """Every message so far on disk and in metadata.yaml (see :mod:`bag_recovery`);
@@ -122,6 +192,7 @@ class BagRecorder:
         if self.closed:
             return
         if self._queue is not None:
+            self._hand_over()
             self._queue.put(_CHECKPOINT)
         else:
             self._checkpoint_now()
@@ -130,14 +201,16 @@ class BagRecorder:
         checkpoint(self.writer, self._on_disk)
 
     def write(self, topic: str, t_ns: int, data: bytes) -> None:
-        if self._error is not None:
-            raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
-        if self._queue is not None:
-            self._queue.put((self.conns[topic], int(t_ns), bytes(data), topic))
-        else:
-            self.writer.write(self.conns[topic], int(t_ns), bytes(data))
-            self._on_disk[topic] += 1
         self.counts[topic] += 1
+        if self._pending is not None:
+            self._pending.append((topic, t_ns, data))
+            if len(self._pending) >= _HAND_OVER:
+                if self._error is not None:
+                    raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
+                self._hand_over()
+            return
+        self.writer.write(self.conns[topic], int(t_ns), bytes(data))
+        self._on_disk[topic] += 1
 
     def write_string(self, topic: str, t_ns: int, text: str) -> None:
         String = self.store.types["std_msgs/msg/String"]
@@ -147,11 +220,25 @@ class BagRecorder:
         if not self.closed:
             self.closed = True
             if self._thread is not None:
+                self._hand_over()
                 self._queue.put(None)
                 self._thread.join()
             self.writer.close()
             if self._error is not None:
                 raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
+
+
+def _fast_mcap(writer) -> bool:
+    """Whether :meth:`BagRecorder._write_many` may write into ``writer``'s
+    chunk itself: rosbags' uncompressed MCAP storage, with the attributes
+    its ``write`` keeps (rosbags 0.11)."""
+    from rosbags.rosbag2.enums import CompressionMode
+
+    st = writer.storage
+    return (type(st).__name__ == "McapWriter" and writer.compression_mode == CompressionMode.NONE
+            and all(hasattr(writer, a) for a in ("counts", "min_timestamp", "max_timestamp"))
+            and all(hasattr(st, a) for a in ("chunk", "channel_stats", "message_start_time", "message_end_time",
+                                             "close_chunk")))
 
 
 # the named layout of the samples a graph run leaves (live in the analysis node, offline from its bag);
@@ -203,6 +290,24 @@ class RunSamples:
         fresh = k[~had]
         self.have[k] |= bit
         return int(np.count_nonzero(had)) + int(fresh.size - np.unique(fresh).size)
+
+    def store_run(self, topic: str, k0: int, pos: np.ndarray, vel: np.ndarray, eff: np.ndarray) -> int:
+        """:meth:`store_block` for the consecutive samples ``k0``, ``k0 + 1``, ...
+        (one row each, all in range), by slices; returns the number of duplicates."""
+        bit = HAVE_BIT[topic]
+        m = pos.shape[0]
+        if bit == HAVE_SETPOINT:
+            self.sp[k0:k0 + m, SP_X:SP_Y + 1] = pos[:, 0:2]
+            self.sp[k0:k0 + m, SP_VX:SP_VY + 1] = vel[:, 0:2]
+        else:
+            f = self.fb["x" if bit == HAVE_X else "y"]
+            f[k0:k0 + m, FB_ENC:FB_LOAD + 1] = pos[:, 0:2]
+            f[k0:k0 + m, FB_VEL] = vel[:, 0]
+            f[k0:k0 + m, FB_CUR:FB_DAC + 1] = eff[:, 0:2]
+        have = self.have[k0:k0 + m]
+        dup = int(np.count_nonzero(have & bit))
+        have |= bit
+        return dup
 
     def __post_init__(self):
         self.sp = np.full((self.n, 4), np.nan)
