@@ -23,6 +23,7 @@ a summary of the complete samples, marked ``"interrupted": true``.
 from __future__ import annotations
 
 import json
+import struct
 import sys
 import time
 from pathlib import Path
@@ -54,7 +55,8 @@ PARAMS = {
     "out_dir": ("", "run output directory: the bag goes to <out_dir>/bag, the summary to <out_dir>/summary.json"),
     "window": (c.DEFAULT_WINDOW, "lockstep window [samples] (QoS depth)"),
     "stall_timeout_s": (5.0, "a node whose stream makes no progress this long while the others wait is named and the "
-                             "run ends [s]"),
+                             "run ends (the first sample gets at least FIRST_SAMPLE_GRACE_S = 20 s from the first "
+                             "setpoint) [s]"),
     "end_timeout_s": (10.0, "after program end, give up waiting for missing samples after this long without progress [s]"),
     "exit_on_end": (True, "exit once the summary is written"),
     c.PARAM_RUN_ID: ("", c.RUN_ID_DESCRIPTION),
@@ -66,6 +68,11 @@ CHECKPOINT_S = 1.0  # the bag's metadata.yaml and file are brought up to date th
 # it can arrive after the last feedback sample [s]. The drives publish their
 # status every second, so a drive that is alive answers well within it.
 DRIVE_REPORT_GRACE_S = 3.0
+# the first complete sample may take this long after the first setpoint before a
+# stream counts as stalled (then stall_timeout_s between samples) [s]
+FIRST_SAMPLE_GRACE_S = 20.0
+CE_BLOCK = 64  # the contour error is computed and published every this many complete samples (at most a window)
+RUN_MAX = 4096  # a block of more consecutive samples than this is stored by index
 
 
 class AnalysisNode(Node):
@@ -115,9 +122,12 @@ class AnalysisNode(Node):
         self.out_of_range = 0
         self.ce_done = 0  # contour error published for samples < ce_done
         self.complete_to = 0  # samples < complete_to have setpoint and both feedbacks
+        self.stored_to = 0  # no sample >= stored_to has been stored
         self.acked = -1
         self.block = c.ACK_EVERY
-        self.last_progress = time.monotonic()
+        self.take_at = 3 * self.block  # the inbox is decoded once it holds this many messages
+        self.last_progress = time.monotonic()  # when a sample last became complete (or the stream started)
+        self.stream_t0: float | None = None  # when the watchdog first saw a setpoint
         self.summary: dict | None = None
         self.next_checkpoint = time.monotonic() + CHECKPOINT_S
 
@@ -127,11 +137,12 @@ class AnalysisNode(Node):
         self.pub_ack = self.create_publisher(UInt64, c.TOPIC_ANALYSIS_ACK, c.ack_qos())
         self.pub_summary = self.create_publisher(String, c.TOPIC_SUMMARY, lq)
         raw = lambda topic: (lambda data: self._on_raw(topic, data))  # noqa: E731
+        self.on_data = {t: self._data_callback(t) for t in self.received}  # the data topics' callbacks
         self.create_subscription(String, c.TOPIC_RUN_INFO, raw(c.TOPIC_RUN_INFO), lqs, raw=True)
         for ax in AXES:
             self.create_subscription(String, c.drive_params_topic(ax), raw(c.drive_params_topic(ax)), lqs, raw=True)
-            self.create_subscription(JointState, c.feedback_topic(ax), raw(c.feedback_topic(ax)), dqs, raw=True)
-        self.create_subscription(JointState, c.TOPIC_SETPOINT, raw(c.TOPIC_SETPOINT), dqs, raw=True)
+            self.create_subscription(JointState, c.feedback_topic(ax), self.on_data[c.feedback_topic(ax)], dqs, raw=True)
+        self.create_subscription(JointState, c.TOPIC_SETPOINT, self.on_data[c.TOPIC_SETPOINT], dqs, raw=True)
         self.create_subscription(DiagnosticArray, c.TOPIC_DIAGNOSTICS, raw(c.TOPIC_DIAGNOSTICS), 100, raw=True)
         self.create_subscription(Clock, c.TOPIC_CLOCK, raw(c.TOPIC_CLOCK), 100, raw=True)
         self.create_subscription(String, c.TOPIC_PROGRAM_END, raw(c.TOPIC_PROGRAM_END), lqs, raw=True)
@@ -148,19 +159,34 @@ class AnalysisNode(Node):
         if self.foreign == 1:
             self.get_logger().warning(f"ignoring {topic} of another run ({run_id!r}; this run is {self.run_id!r})")
 
+    def _data_callback(self, topic: str):
+        """The callback of a data topic (setpoints, feedback): the hot path, per
+        message. It checks the run id on the serialised header (the frame_id's
+        length and bytes, as :func:`frame_id_of` reads them), hands the bytes to
+        the bag and queues them; the decoding is per block (:meth:`_take_inbox`)."""
+        rid = self.run_id.encode()
+        tag = struct.pack("<I", len(rid) + 1) + rid  # header.frame_id == run_id, without its NUL
+        hi = 12 + len(tag)
+        inbox, write, now_ns = self.inbox[topic], self.bag.write, self._now_ns
+
+        def on_data(data: bytes):
+            if self.finished:
+                return
+            if data[12:hi] != tag:
+                return self._ignore(topic, frame_id_of(data))
+            write(topic, now_ns(), data)
+            inbox.append(data)
+            self.inbox_n += 1
+            if self.inbox_n >= self.take_at and self.samples is not None:
+                self._take_inbox()
+
+        return on_data
+
     def _on_raw(self, topic: str, data: bytes):
         if self.finished:
             return
         if topic in self.received:
-            fid = frame_id_of(data)
-            if fid != self.run_id:
-                return self._ignore(topic, fid)
-            self.bag.write(topic, self._now_ns(), data)
-            self.inbox[topic].append(data)
-            self.inbox_n += 1
-            if self.samples is not None and self.inbox_n >= 3 * self.block:
-                self._take_inbox()
-            return
+            return self.on_data[topic](data)  # a data topic's message (its subscription calls that directly)
         if topic == c.TOPIC_CLOCK:  # rosgraph_msgs/Clock has no field for a run id
             self.bag.write(topic, self._now_ns(), data)
             return
@@ -202,35 +228,51 @@ class AnalysisNode(Node):
         self.samples = RunSamples(self.interp.n_samples)
         # acknowledge in blocks, but never so seldom that a small window stalls
         self.block = max(1, min(c.ACK_EVERY, self.spec.window // 2))
+        self.take_at = 3 * self.block
+        # the contour error goes out in blocks of up to CE_BLOCK samples, never more than a window at once
+        self.ce_block = max(self.block, min(CE_BLOCK, self.spec.window))
+        self._run_ns = np.arange(RUN_MAX, dtype=np.int64) * self.ts_ns  # stamps of a run of samples, from its first
         self.outside = self.interp.program.outside_sign()
         self._take_inbox()
 
     def _take_inbox(self):
         """Decode and store every queued sample (per topic, as numpy columns),
-        then publish and acknowledge what became complete."""
+        then acknowledge (and publish the contour error of) what became complete."""
         if self.samples is None or not self.inbox_n:
             return
-        for topic, bufs in self.inbox.items():
-            if bufs:
-                self.inbox[topic] = []
+        for topic, queued in self.inbox.items():
+            if queued:
+                bufs = queued[:]
+                queued.clear()  # the same list: the topic's callback holds it
                 self._store(topic, bufs)
         self.inbox_n = 0
         s = self.samples
-        if self.complete_to < s.n and s.have[self.complete_to] == HAVE_ALL:
-            bad = np.flatnonzero(s.have[self.complete_to:] != HAVE_ALL)
-            self.complete_to = self.complete_to + int(bad[0]) if bad.size else s.n
-            if self.complete_to - self.ce_done >= self.block or self.complete_to == s.n:
-                self._advance()
+        lo = self.complete_to
+        if lo < s.n and s.have[lo] == HAVE_ALL:
+            upto = min(s.n, self.stored_to)  # no sample past the highest one stored is complete
+            bad = np.flatnonzero(s.have[lo:upto] != HAVE_ALL)
+            self.complete_to = lo + int(bad[0]) if bad.size else upto
+            self._advance(flush=False)
 
     def _store(self, topic: str, bufs: list[bytes]):
-        """Samples of one topic into :class:`RunSamples` (by their stamp's k)."""
+        """Samples of one topic into :class:`RunSamples` (by their stamp's k).
+        Consecutive samples (the usual block: k0, k0 + 1, ...) are stored as
+        slices (:meth:`RunSamples.store_run`), any other block by index."""
         blk = parse_joint_states(bufs)
-        k, rem = np.divmod(blk.stamp_ns, self.ts_ns)
+        st = blk.stamp_ns
+        s = self.samples
+        m = st.size
+        k0, r0 = divmod(int(st[0]), self.ts_ns)
+        if r0 == 0 and 0 <= k0 and k0 + m <= s.n and m <= self._run_ns.size and (st - st[0] == self._run_ns[:m]).all():
+            self.received[topic] += m
+            self.duplicates[topic] += s.store_run(topic, k0, blk.position, blk.velocity, blk.effort)
+            self.stored_to = max(self.stored_to, k0 + m)
+            return
+        k, rem = np.divmod(st, self.ts_ns)
         if np.any(rem):
-            bad = int(blk.stamp_ns[np.flatnonzero(rem)[0]])
+            bad = int(st[np.flatnonzero(rem)[0]])
             raise ValueError(f"stamp {bad // 1_000_000_000}.{bad % 1_000_000_000:09d} is not a whole number "
                              f"of samples of {self.ts_ns} ns")
-        s = self.samples
         ok = (k >= 0) & (k < s.n)
         self.out_of_range += int(np.count_nonzero(~ok))
         k = k[ok]
@@ -238,29 +280,38 @@ class AnalysisNode(Node):
             return
         self.received[topic] += int(k.size)
         self.duplicates[topic] += s.store_block(topic, k, blk.position[ok], blk.velocity[ok], blk.effort[ok])
+        self.stored_to = max(self.stored_to, int(k.max()) + 1)
 
-    def _advance(self):
-        """Publish the contour error of newly complete samples (in blocks of
-        ACK_EVERY, to share the numpy work) and acknowledge them."""
+    def _advance(self, flush: bool = True):
+        """Acknowledge the newly complete samples (every ``block`` of them) and
+        publish their contour error (every ``ce_block``: one numpy pass shares
+        its cost over more samples; the contour error of a sample does not
+        depend on the block it is computed in). ``flush``: whatever is
+        complete, block or not (the watchdog, the end)."""
         s = self.samples
-        lo, hi = self.ce_done, self.complete_to
-        if hi == lo or self._lag_m() is None:
+        hi = self.complete_to
+        if (hi == self.ce_done and hi - 1 == self.acked) or self._lag_m() is None:
             return  # the drives' parameters (latched) come first: the segment rule needs them
-        pts = np.column_stack([s.fb["x"][lo:hi, FB_LOAD], s.fb["y"][lo:hi, FB_LOAD]])
-        ce = contour_error(self.interp.program, pts, self.interp.segment[lo:hi], path_s=self.interp.path_s[lo:hi],
-                           lag_m=self._lag_m())
-        # x: contour error (NaN on rapids, G0: no contour there); y, z: following error X, Y
-        xyz = np.column_stack([ce, s.sp[lo:hi, SP_X] - s.fb["x"][lo:hi, FB_ENC], s.sp[lo:hi, SP_Y] - s.fb["y"][lo:hi, FB_ENC]])
-        stamps = np.arange(lo, hi, dtype=np.int64) * self.ts_ns
-        t_ns = self._now_ns()
-        for data in self._ce_enc.pack_many(stamps, xyz):
-            self.pub_ce.publish(data)
-            self.bag.write(c.TOPIC_CONTOUR_ERROR, t_ns, data)
-        self.ce_done = hi
-        self.last_progress = time.monotonic()
-        if hi - 1 - self.acked >= self.block or hi == s.n:
+        end = hi == s.n
+        if hi - 1 > self.acked and (flush or end or hi - 1 - self.acked >= self.block):
             self.acked = hi - 1
+            self.last_progress = time.monotonic()
             self.pub_ack.publish(UInt64(data=c.ack_word(self.acked, self.run_id)))
+        lo = self.ce_done
+        if hi > lo and (flush or end or hi - lo >= self.ce_block):
+            pts = np.column_stack([s.fb["x"][lo:hi, FB_LOAD], s.fb["y"][lo:hi, FB_LOAD]])
+            ce = contour_error(self.interp.program, pts, self.interp.segment[lo:hi],
+                               path_s=self.interp.path_s[lo:hi], lag_m=self._lag_m())
+            # x: contour error (NaN on rapids, G0: no contour there); y, z: following error X, Y
+            xyz = np.column_stack([ce, s.sp[lo:hi, SP_X] - s.fb["x"][lo:hi, FB_ENC],
+                                   s.sp[lo:hi, SP_Y] - s.fb["y"][lo:hi, FB_ENC]])
+            stamps = np.arange(lo, hi, dtype=np.int64) * self.ts_ns
+            t_ns = self._now_ns()
+            publish, write = self.pub_ce.publish, self.bag.write
+            for data in self._ce_enc.pack_many(stamps, xyz):
+                publish(data)
+                write(c.TOPIC_CONTOUR_ERROR, t_ns, data)
+            self.ce_done = hi
         self._check_end()
 
     def _lag_m(self) -> float | None:
@@ -304,8 +355,15 @@ class AnalysisNode(Node):
             if self.acked >= 0:
                 # re-send the acknowledgement now and then: a lost one must not stall the run
                 self.pub_ack.publish(UInt64(data=c.ack_word(self.acked, self.run_id)))
+        if self.stream_t0 is None and self.received[c.TOPIC_SETPOINT]:
+            # the stall clock starts with the stream, not with this node
+            self.stream_t0 = time.monotonic()
+            self.last_progress = max(self.last_progress, self.stream_t0)
+        # before the first complete sample the drives may still be building the program from
+        # run_info and compiling their kernel: seconds on a loaded machine
+        stall_s = self.stall_timeout_s if self.acked >= 0 else max(self.stall_timeout_s, FIRST_SAMPLE_GRACE_S)
         if self.program_end is None and self.samples is not None and self.received[c.TOPIC_SETPOINT] \
-                and time.monotonic() - self.last_progress > self.stall_timeout_s:
+                and time.monotonic() - self.last_progress > stall_s:
             self._on_stall()
             return
         if self.program_end is not None and time.monotonic() - self.last_progress > self.end_timeout_s:
@@ -374,6 +432,10 @@ class AnalysisNode(Node):
 
     def close(self, interrupted: bool = False):
         self.finish(interrupted=interrupted)
+
+    def profile_extra(self) -> dict:
+        """For ``CNC_PROFILE_DIR`` (cnc_interp.ros.main): the bag writer thread's CPU seconds."""
+        return {"threads_cpu_s": {"bag-writer": self.bag.writer_cpu_s}}
 
 
 def main(args=None) -> int:
