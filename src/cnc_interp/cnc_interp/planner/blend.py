@@ -26,6 +26,10 @@ inner vertices move onto the chord (by at most Q), so the junctions between
 them become collinear and cost no speed. Each moved line keeps its block
 (segment) index, so the analysis still names the programmed block.
 
+A corner with an arc (line/arc, arc/arc) has no closed form: its blend
+circle is found numerically by :mod:`.corner`, under the same rules (within
+P, at most half of either block).
+
 Each blend arc is stored as two halves, the first belonging to the incoming
 block, the second to the outgoing one, so every piece of the planned path
 belongs to exactly one programmed block, and a piece's position maps
