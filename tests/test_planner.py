@@ -225,6 +225,34 @@ def test_corners_with_arcs_are_blended_within_p(name):
     assert pl.motion_time_s < plan(prog, PlannerConfig("exact-stop", lim)).motion_time_s
 
 
+def test_a_nearly_tangent_kink_between_arcs_is_blended_not_stopped():
+    """Two 5 mm arcs of R 50 mm meeting with a kink of 0.001 degree (as the
+    arcs of LinuxCNC's arcspiral.ngc do): the blend that fits in half the
+    blocks is about as large as the arcs, far below P/(1 - cos(theta/2));
+    the corner costs no stop, and the path and the limits hold."""
+    lim = MachineLimits((0.2, 0.2), (2.0, 2.0))
+    P = 0.05 * MM
+    R = 50.0
+    a1, kink = math.radians(5.73), math.radians(0.001)
+    x1, y1 = R * math.cos(a1), R * math.sin(a1)
+    # the second arc's centre moved so that its tangent at (x1, y1) turns by the kink
+    c2 = (x1 - R * math.cos(a1 + kink), y1 - R * math.sin(a1 + kink))
+    a2 = a1 + kink + math.radians(5.73)
+    x2, y2 = c2[0] + R * math.cos(a2), c2[1] + R * math.sin(a2)
+    prog = gcode(f"G21 G90 G0 X{R} Y0\nG3 X{x1:.12f} Y{y1:.12f} I{-R} J0 F6000\n"
+                 f"G3 X{x2:.12f} Y{y2:.12f} I{c2[0] - x1:.12f} J{c2[1] - y1:.12f}\n")
+    pl = plan(prog, PlannerConfig("blend", lim, path_tol_m=P))
+    pc = pl.pieces
+    assert np.count_nonzero(pc.blend) == 2
+    assert np.count_nonzero(pl.v_junction[1:-1] == 0.0) == 1  # only the rapid/cut change stops
+    assert 0.5 * R * MM < pc.radius[pc.blend][0] < 2 * R * MM
+    p = np.repeat(np.flatnonzero(pc.blend), 200)
+    s = np.tile(np.linspace(0, 1, 200), 2) * pc.length[p]
+    assert np.max(distance_to_program(prog, pc.point_at(p, s))) <= P
+    it = interp(prog, "blend", lim, path_tol_m=P)
+    assert_within_limits(it, lim)
+
+
 def test_grbl_junction_deviation_speed():
     """grbl: v^2 = a delta sin(phi/2) / (1 - sin(phi/2)), a along the
     junction unit vector (45 degrees at a square corner: sqrt 2 amax)."""

@@ -21,8 +21,13 @@ and each half of the blend (the first belonging to block ``j``, the second
 to ``j+1``) stays within ``P`` of its own block, measured at
 :data:`HALF_SAMPLES` points along the half. The largest accepted ``rho`` is
 found by bisection (on ``log rho``, :data:`BISECTIONS` steps) between
-``rho_0 2^-20`` and ``4 rho_0``, ``rho_0 = P / (1 - cos(theta/2))`` being the
-line/line radius of the same turn, and then shrunk by :data:`P_MARGIN`
+``rho_hi 2^-30`` and ``rho_hi = 4 min(rho_0, max(rho_L, R))``: ``rho_0 = P /
+(1 - cos(theta/2))`` is the line/line radius of the same turn, ``rho_L``
+the radius whose line/line blend takes half the shorter block, ``R`` the
+larger arc radius (a nearly tangent kink between two arcs blends with about
+their radius). A blend larger than an arc on the arc's centre side encloses
+the arc's circle (``|C - O| = rho - R``, the foot beyond ``O``). Then
+``rho`` is shrunk by :data:`P_MARGIN`
 so that the deviation between the samples stays within ``P``. A corner with
 no accepted ``rho`` is not blended (an exact stop, as before).
 
@@ -71,7 +76,9 @@ class _Curves:
         line = C - (rho * sigma)[:, None] * _left(self.u)
         w = C - self.O
         r = np.hypot(w[:, 0], w[:, 1])
-        arc = self.O + (self.R / np.where(r > 0, r, 1.0))[:, None] * w
+        # a blend larger than the arc on its centre's side (rho > R) encloses its circle: the foot is beyond O
+        side = np.where((sigma == self.sa) & (rho > self.R), -1.0, 1.0)
+        arc = self.O + (side * self.R / np.where(r > 0, r, 1.0))[:, None] * w
         return np.where(self.arc[:, None], arc, line)
 
     def position(self, T):
@@ -193,9 +200,13 @@ def blend_corners(b, start, end, j, theta, sigma, ptol):
     c1 = _Curves(b, start, end, j)
     c2 = _Curves(b, start, end, j + 1)
     V = end[j]
-    rho0 = ptol / (1.0 - np.cos(0.5 * theta))
-    lo = rho0 * 2.0 ** -20
-    hi = 4.0 * rho0
+    h = 0.5 * theta
+    rho0 = ptol / (1.0 - np.cos(h))
+    # a line/line blend of this turn fits in half the shorter block up to this radius (a nearly tangent
+    # kink's P-radius is far beyond its blocks)
+    rho_len = 0.5 * np.minimum(c1.L, c2.L) / np.tan(h)
+    hi = 4.0 * np.minimum(rho0, np.maximum(rho_len, np.maximum(c1.R * c1.arc, c2.R * c2.arc)))
+    lo = hi * 2.0 ** -30
     ok_lo = _try(c1, c2, V, sigma, lo, ptol)[0]
     ok_hi = _try(c1, c2, V, sigma, hi, ptol)[0]
     for _ in range(BISECTIONS):
