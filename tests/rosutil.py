@@ -7,7 +7,11 @@ import contextlib
 import os
 import signal
 import subprocess
+import sys
 import time
+from pathlib import Path
+
+import yaml
 
 
 @contextlib.contextmanager
@@ -75,3 +79,33 @@ def processes_mentioning(text: str) -> list[str]:
         if text in cmd and state != "Z":
             out.append(f"{pid}: {cmd}")
     return out
+
+
+def sim_command(out, *extra) -> list[str]:
+    """cnc-sim (the runner module) on its default job, the paper circle,
+    into the new run directory ``out``: no progress bar, no plots, this
+    test's ROS domain."""
+    return [sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--no-plots",
+            "--domain-id", os.environ["ROS_DOMAIN_ID"], "--out", str(out), *extra]
+
+
+def recorded_messages(bag_dir) -> int:
+    """The message count the bag's metadata.yaml states (0 before it exists)."""
+    meta = Path(bag_dir) / "metadata.yaml"
+    if not meta.is_file():
+        return 0
+    return int(yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]["message_count"])
+
+
+def wait_until_recorded(p, bag_dir, more_than: int, timeout_s: float = 120.0) -> int:
+    """Wait (at most ``timeout_s``) until the run of process ``p`` has
+    recorded more than ``more_than`` messages into ``bag_dir``, or ``p``
+    ends; returns the last count seen."""
+    t_end = time.monotonic() + timeout_s
+    count = 0
+    while time.monotonic() < t_end and p.poll() is None:
+        count = recorded_messages(bag_dir)
+        if count > more_than:
+            break
+        time.sleep(0.1)
+    return count

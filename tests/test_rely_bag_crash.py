@@ -195,23 +195,14 @@ def test_kill_9_of_the_analysis_node_keeps_the_recording(tmp_path):
     in the middle of the paper circle. The runner names the failed node, the
     bag's metadata.yaml describes what is on disk, and cnc-analyze reads the
     complete prefix of the recording."""
-    from rosutil import processes_mentioning, ros_env, started
+    from rosutil import processes_mentioning, ros_env, sim_command, started, wait_until_recorded
 
     from cnc_analysis.cli.offline import analyze_bag
 
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--no-plots",
-           "--domain-id", os.environ["ROS_DOMAIN_ID"], "--out", str(out)]
-    with started(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env()) as p:
-        meta = out / "bag" / "metadata.yaml"
-        t_end = time.monotonic() + 120
-        count = 0
-        while time.monotonic() < t_end and p.poll() is None:
-            if meta.is_file():
-                count = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]["message_count"]
-                if count > 3000:
-                    break
-            time.sleep(0.1)
+    meta = out / "bag" / "metadata.yaml"
+    with started(sim_command(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env()) as p:
+        count = wait_until_recorded(p, out / "bag", 3000)
         assert count > 3000, "the run did not record enough before the kill"
         analysis = [ln for ln in processes_mentioning(str(out)) if "__node:=analysis" in ln]
         assert len(analysis) == 1

@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from rosutil import processes_mentioning, ros_env, started
+from rosutil import processes_mentioning, ros_env, sim_command, started, wait_until_recorded
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -70,17 +70,8 @@ def test_nodes_end_when_the_runner_is_killed(tmp_path):
     from cnc_analysis.io.bags import read_bag
 
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--no-plots",
-           "--domain-id", os.environ["ROS_DOMAIN_ID"], "--out", str(out)]
-    with started(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env()) as p:
-        meta = out / "bag" / "metadata.yaml"
-        import yaml
-
-        t_end = time.monotonic() + 120
-        while time.monotonic() < t_end and p.poll() is None:
-            if meta.is_file() and yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]["message_count"] > 2000:
-                break
-            time.sleep(0.1)
+    with started(sim_command(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env()) as p:
+        wait_until_recorded(p, out / "bag", 2000)
         nodes = processes_mentioning(str(out))
         assert len(nodes) >= 4, nodes  # runner + 4 nodes
         os.kill(p.pid, signal.SIGKILL)  # the runner alone, not its group

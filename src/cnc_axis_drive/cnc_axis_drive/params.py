@@ -25,6 +25,8 @@ from pathlib import Path
 
 import yaml
 
+from cnc_interp.checks import positive_number
+
 # name: (unit, description, min, min_inclusive, max)
 PARAM_SPECS: dict[str, tuple[str, str, float, bool, float]] = {
     "r_ohm": ("ohm", "motor armature resistance R", 0.0, False, math.inf),
@@ -173,7 +175,7 @@ class DriveParams:
 
     def with_ks(self, ks_per_s: float) -> "DriveParams":
         """A copy with the position gain set by the servo gain K_s [1/s]."""
-        _positive("ks_per_s", "1/s", ks_per_s)
+        positive_number("ks_per_s", ks_per_s, unit="1/s")
         return dataclasses.replace(self, kp_bit_per_m=self.kp_for_ks(ks_per_s))
 
     def replace(self, **changes) -> "DriveParams":
@@ -219,16 +221,6 @@ class DriveParams:
         except ValueError as exc:
             raise ValueError(f"{exc}{ctx}") from None
         return p
-
-
-def _positive(name: str, unit: str, v) -> float:
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} [{unit}] must be a number, got {v!r}") from None
-    if not math.isfinite(x) or x <= 0:
-        raise ValueError(f"{name} [{unit}] must be a finite number > 0, got {v!r}")
-    return x
 
 
 def load_axis_params(path: str | Path, axis: str) -> DriveParams:

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import textfile
+from .checks import positive_number
 from .geometry import Program
 from .rs274.errors import GCodeError, GCodeWarning
 from .rs274.interp import Interpreter, normalise_name
@@ -59,14 +60,6 @@ class ParsedProgram:
     program: Program
     warnings: tuple[str, ...] = ()
     end_line: int | None = None
-
-
-def _positive(name, v, allow_none=False):
-    if v is None and allow_none:
-        return None
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
-        raise ValueError(f"{name} must be a positive finite number, got {v!r}")
-    return float(v)
 
 
 def parse_gcode(
@@ -137,9 +130,9 @@ def parse_gcode(
         file, the line and the word.
     """
     src = source or name
-    rapid = _positive("rapid_feed_mm_min", rapid_feed_mm_min)
-    fmax = _positive("max_feed_mm_min", max_feed_mm_min, allow_none=True)
-    fmin = _positive("min_feed_mm_min", min_feed_mm_min)
+    rapid = positive_number("rapid_feed_mm_min", rapid_feed_mm_min, unit="mm/min")
+    fmax = None if max_feed_mm_min is None else positive_number("max_feed_mm_min", max_feed_mm_min, unit="mm/min")
+    fmin = positive_number("min_feed_mm_min", min_feed_mm_min, unit="mm/min")
     if kerf_mm is not None and not (math.isfinite(kerf_mm) and kerf_mm >= 0):
         raise ValueError(f"kerf_mm must be a finite number >= 0, got {kerf_mm!r}")
     table = read_tool_table(tool_table) if isinstance(tool_table, (str, Path)) else dict(tool_table or {})

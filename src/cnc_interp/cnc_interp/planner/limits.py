@@ -32,20 +32,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-
-def _pos(name: str, v, where: str) -> float:
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise ValueError(f"{where}: {name} must be a number, got {v!r}") from None
-    if not math.isfinite(f) or f <= 0:
-        raise ValueError(f"{where}: {name} must be > 0, got {v!r}")
-    return f
+from cnc_interp.checks import positive_number
 
 
 def _pair(name: str, v, where: str) -> tuple[float, float]:
     b = np.broadcast_to(np.asarray(v, dtype=float), (2,))
-    return (_pos(name, b[0], where), _pos(name, b[1], where))
+    return (positive_number(name, b[0], where=where), positive_number(name, b[1], where=where))
 
 
 @dataclass(frozen=True)
@@ -65,7 +57,7 @@ class MachineLimits:
         object.__setattr__(self, "amax_m_s2", _pair("amax_m_s2", self.amax_m_s2, w))
         if self.jmax_m_s3 is not None:
             object.__setattr__(self, "jmax_m_s3", _pair("jmax_m_s3", self.jmax_m_s3, w))
-        r = min(self.vmax_m_s) if self.rapid_m_s is None else _pos("rapid_m_s", self.rapid_m_s, w)
+        r = min(self.vmax_m_s) if self.rapid_m_s is None else positive_number("rapid_m_s", self.rapid_m_s, where=w)
         object.__setattr__(self, "rapid_m_s", r)
         for name in ("path_tol_m", "naive_tol_m"):
             v = float(getattr(self, name))

@@ -68,46 +68,39 @@ for _g in MOTION:
     GROUP_OF[_g] = "motion"
 COORD_INDEX = {540: 1, 550: 2, 560: 3, 570: 4, 580: 5, 590: 6, 591: 7, 592: 8, 593: 9}
 
+def _each(codes, text: str) -> dict:
+    """One table entry for several codes that share a text."""
+    return dict.fromkeys(codes, text)
+
+
+_CANNED = "canned cycles (G73, G76, G81-G89) are drilling/turning cycles, not supported on a laser cutter"
 REFUSED_G = {
     330: "G33 spindle-synchronised motion (threading) is not possible on a laser cutter",
     331: "G33.1 rigid tapping is not possible on a laser cutter",
-    382: "G38.x probing is not emulated", 383: "G38.x probing is not emulated",
-    384: "G38.x probing is not emulated", 385: "G38.x probing is not emulated",
+    **_each((382, 383, 384, 385), "G38.x probing is not emulated"),
     50: "G5 cubic splines are not supported (give lines and arcs)", 51: "G5.1 quadratic splines are not supported",
     52: "G5.2 NURBS are not supported", 53: "G5.3 NURBS are not supported",
-    730: "canned cycles (G73, G76, G81-G89) are drilling/turning cycles, not supported on a laser cutter",
-    760: "canned cycles (G73, G76, G81-G89) are drilling/turning cycles, not supported on a laser cutter",
+    **_each((730, 760, *range(810, 900, 10)), _CANNED),
     930: "inverse-time feed (G93) is not supported; use G94 (units per minute)",
     950: "feed per revolution (G95) is not supported; use G94 (units per minute)",
-    171: "G17.1/G18.1/G19.1 planes (UVW) are not supported",
-    181: "G17.1/G18.1/G19.1 planes (UVW) are not supported",
-    191: "G17.1/G18.1/G19.1 planes (UVW) are not supported",
+    **_each((171, 181, 191), "G17.1/G18.1/G19.1 planes (UVW) are not supported"),
     960: "constant surface speed (G96) has no meaning on a laser cutter",
 }
-for _g in range(810, 900, 10):
-    REFUSED_G[_g] = REFUSED_G[730]
 
 # M codes by group; the ones only warned about are named
-M_GROUP = {0: "stop", 1: "stop", 2: "stop", 30: "stop", 60: "stop", 6: "tool", 61: "tool", 3: "spindle", 4: "spindle",
-           5: "spindle", 7: "coolant", 8: "coolant", 9: "coolant", 48: "override", 49: "override", 50: "override",
-           51: "override", 52: "override", 53: "override", 62: "io", 63: "io", 64: "io", 65: "io", 66: "io", 67: "io",
-           68: "io", 70: "state", 71: "state", 72: "state", 73: "state", 19: "spindle-orient"}
+M_GROUP = {
+    **_each((0, 1, 2, 30, 60), "stop"), **_each((6, 61), "tool"), **_each((3, 4, 5), "spindle"),
+    **_each((7, 8, 9), "coolant"), **_each(range(48, 54), "override"), **_each(range(62, 69), "io"),
+    **_each(range(70, 74), "state"), 19: "spindle-orient",
+}
 M_NOTE = {
-    0: "program pause (M0/M1/M60): the emulator does not stop", 1: "program pause (M0/M1/M60): the emulator does not stop",
-    60: "program pause (M0/M1/M60): the emulator does not stop",
+    **_each((0, 1, 60), "program pause (M0/M1/M60): the emulator does not stop"),
     6: "tool change ignored (a laser has one beam; T selects the kerf width for G41/G42 from the tool table)",
-    7: "coolant/air assist (M7/M8/M9) ignored", 8: "coolant/air assist (M7/M8/M9) ignored",
-    9: "coolant/air assist (M7/M8/M9) ignored",
+    **_each((7, 8, 9), "coolant/air assist (M7/M8/M9) ignored"),
     19: "spindle orientation (M19) ignored",
-    48: "override switches (M48-M53) ignored", 49: "override switches (M48-M53) ignored",
-    50: "override switches (M48-M53) ignored", 51: "override switches (M48-M53) ignored",
-    52: "override switches (M48-M53) ignored", 53: "override switches (M48-M53) ignored",
-    62: "digital/analog I/O (M62-M68) ignored", 63: "digital/analog I/O (M62-M68) ignored",
-    64: "digital/analog I/O (M62-M68) ignored", 65: "digital/analog I/O (M62-M68) ignored",
-    66: "digital/analog I/O (M62-M68) ignored", 67: "digital/analog I/O (M62-M68) ignored",
-    68: "digital/analog I/O (M62-M68) ignored",
-    70: "modal state save/restore (M70-M73) ignored", 71: "modal state save/restore (M70-M73) ignored",
-    72: "modal state save/restore (M70-M73) ignored", 73: "modal state save/restore (M70-M73) ignored",
+    **_each(range(48, 54), "override switches (M48-M53) ignored"),
+    **_each(range(62, 69), "digital/analog I/O (M62-M68) ignored"),
+    **_each(range(70, 74), "modal state save/restore (M70-M73) ignored"),
 }
 
 
