@@ -30,20 +30,20 @@ def test_mismatch_shows_as_hysteresis_of_twice_the_ellipse(pair_program):
     m = load_machine("mismatched")
     s = summarize(simulate(pair_program, m, ts_rule="fixed", ts_s=1e-3))
     amp = mismatch_ellipse_m(2000e-3 / 60, m.x.ks_per_s, m.y.ks_per_s)
-    ccw, cw = s["circle_pair"]["CCW"], s["circle_pair"]["CW"]
+    ccw, cw = s.circle_pair["CCW"], s.circle_pair["CW"]
     # each direction draws the ellipse, tilted the other way
-    assert ccw["ellipse_amplitude_m"] == pytest.approx(amp, rel=0.03)
-    assert cw["ellipse_amplitude_m"] == pytest.approx(amp, rel=0.03)
-    assert ccw["ellipse_orientation_deg"] == pytest.approx(-cw["ellipse_orientation_deg"], abs=1.0)
+    assert ccw.ellipse_amplitude_m == pytest.approx(amp, rel=0.03)
+    assert cw.ellipse_amplitude_m == pytest.approx(amp, rel=0.03)
+    assert ccw.ellipse_orientation_deg == pytest.approx(-cw.ellipse_orientation_deg, abs=1.0)
     # r_ccw - r_cw = 2 A sin 2(theta - 45 deg): H = 2 A
-    assert s["circle"]["hysteresis_m"] == pytest.approx(2 * amp, rel=0.03)
+    assert s.circle.hysteresis_m == pytest.approx(2 * amp, rel=0.03)
     assert "circular hysteresis H" in format_summary(s)
 
 
 def test_matched_axes_have_no_hysteresis_but_quantisation(pair_program):
     s = summarize(simulate(pair_program, load_machine("paper"), ts_rule="fixed", ts_s=1e-3))
-    assert s["circle"]["hysteresis_m"] < 5e-6  # about one 4 um BLU
-    assert np.isfinite(s["circle_pair"]["CW"]["circular_deviation_m"])
+    assert s.circle.hysteresis_m < 5e-6  # about one 4 um BLU
+    assert np.isfinite(s.circle_pair["CW"].circular_deviation_m)
 
 
 def test_report_states_the_pair_hysteresis(pair_program, tmp_path):
@@ -53,4 +53,4 @@ def test_report_states_the_pair_hysteresis(pair_program, tmp_path):
     s = summarize(res)
     page = write_run_artifacts(res, s, tmp_path, formats=("png",))["report"].read_text()
     assert "circular hysteresis H" in page
-    assert f"{s['circle']['hysteresis_m'] * 1e6:.3f}" in page
+    assert f"{s.circle.hysteresis_m * 1e6:.3f}" in page

@@ -221,6 +221,6 @@ def test_summary_predicts_the_coupled_ellipse():
     m = load_machine("mismatched")
     res = simulate(circle_program(44, 2000), m, ts_rule="fixed", ts_s=1e-3,
                    cross_coupling=CrossCouplingParams(kcc=2.0, delay_samples=1))
-    c = summarize(res)["circle"]
-    assert c["predicted"]["mismatch_ellipse_uncoupled_m"] == pytest.approx(3 * c["predicted"]["mismatch_ellipse_m"])
-    assert c["ellipse_amplitude_m"] == pytest.approx(c["predicted"]["mismatch_ellipse_m"], rel=0.05)
+    c = summarize(res).circle
+    assert c.predicted.mismatch_ellipse_uncoupled_m == pytest.approx(3 * c.predicted.mismatch_ellipse_m)
+    assert c.metrics.ellipse_amplitude_m == pytest.approx(c.predicted.mismatch_ellipse_m, rel=0.05)

@@ -310,7 +310,7 @@ def test_circle_programs(paper, name, ccw):
     assert np.allclose(lead.tangent_at(lead.length), c.tangent_at(0.0), atol=1e-12)  # tangent lead-in
     res = simulate(prog, paper, ts_rule="fixed", ts_s=1e-3)
     s = summarize(res)
-    assert s["program"]["source"] == str(PROGRAMS / name)
+    assert s.program.source == str(PROGRAMS / name)
     assert np.all(np.isfinite(res.actual_xy))
 
 

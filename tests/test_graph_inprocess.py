@@ -17,6 +17,7 @@ from cnc_interp.interpolator_node import InterpolatorNode  # noqa: E402
 from cnc_interp.ros.main import make_executor  # noqa: E402
 from cnc_analysis.metrics.contour import run_contour_error  # noqa: E402
 from rosutil import ros_context, spin_until  # noqa: E402
+from summary_legacy import assert_live_summary_is_legacy  # noqa: E402
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -64,7 +65,8 @@ def test_graph_samples_equal_batch(tmp_path, mode):
     batch = simulate_interpolated(spec.interpolator, machine)
     s = an.samples
     assert s.complete_prefix() == s.n == batch.k.size
-    assert an.summary["gaps"] == 0
+    assert an.summary.graph.gaps == 0
+    assert_live_summary_is_legacy(an)  # summary.json as the dict path wrote it, byte for byte
     for i, ax in enumerate("xy"):
         b = batch.axis(ax)
         assert np.array_equal(s.sp[:, i], b.cmd_m)
@@ -75,9 +77,9 @@ def test_graph_samples_equal_batch(tmp_path, mode):
         assert np.max(np.abs(s.fb[ax][:, 4] - b.dac_v)) <= 1e-12
     # the live summary's contour error is the batch's
     ce = run_contour_error(batch)
-    assert an.summary["contour_error"]["max_abs_m"] == pytest.approx(np.nanmax(np.abs(ce)), rel=1e-9)
+    assert an.summary.contour_error.max_abs_m == pytest.approx(np.nanmax(np.abs(ce)), rel=1e-9)
     if mode == "realtime":
-        end = an.summary["graph"]["program_end"]
+        end = an.summary.graph.program_end
         assert end["mode"] == "realtime"
         assert end["wall_s"] >= 0.9 * end["machine_s"]  # it kept to the wall clock
 
@@ -116,8 +118,8 @@ def test_part_program_graph_equals_batch(tmp_path):
         assert np.max(np.abs(s.fb[ax][:, 1] - batch.axis(ax).load_m)) <= 1e-12
     # the live contour error follows the part segment by segment, as the batch's does
     ce = run_contour_error(batch)
-    assert an.summary["contour_error"]["max_abs_m"] == pytest.approx(np.nanmax(np.abs(ce)), rel=1e-9)
-    assert an.summary["contour_error"]["samples"] == np.count_nonzero(np.isfinite(ce))
+    assert an.summary.contour_error.max_abs_m == pytest.approx(np.nanmax(np.abs(ce)), rel=1e-9)
+    assert an.summary.contour_error.samples == np.count_nonzero(np.isfinite(ce))
 
 
 def test_cross_coupled_graph_equals_the_coupled_batch(tmp_path):
@@ -142,9 +144,9 @@ def test_cross_coupled_graph_equals_the_coupled_batch(tmp_path):
     live = an.summary
     off = summarize(coupled)
     for ax in "xy":
-        assert live["axes"][ax]["max_following_error_m"] == pytest.approx(off["axes"][ax]["max_following_error_m"], rel=1e-12)
-    assert live["contour_error"] == pytest.approx(off["contour_error"], rel=1e-9)
-    assert live["circle"]["predicted"]["mismatch_ellipse_m"] == pytest.approx(off["circle"]["predicted"]["mismatch_ellipse_m"])
+        assert live.axis(ax).max_following_error_m == pytest.approx(off.axis(ax).max_following_error_m, rel=1e-12)
+    assert live.contour_error.to_dict() == pytest.approx(off.contour_error.to_dict(), rel=1e-9)
+    assert live.circle.predicted.mismatch_ellipse_m == pytest.approx(off.circle.predicted.mismatch_ellipse_m)
     # and the coupling did something: the contour error is smaller than uncoupled
     assert np.nanmax(np.abs(run_contour_error(coupled))) < 0.6 * np.nanmax(np.abs(run_contour_error(plain)))
 
@@ -153,7 +155,7 @@ def test_cross_coupled_graph_equals_the_coupled_batch(tmp_path):
 def test_small_windows_do_not_stall(tmp_path, window):
     interp = dict(circle_diameter_mm=4.0, feed_mm_min=3000.0, ts_rule="fixed", ts_ms=1.0, settle_s=0.02, window=window)
     machine, nodes, spec, an = run_graph(tmp_path, "lockstep", **interp)
-    assert an.samples.complete_prefix() == an.samples.n and an.summary["gaps"] == 0
+    assert an.samples.complete_prefix() == an.samples.n and an.summary.graph.gaps == 0
 
 
 def test_invalid_parameters_refused_at_run_time():
@@ -211,7 +213,7 @@ def test_planned_part_graph_equals_batch(tmp_path, mode):
         assert np.array_equal(s.sp[:, i], batch.axis(ax).cmd_m)
         assert np.max(np.abs(s.fb[ax][:, 1] - batch.axis(ax).load_m)) <= 1e-12
     ce = run_contour_error(batch)
-    assert an.summary["contour_error"]["max_abs_m"] == pytest.approx(np.nanmax(np.abs(ce)), rel=1e-9)
+    assert an.summary.contour_error.max_abs_m == pytest.approx(np.nanmax(np.abs(ce)), rel=1e-9)
 
 
 @pytest.mark.parametrize("preset", ["paper", "mismatched", "linuxcnc"])

@@ -75,12 +75,13 @@ def circle_points(run):
 
 def test_analyze_gives_the_live_summary(run, live, tmp_path, capsys):
     from cnc_analysis.cli.offline import analyze_main
+    from cnc_analysis.metrics.run_summary import RunSummary
     from cnc_analysis.metrics.summary import format_summary
 
     out = tmp_path / "analysed"
     assert analyze_main([str(run), "--out", str(out)]) == 0
     text = capsys.readouterr().out
-    assert format_summary(live) in text  # the live table, figure for figure
+    assert format_summary(RunSummary.from_dict(live)) in text  # the live table, figure for figure
     n = live["sampling"]["n_samples"]
     assert f"complete samples {n} of {n}" in text and "duplicates 0" in text
     assert "agrees with the summary recorded in the bag" in text and "INCOMPLETE" not in text
@@ -95,7 +96,7 @@ def test_analyze_gives_the_live_summary(run, live, tmp_path, capsys):
 def test_analyze_takes_the_bag_directory_or_its_mcap(run, live, which):
     from cnc_analysis.cli.offline import analyze_bag
 
-    assert_same_summary(analyze_bag(run / which).summary, live)
+    assert_same_summary(analyze_bag(run / which).summary.to_dict(), live)
 
 
 @pytest.mark.parametrize("tool", ["analyze", "compare"])
@@ -167,7 +168,7 @@ def test_an_interrupted_bag_is_analysed_over_its_complete_prefix(run, tmp_path, 
     # the figures are those of the first 280 samples of the full recording
     full = read_bag(run / "bag")
     want = summarize(result_from_samples(full.spec, full.machine, full.samples, 280, full.fault_samples))
-    want = json.loads(json.dumps(want, default=list))
+    want = json.loads(json.dumps(want.to_dict(), default=list))
     assert s["sampling"]["n_samples"] == 280 and s["contour_error"]["samples"] == 280
     assert_same_summary({k: s[k] for k in want}, want)
 

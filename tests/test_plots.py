@@ -81,13 +81,13 @@ def test_polar_draws_the_radial_deviations_at_the_stated_magnification(ccw, tmp_
     assert m and float(m.group(1)) == M
     assert M == plots.nice_floor(M)  # a 1-2-5 number
     # the least-squares circle and the G band match the ISO 230-4 figures
-    cm = summarize(ccw)["circle"]
-    assert pd.meta["center_m"] == pytest.approx((cm["center_x_m"], cm["center_y_m"]), abs=1e-12)
+    cm = summarize(ccw).circle.metrics
+    assert pd.meta["center_m"] == pytest.approx((cm.center_x_m, cm.center_y_m), abs=1e-12)
     assert run["lsc_rho_mm"] == pytest.approx(arc.radius * 1e3 + M * (r_lsc - arc.radius) * 1e3, rel=1e-9)
     lo, hi = run["band_rho_mm"]
-    assert (hi - lo) / M * 1e3 == pytest.approx(cm["circular_deviation_m"] * 1e6, rel=1e-9)
-    assert pd.meta["runs"]["CCW"]["g_m"] == pytest.approx(cm["circular_deviation_m"], rel=1e-9)
-    assert (lo - arc.radius * 1e3) / M * 1e3 == pytest.approx(cm["radial_deviation_min_m"] * 1e6, rel=1e-9)
+    assert (hi - lo) / M * 1e3 == pytest.approx(cm.circular_deviation_m * 1e6, rel=1e-9)
+    assert pd.meta["runs"]["CCW"]["g_m"] == pytest.approx(cm.circular_deviation_m, rel=1e-9)
+    assert (lo - arc.radius * 1e3) / M * 1e3 == pytest.approx(cm.radial_deviation_min_m * 1e6, rel=1e-9)
     # the band encloses every drawn point
     assert run["rho_mm"].min() >= lo - 1e-9 and run["rho_mm"].max() <= hi + 1e-9
     # the mismatch ellipse fills a good part of the plot, and stays off the centre
@@ -196,7 +196,7 @@ def test_contour_plot_circle_against_angle(ccw, tmp_path):
     assert x.min() >= -1.0 and x.max() <= 360.0 + 1e-9 and x.max() > 355.0
     ce = run_contour_error(ccw)
     assert np.max(np.abs(e)) == pytest.approx(np.nanmax(np.abs(ce)) * 1e6, rel=1e-12)
-    assert pd.meta["max_abs_error_m"] == pytest.approx(summarize(ccw)["contour_error"]["max_abs_m"], rel=1e-12)
+    assert pd.meta["max_abs_error_m"] == pytest.approx(summarize(ccw).contour_error.max_abs_m, rel=1e-12)
     # the angle is the travelled angle of the table about the centre
     a = np.degrees(np.unwrap(np.arctan2(ccw.y.load_m, ccw.x.load_m)))
     # (clipped to the circle's end: the table overshoots it while settling)
@@ -216,7 +216,7 @@ def test_contour_plot_part_against_path_length(part, tmp_path):
     L = part.program.length * 1e3
     assert x.min() >= 5 * math.sqrt(2) - 1e-6 and x.max() <= L + 1e-6  # from the end of the lead-in
     assert np.all(np.diff(x) > -0.05)  # the table moves forward along the path
-    assert pd.meta["max_abs_error_m"] == pytest.approx(summarize(part)["contour_error"]["max_abs_m"], rel=1e-12)
+    assert pd.meta["max_abs_error_m"] == pytest.approx(summarize(part).contour_error.max_abs_m, rel=1e-12)
 
 
 def test_plot_run_part_has_no_polar(part, tmp_path):

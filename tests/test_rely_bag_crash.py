@@ -213,7 +213,7 @@ def test_kill_9_of_the_analysis_node_keeps_the_recording(tmp_path):
     run = analyze_bag(out)
     assert run.bag.recovered and "not closed" in run.bag.recovered
     assert sum(run.bag.counts.values()) >= m["message_count"] > 3000  # metadata never claims more than the file has
-    assert run.n_complete > 500 and run.summary["interrupted"] is True
+    assert run.n_complete > 500 and run.summary.interrupted is True
     assert processes_mentioning(str(out)) == []
 
 
@@ -227,7 +227,7 @@ def test_cnc_batch_bag_reads_back_as_the_batch_summary(tmp_path):
     assert batch_main(["--machine", "mismatched", "--diameter", "10", "--feed", "3000", "--ts-rule", "fixed",
                        "--ts", "1", "--settle", "0.05", "--out", str(out), "--no-plots", "--bag"]) == 0
     want = json.loads((out / "summary.json").read_text())
-    got = analyze_bag(out / "bag").summary
+    got = analyze_bag(out / "bag").summary.to_dict()
     for key in ("program", "axes", "contour_error", "circle"):
         assert got[key] == want[key], key
     assert got["graph"]["complete_samples"] == want["sampling"]["n_samples"]

@@ -2,7 +2,7 @@
 and the progress helper."""
 
 import base64
-import copy
+import dataclasses
 import io
 import re
 
@@ -56,18 +56,18 @@ def test_report_needs_an_existing_directory(paper_run, tmp_path):
 
 def test_report_holds_the_summary_metrics(artefacts):
     _, s, _, page = artefacts
-    ce, c, p = s["contour_error"], s["circle"], s["circle"]["predicted"]
-    for v in (ce["max_abs_m"], ce["rms_m"], ce["max_outside_m"], ce["max_inside_m"], c["circular_deviation_m"],
-              c["radial_deviation_max_m"], c["radial_deviation_min_m"], c["center_offset_m"], c["radius_loss_m"],
-              c["ellipse_amplitude_m"], p["radius_loss_m"], p["mismatch_ellipse_m"], p["radius_loss_continuous_m"]):
+    ce, c, p = s.contour_error, s.circle.metrics, s.circle.predicted
+    for v in (ce.max_abs_m, ce.rms_m, ce.max_outside_m, ce.max_inside_m, c.circular_deviation_m,
+              c.radial_deviation_max_m, c.radial_deviation_min_m, c.center_offset_m, s.circle.radius_loss_m,
+              c.ellipse_amplitude_m, p.radius_loss_m, p.mismatch_ellipse_m, p.radius_loss_continuous_m):
         assert f">{fmt_um(v)}<" in page, v
-    assert f">{c['lsc_radius_m'] * 1e3:.6f}<" in page
+    assert f">{c.lsc_radius_m * 1e3:.6f}<" in page
     for a in ("x", "y"):
-        ax = s["axes"][a]
-        assert f">{ax['ks_per_s']:.3f}<" in page
-        assert f">{ax['tau_s'] * 1e3:.4f}<" in page
-        assert f">{ax['k_omega_rad_s_per_v']:.3f}<" in page
-        assert f">{ax['steady_following_error_at_feed_m'] * 1e6:.3f}<" in page
+        ax = s.axis(a)
+        assert f">{ax.ks_per_s:.3f}<" in page
+        assert f">{ax.tau_s * 1e3:.4f}<" in page
+        assert f">{ax.k_omega_rad_s_per_v:.3f}<" in page
+        assert f">{ax.steady_following_error_at_feed_m * 1e6:.3f}<" in page
     assert ">4.000<" in page  # BLU [um]
     # the machine parameters of both axes, the difference highlighted
     assert re.search(r'<tr class="diff"><td>ka</td><td>V/V</td><td class="n">8\.557</td><td class="n">5\.187</td>',
@@ -76,7 +76,7 @@ def test_report_holds_the_summary_metrics(artefacts):
     assert "<th>CCW</th><th>CW</th>" in page and "circular hysteresis H" in page
     # provenance
     for word in ("numpy", "scipy", "matplotlib", "cnc_analysis", "ts_rule", "fixed", "circle D44 F2000 CCW",
-                 s["machine"]["source"]):
+                 s.machine.source):
         assert word in page
 
 
@@ -114,10 +114,10 @@ def test_report_escapes_text(paper_run):
 def test_diagnose_mismatch_gives_the_gain_change(mism_run):
     s = summarize(mism_run)
     d = diagnose(s)
-    kx, ky = s["axes"]["x"]["ks_per_s"], s["axes"]["y"]["ks_per_s"]
+    kx, ky = s.x.ks_per_s, s.y.ks_per_s
     assert d[0].startswith(f"servo mismatch: Y lags X (K_sy = {ky:.1f} 1/s vs K_sx = {kx:.1f} 1/s); "
                            "raise Kpy by about 50 % or lower Kpx by about 33 %")
-    assert f"{s['circle']['ellipse_amplitude_m'] * 1e6:.1f} \u00b5m" in d[0]
+    assert f"{s.circle.metrics.ellipse_amplitude_m * 1e6:.1f} \u00b5m" in d[0]
     assert any(x.startswith("radius loss of ") for x in d)
     # once re-matched (Kpy = 1.5 Kpx), no mismatch sentence
     m = mism_run.machine
@@ -130,9 +130,9 @@ def test_diagnose_matched_axes_radius_loss_and_quantisation(paper_run):
     d = diagnose(s, interpolator=interpolator_figures(paper_run))
     assert d[0].startswith("axes matched: K_sx = K_sy = 104.8 1/s")
     loss = [x for x in d if x.startswith("radius loss of")]
-    assert loss and f"radius loss of {s['circle']['radius_loss_m'] * 1e6:.2f} \u00b5m" in loss[0]
+    assert loss and f"radius loss of {s.circle.radius_loss_m * 1e6:.2f} \u00b5m" in loss[0]
     assert "as the closed form predicts" in loss[0]
-    assert f"({s['circle']['predicted']['radius_loss_m'] * 1e6:.2f} \u00b5m" in loss[0]
+    assert f"({s.circle.predicted.radius_loss_m * 1e6:.2f} \u00b5m" in loss[0]
     assert any(x.startswith("setpoint quantisation is as large as the servo error") for x in d)
 
 
@@ -144,9 +144,8 @@ def test_diagnose_interpolator_dominates():
 
 
 def test_diagnose_fault_and_saturation(paper_run):
-    s = copy.deepcopy(summarize(paper_run))
-    s["axes"]["x"]["fault_sample"] = 120
-    s["axes"]["y"]["saturated_samples"] = 42
+    s = summarize(paper_run)
+    s = s.replace(x=dataclasses.replace(s.x, fault_sample=120), y=dataclasses.replace(s.y, saturated_samples=42))
     d = diagnose(s)
     assert d[0].startswith("X following-error fault at sample 120 (t = 0.1200 s)")
     assert any(x.startswith("Y DAC saturated on 42 samples") for x in d)

@@ -106,7 +106,7 @@ def test_offline_summary_of_the_bag_equals_the_live_one(small_run):
     out, _ = small_run
     live = json.loads((out / "summary.json").read_text())
     result, bag = result_from_bag(out / "bag")
-    offline = summarize(result)
+    offline = summarize(result).to_dict()
     assert offline["contour_error"] == pytest.approx(live["contour_error"])
     assert offline["circle"]["ellipse_amplitude_m"] == pytest.approx(live["circle"]["ellipse_amplitude_m"])
 

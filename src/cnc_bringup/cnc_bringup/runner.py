@@ -41,6 +41,7 @@ from cnc_analysis.cli.run_args import (
 from cnc_analysis.io.bags import check_replayable, read_bag, result_from_bag
 from cnc_analysis.io.outdir import check_out_dir, make_new_dir
 from cnc_analysis.metrics.stability import check_machine
+from cnc_analysis.metrics.run_summary import RunSummary, StallReport
 from cnc_analysis.metrics.summary import format_summary
 from cnc_analysis.presentation.progress import is_enabled as progress_enabled
 from cnc_analysis.presentation.progress import progress
@@ -374,8 +375,8 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
     summary_path = run_dir / "summary.json"
     stalled = _stalled(summary_path) if rc == STALL_EXIT else None
     if stalled:
-        print(f"{prog}: error: node {stalled['node']} stalled: nothing past sample {stalled['stalled_at_sample']} "
-              f"from it for {stalled['timeout_s']:g} s while the others were at {stalled['others_at_sample']}; "
+        print(f"{prog}: error: node {stalled.node} stalled: nothing past sample {stalled.stalled_at_sample} "
+              f"from it for {stalled.timeout_s:g} s while the others were at {stalled.others_at_sample}; "
               f"the run was ended (summary of the complete samples in {summary_path}, see {run_dir / 'logs'})",
               file=sys.stderr)
         return 1
@@ -383,10 +384,10 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
         a = by_name["analysis"]
         print(f"{prog}: error: node analysis failed (exit code {rc}); last lines of {a.log}:\n{a.tail()}", file=sys.stderr)
         return 1
-    summary = json.loads(summary_path.read_text())
+    summary = RunSummary.from_dict(json.loads(summary_path.read_text()))
     print()
     print(format_summary(summary))
-    end = (summary.get("graph") or {}).get("program_end") or {}
+    end = (summary.graph.program_end if summary.graph is not None else None) or {}
     stream = end.get("wall_s")
     if stream:
         print(f"\n{it.n_samples} samples, {machine_s:.3f} s of machine time streamed in {stream:.2f} s "
@@ -405,7 +406,8 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
         for p in bad:
             print(f"{prog}: warning: node {p.name} exited with code {p.popen.returncode}:\n{p.tail()}", file=sys.stderr)
     if spec.mode == "realtime" and getattr(args, "max_late_fraction", None) is not None:
-        why = realtime_verdict(summary.get("latency"), args.max_late_fraction / 100.0)
+        lat = summary.graph.latency if summary.graph is not None else None
+        why = realtime_verdict(None if lat is None else lat.to_dict(), args.max_late_fraction / 100.0)
         if why is not None:
             print(f"{prog}: error: realtime run not kept: {why} (--max-late-fraction)", file=sys.stderr)
             return 4
@@ -416,11 +418,12 @@ STALL_TIMEOUT_S = 5.0  # the analysis' stall_timeout_s, and how long a node may 
 STALL_EXIT = 4  # the analysis' exit code after it named a stalled node
 
 
-def _stalled(summary_path: Path) -> dict | None:
+def _stalled(summary_path: Path) -> StallReport | None:
     try:
-        return json.loads(summary_path.read_text()).get("stalled")
+        s = RunSummary.from_dict(json.loads(summary_path.read_text()))
     except (OSError, ValueError):
         return None
+    return s.graph.stalled if s.graph is not None else None
 
 
 class StopWatch:
@@ -447,7 +450,7 @@ class StopWatch:
         return None
 
 
-def _artifacts(run_dir: Path, summary: dict) -> None:
+def _artifacts(run_dir: Path, summary: RunSummary) -> None:
     try:
         from cnc_analysis.presentation.report import write_run_artifacts  # matplotlib only when plots are drawn
     except ImportError:

@@ -46,6 +46,7 @@ from cnc_analysis.io.measured import measured_circle_report, read_points
 from cnc_analysis.io.outdir import make_new_dir, refuse_existing
 from cnc_analysis.metrics import iso230
 from cnc_analysis.metrics.iso230 import fit_circle, hysteresis
+from cnc_analysis.metrics.run_summary import GraphSummary, RunSummary
 from cnc_analysis.metrics.summary import circle_samples, format_summary, summarize
 from cnc_analysis.presentation.units import UM
 
@@ -94,7 +95,7 @@ class OfflineRun:
     run_dir: Path | None
     result: object  # SimResult of the complete prefix
     bag: object  # cnc_analysis.io.bags.BagContents
-    summary: dict
+    summary: RunSummary
     n_complete: int
     n_samples: int
 
@@ -104,12 +105,12 @@ class OfflineRun:
 
     @property
     def interrupted(self) -> bool:
-        return bool(self.summary.get("interrupted"))
+        return self.summary.interrupted
 
 
-def graph_figures(bag, bag_dir: Path, n_ok: int) -> dict:
-    """The ``graph``, ``gaps``, ``received`` and ``interrupted`` entries of the
-    live summary (:meth:`AnalysisNode.finish`), from the bag.
+def graph_figures(bag, bag_dir: Path, n_ok: int) -> GraphSummary:
+    """The graph part (``graph``, ``gaps``, ``received``, ``interrupted``) of
+    the live summary (:meth:`AnalysisNode.finish`), from the bag.
 
     The node counts a message as received when its sample index k is in
     range, and as a duplicate when that k was already held; so received =
@@ -122,8 +123,7 @@ def graph_figures(bag, bag_dir: Path, n_ok: int) -> dict:
     n = s.n
     received = {t: int(np.count_nonzero(s.have & b)) + int(bag.duplicates[t]) for t, b in HAVE_BIT.items()}
     out_of_range = sum(int(bag.counts.get(t, 0)) - received[t] for t in HAVE_BIT)
-    live = bag.summary or {}
-    interrupted = bool(live.get("interrupted", False)) if bag.summary is not None else True
+    interrupted = RunSummary.from_dict(bag.summary).interrupted if bag.summary is not None else True
     return graph_extra(n, n_ok, received, bag.duplicates, out_of_range, bag.program_end, bag_dir.resolve(), interrupted,
                        run_id=str(bag.info.get("run_id", "")))
 
@@ -138,9 +138,9 @@ def analyze_bag(path) -> OfflineRun:
     except Exception as exc:  # rosbags' reader errors, a damaged mcap
         raise ValueError(f"{bag_dir}: cannot read the bag: {type(exc).__name__}: {exc}") from exc
     n_ok = int(result.k.size)
-    summary = summarize(result, extra=graph_figures(bag, bag_dir, n_ok))
+    summary = summarize(result, graph=graph_figures(bag, bag_dir, n_ok))
     # through JSON, as the live summary.json is (tuples become lists)
-    summary = json.loads(json.dumps(summary, default=json_default))
+    summary = RunSummary.from_dict(json.loads(json.dumps(summary.to_dict(), default=json_default)))
     return OfflineRun(Path(path), bag_dir, run_dir, result, bag, summary, n_ok, bag.samples.n)
 
 
@@ -181,11 +181,11 @@ def summary_differences(a: dict, b: dict, rel: float = 1e-12, skip=NON_RESULT_KE
 
 def format_graph(run: OfflineRun) -> str:
     """The recording figures: messages per topic, duplicates, completeness."""
-    g = run.summary["graph"]
+    g = run.summary.graph
     names = {"/cnc/setpoint": "setpoints", "/cnc/x/feedback": "X feedback", "/cnc/y/feedback": "Y feedback"}
-    rec = ", ".join(f"{names.get(t, t)} {v}" for t, v in g["received"].items())
-    dup = sum(g["duplicates"].values())
-    lines = [f"recorded  {rec}; duplicates {dup}, out of range {g['out_of_range']}, "
+    rec = ", ".join(f"{names.get(t, t)} {v}" for t, v in g.received.items())
+    dup = sum(g.duplicates.values())
+    lines = [f"recorded  {rec}; duplicates {dup}, out of range {g.out_of_range}, "
              f"complete samples {run.n_complete} of {run.n_samples}"]
     if run.incomplete or run.interrupted:
         why = "interrupted" if run.interrupted else "finished with gaps"
@@ -207,7 +207,7 @@ def _check_against(run: OfflineRun) -> list[str]:
         except (OSError, ValueError):
             lines.append(f"warning: {run.run_dir / 'summary.json'} could not be read")
     for name, s in live:
-        d = summary_differences(run.summary, s)
+        d = summary_differences(run.summary.to_dict(), s)
         if d:
             lines.append(f"warning: differs from {name} in {len(d)} figure(s): {', '.join(d[:8])}"
                          + (" ..." if len(d) > 8 else ""))
@@ -243,7 +243,7 @@ def analyze_main(argv=None) -> int:
             make_new_dir(args.out)
         except ValueError as exc:
             return fail("cnc-analyze", exc)
-        (args.out / "summary.json").write_text(json.dumps(run.summary, indent=2, default=json_default))
+        (args.out / "summary.json").write_text(json.dumps(run.summary.to_dict(), indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
         if not args.no_plots:
             from cnc_analysis.presentation.report import write_run_artifacts  # matplotlib only when plots are drawn
@@ -302,20 +302,20 @@ def side_from_run(path, label: str) -> Side:
     run = analyze_bag(path)
     s = run.summary
     figs = dict.fromkeys(k for k, *_ in FIGURES)
-    figs["contour_error_max_abs_m"] = s["contour_error"]["max_abs_m"]
-    figs["contour_error_rms_m"] = s["contour_error"]["rms_m"]
+    figs["contour_error_max_abs_m"] = s.contour_error.max_abs_m
+    figs["contour_error_rms_m"] = s.contour_error.rms_m
     pts = None
     r_nom = None
     centre = (0.0, 0.0)
     direction = None
-    c = s.get("circle")
+    c = s.circle
     if c is not None:
         pts, arc, _ = circle_samples(run.result)
-        r_nom, centre, direction = arc.radius, (float(arc.center[0]), float(arc.center[1])), c["direction"]
+        r_nom, centre, direction = arc.radius, (float(arc.center[0]), float(arc.center[1])), c.direction
         for k in CIRCLE_KEYS:
-            figs[k] = c[k]
-        figs["radius_loss_m"] = c["radius_loss_m"]
-    desc = f"run {run.bag_dir}: {s['program']['name']} on {s['machine']['name']}, {run.n_complete} samples"
+            figs[k] = getattr(c.metrics, k)
+        figs["radius_loss_m"] = c.radius_loss_m
+    desc = f"run {run.bag_dir}: {s.program.name} on {s.machine.name}, {run.n_complete} samples"
     if run.incomplete or run.interrupted:
         desc += f" (INCOMPLETE: complete prefix of {run.n_complete} of {run.n_samples} samples)"
     return Side(label, "run", Path(path), pts, r_nom, centre, figs, desc, direction,

@@ -216,7 +216,7 @@ def batch_main(argv=None) -> int:
             make_new_dir(args.out)
         except ValueError as exc:
             return fail("cnc-batch", exc)
-        (args.out / "summary.json").write_text(json.dumps(s, indent=2, default=json_default))
+        (args.out / "summary.json").write_text(json.dumps(s.to_dict(), indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
         if args.bag:
             bag = write_result_bag(result, spec.replace(mode="batch"), args.out / "bag")

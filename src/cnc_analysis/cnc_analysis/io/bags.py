@@ -27,6 +27,7 @@ from cnc_interp.ros.cdr import parse_joint_state
 from cnc_interp.runspec import RunSpec
 
 from cnc_analysis.io.bag_recovery import checkpoint, is_closed, mcap_file, scan_mcap
+from cnc_analysis.metrics.run_summary import GraphSummary, LatencyReport, StallReport
 from cnc_analysis.simulation.machine import AXES, Machine
 from cnc_analysis.simulation.result import AxisResult, SimResult
 
@@ -244,27 +245,19 @@ def result_from_samples(spec: RunSpec, machine: Machine, s: RunSamples, n_used: 
 
 
 def graph_extra(n: int, n_ok: int, received: dict, duplicates: dict, out_of_range: int, program_end: dict | None,
-                bag: Path, interrupted: bool, run_id: str = "") -> dict:
-    """The graph's entries of a run summary (live and offline alike): what
-    arrived per topic, what is missing (gaps), duplicates, complete samples."""
+                bag: Path, interrupted: bool, run_id: str = "", stalled: dict | None = None) -> GraphSummary:
+    """The graph's part of a run summary (live and offline alike): what
+    arrived per topic, what is missing (gaps), duplicates, complete samples;
+    a realtime run's latency report comes in the interpolator's program end."""
     missing = {t: int(n - v + duplicates[t]) for t, v in received.items()}
-    return {
-        "graph": {
-            "received": {t: int(v) for t, v in received.items()},
-            "missing": missing,
-            "duplicates": {t: int(v) for t, v in duplicates.items()},
-            "out_of_range": int(out_of_range),
-            "complete_samples": int(n_ok),
-            "program_end": program_end,
-            "bag": str(bag),
-            "run_id": run_id,
-        },
-        "gaps": int(sum(missing.values())),
-        "received": int(n_ok),
-        # realtime: the interpolator's latency report (cnc_interp.realtime.latency_report)
-        "latency": (program_end or {}).get("latency"),
-        "interrupted": bool(interrupted),
-    }
+    return GraphSummary(
+        received={t: int(v) for t, v in received.items()}, missing=missing,
+        duplicates={t: int(v) for t, v in duplicates.items()}, out_of_range=int(out_of_range),
+        complete_samples=int(n_ok), program_end=program_end, bag=str(bag), run_id=run_id,
+        gaps=int(sum(missing.values())), received_samples=int(n_ok),
+        latency=LatencyReport.from_dict((program_end or {}).get("latency")),
+        interrupted=bool(interrupted), stalled=StallReport.from_dict(stalled),
+    )
 
 
 @dataclass

@@ -1,4 +1,7 @@
-"""The end-of-run summary: one JSON-able dict, and its table for the terminal.
+"""The end-of-run summary: :func:`summarize` builds the typed
+:class:`~cnc_analysis.metrics.run_summary.RunSummary` of a run (its
+``to_dict()`` is ``summary.json``), :func:`format_summary` its table for the
+terminal.
 
 The same function serves the batch simulation, the live analysis node and
 the offline analysis of a bag, so all three print the same figures.
@@ -8,6 +11,7 @@ Values are SI (metres, seconds); the table shows micrometres.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -16,11 +20,12 @@ from cnc_interp.geometry import Arc
 from cnc_analysis.metrics import predict
 from cnc_analysis.metrics.contour import run_contour_error
 from cnc_analysis.metrics.iso230 import circle_metrics, hysteresis
+from cnc_analysis.metrics.run_summary import (
+    AxisSummary, CirclePrediction, CircleSummary, ContourErrorSummary, GraphSummary, MachineRef,
+    ProgramSummary, RunSummary, SamplingSummary,
+)
 from cnc_analysis.simulation.machine import AXES
 from cnc_analysis.simulation.result import SimResult
-
-SUMMARY_VERSION = 1
-
 
 TRANSIENT_FRACTION = 1e-3  # the start transient is skipped until its slowest mode is down to this
 
@@ -69,122 +74,104 @@ def steady_circle_indices(result: SimResult, skip_s: float | None = None,
     return keep, arc, float(skip_s)
 
 
-def summarize(result: SimResult, extra: dict | None = None) -> dict:
+def summarize(result: SimResult, graph: GraphSummary | None = None) -> RunSummary:
+    """The :class:`RunSummary` of a run; ``graph``: what a graph run's
+    analysis received (:func:`cnc_analysis.io.bags.graph_extra`)."""
     m = result.machine
     prog = result.program
     cut = np.array([not getattr(s, "rapid", False) for s in prog.segments])
     ce = run_contour_error(result)
     sel = np.isfinite(ce)
     feed = max((s.feed_m_s for s in prog.segments if not getattr(s, "rapid", False)), default=0.0)
-    out: dict = {
-        "summary_version": SUMMARY_VERSION,
-        "program": {
-            "name": prog.name,
-            "source": prog.source,
-            "segments": len(prog.segments),
-            "cutting_segments": int(cut.sum()),
-            "length_m": prog.length,
-            "feed_m_s": feed,
-        },
-        "sampling": {
-            "ts_ns": result.ts_ns,
-            **{k: v for k, v in result.config.items() if k != "ts_ns"},
-            "n_samples": int(result.k.size),
-            "n_program_samples": int(result.n_program_samples),
-        },
-        "machine": {"name": m.name, "source": m.source},
-        "axes": {},
-        "contour_error": {
-            "max_abs_m": float(np.max(np.abs(ce[sel]))) if sel.any() else 0.0,
-            "rms_m": float(np.sqrt(np.mean(ce[sel] ** 2))) if sel.any() else 0.0,
-            "max_outside_m": float(np.max(ce[sel])) if sel.any() else 0.0,
-            "max_inside_m": float(-np.min(ce[sel])) if sel.any() else 0.0,
-            "samples": int(sel.sum()),
-        },
-    }
+    axes = {}
     for ax in AXES:
         p = m.axis(ax)
         a = result.axis(ax)
-        fault = a.fault_sample
-        out["axes"][ax] = {
-            "kp_bit_per_m": p.kp_bit_per_m,
-            "kff": p.kff,
-            **p.derived(),
-            "steady_following_error_at_feed_m": p.following_error_m(feed),
-            "max_following_error_m": float(np.max(np.abs(a.ferr_m))),
-            "max_abs_dac_v": float(np.max(np.abs(a.dac_v))),
-            "max_abs_current_a": float(np.max(np.abs(a.current_a))),
-            "saturated_samples": int(np.count_nonzero(a.saturated)),
-            "fault_sample": fault,
-        }
-    circ = circle_samples(result)
-    if circ is not None:
-        pts, arc, skip = circ
-        cm = circle_metrics(pts, arc.radius, arc.center)
-        w = arc.feed_m_s / arc.radius
-        loss_x = predict.radius_loss_m(m.x, result.ts_ns, arc.radius, arc.feed_m_s)
-        loss_y = predict.radius_loss_m(m.y, result.ts_ns, arc.radius, arc.feed_m_s)
-        out["circle"] = {
-            **cm.to_dict(),
-            "direction": "CCW" if arc.ccw else "CW",
-            "feed_m_s": arc.feed_m_s,
-            "omega_rad_s": w,
-            "transient_skipped_s": skip,
-            "radius_loss_m": arc.radius - cm.mean_radius_about_nominal_center_m,
-            "predicted": {
-                "radius_loss_m": 0.5 * (loss_x + loss_y),
-                "radius_loss_x_m": loss_x,
-                "radius_loss_y_m": loss_y,
-                "radius_loss_continuous_m": 0.5 * (
-                    predict.radius_loss_continuous_m(m.x, arc.radius, arc.feed_m_s)
-                    + predict.radius_loss_continuous_m(m.y, arc.radius, arc.feed_m_s)
-                ),
-                "mismatch_ellipse_m": predict.mismatch_ellipse_m(arc.feed_m_s, m.x.ks_per_s, m.y.ks_per_s),
-            },
-        }
+        axes[ax] = AxisSummary(
+            kp_bit_per_m=p.kp_bit_per_m, kff=p.kff, **p.derived(),
+            steady_following_error_at_feed_m=p.following_error_m(feed),
+            max_following_error_m=float(np.max(np.abs(a.ferr_m))),
+            max_abs_dac_v=float(np.max(np.abs(a.dac_v))),
+            max_abs_current_a=float(np.max(np.abs(a.current_a))),
+            saturated_samples=int(np.count_nonzero(a.saturated)),
+            fault_sample=a.fault_sample,
+        )
+    circle, pair_metrics, coupling = _circle(result), None, None
+    if circle is not None:
         pair = prog.circle_pair()
         if pair is not None:
             both = [circle_samples(result, arc=a) for a in pair]
             if all(b is not None for b in both):
-                out["circle"]["hysteresis_m"] = hysteresis(both[1][0], both[0][0])
-                out["circle_pair"] = {
-                    ("CCW" if a.ccw else "CW"): circle_metrics(p, a.radius, a.center).to_dict() for p, a, _ in both
-                }
+                circle = replace(circle, hysteresis_m=hysteresis(both[1][0], both[0][0]))
+                pair_metrics = {("CCW" if a.ccw else "CW"): circle_metrics(p, a.radius, a.center) for p, a, _ in both}
         kcc = (result.config.get("cross_coupling") or {}).get("kcc", 0.0)
         if kcc:
             # cross-coupled control raises the radial loop gain about (1 + kcc) times: the
             # ellipse shrinks by about 1 / (1 + kcc) (tests/test_crosscoupling.py has the exact form)
-            pdx = out["circle"]["predicted"]
-            pdx["mismatch_ellipse_uncoupled_m"] = pdx["mismatch_ellipse_m"]
-            pdx["mismatch_ellipse_m"] = pdx["mismatch_ellipse_m"] / (1.0 + kcc)
-            out["cross_coupling"] = result.config["cross_coupling"]
-    if result.spec is not None:
-        out["run_spec"] = result.spec.to_dict()
-    if extra:
-        out.update(extra)
-    return out
+            pdx = circle.predicted
+            circle = replace(circle, predicted=replace(pdx, mismatch_ellipse_m=pdx.mismatch_ellipse_m / (1.0 + kcc),
+                                                       mismatch_ellipse_uncoupled_m=pdx.mismatch_ellipse_m))
+            coupling = result.config["cross_coupling"]
+    return RunSummary(
+        program=ProgramSummary(prog.name, prog.source, len(prog.segments), int(cut.sum()), prog.length, feed),
+        sampling=SamplingSummary(result.ts_ns, int(result.k.size), int(result.n_program_samples),
+                                 {k: v for k, v in result.config.items() if k != "ts_ns"}),
+        machine=MachineRef(m.name, m.source),
+        x=axes["x"], y=axes["y"],
+        contour_error=ContourErrorSummary(
+            max_abs_m=float(np.max(np.abs(ce[sel]))) if sel.any() else 0.0,
+            rms_m=float(np.sqrt(np.mean(ce[sel] ** 2))) if sel.any() else 0.0,
+            max_outside_m=float(np.max(ce[sel])) if sel.any() else 0.0,
+            max_inside_m=float(-np.min(ce[sel])) if sel.any() else 0.0,
+            samples=int(sel.sum()),
+        ),
+        circle=circle, circle_pair=pair_metrics, cross_coupling=coupling,
+        run_spec=None if result.spec is None else result.spec.to_dict(),
+        graph=graph,
+    )
 
 
-def _um(v) -> str:
-    return "-" if v is None else f"{v * 1e6:10.3f}"
+def _circle(result: SimResult) -> CircleSummary | None:
+    """The circle test of the program's circle with its closed forms (no
+    hysteresis, no cross-coupling correction), None without a circle."""
+    circ = circle_samples(result)
+    if circ is None:
+        return None
+    m = result.machine
+    pts, arc, skip = circ
+    cm = circle_metrics(pts, arc.radius, arc.center)
+    loss_x = predict.radius_loss_m(m.x, result.ts_ns, arc.radius, arc.feed_m_s)
+    loss_y = predict.radius_loss_m(m.y, result.ts_ns, arc.radius, arc.feed_m_s)
+    return CircleSummary(
+        metrics=cm, direction="CCW" if arc.ccw else "CW", feed_m_s=arc.feed_m_s,
+        omega_rad_s=arc.feed_m_s / arc.radius, transient_skipped_s=skip,
+        radius_loss_m=arc.radius - cm.mean_radius_about_nominal_center_m,
+        predicted=CirclePrediction(
+            radius_loss_m=0.5 * (loss_x + loss_y), radius_loss_x_m=loss_x, radius_loss_y_m=loss_y,
+            radius_loss_continuous_m=0.5 * (
+                predict.radius_loss_continuous_m(m.x, arc.radius, arc.feed_m_s)
+                + predict.radius_loss_continuous_m(m.y, arc.radius, arc.feed_m_s)
+            ),
+            mismatch_ellipse_m=predict.mismatch_ellipse_m(arc.feed_m_s, m.x.ks_per_s, m.y.ks_per_s),
+        ),
+    )
 
 
-def format_summary(s: dict) -> str:
-    """A readable table of :func:`summarize`'s dict (micrometres)."""
+def format_summary(s: RunSummary) -> str:
+    """A readable table of a :class:`RunSummary` (micrometres)."""
     lines = []
-    pr, sa = s["program"], s["sampling"]
-    lines.append(f"program   {pr['name']}  ({pr['segments']} segments, {pr['length_m'] * 1e3:.3f} mm, "
-                 f"F {pr['feed_m_s'] * 6e4:.0f} mm/min)")
-    lines.append(f"machine   {s['machine']['name']}   Ts {sa['ts_ns'] / 1e3:.3f} us ({sa.get('ts_rule', '?')} rule), "
-                 f"scheme {sa.get('scheme', '?')}, {sa['n_samples']} samples")
+    pr, sa = s.program, s.sampling
+    lines.append(f"program   {pr.name}  ({pr.segments} segments, {pr.length_m * 1e3:.3f} mm, "
+                 f"F {pr.feed_m_s * 6e4:.0f} mm/min)")
+    lines.append(f"machine   {s.machine.name}   Ts {sa.ts_ns / 1e3:.3f} us ({sa.ts_rule or '?'} rule), "
+                 f"scheme {sa.scheme or '?'}, {sa.n_samples} samples")
     lines.append("")
     lines.append(f"{'axis':<34}{'X':>12}{'Y':>12}")
-    ax = s["axes"]
 
     def row(label, key, scale=1.0, fmt="{:12.4g}"):
         vals = []
-        for a in ("x", "y"):
-            v = ax[a].get(key)
+        for a in AXES:
+            v = getattr(s.axis(a), key)
             vals.append(" " * 11 + "-" if v is None else fmt.format(v * scale))
         lines.append(f"{label:<34}{vals[0]}{vals[1]}")
 
@@ -197,45 +184,46 @@ def format_summary(s: dict) -> str:
     row("max following error [um]", "max_following_error_m", 1e6, "{:12.3f}")
     row("max |DAC| [V]", "max_abs_dac_v", 1.0, "{:12.4f}")
     row("saturated samples", "saturated_samples", 1.0, "{:12.0f}")
-    faults = ["-" if ax[a]["fault_sample"] is None else str(ax[a]["fault_sample"]) for a in ("x", "y")]
+    faults = ["-" if s.axis(a).fault_sample is None else str(s.axis(a).fault_sample) for a in AXES]
     lines.append(f"{'fault at sample':<34}{faults[0]:>12}{faults[1]:>12}")
-    ce = s["contour_error"]
+    ce = s.contour_error
     lines.append("")
-    lines.append(f"contour error  max |e| {ce['max_abs_m'] * 1e6:.3f} um   RMS {ce['rms_m'] * 1e6:.3f} um   "
-                 f"outside {ce['max_outside_m'] * 1e6:.3f} um   inside {ce['max_inside_m'] * 1e6:.3f} um")
-    c = s.get("circle")
+    lines.append(f"contour error  max |e| {ce.max_abs_m * 1e6:.3f} um   RMS {ce.rms_m * 1e6:.3f} um   "
+                 f"outside {ce.max_outside_m * 1e6:.3f} um   inside {ce.max_inside_m * 1e6:.3f} um")
+    c = s.circle
     if c:
-        pdx = c["predicted"]
+        cm, pdx = c.metrics, c.predicted
         lines.append("")
-        lines.append(f"circle test (ISO 230-4), {c['direction']}, R {c['nominal_radius_m'] * 1e3:.3f} mm, "
-                     f"first {c['transient_skipped_s'] * 1e3:.0f} ms skipped, {c['n_points']} points")
+        lines.append(f"circle test (ISO 230-4), {c.direction}, R {cm.nominal_radius_m * 1e3:.3f} mm, "
+                     f"first {c.transient_skipped_s * 1e3:.0f} ms skipped, {cm.n_points} points")
         lines.append(f"  {'':<36}{'simulated':>12}{'closed form':>14}")
-        lines.append(f"  {'radius loss [um]':<36}{c['radius_loss_m'] * 1e6:12.4f}{pdx['radius_loss_m'] * 1e6:14.4f}")
-        lines.append(f"  {'45-deg mismatch ellipse [um]':<36}{c['ellipse_amplitude_m'] * 1e6:12.4f}"
-                     f"{pdx['mismatch_ellipse_m'] * 1e6:14.4f}")
-        lines.append(f"  {'ellipse major axis [deg]':<36}{c['ellipse_orientation_deg']:12.1f}")
-        lines.append(f"  {'LSC radius [mm]':<36}{c['lsc_radius_m'] * 1e3:12.6f}")
-        lines.append(f"  {'LSC centre offset [um]':<36}{c['center_offset_m'] * 1e6:12.4f}")
-        lines.append(f"  {'radial deviation F max / min [um]':<36}{c['radial_deviation_max_m'] * 1e6:12.4f}"
-                     f"{c['radial_deviation_min_m'] * 1e6:14.4f}")
-        lines.append(f"  {'circular deviation G [um]':<36}{c['circular_deviation_m'] * 1e6:12.4f}")
-        if c.get("hysteresis_m") is not None:
-            lines.append(f"  {'circular hysteresis H (CW/CCW) [um]':<36}{c['hysteresis_m'] * 1e6:12.4f}")
-        for d, cm in (s.get("circle_pair") or {}).items():
-            lines.append(f"  {d + ': G / ellipse / major axis':<36}{cm['circular_deviation_m'] * 1e6:12.4f}"
-                         f"{cm['ellipse_amplitude_m'] * 1e6:14.4f}{cm['ellipse_orientation_deg']:10.1f} deg")
-    if s.get("gaps") is not None:
+        lines.append(f"  {'radius loss [um]':<36}{c.radius_loss_m * 1e6:12.4f}{pdx.radius_loss_m * 1e6:14.4f}")
+        lines.append(f"  {'45-deg mismatch ellipse [um]':<36}{cm.ellipse_amplitude_m * 1e6:12.4f}"
+                     f"{pdx.mismatch_ellipse_m * 1e6:14.4f}")
+        lines.append(f"  {'ellipse major axis [deg]':<36}{cm.ellipse_orientation_deg:12.1f}")
+        lines.append(f"  {'LSC radius [mm]':<36}{cm.lsc_radius_m * 1e3:12.6f}")
+        lines.append(f"  {'LSC centre offset [um]':<36}{cm.center_offset_m * 1e6:12.4f}")
+        lines.append(f"  {'radial deviation F max / min [um]':<36}{cm.radial_deviation_max_m * 1e6:12.4f}"
+                     f"{cm.radial_deviation_min_m * 1e6:14.4f}")
+        lines.append(f"  {'circular deviation G [um]':<36}{cm.circular_deviation_m * 1e6:12.4f}")
+        if c.hysteresis_m is not None:
+            lines.append(f"  {'circular hysteresis H (CW/CCW) [um]':<36}{c.hysteresis_m * 1e6:12.4f}")
+        for d, pm in (s.circle_pair or {}).items():
+            lines.append(f"  {d + ': G / ellipse / major axis':<36}{pm.circular_deviation_m * 1e6:12.4f}"
+                         f"{pm.ellipse_amplitude_m * 1e6:14.4f}{pm.ellipse_orientation_deg:10.1f} deg")
+    g = s.graph
+    if g is not None:
         lines.append("")
-        lines.append(f"samples received {s.get('received', '?')}, gaps {s['gaps']}")
-    lat = s.get("latency")
-    if lat and lat.get("samples"):
+        lines.append(f"samples received {g.received_samples}, gaps {g.gaps}")
+    lat = g.latency if g is not None else None
+    if lat and lat.samples:
         lines.append("")
-        lines.append(f"realtime latency (publication after due time, {lat['samples']} samples): "
-                     f"p50 {lat['p50_s'] * 1e6:.0f} us   p99 {lat['p99_s'] * 1e6:.0f} us   "
-                     f"p99.9 {lat['p99_9_s'] * 1e6:.0f} us   max {lat['max_s'] * 1e6:.0f} us")
-        lines.append(f"  late (more than {lat['late_after_s'] * 1e6:.0f} us): {lat['late_samples']} samples "
-                     f"({lat['late_fraction'] * 100:.3f} %)")
-        for w in lat.get("worst_overruns", [])[:3]:
-            lines.append(f"  overrun: sample {w['sample']} (due {w['due_s'] * 1e3:.3f} ms) "
-                         f"{w['lateness_s'] * 1e6:.0f} us late")
+        lines.append(f"realtime latency (publication after due time, {lat.samples} samples): "
+                     f"p50 {lat.p50_s * 1e6:.0f} us   p99 {lat.p99_s * 1e6:.0f} us   "
+                     f"p99.9 {lat.p99_9_s * 1e6:.0f} us   max {lat.max_s * 1e6:.0f} us")
+        lines.append(f"  late (more than {lat.late_after_s * 1e6:.0f} us): {lat.late_samples} samples "
+                     f"({lat.late_fraction * 100:.3f} %)")
+        for w in lat.worst_overruns[:3]:
+            lines.append(f"  overrun: sample {w.sample} (due {w.due_s * 1e3:.3f} ms) "
+                         f"{w.lateness_s * 1e6:.0f} us late")
     return "\n".join(lines)

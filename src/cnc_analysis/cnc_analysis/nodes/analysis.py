@@ -47,6 +47,7 @@ from cnc_analysis.io.bags import (
     result_from_samples,
 )
 from cnc_analysis.metrics.contour import contour_error, lag_window_m
+from cnc_analysis.metrics.run_summary import RunSummary
 from cnc_analysis.metrics.summary import format_summary, summarize
 from cnc_analysis.simulation.machine import AXES
 
@@ -118,7 +119,7 @@ class AnalysisNode(Node):
         self.acked = -1
         self.block = c.ACK_EVERY
         self.last_progress = time.monotonic()
-        self.summary: dict | None = None
+        self.summary: RunSummary | None = None
         self.next_checkpoint = time.monotonic() + CHECKPOINT_S
 
         dq, lq, lqs = c.data_qos(self.window), c.latched_qos(), c.latched_sub_qos()
@@ -350,12 +351,10 @@ class AnalysisNode(Node):
         if self.samples is not None and n_ok >= 2 and all(ax in self.params for ax in AXES):
             machine = machine_from_params(self.params["x"], self.params["y"], self.machine_name)
             result = result_from_samples(self.spec, machine, self.samples, n_ok, self.fault_samples, self.cross_coupling)
-            summary = summarize(result, extra=graph_extra(
+            summary = summarize(result, graph=graph_extra(
                 self.samples.n, n_ok, self.received, self.duplicates, self.out_of_range, self.program_end,
-                self.bag.path, interrupted, run_id=self.run_id))
-            if self.stalled is not None:
-                summary["stalled"] = self.stalled
-            text = json.dumps(summary, indent=2, default=c.json_default)
+                self.bag.path, interrupted, run_id=self.run_id, stalled=self.stalled))
+            text = json.dumps(summary.to_dict(), indent=2, default=c.json_default)
             (self.out_dir / "summary.json").write_text(text)
             self.bag.write_string(c.TOPIC_SUMMARY, self._now_ns(), c.dumps(summary))
             self.summary = summary
@@ -364,7 +363,7 @@ class AnalysisNode(Node):
         self.bag.close()
         if summary is not None and not interrupted:
             self.pub_summary.publish(String(data=c.dumps(summary)))
-            if summary["gaps"]:
+            if summary.graph.gaps:
                 self.exit_code = 3
         elif not interrupted:
             self.exit_code = 3

@@ -34,6 +34,7 @@ from cnc_analysis.advice.advisor import advise_result
 from cnc_analysis.advice.diagnosis import diagnose
 from cnc_analysis.metrics.circle import pair_figures
 from cnc_analysis.metrics.interpolator_error import interpolator_figures
+from cnc_analysis.metrics.run_summary import LatencyHistogram, LatencyReport, RunSummary
 from cnc_analysis.metrics.summary import summarize
 from cnc_analysis.presentation.plots import plot_run
 from cnc_analysis.presentation.units import UM, fmt_um
@@ -158,11 +159,10 @@ def _machine_rows(machine):
     return rows, diff
 
 
-def _derived_rows(s):
-    ax = s["axes"]
-
+def _derived_rows(s: RunSummary):
     def row(label, key, scale=1.0, fmt="{:.3f}"):
-        return [label] + [_f(None if ax[a].get(key) is None else ax[a][key] * scale, fmt) for a in AXES]
+        vals = [getattr(s.axis(a), key) for a in AXES]
+        return [label] + [_f(None if v is None else v * scale, fmt) for v in vals]
 
     return [
         row("Kp [bit/m]", "kp_bit_per_m", 1.0, "{:.6g}"),
@@ -177,46 +177,46 @@ def _derived_rows(s):
         row("max |DAC| [V]", "max_abs_dac_v", 1.0, "{:.4f}"),
         row("max |current| [A]", "max_abs_current_a", 1.0, "{:.4f}"),
         row("saturated samples", "saturated_samples", 1.0, "{:.0f}"),
-        ["fault at sample"] + [_f(ax[a].get("fault_sample")) for a in AXES],
+        ["fault at sample"] + [_f(s.axis(a).fault_sample) for a in AXES],
     ]
 
 
 def _iso_rows(circles):
+    """Rows of the ISO 230-4 table, one column per :class:`CircleSummary`."""
     def r(label, key, nd=3):
-        return [label] + [fmt_um(c[key], nd) for c in circles]
+        return [label] + [fmt_um(getattr(c.metrics, key), nd) for c in circles]
 
     return [
-        ["points"] + [str(c["n_points"]) for c in circles],
-        ["nominal radius [mm]"] + [f"{c['nominal_radius_m'] * 1e3:.3f}" for c in circles],
-        ["start transient skipped [ms]"] + [f"{c['transient_skipped_s'] * 1e3:.0f}" for c in circles],
-        ["LSC radius [mm]"] + [f"{c['lsc_radius_m'] * 1e3:.6f}" for c in circles],
+        ["points"] + [str(c.metrics.n_points) for c in circles],
+        ["nominal radius [mm]"] + [f"{c.metrics.nominal_radius_m * 1e3:.3f}" for c in circles],
+        ["start transient skipped [ms]"] + [f"{c.transient_skipped_s * 1e3:.0f}" for c in circles],
+        ["LSC radius [mm]"] + [f"{c.metrics.lsc_radius_m * 1e3:.6f}" for c in circles],
         r(f"LSC centre X [{UM}]", "center_x_m"),
         r(f"LSC centre Y [{UM}]", "center_y_m"),
         r(f"LSC centre offset [{UM}]", "center_offset_m"),
         r(f"radial deviation F max [{UM}]", "radial_deviation_max_m"),
         r(f"radial deviation F min [{UM}]", "radial_deviation_min_m"),
         r(f"circular deviation G [{UM}]", "circular_deviation_m"),
-        r(f"radius loss (mean radius about nominal centre) [{UM}]", "radius_loss_m"),
+        [f"radius loss (mean radius about nominal centre) [{UM}]"] + [fmt_um(c.radius_loss_m) for c in circles],
         r(f"2nd-harmonic (mismatch) ellipse [{UM}]", "ellipse_amplitude_m"),
-        ["ellipse major axis [deg]"] + [f"{c['ellipse_orientation_deg']:.1f}" for c in circles],
+        ["ellipse major axis [deg]"] + [f"{c.metrics.ellipse_orientation_deg:.1f}" for c in circles],
     ]
 
 
-def _prediction_rows(s):
-    c = s["circle"]
-    p = c["predicted"]
-    ax = s["axes"]
+def _prediction_rows(s: RunSummary):
+    c = s.circle
+    p = c.predicted
     return [
-        [f"radius loss [{UM}], sampled loop R (1 - |G(e^jwTs)|), mean of X and Y", fmt_um(c["radius_loss_m"]),
-         fmt_um(p["radius_loss_m"])],
-        [f"radius loss of X alone / Y alone [{UM}]", "-", f"{fmt_um(p['radius_loss_x_m'])} / {fmt_um(p['radius_loss_y_m'])}"],
-        [f"radius loss, continuous loop K_s/(tau s^2 + s + K_s) [{UM}]", "-", fmt_um(p["radius_loss_continuous_m"])],
-        [f"45-deg mismatch ellipse (F/2)|1/K_sx - 1/K_sy| [{UM}]", fmt_um(c["ellipse_amplitude_m"]),
-         fmt_um(p["mismatch_ellipse_m"])],
-        [f"X following error, max vs F/K_sx [{UM}]", fmt_um(ax["x"]["max_following_error_m"]),
-         fmt_um(ax["x"]["steady_following_error_at_feed_m"])],
-        [f"Y following error, max vs F/K_sy [{UM}]", fmt_um(ax["y"]["max_following_error_m"]),
-         fmt_um(ax["y"]["steady_following_error_at_feed_m"])],
+        [f"radius loss [{UM}], sampled loop R (1 - |G(e^jwTs)|), mean of X and Y", fmt_um(c.radius_loss_m),
+         fmt_um(p.radius_loss_m)],
+        [f"radius loss of X alone / Y alone [{UM}]", "-", f"{fmt_um(p.radius_loss_x_m)} / {fmt_um(p.radius_loss_y_m)}"],
+        [f"radius loss, continuous loop K_s/(tau s^2 + s + K_s) [{UM}]", "-", fmt_um(p.radius_loss_continuous_m)],
+        [f"45-deg mismatch ellipse (F/2)|1/K_sx - 1/K_sy| [{UM}]", fmt_um(c.metrics.ellipse_amplitude_m),
+         fmt_um(p.mismatch_ellipse_m)],
+        [f"X following error, max vs F/K_sx [{UM}]", fmt_um(s.x.max_following_error_m),
+         fmt_um(s.x.steady_following_error_at_feed_m)],
+        [f"Y following error, max vs F/K_sy [{UM}]", fmt_um(s.y.max_following_error_m),
+         fmt_um(s.y.steady_following_error_at_feed_m)],
     ]
 
 
@@ -233,10 +233,10 @@ def _program_rows(program, limit=200):
     return rows
 
 
-def _latency_svg(hist: dict, late_after_s: float, width: int = 640, height: int = 160) -> str:
+def _latency_svg(hist: LatencyHistogram, late_after_s: float, width: int = 640, height: int = 160) -> str:
     """The latency histogram as an inline SVG (log count scale, as
     LinuxCNC's latency-histogram shows it); the late threshold as a red line."""
-    counts = list(hist["counts"]) + [hist.get("over", 0)]
+    counts = list(hist.counts) + [hist.over]
     nb = len(counts)
     top = max(1.0, math.log10(max(counts) + 1))
     bw = (width - 40) / nb
@@ -247,8 +247,8 @@ def _latency_svg(hist: dict, late_after_s: float, width: int = 640, height: int 
         color = "#c33" if i == nb - 1 else "#47a"
         bars.append(f'<rect x="{x:.1f}" y="{height - 20 - h:.1f}" width="{max(bw - 1, 1):.1f}" height="{h:.1f}" '
                     f'fill="{color}"><title>{_e(_bin_label(hist, i, nb))}: {n}</title></rect>')
-    xl = 30 + (late_after_s / hist["bin_s"]) * bw
-    top_us = hist["bin_s"] * (nb - 1) * 1e6
+    xl = 30 + (late_after_s / hist.bin_s) * bw
+    top_us = hist.bin_s * (nb - 1) * 1e6
     return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" role="img" '
             f'aria-label="latency histogram">{"".join(bars)}'
             f'<line x1="{xl:.1f}" y1="5" x2="{xl:.1f}" y2="{height - 20}" stroke="#c00" stroke-dasharray="4 3"/>'
@@ -257,32 +257,31 @@ def _latency_svg(hist: dict, late_after_s: float, width: int = 640, height: int 
             f'<text x="{xl + 3:.1f}" y="15" font-size="11" fill="#c00">late</text></svg>')
 
 
-def _bin_label(hist: dict, i: int, nb: int) -> str:
-    b = hist["bin_s"] * 1e6
+def _bin_label(hist: LatencyHistogram, i: int, nb: int) -> str:
+    b = hist.bin_s * 1e6
     return f"over {b * (nb - 1):.0f} us" if i == nb - 1 else f"{b * i:.0f}..{b * (i + 1):.0f} us"
 
 
-def _latency_parts(lat: dict) -> list[str]:
+def _latency_parts(lat: LatencyReport) -> list[str]:
     us = lambda v: f"{v * 1e6:.1f}"  # noqa: E731
-    rows = [["p50", us(lat["p50_s"])], ["p99", us(lat["p99_s"])], ["p99.9", us(lat["p99_9_s"])],
-            ["max", us(lat["max_s"])], ["mean", us(lat["mean_s"])]]
+    rows = [["p50", us(lat.p50_s)], ["p99", us(lat.p99_s)], ["p99.9", us(lat.p99_9_s)],
+            ["max", us(lat.max_s)], ["mean", us(lat.mean_s)]]
     out = ["<h2>Real-time latency</h2>",
-           f"<p>Lateness of each of the {lat['samples']} samples: the wall time it was published minus the time it "
+           f"<p>Lateness of each of the {lat.samples} samples: the wall time it was published minus the time it "
            f"fell due (k Ts after the start), as LinuxCNC's latency-histogram measures its servo thread. "
-           f"<b>{lat['late_samples']}</b> samples ({lat['late_fraction'] * 100:.3f} %) were late, more than "
-           f"{us(lat['late_after_s'])} {_e(UM[0])}s (one Ts) after due.</p>",
+           f"<b>{lat.late_samples}</b> samples ({lat.late_fraction * 100:.3f} %) were late, more than "
+           f"{us(lat.late_after_s)} {_e(UM[0])}s (one Ts) after due.</p>",
            _table(["lateness", f"[{UM[0]}s]"], rows),
-           f"<figure>{_latency_svg(lat['histogram'], lat['late_after_s'])}<figcaption>samples per "
-           f"{us(lat['histogram']['bin_s'])} {_e(UM[0])}s bin (log scale); the dashed line is the late threshold, "
+           f"<figure>{_latency_svg(lat.histogram, lat.late_after_s)}<figcaption>samples per "
+           f"{us(lat.histogram.bin_s)} {_e(UM[0])}s bin (log scale); the dashed line is the late threshold, "
            f"the last bar the samples beyond the range</figcaption></figure>"]
-    worst = lat.get("worst_overruns") or []
-    if worst:
+    if lat.worst_overruns:
         out.append(_table(["overrun: sample", "due [ms]", f"lateness [{UM[0]}s]"],
-                          [[str(w["sample"]), f"{w['due_s'] * 1e3:.3f}", us(w["lateness_s"])] for w in worst]))
+                          [[str(w.sample), f"{w.due_s * 1e3:.3f}", us(w.lateness_s)] for w in lat.worst_overruns]))
     return out
 
 
-def render_html(result, summary: dict, plot_paths: dict | None = None, *, pair_summary: dict | None = None,
+def render_html(result, summary: RunSummary, plot_paths: dict | None = None, *, pair_summary: RunSummary | None = None,
                 diagnostics: list[str] | None = None, interpolator: dict | None = None,
                 hysteresis_m: float | None = None, now: _dt.datetime | None = None,
                 command: list[str] | None = None, advice=None, motion: dict | None = None) -> str:
@@ -303,9 +302,9 @@ def render_html(result, summary: dict, plot_paths: dict | None = None, *, pair_s
         "<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
         f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>",
         f"<h1>{_e(title)}</h1>",
-        f'<p class="meta">{_e(now.isoformat(timespec="seconds"))} &middot; F {s["program"]["feed_m_s"] * 6e4:.0f} mm/min'
-        f' &middot; Ts {s["sampling"]["ts_ns"] / 1e3:.3f} {_e(UM[0])}s ({_e(s["sampling"].get("ts_rule", "?"))} rule)'
-        f' &middot; scheme {_e(s["sampling"].get("scheme", "?"))} &middot; {s["sampling"]["n_samples"]} samples</p>',
+        f'<p class="meta">{_e(now.isoformat(timespec="seconds"))} &middot; F {s.program.feed_m_s * 6e4:.0f} mm/min'
+        f' &middot; Ts {s.sampling.ts_ns / 1e3:.3f} {_e(UM[0])}s ({_e(s.sampling.options.get("ts_rule", "?"))} rule)'
+        f' &middot; scheme {_e(s.sampling.options.get("scheme", "?"))} &middot; {s.sampling.n_samples} samples</p>',
         "<h2>Diagnosis</h2>", '<ul class="diag">', *[f"<li>{_e(d)}</li>" for d in diags], "</ul>",
     ]
     if advice is not None:
@@ -313,14 +312,15 @@ def render_html(result, summary: dict, plot_paths: dict | None = None, *, pair_s
                   "<p>Each axis' servo gain K_s estimated from this run's circle, and the change that "
                   "re-matches them (also: <code>cnc-advise</code>).</p>",
                   '<ul class="diag">', *[f"<li>{_e(ln)}</li>" for ln in advice.text.splitlines()], "</ul>"]
-    ce = s["contour_error"]
+    ce = s.contour_error
     parts += ["<h2>Contour error</h2>",
               "<p>Signed perpendicular distance from the table to the programmed path, positive outside.</p>",
               _table(["", f"max |e| [{UM}]", f"RMS [{UM}]", f"max outside [{UM}]", f"max inside [{UM}]", "samples"],
-                     [["table", fmt_um(ce["max_abs_m"]), fmt_um(ce["rms_m"]), fmt_um(ce["max_outside_m"]),
-                       fmt_um(ce["max_inside_m"]), str(ce["samples"])]])]
-    if (s.get("latency") or {}).get("samples"):
-        parts += _latency_parts(s["latency"])
+                     [["table", fmt_um(ce.max_abs_m), fmt_um(ce.rms_m), fmt_um(ce.max_outside_m),
+                       fmt_um(ce.max_inside_m), str(ce.samples)]])]
+    lat = s.graph.latency if s.graph is not None else None
+    if lat is not None and lat.samples:
+        parts += _latency_parts(lat)
     if interpolator:
         parts.append(_table(["interpolator (no servo)", "value"], [
             ["scheme", interpolator["scheme"]],
@@ -332,10 +332,10 @@ def render_html(result, summary: dict, plot_paths: dict | None = None, *, pair_s
         from cnc_analysis.presentation.motion_report import motion_section
 
         parts.append(motion_section(motion, result.config.get("planner")))
-    circles = [c for c in (s.get("circle"), (pair_summary or {}).get("circle")) if c]
+    circles = [c for c in (s.circle, pair_summary.circle if pair_summary is not None else None) if c]
     if circles:
         parts += ["<h2>Circle test (ISO 230-4)</h2>",
-                  _table([""] + [c["direction"] for c in circles], _iso_rows(circles))]
+                  _table([""] + [c.direction for c in circles], _iso_rows(circles))]
         if hysteresis_m is not None:
             parts.append(f"<p>circular hysteresis H (CW against CCW, common LSC centre): "
                          f"<b>{_e(fmt_um(hysteresis_m))} {_e(UM)}</b></p>")
@@ -355,7 +355,8 @@ def render_html(result, summary: dict, plot_paths: dict | None = None, *, pair_s
               f"highlighted; Fmax {mach.fmax_mm_min:g} mm/min</p>",
               _table(["parameter", "unit", "X", "Y", "meaning"], rows, num_cols={2, 3}, diff_rows=diff),
               "<h2>Derived figures</h2>", _table(["", "X", "Y"], _derived_rows(s))]
-    cfg = {**s.get("sampling", {}), **{k: v for k, v in result.config.items() if k not in s.get("sampling", {})}}
+    sampling = s.sampling.to_dict()
+    cfg = {**sampling, **{k: v for k, v in result.config.items() if k not in sampling}}
     parts += ["<h2>Provenance</h2>",
               _table(["configuration", "value"], [[k, _f(v, "{:.6g}")] for k, v in cfg.items()], num_cols=set()),
               f"<p>program <b>{_e(prog.name)}</b>, source {_e(prog.source or '(generated)')}, "
@@ -371,12 +372,12 @@ def render_html(result, summary: dict, plot_paths: dict | None = None, *, pair_s
               f"<p>command: <code>{_e(' '.join(command))}</code></p>",
               f"<p>report written {_e(now.isoformat(timespec='seconds'))}</p>",
               "<details><summary>summary (JSON)</summary>",
-              f"<pre>{_e(json.dumps(s, indent=2, default=json_default))}</pre></details>",
+              f"<pre>{_e(json.dumps(s.to_dict(), indent=2, default=json_default))}</pre></details>",
               "</body></html>"]
     return "\n".join(parts)
 
 
-def write_run_artifacts(result, summary: dict, out_dir, pair=None, *, formats=("png", "svg"),
+def write_run_artifacts(result, summary: RunSummary, out_dir, pair=None, *, formats=("png", "svg"),
                         now: _dt.datetime | None = None) -> dict:
     """Write every plot into ``out_dir/plots/`` and ``out_dir/report.html``.
 
@@ -401,7 +402,7 @@ def write_run_artifacts(result, summary: dict, out_dir, pair=None, *, formats=("
         plots["energy"] = energy_plot(result, motion, out / "plots", formats=fm)
     paths = {name: dict(pd.paths) for name, pd in plots.items()}
     pair_summary = summarize(pair) if pair is not None else None
-    hyst = (summary.get("circle") or {}).get("hysteresis_m")  # a program that runs both directions
+    hyst = summary.circle.hysteresis_m if summary.circle is not None else None  # a program that runs both ways
     if pair is not None:
         pf = pair_figures(result, pair)
         hyst = pf["hysteresis_m"] if pf else None

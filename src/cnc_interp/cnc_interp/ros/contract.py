@@ -132,7 +132,10 @@ def dumps(obj) -> str:
 
 
 def json_default(o):
-    """``json.dumps(default=...)`` for numpy scalars and arrays, tuples, paths."""
+    """``json.dumps(default=...)`` for numpy scalars and arrays, tuples, paths,
+    and typed records with a ``to_dict()`` (a run spec, a run summary)."""
+    if callable(getattr(o, "to_dict", None)):
+        return o.to_dict()
     if isinstance(o, np.integer):
         return int(o)
     if isinstance(o, np.floating):
