@@ -33,6 +33,8 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
+from cnc_interp.runspec import RunSpec
+
 from cnc_analysis.metrics.iso230 import CircleMetrics
 
 SUMMARY_VERSION = 1
@@ -468,8 +470,6 @@ class RunSummary:
 
     def spec(self):
         """The run's :class:`~cnc_interp.runspec.RunSpec` (None if the summary has none)."""
-        from cnc_interp.runspec import RunSpec
-
         return None if self.run_spec is None else RunSpec.from_dict(_plain(self.run_spec))
 
     def replace(self, **changes) -> "RunSummary":
