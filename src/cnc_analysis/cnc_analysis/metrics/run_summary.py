@@ -70,11 +70,22 @@ def _fields(cls, d: Mapping) -> dict:
     return {k: v for k, v in d.items() if k in names}
 
 
+class _Record:
+    """A flat part of the summary: its JSON is its fields, in their order."""
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: Mapping):
+        return cls(**_fields(cls, d))
+
+
 # ----------------------------------------------------------------- program, sampling, machine
 
 
 @dataclass(frozen=True)
-class ProgramSummary:
+class ProgramSummary(_Record):
     """The part program: its name and source, segment counts, path length
     [m] and the highest cutting feed [m/s]."""
 
@@ -84,14 +95,6 @@ class ProgramSummary:
     cutting_segments: int
     length_m: float
     feed_m_s: float
-
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: Mapping) -> "ProgramSummary":
-        return cls(d.get("name", ""), d.get("source", ""), d.get("segments", 0), d.get("cutting_segments", 0),
-                   d.get("length_m", 0.0), d.get("feed_m_s", 0.0))
 
 
 @dataclass(frozen=True)
@@ -144,25 +147,18 @@ class SamplingSummary:
 
 
 @dataclass(frozen=True)
-class MachineRef:
+class MachineRef(_Record):
     """Which machine ran: its preset name and the file it came from."""
 
     name: str
     source: str
-
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: Mapping) -> "MachineRef":
-        return cls(d.get("name", ""), d.get("source", ""))
 
 
 # ----------------------------------------------------------------- per axis
 
 
 @dataclass(frozen=True)
-class AxisSummary:
+class AxisSummary(_Record):
     """One axis: its gains and derived figures
     (:meth:`cnc_axis_drive.params.DriveParams.derived`), the steady
     following error ``F / K_s`` at the program's feed, and what the run did
@@ -184,9 +180,6 @@ class AxisSummary:
     saturated_samples: int
     fault_sample: int | None
 
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
     @classmethod
     def from_dict(cls, d: Mapping) -> "AxisSummary":
         vals = {f.name: d.get(f.name) for f in dataclasses.fields(cls)}
@@ -198,7 +191,7 @@ class AxisSummary:
 
 
 @dataclass(frozen=True)
-class ContourErrorSummary:
+class ContourErrorSummary(_Record):
     """The signed contour error of the table, positive outside, over the
     ``samples`` samples that have one [m]: largest magnitude, RMS, largest
     outside and largest inside (both >= 0 when the contour crosses)."""
@@ -209,16 +202,9 @@ class ContourErrorSummary:
     max_inside_m: float
     samples: int
 
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: Mapping) -> "ContourErrorSummary":
-        return cls(**_fields(cls, d))
-
 
 @dataclass(frozen=True)
-class CirclePrediction:
+class CirclePrediction(_Record):
     """The closed forms of a circle (:mod:`cnc_analysis.metrics.predict`)
     [m]: radius loss ``R (1 - |G(e^{jwTs})|)`` of the sampled loop (mean of
     X and Y, and each), of the continuous loop, and the 45-degree mismatch
@@ -237,10 +223,6 @@ class CirclePrediction:
         if self.mismatch_ellipse_uncoupled_m is None:
             del d["mismatch_ellipse_uncoupled_m"]
         return d
-
-    @classmethod
-    def from_dict(cls, d: Mapping) -> "CirclePrediction":
-        return cls(**_fields(cls, d))
 
 
 @dataclass(frozen=True)
@@ -293,7 +275,7 @@ class LatencyHistogram:
 
 
 @dataclass(frozen=True)
-class Overrun:
+class Overrun(_Record):
     """A late sample: its index, due time [s] and lateness [s]."""
 
     sample: int
@@ -337,7 +319,7 @@ class LatencyReport:
         if self.samples:
             d.update(p50_s=self.p50_s, p99_s=self.p99_s, p99_9_s=self.p99_9_s, max_s=self.max_s, min_s=self.min_s,
                      mean_s=self.mean_s, histogram=self.histogram.to_dict() if self.histogram else None,
-                     worst_overruns=[dataclasses.asdict(w) for w in self.worst_overruns])
+                     worst_overruns=[w.to_dict() for w in self.worst_overruns])
         return _sorted({**d, **_plain(self.extra)})
 
     @classmethod
@@ -349,12 +331,12 @@ class LatencyReport:
         h = d.get("histogram")
         vals["histogram"] = None if h is None else LatencyHistogram(h["bin_s"], tuple(h["counts"]), h.get("over", 0),
                                                                     h.get("under", 0))
-        vals["worst_overruns"] = tuple(Overrun(**w) for w in d.get("worst_overruns") or ())
+        vals["worst_overruns"] = tuple(Overrun.from_dict(w) for w in d.get("worst_overruns") or ())
         return cls(**vals)
 
 
 @dataclass(frozen=True)
-class StallReport:
+class StallReport(_Record):
     """A graph run ended because one node stopped: which node, the sample
     its stream stops at, where the others are, the timeout [s]."""
 
@@ -363,12 +345,9 @@ class StallReport:
     others_at_sample: int
     timeout_s: float
 
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
     @classmethod
     def from_dict(cls, d: Mapping | None) -> "StallReport | None":
-        return None if d is None else cls(**_fields(cls, d))
+        return None if d is None else super().from_dict(d)
 
 
 @dataclass(frozen=True)
