@@ -100,7 +100,12 @@ def main(argv=None) -> int:
     for name, prog, step_m, min_points in programs:
         for mode in ("blend", "exact-stop"):
             pl = plan(prog, PlannerConfig(mode, lim))
-            t_opt = toppra_time_s(pl, step_m=step_m, min_points=min_points)
+            try:
+                t_opt = toppra_time_s(pl, step_m=step_m, min_points=min_points)
+            except RuntimeError as exc:  # toppra's LP found the grid infeasible somewhere
+                print(f"{name:48s} {mode:11s} {pl.motion_time_s:10.3f}  toppra failed: {exc}", flush=True)
+                out["toppra_failed"] = out.get("toppra_failed", []) + [f"{name} {mode}"]
+                continue
             r = pl.motion_time_s / t_opt
             out["toppra"].append({"program": name, "mode": mode, "planner_s": pl.motion_time_s,
                                   "toppra_s": t_opt, "ratio": r, "toppra_step_mm": step_m * 1e3})
