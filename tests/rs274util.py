@@ -57,8 +57,14 @@ def run_rs274(path: Path, tool_table: Path | None = None, cwd: Path | None = Non
     if tool_table is not None:
         cmd += ["-t", str(tool_table)]
     cmd.append(str(Path(path).name if cwd else path))
-    p = subprocess.run(cmd, stdin=subprocess.DEVNULL, capture_output=True, text=True, errors="replace",
-                       cwd=cwd, timeout=timeout_s)
+    for _attempt in range(2):
+        p = subprocess.run(cmd, stdin=subprocess.DEVNULL, capture_output=True, text=True, errors="replace",
+                           cwd=cwd, timeout=timeout_s)
+        # rs274 always names what it refuses; a failure that prints nothing (seen once
+        # on a machine at load 12) is the process, not the program: run it once more
+        said = [ln for ln in p.stderr.splitlines() if ln.strip() and ln.strip() != "executing"]
+        if p.returncode == 0 or (p.returncode > 0 and said):
+            break
     out = p.stdout.splitlines() + p.stderr.splitlines()
     calls = []
     other = []
