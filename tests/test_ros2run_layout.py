@@ -87,17 +87,3 @@ def test_ros2_run_refuses_a_bad_parameter(tmp_path):
                        capture_output=True, text=True, timeout=60, env=ros_env())
     assert r.returncode == 2
     assert "j_kg_m2" in r.stderr and "kg m^2" in r.stderr
-
-
-def test_launch_file_names_installed_executables_and_presets():
-    """The launch file (for installs with ros2 launch) points at what is installed."""
-    from ament_index_python.packages import get_package_share_directory
-
-    share = Path(get_package_share_directory("cnc_bringup"))
-    root = ET.parse(share / "launch" / "circle_test.launch.xml").getroot()
-    nodes = root.findall("node")
-    assert sorted(n.get("name") for n in nodes) == ["analysis", "interpolator", "x_drive", "y_drive"]
-    for n in nodes:
-        executable(n.get("pkg"), n.get("exec"))
-    default = next(a for a in root.findall("arg") if a.get("name") == "machine").get("default")
-    assert (share / "config" / default).is_file()

@@ -14,7 +14,7 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ('share/' + package_name + '/config', sorted(glob('cnc_bringup/config/*.yaml'))),
         ('share/' + package_name + '/programs', sorted(glob('cnc_bringup/programs/*.ngc'))),
-        ('share/' + package_name + '/launch', sorted(glob('launch/*.launch.xml'))),
+        ('share/' + package_name + '/launch', sorted(glob('launch/*.launch.py'))),
     ],
     install_requires=["setuptools"],
     zip_safe=False,

@@ -36,7 +36,7 @@ from cnc_interp.cdr import pack_vector3_stamped, parse_joint_state
 from cnc_interp.ros_main import run_node
 from cnc_interp.spec import interpolator_from_run_info
 
-from .bagio import BagRecorder, RunSamples, graph_extra, machine_from_params, result_from_samples
+from .bagio import BagRecorder, RunSamples, bag_qos, graph_extra, machine_from_params, result_from_samples
 from .batch import lag_window_m
 from .contour import contour_error
 from .machine import AXES
@@ -62,7 +62,9 @@ class AnalysisNode(Node):
         self.out_dir.mkdir(parents=True, exist_ok=True)
         if (self.out_dir / "summary.json").exists():
             raise ValueError(f"{self.out_dir / 'summary.json'} already exists; not overwriting a recorded run")
-        self.bag = BagRecorder(self.out_dir / "bag")
+        # each topic's connection carries its publishers' offered QoS, as rosbag2 records it
+        self.bag = BagRecorder(self.out_dir / "bag", offered=lambda topic: [
+            bag_qos(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)])
         self.window = int(self.get_parameter("window").value)
         self.end_timeout_s = float(self.get_parameter("end_timeout_s").value)
         self.exit_on_end = bool(self.get_parameter("exit_on_end").value)

@@ -10,7 +10,10 @@ messages the analysis writes itself are serialised with rosbags.
 from __future__ import annotations
 
 import json
+import os
+import re
 from dataclasses import dataclass, field
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -46,10 +49,54 @@ def typestore():
     return get_typestore(Stores.ROS2_JAZZY)
 
 
-class BagRecorder:
-    """Writes a run's topics into a new bag directory (never overwrites)."""
+def ros_distro() -> str:
+    """The ROS 2 distribution these nodes run on: ``$ROS_DISTRO`` (set by an
+    apt install's setup.bash), else the PyPI wheels' own name
+    (``ros-jazzy-rclpy``), else rclpy's major version (7 Jazzy, 9 Kilted)."""
+    env = os.environ.get("ROS_DISTRO", "").strip()
+    if env:
+        return env
+    names = {(d.metadata["Name"] or "").lower() for d in metadata.distributions()}
+    for name in sorted(names):
+        if name.startswith("ros-") and name.endswith("-rclpy") and name != "ros-rclpy":
+            return name[len("ros-"):-len("-rclpy")]
+    try:
+        major = int(metadata.version("ros-rclpy").split(".")[0])
+    except (metadata.PackageNotFoundError, ValueError):
+        return "unknown"
+    return {3: "humble", 7: "jazzy", 9: "kilted"}.get(major, "unknown")
 
-    def __init__(self, path: str | Path, topics: dict[str, str] = RUN_TOPICS):
+
+def bag_qos(profile):
+    """rosbags' :class:`Qos` of an rclpy ``QoSProfile`` (as the graph reports a
+    publisher's offer: history UNKNOWN and depth 0 come from DDS, which does
+    not share them; infinite durations are ``RMW_DURATION_INFINITE``)."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+    t = lambda d: QosTime(*divmod(int(d.nanoseconds), 1_000_000_000))  # noqa: E731
+    return Qos(
+        history=QosHistory(int(profile.history)), depth=int(profile.depth),
+        reliability=QosReliability(int(profile.reliability)), durability=QosDurability(int(profile.durability)),
+        deadline=t(profile.deadline), lifespan=t(profile.lifespan), liveliness=QosLiveliness(int(profile.liveliness)),
+        liveliness_lease_duration=t(profile.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions),
+    )
+
+
+class BagRecorder:
+    """Writes a run's topics into a new bag directory (never overwrites).
+
+    A topic's connection is added when its first message is written, with the
+    QoS profiles its publishers offer at that moment (``offered(topic)``, a
+    list of rosbags :class:`Qos`, as rosbag2's recorder takes them from the
+    graph): metadata.yaml then holds them as rosbag2 writes version 8, one
+    YAML string of the profile list per topic, which ``ros2 bag play`` reads
+    to offer the same reliability and durability. ``ros_distro`` is the real
+    distribution (rosbags itself writes ``rosbags`` there).
+    """
+
+    def __init__(self, path: str | Path, topics: dict[str, str] = RUN_TOPICS, offered=None,
+                 distro: str | None = None):
         from rosbags.rosbag2 import StoragePlugin, Writer
 
         self.path = Path(path)
@@ -58,14 +105,22 @@ class BagRecorder:
         self.store = typestore()
         self.writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
+        self.types = dict(topics)
+        self.offered = offered or (lambda topic: [])
+        self.distro = distro or ros_distro()
         self.conns = {}
-        for topic, msgtype in topics.items():
-            self.conns[topic] = self.writer.add_connection(topic, msgtype, typestore=self.store)
         self.counts = {t: 0 for t in topics}
         self.closed = False
 
+    def _connection(self, topic: str):
+        conn = self.conns.get(topic)
+        if conn is None:
+            conn = self.conns[topic] = self.writer.add_connection(
+                topic, self.types[topic], typestore=self.store, offered_qos_profiles=list(self.offered(topic)))
+        return conn
+
     def write(self, topic: str, t_ns: int, data: bytes) -> None:
-        self.writer.write(self.conns[topic], int(t_ns), bytes(data))
+        self.writer.write(self._connection(topic), int(t_ns), bytes(data))
         self.counts[topic] += 1
 
     def write_string(self, topic: str, t_ns: int, text: str) -> None:
@@ -73,9 +128,19 @@ class BagRecorder:
         self.write(topic, t_ns, self.store.serialize_cdr(String(data=text), "std_msgs/msg/String"))
 
     def close(self) -> None:
-        if not self.closed:
-            self.closed = True
-            self.writer.close()
+        """Close the bag; ``ros_distro`` goes into metadata.yaml and into the
+        copy of it that the MCAP file holds."""
+        if self.closed:
+            return
+        self.closed = True
+        pattern = re.compile(r"^(\s*ros_distro: )rosbags$", re.M)
+        fix = lambda text: pattern.sub(lambda m: m.group(1) + self.distro, text)  # noqa: E731
+        storage = self.writer.storage
+        close_storage = storage.close
+        storage.close = lambda version, text: close_storage(version, fix(text))
+        self.writer.close()
+        meta = self.path / "metadata.yaml"
+        meta.write_text(fix(meta.read_text()))
 
 
 @dataclass

@@ -1,0 +1,51 @@
+"""The node graph of the paper's circle test, for a ROS 2 install with the
+launch tools (apt ROS 2 Jazzy + colcon)::
+
+    ros2 launch cnc_bringup circle_test.launch.py out_dir:=/tmp/run1 machine:=mismatched
+    ros2 launch cnc_bringup circle_test.launch.py out_dir:=/tmp/run2 machine:=/abs/path/my_machine.yaml
+
+``machine`` is a preset name (paper, mismatched) or a path to a parameter
+file; a file that does not exist stops the launch before any node starts
+(exit code 1, the file named). ``cnc-sim`` does the same as separate
+processes and also prints the summary, picks a free ROS_DOMAIN_ID and never
+overwrites an output directory; here ``out_dir`` must be new too.
+"""
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+from cnc_bringup.launch_support import machine_params_file, out_dir
+
+ARGS = {
+    "machine": ("paper", "preset name (paper, mismatched) or path to a machine parameter file"),
+    "out_dir": (None, "run output directory (new): bag/ and summary.json"),
+    "feed_mm_min": ("2000.0", "feed F [mm/min]"),
+    "circle_diameter_mm": ("44.0", "test circle diameter [mm]"),
+    "timing_mode": ("lockstep", "lockstep or realtime"),
+}
+
+
+def _nodes(context):
+    arg = lambda name: LaunchConfiguration(name).perform(context)  # noqa: E731
+    params = machine_params_file(arg("machine"))  # ValueError: the launch fails, naming the file
+    out = out_dir(arg("out_dir"))
+    return [
+        Node(package="cnc_analysis", executable="analysis", name="analysis", output="screen",
+             parameters=[params, {"out_dir": out}]),
+        Node(package="cnc_axis_drive", executable="axis_drive", name="x_drive", output="screen",
+             parameters=[params, {"axis": "x"}]),
+        Node(package="cnc_axis_drive", executable="axis_drive", name="y_drive", output="screen",
+             parameters=[params, {"axis": "y"}]),
+        Node(package="cnc_interp", executable="interpolator", name="interpolator", output="screen",
+             parameters=[params, {"feed_mm_min": float(arg("feed_mm_min")),
+                                  "circle_diameter_mm": float(arg("circle_diameter_mm")),
+                                  "timing_mode": arg("timing_mode")}]),
+    ]
+
+
+def generate_launch_description():
+    decl = [DeclareLaunchArgument(name, **({"default_value": d} if d is not None else {}), description=desc)
+            for name, (d, desc) in ARGS.items()]
+    return LaunchDescription(decl + [OpaqueFunction(function=_nodes)])

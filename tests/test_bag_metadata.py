@@ -1,0 +1,100 @@
+"""The bag's metadata as rosbag2 writes it: each topic's offered QoS profiles
+(what ``ros2 bag play`` offers again) and the real ROS distribution."""
+
+import os
+import subprocess
+import sys
+from importlib import metadata
+
+import pytest
+import yaml
+
+from rosutil import ros_env, started
+
+pytestmark = pytest.mark.timeout(180)
+
+SMALL = ["--machine", "paper", "--diameter", "6", "--feed", "3000", "--ts-rule", "fixed", "--ts", "1",
+         "--settle", "0.02"]
+# rmw's enum values, as version 8 metadata stores them (rmw/types.h)
+RELIABLE, TRANSIENT_LOCAL, VOLATILE = 1, 1, 2
+
+
+@pytest.fixture(scope="module")
+def bag(tmp_path_factory):
+    out = tmp_path_factory.mktemp("meta") / "run"
+    cmd = [sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--no-plots",
+           "--domain-id", os.environ["ROS_DOMAIN_ID"], "--out", str(out), *SMALL]
+    with started(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env()) as p:
+        _, se = p.communicate(timeout=150)
+    assert p.returncode == 0, se[-3000:]
+    return out / "bag"
+
+
+@pytest.fixture(scope="module")
+def info(bag):
+    return yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+
+
+def offers(info) -> dict:
+    """topic -> list of offered profiles, parsed from the YAML string."""
+    out = {}
+    for t in info["topics_with_message_count"]:
+        text = t["topic_metadata"]["offered_qos_profiles"]
+        assert isinstance(text, str), "version 8 keeps the profile list as one YAML string"
+        out[t["topic_metadata"]["name"]] = yaml.safe_load(text)
+    return out
+
+
+def test_every_topic_records_its_publishers_offers(info):
+    from cnc_interp import contract as c
+
+    assert info["version"] == 8
+    got = offers(info)
+    # the contract's profiles, as each publisher was built with them
+    want = {
+        "/cnc/setpoint": c.data_qos(), "/cnc/x/feedback": c.data_qos(), "/cnc/y/feedback": c.data_qos(),
+        "/cnc/contour_error": c.data_qos(), "/cnc/run_info": c.latched_qos(), "/cnc/x/drive_params": c.latched_qos(),
+        "/cnc/program_end": c.latched_qos(), "/cnc/summary": c.latched_qos(),
+    }
+    for topic, q in want.items():
+        assert got[topic], f"{topic}: no offered profile recorded"
+        for p in got[topic]:
+            assert (p["reliability"], p["durability"]) == (int(q.reliability), int(q.durability)), topic
+            assert set(p) == {"history", "depth", "reliability", "durability", "deadline", "lifespan", "liveliness",
+                              "liveliness_lease_duration", "avoid_ros_namespace_conventions"}
+            assert set(p["deadline"]) == {"sec", "nsec"}
+    assert all(p["durability"] == VOLATILE for p in got["/clock"])
+    # both drives publish /diagnostics; at least the first one seen is recorded
+    assert 1 <= len(got["/diagnostics"]) <= 2
+
+
+def test_rosbags_reads_the_profiles_back(bag):
+    from rosbags.highlevel import AnyReader
+    from rosbags.interfaces import QosDurability, QosReliability
+
+    with AnyReader([bag]) as r:
+        conn = next(c for c in r.connections if c.topic == "/cnc/setpoint")
+        (q,) = conn.ext.offered_qos_profiles
+    assert q.reliability == QosReliability.RELIABLE and q.durability == QosDurability.TRANSIENT_LOCAL
+
+
+def test_mcap_channels_carry_the_same_profiles(bag, info):
+    from mcap.reader import make_reader
+
+    with open(next(bag.glob("*.mcap")), "rb") as f:
+        summary = make_reader(f).get_summary()
+    channels = {ch.topic: ch.metadata["offered_qos_profiles"] for ch in summary.channels.values()}
+    for t in info["topics_with_message_count"]:
+        md = t["topic_metadata"]
+        assert channels[md["name"]] == md["offered_qos_profiles"]
+
+
+def test_ros_distro_is_the_real_one(bag, info):
+    from mcap.reader import make_reader
+
+    major = int(metadata.version("ros-rclpy").split(".")[0])
+    want = os.environ.get("ROS_DISTRO") or {7: "jazzy", 9: "kilted"}[major]
+    assert info["ros_distro"] == want
+    with open(next(bag.glob("*.mcap")), "rb") as f:
+        (rec,) = [m for m in make_reader(f).iter_metadata() if m.name == "rosbag2"]
+    assert yaml.safe_load(rec.metadata["serialized_metadata"])["ros_distro"] == want
