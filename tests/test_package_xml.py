@@ -106,7 +106,7 @@ def test_package_xml_is_a_format3_ament_python_package(pkg):
 
 
 def test_the_scan_sees_imports_inside_functions():
-    # analysis_node imports rosbags only through bagio; the batch CLI imports matplotlib lazily
+    # rosbags and matplotlib are imported inside functions (io.bags, presentation)
     mods = imported_modules("cnc_analysis")
     assert {"rosbags", "matplotlib", "rclpy", "numpy"} <= set(mods)
     assert "json" not in mods and "cnc_analysis" not in mods

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cnc_analysis.machine import preset_path
+from cnc_analysis.simulation.machine import preset_path
 
 
 def machine_params_file(machine: str) -> str:
