@@ -31,6 +31,7 @@ from std_msgs.msg import String
 from cnc_interp.ros import contract as c
 from cnc_interp.ros.cdr import parse_joint_state
 from cnc_interp.ros.main import run_node
+from cnc_interp.ros.params import accept_whole_numbers_for_doubles
 from cnc_interp.runspec import interpolator_from_run_info
 
 from .cross_coupling import CrossCouplingParams, cross_coupling_correction, path_table
@@ -59,8 +60,7 @@ def _descriptor(name: str) -> ParameterDescriptor:
         d.type = ParameterType.PARAMETER_INTEGER
         d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
     else:
-        d.type = ParameterType.PARAMETER_DOUBLE
-        d.dynamic_typing = True  # a YAML "10" is as good as "10.0"
+        d.type = ParameterType.PARAMETER_DOUBLE  # static: a whole number is taken as a double (ros/params.py)
         if math.isfinite(hi):
             d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
         elif lo_incl:
@@ -70,18 +70,35 @@ def _descriptor(name: str) -> ParameterDescriptor:
     return d
 
 
+def _unused_descriptor(name: str, owner: str) -> ParameterDescriptor:
+    """A preset entry this drive does not use (the other axis' section, the
+    machine's Fmax): declared so that ``ros2 param load`` of a whole preset
+    succeeds; a change is accepted and ignored, with a warning."""
+    d = _descriptor(name) if name in PARAM_SPECS else ParameterDescriptor(type=ParameterType.PARAMETER_DOUBLE)
+    d.description = f"not used by this drive: {owner} (declared so that a whole preset file loads)"
+    d.floating_point_range, d.integer_range, d.additional_constraints = [], [], ""
+    return d
+
+
 class AxisDriveNode(Node):
     def __init__(self, axis: str | None = None, **kwargs):
         super().__init__(kwargs.pop("node_name", None) or f"{axis or 'axis'}_drive", **kwargs)
-        self.declare_parameter("axis", axis or "x", ParameterDescriptor(
-            description="which axis: x or y", read_only=True, dynamic_typing=True))
+        self.declare_parameter("axis", axis, ParameterDescriptor(
+            description="which axis: x or y (required)", read_only=True, dynamic_typing=True))
         self.axis = self.get_parameter("axis").value
         if self.axis is True:
             self.axis = "y"  # `-p axis:=y` reaches rclpy as YAML 1.1's boolean true
+        if self.axis is None:
+            raise ValueError("parameter axis is required: -p axis:=x or -p axis:=y")
         if self.axis not in c.AXES:
             raise ValueError(f"parameter axis must be 'x' or 'y', got {self.axis!r}")
+        self.other = "y" if self.axis == "x" else "x"
+        drive_doubles = [f.name for f in dataclasses.fields(DriveParams)
+                         if f.name not in _BOOL_FIELDS and f.name not in _INT_FIELDS] + ["ks_per_s"]
+        accept_whole_numbers_for_doubles(self, [f"{ax}.{n}" for ax in c.AXES for n in drive_doubles] + [
+            "cross_coupling.kcc", "cross_coupling.max_correction_m", "machine.fmax_mm_min"])
         self.declare_parameter("window", c.DEFAULT_WINDOW, ParameterDescriptor(description="lockstep window [samples] (QoS depth)", read_only=True))
-        self.declare_parameter("machine.name", "machine", ParameterDescriptor(description="machine preset name (for reports)", read_only=True))
+        self.declare_parameter("machine.name", "machine", ParameterDescriptor(description="machine preset name (for reports)"))
         self.declare_parameter("exit_on_end", True, ParameterDescriptor(description="exit when the run's summary is published", read_only=True))
         defaults = DriveParams()
         for f in dataclasses.fields(DriveParams):
@@ -89,14 +106,20 @@ class AxisDriveNode(Node):
         self.declare_parameter(
             f"{self.axis}.ks_per_s", 0.0,
             ParameterDescriptor(description="servo gain K_s [1/s]; > 0 sets Kp from it, 0 = use kp_bit_per_m",
-                                type=ParameterType.PARAMETER_DOUBLE, dynamic_typing=True),
+                                type=ParameterType.PARAMETER_DOUBLE),
         )
+        self.unused = {f"{self.other}.{f.name}": (getattr(defaults, f.name), f"the {self.other} drive's") for f in
+                       dataclasses.fields(DriveParams)}
+        self.unused[f"{self.other}.ks_per_s"] = (0.0, f"the {self.other} drive's")
+        self.unused["machine.fmax_mm_min"] = (10000.0, "the machine's maximum feed [mm/min], for the reports")
+        for name, (default, owner) in self.unused.items():
+            self.declare_parameter(name, default, _unused_descriptor(name.split(".", 1)[1], owner))
         self.declare_parameter("cross_coupling.kcc", 0.0, ParameterDescriptor(
             description="cross-coupled contour control gain [1] (Koren): metres of command per metre of contour "
-                        "error, shared by both drives; 0 = off", type=ParameterType.PARAMETER_DOUBLE, dynamic_typing=True,
+                        "error, shared by both drives; 0 = off", type=ParameterType.PARAMETER_DOUBLE,
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=100.0, step=0.0)]))
         self.declare_parameter("cross_coupling.max_correction_m", 0.001, ParameterDescriptor(
-            description="largest cross-coupling correction [m]", type=ParameterType.PARAMETER_DOUBLE, dynamic_typing=True))
+            description="largest cross-coupling correction [m]", type=ParameterType.PARAMETER_DOUBLE))
         self.params = self._params_from(self._current_values())  # ValueError: exit 2 at start-up
         self.cc = self._cc_from({n: p.value for n, p in self.get_parameters_by_prefix("cross_coupling").items()})
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -119,10 +142,9 @@ class AxisDriveNode(Node):
         self.pub_params = self.create_publisher(String, c.drive_params_topic(self.axis), c.latched_qos())
         self.pub_diag = self.create_publisher(DiagnosticArray, c.TOPIC_DIAGNOSTICS, 50)
         self.create_subscription(String, c.TOPIC_RUN_INFO, self._on_run_info, c.latched_qos())
-        self.create_subscription(JointState, c.TOPIC_SETPOINT, self._on_setpoint, c.data_qos(window), raw=True)
+        self.create_subscription(JointState, c.TOPIC_SETPOINT, self._on_setpoint, c.setpoint_qos(window), raw=True)
         self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_qos())
         self.create_timer(DIAG_PERIOD_S, self._publish_diagnostics)
-        self.other = "y" if self.axis == "x" else "x"
         self.other_enc: dict[int, float] = {}  # the other axis' encoder by sample (cross-coupling)
         self.segment = self.paths = None
         self.held: list[Setpoint] = []
@@ -156,6 +178,10 @@ class AxisDriveNode(Node):
         return CrossCouplingParams(kcc=values["kcc"], delay_samples=1, max_correction_m=values["max_correction_m"])
 
     def _on_set_parameters(self, params) -> SetParametersResult:
+        ignored = [p.name for p in params if p.name in self.unused]
+        if ignored:
+            self.get_logger().warning(f"{', '.join(ignored)}: not used by the {self.axis} drive; ignored")
+        params = [p for p in params if p.name not in self.unused]
         values = self._current_values()
         cc_values = {n: p.value for n, p in self.get_parameters_by_prefix("cross_coupling").items()}
         pre = f"{self.axis}."
@@ -179,11 +205,12 @@ class AxisDriveNode(Node):
         self._ensure_coupling_subscription()
         if self.drive is not None:
             self.drive = DcServoDrive(new, self.drive.ts_ns)  # the state carries over
-        self._publish_params()
+        name = next((p.value for p in params if p.name == "machine.name"), None)  # not set until this returns
+        self._publish_params(name)
         return SetParametersResult(successful=True)
 
-    def _publish_params(self):
-        machine = self.get_parameter("machine.name").value
+    def _publish_params(self, machine: str | None = None):
+        machine = machine or self.get_parameter("machine.name").value
         self.pub_params.publish(String(data=c.dumps({
             "axis": self.axis, "machine": machine, "params": self.params.to_dict(), "cross_coupling": self.cc.to_dict(),
         })))
@@ -286,8 +313,10 @@ class AxisDriveNode(Node):
 
     # ------------------------------------------------------------ diagnostics
     def _status(self, level, message: str, k: int | None = None) -> DiagnosticStatus:
-        st = DiagnosticStatus(level=level, name=f"cnc/{self.axis}_drive", message=message, hardware_id=f"axis_{self.axis}")
-        vals = dict(self.counts)
+        # diagnostic_updater's naming, "node: task"; /diagnostics is global, so the machine's namespace goes along
+        st = DiagnosticStatus(level=level, name=f"{self.get_name()}: {self.axis} axis drive", message=message,
+                              hardware_id=f"axis_{self.axis}")
+        vals = {c.DIAG_NAMESPACE: self.get_namespace(), **self.counts}
         vals["next_sample"] = self.next_k
         vals["fault_sample"] = -1 if self.fault_sample is None else self.fault_sample
         if k is not None:

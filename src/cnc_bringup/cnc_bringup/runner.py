@@ -70,7 +70,7 @@ class Proc:
 def node_commands(args, run_dir: Path, params_file: Path, info: dict, replay_bag: Path | None = None) -> dict[str, list[str]]:
     """The four processes of a run (the replay node in the interpolator's place)."""
     py = sys.executable
-    ra = ["--ros-args", "--params-file", str(params_file)]
+    ra = ["--ros-args", "--params-file", str(params_file), "-r", f"__ns:={c.valid_namespace(getattr(args, 'namespace', '/'))}"]
     window = str(info["window"])
     cmds = {"analysis": [py, "-m", "cnc_analysis.nodes.analysis", *ra, "-r", "__node:=analysis",
                          "-p", f"out_dir:={run_dir}", "-p", f"window:={window}"]}
@@ -82,6 +82,8 @@ def node_commands(args, run_dir: Path, params_file: Path, info: dict, replay_bag
                                 "-p", f"replay_bag:={replay_bag}", "-p", f"timing_mode:={info['mode']}",
                                 "-p", f"window:={window}"]
         return cmds
+    # the nodes take SI parameters (REP 103); the options' shop units are converted once, here
+    opts = interp_options(args)
     interp_p = {
         "ts_rule": info["ts_rule"],
         "scheme": info["scheme"],
@@ -89,15 +91,15 @@ def node_commands(args, run_dir: Path, params_file: Path, info: dict, replay_bag
         "settle_s": repr(float(info["settle_s"])),
         "timing_mode": info["mode"],
         "window": window,
-        "feed_mm_min": repr(float(args.feed)),
-        "circle_diameter_mm": repr(float(args.diameter)),
+        "feed_m_s": repr(float(args.feed) / 60_000.0),
+        "circle_diameter_m": repr(float(args.diameter) * 1e-3),
         "circle_ccw": "false" if args.cw else "true",
-        "chord_tol_um": repr(float(args.chord_tol)),
+        "chord_tol_m": repr(float(opts["chord_tol_m"])),
     }
-    if args.ts is not None:
-        interp_p["ts_ms"] = repr(float(args.ts))
-    if args.accel is not None:
-        interp_p["accel_mm_s2"] = repr(float(args.accel))
+    if opts["ts_s"] is not None:
+        interp_p["ts_s"] = repr(float(opts["ts_s"]))
+    if opts["accel_m_s2"] is not None:
+        interp_p["accel_m_s2"] = repr(float(opts["accel_m_s2"]))
     if args.program:
         interp_p["program"] = str(Path(args.program).resolve())
     cmds["interpolator"] = [py, "-m", "cnc_interp.interpolator_node", *ra, "-r", "__node:=interpolator",
@@ -134,7 +136,7 @@ def stop_all(procs: list[Proc], grace_s: float = 5.0) -> None:
 class Progress:
     """Samples acknowledged by the analysis, as a bar on a terminal."""
 
-    def __init__(self, total: int, enabled: bool):
+    def __init__(self, total: int, enabled: bool, namespace: str = "/"):
         self.total = total
         self.bar = None
         self.ctx = self.node = self.executor = None
@@ -150,7 +152,7 @@ class Progress:
             self.ctx = Context()
             rclpy.init(context=self.ctx)
             self.node = rclpy.create_node("cnc_sim_progress", context=self.ctx, enable_rosout=False,
-                                          start_parameter_services=False)
+                                          start_parameter_services=False, namespace=namespace)
             self.done = 0
             self.node.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, self._on_ack, c.ack_qos())
             self.executor = SingleThreadedExecutor(context=self.ctx)
@@ -195,6 +197,9 @@ def parse_args(argv=None):
     ap.add_argument("--window", type=int, default=c.DEFAULT_WINDOW, help=f"lockstep window [samples] (default {c.DEFAULT_WINDOW})")
     ap.add_argument("--out", type=Path, default=None, help="output directory (must not exist)")
     ap.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one per run)")
+    ap.add_argument("--namespace", default="/", metavar="NAME",
+                    help="ROS namespace of the whole machine (its topics become /NAME/cnc/...); several machines "
+                         "in their own namespaces share one domain (--domain-id)")
     ap.add_argument("--timeout", type=float, default=None, help="give up after this many seconds (default 120 + 20 x machine time)")
     ap.add_argument("--no-plots", action="store_true", help="do not write plots and the HTML report")
     ap.add_argument("--progress", choices=("auto", "on", "off"), default="auto", help="progress bar (auto: on a terminal)")
@@ -255,6 +260,10 @@ def execute(args, machine: Machine, info: dict, cc, replay_bag: Path | None = No
     try:
         if args.domain_id is not None and not 0 <= args.domain_id <= 232:
             raise ValueError(f"--domain-id must be within 0..232, got {args.domain_id}")
+        try:
+            namespace = c.valid_namespace(getattr(args, "namespace", "/"))
+        except ValueError as exc:
+            raise ValueError(f"--namespace: {exc}") from None
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
         run_dir = args.out or Path("runs") / f"{stamp}-{machine.name}"
         if run_dir.exists():
@@ -292,7 +301,7 @@ def execute(args, machine: Machine, info: dict, cc, replay_bag: Path | None = No
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     show = args.progress == "on" or (args.progress == "auto" and sys.stderr.isatty())
-    progress = Progress(info["n_samples"], show)
+    progress = Progress(info["n_samples"], show, namespace)
     code = 0
     t0 = time.monotonic()
     try:

@@ -36,20 +36,21 @@ from std_msgs.msg import String, UInt64
 from cnc_interp.ros import contract as c
 from cnc_interp.interpolators import SCHEMES, TS_RULES
 from cnc_interp.ros.main import run_node
+from cnc_interp.ros.params import accept_whole_numbers_for_doubles
 from cnc_interp.runspec import blu_of, circle_spec, gcode_spec, make_run_info
 
 PARAMS = {
     # name: (default, description)
     "program": ("", "G-code program file; empty: the test circle below"),
-    "circle_diameter_mm": (44.0, "test circle diameter [mm]"),
+    "circle_diameter_m": (0.044, "test circle diameter [m]"),
     "circle_ccw": (True, "test circle counter-clockwise (G3) if true, clockwise (G2) if false"),
-    "feed_mm_min": (2000.0, "feed F [mm/min] (the circle's, or the G-code default before any F word)"),
+    "feed_m_s": (2000.0 / 60000.0, "feed F [m/s] (the circle's, or the G-code default before any F word)"),
     "ts_rule": ("paper", "sampling-period rule: paper (Ts = BLU pi / F), chord, fixed"),
-    "ts_ms": (1.0, "sampling period [ms] for ts_rule fixed"),
-    "chord_tol_um": (1.0, "chord (sagitta) tolerance [um] for ts_rule chord"),
+    "ts_s": (0.001, "sampling period [s] for ts_rule fixed"),
+    "chord_tol_m": (1e-6, "chord (sagitta) tolerance [m] for ts_rule chord"),
     "scheme": ("exact", "circular interpolation scheme: " + ", ".join(SCHEMES)),
     "quantize_setpoints": (True, "quantise setpoints to BLU words"),
-    "accel_mm_s2": (0.0, "trapezoidal ramp acceleration [mm/s^2]; 0 = none (as in the paper)"),
+    "accel_m_s2": (0.0, "trapezoidal ramp acceleration [m/s^2]; 0 = none (as in the paper)"),
     "settle_s": (0.1, "hold the end point this long [s] after the program"),
     "timing_mode": ("lockstep", "lockstep (as fast as the graph allows) or realtime (wall clock)"),
     "window": (c.DEFAULT_WINDOW, "lockstep: most samples ahead of the slowest acknowledgement"),
@@ -64,6 +65,15 @@ AXIS_PARAMS = {
 }
 
 
+def shop_units(si_value: float, factor: float) -> float:
+    """An SI parameter in the program spec's shop units (``factor`` 60000 for
+    m/s to mm/min, 1000 for m to mm), to 12 significant digits: the decimal a
+    user typed (``--feed 2000`` passed on as 2000/60000 m/s) comes back as the
+    very double the batch simulation parses from it, so graph and batch keep
+    running the same program bit for bit."""
+    return float(f"{float(si_value) * factor:.12g}")
+
+
 class InterpolatorNode(Node):
     """See the module docstring. Subclasses (the bag replay) override
     :meth:`_make_source` and may add timing modes."""
@@ -73,6 +83,8 @@ class InterpolatorNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(kwargs.pop("node_name", self.NODE_NAME), **kwargs)
+        accept_whole_numbers_for_doubles(self, [n for n, (d, _) in PARAMS.items() if isinstance(d, float)] + [
+            f"{ax}.{n}" for ax in c.AXES for n, (d, _) in AXIS_PARAMS.items() if isinstance(d, float)])
         for name, (default, desc) in PARAMS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=desc, read_only=True))
         for ax in c.AXES:
@@ -100,21 +112,21 @@ class InterpolatorNode(Node):
             raise ValueError(f"parameter ts_rule must be one of {', '.join(TS_RULES)}, got {g('ts_rule')!r}")
         if g("scheme") not in SCHEMES:
             raise ValueError(f"parameter scheme must be one of {', '.join(SCHEMES)}, got {g('scheme')!r}")
-        feed = float(g("feed_mm_min"))
+        feed = shop_units(g("feed_m_s"), 60_000.0)  # the program spec is in the CNC's units, mm and mm/min
         if g("program"):
             spec = gcode_spec(g("program"), default_feed_mm_min=feed)
         else:
             if not feed > 0:
-                raise ValueError(f"parameter feed_mm_min must be > 0 [mm/min], got {feed}")
-            spec = circle_spec(g("circle_diameter_mm"), feed, g("circle_ccw"))
+                raise ValueError(f"parameter feed_m_s must be > 0 [m/s], got {g('feed_m_s')}")
+            spec = circle_spec(shop_units(g("circle_diameter_m"), 1e3), feed, g("circle_ccw"))
         blu = tuple(
             blu_of(g(f"{ax}.kg_m_per_rad"), g(f"{ax}.ke_pulses_per_rad"), g(f"{ax}.quadrature")) for ax in c.AXES
         )
-        accel = float(g("accel_mm_s2"))
+        accel = float(g("accel_m_s2"))
         return make_run_info(
-            spec, blu_m=blu, ts_rule=g("ts_rule"), ts_s=float(g("ts_ms")) * 1e-3,
-            chord_tol_m=float(g("chord_tol_um")) * 1e-6, scheme=g("scheme"),
-            quantize_setpoints=bool(g("quantize_setpoints")), accel_m_s2=accel * 1e-3 if accel > 0 else None,
+            spec, blu_m=blu, ts_rule=g("ts_rule"), ts_s=float(g("ts_s")),
+            chord_tol_m=float(g("chord_tol_m")), scheme=g("scheme"),
+            quantize_setpoints=bool(g("quantize_setpoints")), accel_m_s2=accel if accel > 0 else None,
             settle_s=float(g("settle_s")), mode=self.mode, window=self.window,
         )
 
@@ -125,7 +137,7 @@ class InterpolatorNode(Node):
         self.exit_code = 0
         self.done = False
 
-        self.pub_sp = self.create_publisher(JointState, c.TOPIC_SETPOINT, c.data_qos(self.window))
+        self.pub_sp = self.create_publisher(JointState, c.TOPIC_SETPOINT, c.setpoint_qos(self.window))
         self.pub_info = self.create_publisher(String, c.TOPIC_RUN_INFO, c.latched_qos())
         self.pub_end = self.create_publisher(String, c.TOPIC_PROGRAM_END, c.latched_qos())
         self.pub_clock = self.create_publisher(Clock, c.TOPIC_CLOCK, 10) if self.mode == "lockstep" else None

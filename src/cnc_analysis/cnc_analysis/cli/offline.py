@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cnc_interp.ros import contract as c
 from cnc_interp.ros.contract import json_default
 
 from cnc_analysis.io.bags import graph_extra
@@ -114,7 +115,6 @@ def graph_figures(bag, bag_dir: Path, n_ok: int) -> dict:
     bag holds that summary; a bag without one was never finished, so it was
     interrupted.
     """
-    from cnc_interp.ros import contract as c
 
     s = bag.samples
     n = s.n
@@ -183,7 +183,7 @@ def summary_differences(a: dict, b: dict, rel: float = 1e-12, skip=NON_RESULT_KE
 def format_graph(run: OfflineRun) -> str:
     """The recording figures: messages per topic, duplicates, completeness."""
     g = run.summary["graph"]
-    names = {"/cnc/setpoint": "setpoints", "/cnc/x/feedback": "X feedback", "/cnc/y/feedback": "Y feedback"}
+    names = {c.TOPIC_SETPOINT: "setpoints", c.feedback_topic("x"): "X feedback", c.feedback_topic("y"): "Y feedback"}
     rec = ", ".join(f"{names.get(t, t)} {v}" for t, v in g["received"].items())
     dup = sum(g["duplicates"].values())
     lines = [f"recorded  {rec}; duplicates {dup}, out of range {g['out_of_range']}, "

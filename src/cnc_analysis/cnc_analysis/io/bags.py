@@ -27,7 +27,8 @@ from cnc_analysis.simulation.machine import AXES, Machine
 
 BAG_VERSION = 8
 
-#: every topic of a run and its type (rosbag2 "pkg/msg/Type" names)
+#: every topic of a run (contract names, relative to the machine's namespace)
+#: and its type (rosbag2 "pkg/msg/Type" names)
 RUN_TOPICS = {
     c.TOPIC_RUN_INFO: "std_msgs/msg/String",
     c.drive_params_topic("x"): "std_msgs/msg/String",
@@ -86,6 +87,8 @@ def bag_qos(profile):
 class BagRecorder:
     """Writes a run's topics into a new bag directory (never overwrites).
 
+    Topics are written by their contract names (``cnc/setpoint``) and stored
+    fully qualified in ``namespace`` (``/cnc/setpoint``, ``/cell4/cnc/setpoint``).
     A topic's connection is added when its first message is written, with the
     QoS profiles its publishers offer at that moment (``offered(topic)``, a
     list of rosbags :class:`Qos`, as rosbag2's recorder takes them from the
@@ -96,7 +99,7 @@ class BagRecorder:
     """
 
     def __init__(self, path: str | Path, topics: dict[str, str] = RUN_TOPICS, offered=None,
-                 distro: str | None = None):
+                 distro: str | None = None, namespace: str = "/"):
         from rosbags.rosbag2 import StoragePlugin, Writer
 
         self.path = Path(path)
@@ -106,6 +109,7 @@ class BagRecorder:
         self.writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
         self.types = dict(topics)
+        self.namespace = namespace
         self.offered = offered or (lambda topic: [])
         self.distro = distro or ros_distro()
         self.conns = {}
@@ -115,8 +119,9 @@ class BagRecorder:
     def _connection(self, topic: str):
         conn = self.conns.get(topic)
         if conn is None:
+            name = c.qualified(topic, self.namespace)  # the bag holds fully qualified names
             conn = self.conns[topic] = self.writer.add_connection(
-                topic, self.types[topic], typestore=self.store, offered_qos_profiles=list(self.offered(topic)))
+                name, self.types[topic], typestore=self.store, offered_qos_profiles=list(self.offered(name)))
         return conn
 
     def write(self, topic: str, t_ns: int, data: bytes) -> None:
@@ -133,6 +138,8 @@ class BagRecorder:
         if self.closed:
             return
         self.closed = True
+        for topic in self.types:  # every topic recorded is listed, as rosbag2 lists a topic without messages
+            self._connection(topic)
         pattern = re.compile(r"^(\s*ros_distro: )rosbags$", re.M)
         fix = lambda text: pattern.sub(lambda m: m.group(1) + self.distro, text)  # noqa: E731
         storage = self.writer.storage
@@ -235,6 +242,15 @@ class BagContents:
     cross_coupling: dict | None = None
 
 
+def bag_namespace(topics) -> str:
+    """The machine namespace of a bag: where its run info is (``/`` for
+    ``/cnc/run_info``, ``/cell4`` for ``/cell4/cnc/run_info``)."""
+    found = sorted({ns for t in topics if (ns := c.namespace_of(t, c.TOPIC_RUN_INFO)) is not None})
+    if len(found) > 1:
+        raise ValueError(f"bag holds the runs of several machines ({', '.join(found)}); not one run")
+    return found[0] if found else "/"
+
+
 def read_bag(path: str | Path) -> BagContents:
     """Read a bag this project recorded (any rosbag2 reader would do too)."""
     from rosbags.highlevel import AnyReader
@@ -249,29 +265,32 @@ def read_bag(path: str | Path) -> BagContents:
     fault_samples: dict = {}
     buffered = []
     with AnyReader([path], default_typestore=typestore()) as reader:
-        for conn, t_log, raw in reader.messages(connections=reader.connections):
-            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+        ns = bag_namespace([conn.topic for conn in reader.connections])
+        names = {c.qualified(t, ns): t for t in RUN_TOPICS}
+        for conn, t_log, raw in reader.messages(connections=[x for x in reader.connections if x.topic in names]):
+            topic = names[conn.topic]
+            counts[topic] = counts.get(topic, 0) + 1
             msg = reader.deserialize(raw, conn.msgtype)
-            if conn.topic == c.TOPIC_RUN_INFO:
+            if topic == c.TOPIC_RUN_INFO:
                 info = json.loads(msg.data)
-            elif conn.topic in (c.drive_params_topic("x"), c.drive_params_topic("y")):
+            elif topic in (c.drive_params_topic("x"), c.drive_params_topic("y")):
                 d = json.loads(msg.data)
                 params[d["axis"]] = d["params"]
                 params["machine_name"] = d.get("machine", "from bag")
                 params["cross_coupling"] = d.get("cross_coupling")
-            elif conn.topic == c.TOPIC_PROGRAM_END:
+            elif topic == c.TOPIC_PROGRAM_END:
                 end = json.loads(msg.data)
-            elif conn.topic == c.TOPIC_SUMMARY:
+            elif topic == c.TOPIC_SUMMARY:
                 summary = json.loads(msg.data)
-            elif conn.topic == c.TOPIC_DIAGNOSTICS:
-                for st in msg.status:
+            elif topic == c.TOPIC_DIAGNOSTICS:
+                for st in c.own_statuses(msg.status, ns):
                     vals = {kv.key: kv.value for kv in st.values}
                     ax = st.hardware_id.removeprefix("axis_")
                     fs = int(vals.get("fault_sample", -1))
                     if fs >= 0 and ax in AXES:
                         fault_samples[ax] = fs
-            elif conn.topic in (c.TOPIC_SETPOINT, c.feedback_topic("x"), c.feedback_topic("y")):
-                buffered.append((conn.topic, msg, t_log))
+            elif topic in (c.TOPIC_SETPOINT, c.feedback_topic("x"), c.feedback_topic("y")):
+                buffered.append((topic, msg, t_log))
     if info is None:
         raise ValueError(f"bag {path} has no {c.TOPIC_RUN_INFO} message: not a run of this project")
     missing = [ax for ax in AXES if ax not in params]

@@ -32,11 +32,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt64
 
 from cnc_interp.ros import contract as c
-from cnc_interp.ros.cdr import pack_vector3_stamped, parse_joint_state
+from cnc_interp.ros.cdr import header_stamp_ns, pack_vector3_stamped, parse_joint_state
 from cnc_interp.ros.main import run_node
 from cnc_interp.runspec import interpolator_from_run_info
 
-from cnc_analysis.io.bags import BagRecorder, RunSamples, bag_qos, graph_extra, machine_from_params, result_from_samples
+from cnc_analysis.io.bags import RUN_TOPICS, BagRecorder, RunSamples, bag_qos, graph_extra, machine_from_params, result_from_samples
 from cnc_analysis.metrics.contour import lag_window_m
 from cnc_analysis.metrics.contour import contour_error
 from cnc_analysis.simulation.machine import AXES
@@ -52,7 +52,7 @@ PARAMS = {
 
 class AnalysisNode(Node):
     def __init__(self, **kwargs):
-        super().__init__("analysis", **kwargs)
+        super().__init__(kwargs.pop("node_name", "analysis"), **kwargs)
         for name, (default, desc) in PARAMS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=desc, read_only=True))
         out = self.get_parameter("out_dir").value
@@ -63,7 +63,11 @@ class AnalysisNode(Node):
         if (self.out_dir / "summary.json").exists():
             raise ValueError(f"{self.out_dir / 'summary.json'} already exists; not overwriting a recorded run")
         # each topic's connection carries its publishers' offered QoS, as rosbag2 records it
-        self.bag = BagRecorder(self.out_dir / "bag", offered=lambda topic: [
+        # /clock is global: with machines in namespaces it carries every machine's time, so only a
+        # machine in the root namespace records it (the stamps hold the machine time anyway)
+        self.record_clock = self.get_namespace() == "/"
+        topics = {t: ty for t, ty in RUN_TOPICS.items() if t != c.TOPIC_CLOCK or self.record_clock}
+        self.bag = BagRecorder(self.out_dir / "bag", topics, namespace=self.get_namespace(), offered=lambda topic: [
             bag_qos(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)])
         self.window = int(self.get_parameter("window").value)
         self.end_timeout_s = float(self.get_parameter("end_timeout_s").value)
@@ -82,6 +86,9 @@ class AnalysisNode(Node):
         self.fault_samples: dict = {}
         self.program_end: dict | None = None
         self.pending: list[tuple[str, bytes]] = []
+        self.unrecorded: list[tuple[str, bytes, int]] = []  # what came before the run info: its log time needs it
+        self.lockstep = True
+        self.t_machine_ns = 0  # lockstep: the latest sample time k Ts seen
         self.received = {t: 0 for t in (c.TOPIC_SETPOINT, c.feedback_topic("x"), c.feedback_topic("y"))}
         self.duplicates = dict.fromkeys(self.received, 0)
         self.out_of_range = 0
@@ -101,33 +108,55 @@ class AnalysisNode(Node):
         for ax in AXES:
             self.create_subscription(String, c.drive_params_topic(ax), raw(c.drive_params_topic(ax)), lq, raw=True)
             self.create_subscription(JointState, c.feedback_topic(ax), raw(c.feedback_topic(ax)), dq, raw=True)
-        self.create_subscription(JointState, c.TOPIC_SETPOINT, raw(c.TOPIC_SETPOINT), dq, raw=True)
+        self.create_subscription(JointState, c.TOPIC_SETPOINT, raw(c.TOPIC_SETPOINT), c.setpoint_qos(self.window), raw=True)
         self.create_subscription(DiagnosticArray, c.TOPIC_DIAGNOSTICS, raw(c.TOPIC_DIAGNOSTICS), 100, raw=True)
-        self.create_subscription(Clock, c.TOPIC_CLOCK, raw(c.TOPIC_CLOCK), 100, raw=True)
+        if self.record_clock:
+            self.create_subscription(Clock, c.TOPIC_CLOCK, raw(c.TOPIC_CLOCK), 100, raw=True)
         self.create_subscription(String, c.TOPIC_PROGRAM_END, raw(c.TOPIC_PROGRAM_END), lq, raw=True)
         self.create_timer(0.25, self._watchdog)
         self.get_logger().info(f"recording to {self.bag.path}")
 
     # ------------------------------------------------------------ input
-    def _now_ns(self) -> int:
-        return time.time_ns()
+    def _log_ns(self, topic: str, data: bytes, wall_ns: int) -> int:
+        """A message's log time in the bag. Lockstep: the machine time, so the
+        bag plays back as the machine ran: k Ts for a sample message (its
+        stamp), the latest sample time for the others (run info and
+        parameters at 0). Realtime: the wall-clock receive time."""
+        if not self.lockstep:
+            return wall_ns
+        if topic in self.received or topic == c.TOPIC_CONTOUR_ERROR:
+            self.t_machine_ns = max(self.t_machine_ns, header_stamp_ns(data))
+            return header_stamp_ns(data)
+        return self.t_machine_ns
+
+    def _record(self, topic: str, data: bytes, wall_ns: int | None = None):
+        self.bag.write(topic, self._log_ns(topic, data, time.time_ns() if wall_ns is None else wall_ns), data)
 
     def _on_raw(self, topic: str, data: bytes):
         if self.finished:
             return
-        self.bag.write(topic, self._now_ns(), data)
+        own = None
+        if topic == c.TOPIC_DIAGNOSTICS:
+            statuses = deserialize_message(data, DiagnosticArray).status
+            own = c.own_statuses(statuses, self.get_namespace())
+            if statuses and not own:
+                return  # another machine's drive, on the same domain in another namespace
+        if self.info is None and topic != c.TOPIC_RUN_INFO:
+            self.unrecorded.append((topic, bytes(data), time.time_ns()))
+        elif topic != c.TOPIC_RUN_INFO:
+            self._record(topic, data)
         if topic in self.received:
             if self.samples is None:
                 self.pending.append((topic, data))
             else:
                 self._on_sample(topic, data)
         elif topic == c.TOPIC_RUN_INFO:
-            self._on_run_info(json.loads(deserialize_message(data, String).data))
+            self._on_run_info(json.loads(deserialize_message(data, String).data), data)
         elif topic == c.TOPIC_PROGRAM_END:
             self.program_end = json.loads(deserialize_message(data, String).data)
             self._check_end()
         elif topic == c.TOPIC_DIAGNOSTICS:
-            for st in deserialize_message(data, DiagnosticArray).status:
+            for st in own:
                 ax = st.hardware_id.removeprefix("axis_")
                 for kv in st.values:
                     if kv.key == "fault_sample" and int(kv.value) >= 0 and ax in AXES:
@@ -139,10 +168,15 @@ class AnalysisNode(Node):
             self._lag = None  # recomputed from the new parameters
             self.machine_name = d.get("machine", self.machine_name)
 
-    def _on_run_info(self, info: dict):
+    def _on_run_info(self, info: dict, data: bytes):
         if self.info is not None:
             return
         self.info = info
+        self.lockstep = info.get("mode", "lockstep") == "lockstep"
+        self._record(c.TOPIC_RUN_INFO, data)
+        unrecorded, self.unrecorded = self.unrecorded, []
+        for topic, d, wall_ns in unrecorded:
+            self._record(topic, d, wall_ns)
         self.interp = interpolator_from_run_info(info)
         self.ts_ns = int(info["ts_ns"])
         self.samples = RunSamples(int(info["n_samples"]))
@@ -197,8 +231,7 @@ class AnalysisNode(Node):
             m.vector.y = float(ferr_x[i])
             m.vector.z = float(ferr_y[i])
             self.pub_ce.publish(m)
-            self.bag.write(c.TOPIC_CONTOUR_ERROR, self._now_ns(),
-                           pack_vector3_stamped(sec, nsec, m.vector.x, m.vector.y, m.vector.z))
+            self._record(c.TOPIC_CONTOUR_ERROR, pack_vector3_stamped(sec, nsec, m.vector.x, m.vector.y, m.vector.z))
         self.ce_done = hi
         self.last_progress = time.monotonic()
         if hi - 1 - self.acked >= self.block or hi == s.n:
@@ -245,6 +278,9 @@ class AnalysisNode(Node):
         if self.finished:
             return
         self.finished = True
+        for topic, data, wall_ns in self.unrecorded:  # no run info ever came: the receive times
+            self.bag.write(topic, wall_ns, data)
+        self.unrecorded = []
         summary = None
         n_ok = self.samples.complete_prefix() if self.samples is not None else 0
         if self.samples is not None and n_ok >= 2 and all(ax in self.params for ax in AXES):
@@ -255,7 +291,7 @@ class AnalysisNode(Node):
                 self.bag.path, interrupted))
             text = json.dumps(summary, indent=2, default=c.json_default)
             (self.out_dir / "summary.json").write_text(text)
-            self.bag.write_string(c.TOPIC_SUMMARY, self._now_ns(), c.dumps(summary))
+            self.bag.write_string(c.TOPIC_SUMMARY, self._log_ns(c.TOPIC_SUMMARY, b"", time.time_ns()), c.dumps(summary))
             self.summary = summary
             if not interrupted:
                 self.get_logger().info("summary:\n" + format_summary(summary))

@@ -35,6 +35,15 @@ def _doubles(buf, off: int) -> tuple[tuple, int]:
     return vals, off + 8 * n
 
 
+def header_stamp_ns(buf) -> int:
+    """``header.stamp`` [ns] of a serialised message that begins with a
+    ``std_msgs/Header`` (JointState, Vector3Stamped)."""
+    if bytes(buf[:4]) != _ENCAP_LE:
+        raise ValueError("not a little-endian CDR message")
+    sec, nsec = _STAMP.unpack_from(buf, 4)
+    return sec * 1_000_000_000 + nsec
+
+
 def parse_joint_state(buf) -> tuple[int, int, tuple, tuple, tuple]:
     """``(sec, nanosec, position, velocity, effort)`` of a serialised JointState."""
     if bytes(buf[:4]) != _ENCAP_LE:

@@ -4,6 +4,13 @@ Every node imports its topic names and QoS from here, so the contract is
 written down once (and in the README's topic table). Only standard
 ``common_interfaces`` types are used.
 
+The machine's topics are relative names (``cnc/setpoint``): they resolve in
+the node's namespace, so ``-r __ns:=/cell4`` (``cnc-sim --namespace cell4``,
+PushRosNamespace in a launch file) moves a whole machine to
+``/cell4/cnc/...`` and two machines share one domain. ``/diagnostics`` and
+``/clock`` stay global, as ROS tools expect them there. In the root namespace
+the names below are the fully qualified ones.
+
 =========================== ============================ =====================================
 topic                       type                         content
 =========================== ============================ =====================================
@@ -26,22 +33,24 @@ topic                       type                         content
 =========================== ============================ =====================================
 
 The sample index travels in the stamp: ``stamp_ns = k * ts_ns`` exactly, so
-``k = stamp_ns // ts_ns``. Data topics are reliable and transient-local with a
-depth larger than the lockstep window, so a sample is never lost silently: a
-subscriber that matches late still gets the window's history, and a gap in k
-is counted.
+``k = stamp_ns // ts_ns``. Data topics are reliable with a depth larger than
+the lockstep window, so a sample is never lost silently; feedback and contour
+error are transient-local (a subscriber that matches late still gets the
+window's history), setpoints volatile (the interpolator waits for its
+subscribers to match first); a gap in k is counted.
 """
 
 from __future__ import annotations
 
 import json
+import re
 
-TOPIC_SETPOINT = "/cnc/setpoint"
-TOPIC_CONTOUR_ERROR = "/cnc/contour_error"
-TOPIC_RUN_INFO = "/cnc/run_info"
-TOPIC_ANALYSIS_ACK = "/cnc/analysis/ack"
-TOPIC_PROGRAM_END = "/cnc/program_end"
-TOPIC_SUMMARY = "/cnc/summary"
+TOPIC_SETPOINT = "cnc/setpoint"
+TOPIC_CONTOUR_ERROR = "cnc/contour_error"
+TOPIC_RUN_INFO = "cnc/run_info"
+TOPIC_ANALYSIS_ACK = "cnc/analysis/ack"
+TOPIC_PROGRAM_END = "cnc/program_end"
+TOPIC_SUMMARY = "cnc/summary"
 TOPIC_DIAGNOSTICS = "/diagnostics"
 TOPIC_CLOCK = "/clock"
 
@@ -51,11 +60,59 @@ ACK_EVERY = 8  # the analysis acknowledges every this many samples
 
 
 def feedback_topic(axis: str) -> str:
-    return f"/cnc/{axis}/feedback"
+    return f"cnc/{axis}/feedback"
 
 
 def drive_params_topic(axis: str) -> str:
-    return f"/cnc/{axis}/drive_params"
+    return f"cnc/{axis}/drive_params"
+
+
+def qualified(topic: str, namespace: str = "/") -> str:
+    """The fully qualified name of a contract topic in ``namespace``
+    (``cnc/setpoint`` in ``/cell4`` is ``/cell4/cnc/setpoint``; a global
+    name stays as it is)."""
+    if topic.startswith("/"):
+        return topic
+    ns = "/" + namespace.strip("/")
+    return f"{ns.rstrip('/')}/{topic}"
+
+
+def namespace_of(fq_topic: str, topic: str) -> str | None:
+    """The namespace in which ``topic`` (relative) has the fully qualified
+    name ``fq_topic``; None if it is not that topic."""
+    suffix = "/" + topic
+    if not fq_topic.endswith(suffix):
+        return None
+    return fq_topic[: -len(suffix)] or "/"
+
+
+def valid_namespace(name: str) -> str:
+    """``name`` as an absolute ROS namespace (``cell4`` -> ``/cell4``);
+    ValueError naming it when it breaks the ROS 2 name rules (tokens of
+    letters, digits and underscores, not starting with a digit)."""
+
+    ns = "/" + str(name).strip().strip("/")
+    if ns != "/" and not re.fullmatch(r"(/[A-Za-z_][A-Za-z0-9_]*)+", ns):
+        raise ValueError(f"namespace {name!r} is not a valid ROS 2 namespace "
+                         "(tokens of letters, digits and _ separated by /, none starting with a digit)")
+    if "__" in ns:
+        raise ValueError(f"namespace {name!r} is not a valid ROS 2 namespace (no double underscores)")
+    return ns
+
+
+#: the drives' DiagnosticStatus key naming their machine's namespace (/diagnostics is global)
+DIAG_NAMESPACE = "namespace"
+
+
+def own_statuses(statuses, namespace: str) -> list:
+    """The statuses of a DiagnosticArray that come from the machine in
+    ``namespace`` (a status without the key counts as the machine's own)."""
+    out = []
+    for st in statuses:
+        ns = next((kv.value for kv in st.values if kv.key == DIAG_NAMESPACE), namespace)
+        if ns == namespace:
+            out.append(st)
+    return out
 
 
 def data_depth(window: int) -> int:
@@ -75,8 +132,17 @@ def _reliable_qos(depth: int, transient_local: bool):
 
 
 def data_qos(window: int = DEFAULT_WINDOW):
-    """Setpoints, feedback, contour error: reliable, transient-local, deep."""
+    """Feedback, contour error: reliable, transient-local, deep."""
     return _reliable_qos(data_depth(window), True)
+
+
+def setpoint_qos(window: int = DEFAULT_WINDOW):
+    """Setpoints: reliable, deep, volatile. The interpolator publishes the
+    first one only once its writer has matched both drives (and the
+    analysis), so no history is needed for them; and a late joiner (``ros2
+    topic echo``) on a transient-local KEEP_LAST writer is told of every
+    sample that fell out of that history as lost ("A message was lost")."""
+    return _reliable_qos(data_depth(window), False)
 
 
 def latched_qos():
