@@ -64,8 +64,10 @@ def test_every_topic_records_its_publishers_offers(info):
                               "liveliness_lease_duration", "avoid_ros_namespace_conventions"}
             assert set(p["deadline"]) == {"sec", "nsec"}
     assert all(p["durability"] == VOLATILE for p in got["/clock"])
-    # both drives publish /diagnostics; at least the first one seen is recorded
-    assert 1 <= len(got["/diagnostics"]) <= 2
+    # both drives publish /diagnostics (1 Hz): when one arrived, its publisher's offer is recorded
+    n_diag = next(t["message_count"] for t in info["topics_with_message_count"]
+                  if t["topic_metadata"]["name"] == "/diagnostics")
+    assert (1 if n_diag else 0) <= len(got["/diagnostics"]) <= 2
 
 
 def test_rosbags_reads_the_profiles_back(bag):
