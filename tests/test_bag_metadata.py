@@ -75,9 +75,40 @@ def test_rosbags_reads_the_profiles_back(bag):
     from rosbags.interfaces import QosDurability, QosReliability
 
     with AnyReader([bag]) as r:
-        conn = next(c for c in r.connections if c.topic == "/cnc/setpoint")
-        (q,) = conn.ext.offered_qos_profiles
-    assert q.reliability == QosReliability.RELIABLE and q.durability == QosDurability.TRANSIENT_LOCAL
+        (sp,) = next(c for c in r.connections if c.topic == "/cnc/setpoint").ext.offered_qos_profiles
+        (fb,) = next(c for c in r.connections if c.topic == "/cnc/x/feedback").ext.offered_qos_profiles
+    assert sp.reliability == QosReliability.RELIABLE and sp.durability == QosDurability.VOLATILE
+    assert fb.reliability == QosReliability.RELIABLE and fb.durability == QosDurability.TRANSIENT_LOCAL
+
+
+def test_lockstep_log_time_is_the_sample_time(bag):
+    """In lockstep the bag's clock is the machine's: a sample message is
+    logged at k Ts (its stamp), every other one at the latest sample time."""
+    import json
+
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag]) as r:
+        info = None
+        last_sample_ns = 0
+        for conn, t_log, raw in r.messages(connections=r.connections):
+            msg = r.deserialize(raw, conn.msgtype)
+            if conn.topic == "/cnc/run_info":
+                info = json.loads(msg.data)
+                assert t_log == 0
+            if hasattr(msg, "header"):
+                stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+                if conn.topic != "/diagnostics":
+                    assert t_log == stamp and stamp % info["ts_ns"] == 0, conn.topic
+                    last_sample_ns = max(last_sample_ns, stamp)
+            if conn.topic == "/cnc/summary":  # written once every sample is in
+                assert t_log == (info["n_samples"] - 1) * info["ts_ns"]
+            elif conn.topic == "/cnc/program_end":  # on its own reader: may overtake the last samples
+                assert t_log <= (info["n_samples"] - 1) * info["ts_ns"]
+        assert last_sample_ns == (info["n_samples"] - 1) * info["ts_ns"]
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["starting_time"]["nanoseconds_since_epoch"] == 0
+    assert meta["duration"]["nanoseconds"] == (info["n_samples"] - 1) * info["ts_ns"]
 
 
 def test_mcap_channels_carry_the_same_profiles(bag, info):

@@ -59,7 +59,7 @@ def run_graph(tmp_path, mode, machine_name="mismatched", drive_extra=(), **inter
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_graph_samples_equal_batch(tmp_path, mode):
-    interp = dict(circle_diameter_mm=10.0, feed_mm_min=3000.0, ts_rule="fixed", ts_ms=1.0, settle_s=0.05)
+    interp = dict(circle_diameter_m=0.010, feed_m_s=0.05, ts_rule="fixed", ts_s=0.001, settle_s=0.05)
     machine, nodes, info, an = run_graph(tmp_path, mode, **interp)
     batch = simulate_interpolated(interpolator_from_run_info(info), machine)
     s = an.samples
@@ -104,7 +104,7 @@ def test_part_program_graph_equals_batch(tmp_path):
     prog = tmp_path / "part.ngc"
     prog.write_text(PART)
     machine, nodes, info, an = run_graph(tmp_path, "lockstep", machine_name="paper", program=str(prog),
-                                         ts_rule="fixed", ts_ms=1.0, settle_s=0.05)
+                                         ts_rule="fixed", ts_s=0.001, settle_s=0.05)
     assert info["program"]["kind"] == "gcode" and info["program"]["text"] == PART
     batch = simulate_interpolated(interpolator_from_run_info(info), machine)
     segs = batch.program.segments  # the G0 to X0 Y0 has no length: the machine starts there
@@ -123,7 +123,7 @@ def test_part_program_graph_equals_batch(tmp_path):
 def test_cross_coupled_graph_equals_the_coupled_batch(tmp_path):
     from cnc_analysis.simulation.coupled import CrossCouplingParams, simulate_coupled
 
-    interp = dict(circle_diameter_mm=10.0, feed_mm_min=3000.0, ts_rule="fixed", ts_ms=1.0, settle_s=0.05)
+    interp = dict(circle_diameter_m=0.010, feed_m_s=0.05, ts_rule="fixed", ts_s=0.001, settle_s=0.05)
     machine, nodes, info, an = run_graph(tmp_path, "lockstep", drive_extra=[Parameter("cross_coupling.kcc", value=2.0)],
                                          **interp)
     it = interpolator_from_run_info(info)
@@ -150,7 +150,7 @@ def test_cross_coupled_graph_equals_the_coupled_batch(tmp_path):
 
 @pytest.mark.parametrize("window", [1, 4])
 def test_small_windows_do_not_stall(tmp_path, window):
-    interp = dict(circle_diameter_mm=4.0, feed_mm_min=3000.0, ts_rule="fixed", ts_ms=1.0, settle_s=0.02, window=window)
+    interp = dict(circle_diameter_m=0.004, feed_m_s=0.05, ts_rule="fixed", ts_s=0.001, settle_s=0.02, window=window)
     machine, nodes, info, an = run_graph(tmp_path, "lockstep", **interp)
     assert an.samples.complete_prefix() == an.samples.n and an.summary["gaps"] == 0
 

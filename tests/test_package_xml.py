@@ -30,7 +30,7 @@ ROSDEP_KEY = {
     "numba": "python3-numba",
 }
 #: Python module -> the PyPI distribution requirements.txt pins (no rosdep key)
-PIP_ONLY = {"rosbags": "rosbags"}
+PIP_ONLY = {"rosbags": "rosbags", "mcap": "mcap"}
 #: dependencies no module imports, and why they are declared
 NOT_IMPORTED = {
     "cnc_bringup": {"ros2launch": "the `ros2 launch` command for launch/*.launch.py"},

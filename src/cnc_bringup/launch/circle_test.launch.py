@@ -39,8 +39,9 @@ def _nodes(context):
         Node(package="cnc_axis_drive", executable="axis_drive", name="y_drive", output="screen",
              parameters=[params, {"axis": "y"}]),
         Node(package="cnc_interp", executable="interpolator", name="interpolator", output="screen",
-             parameters=[params, {"feed_mm_min": float(arg("feed_mm_min")),
-                                  "circle_diameter_mm": float(arg("circle_diameter_mm")),
+             # launch arguments in the CNC's units (mm/min, mm), node parameters in SI (REP 103)
+             parameters=[params, {"feed_m_s": float(arg("feed_mm_min")) / 60_000.0,
+                                  "circle_diameter_m": float(arg("circle_diameter_mm")) * 1e-3,
                                   "timing_mode": arg("timing_mode")}]),
     ]
 
