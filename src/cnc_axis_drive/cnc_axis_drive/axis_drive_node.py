@@ -178,7 +178,8 @@ class AxisDriveNode(Node):
         return CrossCouplingParams(kcc=values["kcc"], delay_samples=1, max_correction_m=values["max_correction_m"])
 
     def _on_set_parameters(self, params) -> SetParametersResult:
-        ignored = [p.name for p in params if p.name in self.unused]
+        # a whole preset loaded again changes none of them: say so only when a value does change
+        ignored = [p.name for p in params if p.name in self.unused and p.value != self.get_parameter(p.name).value]
         if ignored:
             self.get_logger().warning(f"{', '.join(ignored)}: not used by the {self.axis} drive; ignored")
         params = [p for p in params if p.name not in self.unused]
