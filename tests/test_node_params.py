@@ -127,8 +127,8 @@ def test_interpolator_parameters_are_si_and_give_the_shop_units_back():
             Parameter("feed_m_s", value=3000.0 / 60000.0), Parameter("circle_diameter_m", value=0.0123),
             Parameter("ts_rule", value="fixed"), Parameter("ts_s", value=1)])  # a whole number for a double
         try:
-            prog = node.info["program"]
-            assert prog["feed_mm_min"] == 3000.0 and prog["diameter_mm"] == 12.3
+            prog = node.spec.program_source
+            assert prog.feed_mm_min == 3000.0 and prog.diameter_mm == 12.3
             assert node.ts_ns == 1_000_000_000
         finally:
             node.destroy_node()
