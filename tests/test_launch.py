@@ -71,7 +71,8 @@ def test_launch_file_starts_the_four_installed_nodes_after_resolving(monkeypatch
     # the nodes are built in the function that resolves the machine first (so a bad one fails the launch)
     fn = next(f for f in ast.walk(tree) if isinstance(f, ast.FunctionDef) and f.name == "_nodes")
     calls = [getattr(c.func, "id", None) for c in ast.walk(fn) if isinstance(c, ast.Call)]
-    assert "machine_params_file" in calls and "out_dir" in calls and calls.count("Node") == 4
+    assert {"machine_params_file", "out_dir", "valid_namespace"} <= set(calls) and calls.count("Node") == 4
+    assert all(n.get("namespace") is None for n in nodes)  # not a constant: the launch argument
 
 
 def _launch(args, timeout_s=150.0):
