@@ -162,7 +162,7 @@ def test_an_interrupted_bag_is_analysed_over_its_complete_prefix(run, tmp_path, 
     assert "INCOMPLETE" in text and f"280 of {n}" in text
     s = json.loads((out / "summary.json").read_text())
     assert s["interrupted"] is True and s["received"] == 280 and s["graph"]["complete_samples"] == 280
-    assert s["graph"]["received"] == keep and s["graph"]["program_end"] is None
+    assert s["graph"]["received"] == {t.lstrip("/"): v for t, v in keep.items()}  # contract names and s["graph"]["program_end"] is None
     assert s["gaps"] == sum(n - v for v in keep.values())
     # the figures are those of the first 280 samples of the full recording
     full = read_bag(run / "bag")

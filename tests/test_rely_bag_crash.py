@@ -60,13 +60,16 @@ def test_metadata_is_written_at_the_start_and_refreshed(tmp_path):
     meta = lambda: yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]  # noqa: E731
     m0 = meta()  # before any message
     assert m0["message_count"] == 0 and m0["storage_identifier"] == "mcap"
-    assert {t["topic_metadata"]["name"] for t in m0["topics_with_message_count"]} >= {"/cnc/setpoint", "/cnc/run_info"}
+    # a topic is added with its first message (its publishers' offered QoS known then), as rosbag2 adds it
+    assert m0["topics_with_message_count"] == []
     for i in range(5):
         rec.write_string("/cnc/run_info", 10 + i, "{}")
     rec.checkpoint()
     m1 = meta()
     assert m1["message_count"] == 5 and m1["starting_time"]["nanoseconds_since_epoch"] == 10
     assert m1["duration"]["nanoseconds"] == 4
+    assert [(x["topic_metadata"]["name"], x["message_count"]) for x in m1["topics_with_message_count"]] == [
+        ("/cnc/run_info", 5)]
     rec.close()
     assert meta()["message_count"] == 5  # rosbags' own metadata at close agrees
 

@@ -111,6 +111,7 @@ class BagRecorder:
         self.writer.open()
         self.types = dict(topics)
         self.namespace = namespace
+        self.by_name = {c.qualified(t, namespace): t for t in topics}  # a fully qualified name is taken too
         self.offered = offered or (lambda topic: [])
         self.distro = distro or ros_distro()
         self.conns = {}
@@ -134,6 +135,7 @@ class BagRecorder:
         return conn
 
     def write(self, topic: str, t_ns: int, data: bytes) -> None:
+        topic = self.by_name.get(topic, topic)
         self.writer.write(self._connection(topic), int(t_ns), bytes(data))
         self.counts[topic] += 1
 
