@@ -85,22 +85,31 @@ def bag_qos(profile):
     )
 
 
+_CHECKPOINT = ("checkpoint",)  # a queue item: bring file and metadata.yaml up to date
+
+
 class BagRecorder:
     """Writes a run's topics into a new bag directory (never overwrites).
 
-    Topics are written by their contract names (``cnc/setpoint``) and stored
-    fully qualified in ``namespace`` (``/cnc/setpoint``, ``/cell4/cnc/setpoint``).
-    A topic's connection is added when its first message is written, with the
-    QoS profiles its publishers offer at that moment (``offered(topic)``, a
-    list of rosbags :class:`Qos`, as rosbag2's recorder takes them from the
-    graph): metadata.yaml then holds them as rosbag2 writes version 8, one
-    YAML string of the profile list per topic, which ``ros2 bag play`` reads
-    to offer the same reliability and durability. ``ros_distro`` is the real
+    Topics are written by their contract names (``cnc/setpoint``; a fully
+    qualified name is taken too) and stored fully qualified in ``namespace``
+    (``/cnc/setpoint``, ``/cell4/cnc/setpoint``). A topic's connection is
+    added when its first message is written, with the QoS profiles its
+    publishers offer at that moment (``offered(name)``, a list of rosbags
+    :class:`Qos`, as rosbag2's recorder takes them from the graph):
+    metadata.yaml then holds them as rosbag2 writes version 8, one YAML
+    string of the profile list per topic, which ``ros2 bag play`` reads to
+    offer the same reliability and durability. ``ros_distro`` is the real
     distribution (rosbags itself writes ``rosbags`` there).
-    """
 
-    def __init__(self, path: str | Path, topics: dict[str, str] = RUN_TOPICS, offered=None,
-                 distro: str | None = None, namespace: str = "/"):
+    With ``background=True`` the writes go through a queue to a thread of
+    their own, so the caller (the analysis' executor) only hands the bytes
+    over (the offered QoS is still asked for in the caller's thread);
+    :meth:`close` writes what is queued, then closes the bag. An error of the
+    writer thread is raised by the next :meth:`write` or by :meth:`close`."""
+
+    def __init__(self, path: str | Path, topics: dict[str, str] = RUN_TOPICS, background: bool = False,
+                 offered=None, distro: str | None = None, namespace: str = "/"):
         from rosbags.rosbag2 import StoragePlugin, Writer
 
         self.path = Path(path)
@@ -111,32 +120,79 @@ class BagRecorder:
         self.writer.open()
         self.types = dict(topics)
         self.namespace = namespace
-        self.by_name = {c.qualified(t, namespace): t for t in topics}  # a fully qualified name is taken too
-        self.offered = offered or (lambda topic: [])
+        self.by_name = {c.qualified(t, namespace): t for t in topics}
+        self.offered = offered or (lambda name: [])
         self.distro = distro or ros_distro()
-        self.conns = {}
+        self.conns = {}  # topic -> connection (the writer's thread's)
+        self._announced: set = set()  # topics whose connection is made or queued (the caller's thread's)
         self.counts = {t: 0 for t in topics}
         self.closed = False
+        self._queue = None
+        self._thread = None
+        self._error: BaseException | None = None
+        self._on_disk = dict(self.counts)  # what the writer has written (the writer thread's, in background)
+        if background:
+            import queue
+            import threading
+
+            self._queue = queue.SimpleQueue()
+            self._thread = threading.Thread(target=self._drain, name="bag-writer", daemon=True)
+            self._thread.start()
         self.checkpoint()  # metadata.yaml from the start: a crashed recording stays a bag
 
+    def _do(self, item) -> None:
+        if item == _CHECKPOINT:
+            self._checkpoint_now()
+        elif item[0] == "connect":
+            _, topic, offers = item
+            self.conns[topic] = self.writer.add_connection(
+                c.qualified(topic, self.namespace), self.types[topic], typestore=self.store,
+                offered_qos_profiles=offers)
+        else:
+            topic, t_ns, data = item
+            self.writer.write(self.conns[topic], t_ns, data)
+            self._on_disk[topic] += 1
+
+    def _drain(self) -> None:
+        q = self._queue
+        while True:
+            item = q.get()
+            if item is None:
+                return
+            if self._error is None:
+                try:
+                    self._do(item)
+                except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
+                    self._error = exc
+
+    def _submit(self, item) -> None:
+        if self._queue is not None:
+            self._queue.put(item)
+        else:
+            self._do(item)
+
+    def _announce(self, topic: str) -> None:
+        if topic not in self._announced:
+            self._announced.add(topic)
+            self._submit(("connect", topic, list(self.offered(c.qualified(topic, self.namespace)))))
+
     def checkpoint(self) -> None:
-        """Every message so far on disk and in metadata.yaml (see :mod:`bag_recovery`)."""
+        """Every message so far on disk and in metadata.yaml (see :mod:`bag_recovery`);
+        in background mode the writer thread does it after the messages queued before."""
         if not self.closed:
-            from .bag_recovery import checkpoint
+            self._submit(_CHECKPOINT)
 
-            checkpoint(self.writer, {c.qualified(t, self.namespace): n for t, n in self.counts.items()}, self.distro)
+    def _checkpoint_now(self) -> None:
+        from .bag_recovery import checkpoint
 
-    def _connection(self, topic: str):
-        conn = self.conns.get(topic)
-        if conn is None:
-            name = c.qualified(topic, self.namespace)  # the bag holds fully qualified names
-            conn = self.conns[topic] = self.writer.add_connection(
-                name, self.types[topic], typestore=self.store, offered_qos_profiles=list(self.offered(name)))
-        return conn
+        checkpoint(self.writer, {c.qualified(t, self.namespace): n for t, n in self._on_disk.items()}, self.distro)
 
     def write(self, topic: str, t_ns: int, data: bytes) -> None:
+        if self._error is not None:
+            raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
         topic = self.by_name.get(topic, topic)
-        self.writer.write(self._connection(topic), int(t_ns), bytes(data))
+        self._announce(topic)
+        self._submit((topic, int(t_ns), bytes(data)))
         self.counts[topic] += 1
 
     def write_string(self, topic: str, t_ns: int, text: str) -> None:
@@ -148,9 +204,12 @@ class BagRecorder:
         copy of it that the MCAP file holds."""
         if self.closed:
             return
-        self.closed = True
         for topic in self.types:  # every topic recorded is listed, as rosbag2 lists a topic without messages
-            self._connection(topic)
+            self._announce(topic)
+        self.closed = True
+        if self._thread is not None:
+            self._queue.put(None)
+            self._thread.join()
         pattern = re.compile(r"^(\s*ros_distro: )rosbags$", re.M)
         fix = lambda text: pattern.sub(lambda m: m.group(1) + self.distro, text)  # noqa: E731
         storage = self.writer.storage
@@ -159,6 +218,8 @@ class BagRecorder:
         self.writer.close()
         meta = self.path / "metadata.yaml"
         meta.write_text(fix(meta.read_text()))
+        if self._error is not None:
+            raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
 
 
 @dataclass
@@ -237,6 +298,8 @@ def graph_extra(n: int, n_ok: int, received: dict, duplicates: dict, out_of_rang
         },
         "gaps": int(sum(missing.values())),
         "received": int(n_ok),
+        # realtime: the interpolator's latency report (cnc_interp.realtime.latency_report)
+        "latency": (program_end or {}).get("latency"),
         "interrupted": bool(interrupted),
     }
 
