@@ -59,7 +59,7 @@ PARAMS = {
     "program": ("", "G-code program file; empty: the test circle below"),
     "circle_diameter_m": (0.044, "test circle diameter [m]"),
     "circle_ccw": (True, "test circle counter-clockwise (G3) if true, clockwise (G2) if false"),
-    "feed_m_s": (2000.0 / 60000.0, "feed F [m/s] (the circle's, or the G-code default before any F word)"),
+    "feed_m_s": (2000.0 / 60000.0, "feed F [m/s] of the test circle (a G-code program sets its feeds with F)"),
     "ts_rule": ("paper", "sampling-period rule: paper (Ts = BLU pi / F), chord, fixed"),
     "ts_s": (0.001, "sampling period [s] for ts_rule fixed"),
     "chord_tol_m": (1e-6, "chord (sagitta) tolerance [m] for ts_rule chord"),
@@ -148,7 +148,7 @@ class InterpolatorNode(Node):
             raise ValueError(f"parameter scheme must be one of {', '.join(SCHEMES)}, got {g('scheme')!r}")
         feed = shop_units(g("feed_m_s"), 60_000.0)  # the program spec is in the CNC's units, mm and mm/min
         if g("program"):
-            source = ProgramSource.gcode(g("program"), default_feed_mm_min=feed)
+            source = ProgramSource.gcode(g("program"))
         else:
             if not feed > 0:
                 raise ValueError(f"parameter feed_m_s must be > 0 [m/s], got {g('feed_m_s')}")

@@ -31,6 +31,8 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
+from cnc_interp.gcode import parse_program, read_text
+from cnc_interp.rs274.tools import read_tool_table
 from cnc_interp.geometry import Program, circle_program
 from cnc_interp.interpolators import SCHEMES, TS_RULES, Interpolator, sampling_period_ns
 from cnc_interp.ros.contract import DEFAULT_WINDOW
@@ -46,8 +48,9 @@ class ProgramSource:
 
     ``kind = "circle"``: the test circle (``diameter_mm``, ``feed_mm_min``,
     ``ccw``); ``kind = "gcode"``: a G-code file, read once when the spec is
-    made (``path`` for its name, ``text`` its content, ``default_feed_mm_min``
-    the feed before any F word).
+    made (``path`` for its name, ``text`` its content, ``options`` the G-code
+    reader's options of :func:`cnc_interp.gcode.parse_gcode`, JSON-ready: a
+    tool table travels as ``{"tool": diameter}``).
     """
 
     kind: str
@@ -56,7 +59,7 @@ class ProgramSource:
     ccw: bool = True
     path: str | None = None
     text: str | None = None
-    default_feed_mm_min: float | None = None
+    options: dict = field(default_factory=dict)
 
     def __post_init__(self):
         if self.kind not in ("circle", "gcode"):
@@ -67,30 +70,43 @@ class ProgramSource:
         return cls("circle", diameter_mm=float(diameter_mm), feed_mm_min=float(feed_mm_min), ccw=bool(ccw))
 
     @classmethod
-    def gcode(cls, path: str | Path, default_feed_mm_min: float | None = None) -> "ProgramSource":
-        """A G-code program; the file is read now (UTF-8, else Latin-1)."""
-        from cnc_interp.gcode import read_text  # gcode imports geometry only; kept lazy so a circle needs no parser
-
-        return cls("gcode", path=str(path), text=read_text(path), default_feed_mm_min=default_feed_mm_min)
+    def gcode(cls, path: str | Path, **options) -> "ProgramSource":
+        """A G-code program; the file (and a tool table file) is read now
+        (UTF-8, else Latin-1). ``options`` as :func:`cnc_interp.gcode.parse_gcode`."""
+        opts = {k: v for k, v in options.items() if v is not None}
+        if isinstance(opts.get("tool_table"), (str, Path)):
+            opts["tool_table"] = read_tool_table(opts["tool_table"])
+        if isinstance(opts.get("tool_table"), dict):
+            opts["tool_table"] = {str(k): float(v) for k, v in opts["tool_table"].items()}
+        if "subroutine_path" in opts:
+            opts["subroutine_path"] = [str(Path(d).resolve()) for d in opts["subroutine_path"]]
+        if "defines" in opts:
+            opts["defines"] = {str(k): float(v) for k, v in opts["defines"].items()}
+        return cls("gcode", path=str(path), text=read_text(path), options=opts)
 
     def build(self) -> Program:
         """The program (G-code warnings are given here)."""
         if self.kind == "circle":
             return circle_program(self.diameter_mm, self.feed_mm_min, ccw=self.ccw)
-        from cnc_interp.gcode import parse_program  # as in gcode(): a circle needs no parser
-
         path = self.path or "<program>"
         # as cnc_interp.gcode.read_program names it: the file name, the path as source
-        return parse_program(self.text, name=Path(path).name, source=path, default_feed_mm_min=self.default_feed_mm_min)
+        opts = dict(self.options or {})
+        if isinstance(opts.get("tool_table"), dict):
+            opts["tool_table"] = {int(k): float(v) for k, v in opts["tool_table"].items()}
+        return parse_program(self.text, name=Path(path).name, source=path, **opts)
 
     def to_dict(self) -> dict:
         if self.kind == "circle":
             return {"kind": "circle", "diameter_mm": self.diameter_mm, "feed_mm_min": self.feed_mm_min, "ccw": self.ccw}
-        return {"kind": "gcode", "path": self.path, "text": self.text, "default_feed_mm_min": self.default_feed_mm_min}
+        return {"kind": "gcode", "path": self.path, "text": self.text, "options": dict(self.options or {})}
 
     @classmethod
     def from_dict(cls, d: dict) -> "ProgramSource":
         names = {f.name for f in dataclasses.fields(cls)}
+        d = dict(d)
+        if d.pop("default_feed_mm_min", None) is not None:
+            raise ValueError("this run spec gives a default feed for its G-code program: no longer supported "
+                             "(a cutting move needs an F word, as in LinuxCNC)")
         unknown = set(d) - names
         if unknown:
             raise ValueError(f"unknown program field(s) {sorted(unknown)}")

@@ -14,6 +14,8 @@ from cnc_interp.interpolators import SCHEMES, TS_RULES
 from cnc_interp.ros.contract import json_default
 from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
+from cnc_analysis.io.bag_writer import write_result_bag
+from cnc_analysis.io.outdir import make_new_dir, refuse_existing
 from cnc_analysis.metrics.summary import format_summary, summarize
 from cnc_analysis.simulation.batch import simulate_spec
 from cnc_analysis.simulation.machine import load_machine
@@ -25,7 +27,8 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--program", default=None, help="G-code file (default: the circle given by --diameter)")
     ap.add_argument("--diameter", type=float, default=44.0, help="test circle diameter [mm] (default 44)")
     ap.add_argument("--cw", action="store_true", help="run the test circle clockwise (default CCW)")
-    ap.add_argument("--feed", type=float, default=2000.0, help="feed F [mm/min] (default 2000)")
+    ap.add_argument("--feed", type=float, default=2000.0,
+                    help="feed F of the test circle [mm/min] (default 2000); a G-code program sets its own feeds with F")
     ap.add_argument("--ts-rule", choices=TS_RULES, default="paper", help="sampling-period rule (default paper: Ts = BLU pi / F)")
     ap.add_argument("--ts", type=float, default=None, help="sampling period [ms] for --ts-rule fixed")
     ap.add_argument("--chord-tol", type=float, default=1.0, help="chord error tolerance [um] for --ts-rule chord")
@@ -36,6 +39,17 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--kpy-ratio", type=float, default=None, help="set Kpy = ratio * Kpx")
     ap.add_argument("--kcc", type=float, default=0.0,
                     help="cross-coupled contour control gain (Koren), 0 = off; corrections from the encoders of sample k-1")
+    g = ap.add_argument_group("G-code (with --program)")
+    g.add_argument("--define", action="append", default=[], metavar="NAME=VALUE",
+                   help="set a named parameter before the program runs, e.g. --define '_hal[plasmac.cut-feed-rate]=2000' "
+                        "(repeatable)")
+    g.add_argument("--tool-table", default=None, metavar="FILE",
+                   help="LinuxCNC tool table (T1 P1 D0.2 ...): G41/G42 compensate by D/2 of the tool in use [mm]")
+    g.add_argument("--kerf", type=float, default=None, metavar="MM",
+                   help="kerf width [mm] for G41/G42 without a D word or tool table entry (compensates by half)")
+    g.add_argument("--subroutine-path", action="append", default=[], metavar="DIR",
+                   help="directory searched for O-word subroutine files <name>.ngc after the program's own (repeatable)")
+    g.add_argument("--block-delete", action="store_true", help="skip blocks that start with '/' (block delete on)")
 
 
 def cross_coupling_from_args(args):
@@ -48,10 +62,26 @@ def cross_coupling_from_args(args):
         raise ValueError(f"--kcc: {exc}") from None
 
 
-def program_source_from_args(args) -> ProgramSource:
-    """``--program`` (read now) or the test circle of ``--diameter``, ``--feed``, ``--cw``."""
+def gcode_options(args, machine=None) -> dict:
+    """The G-code reader's options from the command line (and the machine's
+    maximum feed ``fmax_mm_min``: rapids run at it, faster feeds are clamped)."""
+    from cnc_interp.gcode import parse_defines
+
+    if args.kerf is not None and not (args.kerf >= 0 and args.kerf < float("inf")):
+        raise ValueError(f"--kerf must be a width >= 0 [mm], got {args.kerf}")
+    opts = dict(defines=parse_defines(args.define), tool_table=args.tool_table, kerf_mm=args.kerf,
+                subroutine_path=list(args.subroutine_path), block_delete=args.block_delete)
+    if machine is not None:
+        opts["max_feed_mm_min"] = machine.fmax_mm_min
+        opts["rapid_feed_mm_min"] = machine.fmax_mm_min
+    return opts
+
+
+def program_source_from_args(args, machine=None) -> ProgramSource:
+    """``--program`` (read now, with the G-code options) or the test circle of
+    ``--diameter``, ``--feed``, ``--cw``."""
     if args.program:
-        return ProgramSource.gcode(args.program, default_feed_mm_min=args.feed)
+        return ProgramSource.gcode(args.program, **gcode_options(args, machine))
     return ProgramSource.circle(args.diameter, args.feed, ccw=not args.cw)
 
 
@@ -87,9 +117,15 @@ def interp_options(args) -> InterpOptions:
     )
 
 
-def run_spec_from_args(args, blu_m: tuple[float, float], **graph) -> RunSpec:
+def run_spec_from_args(args, blu_m: tuple[float, float], machine=None, **graph) -> RunSpec:
     """The run of the options (``graph``: ``mode``, ``window`` of cnc-sim)."""
-    return RunSpec(program_source_from_args(args), interp_options(args), blu_m, **graph)
+    return RunSpec(program_source_from_args(args, machine), interp_options(args), blu_m, **graph)
+
+
+def fail(prog: str, exc: Exception) -> int:
+    """One line naming the bad input, and the exit status of a refusal."""
+    print(f"{prog}: error: {exc}", file=sys.stderr)
+    return 2
 
 
 def print_warnings(caught, prog: str) -> None:
@@ -108,29 +144,28 @@ def batch_main(argv=None) -> int:
                          "cnc-replay, ros2 bag, Foxglove)")
     args = ap.parse_args(argv)
     try:
-        if args.out is not None and args.out.exists():
-            raise ValueError(f"output directory {args.out} already exists; not overwriting it")
+        refuse_existing(args.out)
         if args.bag and args.out is None:
             raise ValueError("--bag needs --out DIR (the bag goes to DIR/bag)")
         machine = machine_from_args(args)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            spec = run_spec_from_args(args, machine.blu_m)
+            spec = run_spec_from_args(args, machine.blu_m, machine)
             spec.interpolator  # noqa: B018  (built now, so the G-code warnings are caught here)
         print_warnings(caught, "cnc-batch")
         result = simulate_spec(spec, machine, cross_coupling=cross_coupling_from_args(args))
     except ValueError as exc:
-        print(f"cnc-batch: error: {exc}", file=sys.stderr)
-        return 2
+        return fail("cnc-batch", exc)
     s = summarize(result)
     print(format_summary(s))
     if args.out is not None:
-        args.out.mkdir(parents=True)
+        try:
+            make_new_dir(args.out)
+        except ValueError as exc:
+            return fail("cnc-batch", exc)
         (args.out / "summary.json").write_text(json.dumps(s, indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
         if args.bag:
-            from cnc_analysis.io.bag_writer import write_result_bag
-
             bag = write_result_bag(result, spec.replace(mode="batch"), args.out / "bag")
             print(f"wrote {bag}")
         if not args.no_plots:
