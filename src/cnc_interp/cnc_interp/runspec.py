@@ -35,6 +35,7 @@ from cnc_interp.gcode import parse_program, read_text
 from cnc_interp.rs274.tools import read_tool_table
 from cnc_interp.geometry import Program, circle_program
 from cnc_interp.interpolators import SCHEMES, TS_RULES, Interpolator, sampling_period_ns
+from cnc_interp.planner import PlannerConfig
 from cnc_interp.ros.contract import DEFAULT_WINDOW
 
 RUN_SPEC_VERSION = 2
@@ -121,7 +122,9 @@ class InterpOptions:
     within ``chord_tol_m``) or ``fixed`` (``ts_s``); ``scheme``: the circular
     interpolation scheme; ``quantize_setpoints``: round setpoints to BLU
     words; ``accel_m_s2``: trapezoidal ramps (None: full feed at once, as in
-    the paper); ``settle_s``: hold the end point this long after the program.
+    the paper); ``settle_s``: hold the end point this long after the program;
+    ``planner``: the motion planner (:class:`cnc_interp.planner.PlannerConfig`,
+    None = the paper's constant feed).
     """
 
     ts_rule: str = "paper"
@@ -131,8 +134,13 @@ class InterpOptions:
     quantize_setpoints: bool = True
     accel_m_s2: float | None = None
     settle_s: float = 0.1
+    planner: PlannerConfig | None = None
 
     def __post_init__(self):
+        if isinstance(self.planner, dict):  # read back from JSON
+            object.__setattr__(self, "planner", PlannerConfig.from_dict(self.planner))
+        if self.planner is not None and not self.planner.active:
+            object.__setattr__(self, "planner", None)
         if self.ts_rule not in TS_RULES:
             raise ValueError(f"unknown sampling-period rule {self.ts_rule!r}; choose one of {', '.join(TS_RULES)}")
         if self.scheme not in SCHEMES:
@@ -146,10 +154,12 @@ class InterpOptions:
         ts_ns = sampling_period_ns(self.ts_rule, program, blu_m=min(bx, by), chord_tol_m=self.chord_tol_m,
                                    ts_s=self.ts_s)
         return Interpolator(program, ts_ns, self.scheme, blu_m=(bx, by) if self.quantize_setpoints else None,
-                            accel_m_s2=self.accel_m_s2, settle_s=self.settle_s)
+                            accel_m_s2=self.accel_m_s2, settle_s=self.settle_s, planner=self.planner)
 
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        d["planner"] = None if self.planner is None else self.planner.to_dict()
+        return d
 
 
 @dataclass(frozen=True)
