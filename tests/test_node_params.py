@@ -34,21 +34,30 @@ def call(ex, future, timeout_s=20.0):
 
 @pytest.fixture
 def drive_and_client():
-    """An x drive and a client calling its parameter services, as ``ros2 param`` does."""
-    with ros_context() as ctx:
-        drive = AxisDriveNode("x", context=ctx)
-        probe = rclpy.create_node("param_probe", context=ctx)
-        client = AsyncParameterClient(probe, drive.get_fully_qualified_name())
-        ex = make_executor(ctx)
-        ex.add_node(drive)
-        ex.add_node(probe)
-        try:
-            assert spin_until(ex, lambda: client.services_are_ready(), 20)
-            yield drive, client, ex
-        finally:
-            for n in (drive, probe):
-                ex.remove_node(n)
-                n.destroy_node()
+    """An x drive started on the paper preset (``--params-file``) and a client
+    calling its parameter services, as ``ros2 param`` does."""
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx, args=["--ros-args", "--params-file", str(preset_path("paper"))])
+    try:
+        yield from _drive_and_client(ctx)
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def _drive_and_client(ctx):
+    drive = AxisDriveNode("x", context=ctx)
+    probe = rclpy.create_node("param_probe", context=ctx)
+    client = AsyncParameterClient(probe, drive.get_fully_qualified_name())
+    ex = make_executor(ctx)
+    ex.add_node(drive)
+    ex.add_node(probe)
+    try:
+        assert spin_until(ex, lambda: client.services_are_ready(), 20)
+        yield drive, client, ex
+    finally:
+        for n in (drive, probe):
+            ex.remove_node(n)
+            n.destroy_node()
 
 
 def test_a_whole_number_set_on_a_double_stays_a_double(drive_and_client):

@@ -113,6 +113,12 @@ class AxisDriveNode(Node):
         self.unused["machine.fmax_mm_min"] = (10000.0, "the machine's maximum feed [mm/min], for the reports")
         for name, (default, owner) in self.unused.items():
             self.declare_parameter(name, default, _unused_descriptor(name.split(".", 1)[1], owner))
+        # the rest of the preset it was started with (motion limits, ...): also loadable, also unused
+        for name, p in list(self._parameter_overrides.items()):
+            if not self.has_parameter(name) and not name.startswith(("cross_coupling.", "window", "exit_on_end")):
+                self.unused[name] = (p.value, "a preset entry for other nodes")
+                self.declare_parameter(name, p.value, ParameterDescriptor(
+                    description="not used by this drive: a preset entry for other nodes", dynamic_typing=True))
         self.declare_parameter("cross_coupling.kcc", 0.0, ParameterDescriptor(
             description="cross-coupled contour control gain [1] (Koren): metres of command per metre of contour "
                         "error, shared by both drives; 0 = off", type=ParameterType.PARAMETER_DOUBLE,
