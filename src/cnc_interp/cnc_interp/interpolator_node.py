@@ -32,6 +32,7 @@ serialisation of the JointState), not as message objects.
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 import threading
@@ -45,6 +46,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt64
 
 from cnc_interp.ros import contract as c
+from cnc_interp.dxf_cli import dxf_options_from_params, is_dxf, node_parameters
 from cnc_interp.interpolators import SCHEMES, TS_RULES
 from cnc_interp.realtime import CatchUpSchedule, latency_report
 from cnc_interp.ros.cdr import JointStateEncoder
@@ -56,7 +58,7 @@ PARAMS = {
     # name: (default, description)
     "run_spec": ("", "run description file (JSON, as cnc-sim writes run_info.json); if given, the parameters "
                      "program .. window below are not read"),
-    "program": ("", "G-code program file; empty: the test circle below"),
+    "program": ("", "G-code program file or DXF drawing (.dxf, read with the dxf_* parameters); empty: the test circle below"),
     "circle_diameter_m": (0.044, "test circle diameter [m]"),
     "circle_ccw": (True, "test circle counter-clockwise (G3) if true, clockwise (G2) if false"),
     "feed_m_s": (2000.0 / 60000.0, "feed F [m/s] of the test circle (a G-code program sets its feeds with F)"),
@@ -73,7 +75,9 @@ PARAMS = {
     "wait_for_analysis": (True, "count the analysis node in the flow control and wait for it at start"),
     "start_timeout_s": (30.0, "give up if the drives (and analysis) are not there after this [s]"),
     "exit_on_end": (True, "exit once the run's summary is published (or all samples acknowledged)"),
+    c.PARAM_RUN_ID: ("", c.RUN_ID_DESCRIPTION),
 }
+PARAMS.update(node_parameters())
 AXIS_PARAMS = {
     "kg_m_per_rad": (0.01 / (2 * math.pi), "lead screw gain Kg [m/rad] (for the BLU)"),
     "ke_pulses_per_rad": (2500 / (2 * math.pi), "encoder gain Ke [pulse/rad] (for the BLU)"),
@@ -109,7 +113,11 @@ class InterpolatorNode(Node):
                 self.declare_parameter(f"{ax}.{name}", default, ParameterDescriptor(description=desc, read_only=True))
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         self.due_times_s = None  # realtime: sample k falls due at k Ts unless a source says otherwise
+        self.foreign = 0
         self.spec, self.interp = self._make_source(g)
+        # the run's id: the runner's (parameter run_id), else the spec's; every message carries it
+        self.run_id = str(g(c.PARAM_RUN_ID)) or self.spec.run_id
+        self.spec = self.spec.replace(run_id=self.run_id)
         self.mode, self.window = self.spec.mode, self.spec.window
         if self.mode not in self.MODES:
             raise ValueError(f"timing mode must be one of {', '.join(self.MODES)}, got {self.mode!r}")
@@ -148,7 +156,10 @@ class InterpolatorNode(Node):
             raise ValueError(f"parameter scheme must be one of {', '.join(SCHEMES)}, got {g('scheme')!r}")
         feed = shop_units(g("feed_m_s"), 60_000.0)  # the program spec is in the CNC's units, mm and mm/min
         if g("program"):
-            source = ProgramSource.gcode(g("program"))
+            if is_dxf(g("program")):
+                source = ProgramSource.dxf(g("program"), feed, dxf_options_from_params(g))
+            else:
+                source = ProgramSource.gcode(g("program"))
         else:
             if not feed > 0:
                 raise ValueError(f"parameter feed_m_s must be > 0 [m/s], got {g('feed_m_s')}")
@@ -182,9 +193,9 @@ class InterpolatorNode(Node):
             # the analysis acknowledges only samples it holds with both feedbacks, which
             # covers the drives too and spares this node two receptions per sample
             for ax in c.AXES:
-                self.create_subscription(JointState, c.feedback_topic(ax), self._on_feedback(ax), c.data_qos(self.window))
+                self.create_subscription(JointState, c.feedback_topic(ax), self._on_feedback(ax), c.data_sub_qos(self.window))
         self.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, self._on_ack, c.ack_qos())
-        self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_qos())
+        self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_sub_qos())
 
         self.pub_info.publish(String(data=self.spec.to_json()))
         self.next_k = 0
@@ -194,7 +205,7 @@ class InterpolatorNode(Node):
         self.late = 0
         self.max_late_s = 0.0
         self.t_create = time.monotonic()
-        self.frame_id = ""
+        self.frame_id = self.run_id  # every message of this run carries its id
         self._sp_enc = JointStateEncoder(["x", "y"], 2, 2, 0, frame_id=self.frame_id)
         self._clock_msg = Clock()
         self._clock_every = max(1, round(1_000_000 / self.ts_ns))  # /clock at about 1 kHz of machine time
@@ -320,6 +331,9 @@ class InterpolatorNode(Node):
             "mode": self.mode,
             "wall_s": wall,
             "machine_s": self.n * self.ts_ns * 1e-9,
+            "late_samples": self.late,
+            "max_late_s": self.max_late_s,
+            "run_id": self.run_id,
             "t0_monotonic_s": self.t_wall0,  # the streaming's start on this host's monotonic clock (profiling)
         }
         lat = self.latency()
@@ -340,6 +354,8 @@ class InterpolatorNode(Node):
     # ------------------------------------------------------------ acknowledgements
     def _on_feedback(self, axis):
         def cb(msg: JointState):
+            if msg.header.frame_id != self.run_id:
+                return self._ignore(f"{axis} feedback")
             k = c.k_of(msg.header.stamp.sec, msg.header.stamp.nanosec, self.ts_ns)
             if k > self.acks[axis]:
                 self.acks[axis] = k
@@ -351,15 +367,26 @@ class InterpolatorNode(Node):
 
         return cb
 
+    def _ignore(self, what: str) -> None:
+        """A message of another run (another graph on this ROS domain)."""
+        self.foreign += 1
+        if self.foreign == 1:
+            self.get_logger().warning(f"ignoring {what} of another run (this run is {self.run_id!r})")
+
     def _on_ack(self, msg: UInt64):
-        if msg.data > self.acks["analysis"]:
-            self.acks["analysis"] = int(msg.data)
+        k = c.ack_sample(msg.data, self.run_id)
+        if k is None:
+            return self._ignore(c.TOPIC_ANALYSIS_ACK)
+        if k > self.acks["analysis"]:
+            self.acks["analysis"] = k
         if self.mode == "lockstep":
             self._pump()
         else:
             self._ack_event.set()
 
     def _on_summary(self, msg: String):
+        if not c.of_run(json.loads(msg.data).get("graph") or {}, self.run_id):
+            return self._ignore(c.TOPIC_SUMMARY)
         if self.exit_on_end:
             self.done = True
 

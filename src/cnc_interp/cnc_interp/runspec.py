@@ -51,7 +51,11 @@ class ProgramSource:
     ``ccw``); ``kind = "gcode"``: a G-code file, read once when the spec is
     made (``path`` for its name, ``text`` its content, ``options`` the G-code
     reader's options of :func:`cnc_interp.gcode.parse_gcode`, JSON-ready: a
-    tool table travels as ``{"tool": diameter}``).
+    tool table travels as ``{"tool": diameter}``); ``kind = "dxf"``: a DXF
+    drawing, converted once when the spec is made (:mod:`cnc_interp.dxf_program`)
+    at ``feed_mm_min`` and travelling as the G-code it became (``text``), with
+    its ``dxf_options`` for the record, so that nobody downstream needs the
+    drawing.
     """
 
     kind: str
@@ -61,10 +65,11 @@ class ProgramSource:
     path: str | None = None
     text: str | None = None
     options: dict = field(default_factory=dict)
+    dxf_options: dict | None = None
 
     def __post_init__(self):
-        if self.kind not in ("circle", "gcode"):
-            raise ValueError(f"unknown program kind {self.kind!r} (expected 'circle' or 'gcode')")
+        if self.kind not in ("circle", "gcode", "dxf"):
+            raise ValueError(f"unknown program kind {self.kind!r} (expected 'circle', 'gcode' or 'dxf')")
 
     @classmethod
     def circle(cls, diameter_mm: float = 44.0, feed_mm_min: float = 2000.0, ccw: bool = True) -> "ProgramSource":
@@ -85,6 +90,20 @@ class ProgramSource:
             opts["defines"] = {str(k): float(v) for k, v in opts["defines"].items()}
         return cls("gcode", path=str(path), text=read_text(path), options=opts)
 
+    @classmethod
+    def dxf(cls, path: str | Path, feed_mm_min: float | None = None, options=None) -> "ProgramSource":
+        """A DXF drawing (:class:`cnc_interp.dxf_program.DxfOptions`), converted
+        now at ``feed_mm_min`` (default 2000); what it skipped or changed is
+        issued as :class:`cnc_interp.dxf_program.DxfWarning`."""
+        from cnc_interp.dxf_program import DxfOptions, DxfWarning, dxf_to_gcode
+
+        options = options or DxfOptions()
+        feed = 2000.0 if feed_mm_min is None else float(feed_mm_min)
+        text, notes = dxf_to_gcode(path, options, feed)
+        for w in notes:
+            warnings.warn(w, DxfWarning, stacklevel=2)
+        return cls("dxf", path=str(path), text=text, feed_mm_min=feed, dxf_options=options.to_dict())
+
     def build(self) -> Program:
         """The program (G-code warnings are given here)."""
         if self.kind == "circle":
@@ -99,7 +118,10 @@ class ProgramSource:
     def to_dict(self) -> dict:
         if self.kind == "circle":
             return {"kind": "circle", "diameter_mm": self.diameter_mm, "feed_mm_min": self.feed_mm_min, "ccw": self.ccw}
-        return {"kind": "gcode", "path": self.path, "text": self.text, "options": dict(self.options or {})}
+        d = {"kind": self.kind, "path": self.path, "text": self.text, "options": dict(self.options or {})}
+        if self.kind == "dxf":
+            d.update(feed_mm_min=self.feed_mm_min, dxf_options=self.dxf_options)
+        return d
 
     @classmethod
     def from_dict(cls, d: dict) -> "ProgramSource":
@@ -165,7 +187,9 @@ class InterpOptions:
 @dataclass(frozen=True)
 class RunSpec:
     """One run: program, options, the axes' BLU [m], graph timing mode and
-    lockstep window [samples]; ``replayed_from``: the bag a replay came from."""
+    lockstep window [samples]; ``replayed_from``: the bag a replay came from;
+    ``run_id``: the graph run's id (every message of the run carries it,
+    :mod:`cnc_interp.ros.contract`; "" outside a graph)."""
 
     program_source: ProgramSource
     options: InterpOptions = field(default_factory=InterpOptions)
@@ -173,6 +197,7 @@ class RunSpec:
     mode: str = "lockstep"
     window: int = DEFAULT_WINDOW
     replayed_from: str | None = None
+    run_id: str = ""
 
     def __post_init__(self):
         b = tuple(float(v) for v in self.blu_m)
@@ -219,6 +244,8 @@ class RunSpec:
         }
         if self.replayed_from is not None:
             d["replayed_from"] = self.replayed_from
+        if self.run_id:
+            d["run_id"] = self.run_id
         return d
 
     def to_json(self, indent: int | None = None) -> str:
@@ -233,7 +260,8 @@ class RunSpec:
         if d.get("version") != RUN_SPEC_VERSION:
             raise ValueError(f"run spec version {d.get('version')!r} is not {RUN_SPEC_VERSION}")
         spec = cls(ProgramSource.from_dict(d["program"]), InterpOptions(**d["options"]), tuple(d["blu_m"]),
-                   d.get("mode", "lockstep"), int(d.get("window", DEFAULT_WINDOW)), d.get("replayed_from"))
+                   d.get("mode", "lockstep"), int(d.get("window", DEFAULT_WINDOW)), d.get("replayed_from"),
+                   str(d.get("run_id", "")))
         with warnings.catch_warnings():
             if quiet:
                 warnings.simplefilter("ignore")

@@ -10,12 +10,14 @@ import warnings
 from pathlib import Path
 
 from cnc_axis_drive.cross_coupling import CrossCouplingParams
+from cnc_interp.dxf_cli import add_dxf_arguments, dxf_options_from_args, is_dxf
 from cnc_interp.interpolators import SCHEMES, TS_RULES
 from cnc_interp.planner import MODES as PLANNER_MODES
 from cnc_interp.planner import PlannerConfig
 from cnc_interp.ros.contract import json_default
 from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
+from cnc_analysis.cli.option_checks import check_run_options
 from cnc_analysis.io.bag_writer import write_result_bag
 from cnc_analysis.io.outdir import make_new_dir, refuse_existing
 from cnc_analysis.metrics.summary import format_summary, summarize
@@ -26,11 +28,12 @@ from cnc_analysis.simulation.machine import load_machine
 def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     """Options shared by cnc-batch and cnc-sim."""
     ap.add_argument("--machine", default="paper", help="machine preset name (paper, mismatched) or a parameter YAML file")
-    ap.add_argument("--program", default=None, help="G-code file (default: the circle given by --diameter)")
+    ap.add_argument("--program", default=None, help="G-code file or DXF drawing (.dxf) (default: the circle given by --diameter)")
     ap.add_argument("--diameter", type=float, default=44.0, help="test circle diameter [mm] (default 44)")
     ap.add_argument("--cw", action="store_true", help="run the test circle clockwise (default CCW)")
     ap.add_argument("--feed", type=float, default=2000.0,
-                    help="feed F of the test circle [mm/min] (default 2000); a G-code program sets its own feeds with F")
+                    help="feed F of the test circle and of a DXF drawing's cuts [mm/min] (default 2000); "
+                         "a G-code program sets its own feeds with F")
     ap.add_argument("--ts-rule", choices=TS_RULES, default="paper", help="sampling-period rule (default paper: Ts = BLU pi / F)")
     ap.add_argument("--ts", type=float, default=None, help="sampling period [ms] for --ts-rule fixed")
     ap.add_argument("--chord-tol", type=float, default=1.0, help="chord error tolerance [um] for --ts-rule chord")
@@ -63,6 +66,7 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     g.add_argument("--subroutine-path", action="append", default=[], metavar="DIR",
                    help="directory searched for O-word subroutine files <name>.ngc after the program's own (repeatable)")
     g.add_argument("--block-delete", action="store_true", help="skip blocks that start with '/' (block delete on)")
+    add_dxf_arguments(ap)
 
 
 def cross_coupling_from_args(args):
@@ -91,8 +95,11 @@ def gcode_options(args, machine=None) -> dict:
 
 
 def program_source_from_args(args, machine=None) -> ProgramSource:
-    """``--program`` (read now, with the G-code options) or the test circle of
+    """``--program`` (read now, with the G-code options; a DXF drawing
+    converted with the DXF flags at ``--feed``) or the test circle of
     ``--diameter``, ``--feed``, ``--cw``."""
+    if args.program and is_dxf(args.program):
+        return ProgramSource.dxf(args.program, args.feed, dxf_options_from_args(args))
     if args.program:
         return ProgramSource.gcode(args.program, **gcode_options(args, machine))
     return ProgramSource.circle(args.diameter, args.feed, ccw=not args.cw)
@@ -189,6 +196,7 @@ def batch_main(argv=None) -> int:
                          "cnc-replay, ros2 bag, Foxglove)")
     args = ap.parse_args(argv)
     try:
+        check_run_options(args)
         refuse_existing(args.out)
         if args.bag and args.out is None:
             raise ValueError("--bag needs --out DIR (the bag goes to DIR/bag)")

@@ -61,11 +61,8 @@ def header_stamp_ns(buf) -> int:
     return sec * 1_000_000_000 + nsec
 
 
-def parse_joint_state(buf) -> tuple[int, int, tuple, tuple, tuple]:
-    """``(sec, nanosec, position, velocity, effort)`` of a serialised JointState."""
-    if bytes(buf[:4]) != _ENCAP_LE:
-        raise ValueError("not a little-endian CDR message")
-    sec, nsec = _STAMP.unpack_from(buf, 4)
+def _after_names(buf) -> int:
+    """Offset just past a JointState's header frame_id and name sequence."""
     off = 12
     (ln,) = _U32.unpack_from(buf, off)  # frame_id, with its NUL
     off += 4 + ln
@@ -76,6 +73,15 @@ def parse_joint_state(buf) -> tuple[int, int, tuple, tuple, tuple]:
         off = _align(off, 4)
         (ln,) = _U32.unpack_from(buf, off)
         off += 4 + ln
+    return off
+
+
+def parse_joint_state(buf) -> tuple[int, int, tuple, tuple, tuple]:
+    """``(sec, nanosec, position, velocity, effort)`` of a serialised JointState."""
+    if bytes(buf[:4]) != _ENCAP_LE:
+        raise ValueError("not a little-endian CDR message")
+    sec, nsec = _STAMP.unpack_from(buf, 4)
+    off = _after_names(buf)
     pos, off = _doubles(buf, off)
     vel, off = _doubles(buf, off)
     eff, off = _doubles(buf, off)
@@ -183,16 +189,7 @@ def joint_state_layout(buf) -> JointStateLayout:
     """The :class:`JointStateLayout` of one serialised JointState."""
     if bytes(buf[:4]) != _ENCAP_LE:
         raise ValueError("not a little-endian CDR message")
-    off = 12
-    (ln,) = _U32.unpack_from(buf, off)
-    off += 4 + ln
-    off = _align(off, 4)
-    (n_names,) = _U32.unpack_from(buf, off)
-    off += 4
-    for _ in range(n_names):
-        off = _align(off, 4)
-        (ln,) = _U32.unpack_from(buf, off)
-        off += 4 + ln
+    off = _after_names(buf)
     offsets, counts = [], []
     for _ in range(3):
         off = _align(off, 4)
@@ -373,3 +370,9 @@ def pack_joint_state(sec: int, nanosec: int, frame_id: str, name, position, velo
         if len(_ENCODERS) < 64:
             _ENCODERS[key] = enc
     return enc.pack(sec, nanosec, position, velocity, effort)
+
+
+def frame_id_of(buf) -> str:
+    """``header.frame_id`` of any serialised message that starts with a std_msgs/Header."""
+    (ln,) = _U32.unpack_from(buf, 12)
+    return bytes(buf[16:16 + max(0, ln - 1)]).decode(errors="replace")
