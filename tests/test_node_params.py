@@ -32,12 +32,14 @@ def call(ex, future, timeout_s=20.0):
     return future.result()
 
 
-@pytest.fixture
-def drive_and_client():
-    """An x drive started on the paper preset (``--params-file``) and a client
-    calling its parameter services, as ``ros2 param`` does."""
+@pytest.fixture(params=["bare", "on the paper preset"])
+def drive_and_client(request):
+    """An x drive, started without parameters or on the paper preset
+    (``--params-file``), and a client calling its parameter services, as
+    ``ros2 param`` does."""
     ctx = rclpy.context.Context()
-    rclpy.init(context=ctx, args=["--ros-args", "--params-file", str(preset_path("paper"))])
+    args = [] if request.param == "bare" else ["--ros-args", "--params-file", str(preset_path("paper"))]
+    rclpy.init(context=ctx, args=args)
     try:
         yield from _drive_and_client(ctx)
     finally:
@@ -69,6 +71,10 @@ def test_a_whole_number_set_on_a_double_stays_a_double(drive_and_client):
     assert p.type_ == Parameter.Type.DOUBLE and p.value == 10.0 and isinstance(drive.params.umax_v, float)
     res = call(ex, client.set_parameters([Parameter("x.umax_v", value=12)])).results[0]
     assert res.successful and drive.params.umax_v == 12.0
+    # `ros2 param set /x_drive x.backlash_m 1e-5`: YAML 1.1 reads 1e-5 (no point) as a string
+    res = call(ex, client.set_parameters([Parameter("x.backlash_m", value="1e-5")])).results[0]
+    assert res.successful, res.reason
+    assert drive.get_parameter("x.backlash_m").type_ == Parameter.Type.DOUBLE and drive.params.backlash_m == 1e-5
     # another type is refused, and the parameter keeps its type and value
     res = call(ex, client.set_parameters([Parameter("x.umax_v", value="high")])).results[0]
     assert not res.successful and "type" in res.reason.lower()
@@ -85,8 +91,12 @@ def test_ros2_param_load_of_a_preset_succeeds_on_either_drive(drive_and_client, 
 
     results = call(ex, client.load_parameter_file(str(preset_path(preset)), use_wildcard=True)).results
     failed = [r.reason for r in results if not r.successful]
+    def leaves(d):  # a parameter file's nested mapping -> its parameter count (limits.x.vmax_m_s is one)
+        return sum(leaves(v) if isinstance(v, dict) else 1 for v in d.values())
+
     sections = yaml.safe_load(preset_path(preset).read_text())["/**"]["ros__parameters"]
-    assert len(results) == sum(len(v) for v in sections.values()) and not failed, failed
+    assert "limits" in sections  # motion limits too, which only the planner reads
+    assert len(results) == leaves(sections) and not failed, failed
     assert drive.params == load_machine(preset).x  # the x section took effect; the y section is ignored
 
 

@@ -28,9 +28,13 @@ ROSDEP_KEY = {
     "yaml": "python3-yaml",
     "tqdm": "python3-tqdm",
     "numba": "python3-numba",
+    "shapely": "python3-shapely",
 }
 #: Python module -> the PyPI distribution requirements.txt pins (no rosdep key)
-PIP_ONLY = {"rosbags": "rosbags", "mcap": "mcap"}
+PIP_ONLY = {"rosbags": "rosbags", "mcap": "mcap", "ezdxf": "ezdxf", "ruckig": "ruckig", "toppra": "toppra"}
+#: pip-only modules that only a reference for the tests and benches imports
+#: (module -> that reference module): never reached from the package's own code
+TEST_REFERENCES = {"toppra": "cnc_interp.planner.reference"}
 #: dependencies no module imports, and why they are declared
 NOT_IMPORTED = {
     "cnc_bringup": {"ros2launch": "the `ros2 launch` command for launch/*.launch.py"},
@@ -39,23 +43,35 @@ NOT_IMPORTED = {
 ROS_MODULES = {"launch_ros": "launch_ros", "launch": "launch"}
 
 
-def imported_modules(pkg: str) -> dict[str, str]:
-    """Top-level module -> first file importing it, for one package."""
+def _imports(pkg: str):
+    """``(file, full module name)`` of every import in one package (relative
+    ones resolved: ``from .reference import x`` in cnc_interp/planner/ is
+    ``cnc_interp.planner.reference``)."""
     base = ROOT / "src" / pkg
     files = sorted((base / pkg).rglob("*.py")) + sorted((base / "launch").glob("*.py"))
-    found: dict[str, str] = {}
     for f in files:
+        here = list(f.relative_to(base).with_suffix("").parts)
         for node in ast.walk(ast.parse(f.read_text(), str(f))):
             if isinstance(node, ast.Import):
                 names = [a.name for a in node.names]
             elif isinstance(node, ast.ImportFrom) and node.level == 0:
                 names = [node.module]
+            elif isinstance(node, ast.ImportFrom):
+                parent = ".".join(here[: len(here) - node.level])
+                names = [f"{parent}.{node.module}" if node.module else f"{parent}.{a.name}" for a in node.names]
             else:
                 continue
             for n in names:
-                top = n.split(".")[0]
-                if top not in sys.stdlib_module_names and top != pkg:
-                    found.setdefault(top, str(f.relative_to(ROOT)))
+                yield f, n
+
+
+def imported_modules(pkg: str) -> dict[str, str]:
+    """Top-level module -> first file importing it, for one package."""
+    found: dict[str, str] = {}
+    for f, n in _imports(pkg):
+        top = n.split(".")[0]
+        if top not in sys.stdlib_module_names and top != pkg:
+            found.setdefault(top, str(f.relative_to(ROOT)))
     return found
 
 
@@ -94,6 +110,25 @@ def test_pip_only_modules_are_pinned_and_named_in_package_xml(pkg):
         if m in PIP_ONLY:
             assert PIP_ONLY[m] in pins, f"{m} (imported by {pkg}) is not pinned in requirements.txt"
             assert re.search(rf"<!--[^>]*pip[^>]*\b{PIP_ONLY[m]}\b", text), f"{pkg}/package.xml does not name {m} as pip-only"
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_test_references_stay_out_of_the_packages_code(pkg):
+    """A test reference (toppra) is imported by its reference module alone, no
+    module of any package imports that module, and package.xml names it with
+    the tests, so that a user's install needs it not."""
+    text = (ROOT / "src" / pkg / "package.xml").read_text()
+    for mod, ref in TEST_REFERENCES.items():
+        users = {f for f, n in _imports(pkg) if n.split(".")[0] == mod}
+        if not users:
+            continue
+        ref_file = ROOT / "src" / pkg / (ref.replace(".", "/") + ".py")
+        assert users == {ref_file}, f"{mod} imported outside {ref}: {sorted(map(str, users))}"
+        for other in PACKAGES:
+            importers = {f for f, n in _imports(other) if n == ref or n.startswith(ref + ".")}
+            assert not importers, f"{ref} (a test reference) imported by {sorted(map(str, importers))}"
+        assert re.search(rf"<test_depend>.*?<!--[^>]*test[^>]*pip[^>]*\b{mod}\b", text, re.S), \
+            f"{pkg}/package.xml does not name {mod} as a pip-only test reference"
 
 
 @pytest.mark.parametrize("pkg", PACKAGES)

@@ -14,10 +14,12 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-shapely</exec_depend>
-  <exec_depend>python3-ezdxf-pip</exec_depend>
-  <exec_depend>ruckig</exec_depend>   <!-- PyPI: jerk-limited exact stop -->
+  <!-- pip only (requirements.txt), no rosdep key: ezdxf (DXF drawings), ruckig (jerk-limited exact stop;
+       the ROS package "ruckig" is its C++ library without the Python module) -->
 
   <test_depend>python3-pytest</test_depend>
+  <!-- test reference, pip only (requirements.txt): toppra, the time-optimal parametrisation that
+       planner/reference.py wraps for tests/test_planner.py and bench/planner.py -->
 
   <export>
     <build_type>ament_python</build_type>

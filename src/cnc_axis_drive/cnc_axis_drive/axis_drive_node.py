@@ -28,6 +28,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from cnc_interp.planner.limits import limit_parameter_names
 from cnc_interp.ros import contract as c
 from cnc_interp.ros.cdr import JointStateEncoder, frame_id_of, parse_joint_state
 from cnc_interp.ros.main import run_node
@@ -96,7 +97,7 @@ class AxisDriveNode(Node):
         drive_doubles = [f.name for f in dataclasses.fields(DriveParams)
                          if f.name not in _BOOL_FIELDS and f.name not in _INT_FIELDS] + ["ks_per_s"]
         accept_whole_numbers_for_doubles(self, [f"{ax}.{n}" for ax in c.AXES for n in drive_doubles] + [
-            "cross_coupling.kcc", "cross_coupling.max_correction_m", "machine.fmax_mm_min"])
+            "cross_coupling.kcc", "cross_coupling.max_correction_m", "machine.fmax_mm_min", *limit_parameter_names()])
         self.declare_parameter("window", c.DEFAULT_WINDOW, ParameterDescriptor(description="lockstep window [samples] (QoS depth)", read_only=True))
         self.declare_parameter("machine.name", "machine", ParameterDescriptor(description="machine preset name (for reports)"))
         self.declare_parameter("exit_on_end", True, ParameterDescriptor(description="exit when the run's summary is published", read_only=True))
@@ -115,14 +116,10 @@ class AxisDriveNode(Node):
                        dataclasses.fields(DriveParams)}
         self.unused[f"{self.other}.ks_per_s"] = (0.0, f"the {self.other} drive's")
         self.unused["machine.fmax_mm_min"] = (10000.0, "the machine's maximum feed [mm/min], for the reports")
+        for name in limit_parameter_names():  # the preset's limits: section is the planner's
+            self.unused[name] = (0.0, "the motion planner's machine limit (SI units; docs/planner.md)")
         for name, (default, owner) in self.unused.items():
             self.declare_parameter(name, default, _unused_descriptor(name.split(".", 1)[1], owner))
-        # the rest of the preset it was started with (motion limits, ...): also loadable, also unused
-        for name, p in list(self._parameter_overrides.items()):
-            if not self.has_parameter(name) and not name.startswith(("cross_coupling.", "window", "exit_on_end")):
-                self.unused[name] = (p.value, "a preset entry for other nodes")
-                self.declare_parameter(name, p.value, ParameterDescriptor(
-                    description="not used by this drive: a preset entry for other nodes", dynamic_typing=True))
         self.declare_parameter("cross_coupling.kcc", 0.0, ParameterDescriptor(
             description="cross-coupled contour control gain [1] (Koren): metres of command per metre of contour "
                         "error, shared by both drives; 0 = off", type=ParameterType.PARAMETER_DOUBLE,

@@ -33,6 +33,18 @@ from dataclasses import dataclass
 import numpy as np
 
 
+#: the entries of a preset's ``limits:`` section: per axis, and for the machine
+AXIS_LIMIT_KEYS = ("vmax_m_s", "amax_m_s2", "jmax_m_s3")
+MACHINE_LIMIT_KEYS = ("rapid_m_s", "path_tol_m", "naive_tol_m")
+
+
+def limit_parameter_names(section: str = "limits") -> tuple[str, ...]:
+    """The ROS parameter names of a preset's ``limits:`` section as a node
+    sees them from a parameter file (``limits.x.vmax_m_s``, ...)."""
+    return tuple(f"{section}.{a}.{k}" for a in ("x", "y") for k in AXIS_LIMIT_KEYS) + tuple(
+        f"{section}.{k}" for k in MACHINE_LIMIT_KEYS)
+
+
 def _pos(name: str, v, where: str) -> float:
     try:
         f = float(v)
@@ -127,7 +139,7 @@ class MachineLimits:
         """From a preset's ``limits:`` section (see the module docstring)."""
         if not isinstance(m, dict):
             raise ValueError(f"{where}: the limits: section must be a mapping")
-        known = {"x", "y", "rapid_m_s", "path_tol_m", "naive_tol_m"}
+        known = {"x", "y", *MACHINE_LIMIT_KEYS}
         extra = sorted(set(m) - known)
         if extra:
             raise ValueError(f"{where}: unknown entries {', '.join(extra)} (expected {', '.join(sorted(known))})")
@@ -136,7 +148,7 @@ class MachineLimits:
             s = m.get(a)
             if not isinstance(s, dict):
                 raise ValueError(f"{where}: needs an '{a}:' section with vmax_m_s and amax_m_s2")
-            bad = sorted(set(s) - {"vmax_m_s", "amax_m_s2", "jmax_m_s3"})
+            bad = sorted(set(s) - set(AXIS_LIMIT_KEYS))
             if bad:
                 raise ValueError(f"{where} ({a}): unknown entries {', '.join(bad)}")
             for k in ("vmax_m_s", "amax_m_s2"):

@@ -10,6 +10,13 @@ start-up (the override is converted before the declaration checks its
 type) and in ``ros2 param set``/``load`` at run time (a pre-set callback
 converts it before the type check). Any other type is refused by rclpy
 with "Wrong parameter type".
+
+A number written without a decimal point in exponent form reaches a node
+as a string: YAML 1.1 (PyYAML) reads ``5e-05`` and ``1e-5`` as strings, and
+rclpy's ``parameter_dict_from_yaml_file`` (``ros2 param load``) turns every
+value back into text and guesses its type again, so a preset's
+``path_tol_m: 5.0e-5`` arrives as the string ``'5e-05'``. A string that is
+a number is therefore taken as that double too; any other string is not.
 """
 
 from __future__ import annotations
@@ -20,6 +27,11 @@ from rclpy.parameter import Parameter
 def _as_double(p: Parameter) -> Parameter:
     if p.type_ == Parameter.Type.INTEGER:
         return Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+    if p.type_ == Parameter.Type.STRING:
+        try:
+            return Parameter(p.name, Parameter.Type.DOUBLE, float(p.value.strip()))
+        except ValueError:
+            return p  # refused by the type check, as it should be
     return p
 
 
