@@ -55,10 +55,10 @@ from cnc_interp.ros.main import make_executor
 role, n, window = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 ctx = Context(); rclpy.init(context=ctx)
 node = rclpy.create_node("bench_" + role, context=ctx)
-dq, sq = c.data_qos(window), c.setpoint_qos(window)
+dq = c.data_qos(window)
 state = {"done": False, "t0": None}
 if role == "source":
-    pub = node.create_publisher(JointState, c.TOPIC_SETPOINT, sq)
+    pub = node.create_publisher(JointState, c.TOPIC_SETPOINT, dq)
     acks = {"a": -1}  # as the interpolator: the sink's acknowledgement covers the relays
     nxt = [0]
     msg = JointState(); msg.name = ["x", "y"]
@@ -89,7 +89,7 @@ elif role in ("x", "y"):
         pub.publish(fb)
         k = (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) // 1000
         if k >= n - 1: state["done"] = True
-    node.create_subscription(JointState, c.TOPIC_SETPOINT, cb, sq)
+    node.create_subscription(JointState, c.TOPIC_SETPOINT, cb, dq)
 else:
     pub = node.create_publisher(UInt64, c.TOPIC_ANALYSIS_ACK, c.ack_qos())
     have = bytearray(n); upto = [0]; acked = [-1]
@@ -104,7 +104,7 @@ else:
                 acked[0] = upto[0] - 1; pub.publish(UInt64(data=acked[0]))
             if upto[0] == n: state["done"] = True
         return cb
-    node.create_subscription(JointState, c.TOPIC_SETPOINT, mk(1), sq, raw=True)
+    node.create_subscription(JointState, c.TOPIC_SETPOINT, mk(1), dq, raw=True)
     node.create_subscription(JointState, c.feedback_topic("x"), mk(2), dq, raw=True)
     node.create_subscription(JointState, c.feedback_topic("y"), mk(4), dq, raw=True)
 ex = make_executor(ctx); ex.add_node(node)

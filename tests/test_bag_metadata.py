@@ -52,7 +52,7 @@ def test_every_topic_records_its_publishers_offers(info):
     got = offers(info)
     # the contract's profiles, as each publisher was built with them
     want = {
-        "/cnc/setpoint": c.setpoint_qos(), "/cnc/x/feedback": c.data_qos(), "/cnc/y/feedback": c.data_qos(),
+        "/cnc/setpoint": c.data_qos(), "/cnc/x/feedback": c.data_qos(), "/cnc/y/feedback": c.data_qos(),
         "/cnc/contour_error": c.data_qos(), "/cnc/run_info": c.latched_qos(), "/cnc/x/drive_params": c.latched_qos(),
         "/cnc/program_end": c.latched_qos(), "/cnc/summary": c.latched_qos(),
     }
@@ -77,7 +77,7 @@ def test_rosbags_reads_the_profiles_back(bag):
     with AnyReader([bag]) as r:
         (sp,) = next(c for c in r.connections if c.topic == "/cnc/setpoint").ext.offered_qos_profiles
         (fb,) = next(c for c in r.connections if c.topic == "/cnc/x/feedback").ext.offered_qos_profiles
-    assert sp.reliability == QosReliability.RELIABLE and sp.durability == QosDurability.VOLATILE
+    assert sp.reliability == QosReliability.RELIABLE and sp.durability == QosDurability.TRANSIENT_LOCAL
     assert fb.reliability == QosReliability.RELIABLE and fb.durability == QosDurability.TRANSIENT_LOCAL
 
 

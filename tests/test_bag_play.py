@@ -62,9 +62,14 @@ def test_played_setpoints_give_fresh_drives_the_recorded_feedback(recorded):
     n = len(want["x"])
     assert n == len(want["y"]) == sum(1 for _, t, _ in play if t == "/cnc/setpoint") > 100
 
+    # the bag's messages carry the recorded run's id: the drives take it (docs/ros.md)
+    import json
+
+    run_id = json.loads((recorded / "run_info.json").read_text())["run_id"]
+    assert run_id
     drives = [[sys.executable, "-m", "cnc_axis_drive.axis_drive_node", "--ros-args", "--params-file",
                str(recorded / "machine.yaml"), "-p", f"axis:={ax}", "-r", f"__node:={ax}_drive",
-               "-p", "exit_on_end:=false"] for ax in "xy"]
+               "-p", "exit_on_end:=false", "-p", f"{c.PARAM_RUN_ID}:={run_id}"] for ax in "xy"]
     with started(drives[0], env=ros_env()) as px, started(drives[1], env=ros_env()) as py:
         with ros_context() as ctx:
             node = rclpy.create_node("bag_player", context=ctx)

@@ -314,14 +314,21 @@ def test_graph_rebuilds_the_identical_program_from_run_info(tmp_path):
 def test_node_parameters_follow_the_flags():
     import argparse
 
-    from cnc_interp.dxf_cli import OPTIONS, add_dxf_arguments, dxf_options_from_args, dxf_options_from_params
+    from cnc_interp.dxf_cli import (LENGTH_FIELDS, OPTIONS, add_dxf_arguments, dxf_options_from_args,
+                                    dxf_options_from_params, node_parameters)
 
     ap = argparse.ArgumentParser()
     add_dxf_arguments(ap)
     args = ap.parse_args(["--layers", "CUT,HOLES", "--kerf", "0.3", "--lead-in", "2", "--lead", "arc", "--direction", "cw",
-                          "--dxf-units", "inch", "--start-at", "vertex"])
-    params = {p: getattr(args, flag[2:].replace("-", "_")) for flag, p, *_ in OPTIONS.values()}
+                          "--dxf-units", "inch", "--start-at", "vertex", "--join-tol", "0.07"])
+    # node parameters are in SI units (REP 103): the lengths in metres, as a user types them
+    typed_m = {"kerf_m": 0.0003, "lead_in_m": 0.002, "dxf_join_tol_m": 7e-5, "dxf_tol_m": 1e-6, "lead_out_m": 0.0}
+    params = {p: typed_m.get(p, getattr(args, flag[2:].replace("-", "_"))) for flag, p, *_ in OPTIONS.values()}
+    for f in LENGTH_FIELDS:
+        assert OPTIONS[f][1].endswith("_m") and "[m]" in node_parameters()[OPTIONS[f][1]][1]
     assert dxf_options_from_params(params.__getitem__) == dxf_options_from_args(args)
+    defaults = {p: d for p, (d, _) in node_parameters().items()}
+    assert dxf_options_from_params(defaults.__getitem__) == dxf_options_from_args(ap.parse_args([]))
     o = dxf_options_from_args(args)
     assert o.layers == ("CUT", "HOLES") and o.units == "inch" and not o.cut.outer_ccw and o.cut.kerf_mm == 0.3
 

@@ -256,7 +256,7 @@ def test_dxf_drawing_graph_equals_batch(tmp_path):
     doc.saveas(path)
     machine, nodes, spec, an = run_graph(
         tmp_path, "lockstep", machine_name="paper", program=str(path), feed_m_s=0.05, ts_rule="fixed", ts_s=0.001,
-        settle_s=0.05, dxf_layers="CUT", kerf_mm=0.2, lead_in_mm=1.0, lead_shape="arc")
+        settle_s=0.05, dxf_layers="CUT", kerf_m=0.0002, lead_in_m=0.001, lead_shape="arc")
     assert spec.program_source.kind == "dxf" and spec.program_source.dxf_options["layers"] == ["CUT"]
     ap = argparse.ArgumentParser()
     add_run_arguments(ap)

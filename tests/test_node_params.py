@@ -1,7 +1,7 @@
 """Node parameters as ROS 2 tools set them: statically typed doubles (a
 whole number stays a double), a whole preset loads into either drive, the
 drive refuses to guess its axis, nodes take another name, and a late joiner
-on the setpoints is not told of lost messages."""
+on the setpoints that asks for the live samples is not told of lost ones."""
 
 import os
 import subprocess
@@ -162,9 +162,9 @@ from sensor_msgs.msg import JointState
 from cnc_interp.ros import contract as c
 rclpy.init()
 n = rclpy.create_node("late_pub")
-pub = n.create_publisher(JointState, c.TOPIC_SETPOINT, c.setpoint_qos(8) if sys.argv[1] == "setpoint" else c.data_qos(8))
+pub = n.create_publisher(JointState, c.TOPIC_SETPOINT, c.data_qos(8))  # as the interpolator, a small window
 m = JointState()
-k, t_end = 0, time.monotonic() + float(sys.argv[2])
+k, t_end = 0, time.monotonic() + float(sys.argv[1])
 while time.monotonic() < t_end:
     m.header.stamp.sec = k
     pub.publish(m)
@@ -173,18 +173,19 @@ while time.monotonic() < t_end:
 """
 
 
-@pytest.mark.parametrize("qos,lost_expected", [("setpoint", False), ("transient_local", True)])
-def test_a_late_joiner_on_the_setpoints_is_told_of_no_lost_message(qos, lost_expected):
+@pytest.mark.parametrize("durability,lost_expected", [("volatile", False), ("offered", True)])
+def test_a_late_joiner_on_the_setpoints_is_told_of_no_lost_message(durability, lost_expected):
     """``ros2 topic echo`` joining a running graph asks for the offered
-    reliability and durability; on a transient-local KEEP_LAST writer it is
-    told of samples already out of the writer's history as lost ("A message
-    was lost"; the second case shows that the check can fail), on the
-    volatile setpoint writer of nothing."""
+    reliability and durability; on the transient-local KEEP_LAST setpoint
+    writer it is then told of the samples already out of the writer's history
+    as lost ("A message was lost"; the second case shows that the check can
+    fail). With ``--qos-durability volatile``, as docs/ros.md says, it gets
+    the live samples and is told of nothing."""
     from rclpy.event_handler import SubscriptionEventCallbacks
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    pub = subprocess.Popen([sys.executable, "-c", LATE_PUB, qos, "8"], env=ros_env(), start_new_session=True)
+    pub = subprocess.Popen([sys.executable, "-c", LATE_PUB, "8"], env=ros_env(), start_new_session=True)
     try:
         with ros_context() as ctx:
             node = rclpy.create_node("late_echo", context=ctx)
@@ -194,8 +195,9 @@ def test_a_late_joiner_on_the_setpoints_is_told_of_no_lost_message(qos, lost_exp
                 assert spin_until(ex, lambda: node.count_publishers(c.TOPIC_SETPOINT) == 1, 20)
                 time.sleep(1.0)  # the writer's history is full and overflowing now
                 offered = node.get_publishers_info_by_topic(c.TOPIC_SETPOINT)[0].qos_profile
-                echo_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy(offered.reliability),
-                                      durability=DurabilityPolicy(offered.durability))
+                assert DurabilityPolicy(offered.durability) == DurabilityPolicy.TRANSIENT_LOCAL
+                asked = DurabilityPolicy.VOLATILE if durability == "volatile" else DurabilityPolicy(offered.durability)
+                echo_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy(offered.reliability), durability=asked)
                 lost, got = [], []
                 node.create_subscription(
                     JointState, c.TOPIC_SETPOINT, lambda msg: got.append(msg.header.stamp.sec), echo_qos,

@@ -148,7 +148,7 @@ class AxisDriveNode(Node):
         self.pub_params = self.create_publisher(String, c.drive_params_topic(self.axis), c.latched_qos())
         self.pub_diag = self.create_publisher(DiagnosticArray, c.TOPIC_DIAGNOSTICS, 50)
         self.create_subscription(String, c.TOPIC_RUN_INFO, self._on_run_info, c.latched_sub_qos())
-        self.create_subscription(JointState, c.TOPIC_SETPOINT, self._on_setpoint, c.setpoint_sub_qos(window), raw=True)
+        self.create_subscription(JointState, c.TOPIC_SETPOINT, self._on_setpoint, c.data_sub_qos(window), raw=True)
         self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_sub_qos())
         self.create_timer(DIAG_PERIOD_S, self._publish_diagnostics)
         self.other_enc: dict[int, float] = {}  # the other axis' encoder by sample (cross-coupling)

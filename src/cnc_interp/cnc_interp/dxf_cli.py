@@ -17,20 +17,23 @@ from pathlib import Path
 
 from cnc_interp.contours import CutOptions
 from cnc_interp.dxf_program import DxfOptions
+from cnc_interp.units import M_TO_MM, shop_units
 
-# field: (flag, node parameter, type, default, help)
+# field: (flag, node parameter, type, default, help); lengths in mm on the command line
 OPTIONS = {
     "layers": ("--layers", "dxf_layers", str, "", "DXF layers to cut, comma-separated (default: all)"),
     "units": ("--dxf-units", "dxf_units", str, "", "drawing units, overriding $INSUNITS: mm, cm, m, inch, ft, um, mil"),
-    "tol_mm": ("--dxf-tol", "dxf_tol_mm", float, 0.001, "largest distance of the arcs from an ellipse or spline [mm] (default 0.001)"),
-    "join_tol_mm": ("--join-tol", "dxf_join_tol_mm", float, 0.01, "end points closer than this are joined [mm] (default 0.01)"),
-    "kerf_mm": ("--kerf", "kerf_mm", float, 0.0, "kerf width [mm]: contours offset by half of it towards the scrap (default 0)"),
-    "lead_in_mm": ("--lead-in", "lead_in_mm", float, 0.0, "lead-in length (line) or radius (arc) [mm] (default 0: none)"),
-    "lead_out_mm": ("--lead-out", "lead_out_mm", float, 0.0, "lead-out length or radius [mm] (default 0: none)"),
+    "tol_mm": ("--dxf-tol", "dxf_tol_m", float, 0.001, "largest distance of the arcs from an ellipse or spline [mm] (default 0.001)"),
+    "join_tol_mm": ("--join-tol", "dxf_join_tol_m", float, 0.01, "end points closer than this are joined [mm] (default 0.01)"),
+    "kerf_mm": ("--kerf", "kerf_m", float, 0.0, "kerf width [mm]: contours offset by half of it towards the scrap (default 0)"),
+    "lead_in_mm": ("--lead-in", "lead_in_m", float, 0.0, "lead-in length (line) or radius (arc) [mm] (default 0: none)"),
+    "lead_out_mm": ("--lead-out", "lead_out_m", float, 0.0, "lead-out length or radius [mm] (default 0: none)"),
     "lead": ("--lead", "lead_shape", str, "line", "lead shape: line (perpendicular) or arc (tangent quarter arc)"),
     "direction": ("--direction", "outer_direction", str, "ccw", "direction of outer contours, ccw or cw; holes the other way"),
     "start_at": ("--start-at", "start_at", str, "midpoint", "contour start: midpoint (of the nearest edge) or vertex"),
 }
+#: the lengths: mm on the command line and in DxfOptions, metres as node parameters (REP 103)
+LENGTH_FIELDS = ("tol_mm", "join_tol_mm", "kerf_mm", "lead_in_mm", "lead_out_mm")
 
 
 def is_dxf(path) -> bool:
@@ -68,13 +71,24 @@ def dxf_options_from_args(args) -> DxfOptions:
 
 
 def dxf_options_from_params(get_param) -> DxfOptions:
-    """From the node's parameters (``get_param(name)`` gives the value)."""
-    return _options(lambda f: get_param(OPTIONS[f][1]))
+    """From the node's parameters (``get_param(name)`` gives the value; the
+    lengths in metres, as :func:`node_parameters` declares them)."""
+    def get(f):
+        v = get_param(OPTIONS[f][1])
+        return shop_units(v, M_TO_MM) if f in LENGTH_FIELDS else v
+
+    return _options(get)
 
 
 def node_parameters() -> dict:
-    """``name: (default, description)`` of the interpolator node's DXF parameters."""
-    return {p: (d, h) for _, p, _, d, h in OPTIONS.values()}
+    """``name: (default, description)`` of the interpolator node's DXF
+    parameters: the command line's options, lengths in metres."""
+    out = {}
+    for f, (_, p, _, d, h) in OPTIONS.items():
+        if f in LENGTH_FIELDS:
+            d, h = d / M_TO_MM, h.replace("[mm]", "[m]").split(" (default")[0]
+        out[p] = (d, h)
+    return out
 
 
 def gcode_main(argv=None) -> int:

@@ -53,6 +53,7 @@ from cnc_interp.ros.cdr import JointStateEncoder
 from cnc_interp.ros.main import run_node
 from cnc_interp.ros.params import accept_whole_numbers_for_doubles
 from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec, blu_of
+from cnc_interp.units import shop_units
 
 PARAMS = {
     # name: (default, description)
@@ -83,16 +84,6 @@ AXIS_PARAMS = {
     "ke_pulses_per_rad": (2500 / (2 * math.pi), "encoder gain Ke [pulse/rad] (for the BLU)"),
     "quadrature": (1, "encoder edge multiplication (for the BLU)"),
 }
-
-
-def shop_units(si_value: float, factor: float) -> float:
-    """An SI parameter in the program spec's shop units (``factor`` 60000 for
-    m/s to mm/min, 1000 for m to mm), to 12 significant digits: a feed the
-    user thinks of as 2000 mm/min and gives as 2000/60000 m/s comes back as
-    the very double ``--feed 2000`` gives the batch simulation, so a node
-    started by hand runs the program cnc-batch runs, bit for bit (cnc-sim
-    hands the interpolator its run spec file instead)."""
-    return float(f"{float(si_value) * factor:.12g}")
 
 
 class InterpolatorNode(Node):
@@ -182,7 +173,7 @@ class InterpolatorNode(Node):
         self.exit_code = 0
         self.done = False
 
-        self.pub_sp = self.create_publisher(JointState, c.TOPIC_SETPOINT, c.setpoint_qos(self.window))
+        self.pub_sp = self.create_publisher(JointState, c.TOPIC_SETPOINT, c.data_qos(self.window))
         self.pub_info = self.create_publisher(String, c.TOPIC_RUN_INFO, c.latched_qos())
         self.pub_end = self.create_publisher(String, c.TOPIC_PROGRAM_END, c.latched_qos())
         self.pub_clock = self.create_publisher(Clock, c.TOPIC_CLOCK, 10) if self.mode == "lockstep" else None

@@ -141,8 +141,7 @@ class AnalysisNode(Node):
         for ax in AXES:
             self.create_subscription(String, c.drive_params_topic(ax), raw(c.drive_params_topic(ax)), lqs, raw=True)
             self.create_subscription(JointState, c.feedback_topic(ax), raw(c.feedback_topic(ax)), dqs, raw=True)
-        self.create_subscription(JointState, c.TOPIC_SETPOINT, raw(c.TOPIC_SETPOINT), c.setpoint_sub_qos(self.window),
-                                 raw=True)
+        self.create_subscription(JointState, c.TOPIC_SETPOINT, raw(c.TOPIC_SETPOINT), dqs, raw=True)
         self.create_subscription(DiagnosticArray, c.TOPIC_DIAGNOSTICS, raw(c.TOPIC_DIAGNOSTICS), 100, raw=True)
         if self.record_clock:
             self.create_subscription(Clock, c.TOPIC_CLOCK, raw(c.TOPIC_CLOCK), 100, raw=True)

@@ -33,11 +33,10 @@ topic                       type                         content
 =========================== ============================ =====================================
 
 The sample index travels in the stamp: ``stamp_ns = k * ts_ns`` exactly, so
-``k = stamp_ns // ts_ns``. Data topics are reliable with a depth larger than
-the lockstep window, so a sample is never lost silently; feedback and contour
-error are transient-local (a subscriber that matches late still gets the
-window's history), setpoints volatile (the interpolator waits for its
-subscribers to match first); a gap in k is counted.
+``k = stamp_ns // ts_ns``. Data topics are reliable and transient-local with a
+depth larger than the lockstep window, so a sample is never lost silently: a
+subscriber that matches late still gets the window's history, and a gap in k
+is counted.
 """
 
 from __future__ import annotations
@@ -136,41 +135,30 @@ def _reliable_qos(depth: int, transient_local: bool):
 
 
 def data_qos(window: int = DEFAULT_WINDOW):
-    """Feedback, contour error: reliable, transient-local, deep."""
+    """Setpoints, feedback, contour error: reliable, transient-local, deep.
+
+    Transient-local, the setpoints too: a reader that matches late (a drive
+    whose discovery is slow under load, while another run's drives on the
+    same domain already fill the interpolator's subscription count) still
+    gets the window's history, and the lockstep window never lets the
+    interpolator run further ahead of this run's acknowledgements than that
+    history holds. A late ``ros2 topic echo`` is therefore told of the
+    samples older than the history as lost; ``--qos-durability volatile`` (or
+    ``--no-lost-messages``) asks for the live samples alone."""
     return _reliable_qos(data_depth(window), True)
 
 
-def setpoint_qos(window: int = DEFAULT_WINDOW):
-    """Setpoints: reliable, deep, volatile. The interpolator publishes the
-    first one only once its writer has matched both drives (and the
-    analysis), so no history is needed for them; and a late joiner (``ros2
-    topic echo``) on a transient-local KEEP_LAST writer is told of every
-    sample that fell out of that history as lost ("A message was lost")."""
-    return _reliable_qos(data_depth(window), False)
-
-
-def _keep_all_qos(depth: int, transient_local: bool):
+def data_sub_qos(window: int = DEFAULT_WINDOW):
+    """Subscriptions to the data topics: as :func:`data_qos`, but the reader
+    keeps every sample it has not taken yet (KEEP_ALL; reliable delivery
+    then holds a writer back instead of a full reader dropping). With one run
+    per domain the lockstep window bounds the queue anyway; a second run on
+    the same domain (whose samples this run ignores) must not push this run's
+    samples out of it."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL if transient_local else DurabilityPolicy.VOLATILE)
-
-
-def data_sub_qos(window: int = DEFAULT_WINDOW):
-    """Subscriptions to feedback and contour error: as :func:`data_qos`, but
-    the reader keeps every sample it has not taken yet (KEEP_ALL; reliable
-    delivery then holds a writer back instead of a full reader dropping).
-    With one run per domain the lockstep window bounds the queue anyway; a
-    second run on the same domain (whose samples this run ignores) must not
-    push this run's samples out of it."""
-    return _keep_all_qos(data_depth(window), True)
-
-
-def setpoint_sub_qos(window: int = DEFAULT_WINDOW):
-    """Subscriptions to the setpoints: KEEP_ALL as :func:`data_sub_qos`, and
-    volatile like the writer (a transient-local reader would not match a
-    volatile writer)."""
-    return _keep_all_qos(data_depth(window), False)
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=data_depth(window),
+                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def latched_qos():
