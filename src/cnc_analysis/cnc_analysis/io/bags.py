@@ -93,6 +93,7 @@ def bag_qos(profile):
 
 
 _CHECKPOINT = ("checkpoint",)  # a queue item: bring file and metadata.yaml up to date
+_DRAIN_PAUSE_S = 0.02  # the background writer's pause when its queue is empty
 
 
 class BagRecorder:
@@ -158,9 +159,18 @@ class BagRecorder:
             self._on_disk[topic] += 1
 
     def _drain(self) -> None:
+        """The writer thread: everything queued, in order, then a pause, so the
+        thread takes the GIL once per batch and a put never has to wake it."""
+        import queue
+        import time
+
         q = self._queue
         while True:
-            item = q.get()
+            try:
+                item = q.get_nowait()
+            except queue.Empty:
+                time.sleep(_DRAIN_PAUSE_S)
+                continue
             if item is None:
                 return
             if self._error is None:
