@@ -30,6 +30,7 @@ from cnc_interp.ros.cdr import parse_joint_state
 from cnc_interp.runspec import RunSpec
 
 from cnc_analysis.io.bag_recovery import checkpoint, is_closed, mcap_file, scan_mcap
+from cnc_analysis.metrics.run_summary import GraphSummary, LatencyReport, StallReport
 from cnc_analysis.simulation.machine import AXES, Machine
 from cnc_analysis.simulation.result import AxisResult, SimResult
 
@@ -94,6 +95,12 @@ def bag_qos(profile):
 
 _CHECKPOINT = ("checkpoint",)  # a queue item: bring file and metadata.yaml up to date
 _DRAIN_PAUSE_S = 0.02  # the background writer's pause when its queue is empty
+_HAND_OVER = 64  # background: messages handed to the writer thread at once (one queue put)
+# an MCAP Message record's head: opcode 0x05, record length (u64), channel id (u16),
+# sequence (u32, 0), log time and publish time (u64 ns), then the data
+_MCAP_MESSAGE = struct.Struct("<BQHIQQ")
+_MCAP_MESSAGE_FIELDS = 22  # the record's length without the data
+_MCAP_CHUNK_BYTES = 2**20  # rosbags' McapWriter closes a chunk past this many bytes
 
 
 class BagRecorder:
@@ -111,14 +118,19 @@ class BagRecorder:
     distribution (rosbags itself writes ``rosbags`` there).
 
     With ``background=True`` the writes go through a queue to a thread of
-    their own, so the caller (the analysis' executor) only hands the bytes
-    over (the offered QoS is still asked for in the caller's thread);
-    :meth:`close` writes what is queued, then closes the bag. An error of the
-    writer thread is raised by the next :meth:`write` or by :meth:`close`."""
+    their own, so the caller (the analysis' executor) only appends the bytes
+    to a list, handed over :data:`_HAND_OVER` at a time (and at every
+    :meth:`checkpoint`, at a new topic's connection and at :meth:`close`), in
+    the order they came (the offered QoS is still asked for in the caller's
+    thread). The thread writes each batch straight into the MCAP chunk
+    (:meth:`_write_many`): the same bytes rosbags' ``Writer.write`` writes,
+    at a fraction of its cost. :meth:`close` writes what is queued, then
+    closes the bag. An error of the writer thread is raised by a later
+    :meth:`write` or by :meth:`close`."""
 
     def __init__(self, path: str | Path, topics: dict[str, str] = RUN_TOPICS, background: bool = False,
                  offered=None, distro: str | None = None, namespace: str = "/"):
-        from rosbags.rosbag2 import StoragePlugin, Writer
+        from rosbags.rosbag2 import StoragePlugin, Writer  # rosbags only when a bag is read or written
 
         self.path = Path(path)
         if self.path.exists():
@@ -126,6 +138,7 @@ class BagRecorder:
         self.store = typestore()
         self.writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
+        self._fast = _fast_mcap(self.writer)
         self.types = dict(topics)
         self.namespace = namespace
         self.by_name = {c.qualified(t, namespace): t for t in topics}
@@ -137,31 +150,32 @@ class BagRecorder:
         self.closed = False
         self._queue = None
         self._thread = None
+        self._pending: list | None = None  # background: (topic, t_ns, data) not yet handed to the thread
         self._error: BaseException | None = None
         self._on_disk = dict(self.counts)  # what the writer has written (the writer thread's, in background)
+        self.writer_cpu_s: float | None = None  # the writer thread's CPU time, once it has ended (background)
         if background:
             self._queue = queue.SimpleQueue()
+            self._pending = []
             self._thread = threading.Thread(target=self._drain, name="bag-writer", daemon=True)
             self._thread.start()
         self.checkpoint()  # metadata.yaml from the start: a crashed recording stays a bag
 
     def _do(self, item) -> None:
-        if item == _CHECKPOINT:
+        """One queue item: a checkpoint, a new connection, or a batch of messages."""
+        if item is _CHECKPOINT:
             self._checkpoint_now()
-        elif item[0] == "connect":
+        elif isinstance(item, tuple):  # ("connect", topic, offered profiles)
             _, topic, offers = item
             self.conns[topic] = self.writer.add_connection(
                 c.qualified(topic, self.namespace), self.types[topic], typestore=self.store,
                 offered_qos_profiles=offers)
         else:
-            topic, t_ns, data = item
-            self.writer.write(self.conns[topic], t_ns, data)
-            self._on_disk[topic] += 1
+            self._write_many(item)
 
     def _drain(self) -> None:
         """The writer thread: everything queued, in order, then a pause, so the
         thread takes the GIL once per batch and a put never has to wake it."""
-        import queue
         import time
 
         q = self._queue
@@ -172,6 +186,7 @@ class BagRecorder:
                 time.sleep(_DRAIN_PAUSE_S)
                 continue
             if item is None:
+                self.writer_cpu_s = time.thread_time()
                 return
             if self._error is None:
                 try:
@@ -179,8 +194,68 @@ class BagRecorder:
                 except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
                     self._error = exc
 
+    def _write_many(self, items: list) -> None:
+        """Write ``(topic, t_ns, data)`` messages in order: as rosbags'
+        ``Writer.write`` for each would (the same file, byte for byte:
+        tests/test_bag_writer_batch.py), with its bookkeeping of times, counts and
+        chunks done here, when the bag is rosbags' uncompressed MCAP (else by
+        ``Writer.write``)."""
+        w = self.writer
+        st = w.storage
+        on_disk = self._on_disk
+        if not self._fast:
+            for topic, t_ns, data in items:
+                w.write(self.conns[topic], int(t_ns), bytes(data))
+                on_disk[topic] += 1
+            return
+        conns, head = self.conns, _MCAP_MESSAGE.pack
+        w_counts, ch_stats = w.counts, st.channel_stats
+        chunk = st.chunk
+        pos = chunk.bio.tell()  # where the next record goes (what bio.tell() would say)
+        parts = []  # records not yet written to the chunk, from pos0 on
+        for topic, t_ns, data in items:
+            cid = conns[topic].id
+            t = int(t_ns)
+            # Writer.write
+            w_counts[cid] += 1
+            if t < w.min_timestamp:
+                w.min_timestamp = t
+            if t > w.max_timestamp:
+                w.max_timestamp = t
+            # McapWriter.write
+            if t < st.message_start_time:
+                st.message_start_time = t
+            if t > st.message_end_time:
+                st.message_end_time = t
+            ch_stats[cid] += 1
+            if t < chunk.message_start_time:
+                chunk.message_start_time = t
+            if t > chunk.message_end_time:
+                chunk.message_end_time = t
+            chunk.msgs[cid].append((t, pos))
+            n = len(data)
+            parts.append(head(0x05, _MCAP_MESSAGE_FIELDS + n, cid, 0, t, t))
+            parts.append(data)
+            pos += _MCAP_MESSAGE.size + n
+            on_disk[topic] += 1
+            if pos > _MCAP_CHUNK_BYTES:
+                chunk.bio.write(b"".join(parts))
+                parts = []
+                st.close_chunk()
+                chunk = st.chunk
+                pos = chunk.bio.tell()
+        if parts:
+            chunk.bio.write(b"".join(parts))
+
+    def _hand_over(self) -> None:
+        if self._pending:
+            self._queue.put(self._pending)
+            self._pending = []
+
     def _submit(self, item) -> None:
+        """A checkpoint or a connection, after every message written before it."""
         if self._queue is not None:
+            self._hand_over()
             self._queue.put(item)
         else:
             self._do(item)
@@ -197,17 +272,22 @@ class BagRecorder:
             self._submit(_CHECKPOINT)
 
     def _checkpoint_now(self) -> None:
-        from .bag_recovery import checkpoint
-
         checkpoint(self.writer, {c.qualified(t, self.namespace): n for t, n in self._on_disk.items()}, self.distro)
 
     def write(self, topic: str, t_ns: int, data: bytes) -> None:
-        if self._error is not None:
-            raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
         topic = self.by_name.get(topic, topic)
-        self._announce(topic)
-        self._submit((topic, int(t_ns), bytes(data)))
+        if topic not in self._announced:
+            self._announce(topic)
         self.counts[topic] += 1
+        if self._pending is not None:
+            self._pending.append((topic, t_ns, data))
+            if len(self._pending) >= _HAND_OVER:
+                if self._error is not None:
+                    raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
+                self._hand_over()
+            return
+        self.writer.write(self.conns[topic], int(t_ns), bytes(data))
+        self._on_disk[topic] += 1
 
     def write_string(self, topic: str, t_ns: int, text: str) -> None:
         String = self.store.types["std_msgs/msg/String"]
@@ -222,6 +302,7 @@ class BagRecorder:
             self._announce(topic)
         self.closed = True
         if self._thread is not None:
+            self._hand_over()
             self._queue.put(None)
             self._thread.join()
         pattern = re.compile(r"^(\s*ros_distro: )rosbags$", re.M)
@@ -234,6 +315,19 @@ class BagRecorder:
         meta.write_text(fix(meta.read_text()))
         if self._error is not None:
             raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
+
+
+def _fast_mcap(writer) -> bool:
+    """Whether :meth:`BagRecorder._write_many` may write into ``writer``'s
+    chunk itself: rosbags' uncompressed MCAP storage, with the attributes
+    its ``write`` keeps (rosbags 0.11)."""
+    from rosbags.rosbag2.enums import CompressionMode
+
+    st = writer.storage
+    return (type(st).__name__ == "McapWriter" and writer.compression_mode == CompressionMode.NONE
+            and all(hasattr(writer, a) for a in ("counts", "min_timestamp", "max_timestamp"))
+            and all(hasattr(st, a) for a in ("chunk", "channel_stats", "message_start_time", "message_end_time",
+                                             "close_chunk")))
 
 
 # the named layout of the samples a graph run leaves (live in the analysis node, offline from its bag);
@@ -286,6 +380,24 @@ class RunSamples:
         self.have[k] |= bit
         return int(np.count_nonzero(had)) + int(fresh.size - np.unique(fresh).size)
 
+    def store_run(self, topic: str, k0: int, pos: np.ndarray, vel: np.ndarray, eff: np.ndarray) -> int:
+        """:meth:`store_block` for the consecutive samples ``k0``, ``k0 + 1``, ...
+        (one row each, all in range), by slices; returns the number of duplicates."""
+        bit = HAVE_BIT[topic]
+        m = pos.shape[0]
+        if bit == HAVE_SETPOINT:
+            self.sp[k0:k0 + m, SP_X:SP_Y + 1] = pos[:, 0:2]
+            self.sp[k0:k0 + m, SP_VX:SP_VY + 1] = vel[:, 0:2]
+        else:
+            f = self.fb["x" if bit == HAVE_X else "y"]
+            f[k0:k0 + m, FB_ENC:FB_LOAD + 1] = pos[:, 0:2]
+            f[k0:k0 + m, FB_VEL] = vel[:, 0]
+            f[k0:k0 + m, FB_CUR:FB_DAC + 1] = eff[:, 0:2]
+        have = self.have[k0:k0 + m]
+        dup = int(np.count_nonzero(have & bit))
+        have |= bit
+        return dup
+
     def __post_init__(self):
         self.sp = np.full((self.n, 4), np.nan)
         self.fb = {ax: np.full((self.n, 5), np.nan) for ax in AXES}
@@ -336,27 +448,19 @@ def result_from_samples(spec: RunSpec, machine: Machine, s: RunSamples, n_used: 
 
 
 def graph_extra(n: int, n_ok: int, received: dict, duplicates: dict, out_of_range: int, program_end: dict | None,
-                bag: Path, interrupted: bool, run_id: str = "") -> dict:
-    """The graph's entries of a run summary (live and offline alike): what
-    arrived per topic, what is missing (gaps), duplicates, complete samples."""
+                bag: Path, interrupted: bool, run_id: str = "", stalled: dict | None = None) -> GraphSummary:
+    """The graph's part of a run summary (live and offline alike): what
+    arrived per topic, what is missing (gaps), duplicates, complete samples;
+    a realtime run's latency report comes in the interpolator's program end."""
     missing = {t: int(n - v + duplicates[t]) for t, v in received.items()}
-    return {
-        "graph": {
-            "received": {t: int(v) for t, v in received.items()},
-            "missing": missing,
-            "duplicates": {t: int(v) for t, v in duplicates.items()},
-            "out_of_range": int(out_of_range),
-            "complete_samples": int(n_ok),
-            "program_end": program_end,
-            "bag": str(bag),
-            "run_id": run_id,
-        },
-        "gaps": int(sum(missing.values())),
-        "received": int(n_ok),
-        # realtime: the interpolator's latency report (cnc_interp.realtime.latency_report)
-        "latency": (program_end or {}).get("latency"),
-        "interrupted": bool(interrupted),
-    }
+    return GraphSummary(
+        received={t: int(v) for t, v in received.items()}, missing=missing,
+        duplicates={t: int(v) for t, v in duplicates.items()}, out_of_range=int(out_of_range),
+        complete_samples=int(n_ok), program_end=program_end, bag=str(bag), run_id=run_id,
+        gaps=int(sum(missing.values())), received_samples=int(n_ok),
+        latency=LatencyReport.from_dict((program_end or {}).get("latency")),
+        interrupted=bool(interrupted), stalled=StallReport.from_dict(stalled),
+    )
 
 
 @dataclass

@@ -23,6 +23,7 @@ a summary of the complete samples, marked ``"interrupted": true``.
 from __future__ import annotations
 
 import json
+import struct
 import sys
 import time
 from pathlib import Path
@@ -43,10 +44,11 @@ from cnc_interp.ros.main import run_node
 from cnc_interp.runspec import RunSpec
 
 from cnc_analysis.io.bags import (
-    FB_ENC, FB_LOAD, HAVE_ALL, SP_X, SP_Y, RUN_TOPICS, BagRecorder, RunSamples, bag_qos, graph_extra, machine_from_params,
-    result_from_samples,
+    FB_ENC, FB_LOAD, HAVE_ALL, SP_X, SP_Y, RUN_TOPICS, BagRecorder, RunSamples, bag_qos, graph_extra,
+    machine_from_params, result_from_samples,
 )
 from cnc_analysis.metrics.contour import contour_error, lag_window_m
+from cnc_analysis.metrics.run_summary import RunSummary
 from cnc_analysis.metrics.summary import format_summary, summarize
 from cnc_analysis.simulation.machine import AXES
 
@@ -54,7 +56,8 @@ PARAMS = {
     "out_dir": ("", "run output directory: the bag goes to <out_dir>/bag, the summary to <out_dir>/summary.json"),
     "window": (c.DEFAULT_WINDOW, "lockstep window [samples] (QoS depth)"),
     "stall_timeout_s": (5.0, "a node whose stream makes no progress this long while the others wait is named and the "
-                             "run ends [s]"),
+                             "run ends (the first sample gets at least FIRST_SAMPLE_GRACE_S = 20 s from the first "
+                             "setpoint) [s]"),
     "end_timeout_s": (10.0, "after program end, give up waiting for missing samples after this long without progress [s]"),
     "exit_on_end": (True, "exit once the summary is written"),
     c.PARAM_RUN_ID: ("", c.RUN_ID_DESCRIPTION),
@@ -66,6 +69,11 @@ CHECKPOINT_S = 1.0  # the bag's metadata.yaml and file are brought up to date th
 # it can arrive after the last feedback sample [s]. The drives publish their
 # status every second, so a drive that is alive answers well within it.
 DRIVE_REPORT_GRACE_S = 3.0
+# the first complete sample may take this long after the first setpoint before a
+# stream counts as stalled (then stall_timeout_s between samples) [s]
+FIRST_SAMPLE_GRACE_S = 20.0
+CE_BLOCK = 64  # the contour error is computed and published every this many complete samples (at most a window)
+RUN_MAX = 4096  # a block of more consecutive samples than this is stored by index
 
 
 class AnalysisNode(Node):
@@ -125,10 +133,13 @@ class AnalysisNode(Node):
         self.out_of_range = 0
         self.ce_done = 0  # contour error published for samples < ce_done
         self.complete_to = 0  # samples < complete_to have setpoint and both feedbacks
+        self.stored_to = 0  # no sample >= stored_to has been stored
         self.acked = -1
         self.block = c.ACK_EVERY
-        self.last_progress = time.monotonic()
-        self.summary: dict | None = None
+        self.take_at = 3 * self.block  # the inbox is decoded once it holds this many messages
+        self.last_progress = time.monotonic()  # when a sample last became complete (or the stream started)
+        self.stream_t0: float | None = None  # when the watchdog first saw a setpoint
+        self.summary: RunSummary | None = None
         self.next_checkpoint = time.monotonic() + CHECKPOINT_S
 
         dq, lq, lqs = c.data_qos(self.window), c.latched_qos(), c.latched_sub_qos()
@@ -137,11 +148,12 @@ class AnalysisNode(Node):
         self.pub_ack = self.create_publisher(UInt64, c.TOPIC_ANALYSIS_ACK, c.ack_qos())
         self.pub_summary = self.create_publisher(String, c.TOPIC_SUMMARY, lq)
         raw = lambda topic: (lambda data: self._on_raw(topic, data))  # noqa: E731
+        self.on_data = {t: self._data_callback(t) for t in self.received}  # the data topics' callbacks
         self.create_subscription(String, c.TOPIC_RUN_INFO, raw(c.TOPIC_RUN_INFO), lqs, raw=True)
         for ax in AXES:
             self.create_subscription(String, c.drive_params_topic(ax), raw(c.drive_params_topic(ax)), lqs, raw=True)
-            self.create_subscription(JointState, c.feedback_topic(ax), raw(c.feedback_topic(ax)), dqs, raw=True)
-        self.create_subscription(JointState, c.TOPIC_SETPOINT, raw(c.TOPIC_SETPOINT), dqs, raw=True)
+            self.create_subscription(JointState, c.feedback_topic(ax), self.on_data[c.feedback_topic(ax)], dqs, raw=True)
+        self.create_subscription(JointState, c.TOPIC_SETPOINT, self.on_data[c.TOPIC_SETPOINT], dqs, raw=True)
         self.create_subscription(DiagnosticArray, c.TOPIC_DIAGNOSTICS, raw(c.TOPIC_DIAGNOSTICS), 100, raw=True)
         if self.record_clock:
             self.create_subscription(Clock, c.TOPIC_CLOCK, raw(c.TOPIC_CLOCK), 100, raw=True)
@@ -150,6 +162,9 @@ class AnalysisNode(Node):
         self.get_logger().info(f"recording to {self.bag.path}")
 
     # ------------------------------------------------------------ input
+    def _now_ns(self) -> int:
+        return time.time_ns()
+
     def _log_ns(self, topic: str, data: bytes, wall_ns: int) -> int:
         """A message's log time in the bag. Lockstep: the machine time, so the
         bag plays back as the machine ran: k Ts for a sample message (its
@@ -165,7 +180,12 @@ class AnalysisNode(Node):
         return self.t_machine_ns
 
     def _record(self, topic: str, data: bytes, wall_ns: int | None = None):
-        self.bag.write(topic, self._log_ns(topic, data, time.time_ns() if wall_ns is None else wall_ns), data)
+        """Into the bag at its log time; held back until the run info says the timing mode."""
+        wall_ns = time.time_ns() if wall_ns is None else wall_ns
+        if self.spec is None:
+            self.unrecorded.append((topic, bytes(data), wall_ns))
+        else:
+            self.bag.write(topic, self._log_ns(topic, data, wall_ns), data)
 
     def _ignore(self, topic: str, run_id: str) -> None:
         """A message of another run (another graph on this ROS domain): not recorded."""
@@ -173,37 +193,53 @@ class AnalysisNode(Node):
         if self.foreign == 1:
             self.get_logger().warning(f"ignoring {topic} of another run ({run_id!r}; this run is {self.run_id!r})")
 
+    def _data_callback(self, topic: str):
+        """The callback of a data topic (setpoints, feedback): the hot path, per
+        message. It checks the run id on the serialised header (the frame_id's
+        length and bytes, as :func:`frame_id_of` reads them), hands the bytes to
+        the bag and queues them; the decoding is per block (:meth:`_take_inbox`)."""
+        rid = self.run_id.encode()
+        tag = struct.pack("<I", len(rid) + 1) + rid  # header.frame_id == run_id, without its NUL
+        hi = 12 + len(tag)
+        inbox, record = self.inbox[topic], self._record
+
+        def on_data(data: bytes):
+            if self.finished:
+                return
+            if data[12:hi] != tag:
+                return self._ignore(topic, frame_id_of(data))
+            record(topic, data)
+            inbox.append(data)
+            self.inbox_n += 1
+            if self.inbox_n >= self.take_at and self.samples is not None:
+                self._take_inbox()
+
+        return on_data
+
     def _on_raw(self, topic: str, data: bytes):
         if self.finished:
             return
-        d = own = None
         if topic in self.received:
-            fid = frame_id_of(data)
-            if fid != self.run_id:
-                return self._ignore(topic, fid)
-        elif topic == c.TOPIC_DIAGNOSTICS:
+            return self.on_data[topic](data)  # a data topic's message (its subscription calls that directly)
+        if topic == c.TOPIC_CLOCK:  # rosgraph_msgs/Clock has no field for a run id
+            self._record(topic, data)
+            return
+        own = None
+        if topic == c.TOPIC_DIAGNOSTICS:
             diag = deserialize_message(data, DiagnosticArray)
             if diag.header.frame_id != self.run_id:
                 return self._ignore(topic, diag.header.frame_id)
             own = c.own_statuses(diag.status, self.get_namespace())
             if diag.status and not own:
                 return  # another machine's drive, on the same domain in another namespace
-        elif topic != c.TOPIC_CLOCK:  # rosgraph_msgs/Clock has no field for a run id
+        else:
             d = json.loads(deserialize_message(data, String).data)
             if not c.of_run(d, self.run_id):
                 return self._ignore(topic, d.get("run_id", "") if isinstance(d, dict) else "?")
         if topic == c.TOPIC_RUN_INFO:
             return self._on_run_info(d, data)  # records it, and what came before it
-        if self.spec is None:
-            self.unrecorded.append((topic, bytes(data), time.time_ns()))
-        else:
-            self._record(topic, data)
-        if topic in self.received:
-            self.inbox[topic].append(data)
-            self.inbox_n += 1
-            if self.samples is not None and self.inbox_n >= 3 * self.block:
-                self._take_inbox()
-        elif topic == c.TOPIC_PROGRAM_END:
+        self._record(topic, data)
+        if topic == c.TOPIC_PROGRAM_END:
             self.program_end = d
             self._check_end()
         elif topic == c.TOPIC_DIAGNOSTICS:
@@ -235,35 +271,51 @@ class AnalysisNode(Node):
         self.samples = RunSamples(self.interp.n_samples)
         # acknowledge in blocks, but never so seldom that a small window stalls
         self.block = max(1, min(c.ACK_EVERY, self.spec.window // 2))
+        self.take_at = 3 * self.block
+        # the contour error goes out in blocks of up to CE_BLOCK samples, never more than a window at once
+        self.ce_block = max(self.block, min(CE_BLOCK, self.spec.window))
+        self._run_ns = np.arange(RUN_MAX, dtype=np.int64) * self.ts_ns  # stamps of a run of samples, from its first
         self.outside = self.interp.program.outside_sign()
         self._take_inbox()
 
     def _take_inbox(self):
         """Decode and store every queued sample (per topic, as numpy columns),
-        then publish and acknowledge what became complete."""
+        then acknowledge (and publish the contour error of) what became complete."""
         if self.samples is None or not self.inbox_n:
             return
-        for topic, bufs in self.inbox.items():
-            if bufs:
-                self.inbox[topic] = []
+        for topic, queued in self.inbox.items():
+            if queued:
+                bufs = queued[:]
+                queued.clear()  # the same list: the topic's callback holds it
                 self._store(topic, bufs)
         self.inbox_n = 0
         s = self.samples
-        if self.complete_to < s.n and s.have[self.complete_to] == HAVE_ALL:
-            bad = np.flatnonzero(s.have[self.complete_to:] != HAVE_ALL)
-            self.complete_to = self.complete_to + int(bad[0]) if bad.size else s.n
-            if self.complete_to - self.ce_done >= self.block or self.complete_to == s.n:
-                self._advance()
+        lo = self.complete_to
+        if lo < s.n and s.have[lo] == HAVE_ALL:
+            upto = min(s.n, self.stored_to)  # no sample past the highest one stored is complete
+            bad = np.flatnonzero(s.have[lo:upto] != HAVE_ALL)
+            self.complete_to = lo + int(bad[0]) if bad.size else upto
+            self._advance(flush=False)
 
     def _store(self, topic: str, bufs: list[bytes]):
-        """Samples of one topic into :class:`RunSamples` (by their stamp's k)."""
+        """Samples of one topic into :class:`RunSamples` (by their stamp's k).
+        Consecutive samples (the usual block: k0, k0 + 1, ...) are stored as
+        slices (:meth:`RunSamples.store_run`), any other block by index."""
         blk = parse_joint_states(bufs)
-        k, rem = np.divmod(blk.stamp_ns, self.ts_ns)
+        st = blk.stamp_ns
+        s = self.samples
+        m = st.size
+        k0, r0 = divmod(int(st[0]), self.ts_ns)
+        if r0 == 0 and 0 <= k0 and k0 + m <= s.n and m <= self._run_ns.size and (st - st[0] == self._run_ns[:m]).all():
+            self.received[topic] += m
+            self.duplicates[topic] += s.store_run(topic, k0, blk.position, blk.velocity, blk.effort)
+            self.stored_to = max(self.stored_to, k0 + m)
+            return
+        k, rem = np.divmod(st, self.ts_ns)
         if np.any(rem):
-            bad = int(blk.stamp_ns[np.flatnonzero(rem)[0]])
+            bad = int(st[np.flatnonzero(rem)[0]])
             raise ValueError(f"stamp {bad // 1_000_000_000}.{bad % 1_000_000_000:09d} is not a whole number "
                              f"of samples of {self.ts_ns} ns")
-        s = self.samples
         ok = (k >= 0) & (k < s.n)
         self.out_of_range += int(np.count_nonzero(~ok))
         k = k[ok]
@@ -271,29 +323,38 @@ class AnalysisNode(Node):
             return
         self.received[topic] += int(k.size)
         self.duplicates[topic] += s.store_block(topic, k, blk.position[ok], blk.velocity[ok], blk.effort[ok])
+        self.stored_to = max(self.stored_to, int(k.max()) + 1)
 
-    def _advance(self):
-        """Publish the contour error of newly complete samples (in blocks of
-        ACK_EVERY, to share the numpy work) and acknowledge them."""
+    def _advance(self, flush: bool = True):
+        """Acknowledge the newly complete samples (every ``block`` of them) and
+        publish their contour error (every ``ce_block``: one numpy pass shares
+        its cost over more samples; the contour error of a sample does not
+        depend on the block it is computed in). ``flush``: whatever is
+        complete, block or not (the watchdog, the end)."""
         s = self.samples
-        lo, hi = self.ce_done, self.complete_to
-        if hi == lo or self._lag_m() is None:
+        hi = self.complete_to
+        if (hi == self.ce_done and hi - 1 == self.acked) or self._lag_m() is None:
             return  # the drives' parameters (latched) come first: the segment rule needs them
-        pts = np.column_stack([s.fb["x"][lo:hi, FB_LOAD], s.fb["y"][lo:hi, FB_LOAD]])
-        ce = contour_error(self.interp.program, pts, self.interp.segment[lo:hi], path_s=self.interp.path_s[lo:hi],
-                           lag_m=self._lag_m())
-        # x: contour error (NaN on rapids, G0: no contour there); y, z: following error X, Y
-        xyz = np.column_stack([ce, s.sp[lo:hi, SP_X] - s.fb["x"][lo:hi, FB_ENC], s.sp[lo:hi, SP_Y] - s.fb["y"][lo:hi, FB_ENC]])
-        stamps = np.arange(lo, hi, dtype=np.int64) * self.ts_ns
-        t_ns = time.time_ns()
-        for data in self._ce_enc.pack_many(stamps, xyz):
-            self.pub_ce.publish(data)
-            self._record(c.TOPIC_CONTOUR_ERROR, data, t_ns)
-        self.ce_done = hi
-        self.last_progress = time.monotonic()
-        if hi - 1 - self.acked >= self.block or hi == s.n:
+        end = hi == s.n
+        if hi - 1 > self.acked and (flush or end or hi - 1 - self.acked >= self.block):
             self.acked = hi - 1
+            self.last_progress = time.monotonic()
             self.pub_ack.publish(UInt64(data=c.ack_word(self.acked, self.run_id)))
+        lo = self.ce_done
+        if hi > lo and (flush or end or hi - lo >= self.ce_block):
+            pts = np.column_stack([s.fb["x"][lo:hi, FB_LOAD], s.fb["y"][lo:hi, FB_LOAD]])
+            ce = contour_error(self.interp.program, pts, self.interp.segment[lo:hi],
+                               path_s=self.interp.path_s[lo:hi], lag_m=self._lag_m())
+            # x: contour error (NaN on rapids, G0: no contour there); y, z: following error X, Y
+            xyz = np.column_stack([ce, s.sp[lo:hi, SP_X] - s.fb["x"][lo:hi, FB_ENC],
+                                   s.sp[lo:hi, SP_Y] - s.fb["y"][lo:hi, FB_ENC]])
+            stamps = np.arange(lo, hi, dtype=np.int64) * self.ts_ns
+            t_ns = self._now_ns()
+            publish, record = self.pub_ce.publish, self._record
+            for data in self._ce_enc.pack_many(stamps, xyz):
+                publish(data)
+                record(c.TOPIC_CONTOUR_ERROR, data, t_ns)
+            self.ce_done = hi
         self._check_end()
 
     def _lag_m(self) -> float | None:
@@ -337,8 +398,15 @@ class AnalysisNode(Node):
             if self.acked >= 0:
                 # re-send the acknowledgement now and then: a lost one must not stall the run
                 self.pub_ack.publish(UInt64(data=c.ack_word(self.acked, self.run_id)))
+        if self.stream_t0 is None and self.received[c.TOPIC_SETPOINT]:
+            # the stall clock starts with the stream, not with this node
+            self.stream_t0 = time.monotonic()
+            self.last_progress = max(self.last_progress, self.stream_t0)
+        # before the first complete sample the drives may still be building the program from
+        # run_info and compiling their kernel: seconds on a loaded machine
+        stall_s = self.stall_timeout_s if self.acked >= 0 else max(self.stall_timeout_s, FIRST_SAMPLE_GRACE_S)
         if self.program_end is None and self.samples is not None and self.received[c.TOPIC_SETPOINT] \
-                and time.monotonic() - self.last_progress > self.stall_timeout_s:
+                and time.monotonic() - self.last_progress > stall_s:
             self._on_stall()
             return
         if self.program_end is not None and time.monotonic() - self.last_progress > self.end_timeout_s:
@@ -386,21 +454,19 @@ class AnalysisNode(Node):
         if self.samples is not None and n_ok >= 2 and all(ax in self.params for ax in AXES):
             machine = machine_from_params(self.params["x"], self.params["y"], self.machine_name)
             result = result_from_samples(self.spec, machine, self.samples, n_ok, self.fault_samples, self.cross_coupling)
-            summary = summarize(result, extra=graph_extra(
+            summary = summarize(result, graph=graph_extra(
                 self.samples.n, n_ok, self.received, self.duplicates, self.out_of_range, self.program_end,
-                self.bag.path, interrupted, run_id=self.run_id))
-            if self.stalled is not None:
-                summary["stalled"] = self.stalled
-            text = json.dumps(summary, indent=2, default=c.json_default)
+                self.bag.path, interrupted, run_id=self.run_id, stalled=self.stalled))
+            text = json.dumps(summary.to_dict(), indent=2, default=c.json_default)
             (self.out_dir / "summary.json").write_text(text)
-            self.bag.write_string(c.TOPIC_SUMMARY, self._log_ns(c.TOPIC_SUMMARY, b"", time.time_ns()), c.dumps(summary))
+            self.bag.write_string(c.TOPIC_SUMMARY, self._log_ns(c.TOPIC_SUMMARY, b"", self._now_ns()), c.dumps(summary))
             self.summary = summary
             if not interrupted:
                 self.get_logger().info("summary:\n" + format_summary(summary))
         self.bag.close()
         if summary is not None and not interrupted:
             self.pub_summary.publish(String(data=c.dumps(summary)))
-            if summary["gaps"]:
+            if summary.graph.gaps:
                 self.exit_code = 3
         elif not interrupted:
             self.exit_code = 3
@@ -410,6 +476,10 @@ class AnalysisNode(Node):
 
     def close(self, interrupted: bool = False):
         self.finish(interrupted=interrupted)
+
+    def profile_extra(self) -> dict:
+        """For ``CNC_PROFILE_DIR`` (cnc_interp.ros.main): the bag writer thread's CPU seconds."""
+        return {"threads_cpu_s": {"bag-writer": self.bag.writer_cpu_s}}
 
 
 def main(args=None) -> int:
