@@ -9,7 +9,7 @@ PIP    := $(PY) -m pip
 PKGS   := src/cnc_interp src/cnc_axis_drive src/cnc_analysis src/cnc_bringup
 ARGS   ?=
 
-.PHONY: all setup run batch test bench clean
+.PHONY: all setup run batch test test-kilted bench clean
 
 all: run
 
@@ -42,6 +42,15 @@ batch: setup
 
 test: setup
 	$(PY) -m pytest -q tests $(ARGS)
+
+# The ROS-facing tests (nodes, graph, namespaces, bags, launch, lifetimes, two
+# hosts) on ROS 2 Kilted, in a venv of its own; docs/ros.md has the last counts.
+ROS_TESTS := tests/test_graph_inprocess.py tests/test_node_params.py tests/test_namespaces.py \
+	tests/test_bag_play.py tests/test_rely_lifetime.py tests/test_bag_metadata.py tests/test_rely_run_id.py \
+	tests/test_launch.py tests/test_ros2run_layout.py tests/test_two_hosts.py
+test-kilted:
+	$(MAKE) setup REQ=requirements-kilted.txt VENV=.venv-kilted
+	.venv-kilted/bin/python -m pytest -q $(ROS_TESTS) $(ARGS)
 
 bench: setup
 	$(PY) bench/core_speed.py

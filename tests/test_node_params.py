@@ -22,7 +22,7 @@ from cnc_axis_drive.axis_drive_node import AxisDriveNode  # noqa: E402
 from cnc_interp.interpolator_node import InterpolatorNode, shop_units  # noqa: E402
 from cnc_interp.ros import contract as c  # noqa: E402
 from cnc_interp.ros.main import make_executor  # noqa: E402
-from rosutil import ros_context, ros_env, spin_until  # noqa: E402
+from rosutil import ros_context, ros_env, spin_until, started  # noqa: E402
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -185,8 +185,8 @@ def test_a_late_joiner_on_the_setpoints_is_told_of_no_lost_message(durability, l
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    pub = subprocess.Popen([sys.executable, "-c", LATE_PUB, "8"], env=ros_env(), start_new_session=True)
-    try:
+    # the publisher runs until it is stopped (its whole process group) as the block ends (at most 120 s)
+    with started([sys.executable, "-c", LATE_PUB, "120"], env=ros_env()):
         with ros_context() as ctx:
             node = rclpy.create_node("late_echo", context=ctx)
             ex = make_executor(ctx)
@@ -202,12 +202,10 @@ def test_a_late_joiner_on_the_setpoints_is_told_of_no_lost_message(durability, l
                 node.create_subscription(
                     JointState, c.TOPIC_SETPOINT, lambda msg: got.append(msg.header.stamp.sec), echo_qos,
                     event_callbacks=SubscriptionEventCallbacks(message_lost=lambda i: lost.append(i.total_count)))
-                spin_until(ex, lambda: False, 2.0)
-                assert len(got) > 100
+                # a report of lost samples comes as the reader matches: once it holds live samples
+                # (and, where one is expected, the report), the count says it all
+                assert spin_until(ex, lambda: len(got) > 100 and (bool(lost) or not lost_expected), 30), (len(got), lost)
                 assert bool(lost) == lost_expected, lost
             finally:
                 ex.remove_node(node)
                 node.destroy_node()
-    finally:
-        pub.kill()
-        pub.wait(timeout=10)
