@@ -63,7 +63,10 @@ def test_batched_bag_reads_back_every_message(tmp_path):
     with Reader(tmp_path / "bag") as r:
         back = [(c.topic, t, bytes(d)) for c, t, d in r.messages()]
     assert sorted(back, key=lambda m: m[1]) == back
-    assert sorted(back) == sorted(msgs)
+    from cnc_interp.ros import contract as c
+
+    # the bag holds the fully qualified names (the root namespace here) of the contract's topics
+    assert sorted(back) == sorted((c.qualified(t), t_ns, d) for t, t_ns, d in msgs)
 
 
 def test_writer_error_reaches_the_caller(tmp_path):

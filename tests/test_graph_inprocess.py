@@ -60,7 +60,7 @@ def run_graph(tmp_path, mode, machine_name="mismatched", drive_extra=(), **inter
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_graph_samples_equal_batch(tmp_path, mode):
-    interp = dict(circle_diameter_mm=10.0, feed_mm_min=3000.0, ts_rule="fixed", ts_ms=1.0, settle_s=0.05)
+    interp = dict(circle_diameter_m=0.010, feed_m_s=0.05, ts_rule="fixed", ts_s=0.001, settle_s=0.05)
     machine, nodes, spec, an = run_graph(tmp_path, mode, **interp)
     batch = simulate_interpolated(spec.interpolator, machine)
     s = an.samples
@@ -106,7 +106,7 @@ def test_part_program_graph_equals_batch(tmp_path):
     prog = tmp_path / "part.ngc"
     prog.write_text(PART)
     machine, nodes, spec, an = run_graph(tmp_path, "lockstep", machine_name="paper", program=str(prog),
-                                         ts_rule="fixed", ts_ms=1.0, settle_s=0.05)
+                                         ts_rule="fixed", ts_s=0.001, settle_s=0.05)
     assert spec.program_source.kind == "gcode" and spec.program_source.text == PART
     batch = simulate_interpolated(spec.interpolator, machine)
     segs = batch.program.segments  # the G0 to X0 Y0 has no length: the machine starts there
@@ -126,7 +126,7 @@ def test_cross_coupled_graph_equals_the_coupled_batch(tmp_path):
     from cnc_analysis.simulation.coupled import simulate_coupled
     from cnc_axis_drive.cross_coupling import CrossCouplingParams
 
-    interp = dict(circle_diameter_mm=10.0, feed_mm_min=3000.0, ts_rule="fixed", ts_ms=1.0, settle_s=0.05)
+    interp = dict(circle_diameter_m=0.010, feed_m_s=0.05, ts_rule="fixed", ts_s=0.001, settle_s=0.05)
     machine, nodes, spec, an = run_graph(tmp_path, "lockstep", drive_extra=[Parameter("cross_coupling.kcc", value=2.0)],
                                          **interp)
     it = spec.interpolator
@@ -153,7 +153,7 @@ def test_cross_coupled_graph_equals_the_coupled_batch(tmp_path):
 
 @pytest.mark.parametrize("window", [1, 4])
 def test_small_windows_do_not_stall(tmp_path, window):
-    interp = dict(circle_diameter_mm=4.0, feed_mm_min=3000.0, ts_rule="fixed", ts_ms=1.0, settle_s=0.02, window=window)
+    interp = dict(circle_diameter_m=0.004, feed_m_s=0.05, ts_rule="fixed", ts_s=0.001, settle_s=0.02, window=window)
     machine, nodes, spec, an = run_graph(tmp_path, "lockstep", **interp)
     assert an.samples.complete_prefix() == an.samples.n and an.summary.graph.gaps == 0
 
@@ -257,8 +257,8 @@ def test_dxf_drawing_graph_equals_batch(tmp_path):
     path = tmp_path / "part.dxf"
     doc.saveas(path)
     machine, nodes, spec, an = run_graph(
-        tmp_path, "lockstep", machine_name="paper", program=str(path), feed_mm_min=3000.0, ts_rule="fixed", ts_ms=1.0,
-        settle_s=0.05, dxf_layers="CUT", kerf_mm=0.2, lead_in_mm=1.0, lead_shape="arc")
+        tmp_path, "lockstep", machine_name="paper", program=str(path), feed_m_s=0.05, ts_rule="fixed", ts_s=0.001,
+        settle_s=0.05, dxf_layers="CUT", kerf_m=0.0002, lead_in_m=0.001, lead_shape="arc")
     assert spec.program_source.kind == "dxf" and spec.program_source.dxf_options["layers"] == ["CUT"]
     ap = argparse.ArgumentParser()
     add_run_arguments(ap)

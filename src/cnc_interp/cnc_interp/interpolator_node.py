@@ -51,22 +51,24 @@ from cnc_interp.interpolators import SCHEMES, TS_RULES
 from cnc_interp.realtime import CatchUpSchedule, latency_report
 from cnc_interp.ros.cdr import JointStateEncoder
 from cnc_interp.ros.main import run_node
+from cnc_interp.ros.params import accept_whole_numbers_for_doubles
 from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec, blu_of
+from cnc_interp.units import shop_units
 
 PARAMS = {
     # name: (default, description)
     "run_spec": ("", "run description file (JSON, as cnc-sim writes run_info.json); if given, the parameters "
                      "program .. window below are not read"),
     "program": ("", "G-code program file or DXF drawing (.dxf, read with the dxf_* parameters); empty: the test circle below"),
-    "circle_diameter_mm": (44.0, "test circle diameter [mm]"),
+    "circle_diameter_m": (0.044, "test circle diameter [m]"),
     "circle_ccw": (True, "test circle counter-clockwise (G3) if true, clockwise (G2) if false"),
-    "feed_mm_min": (2000.0, "feed F [mm/min] of the test circle (a G-code program sets its feeds with F)"),
+    "feed_m_s": (2000.0 / 60000.0, "feed F [m/s] of the test circle (a G-code program sets its feeds with F)"),
     "ts_rule": ("paper", "sampling-period rule: paper (Ts = BLU pi / F), chord, fixed"),
-    "ts_ms": (1.0, "sampling period [ms] for ts_rule fixed"),
-    "chord_tol_um": (1.0, "chord (sagitta) tolerance [um] for ts_rule chord"),
+    "ts_s": (0.001, "sampling period [s] for ts_rule fixed"),
+    "chord_tol_m": (1e-6, "chord (sagitta) tolerance [m] for ts_rule chord"),
     "scheme": ("exact", "circular interpolation scheme: " + ", ".join(SCHEMES)),
     "quantize_setpoints": (True, "quantise setpoints to BLU words"),
-    "accel_mm_s2": (0.0, "trapezoidal ramp acceleration [mm/s^2]; 0 = none (as in the paper)"),
+    "accel_m_s2": (0.0, "trapezoidal ramp acceleration [m/s^2]; 0 = none (as in the paper)"),
     "settle_s": (0.1, "hold the end point this long [s] after the program"),
     "timing_mode": ("lockstep", "lockstep (as fast as the graph allows) or realtime (wall clock)"),
     "window": (c.DEFAULT_WINDOW, "lockstep: most samples ahead of the slowest acknowledgement; realtime: "
@@ -93,6 +95,8 @@ class InterpolatorNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(kwargs.pop("node_name", self.NODE_NAME), **kwargs)
+        accept_whole_numbers_for_doubles(self, [n for n, (d, _) in PARAMS.items() if isinstance(d, float)] + [
+            f"{ax}.{n}" for ax in c.AXES for n, (d, _) in AXIS_PARAMS.items() if isinstance(d, float)])
         for name, (default, desc) in PARAMS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=desc, read_only=True))
         for ax in c.AXES:
@@ -141,7 +145,7 @@ class InterpolatorNode(Node):
             raise ValueError(f"parameter ts_rule must be one of {', '.join(TS_RULES)}, got {g('ts_rule')!r}")
         if g("scheme") not in SCHEMES:
             raise ValueError(f"parameter scheme must be one of {', '.join(SCHEMES)}, got {g('scheme')!r}")
-        feed = float(g("feed_mm_min"))
+        feed = shop_units(g("feed_m_s"), 60_000.0)  # the program spec is in the CNC's units, mm and mm/min
         if g("program"):
             if is_dxf(g("program")):
                 source = ProgramSource.dxf(g("program"), feed, dxf_options_from_params(g))
@@ -149,16 +153,16 @@ class InterpolatorNode(Node):
                 source = ProgramSource.gcode(g("program"))
         else:
             if not feed > 0:
-                raise ValueError(f"parameter feed_mm_min must be > 0 [mm/min], got {feed}")
-            source = ProgramSource.circle(g("circle_diameter_mm"), feed, g("circle_ccw"))
+                raise ValueError(f"parameter feed_m_s must be > 0 [m/s], got {g('feed_m_s')}")
+            source = ProgramSource.circle(shop_units(g("circle_diameter_m"), 1e3), feed, g("circle_ccw"))
         blu = tuple(
             blu_of(g(f"{ax}.kg_m_per_rad"), g(f"{ax}.ke_pulses_per_rad"), g(f"{ax}.quadrature")) for ax in c.AXES
         )
-        accel = float(g("accel_mm_s2"))
+        accel = float(g("accel_m_s2"))
         options = InterpOptions(
-            ts_rule=g("ts_rule"), ts_s=float(g("ts_ms")) * 1e-3, chord_tol_m=float(g("chord_tol_um")) * 1e-6,
+            ts_rule=g("ts_rule"), ts_s=float(g("ts_s")), chord_tol_m=float(g("chord_tol_m")),
             scheme=g("scheme"), quantize_setpoints=bool(g("quantize_setpoints")),
-            accel_m_s2=accel * 1e-3 if accel > 0 else None, settle_s=float(g("settle_s")),
+            accel_m_s2=accel if accel > 0 else None, settle_s=float(g("settle_s")),
         )
         return RunSpec(source, options, blu, mode=mode, window=window)
 

@@ -52,6 +52,15 @@ def _doubles(buf, off: int) -> tuple[tuple, int]:
     return vals, off + 8 * n
 
 
+def header_stamp_ns(buf) -> int:
+    """``header.stamp`` [ns] of a serialised message that begins with a
+    ``std_msgs/Header`` (JointState, Vector3Stamped)."""
+    if bytes(buf[:4]) != _ENCAP_LE:
+        raise ValueError("not a little-endian CDR message")
+    sec, nsec = _STAMP.unpack_from(buf, 4)
+    return sec * 1_000_000_000 + nsec
+
+
 def _after_names(buf) -> int:
     """Offset just past a JointState's header frame_id and name sequence."""
     off = 12
