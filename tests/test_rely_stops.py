@@ -60,12 +60,18 @@ def test_bad_timeout_is_refused(tmp_path, bad):
 @pytest.mark.parametrize("delay_s", [0.3, 1.0])  # before ~0.1 s Python itself is still starting (site, .pth files)
 def test_ctrl_c_early_gives_one_line(tmp_path, delay_s):
     exe = Path(sys.executable).parent / "cnc-sim"
-    out = tmp_path / "early"
-    with started([str(exe), "--progress", "off", "--no-plots", "--domain-id", DOMAIN, "--out", str(out), *LONG],
-                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env()) as p:
-        time.sleep(delay_s)
-        os.kill(p.pid, signal.SIGINT)
-        _, err = p.communicate(timeout=60)
+    for attempt in range(3):
+        out = tmp_path / f"early{attempt}"
+        with started([str(exe), "--progress", "off", "--no-plots", "--domain-id", DOMAIN, "--out", str(out), *LONG],
+                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env()) as p:
+            time.sleep(delay_s + 0.5 * attempt)
+            os.kill(p.pid, signal.SIGINT)
+            _, err = p.communicate(timeout=60)
+        # on a loaded machine the signal can still land inside CPython's own start-up
+        # (importing site), before any line of the program ran: that is Python's
+        # message, not ours, so the signal is sent again a little later
+        if "init_import_site" not in err:
+            break
     # -2: the signal came before the interpreter had installed any handler (its first milliseconds)
     assert p.returncode in (130, -signal.SIGINT), err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
