@@ -3,13 +3,12 @@
 
 import os
 import subprocess
-import sys
 from importlib import metadata
 
 import pytest
 import yaml
 
-from rosutil import ros_env, started
+from rosutil import ros_env, sim_command, started
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -22,8 +21,7 @@ RELIABLE, TRANSIENT_LOCAL, VOLATILE = 1, 1, 2
 @pytest.fixture(scope="module")
 def bag(tmp_path_factory):
     out = tmp_path_factory.mktemp("meta") / "run"
-    cmd = [sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--no-plots",
-           "--domain-id", os.environ["ROS_DOMAIN_ID"], "--out", str(out), *SMALL]
+    cmd = sim_command(out, *SMALL)
     with started(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env()) as p:
         _, se = p.communicate(timeout=150)
     assert p.returncode == 0, se[-3000:]

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rosutil import processes_mentioning, ros_env, started
+from rosutil import processes_mentioning, ros_env, sim_command, started
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -24,8 +24,7 @@ WALL_CLOCK = {"wall_s", "max_late_s", "late_samples"}
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     out = tmp_path_factory.mktemp("offline") / "run"
-    cmd = [sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--no-plots",
-           "--domain-id", os.environ["ROS_DOMAIN_ID"], "--out", str(out), *SMALL]
+    cmd = sim_command(out, *SMALL)
     with started(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env()) as p:
         so, se = p.communicate(timeout=150)
     assert p.returncode == 0, se[-3000:]
