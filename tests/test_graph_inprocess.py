@@ -197,7 +197,9 @@ def test_planned_part_graph_equals_batch(tmp_path, mode):
     prog = tmp_path / "part.ngc"
     prog.write_text(PART)
     machine = load_machine("linuxcnc")
-    cfg = PlannerConfig("blend", machine.limits, path_tol_m=1e-4)
+    # lockstep with the jerk filter (jmax: a moving average of 2 amax/jmax = 10 ms), realtime without
+    lim = machine.limits.replace(jmax_m_s3=(400.0, 400.0)) if mode == "lockstep" else machine.limits
+    cfg = PlannerConfig("blend", lim, path_tol_m=1e-4)
     made = RunSpec(ProgramSource.gcode(prog), InterpOptions(ts_rule="fixed", ts_s=1e-3, settle_s=0.05, planner=cfg),
                    machine.blu_m, mode=mode)
     (tmp_path / "run_info.json").write_text(made.to_json())
@@ -206,6 +208,7 @@ def test_planned_part_graph_equals_batch(tmp_path, mode):
     assert spec == made and spec.options.planner == cfg
     it = spec.interpolator
     assert it.plan is not None and np.count_nonzero(it.plan.pieces.blend) > 0
+    assert it.plan.filter_samples == (11 if mode == "lockstep" else 1)
     batch = simulate_interpolated(it, machine)
     s = an.samples
     assert s.complete_prefix() == s.n == batch.k.size

@@ -7,9 +7,11 @@ Per sample, at the ``linuxcnc`` preset's limits, for ``blend`` and
 ``exact-stop``: the finite differences of the setpoints stay within vmax and
 amax per axis, every setpoint stays within P of its programmed block (the
 program's own G64 P where it sets one, plus its Q), and
-exact stop reaches every block end on its target at rest. The jerk limit and
-the cycle time against toppra's optimum run on the samples that plan in a
-few seconds (the whole list: ``bench/planner.py``).
+exact stop reaches every block end on its target at rest; ``blend`` with
+jmax (its jerk filter) keeps jmax too, on every sample. Jerk-limited exact
+stop (ruckig, one call per block) and the cycle time against toppra's
+optimum run on the samples that plan in a few seconds (the whole list:
+``bench/planner.py``).
 
 Ts is 5 ms (the bounds hold at any Ts: a k-th difference over Ts^k is a
 weighted mean of the k-th derivative), so the largest samples (comp311.ngc:
@@ -90,6 +92,21 @@ def test_linuxcnc_sample_keeps_the_limits_and_p(name, mode):
     assert np.all(distance_to_own_block(prog, it) <= block_tolerance(prog, it, LIM.path_tol_m) * (1 + 1e-9))
     if mode == "exact-stop":
         assert_exact_stops(prog, it)
+
+
+@pytest.mark.parametrize("name", XY_SAMPLES)
+def test_linuxcnc_sample_jerk_filtered_blend_keeps_jmax_and_p(name):
+    """blend with jmax (a moving average of 3 samples, 2 amax/jmax = 10 ms at
+    Ts = 5 ms): vmax, amax, jmax per axis and each block's P and Q. The
+    plasmac samples set G64 P0.005 mm, below the 0.024 mm that window may
+    round by, so they run at Ts = 1 ms with 2 amax/jmax = 2.7 ms (0.9 um)."""
+    fine = name.startswith("plasmac/")
+    lim = LIM.replace(jmax_m_s3=(1500.0, 2000.0) if fine else (400.0, 600.0))
+    prog = read(name)
+    it = Interpolator(prog, 1_000_000 if fine else TS_NS, planner=PlannerConfig("blend", lim), settle_s=0.0)
+    assert it.plan.filter_samples == 3
+    assert_within_limits(it, lim, jerk=True)
+    assert np.all(distance_to_own_block(prog, it) <= block_tolerance(prog, it, LIM.path_tol_m) * (1 + 1e-9))
 
 
 @pytest.mark.parametrize("name", SMALL)

@@ -250,6 +250,8 @@ def test_planner_options_travel_to_the_graph(tmp_path):
     (["--planner", "blend", "--machine", "paper", "--blend-tol", "-1"], "--blend-tol"),
     (["--planner", "blend", "--machine", "paper", "--lookahead", "-3"], "--lookahead"),
     (["--planner", "exact-stop", "--machine", "paper", "--amax", "0"], "--amax"),
+    (["--planner", "blend", "--machine", "paper", "--jmax", "1000"], "--jmax 1000 mm/s^3: the jerk filter"),
+    (["--planner", "junction-deviation", "--machine", "paper", "--jmax", "1e6"], "junction-deviation has no jerk limit"),
 ])
 def test_bad_planner_options_refused_in_user_units(bad, needle):
     r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.run_args", *SMALL, *bad], capture_output=True, text=True, timeout=60)

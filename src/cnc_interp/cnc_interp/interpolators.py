@@ -377,10 +377,14 @@ class Interpolator:
     def _build_planned(self, pts, seg, along, n_settle):
         """The planned profile at the samples, runs between stops each ending
         on a sample; the pierce dwell after a rapid that precedes a cut."""
+        from .budget import check_samples
         from .planner import plan
+        from .planner.jerk_filter import centre_index, moving_average
 
-        self.plan = plan(self.program, self.planner)
+        self.plan = plan(self.program, self.planner, self.ts_s)
         ps = self.plan.sample(self.ts_s)
+        n_filter = self.plan.filter_samples
+        check_samples(ps.pos.shape[0] + ps.run_end.size * (n_filter - 1 + n_settle), self.ts_s)
         pos = ps.pos
         if self.scheme != "exact":
             pos = pos.copy()
@@ -395,11 +399,20 @@ class Interpolator:
         rapid = self.plan.pieces.rapid
         speed = [np.zeros(1)]
         lo = 0
+        prev = np.asarray(self.program.start, dtype=float)
         for r, e in enumerate(ps.run_end.tolist()):
-            pts.append(pos[lo:e + 1])
-            seg.append(ps.segment[lo:e + 1])
-            along.append(ps.path_s[lo:e + 1])
-            speed.append(ps.speed[lo:e + 1])
+            if n_filter > 1:  # the jerk filter (planner/jerk_filter.py), run by run
+                c = lo + centre_index(e + 1 - lo, n_filter)
+                pts.append(moving_average(pos[lo:e + 1], prev, pos[e], n_filter))
+                seg.append(ps.segment[c])
+                along.append(ps.path_s[c])
+                speed.append(moving_average(ps.speed[lo:e + 1], 0.0, 0.0, n_filter))
+            else:
+                pts.append(pos[lo:e + 1])
+                seg.append(ps.segment[lo:e + 1])
+                along.append(ps.path_s[lo:e + 1])
+                speed.append(ps.speed[lo:e + 1])
+            prev = pos[e]
             lo = e + 1
             nxt = r + 1 < ps.run_end.size and not rapid[int(ps.run_first_piece[r + 1])]
             if n_settle and nxt and rapid[int(ps.run_last_piece[r])]:

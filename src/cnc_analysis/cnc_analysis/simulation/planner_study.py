@@ -30,7 +30,7 @@ from cnc_analysis.simulation.machine import Machine
 # name: (unit, description)
 PLANNER_SWEEP = {
     "amax": ("mm/s^2", "acceleration limit of both axes"),
-    "jmax": ("mm/s^3", "jerk limit of both axes (exact-stop S-curves; 0 = none)"),
+    "jmax": ("mm/s^3", "jerk limit of both axes (exact-stop S-curves, blend's jerk filter; 0 = none)"),
     "blend_tol": ("mm", "G64 P (blend) or junction deviation"),
     "feed": ("mm/min", "F of every cutting move"),
 }

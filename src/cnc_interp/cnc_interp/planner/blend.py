@@ -215,7 +215,8 @@ def junction_angles(t_out: np.ndarray, t_in: np.ndarray) -> tuple[np.ndarray, np
     return np.arctan2(np.abs(cross), dot), np.where(cross >= 0, 1.0, -1.0)
 
 
-def build_pieces(program, mode: str, p_default: float, q_default: float, jd_cap=None) -> Pieces:
+def build_pieces(program, mode: str, p_default: float, q_default: float, jd_cap=None,
+                 p_margin_m: float = 0.0, refuse_tol=None) -> Pieces:
     """The planned path of ``program`` for planner ``mode``.
 
     Junctions: a cut/rapid change, a block marked ``exact_stop`` (G61) and
@@ -224,6 +225,10 @@ def build_pieces(program, mode: str, p_default: float, q_default: float, jd_cap=
     arc within P (line/line in closed form, with arcs by :mod:`.corner`) and
     a corner no blend fits stops; in ``junction-deviation``
     mode every corner gets the speed ``jd_cap(theta, t_out, t_in, delta)``.
+    ``p_margin_m`` is kept free of every tolerance P (blends within
+    ``P - p_margin_m``: the jerk filter's rounding, :mod:`.jerk_filter`);
+    where that leaves nothing (a corner that would blend, or an arc, whose P
+    is at most the margin) ``refuse_tol(p_m, segment_index, own)`` raises.
     """
     b = Blocks.of(program)
     n = len(b)
@@ -237,6 +242,17 @@ def build_pieces(program, mode: str, p_default: float, q_default: float, jd_cap=
     smooth = (theta <= SMOOTH_RAD) & ~stop
     ptol = np.where(np.isnan(b.path_tol[:-1]), p_default, b.path_tol[:-1])
     ptol = np.fmin(ptol, np.where(np.isnan(b.path_tol[1:]), p_default, b.path_tol[1:]))
+    if p_margin_m > 0 and mode == "blend":
+        own_p = ~np.isnan(b.path_tol)
+        p_block = np.where(own_p, b.path_tol, p_default)
+        tight = b.is_arc & (p_block <= p_margin_m)  # an arc the filter rounds by more than its P
+        corner = ~stop & ~smooth & (ptol > 0) & (ptol <= p_margin_m) & (theta < math.pi - 1e-6)
+        k = np.flatnonzero(corner)
+        tight[k + (p_block[k + 1] < p_block[k])] = True  # a corner that would blend: its tighter block
+        if np.any(tight):
+            i = int(np.flatnonzero(tight)[0])
+            refuse_tol(float(p_block[i]), int(b.index[i]), bool(own_p[i]))
+        ptol = np.maximum(ptol - p_margin_m, 0.0)
     cap = np.where(stop, 0.0, np.inf)
     blend = np.zeros(n - 1, dtype=bool)
     d = np.zeros(n - 1)

@@ -42,6 +42,10 @@ class PlannerConfig:
         if int(self.lookahead_blocks) != self.lookahead_blocks or self.lookahead_blocks < 0:
             raise ValueError(f"look-ahead must be a whole number of blocks >= 0 (0 = whole program), got {self.lookahead_blocks!r}")
         object.__setattr__(self, "lookahead_blocks", int(self.lookahead_blocks))
+        if self.mode == "junction-deviation" and self.limits.jmax_m_s3 is not None:
+            raise ValueError("planner junction-deviation has no jerk limit (grbl's model turns the velocity at each "
+                             "junction within one sample): drop --jmax (or the preset's jmax_m_s3), or use "
+                             "--planner blend or exact-stop")
 
     @property
     def active(self) -> bool:

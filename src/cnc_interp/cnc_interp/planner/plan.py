@@ -22,8 +22,11 @@ stop (junction speed 0); each run is stretched by ``sigma = T / (n Ts) <= 1``
 ``sigma``, accelerations by ``sigma^2``, so the limits still hold.
 
 With ``jmax`` set, ``exact-stop`` runs every block as a jerk-limited
-S-curve (ruckig) from rest to rest; the other modes are acceleration-limited
-(as LinuxCNC 2.9's planner) and ignore ``jmax``.
+S-curve (ruckig) from rest to rest; ``blend`` stays acceleration-limited
+here and the interpolator averages its sampled runs over ``2 amax / jmax``
+(:mod:`.jerk_filter`), so it plans for a sampling period: its blends keep
+the filter's rounding free of P. ``junction-deviation`` (grbl's velocity
+steps at the junctions) has no jerk limit and refuses one.
 """
 
 from __future__ import annotations
@@ -65,6 +68,8 @@ class Plan:
     v_junction: np.ndarray  # n + 1 [m/s]
     profile: Trapezoids | None
     durations: np.ndarray  # per piece [s] (before the stretch)
+    filter_samples: int = 1  # the jerk filter's length L [samples] (1: none)
+    ts_s: float | None = None  # the sampling period the plan was made for (blend with jmax)
 
     @property
     def n_pieces(self) -> int:
@@ -134,14 +139,39 @@ def piece_limits(pieces: Pieces, config: PlannerConfig) -> tuple[np.ndarray, np.
     return np.where(pieces.is_arc, vc_arc, vc_line), np.where(pieces.is_arc, a_arc, a_line)
 
 
-def plan(program, config: PlannerConfig) -> Plan:
-    """Plan ``program`` (linear in its blocks)."""
+def jerk_filter_margin(config: PlannerConfig, ts_s: float | None) -> tuple[int, float]:
+    """``(L, delta)``: the jerk filter's length [samples] and its rounding
+    bound [m] for ``blend`` with ``jmax`` (``(1, 0)`` otherwise)."""
+    from .jerk_filter import deviation_bound_m, window_samples
+
+    lim = config.limits
+    if config.mode != "blend" or lim.jmax_m_s3 is None:
+        return 1, 0.0
+    if ts_s is None or not ts_s > 0:
+        raise ValueError("blend with jmax plans for a sampling period (its jerk filter): pass ts_s")
+    delta = deviation_bound_m(lim, ts_s)
+    return (1, 0.0) if delta == 0.0 else (window_samples(lim, ts_s), delta)
+
+
+def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
+    """Plan ``program`` (linear in its blocks); ``ts_s`` [s] is needed by
+    ``blend`` with ``jmax`` only (its jerk filter, :func:`jerk_filter_margin`)."""
     if not config.active:
         raise ValueError("planner 'none' has no plan: the interpolator runs the paper's constant feed")
     lim = config.limits
+    n_filter, margin = jerk_filter_margin(config, ts_s)
+
+    def refuse_tol(p_m, seg_index, own):
+        from .jerk_filter import tolerance_error
+
+        where = (f"G64 P at line {getattr(program.segments[seg_index], 'line_no', 0)}" if own
+                 else "--blend-tol, or the preset's path_tol_m")
+        raise ValueError(tolerance_error(lim, ts_s, p_m, where))
+
     pieces = build_pieces(
         program, config.mode, config.p_m, config.q_m,
-        jd_cap=lambda th, to, ti, d: junction_deviation_speed(th, to, ti, d, lim),
+        jd_cap=lambda th, to, ti, d: junction_deviation_speed(th, to, ti, d, lim), p_margin_m=margin,
+        refuse_tol=refuse_tol,
     )
     vc, acc = piece_limits(pieces, config)
     n = len(pieces)
@@ -157,4 +187,5 @@ def plan(program, config: PlannerConfig) -> Plan:
         return Plan(config, pieces, vc, acc, jerk, vj, None, scurve_durations(pieces.length, vc, acc, jerk))
     vj = plan_junction_speeds(cap, acc, pieces.length)
     prof = Trapezoids.of(vj[:-1], vj[1:], vc, acc, pieces.length)
-    return Plan(config, pieces, vc, acc, None, vj, prof, prof.duration)
+    return Plan(config, pieces, vc, acc, None, vj, prof, prof.duration, n_filter,
+                ts_s if n_filter > 1 else None)
