@@ -390,11 +390,12 @@ class Interpolator:
             pos = pos.copy()
             pc = self.plan.pieces
             segs = self.program.segments
+            seg_s0 = np.concatenate([[0.0], np.cumsum([sg.length for sg in segs])])  # programmed path position
             for p in np.flatnonzero(pc.is_arc & ~pc.blend):
                 idx = np.flatnonzero(ps.piece == p)
                 if idx.size:
                     arc = segs[int(pc.seg[p])]
-                    s_local = ps.path_s[idx] - pc.sp0[p]
+                    s_local = ps.path_s[idx] - seg_s0[int(pc.seg[p])]  # from the arc's programmed start
                     pos[idx] = arc_points(arc, s_local, self.scheme, self.n_arc_correction)
         rapid = self.plan.pieces.rapid
         speed = [np.zeros(1)]

@@ -48,14 +48,21 @@ def junction_deviation_speed(theta, t_out, t_in, delta_m, limits) -> np.ndarray:
     return np.sqrt(np.maximum(v2, 0.0))
 
 
-def window_caps(acc: np.ndarray, length: np.ndarray, n_ahead: int) -> np.ndarray:
+def window_caps(acc: np.ndarray, length: np.ndarray, n_ahead: int, group: np.ndarray | None = None) -> np.ndarray:
     """``sqrt(2 sum_{k=p}^{p+N-1} a_k L_k)`` for every junction ``p`` (start of
-    piece p), ``n + 1`` entries; all inf for ``n_ahead`` 0 (whole program)."""
+    piece p), ``n + 1`` entries; all inf for ``n_ahead`` 0 (whole program).
+    With ``group`` (nondecreasing, per piece: the piece it was split from,
+    :func:`.arcs.split_arcs`) the window runs to the end of the ``N``-th
+    group from the one junction ``p`` is in."""
     n = length.size
     if n_ahead <= 0:
         return np.full(n + 1, np.inf)
     e = np.concatenate([[0.0], np.cumsum(2.0 * acc * length)])
-    hi = np.minimum(np.arange(n + 1) + n_ahead, n)
+    if group is None:
+        hi = np.minimum(np.arange(n + 1) + n_ahead, n)
+    else:
+        g = np.concatenate([group, [group[-1] + 1]])
+        hi = np.minimum(np.searchsorted(group, g + n_ahead, side="left"), n)
     return np.sqrt(np.maximum(e[hi] - e[:n + 1], 0.0))
 
 

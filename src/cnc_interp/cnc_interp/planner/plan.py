@@ -5,10 +5,13 @@ Per piece the speed cap and the tangential acceleration are:
 
 - line of direction ``t``: ``vc = min(F, min_i vmax_i/|t_i|)``,
   ``a = min_i amax_i/|t_i|``; rapids at the rapid rate instead of F;
-- arc of radius ``R`` (programmed or blend): with the isotropic bounds
-  ``vmax = min_i vmax_i``, ``amax = min_i amax_i`` (the direction turns)::
+- arc of radius ``R`` (programmed or blend): with the isotropic bound
+  ``amax = min_i amax_i`` (the direction turns) and ``v_dirs`` the speed
+  every direction of the arc allows (``min_i vmax_i`` on a whole circle;
+  programmed arcs are split into chunks of at most pi/32, each with its
+  own, :mod:`.arcs`)::
 
-      vc = min(F, vmax, sqrt(a_n R)),   a_n = (sqrt 3 / 2) amax
+      vc = min(F, v_dirs, sqrt(a_n R)),   a_n = (sqrt 3 / 2) amax
       a  = sqrt(amax^2 - (vc^2 / R)^2)          (>= amax / 2)
 
   so that the tangential and the normal acceleration together,
@@ -36,6 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .arcs import arc_speed_caps, split_arcs
 from .blend import Pieces, build_pieces
 from .config import PlannerConfig
 from .junction import junction_deviation_speed, plan_junction_speeds, window_caps
@@ -134,7 +138,8 @@ def piece_limits(pieces: Pieces, config: PlannerConfig) -> tuple[np.ndarray, np.
     a_line = lim.a_along(pieces.u)
     R = np.where(pieces.is_arc, pieces.radius, 1.0)
     a_iso = lim.a_iso_m_s2
-    vc_arc = np.minimum(np.minimum(feed, lim.v_iso_m_s), np.sqrt(ARC_NORMAL_SHARE * a_iso * R))
+    v_dirs = arc_speed_caps(pieces, lim.vmax_m_s)  # what the arc's own directions allow (arcs.py)
+    vc_arc = np.minimum(np.minimum(feed, v_dirs), np.sqrt(ARC_NORMAL_SHARE * a_iso * R))
     a_arc = np.sqrt(np.maximum(a_iso * a_iso - (vc_arc * vc_arc / R) ** 2, 0.25 * a_iso * a_iso))
     return np.where(pieces.is_arc, vc_arc, vc_line), np.where(pieces.is_arc, a_arc, a_line)
 
@@ -173,11 +178,14 @@ def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
         jd_cap=lambda th, to, ti, d: junction_deviation_speed(th, to, ti, d, lim), p_margin_m=margin,
         refuse_tol=refuse_tol,
     )
+    group = None
+    if not (config.mode == "exact-stop" and lim.jmax_m_s3 is not None):  # ruckig: one move per block
+        pieces, group = split_arcs(pieces)
     vc, acc = piece_limits(pieces, config)
     n = len(pieces)
     cap = np.zeros(n + 1)
     cap[1:n] = np.minimum(np.minimum(pieces.cap_after[:-1], vc[:-1]), vc[1:])
-    cap = np.minimum(cap, window_caps(acc, pieces.length, config.lookahead_blocks))
+    cap = np.minimum(cap, window_caps(acc, pieces.length, config.lookahead_blocks, group))
     jerk = None
     if config.mode == "exact-stop" and lim.jmax_m_s3 is not None:
         from .scurve import scurve_durations, scurve_limits
