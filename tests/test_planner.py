@@ -368,3 +368,34 @@ def test_jerk_limited_long_line_takes_the_s_curve_closed_form():
     L, F = 0.1, 0.1
     pl = plan(one_line(L / MM, 0.0, F * 60e3), PlannerConfig("exact-stop", lim))
     assert pl.motion_time_s == pytest.approx(L / F + F / 2.0 + 2.0 / 50.0, rel=1e-9)
+
+
+@pytest.mark.parametrize("kink_rad", [2e-6, 1e-5, 4e-5])
+@pytest.mark.parametrize("arc_word", ["G2", "G3"])
+def test_a_nearly_tangent_line_arc_kink_is_blended_not_stopped(kink_rad, arc_word):
+    """A 2.5 mm line into an arc of R 0.75 mm whose start tangent turns by a
+    few microradians, as CAM output such as LinuxCNC's plasmatest.ngc has
+    (28 of them): at the smallest radii the tangent points lie within
+    rounding of the vertex, so the blend search must not need them; the
+    kink blends within P and costs no stop."""
+    lim = MachineLimits((0.2, 0.2), (2.0, 2.0))
+    P = 0.05 * MM
+    R, sweep = 0.75, 0.28
+    cw = arc_word == "G2"
+    t0 = kink_rad  # the arc's start tangent, turned left from the line's +x
+    side = -1.0 if cw else 1.0  # the centre right (G2) or left (G3) of the tangent
+    X, Y = 300.0, 200.0  # far from the origin, as on a sheet: the rounding of the coordinates counts
+    cx, cy = X + 2.5 - side * R * math.sin(t0), Y + side * R * math.cos(t0)
+    a0 = math.atan2(Y - cy, X + 2.5 - cx)
+    a1 = a0 - sweep if cw else a0 + sweep
+    x1, y1 = cx + R * math.cos(a1), cy + R * math.sin(a1)
+    prog = gcode(f"G21 G90 G0 X{X} Y{Y}\nG1 X{X + 2.5} Y{Y} F6000\n"
+                 f"{arc_word} X{x1:.12f} Y{y1:.12f} I{cx - X - 2.5:.12f} J{cy - Y:.12f}\nM2\n")
+    pl = plan(prog, PlannerConfig("blend", lim, path_tol_m=P))
+    pc = pl.pieces
+    assert np.count_nonzero(pc.blend) == 2
+    assert np.count_nonzero(pl.v_junction[1:-1] == 0.0) == 1  # only the rapid/cut change stops
+    p = np.repeat(np.flatnonzero(pc.blend), 200)
+    s = np.tile(np.linspace(0, 1, 200), 2) * pc.length[p]
+    assert np.max(distance_to_program(prog, pc.point_at(p, s))) <= P
+    assert_within_limits(interp(prog, "blend", lim, path_tol_m=P), lim)

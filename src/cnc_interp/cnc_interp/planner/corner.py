@@ -20,16 +20,22 @@ overlap), the blend arc leaves each block along the block's own direction,
 and each half of the blend (the first belonging to block ``j``, the second
 to ``j+1``) stays within ``P`` of its own block, measured at
 :data:`HALF_SAMPLES` points along the half. The largest accepted ``rho`` is
-found by bisection (on ``log rho``, :data:`BISECTIONS` steps) between
-``rho_hi 2^-30`` and ``rho_hi = 4 min(rho_0, max(rho_L, R))``: ``rho_0 = P /
+found by a scan of ``rho_hi 2^-k`` (k = 0..30) for the largest accepted
+one, then bisection (on ``log rho``, :data:`BISECTIONS` steps) between it
+and the next larger, with ``rho_hi = 4 min(rho_0, max(rho_L, R))``: ``rho_0 = P /
 (1 - cos(theta/2))`` is the line/line radius of the same turn, ``rho_L``
 the radius whose line/line blend takes half the shorter block, ``R`` the
 larger arc radius (a nearly tangent kink between two arcs blends with about
 their radius). A blend larger than an arc on the arc's centre side encloses
 the arc's circle (``|C - O| = rho - R``, the foot beyond ``O``). Then
 ``rho`` is shrunk by :data:`P_MARGIN`
-so that the deviation between the samples stays within ``P``. A corner with
-no accepted ``rho`` is not blended (an exact stop, as before).
+so that the deviation between the samples stays within ``P`` (if that
+leaves the accepted range, the largest radius of the scan accepted when
+shrunk). The scan
+matters for nearly tangent kinks: at the smallest radii their tangent
+points come within rounding of the vertex, so the accepted radii need not
+reach down to ``rho_hi 2^-30``. A corner with no accepted ``rho`` is not
+blended (an exact stop, as before).
 
 Everything is vectorised over the corners.
 """
@@ -42,6 +48,7 @@ import numpy as np
 
 HALF_SAMPLES = 17
 BISECTIONS = 40
+GRID_OCTAVES = 30  # the scan before the bisection: rho_hi 2^-k, k = 0..30
 P_MARGIN = 0.999  # rho scaled by this after the search (the deviation grows about linearly with rho)
 TWO_PI = 2.0 * math.pi
 
@@ -205,16 +212,36 @@ def blend_corners(b, start, end, j, theta, sigma, ptol):
     # a line/line blend of this turn fits in half the shorter block up to this radius (a nearly tangent
     # kink's P-radius is far beyond its blocks)
     rho_len = 0.5 * np.minimum(c1.L, c2.L) / np.tan(h)
-    hi = 4.0 * np.minimum(rho0, np.maximum(rho_len, np.maximum(c1.R * c1.arc, c2.R * c2.arc)))
-    lo = hi * 2.0 ** -30
-    ok_lo = _try(c1, c2, V, sigma, lo, ptol)[0]
-    ok_hi = _try(c1, c2, V, sigma, hi, ptol)[0]
+    top = 4.0 * np.minimum(rho0, np.maximum(rho_len, np.maximum(c1.R * c1.arc, c2.R * c2.arc)))
+    # a coarse scan first: rho_k = top 2^-k; at the smallest radii the tangent points come within
+    # rounding of the vertex (a kink of 1e-5 rad: d = rho 5e-6), so feasibility need not reach down
+    grid = top[None, :] * 2.0 ** -np.arange(GRID_OCTAVES + 1)[:, None]
+    feas = np.array([_try(c1, c2, V, sigma, g, ptol)[0] for g in grid])
+    any_ok = feas.any(axis=0)
+    k = np.argmax(feas, axis=0)  # the largest feasible radius of the scan
+    cols = np.arange(top.size)
+    lo = grid[k, cols]
+    hi = np.where(k > 0, grid[np.maximum(k - 1, 0), cols], lo)
     for _ in range(BISECTIONS):
         mid = np.sqrt(lo * hi)
         good = _try(c1, c2, V, sigma, mid, ptol)[0]
         lo = np.where(good, mid, lo)
         hi = np.where(good, hi, mid)
-    rho = np.where(ok_hi, hi, lo) * P_MARGIN
+    rho = lo * P_MARGIN
     res = _try(c1, c2, V, sigma, rho, ptol)
-    ok = res[0] & ok_lo
+    # where the shrunk radius falls off a feasible edge (the accepted radii need not be one interval
+    # at the extremes): the largest radius of the scan that is accepted shrunk, or none
+    ok = res[0] & any_ok
+    for kk in range(GRID_OCTAVES + 1):
+        back = np.flatnonzero(any_ok & ~ok & (k <= kk))
+        if back.size == 0:
+            break
+        cand = rho.copy()
+        cand[back] = grid[kk, back] * P_MARGIN
+        r2 = _try(c1, c2, V, sigma, cand, ptol)
+        take = np.zeros(top.size, dtype=bool)
+        take[back] = r2[0][back]
+        rho = np.where(take, cand, rho)
+        res = tuple(np.where(take.reshape((-1,) + (1,) * (np.ndim(a) - 1)), a2, a) for a, a2 in zip(res, r2))
+        ok |= take
     return (ok, rho) + res[1:]
