@@ -4,7 +4,10 @@ program and on every LinuxCNC sample program that moves in XY
 laser_part.ngc, and the planning rate at 10^3 .. 10^6 blocks (it must stay
 flat: the planner is linear in blocks).
 
-    .venv/bin/python bench/planner.py [--quick] [--no-samples]
+    .venv/bin/python bench/planner.py [--quick] [--no-samples] [--only TEXT]
+
+(a whole run takes about N minutes, see the README's benchmark row; --only
+runs the programs whose name contains TEXT).
 
 Prints tables and, as the last line, one JSON object.
 """
@@ -82,6 +85,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="rates up to 10^5 blocks only")
     ap.add_argument("--no-samples", action="store_true", help="leave out LinuxCNC's sample programs (minutes of toppra)")
+    ap.add_argument("--only", default=None, metavar="TEXT",
+                    help="the toppra table for the programs whose name contains TEXT only (a subset)")
     args = ap.parse_args(argv)
     lim = load_machine("linuxcnc").limits
     out = {"toppra": [], "rates": [], "laser_part": {}}
@@ -97,6 +102,11 @@ def main(argv=None) -> int:
             print(f"(LinuxCNC samples not installed: {NCFILES}; apt-get install linuxcnc-uspace)")
         # toppra on a 1 mm grid, at least 5 points a piece: 3D_Chips.ngc has 5,000 pieces
         programs += [(f"linuxcnc/{name}", prog, 1e-3, 5) for name, prog in samples]
+    if args.only:
+        programs = [p for p in programs if args.only in p[0]]
+        out["only"] = args.only
+        print(f"(only the programs whose name contains {args.only!r}: {len(programs)})")
+    t_table = time.perf_counter()
     for name, prog, step_m, min_points in programs:
         for mode in ("blend", "exact-stop"):
             pl = plan(prog, PlannerConfig(mode, lim))
@@ -110,6 +120,7 @@ def main(argv=None) -> int:
             out["toppra"].append({"program": name, "mode": mode, "planner_s": pl.motion_time_s,
                                   "toppra_s": t_opt, "ratio": r, "toppra_step_mm": step_m * 1e3})
             print(f"{name:48s} {mode:11s} {pl.motion_time_s:10.3f} {t_opt:10.3f} {r:7.4f}", flush=True)
+    out["toppra_table_s"] = time.perf_counter() - t_table
     worst = max(out["toppra"], key=lambda e: e["ratio"])
     out["toppra_worst_ratio"] = worst["ratio"]
     out["toppra_worst"] = f"{worst['program']} {worst['mode']}"
@@ -117,10 +128,12 @@ def main(argv=None) -> int:
 
     prog = read(ROOT / "src/cnc_bringup/cnc_bringup/programs/laser_part.ngc")
     print("laser_part.ngc at LinuxCNC's limits, Ts = 1 ms, no dwells (LinuxCNC 2.9: G64 P0.05 24.121 s, as is 23.649 s)")
-    print(f"{'planner':26s} {'cycle s':>8s} {'max dev mm':>10s} {'plan ms':>8s}")
+    print(f"{'planner':26s} {'cycle s':>8s} {'max dev mm':>10s} {'plan ms':>8s} {'peak jerk m/s^3':>16s}")
     rows = [("none (paper, constant F)", None), ("exact-stop", PlannerConfig("exact-stop", lim)),
             ("blend P0.05", PlannerConfig("blend", lim, path_tol_m=5e-5)),
             ("blend P0.01", PlannerConfig("blend", lim, path_tol_m=1e-5)),
+            ("blend P0.05 jmax 400", PlannerConfig("blend", lim.replace(jmax_m_s3=(400.0, 400.0)), path_tol_m=5e-5)),
+            ("exact-stop jmax 400", PlannerConfig("exact-stop", lim.replace(jmax_m_s3=(400.0, 400.0)))),
             ("junction-deviation 0.01", PlannerConfig("junction-deviation", lim, path_tol_m=1e-5))]
     for name, cfg in rows:
         t0 = time.perf_counter()
@@ -128,8 +141,9 @@ def main(argv=None) -> int:
         dt = time.perf_counter() - t0
         cyc = (it.n_samples - 1) * it.ts_s
         dev = float(np.max(distance_to_program(prog, it.pos_unquantised)))
-        out["laser_part"][name] = {"cycle_s": cyc, "max_dev_mm": dev * 1e3, "build_s": dt}
-        print(f"{name:26s} {cyc:8.3f} {dev * 1e3:10.4f} {dt * 1e3:8.1f}")
+        jerk = float(np.max(np.abs(np.diff(it.pos_unquantised, 3, axis=0)))) / it.ts_s ** 3
+        out["laser_part"][name] = {"cycle_s": cyc, "max_dev_mm": dev * 1e3, "build_s": dt, "peak_jerk_m_s3": jerk}
+        print(f"{name:26s} {cyc:8.3f} {dev * 1e3:10.4f} {dt * 1e3:8.1f} {jerk:16.4g}")
     out["laser_part"]["linuxcnc"] = LINUXCNC
     print()
 
