@@ -85,3 +85,29 @@ def test_lookahead_counts_programmed_blocks_not_chunks():
     whole = plan(prog, PlannerConfig("blend", lim))
     assert pl.motion_time_s > whole.motion_time_s  # the window of one block binds
     assert np.any(np.isclose(vj, np.sqrt(rest), rtol=1e-9) & (vj < pl.vcap[arc] * (1 - 1e-6)))
+
+
+def test_a_small_arc_from_rest_takes_the_fastest_normal_share():
+    """A programmed arc from rest to rest (exact stop) with v^2/R binding:
+    for a share k of amax spent on v^2/R the trapezoid takes
+    T(k) = L/vc + vc/a_t, vc = sqrt(k amax R), a_t = amax sqrt(1 - k^2)
+    (long enough to cruise); the planner takes the fastest of the shares it
+    tries (sqrt 3/2, 0.6, 0.35), here not the largest."""
+    from cnc_interp.planner.plan import ARC_NORMAL_SHARE, ARC_NORMAL_SHARES_TRIED
+
+    a, R = 2.0, 2e-3
+    lim = MachineLimits((0.2, 0.2), (a, a))
+    prog = gcode("G21 G90 G0 X2 Y0\nG3 X-2 Y0 I-2 J0 F6000\nM2\n")  # a half circle, L = 2 pi mm
+    L = math.pi * R
+
+    def t_of(k):
+        vc, at = math.sqrt(k * a * R), a * math.sqrt(1 - k * k)
+        assert vc * vc / at <= L  # it cruises
+        return L / vc + vc / at
+
+    pl = plan(prog, PlannerConfig("exact-stop", lim))
+    best = min(t_of(k) for k in (ARC_NORMAL_SHARE,) + ARC_NORMAL_SHARES_TRIED)
+    assert np.sum(pl.durations[pl.pieces.is_arc]) == pytest.approx(best, rel=1e-9)  # the rapid before it aside
+    assert best < 0.97 * t_of(ARC_NORMAL_SHARE)
+    it = Interpolator(prog, 500_000, planner=PlannerConfig("exact-stop", lim), settle_s=0.0)
+    assert_within_limits(it, lim)

@@ -56,7 +56,8 @@ XY_SAMPLES = [
 
 #: small enough for ruckig (one call per block) and toppra in the test suite
 SMALL = ["comp-g1.ngc", "comp311_2.ngc", "gmoccapy_2_tools_with_cutter_radius_compensation.ngc", "toplevel.ngc",
-         "plasmac/metric_squares.ngc", "plasmac/imperial_wrench.ngc", "plasmac/metric_circles.ngc"]
+         "plasmac/metric_squares.ngc", "plasmac/imperial_wrench.ngc", "plasmac/metric_circles.ngc",
+         "plasmac/imperial_circles.ngc"]
 
 
 def read(name: str):

@@ -130,18 +130,64 @@ class Plan:
         return rest_to_rest_samples(self, p, t)
 
 
-def piece_limits(pieces: Pieces, config: PlannerConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Speed cap and tangential acceleration of every piece (module docstring)."""
+def piece_limits(pieces: Pieces, config: PlannerConfig, directional: bool = True,
+                 normal_share: float = ARC_NORMAL_SHARE) -> tuple[np.ndarray, np.ndarray]:
+    """Speed cap and tangential acceleration of every piece (module
+    docstring); ``directional`` False: arcs at ``min_i vmax_i`` all round;
+    ``normal_share`` the share ``a_n / amax`` an arc may spend on ``v^2/R``."""
     lim = config.limits
     feed = np.where(pieces.rapid, lim.rapid_m_s, pieces.feed)
     vc_line = np.minimum(feed, lim.v_along(pieces.u))
     a_line = lim.a_along(pieces.u)
     R = np.where(pieces.is_arc, pieces.radius, 1.0)
     a_iso = lim.a_iso_m_s2
-    v_dirs = arc_speed_caps(pieces, lim.vmax_m_s)  # what the arc's own directions allow (arcs.py)
-    vc_arc = np.minimum(np.minimum(feed, v_dirs), np.sqrt(ARC_NORMAL_SHARE * a_iso * R))
+    v_dirs = arc_speed_caps(pieces, lim.vmax_m_s) if directional else lim.v_iso_m_s  # (arcs.py)
+    vc_arc = np.minimum(np.minimum(feed, v_dirs), np.sqrt(normal_share * a_iso * R))
     a_arc = np.sqrt(np.maximum(a_iso * a_iso - (vc_arc * vc_arc / R) ** 2, 0.25 * a_iso * a_iso))
     return np.where(pieces.is_arc, vc_arc, vc_line), np.where(pieces.is_arc, a_arc, a_line)
+
+
+#: the shares a_n / amax the planner tries on arcs whose speed v^2/R caps (besides sqrt 3 / 2)
+ARC_NORMAL_SHARES_TRIED = (0.6, 0.35)
+
+
+def choose_arc_limits(pieces, config, junction_caps):
+    """Each arc's speed cap and tangential acceleration belong together:
+    ``a_t = sqrt(amax^2 - (vc^2/R)^2)``, so a higher cap costs acceleration,
+    which only pays where the machine cruises. Candidates (each legal on its
+    own): the isotropic caps (``min_i vmax_i``, ``a_n = (sqrt 3/2) amax``);
+    those with the chunks the first plan crosses at their cap from end to end
+    raised to what their directions allow (:mod:`.arcs`); and smaller normal
+    shares :data:`ARC_NORMAL_SHARES_TRIED` (a slower top speed on a small
+    arc, a faster ramp). Each candidate is planned; per run between two
+    stops (the runs plan independently) the fastest is kept."""
+    vc0, acc0 = piece_limits(pieces, config, directional=False)
+    vc1, acc1 = piece_limits(pieces, config, directional=True)
+
+    def plan_of(vc, acc):
+        vj = plan_junction_speeds(junction_caps(vc, acc), acc, pieces.length)
+        return vj, Trapezoids.of(vj[:-1], vj[1:], vc, acc, pieces.length).duration
+
+    vj0, t0 = plan_of(vc0, acc0)
+    run = np.concatenate([[0], np.cumsum(vj0[1:-1] == 0.0)])  # run number of each piece
+    cands = [(vc0, acc0, t0)]
+    full = (vj0[:-1] >= vc0 * (1 - 1e-9)) & (vj0[1:] >= vc0 * (1 - 1e-9))
+    up = full & (vc1 > vc0)
+    if np.any(up):
+        vc, acc = np.where(up, vc1, vc0), np.where(up, acc1, acc0)
+        cands.append((vc, acc, plan_of(vc, acc)[1]))
+    if np.any(pieces.is_arc):
+        for share in ARC_NORMAL_SHARES_TRIED:
+            vc, acc = piece_limits(pieces, config, directional=False, normal_share=share)
+            if np.any(vc < vc0):
+                cands.append((vc, acc, plan_of(vc, acc)[1]))
+    if len(cands) == 1:
+        return vc0, acc0
+    times = np.array([np.bincount(run, t, minlength=run[-1] + 1) for _, _, t in cands])
+    best = np.argmin(times, axis=0)[run]  # per piece: its run's fastest candidate
+    vc = np.choose(best, [c[0] for c in cands])
+    acc = np.choose(best, [c[1] for c in cands])
+    return vc, acc
 
 
 def jerk_filter_margin(config: PlannerConfig, ts_s: float | None) -> tuple[int, float]:
@@ -179,20 +225,25 @@ def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
         refuse_tol=refuse_tol,
     )
     group = None
-    if not (config.mode == "exact-stop" and lim.jmax_m_s3 is not None):  # ruckig: one move per block
+    jerk_stop = config.mode == "exact-stop" and lim.jmax_m_s3 is not None
+    if not jerk_stop:  # ruckig: one move per block
         pieces, group = split_arcs(pieces)
-    vc, acc = piece_limits(pieces, config)
     n = len(pieces)
-    cap = np.zeros(n + 1)
-    cap[1:n] = np.minimum(np.minimum(pieces.cap_after[:-1], vc[:-1]), vc[1:])
-    cap = np.minimum(cap, window_caps(acc, pieces.length, config.lookahead_blocks, group))
-    jerk = None
-    if config.mode == "exact-stop" and lim.jmax_m_s3 is not None:
+    vc, acc = piece_limits(pieces, config, directional=not jerk_stop)
+
+    def junction_caps(vc, acc):
+        cap = np.zeros(n + 1)
+        cap[1:n] = np.minimum(np.minimum(pieces.cap_after[:-1], vc[:-1]), vc[1:])
+        return np.minimum(cap, window_caps(acc, pieces.length, config.lookahead_blocks, group))
+
+    if jerk_stop:
         from .scurve import scurve_durations, scurve_limits
 
         vc, acc, jerk = scurve_limits(pieces, vc, acc, lim)
         vj = np.zeros(n + 1)
         return Plan(config, pieces, vc, acc, jerk, vj, None, scurve_durations(pieces.length, vc, acc, jerk))
+    vc, acc = choose_arc_limits(pieces, config, junction_caps)
+    cap = junction_caps(vc, acc)
     vj = plan_junction_speeds(cap, acc, pieces.length)
     prof = Trapezoids.of(vj[:-1], vj[1:], vc, acc, pieces.length)
     return Plan(config, pieces, vc, acc, None, vj, prof, prof.duration, n_filter,
