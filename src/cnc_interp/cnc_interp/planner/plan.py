@@ -162,6 +162,8 @@ def choose_arc_limits(pieces, config, junction_caps):
     arc, a faster ramp). Each candidate is planned; per run between two
     stops (the runs plan independently) the fastest is kept."""
     vc0, acc0 = piece_limits(pieces, config, directional=False)
+    if not np.any(pieces.is_arc):
+        return vc0, acc0  # lines only: one candidate, no trial plans
     vc1, acc1 = piece_limits(pieces, config, directional=True)
 
     def plan_of(vc, acc):
@@ -176,11 +178,10 @@ def choose_arc_limits(pieces, config, junction_caps):
     if np.any(up):
         vc, acc = np.where(up, vc1, vc0), np.where(up, acc1, acc0)
         cands.append((vc, acc, plan_of(vc, acc)[1]))
-    if np.any(pieces.is_arc):
-        for share in ARC_NORMAL_SHARES_TRIED:
-            vc, acc = piece_limits(pieces, config, directional=False, normal_share=share)
-            if np.any(vc < vc0):
-                cands.append((vc, acc, plan_of(vc, acc)[1]))
+    for share in ARC_NORMAL_SHARES_TRIED:
+        vc, acc = piece_limits(pieces, config, directional=False, normal_share=share)
+        if np.any(vc < vc0):
+            cands.append((vc, acc, plan_of(vc, acc)[1]))
     if len(cands) == 1:
         return vc0, acc0
     times = np.array([np.bincount(run, t, minlength=run[-1] + 1) for _, _, t in cands])
