@@ -53,6 +53,10 @@ def _path_class():
     return PiecesPath
 
 
+MIN_GAP_M = 1e-8  # the closest two grid points inside a run (its ends are refined further)
+TINY_RUN_M = 1e-6  # a line run shorter than this takes the closed form instead of toppra
+
+
 def _gridpoints(cum: np.ndarray, step_m: float, min_points: int, ramp_m: float) -> np.ndarray:
     """toppra's grid over a run whose pieces end at ``cum``: ``step_m`` apart
     and at least ``min_points`` per piece, plus points at ``step 2^-k``
@@ -69,6 +73,9 @@ def _gridpoints(cum: np.ndarray, step_m: float, min_points: int, ramp_m: float) 
     j = np.arange(m.sum()) - np.repeat(np.cumsum(m) - m, m) + 1
     pts = cum[k] + L[k] * (j / m[k])
     pts[np.cumsum(m) - 1] = cum[1:]  # each piece's end exactly on its boundary
+    # pieces far shorter than a nanometre (the blends of nearly tangent kinks) get no points of their own:
+    # toppra's LP loses feasibility on such intervals, and their curvature acts over nothing
+    pts = pts[np.concatenate([[True], np.diff(pts) >= MIN_GAP_M])]
     total = cum[-1]
     first = min(step_m, 0.5 * L[0], 0.5 * L[-1])
     fine = first * 0.5 ** np.arange(0, 60)
@@ -97,6 +104,11 @@ def toppra_time_s(plan, step_m: float = 2e-4, min_points: int = 20) -> float:
     acc = constraint.JointAccelerationConstraint(np.asarray(lim.amax_m_s2))
     total = 0.0
     for lo, hi in plan.runs():
+        if hi == lo and not pc.is_arc[lo] and pc.length[lo] < TINY_RUN_M:
+            # a line between two stops shorter than toppra's LP resolves (LinuxCNC's plasmatest.ngc has
+            # one of 1.8 nm): its optimum is the triangle from rest to rest, 2 sqrt(L / a)
+            total += 2.0 * math.sqrt(pc.length[lo] / float(lim.a_along(pc.u[lo:lo + 1])[0]))
+            continue
         path = PiecesPath(pc, lo, hi)
 
         def vlim(s, path=path):
@@ -110,7 +122,7 @@ def toppra_time_s(plan, step_m: float = 2e-4, min_points: int = 20) -> float:
         gp = _gridpoints(path.cum, step_m, min_points, v_lo * v_lo / (2.0 * max(lim.amax_m_s2)))
         inst = algo.TOPPRA([vel, acc], path, gridpoints=gp, parametrizer="ParametrizeConstAccel")
         traj = inst.compute_trajectory(0.0, 0.0)
-        if traj is None:
+        if traj is None or not math.isfinite(traj.duration):
             raise RuntimeError(f"toppra found no parametrisation of pieces {lo}..{hi}")
         total += float(traj.duration)
     return total
