@@ -87,13 +87,17 @@ def test_lookahead_counts_programmed_blocks_not_chunks():
     assert np.any(np.isclose(vj, np.sqrt(rest), rtol=1e-9) & (vj < pl.vcap[arc] * (1 - 1e-6)))
 
 
-def test_a_small_arc_from_rest_takes_the_fastest_normal_share():
+def test_a_small_arc_from_rest_trades_top_speed_for_ramps():
     """A programmed arc from rest to rest (exact stop) with v^2/R binding:
-    for a share k of amax spent on v^2/R the trapezoid takes
+    for one share k of amax spent on v^2/R the trapezoid takes
     T(k) = L/vc + vc/a_t, vc = sqrt(k amax R), a_t = amax sqrt(1 - k^2)
-    (long enough to cruise); the planner takes the fastest of the shares it
-    tries (sqrt 3/2, 0.6, 0.35), here not the largest."""
+    (long enough to cruise). The planner is at least as fast as the best of
+    the shares it tries (sqrt 3/2, 0.6, 0.35) on the whole arc, here faster
+    than the largest, since its ramping chunks take a smaller share than
+    its cruising ones; and not faster than toppra's optimum (nothing legal
+    is); the limits hold."""
     from cnc_interp.planner.plan import ARC_NORMAL_SHARE, ARC_NORMAL_SHARES_TRIED
+    from cnc_interp.planner.reference import toppra_time_s
 
     a, R = 2.0, 2e-3
     lim = MachineLimits((0.2, 0.2), (a, a))
@@ -106,8 +110,10 @@ def test_a_small_arc_from_rest_takes_the_fastest_normal_share():
         return L / vc + vc / at
 
     pl = plan(prog, PlannerConfig("exact-stop", lim))
+    t_arc = np.sum(pl.durations[pl.pieces.is_arc])  # the rapid before it aside
     best = min(t_of(k) for k in (ARC_NORMAL_SHARE,) + ARC_NORMAL_SHARES_TRIED)
-    assert np.sum(pl.durations[pl.pieces.is_arc]) == pytest.approx(best, rel=1e-9)  # the rapid before it aside
     assert best < 0.97 * t_of(ARC_NORMAL_SHARE)
+    assert t_arc <= best * (1 + 1e-9)
+    assert pl.motion_time_s >= 0.99 * toppra_time_s(pl, step_m=1e-4, min_points=5)
     it = Interpolator(prog, 500_000, planner=PlannerConfig("exact-stop", lim), settle_s=0.0)
     assert_within_limits(it, lim)

@@ -149,6 +149,7 @@ def piece_limits(pieces: Pieces, config: PlannerConfig, directional: bool = True
 
 #: the shares a_n / amax the planner tries on arcs whose speed v^2/R caps (besides sqrt 3 / 2)
 ARC_NORMAL_SHARES_TRIED = (0.6, 0.35)
+ADAPT_STEPS = 3  # rounds of the monotone per-arc step of choose_arc_limits
 
 
 def choose_arc_limits(pieces, config, junction_caps):
@@ -157,10 +158,13 @@ def choose_arc_limits(pieces, config, junction_caps):
     which only pays where the machine cruises. Candidates (each legal on its
     own): the isotropic caps (``min_i vmax_i``, ``a_n = (sqrt 3/2) amax``);
     those with the chunks the first plan crosses at their cap from end to end
-    raised to what their directions allow (:mod:`.arcs`); and smaller normal
-    shares :data:`ARC_NORMAL_SHARES_TRIED` (a slower top speed on a small
-    arc, a faster ramp). Each candidate is planned; per run between two
-    stops (the runs plan independently) the fastest is kept."""
+    raised to what their directions allow (:mod:`.arcs`); smaller normal
+    shares :data:`ARC_NORMAL_SHARES_TRIED` on every arc (a slower top speed
+    on a small arc, a faster ramp); and per arc the smallest share whose cap
+    still allows the peak speed the first plan reaches on it (that plan stays
+    legal with the larger a_t, so the passes only go faster). Each candidate
+    is planned; per run between two stops (the runs plan independently) the
+    fastest is kept."""
     vc0, acc0 = piece_limits(pieces, config, directional=False)
     if not np.any(pieces.is_arc):
         return vc0, acc0  # lines only: one candidate, no trial plans
@@ -168,20 +172,34 @@ def choose_arc_limits(pieces, config, junction_caps):
 
     def plan_of(vc, acc):
         vj = plan_junction_speeds(junction_caps(vc, acc), acc, pieces.length)
-        return vj, Trapezoids.of(vj[:-1], vj[1:], vc, acc, pieces.length).duration
+        return vj, Trapezoids.of(vj[:-1], vj[1:], vc, acc, pieces.length)
 
-    vj0, t0 = plan_of(vc0, acc0)
+    vj0, prof0 = plan_of(vc0, acc0)
+    t0 = prof0.duration
     run = np.concatenate([[0], np.cumsum(vj0[1:-1] == 0.0)])  # run number of each piece
     cands = [(vc0, acc0, t0)]
     full = (vj0[:-1] >= vc0 * (1 - 1e-9)) & (vj0[1:] >= vc0 * (1 - 1e-9))
     up = full & (vc1 > vc0)
     if np.any(up):
         vc, acc = np.where(up, vc1, vc0), np.where(up, acc1, acc0)
-        cands.append((vc, acc, plan_of(vc, acc)[1]))
-    for share in ARC_NORMAL_SHARES_TRIED:
-        vc, acc = piece_limits(pieces, config, directional=False, normal_share=share)
+        cands.append((vc, acc, plan_of(vc, acc)[1].duration))
+    # per arc the smallest share whose cap still allows the speeds the first plan reaches on it: that plan
+    # stays legal with the larger a_t, so the passes can only go faster (a monotone step)
+    shares = [piece_limits(pieces, config, directional=False, normal_share=k) for k in ARC_NORMAL_SHARES_TRIED]
+    for vc, acc in shares:
         if np.any(vc < vc0):
-            cands.append((vc, acc, plan_of(vc, acc)[1]))
+            cands.append((vc, acc, plan_of(vc, acc)[1].duration))
+    vc_ad, acc_ad, prof = vc0, acc0, prof0
+    for _ in range(ADAPT_STEPS):
+        changed = False
+        for vc, acc in shares:  # decreasing shares: the last that fits is the smallest
+            fits = pieces.is_arc & (vc >= prof.vp * (1 + 1e-12)) & (acc > acc_ad)
+            if np.any(fits):
+                vc_ad, acc_ad, changed = np.where(fits, vc, vc_ad), np.where(fits, acc, acc_ad), True
+        if not changed:
+            break
+        prof = plan_of(vc_ad, acc_ad)[1]
+        cands.append((vc_ad, acc_ad, prof.duration))
     if len(cands) == 1:
         return vc0, acc0
     times = np.array([np.bincount(run, t, minlength=run[-1] + 1) for _, _, t in cands])
