@@ -1,7 +1,8 @@
 """Issue 9, acceptance: property-based input fuzzing (hypothesis, pinned).
 
 Random bytes and random token soup go into the G-code reader, the machine
-YAML reader and the CSV/IGES point readers; random numbers go into every
+YAML reader and the CSV/IGES point readers (and blocks of well-formed G-code
+words, most of which run, into the G-code reader); random numbers go into every
 numeric option of cnc-batch, cnc-sim, cnc-replay, cnc-study and cnc-compare.
 The one property everywhere: the answer is a result, or a ``ValueError``
 whose message is one line naming the file (and line) or the option; never
@@ -44,6 +45,9 @@ GCODE_TOKENS = ["G0", "G1", "G2", "G3", "G17", "G18", "G20", "G21", "G90", "G91"
 
 
 def _check_gcode(tmp_path: Path, data: bytes):
+    """A program, or one printable line naming the file; a program's moves
+    have a finite length and a feed > 0 (no cutting move runs at a default
+    feed: LinuxCNC refuses G1 with zero feed rate). Returns the program or None."""
     from cnc_interp.gcode import read_program
 
     p = tmp_path / "fuzz.ngc"
@@ -51,32 +55,49 @@ def _check_gcode(tmp_path: Path, data: bytes):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            read_program(p)
+            prog = read_program(p)
         except ValueError as exc:
             msg = str(exc)
-            assert one_line(msg), msg
-            assert str(p) in msg or "fuzz.ngc" in msg, msg  # names the file (and its line)
+            assert one_line(msg) and msg.isprintable(), repr(msg)  # a NUL or binary byte is escaped, not echoed
+            assert msg.startswith(f"{p}:"), msg  # names the file (and its line)
+            return None
+    assert prog.segments
+    for s in prog.segments:
+        assert math.isfinite(s.length) and s.length >= 0.0 and math.isfinite(s.feed_m_s) and s.feed_m_s > 0.0, s
+    return prog
 
 
-# The G-code reader is being reworked under its own issue; until its non-ASCII
-# handling lands (an AttributeError at the time of writing) the two G-code
-# properties may fail with exactly that exception, and only with it.
-GCODE_PENDING = pytest.mark.xfail(raises=AttributeError, strict=False,
-                                  reason="non-ASCII G-code (issue 9 item 10) belongs to the G-code reader's rework")
-
-
-@GCODE_PENDING
 @FUZZ
 @given(data=st.binary(max_size=400))
 def test_gcode_reader_on_random_bytes(tmp_path, data):
     _check_gcode(tmp_path, data)
 
 
-@GCODE_PENDING
 @FUZZ
 @given(toks=st.lists(st.sampled_from(GCODE_TOKENS), max_size=80))
 def test_gcode_reader_on_token_soup(tmp_path, toks):
     _check_gcode(tmp_path, "".join(toks).encode("utf-8", "surrogatepass"))
+
+
+# Blocks of well-formed words after a valid start (a motion, coordinates, arc
+# centre or radius, feed, a modal word): most such programs run, so the property
+# is exercised on results too, not only on the first refusal.
+COORD = st.one_of(st.integers(-60, 60).map(str), st.floats(-1e3, 1e3, allow_nan=False).map(lambda v: f"{v:.4f}"))
+JUNK = st.sampled_from([""] * 60 + ["X[1/0]", "Ynan", "X1e999", "F0", "N5", "Q1", "R0", "I0 J0", "G33", "#1=[#1+1]"])
+BLOCK = st.tuples(st.sampled_from(["", "G0", "G1", "G1", "G2", "G3", "G4 P0.1", "G91", "G90", "G20", "G21", "M3 S500",
+                                   "M5"]),
+                  *([st.one_of(st.just(""), COORD)] * 2),
+                  st.one_of(st.tuples(COORD, COORD).map(lambda ij: f"I{ij[0]} J{ij[1]}"), COORD.map(lambda r: f"R{r}")),
+                  st.one_of(st.just(""), st.just(""), st.floats(0.1, 1e5).map(lambda f: f"F{f:.3f}")), JUNK).map(
+    lambda b: " ".join(w for w in (b[0], b[1] and f"X{b[1]}", b[2] and f"Y{b[2]}",
+                                   b[3] if b[0] in ("G2", "G3") else "", *b[4:]) if w))
+
+
+@FUZZ
+@given(blocks=st.lists(BLOCK, max_size=12))
+def test_gcode_reader_on_word_soup(tmp_path, blocks):
+    text = "G21 G90 F1000\nG1 X1 Y1\n" + "".join(b + "\n" for b in blocks) + "M2\n"
+    _check_gcode(tmp_path, text.encode())
 
 
 # ------------------------------------------------------------ machine YAML
