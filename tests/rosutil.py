@@ -75,3 +75,22 @@ def processes_mentioning(text: str) -> list[str]:
         if text in cmd and state != "Z":
             out.append(f"{pid}: {cmd}")
     return out
+
+
+def wait_for_messages(run_dir, p, count: int, timeout_s: float = 120.0) -> None:
+    """Until the recording of the run in ``run_dir`` (its metadata.yaml,
+    refreshed once a second) holds more than ``count`` messages: the run is
+    streaming. Fails if the runner ``p`` ends first or the time runs out."""
+    import yaml
+
+    meta = run_dir / "bag" / "metadata.yaml"
+    t_end = time.monotonic() + timeout_s
+    while time.monotonic() < t_end and p.poll() is None:
+        try:
+            n = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]["message_count"]
+        except (OSError, TypeError, KeyError):
+            n = 0  # not written yet
+        if n > count:
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"the recording in {run_dir} never held {count} messages (runner exit code {p.poll()})")

@@ -142,3 +142,24 @@ def test_degenerate_point_clouds_are_refused(run, tmp_path):
     assert_one_line(_compare(good, str(tmp_path / "big.csv")), "big.csv", "mm")
     assert_one_line(_compare(good, good, "--center", "nan,0"), "--center")
     assert _compare(good, good).returncode == 0
+
+
+def test_cnc_batch_prints_warnings_as_one_line_each(tmp_path):
+    """Item 20: cnc-batch's warnings in its own form, never Python's (file,
+    line, category, source line): the stability check's badly damped loop
+    (Ts = 18 ms on the paper machine: K_s Ts = 1.89, damping 0.27 < 0.3) and
+    the G-code reader's feed clamp."""
+    import subprocess
+    import sys
+
+    p = tmp_path / "fast.ngc"
+    p.write_text("G21 F1000000000\nG1 X2\nM2\n")
+    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.run_args", "--program", str(p), "--ts-rule", "fixed",
+                        "--ts", "18", "--settle", "0.01"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    err = r.stderr.strip().splitlines()
+    assert len(err) == 3, r.stderr
+    assert all(ln.startswith("cnc-batch: warning: ") for ln in err), r.stderr
+    assert "Warning" not in r.stderr and ".py:" not in r.stderr, r.stderr
+    assert sorted(ln.split(": ")[2][:1] for ln in err if "badly damped" in ln) == ["X", "Y"]
+    assert sum("clamped" in ln for ln in err) == 1

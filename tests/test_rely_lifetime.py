@@ -1,6 +1,6 @@
 """Issue 9, items 7 and 8: no run is started that cannot fit in memory (the
 estimate and the way out, before anything is allocated), and no node
-outlives its runner (kill -9 of cnc-sim)."""
+outlives its runner (kill -9 of cnc-sim), also when another node died first."""
 
 import json
 import math
@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from rosutil import processes_mentioning, ros_env, started
+from rosutil import processes_mentioning, ros_env, started, wait_for_messages
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -64,31 +64,62 @@ def test_cnc_study_refuses_a_sweep_of_1e8_configurations():
     assert len(err) == 1 and "Traceback" not in r.stderr and "100,000,000" in err[0], r.stderr
 
 
+def _started_run(out):
+    cmd = [sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--no-plots",
+           "--domain-id", os.environ["ROS_DOMAIN_ID"], "--out", str(out)]
+    return started(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env())
+
+
+def _wait_until_gone(out, timeout_s: float = 30.0) -> list[str]:
+    t_end = time.monotonic() + timeout_s
+    while time.monotonic() < t_end and processes_mentioning(str(out)):
+        time.sleep(0.2)
+    return processes_mentioning(str(out))
+
+
 def test_nodes_end_when_the_runner_is_killed(tmp_path):
     """kill -9 of cnc-sim in the middle of the paper circle: every node ends
     by itself (PR_SET_PDEATHSIG / parent watch) and the bag is left closed."""
     from cnc_analysis.io.bags import read_bag
 
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--no-plots",
-           "--domain-id", os.environ["ROS_DOMAIN_ID"], "--out", str(out)]
-    with started(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env()) as p:
-        meta = out / "bag" / "metadata.yaml"
-        import yaml
-
-        t_end = time.monotonic() + 120
-        while time.monotonic() < t_end and p.poll() is None:
-            if meta.is_file() and yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]["message_count"] > 2000:
-                break
-            time.sleep(0.1)
+    with _started_run(out) as p:
+        wait_for_messages(out, p, 2000)
         nodes = processes_mentioning(str(out))
         assert len(nodes) >= 4, nodes  # runner + 4 nodes
         os.kill(p.pid, signal.SIGKILL)  # the runner alone, not its group
         p.wait(timeout=10)
-        t_end = time.monotonic() + 30
-        while time.monotonic() < t_end and processes_mentioning(str(out)):
-            time.sleep(0.2)
-        assert processes_mentioning(str(out)) == []
+        assert _wait_until_gone(out) == []
     b = read_bag(out / "bag")
     assert b.recovered is None  # the analysis closed its bag on the way out
     assert json.loads((out / "summary.json").read_text())["interrupted"] is True
+
+
+def _node_pid(out, name: str) -> int:
+    v = [ln for ln in processes_mentioning(str(out)) if f"__node:={name}" in ln]
+    assert len(v) == 1, v
+    return int(v[0].split(":")[0])
+
+
+def test_nodes_end_when_the_runner_is_killed_after_another_node_died(tmp_path):
+    """The issue's worst case: a drive dies (kill -9) and the runner is
+    killed before it can react. The interpolator then waits for the dead
+    drive's acknowledgements for ever and nobody would stop the others; with
+    the parent-death signal the interpolator, the other drive and the
+    analysis end within seconds, and the analysis still closes its bag."""
+    from cnc_analysis.io.bags import read_bag
+
+    out = tmp_path / "run"
+    with _started_run(out) as p:
+        wait_for_messages(out, p, 2000)
+        drive = _node_pid(out, "x_drive")
+        os.kill(drive, signal.SIGKILL)
+        os.kill(p.pid, signal.SIGKILL)  # at once: the runner has no time to stop the others
+        p.wait(timeout=10)
+        assert _wait_until_gone(out) == []
+    b = read_bag(out / "bag")
+    assert b.recovered is None  # closed by the analysis, not cut
+    n = b.samples.complete_prefix()
+    assert 0 < n < b.samples.n
+    s = json.loads((out / "summary.json").read_text())
+    assert s["interrupted"] is True and s["graph"]["complete_samples"] == n

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from rosutil import processes_mentioning, ros_env, started
+from rosutil import processes_mentioning, ros_env, started, wait_for_messages
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -38,7 +38,7 @@ def test_a_stopped_drive_is_named_and_ends_the_run(tmp_path):
     with started([*RUNNER, "--out", str(out), *LONG], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                  env=ros_env()) as p:
         pid = _wait_for(out, "y_drive")
-        time.sleep(3.0)
+        wait_for_messages(out, p, 2000)  # streaming: the drive is stopped in the middle of the run
         t0 = time.monotonic()
         os.kill(pid, signal.SIGSTOP)
         _, err = p.communicate(timeout=90)
@@ -47,6 +47,25 @@ def test_a_stopped_drive_is_named_and_ends_the_run(tmp_path):
     assert "node y_drive" in err and ("stalled" in err or "stopped" in err), err
     assert took < 30  # named after the stall timeout (5 s), not the run's timeout
     assert processes_mentioning(str(out)) == []
+    _assert_closed_bag_of_a_cut_run(out, stalled_node="y_drive")
+
+
+def _assert_closed_bag_of_a_cut_run(out: Path, stalled_node: str | None = None) -> None:
+    """The analysis closed its bag on the way out: it reads without recovery,
+    holds a complete prefix shorter than the run, and summary.json says why
+    the run was cut (the stalled node, or interrupted) over that prefix."""
+    from cnc_analysis.io.bags import read_bag
+
+    b = read_bag(out / "bag")
+    assert b.recovered is None  # closed, not reindexed
+    n = b.samples.complete_prefix()
+    assert 0 < n < b.samples.n
+    s = json.loads((out / "summary.json").read_text())
+    if stalled_node is not None and "stalled" in s:  # the analysis named it (else the runner saw state T first)
+        assert s["stalled"]["node"] == stalled_node, s["stalled"]
+    else:
+        assert s["interrupted"] is True
+    assert s["graph"]["complete_samples"] == n
 
 
 @pytest.mark.parametrize("bad", ["nan", "inf", "0", "-1"])

@@ -4,6 +4,7 @@ without ROS; prints the summary table (and writes summary.json with --out)."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import warnings
@@ -185,6 +186,20 @@ def print_warnings(caught, prog: str) -> None:
         print(f"{prog}: warning: {w.message}", file=sys.stderr)
 
 
+@contextlib.contextmanager
+def warnings_as_lines(prog: str):
+    """Within the block every warning is printed at once as one line
+    ``PROG: warning: MESSAGE`` (not Python's form with a file, line and
+    source line); the previous warning filters and printer come back after."""
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"{prog}: warning: {message}", file=sys.stderr)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        warnings.showwarning = show
+        yield
+
+
 def batch_main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="cnc-batch", description=__doc__)
     add_run_arguments(ap)
@@ -201,12 +216,9 @@ def batch_main(argv=None) -> int:
         if args.bag and args.out is None:
             raise ValueError("--bag needs --out DIR (the bag goes to DIR/bag)")
         machine = machine_from_args(args)
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
+        with warnings_as_lines("cnc-batch"):  # the G-code reader's and the stability check's (badly damped)
             spec = run_spec_from_args(args, machine.blu_m, machine)
-            spec.interpolator  # noqa: B018  (built now, so the G-code warnings are caught here)
-        print_warnings(caught, "cnc-batch")
-        result = simulate_spec(spec, machine, cross_coupling=cross_coupling_from_args(args))
+            result = simulate_spec(spec, machine, cross_coupling=cross_coupling_from_args(args))
     except ValueError as exc:
         return fail("cnc-batch", exc)
     s = summarize(result)
