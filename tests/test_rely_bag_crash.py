@@ -122,6 +122,31 @@ def test_a_truncated_bag_gives_exactly_the_messages_of_its_whole_chunks(closed_b
         assert len(msgs) == len(got) and "recovered its complete prefix" in note
 
 
+@pytest.mark.parametrize("spoil", ["none", "empty", "one byte late", "first missing", "last missing", "overlapping"])
+def test_the_indexed_read_of_chunks_is_the_record_walk(closed_bag, monkeypatch, spoil):
+    """A closed bag's messages read through its chunks' message indexes are
+    the mcap package's own (file order, bit for bit); wrong or missing index
+    entries change nothing: they are checked against the records, never
+    trusted (a message the index misses is walked to, a wrong one makes the
+    whole chunk walked)."""
+    from mcap.reader import make_reader
+
+    from cnc_analysis.io import bag_recovery as br
+
+    with open(closed_bag / "bag.mcap", "rb") as f:
+        every = [(ch.id, m.log_time, bytes(m.data)) for _s, ch, m in make_reader(f).iter_messages(log_time_order=False)]
+    change = {"none": lambda o: o, "empty": lambda o: o[:0], "one byte late": lambda o: o + 1,
+              "first missing": lambda o: o[1:], "last missing": lambda o: o[:-1],
+              "overlapping": lambda o: np.append(o, o[-1] + 3) if o.size else o}[spoil]
+    offsets, indexed = br._index_offsets, br._indexed_records
+    taken = []
+    monkeypatch.setattr(br, "_index_offsets", lambda *a: change(offsets(*a)))
+    monkeypatch.setattr(br, "_indexed_records", lambda *a: taken.append(indexed(*a)) or taken[-1])
+    assert br.scan_mcap(closed_bag / "bag.mcap").messages == every
+    fast = [t is not None for t in taken]
+    assert all(fast) and len(fast) > 5 if spoil in ("none", "first missing", "last missing") else not any(fast)
+
+
 CRASH = textwrap.dedent("""
     import os, signal, sys, json
     from cnc_analysis.io.bags import BagRecorder, read_bag

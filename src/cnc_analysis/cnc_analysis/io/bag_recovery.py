@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 from io import BytesIO
 from pathlib import Path
 
+import numpy as np
+
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 _FOOTER_LEN = 37  # opcode 1 + length 8 + footer 20 + magic 8
 _HDR = struct.Struct("<BQ")
@@ -53,16 +55,24 @@ def is_closed(mcap_path: Path) -> bool:
 @dataclass
 class ScannedMcap:
     """The complete prefix of an MCAP file: its channels (id -> (topic,
-    message type)) and messages (channel id, log time [ns], CDR bytes) in
-    file order; ``end`` is the byte offset where the prefix stops and
-    ``size`` the file's size (equal for a closed file read to its end)."""
+    message type)) and messages in file order, as three columns (channel id,
+    log time [ns], CDR bytes; :attr:`messages` zips them); ``end`` is the byte
+    offset where the prefix stops and ``size`` the file's size (equal for a
+    closed file read to its end)."""
 
     channels: dict = field(default_factory=dict)
-    messages: list = field(default_factory=list)
+    msg_channel: np.ndarray = field(default_factory=lambda: np.empty(0, np.int64))
+    msg_time_ns: np.ndarray = field(default_factory=lambda: np.empty(0, np.int64))
+    msg_data: list = field(default_factory=list)
     end: int = 0
     size: int = 0
     closed: bool = False
     stopped_by: str = ""
+
+    @property
+    def messages(self) -> list:
+        """``(channel id, log time [ns], CDR bytes)`` of every message, in file order."""
+        return list(zip(self.msg_channel.tolist(), self.msg_time_ns.tolist(), self.msg_data))
 
 
 def scan_mcap(mcap_path: Path) -> ScannedMcap:
@@ -72,12 +82,13 @@ def scan_mcap(mcap_path: Path) -> ScannedMcap:
     magic)."""
     from mcap.exceptions import McapError
     from mcap.records import Channel, Chunk, Message, Schema
-    from mcap.stream_reader import breakup_chunk
+    from mcap.stream_reader import get_chunk_data_stream
     from mcap.data_stream import ReadDataStream
 
     p = Path(mcap_path)
     out = ScannedMcap()
     schemas: dict[int, str] = {}
+    cid_parts, time_parts = [], []
     with open(p, "rb") as f:
         out.size = os.fstat(f.fileno()).st_size
         if f.read(8) != MCAP_MAGIC:
@@ -95,7 +106,9 @@ def scan_mcap(mcap_path: Path) -> ScannedMcap:
                 break
             body = f.read(length)
             try:
-                records = _records(op, body, Chunk, Schema, Channel, Message, breakup_chunk, ReadDataStream)
+                hints = _index_offsets(f, end, out.size) if op == 0x06 else None
+                records, messages = _records(op, body, Chunk, Schema, Channel, Message, get_chunk_data_stream,
+                                             ReadDataStream, hints)
             except (McapError, ValueError, struct.error, EOFError, UnicodeDecodeError, IndexError) as exc:
                 out.stopped_by = f"an unreadable record at byte {pos} ({type(exc).__name__})"
                 break
@@ -104,28 +117,164 @@ def scan_mcap(mcap_path: Path) -> ScannedMcap:
                     schemas[r.id] = r.name
                 elif isinstance(r, Channel):
                     out.channels[r.id] = (r.topic, schemas.get(r.schema_id, ""))
-                elif isinstance(r, Message):
-                    if r.channel_id in out.channels:
-                        out.messages.append((r.channel_id, int(r.log_time), bytes(r.data)))
+            cids, times, datas = messages
+            if cids.size and not set(np.unique(cids).tolist()) <= out.channels.keys():
+                keep = np.isin(cids, list(out.channels))  # a message of no channel (yet): dropped
+                cids, times, datas = cids[keep], times[keep], [d for d, k in zip(datas, keep.tolist()) if k]
+            cid_parts.append(cids)
+            time_parts.append(times)
+            out.msg_data.extend(datas)
             pos = end
             out.end = pos
             if op == 0x02:  # footer, then the closing magic
                 out.closed = f.read(8) == MCAP_MAGIC
                 break
+    if cid_parts:
+        out.msg_channel = np.concatenate(cid_parts)
+        out.msg_time_ns = np.concatenate(time_parts)
     return out
 
 
-def _records(op, body, Chunk, Schema, Channel, Message, breakup_chunk, ReadDataStream) -> list:
+_MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time (22 bytes)
+
+
+_NONE = (np.empty(0, np.int64), np.empty(0, np.int64), [])
+
+
+def _records(op, body, Chunk, Schema, Channel, Message, get_chunk_data_stream, ReadDataStream, hints=None):
+    """``(schemas and channels, messages as (channel ids, log times, data))``
+    of one record; ``hints``: for a chunk, where its message index says its
+    messages start (:func:`_index_offsets`)."""
     stream = ReadDataStream(BytesIO(body))
     if op == 0x06:
-        return breakup_chunk(Chunk.read(stream), validate_crc=True)
+        return _chunk_records(Chunk.read(stream), Schema, Channel, get_chunk_data_stream, ReadDataStream, hints)
     if op == 0x03:
-        return [Schema.read(stream)]
+        return [Schema.read(stream)], _NONE
     if op == 0x04:
-        return [Channel.read(stream)]
+        return [Channel.read(stream)], _NONE
     if op == 0x05:
-        return [Message.read(stream, len(body))]
-    return []  # indexes, statistics, metadata, footer: rebuilt, not needed
+        m = Message.read(stream, len(body))
+        return [], (np.array([m.channel_id], np.int64), np.array([m.log_time], np.int64), [bytes(m.data)])
+    return [], _NONE  # indexes, statistics, metadata, footer: rebuilt, not needed
+
+
+def _index_offsets(f, pos: int, size: int) -> np.ndarray:
+    """Offsets (into the uncompressed chunk) of the messages named by the
+    MessageIndex records (opcode 0x07) that follow a chunk ending at ``pos``:
+    per record a channel id (u16) and (log time, offset) pairs (u64, u64).
+    Only hints: whatever they say is checked against the chunk's records."""
+    parts = []
+    while pos + _HDR.size <= size:
+        f.seek(pos)
+        op, length = _HDR.unpack(f.read(_HDR.size))
+        end = pos + _HDR.size + length
+        if op != 0x07 or end > size or length < 6:
+            break
+        body = f.read(length)
+        (n,) = struct.unpack_from("<I", body, 2)
+        if 6 + n > length or n % 16:
+            break
+        parts.append(np.frombuffer(body, "<u8", n // 8, 6)[1::2])
+        pos = end
+    return np.unique(np.concatenate(parts)).astype(np.int64) if parts else np.empty(0, np.int64)
+
+
+_U64 = np.dtype("<u8")
+
+
+def _chunk_records(chunk, Schema, Channel, get_chunk_data_stream, ReadDataStream, hints=None):
+    """The records of a chunk (decompressed and its CRC checked by the mcap
+    package). Where the chunk's message index gives the message records'
+    offsets, they are read as numpy columns after checking that those
+    records and the ones walked between them tile the chunk exactly (so the
+    result is the record-by-record walk's); else every record is walked. An
+    object per record (the mcap package's ``breakup_chunk``) cost several
+    microseconds each, and a bag holds three or four messages per sample."""
+    stream, size = get_chunk_data_stream(chunk, validate_crc=True)
+    data = stream.read(size)
+    if len(data) != size:
+        raise ValueError(f"a chunk of {len(data)} bytes where its header says {size}")
+    if hints is not None and hints.size:
+        got = _indexed_records(data, hints, Schema, Channel, ReadDataStream)
+        if got is not None:
+            return got
+    meta, walked = _walk(data, 0, size, Schema, Channel, ReadDataStream)
+    return meta, _columns(walked)
+
+
+def _columns(walked: list) -> tuple:
+    if not walked:
+        return _NONE
+    return (np.array([w[1] for w in walked], np.int64), np.array([w[2] for w in walked], np.int64),
+            [w[3] for w in walked])
+
+
+def _walk(data: bytes, off: int, stop: int, Schema, Channel, ReadDataStream) -> tuple[list, list]:
+    """Records of ``data[off:stop]`` one by one: (schemas and channels,
+    messages as (offset, channel id, log time, data)); raises ValueError
+    unless the records end exactly at ``stop``."""
+    meta, msgs = [], []
+    hdr, head = _HDR.unpack_from, _MESSAGE_HEAD.unpack_from
+    while off < stop:
+        if off + _HDR.size > stop:
+            raise ValueError("a record header cut inside a chunk")
+        op, length = hdr(data, off)
+        body = off + _HDR.size
+        end = body + length
+        if end > stop:
+            raise ValueError("a record cut inside a chunk")
+        if op == 0x05:
+            if length < _MESSAGE_HEAD.size:
+                raise ValueError("a message record shorter than its header")
+            cid, _, t, _ = head(data, body)
+            msgs.append((off, cid, t, data[body + _MESSAGE_HEAD.size:end]))
+        elif op in (0x03, 0x04):
+            rec = ReadDataStream(BytesIO(data[body:end]))
+            meta.append(Schema.read(rec) if op == 0x03 else Channel.read(rec))
+        off = end
+    return meta, msgs
+
+
+def _gather(buf: np.ndarray, offs: np.ndarray, n: int) -> np.ndarray:
+    """(m, n) bytes of ``buf`` from each offset."""
+    return buf[offs[:, None] + np.arange(n)]
+
+
+def _indexed_records(data: bytes, offs: np.ndarray, Schema, Channel, ReadDataStream):
+    """The chunk's records with the message records at ``offs`` (sorted) read
+    as columns, or None when they do not tile the chunk with the records
+    walked in the gaps between them."""
+    size = len(data)
+    if offs[0] < 0 or offs[-1] + _HDR.size + _MESSAGE_HEAD.size > size:
+        return None
+    buf = np.frombuffer(data, np.uint8)
+    length = _gather(buf, offs + 1, 8).view(_U64)[:, 0].astype(np.int64)
+    ends = offs + _HDR.size + length
+    if (buf[offs] != 0x05).any() or (length < _MESSAGE_HEAD.size).any() or ends[-1] > size \
+            or (ends[:-1] > offs[1:]).any():
+        return None
+    meta, walked = [], []
+    gap_from = np.concatenate([[0], ends])
+    gap_to = np.concatenate([offs, [size]])
+    for a, b in zip(*(x[gap_from < gap_to].tolist() for x in (gap_from, gap_to))):
+        try:
+            m, w = _walk(data, a, b, Schema, Channel, ReadDataStream)
+        except ValueError:
+            return None
+        meta += m
+        walked += w
+    cid = _gather(buf, offs + _HDR.size, 2).view("<u2")[:, 0].astype(np.int64)
+    t = _gather(buf, offs + _HDR.size + 6, 8).view(_U64)[:, 0].astype(np.int64)
+    start = (offs + _HDR.size + _MESSAGE_HEAD.size).tolist()
+    datas = [data[a:b] for a, b in zip(start, ends.tolist())]
+    if walked:  # messages between the indexed ones: merged in file order
+        at = np.concatenate([offs, [w[0] for w in walked]])
+        order = np.argsort(at, kind="stable")
+        cid = np.concatenate([cid, [w[1] for w in walked]])[order]
+        t = np.concatenate([t, [w[2] for w in walked]])[order]
+        allds = datas + [w[3] for w in walked]
+        datas = [allds[i] for i in order.tolist()]
+    return meta, (cid, t, datas)
 
 
 def metadata_dict(writer, counts: dict) -> dict:

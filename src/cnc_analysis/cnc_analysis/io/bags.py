@@ -23,7 +23,7 @@ from cnc_axis_drive.kernel import (
 )
 from cnc_axis_drive.params import DriveParams
 from cnc_interp.ros import contract as c
-from cnc_interp.ros.cdr import parse_joint_state
+from cnc_interp.ros.cdr import parse_joint_state, parse_joint_states
 from cnc_interp.runspec import RunSpec
 
 from cnc_analysis.io.bag_recovery import checkpoint, is_closed, mcap_file, scan_mcap
@@ -179,8 +179,16 @@ class RunSamples:
     def store_block(self, topic: str, k: np.ndarray, pos: np.ndarray, vel: np.ndarray, eff: np.ndarray) -> int:
         """:meth:`store` for a block of messages of one topic at once (``k``
         in range; ``pos``, ``vel``, ``eff`` with one row per message); returns
-        the number of duplicates (already held, or twice in the block)."""
+        the number of duplicates (already held, or twice in the block). A
+        sample given twice in the block keeps its last message, as one
+        :meth:`store` per message in order does."""
         bit = HAVE_BIT[topic]
+        had = (self.have[k] & bit) != 0
+        fresh = k[~had]
+        dups = int(np.count_nonzero(had)) + int(fresh.size - np.unique(fresh).size)
+        if dups:
+            rows = last_of_each(k)
+            k, pos, vel, eff = k[rows], pos[rows], vel[rows], eff[rows]
         if bit == HAVE_SETPOINT:
             self.sp[k, SP_X:SP_Y + 1] = pos[:, 0:2]
             self.sp[k, SP_VX:SP_VY + 1] = vel[:, 0:2]
@@ -189,10 +197,8 @@ class RunSamples:
             f[k, FB_ENC:FB_LOAD + 1] = pos[:, 0:2]
             f[k, FB_VEL] = vel[:, 0]
             f[k, FB_CUR:FB_DAC + 1] = eff[:, 0:2]
-        had = (self.have[k] & bit) != 0
-        fresh = k[~had]
         self.have[k] |= bit
-        return int(np.count_nonzero(had)) + int(fresh.size - np.unique(fresh).size)
+        return dups
 
     def __post_init__(self):
         self.sp = np.full((self.n, 4), np.nan)
@@ -203,6 +209,12 @@ class RunSamples:
         """Number of leading samples that have all three messages."""
         bad = np.nonzero(self.have != HAVE_ALL)[0]
         return int(bad[0]) if bad.size else self.n
+
+
+def last_of_each(k: np.ndarray) -> np.ndarray:
+    """Row numbers of the last occurrence of each distinct value of ``k``."""
+    _, first_from_end = np.unique(k[::-1], return_index=True)
+    return k.size - 1 - first_from_end
 
 
 def machine_from_params(px: dict, py: dict, name: str = "machine") -> Machine:
@@ -283,12 +295,57 @@ class BagContents:
     recovered: str | None = None  # for an unclosed bag: what was recovered (see bag_messages)
 
 
-def bag_messages(path: str | Path):
-    """``(messages, recovered)``: every message of the bag at ``path`` as
-    ``(topic, message type, log time [ns], CDR bytes)`` in file order, and
-    None for a closed bag, or for an unclosed or truncated one (a crashed
-    recorder) the messages of its complete prefix (:func:`bag_recovery.scan_mcap`)
-    and a line saying so. Raises ValueError naming the path when it is no bag."""
+@dataclass
+class BagMessages:
+    """The messages of a bag as columns: ``channels`` (id -> (topic, message
+    type)), and per message its channel id, log time [ns] and CDR bytes, in
+    the order :func:`bag_messages` gives. Iterating gives ``(topic, message
+    type, log time, CDR bytes)`` per message."""
+
+    channels: dict
+    channel: np.ndarray  # (m,) int64
+    time_ns: np.ndarray  # (m,) int64
+    data: list
+
+    @classmethod
+    def of_scan(cls, scan, time_order: bool) -> "BagMessages":
+        ch = np.asarray(scan.msg_channel, dtype=np.int64)
+        t = np.asarray(scan.msg_time_ns, dtype=np.int64)
+        data = scan.msg_data
+        if time_order and t.size and (np.diff(t) < 0).any():
+            order = np.argsort(t, kind="stable")  # equal times stay in file order
+            ch, t, data = ch[order], t[order], [data[i] for i in order.tolist()]
+        return cls(dict(scan.channels), ch, t, data)
+
+    def __len__(self) -> int:
+        return len(self.data)
+
+    def __iter__(self):
+        chs = self.channels
+        return ((*chs[cid], t, raw) for cid, t, raw in zip(self.channel.tolist(), self.time_ns.tolist(), self.data))
+
+    def topic_counts(self) -> dict:
+        """Messages per topic, the topics in the order of their first message."""
+        ids, first, n = np.unique(self.channel, return_index=True, return_counts=True)
+        out: dict = {}
+        for i in np.argsort(first, kind="stable").tolist():
+            topic = self.channels[int(ids[i])][0]
+            out[topic] = out.get(topic, 0) + int(n[i])
+        return out
+
+    def rows(self, topics) -> np.ndarray:
+        """Indices of the messages on any of ``topics``, in order."""
+        ids = [cid for cid, (topic, _) in self.channels.items() if topic in topics]
+        return np.flatnonzero(np.isin(self.channel, ids))
+
+
+def bag_messages(path: str | Path) -> tuple[BagMessages, str | None]:
+    """``(messages, recovered)``: every message of the bag at ``path``
+    (:class:`BagMessages`) and None for a closed bag, in the order rosbags'
+    reader gives them (by log time, equal times in file order); or, for an
+    unclosed or truncated bag (a crashed recorder), the messages of its
+    complete prefix in file order (:func:`bag_recovery.scan_mcap`) and a line
+    saying so. Raises ValueError naming the path when it is no bag."""
     path = Path(path)
     if not path.is_dir():
         raise ValueError(f"{path} is not a rosbag2 bag directory")
@@ -298,12 +355,22 @@ def bag_messages(path: str | Path):
             raise ValueError(f"bag {path} has a metadata.yaml but not one .mcap file (only MCAP bags are read)")
         raise ValueError(f"{path} is not a rosbag2 bag directory (no metadata.yaml, no .mcap file)")
     if (path / "metadata.yaml").is_file() and is_closed(mcap):
+        scan = scan_mcap(mcap)
+        if scan.closed and not scan.stopped_by:
+            # every record read, footer included: a record walk costs about a microsecond per
+            # message, where rosbags' reader (a heap merge of per-message objects) costs tens
+            return BagMessages.of_scan(scan, time_order=True), None
         from rosbags.highlevel import AnyReader  # rosbags only when a bag is read or written
 
         try:
             with AnyReader([path], default_typestore=typestore()) as reader:
-                return [(conn.topic, conn.msgtype, t, raw)
-                        for conn, t, raw in reader.messages(connections=reader.connections)], None
+                ids = {conn.id: (conn.topic, conn.msgtype) for conn in reader.connections}
+                cols = ([], [], [])
+                for conn, t, raw in reader.messages(connections=reader.connections):
+                    cols[0].append(conn.id)
+                    cols[1].append(t)
+                    cols[2].append(raw)
+                return BagMessages(ids, np.asarray(cols[0], np.int64), np.asarray(cols[1], np.int64), cols[2]), None
         except Exception as exc:  # noqa: BLE001 - a damaged closed bag: read what the file holds
             why = f"{type(exc).__name__}: {exc}"
         else:  # pragma: no cover
@@ -311,7 +378,7 @@ def bag_messages(path: str | Path):
     else:
         why = "not closed (the recorder was stopped before it finished)" if mcap.stat().st_size else "empty"
     scan = scan_mcap(mcap)
-    msgs = [(*scan.channels[cid], t, raw) for cid, t, raw in scan.messages]
+    msgs = BagMessages.of_scan(scan, time_order=False)
     note = (f"bag {path}: {why}; recovered its complete prefix, {len(msgs)} messages "
             f"({scan.end} of {scan.size} bytes" + (f", stopped at {scan.stopped_by})" if scan.stopped_by else ")"))
     return msgs, note
@@ -331,6 +398,40 @@ def joint_state_fields(raw: bytes, topic: str, path: Path) -> tuple:
     return f
 
 
+#: the JointState entries a run's contract puts in each sample topic (position, velocity, effort)
+_ENTRIES = {c.TOPIC_SETPOINT: (2, 2, 0), c.feedback_topic("x"): (2, 1, 2), c.feedback_topic("y"): (2, 1, 2)}
+
+
+def _store_block_of(s: RunSamples, topic: str, bufs: list, t_logs: np.ndarray, ts_ns: int, log_ns: np.ndarray,
+                    dup: dict) -> bool:
+    """Store a topic's recorded JointStates as one block (numpy columns,
+    :func:`cnc_interp.ros.cdr.parse_joint_states`, as the live analysis does)
+    when every message has the contract's entries and a whole-sample stamp;
+    False (nothing stored) otherwise, for the message-by-message path that
+    names the first odd one. The values are the same either way."""
+    if not bufs:
+        return True
+    try:
+        blk = parse_joint_states(bufs)
+    except (ValueError, struct.error, IndexError):
+        return False
+    cols = (blk.position, blk.velocity, blk.effort)
+    need = _ENTRIES[topic]
+    if any(a.shape[1] < n or np.isnan(a[:, :n]).any() for a, n in zip(cols, need)):
+        return False  # a message with too few entries (NaN-filled), or NaN values: one by one
+    k, rem = np.divmod(blk.stamp_ns, ts_ns)
+    if rem.any():
+        return False
+    ok = (k >= 0) & (k < s.n)
+    k = k[ok]
+    if topic == c.TOPIC_SETPOINT:
+        t = t_logs[ok]
+        rows = last_of_each(k)
+        log_ns[k[rows]] = t[rows]
+    dup[topic] += s.store_block(topic, k, blk.position[ok], blk.velocity[ok], blk.effort[ok])
+    return True
+
+
 def read_bag(path: str | Path) -> BagContents:
     """Read a bag this project recorded (any rosbag2 reader would do too);
     an unclosed one over its complete prefix (``BagContents.recovered``)."""
@@ -339,16 +440,15 @@ def read_bag(path: str | Path) -> BagContents:
     info = None
     params = {}
     end = summary = None
-    counts: dict = {}
     fault_samples: dict = {}
-    buffered = []
     messages, recovered = bag_messages(path)
-    for topic, msgtype, t_log, raw in messages:
-        counts[topic] = counts.get(topic, 0) + 1
-        if topic in (c.TOPIC_SETPOINT, c.feedback_topic("x"), c.feedback_topic("y")):
-            buffered.append((topic, joint_state_fields(raw, topic, path), t_log))
-            continue
-        if topic not in RUN_TOPICS or msgtype != RUN_TOPICS[topic]:
+    counts = messages.topic_counts()
+    # the samples (three JointStates each) by topic as blocks below; the few other messages one by one
+    others = messages.rows([t for t in RUN_TOPICS if t not in HAVE_BIT]).tolist()
+    for i in others:
+        topic, msgtype = messages.channels[int(messages.channel[i])]
+        raw = messages.data[i]
+        if msgtype != RUN_TOPICS[topic]:
             continue
         try:
             msg = store.deserialize_cdr(raw, msgtype)
@@ -383,13 +483,18 @@ def read_bag(path: str | Path) -> BagContents:
     s = RunSamples(spec.interpolator.n_samples)
     dup = {c.TOPIC_SETPOINT: 0, c.feedback_topic("x"): 0, c.feedback_topic("y"): 0}
     log_ns = np.full(s.n, np.nan)
-    for topic, (sec, nsec, pos, vel, eff), t_log in buffered:
-        k = c.k_of(sec, nsec, ts_ns)
-        if not 0 <= k < s.n:
-            continue
-        if topic == c.TOPIC_SETPOINT:
-            log_ns[k] = t_log
-        dup[topic] += s.store(topic, k, pos, vel, eff)
+    for topic in HAVE_BIT:
+        rows = messages.rows([topic])
+        bufs, t_logs = [messages.data[i] for i in rows.tolist()], messages.time_ns[rows]
+        if not _store_block_of(s, topic, bufs, t_logs, ts_ns, log_ns, dup):
+            for raw, t_log in zip(bufs, t_logs.tolist()):  # one by one: the first odd message is named as it is met
+                sec, nsec, pos, vel, eff = joint_state_fields(raw, topic, path)
+                k = c.k_of(sec, nsec, ts_ns)
+                if not 0 <= k < s.n:
+                    continue
+                if topic == c.TOPIC_SETPOINT:
+                    log_ns[k] = t_log
+                dup[topic] += s.store(topic, k, pos, vel, eff)
     machine = machine_from_params(params["x"], params["y"], name=params.get("machine_name", "from bag"))
     return BagContents(info, spec, machine, s, counts, dup, end, summary, fault_samples, log_ns,
                        params.get("cross_coupling"), recovered)
