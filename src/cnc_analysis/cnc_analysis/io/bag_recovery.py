@@ -118,8 +118,8 @@ def scan_mcap(mcap_path: Path) -> ScannedMcap:
                 elif isinstance(r, Channel):
                     out.channels[r.id] = (r.topic, schemas.get(r.schema_id, ""))
             cids, times, datas = messages
-            if cids.size and not set(np.unique(cids).tolist()) <= out.channels.keys():
-                keep = np.isin(cids, list(out.channels))  # a message of no channel (yet): dropped
+            keep = np.isin(cids, list(out.channels))
+            if not keep.all():  # a message of no channel (yet): dropped
                 cids, times, datas = cids[keep], times[keep], [d for d, k in zip(datas, keep.tolist()) if k]
             cid_parts.append(cids)
             time_parts.append(times)
@@ -176,7 +176,8 @@ def _index_offsets(f, pos: int, size: int) -> np.ndarray:
             break
         parts.append(np.frombuffer(body, "<u8", n // 8, 6)[1::2])
         pos = end
-    return np.unique(np.concatenate(parts)).astype(np.int64) if parts else np.empty(0, np.int64)
+    # sorted; an offset named twice overlaps itself and makes the chunk walked
+    return np.sort(np.concatenate(parts).astype(np.int64)) if parts else np.empty(0, np.int64)
 
 
 _U64 = np.dtype("<u8")

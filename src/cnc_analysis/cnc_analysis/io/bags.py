@@ -184,8 +184,8 @@ class RunSamples:
         :meth:`store` per message in order does."""
         bit = HAVE_BIT[topic]
         had = (self.have[k] & bit) != 0
-        fresh = k[~had]
-        dups = int(np.count_nonzero(had)) + int(fresh.size - np.unique(fresh).size)
+        fresh = np.sort(k[~had])  # in order already, as a rule: cheap
+        dups = int(np.count_nonzero(had)) + int(np.count_nonzero(fresh[1:] == fresh[:-1]))
         if dups:
             rows = last_of_each(k)
             k, pos, vel, eff = k[rows], pos[rows], vel[rows], eff[rows]
