@@ -12,7 +12,11 @@ memory after its imports, so the figures are the command's own. The bytes
 per sample (per segment) are the slope between the two largest sizes,
 ``(peak_b - peak_a) / (n_b - n_a)``; the "ratio" of each series is the time
 per sample (segment) at the largest size over that at the smallest, measured
-in this run (1 = linear growth). The last line is one JSON object.
+in this run (1 = linear growth); ``analyze_over_batch_*`` compares the offline
+analysis with ``cnc-batch`` (the baseline, measured alongside) per sample at
+the largest size, in time and in memory above the imports. The machine's
+load average (1 min) is recorded before and after each series. The last line
+is one JSON object.
 
 ``python bench/scale.py [--quick]`` (``--quick``: sizes up to 10^5 only).
 """
@@ -21,6 +25,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import subprocess
 import sys
 import tempfile
@@ -100,6 +105,8 @@ def main(quick: bool = False) -> dict:
     seg_sizes = (10**3, 10**4, 10**5) if quick else (10**3, 10**4, 10**5, 10**6)
     with tempfile.TemporaryDirectory(prefix="cnc-scale-") as d:
         tmp = Path(d)
+        load = {"start": os.getloadavg()[0]}
+        print(f"load average {load['start']:.1f} on {os.cpu_count()} CPUs")
         print("samples: the 44 mm circle at 2000 mm/min, paper machine, Ts = 4.147 s / N")
         by_samples = series(tmp, "samples", sample_sizes, lambda n: [
             "--ts-rule", "fixed", "--ts", repr(CIRCLE_S / n * 1e3), "--settle", "0"])
@@ -113,8 +120,12 @@ def main(quick: bool = False) -> dict:
             ts_ms = seg_len_m / (3000.0 / 60e3) * 1e3
             return ["--program", str(p), "--ts-rule", "fixed", "--ts", repr(ts_ms), "--settle", "0"]
 
+        load["after_samples"] = os.getloadavg()[0]
         by_segments = series(tmp, "segments", seg_sizes, seg_args)
+        load["end"] = os.getloadavg()[0]
     res = {
+        "cpus": os.cpu_count(),
+        "load_avg_1min": load,
         "samples": by_samples,
         "segments": by_segments,
         "batch_bytes_per_sample": slope(by_samples, "batch_peak_bytes", "samples"),
@@ -131,6 +142,16 @@ def main(quick: bool = False) -> dict:
         "analyze_time_ratio_per_segment": (by_segments[-1]["analyze_s"] / by_segments[-1]["segments"])
         / (by_segments[0]["analyze_s"] / by_segments[0]["segments"]),
     }
+    # linearity without the start-up cost: the time per added unit over the last step against the one before
+    for kind, rows, per in (("sample", by_samples, "samples"), ("segment", by_segments, "segments")):
+        for cmd in ("batch", "analyze"):
+            steps = [(b[f"{cmd}_s"] - a[f"{cmd}_s"]) / (b[per] - a[per]) for a, b in zip(rows, rows[1:])]
+            res[f"{cmd}_s_per_{kind}_last_step"] = steps[-1]
+            res[f"{cmd}_step_ratio_per_{kind}"] = steps[-1] / steps[-2] if len(steps) > 1 else None
+    big = by_samples[-1]
+    res["analyze_over_batch_time"] = big["analyze_s"] / big["batch_s"]
+    res["analyze_over_batch_memory"] = (big["analyze_peak_bytes"] - big["analyze_base_bytes"]) \
+        / (big["batch_peak_bytes"] - big["batch_base_bytes"])
     print()
     for k in ("batch_bytes_per_sample", "analyze_bytes_per_sample", "bag_bytes_per_sample",
               "batch_bytes_per_segment", "analyze_bytes_per_segment"):
@@ -139,6 +160,14 @@ def main(quick: bool = False) -> dict:
     for k in ("batch_time_ratio_per_sample", "analyze_time_ratio_per_sample", "batch_time_ratio_per_segment",
               "analyze_time_ratio_per_segment"):
         print(f"{k:<34}{res[k]:12.3f}")
+    print("time per added unit, last step over the step before (1 = linear, start-up excluded):")
+    for k in ("batch_step_ratio_per_sample", "analyze_step_ratio_per_sample", "batch_step_ratio_per_segment",
+              "analyze_step_ratio_per_segment"):
+        print(f"{k:<34}" + ("         n/a" if res[k] is None else f"{res[k]:12.3f}"))
+    print(f"cnc-analyze over cnc-batch at {big['samples']:,} samples: time {res['analyze_over_batch_time']:.2f}, "
+          f"memory above the imports {res['analyze_over_batch_memory']:.2f}")
+    print(f"load average (1 min): {load['start']:.1f} at the start, {load['after_samples']:.1f} after the samples, "
+          f"{load['end']:.1f} at the end, on {os.cpu_count()} CPUs")
     return res
 
 
