@@ -3,8 +3,14 @@
 
 - samples: the 44 mm circle at F = 2000 mm/min on the paper machine, Ts set so
   the run has 10^4, 10^5, 10^6 samples;
-- segments: a closed contour of 10^3 .. 10^6 G-code moves (lines with an arc
-  every seventh move), about one sample per move.
+- segments: a spiral of 10^3 .. 10^6 G-code moves of 0.5 mm each (a CAM
+  chord; lines with an arc every seventh move), one sample per move (Ts =
+  10 ms at F = 3000 mm/min): the program grows, not its density. (The
+  contour error looks at the segments within the servo lag, about
+  1.25 x 4 F / K_s = 7.5 mm of path here, so its cost per sample is about
+  that over the segment length: 15 here at any size, but a fixed contour
+  cut into ever finer segments costs more per sample, see
+  docs/reliability.md.)
 
 Each measurement runs in a fresh process (``python -c``) that reports its
 own wall time and peak resident memory (``ru_maxrss``) and the resident
@@ -18,7 +24,8 @@ the largest size, in time and in memory above the imports. The machine's
 load average (1 min) is recorded before and after each series. The last line
 is one JSON object.
 
-``python bench/scale.py [--quick]`` (``--quick``: sizes up to 10^5 only).
+``python bench/scale.py [--quick] [--only samples|segments]`` (``--quick``:
+sizes up to 10^5 only; ``--only``: one series).
 """
 
 from __future__ import annotations
@@ -61,12 +68,19 @@ def child(imports: str, call: str, stdout_path: Path) -> dict:
     return r
 
 
-def polygon_gcode(n_seg: int, radius_mm: float = 50.0, feed: float = 3000.0) -> str:
-    lines = [f"G21 G90 G0 X{radius_mm:.6f} Y0", f"G1 F{feed:g}"]
+def spiral_gcode(n_seg: int, chord_mm: float = 0.5, feed: float = 3000.0, r0_mm: float = 5.0,
+                 pitch_mm: float = 2.0) -> str:
+    """An Archimedean spiral ``r = r0 + b theta`` (``b = pitch / 2 pi``) cut in
+    ``n_seg`` moves whose ends are ``chord_mm`` apart along it (arc length
+    ``r0 theta + b theta^2 / 2``); every seventh move a G3 arc of the
+    radius at its end point."""
+    b = pitch_mm / (2 * math.pi)
+    lines = [f"G21 G90 G0 X{r0_mm:.6f} Y0", f"G1 F{feed:g}"]
     for i in range(1, n_seg + 1):
-        a = 2 * math.pi * i / n_seg
-        x, y = radius_mm * math.cos(a), radius_mm * math.sin(a)
-        lines.append(f"G3 X{x:.6f} Y{y:.6f} R{radius_mm:.6f}" if i % 7 == 0 else f"G1 X{x:.6f} Y{y:.6f}")
+        th = (-r0_mm + math.sqrt(r0_mm * r0_mm + 2 * b * chord_mm * i)) / b
+        r = r0_mm + b * th
+        x, y = r * math.cos(th), r * math.sin(th)
+        lines.append(f"G3 X{x:.6f} Y{y:.6f} R{r:.6f}" if i % 7 == 0 else f"G1 X{x:.6f} Y{y:.6f}")
     return "\n".join(lines) + "\nM2\n"
 
 
@@ -100,9 +114,9 @@ def slope(rows, key, per):
     return (b[key] - a[key]) / (b[per] - a[per])
 
 
-def main(quick: bool = False) -> dict:
-    sample_sizes = (10**4, 10**5) if quick else (10**4, 10**5, 10**6)
-    seg_sizes = (10**3, 10**4, 10**5) if quick else (10**3, 10**4, 10**5, 10**6)
+def main(quick: bool = False, only: str | None = None) -> dict:
+    sample_sizes = () if only == "segments" else (10**4, 10**5) if quick else (10**4, 10**5, 10**6)
+    seg_sizes = () if only == "samples" else (10**3, 10**4, 10**5) if quick else (10**3, 10**4, 10**5, 10**6)
     with tempfile.TemporaryDirectory(prefix="cnc-scale-") as d:
         tmp = Path(d)
         load = {"start": os.getloadavg()[0]}
@@ -111,65 +125,54 @@ def main(quick: bool = False) -> dict:
         by_samples = series(tmp, "samples", sample_sizes, lambda n: [
             "--ts-rule", "fixed", "--ts", repr(CIRCLE_S / n * 1e3), "--settle", "0"])
 
-        print("segments: a closed contour of N moves (R 50 mm, F 3000 mm/min), about one sample per move")
+        print("segments: a spiral of N moves of 0.5 mm (F 3000 mm/min, Ts 10 ms), one sample per move")
 
         def seg_args(n):
-            p = tmp / f"poly{n}.ngc"
-            p.write_text(polygon_gcode(n))
-            seg_len_m = 2 * math.pi * 0.05 / n
-            ts_ms = seg_len_m / (3000.0 / 60e3) * 1e3
+            p = tmp / f"spiral{n}.ngc"
+            p.write_text(spiral_gcode(n))
+            ts_ms = 0.5 / (3000.0 / 60.0) * 1e3  # one sample per 0.5 mm move
             return ["--program", str(p), "--ts-rule", "fixed", "--ts", repr(ts_ms), "--settle", "0"]
 
         load["after_samples"] = os.getloadavg()[0]
         by_segments = series(tmp, "segments", seg_sizes, seg_args)
         load["end"] = os.getloadavg()[0]
-    res = {
-        "cpus": os.cpu_count(),
-        "load_avg_1min": load,
-        "samples": by_samples,
-        "segments": by_segments,
-        "batch_bytes_per_sample": slope(by_samples, "batch_peak_bytes", "samples"),
-        "analyze_bytes_per_sample": slope(by_samples, "analyze_peak_bytes", "samples"),
-        "bag_bytes_per_sample": slope(by_samples, "bag_bytes", "samples"),
-        "batch_bytes_per_segment": slope(by_segments, "batch_peak_bytes", "segments"),
-        "analyze_bytes_per_segment": slope(by_segments, "analyze_peak_bytes", "segments"),
-        "batch_time_ratio_per_sample": (by_samples[-1]["batch_s"] / by_samples[-1]["samples"])
-        / (by_samples[0]["batch_s"] / by_samples[0]["samples"]),
-        "analyze_time_ratio_per_sample": (by_samples[-1]["analyze_s"] / by_samples[-1]["samples"])
-        / (by_samples[0]["analyze_s"] / by_samples[0]["samples"]),
-        "batch_time_ratio_per_segment": (by_segments[-1]["batch_s"] / by_segments[-1]["segments"])
-        / (by_segments[0]["batch_s"] / by_segments[0]["segments"]),
-        "analyze_time_ratio_per_segment": (by_segments[-1]["analyze_s"] / by_segments[-1]["segments"])
-        / (by_segments[0]["analyze_s"] / by_segments[0]["segments"]),
-    }
-    # linearity without the start-up cost: the time per added unit over the last step against the one before
+    res = {"cpus": os.cpu_count(), "load_avg_1min": load, "samples": by_samples, "segments": by_segments}
     for kind, rows, per in (("sample", by_samples, "samples"), ("segment", by_segments, "segments")):
+        if len(rows) < 2:
+            continue
+        keys = ("batch_peak_bytes", "analyze_peak_bytes") + (("bag_bytes",) if kind == "sample" else ())
+        for key in keys:
+            res[f"{key.split('_')[0]}_bytes_per_{kind}"] = slope(rows, key, per)
         for cmd in ("batch", "analyze"):
-            steps = [(b[f"{cmd}_s"] - a[f"{cmd}_s"]) / (b[per] - a[per]) for a, b in zip(rows, rows[1:])]
+            res[f"{cmd}_time_ratio_per_{kind}"] = (rows[-1][f"{cmd}_s"] / rows[-1][per]) / (rows[0][f"{cmd}_s"] / rows[0][per])
+            # linearity without the start-up cost: the time per added unit over the last step against the one before
+            steps = [(y[f"{cmd}_s"] - x[f"{cmd}_s"]) / (y[per] - x[per]) for x, y in zip(rows, rows[1:])]
             res[f"{cmd}_s_per_{kind}_last_step"] = steps[-1]
             res[f"{cmd}_step_ratio_per_{kind}"] = steps[-1] / steps[-2] if len(steps) > 1 else None
-    big = by_samples[-1]
-    res["analyze_over_batch_time"] = big["analyze_s"] / big["batch_s"]
-    res["analyze_over_batch_memory"] = (big["analyze_peak_bytes"] - big["analyze_base_bytes"]) \
-        / (big["batch_peak_bytes"] - big["batch_base_bytes"])
     print()
-    for k in ("batch_bytes_per_sample", "analyze_bytes_per_sample", "bag_bytes_per_sample",
-              "batch_bytes_per_segment", "analyze_bytes_per_segment"):
-        print(f"{k:<34}{res[k]:12.0f}")
-    print("time per unit at the largest size over the smallest (1 = linear; the smallest carries start-up costs):")
-    for k in ("batch_time_ratio_per_sample", "analyze_time_ratio_per_sample", "batch_time_ratio_per_segment",
-              "analyze_time_ratio_per_segment"):
-        print(f"{k:<34}{res[k]:12.3f}")
-    print("time per added unit, last step over the step before (1 = linear, start-up excluded):")
-    for k in ("batch_step_ratio_per_sample", "analyze_step_ratio_per_sample", "batch_step_ratio_per_segment",
-              "analyze_step_ratio_per_segment"):
-        print(f"{k:<34}" + ("         n/a" if res[k] is None else f"{res[k]:12.3f}"))
-    print(f"cnc-analyze over cnc-batch at {big['samples']:,} samples: time {res['analyze_over_batch_time']:.2f}, "
-          f"memory above the imports {res['analyze_over_batch_memory']:.2f}")
+    for k, v in res.items():
+        if "bytes_per" in k:
+            print(f"{k:<34}{v:12.0f}")
+    print("time per unit at the largest size over the smallest (1 = linear; the smallest carries start-up costs),")
+    print("and per added unit over the last step against the step before (1 = linear, start-up excluded):")
+    for k, v in res.items():
+        if "_ratio_per_" in k:
+            print(f"{k:<34}" + ("         n/a" if v is None else f"{v:12.3f}"))
+    if by_samples:
+        big = by_samples[-1]
+        res["analyze_over_batch_time"] = big["analyze_s"] / big["batch_s"]
+        res["analyze_over_batch_memory"] = (big["analyze_peak_bytes"] - big["analyze_base_bytes"]) \
+            / (big["batch_peak_bytes"] - big["batch_base_bytes"])
+        print(f"cnc-analyze over cnc-batch at {big['samples']:,} samples: time {res['analyze_over_batch_time']:.2f}, "
+              f"memory above the imports {res['analyze_over_batch_memory']:.2f}")
     print(f"load average (1 min): {load['start']:.1f} at the start, {load['after_samples']:.1f} after the samples, "
           f"{load['end']:.1f} at the end, on {os.cpu_count()} CPUs")
     return res
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(quick="--quick" in sys.argv[1:])))
+    argv = sys.argv[1:]
+    only = argv[argv.index("--only") + 1] if "--only" in argv else None
+    if only not in (None, "samples", "segments"):
+        sys.exit("bench/scale.py: --only takes samples or segments")
+    print(json.dumps(main(quick="--quick" in argv, only=only)))
