@@ -5,7 +5,7 @@
   the run has 10^4, 10^5, 10^6 samples;
 - segments: a spiral of 10^3 .. 10^6 G-code moves of 0.5 mm each (a CAM
   chord; lines with an arc every seventh move), one sample per move (Ts =
-  10 ms at F = 3000 mm/min): the program grows, not its density. (The
+  10.2 ms at F = 3000 mm/min): the program grows, not its density. (The
   contour error looks at the segments within the servo lag, about
   1.25 x 4 F / K_s = 7.5 mm of path here, so its cost per sample is about
   that over the segment length: 15 here at any size, but a fixed contour
@@ -125,12 +125,12 @@ def main(quick: bool = False, only: str | None = None) -> dict:
         by_samples = series(tmp, "samples", sample_sizes, lambda n: [
             "--ts-rule", "fixed", "--ts", repr(CIRCLE_S / n * 1e3), "--settle", "0"])
 
-        print("segments: a spiral of N moves of 0.5 mm (F 3000 mm/min, Ts 10 ms), one sample per move")
+        print("segments: a spiral of N moves of 0.5 mm (F 3000 mm/min, Ts 10.2 ms), one sample per move")
 
         def seg_args(n):
             p = tmp / f"spiral{n}.ngc"
             p.write_text(spiral_gcode(n))
-            ts_ms = 0.5 / (3000.0 / 60.0) * 1e3  # one sample per 0.5 mm move
+            ts_ms = 0.51 / (3000.0 / 60.0) * 1e3  # one sample per move: ceil(0.5001 mm / 0.51 mm)
             return ["--program", str(p), "--ts-rule", "fixed", "--ts", repr(ts_ms), "--settle", "0"]
 
         load["after_samples"] = os.getloadavg()[0]
