@@ -6,10 +6,10 @@
 - segments: a spiral of 10^3 .. 10^6 G-code moves of 0.5 mm each (a CAM
   chord; lines with an arc every seventh move), one sample per move (Ts =
   10.2 ms at F = 3000 mm/min): the program grows, not its density. (The
-  contour error looks at the segments within the servo lag, about
-  1.25 x 4 F / K_s = 7.5 mm of path here, so its cost per sample is about
-  that over the segment length: 15 here at any size, but a fixed contour
-  cut into ever finer segments costs more per sample, see
+  contour error looks at the segments within the servo lag, 1.25 (4 F / K_s
+  + 10 BLU) = 2.4 mm of path on the paper machine, so its work per sample is
+  about that over the segment length: 5 here at any size, while a fixed
+  contour cut into ever finer segments costs more per sample, see
   docs/reliability.md.)
 
 Each measurement runs in a fresh process (``python -c``) that reports its
