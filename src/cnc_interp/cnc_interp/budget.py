@@ -14,7 +14,7 @@ ways out, instead of ending in a MemoryError after minutes of work.
 
 from __future__ import annotations
 
-BYTES_PER_SAMPLE = 3000  # measured (bench/scale.py): cnc-batch about 280 B/sample, cnc-analyze about 2,600; with margin
+BYTES_PER_SAMPLE = 3000  # bench/scale.py: cnc-batch about 470 B per added sample, cnc-analyze 990; margin for the graph
 USABLE_FRACTION = 0.8
 
 
