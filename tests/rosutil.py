@@ -7,7 +7,11 @@ import contextlib
 import os
 import signal
 import subprocess
+import sys
 import time
+from pathlib import Path
+
+import yaml
 
 
 @contextlib.contextmanager
@@ -77,20 +81,31 @@ def processes_mentioning(text: str) -> list[str]:
     return out
 
 
-def wait_for_messages(run_dir, p, count: int, timeout_s: float = 120.0) -> None:
-    """Until the recording of the run in ``run_dir`` (its metadata.yaml,
-    refreshed once a second) holds more than ``count`` messages: the run is
-    streaming. Fails if the runner ``p`` ends first or the time runs out."""
-    import yaml
+def sim_command(out, *extra) -> list[str]:
+    """cnc-sim (the runner module) on its default job, the paper circle,
+    into the new run directory ``out``: no progress bar, no plots, this
+    test's ROS domain."""
+    return [sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--no-plots",
+            "--domain-id", os.environ["ROS_DOMAIN_ID"], "--out", str(out), *extra]
 
-    meta = run_dir / "bag" / "metadata.yaml"
+
+def recorded_messages(bag_dir) -> int:
+    """The message count the bag's metadata.yaml states (0 before it exists)."""
+    meta = Path(bag_dir) / "metadata.yaml"
+    if not meta.is_file():
+        return 0
+    return int(yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]["message_count"])
+
+
+def wait_until_recorded(p, bag_dir, more_than: int, timeout_s: float = 120.0) -> int:
+    """Wait (at most ``timeout_s``) until the run of process ``p`` has
+    recorded more than ``more_than`` messages into ``bag_dir``, or ``p``
+    ends; returns the last count seen."""
     t_end = time.monotonic() + timeout_s
+    count = 0
     while time.monotonic() < t_end and p.poll() is None:
-        try:
-            n = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]["message_count"]
-        except (OSError, TypeError, KeyError):
-            n = 0  # not written yet
-        if n > count:
-            return
+        count = recorded_messages(bag_dir)
+        if count > more_than:
+            break
         time.sleep(0.1)
-    raise AssertionError(f"the recording in {run_dir} never held {count} messages (runner exit code {p.poll()})")
+    return count

@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from rosutil import processes_mentioning, ros_env, started, wait_for_messages
+from rosutil import processes_mentioning, ros_env, sim_command, started, wait_until_recorded
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -65,9 +65,7 @@ def test_cnc_study_refuses_a_sweep_of_1e8_configurations():
 
 
 def _started_run(out):
-    cmd = [sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--no-plots",
-           "--domain-id", os.environ["ROS_DOMAIN_ID"], "--out", str(out)]
-    return started(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env())
+    return started(sim_command(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env())
 
 
 def _wait_until_gone(out, timeout_s: float = 30.0) -> list[str]:
@@ -84,7 +82,7 @@ def test_nodes_end_when_the_runner_is_killed(tmp_path):
 
     out = tmp_path / "run"
     with _started_run(out) as p:
-        wait_for_messages(out, p, 2000)
+        assert wait_until_recorded(p, out / "bag", 2000) > 2000, "the run did not record enough"
         nodes = processes_mentioning(str(out))
         assert len(nodes) >= 4, nodes  # runner + 4 nodes
         os.kill(p.pid, signal.SIGKILL)  # the runner alone, not its group
@@ -111,7 +109,7 @@ def test_nodes_end_when_the_runner_is_killed_after_another_node_died(tmp_path):
 
     out = tmp_path / "run"
     with _started_run(out) as p:
-        wait_for_messages(out, p, 2000)
+        assert wait_until_recorded(p, out / "bag", 2000) > 2000, "the run did not record enough"
         drive = _node_pid(out, "x_drive")
         os.kill(drive, signal.SIGKILL)
         os.kill(p.pid, signal.SIGKILL)  # at once: the runner has no time to stop the others
