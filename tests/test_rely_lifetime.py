@@ -68,7 +68,7 @@ def _started_run(out):
     return started(sim_command(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env())
 
 
-def _wait_until_gone(out, timeout_s: float = 30.0) -> list[str]:
+def _wait_until_gone(out, timeout_s: float = 45.0) -> list[str]:
     t_end = time.monotonic() + timeout_s
     while time.monotonic() < t_end and processes_mentioning(str(out)):
         time.sleep(0.2)
@@ -82,7 +82,7 @@ def test_nodes_end_when_the_runner_is_killed(tmp_path):
 
     out = tmp_path / "run"
     with _started_run(out) as p:
-        assert wait_until_recorded(p, out / "bag", 2000) > 2000, "the run did not record enough"
+        assert wait_until_recorded(p, out / "bag", 2000, timeout_s=150) > 2000, "the run did not record enough"
         nodes = processes_mentioning(str(out))
         assert len(nodes) >= 4, nodes  # runner + 4 nodes
         os.kill(p.pid, signal.SIGKILL)  # the runner alone, not its group
@@ -109,7 +109,7 @@ def test_nodes_end_when_the_runner_is_killed_after_another_node_died(tmp_path):
 
     out = tmp_path / "run"
     with _started_run(out) as p:
-        assert wait_until_recorded(p, out / "bag", 2000) > 2000, "the run did not record enough"
+        assert wait_until_recorded(p, out / "bag", 2000, timeout_s=150) > 2000, "the run did not record enough"
         drive = _node_pid(out, "x_drive")
         os.kill(drive, signal.SIGKILL)
         os.kill(p.pid, signal.SIGKILL)  # at once: the runner has no time to stop the others

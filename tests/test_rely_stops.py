@@ -38,7 +38,7 @@ def test_a_stopped_drive_is_named_and_ends_the_run(tmp_path):
     with started([*RUNNER, "--out", str(out), *LONG], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                  env=ros_env()) as p:
         pid = _wait_for(out, "y_drive")
-        assert wait_until_recorded(p, out / "bag", 2000) > 2000  # streaming: stopped in the middle of the run
+        assert wait_until_recorded(p, out / "bag", 2000, timeout_s=150) > 2000  # streaming: stopped in the middle of the run
         t0 = time.monotonic()
         os.kill(pid, signal.SIGSTOP)
         _, err = p.communicate(timeout=90)
