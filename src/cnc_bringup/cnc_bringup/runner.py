@@ -82,11 +82,14 @@ class Proc:
         return "\n".join("    " + ln for ln in lines[-n:])
 
 
-def node_commands(run_dir: Path, params_file: Path, spec: RunSpec, replay_bag: Path | None = None) -> dict[str, list[str]]:
-    """The four processes of a run (the replay node in the interpolator's place).
-    The interpolator reads the run spec from ``run_dir/run_info.json``."""
+def node_commands(run_dir: Path, params_file: Path, spec: RunSpec, replay_bag: Path | None = None,
+                  namespace: str = "/") -> dict[str, list[str]]:
+    """The four processes of a run (the replay node in the interpolator's place),
+    in the ROS ``namespace`` of the machine. The interpolator reads the run
+    spec from ``run_dir/run_info.json``."""
     py = sys.executable
-    ra = ["--ros-args", "--params-file", str(params_file), "-p", f"{c.PARAM_RUN_ID}:={spec.run_id}"]
+    ra = ["--ros-args", "--params-file", str(params_file), "-p", f"{c.PARAM_RUN_ID}:={spec.run_id}",
+          "-r", f"__ns:={namespace}"]
     window = str(spec.window)
     cmds = {"analysis": [py, "-m", "cnc_analysis.nodes.analysis", *ra, "-r", "__node:=analysis",
                          "-p", f"out_dir:={run_dir}", "-p", f"window:={window}"]}
@@ -133,7 +136,7 @@ def stop_all(procs: list[Proc], grace_s: float = 5.0) -> None:
 class Progress:
     """Samples acknowledged by the analysis, as a bar on a terminal."""
 
-    def __init__(self, total: int, enabled: bool, run_id: str = ""):
+    def __init__(self, total: int, enabled: bool, run_id: str = "", namespace: str = "/"):
         self.total = total
         self.run_id = run_id
         self.bar = None
@@ -150,7 +153,7 @@ class Progress:
             self.ctx = Context()
             rclpy.init(context=self.ctx)
             self.node = rclpy.create_node("cnc_sim_progress", context=self.ctx, enable_rosout=False,
-                                          start_parameter_services=False)
+                                          start_parameter_services=False, namespace=namespace)
             self.done = 0
             self.node.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, self._on_ack, c.ack_qos())
             self.executor = SingleThreadedExecutor(context=self.ctx)
@@ -202,6 +205,9 @@ def parse_args(argv=None):
                          f"(default {DEFAULT_MAX_LATE_FRACTION * 100:g} %%)")
     ap.add_argument("--out", type=Path, default=None, help="output directory (must not exist)")
     ap.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one per run)")
+    ap.add_argument("--namespace", default="/", metavar="NAME",
+                    help="ROS namespace of the whole machine (its topics become /NAME/cnc/...); several machines "
+                         "in their own namespaces share one domain (--domain-id)")
     ap.add_argument("--timeout", type=float, default=None, help="give up after this many seconds (default 120 + 20 x machine time)")
     ap.add_argument("--no-plots", action="store_true", help="do not write plots and the HTML report")
     ap.add_argument("--progress", choices=("auto", "on", "off"), default="auto", help="progress bar (auto: on a terminal)")
@@ -268,6 +274,10 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
     """Start the graph for a prepared run, wait for its end, stop it, report."""
     try:
         check_domain_id(args.domain_id)
+        try:
+            namespace = c.valid_namespace(getattr(args, "namespace", "/"))
+        except ValueError as exc:
+            raise ValueError(f"--namespace: {exc}") from None
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
         run_dir = args.out or Path("runs") / f"{stamp}-{machine.name}"
         run_dir = make_new_dir(run_dir).resolve()
@@ -310,11 +320,11 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     show = progress_enabled(None if args.progress == "auto" else args.progress == "on")
-    bar = Progress(it.n_samples, show, spec.run_id)
+    bar = Progress(it.n_samples, show, spec.run_id, namespace)
     code = 0
     t0 = time.monotonic()
     try:
-        for name, cmd in node_commands(run_dir, params_file, spec, replay_bag).items():
+        for name, cmd in node_commands(run_dir, params_file, spec, replay_bag, namespace).items():
             log = run_dir / "logs" / f"{name}.log"
             fh = open(log, "w")
             popen = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env, start_new_session=True,

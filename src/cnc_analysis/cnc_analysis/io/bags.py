@@ -10,10 +10,13 @@ messages the analysis writes itself are serialised with rosbags.
 from __future__ import annotations
 
 import json
+import os
+import re
 import queue
 import struct
 import threading
 from dataclasses import dataclass, field
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -33,7 +36,8 @@ from cnc_analysis.simulation.result import AxisResult, SimResult
 
 BAG_VERSION = 8
 
-#: every topic of a run and its type (rosbag2 "pkg/msg/Type" names)
+#: every topic of a run (contract names, relative to the machine's namespace)
+#: and its type (rosbag2 "pkg/msg/Type" names)
 RUN_TOPICS = {
     c.TOPIC_RUN_INFO: "std_msgs/msg/String",
     c.drive_params_topic("x"): "std_msgs/msg/String",
@@ -55,7 +59,41 @@ def typestore():
     return get_typestore(Stores.ROS2_JAZZY)
 
 
-_CHECKPOINT = ("checkpoint",)
+def ros_distro() -> str:
+    """The ROS 2 distribution these nodes run on: ``$ROS_DISTRO`` (set by an
+    apt install's setup.bash), else the PyPI wheels' own name
+    (``ros-jazzy-rclpy``), else rclpy's major version (7 Jazzy, 9 Kilted)."""
+    env = os.environ.get("ROS_DISTRO", "").strip()
+    if env:
+        return env
+    names = {(d.metadata["Name"] or "").lower() for d in metadata.distributions()}
+    for name in sorted(names):
+        if name.startswith("ros-") and name.endswith("-rclpy") and name != "ros-rclpy":
+            return name[len("ros-"):-len("-rclpy")]
+    try:
+        major = int(metadata.version("ros-rclpy").split(".")[0])
+    except (metadata.PackageNotFoundError, ValueError):
+        return "unknown"
+    return {3: "humble", 7: "jazzy", 9: "kilted"}.get(major, "unknown")
+
+
+def bag_qos(profile):
+    """rosbags' :class:`Qos` of an rclpy ``QoSProfile`` (as the graph reports a
+    publisher's offer: history UNKNOWN and depth 0 come from DDS, which does
+    not share them; infinite durations are ``RMW_DURATION_INFINITE``)."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+    t = lambda d: QosTime(*divmod(int(d.nanoseconds), 1_000_000_000))  # noqa: E731
+    return Qos(
+        history=QosHistory(int(profile.history)), depth=int(profile.depth),
+        reliability=QosReliability(int(profile.reliability)), durability=QosDurability(int(profile.durability)),
+        deadline=t(profile.deadline), lifespan=t(profile.lifespan), liveliness=QosLiveliness(int(profile.liveliness)),
+        liveliness_lease_duration=t(profile.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions),
+    )
+
+
+_CHECKPOINT = ("checkpoint",)  # a queue item: bring file and metadata.yaml up to date
 _DRAIN_PAUSE_S = 0.02  # the background writer's pause when its queue is empty
 _HAND_OVER = 64  # background: messages handed to the writer thread at once (one queue put)
 # an MCAP Message record's head: opcode 0x05, record length (u64), channel id (u16),
@@ -68,16 +106,30 @@ _MCAP_CHUNK_BYTES = 2**20  # rosbags' McapWriter closes a chunk past this many b
 class BagRecorder:
     """Writes a run's topics into a new bag directory (never overwrites).
 
+    Topics are written by their contract names (``cnc/setpoint``; a fully
+    qualified name is taken too) and stored fully qualified in ``namespace``
+    (``/cnc/setpoint``, ``/cell4/cnc/setpoint``). A topic's connection is
+    added when its first message is written, with the QoS profiles its
+    publishers offer at that moment (``offered(name)``, a list of rosbags
+    :class:`Qos`, as rosbag2's recorder takes them from the graph):
+    metadata.yaml then holds them as rosbag2 writes version 8, one YAML
+    string of the profile list per topic, which ``ros2 bag play`` reads to
+    offer the same reliability and durability. ``ros_distro`` is the real
+    distribution (rosbags itself writes ``rosbags`` there).
+
     With ``background=True`` the writes go through a queue to a thread of
     their own, so the caller (the analysis' executor) only appends the bytes
     to a list, handed over :data:`_HAND_OVER` at a time (and at every
-    :meth:`checkpoint` and at :meth:`close`), in the order they came. The
-    thread writes each batch straight into the MCAP chunk (:meth:`_write_many`):
-    the same bytes rosbags' ``Writer.write`` writes, at a fraction of its cost.
-    :meth:`close` writes what is queued, then closes the bag. An error of the
-    writer thread is raised by a later :meth:`write` or by :meth:`close`."""
+    :meth:`checkpoint`, at a new topic's connection and at :meth:`close`), in
+    the order they came (the offered QoS is still asked for in the caller's
+    thread). The thread writes each batch straight into the MCAP chunk
+    (:meth:`_write_many`): the same bytes rosbags' ``Writer.write`` writes,
+    at a fraction of its cost. :meth:`close` writes what is queued, then
+    closes the bag. An error of the writer thread is raised by a later
+    :meth:`write` or by :meth:`close`."""
 
-    def __init__(self, path: str | Path, topics: dict[str, str] = RUN_TOPICS, background: bool = False):
+    def __init__(self, path: str | Path, topics: dict[str, str] = RUN_TOPICS, background: bool = False,
+                 offered=None, distro: str | None = None, namespace: str = "/"):
         from rosbags.rosbag2 import StoragePlugin, Writer  # rosbags only when a bag is read or written
 
         self.path = Path(path)
@@ -87,9 +139,13 @@ class BagRecorder:
         self.writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
         self._fast = _fast_mcap(self.writer)
-        self.conns = {}
-        for topic, msgtype in topics.items():
-            self.conns[topic] = self.writer.add_connection(topic, msgtype, typestore=self.store)
+        self.types = dict(topics)
+        self.namespace = namespace
+        self.by_name = {c.qualified(t, namespace): t for t in topics}
+        self.offered = offered or (lambda name: [])
+        self.distro = distro or ros_distro()
+        self.conns = {}  # topic -> connection (the writer's thread's)
+        self._announced: set = set()  # topics whose connection is made or queued (the caller's thread's)
         self.counts = {t: 0 for t in topics}
         self.closed = False
         self._queue = None
@@ -104,6 +160,18 @@ class BagRecorder:
             self._thread = threading.Thread(target=self._drain, name="bag-writer", daemon=True)
             self._thread.start()
         self.checkpoint()  # metadata.yaml from the start: a crashed recording stays a bag
+
+    def _do(self, item) -> None:
+        """One queue item: a checkpoint, a new connection, or a batch of messages."""
+        if item is _CHECKPOINT:
+            self._checkpoint_now()
+        elif isinstance(item, tuple):  # ("connect", topic, offered profiles)
+            _, topic, offers = item
+            self.conns[topic] = self.writer.add_connection(
+                c.qualified(topic, self.namespace), self.types[topic], typestore=self.store,
+                offered_qos_profiles=offers)
+        else:
+            self._write_many(item)
 
     def _drain(self) -> None:
         """The writer thread: everything queued, in order, then a pause, so the
@@ -122,10 +190,7 @@ class BagRecorder:
                 return
             if self._error is None:
                 try:
-                    if item is _CHECKPOINT:
-                        self._checkpoint_now()
-                    else:
-                        self._write_many(item)
+                    self._do(item)
                 except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
                     self._error = exc
 
@@ -187,21 +252,32 @@ class BagRecorder:
             self._queue.put(self._pending)
             self._pending = []
 
+    def _submit(self, item) -> None:
+        """A checkpoint or a connection, after every message written before it."""
+        if self._queue is not None:
+            self._hand_over()
+            self._queue.put(item)
+        else:
+            self._do(item)
+
+    def _announce(self, topic: str) -> None:
+        if topic not in self._announced:
+            self._announced.add(topic)
+            self._submit(("connect", topic, list(self.offered(c.qualified(topic, self.namespace)))))
+
     def checkpoint(self) -> None:
         """Every message so far on disk and in metadata.yaml (see :mod:`bag_recovery`);
         in background mode the writer thread does it after the messages queued before."""
-        if self.closed:
-            return
-        if self._queue is not None:
-            self._hand_over()
-            self._queue.put(_CHECKPOINT)
-        else:
-            self._checkpoint_now()
+        if not self.closed:
+            self._submit(_CHECKPOINT)
 
     def _checkpoint_now(self) -> None:
-        checkpoint(self.writer, self._on_disk)
+        checkpoint(self.writer, {c.qualified(t, self.namespace): n for t, n in self._on_disk.items()}, self.distro)
 
     def write(self, topic: str, t_ns: int, data: bytes) -> None:
+        topic = self.by_name.get(topic, topic)
+        if topic not in self._announced:
+            self._announce(topic)
         self.counts[topic] += 1
         if self._pending is not None:
             self._pending.append((topic, t_ns, data))
@@ -218,15 +294,27 @@ class BagRecorder:
         self.write(topic, t_ns, self.store.serialize_cdr(String(data=text), "std_msgs/msg/String"))
 
     def close(self) -> None:
-        if not self.closed:
-            self.closed = True
-            if self._thread is not None:
-                self._hand_over()
-                self._queue.put(None)
-                self._thread.join()
-            self.writer.close()
-            if self._error is not None:
-                raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
+        """Close the bag; ``ros_distro`` goes into metadata.yaml and into the
+        copy of it that the MCAP file holds."""
+        if self.closed:
+            return
+        for topic in self.types:  # every topic recorded is listed, as rosbag2 lists a topic without messages
+            self._announce(topic)
+        self.closed = True
+        if self._thread is not None:
+            self._hand_over()
+            self._queue.put(None)
+            self._thread.join()
+        pattern = re.compile(r"^(\s*ros_distro: )rosbags$", re.M)
+        fix = lambda text: pattern.sub(lambda m: m.group(1) + self.distro, text)  # noqa: E731
+        storage = self.writer.storage
+        close_storage = storage.close
+        storage.close = lambda version, text: close_storage(version, fix(text))
+        self.writer.close()
+        meta = self.path / "metadata.yaml"
+        meta.write_text(fix(meta.read_text()))
+        if self._error is not None:
+            raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
 
 
 def _fast_mcap(writer) -> bool:
@@ -506,6 +594,15 @@ def joint_state_fields(raw: bytes, topic: str, path: Path) -> tuple:
     return f
 
 
+def bag_namespace(topics) -> str:
+    """The machine namespace of a bag: where its run info is (``/`` for
+    ``/cnc/run_info``, ``/cell4`` for ``/cell4/cnc/run_info``)."""
+    found = sorted({ns for t in topics if (ns := c.namespace_of(t, c.TOPIC_RUN_INFO)) is not None})
+    if len(found) > 1:
+        raise ValueError(f"bag holds the runs of several machines ({', '.join(found)}); not one run")
+    return found[0] if found else "/"
+
+
 #: the JointState entries a run's contract puts in each sample topic (position, velocity, effort)
 _ENTRIES = {c.TOPIC_SETPOINT: (2, 2, 0), c.feedback_topic("x"): (2, 1, 2), c.feedback_topic("y"): (2, 1, 2)}
 
@@ -550,6 +647,10 @@ def read_bag(path: str | Path) -> BagContents:
     end = summary = None
     fault_samples: dict = {}
     messages, recovered = bag_messages(path)
+    ns = bag_namespace({topic for topic, _ in messages.channels.values()})
+    names = {c.qualified(t, ns): t for t in RUN_TOPICS}
+    # the channels by contract name (a machine in a namespace records /cell4/cnc/setpoint as cnc/setpoint)
+    messages.channels = {cid: (names.get(topic, topic), msgtype) for cid, (topic, msgtype) in messages.channels.items()}
     counts = messages.topic_counts()
     # the samples (three JointStates each) by topic as blocks below; the few other messages one by one
     others = messages.rows([t for t in RUN_TOPICS if t not in HAVE_BIT]).tolist()
@@ -572,7 +673,7 @@ def read_bag(path: str | Path) -> BagContents:
             elif topic == c.TOPIC_SUMMARY:
                 summary = json.loads(msg.data)
             elif topic == c.TOPIC_DIAGNOSTICS:
-                for st in msg.status:
+                for st in c.own_statuses(msg.status, ns):
                     vals = {kv.key: kv.value for kv in st.values}
                     ax = st.hardware_id.removeprefix("axis_")
                     fs = int(vals.get("fault_sample", -1))
