@@ -14,7 +14,9 @@ import pytest
 
 from rosutil import processes_mentioning, ros_env, sim_command, started
 
-pytestmark = pytest.mark.timeout(180)
+# the first test also carries the module's recorded run (about 30 s on a quiet machine, 2-3 times
+# that at load 13 on 2 cores) and its plots: bounded, with room for a loaded machine
+pytestmark = pytest.mark.timeout(360)
 
 SMALL = ["--machine", "mismatched", "--diameter", "10", "--feed", "3000", "--ts-rule", "fixed", "--ts", "1",
          "--settle", "0.05"]
@@ -26,7 +28,7 @@ def run(tmp_path_factory):
     out = tmp_path_factory.mktemp("offline") / "run"
     cmd = sim_command(out, *SMALL)
     with started(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env()) as p:
-        so, se = p.communicate(timeout=150)
+        so, se = p.communicate(timeout=240)
     assert p.returncode == 0, se[-3000:]
     assert processes_mentioning(str(out)) == []  # the runner stopped every node
     return out
