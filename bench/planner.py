@@ -101,9 +101,9 @@ def main(argv=None) -> int:
         if not samples:
             print(f"(LinuxCNC samples not installed: {NCFILES}; apt-get install linuxcnc-uspace)")
         # toppra converges from above as its grid shrinks: 0.2 mm and 20 points a piece as on the shipped
-        # programs where the path is under 3 m (plasmac/metric_wrench.ngc: 0.986 of a 1 mm grid's time,
-        # 1.001 of a 0.2 mm one's); the long ones (3D_Chips.ngc: 5,000 pieces) on 1 mm, 5 points a piece
-        programs += [(f"linuxcnc/{name}", prog, *((2e-4, 20) if prog.length < 3.0 else (1e-3, 5)))
+        # programs for the 23 small samples (under 100 blocks; plasmac/metric_wrench.ngc: 0.986 of a 1 mm
+        # grid's time, 1.001 of a 0.2 mm one's); the large ones (3D_Chips.ngc: 4,680 blocks) on 1 mm, 5 a piece
+        programs += [(f"linuxcnc/{name}", prog, *((2e-4, 20) if len(prog.segments) < 100 else (1e-3, 5)))
                      for name, prog in samples]
     if args.only:
         programs = [p for p in programs if args.only in p[0]]
