@@ -51,20 +51,35 @@ def _on_signal(signum, frame):
     _STOP["signal"] = signum
 
 
+SPIN_SLICE_S = 0.02  # EventsExecutor: the longest stretch handled in C++ before the flags are read again [s]
+
+
 def spin_until_done(node, context) -> None:
     """Spin ``node`` until its ``done`` flag is set, a SIGINT/SIGTERM arrives
     (between callbacks, never inside one) or the context shuts down.
 
-    ``spin_once`` blocks in the middleware's wait (no busy polling) for at
-    most 0.1 s, so an idle node uses no CPU and still sees its flags."""
+    With rclpy's EventsExecutor the callbacks run from its C++ event loop for
+    up to :data:`SPIN_SLICE_S` at a time (``spin_until_future_complete`` on a
+    future that never completes), so the flags are read every 20 ms, not after
+    every message: a Python round of ``spin_once`` per message cost about as
+    much CPU again as the middleware's own work for it (measured in
+    docs/performance.md). With the SingleThreadedExecutor, ``spin_once`` for
+    at most 0.1 s. Either way the wait blocks in the middleware (no busy
+    polling), so an idle node uses no CPU and still sees its flags."""
+    from rclpy.task import Future
+
     ex = make_executor(context)
     ex.add_node(node)
+    batched = not isinstance(ex, SingleThreadedExecutor)
     i = 0
     try:
         while context.ok() and not node.done and _STOP["signal"] is None:
-            ex.spin_once(timeout_sec=0.1)
+            if batched:
+                ex.spin_until_future_complete(Future(), timeout_sec=SPIN_SLICE_S)
+            else:
+                ex.spin_once(timeout_sec=0.1)
             i += 1
-            if i % 64 == 0 and parent_gone(_PARENT["pid"]):
+            if (batched or i % 64 == 0) and parent_gone(_PARENT["pid"]):
                 _STOP["signal"] = signal.SIGTERM  # the runner died: stop as on SIGTERM
     finally:
         ex.remove_node(node)
