@@ -38,6 +38,30 @@ def test_vector3_stamped_bytes_equal_rosbags():
     assert pack_vector3_stamped(3, 999, 1.5e-6, -3.2e-4, 0.0) == ref
 
 
+def test_clock_and_uint64_bytes_equal_rclpy_and_rosbags():
+    """/clock (interpolator) and the acknowledgement (analysis) go out as these bytes."""
+    from rosbags.typesys import Stores, get_typestore
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import UInt64
+
+    from cnc_interp.ros.cdr import pack_clock, pack_uint64
+
+    t = get_typestore(Stores.ROS2_JAZZY)
+    for sec, nsec in [(0, 0), (12, 376_991_000), (2**31 - 1, 999_999_999)]:
+        m = Clock()
+        m.clock.sec, m.clock.nanosec = sec, nsec
+        assert pack_clock(sec, nsec) == bytes(serialize_message(m))
+        assert deserialize_message(pack_clock(sec, nsec), Clock) == m
+        ref = t.serialize_cdr(t.types["rosgraph_msgs/msg/Clock"](
+            clock=t.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec)), "rosgraph_msgs/msg/Clock")
+        assert pack_clock(sec, nsec) == bytes(ref)
+    for v in [0, 1, 2**40 + 5, 2**64 - 1]:
+        assert pack_uint64(v) == bytes(serialize_message(UInt64(data=v)))
+        assert deserialize_message(pack_uint64(v), UInt64).data == v
+        ref = t.serialize_cdr(t.types["std_msgs/msg/UInt64"](data=v), "std_msgs/msg/UInt64")
+        assert pack_uint64(v) == bytes(ref)
+
+
 def test_not_cdr_is_refused():
     with pytest.raises(ValueError, match="CDR"):
         parse_joint_state(b"\x00\x00\x00\x00" + bytes(40))
@@ -107,6 +131,28 @@ def test_joint_state_encoder_bytes_equal_rosbags(names, frame, counts):
     ref = bytes(ts.serialize_cdr(msg, "sensor_msgs/msg/JointState"))
     enc = JointStateEncoder(names, *counts, frame_id=frame)
     assert enc.pack(7, 123_456_789, msg.position, msg.velocity, msg.effort) == ref
+
+
+@pytest.mark.parametrize("names,frame,counts", SHAPES)
+def test_joint_state_encoder_unpack_reads_its_shape_and_only_it(names, frame, counts):
+    """The drives' fast read of a setpoint: the stamp and doubles that rclpy
+    decodes from the bytes, and None (the generic reader's turn) for a message
+    of any other size, frame_id, names or array lengths."""
+    enc = JointStateEncoder(names, *counts, frame_id=frame)
+    for k in (0, 1, 2653, 10**7):
+        m = _joint_state(names, frame, counts, k)
+        buf = enc.pack(m.header.stamp.sec, m.header.stamp.nanosec, list(m.position), list(m.velocity),
+                       list(m.effort))
+        back = deserialize_message(buf, JointState)
+        assert enc.unpack(buf) == (back.header.stamp.sec, back.header.stamp.nanosec, *back.position,
+                                   *back.velocity, *back.effort)
+    for other_names, other_frame, other_counts in SHAPES:
+        if (other_names, other_frame, other_counts) == (names, frame, counts):
+            continue
+        m = _joint_state(other_names, other_frame, other_counts, 5)
+        assert enc.unpack(bytes(serialize_message(m))) is None
+    m = _joint_state(names, frame + "z", counts, 5)  # another run's frame_id
+    assert enc.unpack(bytes(serialize_message(m))) is None
 
 
 def test_joint_state_encoder_refuses_wrong_lengths():

@@ -135,6 +135,8 @@ class AxisDriveNode(Node):
         self.frame_id = self.run_id  # every message of this run carries its id
         # feedback goes out as CDR bytes of one struct.pack (byte-identical to rclpy's JointState)
         self._fb_enc = JointStateEncoder([self.axis, f"{self.axis}_load"], 2, 2, 2, frame_id=self.frame_id)
+        # the setpoints' shape (name [x, y], 2 positions, 2 velocities, this run's frame_id): any other is parsed
+        self._sp_dec = JointStateEncoder(list(c.AXES), 2, 2, 0, frame_id=self.frame_id).unpack
         self._publish_params()
         p = self.params
         self.get_logger().info(
@@ -238,6 +240,10 @@ class AxisDriveNode(Node):
         return k == 0 or (k - 1) * self.drive.ts_ns in self.other_enc
 
     def _on_setpoint(self, raw: bytes):
+        v = self._sp_dec(raw)  # the interpolator's own bytes: one struct.unpack, the run id included
+        if v is not None:
+            self._accept(Setpoint(v[0], v[1], (v[2], v[3]), (v[4], v[5])))
+            return
         if frame_id_of(raw) != self.run_id:
             return self._ignore(f"setpoints {frame_id_of(raw)!r}")
         sec, nsec, pos, vel, _ = parse_joint_state(raw)  # a few us against tens for a JointState object

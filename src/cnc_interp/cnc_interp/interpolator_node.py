@@ -49,7 +49,7 @@ from cnc_interp.ros import contract as c
 from cnc_interp.dxf_cli import dxf_options_from_params, is_dxf, node_parameters
 from cnc_interp.interpolators import SCHEMES, TS_RULES
 from cnc_interp.realtime import CatchUpSchedule, latency_report
-from cnc_interp.ros.cdr import JointStateEncoder
+from cnc_interp.ros.cdr import JointStateEncoder, pack_clock
 from cnc_interp.ros.main import run_node
 from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec, blu_of
 
@@ -194,7 +194,6 @@ class InterpolatorNode(Node):
         self.t_create = time.monotonic()
         self.frame_id = self.run_id  # every message of this run carries its id
         self._sp_enc = JointStateEncoder(["x", "y"], 2, 2, 0, frame_id=self.frame_id)
-        self._clock_msg = Clock()
         self._clock_every = max(1, round(1_000_000 / self.ts_ns))  # /clock at about 1 kHz of machine time
         self._start_timer = self.create_timer(0.05, self._try_start)
         self._rt_thread: threading.Thread | None = None
@@ -248,10 +247,7 @@ class InterpolatorNode(Node):
         sec, nsec = c.stamp_of(k, self.ts_ns)
         self.pub_sp.publish(self._sp_enc.pack2(sec, nsec, float(pos[0]), float(pos[1]), float(vel[0]), float(vel[1])))
         if self.pub_clock is not None and k % self._clock_every == 0:
-            clk = self._clock_msg
-            clk.clock.sec = sec
-            clk.clock.nanosec = nsec
-            self.pub_clock.publish(clk)
+            self.pub_clock.publish(pack_clock(sec, nsec))  # CDR bytes, as the setpoint
 
     def _slowest_ack(self) -> int:
         if self.wait_for_analysis:

@@ -39,7 +39,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt64
 
 from cnc_interp.ros import contract as c
-from cnc_interp.ros.cdr import Vector3StampedEncoder, frame_id_of, parse_joint_states
+from cnc_interp.ros.cdr import Vector3StampedEncoder, frame_id_of, pack_uint64, parse_joint_states
 from cnc_interp.ros.main import run_node
 from cnc_interp.runspec import RunSpec
 
@@ -296,7 +296,7 @@ class AnalysisNode(Node):
         if hi - 1 > self.acked and (flush or end or hi - 1 - self.acked >= self.block):
             self.acked = hi - 1
             self.last_progress = time.monotonic()
-            self.pub_ack.publish(UInt64(data=c.ack_word(self.acked, self.run_id)))
+            self.pub_ack.publish(pack_uint64(c.ack_word(self.acked, self.run_id)))
         lo = self.ce_done
         if hi > lo and (flush or end or hi - lo >= self.ce_block):
             pts = np.column_stack([s.fb["x"][lo:hi, FB_LOAD], s.fb["y"][lo:hi, FB_LOAD]])
@@ -354,7 +354,7 @@ class AnalysisNode(Node):
                 return
             if self.acked >= 0:
                 # re-send the acknowledgement now and then: a lost one must not stall the run
-                self.pub_ack.publish(UInt64(data=c.ack_word(self.acked, self.run_id)))
+                self.pub_ack.publish(pack_uint64(c.ack_word(self.acked, self.run_id)))
         if self.stream_t0 is None and self.received[c.TOPIC_SETPOINT]:
             # the stall clock starts with the stream, not with this node
             self.stream_t0 = time.monotonic()

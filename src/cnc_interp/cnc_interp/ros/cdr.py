@@ -25,6 +25,7 @@ byte but the padding, and rclpy's decoding of our bytes.
 
 from __future__ import annotations
 
+import operator
 import struct
 from typing import NamedTuple, Sequence
 
@@ -146,6 +147,18 @@ class JointStateEncoder:
         self._struct = struct.Struct("".join(fmt))
         self._consts = consts
         self._tail = tail
+        # where the constant parts sit in the struct's unpacked tuple, and the doubles
+        const_at, var_at, i = [0], [1, 2], 3
+        for n in counts:
+            if n:
+                const_at.append(i)
+                var_at.extend(range(i + 1, i + 1 + n))
+                i += 1 + n
+        if tail:
+            const_at.append(i)
+        self._const_of = operator.itemgetter(*const_at)
+        self._var_of = operator.itemgetter(*var_at)
+        self._const_val = tuple(consts) + ((tail,) if tail else ())
         self.layout = JointStateLayout(tuple(offsets), counts, self._struct.size)
         #: offsets of the alignment padding (zero here; rclpy's serialiser leaves whatever was in its buffer)
         self.padding = tuple(pads)
@@ -159,6 +172,18 @@ class JointStateEncoder:
         elif counts == (2, 2, 2) and not tail:
             self.pack2 = lambda sec, nsec, p0, p1, v0, v1, e0, e1: pk(
                 c[0], sec, nsec, c[1], p0, p1, c[2], v0, v1, c[3], e0, e1)
+
+    def unpack(self, buf) -> tuple | None:
+        """``(sec, nanosec, *doubles)`` of a message of exactly this shape (its
+        size, and the same bytes outside the stamp and the doubles, padding
+        included: the bytes :meth:`pack` makes); None for any other message,
+        which :func:`parse_joint_state` reads. One ``struct.unpack``."""
+        if len(buf) != self._struct.size:
+            return None
+        v = self._struct.unpack(buf)
+        if self._const_of(v) != self._const_val:
+            return None
+        return self._var_of(v)
 
     def pack(self, sec: int, nanosec: int, position=(), velocity=(), effort=()) -> bytes:
         """The message's bytes; the arrays must have the encoder's lengths."""
@@ -308,6 +333,20 @@ def parse_joint_states(bufs: Sequence[bytes]) -> JointStateBlock:
         for j in range(3):
             cols[j][i, : len(p[2 + j])] = p[2 + j]
     return JointStateBlock(stamp, *cols)
+
+
+_CLOCK = struct.Struct("<4siI")  # encapsulation, clock.sec, clock.nanosec
+_UINT64 = struct.Struct("<4sQ")  # encapsulation, data (offset 0 of the body: aligned)
+
+
+def pack_clock(sec: int, nanosec: int) -> bytes:
+    """A serialised ``rosgraph_msgs/Clock``."""
+    return _CLOCK.pack(_ENCAP_LE, sec, nanosec)
+
+
+def pack_uint64(value: int) -> bytes:
+    """A serialised ``std_msgs/UInt64``."""
+    return _UINT64.pack(_ENCAP_LE, value)
 
 
 _V3S = struct.Struct("<4siII4x3d")  # encapsulation, sec, nanosec, frame_id "" (len 1 + NUL + pad), x, y, z
