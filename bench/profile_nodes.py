@@ -5,9 +5,10 @@ with ``CNC_PROFILE_DIR`` set, so every node writes its CPU time (all its
 threads) when it ends, and prints the CPU microseconds per sample of each
 node. With ``--cprofile`` the executor threads run under cProfile (which
 slows them: use it for the split, not the totals) and the top functions of
-each node are printed by their own time per sample.
+each node are printed by their own time per sample; with ``--cpu`` as well,
+timed by the thread's CPU clock instead of the wall clock.
 
-    python bench/profile_nodes.py [--cprofile] [--top 12] [-- cnc-sim options]
+    python bench/profile_nodes.py [--cprofile [--cpu]] [--top 12] [-- cnc-sim options]
 
 The last line is one JSON object: per node ``cpu_us_per_sample`` (and the
 run's samples, wall time and load average).

@@ -13,10 +13,10 @@ the interpolator never runs more than a window ahead of it.
 
 Per message the executor only queues the raw bytes (for the bag, written by
 a thread of its own, and for the analysis); the samples are decoded, stored,
-paired and their contour error computed per acknowledged block with numpy
-(:func:`cnc_interp.ros.cdr.parse_joint_states`), and the block's contour
-errors go out as CDR bytes made in one array. On Ctrl-C it
-closes the bag (so it opens and holds every sample recorded so far) and writes
+paired and acknowledged per block of ACK_EVERY samples with numpy
+(:func:`cnc_interp.ros.cdr.parse_joint_states`); their contour error is
+computed per CE_BLOCK samples and goes out as CDR bytes made in one array.
+On Ctrl-C it closes the bag (so it opens and holds every sample recorded so far) and writes
 a summary of the complete samples, marked ``"interrupted": true``.
 """
 

@@ -61,10 +61,9 @@ def spin_until_done(node, context) -> None:
     With rclpy's EventsExecutor the callbacks run from its C++ event loop for
     up to :data:`SPIN_SLICE_S` at a time (``spin_until_future_complete`` on a
     future that never completes), so the flags are read every 20 ms, not after
-    every message: a Python round of ``spin_once`` per message cost about as
-    much CPU again as the middleware's own work for it (measured in
-    docs/performance.md). With the SingleThreadedExecutor, ``spin_once`` for
-    at most 0.1 s. Either way the wait blocks in the middleware (no busy
+    every message: a Python round of ``spin_once`` per message added 50-80 %
+    to the CPU each message costs (measured in docs/performance.md). With
+    the SingleThreadedExecutor, ``spin_once`` for at most 0.1 s. Either way the wait blocks in the middleware (no busy
     polling), so an idle node uses no CPU and still sees its flags."""
     from rclpy.task import Future
 
