@@ -128,9 +128,10 @@ def _records(op, body, Chunk, Schema, Channel, Message, breakup_chunk, ReadDataS
     return []  # indexes, statistics, metadata, footer: rebuilt, not needed
 
 
-def metadata_dict(writer, counts: dict) -> dict:
+def metadata_dict(writer, counts: dict, distro: str = "rosbags") -> dict:
     """rosbag2 ``metadata.yaml`` content (as rosbags' ``Writer.close`` writes
-    it) for the messages of ``counts`` (topic -> messages on disk)."""
+    it) for the messages of ``counts`` (topic -> messages on disk), with
+    ``distro`` as its ``ros_distro``."""
     from rosbags.rosbag2.metadata import dump_qos_v8, dump_qos_v9
 
     dump_qos = dump_qos_v9 if writer.version >= 9 else dump_qos_v8
@@ -158,11 +159,11 @@ def metadata_dict(writer, counts: dict) -> dict:
         "files": [{"path": name, "starting_time": {"nanoseconds_since_epoch": start},
                    "duration": {"nanoseconds": duration}, "message_count": count}],
         "custom_data": None,
-        "ros_distro": "rosbags",
+        "ros_distro": distro,
     }}
 
 
-def checkpoint(writer, counts: dict) -> None:
+def checkpoint(writer, counts: dict, distro: str = "rosbags") -> None:
     """Put every message written so far on disk and describe them in
     ``metadata.yaml`` (written atomically: a reader sees the old or the new)."""
     import yaml
@@ -175,5 +176,5 @@ def checkpoint(writer, counts: dict) -> None:
     storage.bio.flush()
     meta = writer.metapath
     tmp = meta.with_suffix(".yaml.tmp")
-    tmp.write_text(yaml.safe_dump(metadata_dict(writer, counts), sort_keys=False))
+    tmp.write_text(yaml.safe_dump(metadata_dict(writer, counts, distro), sort_keys=False))
     tmp.replace(meta)

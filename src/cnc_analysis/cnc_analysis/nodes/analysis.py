@@ -39,13 +39,13 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt64
 
 from cnc_interp.ros import contract as c
-from cnc_interp.ros.cdr import Vector3StampedEncoder, frame_id_of, pack_uint64, parse_joint_states
+from cnc_interp.ros.cdr import Vector3StampedEncoder, frame_id_of, header_stamp_ns, pack_uint64, parse_joint_states
 from cnc_interp.ros.main import run_node
 from cnc_interp.runspec import RunSpec
 
 from cnc_analysis.io.bags import (
-    FB_ENC, FB_LOAD, HAVE_ALL, SP_X, SP_Y, BagRecorder, RunSamples, graph_extra, machine_from_params,
-    result_from_samples,
+    FB_ENC, FB_LOAD, HAVE_ALL, SP_X, SP_Y, RUN_TOPICS, BagRecorder, RunSamples, bag_qos, graph_extra,
+    machine_from_params, result_from_samples,
 )
 from cnc_analysis.metrics.contour import contour_error, lag_window_m
 from cnc_analysis.metrics.run_summary import RunSummary
@@ -78,7 +78,7 @@ RUN_MAX = 4096  # a block of more consecutive samples than this is stored by ind
 
 class AnalysisNode(Node):
     def __init__(self, **kwargs):
-        super().__init__("analysis", **kwargs)
+        super().__init__(kwargs.pop("node_name", "analysis"), **kwargs)
         for name, (default, desc) in PARAMS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=desc, read_only=True))
         out = self.get_parameter("out_dir").value
@@ -88,7 +88,14 @@ class AnalysisNode(Node):
         self.out_dir.mkdir(parents=True, exist_ok=True)
         if (self.out_dir / "summary.json").exists():
             raise ValueError(f"{self.out_dir / 'summary.json'} already exists; not overwriting a recorded run")
-        self.bag = BagRecorder(self.out_dir / "bag", background=True)
+        # each topic's connection carries its publishers' offered QoS, as rosbag2 records it;
+        # /clock is global: with machines in namespaces it carries every machine's time, so only a
+        # machine in the root namespace records it (the stamps hold the machine time anyway)
+        self.record_clock = self.get_namespace() == "/"
+        topics = {t: ty for t, ty in RUN_TOPICS.items() if t != c.TOPIC_CLOCK or self.record_clock}
+        self.bag = BagRecorder(self.out_dir / "bag", topics, background=True, namespace=self.get_namespace(),
+                               offered=lambda name: [bag_qos(i.qos_profile)
+                                                     for i in self.get_publishers_info_by_topic(name)])
         # the bag thread must not hold the GIL for CPython's default 5 ms when a message comes in
         sys.setswitchinterval(min(sys.getswitchinterval(), 5e-4))
         self.window = int(self.get_parameter("window").value)
@@ -113,6 +120,9 @@ class AnalysisNode(Node):
         self.drive_next_sample: dict = {}  # per axis: the next sample its drive expects, from its diagnostics
         self.complete_since: float | None = None  # when every sample became complete (monotonic)
         self.program_end: dict | None = None
+        self.unrecorded: list[tuple[str, bytes, int]] = []  # what came before the run info: its log time needs it
+        self.lockstep = True
+        self.t_machine_ns = 0  # lockstep: the latest sample time k Ts seen
         self.inbox: dict[str, list[bytes]] = {}  # raw samples not yet decoded, by topic
         self.inbox_n = 0
         self.frame_id = self.run_id  # every message of this run carries its id
@@ -145,7 +155,8 @@ class AnalysisNode(Node):
             self.create_subscription(JointState, c.feedback_topic(ax), self.on_data[c.feedback_topic(ax)], dqs, raw=True)
         self.create_subscription(JointState, c.TOPIC_SETPOINT, self.on_data[c.TOPIC_SETPOINT], dqs, raw=True)
         self.create_subscription(DiagnosticArray, c.TOPIC_DIAGNOSTICS, raw(c.TOPIC_DIAGNOSTICS), 100, raw=True)
-        self.create_subscription(Clock, c.TOPIC_CLOCK, raw(c.TOPIC_CLOCK), 100, raw=True)
+        if self.record_clock:
+            self.create_subscription(Clock, c.TOPIC_CLOCK, raw(c.TOPIC_CLOCK), 100, raw=True)
         self.create_subscription(String, c.TOPIC_PROGRAM_END, raw(c.TOPIC_PROGRAM_END), lqs, raw=True)
         self.create_timer(0.25, self._watchdog)
         self.get_logger().info(f"recording to {self.bag.path}")
@@ -153,6 +164,28 @@ class AnalysisNode(Node):
     # ------------------------------------------------------------ input
     def _now_ns(self) -> int:
         return time.time_ns()
+
+    def _log_ns(self, topic: str, data: bytes, wall_ns: int) -> int:
+        """A message's log time in the bag. Lockstep: the machine time, so the
+        bag plays back as the machine ran: k Ts for a sample message (its
+        stamp), the latest sample time for the others (run info and
+        parameters at 0). Realtime: the wall-clock receive time."""
+        if not self.lockstep:
+            return wall_ns
+        if topic in self.received or topic == c.TOPIC_CONTOUR_ERROR:
+            stamp = header_stamp_ns(data)
+            if stamp > self.t_machine_ns:
+                self.t_machine_ns = stamp
+            return stamp
+        return self.t_machine_ns
+
+    def _record(self, topic: str, data: bytes, wall_ns: int | None = None):
+        """Into the bag at its log time; held back until the run info says the timing mode."""
+        wall_ns = time.time_ns() if wall_ns is None else wall_ns
+        if self.spec is None:
+            self.unrecorded.append((topic, bytes(data), wall_ns))
+        else:
+            self.bag.write(topic, self._log_ns(topic, data, wall_ns), data)
 
     def _ignore(self, topic: str, run_id: str) -> None:
         """A message of another run (another graph on this ROS domain): not recorded."""
@@ -168,14 +201,14 @@ class AnalysisNode(Node):
         rid = self.run_id.encode()
         tag = struct.pack("<I", len(rid) + 1) + rid  # header.frame_id == run_id, without its NUL
         hi = 12 + len(tag)
-        inbox, write, now_ns = self.inbox[topic], self.bag.write, self._now_ns
+        inbox, record = self.inbox[topic], self._record
 
         def on_data(data: bytes):
             if self.finished:
                 return
             if data[12:hi] != tag:
                 return self._ignore(topic, frame_id_of(data))
-            write(topic, now_ns(), data)
+            record(topic, data)
             inbox.append(data)
             self.inbox_n += 1
             if self.inbox_n >= self.take_at and self.samples is not None:
@@ -189,24 +222,28 @@ class AnalysisNode(Node):
         if topic in self.received:
             return self.on_data[topic](data)  # a data topic's message (its subscription calls that directly)
         if topic == c.TOPIC_CLOCK:  # rosgraph_msgs/Clock has no field for a run id
-            self.bag.write(topic, self._now_ns(), data)
+            self._record(topic, data)
             return
+        own = None
         if topic == c.TOPIC_DIAGNOSTICS:
             diag = deserialize_message(data, DiagnosticArray)
             if diag.header.frame_id != self.run_id:
                 return self._ignore(topic, diag.header.frame_id)
+            own = c.own_statuses(diag.status, self.get_namespace())
+            if diag.status and not own:
+                return  # another machine's drive, on the same domain in another namespace
         else:
             d = json.loads(deserialize_message(data, String).data)
             if not c.of_run(d, self.run_id):
                 return self._ignore(topic, d.get("run_id", "") if isinstance(d, dict) else "?")
-        self.bag.write(topic, self._now_ns(), data)
         if topic == c.TOPIC_RUN_INFO:
-            self._on_run_info(d)
-        elif topic == c.TOPIC_PROGRAM_END:
+            return self._on_run_info(d, data)  # records it, and what came before it
+        self._record(topic, data)
+        if topic == c.TOPIC_PROGRAM_END:
             self.program_end = d
             self._check_end()
         elif topic == c.TOPIC_DIAGNOSTICS:
-            for st in diag.status:
+            for st in own:
                 ax = st.hardware_id.removeprefix("axis_")
                 for kv in st.values:
                     if kv.key == "fault_sample" and int(kv.value) >= 0 and ax in AXES:
@@ -220,10 +257,15 @@ class AnalysisNode(Node):
             self._lag = None  # recomputed from the new parameters
             self.machine_name = d.get("machine", self.machine_name)
 
-    def _on_run_info(self, info: dict):
+    def _on_run_info(self, info: dict, data: bytes):
         if self.spec is not None:
             return
         self.spec = RunSpec.from_dict(info)
+        self.lockstep = self.spec.mode == "lockstep"
+        self._record(c.TOPIC_RUN_INFO, data)
+        unrecorded, self.unrecorded = self.unrecorded, []
+        for topic, d, wall_ns in unrecorded:
+            self._record(topic, d, wall_ns)
         self.interp = self.spec.interpolator
         self.ts_ns = self.interp.ts_ns
         self.samples = RunSamples(self.interp.n_samples)
@@ -308,10 +350,10 @@ class AnalysisNode(Node):
                                    s.sp[lo:hi, SP_Y] - s.fb["y"][lo:hi, FB_ENC]])
             stamps = np.arange(lo, hi, dtype=np.int64) * self.ts_ns
             t_ns = self._now_ns()
-            publish, write = self.pub_ce.publish, self.bag.write
+            publish, record = self.pub_ce.publish, self._record
             for data in self._ce_enc.pack_many(stamps, xyz):
                 publish(data)
-                write(c.TOPIC_CONTOUR_ERROR, t_ns, data)
+                record(c.TOPIC_CONTOUR_ERROR, data, t_ns)
             self.ce_done = hi
         self._check_end()
 
@@ -404,6 +446,9 @@ class AnalysisNode(Node):
         if self.finished:
             return
         self.finished = True
+        for topic, data, wall_ns in self.unrecorded:  # no run info ever came: the receive times
+            self.bag.write(topic, wall_ns, data)
+        self.unrecorded = []
         summary = None
         n_ok = self.samples.complete_prefix() if self.samples is not None else 0
         if self.samples is not None and n_ok >= 2 and all(ax in self.params for ax in AXES):
@@ -414,7 +459,7 @@ class AnalysisNode(Node):
                 self.bag.path, interrupted, run_id=self.run_id, stalled=self.stalled))
             text = json.dumps(summary.to_dict(), indent=2, default=c.json_default)
             (self.out_dir / "summary.json").write_text(text)
-            self.bag.write_string(c.TOPIC_SUMMARY, self._now_ns(), c.dumps(summary))
+            self.bag.write_string(c.TOPIC_SUMMARY, self._log_ns(c.TOPIC_SUMMARY, b"", self._now_ns()), c.dumps(summary))
             self.summary = summary
             if not interrupted:
                 self.get_logger().info("summary:\n" + format_summary(summary))
