@@ -57,13 +57,33 @@ def test_bad_timeout_is_refused(tmp_path, bad):
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "o").exists()
 
 
-@pytest.mark.parametrize("delay_s", [0.3, 1.0])  # before ~0.1 s Python itself is still starting (site, .pth files)
-def test_ctrl_c_early_gives_one_line(tmp_path, delay_s):
+def _loading_numpy(pid: int) -> bool:
+    """The process is past CPython's start-up and into the program's imports: numpy's
+    extension is mapped (/proc/PID/maps); the command imports it only after its first line."""
+    try:
+        return "numpy" in Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return False
+
+
+# Each case sets the disposition the command starts with, so that the test means the same however pytest
+# itself was started: "default" as from an interactive shell, "ignored" as a shell without job control
+# starts `cmd &` (CI scripts, sh -c), where CPython installs no KeyboardInterrupt handler of its own.
+@pytest.mark.parametrize("delay_s, inherited", [(0.3, "default"), (1.0, "default"), (0.3, "ignored"), (1.0, "ignored")])
+def test_ctrl_c_early_gives_one_line(tmp_path, delay_s, inherited):
     exe = Path(sys.executable).parent / "cnc-sim"
+    disposition = signal.SIG_IGN if inherited == "ignored" else signal.SIG_DFL
     for attempt in range(3):
         out = tmp_path / f"early{attempt}"
         with started([str(exe), "--progress", "off", "--no-plots", "--domain-id", DOMAIN, "--out", str(out), *LONG],
-                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env()) as p:
+                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env(),
+                     preexec_fn=lambda: signal.signal(signal.SIGINT, disposition)) as p:
+            if inherited == "ignored":
+                # an ignored SIGINT that lands inside CPython's own start-up is lost before
+                # any line of ours ran: count the delay from the program's imports
+                t_end = time.monotonic() + 60
+                while time.monotonic() < t_end and p.poll() is None and not _loading_numpy(p.pid):
+                    time.sleep(0.01)
             time.sleep(delay_s + 0.5 * attempt)
             os.kill(p.pid, signal.SIGINT)
             _, err = p.communicate(timeout=60)

@@ -526,5 +526,8 @@ def replay_main(argv=None) -> int:
     return execute(args, machine, spec, cc, replay_bag=bag_path.resolve(), prog="cnc-replay")
 
 
-if __name__ == "__main__":
+if __name__ == "__main__":  # python -m cnc_bringup.runner (the installed commands go through entry.py)
+    from .entry import take_stop_signals
+
+    take_stop_signals()
     sys.exit(main())
