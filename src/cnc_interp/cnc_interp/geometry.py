@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -324,22 +325,23 @@ class Program:
                     return (a, b) if a.ccw else (b, a)
         return None
 
+    @cached_property
+    def table(self):
+        """The segments as numpy columns (:class:`cnc_interp.segment_table.SegmentTable`),
+        built once per program."""
+        from cnc_interp.segment_table import segment_table
+
+        return segment_table(self.segments)
+
     def outside_sign(self) -> float:
         """+1 if the cutting path turns counter-clockwise overall (positive
-        signed area), else -1: multiplies line distances so that positive
-        contour error means outside the part for lines and arcs alike."""
-        pts = []
-        for seg in self.segments:
-            if getattr(seg, "rapid", False):
-                continue
-            s = np.linspace(0.0, seg.length, 16)
-            pts.append(seg.point_at(s))
-        if not pts:
-            return 1.0
-        p = np.concatenate(pts)
-        area = 0.5 * np.sum(p[:-1, 0] * p[1:, 1] - p[1:, 0] * p[:-1, 1])
-        area += 0.5 * (p[-1, 0] * p[0, 1] - p[0, 0] * p[-1, 1])
-        return 1.0 if area >= 0 else -1.0
+        signed area of its moves, each sampled at 16 points), else -1:
+        multiplies line distances so that positive contour error means
+        outside the part for lines and arcs alike
+        (:func:`cnc_interp.segment_table.outside_sign`)."""
+        from cnc_interp.segment_table import outside_sign
+
+        return outside_sign(self.table)
 
 
 def circle_program(

@@ -322,43 +322,23 @@ class Interpolator:
                              f"{settle_steps:.3g} samples: far more than any memory holds")
         n_settle = int(math.ceil(settle_steps - 1e-9)) if self.settle_s > 0 else 0
         segs = self.program.segments
-        n_total = 1 + sum(_step_count(sg.length, sg.feed_m_s, self.ts_s, self.accel_m_s2) for sg in segs) \
-            + n_settle * (1 + sum(1 for a, b in zip(segs, segs[1:])
-                                  if getattr(a, "rapid", False) and not getattr(b, "rapid", False)))
+        rapid = [getattr(sg, "rapid", False) for sg in segs]
+        settle_after = [bool(n_settle) and rapid[i] and i + 1 < len(segs) and not rapid[i + 1] for i in range(len(segs))]
+        n_steps = [_step_count(sg.length, sg.feed_m_s, self.ts_s, self.accel_m_s2) for sg in segs]
+        n_total = 1 + sum(n_steps) + n_settle * (1 + sum(settle_after))
         check_samples(n_total, self.ts_s)  # before anything is allocated
-        pts = [np.asarray(self.program.start, dtype=float)[None, :]]
-        seg = [np.zeros(1, dtype=np.int64)]
-        along = [np.zeros(1)]  # commanded path position: arc length from the program start
-        s0 = 0.0
-        n_settle = int(math.ceil(self.settle_s / self.ts_s - 1e-9)) if self.settle_s > 0 else 0
-        segs = self.program.segments
-        if self.planner is not None:
+        if self.planner is None:
+            exact, segment, path_s = self._constant_feed(n_steps, settle_after, n_settle)
+        else:
+            pts = [np.asarray(self.program.start, dtype=float)[None, :]]
+            seg = [np.zeros(1, dtype=np.int64)]
+            along = [np.zeros(1)]  # commanded path position: arc length from the program start
             self._build_planned(pts, seg, along, n_settle)
-        for i, sg in enumerate(segs if self.planner is None else ()):
-            s = path_steps(sg.length, sg.feed_m_s, self.ts_s, self.accel_m_s2)
-            if isinstance(sg, Arc):
-                p = arc_points(sg, s, self.scheme, self.n_arc_correction)
-            else:
-                p = sg.point_at(s)
-            p[-1] = sg.end  # a block ends on its programmed target
-            pts.append(p)
-            seg.append(np.full(s.size, i, dtype=np.int64))
-            along.append(s0 + s)
-            s0 += sg.length
-            if n_settle and getattr(sg, "rapid", False) and i + 1 < len(segs) and not getattr(segs[i + 1], "rapid", False):
-                # exact stop after a rapid (the pierce dwell of a laser cutter): the
-                # axes catch up before the cut starts, so the rapid's lag is not
-                # carried into the contour
-                pts.append(np.repeat(np.asarray(sg.end, dtype=float)[None, :], n_settle, 0))
-                seg.append(np.full(n_settle, i, dtype=np.int64))
-                along.append(np.full(n_settle, s0))
-        if n_settle:
-            if self.planner is not None:
-                s0 = self.program.length
-            pts.append(np.repeat(np.asarray(self.program.segments[-1].end, dtype=float)[None, :], n_settle, 0))
-            seg.append(np.full(n_settle, len(self.program.segments) - 1, dtype=np.int64))
-            along.append(np.full(n_settle, s0))
-        exact = np.concatenate(pts)
+            if n_settle:
+                pts.append(np.repeat(np.asarray(segs[-1].end, dtype=float)[None, :], n_settle, 0))
+                seg.append(np.full(n_settle, len(segs) - 1, dtype=np.int64))
+                along.append(np.full(n_settle, self.program.length))
+            exact, segment, path_s = np.concatenate(pts), np.concatenate(seg), np.concatenate(along)
         vel = np.zeros_like(exact)
         vel[:-1] = np.diff(exact, axis=0) / self.ts_s
         self.pos_unquantised = exact
@@ -368,11 +348,91 @@ class Interpolator:
         else:
             self.pos = exact
         self.vel = vel
-        self.segment = np.concatenate(seg)
-        self.path_s = np.concatenate(along)
+        self.segment = segment
+        self.path_s = path_s
         self.n_program_samples = exact.shape[0] - n_settle
         for a in (self.pos, self.vel, self.segment, self.pos_unquantised, self.path_s):
             a.setflags(write=False)
+
+    def _constant_feed(self, n_steps: list, settle_after: list, n_settle: int):
+        """``(pos, segment, path_s)`` of the paper's constant feed (planner
+        none): the samples of every block at once, as numpy columns.
+
+        Block i of length L_i takes n_i steps (:func:`path_steps`):
+        ``s_j = L_i j / n_i`` (or the trapezoid of ``accel_m_s2``), its points
+        are ``point_at(s_j)`` (:func:`cnc_interp.segment_table.points_at`; arcs
+        by :func:`arc_points` for the schemes other than ``exact``), its last
+        point is its programmed end, and its path position is ``S_i + s_j``
+        with ``S_i`` the lengths before it summed in order. After a rapid
+        followed by a cut, and after the program, ``n_settle`` samples hold
+        the end point. Every value is the one :func:`path_steps` and the
+        segment's ``point_at`` give for that block alone (same operations,
+        elementwise)."""
+        from itertools import accumulate
+
+        from .segment_table import points_at
+
+        prog = self.program
+        t = prog.table
+        S = t.size
+        n = np.asarray(n_steps, dtype=np.int64)
+        m = int(n.sum())
+        first = np.cumsum(n) - n  # each block's first move sample among the move samples
+        segi = np.repeat(np.arange(S, dtype=np.int64), n)
+        j = (np.arange(m, dtype=np.int64) - first[segi] + 1).astype(float)  # 1 .. n_i within block i
+        L = t.length[segi]
+        if self.accel_m_s2 is None:
+            s = L * j / n.astype(float)[segi]
+        else:
+            acc, ts = self.accel_m_s2, self.ts_s
+            v = [min(f, math.sqrt(acc * ln)) for f, ln in zip(t.feed_m_s.tolist(), t.length.tolist())]
+            ta = [vi / acc for vi in v]
+            T = [ln / vi + tai for ln, vi, tai in zip(t.length.tolist(), v, ta)]
+            scale = [Ti / (ni * ts) for Ti, ni in zip(T, n_steps)]
+            v, ta, T, scale = (np.asarray(c, dtype=float)[segi] for c in (v, ta, T, scale))
+            tt = j * ts * scale
+            s = np.where(tt < ta, 0.5 * acc * tt * tt,
+                         np.where(tt <= T - ta, v * (tt - 0.5 * ta), L - 0.5 * acc * (T - tt) ** 2))
+        last = first + n - 1
+        if self.accel_m_s2 is not None:
+            s[last] = t.length
+        p = points_at(t, segi, s)
+        if self.scheme != "exact":
+            segs = prog.segments
+            for i in np.flatnonzero(t.arc).tolist():
+                lo, hi = int(first[i]), int(first[i] + n[i])
+                p[lo:hi] = arc_points(segs[i], s[lo:hi], self.scheme, self.n_arc_correction)
+        p[last, 0] = t.ex
+        p[last, 1] = t.ey
+        s0 = np.fromiter(accumulate(t.length.tolist()[:-1], initial=0.0), float, S)  # S_i, summed in order
+        held = np.asarray(settle_after, dtype=bool)
+        extra = np.where(held, n_settle, 0)
+        start = 1 + np.cumsum(n + extra) - (n + extra)  # each block's first sample in the run
+        total = 1 + m + int(extra.sum()) + n_settle
+        pos = np.empty((total, 2))
+        segment = np.empty(total, dtype=np.int64)
+        path_s = np.empty(total)
+        pos[0] = prog.start
+        segment[0] = 0
+        path_s[0] = 0.0
+        at = start[segi] + j.astype(np.int64) - 1
+        pos[at] = p
+        segment[at] = segi
+        path_s[at] = s0[segi] + s
+        if n_settle:
+            # exact stop after a rapid (the pierce dwell of a laser cutter): the axes catch up
+            # before the cut starts, so the rapid's lag is not carried into the contour;
+            # and the hold at the end of the program
+            hold = np.append(np.flatnonzero(held), S - 1)
+            h0 = np.append(start[held] + n[held], total - n_settle)
+            at = (h0[:, None] + np.arange(n_settle)[None, :]).ravel()
+            who = np.repeat(hold, n_settle)
+            pos[at, 0] = t.ex[who]
+            pos[at, 1] = t.ey[who]
+            segment[at] = who
+            after = np.append(s0[1:], s0[-1] + float(t.length[-1]))  # the path position after block i
+            path_s[at] = after[who]
+        return pos, segment, path_s
 
     def _build_planned(self, pts, seg, along, n_settle):
         """The planned profile at the samples, runs between stops each ending

@@ -89,23 +89,51 @@ def energy_per_mm(path_s: np.ndarray, power: np.ndarray, ts_s: float, step_m: np
     return (np.arange(n) + 0.5) * bin_m, epm
 
 
+def _tangents(t, at_end: bool) -> np.ndarray:
+    """(S, 2): each segment's unit tangent at its end (``at_end``) or start,
+    elementwise as :meth:`Line.tangent_at` / :meth:`Arc.tangent_at` give it
+    (a line's direction; ``sg (-sin a, cos a)`` at ``a = a0 + sg s / R`` on an arc)."""
+    s = t.length if at_end else np.zeros(t.size)
+    with np.errstate(invalid="ignore"):
+        a = t.a0 + t.sg * s / t.r
+    return np.column_stack([np.where(t.arc, -t.sg * np.sin(a), t.dx), np.where(t.arc, t.sg * np.cos(a), t.dy)])
+
+
 def corners(result, planned_speed: np.ndarray) -> list[Corner]:
+    """The corners of at least CORNER_MIN_DEG between two cutting blocks of
+    non-zero length, with the closest approach of setpoints and table to the
+    vertex among the samples commanded on either block. The turn is
+    ``atan2(|t1 x t2|, t1 . t2)`` of the tangents at the vertex; the blocks'
+    samples are found by one sort of the sample segments (no scan of every
+    sample per corner), in sample order as before."""
     prog = result.program
     segs = prog.segments
     n = planned_speed.size
     cmd, act, segment = result.command_xy[:n], result.actual_xy[:n], result.segment[:n]
+    t = prog.table
     out = []
-    for i in range(len(segs) - 1):
+    if t.size < 2:
+        return out
+    t1s, t2s = _tangents(t, True)[:-1], _tangents(t, False)[1:]
+    cross = np.abs(t1s[:, 0] * t2s[:, 1] - t1s[:, 1] * t2s[:, 0])
+    rough = np.degrees(np.arctan2(cross, t1s[:, 0] * t2s[:, 0] + t1s[:, 1] * t2s[:, 1]))
+    ok = ~t.rapid[:-1] & ~t.rapid[1:] & (t.length[:-1] > 0) & (t.length[1:] > 0)
+    # the exact turn (below) only where the vectorised one is not clearly under the threshold
+    cand = np.flatnonzero(ok & ~(rough < CORNER_MIN_DEG - 1e-6))
+    if cand.size == 0:
+        return out
+    order = np.argsort(segment, kind="stable")  # samples by segment, each segment's in sample order
+    lo = np.searchsorted(segment[order], np.arange(t.size), side="left")
+    hi = np.searchsorted(segment[order], np.arange(t.size), side="right")
+    for i in cand.tolist():
         a, b = segs[i], segs[i + 1]
-        if getattr(a, "rapid", False) or getattr(b, "rapid", False) or a.length <= 0 or b.length <= 0:
-            continue
         t1 = a.tangent_at(np.array([a.length]))[0]
         t2 = b.tangent_at(np.array([0.0]))[0]
         turn = math.degrees(math.atan2(abs(t1[0] * t2[1] - t1[1] * t2[0]), float(t1 @ t2)))
         if turn < CORNER_MIN_DEG:
             continue
-        near = (segment == i) | (segment == i + 1)
-        if not near.any():
+        near = np.sort(order[lo[i]:hi[i + 1]])  # the samples on block i or i + 1, in sample order
+        if near.size == 0:
             continue
         v = np.asarray(a.end)
         dc = np.hypot(*(cmd[near] - v).T)

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cnc_interp.geometry import Arc, Program
+from cnc_interp.geometry import Program
 
 _TABLES: dict[int, tuple] = {}
 CHUNK = 1 << 16  # samples per vectorised pass (bounds the pair arrays)
@@ -70,34 +70,21 @@ def path_table(program: Program) -> PathTable:
 
 
 def _build(program: Program) -> PathTable:
-    segs = program.segments
-    n = len(segs)
+    """The contour error's view of the program's columns (:attr:`Program.table`):
+    the same values the segment objects give (``full``: a full circle, or an
+    arc whose sweep is 2 pi within 1e-12, as :meth:`Arc.distance` decides)."""
+    g = program.table
     out_sign = program.outside_sign()
-    f = {k: np.full(n, np.nan) for k in ("sx", "sy", "ex", "ey", "dx", "dy", "length", "cx", "cy", "r", "a0", "ds",
-                                         "sweep", "factor")}
-    cut = np.zeros(n, bool)
-    arc = np.zeros(n, bool)
-    full = np.zeros(n, bool)
-    lengths = np.empty(n)
-    for i, s in enumerate(segs):
-        cut[i] = not getattr(s, "rapid", False)
-        lengths[i] = s.length
-        f["sx"][i], f["sy"][i] = s.start
-        f["ex"][i], f["ey"][i] = s.end
-        if isinstance(s, Arc):
-            arc[i] = True
-            full[i] = s.full_circle or abs(abs(s.sweep) - 2 * math.pi) < 1e-12
-            f["cx"][i], f["cy"][i] = s.center
-            f["r"][i], f["a0"][i], f["ds"][i], f["sweep"][i] = s.radius, s.start_angle, s.direction_sign, abs(s.sweep)
-            f["factor"][i] = out_sign * s.direction_sign
-        else:
-            d = s.direction
-            f["dx"][i], f["dy"][i] = d[0], d[1]
-            f["length"][i] = s.length
-            f["factor"][i] = out_sign
-    s1 = np.cumsum(lengths)
-    s0 = s1 - lengths
-    return PathTable(cut=cut, s0=s0, s1=s1, arc=arc, full=full, s0_sorted=np.maximum.accumulate(s0), **f)
+    arc = g.arc
+    line = ~arc
+    nan = np.full(g.size, np.nan)
+    full = arc & (g.full | (np.abs(np.abs(g.sweep) - 2 * math.pi) < 1e-12))
+    factor = np.where(arc, out_sign * g.sg, out_sign)
+    s1 = np.cumsum(g.length)
+    s0 = s1 - g.length
+    return PathTable(cut=~g.rapid, s0=s0, s1=s1, arc=arc, full=full, sx=g.sx, sy=g.sy, ex=g.ex, ey=g.ey,
+                     dx=g.dx, dy=g.dy, length=np.where(line, g.length, nan), cx=g.cx, cy=g.cy, r=g.r, a0=g.a0,
+                     ds=g.sg, sweep=np.abs(g.sweep), factor=factor, s0_sorted=np.maximum.accumulate(s0))
 
 
 def pair_distances(t: PathTable, pts: np.ndarray, pj: np.ndarray, pi: np.ndarray) -> np.ndarray:

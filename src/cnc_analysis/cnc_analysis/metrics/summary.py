@@ -79,7 +79,7 @@ def summarize(result: SimResult, graph: GraphSummary | None = None) -> RunSummar
     analysis received (:func:`cnc_analysis.io.bags.graph_extra`)."""
     m = result.machine
     prog = result.program
-    cut = np.array([not getattr(s, "rapid", False) for s in prog.segments])
+    cut = ~prog.table.rapid
     ce = run_contour_error(result)
     sel = np.isfinite(ce)
     feed = max((s.feed_m_s for s in prog.segments if not getattr(s, "rapid", False)), default=0.0)

@@ -41,6 +41,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from cnc_interp.geometry import Arc
+from cnc_interp.segment_table import points_at
 
 from cnc_analysis.metrics.contour import contour_error, nearest_segment, run_contour_error
 from cnc_analysis.metrics.iso230 import fit_circle, hysteresis, polar_about
@@ -138,51 +139,67 @@ def _xy(line) -> tuple[np.ndarray, np.ndarray]:
 
 def program_polyline(program, spacing_m: float, max_points: int = 2_000_000) -> np.ndarray:
     """Points (N, 2) [m] along the cutting moves of ``program`` at about
-    ``spacing_m``; NaN rows separate rapids so they are not drawn."""
-    L = sum(s.length for s in program.segments if not getattr(s, "rapid", False)) or 1.0
+    ``spacing_m`` (``linspace(0, L, n)`` on each, ``n = max(2, ceil(L /
+    spacing) + 1)``); a NaN row stands for each rapid, so it is not drawn."""
+    t = program.table
+    cut = ~t.rapid
+    L = sum(t.length[cut].tolist()) or 1.0
     spacing = max(spacing_m, L / max_points)
-    parts = []
-    for seg in program.segments:
-        if getattr(seg, "rapid", False):
-            parts.append(np.full((1, 2), np.nan))
-            continue
-        n = max(2, int(math.ceil(seg.length / spacing)) + 1)
-        parts.append(seg.point_at(np.linspace(0.0, seg.length, n)))
-    return np.concatenate(parts)
+    n = np.where(cut, np.maximum(2, np.ceil(t.length / spacing).astype(np.int64) + 1), 1)
+    seg = np.repeat(np.arange(t.size), n)
+    j = np.arange(seg.size) - np.repeat(np.cumsum(n) - n, n)  # 0 .. n_i - 1 within segment i
+    length = t.length[seg]
+    div = (n - 1)[seg]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s_at = np.where(j == div, length, j * (length / div))
+    out = points_at(t, seg, np.where(cut[seg], s_at, 0.0))
+    out[~cut[seg]] = np.nan
+    return out
 
 
 def path_position(program, pts: np.ndarray, segment_hint: np.ndarray, window: int = 2) -> tuple[np.ndarray, np.ndarray]:
     """For each point (N, 2) [m]: the cutting segment it is nearest to (among
     ``window`` segments either side of the hint, as the contour error does)
     and the path length [m] from the program start to its foot point on that
-    segment. Samples commanded on a rapid give segment -1 and NaN."""
+    segment. Samples commanded on a rapid give segment -1 and NaN.
+
+    The foot point: on a line ``clip((p - s0) . d, 0, L)``; on an arc the
+    angle from its start, ``(sg (atan2(p - c) - a0)) mod 2 pi`` (past the
+    end: the nearer of end and start), clipped to the sweep, times R; on a
+    full circle the angle unwrapped along the samples in time order, so that
+    a point lagging behind the start is not counted as the end."""
     p = np.asarray(pts, dtype=float)
-    segs = program.segments
-    start_len = np.concatenate([[0.0], np.cumsum([s.length for s in segs])])
+    t = program.table
+    start_len = np.concatenate([[0.0], np.cumsum(t.length)])
     n = p.shape[0]
     which, _ = nearest_segment(program, p, segment_hint, window)
     s_out = np.full(n, np.nan)
-    for i in np.unique(which[which >= 0]):
-        seg = segs[i]
-        idx = np.nonzero(which == i)[0]
-        q = p[idx]
-        if isinstance(seg, Arc):
-            ang = np.arctan2(q[:, 1] - seg.center[1], q[:, 0] - seg.center[0])
-            sweep = abs(seg.sweep)
-            if abs(sweep - 2 * math.pi) < 1e-9:
-                # a full circle: follow the samples in time order so that a
-                # point lagging behind the start is not counted as the end
-                rel = seg.direction_sign * (np.unwrap(ang) - seg.start_angle)
-                rel -= 2 * math.pi * np.round(rel[0] / (2 * math.pi))
-            else:
-                rel = (seg.direction_sign * (ang - seg.start_angle)) % (2 * math.pi)
-                over = rel > sweep
-                rel = np.where(over & (rel - sweep > 2 * math.pi - rel), 0.0, rel)
-            s_local = np.clip(rel, 0.0, sweep) * seg.radius
-        else:
-            d = seg.direction
-            s_local = np.clip((q[:, 0] - seg.start[0]) * d[0] + (q[:, 1] - seg.start[1]) * d[1], 0.0, seg.length)
-        s_out[idx] = start_len[i] + s_local
+    on = np.flatnonzero(which >= 0)
+    i = which[on]
+    qx, qy = p[on, 0], p[on, 1]
+    arc = t.arc[i]
+    sweep = np.abs(t.sweep[i])
+    full = arc & (np.abs(sweep - 2 * math.pi) < 1e-9)
+    s_local = np.full(on.size, np.nan)
+    li = ~arc
+    s_local[li] = np.clip((qx[li] - t.sx[i[li]]) * t.dx[i[li]] + (qy[li] - t.sy[i[li]]) * t.dy[i[li]], 0.0,
+                          t.length[i[li]])
+    pa = arc & ~full
+    if pa.any():
+        k = i[pa]
+        ang = np.arctan2(qy[pa] - t.cy[k], qx[pa] - t.cx[k])
+        rel = (t.sg[k] * (ang - t.a0[k])) % (2 * math.pi)
+        sw = sweep[pa]
+        over = rel > sw
+        rel = np.where(over & (rel - sw > 2 * math.pi - rel), 0.0, rel)
+        s_local[pa] = np.clip(rel, 0.0, sw) * t.r[k]
+    for c in np.unique(i[full]).tolist():  # full circles: in time order, one circle at a time
+        m = full & (i == c)
+        ang = np.arctan2(qy[m] - t.cy[c], qx[m] - t.cx[c])
+        rel = t.sg[c] * (np.unwrap(ang) - t.a0[c])
+        rel -= 2 * math.pi * np.round(rel[0] / (2 * math.pi))
+        s_local[m] = np.clip(rel, 0.0, abs(t.sweep[c])) * t.r[c]
+    s_out[on] = start_len[i] + s_local
     return which, s_out
 
 
@@ -608,9 +625,13 @@ def draw_contour(x, ce_m, x_cmd, ce_cmd_m, out_dir, *, stem="contour", xlabel=""
         ax.plot([x[k]], [e[k] * 1e6], "o", mfc="none", mec=C_BAD, ms=9, mew=1.5,
                 label=f"largest |error| {abs(e[k]) * 1e6:.3f} {UM} at {x[k]:.1f} {x_unit}")
     ax.axhline(0.0, color=C_PROG, lw=0.8)
-    for b in segment_bounds:
-        ax.axvline(b, color="0.6", ls=":", lw=0.8)
-    if segment_bounds:
+    if len(segment_bounds):
+        # one path (NaN between the boundaries), not an artist per boundary: a program may have 10^6 segments
+        b = np.asarray(segment_bounds, dtype=float)
+        bx = np.column_stack([b, b, np.full(b.size, np.nan)]).ravel()
+        by = np.tile([0.0, 1.0, np.nan], b.size)
+        ax.plot(bx, by, color="0.6", ls=":", lw=0.8, transform=ax.get_xaxis_transform(), scaley=False)
+    if len(segment_bounds):
         ax.plot([], [], color="0.6", ls=":", lw=0.8, label="segment boundaries")
     if skip_until:
         ax.axvspan(0.0, skip_until, color="0.5", alpha=0.12, lw=0, label="start transient (left out of ISO 230-4)")
