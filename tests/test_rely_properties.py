@@ -296,3 +296,104 @@ def test_compare_diameter_and_center_give_a_comparison_or_one_line(tmp_path, cap
     assert rc in (0, 2)
     if rc == 2:
         assert one_line(err) and ("--diameter" in err or "--center" in err or "c.csv" in err), err
+
+
+# ------------------------------------------------------------ DXF
+
+DXF_TOKENS = ["0\n", "SECTION\n", "ENDSEC\n", "EOF\n", "2\n", "ENTITIES\n", "HEADER\n", "LINE\n", "ARC\n", "CIRCLE\n",
+              "LWPOLYLINE\n", "SPLINE\n", "8\n", "0\n", "10\n", "20\n", "11\n", "21\n", "40\n", "50\n", "51\n", "70\n",
+              "90\n", "42\n", "1\n", "-1\n", "0.5\n", "1e308\n", "nan\n", "inf\n", "$INSUNITS\n", "4\n", "999\n", " ",
+              "\r\n", "é", "\x00", "\xff"]
+
+
+def _check_dxf(tmp_path: Path, data: bytes):
+    """A program, or one printable line naming the drawing; never an ezdxf
+    exception or a traceback."""
+    from cnc_interp.dxf_program import read_dxf_program
+
+    p = tmp_path / "fuzz.dxf"
+    p.write_bytes(data)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            prog = read_dxf_program(p)
+        except ValueError as exc:
+            msg = str(exc)
+            assert one_line(msg) and msg.isprintable(), repr(msg)
+            assert "fuzz.dxf" in msg, msg
+            return
+    for s in prog.segments:
+        assert math.isfinite(s.length) and math.isfinite(s.feed_m_s) and s.feed_m_s > 0.0, s
+
+
+@FUZZ
+@given(data=st.binary(max_size=400))
+def test_dxf_reader_on_random_bytes(tmp_path, data):
+    _check_dxf(tmp_path, data)
+
+
+@FUZZ
+@given(toks=st.lists(st.sampled_from(DXF_TOKENS), max_size=120))
+def test_dxf_reader_on_token_soup(tmp_path, toks):
+    _check_dxf(tmp_path, ("0\nSECTION\n2\nENTITIES\n" + "".join(toks) + "0\nENDSEC\n0\nEOF\n").encode())
+
+
+# ------------------------------------------------------------ the other numeric options
+
+SMALL_RUN = ["--diameter", "10", "--feed", "3000", "--ts-rule", "fixed", "--ts", "1"]
+PROGRAMS = Path(__file__).resolve().parent.parent / "src" / "cnc_bringup" / "cnc_bringup" / "programs"
+KERF_NGC = "G21 G90 G0 X0 Y0\nG41 G1 X10 F1000\nY10\nX0\nY0\nG40 G1 X-1\nM2\n"
+
+
+def _context(option: str, tmp_path: Path) -> list[str]:
+    """What makes ``option`` matter: the planner for its limits, a program
+    with G41 for --kerf, a drawing for the DXF options."""
+    if option in ("--blend-tol", "--naive-tol", "--amax", "--jmax", "--lookahead"):
+        return ["--planner", "blend", *SMALL_RUN]
+    if option == "--kerf":
+        p = tmp_path / "kerf.ngc"
+        p.write_text(KERF_NGC)
+        return ["--program", str(p)]
+    if option.startswith(("--dxf-", "--join-", "--lead-")):
+        return ["--program", str(PROGRAMS / "laser_plate.dxf")]
+    return []
+
+
+PLANNER_DXF_OPTIONS = ["--blend-tol", "--naive-tol", "--amax", "--jmax", "--kerf", "--dxf-tol", "--join-tol",
+                       "--lead-in", "--lead-out"]
+
+
+@settings(FUZZ, max_examples=40)
+@given(option=st.sampled_from(PLANNER_DXF_OPTIONS), value=NUMBERS)
+def test_planner_kerf_and_dxf_options_give_a_run_or_one_line(small_memory, tmp_path, option, value):
+    """The numeric options of the planner, of cutter compensation and of DXF
+    drawings, each where it applies."""
+    try:
+        _prepare_batch([f"{option}={_num(value)}", *_context(option, tmp_path)])
+    except ValueError as exc:
+        msg = str(exc)
+        assert one_line(msg), msg
+        assert option in msg or "samples" in msg or "Ts" in msg or "axis" in msg or "laser_plate" in msg \
+            or "kerf.ngc" in msg, msg
+
+
+@settings(FUZZ, max_examples=20)
+@given(value=st.integers(-10**9, 10**9))
+def test_lookahead_gives_a_run_or_one_line(small_memory, value):
+    try:
+        _prepare_batch([f"--lookahead={value}", "--planner", "blend", *SMALL_RUN])
+    except ValueError as exc:
+        assert one_line(str(exc)) and "--lookahead" in str(exc), str(exc)
+
+
+@settings(FUZZ, max_examples=20)
+@given(value=NUMBERS)
+def test_max_late_fraction_is_checked_before_start(small_memory, value):
+    from cnc_bringup import runner
+
+    args = runner.parse_args([f"--max-late-fraction={_num(value)}", "--mode", "realtime", "--diameter", "10",
+                              "--feed", "3000", "--ts-rule", "fixed", "--ts", "1"])
+    try:
+        runner.prepare(args)
+    except ValueError as exc:
+        assert one_line(str(exc)) and "--max-late-fraction" in str(exc), str(exc)

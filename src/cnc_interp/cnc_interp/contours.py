@@ -208,10 +208,12 @@ def _snap(e: Edge, p, q) -> Edge:
     return Edge(p, q, c, sw, e.ref)
 
 
-def chain(edges, join_tol_mm: float):
+def chain(edges, join_tol_mm: float, src: str = "drawing"):
     """``(closed, open, max_gap_mm)``: closed contours (lists of edges, each
     starting where the previous ended, the last ending at the first's
-    start) and open chains, from edges in any order and direction."""
+    start) and open chains, from edges in any order and direction. An arc
+    whose two ends join into one point (its chord within the join
+    tolerance) is refused: it would have no chord to rebuild it on."""
     edges = list(edges)
     node, mean = _nodes(edges, join_tol_mm)
     gap = 0.0
@@ -228,6 +230,10 @@ def chain(edges, join_tol_mm: float):
         e = edges[i]
         a, b = (node[i, 0], node[i, 1]) if forward else (node[i, 1], node[i, 0])
         e = e if forward else e.reversed()
+        if a == b and e.is_arc and not e.is_full_circle:
+            chord = math.hypot(e.end[0] - e.start[0], e.end[1] - e.start[1])
+            raise ContourError(f"{src}: {e.ref or 'an arc'}: both ends of the arc (chord {chord:.4g} mm) join into "
+                               f"one point at the join tolerance {join_tol_mm:g} mm; lower --join-tol")
         return _snap(e, mean[a], mean[b]), int(a), int(b)
 
     def walk(i, forward):
@@ -472,7 +478,7 @@ def make_cuts(cs: list[Contour], opts: CutOptions, src: str = "drawing") -> tupl
 
 def contours_of(edges, opts: CutOptions, src: str = "drawing") -> tuple[list[Cut], list[str]]:
     """Steps 1-7 of the module doc: loose edges to the cuts, in order."""
-    closed, open_, gap = chain(edges, opts.join_tol_mm)
+    closed, open_, gap = chain(edges, opts.join_tol_mm, src)
     warn = []
     if open_:
         def describe(ch):

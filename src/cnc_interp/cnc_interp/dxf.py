@@ -234,6 +234,11 @@ class _Reader:
         self._curve(ref, point, deriv, breaks, hi - lo)
 
 
+def _one_line(exc) -> str:
+    """ezdxf's message on one printable line (it may quote the raw group code, newline and all)."""
+    return " ".join(str(exc).encode("unicode_escape").decode("ascii").replace("\\n", " ").split())
+
+
 def _load(path: Path):
     """The ezdxf document of ``path``; one-line :class:`DxfError` otherwise."""
     import ezdxf
@@ -251,10 +256,10 @@ def _load(path: Path):
 
         doc, auditor = recover.readfile(str(path))
     except Exception:  # noqa: BLE001
-        raise DxfError(f"{path}: not a readable DXF file ({type(first).__name__}: {first})") from None
+        raise DxfError(f"{path}: not a readable DXF file ({type(first).__name__}: {_one_line(first)})") from None
     if not len(doc.modelspace()):
-        raise DxfError(f"{path}: not a readable DXF file ({type(first).__name__}: {first})")
-    return doc, f"{path}: the file is damaged ({first}); read in ezdxf's recover mode, {len(auditor.fixes)} fixes"
+        raise DxfError(f"{path}: not a readable DXF file ({type(first).__name__}: {_one_line(first)})")
+    return doc, f"{path}: the file is damaged ({_one_line(first)}); read in ezdxf's recover mode, {len(auditor.fixes)} fixes"
 
 
 def read_drawing(path: str | Path, *, layers=(), units: str | None = None, tol_mm: float = 0.001) -> DrawingEdges:
