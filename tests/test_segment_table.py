@@ -81,7 +81,7 @@ def test_constant_feed_samples_are_path_steps_block_by_block(scheme, accel, sett
     """Every sample as path_steps and point_at/arc_points give it for its
     block alone, the block's end on its last sample, the settle holds after a
     rapid that precedes a cut and at the end."""
-    prog = random_program(11, n=30, zero_lines=accel is None)  # a ramp needs a length
+    prog = random_program(11, n=30)  # zero-length lines too: one sample each, also with ramps
     ts = 1e-3
     it = Interpolator(prog, 1_000_000, scheme, accel_m_s2=accel, settle_s=settle_s)
     n_settle = int(math.ceil(settle_s / ts - 1e-9)) if settle_s > 0 else 0

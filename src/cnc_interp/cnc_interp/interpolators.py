@@ -128,8 +128,8 @@ def sampling_period_ns(
 
 
 def _step_count(length: float, feed: float, ts: float, accel: float | None) -> int:
-    if accel is None:
-        t = length / feed
+    if accel is None or length <= 0.0:
+        t = length / feed  # a zero-length move: one sample, no ramp
     else:
         v = min(feed, math.sqrt(accel * length))
         t = length / v + v / accel
@@ -149,7 +149,7 @@ def path_steps(length: float, feed: float, ts: float, accel: float | None = None
     and ends at rest, time-scaled to end exactly on sample n.
     """
     n = _step_count(length, feed, ts, accel)
-    if accel is None:
+    if accel is None or length <= 0.0:
         return length * np.arange(1, n + 1) / n
     v = min(feed, math.sqrt(accel * length))
     ta = v / accel
@@ -385,8 +385,9 @@ class Interpolator:
             s = L * j / n.astype(float)[segi]
         else:
             acc, ts = self.accel_m_s2, self.ts_s
-            v = [min(f, math.sqrt(acc * ln)) for f, ln in zip(t.feed_m_s.tolist(), t.length.tolist())]
-            ta = [vi / acc for vi in v]
+            # per block as path_steps; a zero-length block (one sample at its start, no ramp) gives s = 0 here too
+            v = [min(f, math.sqrt(acc * ln)) if ln > 0.0 else 1.0 for f, ln in zip(t.feed_m_s.tolist(), t.length.tolist())]
+            ta = [vi / acc if ln > 0.0 else 0.0 for vi, ln in zip(v, t.length.tolist())]
             T = [ln / vi + tai for ln, vi, tai in zip(t.length.tolist(), v, ta)]
             scale = [Ti / (ni * ts) for Ti, ni in zip(T, n_steps)]
             v, ta, T, scale = (np.asarray(c, dtype=float)[segi] for c in (v, ta, T, scale))
