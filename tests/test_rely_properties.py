@@ -1,9 +1,11 @@
 """Issue 9, acceptance: property-based input fuzzing (hypothesis, pinned).
 
 Random bytes and random token soup go into the G-code reader, the machine
-YAML reader and the CSV/IGES point readers (and blocks of well-formed G-code
-words, most of which run, into the G-code reader); random numbers go into every
-numeric option of cnc-batch, cnc-sim, cnc-replay, cnc-study and cnc-compare.
+YAML reader, the CSV/IGES point readers and the DXF reader (and blocks of
+well-formed G-code words, most of which run, into the G-code reader); random
+numbers go into every numeric option of cnc-batch, cnc-sim, cnc-replay,
+cnc-study and cnc-compare (the planner's, cutter compensation's and DXF
+drawings' where they apply).
 The one property everywhere: the answer is a result, or a ``ValueError``
 whose message is one line naming the file (and line) or the option; never
 another exception (a traceback), and never longer than the stated bound
