@@ -63,6 +63,19 @@ def test_overflowing_values_are_refused(batch, argv, needles):
     assert_one_line(batch(*argv), *needles)
 
 
+@pytest.mark.parametrize("argv, needles", [
+    (["--feed=-1"], ["--feed", "mm/min", "-1"]),
+    (["--ts=-1"], ["--ts", "ms", "-1"]),
+    (["--ts=0"], ["--ts", "ms"]),  # was the paper rule, silently
+    (["--diameter", "1e308"], ["--diameter", "mm"]),
+    (["--kcc", "nan"], ["--kcc"]),
+])
+def test_cnc_study_answers_in_the_units_typed_before_any_run(run, argv, needles):
+    from cnc_analysis.cli.study import main
+
+    assert_one_line(run(main, "--sweep", "kpy_ratio=1", *argv), *needles)
+
+
 def test_ts_without_the_fixed_rule_is_refused(batch):
     assert_one_line(batch("--ts", "5"), "--ts 5 ms", "--ts-rule fixed")
 

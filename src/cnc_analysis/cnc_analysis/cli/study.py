@@ -18,6 +18,7 @@ import numpy as np
 from cnc_axis_drive.cross_coupling import CrossCouplingParams
 from cnc_interp.dxf_cli import add_dxf_arguments, dxf_options_from_args, is_dxf
 
+from cnc_analysis.cli.option_checks import check_run_options
 from cnc_analysis.io.outdir import check_out_dir, make_out_dir
 from cnc_analysis.presentation.progress import progress
 from cnc_analysis.presentation.study_plot import plot_study
@@ -189,6 +190,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     warnings.simplefilter("default")
     try:
+        check_run_options(args)  # --diameter, --feed, --ts, --kcc in the units typed, before any work
         if args.out is not None:
             check_out_dir(args.out)  # before any work: a study never writes into an existing directory
         if args.part is not None:
