@@ -47,7 +47,10 @@ def per_object_outside_sign(program) -> float:
 
 
 @pytest.mark.parametrize("seed", range(4))
-def test_columns_and_points_are_the_objects_own(seed):
+def test_columns_and_points_are_the_objects_own(seed, monkeypatch):
+    from cnc_interp import segment_table
+
+    monkeypatch.setattr(segment_table, "CHUNK", 7)  # the outside sign's points in many chunks
     prog = random_program(seed)
     t = prog.table
     assert prog.table is t  # built once

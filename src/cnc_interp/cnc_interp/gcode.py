@@ -62,10 +62,6 @@ class ParsedProgram:
     end_line: int | None = None
 
 
-#: from this many segments on, the objects read are frozen out of the garbage collector's scans
-FREEZE_SEGMENTS = 10_000
-
-
 def parse_gcode(
     text: str,
     name: str = "<string>",
@@ -153,18 +149,13 @@ def parse_gcode(
                      program_dir=Path(source).parent if source else None)
     # the blocks and segments are many small long-lived objects without
     # cycles: the cyclic garbage collector would rescan them again and again
-    # (time growing faster than the program); it is off while reading, and a
-    # large program's objects are then moved out of its reach (gc.freeze:
-    # else its first collections after the reading walk all of them, about
-    # 20 us per block)
+    # (time growing faster than the program); it is off while reading
     was_enabled = gc.isenabled()
     gc.disable()
     try:
         main = it.load(src, text)
         it.run(main)
     finally:
-        if len(it.segments) >= FREEZE_SEGMENTS:
-            gc.freeze()
         if was_enabled:
             gc.enable()
     end_line = None

@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+CHUNK = 1 << 15  # segments per pass of outside_sign
+
 
 @dataclass(frozen=True, eq=False)
 class SegmentTable:
@@ -134,8 +136,10 @@ def outside_sign(t: SegmentTable) -> float:
     cut = np.flatnonzero(~t.rapid)
     if cut.size == 0:
         return 1.0
-    s = linspace_16(t.length[cut])
-    p = points_at(t, np.repeat(cut, 16), s.ravel())
+    p = np.empty((16 * cut.size, 2))
+    for c0 in range(0, cut.size, CHUNK):  # the points in chunks: the temporaries stay small
+        c = cut[c0:c0 + CHUNK]
+        p[16 * c0:16 * (c0 + c.size)] = points_at(t, np.repeat(c, 16), linspace_16(t.length[c]).ravel())
     area = 0.5 * np.sum(p[:-1, 0] * p[1:, 1] - p[1:, 0] * p[:-1, 1])
     area += 0.5 * (p[-1, 0] * p[0, 1] - p[0, 0] * p[-1, 1])
     return 1.0 if area >= 0 else -1.0
