@@ -438,29 +438,43 @@ class Interpolator:
     def _build_planned(self, pts, seg, along, n_settle):
         """The planned profile at the samples, runs between stops each ending
         on a sample; the pierce dwell after a rapid that precedes a cut."""
+        from .budget import check_samples
         from .planner import plan
+        from .planner.jerk_filter import centre_index, moving_average
 
-        self.plan = plan(self.program, self.planner)
+        self.plan = plan(self.program, self.planner, self.ts_s)
         ps = self.plan.sample(self.ts_s)
+        n_filter = self.plan.filter_samples
+        check_samples(ps.pos.shape[0] + ps.run_end.size * (n_filter - 1 + n_settle), self.ts_s)
         pos = ps.pos
         if self.scheme != "exact":
             pos = pos.copy()
             pc = self.plan.pieces
             segs = self.program.segments
+            seg_s0 = np.concatenate([[0.0], np.cumsum([sg.length for sg in segs])])  # programmed path position
             for p in np.flatnonzero(pc.is_arc & ~pc.blend):
                 idx = np.flatnonzero(ps.piece == p)
                 if idx.size:
                     arc = segs[int(pc.seg[p])]
-                    s_local = ps.path_s[idx] - pc.sp0[p]
+                    s_local = ps.path_s[idx] - seg_s0[int(pc.seg[p])]  # from the arc's programmed start
                     pos[idx] = arc_points(arc, s_local, self.scheme, self.n_arc_correction)
         rapid = self.plan.pieces.rapid
         speed = [np.zeros(1)]
         lo = 0
+        prev = np.asarray(self.program.start, dtype=float)
         for r, e in enumerate(ps.run_end.tolist()):
-            pts.append(pos[lo:e + 1])
-            seg.append(ps.segment[lo:e + 1])
-            along.append(ps.path_s[lo:e + 1])
-            speed.append(ps.speed[lo:e + 1])
+            if n_filter > 1:  # the jerk filter (planner/jerk_filter.py), run by run
+                c = lo + centre_index(e + 1 - lo, n_filter)
+                pts.append(moving_average(pos[lo:e + 1], prev, pos[e], n_filter))
+                seg.append(ps.segment[c])
+                along.append(ps.path_s[c])
+                speed.append(moving_average(ps.speed[lo:e + 1], 0.0, 0.0, n_filter))
+            else:
+                pts.append(pos[lo:e + 1])
+                seg.append(ps.segment[lo:e + 1])
+                along.append(ps.path_s[lo:e + 1])
+                speed.append(ps.speed[lo:e + 1])
+            prev = pos[e]
             lo = e + 1
             nxt = r + 1 < ps.run_end.size and not rapid[int(ps.run_first_piece[r + 1])]
             if n_settle and nxt and rapid[int(ps.run_last_piece[r])]:

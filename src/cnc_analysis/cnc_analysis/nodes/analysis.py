@@ -13,10 +13,10 @@ the interpolator never runs more than a window ahead of it.
 
 Per message the executor only queues the raw bytes (for the bag, written by
 a thread of its own, and for the analysis); the samples are decoded, stored,
-paired and their contour error computed per acknowledged block with numpy
-(:func:`cnc_interp.ros.cdr.parse_joint_states`), and the block's contour
-errors go out as CDR bytes made in one array. On Ctrl-C it
-closes the bag (so it opens and holds every sample recorded so far) and writes
+paired and acknowledged per block of ACK_EVERY samples with numpy
+(:func:`cnc_interp.ros.cdr.parse_joint_states`); their contour error is
+computed per CE_BLOCK samples and goes out as CDR bytes made in one array.
+On Ctrl-C it closes the bag (so it opens and holds every sample recorded so far) and writes
 a summary of the complete samples, marked ``"interrupted": true``.
 """
 
@@ -39,7 +39,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt64
 
 from cnc_interp.ros import contract as c
-from cnc_interp.ros.cdr import Vector3StampedEncoder, frame_id_of, header_stamp_ns, parse_joint_states
+from cnc_interp.ros.cdr import Vector3StampedEncoder, frame_id_of, header_stamp_ns, pack_uint64, parse_joint_states
 from cnc_interp.ros.main import run_node
 from cnc_interp.runspec import RunSpec
 
@@ -339,7 +339,7 @@ class AnalysisNode(Node):
         if hi - 1 > self.acked and (flush or end or hi - 1 - self.acked >= self.block):
             self.acked = hi - 1
             self.last_progress = time.monotonic()
-            self.pub_ack.publish(UInt64(data=c.ack_word(self.acked, self.run_id)))
+            self.pub_ack.publish(pack_uint64(c.ack_word(self.acked, self.run_id)))
         lo = self.ce_done
         if hi > lo and (flush or end or hi - lo >= self.ce_block):
             pts = np.column_stack([s.fb["x"][lo:hi, FB_LOAD], s.fb["y"][lo:hi, FB_LOAD]])
@@ -397,7 +397,7 @@ class AnalysisNode(Node):
                 return
             if self.acked >= 0:
                 # re-send the acknowledgement now and then: a lost one must not stall the run
-                self.pub_ack.publish(UInt64(data=c.ack_word(self.acked, self.run_id)))
+                self.pub_ack.publish(pack_uint64(c.ack_word(self.acked, self.run_id)))
         if self.stream_t0 is None and self.received[c.TOPIC_SETPOINT]:
             # the stall clock starts with the stream, not with this node
             self.stream_t0 = time.monotonic()

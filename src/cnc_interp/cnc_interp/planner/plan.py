@@ -5,10 +5,13 @@ Per piece the speed cap and the tangential acceleration are:
 
 - line of direction ``t``: ``vc = min(F, min_i vmax_i/|t_i|)``,
   ``a = min_i amax_i/|t_i|``; rapids at the rapid rate instead of F;
-- arc of radius ``R`` (programmed or blend): with the isotropic bounds
-  ``vmax = min_i vmax_i``, ``amax = min_i amax_i`` (the direction turns)::
+- arc of radius ``R`` (programmed or blend): with the isotropic bound
+  ``amax = min_i amax_i`` (the direction turns) and ``v_dirs`` the speed
+  every direction of the arc allows (``min_i vmax_i`` on a whole circle;
+  programmed arcs are split into chunks of at most pi/32, each with its
+  own, :mod:`.arcs`)::
 
-      vc = min(F, vmax, sqrt(a_n R)),   a_n = (sqrt 3 / 2) amax
+      vc = min(F, v_dirs, sqrt(a_n R)),   a_n = (sqrt 3 / 2) amax
       a  = sqrt(amax^2 - (vc^2 / R)^2)          (>= amax / 2)
 
   so that the tangential and the normal acceleration together,
@@ -22,8 +25,11 @@ stop (junction speed 0); each run is stretched by ``sigma = T / (n Ts) <= 1``
 ``sigma``, accelerations by ``sigma^2``, so the limits still hold.
 
 With ``jmax`` set, ``exact-stop`` runs every block as a jerk-limited
-S-curve (ruckig) from rest to rest; the other modes are acceleration-limited
-(as LinuxCNC 2.9's planner) and ignore ``jmax``.
+S-curve (ruckig) from rest to rest; ``blend`` stays acceleration-limited
+here and the interpolator averages its sampled runs over ``2 amax / jmax``
+(:mod:`.jerk_filter`), so it plans for a sampling period: its blends keep
+the filter's rounding free of P. ``junction-deviation`` (grbl's velocity
+steps at the junctions) has no jerk limit and refuses one.
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .arcs import arc_speed_caps, split_arcs
 from .blend import Pieces, build_pieces
 from .config import PlannerConfig
 from .junction import junction_deviation_speed, plan_junction_speeds, window_caps
@@ -65,6 +72,8 @@ class Plan:
     v_junction: np.ndarray  # n + 1 [m/s]
     profile: Trapezoids | None
     durations: np.ndarray  # per piece [s] (before the stretch)
+    filter_samples: int = 1  # the jerk filter's length L [samples] (1: none)
+    ts_s: float | None = None  # the sampling period the plan was made for (blend with jmax)
 
     @property
     def n_pieces(self) -> int:
@@ -121,40 +130,140 @@ class Plan:
         return rest_to_rest_samples(self, p, t)
 
 
-def piece_limits(pieces: Pieces, config: PlannerConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Speed cap and tangential acceleration of every piece (module docstring)."""
+def piece_limits(pieces: Pieces, config: PlannerConfig, directional: bool = True,
+                 normal_share: float = ARC_NORMAL_SHARE) -> tuple[np.ndarray, np.ndarray]:
+    """Speed cap and tangential acceleration of every piece (module
+    docstring); ``directional`` False: arcs at ``min_i vmax_i`` all round;
+    ``normal_share`` the share ``a_n / amax`` an arc may spend on ``v^2/R``."""
     lim = config.limits
     feed = np.where(pieces.rapid, lim.rapid_m_s, pieces.feed)
     vc_line = np.minimum(feed, lim.v_along(pieces.u))
     a_line = lim.a_along(pieces.u)
     R = np.where(pieces.is_arc, pieces.radius, 1.0)
     a_iso = lim.a_iso_m_s2
-    vc_arc = np.minimum(np.minimum(feed, lim.v_iso_m_s), np.sqrt(ARC_NORMAL_SHARE * a_iso * R))
+    v_dirs = arc_speed_caps(pieces, lim.vmax_m_s) if directional else lim.v_iso_m_s  # (arcs.py)
+    vc_arc = np.minimum(np.minimum(feed, v_dirs), np.sqrt(normal_share * a_iso * R))
     a_arc = np.sqrt(np.maximum(a_iso * a_iso - (vc_arc * vc_arc / R) ** 2, 0.25 * a_iso * a_iso))
     return np.where(pieces.is_arc, vc_arc, vc_line), np.where(pieces.is_arc, a_arc, a_line)
 
 
-def plan(program, config: PlannerConfig) -> Plan:
-    """Plan ``program`` (linear in its blocks)."""
+#: the shares a_n / amax the planner tries on arcs whose speed v^2/R caps (besides sqrt 3 / 2)
+ARC_NORMAL_SHARES_TRIED = (0.6, 0.35)
+ADAPT_STEPS = 3  # rounds of the monotone per-arc step of choose_arc_limits
+
+
+def choose_arc_limits(pieces, config, junction_caps):
+    """Each arc's speed cap and tangential acceleration belong together:
+    ``a_t = sqrt(amax^2 - (vc^2/R)^2)``, so a higher cap costs acceleration,
+    which only pays where the machine cruises. Candidates (each legal on its
+    own): the isotropic caps (``min_i vmax_i``, ``a_n = (sqrt 3/2) amax``);
+    those with the chunks the first plan crosses at their cap from end to end
+    raised to what their directions allow (:mod:`.arcs`); smaller normal
+    shares :data:`ARC_NORMAL_SHARES_TRIED` on every arc (a slower top speed
+    on a small arc, a faster ramp); and per arc the smallest share whose cap
+    still allows the peak speed the first plan reaches on it (that plan stays
+    legal with the larger a_t, so the passes only go faster). Each candidate
+    is planned; per run between two stops (the runs plan independently) the
+    fastest is kept."""
+    vc0, acc0 = piece_limits(pieces, config, directional=False)
+    if not np.any(pieces.is_arc):
+        return vc0, acc0  # lines only: one candidate, no trial plans
+    vc1, acc1 = piece_limits(pieces, config, directional=True)
+
+    def plan_of(vc, acc):
+        vj = plan_junction_speeds(junction_caps(vc, acc), acc, pieces.length)
+        return vj, Trapezoids.of(vj[:-1], vj[1:], vc, acc, pieces.length)
+
+    vj0, prof0 = plan_of(vc0, acc0)
+    t0 = prof0.duration
+    run = np.concatenate([[0], np.cumsum(vj0[1:-1] == 0.0)])  # run number of each piece
+    cands = [(vc0, acc0, t0)]
+    full = (vj0[:-1] >= vc0 * (1 - 1e-9)) & (vj0[1:] >= vc0 * (1 - 1e-9))
+    up = full & (vc1 > vc0)
+    if np.any(up):
+        vc, acc = np.where(up, vc1, vc0), np.where(up, acc1, acc0)
+        cands.append((vc, acc, plan_of(vc, acc)[1].duration))
+    # per arc the smallest share whose cap still allows the speeds the first plan reaches on it: that plan
+    # stays legal with the larger a_t, so the passes can only go faster (a monotone step)
+    shares = [piece_limits(pieces, config, directional=False, normal_share=k) for k in ARC_NORMAL_SHARES_TRIED]
+    for vc, acc in shares:
+        if np.any(vc < vc0):
+            cands.append((vc, acc, plan_of(vc, acc)[1].duration))
+    vc_ad, acc_ad, prof = vc0, acc0, prof0
+    for _ in range(ADAPT_STEPS):
+        changed = False
+        for vc, acc in shares:  # decreasing shares: the last that fits is the smallest
+            fits = pieces.is_arc & (vc >= prof.vp * (1 + 1e-12)) & (acc > acc_ad)
+            if np.any(fits):
+                vc_ad, acc_ad, changed = np.where(fits, vc, vc_ad), np.where(fits, acc, acc_ad), True
+        if not changed:
+            break
+        prof = plan_of(vc_ad, acc_ad)[1]
+        cands.append((vc_ad, acc_ad, prof.duration))
+    if len(cands) == 1:
+        return vc0, acc0
+    times = np.array([np.bincount(run, t, minlength=run[-1] + 1) for _, _, t in cands])
+    best = np.argmin(times, axis=0)[run]  # per piece: its run's fastest candidate
+    vc = np.choose(best, [c[0] for c in cands])
+    acc = np.choose(best, [c[1] for c in cands])
+    return vc, acc
+
+
+def jerk_filter_margin(config: PlannerConfig, ts_s: float | None) -> tuple[int, float]:
+    """``(L, delta)``: the jerk filter's length [samples] and its rounding
+    bound [m] for ``blend`` with ``jmax`` (``(1, 0)`` otherwise)."""
+    from .jerk_filter import deviation_bound_m, window_samples
+
+    lim = config.limits
+    if config.mode != "blend" or lim.jmax_m_s3 is None:
+        return 1, 0.0
+    if ts_s is None or not ts_s > 0:
+        raise ValueError("blend with jmax plans for a sampling period (its jerk filter): pass ts_s")
+    delta = deviation_bound_m(lim, ts_s)
+    return (1, 0.0) if delta == 0.0 else (window_samples(lim, ts_s), delta)
+
+
+def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
+    """Plan ``program`` (linear in its blocks); ``ts_s`` [s] is needed by
+    ``blend`` with ``jmax`` only (its jerk filter, :func:`jerk_filter_margin`)."""
     if not config.active:
         raise ValueError("planner 'none' has no plan: the interpolator runs the paper's constant feed")
     lim = config.limits
+    n_filter, margin = jerk_filter_margin(config, ts_s)
+
+    def refuse_tol(p_m, seg_index, own):
+        from .jerk_filter import tolerance_error
+
+        where = (f"G64 P at line {getattr(program.segments[seg_index], 'line_no', 0)}" if own
+                 else "--blend-tol, or the preset's path_tol_m")
+        raise ValueError(tolerance_error(lim, ts_s, p_m, where))
+
     pieces = build_pieces(
         program, config.mode, config.p_m, config.q_m,
-        jd_cap=lambda th, to, ti, d: junction_deviation_speed(th, to, ti, d, lim),
+        jd_cap=lambda th, to, ti, d: junction_deviation_speed(th, to, ti, d, lim), p_margin_m=margin,
+        refuse_tol=refuse_tol,
     )
-    vc, acc = piece_limits(pieces, config)
+    group = None
+    jerk_stop = config.mode == "exact-stop" and lim.jmax_m_s3 is not None
+    if not jerk_stop:  # ruckig: one move per block
+        pieces, group = split_arcs(pieces)
     n = len(pieces)
-    cap = np.zeros(n + 1)
-    cap[1:n] = np.minimum(np.minimum(pieces.cap_after[:-1], vc[:-1]), vc[1:])
-    cap = np.minimum(cap, window_caps(acc, pieces.length, config.lookahead_blocks))
-    jerk = None
-    if config.mode == "exact-stop" and lim.jmax_m_s3 is not None:
+    vc, acc = piece_limits(pieces, config, directional=not jerk_stop)
+
+    def junction_caps(vc, acc):
+        cap = np.zeros(n + 1)
+        cap[1:n] = np.minimum(np.minimum(pieces.cap_after[:-1], vc[:-1]), vc[1:])
+        return np.minimum(cap, window_caps(acc, pieces.length, config.lookahead_blocks, group))
+
+    if jerk_stop:
         from .scurve import scurve_durations, scurve_limits
 
         vc, acc, jerk = scurve_limits(pieces, vc, acc, lim)
         vj = np.zeros(n + 1)
         return Plan(config, pieces, vc, acc, jerk, vj, None, scurve_durations(pieces.length, vc, acc, jerk))
+    vc, acc = choose_arc_limits(pieces, config, junction_caps)
+    cap = junction_caps(vc, acc)
     vj = plan_junction_speeds(cap, acc, pieces.length)
     prof = Trapezoids.of(vj[:-1], vj[1:], vc, acc, pieces.length)
-    return Plan(config, pieces, vc, acc, None, vj, prof, prof.duration)
+    return Plan(config, pieces, vc, acc, None, vj, prof, prof.duration, n_filter,
+                ts_s if n_filter > 1 else None)
