@@ -3,7 +3,34 @@ planner tests (shipped programs and LinuxCNC's samples)."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
+
+from cnc_interp.gcode import parse_program, read_program
+from cnc_interp.interpolators import Interpolator
+from cnc_interp.planner import PlannerConfig
+
+TS_NS = 500_000  # the planner tests' sample period: 0.5 ms
+
+
+def program(path):
+    """A G-code file as a Program, its warnings (feed defaults, ...) silenced."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return read_program(path)
+
+
+def gcode(text):
+    """G-code text as a Program, its warnings silenced."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return parse_program(text)
+
+
+def interp(prog, mode, limits, ts_ns=TS_NS, **kw):
+    """The interpolator on `prog` with the planner in `mode` under `limits`, no dwells."""
+    return Interpolator(prog, ts_ns, planner=PlannerConfig(mode, limits, **kw), settle_s=0.0)
 
 
 def fd(pos, ts, order):

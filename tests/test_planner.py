@@ -3,39 +3,20 @@ differences of the setpoints, the tolerance P, exact stops, the trapezoid and
 blend closed forms, grbl's junction speed, and toppra's time optimum."""
 
 import math
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from cnc_analysis.simulation.machine import load_machine
-from cnc_interp.gcode import parse_program, read_program
 from cnc_interp.geometry import Line, Program
-from cnc_interp.interpolators import Interpolator
 from cnc_interp.planner import MachineLimits, PlannerConfig, plan
 from cnc_interp.planner.blend import build_pieces
-from plannerutil import assert_exact_stops, assert_within_limits, distance_to_program, fd
+from plannerutil import assert_exact_stops, assert_within_limits, distance_to_program, fd, gcode, interp, program
 
 PROGRAMS = sorted((Path(__file__).resolve().parents[1] / "src/cnc_bringup/cnc_bringup/programs").glob("*.ngc"))
 MM = 1e-3
-TS_NS = 500_000
 
-
-def program(path):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return read_program(path)
-
-
-def gcode(text):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return parse_program(text)
-
-
-def interp(prog, mode, limits, ts_ns=TS_NS, **kw):
-    return Interpolator(prog, ts_ns, planner=PlannerConfig(mode, limits, **kw), settle_s=0.0)
 
 
 LIMITS = {name: load_machine(name).limits for name in ("paper", "mismatched", "linuxcnc")}

@@ -4,24 +4,16 @@ dense sampling of the directions, the limits by finite differences, toppra's
 optimum, and the look-ahead window counted in programmed blocks."""
 
 import math
-import warnings
 
 import numpy as np
 import pytest
 
-from cnc_interp.gcode import parse_program
 from cnc_interp.interpolators import Interpolator
 from cnc_interp.planner import MachineLimits, PlannerConfig, plan
 from cnc_interp.planner.arcs import CHUNK_RAD, arc_speed_caps
-from plannerutil import assert_within_limits, distance_to_program
+from plannerutil import assert_within_limits, distance_to_program, gcode
 
 MM = 1e-3
-
-
-def gcode(text):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return parse_program(text)
 
 
 # a full circle of R 50 mm at F36000 (600 mm/s, beyond both axes' vmax), then a line

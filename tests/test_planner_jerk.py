@@ -5,40 +5,21 @@ program, the tolerance P, the filtered trapezoid against ruckig's
 time-optimal S-curve, and the refusals."""
 
 import math
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from cnc_analysis.simulation.machine import load_machine
-from cnc_interp.gcode import parse_program, read_program
 from cnc_interp.geometry import Line, Program
-from cnc_interp.interpolators import Interpolator
 from cnc_interp.planner import MachineLimits, PlannerConfig, plan
 from cnc_interp.planner.jerk_filter import deviation_bound_m, window_samples
-from plannerutil import assert_within_limits, distance_to_program, fd
+from plannerutil import assert_within_limits, distance_to_program, fd, gcode, interp, program
 
 PROGRAMS = sorted((Path(__file__).resolve().parents[1] / "src/cnc_bringup/cnc_bringup/programs").glob("*.ngc"))
 MM = 1e-3
-TS_NS = 500_000
 JMAX = (600.0, 400.0)  # m/s^3, different per axis: the window is the larger 2 amax_i / jmax_i
 
-
-def program(path):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return read_program(path)
-
-
-def gcode(text):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return parse_program(text)
-
-
-def interp(prog, mode, limits, ts_ns=TS_NS, **kw):
-    return Interpolator(prog, ts_ns, planner=PlannerConfig(mode, limits, **kw), settle_s=0.0)
 
 
 @pytest.mark.parametrize("preset", ["paper", "mismatched", "linuxcnc"])
