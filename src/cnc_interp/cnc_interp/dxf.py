@@ -262,6 +262,9 @@ def _load(path: Path):
     return doc, f"{path}: the file is damaged ({_one_line(first)}); read in ezdxf's recover mode, {len(auditor.fixes)} fixes"
 
 
+MIN_TOL_MM = 1e-6  # 1 nm
+
+
 def read_drawing(path: str | Path, *, layers=(), units: str | None = None, tol_mm: float = 0.001) -> DrawingEdges:
     """The edges [mm] of the drawing at ``path`` (module doc).
 
@@ -275,6 +278,8 @@ def read_drawing(path: str | Path, *, layers=(), units: str | None = None, tol_m
     path = Path(path)
     if not (math.isfinite(tol_mm) and tol_mm > 0):
         raise DxfError(f"--dxf-tol must be > 0 [mm], got {tol_mm!r}")
+    if tol_mm < MIN_TOL_MM:  # a smaller tolerance splits a curve into ever more biarcs: a hang, not a finer cut
+        raise DxfError(f"--dxf-tol must be >= {MIN_TOL_MM:g} [mm] (the G-code's own resolution is 1e-9 mm), got {tol_mm:g}")
     doc, repaired = _load(path)
     warn = [repaired] if repaired else []
     if units:

@@ -74,6 +74,8 @@ def write_gcode(cuts, feed_mm_min: float, header: list[str] = (), comp: tuple[st
     each cut from its lead-in on (module doc)."""
     if not (math.isfinite(feed_mm_min) and feed_mm_min > 0):
         raise ValueError(f"--feed must be > 0 [mm/min], got {feed_mm_min!r}")
+    if _num(feed_mm_min) == "0":  # written to 1e-9 mm/min: the program would say F0, which every reader refuses
+        raise ValueError(f"--feed must be >= 1e-9 [mm/min] (the G-code's resolution), got {feed_mm_min:g}")
     out = [_comment(h) for h in header]
     out += ["G21 G90 G17 G90.1 G94", f"F{_num(feed_mm_min)}"]
     for n, cut in enumerate(cuts, start=1):
