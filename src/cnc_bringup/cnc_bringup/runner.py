@@ -503,6 +503,7 @@ def replay_main(argv=None) -> int:
     ap.add_argument("--progress", choices=("auto", "on", "off"), default="auto")
     args = ap.parse_args(argv)
     try:
+        check_run_options(args)  # --kpy-ratio, --kcc, --timeout, --window in the units typed, before any work
         if args.out is not None:
             check_out_dir(args.out)  # before any work
         bag_path = args.bag / "bag" if (args.bag / "bag" / "metadata.yaml").is_file() else args.bag
