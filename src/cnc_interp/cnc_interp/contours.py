@@ -79,6 +79,10 @@ class CutOptions:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ContourError(f"{_OPTION_NAMES[name]} must be >= 0 [mm], got {v!r}")
+        for name in ("lead_in_mm", "lead_out_mm"):  # 1e-300 divided by zero, 1e9 mm ran for minutes
+            v = getattr(self, name)
+            if v and not 1e-6 <= v <= 1e6:
+                raise ContourError(f"{_OPTION_NAMES[name]} must be 0 (none) or between 1e-06 and 1e+06 [mm], got {v:g}")
         if not self.join_tol_mm > 0:
             raise ContourError(f"--join-tol must be > 0 [mm], got {self.join_tol_mm!r}")
         if self.start_at not in ("midpoint", "vertex"):
