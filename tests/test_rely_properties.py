@@ -399,3 +399,142 @@ def test_max_late_fraction_is_checked_before_start(small_memory, value):
         runner.prepare(args)
     except ValueError as exc:
         assert one_line(str(exc)) and "--max-late-fraction" in str(exc), str(exc)
+
+
+# ------------------------------------------------------------ cnc-gcode, cnc-advise, cnc-study, cnc-replay options
+
+
+def _one_line_naming(err: str, *names: str) -> bool:
+    """The error lines of stderr (warnings aside): exactly one, naming one of ``names``."""
+    lines = [ln for ln in err.splitlines() if ln.strip() and ": warning: " not in ln]
+    return len(lines) == 1 and one_line(lines[0]) and any(n in lines[0] for n in names)
+
+
+@pytest.fixture(scope="module")
+def small_dxf(tmp_path_factory):
+    """A plate with a hole and an elliptic cut-out (so --dxf-tol matters): cheap to read."""
+    import ezdxf
+
+    p = tmp_path_factory.mktemp("dxf") / "plate.dxf"
+    doc = ezdxf.new()
+    doc.header["$INSUNITS"] = 4
+    msp = doc.modelspace()
+    msp.add_lwpolyline([(0, 0), (40, 0), (40, 30), (0, 30)], close=True)
+    msp.add_circle((10, 15), 4)
+    msp.add_ellipse((28, 15), major_axis=(6, 0), ratio=0.5)
+    doc.saveas(p)
+    return p
+
+
+GCODE_OPTIONS = ["--feed", "--dxf-tol", "--join-tol", "--kerf", "--lead-in", "--lead-out"]
+
+
+@settings(FUZZ, max_examples=30)
+@given(option=st.sampled_from(GCODE_OPTIONS), value=NUMBERS, lead=st.sampled_from(["line", "arc"]))
+def test_cnc_gcode_options_give_gcode_or_one_line(small_dxf, capsys, option, value, lead):
+    from cnc_interp.dxf_cli import gcode_main
+
+    rc = gcode_main([str(small_dxf), f"{option}={_num(value)}", "--lead", lead])
+    err = capsys.readouterr().err
+    assert rc in (0, 2)
+    if rc == 2:
+        assert _one_line_naming(err, option, "plate.dxf"), err
+
+
+@pytest.fixture(scope="module")
+def circle_cloud(tmp_path_factory):
+    import numpy as np
+
+    from cnc_analysis.io.measured import write_csv_points
+
+    p = tmp_path_factory.mktemp("cloud") / "c.csv"
+    a = np.linspace(0, 2 * np.pi, 180, endpoint=False)
+    r = 22 + 0.004 * np.cos(2 * a - np.pi / 2)
+    write_csv_points(p, np.column_stack([r * np.cos(a), r * np.sin(a)]))
+    return p
+
+
+ADVISE_OPTIONS = ["--known-ks", "--diameter", "--feed", "--ts"]
+
+
+@settings(FUZZ, max_examples=25)
+@given(option=st.sampled_from(ADVISE_OPTIONS), value=NUMBERS, cx=NUMBERS)
+def test_cnc_advise_points_options_give_advice_or_one_line(small_memory, circle_cloud, capsys, option, value, cx):
+    """cnc-advise --points: --known-ks, --center and the test's --diameter, --feed, --ts."""
+    from cnc_analysis.cli.advise import main
+
+    argv = ["--points", str(circle_cloud), "--no-verify", f"{option}={_num(value)}", f"--center={_num(cx)},0"]
+    if option == "--ts":
+        argv += ["--ts-rule", "fixed"]
+    rc = main(argv)
+    err = capsys.readouterr().err
+    assert rc in (0, 2)
+    if rc == 2:
+        assert _one_line_naming(err, option, "--center", "c.csv", "Ts", "axis"), err
+
+
+class _Started(Exception):
+    """The study got past its checks (the sweep itself is not run here)."""
+
+
+STUDY_OPTIONS = ["--diameter", "--feed", "--ts", "--kcc", "--dxf-tol", "--join-tol", "--kerf", "--lead-in",
+                 "--lead-out"]
+
+
+@settings(FUZZ, max_examples=30)
+@given(option=st.sampled_from(STUDY_OPTIONS), value=NUMBERS)
+def test_cnc_study_options_give_a_study_or_one_line(monkeypatch, small_dxf, capsys, option, value):
+    """cnc-study's own numeric options (the sweep values have their own
+    property): refused with one line, or the study starts (stubbed here,
+    after building the drawing's program at the study's feed)."""
+    from cnc_analysis.cli import study
+
+    def started(machine, sweeps, **kw):
+        if kw.get("program_for_feed"):
+            kw["program_for_feed"](kw["feed_mm_min"])
+        raise _Started
+
+    monkeypatch.setattr(study, "run_study", started)
+    argv = [f"{option}={_num(value)}", "--sweep", "kpy_ratio=1,1.2"]
+    if option.startswith(("--dxf-", "--join-", "--lead-", "--kerf")):
+        argv += ["--program", str(small_dxf)]
+    try:
+        rc = study.main(argv)
+    except _Started:
+        return
+    err = capsys.readouterr().err
+    assert rc == 2 and _one_line_naming(err, option, "plate.dxf"), err
+
+
+@pytest.fixture(scope="module")
+def small_bag(tmp_path_factory):
+    """A bag as cnc-batch --bag writes it (10 mm circle, Ts 1 ms)."""
+    from cnc_analysis.io.bag_writer import write_result_bag
+    from cnc_analysis.simulation.batch import simulate
+    from cnc_analysis.simulation.machine import load_machine
+    from cnc_interp.geometry import circle_program
+    from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
+
+    m = load_machine("mismatched")
+    spec = RunSpec(ProgramSource.circle(10.0, 3000.0), InterpOptions(ts_rule="fixed", ts_s=1e-3, settle_s=0.05),
+                   m.blu_m, mode="batch")
+    r = simulate(circle_program(10.0, 3000.0), m, ts_rule="fixed", ts_s=1e-3, settle_s=0.05)
+    return write_result_bag(r, spec, tmp_path_factory.mktemp("bags") / "bag")
+
+
+REPLAY_OPTIONS = ["--kpy-ratio", "--kcc", "--timeout"]
+
+
+@settings(FUZZ, max_examples=12)
+@given(option=st.sampled_from(REPLAY_OPTIONS), value=NUMBERS, window=st.integers(-10**6, 10**6))
+def test_cnc_replay_options_are_checked_before_start(monkeypatch, small_bag, capsys, option, value, window):
+    """cnc-replay --kpy-ratio, --kcc, --timeout, --window: refused with one
+    line naming the option, or the graph would start (stubbed here)."""
+    from cnc_bringup import runner
+
+    monkeypatch.setattr(runner, "execute", lambda *a, **kw: 0)
+    rc = runner.replay_main([str(small_bag), f"{option}={_num(value)}", f"--window={window}"])
+    err = capsys.readouterr().err
+    assert rc in (0, 2)
+    if rc == 2:
+        assert _one_line_naming(err, option, "--window", "Ts", "axis", "unstable"), err

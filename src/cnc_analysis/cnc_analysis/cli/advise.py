@@ -26,6 +26,7 @@ from cnc_interp.geometry import MM, MM_PER_MIN
 
 from cnc_analysis.advice.advisor import advise_points, advise_result
 from cnc_analysis.cli.offline import resolve_bag
+from cnc_analysis.cli.option_checks import check_run_options
 from cnc_analysis.cli.run_args import add_run_arguments, fail, machine_from_args, print_warnings, run_spec_from_args
 from cnc_analysis.io.bags import result_from_bag
 from cnc_analysis.io.measured import read_points
@@ -47,6 +48,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     warnings.simplefilter("default")
     try:
+        check_run_options(args)  # --feed, --ts, --diameter ... in the units typed (was "ts_s ... [s]"), before any work
         if args.run is not None and args.points is not None:
             raise ValueError("give a recorded run or --points, not both")
         if args.points is not None:
