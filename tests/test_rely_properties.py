@@ -4,8 +4,9 @@ Random bytes and random token soup go into the G-code reader, the machine
 YAML reader, the CSV/IGES point readers and the DXF reader (and blocks of
 well-formed G-code words, most of which run, into the G-code reader); random
 numbers go into every numeric option of cnc-batch, cnc-sim, cnc-replay,
-cnc-study and cnc-compare (the planner's, cutter compensation's and DXF
-drawings' where they apply).
+cnc-study, cnc-compare, cnc-advise (--points) and cnc-gcode (the planner's,
+cutter compensation's and DXF drawings' where they apply; cnc-study's sweep
+and cnc-replay's graph are stubbed: only the checks before start are run).
 The one property everywhere: the answer is a result, or a ``ValueError``
 whose message is one line naming the file (and line) or the option; never
 another exception (a traceback), and never longer than the stated bound
