@@ -27,9 +27,11 @@ from .kernel import S_TH, encoder_reading
 PATH_NONE, PATH_LINE, PATH_ARC = 0.0, 1.0, 2.0  # line: q_x, q_y, t_x, t_y; arc: c_x, c_y, R, 0
 N_PATH = 5
 
+KCC_MAX = 100.0  # the largest cross-coupling gain accepted [1]
+
 _CC_SPECS = {
     # name: (unit, description, min, min_inclusive, max)
-    "kcc": ("1", "cross-coupling gain: metres of command per metre of contour error", 0.0, True, 100.0),
+    "kcc": ("1", "cross-coupling gain: metres of command per metre of contour error", 0.0, True, KCC_MAX),
     "delay_samples": ("sample", "0 = encoders of sample k (one controller), 1 = of sample k-1 (the graph)", 0.0, True, 1.0),
     "max_correction_m": ("m", "largest correction vector length", 0.0, False, math.inf),
 }

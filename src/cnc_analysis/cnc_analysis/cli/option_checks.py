@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import math
 
-MAX_KCC = 100.0  # CrossCouplingParams' own upper bound
+from cnc_axis_drive.cross_coupling import KCC_MAX
+
 MAX_DIAMETER_MM = 1e6  # 1 km: beyond any machine's travel, still far from float overflow
 
 #: option -> (attribute, unit, lower bound, lower bound allowed)
@@ -40,8 +41,8 @@ def check_run_options(args) -> None:
         if hasattr(args, attr):
             check_number(option, getattr(args, attr), unit, lo, lo_ok)
     k = getattr(args, "kcc", None)
-    if k is not None and k > MAX_KCC:
-        raise ValueError(f"--kcc must be <= {MAX_KCC:g} (metres of command per metre of contour error), got {k:g}")
+    if k is not None and k > KCC_MAX:
+        raise ValueError(f"--kcc must be <= {KCC_MAX:g} (metres of command per metre of contour error), got {k:g}")
     d = getattr(args, "diameter", None)
     if d is not None and d > MAX_DIAMETER_MM:
         raise ValueError(f"--diameter must be <= {MAX_DIAMETER_MM:g} [mm] (larger than any machine's travel), got {d:g}")
