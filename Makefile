@@ -6,7 +6,7 @@ VENV   ?= .venv
 REQ    ?= requirements.txt
 PY     := $(VENV)/bin/python
 PIP    := $(PY) -m pip
-PKGS   := src/cnc_interp src/cnc_axis_drive src/cnc_analysis src/cnc_bringup
+PKGS   := $(patsubst %/setup.py,%,$(sort $(wildcard src/*/setup.py)))
 ARGS   ?=
 
 .PHONY: all setup run batch test test-kilted bench clean

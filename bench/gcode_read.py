@@ -1,4 +1,4 @@
-"""G-code reading speed: blocks per second of ``cnc_interp.gcode.parse_gcode``
+"""G-code reading speed: blocks per second of ``cnc_interp.rs274.reader.parse_gcode``
 on CAM-like programs of 10^4, 10^5 and 10^6 blocks (lines and arcs with F
 and S words, as a laser post writes them), against a baseline run in the
 same process: a bare regex tokenizer over the same text (the least any
@@ -17,7 +17,7 @@ import math
 import re
 import time
 
-from cnc_interp.gcode import parse_gcode
+from cnc_interp.rs274.reader import parse_gcode
 
 SIZES = tuple(int(s) for s in __import__("os").environ.get("GCODE_BENCH_SIZES", "10000,100000,1000000").split(","))
 _TOKEN = re.compile(r"([A-Z])([+-]?(?:\d+\.?\d*|\.\d+))")

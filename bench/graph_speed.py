@@ -41,7 +41,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from cnc_interp.ros import contract as c
+from cnc_ros import contract as c
 
 ROLE_CODE = r'''
 import sys, time
@@ -49,8 +49,8 @@ import rclpy
 from rclpy.context import Context
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt64
-from cnc_interp.ros import contract as c
-from cnc_interp.ros.main import make_executor
+from cnc_ros import contract as c
+from cnc_ros.main import make_executor
 
 role, n, window = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 ctx = Context(); rclpy.init(context=ctx)
@@ -95,7 +95,7 @@ else:
     have = bytearray(n); upto = [0]; acked = [-1]
     def mk(bit):
         def cb(raw):
-            from cnc_interp.ros.cdr import parse_joint_state
+            from cnc_ros.cdr import parse_joint_state
             sec, nsec, *_ = parse_joint_state(raw)
             k = (sec * 10**9 + nsec) // 1000
             have[k] |= bit

@@ -23,10 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_analysis.simulation.machine import load_machine
-from cnc_interp.gcode import GCodeError, read_gcode, read_program
-from cnc_interp.geometry import Line, Program
-from cnc_interp.interpolators import Interpolator
+from cnc_analysis.model.machine import load_machine
+from cnc_interp.rs274.reader import GCodeError, read_gcode, read_program
+from cnc_interp.program.geometry import Line, Program
+from cnc_interp.interpolation.interpolators import Interpolator
 from cnc_interp.planner import PlannerConfig, plan
 from cnc_interp.planner.reference import toppra_time_s
 

@@ -18,9 +18,9 @@ import time
 import numpy as np
 
 from cnc_analysis.simulation.batch import make_interpolator, simulate
-from cnc_analysis.simulation.machine import load_machine
+from cnc_analysis.model.machine import load_machine
 from cnc_analysis.simulation.sweep import configure, simulate_many
-from cnc_interp.geometry import circle_program
+from cnc_interp.program.geometry import circle_program
 
 N_CONFIGS = 1000
 

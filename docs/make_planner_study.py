@@ -17,8 +17,8 @@ from matplotlib.figure import Figure
 from cnc_analysis.metrics.contour import run_contour_error
 from cnc_analysis.metrics.motion import motion_figures
 from cnc_analysis.simulation.batch import simulate_interpolated
-from cnc_analysis.simulation.machine import load_machine
-from cnc_interp.gcode import read_program
+from cnc_analysis.model.machine import load_machine
+from cnc_interp.rs274.reader import read_program
 from cnc_interp.planner import PlannerConfig
 from cnc_interp.runspec import InterpOptions
 

@@ -27,7 +27,7 @@ def ideal_params():
 
 @pytest.fixture
 def ideal_machine(ideal_params):
-    from cnc_analysis.simulation.machine import Machine
+    from cnc_analysis.model.machine import Machine
 
     return Machine(ideal_params, ideal_params, name="ideal paper")
 

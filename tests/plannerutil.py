@@ -7,8 +7,8 @@ import warnings
 
 import numpy as np
 
-from cnc_interp.gcode import parse_program, read_program
-from cnc_interp.interpolators import Interpolator
+from cnc_interp.rs274.reader import parse_program, read_program
+from cnc_interp.interpolation.interpolators import Interpolator
 from cnc_interp.planner import PlannerConfig
 
 TS_NS = 500_000  # the planner tests' sample period: 0.5 ms

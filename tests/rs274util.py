@@ -169,7 +169,7 @@ def _expand_arc(start, end, c, rot, feed):
 
 def our_moves(program) -> list:
     """A :class:`Program` as oracle moves (mm, mm/min; dwells in order)."""
-    from cnc_interp.geometry import Arc
+    from cnc_interp.program.geometry import Arc
 
     dw = {}
     for d in program.dwells:

@@ -9,7 +9,7 @@ from cnc_analysis.metrics import predict
 from cnc_analysis.metrics.contour import run_contour_error
 from cnc_analysis.metrics.iso230 import circle_metrics, hysteresis
 from cnc_analysis.metrics.summary import circle_samples
-from cnc_analysis.simulation.machine import AXES
+from cnc_analysis.model.machine import AXES
 
 SUMMARY_VERSION = 1
 
@@ -136,7 +136,7 @@ def legacy_json(result, extra: dict | None = None, stalled: dict | None = None) 
     """summary.json as the dict path wrote it (the analysis node added ``stalled`` last)."""
     import json
 
-    from cnc_interp.ros.contract import json_default
+    from cnc_ros.contract import json_default
 
     d = legacy_summary_dict(result, extra)
     if stalled is not None:

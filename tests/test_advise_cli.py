@@ -12,8 +12,8 @@ from cnc_analysis.cli.run_args import batch_main
 from cnc_analysis.io.measured import write_csv_points
 from cnc_analysis.metrics.summary import circle_samples
 from cnc_analysis.simulation.batch import simulate
-from cnc_analysis.simulation.machine import load_machine, preset_path
-from cnc_interp.geometry import circle_program
+from cnc_analysis.model.machine import load_machine, preset_path
+from cnc_interp.program.geometry import circle_program
 
 
 def closed_form_ks(p: dict) -> float:

@@ -5,10 +5,10 @@ import pytest
 
 from cnc_analysis.advice.advisor import advise_points, advise_result
 from cnc_analysis.simulation.batch import simulate
-from cnc_analysis.simulation.machine import load_machine
+from cnc_analysis.model.machine import load_machine
 from cnc_analysis.metrics.stability import BadlyDampedWarning
 from cnc_analysis.metrics.summary import circle_samples
-from cnc_interp.geometry import circle_program
+from cnc_interp.program.geometry import circle_program
 
 
 @pytest.mark.parametrize("ccw", [True, False])

@@ -44,7 +44,7 @@ def offers(info) -> dict:
 
 
 def test_every_topic_records_its_publishers_offers(info):
-    from cnc_interp.ros import contract as c
+    from cnc_ros import contract as c
 
     assert info["version"] == 8
     got = offers(info)

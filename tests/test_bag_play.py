@@ -50,8 +50,8 @@ def test_played_setpoints_give_fresh_drives_the_recorded_feedback(recorded):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import String
 
-    from cnc_interp.ros import contract as c
-    from cnc_interp.ros.cdr import header_stamp_ns
+    from cnc_ros import contract as c
+    from cnc_ros.cdr import header_stamp_ns
 
     with AnyReader([recorded / "bag"]) as r:
         conns = {x.topic: x for x in r.connections}
@@ -73,7 +73,7 @@ def test_played_setpoints_give_fresh_drives_the_recorded_feedback(recorded):
     with started(drives[0], env=ros_env()) as px, started(drives[1], env=ros_env()) as py:
         with ros_context() as ctx:
             node = rclpy.create_node("bag_player", context=ctx)
-            from cnc_interp.ros.main import make_executor
+            from cnc_ros.main import make_executor
 
             ex = make_executor(ctx)
             ex.add_node(node)

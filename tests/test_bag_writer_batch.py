@@ -63,7 +63,7 @@ def test_batched_bag_reads_back_every_message(tmp_path):
     with Reader(tmp_path / "bag") as r:
         back = [(c.topic, t, bytes(d)) for c, t, d in r.messages()]
     assert sorted(back, key=lambda m: m[1]) == back
-    from cnc_interp.ros import contract as c
+    from cnc_ros import contract as c
 
     # the bag holds the fully qualified names (the root namespace here) of the contract's topics
     assert sorted(back) == sorted((c.qualified(t), t_ns, d) for t, t_ns, d in msgs)

@@ -7,7 +7,7 @@ rclpy = pytest.importorskip("rclpy")
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from cnc_interp.ros.cdr import pack_vector3_stamped, parse_joint_state  # noqa: E402
+from cnc_ros.cdr import pack_vector3_stamped, parse_joint_state  # noqa: E402
 
 
 @pytest.mark.parametrize("names,frame", [(["x", "y"], ""), (["x", "x_load"], "base"), (["axis_with_long_name"], "odd7")])
@@ -44,7 +44,7 @@ def test_clock_and_uint64_bytes_equal_rclpy_and_rosbags():
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import UInt64
 
-    from cnc_interp.ros.cdr import pack_clock, pack_uint64
+    from cnc_ros.cdr import pack_clock, pack_uint64
 
     t = get_typestore(Stores.ROS2_JAZZY)
     for sec, nsec in [(0, 0), (12, 376_991_000), (2**31 - 1, 999_999_999)]:
@@ -70,7 +70,7 @@ def test_not_cdr_is_refused():
 # ---------------------------------------------------------------- encoders
 import numpy as np  # noqa: E402
 
-from cnc_interp.ros.cdr import (  # noqa: E402
+from cnc_ros.cdr import (  # noqa: E402
     JointStateEncoder, Vector3StampedEncoder, joint_state_layout, parse_joint_states,
 )
 

@@ -10,9 +10,9 @@ import pytest
 
 from cnc_analysis.simulation.batch import simulate
 from cnc_analysis.metrics.iso230 import circle_metrics
-from cnc_analysis.simulation.machine import Machine
+from cnc_analysis.model.machine import Machine
 from cnc_analysis.metrics.predict import mismatch_ellipse_m, radius_loss_m
-from cnc_interp.geometry import MM_PER_MIN, circle_program
+from cnc_interp.program.geometry import MM_PER_MIN, circle_program
 
 PAPER_TS_NS = 376_991
 
@@ -83,7 +83,7 @@ def test_identical_gains_draw_no_ellipse(ideal_machine):
 
 
 def test_mismatched_preset_rematched_by_kpy_1p5():
-    from cnc_analysis.simulation.machine import load_machine
+    from cnc_analysis.model.machine import load_machine
 
     m = load_machine("mismatched")
     ratio = m.x.ks_per_s / m.y.ks_per_s

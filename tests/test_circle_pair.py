@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 from cnc_analysis.simulation.batch import simulate
-from cnc_analysis.simulation.machine import load_machine
+from cnc_analysis.model.machine import load_machine
 from cnc_analysis.metrics.predict import mismatch_ellipse_m
 from cnc_analysis.metrics.summary import format_summary, summarize
-from cnc_interp.gcode import read_program
+from cnc_interp.rs274.reader import read_program
 
 PAIR = "src/cnc_bringup/cnc_bringup/programs/circle44_ccw_cw.ngc"
 

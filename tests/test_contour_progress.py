@@ -10,8 +10,8 @@ import pytest
 from cnc_analysis.metrics.contour import lag_window_m, run_contour_error
 from cnc_analysis.simulation.batch import simulate
 from cnc_analysis.metrics.contour import contour_error
-from cnc_analysis.simulation.machine import load_machine
-from cnc_interp.geometry import MM_PER_MIN, Arc, Line, Program
+from cnc_analysis.model.machine import load_machine
+from cnc_interp.program.geometry import MM_PER_MIN, Arc, Line, Program
 
 R = 0.022
 F = 2000 * MM_PER_MIN

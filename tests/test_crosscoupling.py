@@ -27,11 +27,11 @@ from cnc_analysis.simulation.batch import simulate
 from cnc_analysis.simulation.coupled import simulate_coupled
 from cnc_axis_drive.cross_coupling import CrossCouplingParams, cross_coupling_correction, path_row
 from cnc_analysis.metrics.iso230 import circle_metrics
-from cnc_analysis.simulation.machine import Machine, load_machine
+from cnc_analysis.model.machine import Machine, load_machine
 from cnc_analysis.metrics.predict import closed_loop_response
 from cnc_analysis.metrics.stability import UnstableSettingError
-from cnc_interp.geometry import MM_PER_MIN, Line, Program, circle_program
-from cnc_interp.interpolators import Interpolator
+from cnc_interp.program.geometry import MM_PER_MIN, Line, Program, circle_program
+from cnc_interp.interpolation.interpolators import Interpolator
 from cnc_analysis.metrics.contour import run_contour_error
 
 TS_NS = 1_000_000

@@ -59,7 +59,7 @@ def test_inductance_adds_a_fast_pole_only():
 
 def test_straight_line_zero_contour_error_and_tracking_share(ideal_machine):
     from cnc_analysis.simulation.batch import simulate
-    from cnc_interp.geometry import MM_PER_MIN, Line, Program
+    from cnc_interp.program.geometry import MM_PER_MIN, Line, Program
 
     phi = math.radians(30)
     feed = 3000 * MM_PER_MIN

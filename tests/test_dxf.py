@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 from ezdxf.math import Matrix44
 
-from cnc_interp.contours import CutOptions
-from cnc_interp.dxf_program import DxfOptions, DxfWarning, dxf_to_gcode, read_dxf_program
-from cnc_interp.gcode import parse_program
-from cnc_interp.geometry import MM, Arc, Line, Program
+from cnc_interp.drawing.contours import CutOptions
+from cnc_interp.drawing.to_gcode import DxfOptions, DxfWarning, dxf_to_gcode
+from cnc_interp.runspec import read_dxf_program
+from cnc_interp.rs274.reader import parse_program
+from cnc_interp.program.geometry import MM, Arc, Line, Program
 
 F = 2000.0
 
@@ -278,7 +279,7 @@ def _drop_names(s):
 
 def test_dxf_and_its_gcode_and_the_hand_gcode_give_the_same_samples(tmp_path, ideal_machine):
     from cnc_analysis.simulation.batch import simulate
-    from cnc_interp.dxf_cli import gcode_main
+    from cnc_interp.drawing.options import gcode_main
 
     dxf = plate(tmp_path)
     a = simulate(program(dxf, layers=["CUT"]), ideal_machine, ts_rule="fixed", ts_s=1e-3)
@@ -314,7 +315,7 @@ def test_graph_rebuilds_the_identical_program_from_run_info(tmp_path):
 def test_node_parameters_follow_the_flags():
     import argparse
 
-    from cnc_interp.dxf_cli import (LENGTH_FIELDS, OPTIONS, add_dxf_arguments, dxf_options_from_args,
+    from cnc_interp.drawing.options import (LENGTH_FIELDS, OPTIONS, add_dxf_arguments, dxf_options_from_args,
                                     dxf_options_from_params, node_parameters)
 
     ap = argparse.ArgumentParser()
@@ -638,7 +639,7 @@ def test_bad_options(tmp_path, capsys):
 
 def test_cnc_study_on_a_drawing_measures_its_circle_as_on_its_gcode(tmp_path, capsys):
     from cnc_analysis.cli.study import main as study_main
-    from cnc_interp.dxf_cli import gcode_main
+    from cnc_interp.drawing.options import gcode_main
 
     doc, msp = new_doc()
     msp.add_lwpolyline([(-15, -15), (15, -15), (15, 15), (-15, 15)], close=True)
@@ -654,7 +655,7 @@ def test_cnc_study_on_a_drawing_measures_its_circle_as_on_its_gcode(tmp_path, ca
     # the mismatched machine's 45-degree ellipse (F/2)|1/K_sx - 1/K_sy| on the part's D20 hole, gone at Kpy = 1.5 Kpx
     rows = [ln.split(",") for ln in a.splitlines()]
     col = rows[0].index("ellipse_amplitude_um")
-    from cnc_analysis.simulation.machine import load_machine
+    from cnc_analysis.model.machine import load_machine
 
     m = load_machine("mismatched")
     want = 0.5 * (2000 / 60) * abs(1 / m.x.ks_per_s - 1 / m.y.ks_per_s) * 1e3  # um

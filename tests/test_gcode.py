@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cnc_interp.gcode import GCodeError, GCodeWarning, parse_gcode, parse_program, read_program
-from cnc_interp.geometry import MM, MM_PER_MIN, Arc, Line
+from cnc_interp.rs274.reader import GCodeError, GCodeWarning, parse_gcode, parse_program, read_program
+from cnc_interp.program.geometry import MM, MM_PER_MIN, Arc, Line
 
 PROGRAMS = Path(__file__).resolve().parents[1] / "src" / "cnc_bringup" / "cnc_bringup" / "programs"
 
@@ -284,7 +284,7 @@ def test_contour_error_sign_is_continuous_at_a_concave_cw_fillet():
 
 @pytest.fixture(scope="module")
 def paper():
-    from cnc_analysis.simulation.machine import load_machine
+    from cnc_analysis.model.machine import load_machine
 
     return load_machine("paper")
 

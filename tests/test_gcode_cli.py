@@ -9,8 +9,8 @@ import warnings
 import pytest
 
 from cnc_analysis.cli.run_args import batch_main
-from cnc_interp.gcode import GCodeError, GCodeWarning, parse_defines, parse_gcode
-from cnc_interp.geometry import MM_PER_MIN
+from cnc_interp.rs274.reader import GCodeError, GCodeWarning, parse_defines, parse_gcode
+from cnc_interp.program.geometry import MM_PER_MIN
 
 PLASMA_LIKE = """G21
 G64 P0.01

@@ -11,10 +11,10 @@ from rclpy.parameter import Parameter  # noqa: E402
 
 from cnc_analysis.nodes.analysis import AnalysisNode  # noqa: E402
 from cnc_analysis.simulation.batch import simulate_interpolated  # noqa: E402
-from cnc_analysis.simulation.machine import load_machine  # noqa: E402
+from cnc_analysis.model.machine import load_machine  # noqa: E402
 from cnc_axis_drive.axis_drive_node import AxisDriveNode  # noqa: E402
-from cnc_interp.interpolator_node import InterpolatorNode  # noqa: E402
-from cnc_interp.ros.main import make_executor  # noqa: E402
+from cnc_interp.node.interpolator_node import InterpolatorNode  # noqa: E402
+from cnc_ros.main import make_executor  # noqa: E402
 from cnc_analysis.metrics.contour import run_contour_error  # noqa: E402
 from rosutil import ros_context, spin_until  # noqa: E402
 from summary_legacy import assert_live_summary_is_legacy  # noqa: E402
@@ -225,7 +225,7 @@ def test_presets_are_read_by_rcl_exactly_as_by_the_core(preset):
     the drive node ends up with the parameters the core reads."""
     from rclpy.context import Context
 
-    from cnc_analysis.simulation.machine import load_machine, preset_path
+    from cnc_analysis.model.machine import load_machine, preset_path
 
     m = load_machine(preset)
     ctx = Context()

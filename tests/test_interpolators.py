@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from cnc_interp.geometry import MM_PER_MIN, Arc, Line, Program, circle_program
-from cnc_interp.interpolators import (
+from cnc_interp.program.geometry import MM_PER_MIN, Arc, Line, Program, circle_program
+from cnc_interp.interpolation.interpolators import (
     SCHEMES, Interpolator, arc_error, arc_points, drift_per_revolution, path_steps, rotation_coefficients,
     sampling_period_ns,
 )

@@ -7,7 +7,7 @@ import pytest
 
 from cnc_analysis.metrics.iso230 import circle_metrics, fit_circle, hysteresis
 from cnc_analysis.metrics.contour import contour_error
-from cnc_interp.geometry import Arc, Line, Program
+from cnc_interp.program.geometry import Arc, Line, Program
 
 
 def ring(r, c=(0.0, 0.0), n=2000, amp=0.0, orient_deg=45.0, noise=0.0, seed=0):

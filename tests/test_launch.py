@@ -18,7 +18,7 @@ LAUNCH = ROOT / "src" / "cnc_bringup" / "launch" / "circle_test.launch.py"
 
 
 def test_preset_names_resolve_to_the_installed_presets():
-    from cnc_analysis.simulation.machine import load_machine
+    from cnc_analysis.model.machine import load_machine
 
     for name in ("paper", "mismatched"):
         p = Path(machine_params_file(name))

@@ -169,9 +169,9 @@ def test_compare_radial_measured_ellipse_against_simulated_circle():
     simulated circle test of the paper machine: both radial deviations on one
     angle grid, each about its own LSC centre."""
     from cnc_analysis.simulation.batch import simulate
-    from cnc_analysis.simulation.machine import load_machine
+    from cnc_analysis.model.machine import load_machine
     from cnc_analysis.metrics.summary import circle_samples
-    from cnc_interp.geometry import circle_program
+    from cnc_interp.program.geometry import circle_program
 
     res = simulate(circle_program(44.0, 2000.0), load_machine("paper"), ts_rule="fixed", ts_s=1e-3)
     amp, orient = 8e-3, 45.0  # mm

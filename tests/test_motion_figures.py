@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from cnc_analysis.metrics.motion import corners, energy_per_mm, laser_power
-from cnc_interp.gcode import parse_program
-from cnc_interp.geometry import Line, Program
-from cnc_interp.interpolators import Interpolator
+from cnc_interp.rs274.reader import parse_program
+from cnc_interp.program.geometry import Line, Program
+from cnc_interp.interpolation.interpolators import Interpolator
 from cnc_interp.planner import MachineLimits, PlannerConfig
 
 LIM = MachineLimits((0.2, 0.2), (2.0, 2.0))
@@ -68,7 +68,7 @@ def test_report_has_the_motion_section_and_plots(tmp_path):
     from cnc_analysis.metrics.summary import summarize
     from cnc_analysis.presentation.report import write_run_artifacts
     from cnc_analysis.simulation.batch import simulate_spec
-    from cnc_analysis.simulation.machine import load_machine
+    from cnc_analysis.model.machine import load_machine
     from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
     prog = tmp_path / "l.ngc"

@@ -17,11 +17,11 @@ from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
 
 from cnc_analysis.nodes.analysis import AnalysisNode  # noqa: E402
-from cnc_analysis.simulation.machine import load_machine, preset_path  # noqa: E402
+from cnc_analysis.model.machine import load_machine, preset_path  # noqa: E402
 from cnc_axis_drive.axis_drive_node import AxisDriveNode  # noqa: E402
-from cnc_interp.interpolator_node import InterpolatorNode, shop_units  # noqa: E402
-from cnc_interp.ros import contract as c  # noqa: E402
-from cnc_interp.ros.main import make_executor  # noqa: E402
+from cnc_interp.node.interpolator_node import InterpolatorNode, shop_units  # noqa: E402
+from cnc_ros import contract as c  # noqa: E402
+from cnc_ros.main import make_executor  # noqa: E402
 from rosutil import ros_context, ros_env, spin_until, started  # noqa: E402
 
 pytestmark = pytest.mark.timeout(120)
@@ -159,7 +159,7 @@ def test_interpolator_parameters_are_si_and_give_the_shop_units_back():
 LATE_PUB = """
 import sys, time, rclpy
 from sensor_msgs.msg import JointState
-from cnc_interp.ros import contract as c
+from cnc_ros import contract as c
 rclpy.init()
 n = rclpy.create_node("late_pub")
 pub = n.create_publisher(JointState, c.TOPIC_SETPOINT, c.data_qos(8))  # as the interpolator, a small window

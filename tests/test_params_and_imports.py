@@ -8,7 +8,7 @@ import textwrap
 
 import pytest
 
-from cnc_axis_drive.params import PARAM_SPECS, DriveParams, load_axis_params
+from cnc_axis_drive.params import PARAM_SPECS, DriveParams
 
 POSITIVE = [n for n, (_, _, lo, incl, _) in PARAM_SPECS.items() if lo == 0 and not incl]
 NON_NEGATIVE = [n for n, (u, _, lo, incl, _) in PARAM_SPECS.items() if lo == 0 and incl and u != "bool"]
@@ -60,14 +60,14 @@ def test_position_gain_as_kp_or_ks():
 
 
 def test_presets_load_and_say_what_they_are(tmp_path):
-    from cnc_analysis.simulation.machine import load_machine, preset_path
+    from cnc_analysis.model.machine import load_machine, preset_path
 
     paper = load_machine("paper")
     assert paper.x == paper.y
     for k, v in DriveParams().to_dict().items():
         assert getattr(paper.x, k) == pytest.approx(v, rel=1e-15), k
     assert "eq. (27)" in preset_path("paper").read_text()
-    assert load_axis_params(preset_path("mismatched"), "y").ka == pytest.approx(5.187)
+    assert load_machine(preset_path("mismatched")).y.ka == pytest.approx(5.187)
     bad = tmp_path / "bad.yaml"
     bad.write_text("/**:\n  ros__parameters:\n    x: {r_ohm: -1}\n    y: {}\n")
     with pytest.raises(ValueError, match=r"r_ohm.*bad.yaml"):
@@ -77,9 +77,9 @@ def test_presets_load_and_say_what_they_are(tmp_path):
 
 
 CORE_MODULES = [
-    "cnc_interp.geometry", "cnc_interp.interpolators",
+    "cnc_interp.program.geometry", "cnc_interp.interpolation.interpolators",
     "cnc_axis_drive.params", "cnc_axis_drive.linear_model", "cnc_axis_drive.kernel", "cnc_axis_drive.drive",
-    "cnc_analysis.simulation.machine", "cnc_analysis.metrics.contour", "cnc_analysis.metrics.iso230", "cnc_analysis.metrics.predict",
+    "cnc_analysis.model.machine", "cnc_analysis.metrics.contour", "cnc_analysis.metrics.iso230", "cnc_analysis.metrics.predict",
     "cnc_analysis.simulation.batch", "cnc_analysis.metrics.summary", "cnc_analysis.cli.run_args",
 ]
 

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from cnc_interp.interpolators import Interpolator
+from cnc_interp.interpolation.interpolators import Interpolator
 from cnc_interp.planner import MachineLimits, PlannerConfig, plan
 from cnc_interp.planner.arcs import CHUNK_RAD, arc_speed_caps
 from plannerutil import assert_within_limits, distance_to_program, gcode

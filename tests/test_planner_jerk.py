@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cnc_analysis.simulation.machine import load_machine
-from cnc_interp.geometry import Line, Program
+from cnc_analysis.model.machine import load_machine
+from cnc_interp.program.geometry import Line, Program
 from cnc_interp.planner import MachineLimits, PlannerConfig, plan
 from cnc_interp.planner.jerk_filter import deviation_bound_m, window_samples
 from plannerutil import assert_within_limits, distance_to_program, fd, gcode, interp, program

@@ -31,9 +31,9 @@ import pytest
 from plannerutil import assert_exact_stops, assert_within_limits, block_tolerance, distance_to_own_block
 from rs274util import NCFILES
 
-from cnc_analysis.simulation.machine import load_machine
-from cnc_interp.gcode import GCodeError, read_gcode
-from cnc_interp.interpolators import Interpolator
+from cnc_analysis.model.machine import load_machine
+from cnc_interp.rs274.reader import GCodeError, read_gcode
+from cnc_interp.interpolation.interpolators import Interpolator
 from cnc_interp.planner import PlannerConfig, plan
 
 pytestmark = pytest.mark.skipif(not NCFILES.is_dir(), reason=f"LinuxCNC's sample programs ({NCFILES}) are not "

@@ -11,9 +11,9 @@ import pytest
 from cnc_analysis.presentation import plots
 from cnc_analysis.simulation.batch import simulate
 from cnc_analysis.metrics.iso230 import fit_circle, hysteresis
-from cnc_analysis.simulation.machine import load_machine
+from cnc_analysis.model.machine import load_machine
 from cnc_analysis.metrics.summary import circle_samples, summarize
-from cnc_interp.geometry import MM, MM_PER_MIN, Arc, Line, Program, circle_program
+from cnc_interp.program.geometry import MM, MM_PER_MIN, Arc, Line, Program, circle_program
 from cnc_analysis.metrics.contour import run_contour_error
 
 TS = dict(ts_rule="fixed", ts_s=1e-3)

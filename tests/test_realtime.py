@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from cnc_interp.realtime import CatchUpSchedule, latency_report, realtime_verdict
+from cnc_interp.node.realtime import CatchUpSchedule, latency_report, realtime_verdict
 
 TS = 376_991e-9  # the paper's Ts [s]
 

@@ -46,7 +46,7 @@ def test_a_run_that_misses_its_schedule_is_refused_with_one_line(tmp_path):
     assert "Real-time latency" in page and "overrun: sample" in page and "<svg" in page
     assert f"{lat['late_samples']}</b> samples" in page
     # the same figures from the summary's own verdict function: not good at 0.5 %, good at 100 %
-    from cnc_interp.realtime import realtime_verdict
+    from cnc_interp.node.realtime import realtime_verdict
 
     assert realtime_verdict(lat, 0.005) in errors[0]
     assert realtime_verdict(lat, 1.0) is None

@@ -21,8 +21,8 @@ pytestmark = pytest.mark.timeout(240)
 @pytest.fixture(scope="module")
 def batch_run():
     from cnc_analysis.simulation.batch import simulate
-    from cnc_analysis.simulation.machine import load_machine
-    from cnc_interp.geometry import circle_program
+    from cnc_analysis.model.machine import load_machine
+    from cnc_interp.program.geometry import circle_program
     from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
     m = load_machine("mismatched")
@@ -153,10 +153,10 @@ def test_the_indexed_read_of_chunks_is_the_record_walk(closed_bag, monkeypatch, 
 CRASH = textwrap.dedent("""
     import os, signal, sys, json
     from cnc_analysis.io.bags import BagRecorder, read_bag
-    from cnc_interp.ros.cdr import pack_joint_state
+    from cnc_ros.cdr import pack_joint_state
     src = read_bag(sys.argv[1])
     rec = BagRecorder(sys.argv[2])
-    import cnc_interp.ros.contract as c
+    import cnc_ros.contract as c
     from rosbags.typesys import Stores, get_typestore
     rec.write_string(c.TOPIC_RUN_INFO, 1, json.dumps(src.info))
     for ax in ("x", "y"):

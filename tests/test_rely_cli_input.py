@@ -87,7 +87,7 @@ def test_the_same_parameter_swept_twice_is_refused(run):
 
 
 def _preset_doc():
-    from cnc_analysis.simulation.machine import preset_path
+    from cnc_analysis.model.machine import preset_path
 
     return yaml.safe_load(preset_path("paper").read_text())
 
@@ -106,7 +106,7 @@ def test_machine_section_is_checked_like_the_axes(batch, tmp_path, change, needl
 
 
 def test_duplicate_keys_are_refused_with_both_lines(batch, tmp_path):
-    from cnc_analysis.simulation.machine import preset_path
+    from cnc_analysis.model.machine import preset_path
 
     text = preset_path("paper").read_text()
     text = text.replace("      umax_v: 10.0\n", "      umax_v: 10.0\n      umax_v: 0.5\n", 1)

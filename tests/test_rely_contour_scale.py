@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from cnc_interp.gcode import parse_program
-from cnc_interp.geometry import Arc, circle_program
+from cnc_interp.rs274.reader import parse_program
+from cnc_interp.program.geometry import Arc, circle_program
 
 
 def reference_contour_error(program, pts, hint, path_s=None, lag_m=None, window=2):
@@ -53,7 +53,7 @@ def polygon_gcode(n_seg: int, radius_mm: float = 20.0, feed: float = 3000.0, arc
 
 def simulated(program, ts_s=5e-4):
     from cnc_analysis.simulation.batch import simulate
-    from cnc_analysis.simulation.machine import load_machine
+    from cnc_analysis.model.machine import load_machine
 
     return simulate(program, load_machine("mismatched"), ts_rule="fixed", ts_s=ts_s, settle_s=0.02)
 
@@ -67,7 +67,7 @@ def test_vectorised_contour_error_equals_the_per_segment_one_bit_for_bit(which):
     if which == "circle":
         prog = circle_program(44.0, 2000.0)
     elif which == "laser_part":
-        from cnc_interp.gcode import read_program
+        from cnc_interp.rs274.reader import read_program
 
         prog = read_program(str(resources.files("cnc_bringup") / "programs" / "laser_part.ngc"))
     else:

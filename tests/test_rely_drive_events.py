@@ -19,7 +19,7 @@ SMALL = ["--diameter", "10", "--feed", "3000", "--ts-rule", "fixed", "--ts", "1"
 
 def weak_machine(tmp_path):
     """The paper preset with umax_v 0.5 V and ferror_limit_m 2 mm (the issue's reproduction)."""
-    from cnc_analysis.simulation.machine import preset_path
+    from cnc_analysis.model.machine import preset_path
 
     doc = yaml.safe_load(preset_path("paper").read_text())
     for ax in ("x", "y"):

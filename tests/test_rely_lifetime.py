@@ -18,9 +18,9 @@ pytestmark = pytest.mark.timeout(240)
 
 
 def test_a_run_too_large_for_memory_is_refused_with_the_figure(monkeypatch):
-    from cnc_interp import budget
-    from cnc_interp.geometry import circle_program
-    from cnc_interp.interpolators import Interpolator
+    from cnc_interp.interpolation import budget
+    from cnc_interp.program.geometry import circle_program
+    from cnc_interp.interpolation.interpolators import Interpolator
 
     avail = budget.available_bytes()
     assert avail and avail > 10**8  # /proc/meminfo is read

@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from cnc_interp.geometry import circle_program
+from cnc_interp.program.geometry import circle_program
 
 
 def _sixteen_bit_machine():
-    from cnc_analysis.simulation.machine import load_machine
+    from cnc_analysis.model.machine import load_machine
 
     m = load_machine("paper")
     kc = 10.0 / (2 ** 15 - 1)  # full scale of the 16-bit word = Umax = 10 V: the usual wiring
@@ -66,7 +66,7 @@ def test_drive_node_message_names_the_dac_limit():
 def test_transient_skip_follows_the_slowest_pole_of_an_underdamped_loop():
     from cnc_analysis.metrics.stability import settling_time_s
     from cnc_analysis.metrics.summary import transient_skip_s
-    from cnc_analysis.simulation.machine import load_machine
+    from cnc_analysis.model.machine import load_machine
 
     m = load_machine("paper")
     p = m.x
@@ -90,7 +90,7 @@ def test_the_longer_skip_removes_the_transient_from_the_circle_figures():
     from cnc_analysis.metrics.iso230 import circle_metrics
     from cnc_analysis.metrics.summary import circle_samples, transient_skip_s
     from cnc_analysis.simulation.batch import simulate
-    from cnc_analysis.simulation.machine import load_machine
+    from cnc_analysis.model.machine import load_machine
 
     m = load_machine("paper")
     q = m.x.with_ks(0.9 / m.x.tau_s).replace(dac_bits=0, quantize_encoder=False, ferror_limit_m=0.0)

@@ -28,7 +28,7 @@ import cnc_analysis.cli.offline  # noqa: E402,F401  (imported once here: the fir
 import cnc_analysis.cli.study  # noqa: E402,F401
 import cnc_analysis.io.measured  # noqa: E402,F401
 import cnc_bringup.runner  # noqa: E402,F401
-import cnc_interp.gcode  # noqa: E402,F401
+import cnc_interp.rs274.reader  # noqa: E402,F401
 
 BOUND_MS = 10_000  # no single input may take longer (the hang bound), on a loaded 2-core machine
 FUZZ = settings(max_examples=50, deadline=BOUND_MS, derandomize=True,
@@ -51,7 +51,7 @@ def _check_gcode(tmp_path: Path, data: bytes):
     """A program, or one printable line naming the file; a program's moves
     have a finite length and a feed > 0 (no cutting move runs at a default
     feed: LinuxCNC refuses G1 with zero feed rate). Returns the program or None."""
-    from cnc_interp.gcode import read_program
+    from cnc_interp.rs274.reader import read_program
 
     p = tmp_path / "fuzz.ngc"
     p.write_bytes(data)
@@ -112,7 +112,7 @@ YAML_TOKENS = ["/**:", "ros__parameters:", "machine:", "x:", "y:", "name:", "fma
 
 
 def _check_yaml(tmp_path: Path, data: bytes):
-    from cnc_analysis.simulation.machine import load_machine
+    from cnc_analysis.model.machine import load_machine
 
     p = tmp_path / "fuzz.yaml"
     p.write_bytes(data)
@@ -143,7 +143,7 @@ def test_machine_reader_on_token_soup(tmp_path, toks):
 def test_machine_reader_on_one_bad_value_in_the_preset(tmp_path, key, value):
     import yaml
 
-    from cnc_analysis.simulation.machine import preset_path
+    from cnc_analysis.model.machine import preset_path
 
     doc = yaml.safe_load(preset_path("paper").read_text())
     doc["/**"]["ros__parameters"]["x"][key] = value
@@ -204,7 +204,7 @@ def _num(v: float) -> str:
 @pytest.fixture
 def small_memory(monkeypatch):
     """A 32 MB memory budget: any run larger than that is refused (quickly) instead of simulated."""
-    from cnc_interp import budget
+    from cnc_interp.interpolation import budget
 
     monkeypatch.setattr(budget, "available_bytes", lambda: 40 * 10**6)
 
@@ -312,7 +312,7 @@ DXF_TOKENS = ["0\n", "SECTION\n", "ENDSEC\n", "EOF\n", "2\n", "ENTITIES\n", "HEA
 def _check_dxf(tmp_path: Path, data: bytes):
     """A program, or one printable line naming the drawing; never an ezdxf
     exception or a traceback."""
-    from cnc_interp.dxf_program import read_dxf_program
+    from cnc_interp.runspec import read_dxf_program
 
     p = tmp_path / "fuzz.dxf"
     p.write_bytes(data)
@@ -433,7 +433,7 @@ GCODE_OPTIONS = ["--feed", "--dxf-tol", "--join-tol", "--kerf", "--lead-in", "--
 @settings(FUZZ, max_examples=30)
 @given(option=st.sampled_from(GCODE_OPTIONS), value=NUMBERS, lead=st.sampled_from(["line", "arc"]))
 def test_cnc_gcode_options_give_gcode_or_one_line(small_dxf, capsys, option, value, lead):
-    from cnc_interp.dxf_cli import gcode_main
+    from cnc_interp.drawing.options import gcode_main
 
     rc = gcode_main([str(small_dxf), f"{option}={_num(value)}", "--lead", lead])
     err = capsys.readouterr().err
@@ -512,8 +512,8 @@ def small_bag(tmp_path_factory):
     """A bag as cnc-batch --bag writes it (10 mm circle, Ts 1 ms)."""
     from cnc_analysis.io.bag_writer import write_result_bag
     from cnc_analysis.simulation.batch import simulate
-    from cnc_analysis.simulation.machine import load_machine
-    from cnc_interp.geometry import circle_program
+    from cnc_analysis.model.machine import load_machine
+    from cnc_interp.program.geometry import circle_program
     from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
     m = load_machine("mismatched")

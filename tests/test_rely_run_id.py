@@ -17,7 +17,7 @@ SMALL = ["--diameter", "10", "--feed", "3000", "--ts-rule", "fixed", "--ts", "1"
 
 
 def test_ack_word_carries_the_run_and_the_sample():
-    from cnc_interp.ros import contract as c
+    from cnc_ros import contract as c
 
     a, b = c.new_run_id(), c.new_run_id()
     assert a != b and a.startswith("r") and len(a) == 13

@@ -151,7 +151,7 @@ def test_sigterm_gives_143_and_the_nodes_stop_cleanly(tmp_path):
 
 
 def test_a_node_stopped_by_sigterm_exits_0(tmp_path):
-    from cnc_analysis.simulation.machine import preset_path
+    from cnc_analysis.model.machine import preset_path
 
     cmd = [sys.executable, "-m", "cnc_axis_drive.axis_drive_node", "--ros-args", "--params-file",
            str(preset_path("paper")), "-p", "axis:=x", "-r", f"__node:=x_drive_{tmp_path.name[-8:]}"]
@@ -169,8 +169,8 @@ def test_a_node_stopped_by_sigterm_exits_0(tmp_path):
 def test_replay_of_an_interrupted_bag_is_refused_before_start(tmp_path):
     from cnc_analysis.io.bag_writer import write_result_bag
     from cnc_analysis.simulation.batch import simulate
-    from cnc_analysis.simulation.machine import load_machine
-    from cnc_interp.geometry import circle_program
+    from cnc_analysis.model.machine import load_machine
+    from cnc_interp.program.geometry import circle_program
     from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
     m = load_machine("paper")

@@ -10,14 +10,14 @@ import pytest
 
 from cnc_analysis.presentation import report
 from cnc_analysis.simulation.batch import simulate
-from cnc_analysis.simulation.machine import load_machine
+from cnc_analysis.model.machine import load_machine
 from cnc_analysis.presentation.progress import is_enabled, progress
 from cnc_analysis.advice.diagnosis import diagnose
 from cnc_analysis.metrics.interpolator_error import interpolator_figures
 from cnc_analysis.presentation.report import write_run_artifacts
-from cnc_analysis.presentation.units import fmt_um
+from cnc_interp.program.units import fmt_um
 from cnc_analysis.metrics.summary import summarize
-from cnc_interp.geometry import circle_program
+from cnc_interp.program.geometry import circle_program
 
 TS = dict(ts_rule="fixed", ts_s=1e-3)
 
@@ -95,7 +95,7 @@ def test_report_is_self_contained(artefacts):
 def test_report_escapes_text(paper_run):
     import dataclasses
 
-    from cnc_interp.geometry import Program
+    from cnc_interp.program.geometry import Program
 
     nasty = '<script>alert("x")</script> & $x$'
     prog = Program(paper_run.program.segments, name=nasty, source="<b>file.ngc</b>")

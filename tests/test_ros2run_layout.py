@@ -49,7 +49,7 @@ def test_package_is_indexed_with_its_executables(pkg):
 def test_presets_are_installed_in_share():
     from ament_index_python.packages import get_package_share_directory
 
-    cfg = Path(get_package_share_directory("cnc_bringup")) / "config"
+    cfg = Path(get_package_share_directory("cnc_analysis")) / "presets"
     assert {"paper_machine.yaml", "mismatched_machine.yaml"} <= {p.name for p in cfg.iterdir()}
 
 
@@ -57,7 +57,7 @@ def test_ros2_run_axis_drive_starts_joins_the_graph_and_stops_on_sigint():
     from ament_index_python.packages import get_package_share_directory
 
     exe = executable("cnc_axis_drive", "axis_drive")
-    preset = Path(get_package_share_directory("cnc_bringup")) / "config" / "paper_machine.yaml"
+    preset = Path(get_package_share_directory("cnc_analysis")) / "presets" / "paper_machine.yaml"
     cmd = [str(exe), "--ros-args", "-p", "axis:=x", "--params-file", str(preset)]
     with started(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=ros_env()) as p:
         with ros_context() as ctx:

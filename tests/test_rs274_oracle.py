@@ -26,7 +26,7 @@ import pytest
 
 from rs274util import NCFILES, PRINT_TOL, INCH, RS274, compare_moves, our_moves, run_rs274
 
-from cnc_interp.gcode import GCodeError, GCodeWarning, read_gcode
+from cnc_interp.rs274.reader import GCodeError, GCodeWarning, read_gcode
 
 pytestmark = pytest.mark.skipif(RS274 is None, reason="LinuxCNC's rs274 is not installed "
                                                       "(apt-get install linuxcnc-uspace); oracle tests skipped")

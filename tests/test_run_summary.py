@@ -19,9 +19,9 @@ from cnc_analysis.metrics.run_summary import (
 )
 from cnc_analysis.metrics.summary import format_summary, summarize
 from cnc_analysis.simulation.batch import simulate, simulate_spec
-from cnc_analysis.simulation.machine import load_machine
-from cnc_interp.geometry import MM_PER_MIN, Line, Program, circle_program
-from cnc_interp.ros.contract import dumps, json_default
+from cnc_analysis.model.machine import load_machine
+from cnc_interp.program.geometry import MM_PER_MIN, Line, Program, circle_program
+from cnc_ros.contract import dumps, json_default
 
 TS = dict(ts_rule="fixed", ts_s=1e-3)
 
@@ -63,7 +63,7 @@ def test_circle_run(circle_run):
 def test_circle_pair_run():
     from pathlib import Path
 
-    from cnc_interp.gcode import read_program
+    from cnc_interp.rs274.reader import read_program
 
     prog = read_program(Path(__file__).resolve().parents[1] / "src/cnc_bringup/cnc_bringup/programs/circle44_ccw_cw.ngc")
     s = check_run(simulate(prog, load_machine("mismatched"), **TS))
@@ -107,7 +107,7 @@ def test_run_with_a_following_error_fault():
 
 
 def test_graph_figures_with_latency_and_stall(circle_run, tmp_path):
-    from cnc_interp.realtime import latency_report
+    from cnc_interp.node.realtime import latency_report
 
     n = int(circle_run.k.size)
     lateness = np.abs(np.sin(np.arange(n))) * 2e-3  # some over one Ts

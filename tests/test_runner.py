@@ -137,7 +137,7 @@ def test_bad_input_refused_before_start(tmp_path, bad, needle):
 
 def test_bad_machine_file_refused_before_start(tmp_path):
     bad = tmp_path / "bad_machine.yaml"
-    from cnc_analysis.simulation.machine import preset_path
+    from cnc_analysis.model.machine import preset_path
 
     doc = yaml.safe_load(preset_path("paper").read_text())
     doc["/**"]["ros__parameters"]["y"] = dict(doc["/**"]["ros__parameters"]["x"], umax_v=-1.0)
@@ -206,7 +206,7 @@ def test_dxf_program_through_cnc_sim_as_cnc_batch_cuts_it(tmp_path):
     graph's run_info carries the same G-code that cnc-gcode writes."""
     import ezdxf
 
-    from cnc_interp.dxf_cli import gcode_main
+    from cnc_interp.drawing.options import gcode_main
 
     doc = ezdxf.new("R2010")
     doc.units = ezdxf.units.MM

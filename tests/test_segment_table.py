@@ -1,4 +1,4 @@
-"""The program's segment columns (cnc_interp.segment_table) and what is built
+"""The program's segment columns (cnc_interp.program.table) and what is built
 on them (the interpolator's constant-feed samples, the outside sign, the
 plots' path positions) give, bit for bit, what the segment objects give one
 by one: their own length, direction, point_at, and path_steps/arc_points
@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from cnc_interp.geometry import Arc, Line, Program
-from cnc_interp.interpolators import SCHEMES, Interpolator, arc_points, path_steps
-from cnc_interp.segment_table import linspace_16, outside_sign, points_at
+from cnc_interp.program.geometry import Arc, Line, Program
+from cnc_interp.interpolation.interpolators import SCHEMES, Interpolator, arc_points, path_steps
+from cnc_interp.program.table import linspace_16, outside_sign, points_at
 
 
 def random_program(seed: int, n: int = 120, zero_lines: bool = True) -> Program:
@@ -48,7 +48,7 @@ def per_object_outside_sign(program) -> float:
 
 @pytest.mark.parametrize("seed", range(4))
 def test_columns_and_points_are_the_objects_own(seed, monkeypatch):
-    from cnc_interp import segment_table
+    from cnc_interp.program import table as segment_table
 
     monkeypatch.setattr(segment_table, "CHUNK", 7)  # the outside sign's points in many chunks
     prog = random_program(seed)
@@ -152,8 +152,8 @@ def test_corners_are_those_of_a_scan_of_every_sample_per_corner():
     samples for every corner (the plain definition) gives the same list."""
     from cnc_analysis.metrics.motion import CORNER_MIN_DEG, Corner, corners
     from cnc_analysis.simulation.batch import simulate
-    from cnc_analysis.simulation.machine import load_machine
-    from cnc_interp.gcode import parse_program
+    from cnc_analysis.model.machine import load_machine
+    from cnc_interp.rs274.reader import parse_program
 
     text = "G21 G90 G0 X0 Y0\nG1 F3000 X10\nY10\nX0 Y2\nG2 X0 Y8 R3\nG1 X5 Y5\nX5.01 Y5.2\nG0 X20\nG1 X25 Y1\nM2\n"
     prog = parse_program(text)

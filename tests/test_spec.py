@@ -5,9 +5,9 @@ import json
 
 import pytest
 
-from cnc_interp.gcode import read_program
-from cnc_interp.geometry import circle_program
-from cnc_interp.interpolators import Interpolator, sampling_period_ns
+from cnc_interp.rs274.reader import read_program
+from cnc_interp.program.geometry import circle_program
+from cnc_interp.interpolation.interpolators import Interpolator, sampling_period_ns
 from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
 

@@ -16,14 +16,14 @@ import numpy as np
 import pytest
 
 from cnc_analysis.simulation.batch import simulate
-from cnc_analysis.simulation.machine import Machine, load_machine
+from cnc_analysis.model.machine import Machine, load_machine
 from cnc_analysis.metrics.predict import closed_loop_response
 from cnc_analysis.metrics.stability import (
     BadlyDampedWarning, UnstableSettingError, axis_loop, axis_stability, check_machine, damping_ratio,
     stability_limit_ks,
 )
 from cnc_axis_drive.params import DriveParams
-from cnc_interp.geometry import circle_program
+from cnc_interp.program.geometry import circle_program
 
 
 def jury_limit(p: DriveParams, ts):

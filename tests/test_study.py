@@ -8,12 +8,12 @@ import pytest
 
 from cnc_analysis.simulation.batch import simulate
 from cnc_analysis.metrics.iso230 import circle_metrics
-from cnc_analysis.simulation.machine import Machine, load_machine
+from cnc_analysis.model.machine import Machine, load_machine
 from cnc_analysis.metrics.predict import closed_loop_response, steady_circle
 from cnc_analysis.cli.study import format_paper_table, main, paper_study
 from cnc_analysis.simulation.sweep import configure, run_study, simulate_many
 from cnc_analysis.simulation.batch import make_interpolator
-from cnc_interp.geometry import MM_PER_MIN, circle_program
+from cnc_interp.program.geometry import MM_PER_MIN, circle_program
 
 FIELDS = ("enc_m", "load_m", "vel_m_s", "current_a", "dac_v", "dac_word", "ferr_m", "flags")
 

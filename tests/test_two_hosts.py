@@ -62,7 +62,7 @@ def commands(out, params):
     return {
         "controller": [
             [py, "-m", "cnc_analysis.nodes.analysis", *ra, "-r", "__node:=analysis", "-p", f"out_dir:={out}"],
-            [py, "-m", "cnc_interp.interpolator_node", *ra, "-r", "__node:=interpolator", "-p", "feed_m_s:=0.05",
+            [py, "-m", "cnc_interp.node.interpolator_node", *ra, "-r", "__node:=interpolator", "-p", "feed_m_s:=0.05",
              "-p", "circle_diameter_m:=0.006", "-p", "ts_rule:=fixed", "-p", "ts_s:=0.001", "-p", "settle_s:=0.03"],
         ],
         "drives": [[py, "-m", "cnc_axis_drive.axis_drive_node", *ra, "-r", f"__node:={ax}_drive", "-p", f"axis:={ax}"]
@@ -101,7 +101,7 @@ def run_graph(out, params, split: bool):
 
 def test_drives_on_another_host_give_the_samples_of_one_host(two_hosts, tmp_path):
     from cnc_analysis.io.bags import read_bag
-    from cnc_analysis.simulation.machine import preset_path
+    from cnc_analysis.model.machine import preset_path
 
     params = preset_path("mismatched")
     run_graph(tmp_path / "one_host", params, split=False)

@@ -8,9 +8,11 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(include=[package_name, package_name + ".*"]),
+    package_data={package_name + ".model": ["presets/*.yaml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/presets", sorted(glob("cnc_analysis/model/presets/*.yaml"))),
     ],
     install_requires=["setuptools"],
     zip_safe=False,

@@ -8,11 +8,10 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=[package_name],
-    package_data={package_name: ['config/*.yaml', 'programs/*.ngc']},
+    package_data={package_name: ['programs/*.ngc']},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ('share/' + package_name + '/config', sorted(glob('cnc_bringup/config/*.yaml'))),
         ('share/' + package_name + '/programs', sorted(glob('cnc_bringup/programs/*.ngc'))),
         ('share/' + package_name + '/launch', sorted(glob('launch/*.launch.py'))),
     ],

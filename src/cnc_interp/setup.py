@@ -20,8 +20,8 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            'interpolator = cnc_interp.interpolator_node:main',
-            'cnc-gcode = cnc_interp.dxf_cli:gcode_main',
+            'interpolator = cnc_interp.node.interpolator_node:main',
+            'cnc-gcode = cnc_interp.drawing.options:gcode_main',
         ],
     },
 )

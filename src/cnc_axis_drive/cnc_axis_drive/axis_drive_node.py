@@ -29,10 +29,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from cnc_interp.planner.limits import limit_parameter_names
-from cnc_interp.ros import contract as c
-from cnc_interp.ros.cdr import JointStateEncoder, frame_id_of, parse_joint_state
-from cnc_interp.ros.main import run_node
-from cnc_interp.ros.params import accept_whole_numbers_for_doubles
+from cnc_ros import contract as c
+from cnc_ros.cdr import JointStateEncoder, frame_id_of, parse_joint_state
+from cnc_ros.main import run_node
+from cnc_ros.params import accept_whole_numbers_for_doubles
 from cnc_interp.runspec import RunSpec
 
 from .cross_coupling import CrossCouplingParams, cross_coupling_correction, path_table

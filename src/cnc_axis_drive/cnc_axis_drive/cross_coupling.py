@@ -19,7 +19,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numba import njit
 
-from cnc_interp.geometry import Arc, Program
+from cnc_interp.program.geometry import Arc, Program
 
 from .kernel import S_TH, encoder_reading
 

@@ -23,7 +23,6 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
 
 from cnc_interp.checks import positive_number
 
@@ -223,42 +222,8 @@ class DriveParams:
         return p
 
 
-def load_axis_params(path: str | Path, axis: str) -> DriveParams:
-    """Read one axis of a machine preset: a ROS 2 parameter file in the
-    ``/**: ros__parameters: {x: {...}, y: {...}}`` form."""
-    return axis_params(read_preset(path), path, axis)
-
-
-def read_preset(path: str | Path) -> dict:
-    """The merged ``ros__parameters`` of a machine preset file (the one
-    preset reader: the drives' and the machine's)."""
-    path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ValueError(f"cannot read machine file {path}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise ValueError(f"machine file {path} is not valid YAML: {exc}") from None
-    return ros_parameters(doc, path)
-
-
 def axis_params(params: dict, path: str | Path, axis: str) -> DriveParams:
     """One axis' :class:`DriveParams` from a preset's ``ros__parameters``."""
     if not isinstance(params.get(axis), dict):
         raise ValueError(f"machine file {path} has no '{axis}:' section under ros__parameters")
     return DriveParams.from_mapping(params[axis], where=f"{path} ({axis} axis)")
-
-
-def ros_parameters(doc, path) -> dict:
-    """The merged ``ros__parameters`` of all node sections of a parameter file."""
-    if not isinstance(doc, dict):
-        raise ValueError(f"{path}: expected a mapping of node names to 'ros__parameters'")
-    out: dict = {}
-    for node, body in doc.items():
-        if not isinstance(body, dict) or "ros__parameters" not in body:
-            raise ValueError(f"{path}: section {node!r} has no 'ros__parameters'")
-        params = body["ros__parameters"] or {}
-        if not isinstance(params, dict):
-            raise ValueError(f"{path}: 'ros__parameters' of section {node!r} must be a mapping, got {params!r}")
-        out.update(params)
-    return out

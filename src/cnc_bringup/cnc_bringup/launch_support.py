@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cnc_analysis.simulation.machine import preset_path
+from cnc_analysis.model.machine import preset_path
 
 
 def machine_params_file(machine: str) -> str:
@@ -18,7 +18,7 @@ def machine_params_file(machine: str) -> str:
         raise ValueError("launch argument machine is empty: give a preset name (paper, mismatched) or a YAML path")
     p = Path(value).expanduser()
     if p.parent == Path(".") and p.name.endswith("_machine.yaml") and not p.is_file():
-        value = p.name[: -len("_machine.yaml")]  # the preset's file name, as in share/cnc_bringup/config
+        value = p.name[: -len("_machine.yaml")]  # the preset's file name, as in share/cnc_analysis/presets
     try:
         return str(preset_path(value).resolve())
     except ValueError as exc:

@@ -46,11 +46,11 @@ from cnc_analysis.metrics.summary import format_summary
 from cnc_analysis.presentation.progress import is_enabled as progress_enabled
 from cnc_analysis.presentation.progress import progress
 from cnc_analysis.simulation.coupled import check_cross_coupling
-from cnc_analysis.simulation.machine import AXES, Machine, load_machine
+from cnc_analysis.model.machine import AXES, Machine, load_machine
 from cnc_axis_drive.cross_coupling import CrossCouplingParams
-from cnc_interp.realtime import DEFAULT_MAX_LATE_FRACTION, realtime_verdict
-from cnc_interp.ros import contract as c
-from cnc_interp.ros.parent_watch import PARENT_ENV
+from cnc_interp.node.realtime import DEFAULT_MAX_LATE_FRACTION, realtime_verdict
+from cnc_ros import contract as c
+from cnc_ros.parent_watch import PARENT_ENV
 from cnc_interp.runspec import RunSpec
 
 NODE_ORDER = ("analysis", "x_drive", "y_drive", "interpolator")
@@ -101,7 +101,7 @@ def node_commands(run_dir: Path, params_file: Path, spec: RunSpec, replay_bag: P
                                 "-p", f"replay_bag:={replay_bag}", "-p", f"timing_mode:={spec.mode}",
                                 "-p", f"window:={window}"]
         return cmds
-    cmds["interpolator"] = [py, "-m", "cnc_interp.interpolator_node", *ra, "-r", "__node:=interpolator",
+    cmds["interpolator"] = [py, "-m", "cnc_interp.node.interpolator_node", *ra, "-r", "__node:=interpolator",
                             "-p", f"run_spec:={run_dir / 'run_info.json'}"]
     return cmds
 
@@ -528,7 +528,7 @@ def replay_main(argv=None) -> int:
 
 
 if __name__ == "__main__":  # python -m cnc_bringup.runner (the installed commands go through entry.py)
-    from .entry import take_stop_signals
+    from cnc_bringup.signals import take_stop_signals
 
     take_stop_signals()
     sys.exit(main())

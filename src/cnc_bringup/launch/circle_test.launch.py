@@ -18,7 +18,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from cnc_bringup.launch_support import machine_params_file, out_dir
-from cnc_interp.ros.contract import valid_namespace
+from cnc_ros.contract import valid_namespace
 
 ARGS = {
     "machine": ("paper", "preset name (paper, mismatched) or path to a machine parameter file"),

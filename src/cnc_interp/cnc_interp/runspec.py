@@ -5,7 +5,7 @@ that travels as its text) plus every interpolation and timing option
 (:class:`InterpOptions`, the one list of them), the BLU of each axis and the
 graph's timing mode and window. Whoever starts a run makes the spec once
 (the runner ``cnc-sim``, the batch ``cnc-batch``, a study); it builds its
-:class:`~cnc_interp.interpolators.Interpolator` once (:attr:`RunSpec.interpolator`).
+:class:`~cnc_interp.interpolation.interpolators.Interpolator` once (:attr:`RunSpec.interpolator`).
 
 The spec is plain JSON (:meth:`RunSpec.to_dict` / :meth:`RunSpec.from_dict`):
 the runner writes it to ``run_info.json``, hands that file to the
@@ -31,12 +31,12 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
-from cnc_interp.gcode import parse_program, read_text
+from cnc_interp.rs274.reader import parse_program, read_text
 from cnc_interp.rs274.tools import read_tool_table
-from cnc_interp.geometry import Program, circle_program
-from cnc_interp.interpolators import SCHEMES, TS_RULES, Interpolator, sampling_period_ns
+from cnc_interp.program.geometry import Program, circle_program
+from cnc_interp.interpolation.interpolators import SCHEMES, TS_RULES, Interpolator, sampling_period_ns
 from cnc_interp.planner import PlannerConfig
-from cnc_interp.ros.contract import DEFAULT_WINDOW
+from cnc_ros.contract import DEFAULT_WINDOW
 
 RUN_SPEC_VERSION = 2
 # "original": a replay at the recorded instants; "batch": a batch run written as a bag (cnc-batch --bag)
@@ -50,9 +50,9 @@ class ProgramSource:
     ``kind = "circle"``: the test circle (``diameter_mm``, ``feed_mm_min``,
     ``ccw``); ``kind = "gcode"``: a G-code file, read once when the spec is
     made (``path`` for its name, ``text`` its content, ``options`` the G-code
-    reader's options of :func:`cnc_interp.gcode.parse_gcode`, JSON-ready: a
+    reader's options of :func:`cnc_interp.rs274.reader.parse_gcode`, JSON-ready: a
     tool table travels as ``{"tool": diameter}``); ``kind = "dxf"``: a DXF
-    drawing, converted once when the spec is made (:mod:`cnc_interp.dxf_program`)
+    drawing, converted once when the spec is made (:mod:`cnc_interp.drawing.to_gcode`)
     at ``feed_mm_min`` and travelling as the G-code it became (``text``), with
     its ``dxf_options`` for the record, so that nobody downstream needs the
     drawing.
@@ -78,7 +78,7 @@ class ProgramSource:
     @classmethod
     def gcode(cls, path: str | Path, **options) -> "ProgramSource":
         """A G-code program; the file (and a tool table file) is read now
-        (UTF-8, else Latin-1). ``options`` as :func:`cnc_interp.gcode.parse_gcode`."""
+        (UTF-8, else Latin-1). ``options`` as :func:`cnc_interp.rs274.reader.parse_gcode`."""
         opts = {k: v for k, v in options.items() if v is not None}
         if isinstance(opts.get("tool_table"), (str, Path)):
             opts["tool_table"] = read_tool_table(opts["tool_table"])
@@ -92,10 +92,10 @@ class ProgramSource:
 
     @classmethod
     def dxf(cls, path: str | Path, feed_mm_min: float | None = None, options=None) -> "ProgramSource":
-        """A DXF drawing (:class:`cnc_interp.dxf_program.DxfOptions`), converted
+        """A DXF drawing (:class:`cnc_interp.drawing.to_gcode.DxfOptions`), converted
         now at ``feed_mm_min`` (default 2000); what it skipped or changed is
-        issued as :class:`cnc_interp.dxf_program.DxfWarning`."""
-        from cnc_interp.dxf_program import DxfOptions, DxfWarning, dxf_to_gcode
+        issued as :class:`cnc_interp.drawing.to_gcode.DxfWarning`."""
+        from cnc_interp.drawing.to_gcode import DxfOptions, DxfWarning, dxf_to_gcode
 
         options = options or DxfOptions()
         feed = 2000.0 if feed_mm_min is None else float(feed_mm_min)
@@ -109,7 +109,7 @@ class ProgramSource:
         if self.kind == "circle":
             return circle_program(self.diameter_mm, self.feed_mm_min, ccw=self.ccw)
         path = self.path or "<program>"
-        # as cnc_interp.gcode.read_program names it: the file name, the path as source
+        # as cnc_interp.rs274.reader.read_program names it: the file name, the path as source
         opts = dict(self.options or {})
         if isinstance(opts.get("tool_table"), dict):
             opts["tool_table"] = {int(k): float(v) for k, v in opts["tool_table"].items()}
@@ -189,7 +189,7 @@ class RunSpec:
     """One run: program, options, the axes' BLU [m], graph timing mode and
     lockstep window [samples]; ``replayed_from``: the bag a replay came from;
     ``run_id``: the graph run's id (every message of the run carries it,
-    :mod:`cnc_interp.ros.contract`; "" outside a graph)."""
+    :mod:`cnc_ros.contract`; "" outside a graph)."""
 
     program_source: ProgramSource
     options: InterpOptions = field(default_factory=InterpOptions)
@@ -280,3 +280,12 @@ class RunSpec:
 def blu_of(kg_m_per_rad: float, ke_pulses_per_rad: float, quadrature: int) -> float:
     """BLU [m] of an axis: one encoder count at the table, Kg / (Ke q)."""
     return kg_m_per_rad / (ke_pulses_per_rad * quadrature)
+
+
+def read_dxf_program(path: str | Path, options=None, feed_mm_min: float = 2000.0) -> Program:
+    """The :class:`Program` of the drawing at ``path``: the G-code reader's
+    reading of :func:`cnc_interp.drawing.to_gcode.dxf_to_gcode`, as every run
+    builds it from its spec. ``options`` is a
+    :class:`~cnc_interp.drawing.to_gcode.DxfOptions` (the defaults when None);
+    skipped items are issued as :class:`~cnc_interp.drawing.to_gcode.DxfWarning`."""
+    return ProgramSource.dxf(path, feed_mm_min, options).build()

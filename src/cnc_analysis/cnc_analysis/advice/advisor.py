@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cnc_interp.geometry import MM_PER_MIN, circle_program
+from cnc_interp.program.geometry import MM_PER_MIN, circle_program
 
 from cnc_analysis.metrics.circle import circle_figures
 from cnc_analysis.metrics.iso230 import circle_metrics
@@ -46,7 +46,7 @@ from cnc_analysis.metrics.predict import steady_circle
 from cnc_analysis.metrics.stability import UnstableSettingError, check_machine
 from cnc_analysis.metrics.summary import circle_samples
 from cnc_analysis.simulation.batch import simulate
-from cnc_analysis.simulation.machine import Machine
+from cnc_analysis.model.machine import Machine
 
 
 @dataclass(frozen=True)
@@ -141,7 +141,7 @@ def estimate_from_points(points, *, center, radius_m: float, feed_m_s: float, cc
 
 
 def estimate_from_result(result) -> GainEstimate:
-    """The ``phase`` estimate of a :class:`~cnc_analysis.simulation.result.SimResult` circle run."""
+    """The ``phase`` estimate of a :class:`~cnc_analysis.model.result.SimResult` circle run."""
     circ = circle_samples(result)
     if circ is None:
         raise ValueError("the run has no full circle to analyse")

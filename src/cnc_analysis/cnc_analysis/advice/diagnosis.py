@@ -12,8 +12,8 @@ the fast axis f when ``Kp_s`` rises by ``K_sf / K_ss - 1`` or ``Kp_f`` falls by
 from __future__ import annotations
 
 from cnc_analysis.metrics.run_summary import RunSummary
-from cnc_analysis.presentation.units import UM, fmt_um
-from cnc_analysis.simulation.machine import AXES
+from cnc_interp.program.units import UM, fmt_um
+from cnc_analysis.model.machine import AXES
 
 # thresholds of the diagnostics
 KS_MISMATCH_REL = 0.01  # |K_sx / K_sy - 1| above this is a mismatch

@@ -22,7 +22,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from cnc_interp.geometry import MM, MM_PER_MIN
+from cnc_interp.program.geometry import MM, MM_PER_MIN
 
 from cnc_analysis.advice.advisor import advise_points, advise_result
 from cnc_analysis.cli.offline import resolve_bag

@@ -36,9 +36,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_interp.ros import contract as c
-from cnc_interp.geometry import MM
-from cnc_interp.ros.contract import json_default
+from cnc_ros import contract as c
+from cnc_interp.program.geometry import MM
+from cnc_ros.contract import json_default
 
 from cnc_analysis.cli.run_args import fail
 from cnc_analysis.io.bag_recovery import mcap_file
@@ -49,7 +49,7 @@ from cnc_analysis.metrics import iso230
 from cnc_analysis.metrics.iso230 import fit_circle, hysteresis
 from cnc_analysis.metrics.run_summary import GraphSummary, RunSummary
 from cnc_analysis.metrics.summary import circle_samples, format_summary, summarize
-from cnc_analysis.presentation.units import UM
+from cnc_interp.program.units import UM
 
 MEASURED_SUFFIXES = (".csv", ".txt", ".igs", ".iges")
 

@@ -11,11 +11,11 @@ import warnings
 from pathlib import Path
 
 from cnc_axis_drive.cross_coupling import CrossCouplingParams
-from cnc_interp.dxf_cli import add_dxf_arguments, dxf_options_from_args, is_dxf
-from cnc_interp.interpolators import SCHEMES, TS_RULES
+from cnc_interp.drawing.options import add_dxf_arguments, dxf_options_from_args, is_dxf
+from cnc_interp.interpolation.interpolators import SCHEMES, TS_RULES
 from cnc_interp.planner import MODES as PLANNER_MODES
 from cnc_interp.planner import PlannerConfig
-from cnc_interp.ros.contract import json_default
+from cnc_ros.contract import json_default
 from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
 from cnc_analysis.cli.option_checks import check_run_options
@@ -23,7 +23,7 @@ from cnc_analysis.io.bag_writer import write_result_bag
 from cnc_analysis.io.outdir import make_new_dir, refuse_existing
 from cnc_analysis.metrics.summary import format_summary, summarize
 from cnc_analysis.simulation.batch import simulate_spec
-from cnc_analysis.simulation.machine import load_machine
+from cnc_analysis.model.machine import load_machine
 
 
 def add_run_arguments(ap: argparse.ArgumentParser) -> None:
@@ -83,7 +83,7 @@ def cross_coupling_from_args(args):
 def gcode_options(args, machine=None) -> dict:
     """The G-code reader's options from the command line (and the machine's
     maximum feed ``fmax_mm_min``: rapids run at it, faster feeds are clamped)."""
-    from cnc_interp.gcode import parse_defines
+    from cnc_interp.rs274.reader import parse_defines
 
     if args.kerf is not None and not (args.kerf >= 0 and args.kerf < float("inf")):
         raise ValueError(f"--kerf must be a width >= 0 [mm], got {args.kerf}")

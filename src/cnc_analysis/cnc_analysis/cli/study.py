@@ -16,13 +16,13 @@ from pathlib import Path
 import numpy as np
 
 from cnc_axis_drive.cross_coupling import CrossCouplingParams
-from cnc_interp.dxf_cli import add_dxf_arguments, dxf_options_from_args, is_dxf
+from cnc_interp.drawing.options import add_dxf_arguments, dxf_options_from_args, is_dxf
 
 from cnc_analysis.cli.option_checks import check_run_options
 from cnc_analysis.io.outdir import check_out_dir, make_out_dir
 from cnc_analysis.presentation.progress import progress
 from cnc_analysis.presentation.study_plot import plot_study
-from cnc_analysis.simulation.machine import load_machine
+from cnc_analysis.model.machine import load_machine
 from cnc_analysis.simulation.sweep import DEFAULT_PLOT_METRICS, METRICS, SWEEP_PARAMS, StudyResult, run_study
 
 _CSV_SETTINGS = ("ks_x_per_s", "ks_y_per_s", "kpy_over_kpx", "feed_mm_min", "ts_ms", "kcc", "min_damping", "status")
@@ -249,7 +249,7 @@ def main(argv=None) -> int:
 def planner_study_main(args) -> int:
     """``cnc-study --part FILE --sweep amax=...``: see
     :mod:`cnc_analysis.simulation.planner_study`."""
-    from cnc_interp.gcode import read_program
+    from cnc_interp.rs274.reader import read_program
 
     from cnc_analysis.simulation.planner_study import PLANNER_SWEEP, plot_pareto, run_planner_study
 

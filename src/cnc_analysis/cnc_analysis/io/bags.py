@@ -25,14 +25,14 @@ from cnc_axis_drive.kernel import (
     FLAG_FAULT, FLAG_FAULT_TRIPPED, FLAG_SATURATED, N_O, O_CUR, O_DAC, O_ENC, O_FLAGS, O_LOAD, O_VEL, O_WORD,
 )
 from cnc_axis_drive.params import DriveParams
-from cnc_interp.ros import contract as c
-from cnc_interp.ros.cdr import parse_joint_state, parse_joint_states
+from cnc_ros import contract as c
+from cnc_ros.cdr import parse_joint_state, parse_joint_states
 from cnc_interp.runspec import RunSpec
 
 from cnc_analysis.io.bag_recovery import checkpoint, is_closed, mcap_file, scan_mcap
 from cnc_analysis.metrics.run_summary import GraphSummary, LatencyReport, StallReport
-from cnc_analysis.simulation.machine import AXES, Machine
-from cnc_analysis.simulation.result import AxisResult, SimResult
+from cnc_analysis.model.machine import AXES, Machine
+from cnc_analysis.model.result import AxisResult, SimResult
 
 BAG_VERSION = 8
 
@@ -331,7 +331,7 @@ def _fast_mcap(writer) -> bool:
 
 
 # the named layout of the samples a graph run leaves (live in the analysis node, offline from its bag);
-# the messages carry them as the topic contract says (cnc_interp.ros.contract):
+# the messages carry them as the topic contract says (cnc_ros.contract):
 #   setpoint JointState: position [x, y], velocity [vx, vy]
 #   feedback JointState: position [enc, load], velocity [vel, vel], effort [current, dac]
 SP_X, SP_Y, SP_VX, SP_VY = range(4)  # columns of RunSamples.sp [m, m, m/s, m/s]
@@ -582,7 +582,7 @@ def bag_messages(path: str | Path) -> tuple[BagMessages, str | None]:
 
 def joint_state_fields(raw: bytes, topic: str, path: Path) -> tuple:
     """``(sec, nanosec, position, velocity, effort)`` of a recorded setpoint or
-    feedback (:func:`cnc_interp.ros.cdr.parse_joint_state`), checked for the
+    feedback (:func:`cnc_ros.cdr.parse_joint_state`), checked for the
     entries the run's contract puts there."""
     try:
         f = parse_joint_state(raw)
@@ -610,7 +610,7 @@ _ENTRIES = {c.TOPIC_SETPOINT: (2, 2, 0), c.feedback_topic("x"): (2, 1, 2), c.fee
 def _store_block_of(s: RunSamples, topic: str, bufs: list, t_logs: np.ndarray, ts_ns: int, log_ns: np.ndarray,
                     dup: dict) -> bool:
     """Store a topic's recorded JointStates as one block (numpy columns,
-    :func:`cnc_interp.ros.cdr.parse_joint_states`, as the live analysis does)
+    :func:`cnc_ros.cdr.parse_joint_states`, as the live analysis does)
     when every message has the contract's entries and a whole-sample stamp;
     False (nothing stored) otherwise, for the message-by-message path that
     names the first odd one. The values are the same either way."""

@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_interp.geometry import MM
-from cnc_interp.textfile import read_text
+from cnc_interp.program.geometry import MM
+from cnc_interp.program.textfile import read_text
 
 from cnc_analysis.metrics.iso230 import CircleMetrics, circle_metrics, fit_circle, radial_profile
 from cnc_analysis.metrics.summary import circle_samples

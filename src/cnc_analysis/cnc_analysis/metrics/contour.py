@@ -16,10 +16,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cnc_interp.geometry import Arc, Program
+from cnc_interp.program.geometry import Arc, Program
 
 if TYPE_CHECKING:  # for the annotation only: the machine module imports nothing from here
-    from cnc_analysis.simulation.machine import Machine
+    from cnc_analysis.model.machine import Machine
 
 
 def contour_error(program: Program, pts: np.ndarray, segment_hint: np.ndarray | None = None, window: int = 2,
@@ -109,7 +109,7 @@ def lag_window_m(machine: Machine, program: Program) -> float:
 
 def run_contour_error(result) -> np.ndarray:
     """Signed contour error [m] of a run's table positions against its
-    programmed path (a :class:`~cnc_analysis.simulation.result.SimResult`),
+    programmed path (a :class:`~cnc_analysis.model.result.SimResult`),
     segment chosen by the commanded path position within the lag window."""
     return contour_error(result.program, result.actual_xy, result.segment, path_s=result.path_s,
                          lag_m=lag_window_m(result.machine, result.program))

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from cnc_interp.geometry import Arc
-from cnc_interp.interpolators import arc_error
+from cnc_interp.program.geometry import Arc
+from cnc_interp.interpolation.interpolators import arc_error
 
 from cnc_analysis.metrics.contour import contour_error
 

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cnc_interp.geometry import Program
+from cnc_interp.program.geometry import Program
 
 _TABLES: dict[int, tuple] = {}
 CHUNK = 1 << 16  # samples per vectorised pass (bounds the pair arrays)

@@ -286,7 +286,7 @@ class Overrun(_Record):
 @dataclass(frozen=True)
 class LatencyReport:
     """The interpolator's real-time latency report
-    (:func:`cnc_interp.realtime.latency_report`) [s]: lateness
+    (:func:`cnc_interp.node.realtime.latency_report`) [s]: lateness
     ``l_k = t_pub,k - k Ts`` of each published sample, its percentiles and
     extremes, the late samples (``l_k > late_after_s``), a histogram and the
     worst overruns. A report of no samples has only the first five fields.

@@ -31,7 +31,7 @@ import numpy as np
 from cnc_axis_drive.linear_model import DiscreteAxis
 from cnc_axis_drive.params import DriveParams
 
-from cnc_analysis.simulation.machine import AXES, Machine
+from cnc_analysis.model.machine import AXES, Machine
 
 MIN_DAMPING = 0.3
 

@@ -15,7 +15,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from cnc_interp.geometry import Arc
+from cnc_interp.program.geometry import Arc
 
 from cnc_analysis.metrics import predict
 from cnc_analysis.metrics.contour import run_contour_error
@@ -24,8 +24,8 @@ from cnc_analysis.metrics.run_summary import (
     AxisSummary, CirclePrediction, CircleSummary, ContourErrorSummary, GraphSummary, MachineRef,
     ProgramSummary, RunSummary, SamplingSummary,
 )
-from cnc_analysis.simulation.machine import AXES
-from cnc_analysis.simulation.result import SimResult
+from cnc_analysis.model.machine import AXES
+from cnc_analysis.model.result import SimResult
 
 TRANSIENT_FRACTION = 1e-3  # the start transient is skipped until its slowest mode is down to this
 

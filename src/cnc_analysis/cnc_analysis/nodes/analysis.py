@@ -14,7 +14,7 @@ the interpolator never runs more than a window ahead of it.
 Per message the executor only queues the raw bytes (for the bag, written by
 a thread of its own, and for the analysis); the samples are decoded, stored,
 paired and acknowledged per block of ACK_EVERY samples with numpy
-(:func:`cnc_interp.ros.cdr.parse_joint_states`); their contour error is
+(:func:`cnc_ros.cdr.parse_joint_states`); their contour error is
 computed per CE_BLOCK samples and goes out as CDR bytes made in one array.
 On Ctrl-C it closes the bag (so it opens and holds every sample recorded so far) and writes
 a summary of the complete samples, marked ``"interrupted": true``.
@@ -38,9 +38,9 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt64
 
-from cnc_interp.ros import contract as c
-from cnc_interp.ros.cdr import Vector3StampedEncoder, frame_id_of, header_stamp_ns, pack_uint64, parse_joint_states
-from cnc_interp.ros.main import run_node
+from cnc_ros import contract as c
+from cnc_ros.cdr import Vector3StampedEncoder, frame_id_of, header_stamp_ns, pack_uint64, parse_joint_states
+from cnc_ros.main import run_node
 from cnc_interp.runspec import RunSpec
 
 from cnc_analysis.io.bags import (
@@ -50,7 +50,7 @@ from cnc_analysis.io.bags import (
 from cnc_analysis.metrics.contour import contour_error, lag_window_m
 from cnc_analysis.metrics.run_summary import RunSummary
 from cnc_analysis.metrics.summary import format_summary, summarize
-from cnc_analysis.simulation.machine import AXES
+from cnc_analysis.model.machine import AXES
 
 PARAMS = {
     "out_dir": ("", "run output directory: the bag goes to <out_dir>/bag, the summary to <out_dir>/summary.json"),
@@ -478,7 +478,7 @@ class AnalysisNode(Node):
         self.finish(interrupted=interrupted)
 
     def profile_extra(self) -> dict:
-        """For ``CNC_PROFILE_DIR`` (cnc_interp.ros.main): the bag writer thread's CPU seconds."""
+        """For ``CNC_PROFILE_DIR`` (cnc_ros.main): the bag writer thread's CPU seconds."""
         return {"threads_cpu_s": {"bag-writer": self.bag.writer_cpu_s}}
 
 

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 
-from cnc_interp.interpolator_node import InterpolatorNode
-from cnc_interp.ros.main import run_node
+from cnc_interp.node.interpolator_node import InterpolatorNode
+from cnc_ros.main import run_node
 from cnc_interp.runspec import RunSpec
 
 from cnc_analysis.io.bags import SP_VX, SP_VY, SP_X, SP_Y, check_replayable, read_bag

@@ -10,7 +10,7 @@
 - :func:`contour_plot`: contour error along the path (against the angle
   travelled for a circle test, against path length otherwise).
 
-Each ``*_plot`` takes a :class:`~cnc_analysis.simulation.result.SimResult` (or anything
+Each ``*_plot`` takes a :class:`~cnc_analysis.model.result.SimResult` (or anything
 with the same fields: a result rebuilt from a bag works alike), extracts plain
 arrays and hands them to a ``draw_*`` function that knows nothing about the
 simulator, so measured data (a CMM point cloud, a recorded bag) can be drawn
@@ -40,13 +40,13 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from cnc_interp.geometry import Arc
-from cnc_interp.segment_table import points_at
+from cnc_interp.program.geometry import Arc
+from cnc_interp.program.table import points_at
 
 from cnc_analysis.metrics.contour import contour_error, nearest_segment, run_contour_error
 from cnc_analysis.metrics.iso230 import fit_circle, hysteresis, polar_about
 from cnc_analysis.metrics.summary import circle_samples
-from cnc_analysis.presentation.units import UM
+from cnc_interp.program.units import UM
 
 FORMATS = ("png", "svg")
 DPI = 100

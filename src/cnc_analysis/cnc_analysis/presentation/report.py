@@ -27,8 +27,8 @@ import numpy as np
 import scipy
 
 from cnc_axis_drive.params import PARAM_SPECS
-from cnc_interp.geometry import Arc
-from cnc_interp.ros.contract import json_default
+from cnc_interp.program.geometry import Arc
+from cnc_ros.contract import json_default
 
 from cnc_analysis.advice.advisor import advise_result
 from cnc_analysis.advice.diagnosis import diagnose
@@ -37,8 +37,8 @@ from cnc_analysis.metrics.interpolator_error import interpolator_figures
 from cnc_analysis.metrics.run_summary import LatencyHistogram, LatencyReport, RunSummary
 from cnc_analysis.metrics.summary import summarize
 from cnc_analysis.presentation.plots import plot_run
-from cnc_analysis.presentation.units import UM, fmt_um
-from cnc_analysis.simulation.machine import AXES
+from cnc_interp.program.units import UM, fmt_um
+from cnc_analysis.model.machine import AXES
 
 
 def _f(v, fmt="{:.4g}") -> str:

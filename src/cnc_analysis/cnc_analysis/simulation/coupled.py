@@ -60,8 +60,8 @@ from cnc_axis_drive.kernel import N_O, O_ENC, _step
 from cnc_axis_drive.linear_model import DiscreteAxis
 
 from cnc_analysis.metrics.stability import UnstableSettingError
-from cnc_analysis.simulation.machine import AXES, Machine
-from cnc_analysis.simulation.result import AxisResult, SimResult
+from cnc_analysis.model.machine import AXES, Machine
+from cnc_analysis.model.result import AxisResult, SimResult
 
 
 @njit(cache=True)
@@ -95,7 +95,7 @@ def _run_coupled(px, adx, bdx, stx, py, ady, bdy, sty, cmd, vel, seg, paths, cc,
 def simulate_coupled(interp, machine: Machine, cc: CrossCouplingParams, config: dict | None = None, *,
                      return_correction: bool = False, spec=None):
     """Both drives on the setpoints of ``interp`` with cross-coupled control;
-    a :class:`~cnc_analysis.simulation.result.SimResult` whose ``cmd_m`` is the
+    a :class:`~cnc_analysis.model.result.SimResult` whose ``cmd_m`` is the
     interpolator's setpoint (the drive saw ``cmd_m + correction``)."""
     if not isinstance(cc, CrossCouplingParams):
         raise TypeError("cross_coupling must be a CrossCouplingParams")

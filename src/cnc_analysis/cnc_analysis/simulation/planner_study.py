@@ -18,14 +18,14 @@ import itertools
 
 import numpy as np
 
-from cnc_interp.geometry import Program
+from cnc_interp.program.geometry import Program
 from cnc_interp.planner import PlannerConfig
 from cnc_interp.runspec import InterpOptions
 
 from cnc_analysis.metrics.contour import run_contour_error
 from cnc_analysis.metrics.motion import motion_figures
 from cnc_analysis.simulation.batch import simulate_interpolated
-from cnc_analysis.simulation.machine import Machine
+from cnc_analysis.model.machine import Machine
 
 # name: (unit, description)
 PLANNER_SWEEP = {

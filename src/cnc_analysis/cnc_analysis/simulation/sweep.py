@@ -39,14 +39,14 @@ from numba import njit, prange
 from cnc_axis_drive.cross_coupling import CrossCouplingParams, path_table
 from cnc_axis_drive.drive import DcServoDrive
 from cnc_axis_drive.kernel import N_O, N_S
-from cnc_interp.geometry import circle_program
+from cnc_interp.program.geometry import circle_program
 
 from cnc_analysis.metrics.circle import circle_figures
 from cnc_analysis.metrics.stability import UnstableSettingError, check_machine
 from cnc_analysis.simulation.batch import make_interpolator
 from cnc_analysis.simulation.coupled import _run_coupled, check_cross_coupling
-from cnc_analysis.simulation.machine import AXES, Machine
-from cnc_analysis.simulation.result import AxisResult, SimResult
+from cnc_analysis.model.machine import AXES, Machine
+from cnc_analysis.model.result import AxisResult, SimResult
 
 SWEEP_PARAMS = {
     "kpy_ratio": ("1", "Kpy / Kpx"),

@@ -69,7 +69,7 @@ class Blocks:
 
     @classmethod
     def of(cls, program) -> "Blocks":
-        from ..geometry import Arc
+        from cnc_interp.program.geometry import Arc
 
         rows = []
         s0 = 0.0
@@ -289,7 +289,7 @@ def build_pieces(program, mode: str, p_default: float, q_default: float, jd_cap=
         # corners with an arc: found numerically (corner.py)
         g = np.flatnonzero(cand & ~lines)
         if g.size:
-            from .corner import blend_corners
+            from cnc_interp.planner.corner import blend_corners
 
             ok, rho, Cg, T1, T2, a0g, phig, tin, tout = blend_corners(b, start, end, g, theta[g], turn[g], ptol[g])
             g = g[ok & (rho > 1e-9)]

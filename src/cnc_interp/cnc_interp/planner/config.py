@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .limits import MachineLimits
+from cnc_interp.planner.limits import MachineLimits
 
 MODES = ("none", "exact-stop", "blend", "junction-deviation")
 

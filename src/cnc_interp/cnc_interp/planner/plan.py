@@ -39,11 +39,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .arcs import arc_speed_caps, split_arcs
-from .blend import Pieces, build_pieces
-from .config import PlannerConfig
-from .junction import junction_deviation_speed, plan_junction_speeds, window_caps
-from .profiles import Trapezoids
+from cnc_interp.planner.arcs import arc_speed_caps, split_arcs
+from cnc_interp.planner.blend import Pieces, build_pieces
+from cnc_interp.planner.config import PlannerConfig
+from cnc_interp.planner.junction import junction_deviation_speed, plan_junction_speeds, window_caps
+from cnc_interp.planner.profiles import Trapezoids
 
 ARC_NORMAL_SHARE = math.sqrt(3.0) / 2.0
 
@@ -125,7 +125,7 @@ class Plan:
                            runs[:, 1], runs[:, 0])
 
     def _scurve_at(self, p, t):
-        from .scurve import rest_to_rest_samples
+        from cnc_interp.planner.scurve import rest_to_rest_samples
 
         return rest_to_rest_samples(self, p, t)
 
@@ -212,7 +212,7 @@ def choose_arc_limits(pieces, config, junction_caps):
 def jerk_filter_margin(config: PlannerConfig, ts_s: float | None) -> tuple[int, float]:
     """``(L, delta)``: the jerk filter's length [samples] and its rounding
     bound [m] for ``blend`` with ``jmax`` (``(1, 0)`` otherwise)."""
-    from .jerk_filter import deviation_bound_m, window_samples
+    from cnc_interp.planner.jerk_filter import deviation_bound_m, window_samples
 
     lim = config.limits
     if config.mode != "blend" or lim.jmax_m_s3 is None:
@@ -232,7 +232,7 @@ def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
     n_filter, margin = jerk_filter_margin(config, ts_s)
 
     def refuse_tol(p_m, seg_index, own):
-        from .jerk_filter import tolerance_error
+        from cnc_interp.planner.jerk_filter import tolerance_error
 
         where = (f"G64 P at line {getattr(program.segments[seg_index], 'line_no', 0)}" if own
                  else "--blend-tol, or the preset's path_tol_m")
@@ -256,7 +256,7 @@ def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
         return np.minimum(cap, window_caps(acc, pieces.length, config.lookahead_blocks, group))
 
     if jerk_stop:
-        from .scurve import scurve_durations, scurve_limits
+        from cnc_interp.planner.scurve import scurve_durations, scurve_limits
 
         vc, acc, jerk = scurve_limits(pieces, vc, acc, lim)
         vj = np.zeros(n + 1)

@@ -4,9 +4,9 @@
 O-word structure), :mod:`.params` (parameter numbers), :mod:`.interp` (the
 interpreter and its canonical output), :mod:`.comp` (cutter compensation),
 :mod:`.tools` (tool tables). The public entry points are in
-:mod:`cnc_interp.gcode`.
+:mod:`cnc_interp.rs274.reader`.
 """
 
-from .errors import GCodeError, GCodeWarning
+from cnc_interp.rs274.errors import GCodeError, GCodeWarning
 
 __all__ = ["GCodeError", "GCodeWarning"]

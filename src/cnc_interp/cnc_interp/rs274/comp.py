@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 
-from .params import TOOL_NUMBER  # noqa: F401  (documented: #5400 is the tool in use)
+from cnc_interp.rs274.params import TOOL_NUMBER  # noqa: F401  (documented: #5400 is the tool in use)
 
 #: LinuxCNC's angle below which a corner counts as straight [rad]
 TOLERANCE_CONCAVE_CORNER = 0.05

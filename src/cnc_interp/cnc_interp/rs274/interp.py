@@ -23,12 +23,13 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from ..geometry import MM, MM_PER_MIN, Arc, Dwell, Line
-from . import params as P
-from .comp import Compensator
-from .errors import GCodeError
-from .lexer import EvalError, OWord, ParamRef, ev
-from .source import NgcFile, read_source
+from cnc_interp.program.geometry import MM, MM_PER_MIN, Arc, Dwell, Line
+from cnc_interp.program.textfile import read_text
+from cnc_interp.rs274 import params as P
+from cnc_interp.rs274.comp import Compensator
+from cnc_interp.rs274.errors import GCodeError
+from cnc_interp.rs274.lexer import EvalError, OWord, ParamRef, ev
+from cnc_interp.rs274.source import NgcFile, read_source
 
 INCH_MM = 25.4
 #: Moves shorter than this [m] are dropped (far below any BLU).
@@ -503,9 +504,7 @@ class Interpreter:
                 if key in self.files:
                     nf = self.files[key]
                 elif p.is_file():
-                    from ..gcode import read_text
-
-                    nf = self.load(key, read_text(p))
+                    nf = self.load(key, read_text(p, what="G-code file", error=GCodeError))
                 else:
                     continue
                 if label in nf.subs:

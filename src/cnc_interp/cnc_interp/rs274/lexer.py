@@ -27,7 +27,7 @@ import math
 import re
 from dataclasses import dataclass, field
 
-from .errors import GCodeError
+from cnc_interp.rs274.errors import GCodeError
 
 #: LinuxCNC's tolerance of ``eq`` and ``ne`` (interp_internal.hh TOLERANCE_EQUAL)
 TOLERANCE_EQUAL = 1e-6

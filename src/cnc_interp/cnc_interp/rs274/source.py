@@ -15,8 +15,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .errors import GCodeError
-from .lexer import Block, parse_line
+from cnc_interp.rs274.errors import GCodeError
+from cnc_interp.rs274.lexer import Block, parse_line
 
 LOOPS = ("while", "do", "repeat")
 

@@ -7,7 +7,7 @@ import math
 import re
 from pathlib import Path
 
-from .errors import GCodeError
+from cnc_interp.rs274.errors import GCodeError
 
 _WORD_RE = re.compile(r"([A-Za-z])\s*([+-]?(?:\d+\.?\d*|\.\d+))")
 

@@ -13,7 +13,7 @@ from pathlib import Path
 def read_text(path: str | Path, *, what: str = "file", error=None) -> str:
     """The text of ``path``. A file that cannot be read raises
     ``error(source, 0, message)`` (the project's file-and-line errors, e.g.
-    :class:`cnc_interp.gcode.GCodeError`), or OSError if ``error`` is None;
+    :class:`cnc_interp.rs274.reader.GCodeError`), or OSError if ``error`` is None;
     the message names ``what`` and the reason."""
     try:
         data = Path(path).read_bytes()

@@ -1,4 +1,6 @@
-"""A two-axis machine: one :class:`DriveParams` per axis, read from a preset.
+"""A two-axis machine: one :class:`DriveParams` per axis, read from a preset
+(the one preset reader: :func:`load_machine`, strict as
+:mod:`cnc_analysis.model.machine_file` says).
 
 Presets are ROS 2 parameter files (``/**: ros__parameters:``) with an ``x:``
 and a ``y:`` section of drive parameters, an optional ``machine:`` section
@@ -14,9 +16,9 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-
-from cnc_axis_drive.params import DriveParams, axis_params, read_preset
-from cnc_interp.geometry import AXES
+from cnc_analysis.model.machine_file import machine_section, read_yaml_file, ros_parameters
+from cnc_axis_drive.params import DriveParams, axis_params
+from cnc_interp.program.geometry import AXES
 from cnc_interp.planner import MachineLimits
 
 
@@ -52,7 +54,7 @@ def preset_path(name_or_path: str | Path) -> Path:
         if not p.is_file():
             raise ValueError(f"machine file {p} does not exist")
         return p
-    cfg = resources.files("cnc_bringup") / "config"
+    cfg = resources.files("cnc_analysis.model") / "presets"
     cand = cfg / f"{name_or_path}_machine.yaml"
     if not cand.is_file():
         names = sorted(f.name[: -len("_machine.yaml")] for f in cfg.iterdir() if f.name.endswith("_machine.yaml"))
@@ -61,9 +63,6 @@ def preset_path(name_or_path: str | Path) -> Path:
 
 
 def load_machine(name_or_path: str | Path = "paper") -> Machine:
-    from cnc_analysis.io.machine_file import machine_section, read_yaml_file
-    from cnc_axis_drive.params import ros_parameters
-
     path = preset_path(name_or_path)
     # strict: one line naming the file (and line) for a binary, invalid or duplicate-key file
     params = ros_parameters(read_yaml_file(path), path)

@@ -8,6 +8,8 @@ either comes out as the same double.
 
 from __future__ import annotations
 
+import math
+
 M_S_TO_MM_MIN = 60_000.0
 M_TO_MM = 1e3
 
@@ -20,3 +22,13 @@ def shop_units(si_value: float, factor: float) -> float:
     started by hand runs the program cnc-batch runs, bit for bit (cnc-sim
     hands the interpolator its run spec file instead)."""
     return float(f"{float(si_value) * factor:.12g}")
+
+
+UM = "\u00b5m"  # how lengths are shown to users: micrometres, with the micro sign
+
+
+def fmt_um(v_m, nd: int = 3) -> str:
+    """Metres as micrometres with ``nd`` decimals ('-' for None / NaN)."""
+    if v_m is None or (isinstance(v_m, float) and not math.isfinite(v_m)):
+        return "-"
+    return f"{v_m * 1e6:.{nd}f}"

@@ -12,7 +12,7 @@ join with a continuous tangent, as the curve does. With equal tangent legs
 
 (the positive root, written without cancellation; for ``T0 = T1`` it is
 ``v . v / (2 v . t)``). Each arc then follows from its start point, start
-tangent and end point (:func:`cnc_interp.edges.arc_from_tangent`).
+tangent and end point (:func:`cnc_interp.curves.edges.arc_from_tangent`).
 
 The fit is adaptive: a parameter interval is accepted when the curve's own
 points (``n_check`` of them inside the interval) lie within ``tol`` of the
@@ -29,7 +29,7 @@ from typing import Callable
 
 import numpy as np
 
-from cnc_interp.edges import Edge, arc_from_tangent
+from cnc_interp.curves.edges import Edge, arc_from_tangent
 
 #: deepest bisection of one curve piece (2^-24 of its parameter range)
 MAX_DEPTH = 24

@@ -82,3 +82,18 @@ def machine_section(meta, path) -> tuple[str, float]:
     if not (math.isfinite(fmax) and fmax > 0):
         raise ValueError(f"machine file {path}: machine.fmax_mm_min must be > 0 [mm/min], got {fmax!r}")
     return name, float(fmax)
+
+
+def ros_parameters(doc, path) -> dict:
+    """The merged ``ros__parameters`` of all node sections of a parameter file."""
+    if not isinstance(doc, dict):
+        raise ValueError(f"{path}: expected a mapping of node names to 'ros__parameters'")
+    out: dict = {}
+    for node, body in doc.items():
+        if not isinstance(body, dict) or "ros__parameters" not in body:
+            raise ValueError(f"{path}: section {node!r} has no 'ros__parameters'")
+        params = body["ros__parameters"] or {}
+        if not isinstance(params, dict):
+            raise ValueError(f"{path}: 'ros__parameters' of section {node!r} must be a mapping, got {params!r}")
+        out.update(params)
+    return out

@@ -14,11 +14,11 @@ import numpy as np
 from cnc_axis_drive.kernel import (
     FLAG_FAULT, FLAG_FAULT_TRIPPED, FLAG_SATURATED, O_CUR, O_DAC, O_ENC, O_FLAGS, O_LOAD, O_VEL, O_WORD,
 )
-from cnc_interp.geometry import Program
-from cnc_interp.interpolators import Interpolator
+from cnc_interp.program.geometry import Program
+from cnc_interp.interpolation.interpolators import Interpolator
 from cnc_interp.runspec import RunSpec
 
-from cnc_analysis.simulation.machine import Machine
+from cnc_analysis.model.machine import Machine
 
 
 @dataclass(frozen=True)

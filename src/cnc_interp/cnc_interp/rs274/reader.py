@@ -33,12 +33,12 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import textfile
-from .checks import positive_number
-from .geometry import Program
-from .rs274.errors import GCodeError, GCodeWarning
-from .rs274.interp import Interpreter, normalise_name
-from .rs274.tools import read_tool_table
+from cnc_interp.program import textfile
+from cnc_interp.checks import positive_number
+from cnc_interp.program.geometry import Program
+from cnc_interp.rs274.errors import GCodeError, GCodeWarning
+from cnc_interp.rs274.interp import Interpreter, normalise_name
+from cnc_interp.rs274.tools import read_tool_table
 
 #: executed blocks before a program is refused as an endless loop (about
 #: 10 minutes of reading at 16,000 blocks/s)

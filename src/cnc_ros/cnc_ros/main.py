@@ -26,7 +26,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-from cnc_interp.ros.parent_watch import parent_gone, watch_parent
+from cnc_ros.parent_watch import parent_gone, watch_parent
 
 
 def make_executor(context):

@@ -1,10 +1,10 @@
 """A DXF drawing to the G-code of its cut, and so to a :class:`Program`.
 
-The pipeline: :func:`cnc_interp.dxf.read_drawing` (entities to lines and
-arcs in mm), :func:`cnc_interp.contours.contours_of` (chaining, nesting,
+The pipeline: :func:`cnc_interp.drawing.dxf.read_drawing` (entities to lines and
+arcs in mm), :func:`cnc_interp.drawing.contours.contours_of` (chaining, nesting,
 direction, kerf, order, start points, leads), then :func:`write_gcode`. The
 program the emulator runs is the G-code reader's reading of that text
-(:func:`cnc_interp.gcode.parse_program`), so ``cnc-gcode part.dxf --out
+(:func:`cnc_interp.rs274.reader.parse_program`), so ``cnc-gcode part.dxf --out
 part.ngc`` followed by ``--program part.ngc`` runs exactly the same segments
 as ``--program part.dxf``, and a run's ``run_info`` carries the G-code (the
 graph's nodes rebuild the identical program without reading the DXF).
@@ -29,9 +29,9 @@ import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from cnc_interp.contours import CutOptions, contours_of
-from cnc_interp.dxf import read_drawing
-from cnc_interp.geometry import Program
+from cnc_interp.drawing.contours import CutOptions, contours_of
+from cnc_interp.drawing.dxf import read_drawing
+from cnc_interp.program.geometry import Program
 
 
 class DxfWarning(UserWarning):
@@ -69,7 +69,7 @@ def _comment(text: str) -> str:
 
 
 def write_gcode(cuts, feed_mm_min: float, header: list[str] = (), comp: tuple[str, float] | None = None) -> str:
-    """The G-code of ``cuts`` (:class:`cnc_interp.contours.Cut`) at
+    """The G-code of ``cuts`` (:class:`cnc_interp.drawing.contours.Cut`) at
     ``feed_mm_min``; ``comp = ("G41.1" or "G42.1", kerf_mm)`` compensates
     each cut from its lead-in on (module doc)."""
     if not (math.isfinite(feed_mm_min) and feed_mm_min > 0):
@@ -112,16 +112,7 @@ def dxf_to_gcode(path: str | Path, options: DxfOptions = DxfOptions(), feed_mm_m
     ]
     comp = None
     if c.kerf_by == "g41" and c.kerf_mm > 0:
-        from cnc_interp.contours import scrap_on_right
+        from cnc_interp.drawing.contours import scrap_on_right
 
         comp = ("G42.1" if scrap_on_right(None, c.outer_ccw) else "G41.1", c.kerf_mm)
     return write_gcode(cuts, feed_mm_min, header, comp), drawing.warnings + tuple(warn)
-
-
-def read_dxf_program(path: str | Path, options: DxfOptions = DxfOptions(), feed_mm_min: float = 2000.0) -> Program:
-    """The :class:`Program` of the drawing at ``path`` (the G-code reader's
-    reading of :func:`dxf_to_gcode`, as every run builds it from its spec);
-    skipped items are issued as :class:`DxfWarning`."""
-    from cnc_interp.runspec import ProgramSource
-
-    return ProgramSource.dxf(path, feed_mm_min, options).build()

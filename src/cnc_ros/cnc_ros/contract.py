@@ -47,7 +47,7 @@ from pathlib import PurePath
 
 import numpy as np
 
-from cnc_interp.geometry import AXES  # noqa: F401  (the joint names of the setpoint, part of the contract)
+from cnc_interp.program.geometry import AXES  # noqa: F401  (the joint names of the setpoint, part of the contract)
 
 TOPIC_SETPOINT = "cnc/setpoint"
 TOPIC_CONTOUR_ERROR = "cnc/contour_error"

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 
-from cnc_interp.edges import TWO_PI, Edge
+from cnc_interp.curves.edges import TWO_PI, Edge
 
 
 class OffsetError(ValueError):
@@ -159,29 +159,3 @@ def offset_closed(edges: list[Edge], d: float, right: bool, src: str = "drawing"
         if rounds[i] is not None:
             out.append(rounds[i])
     return out
-
-
-def offset_contours(cs, d: float, scrap_right: bool, src: str = "drawing") -> None:
-    """Offset every contour (:class:`cnc_interp.contours.Contour`, oriented)
-    by ``d`` towards its scrap side, in place; refuse a result that crosses
-    itself or another contour."""
-    from cnc_interp.contours import ContourError, _check_simple, _polygon
-
-    try:
-        for c in cs:
-            c.edges = offset_closed(c.edges, d, scrap_right, src)
-    except OffsetError as exc:
-        raise ContourError(str(exc)) from None
-    for c in cs:
-        c.polygon = _polygon(c.edges)
-        try:
-            _check_simple(c, src)
-        except ContourError:
-            raise ContourError(f"{src}: contour of {c.refs} crosses itself after the kerf offset of {d:.4g} mm "
-                               f"(a feature narrower than the kerf)") from None
-    for i, c in enumerate(cs):
-        for j in range(i + 1, len(cs)):
-            o = cs[j]
-            if c.polygon.boundary.intersects(o.polygon.boundary):
-                raise ContourError(f"{src}: contours of {c.refs} and of {o.refs} touch after the kerf offset "
-                                   f"of {d:.4g} mm")

@@ -21,12 +21,12 @@ Timing modes:
   the acknowledgement.
 - ``realtime``: a thread of its own sleeps until the next sample falls due
   (``k Ts`` after the start) and publishes it, catching up after a stall in
-  bursts of at most ``window`` samples (:class:`cnc_interp.realtime.CatchUpSchedule`);
+  bursts of at most ``window`` samples (:class:`cnc_interp.node.realtime.CatchUpSchedule`);
   the lateness of every sample is measured and its latency report (p50, p99,
   p99.9, max, histogram, the worst overruns) goes out in ``/cnc/program_end``.
 
 Setpoints go out as CDR bytes packed in one ``struct.pack``
-(:class:`cnc_interp.ros.cdr.JointStateEncoder`, byte-identical to rclpy's
+(:class:`cnc_ros.cdr.JointStateEncoder`, byte-identical to rclpy's
 serialisation of the JointState), not as message objects.
 """
 
@@ -45,15 +45,15 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt64
 
-from cnc_interp.ros import contract as c
-from cnc_interp.dxf_cli import dxf_options_from_params, is_dxf, node_parameters
-from cnc_interp.interpolators import SCHEMES, TS_RULES
-from cnc_interp.realtime import CatchUpSchedule, latency_report
-from cnc_interp.ros.cdr import JointStateEncoder, pack_clock
-from cnc_interp.ros.main import run_node
-from cnc_interp.ros.params import accept_whole_numbers_for_doubles
+from cnc_ros import contract as c
+from cnc_interp.drawing.options import dxf_options_from_params, is_dxf, node_parameters
+from cnc_interp.interpolation.interpolators import SCHEMES, TS_RULES
+from cnc_interp.node.realtime import CatchUpSchedule, latency_report
+from cnc_ros.cdr import JointStateEncoder, pack_clock
+from cnc_ros.main import run_node
+from cnc_ros.params import accept_whole_numbers_for_doubles
 from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec, blu_of
-from cnc_interp.units import shop_units
+from cnc_interp.program.units import shop_units
 
 PARAMS = {
     # name: (default, description)

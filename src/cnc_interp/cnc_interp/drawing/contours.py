@@ -48,7 +48,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cnc_interp.edges import TWO_PI, Edge, arc_from_tangent
+from cnc_interp.curves.edges import TWO_PI, Edge, arc_from_tangent
+from cnc_interp.drawing.offset import OffsetError, offset_closed
 
 
 #: start points tried for a contour whose leads do not fit at the nearest one
@@ -501,8 +502,6 @@ def contours_of(edges, opts: CutOptions, src: str = "drawing") -> tuple[list[Cut
     drawn = [list(c.edges) for c in cs]
     right = scrap_on_right(None, opts.outer_ccw)
     if opts.kerf_mm > 0:
-        from cnc_interp.offset import offset_contours
-
         offset_contours(cs, 0.5 * opts.kerf_mm, right, src)
     cuts, w = make_cuts(cs, opts, src)
     if opts.kerf_mm > 0 and opts.kerf_by == "g41":
@@ -549,3 +548,27 @@ def drawn_cut(cut: Cut, drawn: list[Edge], r: float, scrap_right: bool) -> Cut:
     lead_in = lead_edges(start, t0, cut.lead_in[0].radius if cut.lead_in else 0.0, "arc", scrap_right, True, ref)
     lead_out = lead_edges(start, t1, cut.lead_out[0].radius if cut.lead_out else 0.0, "arc", scrap_right, False, ref)
     return Cut(tuple(lead_in), tuple(edges), tuple(lead_out), cut.ref, cut.is_hole, cut.contour)
+
+
+def offset_contours(cs, d: float, scrap_right: bool, src: str = "drawing") -> None:
+    """Offset every contour (:class:`cnc_interp.drawing.contours.Contour`, oriented)
+    by ``d`` towards its scrap side, in place; refuse a result that crosses
+    itself or another contour."""
+    try:
+        for c in cs:
+            c.edges = offset_closed(c.edges, d, scrap_right, src)
+    except OffsetError as exc:
+        raise ContourError(str(exc)) from None
+    for c in cs:
+        c.polygon = _polygon(c.edges)
+        try:
+            _check_simple(c, src)
+        except ContourError:
+            raise ContourError(f"{src}: contour of {c.refs} crosses itself after the kerf offset of {d:.4g} mm "
+                               f"(a feature narrower than the kerf)") from None
+    for i, c in enumerate(cs):
+        for j in range(i + 1, len(cs)):
+            o = cs[j]
+            if c.polygon.boundary.intersects(o.polygon.boundary):
+                raise ContourError(f"{src}: contours of {c.refs} and of {o.refs} touch after the kerf offset "
+                                   f"of {d:.4g} mm")

@@ -55,8 +55,6 @@ class SegmentTable:
 
 def segment_table(segments) -> SegmentTable:
     """The columns of ``segments`` (Line and Arc objects, in order)."""
-    from cnc_interp.geometry import Arc
-
     n = len(segments)
     pts = np.empty((n, 4))
     length = np.empty(n)
@@ -70,7 +68,7 @@ def segment_table(segments) -> SegmentTable:
         pts[i] = (*s.start, *s.end)
         length[i] = s.length
         feed[i] = s.feed_m_s
-        if isinstance(s, Arc):
+        if getattr(s, "center", None) is not None:  # an Arc (this module is below geometry: no import)
             arc_rows.append(i)
             arc_vals.append((*s.center, s.radius, s.start_angle, s.direction_sign, s.sweep, s.full_circle))
         else:
@@ -130,7 +128,7 @@ def linspace_16(length: np.ndarray) -> np.ndarray:
 
 
 def outside_sign(t: SegmentTable) -> float:
-    """:meth:`cnc_interp.geometry.Program.outside_sign` on the columns: the
+    """:meth:`cnc_interp.program.geometry.Program.outside_sign` on the columns: the
     signed area of the cutting moves, each sampled at 16 points
     (``linspace(0, L, 16)``); +1 if it is >= 0, else -1."""
     cut = np.flatnonzero(~t.rapid)

@@ -41,7 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import Arc, Line, Program
+from cnc_interp.program.geometry import Arc, Line, Program
 
 SCHEMES = ("exact", "recurrence", "direct", "euler", "taylor2", "taylor3", "tustin", "grbl")
 TS_RULES = ("paper", "chord", "fixed")
@@ -314,7 +314,7 @@ class Interpolator:
         self._build()
 
     def _build(self):
-        from .budget import check_samples
+        from cnc_interp.interpolation.budget import check_samples
 
         settle_steps = self.settle_s / self.ts_s
         if not math.isfinite(settle_steps) or settle_steps > 1e15:
@@ -360,7 +360,7 @@ class Interpolator:
 
         Block i of length L_i takes n_i steps (:func:`path_steps`):
         ``s_j = L_i j / n_i`` (or the trapezoid of ``accel_m_s2``), its points
-        are ``point_at(s_j)`` (:func:`cnc_interp.segment_table.points_at`; arcs
+        are ``point_at(s_j)`` (:func:`cnc_interp.program.table.points_at`; arcs
         by :func:`arc_points` for the schemes other than ``exact``), its last
         point is its programmed end, and its path position is ``S_i + s_j``
         with ``S_i`` the lengths before it summed in order. After a rapid
@@ -370,7 +370,7 @@ class Interpolator:
         elementwise)."""
         from itertools import accumulate
 
-        from .segment_table import points_at
+        from cnc_interp.program.table import points_at
 
         prog = self.program
         t = prog.table
@@ -438,9 +438,9 @@ class Interpolator:
     def _build_planned(self, pts, seg, along, n_settle):
         """The planned profile at the samples, runs between stops each ending
         on a sample; the pierce dwell after a rapid that precedes a cut."""
-        from .budget import check_samples
-        from .planner import plan
-        from .planner.jerk_filter import centre_index, moving_average
+        from cnc_interp.interpolation.budget import check_samples
+        from cnc_interp.planner import plan
+        from cnc_interp.planner.jerk_filter import centre_index, moving_average
 
         self.plan = plan(self.program, self.planner, self.ts_s)
         ps = self.plan.sample(self.ts_s)

@@ -1,4 +1,4 @@
-"""DXF reader: a drawing's entities to :class:`~cnc_interp.edges.Edge` lines
+"""DXF reader: a drawing's entities to :class:`~cnc_interp.curves.edges.Edge` lines
 and arcs in mm, read with ezdxf.
 
 Entities (model space, on the selected layers):
@@ -10,7 +10,7 @@ Entities (model space, on the selected layers):
   (ezdxf's own decomposition; a bulge ``b`` is an arc of sweep ``4 atan b``);
   repeated vertices are dropped;
 - ``ELLIPSE`` and ``SPLINE``: biarcs within ``tol_mm`` of ezdxf's own
-  evaluation of the curve (:mod:`cnc_interp.biarcs`);
+  evaluation of the curve (:mod:`cnc_interp.curves.biarcs`);
 - ``INSERT``: the block's entities with the insert's transform (position,
   rotation, scale, also mirrored or non-uniform: a circle scaled unevenly
   becomes an ellipse), nested inserts too; block entities on layer ``0`` take
@@ -31,8 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_interp.biarcs import fit_biarcs, tangent_from_derivative
-from cnc_interp.edges import TWO_PI, Edge
+from cnc_interp.curves.biarcs import fit_biarcs, tangent_from_derivative
+from cnc_interp.curves.edges import TWO_PI, Edge
 
 #: Entities shorter than this [mm] are zero-length (1 nm, as the G-code reader's moves).
 ZERO_LENGTH_MM = 1e-6

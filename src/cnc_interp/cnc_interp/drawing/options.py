@@ -15,9 +15,9 @@ import sys
 import warnings
 from pathlib import Path
 
-from cnc_interp.contours import CutOptions
-from cnc_interp.dxf_program import DxfOptions
-from cnc_interp.units import M_TO_MM, shop_units
+from cnc_interp.drawing.contours import CutOptions
+from cnc_interp.drawing.to_gcode import DxfOptions
+from cnc_interp.program.units import M_TO_MM, shop_units
 
 # field: (flag, node parameter, type, default, help); lengths in mm on the command line
 OPTIONS = {
@@ -102,7 +102,7 @@ def gcode_main(argv=None) -> int:
     ap.add_argument("--feed", type=float, default=2000.0, help="feed F [mm/min] (default 2000)")
     add_dxf_arguments(ap)
     args = ap.parse_args(argv)
-    from cnc_interp.dxf_program import dxf_to_gcode
+    from cnc_interp.drawing.to_gcode import dxf_to_gcode
 
     try:
         if args.out is not None and args.out.exists():

@@ -46,6 +46,9 @@ from functools import cached_property
 
 import numpy as np
 
+from cnc_interp.program.table import outside_sign as table_outside_sign
+from cnc_interp.program.table import segment_table
+
 MM = 1e-3  # m per mm
 MM_PER_MIN = 1e-3 / 60.0  # m/s per mm/min
 AXES = ("x", "y")  # the two axes of the program plane, in this order everywhere
@@ -327,10 +330,8 @@ class Program:
 
     @cached_property
     def table(self):
-        """The segments as numpy columns (:class:`cnc_interp.segment_table.SegmentTable`),
+        """The segments as numpy columns (:class:`cnc_interp.program.table.SegmentTable`),
         built once per program."""
-        from cnc_interp.segment_table import segment_table
-
         return segment_table(self.segments)
 
     def outside_sign(self) -> float:
@@ -338,10 +339,8 @@ class Program:
         signed area of its moves, each sampled at 16 points), else -1:
         multiplies line distances so that positive contour error means
         outside the part for lines and arcs alike
-        (:func:`cnc_interp.segment_table.outside_sign`)."""
-        from cnc_interp.segment_table import outside_sign
-
-        return outside_sign(self.table)
+        (:func:`cnc_interp.program.table.outside_sign`)."""
+        return table_outside_sign(self.table)
 
 
 def circle_program(
