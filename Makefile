@@ -9,7 +9,7 @@ PIP    := $(PY) -m pip
 PKGS   := $(patsubst %/setup.py,%,$(sort $(wildcard src/*/setup.py)))
 ARGS   ?=
 
-.PHONY: all setup run batch test test-kilted bench clean
+.PHONY: all setup run batch test test-fast lint test-kilted bench clean
 
 all: run
 
@@ -40,17 +40,25 @@ run: setup
 batch: setup
 	$(VENV)/bin/cnc-batch $(ARGS)
 
-test: setup
-	$(PY) -m pytest -q tests $(ARGS)
+# The whole suite on both cores (pytest-xdist; each worker has its own ROS domain).
+test: setup lint
+	$(PY) -m pytest -q -n 2 tests $(ARGS)
 
-# The ROS-facing tests (nodes, graph, namespaces, bags, launch, lifetimes, two
-# hosts) on ROS 2 Kilted, in a venv of its own; docs/ros.md has the last counts.
-ROS_TESTS := tests/test_graph_inprocess.py tests/test_node_params.py tests/test_namespaces.py \
-	tests/test_bag_play.py tests/test_rely_lifetime.py tests/test_bag_metadata.py tests/test_rely_run_id.py \
-	tests/test_launch.py tests/test_ros2run_layout.py tests/test_two_hosts.py
+# The fast lane for development: no node graph, no LinuxCNC oracle, nothing slow.
+test-fast: setup
+	$(PY) -m pytest -q -n 2 -m "not graph and not oracle and not slow" tests $(ARGS)
+
+# Habits: ruff (lint and format) and mypy, configured in pyproject.toml.
+lint: setup
+	$(VENV)/bin/ruff check src tests bench
+	$(VENV)/bin/ruff format --check src
+	$(VENV)/bin/mypy
+
+# The ROS-facing tests (marker ros: nodes, graph, namespaces, bags, launch,
+# lifetimes, two hosts) on ROS 2 Kilted, in a venv of its own; docs/ros.md has the last counts.
 test-kilted:
 	$(MAKE) setup REQ=requirements-kilted.txt VENV=.venv-kilted
-	.venv-kilted/bin/python -m pytest -q $(ROS_TESTS) $(ARGS)
+	.venv-kilted/bin/python -m pytest -q -n 2 -m ros tests $(ARGS)
 
 bench: setup
 	$(PY) bench/core_speed.py

@@ -57,3 +57,25 @@ def _stop_leftover_processes(tmp_path_factory):
                 os.killpg(pgid, signal.SIGKILL)
         except (ProcessLookupError, PermissionError):
             pass
+
+
+#: the small graph run several test modules read (a 10 mm circle at 1 ms on the mismatched machine)
+SMALL_RUN = ["--machine", "mismatched", "--diameter", "10", "--feed", "3000", "--ts-rule", "fixed", "--ts", "1",
+             "--settle", "0.05"]
+
+
+@pytest.fixture(scope="session")
+def small_run(tmp_path_factory):
+    """One ``cnc-sim`` run of :data:`SMALL_RUN` per test process, shared by the
+    modules that only read it (bag metadata, offline analysis): its run dir."""
+    import subprocess
+
+    from rosutil import processes_mentioning, ros_env, sim_command, started
+
+    out = tmp_path_factory.mktemp("small") / "run"
+    with started(sim_command(out, *SMALL_RUN), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                 env=ros_env()) as p:
+        _, se = p.communicate(timeout=240)
+    assert p.returncode == 0, se[-3000:]
+    assert processes_mentioning(str(out)) == []  # the runner stopped every node
+    return out

@@ -7,9 +7,9 @@ import warnings
 
 import numpy as np
 
-from cnc_interp.rs274.reader import parse_program, read_program
 from cnc_interp.interpolation.interpolators import Interpolator
 from cnc_interp.planner import PlannerConfig
+from cnc_interp.rs274.reader import parse_program, read_program
 
 TS_NS = 500_000  # the planner tests' sample period: 0.5 ms
 

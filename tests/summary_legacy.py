@@ -98,7 +98,7 @@ def legacy_summary_dict(result, extra: dict | None = None) -> dict:
         kcc = (result.config.get("cross_coupling") or {}).get("kcc", 0.0)
         if kcc:
             # cross-coupled control raises the radial loop gain about (1 + kcc) times: the
-            # ellipse shrinks by about 1 / (1 + kcc) (tests/test_crosscoupling.py has the exact form)
+            # ellipse shrinks by about 1 / (1 + kcc) (tests/drive/test_crosscoupling.py has the exact form)
             pdx = out["circle"]["predicted"]
             pdx["mismatch_ellipse_uncoupled_m"] = pdx["mismatch_ellipse_m"]
             pdx["mismatch_ellipse_m"] = pdx["mismatch_ellipse_m"] / (1.0 + kcc)

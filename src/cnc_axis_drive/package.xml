@@ -7,6 +7,7 @@
   <maintainer email="maintainers@cnc-contouring.invalid">CNC contouring emulator maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>cnc_base</exec_depend>
   <exec_depend>cnc_ros</exec_depend>
   <exec_depend>cnc_interp</exec_depend>
   <exec_depend>rclpy</exec_depend>
@@ -16,7 +17,6 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numba</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

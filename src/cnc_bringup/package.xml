@@ -7,6 +7,7 @@
   <maintainer email="maintainers@cnc-contouring.invalid">CNC contouring emulator maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>cnc_base</exec_depend>
   <exec_depend>cnc_ros</exec_depend>
   <exec_depend>cnc_interp</exec_depend>
   <exec_depend>cnc_axis_drive</exec_depend>

@@ -7,8 +7,8 @@
   <maintainer email="maintainers@cnc-contouring.invalid">CNC contouring emulator maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <!-- the contract re-exports the core's run vocabulary (joint names, timing modes, window) -->
-  <exec_depend>cnc_interp</exec_depend>
+  <!-- the contract re-exports the shared vocabulary of cnc_base (joint names, timing modes, window, exit statuses) -->
+  <exec_depend>cnc_base</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

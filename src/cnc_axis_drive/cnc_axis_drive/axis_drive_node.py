@@ -22,6 +22,7 @@ import sys
 from typing import NamedTuple
 
 import numpy as np
+from cnc_base import exits
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.node import Node
@@ -29,16 +30,16 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from cnc_interp.planner.limits import limit_parameter_names
+from cnc_interp.runspec import RunSpec
 from cnc_ros import contract as c
 from cnc_ros.cdr import JointStateEncoder, frame_id_of, parse_joint_state
 from cnc_ros.main import run_node
 from cnc_ros.params import accept_whole_numbers_for_doubles
-from cnc_interp.runspec import RunSpec
 
 from .cross_coupling import CrossCouplingParams, cross_coupling_correction, path_table
 from .drive import DcServoDrive
 from .kernel import FLAG_FAULT_TRIPPED, FLAG_SATURATED, N_O, O_CUR, O_DAC, O_ENC, O_FLAGS, O_LOAD, O_VEL
-from .params import _BOOL_FIELDS, _INT_FIELDS, PARAM_SPECS, DriveParams
+from .params import BOOL_FIELDS, INT_FIELDS, PARAM_SPECS, DriveParams
 
 DIAG_PERIOD_S = 1.0
 
@@ -55,9 +56,9 @@ class Setpoint(NamedTuple):
 def _descriptor(name: str) -> ParameterDescriptor:
     unit, desc, lo, lo_incl, hi = PARAM_SPECS[name]
     d = ParameterDescriptor(description=f"{desc} [{unit}]")
-    if name in _BOOL_FIELDS:
+    if name in BOOL_FIELDS:
         d.type = ParameterType.PARAMETER_BOOL
-    elif name in _INT_FIELDS:
+    elif name in INT_FIELDS:
         d.type = ParameterType.PARAMETER_INTEGER
         d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
     else:
@@ -95,7 +96,7 @@ class AxisDriveNode(Node):
             raise ValueError(f"parameter axis must be 'x' or 'y', got {self.axis!r}")
         self.other = "y" if self.axis == "x" else "x"
         drive_doubles = [f.name for f in dataclasses.fields(DriveParams)
-                         if f.name not in _BOOL_FIELDS and f.name not in _INT_FIELDS] + ["ks_per_s"]
+                         if f.name not in BOOL_FIELDS and f.name not in INT_FIELDS] + ["ks_per_s"]
         accept_whole_numbers_for_doubles(self, [f"{ax}.{n}" for ax in c.AXES for n in drive_doubles] + [
             "cross_coupling.kcc", "cross_coupling.max_correction_m", "machine.fmax_mm_min", *limit_parameter_names()])
         self.declare_parameter("window", c.DEFAULT_WINDOW, ParameterDescriptor(description="lockstep window [samples] (QoS depth)", read_only=True))
@@ -132,7 +133,7 @@ class AxisDriveNode(Node):
 
         window = int(self.get_parameter("window").value)
         self.exit_on_end = bool(self.get_parameter("exit_on_end").value)
-        self.exit_code = 0
+        self.exit_code = exits.OK
         self.done = False
         self.drive: DcServoDrive | None = None
         self.state: np.ndarray | None = None
@@ -263,7 +264,7 @@ class AxisDriveNode(Node):
         while self.held and self._ready(self.held[0]):
             self._process(self.held.pop(0))
 
-    def _ready(self, msg: "Setpoint") -> bool:
+    def _ready(self, msg: Setpoint) -> bool:
         """With cross-coupling on, sample k waits for the other axis' encoder of k-1."""
         if self.cc.kcc <= 0:
             return True
@@ -290,7 +291,7 @@ class AxisDriveNode(Node):
         self.held.append(msg)
         self._drain()
 
-    def _process(self, msg: "Setpoint"):
+    def _process(self, msg: Setpoint):
         k = c.k_of(msg.sec, msg.nanosec, self.drive.ts_ns)
         if k < self.next_k:
             self.counts["out_of_order"] += 1

@@ -72,7 +72,7 @@ class CrossCouplingParams:
         return asdict(self)
 
     @classmethod
-    def from_mapping(cls, m: dict, where: str = "") -> "CrossCouplingParams":
+    def from_mapping(cls, m: dict, where: str = "") -> CrossCouplingParams:
         unknown = set(m) - set(_CC_SPECS)
         if unknown:
             raise ValueError(f"unknown cross-coupling parameter(s) {sorted(unknown)}{' in ' + where if where else ''}; "
@@ -102,7 +102,7 @@ def path_table(program: Program) -> np.ndarray:
 
 
 @njit(cache=True)
-def _correction(row, px, py, kcc, maxc, out2):
+def cc_correction(row, px, py, kcc, maxc, out2):
     """``out2 = kcc eps n`` for the encoder point ``(px, py)`` (module doc)."""
     out2[0] = 0.0
     out2[1] = 0.0
@@ -132,8 +132,8 @@ def _correction(row, px, py, kcc, maxc, out2):
 
 
 @njit(cache=True)
-def _encoder(p, st):
-    """The encoder reading ``_step`` takes at the start of its sample."""
+def encoder_at_start(p, st):
+    """The encoder reading ``control_step`` takes at the start of its sample."""
     return encoder_reading(p, st[S_TH])
 
 
@@ -148,6 +148,6 @@ def cross_coupling_correction(enc_x_m: float, enc_y_m: float, path, params: Cros
     row = path if isinstance(path, np.ndarray) else path_row(path)
     out = np.zeros(2)
     if params.kcc > 0.0:
-        _correction(np.ascontiguousarray(row, dtype=float), float(enc_x_m), float(enc_y_m),
+        cc_correction(np.ascontiguousarray(row, dtype=float), float(enc_x_m), float(enc_y_m),
                     params.kcc, params.max_correction_m, out)
     return float(out[0]), float(out[1])

@@ -13,9 +13,46 @@ from dataclasses import dataclass
 import numpy as np
 
 from .kernel import (
-    FLAG_FAULT, FLAG_FAULT_TRIPPED, FLAG_SATURATED, N_O, N_P, N_S, O_CUR, O_DAC, O_ENC, O_FERR, O_FLAGS, O_LOAD,
-    O_VEL, O_WORD, P_BACKLASH, P_BLU, P_DELAY, P_FC, P_FERR, P_FFA, P_FFV, P_HASL, P_KA, P_KC, P_KD, P_KG, P_KP,
-    P_KT, P_KTH, P_KV, P_QENC, P_R, P_TS, P_UMAX, P_WORDMAX, S_TH, S_XL, _open_loop, _run, _step,
+    FLAG_FAULT,
+    FLAG_FAULT_TRIPPED,
+    FLAG_SATURATED,
+    N_O,
+    N_P,
+    N_S,
+    O_CUR,
+    O_DAC,
+    O_ENC,
+    O_FERR,
+    O_FLAGS,
+    O_LOAD,
+    O_VEL,
+    O_WORD,
+    P_BACKLASH,
+    P_BLU,
+    P_DELAY,
+    P_FC,
+    P_FERR,
+    P_FFA,
+    P_FFV,
+    P_HASL,
+    P_KA,
+    P_KC,
+    P_KD,
+    P_KG,
+    P_KP,
+    P_KT,
+    P_KTH,
+    P_KV,
+    P_QENC,
+    P_R,
+    P_TS,
+    P_UMAX,
+    P_WORDMAX,
+    S_TH,
+    S_XL,
+    control_step,
+    open_loop,
+    run_samples,
 )
 from .linear_model import DiscreteAxis
 from .params import DriveParams
@@ -37,7 +74,7 @@ class DriveOutput:
     fault_tripped: bool
 
     @classmethod
-    def from_array(cls, o: np.ndarray) -> "DriveOutput":
+    def from_array(cls, o: np.ndarray) -> DriveOutput:
         f = int(o[O_FLAGS])
         return cls(
             float(o[O_ENC]), float(o[O_LOAD]), float(o[O_VEL]), float(o[O_CUR]), float(o[O_DAC]),
@@ -98,12 +135,12 @@ class DcServoDrive:
     def step(self, state: np.ndarray, cmd_m: float, vel_m_s: float = 0.0) -> tuple[np.ndarray, DriveOutput]:
         st = np.array(state, dtype=float)
         out = np.empty(N_O)
-        _step(self.pvec, self.Ad, self.Bd, st, float(cmd_m), float(vel_m_s), out)
+        control_step(self.pvec, self.Ad, self.Bd, st, float(cmd_m), float(vel_m_s), out)
         return st, DriveOutput.from_array(out)
 
     def step_array(self, state: np.ndarray, cmd_m: float, vel_m_s: float, out: np.ndarray) -> None:
         """In-place form of :meth:`step` for the node's hot path."""
-        _step(self.pvec, self.Ad, self.Bd, state, cmd_m, vel_m_s, out)
+        control_step(self.pvec, self.Ad, self.Bd, state, cmd_m, vel_m_s, out)
 
     def run(self, state: np.ndarray, cmd_m: np.ndarray, vel_m_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """All samples; returns the final state and outputs (N, N_O)."""
@@ -113,7 +150,7 @@ class DcServoDrive:
         if cmd.shape != vel.shape or cmd.ndim != 1:
             raise ValueError("cmd_m and vel_m_s must be 1-D arrays of equal length")
         out = np.empty((cmd.shape[0], N_O))
-        _run(self.pvec, self.Ad, self.Bd, st, cmd, vel, out)
+        run_samples(self.pvec, self.Ad, self.Bd, st, cmd, vel, out)
         return st, out
 
     def open_loop_speed(self, u_v: np.ndarray) -> np.ndarray:
@@ -122,5 +159,5 @@ class DcServoDrive:
         u = np.ascontiguousarray(u_v, dtype=float)
         x = np.zeros(self.Ad.shape[0])
         out = np.empty(u.shape[0])
-        _open_loop(self.Ad, self.Bd, x, u, out)
+        open_loop(self.Ad, self.Bd, x, u, out)
         return out

@@ -83,7 +83,7 @@ def encoder_reading(p, th):
 
 
 @njit(cache=True)
-def _step(p, Ad, Bd, st, cmd, vcmd, out):
+def control_step(p, Ad, Bd, st, cmd, vcmd, out):
     """One control period, in place on ``st`` and ``out`` (see module doc)."""
     ts = p[P_TS]
     kg = p[P_KG]
@@ -188,14 +188,14 @@ def _step(p, Ad, Bd, st, cmd, vcmd, out):
 
 
 @njit(cache=True)
-def _run(p, Ad, Bd, st, cmd, vcmd, out):
-    """``_step`` for every sample of ``cmd``; ``out`` is (N, N_O)."""
+def run_samples(p, Ad, Bd, st, cmd, vcmd, out):
+    """``control_step`` for every sample of ``cmd``; ``out`` is (N, N_O)."""
     for k in range(cmd.shape[0]):
-        _step(p, Ad, Bd, st, cmd[k], vcmd[k], out[k])
+        control_step(p, Ad, Bd, st, cmd[k], vcmd[k], out[k])
 
 
 @njit(cache=True)
-def _open_loop(Ad, Bd, x, u, out):
+def open_loop(Ad, Bd, x, u, out):
     """Plant only: apply DAC voltages ``u[k]`` (ZOH), record speed omega_k."""
     n = Ad.shape[0]
     nx = np.empty(n)

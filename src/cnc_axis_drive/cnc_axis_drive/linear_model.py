@@ -85,7 +85,7 @@ class DiscreteAxis:
     Bd: np.ndarray
 
     @classmethod
-    def of(cls, params: DriveParams, ts_ns: int) -> "DiscreteAxis":
+    def of(cls, params: DriveParams, ts_ns: int) -> DiscreteAxis:
         if not isinstance(params, DriveParams):
             raise TypeError("params must be a DriveParams")
         if int(ts_ns) != ts_ns or ts_ns <= 0:

@@ -23,8 +23,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-
-from cnc_interp.checks import positive_number
+from cnc_base.checks import positive_number
 
 # name: (unit, description, min, min_inclusive, max)
 PARAM_SPECS: dict[str, tuple[str, str, float, bool, float]] = {
@@ -53,8 +52,8 @@ PARAM_SPECS: dict[str, tuple[str, str, float, bool, float]] = {
     "delay_samples": ("sample", "computation delay: 0 = DAC updated at the sample, 1 = one sample later", 0.0, True, 1.0),
 }
 
-_INT_FIELDS = {"quadrature", "dac_bits", "delay_samples"}
-_BOOL_FIELDS = {"quantize_encoder"}
+INT_FIELDS = {"quadrature", "dac_bits", "delay_samples"}
+BOOL_FIELDS = {"quantize_encoder"}
 
 
 @dataclass(frozen=True)
@@ -91,7 +90,7 @@ class DriveParams:
             name = f.name
             unit, desc, lo, lo_incl, hi = PARAM_SPECS[name]
             v = getattr(self, name)
-            if name in _BOOL_FIELDS:
+            if name in BOOL_FIELDS:
                 if not isinstance(v, (bool, int)) or v not in (0, 1, True, False):
                     raise ValueError(f"{name} ({desc}) must be true or false, got {v!r}")
                 object.__setattr__(self, name, bool(v))
@@ -106,7 +105,7 @@ class DriveParams:
                 lo_txt = f">= {lo:g}" if lo_incl else f"> {lo:g}"
                 rng = lo_txt if hi == math.inf else f"{lo_txt} and <= {hi:g}"
                 raise ValueError(f"{name} [{unit}] ({desc}) must be {rng}, got {v!r}")
-            if name in _INT_FIELDS:
+            if name in INT_FIELDS:
                 if x != int(x):
                     raise ValueError(f"{name} [{unit}] ({desc}) must be a whole number, got {v!r}")
                 x = int(x)
@@ -172,12 +171,12 @@ class DriveParams:
         """The Kp [bit/m] that gives servo gain ``ks_per_s`` [1/s] on this drive."""
         return float(ks_per_s) / (self.kc_v_per_bit * self.k_omega * self.kg_m_per_rad)
 
-    def with_ks(self, ks_per_s: float) -> "DriveParams":
+    def with_ks(self, ks_per_s: float) -> DriveParams:
         """A copy with the position gain set by the servo gain K_s [1/s]."""
         positive_number("ks_per_s", ks_per_s, unit="1/s")
         return dataclasses.replace(self, kp_bit_per_m=self.kp_for_ks(ks_per_s))
 
-    def replace(self, **changes) -> "DriveParams":
+    def replace(self, **changes) -> DriveParams:
         """A validated copy with ``changes`` (``ks_per_s`` allowed, as in
         :meth:`from_mapping`)."""
         d = self.to_dict()
@@ -201,7 +200,7 @@ class DriveParams:
         return dataclasses.asdict(self)
 
     @classmethod
-    def from_mapping(cls, m: dict, where: str = "") -> "DriveParams":
+    def from_mapping(cls, m: dict, where: str = "") -> DriveParams:
         """Build from a mapping of parameter names; the position gain may be
         ``kp_bit_per_m`` or ``ks_per_s`` (not both). Unknown keys raise."""
         m = dict(m)

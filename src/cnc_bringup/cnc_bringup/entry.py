@@ -5,18 +5,20 @@ second (while numpy and the project load) ends with one line and exit code
 
 import sys
 
+from cnc_base import exits
+
 from cnc_bringup.signals import take_stop_signals
 
 
 def _run(prog: str, func: str) -> int:
     take_stop_signals()
     try:
-        from cnc_bringup import runner
+        from cnc_bringup import runner  # lazy: the guard above (a Ctrl-C during the imports ends in one line)
 
         return getattr(runner, func)()
     except KeyboardInterrupt:
         print(f"\n{prog}: interrupted before the run started; nothing was written", file=sys.stderr)
-        return 130
+        return exits.INTERRUPTED
 
 
 def sim() -> int:

@@ -32,26 +32,36 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
+from cnc_base import exits
+from cnc_base.timing import GRAPH_MODES, LOCKSTEP, REALTIME, REPLAY_MODES
 
 from cnc_analysis.cli.option_checks import check_number, check_run_options
 from cnc_analysis.cli.run_args import (
-    add_run_arguments, check_window, cross_coupling_from_args, machine_from_args, print_warnings, run_spec_from_args,
+    add_run_arguments,
+    check_window,
+    cross_coupling_from_args,
+    machine_from_args,
+    print_warnings,
+    run_spec_from_args,
     with_kpy_ratio,
 )
 from cnc_analysis.io.bags import check_replayable, read_bag, result_from_bag
 from cnc_analysis.io.outdir import check_out_dir, make_new_dir
-from cnc_analysis.metrics.stability import check_machine
 from cnc_analysis.metrics.run_summary import RunSummary, StallReport
+from cnc_analysis.metrics.stability import check_machine
 from cnc_analysis.metrics.summary import format_summary
+from cnc_analysis.model.machine import AXES, Machine, load_machine
 from cnc_analysis.presentation.progress import is_enabled as progress_enabled
 from cnc_analysis.presentation.progress import progress
 from cnc_analysis.simulation.coupled import check_cross_coupling
-from cnc_analysis.model.machine import AXES, Machine, load_machine
 from cnc_axis_drive.cross_coupling import CrossCouplingParams
+from cnc_bringup.graph import ANALYSIS, INTERPOLATOR, REPLAY, graph_nodes
 from cnc_interp.node.realtime import DEFAULT_MAX_LATE_FRACTION, realtime_verdict
+from cnc_interp.runspec import RunSpec
 from cnc_ros import contract as c
 from cnc_ros.parent_watch import PARENT_ENV
-from cnc_interp.runspec import RunSpec
+
+from .domain import free_domain
 
 NODE_ORDER = ("analysis", "x_drive", "y_drive", "interpolator")
 
@@ -87,22 +97,20 @@ def node_commands(run_dir: Path, params_file: Path, spec: RunSpec, replay_bag: P
     """The four processes of a run (the replay node in the interpolator's place),
     in the ROS ``namespace`` of the machine. The interpolator reads the run
     spec from ``run_dir/run_info.json``."""
-    py = sys.executable
     ra = ["--ros-args", "--params-file", str(params_file), "-p", f"{c.PARAM_RUN_ID}:={spec.run_id}",
           "-r", f"__ns:={namespace}"]
-    window = str(spec.window)
-    cmds = {"analysis": [py, "-m", "cnc_analysis.nodes.analysis", *ra, "-r", "__node:=analysis",
-                         "-p", f"out_dir:={run_dir}", "-p", f"window:={window}"]}
-    for ax in AXES:
-        cmds[f"{ax}_drive"] = [py, "-m", "cnc_axis_drive.axis_drive_node", *ra, "-r", f"__node:={ax}_drive",
-                               "-p", f"axis:={ax}", "-p", f"window:={window}"]
-    if replay_bag is not None:
-        cmds["interpolator"] = [py, "-m", "cnc_analysis.nodes.replay", *ra, "-r", "__node:=replay",
-                                "-p", f"replay_bag:={replay_bag}", "-p", f"timing_mode:={spec.mode}",
-                                "-p", f"window:={window}"]
-        return cmds
-    cmds["interpolator"] = [py, "-m", "cnc_interp.node.interpolator_node", *ra, "-r", "__node:=interpolator",
-                            "-p", f"run_spec:={run_dir / 'run_info.json'}"]
+    window = ["-p", f"window:={spec.window}"]
+    per_node = {
+        ANALYSIS.name: ["-p", f"out_dir:={run_dir}", *window],
+        REPLAY.name: ["-p", f"replay_bag:={replay_bag}", "-p", f"timing_mode:={spec.mode}", *window],
+        INTERPOLATOR.name: ["-p", f"run_spec:={run_dir / 'run_info.json'}"],
+    }
+    cmds = {}
+    for n in graph_nodes(replay=replay_bag is not None):
+        own = [a for k, v in n.params.items() for a in ("-p", f"{k}:={v}")]
+        key = INTERPOLATOR.name if n is REPLAY else n.name  # the runner's name for the program's source
+        cmds[key] = [sys.executable, "-m", n.module, *ra, "-r", f"__node:={n.name}", *own,
+                     *per_node.get(n.name, window)]
     return cmds
 
 
@@ -146,9 +154,9 @@ class Progress:
         try:
             # rclpy only for the bar: the runner itself starts processes and imports no rclpy
             import rclpy
-            from rclpy.context import Context
-            from rclpy.executors import SingleThreadedExecutor
-            from std_msgs.msg import UInt64
+            from rclpy.context import Context  # lazy: rclpy loads only when this is used
+            from rclpy.executors import SingleThreadedExecutor  # lazy: rclpy loads only when this is used
+            from std_msgs.msg import UInt64  # lazy: the ROS messages loads only when this is used
 
             self.ctx = Context()
             rclpy.init(context=self.ctx)
@@ -197,7 +205,7 @@ class Progress:
 def parse_args(argv=None):
     ap = argparse.ArgumentParser(prog="cnc-sim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_run_arguments(ap)
-    ap.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="timing mode (default lockstep)")
+    ap.add_argument("--mode", choices=GRAPH_MODES, default=LOCKSTEP, help="timing mode (default lockstep)")
     ap.add_argument("--window", type=int, default=c.DEFAULT_WINDOW, help=f"lockstep window [samples] (default {c.DEFAULT_WINDOW})")
     ap.add_argument("--max-late-fraction", type=float, default=DEFAULT_MAX_LATE_FRACTION * 100, metavar="PERCENT",
                     help="realtime: fail the run (exit code 4) when more than this percentage of the samples were "
@@ -239,7 +247,7 @@ def main(argv=None) -> int:
         return _main(args)
     except KeyboardInterrupt:  # before the nodes start (the run's own handler takes over then)
         print("\ncnc-sim: interrupted before the run started", file=sys.stderr)
-        return 130
+        return exits.INTERRUPTED
 
 
 def _main(args) -> int:
@@ -249,7 +257,7 @@ def _main(args) -> int:
         machine, spec, cc = prepare(args)
     except ValueError as exc:
         print(f"cnc-sim: error: {exc}", file=sys.stderr)
-        return 2
+        return exits.USAGE
     return execute(args, machine, spec, cc)
 
 
@@ -283,7 +291,7 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
         run_dir = make_new_dir(run_dir).resolve()
     except ValueError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
-        return 2
+        return exits.USAGE
     (run_dir / "logs").mkdir()
     params_file = run_dir / "machine.yaml"
     params_file.write_text(machine_yaml(machine, cc))
@@ -295,7 +303,6 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
     if args.domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(args.domain_id)
     else:
-        from .domain import free_domain
 
         env["ROS_DOMAIN_ID"] = str(free_domain(rng=random.Random(os.getpid() ^ time.time_ns())))
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -383,7 +390,7 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
         if procs and any(p.popen.poll() is None for p in procs):
             stop_all(procs)
     summary_path = run_dir / "summary.json"
-    stalled = _stalled(summary_path) if rc == STALL_EXIT else None
+    stalled = _stalled(summary_path) if rc == exits.STALLED else None
     if stalled:
         print(f"{prog}: error: node {stalled.node} stalled: nothing past sample {stalled.stalled_at_sample} "
               f"from it for {stalled.timeout_s:g} s while the others were at {stalled.others_at_sample}; "
@@ -410,22 +417,21 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
         except KeyboardInterrupt:
             print(f"\n{prog}: interrupted while writing the plots and report; the bag and summary.json are complete "
                   f"(cnc-analyze {run_dir} --out NEW_DIR writes them again)", file=sys.stderr)
-            return 130
+            return exits.INTERRUPTED
     print(f"output: {run_dir}")
     if bad:
         for p in bad:
             print(f"{prog}: warning: node {p.name} exited with code {p.popen.returncode}:\n{p.tail()}", file=sys.stderr)
-    if spec.mode == "realtime" and getattr(args, "max_late_fraction", None) is not None:
+    if spec.mode == REALTIME and getattr(args, "max_late_fraction", None) is not None:
         lat = summary.graph.latency if summary.graph is not None else None
         why = realtime_verdict(None if lat is None else lat.to_dict(), args.max_late_fraction / 100.0)
         if why is not None:
             print(f"{prog}: error: realtime run not kept: {why} (--max-late-fraction)", file=sys.stderr)
-            return 4
+            return exits.NOT_KEPT
     return 0
 
 
 STALL_TIMEOUT_S = 5.0  # the analysis' stall_timeout_s, and how long a node may stay stopped (SIGSTOP)
-STALL_EXIT = 4  # the analysis' exit code after it named a stalled node
 
 
 def _stalled(summary_path: Path) -> StallReport | None:
@@ -443,7 +449,7 @@ class StopWatch:
         self.limit_s = limit_s
         self.since: dict[int, float] = {}
 
-    def stopped_too_long(self, procs) -> "Proc | None":
+    def stopped_too_long(self, procs) -> Proc | None:
         now = time.monotonic()
         for p in procs:
             try:
@@ -493,7 +499,7 @@ def replay_main(argv=None) -> int:
     ap.add_argument("--machine", default=None, help="machine preset or parameter file (default: the recorded drives' parameters)")
     ap.add_argument("--kpy-ratio", type=float, default=None, help="set Kpy = ratio * Kpx")
     ap.add_argument("--kcc", type=float, default=None, help="cross-coupling gain (default: as recorded)")
-    ap.add_argument("--timing", choices=("lockstep", "realtime", "original"), default="lockstep",
+    ap.add_argument("--timing", choices=REPLAY_MODES, default=LOCKSTEP,
                     help="lockstep (default), realtime (k Ts) or original (as recorded)")
     ap.add_argument("--window", type=int, default=c.DEFAULT_WINDOW, help="lockstep window [samples]")
     ap.add_argument("--out", type=Path, default=None, help="output directory (must not exist)")
@@ -523,7 +529,7 @@ def replay_main(argv=None) -> int:
         check_stable(machine, spec.interpolator.ts_ns, cc, "cnc-replay")
     except ValueError as exc:
         print(f"cnc-replay: error: {exc}", file=sys.stderr)
-        return 2
+        return exits.USAGE
     return execute(args, machine, spec, cc, replay_bag=bag_path.resolve(), prog="cnc-replay")
 
 

@@ -12,20 +12,23 @@ processes and also prints the summary, picks a free ROS_DOMAIN_ID and never
 overwrites an output directory; here ``out_dir`` must be new too.
 """
 
-from launch import LaunchDescription
+from cnc_base.timing import GRAPH_MODES, LOCKSTEP
+from cnc_base.units import M_S_TO_MM_MIN, M_TO_MM
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from cnc_bringup.graph import ANALYSIS, INTERPOLATOR, graph_nodes
 from cnc_bringup.launch_support import machine_params_file, out_dir
 from cnc_ros.contract import valid_namespace
+from launch import LaunchDescription
 
 ARGS = {
     "machine": ("paper", "preset name (paper, mismatched) or path to a machine parameter file"),
     "out_dir": (None, "run output directory (new): bag/ and summary.json"),
     "feed_mm_min": ("2000.0", "feed F [mm/min]"),
     "circle_diameter_mm": ("44.0", "test circle diameter [mm]"),
-    "timing_mode": ("lockstep", "lockstep or realtime"),
+    "timing_mode": (LOCKSTEP, " or ".join(GRAPH_MODES)),
     "namespace": ("/", "ROS namespace of the whole machine (its topics under /<namespace>/cnc/...)"),
 }
 
@@ -35,19 +38,15 @@ def _nodes(context):
     params = machine_params_file(arg("machine"))  # ValueError: the launch fails, naming the file
     out = out_dir(arg("out_dir"))
     ns = valid_namespace(arg("namespace"))  # the topics are relative: the namespace moves the whole machine
-    return [
-        Node(package="cnc_analysis", executable="analysis", name="analysis", namespace=ns, output="screen",
-             parameters=[params, {"out_dir": out}]),
-        Node(package="cnc_axis_drive", executable="axis_drive", name="x_drive", namespace=ns, output="screen",
-             parameters=[params, {"axis": "x"}]),
-        Node(package="cnc_axis_drive", executable="axis_drive", name="y_drive", namespace=ns, output="screen",
-             parameters=[params, {"axis": "y"}]),
-        Node(package="cnc_interp", executable="interpolator", name="interpolator", namespace=ns, output="screen",
-             # launch arguments in the CNC's units (mm/min, mm), node parameters in SI (REP 103)
-             parameters=[params, {"feed_m_s": float(arg("feed_mm_min")) / 60_000.0,
-                                  "circle_diameter_m": float(arg("circle_diameter_mm")) * 1e-3,
-                                  "timing_mode": arg("timing_mode")}]),
-    ]
+    per_node = {  # launch arguments in the CNC's units (mm/min, mm), node parameters in SI (REP 103)
+        ANALYSIS.name: {"out_dir": out},
+        INTERPOLATOR.name: {"feed_m_s": float(arg("feed_mm_min")) / M_S_TO_MM_MIN,
+                            "circle_diameter_m": float(arg("circle_diameter_mm")) / M_TO_MM,
+                            "timing_mode": arg("timing_mode")},
+    }
+    return [Node(package=n.package, executable=n.executable, name=n.name, namespace=ns, output="screen",
+                 parameters=[params, {**n.params, **per_node.get(n.name, {})}])
+            for n in graph_nodes()]
 
 
 def generate_launch_description():

@@ -31,16 +31,16 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
-from cnc_interp.rs274.reader import parse_program, read_text
-from cnc_interp.rs274.tools import read_tool_table
-from cnc_interp.program.geometry import Program, circle_program
+from cnc_base.timing import DEFAULT_WINDOW, LOCKSTEP, MODES, check_mode
+
+from cnc_interp.drawing.to_gcode import DxfOptions, DxfWarning, dxf_to_gcode
 from cnc_interp.interpolation.interpolators import SCHEMES, TS_RULES, Interpolator, sampling_period_ns
 from cnc_interp.planner import PlannerConfig
-from cnc_ros.contract import DEFAULT_WINDOW
+from cnc_interp.program.geometry import Program, circle_program
+from cnc_interp.rs274.reader import parse_program, read_text
+from cnc_interp.rs274.tools import read_tool_table
 
 RUN_SPEC_VERSION = 2
-# "original": a replay at the recorded instants; "batch": a batch run written as a bag (cnc-batch --bag)
-MODES = ("lockstep", "realtime", "original", "batch")
 
 
 @dataclass(frozen=True)
@@ -72,11 +72,11 @@ class ProgramSource:
             raise ValueError(f"unknown program kind {self.kind!r} (expected 'circle', 'gcode' or 'dxf')")
 
     @classmethod
-    def circle(cls, diameter_mm: float = 44.0, feed_mm_min: float = 2000.0, ccw: bool = True) -> "ProgramSource":
+    def circle(cls, diameter_mm: float = 44.0, feed_mm_min: float = 2000.0, ccw: bool = True) -> ProgramSource:
         return cls("circle", diameter_mm=float(diameter_mm), feed_mm_min=float(feed_mm_min), ccw=bool(ccw))
 
     @classmethod
-    def gcode(cls, path: str | Path, **options) -> "ProgramSource":
+    def gcode(cls, path: str | Path, **options) -> ProgramSource:
         """A G-code program; the file (and a tool table file) is read now
         (UTF-8, else Latin-1). ``options`` as :func:`cnc_interp.rs274.reader.parse_gcode`."""
         opts = {k: v for k, v in options.items() if v is not None}
@@ -91,11 +91,10 @@ class ProgramSource:
         return cls("gcode", path=str(path), text=read_text(path), options=opts)
 
     @classmethod
-    def dxf(cls, path: str | Path, feed_mm_min: float | None = None, options=None) -> "ProgramSource":
+    def dxf(cls, path: str | Path, feed_mm_min: float | None = None, options=None) -> ProgramSource:
         """A DXF drawing (:class:`cnc_interp.drawing.to_gcode.DxfOptions`), converted
         now at ``feed_mm_min`` (default 2000); what it skipped or changed is
         issued as :class:`cnc_interp.drawing.to_gcode.DxfWarning`."""
-        from cnc_interp.drawing.to_gcode import DxfOptions, DxfWarning, dxf_to_gcode
 
         options = options or DxfOptions()
         feed = 2000.0 if feed_mm_min is None else float(feed_mm_min)
@@ -124,7 +123,7 @@ class ProgramSource:
         return d
 
     @classmethod
-    def from_dict(cls, d: dict) -> "ProgramSource":
+    def from_dict(cls, d: dict) -> ProgramSource:
         names = {f.name for f in dataclasses.fields(cls)}
         d = dict(d)
         if d.pop("default_feed_mm_min", None) is not None:
@@ -194,7 +193,7 @@ class RunSpec:
     program_source: ProgramSource
     options: InterpOptions = field(default_factory=InterpOptions)
     blu_m: tuple[float, float] = (4e-6, 4e-6)
-    mode: str = "lockstep"
+    mode: str = LOCKSTEP
     window: int = DEFAULT_WINDOW
     replayed_from: str | None = None
     run_id: str = ""
@@ -204,8 +203,7 @@ class RunSpec:
         if len(b) != 2 or not all(math.isfinite(v) and v > 0 for v in b):
             raise ValueError(f"blu_m must be two lengths > 0 [m], got {self.blu_m!r}")
         object.__setattr__(self, "blu_m", b)  # normalise a list to a tuple (frozen)
-        if self.mode not in MODES:
-            raise ValueError(f"timing mode must be one of {', '.join(MODES)}, got {self.mode!r}")
+        check_mode(self.mode, MODES)
         if int(self.window) != self.window or self.window < 1:
             raise ValueError(f"window must be an integer >= 1 [samples], got {self.window!r}")
 
@@ -218,7 +216,7 @@ class RunSpec:
         """Built once, on first use."""
         return self.options.interpolator(self.program, self.blu_m)
 
-    def replace(self, **changes) -> "RunSpec":
+    def replace(self, **changes) -> RunSpec:
         """A copy with ``changes``; the interpolator is rebuilt only if the
         program, options or BLU change."""
         new = dataclasses.replace(self, **changes)
@@ -252,7 +250,7 @@ class RunSpec:
         return json.dumps(self.to_dict(), indent=indent)
 
     @classmethod
-    def from_dict(cls, d: dict, *, quiet: bool = True) -> "RunSpec":
+    def from_dict(cls, d: dict, *, quiet: bool = True) -> RunSpec:
         """The spec of ``d`` (as :meth:`to_dict` wrote it), its interpolator
         built and checked against the recorded ``ts_ns`` and sample counts.
         ``quiet``: do not repeat the program's G-code warnings (they were
@@ -260,7 +258,7 @@ class RunSpec:
         if d.get("version") != RUN_SPEC_VERSION:
             raise ValueError(f"run spec version {d.get('version')!r} is not {RUN_SPEC_VERSION}")
         spec = cls(ProgramSource.from_dict(d["program"]), InterpOptions(**d["options"]), tuple(d["blu_m"]),
-                   d.get("mode", "lockstep"), int(d.get("window", DEFAULT_WINDOW)), d.get("replayed_from"),
+                   d.get("mode", LOCKSTEP), int(d.get("window", DEFAULT_WINDOW)), d.get("replayed_from"),
                    str(d.get("run_id", "")))
         with warnings.catch_warnings():
             if quiet:
@@ -273,7 +271,7 @@ class RunSpec:
         return spec
 
     @classmethod
-    def from_json(cls, text: str, *, quiet: bool = True) -> "RunSpec":
+    def from_json(cls, text: str, *, quiet: bool = True) -> RunSpec:
         return cls.from_dict(json.loads(text), quiet=quiet)
 
 

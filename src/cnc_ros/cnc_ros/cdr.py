@@ -17,7 +17,7 @@ everything but the stamp and the doubles is the same bytes in every message:
 ``struct.pack`` (about 1 us against tens of microseconds for a JointState
 object that rclpy serialises), and :func:`parse_joint_states` reads a whole
 block of messages as numpy columns. All functions are tested byte for byte
-against rosbags' serialiser and against rclpy's (tests/test_cdr.py); rclpy
+against rosbags' serialiser and against rclpy's (tests/bags/test_cdr.py); rclpy
 (Fast-CDR) leaves its padding bytes as they were in its buffer and may hand
 out a few bytes more than the message, so there the test compares every
 byte but the padding, and rclpy's decoding of our bytes.
@@ -27,7 +27,8 @@ from __future__ import annotations
 
 import operator
 import struct
-from typing import NamedTuple, Sequence
+from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 

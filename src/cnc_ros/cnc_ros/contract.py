@@ -41,13 +41,17 @@ is counted.
 
 from __future__ import annotations
 
-import json
 import re
-from pathlib import PurePath
+import secrets
+import zlib
 
-import numpy as np
-
-from cnc_interp.program.geometry import AXES  # noqa: F401  (the joint names of the setpoint, part of the contract)
+# The shared vocabulary that is part of the contract, re-exported: the joint
+# names, the run's pacing, the exit statuses and the JSON of the String
+# messages. Their home is cnc_base, which the cores import too.
+from cnc_base import exits  # noqa: F401
+from cnc_base.axes import AXES  # noqa: F401
+from cnc_base.jsonfmt import dumps, json_default  # noqa: F401
+from cnc_base.timing import DEFAULT_WINDOW, GRAPH_MODES, LOCKSTEP, REALTIME, REPLAY_MODES  # noqa: F401
 
 TOPIC_SETPOINT = "cnc/setpoint"
 TOPIC_CONTOUR_ERROR = "cnc/contour_error"
@@ -58,7 +62,6 @@ TOPIC_SUMMARY = "cnc/summary"
 TOPIC_DIAGNOSTICS = "/diagnostics"
 TOPIC_CLOCK = "/clock"
 
-DEFAULT_WINDOW = 256  # measured: 64 leaves the graph latency-bound at the paper's Ts
 ACK_EVERY = 8  # the analysis acknowledges every this many samples
 
 
@@ -155,7 +158,12 @@ def data_sub_qos(window: int = DEFAULT_WINDOW):
     per domain the lockstep window bounds the queue anyway; a second run on
     the same domain (whose samples this run ignores) must not push this run's
     samples out of it."""
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.qos import (  # lazy: rclpy loads only when this is used
+        DurabilityPolicy,
+        HistoryPolicy,
+        QoSProfile,
+        ReliabilityPolicy,
+    )
 
     return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=data_depth(window),
                       reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -192,26 +200,6 @@ def k_of(sec: int, nanosec: int, ts_ns: int) -> int:
     return k
 
 
-def dumps(obj) -> str:
-    return json.dumps(obj, sort_keys=True, default=json_default)
-
-
-def json_default(o):
-    """``json.dumps(default=...)`` for numpy scalars and arrays, tuples, paths,
-    and typed records with a ``to_dict()`` (a run spec, a run summary)."""
-    if callable(getattr(o, "to_dict", None)):
-        return o.to_dict()
-    if isinstance(o, np.integer):
-        return int(o)
-    if isinstance(o, np.floating):
-        return float(o)
-    if isinstance(o, (tuple, np.ndarray)):
-        return list(o)
-    if isinstance(o, PurePath):
-        return str(o)
-    raise TypeError(f"not JSON serialisable: {type(o)}")
-
-
 # ---------------------------------------------------------------- run identity
 # Every message of a run names the run, so two runs that share a ROS domain
 # ignore each other: JointState, Vector3Stamped and DiagnosticArray carry the
@@ -229,14 +217,12 @@ _K_MASK = (1 << _K_BITS) - 1
 
 def new_run_id() -> str:
     """A fresh run id (``r`` + 12 hex digits: never read as a number by a parameter parser)."""
-    import secrets
 
     return "r" + secrets.token_hex(6)
 
 
 def run_tag(run_id: str) -> int:
     """The 16-bit tag of a run id in the acknowledgement word (0 for "")."""
-    import zlib
 
     return 0 if not run_id else (zlib.crc32(run_id.encode()) & 0xFFFF) or 1
 

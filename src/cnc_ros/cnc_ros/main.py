@@ -17,14 +17,19 @@ with a ``profile_extra()`` method adds what it returns to its ``.cpu.json``
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import sys
+import threading
+import time
+from pathlib import Path
 
 import rclpy
-from rclpy.signals import SignalHandlerOptions
+from cnc_base import exits
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from cnc_ros.parent_watch import parent_gone, watch_parent
 
@@ -65,7 +70,7 @@ def spin_until_done(node, context) -> None:
     to the CPU each message costs (measured in docs/performance.md). With
     the SingleThreadedExecutor, ``spin_once`` for at most 0.1 s. Either way the wait blocks in the middleware (no busy
     polling), so an idle node uses no CPU and still sees its flags."""
-    from rclpy.task import Future
+    from rclpy.task import Future  # lazy: rclpy loads only when this is used
 
     ex = make_executor(context)
     ex.add_node(node)
@@ -90,16 +95,12 @@ def _profiled_spin(node, context, name: str) -> None:
     if not out:
         spin_until_done(node, context)
         return
-    import json
-    import time
-    from pathlib import Path
 
-    import threading
 
     prof = None
     mode = os.environ.get("CNC_PROFILE", "")
     if mode in ("cprofile", "cprofile-cpu"):
-        import cProfile
+        import cProfile  # lazy: the profiler loads only when this is used
 
         # the thread's CPU clock: what a function costs, not how long it was waited on
         prof = cProfile.Profile(time.thread_time_ns, 1e-9) if mode == "cprofile-cpu" else cProfile.Profile()
@@ -153,7 +154,7 @@ def run_node(factory, name: str, args=None) -> int:
             _STOP["signal"] = signal.SIGTERM
     except RuntimeError as exc:  # rcl refuses the arguments or the parameter file
         print(f"{name}: error: {exc}", file=sys.stderr)
-        return 2
+        return exits.USAGE
     node = None
     code = 0
     stopped = False  # stopped from outside (SIGINT, SIGTERM, the runner's death): a clean stop, exit 0
@@ -164,7 +165,7 @@ def run_node(factory, name: str, args=None) -> int:
         except (ValueError, ParameterException) as exc:
             crashed = False
             print(f"{name}: error: {exc}", file=sys.stderr)
-            return 2
+            return exits.USAGE
         _profiled_spin(node, node.context, name)
         crashed = False
         code = getattr(node, "exit_code", 0)

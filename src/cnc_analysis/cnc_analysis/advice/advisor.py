@@ -38,15 +38,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cnc_interp.program.geometry import MM_PER_MIN, circle_program
-
 from cnc_analysis.metrics.circle import circle_figures
 from cnc_analysis.metrics.iso230 import circle_metrics
 from cnc_analysis.metrics.predict import steady_circle
 from cnc_analysis.metrics.stability import UnstableSettingError, check_machine
 from cnc_analysis.metrics.summary import circle_samples
-from cnc_analysis.simulation.batch import simulate
 from cnc_analysis.model.machine import Machine
+from cnc_analysis.simulation.batch import simulate
+from cnc_interp.program.geometry import MM_PER_MIN, circle_program
 
 
 @dataclass(frozen=True)

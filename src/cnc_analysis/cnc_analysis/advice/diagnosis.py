@@ -11,8 +11,9 @@ the fast axis f when ``Kp_s`` rises by ``K_sf / K_ss - 1`` or ``Kp_f`` falls by
 
 from __future__ import annotations
 
+from cnc_base.units import UM, fmt_um
+
 from cnc_analysis.metrics.run_summary import RunSummary
-from cnc_interp.program.units import UM, fmt_um
 from cnc_analysis.model.machine import AXES
 
 # thresholds of the diagnostics

@@ -35,10 +35,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-
-from cnc_ros import contract as c
-from cnc_interp.program.geometry import MM
-from cnc_ros.contract import json_default
+from cnc_base import exits
+from cnc_base.jsonfmt import json_default
+from cnc_base.units import UM
 
 from cnc_analysis.cli.run_args import fail
 from cnc_analysis.io.bag_recovery import mcap_file
@@ -49,7 +48,8 @@ from cnc_analysis.metrics import iso230
 from cnc_analysis.metrics.iso230 import fit_circle, hysteresis
 from cnc_analysis.metrics.run_summary import GraphSummary, RunSummary
 from cnc_analysis.metrics.summary import circle_samples, format_summary, summarize
-from cnc_interp.program.units import UM
+from cnc_interp.program.geometry import MM
+from cnc_ros import contract as c
 
 MEASURED_SUFFIXES = (".csv", ".txt", ".igs", ".iges")
 
@@ -391,10 +391,17 @@ def draw_radial_comparison(a: Side, b: Side, out_dir, *, stem: str = "radial_com
     programmed circle at 0), and below it B - A in common angle bins.
     Returns a :class:`plots.PlotData` with the arrays as drawn."""
     from cnc_analysis.presentation.plots import (  # matplotlib only when plots are drawn
-        C_ACT, C_ALT, C_PROG, PlotData, _new_figure, _save, _tx, _xy,
+        C_ACT,
+        C_ALT,
+        C_PROG,
+        PlotData,
+        line_data,
+        new_figure,
+        plain_text,
+        save_figure,
     )
 
-    fig = _new_figure(11.0, 6.8)
+    fig = new_figure(11.0, 6.8)
     ax, axd = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [2.2, 1.0]})
     ax.axhline(0.0, color=C_PROG, lw=1.0, label="programmed circle (dr = 0)")
     series = {}
@@ -404,14 +411,14 @@ def draw_radial_comparison(a: Side, b: Side, out_dir, *, stem: str = "radial_com
         x, y = _with_breaks(th, dr * 1e6, gap)
         g = s.figures["circular_deviation_m"]
         ln, = ax.plot(x, y, color=col, lw=1.1,
-                      label=_tx(f"{s.label} ({s.kind}): G = {g * 1e6:.3f} {UM}"))
-        xd, yd = _xy(ln)
+                      label=plain_text(f"{s.label} ({s.kind}): G = {g * 1e6:.3f} {UM}"))
+        xd, yd = line_data(ln)
         series[s.label] = {"theta_deg": xd, "dr_um": yd}
     pdiff = profile_difference(a, b, bin_deg)
     ld, = axd.plot(pdiff["theta_deg"], pdiff["difference_m"] * 1e6, color="0.3", lw=0.9, marker=".", ms=2.5,
-                   label=_tx(f"{b.label} \u2212 {a.label}, mean per {bin_deg:g}\u00b0 bin"))
+                   label=plain_text(f"{b.label} \u2212 {a.label}, mean per {bin_deg:g}\u00b0 bin"))
     axd.axhline(0.0, color=C_PROG, lw=0.8)
-    series["difference"] = {"theta_deg": _xy(ld)[0], "dr_um": _xy(ld)[1]}
+    series["difference"] = {"theta_deg": line_data(ld)[0], "dr_um": line_data(ld)[1]}
     ax.set_ylabel(f"radial deviation r \u2212 R about the LSC centre [{UM}]")
     axd.set_ylabel(f"difference [{UM}]")
     axd.set_xlabel("angle about the least-squares centre, from +X [deg]")
@@ -420,9 +427,9 @@ def draw_radial_comparison(a: Side, b: Side, out_dir, *, stem: str = "radial_com
     for x_ in (ax, axd):
         x_.grid(True, alpha=0.3)
         x_.legend(loc="best", fontsize=8)
-    title = _tx(f"Radial deviation against angle: {a.label} and {b.label}")
+    title = plain_text(f"Radial deviation against angle: {a.label} and {b.label}")
     fig.suptitle(title, fontsize=12)
-    paths = _save(fig, out_dir, stem, formats)
+    paths = save_figure(fig, out_dir, stem, formats)
     meta = {"units": {"theta": "deg", "dr": "um"}, "bin_deg": bin_deg,
             "nominal_radius_m": {a.label: a.nominal_radius_m, b.label: b.nominal_radius_m}}
     return PlotData("radial_comparison", title, paths, series, meta)
@@ -563,7 +570,7 @@ def compare_main(argv=None) -> int:
         cmp = compare_sides(a, b)
     except ValueError as exc:  # MeasuredDataError is a ValueError and names the file and line
         print(f"cnc-compare: error: {exc}", file=sys.stderr)
-        return 2
+        return exits.USAGE
     print(format_comparison(cmp))
     for n in notes:
         print(n, file=sys.stderr)
@@ -594,7 +601,7 @@ def main(argv=None) -> int:
     cmds = {"analyze": analyze_main, "compare": compare_main}
     if not argv or argv[0] not in cmds:
         print("usage: python -m cnc_analysis.cli.offline {analyze,compare} ...", file=sys.stderr)
-        return 2
+        return exits.USAGE
     return cmds[argv[0]](argv[1:])
 
 

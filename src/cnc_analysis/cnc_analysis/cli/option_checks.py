@@ -4,7 +4,7 @@ commands print as ``<command>: error: ...`` with exit code 2)."""
 
 from __future__ import annotations
 
-import math
+from cnc_base.checks import number
 
 from cnc_axis_drive.cross_coupling import KCC_MAX
 
@@ -26,13 +26,9 @@ RUN_OPTIONS = {
 
 
 def check_number(option: str, value, unit: str, lo: float, lo_ok: bool) -> None:
-    u = f" [{unit}]" if unit else ""
-    if value is None:
-        return
-    if not math.isfinite(value):
-        raise ValueError(f"{option} must be a finite number{u}, got {value}")
-    if value < lo or (value == lo and not lo_ok):
-        raise ValueError(f"{option} must be {'>=' if lo_ok else '>'} {lo:g}{u}, got {value:g}")
+    """An option's value (None: not given) against its lower bound (:func:`cnc_base.checks.number`)."""
+    if value is not None:
+        number(option, value, unit=unit, lo=lo, lo_ok=lo_ok)
 
 
 def check_run_options(args) -> None:

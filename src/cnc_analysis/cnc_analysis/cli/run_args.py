@@ -10,20 +10,23 @@ import sys
 import warnings
 from pathlib import Path
 
-from cnc_axis_drive.cross_coupling import CrossCouplingParams
-from cnc_interp.drawing.options import add_dxf_arguments, dxf_options_from_args, is_dxf
-from cnc_interp.interpolation.interpolators import SCHEMES, TS_RULES
-from cnc_interp.planner import MODES as PLANNER_MODES
-from cnc_interp.planner import PlannerConfig
-from cnc_ros.contract import json_default
-from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
+from cnc_base import exits
+from cnc_base.jsonfmt import json_default
+from cnc_base.timing import BATCH
 
 from cnc_analysis.cli.option_checks import check_run_options
 from cnc_analysis.io.bag_writer import write_result_bag
 from cnc_analysis.io.outdir import make_new_dir, refuse_existing
 from cnc_analysis.metrics.summary import format_summary, summarize
-from cnc_analysis.simulation.batch import simulate_spec
 from cnc_analysis.model.machine import load_machine
+from cnc_analysis.simulation.batch import simulate_spec
+from cnc_axis_drive.cross_coupling import CrossCouplingParams
+from cnc_interp.drawing.options import add_dxf_arguments, dxf_options_from_args, is_dxf
+from cnc_interp.interpolation.interpolators import SCHEMES, TS_RULES
+from cnc_interp.planner import MODES as PLANNER_MODES
+from cnc_interp.planner import PlannerConfig
+from cnc_interp.rs274.reader import parse_defines
+from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
 
 def add_run_arguments(ap: argparse.ArgumentParser) -> None:
@@ -83,7 +86,6 @@ def cross_coupling_from_args(args):
 def gcode_options(args, machine=None) -> dict:
     """The G-code reader's options from the command line (and the machine's
     maximum feed ``fmax_mm_min``: rapids run at it, faster feeds are clamped)."""
-    from cnc_interp.rs274.reader import parse_defines
 
     if args.kerf is not None and not (args.kerf >= 0 and args.kerf < float("inf")):
         raise ValueError(f"--kerf must be a width >= 0 [mm], got {args.kerf}")
@@ -180,7 +182,7 @@ def run_spec_from_args(args, blu_m: tuple[float, float], machine=None, **graph) 
 def fail(prog: str, exc: Exception) -> int:
     """One line naming the bad input, and the exit status of a refusal."""
     print(f"{prog}: error: {exc}", file=sys.stderr)
-    return 2
+    return exits.USAGE
 
 
 def print_warnings(caught, prog: str) -> None:
@@ -233,7 +235,7 @@ def batch_main(argv=None) -> int:
         (args.out / "summary.json").write_text(json.dumps(s.to_dict(), indent=2, default=json_default))
         print(f"\nwrote {args.out / 'summary.json'}")
         if args.bag:
-            bag = write_result_bag(result, spec.replace(mode="batch"), args.out / "bag")
+            bag = write_result_bag(result, spec.replace(mode=BATCH), args.out / "bag")
             print(f"wrote {bag}")
         if not args.no_plots:
             from cnc_analysis.presentation.report import write_run_artifacts  # keeps matplotlib out of this import

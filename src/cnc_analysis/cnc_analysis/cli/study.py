@@ -14,16 +14,19 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-
-from cnc_axis_drive.cross_coupling import CrossCouplingParams
-from cnc_interp.drawing.options import add_dxf_arguments, dxf_options_from_args, is_dxf
+from cnc_base import exits
 
 from cnc_analysis.cli.option_checks import check_run_options
 from cnc_analysis.io.outdir import check_out_dir, make_out_dir
+from cnc_analysis.model.machine import load_machine
 from cnc_analysis.presentation.progress import progress
 from cnc_analysis.presentation.study_plot import plot_study
-from cnc_analysis.model.machine import load_machine
+from cnc_analysis.simulation.planner_study import PLANNER_SWEEP, plot_pareto, run_planner_study
 from cnc_analysis.simulation.sweep import DEFAULT_PLOT_METRICS, METRICS, SWEEP_PARAMS, StudyResult, run_study
+from cnc_axis_drive.cross_coupling import CrossCouplingParams
+from cnc_interp.drawing.options import add_dxf_arguments, dxf_options_from_args, is_dxf
+from cnc_interp.rs274.reader import read_program
+from cnc_interp.runspec import ProgramSource
 
 _CSV_SETTINGS = ("ks_x_per_s", "ks_y_per_s", "kpy_over_kpx", "feed_mm_min", "ts_ms", "kcc", "min_damping", "status")
 
@@ -144,7 +147,6 @@ def program_for_feed(args):
     each swept feed; G-code keeps its own F words), or None."""
     if not args.program:
         return None
-    from cnc_interp.runspec import ProgramSource
 
     opts = dxf_options_from_args(args)
     told = set()
@@ -228,7 +230,7 @@ def main(argv=None) -> int:
                               progress=bar.update, program_for_feed=program_for_feed(args))
     except ValueError as exc:
         print(f"cnc-study: error: {exc}", file=sys.stderr)
-        return 2
+        return exits.USAGE
     print(format_table(study))
     for r in study.rows:
         if r["status"] == "unstable":
@@ -239,7 +241,7 @@ def main(argv=None) -> int:
             make_out_dir(args.out)
         except ValueError as exc:
             print(f"cnc-study: error: {exc}", file=sys.stderr)
-            return 2
+            return exits.USAGE
         write_csv(study, args.out / "study.csv")
         plot_study(study).savefig(args.out / "study.png", dpi=120)
         print(f"wrote {args.out / 'study.csv'} and {args.out / 'study.png'}")
@@ -249,9 +251,7 @@ def main(argv=None) -> int:
 def planner_study_main(args) -> int:
     """``cnc-study --part FILE --sweep amax=...``: see
     :mod:`cnc_analysis.simulation.planner_study`."""
-    from cnc_interp.rs274.reader import read_program
 
-    from cnc_analysis.simulation.planner_study import PLANNER_SWEEP, plot_pareto, run_planner_study
 
     if not args.sweep:
         raise ValueError("--part needs at least one --sweep of " + ", ".join(PLANNER_SWEEP))

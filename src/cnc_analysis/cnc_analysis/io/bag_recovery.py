@@ -80,10 +80,10 @@ def scan_mcap(mcap_path: Path) -> ScannedMcap:
 
     Raises ValueError naming the file when it is not MCAP at all (empty, or no
     magic)."""
-    from mcap.exceptions import McapError
-    from mcap.records import Channel, Chunk, Message, Schema
-    from mcap.stream_reader import get_chunk_data_stream
-    from mcap.data_stream import ReadDataStream
+    from mcap.data_stream import ReadDataStream  # lazy: mcap loads only when this is used
+    from mcap.exceptions import McapError  # lazy: mcap loads only when this is used
+    from mcap.records import Channel, Chunk, Message, Schema  # lazy: mcap loads only when this is used
+    from mcap.stream_reader import get_chunk_data_stream  # lazy: mcap loads only when this is used
 
     p = Path(mcap_path)
     out = ScannedMcap()
@@ -282,7 +282,7 @@ def metadata_dict(writer, counts: dict, distro: str = "rosbags") -> dict:
     """rosbag2 ``metadata.yaml`` content (as rosbags' ``Writer.close`` writes
     it) for the messages of ``counts`` (topic -> messages on disk), with
     ``distro`` as its ``ros_distro``."""
-    from rosbags.rosbag2.metadata import dump_qos_v8, dump_qos_v9
+    from rosbags.rosbag2.metadata import dump_qos_v8, dump_qos_v9  # lazy: rosbags loads only when this is used
 
     dump_qos = dump_qos_v9 if writer.version >= 9 else dump_qos_v8
     count = int(sum(counts.values()))
@@ -316,7 +316,7 @@ def metadata_dict(writer, counts: dict, distro: str = "rosbags") -> dict:
 def checkpoint(writer, counts: dict, distro: str = "rosbags") -> None:
     """Put every message written so far on disk and describe them in
     ``metadata.yaml`` (written atomically: a reader sees the old or the new)."""
-    import yaml
+    import yaml  # lazy: PyYAML loads only when this is used
 
     storage = writer.storage
     if storage is None:

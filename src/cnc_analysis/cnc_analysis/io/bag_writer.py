@@ -13,12 +13,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cnc_ros import contract as c
-from cnc_ros.cdr import pack_joint_state
-from cnc_interp.runspec import RunSpec
-
 from cnc_analysis.io.bags import BagRecorder
 from cnc_analysis.model.machine import AXES
+from cnc_interp.runspec import RunSpec
+from cnc_ros import contract as c
+from cnc_ros.cdr import pack_joint_state
 
 
 def write_result_bag(result, spec: RunSpec, path: str | Path, *, run_id: str = "", checkpoint_every: int = 0) -> Path:

@@ -11,28 +11,38 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import queue
+import re
 import struct
 import threading
+import time
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
-from cnc_axis_drive.kernel import (
-    FLAG_FAULT, FLAG_FAULT_TRIPPED, FLAG_SATURATED, N_O, O_CUR, O_DAC, O_ENC, O_FLAGS, O_LOAD, O_VEL, O_WORD,
-)
-from cnc_axis_drive.params import DriveParams
-from cnc_ros import contract as c
-from cnc_ros.cdr import parse_joint_state, parse_joint_states
-from cnc_interp.runspec import RunSpec
-
 from cnc_analysis.io.bag_recovery import checkpoint, is_closed, mcap_file, scan_mcap
 from cnc_analysis.metrics.run_summary import GraphSummary, LatencyReport, StallReport
 from cnc_analysis.model.machine import AXES, Machine
 from cnc_analysis.model.result import AxisResult, SimResult
+from cnc_axis_drive.kernel import (
+    FLAG_FAULT,
+    FLAG_FAULT_TRIPPED,
+    FLAG_SATURATED,
+    N_O,
+    O_CUR,
+    O_DAC,
+    O_ENC,
+    O_FLAGS,
+    O_LOAD,
+    O_VEL,
+    O_WORD,
+)
+from cnc_axis_drive.params import DriveParams
+from cnc_interp.runspec import RunSpec
+from cnc_ros import contract as c
+from cnc_ros.cdr import parse_joint_state, parse_joint_states
 
 BAG_VERSION = 8
 
@@ -81,7 +91,14 @@ def bag_qos(profile):
     """rosbags' :class:`Qos` of an rclpy ``QoSProfile`` (as the graph reports a
     publisher's offer: history UNKNOWN and depth 0 come from DDS, which does
     not share them; infinite durations are ``RMW_DURATION_INFINITE``)."""
-    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+    from rosbags.interfaces import (  # lazy: rosbags loads only when this is used
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
+    )
 
     t = lambda d: QosTime(*divmod(int(d.nanoseconds), 1_000_000_000))  # noqa: E731
     return Qos(
@@ -176,7 +193,6 @@ class BagRecorder:
     def _drain(self) -> None:
         """The writer thread: everything queued, in order, then a pause, so the
         thread takes the GIL once per batch and a put never has to wake it."""
-        import time
 
         q = self._queue
         while True:
@@ -197,7 +213,7 @@ class BagRecorder:
     def _write_many(self, items: list) -> None:
         """Write ``(topic, t_ns, data)`` messages in order: as rosbags'
         ``Writer.write`` for each would (the same file, byte for byte:
-        tests/test_bag_writer_batch.py), with its bookkeeping of times, counts and
+        tests/bags/test_bag_writer_batch.py), with its bookkeeping of times, counts and
         chunks done here, when the bag is rosbags' uncompressed MCAP (else by
         ``Writer.write``)."""
         w = self.writer
@@ -321,7 +337,7 @@ def _fast_mcap(writer) -> bool:
     """Whether :meth:`BagRecorder._write_many` may write into ``writer``'s
     chunk itself: rosbags' uncompressed MCAP storage, with the attributes
     its ``write`` keeps (rosbags 0.11)."""
-    from rosbags.rosbag2.enums import CompressionMode
+    from rosbags.rosbag2.enums import CompressionMode  # lazy: rosbags loads only when this is used
 
     st = writer.storage
     return (type(st).__name__ == "McapWriter" and writer.compression_mode == CompressionMode.NONE
@@ -504,7 +520,7 @@ class BagMessages:
     data: list
 
     @classmethod
-    def of_scan(cls, scan, time_order: bool) -> "BagMessages":
+    def of_scan(cls, scan, time_order: bool) -> BagMessages:
         ch = np.asarray(scan.msg_channel, dtype=np.int64)
         t = np.asarray(scan.msg_time_ns, dtype=np.int64)
         data = scan.msg_data

@@ -24,16 +24,15 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
 
-from cnc_interp.program.geometry import MM
-from cnc_interp.program.textfile import read_text
-
 from cnc_analysis.metrics.iso230 import CircleMetrics, circle_metrics, fit_circle, radial_profile
 from cnc_analysis.metrics.summary import circle_samples
+from cnc_interp.program.geometry import MM
+from cnc_interp.program.textfile import read_text
 
 #: IGES Global field 14 (units flag) -> metres per unit
 IGES_UNITS_M = {
@@ -111,7 +110,8 @@ def parse_csv_points(text: str, name: str = "<string>") -> np.ndarray:
                 first = False
                 continue  # the header line
             raise MeasuredDataError(
-                name, n, f"expected numbers x, y [mm] (comma, semicolon or space separated), got {raw.strip()[:40]!r}")
+                name, n, f"expected numbers x, y [mm] (comma, semicolon or space separated), got {raw.strip()[:40]!r}"
+            ) from None
         first = False
         x, y = vals[col_x], vals[col_y]
         if not (math.isfinite(x) and math.isfinite(y)):
@@ -418,7 +418,7 @@ def write_iges_points(path, pts_mm, *, units: str = "mm", z_mm: float = 0.0) -> 
     else:
         raise ValueError(f"units must be 'mm' or 'inch', got {units!r}")
     p = p * k
-    stamp = datetime.now(timezone.utc).strftime("%Y%m%d.%H%M%S")
+    stamp = datetime.now(UTC).strftime("%Y%m%d.%H%M%S")
     fname = Path(path).name
     maxc = float(np.max(np.abs(p))) or 1.0
     g = [_hstr(","), _hstr(";"), _hstr("cnc_analysis point cloud"), _hstr(fname), _hstr("cnc_analysis"),

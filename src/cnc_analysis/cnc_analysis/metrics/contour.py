@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from cnc_analysis.metrics.path_table import nearest, path_table, progress_range
 from cnc_interp.program.geometry import Arc, Program
 
 if TYPE_CHECKING:  # for the annotation only: the machine module imports nothing from here
@@ -49,7 +50,6 @@ def nearest_segment(program: Program, pts: np.ndarray, segment_hint: np.ndarray 
     """
     pts = np.asarray(pts, dtype=float)
     if segment_hint is not None:  # O(samples + segments): see path_table
-        from cnc_analysis.metrics.path_table import nearest, path_table, progress_range
 
         t = path_table(program)
         hint = np.asarray(segment_hint, dtype=np.int64)

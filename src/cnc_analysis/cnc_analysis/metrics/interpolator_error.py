@@ -6,10 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from cnc_interp.program.geometry import Arc
-from cnc_interp.interpolation.interpolators import arc_error
-
 from cnc_analysis.metrics.contour import contour_error
+from cnc_interp.interpolation.interpolators import arc_error
+from cnc_interp.program.geometry import Arc
 
 
 def interpolator_figures(result) -> dict:

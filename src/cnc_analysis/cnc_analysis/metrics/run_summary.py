@@ -30,12 +30,12 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
-
-from cnc_interp.runspec import RunSpec
+from typing import Any
 
 from cnc_analysis.metrics.iso230 import CircleMetrics
+from cnc_interp.runspec import RunSpec
 
 SUMMARY_VERSION = 1
 
@@ -141,7 +141,7 @@ class SamplingSummary:
                 "n_program_samples": self.n_program_samples}
 
     @classmethod
-    def from_dict(cls, d: Mapping) -> "SamplingSummary":
+    def from_dict(cls, d: Mapping) -> SamplingSummary:
         opts = {k: v for k, v in d.items() if k not in ("ts_ns", "n_samples", "n_program_samples")}
         return cls(d["ts_ns"], d.get("n_samples", 0), d.get("n_program_samples", 0), opts)
 
@@ -181,7 +181,7 @@ class AxisSummary(_Record):
     fault_sample: int | None
 
     @classmethod
-    def from_dict(cls, d: Mapping) -> "AxisSummary":
+    def from_dict(cls, d: Mapping) -> AxisSummary:
         vals = {f.name: d.get(f.name) for f in dataclasses.fields(cls)}
         vals["saturated_samples"] = vals["saturated_samples"] or 0
         return cls(**vals)
@@ -252,7 +252,7 @@ class CircleSummary:
         return d
 
     @classmethod
-    def from_dict(cls, d: Mapping) -> "CircleSummary":
+    def from_dict(cls, d: Mapping) -> CircleSummary:
         return cls(CircleMetrics(**_fields(CircleMetrics, d)), d["direction"], d["feed_m_s"], d["omega_rad_s"],
                    d["transient_skipped_s"], d["radius_loss_m"], CirclePrediction.from_dict(d["predicted"]),
                    d.get("hysteresis_m"))
@@ -323,7 +323,7 @@ class LatencyReport:
         return _sorted({**d, **_plain(self.extra)})
 
     @classmethod
-    def from_dict(cls, d: Mapping | None) -> "LatencyReport | None":
+    def from_dict(cls, d: Mapping | None) -> LatencyReport | None:
         if d is None:
             return None
         vals = _fields(cls, d)
@@ -346,7 +346,7 @@ class StallReport(_Record):
     timeout_s: float
 
     @classmethod
-    def from_dict(cls, d: Mapping | None) -> "StallReport | None":
+    def from_dict(cls, d: Mapping | None) -> StallReport | None:
         return None if d is None else super().from_dict(d)
 
 
@@ -396,7 +396,7 @@ class GraphSummary:
         return d
 
     @classmethod
-    def from_dict(cls, d: Mapping) -> "GraphSummary":
+    def from_dict(cls, d: Mapping) -> GraphSummary:
         """From the top-level entries of a summary dict (``d["graph"]`` present)."""
         g = d["graph"]
         return cls(g.get("received", {}), g.get("missing", {}), g.get("duplicates", {}), g.get("out_of_range", 0),
@@ -451,7 +451,7 @@ class RunSummary:
         """The run's :class:`~cnc_interp.runspec.RunSpec` (None if the summary has none)."""
         return None if self.run_spec is None else RunSpec.from_dict(_plain(self.run_spec))
 
-    def replace(self, **changes) -> "RunSummary":
+    def replace(self, **changes) -> RunSummary:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
@@ -478,7 +478,7 @@ class RunSummary:
         return out
 
     @classmethod
-    def from_dict(cls, d: Mapping) -> "RunSummary":
+    def from_dict(cls, d: Mapping) -> RunSummary:
         """Read a ``summary.json`` dict back (module docstring)."""
         known = {"summary_version", "program", "sampling", "machine", "axes", "contour_error", "circle",
                  "circle_pair", "cross_coupling", "run_spec", *GRAPH_KEYS}

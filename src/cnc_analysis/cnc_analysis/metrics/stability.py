@@ -28,10 +28,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cnc_analysis.model.machine import AXES, Machine
 from cnc_axis_drive.linear_model import DiscreteAxis
 from cnc_axis_drive.params import DriveParams
-
-from cnc_analysis.model.machine import AXES, Machine
 
 MIN_DAMPING = 0.3
 

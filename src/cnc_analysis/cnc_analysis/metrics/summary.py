@@ -15,17 +15,24 @@ from dataclasses import replace
 
 import numpy as np
 
-from cnc_interp.program.geometry import Arc
-
 from cnc_analysis.metrics import predict
 from cnc_analysis.metrics.contour import run_contour_error
 from cnc_analysis.metrics.iso230 import circle_metrics, hysteresis
 from cnc_analysis.metrics.run_summary import (
-    AxisSummary, CirclePrediction, CircleSummary, ContourErrorSummary, GraphSummary, MachineRef,
-    ProgramSummary, RunSummary, SamplingSummary,
+    AxisSummary,
+    CirclePrediction,
+    CircleSummary,
+    ContourErrorSummary,
+    GraphSummary,
+    MachineRef,
+    ProgramSummary,
+    RunSummary,
+    SamplingSummary,
 )
+from cnc_analysis.metrics.stability import settling_time_s
 from cnc_analysis.model.machine import AXES
 from cnc_analysis.model.result import SimResult
+from cnc_interp.program.geometry import Arc
 
 TRANSIENT_FRACTION = 1e-3  # the start transient is skipped until its slowest mode is down to this
 
@@ -36,7 +43,6 @@ def transient_skip_s(machine, ts_ns: int) -> float:
     (:func:`stability.settling_time_s`; an underdamped loop decays with
     ``-1/(2 tau)``, slower than ``K_s``), and never less than 6 / min K_s
     (the first-order loop's 0.25 %)."""
-    from cnc_analysis.metrics.stability import settling_time_s
 
     first_order = 6.0 / min(machine.x.ks_per_s, machine.y.ks_per_s)
     slowest = max(settling_time_s(machine.axis(a), ts_ns, TRANSIENT_FRACTION) for a in AXES)
@@ -107,7 +113,7 @@ def summarize(result: SimResult, graph: GraphSummary | None = None) -> RunSummar
         kcc = (result.config.get("cross_coupling") or {}).get("kcc", 0.0)
         if kcc:
             # cross-coupled control raises the radial loop gain about (1 + kcc) times: the
-            # ellipse shrinks by about 1 / (1 + kcc) (tests/test_crosscoupling.py has the exact form)
+            # ellipse shrinks by about 1 / (1 + kcc) (tests/drive/test_crosscoupling.py has the exact form)
             pdx = circle.predicted
             circle = replace(circle, predicted=replace(pdx, mismatch_ellipse_m=pdx.mismatch_ellipse_m / (1.0 + kcc),
                                                        mismatch_ellipse_uncoupled_m=pdx.mismatch_ellipse_m))

@@ -18,8 +18,8 @@ from pathlib import Path
 
 from cnc_analysis.model.machine_file import machine_section, read_yaml_file, ros_parameters
 from cnc_axis_drive.params import DriveParams, axis_params
-from cnc_interp.program.geometry import AXES
 from cnc_interp.planner import MachineLimits
+from cnc_interp.program.geometry import AXES
 
 
 @dataclass(frozen=True)
@@ -36,7 +36,7 @@ class Machine:
             raise ValueError(f"axis must be 'x' or 'y', got {name!r}")
         return getattr(self, name)
 
-    def replace_axis(self, name: str, **changes) -> "Machine":
+    def replace_axis(self, name: str, **changes) -> Machine:
         """A copy with drive parameters of one axis changed (validated)."""
         return dataclasses.replace(self, **{name: self.axis(name).replace(**changes)})
 

@@ -18,7 +18,7 @@ MACHINE_KEYS = {"name": "machine name (for reports)", "fmax_mm_min": "highest fe
 
 
 def _loader():
-    import yaml
+    import yaml  # lazy: PyYAML loads only when this is used
 
     class StrictLoader(yaml.SafeLoader):
         """SafeLoader that refuses duplicate keys."""
@@ -44,7 +44,7 @@ def _loader():
 
 def read_yaml_file(path: Path, what: str = "machine file"):
     """The YAML document of ``path``; ValueError (one line, naming it) otherwise."""
-    import yaml
+    import yaml  # lazy: PyYAML loads only when this is used
 
     try:
         data = Path(path).read_bytes()

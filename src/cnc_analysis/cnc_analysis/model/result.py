@@ -11,14 +11,22 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cnc_axis_drive.kernel import (
-    FLAG_FAULT, FLAG_FAULT_TRIPPED, FLAG_SATURATED, O_CUR, O_DAC, O_ENC, O_FLAGS, O_LOAD, O_VEL, O_WORD,
-)
-from cnc_interp.program.geometry import Program
-from cnc_interp.interpolation.interpolators import Interpolator
-from cnc_interp.runspec import RunSpec
-
 from cnc_analysis.model.machine import Machine
+from cnc_axis_drive.kernel import (
+    FLAG_FAULT,
+    FLAG_FAULT_TRIPPED,
+    FLAG_SATURATED,
+    O_CUR,
+    O_DAC,
+    O_ENC,
+    O_FLAGS,
+    O_LOAD,
+    O_VEL,
+    O_WORD,
+)
+from cnc_interp.interpolation.interpolators import Interpolator
+from cnc_interp.program.geometry import Program
+from cnc_interp.runspec import RunSpec
 
 
 @dataclass(frozen=True)
@@ -50,7 +58,7 @@ class AxisResult:
         return int(k[0]) if k.size else None
 
     @classmethod
-    def from_outputs(cls, cmd, vel, out: np.ndarray) -> "AxisResult":
+    def from_outputs(cls, cmd, vel, out: np.ndarray) -> AxisResult:
         """From the kernel's outputs for the setpoints ``cmd``. The following
         error is ``cmd - enc`` against the interpolator's setpoint (equal to
         the kernel's own without cross-coupling, which adds a correction to
@@ -82,7 +90,7 @@ class SimResult:
     @classmethod
     def from_axes(cls, interp: Interpolator, machine: Machine, x: AxisResult, y: AxisResult,
                   config: dict | None = None, spec: RunSpec | None = None, *, n_samples: int | None = None,
-                  replace_config: bool = False) -> "SimResult":
+                  replace_config: bool = False) -> SimResult:
         """A run of both axes on the setpoints of ``interp`` (its sampling,
         scheme and path go into the result and its config; ``config``
         replaces them with ``replace_config``), over its first ``n_samples``

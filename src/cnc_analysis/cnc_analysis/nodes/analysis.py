@@ -29,6 +29,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+from cnc_base import exits
+from cnc_base.timing import LOCKSTEP
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 from rcl_interfaces.msg import ParameterDescriptor
@@ -38,19 +40,28 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt64
 
-from cnc_ros import contract as c
-from cnc_ros.cdr import Vector3StampedEncoder, frame_id_of, header_stamp_ns, pack_uint64, parse_joint_states
-from cnc_ros.main import run_node
-from cnc_interp.runspec import RunSpec
-
 from cnc_analysis.io.bags import (
-    FB_ENC, FB_LOAD, HAVE_ALL, SP_X, SP_Y, RUN_TOPICS, BagRecorder, RunSamples, bag_qos, graph_extra,
-    machine_from_params, result_from_samples,
+    FB_ENC,
+    FB_LOAD,
+    HAVE_ALL,
+    RUN_TOPICS,
+    SP_X,
+    SP_Y,
+    BagRecorder,
+    RunSamples,
+    bag_qos,
+    graph_extra,
+    machine_from_params,
+    result_from_samples,
 )
 from cnc_analysis.metrics.contour import contour_error, lag_window_m
 from cnc_analysis.metrics.run_summary import RunSummary
 from cnc_analysis.metrics.summary import format_summary, summarize
 from cnc_analysis.model.machine import AXES
+from cnc_interp.runspec import RunSpec
+from cnc_ros import contract as c
+from cnc_ros.cdr import Vector3StampedEncoder, frame_id_of, header_stamp_ns, pack_uint64, parse_joint_states
+from cnc_ros.main import run_node
 
 PARAMS = {
     "out_dir": ("", "run output directory: the bag goes to <out_dir>/bag, the summary to <out_dir>/summary.json"),
@@ -105,7 +116,7 @@ class AnalysisNode(Node):
         self.exit_on_end = bool(self.get_parameter("exit_on_end").value)
         self.run_id = str(self.get_parameter(c.PARAM_RUN_ID).value)
         self.foreign = 0  # messages of other runs, ignored
-        self.exit_code = 0
+        self.exit_code = exits.OK
         self.done = False
         self.finished = False
 
@@ -261,7 +272,7 @@ class AnalysisNode(Node):
         if self.spec is not None:
             return
         self.spec = RunSpec.from_dict(info)
-        self.lockstep = self.spec.mode == "lockstep"
+        self.lockstep = self.spec.mode == LOCKSTEP
         self._record(c.TOPIC_RUN_INFO, data)
         unrecorded, self.unrecorded = self.unrecorded, []
         for topic, d, wall_ns in unrecorded:
@@ -435,7 +446,7 @@ class AnalysisNode(Node):
         self.get_logger().error(
             f"node {node} stalled: its {what} stop at sample {upto[topic]} (others are at {ahead}) and nothing "
             f"has progressed for {self.stall_timeout_s:g} s; ending the run")
-        self.exit_code = 4
+        self.exit_code = exits.STALLED
         self.finish(interrupted=True)
 
     def finish(self, interrupted: bool = False):
@@ -467,9 +478,9 @@ class AnalysisNode(Node):
         if summary is not None and not interrupted:
             self.pub_summary.publish(String(data=c.dumps(summary)))
             if summary.graph.gaps:
-                self.exit_code = 3
+                self.exit_code = exits.INCOMPLETE
         elif not interrupted:
-            self.exit_code = 3
+            self.exit_code = exits.INCOMPLETE
         self.linger_until = time.monotonic() + 3.0
         if interrupted:
             self.done = True

@@ -16,13 +16,13 @@ import sys
 from dataclasses import dataclass
 
 import numpy as np
+from cnc_base.timing import ORIGINAL, REPLAY_MODES, check_mode
 from rcl_interfaces.msg import ParameterDescriptor
 
-from cnc_interp.node.interpolator_node import InterpolatorNode
-from cnc_ros.main import run_node
-from cnc_interp.runspec import RunSpec
-
 from cnc_analysis.io.bags import SP_VX, SP_VY, SP_X, SP_Y, check_replayable, read_bag
+from cnc_interp.node.interpolator_node import InterpolatorNode
+from cnc_interp.runspec import RunSpec
+from cnc_ros.main import run_node
 
 
 @dataclass(frozen=True)
@@ -57,7 +57,7 @@ def recorded_source(bag_path: str, mode: str, window: int) -> tuple[RunSpec, Rec
 
 class ReplayNode(InterpolatorNode):
     NODE_NAME = "replay"
-    MODES = ("lockstep", "realtime", "original")
+    MODES = REPLAY_MODES
 
     def _make_source(self, g):
         self.declare_parameter("replay_bag", "", ParameterDescriptor(
@@ -66,12 +66,11 @@ class ReplayNode(InterpolatorNode):
         if not path:
             raise ValueError("parameter replay_bag is required (a bag directory recorded by this project)")
         mode, window = g("timing_mode"), int(g("window"))
-        if mode not in self.MODES:
-            raise ValueError(f"parameter timing_mode must be one of {', '.join(self.MODES)}, got {mode!r}")
+        check_mode(mode, self.MODES, "parameter timing_mode")
         if window < 1:
             raise ValueError(f"parameter window must be >= 1 [samples], got {window}")
         spec, src, due = recorded_source(path, mode, window)
-        if mode == "original":
+        if mode == ORIGINAL:
             self.due_times_s = due
         self.get_logger().info(f"replaying {src.n_samples} setpoints of {path}")
         return spec, src

@@ -37,16 +37,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from cnc_base.units import UM
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-
-from cnc_interp.program.geometry import Arc
-from cnc_interp.program.table import points_at
 
 from cnc_analysis.metrics.contour import contour_error, nearest_segment, run_contour_error
 from cnc_analysis.metrics.iso230 import fit_circle, hysteresis, polar_about
 from cnc_analysis.metrics.summary import circle_samples
-from cnc_interp.program.units import UM
+from cnc_interp.program.geometry import Arc
+from cnc_interp.program.table import points_at
 
 FORMATS = ("png", "svg")
 DPI = 100
@@ -103,13 +102,13 @@ def nice_step(span: float, n: int = 4) -> float:
     return 10.0 ** (e + 1)
 
 
-def _new_figure(w_in: float, h_in: float) -> Figure:
+def new_figure(w_in: float, h_in: float) -> Figure:
     fig = Figure(figsize=(w_in, h_in), dpi=DPI, layout="constrained")
     FigureCanvasAgg(fig)
     return fig
 
 
-def _save(fig: Figure, out_dir, stem: str, formats=FORMATS, dpi: int = DPI) -> dict:
+def save_figure(fig: Figure, out_dir, stem: str, formats=FORMATS, dpi: int = DPI) -> dict:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = {}
@@ -126,13 +125,13 @@ def _offset_mm(v_m: float) -> str:
     return f"\u2212 {v_m * 1e3:.4f} mm" if v_m >= 0 else f"+ {-v_m * 1e3:.4f} mm"
 
 
-def _tx(s) -> str:
+def plain_text(s) -> str:
     """User text (program and machine names) safe for matplotlib: a '$'
     would start mathtext."""
     return str(s).replace("$", r"\$")
 
 
-def _xy(line) -> tuple[np.ndarray, np.ndarray]:
+def line_data(line) -> tuple[np.ndarray, np.ndarray]:
     """The data of a Line2D, as drawn."""
     return np.asarray(line.get_xdata(), dtype=float), np.asarray(line.get_ydata(), dtype=float)
 
@@ -231,7 +230,7 @@ def trajectory_plot(result, out_dir, *, stem: str = "trajectory", half_width_m: 
     return draw_trajectory(
         result.program, result.command_xy, result.actual_xy, k, float(ce[k]), out_dir, stem=stem,
         half_width_m=half_width_m, step_m=step, formats=formats, dpi=dpi,
-        title=title or _tx(f"{result.program.name} on {result.machine.name}"),
+        title=title or plain_text(f"{result.program.name} on {result.machine.name}"),
     )
 
 
@@ -252,7 +251,7 @@ def draw_trajectory(program, cmd_xy, act_xy, k_max: int, e_max_m: float, out_dir
     c = 0.5 * (p_max + foot)
     lo, hi = c - w, c + w
 
-    fig = _new_figure(12.0, 5.6)
+    fig = new_figure(12.0, 5.6)
     ax0, ax1 = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.0, 1.25]})
     # whole part, mm
     coarse = program_polyline(program, program.length / 4000.0 if program.length > 0 else 1e-4)
@@ -304,14 +303,14 @@ def draw_trajectory(program, cmd_xy, act_xy, k_max: int, e_max_m: float, out_dir
     ax1.legend(loc="upper left", fontsize=8, framealpha=0.9)
     full_title = f"Programmed and actual trajectory: {title}" if title else "Programmed and actual trajectory"
     fig.suptitle(full_title, fontsize=12)
-    paths = _save(fig, out_dir, stem, formats, dpi)
+    paths = save_figure(fig, out_dir, stem, formats, dpi)
     series = {
-        "whole_programmed_mm": np.column_stack(_xy(l_prog0)),
-        "whole_actual_mm": np.column_stack(_xy(l_act0)),
-        "detail_programmed_um": np.column_stack(_xy(l_prog)),
-        "detail_setpoints_um": np.column_stack(_xy(l_set)),
-        "detail_actual_um": np.column_stack(_xy(l_act)),
-        "detail_error_um": np.column_stack(_xy(l_err)),
+        "whole_programmed_mm": np.column_stack(line_data(l_prog0)),
+        "whole_actual_mm": np.column_stack(line_data(l_act0)),
+        "detail_programmed_um": np.column_stack(line_data(l_prog)),
+        "detail_setpoints_um": np.column_stack(line_data(l_set)),
+        "detail_actual_um": np.column_stack(line_data(l_act)),
+        "detail_error_um": np.column_stack(line_data(l_err)),
     }
     meta = {
         "window_center_m": (float(c[0]), float(c[1])),
@@ -368,7 +367,7 @@ def polar_plot(result, out_dir, pair=None, *, stem: str = "polar", magnification
     """Ballbar-style polar plot of the circle test of ``result`` (and of
     ``pair``, overlaid); see :func:`draw_polar`."""
     runs, arc, skip = polar_runs(result, pair)
-    name = title or _tx(f"{result.program.name.replace(' CCW', '').replace(' CW', '')} on {result.machine.name}")
+    name = title or plain_text(f"{result.program.name.replace(' CCW', '').replace(' CW', '')} on {result.machine.name}")
     return draw_polar(runs, arc.radius, arc.center, out_dir, stem=stem, magnification=magnification,
                       formats=formats, dpi=dpi, title=name, note=f"first {skip * 1e3:.0f} ms of each run skipped")
 
@@ -411,7 +410,7 @@ def draw_polar(runs, nominal_radius_m: float, nominal_center=(0.0, 0.0), out_dir
     def rho(dr_m):
         return R * 1e3 + M * np.asarray(dr_m) * 1e3  # mm on the plot
 
-    fig = _new_figure(7.6, 7.4)
+    fig = new_figure(7.6, 7.4)
     ax = fig.add_subplot(projection="polar")
     full = np.linspace(-math.pi, math.pi, 721)
     ax.plot(full, np.full_like(full, rho(0.0)), color=C_PROG, lw=1.0, label=f"nominal R = {R * 1e3:.3f} mm")
@@ -448,14 +447,14 @@ def draw_polar(runs, nominal_radius_m: float, nominal_center=(0.0, 0.0), out_dir
                   + (f"; {note}" if note else ""))
     ax.set_title(full_title, fontsize=10, pad=14)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.05), ncol=2, fontsize=8, frameon=False)
-    paths = _save(fig, out_dir, stem, formats, dpi)
+    paths = save_figure(fig, out_dir, stem, formats, dpi)
     series = {}
     for q in per:
-        th_d, rho_d = _xy(lines[q["label"]])
+        th_d, rho_d = line_data(lines[q["label"]])
         series[q["label"]] = {
             "theta_rad": th_d, "rho_mm": rho_d, "dr_um": (rho_d - R * 1e3) / M * 1e3,
-            "lsc_rho_mm": float(np.mean(_xy(lines[q["label"] + " lsc"])[1])),
-            "band_rho_mm": tuple(float(np.mean(_xy(b)[1])) for b in lines[q["label"] + " band"]),
+            "lsc_rho_mm": float(np.mean(line_data(lines[q["label"] + " lsc"])[1])),
+            "band_rho_mm": tuple(float(np.mean(line_data(b)[1])) for b in lines[q["label"] + " band"]),
         }
     meta = {
         "magnification": M,
@@ -489,7 +488,7 @@ def axis_plot(result, out_dir, *, stem: str = "axes", formats=FORMATS, dpi: int 
                     "fault_sample": a.fault_sample, "umax_v": p.umax_v, "ferror_limit_m": p.ferror_limit_m}
     t_end = result.n_program_samples * result.ts_ns * 1e-9
     return draw_axes(result.t_s, axes, out_dir, stem=stem, t_program_end_s=t_end, formats=formats, dpi=dpi,
-                     title=title or _tx(f"{result.program.name} on {result.machine.name}"))
+                     title=title or plain_text(f"{result.program.name} on {result.machine.name}"))
 
 
 def draw_axes(t_s, axes: dict, out_dir, *, stem="axes", t_program_end_s=None, formats=FORMATS, dpi: int = DPI, title="") -> PlotData:
@@ -501,7 +500,7 @@ def draw_axes(t_s, axes: dict, out_dir, *, stem="axes", t_program_end_s=None, fo
     lim = max(float(a.get("ferror_limit_m") or 0.0) for a in axes.values())
     show_lim = lim > 0 and fmax > 0.5 * lim
     scale, unit = (1e3, "mm") if max(fmax, lim if show_lim else 0.0) >= 1e-3 else (1e6, UM)
-    fig = _new_figure(11.0, 6.4)
+    fig = new_figure(11.0, 6.4)
     a0, a1 = fig.subplots(2, 1, sharex=True)
     cols = {"x": C_ACT, "y": C_ALT}
     drawn = {}
@@ -555,7 +554,7 @@ def draw_axes(t_s, axes: dict, out_dir, *, stem="axes", t_program_end_s=None, fo
         axx.legend(loc="best", fontsize=8)
     full_title = f"Feed drives: {title}" if title else "Feed drives"
     fig.suptitle(full_title, fontsize=12)
-    paths = _save(fig, out_dir, stem, formats, dpi)
+    paths = save_figure(fig, out_dir, stem, formats, dpi)
     series = {k: np.asarray(v.get_ydata(), dtype=float) for k, v in drawn.items()}
     series["t_s"] = np.asarray(drawn[next(iter(drawn))].get_xdata(), dtype=float)
     series.update(markers)
@@ -598,7 +597,7 @@ def contour_plot(result, out_dir, *, stem: str = "contour", formats=FORMATS, dpi
             acc += seg.length
             bounds.append(acc * 1e3)
         x_unit = "mm"
-    name = title or _tx(f"{prog.name} on {result.machine.name}")
+    name = title or plain_text(f"{prog.name} on {result.machine.name}")
     return draw_contour(x, ce, xc, ce_cmd, out_dir, stem=stem, xlabel=xlabel, x_unit=x_unit,
                         segment_bounds=bounds, skip_until=skip_x, formats=formats, dpi=dpi, title=name)
 
@@ -610,7 +609,7 @@ def draw_contour(x, ce_m, x_cmd, ce_cmd_m, out_dir, *, stem="contour", xlabel=""
     x = np.asarray(x, dtype=float)
     e = np.asarray(ce_m, dtype=float)
     ok = np.isfinite(x) & np.isfinite(e)
-    fig = _new_figure(11.0, 5.0)
+    fig = new_figure(11.0, 5.0)
     ax = fig.add_subplot()
     lc = None
     if ce_cmd_m is not None:
@@ -641,7 +640,7 @@ def draw_contour(x, ce_m, x_cmd, ce_cmd_m, out_dir, *, stem="contour", xlabel=""
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, fontsize=8, frameon=False)
     full_title = f"Contour error along the path: {title}" if title else "Contour error along the path"
     ax.set_title(full_title, fontsize=11)
-    paths = _save(fig, out_dir, stem, formats, dpi)
+    paths = save_figure(fig, out_dir, stem, formats, dpi)
     series = {"x": np.asarray(la.get_xdata(), dtype=float), "error_um": np.asarray(la.get_ydata(), dtype=float)}
     if lc is not None:
         series["x_setpoints"] = np.asarray(lc.get_xdata(), dtype=float)

@@ -25,20 +25,22 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 import scipy
-
-from cnc_axis_drive.params import PARAM_SPECS
-from cnc_interp.program.geometry import Arc
-from cnc_ros.contract import json_default
+from cnc_base.jsonfmt import json_default
+from cnc_base.units import UM, fmt_um
 
 from cnc_analysis.advice.advisor import advise_result
 from cnc_analysis.advice.diagnosis import diagnose
 from cnc_analysis.metrics.circle import pair_figures
 from cnc_analysis.metrics.interpolator_error import interpolator_figures
+from cnc_analysis.metrics.motion import motion_figures
 from cnc_analysis.metrics.run_summary import LatencyHistogram, LatencyReport, RunSummary
 from cnc_analysis.metrics.summary import summarize
-from cnc_analysis.presentation.plots import plot_run
-from cnc_interp.program.units import UM, fmt_um
 from cnc_analysis.model.machine import AXES
+from cnc_analysis.presentation.motion_plots import energy_plot, feed_plot
+from cnc_analysis.presentation.motion_report import motion_diagnosis, motion_section
+from cnc_analysis.presentation.plots import plot_run
+from cnc_axis_drive.params import PARAM_SPECS
+from cnc_interp.program.geometry import Arc
 
 
 def _f(v, fmt="{:.4g}") -> str:
@@ -288,14 +290,13 @@ def render_html(result, summary: RunSummary, plot_paths: dict | None = None, *, 
     """The report page as a string. ``plot_paths``: ``{name: {'png': path}}``
     (embedded as base64 PNG); ``advice``: an :class:`~cnc_analysis.advice.advisor.Advice`
     for the "Gain advice" section."""
-    now = now or _dt.datetime.now(_dt.timezone.utc)
+    now = now or _dt.datetime.now(_dt.UTC)
     s = summary
     prog, mach = result.program, result.machine
     title = f"Contouring report: {prog.name} on {mach.name}"
     diags = diagnostics if diagnostics is not None else diagnose(
         s, pair_summary=pair_summary, interpolator=interpolator, hysteresis_m=hysteresis_m)
     if motion is not None and diagnostics is None:
-        from cnc_analysis.presentation.motion_report import motion_diagnosis
 
         diags = list(diags) + motion_diagnosis(motion, result.config.get("planner"))
     parts = [
@@ -329,7 +330,6 @@ def render_html(result, summary: RunSummary, plot_paths: dict | None = None, *, 
             [f"setpoints' largest contour error (with BLU rounding) [{UM}]", fmt_um(interpolator["setpoint_max_abs_m"])],
         ]))
     if motion is not None:
-        from cnc_analysis.presentation.motion_report import motion_section
 
         parts.append(motion_section(motion, result.config.get("planner")))
     circles = [c for c in (s.circle, pair_summary.circle if pair_summary is not None else None) if c]
@@ -393,8 +393,6 @@ def write_run_artifacts(result, summary: RunSummary, out_dir, pair=None, *, form
     if "png" not in fm:
         fm = ("png",) + fm  # the report embeds the PNGs
     plots = plot_run(result, out / "plots", pair, formats=fm)
-    from cnc_analysis.metrics.motion import motion_figures
-    from cnc_analysis.presentation.motion_plots import energy_plot, feed_plot
 
     motion = motion_figures(result)
     plots["feed"] = feed_plot(result, motion, out / "plots", formats=fm)

@@ -9,15 +9,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from cnc_axis_drive.drive import DcServoDrive
-from cnc_interp.program.geometry import Program
-from cnc_interp.interpolation.interpolators import Interpolator
-from cnc_interp.runspec import InterpOptions, RunSpec
-
 from cnc_analysis.metrics.stability import check_machine
-from cnc_analysis.simulation.coupled import check_cross_coupling, simulate_coupled
 from cnc_analysis.model.machine import AXES, Machine
 from cnc_analysis.model.result import AxisResult, SimResult
+from cnc_analysis.simulation.coupled import check_cross_coupling, simulate_coupled
+from cnc_axis_drive.drive import DcServoDrive
+from cnc_interp.interpolation.interpolators import Interpolator
+from cnc_interp.program.geometry import Program
+from cnc_interp.runspec import InterpOptions, RunSpec
 
 
 def make_interpolator(program: Program, machine: Machine, **options) -> Interpolator:

@@ -27,7 +27,7 @@ acts on the interpolator's velocity only. The drives' ``ferr`` output is then
 ``cmd + d - enc``. ``kcc`` is dimensionless (metres of command per metre of
 contour error); the radial loop gain becomes about ``1 + kcc`` times the
 axis loop's, so the steady mismatch ellipse shrinks by about ``1 / (1 + kcc)``
-(see tests/test_crosscoupling.py for the harmonic-balance closed form).
+(see tests/drive/test_crosscoupling.py for the harmonic-balance closed form).
 
 Timing (``delay_samples``):
 
@@ -42,8 +42,8 @@ Timing (``delay_samples``):
   controllers, as one controller does it. The graph cannot reproduce it with
   one drive node per axis (each drive samples its encoder inside its step).
 
-The kernel :func:`_run_coupled` steps both axes per sample with the drive's
-own ``_step``; with ``kcc = 0`` it adds nothing and gives the uncoupled run
+The kernel :func:`run_coupled` steps both axes per sample with the drive's
+own ``control_step``; with ``kcc = 0`` it adds nothing and gives the uncoupled run
 bit for bit.
 """
 
@@ -54,19 +54,18 @@ import math
 import numpy as np
 from numba import njit
 
-from cnc_axis_drive.cross_coupling import CrossCouplingParams, _correction, _encoder, path_table
-from cnc_axis_drive.drive import DcServoDrive
-from cnc_axis_drive.kernel import N_O, O_ENC, _step
-from cnc_axis_drive.linear_model import DiscreteAxis
-
 from cnc_analysis.metrics.stability import UnstableSettingError
 from cnc_analysis.model.machine import AXES, Machine
 from cnc_analysis.model.result import AxisResult, SimResult
+from cnc_axis_drive.cross_coupling import CrossCouplingParams, cc_correction, encoder_at_start, path_table
+from cnc_axis_drive.drive import DcServoDrive
+from cnc_axis_drive.kernel import N_O, O_ENC, control_step
+from cnc_axis_drive.linear_model import DiscreteAxis
 
 
 @njit(cache=True)
-def _run_coupled(px, adx, bdx, stx, py, ady, bdy, sty, cmd, vel, seg, paths, cc, outx, outy, corr):
-    """Both axes, sample by sample, with the drive's ``_step``; ``cmd``, ``vel``
+def run_coupled(px, adx, bdx, stx, py, ady, bdy, sty, cmd, vel, seg, paths, cc, outx, outy, corr):
+    """Both axes, sample by sample, with the drive's ``control_step``; ``cmd``, ``vel``
     (N, 2), ``seg`` (N,) segment index into ``paths`` (S, 5), ``cc`` =
     [kcc, delay, max_correction_m]; fills ``outx``, ``outy`` (N, N_O) and the
     correction ``corr`` (N, 2) added to the commands."""
@@ -78,18 +77,18 @@ def _run_coupled(px, adx, bdx, stx, py, ady, bdy, sty, cmd, vel, seg, paths, cc,
         if kcc > 0.0:
             if delayed:
                 if k > 0:
-                    _correction(paths[seg[k]], outx[k - 1, O_ENC], outy[k - 1, O_ENC], kcc, maxc, d2)
+                    cc_correction(paths[seg[k]], outx[k - 1, O_ENC], outy[k - 1, O_ENC], kcc, maxc, d2)
             else:
-                _correction(paths[seg[k]], _encoder(px, stx), _encoder(py, sty), kcc, maxc, d2)
+                cc_correction(paths[seg[k]], encoder_at_start(px, stx), encoder_at_start(py, sty), kcc, maxc, d2)
             corr[k, 0] = d2[0]
             corr[k, 1] = d2[1]
-            _step(px, adx, bdx, stx, cmd[k, 0] + d2[0], vel[k, 0], outx[k])
-            _step(py, ady, bdy, sty, cmd[k, 1] + d2[1], vel[k, 1], outy[k])
+            control_step(px, adx, bdx, stx, cmd[k, 0] + d2[0], vel[k, 0], outx[k])
+            control_step(py, ady, bdy, sty, cmd[k, 1] + d2[1], vel[k, 1], outy[k])
         else:
             corr[k, 0] = 0.0
             corr[k, 1] = 0.0
-            _step(px, adx, bdx, stx, cmd[k, 0], vel[k, 0], outx[k])
-            _step(py, ady, bdy, sty, cmd[k, 1], vel[k, 1], outy[k])
+            control_step(px, adx, bdx, stx, cmd[k, 0], vel[k, 0], outx[k])
+            control_step(py, ady, bdy, sty, cmd[k, 1], vel[k, 1], outy[k])
 
 
 def simulate_coupled(interp, machine: Machine, cc: CrossCouplingParams, config: dict | None = None, *,
@@ -108,7 +107,7 @@ def simulate_coupled(interp, machine: Machine, cc: CrossCouplingParams, config: 
     outx = np.empty((n, N_O))
     outy = np.empty((n, N_O))
     corr = np.empty((n, 2))
-    _run_coupled(drives[0].pvec, drives[0].Ad, drives[0].Bd, stx, drives[1].pvec, drives[1].Ad, drives[1].Bd, sty,
+    run_coupled(drives[0].pvec, drives[0].Ad, drives[0].Bd, stx, drives[1].pvec, drives[1].Ad, drives[1].Bd, sty,
                  cmd, vel, np.ascontiguousarray(interp.segment, dtype=np.int64), path_table(interp.program),
                  cc.vector(), outx, outy, corr)
     res = SimResult.from_axes(

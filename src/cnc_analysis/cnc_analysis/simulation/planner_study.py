@@ -18,14 +18,13 @@ import itertools
 
 import numpy as np
 
-from cnc_interp.program.geometry import Program
-from cnc_interp.planner import PlannerConfig
-from cnc_interp.runspec import InterpOptions
-
 from cnc_analysis.metrics.contour import run_contour_error
 from cnc_analysis.metrics.motion import motion_figures
-from cnc_analysis.simulation.batch import simulate_interpolated
 from cnc_analysis.model.machine import Machine
+from cnc_analysis.simulation.batch import simulate_interpolated
+from cnc_interp.planner import PlannerConfig
+from cnc_interp.program.geometry import Program
+from cnc_interp.runspec import InterpOptions
 
 # name: (unit, description)
 PLANNER_SWEEP = {
@@ -102,8 +101,8 @@ def run_planner_study(machine: Machine, program: Program, mode: str, sweeps: dic
 def plot_pareto(rows: list[dict], names: list[str]):
     """Cycle time against the largest contour error; colour: worst overburn;
     the Pareto front ringed."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # lazy: matplotlib loads only when this is used
+    from matplotlib.figure import Figure  # lazy: matplotlib loads only when this is used
 
     fig = Figure(figsize=(6.4, 4.2), layout="constrained")
     FigureCanvasAgg(fig)

@@ -4,9 +4,9 @@ Every configuration is a full batch simulation. The configurations run in one
 compiled kernel, :func:`_run_many`, parallel over configurations (numba
 ``prange``, all cores); per configuration it calls the cross-coupling kernel
 :func:`cnc_analysis.simulation.coupled._run_coupled`, which calls the drive's own
-per-sample ``_step`` with the drive's own ``pvec``, ``Ad``, ``Bd``: a swept
+per-sample ``control_step`` with the drive's own ``pvec``, ``Ad``, ``Bd``: a swept
 configuration gives the samples of :func:`cnc_analysis.simulation.batch.simulate` for
-the same configuration bit for bit (tests/test_study.py checks it).
+the same configuration bit for bit (tests/analysis/test_study.py checks it).
 
 Sweepable parameters (:data:`SWEEP_PARAMS`), applied in this order to a copy
 of the machine:
@@ -36,17 +36,16 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit, prange
 
+from cnc_analysis.metrics.circle import circle_figures
+from cnc_analysis.metrics.stability import UnstableSettingError, check_machine
+from cnc_analysis.model.machine import AXES, Machine
+from cnc_analysis.model.result import AxisResult, SimResult
+from cnc_analysis.simulation.batch import make_interpolator
+from cnc_analysis.simulation.coupled import check_cross_coupling, run_coupled
 from cnc_axis_drive.cross_coupling import CrossCouplingParams, path_table
 from cnc_axis_drive.drive import DcServoDrive
 from cnc_axis_drive.kernel import N_O, N_S
 from cnc_interp.program.geometry import circle_program
-
-from cnc_analysis.metrics.circle import circle_figures
-from cnc_analysis.metrics.stability import UnstableSettingError, check_machine
-from cnc_analysis.simulation.batch import make_interpolator
-from cnc_analysis.simulation.coupled import _run_coupled, check_cross_coupling
-from cnc_analysis.model.machine import AXES, Machine
-from cnc_analysis.model.result import AxisResult, SimResult
 
 SWEEP_PARAMS = {
     "kpy_ratio": ("1", "Kpy / Kpx"),
@@ -89,7 +88,7 @@ def _run_many(px, adx, bdx, py, ady, bdy, st, traj, offs, cmd, vel, seg, paths, 
         a = offs[t]
         b = offs[t + 1]
         n = b - a
-        _run_coupled(px[i], adx[i], bdx[i], st[i, 0], py[i], ady[i], bdy[i], st[i, 1],
+        run_coupled(px[i], adx[i], bdx[i], st[i, 0], py[i], ady[i], bdy[i], st[i, 1],
                      cmd[a:b], vel[a:b], seg[a:b], paths[poff[t]:poff[t + 1]], cc[i],
                      outx[i, :n], outy[i, :n], corr[i, :n])
 

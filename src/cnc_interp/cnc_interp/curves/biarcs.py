@@ -25,7 +25,7 @@ checked points by more than the next bisection level would find.
 from __future__ import annotations
 
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

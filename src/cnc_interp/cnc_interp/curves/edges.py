@@ -60,7 +60,7 @@ class Edge:
             return abs(self.sweep_rad) * self.radius
         return math.hypot(self.end[0] - self.start[0], self.end[1] - self.start[1])
 
-    def reversed(self) -> "Edge":
+    def reversed(self) -> Edge:
         return Edge(self.end, self.start, self.center, -self.sweep_rad, self.ref)
 
     def point(self, u) -> np.ndarray:
@@ -81,7 +81,7 @@ class Edge:
         s = 1.0 if self.sweep_rad > 0 else -1.0
         return (-s * math.sin(a), s * math.cos(a))
 
-    def split(self, u: float) -> tuple["Edge", "Edge"]:
+    def split(self, u: float) -> tuple[Edge, Edge]:
         """The edge cut at the fraction ``u`` (0 < u < 1) into two."""
         p = tuple(float(v) for v in self.point(u))
         if not self.is_arc:

@@ -45,12 +45,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import reduce
 
 import numpy as np
 
 from cnc_interp.curves.edges import TWO_PI, Edge, arc_from_tangent
 from cnc_interp.drawing.offset import OffsetError, offset_closed
-
 
 #: start points tried for a contour whose leads do not fit at the nearest one
 MAX_START_TRIES = 24
@@ -285,14 +285,14 @@ def chain(edges, join_tol_mm: float, src: str = "drawing"):
 
 
 def _polygon(edges):
-    from shapely.geometry import Polygon
+    from shapely.geometry import Polygon  # lazy: shapely loads only when this is used
 
     pts = np.concatenate([e.polyline()[:-1] for e in edges])
     return Polygon(pts)
 
 
 def _check_simple(c: Contour, src: str):
-    from shapely.validation import explain_validity
+    from shapely.validation import explain_validity  # lazy: shapely loads only when this is used
 
     poly = c.polygon
     if not poly.is_valid:
@@ -310,7 +310,7 @@ def nest(closed, src: str = "drawing") -> list[Contour]:
     for c in cs:
         c.polygon = _polygon(c.edges)
         _check_simple(c, src)
-    from shapely.strtree import STRtree
+    from shapely.strtree import STRtree  # lazy: shapely loads only when this is used
 
     tree = STRtree([c.polygon for c in cs])
     for i, c in enumerate(cs):
@@ -429,7 +429,7 @@ def lead_edges(p, t, length: float, kind: str, scrap_right: bool, into: bool, re
 
 
 def _leads_fit(lead: list[Edge], material) -> bool:
-    from shapely.geometry import LineString
+    from shapely.geometry import LineString  # lazy: shapely loads only when this is used
 
     if not lead:
         return True
@@ -440,7 +440,6 @@ def _leads_fit(lead: list[Edge], material) -> bool:
 
 def make_cuts(cs: list[Contour], opts: CutOptions, src: str = "drawing") -> tuple[list[Cut], list[str]]:
     """The contours in cutting order with their leads, and the warnings."""
-    from functools import reduce
 
     # nested, non-crossing contours: the material is the XOR of their areas
     import shapely

@@ -241,7 +241,7 @@ def _one_line(exc) -> str:
 
 def _load(path: Path):
     """The ezdxf document of ``path``; one-line :class:`DxfError` otherwise."""
-    import ezdxf
+    import ezdxf  # lazy: ezdxf loads only when this is used
 
     if not path.is_file():
         raise DxfError(f"{path}: no such DXF file")
@@ -252,7 +252,7 @@ def _load(path: Path):
     except Exception as exc:  # ezdxf raises assorted errors on garbage  # noqa: BLE001
         first = exc
     try:
-        from ezdxf import recover
+        from ezdxf import recover  # lazy: ezdxf loads only when this is used
 
         doc, auditor = recover.readfile(str(path))
     except Exception:  # noqa: BLE001
@@ -273,7 +273,7 @@ def read_drawing(path: str | Path, *, layers=(), units: str | None = None, tol_m
     ``tol_mm``: largest distance of an ellipse's or spline's biarcs from the
     curve [mm].
     """
-    from ezdxf import units as ezu
+    from ezdxf import units as ezu  # lazy: ezdxf loads only when this is used
 
     path = Path(path)
     if not (math.isfinite(tol_mm) and tol_mm > 0):

@@ -15,9 +15,11 @@ import sys
 import warnings
 from pathlib import Path
 
+from cnc_base import exits
+from cnc_base.units import M_TO_MM, shop_units
+
 from cnc_interp.drawing.contours import CutOptions
-from cnc_interp.drawing.to_gcode import DxfOptions
-from cnc_interp.program.units import M_TO_MM, shop_units
+from cnc_interp.drawing.to_gcode import DxfOptions, dxf_to_gcode
 
 # field: (flag, node parameter, type, default, help); lengths in mm on the command line
 OPTIONS = {
@@ -102,7 +104,6 @@ def gcode_main(argv=None) -> int:
     ap.add_argument("--feed", type=float, default=2000.0, help="feed F [mm/min] (default 2000)")
     add_dxf_arguments(ap)
     args = ap.parse_args(argv)
-    from cnc_interp.drawing.to_gcode import dxf_to_gcode
 
     try:
         if args.out is not None and args.out.exists():
@@ -110,7 +111,7 @@ def gcode_main(argv=None) -> int:
         text, warn = dxf_to_gcode(args.dxf, dxf_options_from_args(args), args.feed)
     except ValueError as exc:
         print(f"cnc-gcode: error: {exc}", file=sys.stderr)
-        return 2
+        return exits.USAGE
     for w in warn:
         print(f"cnc-gcode: warning: {w}", file=sys.stderr)
     if args.out is None:

@@ -29,9 +29,8 @@ import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from cnc_interp.drawing.contours import CutOptions, contours_of
+from cnc_interp.drawing.contours import CutOptions, contours_of, scrap_on_right
 from cnc_interp.drawing.dxf import read_drawing
-from cnc_interp.program.geometry import Program
 
 
 class DxfWarning(UserWarning):
@@ -51,7 +50,7 @@ class DxfOptions:
         return {"layers": list(self.layers), "units": self.units, "tol_mm": self.tol_mm, **asdict(self.cut)}
 
     @classmethod
-    def from_dict(cls, d: dict) -> "DxfOptions":
+    def from_dict(cls, d: dict) -> DxfOptions:
         d = dict(d)
         layers = tuple(d.pop("layers", ()) or ())
         units = d.pop("units", None)
@@ -112,7 +111,6 @@ def dxf_to_gcode(path: str | Path, options: DxfOptions = DxfOptions(), feed_mm_m
     ]
     comp = None
     if c.kerf_by == "g41" and c.kerf_mm > 0:
-        from cnc_interp.drawing.contours import scrap_on_right
 
         comp = ("G42.1" if scrap_on_right(None, c.outer_ccw) else "G41.1", c.kerf_mm)
     return write_gcode(cuts, feed_mm_min, header, comp), drawing.warnings + tuple(warn)

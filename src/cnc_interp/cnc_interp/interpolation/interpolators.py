@@ -38,10 +38,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from itertools import accumulate
 
 import numpy as np
 
+from cnc_interp.interpolation.budget import check_samples
+from cnc_interp.planner import plan
+from cnc_interp.planner.jerk_filter import centre_index, moving_average
 from cnc_interp.program.geometry import Arc, Line, Program
+from cnc_interp.program.table import points_at
 
 SCHEMES = ("exact", "recurrence", "direct", "euler", "taylor2", "taylor3", "tustin", "grbl")
 TS_RULES = ("paper", "chord", "fixed")
@@ -314,7 +319,6 @@ class Interpolator:
         self._build()
 
     def _build(self):
-        from cnc_interp.interpolation.budget import check_samples
 
         settle_steps = self.settle_s / self.ts_s
         if not math.isfinite(settle_steps) or settle_steps > 1e15:
@@ -368,9 +372,7 @@ class Interpolator:
         the end point. Every value is the one :func:`path_steps` and the
         segment's ``point_at`` give for that block alone (same operations,
         elementwise)."""
-        from itertools import accumulate
 
-        from cnc_interp.program.table import points_at
 
         prog = self.program
         t = prog.table
@@ -438,9 +440,6 @@ class Interpolator:
     def _build_planned(self, pts, seg, along, n_settle):
         """The planned profile at the samples, runs between stops each ending
         on a sample; the pierce dwell after a rapid that precedes a cut."""
-        from cnc_interp.interpolation.budget import check_samples
-        from cnc_interp.planner import plan
-        from cnc_interp.planner.jerk_filter import centre_index, moving_average
 
         self.plan = plan(self.program, self.planner, self.ts_s)
         ps = self.plan.sample(self.ts_s)

@@ -39,21 +39,23 @@ import threading
 import time
 
 import numpy as np
+from cnc_base import exits
+from cnc_base.timing import GRAPH_MODES, LOCKSTEP, check_mode
+from cnc_base.units import M_S_TO_MM_MIN, shop_units
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt64
 
-from cnc_ros import contract as c
 from cnc_interp.drawing.options import dxf_options_from_params, is_dxf, node_parameters
 from cnc_interp.interpolation.interpolators import SCHEMES, TS_RULES
 from cnc_interp.node.realtime import CatchUpSchedule, latency_report
+from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec, blu_of
+from cnc_ros import contract as c
 from cnc_ros.cdr import JointStateEncoder, pack_clock
 from cnc_ros.main import run_node
 from cnc_ros.params import accept_whole_numbers_for_doubles
-from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec, blu_of
-from cnc_interp.program.units import shop_units
 
 PARAMS = {
     # name: (default, description)
@@ -70,7 +72,7 @@ PARAMS = {
     "quantize_setpoints": (True, "quantise setpoints to BLU words"),
     "accel_m_s2": (0.0, "trapezoidal ramp acceleration [m/s^2]; 0 = none (as in the paper)"),
     "settle_s": (0.1, "hold the end point this long [s] after the program"),
-    "timing_mode": ("lockstep", "lockstep (as fast as the graph allows) or realtime (wall clock)"),
+    "timing_mode": (LOCKSTEP, "lockstep (as fast as the graph allows) or realtime (wall clock)"),
     "window": (c.DEFAULT_WINDOW, "lockstep: most samples ahead of the slowest acknowledgement; realtime: "
                "the largest catch-up burst"),
     "wait_for_analysis": (True, "count the analysis node in the flow control and wait for it at start"),
@@ -91,7 +93,7 @@ class InterpolatorNode(Node):
     :meth:`_make_source` and may add timing modes."""
 
     NODE_NAME = "interpolator"
-    MODES = ("lockstep", "realtime")
+    MODES = GRAPH_MODES
 
     def __init__(self, **kwargs):
         super().__init__(kwargs.pop("node_name", self.NODE_NAME), **kwargs)
@@ -110,8 +112,7 @@ class InterpolatorNode(Node):
         self.run_id = str(g(c.PARAM_RUN_ID)) or self.spec.run_id
         self.spec = self.spec.replace(run_id=self.run_id)
         self.mode, self.window = self.spec.mode, self.spec.window
-        if self.mode not in self.MODES:
-            raise ValueError(f"timing mode must be one of {', '.join(self.MODES)}, got {self.mode!r}")
+        check_mode(self.mode, self.MODES)
         # declared (and overridden) above; from now on nothing changes during a run
         self.add_on_set_parameters_callback(lambda params: SetParametersResult(
             successful=False, reason="the interpolator's parameters are fixed for a run; restart it to change them"))
@@ -137,15 +138,14 @@ class InterpolatorNode(Node):
     def _spec_from_parameters(g) -> RunSpec:
         """The spec of a node started without ``run_spec`` (units converted here)."""
         mode, window = g("timing_mode"), int(g("window"))
-        if mode not in ("lockstep", "realtime"):
-            raise ValueError(f"parameter timing_mode must be one of lockstep, realtime, got {mode!r}")
+        check_mode(mode, GRAPH_MODES, "parameter timing_mode")
         if window < 1:
             raise ValueError(f"parameter window must be >= 1 [samples], got {window}")
         if g("ts_rule") not in TS_RULES:
             raise ValueError(f"parameter ts_rule must be one of {', '.join(TS_RULES)}, got {g('ts_rule')!r}")
         if g("scheme") not in SCHEMES:
             raise ValueError(f"parameter scheme must be one of {', '.join(SCHEMES)}, got {g('scheme')!r}")
-        feed = shop_units(g("feed_m_s"), 60_000.0)  # the program spec is in the CNC's units, mm and mm/min
+        feed = shop_units(g("feed_m_s"), M_S_TO_MM_MIN)  # the program spec is in the CNC's units, mm and mm/min
         if g("program"):
             if is_dxf(g("program")):
                 source = ProgramSource.dxf(g("program"), feed, dxf_options_from_params(g))
@@ -170,13 +170,13 @@ class InterpolatorNode(Node):
         self.wait_for_analysis = bool(g("wait_for_analysis"))
         self.start_timeout_s = float(g("start_timeout_s"))
         self.exit_on_end = bool(g("exit_on_end"))
-        self.exit_code = 0
+        self.exit_code = exits.OK
         self.done = False
 
         self.pub_sp = self.create_publisher(JointState, c.TOPIC_SETPOINT, c.data_qos(self.window))
         self.pub_info = self.create_publisher(String, c.TOPIC_RUN_INFO, c.latched_qos())
         self.pub_end = self.create_publisher(String, c.TOPIC_PROGRAM_END, c.latched_qos())
-        self.pub_clock = self.create_publisher(Clock, c.TOPIC_CLOCK, 10) if self.mode == "lockstep" else None
+        self.pub_clock = self.create_publisher(Clock, c.TOPIC_CLOCK, 10) if self.mode == LOCKSTEP else None
         self.acks = {ax: -1 for ax in c.AXES}
         self.acks["analysis"] = -1
         if not self.wait_for_analysis:
@@ -230,13 +230,13 @@ class InterpolatorNode(Node):
                     f"no {who} on {c.TOPIC_SETPOINT} after {self.start_timeout_s:.0f} s "
                     f"({self.pub_sp.get_subscription_count()} subscriptions); giving up"
                 )
-                self.exit_code = 3
+                self.exit_code = exits.INCOMPLETE
                 self.done = True
             return
         self.started = True
         self._start_timer.cancel()
         self.t_wall0 = time.monotonic()
-        if self.mode == "lockstep":
+        if self.mode == LOCKSTEP:
             self._pump()
         else:  # realtime, or a source's own timing
             # the publishing thread must get the GIL within a fraction of Ts when it
@@ -346,7 +346,7 @@ class InterpolatorNode(Node):
             k = c.k_of(msg.header.stamp.sec, msg.header.stamp.nanosec, self.ts_ns)
             if k > self.acks[axis]:
                 self.acks[axis] = k
-            if self.mode == "lockstep":
+            if self.mode == LOCKSTEP:
                 self._pump()
             else:
                 self._ack_event.set()
@@ -366,7 +366,7 @@ class InterpolatorNode(Node):
             return self._ignore(c.TOPIC_ANALYSIS_ACK)
         if k > self.acks["analysis"]:
             self.acks["analysis"] = k
-        if self.mode == "lockstep":
+        if self.mode == LOCKSTEP:
             self._pump()
         else:
             self._ack_event.set()

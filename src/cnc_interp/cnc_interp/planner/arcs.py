@@ -24,6 +24,7 @@ acceleration. The acceleration stays the isotropic split of
 from __future__ import annotations
 
 import math
+from dataclasses import fields, replace
 
 import numpy as np
 
@@ -35,7 +36,6 @@ def split_arcs(pieces, chunk_rad: float = CHUNK_RAD):
     chunks of at most ``chunk_rad``, each keeping its arc's block; ``group``
     is each new piece's index before the split (a look-ahead window counts
     those)."""
-    from dataclasses import fields, replace
 
     R = np.where(pieces.is_arc, pieces.radius, 1.0)
     sweep = np.where(pieces.is_arc & ~pieces.blend, pieces.length / R, 0.0)

@@ -43,6 +43,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cnc_interp.planner.corner import blend_corners
+from cnc_interp.program.geometry import Arc
+
 SMOOTH_RAD = 1e-6  # junctions turning less than this are tangent (no speed limit)
 Q_RUN_MAX = 64  # longest run of lines straightened at once (keeps the merge linear)
 
@@ -68,8 +71,7 @@ class Blocks:
     exact_stop: np.ndarray
 
     @classmethod
-    def of(cls, program) -> "Blocks":
-        from cnc_interp.program.geometry import Arc
+    def of(cls, program) -> Blocks:
 
         rows = []
         s0 = 0.0
@@ -289,7 +291,6 @@ def build_pieces(program, mode: str, p_default: float, q_default: float, jd_cap=
         # corners with an arc: found numerically (corner.py)
         g = np.flatnonzero(cand & ~lines)
         if g.size:
-            from cnc_interp.planner.corner import blend_corners
 
             ok, rho, Cg, T1, T2, a0g, phig, tin, tout = blend_corners(b, start, end, g, theta[g], turn[g], ptol[g])
             g = g[ok & (rho > 1e-9)]

@@ -65,7 +65,7 @@ class PlannerConfig:
                 "lookahead_blocks": self.lookahead_blocks}
 
     @classmethod
-    def from_dict(cls, d: dict | None) -> "PlannerConfig | None":
+    def from_dict(cls, d: dict | None) -> PlannerConfig | None:
         if not d:
             return None
         lim = d.get("limits")

@@ -27,12 +27,12 @@ Read from the ``limits:`` section of a machine preset (ROS parameter file)::
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
-
-from cnc_interp.checks import positive_number
+from cnc_base.checks import positive_number
 
 #: the entries of a preset's ``limits:`` section: per axis, and for the machine
 AXIS_LIMIT_KEYS = ("vmax_m_s", "amax_m_s2", "jmax_m_s3")
@@ -107,8 +107,7 @@ class MachineLimits:
         return None if self.jmax_m_s3 is None else self._along(self.jmax_m_s3, t)
 
     # -- I/O ---------------------------------------------------------------
-    def replace(self, **changes) -> "MachineLimits":
-        import dataclasses
+    def replace(self, **changes) -> MachineLimits:
 
         return dataclasses.replace(self, **changes)
 
@@ -120,13 +119,13 @@ class MachineLimits:
         }
 
     @classmethod
-    def from_dict(cls, d: dict) -> "MachineLimits":
+    def from_dict(cls, d: dict) -> MachineLimits:
         j = d.get("jmax_m_s3")
         return cls(tuple(d["vmax_m_s"]), tuple(d["amax_m_s2"]), None if j is None else tuple(j),
                    d.get("rapid_m_s"), float(d.get("path_tol_m", 5e-5)), float(d.get("naive_tol_m", 0.0)))
 
     @classmethod
-    def from_mapping(cls, m: dict, where: str = "limits") -> "MachineLimits":
+    def from_mapping(cls, m: dict, where: str = "limits") -> MachineLimits:
         """From a preset's ``limits:`` section (see the module docstring)."""
         if not isinstance(m, dict):
             raise ValueError(f"{where}: the limits: section must be a mapping")

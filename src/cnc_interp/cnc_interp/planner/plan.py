@@ -42,8 +42,10 @@ import numpy as np
 from cnc_interp.planner.arcs import arc_speed_caps, split_arcs
 from cnc_interp.planner.blend import Pieces, build_pieces
 from cnc_interp.planner.config import PlannerConfig
+from cnc_interp.planner.jerk_filter import deviation_bound_m, tolerance_error, window_samples
 from cnc_interp.planner.junction import junction_deviation_speed, plan_junction_speeds, window_caps
 from cnc_interp.planner.profiles import Trapezoids
+from cnc_interp.planner.scurve import rest_to_rest_samples, scurve_durations, scurve_limits
 
 ARC_NORMAL_SHARE = math.sqrt(3.0) / 2.0
 
@@ -94,7 +96,6 @@ class Plan:
 
     def sample(self, ts_s: float) -> PlanSamples:
         """The profile at ``t = k Ts`` (see the module docstring)."""
-        n = self.n_pieces
         runs = np.asarray(self.runs(), dtype=np.int64)
         t0 = np.concatenate([[0.0], np.cumsum(self.durations)])
         r_t0 = t0[runs[:, 0]]
@@ -125,7 +126,6 @@ class Plan:
                            runs[:, 1], runs[:, 0])
 
     def _scurve_at(self, p, t):
-        from cnc_interp.planner.scurve import rest_to_rest_samples
 
         return rest_to_rest_samples(self, p, t)
 
@@ -212,7 +212,6 @@ def choose_arc_limits(pieces, config, junction_caps):
 def jerk_filter_margin(config: PlannerConfig, ts_s: float | None) -> tuple[int, float]:
     """``(L, delta)``: the jerk filter's length [samples] and its rounding
     bound [m] for ``blend`` with ``jmax`` (``(1, 0)`` otherwise)."""
-    from cnc_interp.planner.jerk_filter import deviation_bound_m, window_samples
 
     lim = config.limits
     if config.mode != "blend" or lim.jmax_m_s3 is None:
@@ -232,7 +231,6 @@ def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
     n_filter, margin = jerk_filter_margin(config, ts_s)
 
     def refuse_tol(p_m, seg_index, own):
-        from cnc_interp.planner.jerk_filter import tolerance_error
 
         where = (f"G64 P at line {getattr(program.segments[seg_index], 'line_no', 0)}" if own
                  else "--blend-tol, or the preset's path_tol_m")
@@ -256,7 +254,6 @@ def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
         return np.minimum(cap, window_caps(acc, pieces.length, config.lookahead_blocks, group))
 
     if jerk_stop:
-        from cnc_interp.planner.scurve import scurve_durations, scurve_limits
 
         vc, acc, jerk = scurve_limits(pieces, vc, acc, lim)
         vj = np.zeros(n + 1)

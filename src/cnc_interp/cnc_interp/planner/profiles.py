@@ -40,7 +40,7 @@ class Trapezoids:
         return self.t1 + self.t2 + self.t3
 
     @classmethod
-    def of(cls, v0, v1, vc, a, length) -> "Trapezoids":
+    def of(cls, v0, v1, vc, a, length) -> Trapezoids:
         v0 = np.asarray(v0, dtype=float)
         v1 = np.asarray(v1, dtype=float)
         vp = np.minimum(vc, np.sqrt(a * length + 0.5 * (v0 * v0 + v1 * v1)))

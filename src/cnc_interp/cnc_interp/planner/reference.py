@@ -20,7 +20,7 @@ import numpy as np
 
 
 def _path_class():
-    from toppra.interpolator import AbstractGeometricPath
+    from toppra.interpolator import AbstractGeometricPath  # lazy: toppra loads only when this is used
 
     class PiecesPath(AbstractGeometricPath):
         """Pieces ``lo..hi`` of a :class:`~.blend.Pieces` as one path by arc length."""
@@ -44,7 +44,7 @@ def _path_class():
 
         @property
         def dof(self):
-            return 2
+            return 2  # x and y
 
         @property
         def path_interval(self):
@@ -93,8 +93,8 @@ def toppra_time_s(plan, step_m: float = 2e-4, min_points: int = 20) -> float:
     (the sum over its runs between stops). Grid: ``step_m`` apart, at least
     ``min_points`` per piece (the time converges from above as it shrinks;
     :func:`_gridpoints`)."""
-    import toppra.algorithm as algo
-    import toppra.constraint as constraint
+    import toppra.algorithm as algo  # lazy: toppra loads only when this is used
+    import toppra.constraint as constraint  # lazy: toppra loads only when this is used
 
     PiecesPath = _path_class()
     lim = plan.config.limits

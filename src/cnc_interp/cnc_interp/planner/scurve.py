@@ -33,7 +33,7 @@ def scurve_limits(pieces, vc, acc, limits):
 
 
 def _trajectory(length, v, a, j):
-    from ruckig import InputParameter, Result, Ruckig, Trajectory
+    from ruckig import InputParameter, Result, Ruckig, Trajectory  # lazy: ruckig loads only when this is used
 
     inp = InputParameter(1)
     inp.current_position = [0.0]

@@ -3,7 +3,7 @@
 - :mod:`~cnc_interp.program.geometry`: :class:`Line`, :class:`Arc`, :class:`Dwell`
   and :class:`Program` (SI units: m, m/s), the joint names ``AXES``.
 - :mod:`~cnc_interp.program.table`: a program's segments as numpy columns.
-- :mod:`~cnc_interp.program.units`: the shop units (mm, mm/min) and their factors.
+- :mod:`~cnc_base.units`: the shop units (mm, mm/min) and their factors.
 - :mod:`~cnc_interp.program.textfile`: reading a program's text.
 
 Add a new kind of segment here; readers (``rs274``, ``drawing``) and the

@@ -45,13 +45,14 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+from cnc_base.axes import AXES  # noqa: F401  (re-exported: the program's axes)
+from cnc_base.checks import positive_number
 
 from cnc_interp.program.table import outside_sign as table_outside_sign
 from cnc_interp.program.table import segment_table
 
 MM = 1e-3  # m per mm
 MM_PER_MIN = 1e-3 / 60.0  # m/s per mm/min
-AXES = ("x", "y")  # the two axes of the program plane, in this order everywhere
 
 
 def _finite_point(name: str, p) -> tuple[float, float]:
@@ -59,13 +60,6 @@ def _finite_point(name: str, p) -> tuple[float, float]:
     if not (math.isfinite(x) and math.isfinite(y)):
         raise ValueError(f"{name} must be a finite point [m], got {p!r}")
     return (x, y)
-
-
-def _check_feed(feed_m_s: float) -> float:
-    f = float(feed_m_s)
-    if not math.isfinite(f) or f <= 0.0:
-        raise ValueError(f"feed must be a positive finite number [m/s], got {feed_m_s!r}")
-    return f
 
 
 LASER_MODES = ("off", "M3", "M4")
@@ -115,7 +109,7 @@ class Line(_CutState):
     def __post_init__(self):
         object.__setattr__(self, "start", _finite_point("line start", self.start))
         object.__setattr__(self, "end", _finite_point("line end", self.end))
-        object.__setattr__(self, "feed_m_s", _check_feed(self.feed_m_s))
+        object.__setattr__(self, "feed_m_s", positive_number("feed", self.feed_m_s, unit="m/s"))
         _check_cut_state(self)
 
     @property
@@ -191,7 +185,7 @@ class Arc(_CutState):
         object.__setattr__(self, "start", s)
         object.__setattr__(self, "end", e)
         object.__setattr__(self, "center", c)
-        object.__setattr__(self, "feed_m_s", _check_feed(self.feed_m_s))
+        object.__setattr__(self, "feed_m_s", positive_number("feed", self.feed_m_s, unit="m/s"))
         _check_cut_state(self)
         r = math.hypot(s[0] - c[0], s[1] - c[1])
         if r <= 0.0:
@@ -362,6 +356,6 @@ def circle_program(
     cx, cy = center_mm[0] * MM, center_mm[1] * MM
     a = math.radians(start_angle_deg)
     p0 = (cx + r * math.cos(a), cy + r * math.sin(a))
-    arc = Arc(p0, p0, (cx, cy), ccw, _check_feed(feed_mm_min * MM_PER_MIN), full_circle=True)
+    arc = Arc(p0, p0, (cx, cy), ccw, positive_number("feed", feed_mm_min, unit="mm/min") * MM_PER_MIN, full_circle=True)
     name = f"circle D{d:g} F{feed_mm_min:g} {'CCW' if ccw else 'CW'}"
     return Program((arc,), name=name)

@@ -33,8 +33,9 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
+from cnc_base.checks import positive_number
+
 from cnc_interp.program import textfile
-from cnc_interp.checks import positive_number
 from cnc_interp.program.geometry import Program
 from cnc_interp.rs274.errors import GCodeError, GCodeWarning
 from cnc_interp.rs274.interp import Interpreter, normalise_name

@@ -1,0 +1,39 @@
+"""Exit statuses: the one table of what every command and node returns.
+
+Commands (``cnc-sim``, ``cnc-batch``, ``cnc-analyze``, ...):
+
+======  ==================  ===================================================
+status  name                meaning
+======  ==================  ===================================================
+0       ``OK``              done; the outputs are complete
+1       ``FAILED``          a node failed or stalled; the run dir says which
+2       ``USAGE``           bad input (file, line, option named); nothing ran
+4       ``NOT_KEPT``        a realtime run missed ``--max-late-fraction``
+130     ``INTERRUPTED``     Ctrl-C before or after the run; what exists is complete
+======  ==================  ===================================================
+
+Nodes (``interpolator``, ``axis_drive``, ``analysis``, ``replay``), as
+``ros2 run`` returns them:
+
+======  ==================  ===================================================
+0       ``OK``              the run completed, or the node was stopped from
+                            outside (Ctrl-C, SIGTERM, its runner died):
+                            its summary then says "interrupted"
+1       ``FAILED``          an exception in a callback (a traceback in its log)
+2       ``USAGE``           refused parameters or parameter file
+3       ``INCOMPLETE``      the run did not complete: no drives at the start,
+                            samples lost (gaps), or no summary
+4       ``STALLED``         (analysis) a node stopped sending; the run was
+                            ended with a summary of the complete samples
+======  ==================  ===================================================
+"""
+
+from __future__ import annotations
+
+OK = 0
+FAILED = 1
+USAGE = 2
+INCOMPLETE = 3
+STALLED = 4
+NOT_KEPT = 4
+INTERRUPTED = 130

@@ -1,0 +1,86 @@
+"""Issue 9, items 4 and 9: ``--out`` of all six commands goes through one
+rule (:mod:`cnc_analysis.io.outdir`): an existing directory, a path below a
+file or an unwritable place is refused with one line naming the option and
+the path, exit code 2, before any work (nothing printed, nothing written)."""
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from rosutil import ros_env
+
+pytestmark = [pytest.mark.graph, pytest.mark.ros, pytest.mark.timeout(120)]
+
+SMALL = ["--diameter", "10", "--feed", "3000", "--ts-rule", "fixed", "--ts", "1", "--settle", "0.05"]
+PY = sys.executable
+
+
+def _cli(fn: str) -> list[str]:
+    mod, name = fn.rsplit(":", 1)
+    return [PY, "-c", f"import sys; from {mod} import {name}; sys.exit({name}(sys.argv[1:]))"]
+
+
+def commands(tmp_path):
+    nobag = str(tmp_path / "no_such_bag")
+    return {
+        "cnc-sim": [PY, "-m", "cnc_bringup.runner", "--progress", "off", "--domain-id",
+                    str(int(os.environ["ROS_DOMAIN_ID"])), *SMALL],
+        "cnc-replay": [PY, "-m", "cnc_bringup.replay", nobag],
+        "cnc-batch": [PY, "-m", "cnc_analysis.cli.run_args", *SMALL],
+        "cnc-analyze": [*_cli("cnc_analysis.cli.offline:analyze_main"), nobag],
+        "cnc-compare": [*_cli("cnc_analysis.cli.offline:compare_main"), nobag, nobag],
+        "cnc-study": [PY, "-m", "cnc_analysis.cli.study", "--sweep", "kpy_ratio=1:2:3"],
+        "cnc-study --paper": [PY, "-m", "cnc_analysis.cli.study", "--paper"],
+    }
+
+
+def bad_outs(tmp_path):
+    existing = tmp_path / "existing"
+    existing.mkdir()
+    (existing / "study.csv").write_text("precious\n")
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    return {
+        "existing": (existing, "already exists"),
+        "under a file": (a_file / "sub" / "out", "is a file"),
+        "unwritable": (__import__("pathlib").Path("/proc/cnc_out_probe/out"), "cannot write"),
+    }
+
+
+@pytest.mark.parametrize("case", ["existing", "under a file", "unwritable"])
+@pytest.mark.parametrize("cmd", ["cnc-sim", "cnc-replay", "cnc-batch", "cnc-analyze", "cnc-compare", "cnc-study",
+                                 "cnc-study --paper"])
+def test_bad_out_is_refused_before_any_work(tmp_path, cmd, case):
+    out, needle = bad_outs(tmp_path)[case]
+    r = subprocess.run([*commands(tmp_path)[cmd], "--out", str(out)], capture_output=True, text=True, timeout=100,
+                       env=ros_env())
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    err = r.stderr.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert "--out" in err[0] and str(out) in err[0] and needle in err[0], err[0]
+    assert r.stdout.strip() == ""  # no work was done
+    assert (tmp_path / "existing" / "study.csv").read_text() == "precious\n"
+    assert sorted(p.name for p in (tmp_path / "existing").iterdir()) == ["study.csv"]
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into a read-only directory")
+def test_read_only_directory_is_refused(tmp_path):
+    from cnc_analysis.io.outdir import check_out_dir
+
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        with pytest.raises(ValueError, match="cannot write"):
+            check_out_dir(ro / "out")
+    finally:
+        ro.chmod(0o755)
+
+
+def test_a_new_directory_below_new_parents_is_made(tmp_path):
+    from cnc_analysis.io.outdir import make_out_dir
+
+    p = make_out_dir(tmp_path / "a" / "b" / "c")
+    assert p.is_dir() and list(tmp_path.glob(".cnc-probe-*")) == []

@@ -1,0 +1,59 @@
+"""cnc-sim --mode realtime end to end: the latency report in summary.json,
+the terminal and report.html, and the refusal of a run that did not keep
+its schedule (one line, exit code 4)."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from rosutil import ros_env
+
+pytestmark = [pytest.mark.graph, pytest.mark.ros, pytest.mark.timeout(240)]
+
+DOMAIN = str(int(os.environ["ROS_DOMAIN_ID"]))
+
+
+def cnc_sim(*args, timeout=200):
+    return subprocess.run([sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--domain-id", DOMAIN, *args],
+                          capture_output=True, text=True, timeout=timeout, env=ros_env())
+
+
+def test_a_run_that_misses_its_schedule_is_refused_with_one_line(tmp_path):
+    # Ts = 10 us (100 kHz): no Python graph publishes its samples within 10 us of their due time
+    out = tmp_path / "rt"
+    r = cnc_sim("--out", str(out), "--mode", "realtime", "--diameter", "0.5", "--feed", "3000", "--ts-rule", "fixed",
+                "--ts", "0.01", "--settle", "0.005", "--max-late-fraction", "0.5")
+    assert r.returncode == 4, r.stderr[-3000:]
+    errors = [ln for ln in r.stderr.splitlines() if "error" in ln]
+    assert len(errors) == 1 and "realtime run not kept" in errors[0] and "--max-late-fraction" in errors[0]
+    assert "over the allowed 0.500 %" in errors[0]
+    s = json.loads((out / "summary.json").read_text())
+    lat = s["latency"]
+    assert lat["samples"] == s["sampling"]["n_samples"] and lat["late_fraction"] > 0.005
+    assert lat["late_after_s"] == pytest.approx(1e-5) and lat["ts_s"] == pytest.approx(1e-5)
+    assert lat["p50_s"] <= lat["p99_s"] <= lat["p99_9_s"] <= lat["max_s"]
+    assert sum(lat["histogram"]["counts"]) + lat["histogram"]["over"] == lat["samples"]
+    assert lat["worst_overruns"][0]["lateness_s"] == lat["max_s"]
+    # the samples are the same as ever: every one arrived, none lost to the schedule
+    assert s["gaps"] == 0
+    # the terminal table and the report show the latency, overruns named
+    assert "realtime latency" in r.stdout and "overrun: sample" in r.stdout
+    page = (out / "report.html").read_text()
+    assert "Real-time latency" in page and "overrun: sample" in page and "<svg" in page
+    assert f"{lat['late_samples']}</b> samples" in page
+    # the same figures from the summary's own verdict function: not good at 0.5 %, good at 100 %
+    from cnc_interp.node.realtime import realtime_verdict
+
+    assert realtime_verdict(lat, 0.005) in errors[0]
+    assert realtime_verdict(lat, 1.0) is None
+    assert np.isfinite(lat["mean_s"])
+
+
+def test_max_late_fraction_out_of_range_is_refused_before_start(tmp_path):
+    r = cnc_sim("--out", str(tmp_path / "r"), "--mode", "realtime", "--max-late-fraction", "-1", timeout=60)
+    assert r.returncode == 2 and "--max-late-fraction" in r.stderr
+    assert not (tmp_path / "r").exists()

@@ -1,0 +1,89 @@
+"""The install layout ``ros2 run`` relies on, resolved the way ros2run does:
+ament_index_python's get_package_prefix, then ``<prefix>/lib/<pkg>/<exe>``."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ET
+from importlib import metadata
+from pathlib import Path
+
+import pytest
+
+from rosutil import ros_context, ros_env, started
+
+PACKAGES = ("cnc_interp", "cnc_axis_drive", "cnc_analysis", "cnc_bringup")
+pytestmark = [pytest.mark.graph, pytest.mark.ros, pytest.mark.timeout(120)]
+
+
+@pytest.fixture(autouse=True)
+def ament_prefix(monkeypatch):
+    # the README's set-up: the venv is the install prefix
+    monkeypatch.setenv("AMENT_PREFIX_PATH", sys.prefix)
+
+
+def executable(pkg: str, exe: str) -> Path:
+    """What `ros2 run pkg exe` would run (ros2run.api.get_executable_path)."""
+    from ament_index_python.packages import get_package_prefix
+
+    path = Path(get_package_prefix(pkg)) / "lib" / pkg / exe
+    assert path.is_file(), f"{path} missing"
+    assert os.access(path, os.X_OK), f"{path} is not executable"
+    return path
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_package_is_indexed_with_its_executables(pkg):
+    from ament_index_python.packages import get_package_share_directory
+
+    share = Path(get_package_share_directory(pkg))
+    assert ET.parse(share / "package.xml").getroot().findtext("name") == pkg
+    eps = [ep.name for ep in metadata.distribution(pkg).entry_points if ep.group == "console_scripts"]
+    assert eps, f"{pkg} declares no executables"
+    for exe in eps:
+        executable(pkg, exe)
+
+
+def test_presets_are_installed_in_share():
+    from ament_index_python.packages import get_package_share_directory
+
+    cfg = Path(get_package_share_directory("cnc_analysis")) / "presets"
+    assert {"paper_machine.yaml", "mismatched_machine.yaml"} <= {p.name for p in cfg.iterdir()}
+
+
+def test_ros2_run_axis_drive_starts_joins_the_graph_and_stops_on_sigint():
+    from ament_index_python.packages import get_package_share_directory
+
+    exe = executable("cnc_axis_drive", "axis_drive")
+    preset = Path(get_package_share_directory("cnc_analysis")) / "presets" / "paper_machine.yaml"
+    cmd = [str(exe), "--ros-args", "-p", "axis:=x", "--params-file", str(preset)]
+    with started(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=ros_env()) as p:
+        with ros_context() as ctx:
+            import rclpy
+
+            node = rclpy.create_node("layout_probe", context=ctx)
+            try:
+                t_end = time.monotonic() + 30
+                seen = False
+                while time.monotonic() < t_end and not seen and p.poll() is None:
+                    seen = "x_drive" in node.get_node_names()
+                    time.sleep(0.1)
+            finally:
+                node.destroy_node()
+        assert seen, "x_drive never appeared in the graph"
+        os.killpg(p.pid, signal.SIGINT)
+        out, _ = p.communicate(timeout=20)
+        assert p.returncode in (0, 130), out
+        assert "K_s = 104.792 1/s" in out
+
+
+def test_ros2_run_refuses_a_bad_parameter(tmp_path):
+    exe = executable("cnc_axis_drive", "axis_drive")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    y:\n      j_kg_m2: -0.1\n")
+    r = subprocess.run([str(exe), "--ros-args", "-p", "axis:=y", "--params-file", str(bad)],
+                       capture_output=True, text=True, timeout=60, env=ros_env())
+    assert r.returncode == 2
+    assert "j_kg_m2" in r.stderr and "kg m^2" in r.stderr
