@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 
+from cnc_interp.rs274.codes import G, g_text
 from cnc_interp.rs274.params import TOOL_NUMBER  # noqa: F401  (documented: #5400 is the tool in use)
 
 #: LinuxCNC's angle below which a corner counts as straight [rad]
@@ -99,31 +100,31 @@ class Compensator:
 
     def select(self, g: int, text: str, words: dict):
         it = self.it
-        if g == 400:
+        if g == G.G40:
             if self.on:
                 self.move_endpoint_and_flush(it.pos[0], it.pos[1])
                 self.dequeue()
                 it.pos = list(self.prog)
                 self.arc_not_allowed = True
             self.side = 0
-            self.gcode = 400.0
+            self.gcode = float(G.G40)
             self.firstmove = True
             return
         if self.side:
             raise it.err("cannot turn cutter radius compensation on when it is already on", text)
-        if it.plane != 170:
+        if it.plane != G.G17:
             raise it.err("cutter radius compensation only in the XY plane (G17) on this machine", text)
-        side = LEFT if g in (410, 411) else RIGHT
-        if g in (411, 421):
+        side = LEFT if g in (G.G41, G.G41_1) else RIGHT
+        if g in (G.G41_1, G.G42_1):
             if "d" not in words:
-                raise it.err(f"G{g / 10:g} needs a D word (the diameter)", text)
+                raise it.err(f"{g_text(g)} needs a D word (the diameter)", text)
             radius = words["d"][0] / 2.0
         else:
             if "d" in words:
                 dv, dt = words["d"]
                 tool = round(dv)
                 if abs(dv - tool) > 1e-4:
-                    raise it.err(f"G{g // 10} requires the D word to be a whole number (a tool number)", dt)
+                    raise it.err(f"{g_text(g)} requires the D word to be a whole number (a tool number)", dt)
                 if tool < 0:
                     raise it.err("negative D word (tool number)", dt)
                 if tool != 0 and tool not in it.tool_table:

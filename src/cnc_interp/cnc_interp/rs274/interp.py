@@ -26,6 +26,20 @@ from pathlib import Path
 from cnc_interp.program.geometry import MM, MM_PER_MIN, Arc, Dwell, Line
 from cnc_interp.program.textfile import read_text
 from cnc_interp.rs274 import params as P
+from cnc_interp.rs274.block import Block, check_block, read_block
+from cnc_interp.rs274.codes import (
+    ARCS,
+    COORD_CODE,
+    COORD_INDEX,
+    M_END,
+    M_LASER,
+    M_NOTE,
+    M_PAUSE,
+    STRAIGHT,
+    USES_AXIS_WORDS,
+    G,
+    g_text,
+)
 from cnc_interp.rs274.comp import Compensator
 from cnc_interp.rs274.errors import GCodeError
 from cnc_interp.rs274.lexer import EvalError, OWord, ParamRef, ev
@@ -41,69 +55,6 @@ RADIUS_TOL = {1.0: 0.00005 * INCH_MM, INCH_MM: 0.00005}
 TINY = 1e-12
 #: memory of one segment (a Line with its tuples, measured with tracemalloc)
 SEGMENT_BYTES = 320
-
-AXES = "xyzabcuvw"
-ROTARY_OR_EXTRA = "abcuvw"
-_ROTARY_SET = frozenset(ROTARY_OR_EXTRA)
-
-# G codes (x10, as LinuxCNC keys them) by modal group
-MOTION = {0, 10, 20, 30, 330, 331, 382, 383, 384, 385, 730, 760, 800, 810, 820, 830, 840, 850, 860, 870, 880, 890,
-          50, 51, 52, 53, 54}
-GROUPS = {
-    "plane": {170, 180, 190, 171, 181, 191},
-    "distance": {900, 910},
-    "ijk": {901, 911},
-    "feed mode": {930, 940, 950},
-    "units": {200, 210},
-    "cutter comp": {400, 410, 411, 420, 421},
-    "tool length": {430, 431, 432, 490},
-    "retract": {980, 990},
-    "coord system": {540, 550, 560, 570, 580, 590, 591, 592, 593},
-    "path control": {610, 611, 640},
-    "spindle mode": {960, 970},
-    "lathe": {70, 80},
-    "non-modal": {40, 100, 280, 281, 300, 301, 520, 530, 920, 921, 922, 923},
-}
-GROUP_OF = {g: name for name, codes in GROUPS.items() for g in codes}
-for _g in MOTION:
-    GROUP_OF[_g] = "motion"
-COORD_INDEX = {540: 1, 550: 2, 560: 3, 570: 4, 580: 5, 590: 6, 591: 7, 592: 8, 593: 9}
-
-def _each(codes, text: str) -> dict:
-    """One table entry for several codes that share a text."""
-    return dict.fromkeys(codes, text)
-
-
-_CANNED = "canned cycles (G73, G76, G81-G89) are drilling/turning cycles, not supported on a laser cutter"
-REFUSED_G = {
-    330: "G33 spindle-synchronised motion (threading) is not possible on a laser cutter",
-    331: "G33.1 rigid tapping is not possible on a laser cutter",
-    **_each((382, 383, 384, 385), "G38.x probing is not emulated"),
-    50: "G5 cubic splines are not supported (give lines and arcs)", 51: "G5.1 quadratic splines are not supported",
-    52: "G5.2 NURBS are not supported", 53: "G5.3 NURBS are not supported",
-    **_each((730, 760, *range(810, 900, 10)), _CANNED),
-    930: "inverse-time feed (G93) is not supported; use G94 (units per minute)",
-    950: "feed per revolution (G95) is not supported; use G94 (units per minute)",
-    **_each((171, 181, 191), "G17.1/G18.1/G19.1 planes (UVW) are not supported"),
-    960: "constant surface speed (G96) has no meaning on a laser cutter",
-}
-
-# M codes by group; the ones only warned about are named
-M_GROUP = {
-    **_each((0, 1, 2, 30, 60), "stop"), **_each((6, 61), "tool"), **_each((3, 4, 5), "spindle"),
-    **_each((7, 8, 9), "coolant"), **_each(range(48, 54), "override"), **_each(range(62, 69), "io"),
-    **_each(range(70, 74), "state"), 19: "spindle-orient",
-}
-M_NOTE = {
-    **_each((0, 1, 60), "program pause (M0/M1/M60): the emulator does not stop"),
-    6: "tool change ignored (a laser has one beam; T selects the kerf width for G41/G42 from the tool table)",
-    **_each((7, 8, 9), "coolant/air assist (M7/M8/M9) ignored"),
-    19: "spindle orientation (M19) ignored",
-    **_each(range(48, 54), "override switches (M48-M53) ignored"),
-    **_each(range(62, 69), "digital/analog I/O (M62-M68) ignored"),
-    **_each(range(70, 74), "modal state save/restore (M70-M73) ignored"),
-}
-
 
 class _Frame:
     """A call frame: where to return, the caller's #1-#30, the named locals."""
@@ -170,7 +121,7 @@ class Interpreter:
         self.rot_deg = 0.0
         self.g92 = [0.0, 0.0, 0.0]
         self.coord_system = 1
-        self.plane = 170
+        self.plane = G.G17
         self.absolute = True
         self.ijk_absolute = False
         self.motion = None
@@ -515,80 +466,34 @@ class Interpreter:
     # ----------------------------------------------------------------- blocks
 
     def block(self, blk) -> bool:
-        """Execute one block of words; True if it ends the program."""
-        words: dict = {}
-        gcodes: list = []
-        mcodes: list = []
-        for letter, v, text in blk.words:
-            val = v if v.__class__ is float else v(self)
-            if not math.isfinite(val):
-                raise self.err("value is not a finite number", text)
-            if letter == "g":
-                gcodes.append((val, text))
-            elif letter == "m":
-                mcodes.append((val, text))
-            else:
-                if letter in words:
-                    raise self.err(f"word {letter.upper()} given twice in one block", text)
-                words[letter] = (val, text)
-        if blk.assigns:
-            vals = [(ref, v if v.__class__ is float else v(self)) for ref, v in blk.assigns]
-            for ref, val in vals:
-                self.set_param(ref, val)
-        if not (words or gcodes or mcodes):
+        """Read, check and execute one block (LinuxCNC's ``read_line``,
+        ``check_items``, ``execute_block``); True if it ends the program."""
+        b = read_block(self, blk)
+        if b is None:
             return False
-        # -- G codes, one per modal group
-        groups: dict = {}
-        for val, text in gcodes:
-            g10 = round(val * 10)
-            if abs(val * 10 - g10) > 1e-3:
-                raise self.err(f"unknown G code G{val:g}", text)
-            grp = GROUP_OF.get(g10)
-            if grp is None:
-                raise self.err(f"unknown G code G{val:g}", text)
-            if g10 in REFUSED_G:
-                raise self.err(f"G{val:g}: {REFUSED_G[g10]}", text)
-            if grp in groups:
-                raise self.err(f"two G codes of the {grp} group in one block ({groups[grp][1]} and {text})", text)
-            groups[grp] = (g10, text)
-        ms: dict = {}
-        for val, text in mcodes:
-            m = round(val)
-            if abs(val - m) > 1e-4:
-                raise self.err(f"unknown M code M{val:g}", text)
-            grp = M_GROUP.get(m)
-            if grp is None:
-                if 100 <= m <= 199:
-                    grp = "user"
-                else:
-                    raise self.err(f"unknown M code M{m}", text)
-            if grp in ms:
-                raise self.err(f"two M codes of one group in one block ({ms[grp][1]} and {text})", text)
-            ms[grp] = (m, text)
-        if len(mcodes) > 4:
-            raise self.err("more than four M words in one block", mcodes[4][1])
-        if not _ROTARY_SET.isdisjoint(words):
-            letter = next(a for a in ROTARY_OR_EXTRA if a in words)
-            raise self.err(f"axis {letter.upper()} is not on this 2-axis XY machine", words[letter][1])
-        nonmodal = groups["non-modal"][0] if "non-modal" in groups else None
-        # words that need a user
-        if "p" in words:
-            uses_p = nonmodal in (40, 100) or groups.get("path control", (None,))[0] == 640 or \
-                groups.get("motion", (None,))[0] in (20, 30) or (self.motion in (20, 30) and "motion" not in groups) or \
-                bool(mcodes)
-            if not uses_p:
-                raise self.err("P word with no G or M code that uses it", words["p"][1])
-        if "q" in words and not (groups.get("path control", (None,))[0] == 640 or mcodes):
-            raise self.err("Q word with no G or M code that uses it", words["q"][1])
-        if "l" in words and nonmodal != 100 and not mcodes:
-            raise self.err("L word with no G10 to use it", words["l"][1])
-        if "e" in words and not mcodes:
-            raise self.err("E word with no M code that uses it", words["e"][1])
-        if "h" in words and groups.get("tool length", (None,))[0] not in (430, 431, 432):
-            raise self.err("H word with no G43 to use it", words["h"][1])
-        # -- 3..4: feed mode and F
-        if "feed mode" in groups:
-            pass  # only G94 gets here (G93/G95 are refused)
+        check_block(b, self.motion, self.err)
+        return self.execute(b)
+
+    def execute(self, b: Block) -> bool:
+        """Execute a checked block in LinuxCNC's order (``convert_*`` of
+        rs274ngc's execute_block; the numbers are its steps): F, S, T and tool
+        change, laser (spindle) and other M codes, dwell, the modes, the
+        offsets (G10, G28, G30, G92, G52), motion, stop. True if the block
+        ends the program (M2, M30)."""
+        self._feed_speed_tool(b)
+        self._m_codes(b)
+        if b.nonmodal == G.G4:
+            self._dwell(b)
+        self._modes(b)
+        self._offsets(b)
+        self._motion(b)
+        # -- 26: stop
+        return "stop" in b.ms and b.ms["stop"][0] in M_END
+
+    def _feed_speed_tool(self, b: Block):
+        """Steps 3..8: feed mode, F, S, T, M6/M61."""
+        words, ms = b.words, b.ms
+        # feed mode: only G94 gets here (G93/G95 are refused)
         if "f" in words:
             fv, ft = words["f"]
             if fv < 0:
@@ -597,7 +502,6 @@ class Interpreter:
             # LinuxCNC's canonical layer converts the feed when it is set
             # (before this block's G20/G21): the mm/min stay if only the units change
             self.feed_mm = fv * self.units
-        # -- 5..6: S, T
         if "s" in words:
             sv, stt = words["s"]
             if sv < 0:
@@ -612,7 +516,6 @@ class Interpreter:
                 raise self.err(f"tool {self.selected_tool} is not in the tool table", tt)
         if "$" in words:
             self.warn("spindle select ($ word) ignored (one laser)")
-        # -- 8: tool change
         if "tool" in ms:
             m, text = ms["tool"]
             if m == 6:
@@ -623,120 +526,130 @@ class Interpreter:
                 self.tool = int(round(words["q"][0]))
             self.num[P.TOOL_NUMBER] = float(self.tool)
             self.warn("tool change (T, M6, M61) ignored: a laser has one beam (the tool sets only the G41/G42 kerf)")
-        # -- 9: spindle = laser
+
+    def _m_codes(self, b: Block):
+        """Steps 9..13: M3/M4/M5 (the laser), coolant, overrides, I/O, user M codes, pauses."""
+        ms = b.ms
         if "spindle" in ms:
-            m, _ = ms["spindle"]
-            self.spindle = {3: "M3", 4: "M4", 5: "off"}[m]
+            self.spindle = M_LASER[ms["spindle"][0]]
         for grp in ("coolant", "override", "io", "state", "spindle-orient"):
             if grp in ms:
                 self.warn(M_NOTE[ms[grp][0]])
         if "user" in ms:
             self.warn(f"user M code {ms['user'][1].upper()} ignored (no external M1xx program is run)")
-        if "stop" in ms and ms["stop"][0] in (0, 1, 60):
+        if "stop" in ms and ms["stop"][0] in M_PAUSE:
             self.warn(M_NOTE[ms["stop"][0]])
-        # -- 14: dwell
-        if nonmodal == 40:
-            if "p" not in words:
-                raise self.err("G4 dwell needs a P word (seconds)", groups["non-modal"][1])
-            secs = words["p"][0]
-            if secs < 0:
-                raise self.err("negative dwell time", words["p"][1])
-            self.comp.dwell(secs)
-        # -- 15: plane
+
+    def _dwell(self, b: Block):
+        """Step 14: G4 P seconds."""
+        words = b.words
+        if "p" not in words:
+            raise self.err("G4 dwell needs a P word (seconds)", b.text("non-modal"))
+        secs = words["p"][0]
+        if secs < 0:
+            raise self.err("negative dwell time", words["p"][1])
+        self.comp.dwell(secs)
+
+    def _modes(self, b: Block):
+        """Steps 15..22: plane, units, cutter compensation, tool length,
+        coordinate system, path control, distance modes."""
+        groups, words = b.groups, b.words
         if "plane" in groups:
             self.plane = groups["plane"][0]
-        # -- 16: units
         if "units" in groups:
-            new = INCH_MM if groups["units"][0] == 200 else 1.0
-            if new != self.units:
-                if self.comp.active:
-                    raise self.err("cannot change units with cutter radius compensation on", groups["units"][1])
-                r = self.units / new
-                self.pos = [v * r for v in self.pos]
-                self.g5x = [v * r for v in self.g5x]
-                self.g92 = [v * r for v in self.g92]
-                self.path_tol *= r
-                self.naive_tol *= r
-                self.units = new
-        # -- 17: cutter compensation
+            self._set_units(INCH_MM if groups["units"][0] == G.G20 else 1.0, groups["units"][1])
         if "cutter comp" in groups:
             g, text = groups["cutter comp"]
             self.comp.select(g, text, words)
         elif "d" in words:
             raise self.err("D word with no G41/G42 to use it", words["d"][1])
-        # -- 18: tool length
         if "tool length" in groups:
             self.warn("tool length offsets (G43/G49) ignored: Z is not emulated")
-        # -- 19: coordinate system
         if "coord system" in groups:
             g, text = groups["coord system"]
             if self.comp.active:
                 raise self.err("cannot change the coordinate system with cutter radius compensation on", text)
             self._select_coord_system(COORD_INDEX[g])
-        # -- 20: path control
         if "path control" in groups:
-            g, _ = groups["path control"]
-            if g == 640:
+            g, text = groups["path control"]
+            if g == G.G64:
                 p = words["p"][0] if "p" in words else 0.0
                 q = words["q"][0] if "q" in words else p
                 if p < 0 or q < 0:
-                    raise self.err("G64 P and Q must be >= 0", groups["path control"][1])
+                    raise self.err("G64 P and Q must be >= 0", text)
                 self.path_mode, self.path_tol, self.naive_tol = "G64", p, q
             else:
-                self.path_mode = "G61" if g == 610 else "G61.1"
-        # -- 21-22: distance modes
+                self.path_mode = "G61" if g == G.G61 else "G61.1"
         if "distance" in groups:
-            self.absolute = groups["distance"][0] == 900
+            self.absolute = groups["distance"][0] == G.G90
         if "ijk" in groups:
-            self.ijk_absolute = groups["ijk"][0] == 901
-        # -- 24: G10, G28, G30, G92
-        axis_words = {a: words[a] for a in "xyz" if a in words}
+            self.ijk_absolute = groups["ijk"][0] == G.G90_1
+
+    def _set_units(self, new: float, text: str):
+        """G20/G21: positions, offsets and tolerances follow into the new units."""
+        if new == self.units:
+            return
+        if self.comp.active:
+            raise self.err("cannot change units with cutter radius compensation on", text)
+        r = self.units / new
+        self.pos = [v * r for v in self.pos]
+        self.g5x = [v * r for v in self.g5x]
+        self.g92 = [v * r for v in self.g92]
+        self.path_tol *= r
+        self.naive_tol *= r
+        self.units = new
+
+    def _offsets(self, b: Block):
+        """Step 24: G10, G28/G30 (and .1), G92 (and .1-.3), G52."""
+        words, axis_words, nonmodal = b.words, b.axis_words, b.nonmodal
         if "@" in words or "^" in words:
             self._polar(words, axis_words)
-        motion = groups.get("motion")
-        if nonmodal in (100, 280, 300, 520, 920) and motion is not None and axis_words:
-            raise self.err("two G codes that both use axis words in one block", motion[1])
-        if nonmodal == 100:
-            self._g10(words, groups["non-modal"][1])
-        elif nonmodal in (280, 300):
-            self._g28(nonmodal, axis_words, groups["non-modal"][1])
-        elif nonmodal in (281, 301):
-            base = P.G28_BASE if nonmodal == 281 else P.G30_BASE
+        if nonmodal in USES_AXIS_WORDS and b.motion is not None and axis_words:
+            raise self.err("two G codes that both use axis words in one block", b.motion[1])
+        if nonmodal is None:
+            return
+        text = b.text("non-modal")
+        if nonmodal == G.G10:
+            self._g10(words, text)
+        elif nonmodal in (G.G28, G.G30):
+            self._g28(nonmodal, axis_words, text)
+        elif nonmodal in (G.G28_1, G.G30_1):
+            base = P.G28_BASE if nonmodal == G.G28_1 else P.G30_BASE
             xm, ym = self.from_prog(self.pos[0], self.pos[1])
             self.num[base] = xm / self.native
             self.num[base + 1] = ym / self.native
-        elif nonmodal == 920:
-            self._g92(axis_words, groups["non-modal"][1])
-        elif nonmodal == 520:
-            self._g52(axis_words, groups["non-modal"][1])
-        elif nonmodal in (921, 922, 923):
+        elif nonmodal == G.G92:
+            self._g92(axis_words, text)
+        elif nonmodal == G.G52:
+            self._g52(axis_words, text)
+        elif nonmodal in (G.G92_1, G.G92_2, G.G92_3):
             self._g92_reset(nonmodal)
-        # -- 25: motion
+
+    def _motion(self, b: Block):
+        """Step 25: the motion mode, then a move if the block has axis words
+        (or a full circle with only I/J); words only a motion uses are refused
+        without one."""
+        words, axis_words, nonmodal, motion = b.words, b.axis_words, b.nonmodal, b.motion
         if motion is not None:
-            g = motion[0]
-            self.motion = None if g == 800 else g
-        g53 = nonmodal == 530
-        if axis_words and nonmodal not in (100, 280, 300, 520, 920):
+            self.motion = None if motion[0] == G.G80 else motion[0]
+        g53 = nonmodal == G.G53
+        if axis_words and nonmodal not in USES_AXIS_WORDS:
             if self.motion is None:
                 raise self.err("axis words without a G code that uses them (no G0/G1/G2/G3 in effect)",
                                next(iter(axis_words.values()))[1])
             self.move(words, axis_words, motion[1] if motion else next(iter(axis_words.values()))[1], g53)
-        elif motion is not None and self.motion in (20, 30) and not axis_words and ("i" in words or "j" in words):
+        elif motion is not None and self.motion in ARCS and not axis_words and ("i" in words or "j" in words):
             # a full circle with only I/J (end point = start point)
             self.move(words, {}, motion[1], g53)
         else:
-            if motion is not None and self.motion in (20, 30) and "r" in words:
-                raise self.err(f"G{self.motion // 10} R arc without X or Y: an R arc cannot be a full circle; use I/J",
-                               words["r"][1])
+            if motion is not None and self.motion in ARCS and "r" in words:
+                raise self.err(f"{g_text(self.motion)} R arc without X or Y: an R arc cannot be a full circle; "
+                               "use I/J", words["r"][1])
             for a in "ijkr":
-                if a in words and not (nonmodal == 100 and a == "r"):
+                if a in words and not (nonmodal == G.G10 and a == "r"):
                     raise self.err(f"{a.upper()} word with no G2/G3 motion to use it", words[a][1])
             if g53:
-                raise self.err("G53 without axis words", groups["non-modal"][1])
-        # -- 26: stop
-        if "stop" in ms and ms["stop"][0] in (2, 30):
-            return True
-        return False
+                raise self.err("G53 without axis words", b.text("non-modal"))
 
     # -------------------------------------------------------- G10, G28, G92
 
@@ -797,7 +710,7 @@ class Interpreter:
             self._select_coord_system(k)
 
     def _g28(self, g, axis_words, text):
-        base = P.G28_BASE if g == 280 else P.G30_BASE
+        base = P.G28_BASE if g == G.G28 else P.G30_BASE
         # intermediate point (program coordinates, current distance mode)
         tgt = list(self.pos)
         for i, a in enumerate("xyz"):
@@ -847,9 +760,9 @@ class Interpreter:
         self.num[P.G92_FLAG] = 1.0
 
     def _g92_reset(self, g):
-        if g in (921, 922):
+        if g in (G.G92_1, G.G92_2):
             self._change_offsets(g92=[0.0, 0.0, 0.0])
-            if g == 921:
+            if g == G.G92_1:
                 for i in range(9):
                     self.num[P.G92_BASE + i] = 0.0
             self.num[P.G92_FLAG] = 0.0
@@ -864,7 +777,7 @@ class Interpreter:
         if g53:
             if not self.absolute:
                 raise self.err("G53 with incremental distance mode (G91)", mtext)
-            if self.motion not in (0, 10):
+            if self.motion not in STRAIGHT:
                 raise self.err("G53 only with G0 or G1", mtext)
             if self.comp.active:
                 raise self.err("G53 with cutter radius compensation on", mtext)
@@ -886,26 +799,26 @@ class Interpreter:
                     v = axis_words[a][0]
                     tgt[i] = v if self.absolute else base[i] + v
         m = self.motion
-        if m in (0, 10):
+        if m in STRAIGHT:
             for a in "ijkr":
                 if a in words:
-                    raise self.err(f"{a.upper()} word with G{m // 10} (only G2/G3 use it)", words[a][1])
-            if m == 10:
+                    raise self.err(f"{a.upper()} word with {g_text(m)} (only G2/G3 use it)", words[a][1])
+            if m == G.G1:
                 self.check_feed(mtext)
             self.comp.straight(m == 0, tgt, mtext)
             return
-        if m in (20, 30):
-            if self.plane != 170:
-                raise self.err(f"G{m // 10} arcs in the {'XZ (G18)' if self.plane == 180 else 'YZ (G19)'} plane are "
+        if m in ARCS:
+            if self.plane != G.G17:
+                raise self.err(f"{g_text(m)} arcs in the {'XZ (G18)' if self.plane == G.G18 else 'YZ (G19)'} plane are "
                                "not possible on an XY machine", mtext)
             self.check_feed(mtext)
-            self.comp.arc(m == 30, tgt, words, mtext)
+            self.comp.arc(m == G.G3, tgt, words, mtext)
             return
-        raise self.err(f"motion mode G{m / 10:g} is not supported", mtext)
+        raise self.err(f"motion mode {g_text(m)} is not supported", mtext)
 
     def check_feed(self, mtext):
         if self.feed <= 0.0:
-            raise self.err(f"cannot do G{self.motion // 10} with zero feed rate: give F before the first cutting move",
+            raise self.err(f"cannot do {g_text(self.motion)} with zero feed rate: give F before the first cutting move",
                            mtext)
         f = self.feed_mm
         if f < self.min_feed:
@@ -1098,7 +1011,7 @@ PREDEFINED = {
     "_inverse_time": lambda s: 0.0,
     "_units_per_minute": lambda s: 1.0,
     "_units_per_rev": lambda s: 0.0,
-    "_coord_system": lambda s: {1: 540, 2: 550, 3: 560, 4: 570, 5: 580, 6: 590, 7: 591, 8: 592, 9: 593}[s.coord_system],
+    "_coord_system": lambda s: COORD_CODE[s.coord_system],
     "_tool_offset": lambda s: 0.0,
     "_retract_r_plane": lambda s: 0.0,
     "_retract_old_z": lambda s: 1.0,
