@@ -27,6 +27,7 @@ def program(n_blocks: int) -> str:
     """``n_blocks`` lines: a polygon approximating circles, with an arc every 8th block."""
     out = ["G21 G90 G17", "G64 P0.01 Q0.01", "M4 S600", "F1800"]
     r = 20.0
+    px = py = 0.0  # the previous point (the centre of each arc's I J)
     for k in range(n_blocks - 5):
         a = 2 * math.pi * (k % 720) / 720
         x, y = r * math.cos(a), r * math.sin(a)

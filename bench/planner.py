@@ -24,11 +24,11 @@ from pathlib import Path
 import numpy as np
 
 from cnc_analysis.model.machine import load_machine
-from cnc_interp.rs274.reader import GCodeError, read_gcode, read_program
-from cnc_interp.program.geometry import Line, Program
 from cnc_interp.interpolation.interpolators import Interpolator
 from cnc_interp.planner import PlannerConfig, plan
 from cnc_interp.planner.reference import toppra_time_s
+from cnc_interp.program.geometry import Line, Program
+from cnc_interp.rs274.reader import GCodeError, read_gcode, read_program
 
 ROOT = Path(__file__).resolve().parents[1]
 PROGRAMS = sorted((ROOT / "src/cnc_bringup/cnc_bringup/programs").glob("*.ngc"))

@@ -50,7 +50,7 @@ def top_functions(pstats_path: Path, n_samples: int, top: int) -> list[tuple[flo
     """(own us per sample, cumulative us per sample, function) of the costliest functions."""
     st = pstats.Stats(str(pstats_path))
     rows = []
-    for (file, line, fn), (cc, nc, tt, ct, callers) in st.stats.items():
+    for (file, line, fn), (_cc, _nc, tt, ct, _callers) in st.stats.items():
         where = f"{Path(file).name}:{line}({fn})" if file != "~" else fn
         rows.append((tt / n_samples * 1e6, ct / n_samples * 1e6, where))
     rows.sort(reverse=True)

@@ -17,8 +17,8 @@ import time
 
 import numpy as np
 
-from cnc_analysis.simulation.batch import make_interpolator, simulate
 from cnc_analysis.model.machine import load_machine
+from cnc_analysis.simulation.batch import make_interpolator, simulate
 from cnc_analysis.simulation.sweep import configure, simulate_many
 from cnc_interp.program.geometry import circle_program
 

@@ -364,7 +364,7 @@ def _contours(prog):
 
 def test_nested_parts_inner_first_and_alternating_direction(tmp_path):
     doc, msp = new_doc()
-    for half, layer in ((50, "A"), (30, "B"), (10, "C")):
+    for half, _layer in ((50, "A"), (30, "B"), (10, "C")):
         msp.add_lwpolyline([(-half, -half), (half, -half), (half, half), (-half, half)], close=True)
     msp.add_circle((0, 0), 4)
     msp.add_circle((40, 40), 3)  # a hole of the outer part, outside the big hole

@@ -248,7 +248,7 @@ def test_imports_inside_functions_say_why():
     for mod, path in MODULES.items():
         lines = path.read_text().splitlines()
         seen = set()
-        for target, _, line, in_func in _imports(mod, path):
+        for _target, _, line, in_func in _imports(mod, path):
             if not in_func or line in seen:
                 continue
             seen.add(line)

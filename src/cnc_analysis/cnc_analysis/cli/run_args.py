@@ -25,6 +25,7 @@ from cnc_interp.drawing.options import add_dxf_arguments, dxf_options_from_args,
 from cnc_interp.interpolation.interpolators import SCHEMES, TS_RULES
 from cnc_interp.planner import MODES as PLANNER_MODES
 from cnc_interp.planner import PlannerConfig
+from cnc_interp.planner.modes import modes_help
 from cnc_interp.rs274.reader import parse_defines
 from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
@@ -48,8 +49,7 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--kpy-ratio", type=float, default=None, help="set Kpy = ratio * Kpx")
     g = ap.add_argument_group("motion planning (docs/planner.md)")
     g.add_argument("--planner", choices=PLANNER_MODES, default="none",
-                   help="none: the paper's constant feed (default); exact-stop (G61); blend (G64 P Q); "
-                        "junction-deviation (grbl); limits from the preset's limits: section")
+                   help=modes_help() + "; limits from the preset's limits: section")
     g.add_argument("--blend-tol", type=float, default=None,
                    help="G64 P [mm] for blocks without one (default: the preset's path_tol_m); "
                         "junction-deviation: grbl's junction deviation")

@@ -25,6 +25,7 @@ from cnc_analysis.simulation.planner_study import PLANNER_SWEEP, plot_pareto, ru
 from cnc_analysis.simulation.sweep import DEFAULT_PLOT_METRICS, METRICS, SWEEP_PARAMS, StudyResult, run_study
 from cnc_axis_drive.cross_coupling import CrossCouplingParams
 from cnc_interp.drawing.options import add_dxf_arguments, dxf_options_from_args, is_dxf
+from cnc_interp.planner.modes import MODES, REGISTRY, modes_help
 from cnc_interp.rs274.reader import read_program
 from cnc_interp.runspec import ProgramSource
 
@@ -187,8 +188,9 @@ def main(argv=None) -> int:
     g.add_argument("--part", type=Path, default=None,
                    help="G-code part: sweep the planner's amax [mm/s^2], jmax [mm/s^3], blend_tol [mm], feed [mm/min] "
                         "with --sweep; prints cycle time, contour error and overburn, the Pareto front")
-    g.add_argument("--planner", default="blend", choices=("exact-stop", "blend", "junction-deviation"),
-                   help="planner of the --part study (default blend)")
+    planned = [m for m in MODES if REGISTRY[m].plans]
+    g.add_argument("--planner", default="blend", choices=planned,
+                   help="planner of the --part study (default blend): " + modes_help(planned))
     args = ap.parse_args(argv)
     warnings.simplefilter("default")
     try:

@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import html
 
-UM = "\u00b5m"
+from cnc_base.units import UM
+
+from cnc_interp.planner.modes import mode_of
 
 
 def _e(s) -> str:
@@ -35,7 +37,7 @@ def motion_diagnosis(fig_data: dict, planner: dict | None) -> list[str]:
         if c.actual_m < 5e-6:
             continue
         why = (f"lower P (--blend-tol, now {p_um:.0f} {UM}) for less planned rounding, "
-               if planner and planner.get("mode") == "blend" and c.planned_m > 2e-6 else "")
+               if planner and mode_of(planner["mode"]).corners == "blend" and c.planned_m > 2e-6 else "")
         out.append(f"corner at line {c.line_no} ({c.turn_deg:.0f} deg): the table passes {c.actual_m * 1e6:.0f} {UM} "
                    f"from it (the plan {c.planned_m * 1e6:.0f} {UM}): {why}"
                    f"lower F or amax, or raise Kp, for less servo lag at the corner")
@@ -58,7 +60,8 @@ def motion_section(fig_data: dict, planner: dict | None) -> str:
                      f"{u['a_peak_m_s2'] * 1e3:.0f}", _pct(u["a_peak_m_s2"], u.get("amax_m_s2")),
                      f"{u['j_peak_m_s3'] * 1e3:.3g}", _pct(u["j_peak_m_s3"], u.get("jmax_m_s3"))])
     parts = ["<h2>Motion</h2>",
-             f"<p>planner <b>{_e(planner['mode'] if planner else 'none (the paper constant feed)')}</b>; "
+             f"<p>planner <b>{_e(planner['mode'] if planner else 'none')}</b> "
+             f"({_e(mode_of(planner['mode'] if planner else 'none').help)}); "
              f"cycle time <b>{fig_data['cycle_s']:.3f} s</b> (program samples, dwells included)</p>",
              _table(["axis", "peak |v| [mm/s]", "of vmax", "peak |a| [mm/s^2]", "of amax", "peak |j| [mm/s^3]", "of jmax"],
                     rows)]

@@ -44,6 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cnc_interp.planner.corner import blend_corners
+from cnc_interp.planner.modes import PlannerMode
 from cnc_interp.program.geometry import Arc
 
 SMOOTH_RAD = 1e-6  # junctions turning less than this are tangent (no speed limit)
@@ -217,9 +218,10 @@ def junction_angles(t_out: np.ndarray, t_in: np.ndarray) -> tuple[np.ndarray, np
     return np.arctan2(np.abs(cross), dot), np.where(cross >= 0, 1.0, -1.0)
 
 
-def build_pieces(program, mode: str, p_default: float, q_default: float, jd_cap=None,
+def build_pieces(program, mode: PlannerMode, p_default: float, q_default: float, jd_cap=None,
                  p_margin_m: float = 0.0, refuse_tol=None) -> Pieces:
-    """The planned path of ``program`` for planner ``mode``.
+    """The planned path of ``program`` for planner ``mode`` (its ``corners`` and
+    ``merges_collinear``, :mod:`.modes`).
 
     Junctions: a cut/rapid change, a block marked ``exact_stop`` (G61) and
     every junction in ``exact-stop`` mode stop; tangent junctions (turn below
@@ -234,17 +236,17 @@ def build_pieces(program, mode: str, p_default: float, q_default: float, jd_cap=
     """
     b = Blocks.of(program)
     n = len(b)
-    start, end = (straighten(b, q_default) if mode == "blend" else (b.start.copy(), b.end.copy()))
+    start, end = (straighten(b, q_default) if mode.merges_collinear else (b.start.copy(), b.end.copy()))
     t_in, t_out = b.tangents(start, end)
     llen = np.where(b.is_arc, b.length, np.hypot(*(end - start).T))
     theta, turn = junction_angles(t_out[:-1], t_in[1:])
     stop = (b.rapid[:-1] != b.rapid[1:]) | b.exact_stop[:-1]
-    if mode == "exact-stop":
+    if mode.corners == "stop":
         stop[:] = True
     smooth = (theta <= SMOOTH_RAD) & ~stop
     ptol = np.where(np.isnan(b.path_tol[:-1]), p_default, b.path_tol[:-1])
     ptol = np.fmin(ptol, np.where(np.isnan(b.path_tol[1:]), p_default, b.path_tol[1:]))
-    if p_margin_m > 0 and mode == "blend":
+    if p_margin_m > 0 and mode.corners == "blend":
         own_p = ~np.isnan(b.path_tol)
         p_block = np.where(own_p, b.path_tol, p_default)
         tight = b.is_arc & (p_block <= p_margin_m)  # an arc the filter rounds by more than its P
@@ -269,7 +271,7 @@ def build_pieces(program, mode: str, p_default: float, q_default: float, jd_cap=
     phi = np.zeros(n - 1)
     trim_in = np.zeros(n - 1)
     trim_out = np.zeros(n - 1)
-    if mode == "blend":
+    if mode.corners == "blend":
         lines = ~b.is_arc[:-1] & ~b.is_arc[1:]
         cand = ~stop & ~smooth & (ptol > 0) & (theta < math.pi - 1e-6)
         h = 0.5 * theta
@@ -299,16 +301,14 @@ def build_pieces(program, mode: str, p_default: float, q_default: float, jd_cap=
             R[g], C[g], A[g], Bt[g], a0[g], phi[g] = rho[sel], Cg[sel], T1[sel], T2[sel], a0g[sel], phig[sel]
             trim_in[g], trim_out[g] = tin[sel], tout[sel]
         cap = np.where(blend | smooth, np.inf, 0.0)
-    elif mode == "junction-deviation":
+    elif mode.corners == "speed":
         kink = ~stop & ~smooth
         if np.any(kink):
             v = jd_cap(theta[kink], t_out[:-1][kink], t_in[1:][kink], ptol[kink])
             cap[kink] = v
         cap[smooth] = np.inf
-    elif mode == "exact-stop":
-        pass
-    else:
-        raise ValueError(f"no planned path for planner mode {mode!r}")
+    elif mode.corners != "stop":
+        raise ValueError(f"no planned path for corners {mode.corners!r} of planner {mode.name!r}")
 
     # trim the blocks by the blends at their ends (a line along itself, an arc by angle)
     trim0 = np.concatenate([[0.0], trim_out])

@@ -6,8 +6,7 @@ import math
 from dataclasses import dataclass
 
 from cnc_interp.planner.limits import MachineLimits
-
-MODES = ("none", "exact-stop", "blend", "junction-deviation")
+from cnc_interp.planner.modes import PlannerMode, mode_of
 
 
 @dataclass(frozen=True)
@@ -31,9 +30,8 @@ class PlannerConfig:
     lookahead_blocks: int = 0
 
     def __post_init__(self):
-        if self.mode not in MODES:
-            raise ValueError(f"unknown planner {self.mode!r}; choose one of {', '.join(MODES)}")
-        if self.mode != "none" and self.limits is None:
+        spec = mode_of(self.mode)
+        if spec.plans and self.limits is None:
             raise ValueError(f"planner {self.mode!r} needs machine limits (a limits: section in the machine preset)")
         for name in ("path_tol_m", "naive_tol_m"):
             v = getattr(self, name)
@@ -42,14 +40,19 @@ class PlannerConfig:
         if int(self.lookahead_blocks) != self.lookahead_blocks or self.lookahead_blocks < 0:
             raise ValueError(f"look-ahead must be a whole number of blocks >= 0 (0 = whole program), got {self.lookahead_blocks!r}")
         object.__setattr__(self, "lookahead_blocks", int(self.lookahead_blocks))
-        if self.mode == "junction-deviation" and self.limits.jmax_m_s3 is not None:
-            raise ValueError("planner junction-deviation has no jerk limit (grbl's model turns the velocity at each "
+        if spec.plans and spec.jerk == "refused" and self.limits.jmax_m_s3 is not None:
+            raise ValueError(f"planner {self.mode} has no jerk limit (grbl's model turns the velocity at each "
                              "junction within one sample): drop --jmax (or the preset's jmax_m_s3), or use "
                              "--planner blend or exact-stop")
 
     @property
+    def spec(self) -> PlannerMode:
+        """The registered mode (:mod:`cnc_interp.planner.modes`)."""
+        return mode_of(self.mode)
+
+    @property
     def active(self) -> bool:
-        return self.mode != "none"
+        return self.spec.plans
 
     @property
     def p_m(self) -> float:

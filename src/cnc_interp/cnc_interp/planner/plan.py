@@ -214,7 +214,7 @@ def jerk_filter_margin(config: PlannerConfig, ts_s: float | None) -> tuple[int, 
     bound [m] for ``blend`` with ``jmax`` (``(1, 0)`` otherwise)."""
 
     lim = config.limits
-    if config.mode != "blend" or lim.jmax_m_s3 is None:
+    if config.spec.jerk != "filter" or lim.jmax_m_s3 is None:
         return 1, 0.0
     if ts_s is None or not ts_s > 0:
         raise ValueError("blend with jmax plans for a sampling period (its jerk filter): pass ts_s")
@@ -237,12 +237,12 @@ def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
         raise ValueError(tolerance_error(lim, ts_s, p_m, where))
 
     pieces = build_pieces(
-        program, config.mode, config.p_m, config.q_m,
+        program, config.spec, config.p_m, config.q_m,
         jd_cap=lambda th, to, ti, d: junction_deviation_speed(th, to, ti, d, lim), p_margin_m=margin,
         refuse_tol=refuse_tol,
     )
     group = None
-    jerk_stop = config.mode == "exact-stop" and lim.jmax_m_s3 is not None
+    jerk_stop = config.spec.jerk == "scurve" and lim.jmax_m_s3 is not None
     if not jerk_stop:  # ruckig: one move per block
         pieces, group = split_arcs(pieces)
     n = len(pieces)
