@@ -133,6 +133,24 @@ class DcServoDrive:
         return st
 
     def step(self, state: np.ndarray, cmd_m: float, vel_m_s: float = 0.0) -> tuple[np.ndarray, DriveOutput]:
+        """One control period (:func:`cnc_axis_drive.kernel.control_step`).
+
+        Parameters
+        ----------
+        state : ndarray
+            The drive's state at the start of the sample (:meth:`initial_state`).
+        cmd_m : float
+            The position setpoint of this sample [m].
+        vel_m_s : float
+            The setpoint's velocity [m/s], for the feed-forward.
+
+        Returns
+        -------
+        state : ndarray
+            The state at the start of the next sample (a new array).
+        out : DriveOutput
+            The encoder reading, load position, velocity, current and DAC word.
+        """
         st = np.array(state, dtype=float)
         out = np.empty(N_O)
         control_step(self.pvec, self.Ad, self.Bd, st, float(cmd_m), float(vel_m_s), out)
@@ -143,7 +161,23 @@ class DcServoDrive:
         control_step(self.pvec, self.Ad, self.Bd, state, cmd_m, vel_m_s, out)
 
     def run(self, state: np.ndarray, cmd_m: np.ndarray, vel_m_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """All samples; returns the final state and outputs (N, N_O)."""
+        """Every sample of a run, in one compiled loop (the batch simulation's).
+
+        Parameters
+        ----------
+        state : ndarray
+            The state at the start (:meth:`initial_state`).
+        cmd_m, vel_m_s : ndarray, shape (N,)
+            Setpoints [m] and their velocities [m/s].
+
+        Returns
+        -------
+        state : ndarray
+            The final state.
+        out : ndarray, shape (N, N_O)
+            Per sample the outputs, columns ``O_*`` of :mod:`cnc_axis_drive.kernel`;
+            equal to N calls of :meth:`step`.
+        """
         st = np.array(state, dtype=float)
         cmd = np.ascontiguousarray(cmd_m, dtype=float)
         vel = np.ascontiguousarray(vel_m_s, dtype=float)

@@ -25,8 +25,23 @@ if TYPE_CHECKING:  # for the annotation only: the machine module imports nothing
 
 def contour_error(program: Program, pts: np.ndarray, segment_hint: np.ndarray | None = None, window: int = 2,
                   path_s: np.ndarray | None = None, lag_m: float | None = None) -> np.ndarray:
-    """Signed distance [m] of each point (N, 2) to the nearest cutting segment
-    (:func:`nearest_segment`, whose docstring gives the rule)."""
+    """Signed distance of each point to the nearest cutting segment.
+
+    Parameters
+    ----------
+    program : Program
+        The programmed path.
+    pts : ndarray, shape (N, 2)
+        Table positions [m].
+    segment_hint, window, path_s, lag_m
+        As :func:`nearest_segment`, whose docstring gives the rule.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        The contour error [m]: positive outside the part, NaN where no
+        cutting segment applies (samples on a rapid move).
+    """
     return nearest_segment(program, pts, segment_hint, window, path_s, lag_m)[1]
 
 

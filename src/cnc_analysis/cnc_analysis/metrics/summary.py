@@ -81,8 +81,23 @@ def steady_circle_indices(result: SimResult, skip_s: float | None = None,
 
 
 def summarize(result: SimResult, graph: GraphSummary | None = None) -> RunSummary:
-    """The :class:`RunSummary` of a run; ``graph``: what a graph run's
-    analysis received (:func:`cnc_analysis.io.bags.graph_extra`)."""
+    """The figures a user tunes with, of one run.
+
+    Parameters
+    ----------
+    result : SimResult
+        The run's samples (batch, graph or bag).
+    graph : GraphSummary, optional
+        What a graph run's analysis received
+        (:func:`cnc_analysis.io.bags.graph_extra`): messages, gaps, lateness.
+
+    Returns
+    -------
+    RunSummary
+        Program, sampling, each axis (gains, following error, DAC), contour
+        error, and for a circle test the ISO 230-4 figures beside the closed
+        forms; ``to_dict()`` is ``summary.json``.
+    """
     m = result.machine
     prog = result.program
     cut = ~prog.table.rapid

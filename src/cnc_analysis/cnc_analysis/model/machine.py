@@ -63,6 +63,25 @@ def preset_path(name_or_path: str | Path) -> Path:
 
 
 def load_machine(name_or_path: str | Path = "paper") -> Machine:
+    """The machine of a preset: the one preset reader.
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A shipped preset's name (``paper``, ``mismatched``, ``linuxcnc``) or
+        a ROS 2 parameter file (``/**: ros__parameters:`` with ``x:``, ``y:``,
+        optional ``machine:`` and ``limits:`` sections).
+
+    Returns
+    -------
+    Machine
+
+    Raises
+    ------
+    ValueError
+        One line naming the file (and line) for a missing, binary or invalid
+        file, a duplicate or unknown key, or a value out of its range.
+    """
     path = preset_path(name_or_path)
     # strict: one line naming the file (and line) for a binary, invalid or duplicate-key file
     params = ros_parameters(read_yaml_file(path), path)

@@ -42,20 +42,56 @@ def simulate_interpolated(interp: Interpolator, machine: Machine, config: dict |
 
 def simulate(program: Program, machine: Machine, *, check_stability: bool = True, cross_coupling=None,
              **options) -> SimResult:
-    """Batch simulation of ``program`` on ``machine``; ``options`` as
-    :func:`make_interpolator` (``ts_rule``, ``ts_s``, ``scheme``, ...).
+    """Batch simulation of ``program`` on ``machine``: the interpolator's
+    setpoints through both drives, sample by sample, as the graph runs them.
 
-    ``check_stability``: refuse an unstable loop before running
-    (:func:`cnc_analysis.metrics.stability.check_machine`; warns if badly damped).
-    ``cross_coupling``: a :class:`cnc_axis_drive.cross_coupling.CrossCouplingParams`
-    to run both axes with cross-coupled contour control."""
+    Parameters
+    ----------
+    program : Program
+        The path (:func:`cnc_interp.rs274.reader.read_program`, a DXF, a circle).
+    machine : Machine
+        The two drives and the limits (:func:`cnc_analysis.model.machine.load_machine`).
+    check_stability : bool
+        Refuse an unstable sampled loop before running
+        (:func:`cnc_analysis.metrics.stability.check_machine`; warns if badly damped).
+    cross_coupling : CrossCouplingParams, optional
+        Run both axes with cross-coupled contour control
+        (:class:`cnc_axis_drive.cross_coupling.CrossCouplingParams`).
+    **options
+        The fields of :class:`~cnc_interp.runspec.InterpOptions`: ``ts_rule``,
+        ``ts_s``, ``scheme``, ``planner``, ...
+
+    Returns
+    -------
+    SimResult
+        Setpoints, encoder and load positions, currents, DAC words per sample.
+
+    Raises
+    ------
+    ValueError
+        An unstable loop (naming the option that changes Ts), or an option
+        out of range.
+    """
     opts = InterpOptions(**options)
     return _simulate(opts.interpolator(program, machine.blu_m), opts, machine, check_stability, cross_coupling, None)
 
 
 def simulate_spec(spec: RunSpec, machine: Machine, *, check_stability: bool = True, cross_coupling=None) -> SimResult:
-    """Batch simulation of a run spec (its interpolator, built once) on
-    ``machine``, as the graph runs it; the result carries the spec."""
+    """Batch simulation of a run spec on ``machine``, as the graph runs it.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run (program and options); its interpolator is built once.
+    machine, check_stability, cross_coupling
+        As :func:`simulate`.
+
+    Returns
+    -------
+    SimResult
+        The samples, equal bit for bit to a graph run of ``spec``; the
+        result carries the spec.
+    """
     return _simulate(spec.interpolator, spec.options, machine, check_stability, cross_coupling, spec)
 
 

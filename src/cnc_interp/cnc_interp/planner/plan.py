@@ -223,8 +223,30 @@ def jerk_filter_margin(config: PlannerConfig, ts_s: float | None) -> tuple[int, 
 
 
 def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
-    """Plan ``program`` (linear in its blocks); ``ts_s`` [s] is needed by
-    ``blend`` with ``jmax`` only (its jerk filter, :func:`jerk_filter_margin`)."""
+    """The time-parametrised path of ``program`` under the machine's limits.
+
+    Parameters
+    ----------
+    program : Program
+        The path.
+    config : PlannerConfig
+        The mode (:mod:`cnc_interp.planner.modes`), the limits and the
+        tolerances; ``none`` has no plan.
+    ts_s : float, optional
+        The sampling period [s]; needed by ``blend`` with ``jmax`` only (its
+        jerk filter, :func:`jerk_filter_margin`).
+
+    Returns
+    -------
+    Plan
+        Pieces, their speed and acceleration caps, junction speeds and
+        profiles; ``Plan.sample(ts_s)`` gives the setpoints.
+
+    Notes
+    -----
+    Linear in the number of blocks: junction speeds by one forward and one
+    backward pass (:mod:`.junction`), trapezoids per piece (:mod:`.profiles`).
+    """
     if not config.active:
         raise ValueError("planner 'none' has no plan: the interpolator runs the paper's constant feed")
     lim = config.limits

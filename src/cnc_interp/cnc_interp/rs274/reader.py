@@ -192,8 +192,34 @@ def _emit(parsed: ParsedProgram) -> Program:
 
 
 def parse_program(text: str, name: str = "<string>", **options) -> Program:
-    """Parse G-code ``text`` to a :class:`Program`; ignored items are issued
-    as :class:`GCodeWarning`. Options as :func:`parse_gcode`."""
+    """Parse G-code in LinuxCNC's dialect to the program's path.
+
+    Parameters
+    ----------
+    text : str
+        The program, as a file holds it.
+    name : str
+        The program's name in messages (``file:line: ...``) and reports.
+    **options
+        As :func:`parse_gcode`: ``tool_table``, ``defines``,
+        ``subroutine_path``, ``max_feed_mm_min``, ``kerf_mm``, ...
+
+    Returns
+    -------
+    Program
+        Lines, arcs and dwells in machine coordinates [m, m/s].
+
+    Raises
+    ------
+    GCodeError
+        One line naming the file, line and word LinuxCNC would refuse, or
+        that a 2-axis laser cutter cannot run.
+
+    Notes
+    -----
+    What is read and ignored (Z, tool changes, coolant) is issued as
+    :class:`GCodeWarning`, one per kind, with its line.
+    """
     return _emit(parse_gcode(text, name, **options))
 
 
@@ -209,8 +235,21 @@ def read_gcode(path: str | Path, **options) -> ParsedProgram:
 
 
 def read_program(path: str | Path, **options) -> Program:
-    """Read a G-code file to a :class:`Program`; ignored items are issued as
-    :class:`GCodeWarning`. Options as :func:`parse_gcode`."""
+    """Read a G-code file to a :class:`Program` (:func:`parse_program` of its
+    text; ``Program.source`` is the path, ``Program.name`` the file name).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file; UTF-8, or Latin-1 for comments in an 8-bit code page.
+    **options
+        As :func:`parse_gcode`.
+
+    Raises
+    ------
+    GCodeError
+        The file cannot be read, or a block is refused (file, line, word).
+    """
     return _emit(read_gcode(path, **options))
 
 
