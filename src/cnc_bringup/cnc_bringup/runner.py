@@ -59,6 +59,7 @@ from cnc_bringup.graph import ANALYSIS, INTERPOLATOR, REPLAY, graph_nodes
 from cnc_interp.node.realtime import DEFAULT_MAX_LATE_FRACTION, realtime_verdict
 from cnc_interp.runspec import RunSpec
 from cnc_ros import contract as c
+from cnc_base.files import add_input_limit_argument
 from cnc_ros.parent_watch import PARENT_ENV
 
 from .domain import free_domain
@@ -204,6 +205,7 @@ class Progress:
 
 def parse_args(argv=None):
     ap = argparse.ArgumentParser(prog="cnc-sim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_input_limit_argument(ap)
     add_run_arguments(ap)
     ap.add_argument("--mode", choices=GRAPH_MODES, default=LOCKSTEP, help="timing mode (default lockstep)")
     ap.add_argument("--window", type=int, default=c.DEFAULT_WINDOW, help=f"lockstep window [samples] (default {c.DEFAULT_WINDOW})")
@@ -495,6 +497,7 @@ def replay_main(argv=None) -> int:
     """``cnc-replay``: the setpoints of a recorded bag into drives with other
     parameters; a new bag, summary and report, as cnc-sim writes them."""
     ap = argparse.ArgumentParser(prog="cnc-replay", description=replay_main.__doc__)
+    add_input_limit_argument(ap)
     ap.add_argument("bag", type=Path, help="a bag directory (or a run directory holding bag/) recorded by this project")
     ap.add_argument("--machine", default=None, help="machine preset or parameter file (default: the recorded drives' parameters)")
     ap.add_argument("--kpy-ratio", type=float, default=None, help="set Kpy = ratio * Kpx")

@@ -29,12 +29,14 @@ from cnc_analysis.cli.run_args import add_run_arguments, fail, machine_from_args
 from cnc_analysis.io.bags import result_from_bag
 from cnc_analysis.io.measured import read_points
 from cnc_analysis.simulation.batch import simulate_spec
+from cnc_base.files import add_input_limit_argument
 from cnc_interp.program.geometry import MM, MM_PER_MIN
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="cnc-advise", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_input_limit_argument(ap)
     ap.add_argument("run", nargs="?", type=Path, default=None,
                     help="a recorded run: bag directory, its .mcap file or a cnc-sim run directory")
     ap.add_argument("--points", type=Path, default=None, help="a measured circle: CSV or IGES point cloud [mm]")

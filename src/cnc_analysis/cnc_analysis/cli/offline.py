@@ -49,6 +49,8 @@ from cnc_analysis.metrics.iso230 import fit_circle, hysteresis
 from cnc_analysis.metrics.run_summary import GraphSummary, RunSummary
 from cnc_analysis.metrics.summary import circle_samples, format_summary, summarize
 from cnc_interp.program.geometry import MM
+from cnc_base.files import read_input_bytes
+from cnc_base.files import add_input_limit_argument
 from cnc_ros import contract as c
 
 MEASURED_SUFFIXES = (".csv", ".txt", ".igs", ".iges")
@@ -204,7 +206,8 @@ def _check_against(run: OfflineRun) -> list[str]:
         live.append(("the summary recorded in the bag", run.bag.summary))
     if run.run_dir is not None and (run.run_dir / "summary.json").is_file():
         try:
-            live.append((str(run.run_dir / "summary.json"), json.loads((run.run_dir / "summary.json").read_text())))
+            live.append((str(run.run_dir / "summary.json"),
+                         json.loads(read_input_bytes(run.run_dir / "summary.json", "run summary"))))
         except (OSError, ValueError):
             lines.append(f"warning: {run.run_dir / 'summary.json'} could not be read")
     for name, s in live:
@@ -221,6 +224,7 @@ def analyze_main(argv=None) -> int:
     ap = argparse.ArgumentParser(
         prog="cnc-analyze",
         description="Summarise a recorded run from its bag: the same table and summary.json as the live run.")
+    add_input_limit_argument(ap)
     ap.add_argument("bag", type=Path, help="bag directory, its .mcap file, or a run directory holding bag/")
     ap.add_argument("--out", type=Path, default=None,
                     help="write summary.json, plots/ (PNG, SVG) and report.html into this new directory")
@@ -522,6 +526,7 @@ def compare_main(argv=None) -> int:
         prog="cnc-compare",
         description="Compare two runs (bags or run directories), or a run and a measured contour (CSV, IGES), "
                     "on the ISO 230-4 circle figures and the radial deviation against angle.")
+    add_input_limit_argument(ap)
     ap.add_argument("a", type=Path, help="run (bag, run directory) or measured contour (.csv, .igs, .iges)")
     ap.add_argument("b", type=Path, help="the same kinds as A")
     ap.add_argument("--out", type=Path, default=None,

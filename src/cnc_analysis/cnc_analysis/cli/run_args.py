@@ -27,6 +27,7 @@ from cnc_interp.planner import MODES as PLANNER_MODES
 from cnc_interp.planner import PlannerConfig
 from cnc_interp.planner.modes import modes_help
 from cnc_interp.rs274.reader import parse_defines
+from cnc_base.files import add_input_limit_argument
 from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
 
@@ -206,6 +207,7 @@ def warnings_as_lines(prog: str):
 
 def batch_main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="cnc-batch", description=__doc__)
+    add_input_limit_argument(ap)
     add_run_arguments(ap)
     ap.add_argument("--out", type=Path, default=None,
                     help="write summary.json, plots/ (PNG, SVG) and report.html into this new directory")

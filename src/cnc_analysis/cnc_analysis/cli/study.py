@@ -27,6 +27,7 @@ from cnc_axis_drive.cross_coupling import CrossCouplingParams
 from cnc_interp.drawing.options import add_dxf_arguments, dxf_options_from_args, is_dxf
 from cnc_interp.planner.modes import MODES, REGISTRY, modes_help
 from cnc_interp.rs274.reader import read_program
+from cnc_base.files import add_input_limit_argument
 from cnc_interp.runspec import ProgramSource
 
 _CSV_SETTINGS = ("ks_x_per_s", "ks_y_per_s", "kpy_over_kpx", "feed_mm_min", "ts_ms", "kcc", "min_damping", "status")
@@ -170,6 +171,7 @@ def program_for_feed(args):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="cnc-study", description="Sweep one or two parameters over circle tests "
                                  "(batch simulation, all cores); writes study.csv and study.png, names the best setting.")
+    add_input_limit_argument(ap)
     ap.add_argument("--paper", action="store_true", help="reproduce the paper's study (Kpy/Kpx 1.0, 1.2, 1.5 on both presets)")
     ap.add_argument("--machine", default="mismatched", help="machine preset (paper, mismatched) or a parameter YAML file")
     ap.add_argument("--sweep", action="append", default=[], metavar="NAME=A:B:N|V1,V2,...",

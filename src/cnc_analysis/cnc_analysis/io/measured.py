@@ -123,7 +123,7 @@ def parse_csv_points(text: str, name: str = "<string>") -> np.ndarray:
 
 def read_csv_points(path) -> np.ndarray:
     """Points (N, 2) [m] from a CSV file of x, y in mm."""
-    return parse_csv_points(read_text(path, error=MeasuredDataError), str(path))
+    return parse_csv_points(read_text(path, what="point cloud", error=MeasuredDataError), str(path))
 
 
 def write_csv_points(path, pts_mm) -> None:
@@ -379,7 +379,7 @@ def parse_iges_points(text: str, name: str = "<string>") -> np.ndarray:
 
 def read_iges_points(path) -> np.ndarray:
     """Points (N, 2) [m] of the point entities (type 116) of an IGES file."""
-    return parse_iges_points(read_text(path, error=MeasuredDataError), str(path))
+    return parse_iges_points(read_text(path, what="point cloud", error=MeasuredDataError), str(path))
 
 
 def _hstr(s: str) -> str:

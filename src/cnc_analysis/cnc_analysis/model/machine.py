@@ -19,6 +19,7 @@ from pathlib import Path
 from cnc_analysis.model.machine_file import machine_section, read_yaml_file, ros_parameters
 from cnc_axis_drive.params import DriveParams, axis_params
 from cnc_interp.planner import MachineLimits
+from cnc_base.files import check_input
 from cnc_interp.program.geometry import AXES
 
 
@@ -51,8 +52,9 @@ def preset_path(name_or_path: str | Path) -> Path:
     if p.suffix in (".yaml", ".yml") or p.exists():
         if p.is_dir():
             raise ValueError(f"machine file {p} is a directory; give a preset name or a parameter .yaml file")
-        if not p.is_file():
+        if not p.exists():
             raise ValueError(f"machine file {p} does not exist")
+        check_input(p, "machine file")  # a device or FIFO, or a file above the limit: one line
         return p
     cfg = resources.files("cnc_analysis.model") / "presets"
     cand = cfg / f"{name_or_path}_machine.yaml"

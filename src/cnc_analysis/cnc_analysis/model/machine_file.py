@@ -14,6 +14,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from cnc_base.files import InputFileError, read_input_bytes
+
 MACHINE_KEYS = {"name": "machine name (for reports)", "fmax_mm_min": "highest feed [mm/min]"}
 
 
@@ -47,9 +49,11 @@ def read_yaml_file(path: Path, what: str = "machine file"):
     import yaml  # lazy: PyYAML loads only when this is used
 
     try:
-        data = Path(path).read_bytes()
-    except OSError as exc:
-        raise ValueError(f"{what} {path}: cannot read it ({exc.strerror or exc})") from None
+        data = read_input_bytes(path, what)
+    except InputFileError as exc:
+        if exc.oserror is not None:
+            raise ValueError(f"{what} {path}: cannot read it ({exc.oserror.strerror or exc.oserror})") from None
+        raise ValueError(str(exc)) from None
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:

@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from cnc_interp.curves.biarcs import fit_biarcs, tangent_from_derivative
+from cnc_base.files import InputFileError, check_input
 from cnc_interp.curves.edges import TWO_PI, Edge
 
 #: Entities shorter than this [mm] are zero-length (1 nm, as the G-code reader's moves).
@@ -243,8 +244,12 @@ def _load(path: Path):
     """The ezdxf document of ``path``; one-line :class:`DxfError` otherwise."""
     import ezdxf  # lazy: ezdxf loads only when this is used
 
-    if not path.is_file():
+    if not path.exists():
         raise DxfError(f"{path}: no such DXF file")
+    try:
+        check_input(path, "DXF drawing")
+    except InputFileError as exc:
+        raise DxfError(str(exc)) from None
     try:
         return ezdxf.readfile(str(path)), None
     except ezdxf.DXFStructureError as exc:

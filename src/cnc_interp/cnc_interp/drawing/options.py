@@ -19,6 +19,7 @@ from cnc_base import exits
 from cnc_base.units import M_TO_MM, shop_units
 
 from cnc_interp.drawing.contours import CutOptions
+from cnc_base.files import add_input_limit_argument
 from cnc_interp.drawing.to_gcode import DxfOptions, dxf_to_gcode
 
 # field: (flag, node parameter, type, default, help); lengths in mm on the command line
@@ -99,6 +100,7 @@ def gcode_main(argv=None) -> int:
     """``cnc-gcode``: write the G-code that a DXF drawing becomes."""
     ap = argparse.ArgumentParser(prog="cnc-gcode", description="Write the G-code a DXF drawing becomes: the same "
                                  "program that --program part.dxf runs in cnc-batch, cnc-sim and cnc-study.")
+    add_input_limit_argument(ap)
     ap.add_argument("dxf", type=Path, help="the drawing (.dxf)")
     ap.add_argument("--out", type=Path, default=None, help="the G-code file to write (default: standard output)")
     ap.add_argument("--feed", type=float, default=2000.0, help="feed F [mm/min] (default 2000)")

@@ -9,18 +9,22 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from cnc_base.files import InputFileError, read_input_bytes
+
 
 def read_text(path: str | Path, *, what: str = "file", error=None) -> str:
-    """The text of ``path``. A file that cannot be read raises
+    """The text of ``path``, a regular file within the size limit of a ``what``
+    (:mod:`cnc_base.files`). A file that cannot be read raises
     ``error(source, 0, message)`` (the project's file-and-line errors, e.g.
-    :class:`cnc_interp.rs274.reader.GCodeError`), or OSError if ``error`` is None;
-    the message names ``what`` and the reason."""
+    :class:`cnc_interp.rs274.reader.GCodeError`), or the
+    :class:`~cnc_base.files.InputFileError` if ``error`` is None; the message
+    names ``what`` and the reason."""
     try:
-        data = Path(path).read_bytes()
-    except OSError as exc:
+        data = read_input_bytes(path, what)
+    except InputFileError as exc:
         if error is None:
             raise
-        raise error(str(path), 0, f"cannot read the {what}: {exc.strerror or exc}") from exc
+        raise error(str(path), 0, exc.reason) from None
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError:

@@ -7,6 +7,7 @@ import math
 import re
 from pathlib import Path
 
+from cnc_base.files import InputFileError, read_input_bytes
 from cnc_interp.rs274.errors import GCodeError
 
 _WORD_RE = re.compile(r"([A-Za-z])\s*([+-]?(?:\d+\.?\d*|\.\d+))")
@@ -15,9 +16,9 @@ _WORD_RE = re.compile(r"([A-Za-z])\s*([+-]?(?:\d+\.?\d*|\.\d+))")
 def read_tool_table(path: str | Path) -> dict[int, float]:
     """``{tool number: diameter}`` of a LinuxCNC tool table file."""
     try:
-        text = Path(path).read_text(encoding="utf-8", errors="replace")
-    except OSError as exc:
-        raise GCodeError(str(path), 0, f"cannot read the tool table: {exc.strerror or exc}") from None
+        text = read_input_bytes(path, "tool table").decode("utf-8", errors="replace")
+    except InputFileError as exc:
+        raise GCodeError(str(path), 0, exc.reason) from None
     table: dict[int, float] = {}
     for n, raw in enumerate(text.splitlines(), start=1):
         code = raw.split(";", 1)[0].strip()
