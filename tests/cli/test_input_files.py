@@ -7,7 +7,6 @@ import os
 from dataclasses import dataclass
 
 import pytest
-
 from cnc_base import files
 
 pytestmark = pytest.mark.timeout(60)  # a FIFO read would block: the timeout fails the test instead

@@ -33,6 +33,7 @@ from pathlib import Path
 
 import yaml
 from cnc_base import exits
+from cnc_base.files import add_input_limit_argument
 from cnc_base.timing import GRAPH_MODES, LOCKSTEP, REALTIME, REPLAY_MODES
 
 from cnc_analysis.cli.option_checks import check_number, check_run_options
@@ -59,7 +60,6 @@ from cnc_bringup.graph import ANALYSIS, INTERPOLATOR, REPLAY, graph_nodes
 from cnc_interp.node.realtime import DEFAULT_MAX_LATE_FRACTION, realtime_verdict
 from cnc_interp.runspec import RunSpec
 from cnc_ros import contract as c
-from cnc_base.files import add_input_limit_argument
 from cnc_ros.parent_watch import PARENT_ENV
 
 from .domain import free_domain

@@ -22,6 +22,8 @@ import sys
 import warnings
 from pathlib import Path
 
+from cnc_base.files import add_input_limit_argument
+
 from cnc_analysis.advice.advisor import advise_points, advise_result
 from cnc_analysis.cli.offline import resolve_bag
 from cnc_analysis.cli.option_checks import check_run_options
@@ -29,7 +31,6 @@ from cnc_analysis.cli.run_args import add_run_arguments, fail, machine_from_args
 from cnc_analysis.io.bags import result_from_bag
 from cnc_analysis.io.measured import read_points
 from cnc_analysis.simulation.batch import simulate_spec
-from cnc_base.files import add_input_limit_argument
 from cnc_interp.program.geometry import MM, MM_PER_MIN
 
 

@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 from cnc_base import exits
+from cnc_base.files import add_input_limit_argument, read_input_bytes
 from cnc_base.jsonfmt import json_default
 from cnc_base.units import UM
 
@@ -49,8 +50,6 @@ from cnc_analysis.metrics.iso230 import fit_circle, hysteresis
 from cnc_analysis.metrics.run_summary import GraphSummary, RunSummary
 from cnc_analysis.metrics.summary import circle_samples, format_summary, summarize
 from cnc_interp.program.geometry import MM
-from cnc_base.files import read_input_bytes
-from cnc_base.files import add_input_limit_argument
 from cnc_ros import contract as c
 
 MEASURED_SUFFIXES = (".csv", ".txt", ".igs", ".iges")

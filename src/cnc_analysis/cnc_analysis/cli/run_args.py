@@ -11,6 +11,7 @@ import warnings
 from pathlib import Path
 
 from cnc_base import exits
+from cnc_base.files import add_input_limit_argument
 from cnc_base.jsonfmt import json_default
 from cnc_base.timing import BATCH
 
@@ -27,7 +28,6 @@ from cnc_interp.planner import MODES as PLANNER_MODES
 from cnc_interp.planner import PlannerConfig
 from cnc_interp.planner.modes import modes_help
 from cnc_interp.rs274.reader import parse_defines
-from cnc_base.files import add_input_limit_argument
 from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
 

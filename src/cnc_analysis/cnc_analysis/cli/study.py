@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 from cnc_base import exits
+from cnc_base.files import add_input_limit_argument
 
 from cnc_analysis.cli.option_checks import check_run_options
 from cnc_analysis.io.outdir import check_out_dir, make_out_dir
@@ -27,7 +28,6 @@ from cnc_axis_drive.cross_coupling import CrossCouplingParams
 from cnc_interp.drawing.options import add_dxf_arguments, dxf_options_from_args, is_dxf
 from cnc_interp.planner.modes import MODES, REGISTRY, modes_help
 from cnc_interp.rs274.reader import read_program
-from cnc_base.files import add_input_limit_argument
 from cnc_interp.runspec import ProgramSource
 
 _CSV_SETTINGS = ("ks_x_per_s", "ks_y_per_s", "kpy_over_kpx", "feed_mm_min", "ts_ms", "kcc", "min_damping", "status")

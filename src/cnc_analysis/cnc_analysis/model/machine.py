@@ -16,10 +16,11 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+from cnc_base.files import check_input
+
 from cnc_analysis.model.machine_file import machine_section, read_yaml_file, ros_parameters
 from cnc_axis_drive.params import DriveParams, axis_params
 from cnc_interp.planner import MachineLimits
-from cnc_base.files import check_input
 from cnc_interp.program.geometry import AXES
 
 

@@ -30,9 +30,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from cnc_base.files import InputFileError, check_input
 
 from cnc_interp.curves.biarcs import fit_biarcs, tangent_from_derivative
-from cnc_base.files import InputFileError, check_input
 from cnc_interp.curves.edges import TWO_PI, Edge
 
 #: Entities shorter than this [mm] are zero-length (1 nm, as the G-code reader's moves).

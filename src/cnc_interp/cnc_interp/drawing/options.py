@@ -16,10 +16,10 @@ import warnings
 from pathlib import Path
 
 from cnc_base import exits
+from cnc_base.files import add_input_limit_argument
 from cnc_base.units import M_TO_MM, shop_units
 
 from cnc_interp.drawing.contours import CutOptions
-from cnc_base.files import add_input_limit_argument
 from cnc_interp.drawing.to_gcode import DxfOptions, dxf_to_gcode
 
 # field: (flag, node parameter, type, default, help); lengths in mm on the command line

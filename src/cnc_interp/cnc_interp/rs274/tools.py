@@ -8,6 +8,7 @@ import re
 from pathlib import Path
 
 from cnc_base.files import InputFileError, read_input_bytes
+
 from cnc_interp.rs274.errors import GCodeError
 
 _WORD_RE = re.compile(r"([A-Za-z])\s*([+-]?(?:\d+\.?\d*|\.\d+))")
