@@ -9,6 +9,8 @@ status  name                meaning
 1       ``FAILED``          a node failed or stalled; the run dir says which
 2       ``USAGE``           bad input (file, line, option named); nothing ran
 4       ``NOT_KEPT``        a realtime run missed ``--max-late-fraction``
+5       ``NO_MOTION``       the run completed but its setpoints did not cut the
+                            program (nothing moved): its figures mean nothing
 130     ``INTERRUPTED``     Ctrl-C before or after the run; what exists is complete
 ======  ==================  ===================================================
 
@@ -36,4 +38,5 @@ USAGE = 2
 INCOMPLETE = 3
 STALLED = 4
 NOT_KEPT = 4
+NO_MOTION = 5
 INTERRUPTED = 130

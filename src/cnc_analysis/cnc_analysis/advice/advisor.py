@@ -41,6 +41,7 @@ import numpy as np
 from cnc_analysis.metrics.circle import circle_figures
 from cnc_analysis.metrics.iso230 import circle_metrics
 from cnc_analysis.metrics.predict import steady_circle
+from cnc_analysis.metrics.sanity import circle_support_problem
 from cnc_analysis.metrics.stability import UnstableSettingError, check_machine
 from cnc_analysis.metrics.summary import circle_samples
 from cnc_analysis.model.machine import Machine
@@ -119,6 +120,9 @@ def estimate_from_points(points, *, center, radius_m: float, feed_m_s: float, cc
         raise ValueError(f"known_axis must be 'x' or 'y', got {known_axis!r}")
     if not (math.isfinite(known_ks_per_s) and known_ks_per_s > 0):
         raise ValueError(f"known_ks_per_s [1/s] must be > 0, got {known_ks_per_s!r}")
+    why = circle_support_problem(points, center, radius_m)
+    if why is not None:
+        raise ValueError(f"no advice from these points: {why}")
     cm = circle_metrics(np.asarray(points, dtype=float), radius_m, center)
     b2 = cm.ellipse_amplitude_m * math.sin(math.radians(2 * cm.ellipse_orientation_deg))
     sg = 1.0 if ccw else -1.0

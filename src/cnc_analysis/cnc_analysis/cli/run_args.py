@@ -18,6 +18,7 @@ from cnc_base.timing import BATCH
 from cnc_analysis.cli.option_checks import check_run_options
 from cnc_analysis.io.bag_writer import write_result_bag
 from cnc_analysis.io.outdir import make_new_dir, refuse_existing
+from cnc_analysis.metrics.sanity import fault_problem, motion_problem
 from cnc_analysis.metrics.summary import format_summary, summarize
 from cnc_analysis.model.machine import load_machine
 from cnc_analysis.simulation.batch import simulate_spec
@@ -229,6 +230,9 @@ def batch_main(argv=None) -> int:
         return fail("cnc-batch", exc)
     s = summarize(result)
     print(format_summary(s))
+    fault, still = fault_problem(result), motion_problem(result)
+    if fault:
+        print(f"cnc-batch: warning: {fault}", file=sys.stderr)
     if args.out is not None:
         try:
             make_new_dir(args.out)
@@ -244,6 +248,9 @@ def batch_main(argv=None) -> int:
 
             art = write_run_artifacts(result, s, args.out)
             print(f"wrote {len(art['plots'])} plots into {args.out / 'plots'} and {art['report']}")
+    if still:
+        print(f"cnc-batch: error: {still}", file=sys.stderr)
+        return exits.NO_MOTION
     return 0
 
 

@@ -239,6 +239,9 @@ def main(argv=None) -> int:
     for r in study.rows:
         if r["status"] == "unstable":
             print(f"refused: {r['message']}")
+        elif r["status"] in ("faulted", "no motion"):
+            vals = ", ".join(f"{n} = {r[n]:g}" for n in study.names)
+            print(f"not a result ({vals}): {r['message']}")
     print(study.best_text())
     if args.out is not None:
         try:

@@ -37,6 +37,7 @@ import numpy as np
 from numba import njit, prange
 
 from cnc_analysis.metrics.circle import circle_figures
+from cnc_analysis.metrics.sanity import fault_problem, motion_problem
 from cnc_analysis.metrics.stability import UnstableSettingError, check_machine
 from cnc_analysis.model.machine import AXES, Machine
 from cnc_analysis.model.result import AxisResult, SimResult
@@ -266,8 +267,13 @@ def run_study(machine: Machine, sweeps: dict, *, diameter_mm: float = 44.0, feed
     results = simulate_many([c[1] for c in run_cfg], [c[2].machine for c in run_cfg],
                             [c[2].cross_coupling for c in run_cfg], chunk=chunk, progress=progress)
     for j, res in results:
-        rows[run_cfg[j][0]].update(circle_figures(res))
-    ok = [r for r in rows if r["status"] != "unstable" and math.isfinite(r.get(objective, math.nan))]
+        row = rows[run_cfg[j][0]]
+        row.update(circle_figures(res))
+        why = fault_problem(res) or motion_problem(res)
+        if why is not None:  # figures without physical meaning: never the best setting
+            row["status"] = "faulted" if row["fault"] else "no motion"
+            row["message"] = why
+    ok = [r for r in rows if r["status"] in ("ok", "badly damped") and math.isfinite(r.get(objective, math.nan))]
     best = min(ok, key=lambda r: r[objective]) if ok else None
     return StudyResult(names, rows, objective, best,
                        {"machine": machine.name, "diameter_mm": diameter_mm, "ccw": ccw, "ts_rule": ts_rule})
