@@ -1,4 +1,5 @@
-"""Files users hand in, checked before a byte is read.
+"""Files users hand in, checked before a byte is read; files commands write,
+complete or absent.
 
 A command reads only a regular file of at most a documented size: a device
 (``/dev/zero`` grows without end, ``/dev/urandom`` never ends), a FIFO
@@ -18,6 +19,12 @@ tool table      4 MB      thousands of tools fit in 100 kB
 run summary     64 MB     ``summary.json`` of the largest runs is a few MB
 ==============  ========  ======================================================
 
+Every file a command writes goes through :func:`write_atomic` or
+:func:`atomic_output`: written under a temporary name in the same directory,
+flushed to disk, then renamed over its name, so that a full disk or another
+write error leaves the file complete or absent, never cut short; the error is
+one :class:`OutputFileError` line naming the file.
+
 ``--max-input-mb N`` on every command (or ``CNC_MAX_INPUT_MB=N`` in the
 environment, which the nodes a command starts inherit) raises every limit
 to N MB.
@@ -26,9 +33,11 @@ to N MB.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import stat
+import sys
 from pathlib import Path
 
 MB = 1024 * 1024
@@ -128,3 +137,74 @@ def add_input_limit_argument(ap: argparse.ArgumentParser) -> None:
     ap.add_argument(OPTION, action=_SetInputLimit, default=None, metavar="MB",
                     help="raise the size limit of every file read to this many MB (defaults per kind of file: "
                          "G-code 256, DXF 256, point cloud 256, machine file 1, tool table 4)")
+
+
+class OutputFileError(OSError):
+    """A file that could not be written whole (nothing is left under its name)."""
+
+    def __init__(self, path, what: str, reason: str):
+        self.path, self.what, self.reason = str(path), what, reason
+        super().__init__(f"cannot write the {what} {path}: {reason}")
+
+
+def _tmp_name(path: Path) -> Path:
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | Path, what: str = "file"):
+    """A temporary path beside ``path`` to write to (a plot's ``savefig``, a CSV);
+    renamed to ``path`` when the block ends without an error, removed otherwise.
+    An OSError (a full disk) becomes an :class:`OutputFileError` naming ``path``."""
+    path = Path(path)
+    tmp = _tmp_name(path)
+    try:
+        yield tmp
+        with open(tmp, "rb+") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        if isinstance(exc, OutputFileError):
+            raise
+        raise OutputFileError(path, what, exc.strerror or str(exc)) from None
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+
+
+def write_atomic(path: str | Path, data: str | bytes, what: str = "file") -> Path:
+    """Write ``data`` (text as UTF-8) to ``path``, complete or not at all."""
+    raw = data.encode("utf-8") if isinstance(data, str) else bytes(data)
+    with atomic_output(path, what) as tmp:
+        with open(tmp, "wb") as f:
+            f.write(raw)
+    return Path(path)
+
+
+def guard_stdout(prog: str):
+    """Decorate a command's ``main``: standard output that cannot be written
+    (``> /dev/full``, a closed pipe) ends the command with one line on
+    standard error and exit status 1, not a traceback at exit."""
+    import functools
+
+    def wrap(main):
+        @functools.wraps(main)
+        def guarded(*args, **kwargs):
+            try:
+                rc = main(*args, **kwargs)
+                sys.stdout.flush()
+                return rc
+            except OSError as exc:
+                if isinstance(exc, OutputFileError):
+                    raise
+                try:
+                    sys.stdout = open(os.devnull, "w")  # nothing more to flush at exit
+                    print(f"{prog}: error: cannot write the standard output: {exc.strerror or exc}", file=sys.stderr)
+                except OSError:
+                    pass
+                return 1
+        return guarded
+    return wrap

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import yaml
 from cnc_base import exits
-from cnc_base.files import add_input_limit_argument
+from cnc_base.files import add_input_limit_argument, guard_stdout, write_atomic
 from cnc_base.timing import GRAPH_MODES, LOCKSTEP, REALTIME, REPLAY_MODES
 
 from cnc_analysis.cli.option_checks import check_number, check_run_options
@@ -243,6 +243,7 @@ def prepare(args):
     return machine, spec, cc
 
 
+@guard_stdout("cnc-sim")
 def main(argv=None) -> int:
     args = parse_args(argv)
     try:
@@ -296,9 +297,9 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
         return exits.USAGE
     (run_dir / "logs").mkdir()
     params_file = run_dir / "machine.yaml"
-    params_file.write_text(machine_yaml(machine, cc))
+    write_atomic(params_file, machine_yaml(machine, cc), "machine file")
     spec = spec.replace(run_id=c.new_run_id())  # every message of this run carries it
-    (run_dir / "run_info.json").write_text(spec.to_json(indent=2))
+    write_atomic(run_dir / "run_info.json", spec.to_json(indent=2), "run spec")
     it = spec.interpolator
 
     env = dict(os.environ)
@@ -493,6 +494,7 @@ def _report_partial(run_dir: Path) -> None:
         print(f"cnc-sim: no bag was written to {bag} (stopped before the recording started)", file=sys.stderr)
 
 
+@guard_stdout("cnc-replay")
 def replay_main(argv=None) -> int:
     """``cnc-replay``: the setpoints of a recorded bag into drives with other
     parameters; a new bag, summary and report, as cnc-sim writes them."""

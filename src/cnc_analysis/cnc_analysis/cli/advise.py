@@ -22,7 +22,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from cnc_base.files import add_input_limit_argument
+from cnc_base.files import add_input_limit_argument, guard_stdout
 
 from cnc_analysis.advice.advisor import advise_points, advise_result
 from cnc_analysis.cli.offline import resolve_bag
@@ -34,6 +34,7 @@ from cnc_analysis.simulation.batch import simulate_spec
 from cnc_interp.program.geometry import MM, MM_PER_MIN
 
 
+@guard_stdout("cnc-advise")
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="cnc-advise", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)

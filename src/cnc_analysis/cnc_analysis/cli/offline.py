@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 from cnc_base import exits
-from cnc_base.files import add_input_limit_argument, read_input_bytes
+from cnc_base.files import add_input_limit_argument, guard_stdout, read_input_bytes, write_atomic
 from cnc_base.jsonfmt import json_default
 from cnc_base.units import UM
 
@@ -219,6 +219,7 @@ def _check_against(run: OfflineRun) -> list[str]:
     return lines
 
 
+@guard_stdout("cnc-analyze")
 def analyze_main(argv=None) -> int:
     ap = argparse.ArgumentParser(
         prog="cnc-analyze",
@@ -247,7 +248,8 @@ def analyze_main(argv=None) -> int:
             make_new_dir(args.out)
         except ValueError as exc:
             return fail("cnc-analyze", exc)
-        (args.out / "summary.json").write_text(json.dumps(run.summary.to_dict(), indent=2, default=json_default))
+        write_atomic(args.out / "summary.json", json.dumps(run.summary.to_dict(), indent=2, default=json_default),
+                     "summary")
         print(f"\nwrote {args.out / 'summary.json'}")
         if not args.no_plots:
             from cnc_analysis.presentation.report import write_run_artifacts  # matplotlib only when plots are drawn
@@ -520,6 +522,7 @@ def _default_labels(a: Path, b: Path) -> tuple[str, str]:
     return (f"{la} (A)", f"{lb} (B)") if la == lb else (la, lb)
 
 
+@guard_stdout("cnc-compare")
 def compare_main(argv=None) -> int:
     ap = argparse.ArgumentParser(
         prog="cnc-compare",
@@ -590,7 +593,7 @@ def compare_main(argv=None) -> int:
         else:
             no = [s.label for s in (a, b) if s.pts is None]
             print(f"\nno radial plot: {', '.join(no)} has no test circle")
-        (args.out / "comparison.json").write_text(json.dumps(cmp, indent=2, default=json_default))
+        write_atomic(args.out / "comparison.json", json.dumps(cmp, indent=2, default=json_default), "comparison")
         print(f"wrote {args.out / 'comparison.json'}")
     return 0
 

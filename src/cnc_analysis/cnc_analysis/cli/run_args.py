@@ -11,13 +11,13 @@ import warnings
 from pathlib import Path
 
 from cnc_base import exits
-from cnc_base.files import add_input_limit_argument
+from cnc_base.files import add_input_limit_argument, guard_stdout, write_atomic
 from cnc_base.jsonfmt import json_default
 from cnc_base.timing import BATCH
 
 from cnc_analysis.cli.option_checks import check_run_options
 from cnc_analysis.io.bag_writer import write_result_bag
-from cnc_analysis.io.outdir import make_new_dir, refuse_existing
+from cnc_analysis.io.outdir import make_new_dir, refuse_existing, write_failed
 from cnc_analysis.metrics.sanity import fault_problem, motion_problem
 from cnc_analysis.metrics.summary import format_summary, summarize
 from cnc_analysis.model.machine import load_machine
@@ -206,6 +206,21 @@ def warnings_as_lines(prog: str):
         yield
 
 
+def write_outputs(args, spec, result, s) -> None:
+    """cnc-batch's files in ``args.out``, each complete or absent."""
+    write_atomic(args.out / "summary.json", json.dumps(s.to_dict(), indent=2, default=json_default), "summary")
+    print(f"\nwrote {args.out / 'summary.json'}")
+    if args.bag:
+        bag = write_result_bag(result, spec.replace(mode=BATCH), args.out / "bag")
+        print(f"wrote {bag}")
+    if not args.no_plots:
+        from cnc_analysis.presentation.report import write_run_artifacts  # keeps matplotlib out of this import
+
+        art = write_run_artifacts(result, s, args.out)
+        print(f"wrote {len(art['plots'])} plots into {args.out / 'plots'} and {art['report']}")
+
+
+@guard_stdout("cnc-batch")
 def batch_main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="cnc-batch", description=__doc__)
     add_input_limit_argument(ap)
@@ -238,16 +253,10 @@ def batch_main(argv=None) -> int:
             make_new_dir(args.out)
         except ValueError as exc:
             return fail("cnc-batch", exc)
-        (args.out / "summary.json").write_text(json.dumps(s.to_dict(), indent=2, default=json_default))
-        print(f"\nwrote {args.out / 'summary.json'}")
-        if args.bag:
-            bag = write_result_bag(result, spec.replace(mode=BATCH), args.out / "bag")
-            print(f"wrote {bag}")
-        if not args.no_plots:
-            from cnc_analysis.presentation.report import write_run_artifacts  # keeps matplotlib out of this import
-
-            art = write_run_artifacts(result, s, args.out)
-            print(f"wrote {len(art['plots'])} plots into {args.out / 'plots'} and {art['report']}")
+        try:
+            write_outputs(args, spec, result, s)
+        except OSError as exc:  # a full disk: what is written is complete, the rest absent
+            return write_failed("cnc-batch", exc, args.out)
     if still:
         print(f"cnc-batch: error: {still}", file=sys.stderr)
         return exits.NO_MOTION

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 from cnc_base import exits
-from cnc_base.files import add_input_limit_argument
+from cnc_base.files import add_input_limit_argument, atomic_output, guard_stdout
 
 from cnc_analysis.cli.option_checks import check_run_options
-from cnc_analysis.io.outdir import check_out_dir, make_out_dir
+from cnc_analysis.io.outdir import check_out_dir, make_out_dir, write_failed
 from cnc_analysis.model.machine import load_machine
 from cnc_analysis.presentation.progress import progress
 from cnc_analysis.presentation.study_plot import plot_study
@@ -37,7 +37,7 @@ def write_csv(study: StudyResult, path: Path) -> None:
     """One row per configuration; lengths in micrometres (``_um`` columns)."""
     cols = list(study.names) + [c for c in _CSV_SETTINGS if c not in study.names]
     mcols = list(METRICS) + ["ellipse_orientation_deg", "saturated_samples", "fault"]
-    with open(path, "w", newline="") as fh:
+    with atomic_output(path, "table") as tmp, open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(cols + [m[:-2] + "_um" if m.endswith("_m") else m for m in mcols])
         for r in study.rows:
@@ -168,6 +168,7 @@ def program_for_feed(args):
     return make
 
 
+@guard_stdout("cnc-study")
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="cnc-study", description="Sweep one or two parameters over circle tests "
                                  "(batch simulation, all cores); writes study.csv and study.png, names the best setting.")
@@ -206,7 +207,7 @@ def main(argv=None) -> int:
             print(format_paper_table(rows))
             if args.out is not None:
                 make_out_dir(args.out)
-                with open(args.out / "paper_study.csv", "w", newline="") as fh:
+                with atomic_output(args.out / "paper_study.csv", "table") as tmp, open(tmp, "w", newline="") as fh:
                     keys = ["machine", "kpy_ratio", "ks_x_per_s", "ks_y_per_s", *METRICS, "ellipse_orientation_deg",
                             "paper_x_um", "paper_y_um"]
                     w = csv.DictWriter(fh, keys, extrasaction="ignore")
@@ -249,8 +250,12 @@ def main(argv=None) -> int:
         except ValueError as exc:
             print(f"cnc-study: error: {exc}", file=sys.stderr)
             return exits.USAGE
-        write_csv(study, args.out / "study.csv")
-        plot_study(study).savefig(args.out / "study.png", dpi=120)
+        try:
+            write_csv(study, args.out / "study.csv")
+            with atomic_output(args.out / "study.png", "plot") as tmp:
+                plot_study(study).savefig(tmp, dpi=120, format="png")
+        except OSError as exc:  # a full disk: what is written is complete, the rest absent
+            return write_failed("cnc-study", exc, args.out)
         print(f"wrote {args.out / 'study.csv'} and {args.out / 'study.png'}")
     return 0
 
@@ -279,11 +284,12 @@ def planner_study_main(args) -> int:
               f"{r['worst_corner_m'] * 1e6:19.1f}{r['worst_overburn']:10.2f}  {'*' if r['pareto'] else ''}")
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
-        with open(args.out / "planner_study.csv", "w", newline="") as fh:
+        with atomic_output(args.out / "planner_study.csv", "table") as tmp, open(tmp, "w", newline="") as fh:
             w = csv.DictWriter(fh, names + ["cycle_s", "max_contour_error_m", "worst_corner_m", "worst_overburn", "pareto"])
             w.writeheader()
             w.writerows(rows)
-        plot_pareto(rows, names).savefig(args.out / "planner_study.png", dpi=120)
+        with atomic_output(args.out / "planner_study.png", "plot") as tmp:
+            plot_pareto(rows, names).savefig(tmp, dpi=120, format="png")
         print(f"wrote {args.out / 'planner_study.csv'} and {args.out / 'planner_study.png'}")
     return 0
 

@@ -28,6 +28,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
+from cnc_base.files import write_atomic
 
 from cnc_analysis.metrics.iso230 import CircleMetrics, circle_metrics, fit_circle, radial_profile
 from cnc_analysis.metrics.summary import circle_samples
@@ -131,7 +132,7 @@ def write_csv_points(path, pts_mm) -> None:
     digits; for tests and exports)."""
     p = np.asarray(pts_mm, dtype=float).reshape(-1, 2)
     lines = ["x,y"] + [f"{x:.12g},{y:.12g}" for x, y in p]
-    Path(path).write_text("\n".join(lines) + "\n")
+    write_atomic(path, "\n".join(lines) + "\n", "point cloud")
 
 
 # ----------------------------------------------------------------------------
@@ -441,7 +442,7 @@ def write_iges_points(path, pts_mm, *, units: str = "mm", z_mm: float = 0.0) -> 
         out += [f"{l:<72}{sec}{j:>7}" for j, l in enumerate(lines, start=1)]
     t = f"S{len(s_lines):>7}G{len(g_lines):>7}D{len(d_lines):>7}P{len(p_lines):>7}"
     out.append(f"{t:<72}T{1:>7}")
-    Path(path).write_text("\n".join(out) + "\n")
+    write_atomic(path, "\n".join(out) + "\n", "point cloud")
 
 
 def read_points(path) -> np.ndarray:

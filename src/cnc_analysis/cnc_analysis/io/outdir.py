@@ -14,8 +14,11 @@ disk) likewise.
 from __future__ import annotations
 
 import os
+import sys
 import tempfile
 from pathlib import Path
+
+from cnc_base import exits
 
 
 def _nearest_existing(p: Path) -> Path:
@@ -66,3 +69,11 @@ make_out_dir = make_new_dir
 
 def _why(exc: OSError) -> str:
     return os.strerror(exc.errno) if exc.errno else str(exc)
+
+
+def write_failed(prog: str, exc: OSError, out: Path) -> int:
+    """One line for a write error (a full disk): the file, the reason, what is kept."""
+    kept = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file() and not p.name.startswith("."))
+    print(f"{prog}: error: {exc}; kept in {out}: {', '.join(kept) if kept else 'nothing'} "
+          "(each file complete)", file=sys.stderr)
+    return exits.FAILED

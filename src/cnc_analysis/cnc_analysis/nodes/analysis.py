@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 from cnc_base import exits
+from cnc_base.files import write_atomic
 from cnc_base.timing import LOCKSTEP
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
@@ -469,7 +470,7 @@ class AnalysisNode(Node):
                 self.samples.n, n_ok, self.received, self.duplicates, self.out_of_range, self.program_end,
                 self.bag.path, interrupted, run_id=self.run_id, stalled=self.stalled))
             text = json.dumps(summary.to_dict(), indent=2, default=c.json_default)
-            (self.out_dir / "summary.json").write_text(text)
+            write_atomic(self.out_dir / "summary.json", text, "summary")
             self.bag.write_string(c.TOPIC_SUMMARY, self._log_ns(c.TOPIC_SUMMARY, b"", self._now_ns()), c.dumps(summary))
             self.summary = summary
             if not interrupted:

@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from cnc_base.files import atomic_output
 from cnc_base.units import UM
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -115,7 +116,8 @@ def save_figure(fig: Figure, out_dir, stem: str, formats=FORMATS, dpi: int = DPI
     for fmt in formats:
         p = out / f"{stem}.{fmt}"
         meta = {"Date": None} if fmt == "svg" else {}
-        fig.savefig(p, format=fmt, dpi=dpi, metadata=meta)
+        with atomic_output(p, "plot") as tmp:  # a full disk leaves no half-written picture
+            fig.savefig(tmp, format=fmt, dpi=dpi, metadata=meta)
         paths[fmt] = p
     return paths
 

@@ -25,6 +25,7 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 import scipy
+from cnc_base.files import write_atomic
 from cnc_base.jsonfmt import json_default
 from cnc_base.units import UM, fmt_um
 
@@ -413,5 +414,5 @@ def write_run_artifacts(result, summary: RunSummary, out_dir, pair=None, *, form
     page = render_html(result, summary, paths, pair_summary=pair_summary, interpolator=interp,
                        hysteresis_m=hyst, now=now, advice=advice, motion=motion)
     rp = out / "report.html"
-    rp.write_text(page, encoding="utf-8")
+    write_atomic(rp, page, "report")
     return {"plots": paths, "report": rp}

@@ -16,7 +16,7 @@ import warnings
 from pathlib import Path
 
 from cnc_base import exits
-from cnc_base.files import add_input_limit_argument
+from cnc_base.files import add_input_limit_argument, guard_stdout, write_atomic
 from cnc_base.units import M_TO_MM, shop_units
 
 from cnc_interp.drawing.contours import CutOptions
@@ -96,6 +96,7 @@ def node_parameters() -> dict:
     return out
 
 
+@guard_stdout("cnc-gcode")
 def gcode_main(argv=None) -> int:
     """``cnc-gcode``: write the G-code that a DXF drawing becomes."""
     ap = argparse.ArgumentParser(prog="cnc-gcode", description="Write the G-code a DXF drawing becomes: the same "
@@ -119,7 +120,7 @@ def gcode_main(argv=None) -> int:
     if args.out is None:
         sys.stdout.write(text)
     else:
-        args.out.write_text(text)
+        write_atomic(args.out, text, "G-code file")
         n = sum(1 for ln in text.splitlines() if ln.startswith(("G0 ", "G1 ", "G2 ", "G3 ")))
         print(f"wrote {args.out} ({n} moves)")
     return 0
