@@ -51,9 +51,10 @@ def test_an_existing_run_is_not_overwritten(tmp_path):
 
 
 def _node_calls(tree):
+    """The launch file's Node(...) calls: one, over graph_nodes() (the runner's list)."""
     for n in ast.walk(tree):
         if isinstance(n, ast.Call) and getattr(n.func, "id", None) == "Node":
-            yield {k.arg: k.value.value for k in n.keywords if isinstance(k.value, ast.Constant)}
+            yield {k.arg: ast.unparse(k.value) for k in n.keywords}
 
 
 def test_launch_file_starts_the_four_installed_nodes_after_resolving(monkeypatch):
@@ -62,16 +63,22 @@ def test_launch_file_starts_the_four_installed_nodes_after_resolving(monkeypatch
     monkeypatch.setenv("AMENT_PREFIX_PATH", sys.prefix)
     installed = Path(get_package_share_directory("cnc_bringup")) / "launch" / LAUNCH.name
     assert installed.read_text() == LAUNCH.read_text()
+    from cnc_bringup.graph import graph_nodes
+
     tree = ast.parse(LAUNCH.read_text())
-    nodes = list(_node_calls(tree))
-    assert sorted(n["name"] for n in nodes) == ["analysis", "interpolator", "x_drive", "y_drive"]
+    calls = list(_node_calls(tree))
+    # one Node(...) per entry of the graph's node list, as cnc-sim starts them
+    assert len(calls) == 1 and calls[0]["package"] == "n.package" and calls[0]["name"] == "n.name", calls
+    assert "for n in graph_nodes()" in LAUNCH.read_text()
+    nodes = graph_nodes()
+    assert sorted(n.name for n in nodes) == ["analysis", "interpolator", "x_drive", "y_drive"]
     for n in nodes:
-        exe = Path(get_package_prefix(n["package"])) / "lib" / n["package"] / n["executable"]
+        exe = Path(get_package_prefix(n.package)) / "lib" / n.package / n.executable
         assert exe.is_file() and os.access(exe, os.X_OK), exe
     # the nodes are built in the function that resolves the machine first (so a bad one fails the launch)
     fn = next(f for f in ast.walk(tree) if isinstance(f, ast.FunctionDef) and f.name == "_nodes")
     calls = [getattr(c.func, "id", None) for c in ast.walk(fn) if isinstance(c, ast.Call)]
-    assert {"machine_params_file", "out_dir", "valid_namespace"} <= set(calls) and calls.count("Node") == 4
+    assert {"machine_params_file", "out_dir", "valid_namespace", "graph_nodes", "Node"} <= set(calls)
     assert all(n.get("namespace") is None for n in nodes)  # not a constant: the launch argument
 
 
