@@ -79,7 +79,7 @@ def test_launch_file_starts_the_four_installed_nodes_after_resolving(monkeypatch
     fn = next(f for f in ast.walk(tree) if isinstance(f, ast.FunctionDef) and f.name == "_nodes")
     calls = [getattr(c.func, "id", None) for c in ast.walk(fn) if isinstance(c, ast.Call)]
     assert {"machine_params_file", "out_dir", "valid_namespace", "graph_nodes", "Node"} <= set(calls)
-    assert all(n.get("namespace") is None for n in nodes)  # not a constant: the launch argument
+    assert all(c["namespace"] == "ns" for c in _node_calls(tree))  # the launch argument, checked by valid_namespace
 
 
 def _launch(args, timeout_s=150.0):
