@@ -40,6 +40,8 @@ from cnc_analysis.cli.run_args import (
 )
 from cnc_analysis.io.bags import check_replayable, read_bag, result_from_bag
 from cnc_analysis.io.outdir import check_out_dir, make_new_dir
+from cnc_analysis.live.cli import HOST as LIVE_HOST
+from cnc_analysis.live.cli import add_live_arguments, check_live_arguments, live_node_parameters
 from cnc_analysis.metrics.stability import check_machine
 from cnc_analysis.metrics.run_summary import RunSummary, StallReport
 from cnc_analysis.metrics.summary import format_summary
@@ -83,7 +85,7 @@ class Proc:
 
 
 def node_commands(run_dir: Path, params_file: Path, spec: RunSpec, replay_bag: Path | None = None,
-                  namespace: str = "/") -> dict[str, list[str]]:
+                  namespace: str = "/", analysis_extra=()) -> dict[str, list[str]]:
     """The four processes of a run (the replay node in the interpolator's place),
     in the ROS ``namespace`` of the machine. The interpolator reads the run
     spec from ``run_dir/run_info.json``."""
@@ -92,7 +94,7 @@ def node_commands(run_dir: Path, params_file: Path, spec: RunSpec, replay_bag: P
           "-r", f"__ns:={namespace}"]
     window = str(spec.window)
     cmds = {"analysis": [py, "-m", "cnc_analysis.nodes.analysis", *ra, "-r", "__node:=analysis",
-                         "-p", f"out_dir:={run_dir}", "-p", f"window:={window}"]}
+                         "-p", f"out_dir:={run_dir}", "-p", f"window:={window}", *analysis_extra]}
     for ax in AXES:
         cmds[f"{ax}_drive"] = [py, "-m", "cnc_axis_drive.axis_drive_node", *ra, "-r", f"__node:={ax}_drive",
                                "-p", f"axis:={ax}", "-p", f"window:={window}"]
@@ -211,6 +213,7 @@ def parse_args(argv=None):
     ap.add_argument("--timeout", type=float, default=None, help="give up after this many seconds (default 120 + 20 x machine time)")
     ap.add_argument("--no-plots", action="store_true", help="do not write plots and the HTML report")
     ap.add_argument("--progress", choices=("auto", "on", "off"), default="auto", help="progress bar (auto: on a terminal)")
+    add_live_arguments(ap)
     return ap.parse_args(argv)
 
 
@@ -278,6 +281,7 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
             namespace = c.valid_namespace(getattr(args, "namespace", "/"))
         except ValueError as exc:
             raise ValueError(f"--namespace: {exc}") from None
+        live_port = check_live_arguments(args)
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
         run_dir = args.out or Path("runs") / f"{stamp}-{machine.name}"
         run_dir = make_new_dir(run_dir).resolve()
@@ -307,6 +311,9 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
     print(f"{prog}: {what} on {machine.name}, {it.n_samples} samples "
           f"({machine_s:.3f} s of machine time, Ts = {it.ts_ns / 1e3:.3f} us), {spec.mode}, "
           f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, output {run_dir}", flush=True)
+    if live_port is not None:
+        print(f"{prog}: live view on ws://{LIVE_HOST}:{live_port} (in Foxglove: Open connection > Foxglove "
+              f"WebSocket; layout share/cnc_bringup/foxglove/cnc.json)", flush=True)
 
     procs: list[Proc] = []
     interrupted = False
@@ -324,7 +331,8 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
     code = 0
     t0 = time.monotonic()
     try:
-        for name, cmd in node_commands(run_dir, params_file, spec, replay_bag, namespace).items():
+        for name, cmd in node_commands(run_dir, params_file, spec, replay_bag, namespace,
+                                       live_node_parameters(args, live_port)).items():
             log = run_dir / "logs" / f"{name}.log"
             fh = open(log, "w")
             popen = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env, start_new_session=True,
@@ -501,6 +509,7 @@ def replay_main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=None)
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--progress", choices=("auto", "on", "off"), default="auto")
+    add_live_arguments(ap)
     args = ap.parse_args(argv)
     try:
         check_run_options(args)  # --kpy-ratio, --kcc, --timeout, --window in the units typed, before any work

@@ -44,7 +44,7 @@ from cnc_interp.ros.main import run_node
 from cnc_interp.runspec import RunSpec
 
 from cnc_analysis.io.bags import (
-    FB_ENC, FB_LOAD, HAVE_ALL, SP_X, SP_Y, RUN_TOPICS, BagRecorder, RunSamples, bag_qos, graph_extra,
+    FB_CUR, FB_DAC, FB_ENC, FB_LOAD, HAVE_ALL, SP_X, SP_Y, RUN_TOPICS, BagRecorder, RunSamples, bag_qos, graph_extra,
     machine_from_params, result_from_samples,
 )
 from cnc_analysis.metrics.contour import contour_error, lag_window_m
@@ -61,6 +61,9 @@ PARAMS = {
     "end_timeout_s": (10.0, "after program end, give up waiting for missing samples after this long without progress [s]"),
     "exit_on_end": (True, "exit once the summary is written"),
     c.PARAM_RUN_ID: ("", c.RUN_ID_DESCRIPTION),
+    "live_port": (-1, "live view: serve the run to Foxglove on ws://127.0.0.1:<port> (0: a free port; -1: off)"),
+    "live_wait_s": (0.0, "live view: hold the run up to this long (at most 15 s) until a client subscribes [s]"),
+    "live_magnify": (1000.0, "live view: magnification of the contour error in the scene's table path"),
 }
 CHECKPOINT_S = 1.0  # the bag's metadata.yaml and file are brought up to date this often [s]
 # Once every sample is complete, the run waits this long at most for each
@@ -141,6 +144,16 @@ class AnalysisNode(Node):
         self.stream_t0: float | None = None  # when the watchdog first saw a setpoint
         self.summary: RunSummary | None = None
         self.next_checkpoint = time.monotonic() + CHECKPOINT_S
+        self.live = None  # the live view (cnc_analysis.live), with live_port >= 0
+        self._sp_recv: list[int] | None = None  # live, realtime: the setpoints' receive times (monotonic ns)
+        if int(self.get_parameter("live_port").value) >= 0:
+            from cnc_analysis.live.server import LiveView  # foxglove-sdk only with the live view
+
+            self.live = LiveView(int(self.get_parameter("live_port").value), self.get_namespace(),
+                                 float(self.get_parameter("live_wait_s").value),
+                                 float(self.get_parameter("live_magnify").value), log=self.get_logger().info)
+            self._sp_recv = []
+            self._recv_ns: np.ndarray | None = None
 
         dq, lq, lqs = c.data_qos(self.window), c.latched_qos(), c.latched_sub_qos()
         dqs = c.data_sub_qos(self.window)
@@ -202,6 +215,7 @@ class AnalysisNode(Node):
         tag = struct.pack("<I", len(rid) + 1) + rid  # header.frame_id == run_id, without its NUL
         hi = 12 + len(tag)
         inbox, record = self.inbox[topic], self._record
+        recv = self._sp_recv if topic == c.TOPIC_SETPOINT else None  # live view only
 
         def on_data(data: bytes):
             if self.finished:
@@ -210,6 +224,8 @@ class AnalysisNode(Node):
                 return self._ignore(topic, frame_id_of(data))
             record(topic, data)
             inbox.append(data)
+            if recv is not None:
+                recv.append(time.monotonic_ns())
             self.inbox_n += 1
             if self.inbox_n >= self.take_at and self.samples is not None:
                 self._take_inbox()
@@ -232,6 +248,8 @@ class AnalysisNode(Node):
             own = c.own_statuses(diag.status, self.get_namespace())
             if diag.status and not own:
                 return  # another machine's drive, on the same domain in another namespace
+            if self.live is not None and own:
+                self.live.diagnostics(self.t_machine_ns, own)
         else:
             d = json.loads(deserialize_message(data, String).data)
             if not c.of_run(d, self.run_id):
@@ -276,6 +294,11 @@ class AnalysisNode(Node):
         self.ce_block = max(self.block, min(CE_BLOCK, self.spec.window))
         self._run_ns = np.arange(RUN_MAX, dtype=np.int64) * self.ts_ns  # stamps of a run of samples, from its first
         self.outside = self.interp.program.outside_sign()
+        if self.live is not None:
+            self.live.set_run(self.interp.program, self.ts_ns, self.interp.segment, self.interp.path_s,
+                              self.spec.program.name)
+            if not self.lockstep:
+                self._recv_ns = np.zeros(self.samples.n, dtype=np.int64)
         self._take_inbox()
 
     def _take_inbox(self):
@@ -287,6 +310,8 @@ class AnalysisNode(Node):
             if queued:
                 bufs = queued[:]
                 queued.clear()  # the same list: the topic's callback holds it
+                if topic == c.TOPIC_SETPOINT and self._sp_recv is not None:
+                    self._note_arrivals(bufs)
                 self._store(topic, bufs)
         self.inbox_n = 0
         s = self.samples
@@ -296,6 +321,16 @@ class AnalysisNode(Node):
             bad = np.flatnonzero(s.have[lo:upto] != HAVE_ALL)
             self.complete_to = lo + int(bad[0]) if bad.size else upto
             self._advance(flush=False)
+
+    def _note_arrivals(self, bufs: list[bytes]):
+        """Live view, realtime: each setpoint's receive time by its k (for its arrival lateness)."""
+        recv, self._sp_recv[:] = self._sp_recv[: len(bufs)], self._sp_recv[len(bufs):]
+        if self._recv_ns is None:
+            return
+        for data, t in zip(bufs, recv):
+            k = header_stamp_ns(data) // self.ts_ns
+            if 0 <= k < self._recv_ns.size:
+                self._recv_ns[k] = t
 
     def _store(self, topic: str, bufs: list[bytes]):
         """Samples of one topic into :class:`RunSamples` (by their stamp's k).
@@ -335,6 +370,8 @@ class AnalysisNode(Node):
         hi = self.complete_to
         if (hi == self.ce_done and hi - 1 == self.acked) or self._lag_m() is None:
             return  # the drives' parameters (latched) come first: the segment rule needs them
+        if self.live is not None and not self.live.ready():
+            return  # live_wait_s: the run waits for a viewer (the interpolator a window ahead at most)
         end = hi == s.n
         if hi - 1 > self.acked and (flush or end or hi - 1 - self.acked >= self.block):
             self.acked = hi - 1
@@ -354,8 +391,22 @@ class AnalysisNode(Node):
             for data in self._ce_enc.pack_many(stamps, xyz):
                 publish(data)
                 record(c.TOPIC_CONTOUR_ERROR, data, t_ns)
+            if self.live is not None:
+                self._push_live(lo, hi, ce)
             self.ce_done = hi
         self._check_end()
+
+    def _push_live(self, lo: int, hi: int, ce: np.ndarray):
+        """The block's samples to the live view (copied; it never waits)."""
+        s = self.samples
+        fx, fy = s.fb["x"][lo:hi], s.fb["y"][lo:hi]
+        col = lambda j: np.column_stack([fx[:, j], fy[:, j]])  # noqa: E731
+        late = None
+        if self._recv_ns is not None:
+            late = self.live.arrival_lateness(np.arange(lo, hi), self._recv_ns[lo:hi])
+        self.live.set_lag(self._lag_m())
+        self.live.push(lo, s.sp[lo:hi, SP_X:SP_Y + 1], col(FB_ENC), col(FB_LOAD), col(FB_DAC), col(FB_CUR), ce,
+                       last=hi == s.n, late_ms=late)
 
     def _lag_m(self) -> float | None:
         """The contour error's look-back along the path (as the batch's), once
@@ -464,6 +515,9 @@ class AnalysisNode(Node):
             if not interrupted:
                 self.get_logger().info("summary:\n" + format_summary(summary))
         self.bag.close()
+        if self.live is not None:
+            self.live.finish(None if summary is None else json.loads(c.dumps(summary)),
+                             self.samples.n if self.samples is not None else 0, n_ok, interrupted)
         if summary is not None and not interrupted:
             self.pub_summary.publish(String(data=c.dumps(summary)))
             if summary.graph.gaps:
@@ -476,6 +530,9 @@ class AnalysisNode(Node):
 
     def close(self, interrupted: bool = False):
         self.finish(interrupted=interrupted)
+        if self.live is not None:
+            self.live.close()
+            self.live = None
 
     def profile_extra(self) -> dict:
         """For ``CNC_PROFILE_DIR`` (cnc_interp.ros.main): the bag writer thread's CPU seconds."""
