@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import struct
 import time
-import warnings
 
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
@@ -26,9 +25,8 @@ class FoxgloveClient:
         deadline = time.monotonic() + timeout_s
         while True:
             try:
-                with warnings.catch_warnings():  # websockets 17 prefers a with block; the tests close it
-                    warnings.simplefilter("ignore", DeprecationWarning)
-                    self.ws = connect(url, subprotocols=list(SUBPROTOCOLS), open_timeout=5, max_size=None)
+                self.ws = connect(url, subprotocols=list(SUBPROTOCOLS), open_timeout=5, max_size=None,
+                                  legacy=True)  # websockets 17: a connection used outside a with block
                 break
             except OSError:
                 if time.monotonic() > deadline:

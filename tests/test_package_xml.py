@@ -31,7 +31,8 @@ ROSDEP_KEY = {
     "shapely": "python3-shapely",
 }
 #: Python module -> the PyPI distribution requirements.txt pins (no rosdep key)
-PIP_ONLY = {"rosbags": "rosbags", "mcap": "mcap", "ezdxf": "ezdxf", "ruckig": "ruckig", "toppra": "toppra"}
+PIP_ONLY = {"rosbags": "rosbags", "mcap": "mcap", "ezdxf": "ezdxf", "ruckig": "ruckig", "toppra": "toppra",
+            "foxglove": "foxglove-sdk"}
 #: pip-only modules that only a reference for the tests and benches imports
 #: (module -> that reference module): never reached from the package's own code
 TEST_REFERENCES = {"toppra": "cnc_interp.planner.reference"}

@@ -22,7 +22,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- pip only (requirements.txt), no rosdep key: rosbags, mcap -->
+  <!-- pip only (requirements.txt), no rosdep key: rosbags, mcap, foxglove-sdk (the live view, module foxglove) -->
 
   <test_depend>python3-pytest</test_depend>
 
