@@ -225,3 +225,39 @@ def test_the_layout_is_installed_and_names_the_live_channels():
         return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
 
     assert sorted(leaves(layout["layout"])) == sorted(cfg)
+
+
+def test_cnc_analyze_live_plays_the_bag_through_the_same_channels(live_run):
+    out, _, _ = live_run
+    cmd = [sys.executable, "-c", "import sys; from cnc_analysis.cli.offline import analyze_main; "
+                                 "sys.exit(analyze_main(sys.argv[1:]))", str(out), "--live", "0", "--live-wait", "10"]
+    with started(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as p:
+        url = None
+        t_end = time.monotonic() + 60
+        while url is None and time.monotonic() < t_end:
+            line = p.stdout.readline()
+            if not line:
+                break
+            m = re.search(r"live view on (ws://127\.0\.0\.1:\d+)", line)
+            url = m.group(1) if m else None
+        assert url, p.stderr.read()[-2000:]
+        client = FoxgloveClient(url)
+        client.wait_for_topics([TOPICS["samples"], TOPICS["summary"]])
+        client.subscribe({TOPICS["samples"], TOPICS["summary"]})
+        while not client.closed and p.poll() is None and time.monotonic() < t_end + 60:
+            client.pump(0.5)
+        client.pump(1.0)
+        client.close()
+        rest, err = p.communicate(timeout=30)
+    assert p.returncode == 0, err[-2000:]
+    s = read_bag(out / "bag").samples
+    msgs = client.by_topic(TOPICS["samples"])
+    assert [m["k"] for _, m in msgs] == list(range(s.n))
+    ce_bag = _bag_contour_error(out / "bag", read_bag(out / "bag").spec.interpolator.ts_ns, s.n)
+    for _, m in msgs:
+        k = m["k"]
+        assert (m["x"]["table_m"], m["y"]["dac_v"]) == (s.fb["x"][k, FB_LOAD], s.fb["y"][k, FB_DAC])
+        ce = ce_bag[k]
+        assert (m["contour_error_um"] is None) if np.isnan(ce) else m["contour_error_um"] == ce * 1e6
+    (_, summ), = client.by_topic(TOPICS["summary"])
+    assert summ["n_samples"] == s.n and f"played {s.n} samples" in rest

@@ -225,9 +225,13 @@ def analyze_main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=None,
                     help="write summary.json, plots/ (PNG, SVG) and report.html into this new directory")
     ap.add_argument("--no-plots", action="store_true", help="with --out, write summary.json only")
+    from cnc_analysis.live.cli import add_live_arguments, check_live_arguments
+
+    add_live_arguments(ap)  # --live: the bag played to Foxglove at machine speed
     args = ap.parse_args(argv)
     try:
         refuse_existing(args.out)
+        live_port = check_live_arguments(args)
         run = analyze_bag(args.bag)
     except ValueError as exc:
         return fail("cnc-analyze", exc)
@@ -251,6 +255,21 @@ def analyze_main(argv=None) -> int:
 
             art = write_run_artifacts(run.result, run.summary, args.out)
             print(f"wrote {len(art['plots'])} plots into {args.out / 'plots'} and {art['report']}")
+    if live_port is not None:
+        from cnc_analysis.live.cli import HOST
+        from cnc_analysis.live.playback import play
+
+        print(f"\ncnc-analyze: live view on ws://{HOST}:{live_port}: playing the bag at machine speed "
+              f"(Ctrl-C stops it)", flush=True)
+        try:
+            n = play(run.result, json.loads(json.dumps(run.summary.to_dict(), default=json_default)), live_port,
+                     args.live_wait, args.live_magnify, log=lambda m: print(f"cnc-analyze: {m}", flush=True))
+        except KeyboardInterrupt:
+            print("\ncnc-analyze: live view stopped", file=sys.stderr)
+            return 130
+        except ValueError as exc:
+            return fail("cnc-analyze", exc)
+        print(f"cnc-analyze: played {n} samples")
     return 0
 
 
