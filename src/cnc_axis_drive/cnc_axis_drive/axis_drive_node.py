@@ -24,6 +24,8 @@ from typing import NamedTuple
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -150,7 +152,8 @@ class AxisDriveNode(Node):
         self.create_subscription(String, c.TOPIC_RUN_INFO, self._on_run_info, c.latched_sub_qos())
         self.create_subscription(JointState, c.TOPIC_SETPOINT, self._on_setpoint, c.data_sub_qos(window), raw=True)
         self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_sub_qos())
-        self.create_timer(DIAG_PERIOD_S, self._publish_diagnostics)
+        # the steady clock: 1 Hz of wall time whatever use_sim_time says (the stamps are ROS time)
+        self.create_timer(DIAG_PERIOD_S, self._publish_diagnostics, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
         self.other_enc: dict[int, float] = {}  # the other axis' encoder by sample (cross-coupling)
         self.segment = self.paths = None
         self.held: list[Setpoint] = []

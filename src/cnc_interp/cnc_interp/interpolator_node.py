@@ -40,6 +40,8 @@ import time
 
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -199,7 +201,9 @@ class InterpolatorNode(Node):
         self.frame_id = self.run_id  # every message of this run carries its id
         self._sp_enc = JointStateEncoder(["x", "y"], 2, 2, 0, frame_id=self.frame_id)
         self._clock_every = max(1, round(1_000_000 / self.ts_ns))  # /clock at about 1 kHz of machine time
-        self._start_timer = self.create_timer(0.05, self._try_start)
+        # the steady clock: with use_sim_time:=true a ROS-time timer would wait for the /clock that this
+        # node publishes only after it has started
+        self._start_timer = self.create_timer(0.05, self._try_start, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
         self._rt_thread: threading.Thread | None = None
         self._ack_event = threading.Event()  # realtime: an acknowledgement arrived
         self._rt_stop = threading.Event()

@@ -32,6 +32,8 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
@@ -171,7 +173,9 @@ class AnalysisNode(Node):
         if self.record_clock:
             self.create_subscription(Clock, c.TOPIC_CLOCK, raw(c.TOPIC_CLOCK), 100, raw=True)
         self.create_subscription(String, c.TOPIC_PROGRAM_END, raw(c.TOPIC_PROGRAM_END), lqs, raw=True)
-        self.create_timer(0.25, self._watchdog)
+        # the steady clock: with use_sim_time:=true a ROS-time timer would wait for /clock, which the
+        # interpolator publishes only once the run streams (and not at all in realtime mode)
+        self.create_timer(0.25, self._watchdog, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording to {self.bag.path}")
 
     # ------------------------------------------------------------ input
