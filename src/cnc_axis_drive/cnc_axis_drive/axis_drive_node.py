@@ -332,9 +332,13 @@ class AxisDriveNode(Node):
             )
 
     def _on_summary(self, msg: String):
-        if not c.of_run(json.loads(msg.data).get("graph") or {}, self.run_id):
+        d = json.loads(msg.data)
+        if not c.of_run(d.get("graph") or {}, self.run_id):
             return self._ignore(c.TOPIC_SUMMARY)
         if self.exit_on_end:
+            if d.get("interrupted"):
+                self.exit_code = 4  # the run ended early (the summary's "stalled" names the node that stopped)
+                self.get_logger().warning("the run ended early (see its summary); exiting")
             self.done = True
 
     # ------------------------------------------------------------ diagnostics

@@ -392,6 +392,10 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
             stop_all(procs)
     summary_path = run_dir / "summary.json"
     stalled = _stalled(summary_path) if rc == STALL_EXIT else None
+    if stalled and not stalled.timeout_s:  # a node that was stopped and said so (the interpolator)
+        print(f"{prog}: error: node {stalled.node} was stopped after sample {stalled.stalled_at_sample - 1}; the run "
+              f"was ended (summary of the complete samples in {summary_path}, see {run_dir / 'logs'})", file=sys.stderr)
+        return 1
     if stalled:
         print(f"{prog}: error: node {stalled.node} stalled: nothing past sample {stalled.stalled_at_sample} "
               f"from it for {stalled.timeout_s:g} s while the others were at {stalled.others_at_sample}; "

@@ -376,10 +376,32 @@ class InterpolatorNode(Node):
             self._ack_event.set()
 
     def _on_summary(self, msg: String):
-        if not c.of_run(json.loads(msg.data).get("graph") or {}, self.run_id):
+        d = json.loads(msg.data)
+        if not c.of_run(d.get("graph") or {}, self.run_id):
             return self._ignore(c.TOPIC_SUMMARY)
         if self.exit_on_end:
+            if d.get("interrupted"):
+                self.exit_code = 4  # the run ended early (the summary's "stalled" names the node that stopped)
+                self.get_logger().warning("the run ended early (see its summary); exiting")
             self.done = True
+
+    def close(self, interrupted: bool = False):
+        """Stopped before the end of the program (Ctrl-C, SIGTERM): say on
+        /cnc/program_end how many samples were sent, so that the analysis
+        ends the run with them at once and the drives end with it."""
+        if not interrupted or not self.started or self.ended:
+            return
+        self.stop_realtime()
+        self.ended = True
+        sent = int(self.next_k)
+        self.pub_end.publish(String(data=c.dumps({
+            "n_samples": self.n, "samples_sent": sent, "interrupted": True, "mode": self.mode,
+            "wall_s": time.monotonic() - self.t_wall0, "machine_s": sent * self.ts_ns * 1e-9,
+            "late_samples": 0, "max_late_s": 0.0, "run_id": self.run_id})))
+        from rclpy.duration import Duration
+
+        self.pub_end.wait_for_all_acked(Duration(seconds=2.0))  # before this node goes away
+        self.get_logger().info(f"stopped after {sent} of {self.n} samples")
 
     def stop_realtime(self):
         """Stop the realtime thread (on shutdown)."""

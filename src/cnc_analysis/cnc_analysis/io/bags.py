@@ -460,11 +460,15 @@ def result_from_samples(spec: RunSpec, machine: Machine, s: RunSamples, n_used: 
 
 
 def graph_extra(n: int, n_ok: int, received: dict, duplicates: dict, out_of_range: int, program_end: dict | None,
-                bag: Path, interrupted: bool, run_id: str = "", stalled: dict | None = None) -> GraphSummary:
+                bag: Path, interrupted: bool, run_id: str = "", stalled: dict | None = None,
+                sent: int | None = None) -> GraphSummary:
     """The graph's part of a run summary (live and offline alike): what
     arrived per topic, what is missing (gaps), duplicates, complete samples;
-    a realtime run's latency report comes in the interpolator's program end."""
-    missing = {t: int(n - v + duplicates[t]) for t, v in received.items()}
+    a realtime run's latency report comes in the interpolator's program end.
+    ``sent``: how many samples (0 .. sent - 1) the interpolator sent, when a
+    run ended before all ``n`` were (the gaps are counted among those)."""
+    expect = n if sent is None else max(0, min(n, int(sent)))
+    missing = {t: int(max(0, expect - v + duplicates[t])) for t, v in received.items()}
     return GraphSummary(
         received={t: int(v) for t, v in received.items()}, missing=missing,
         duplicates={t: int(v) for t, v in duplicates.items()}, out_of_range=int(out_of_range),

@@ -125,6 +125,7 @@ class AnalysisNode(Node):
         self.drive_next_sample: dict = {}  # per axis: the next sample its drive expects, from its diagnostics
         self.complete_since: float | None = None  # when every sample became complete (monotonic)
         self.program_end: dict | None = None
+        self.sent: int | None = None  # samples the interpolator sent, when it announced an early end
         self.unrecorded: list[tuple[str, bytes, int]] = []  # what came before the run info: its log time needs it
         self.lockstep = True
         self.t_machine_ns = 0  # lockstep: the latest sample time k Ts seen
@@ -263,6 +264,10 @@ class AnalysisNode(Node):
         self._record(topic, data)
         if topic == c.TOPIC_PROGRAM_END:
             self.program_end = d
+            if d.get("interrupted"):  # the interpolator was stopped: it says how many samples it sent
+                self.sent = int(d.get("samples_sent", 0))
+                self.get_logger().warning(f"the interpolator was stopped after {self.sent} of {d.get('n_samples')} "
+                                          "samples; ending the run with them")
             self._check_end()
         elif topic == c.TOPIC_DIAGNOSTICS:
             for st in own:
@@ -424,14 +429,18 @@ class AnalysisNode(Node):
     def _check_end(self):
         if self.finished or self.samples is None or self.program_end is None:
             return
-        if self.ce_done >= self.samples.n and all(ax in self.params for ax in AXES):
+        target = self.samples.n if self.sent is None else min(self.samples.n, self.sent)
+        if self.ce_done >= target and all(ax in self.params for ax in AXES):
             # every drive's own report must cover the last sample, so that a fault
             # event still in flight on /diagnostics is counted (graph == batch)
             if self.complete_since is None:
                 self.complete_since = time.monotonic()
-            reported = all(self.drive_next_sample.get(ax, 0) >= self.samples.n for ax in AXES)
+            reported = all(self.drive_next_sample.get(ax, 0) >= target for ax in AXES)
             if reported or time.monotonic() - self.complete_since > DRIVE_REPORT_GRACE_S:
-                self.finish()
+                if self.sent is None:
+                    self.finish()
+                else:
+                    self._ended_early()
 
     def _watchdog(self):
         if self.finished:
@@ -471,6 +480,16 @@ class AnalysisNode(Node):
             )
             self.finish()
 
+    def _ended_early(self):
+        """The interpolator announced that it was stopped after ``sent``
+        samples and every one of them is complete: the run ends at once, its
+        summary names the interpolator (as a stall with no timeout) and goes
+        out, so that the drives end too."""
+        self.stalled = {"node": "interpolator", "stalled_at_sample": int(self.sent),
+                        "others_at_sample": int(self.stored_to), "timeout_s": 0.0}
+        self.exit_code = 4
+        self.finish(interrupted=True)
+
     def _on_stall(self):
         """No sample has become complete for stall_timeout_s: the stream that
         stops first names the node (setpoints: the interpolator, feedback:
@@ -509,9 +528,12 @@ class AnalysisNode(Node):
         if self.samples is not None and n_ok >= 2 and all(ax in self.params for ax in AXES):
             machine = machine_from_params(self.params["x"], self.params["y"], self.machine_name)
             result = result_from_samples(self.spec, machine, self.samples, n_ok, self.fault_samples, self.cross_coupling)
+            # an interrupted run counts gaps among the samples that were sent: as many as the
+            # interpolator announced, else up to the highest one received
+            sent = self.sent if self.sent is not None else (self.stored_to if interrupted else None)
             summary = summarize(result, graph=graph_extra(
                 self.samples.n, n_ok, self.received, self.duplicates, self.out_of_range, self.program_end,
-                self.bag.path, interrupted, run_id=self.run_id, stalled=self.stalled))
+                self.bag.path, interrupted, run_id=self.run_id, stalled=self.stalled, sent=sent))
             text = json.dumps(summary.to_dict(), indent=2, default=c.json_default)
             (self.out_dir / "summary.json").write_text(text)
             self.bag.write_string(c.TOPIC_SUMMARY, self._log_ns(c.TOPIC_SUMMARY, b"", self._now_ns()), c.dumps(summary))
@@ -522,12 +544,21 @@ class AnalysisNode(Node):
         if self.live is not None:
             self.live.finish(None if summary is None else json.loads(c.dumps(summary)),
                              self.samples.n if self.samples is not None else 0, n_ok, interrupted)
-        if summary is not None and not interrupted:
+        if summary is not None:
+            # also when the run ended early: the drives and the interpolator (exit_on_end) end with it
             self.pub_summary.publish(String(data=c.dumps(summary)))
-            if summary.graph.gaps:
+            if summary.graph.gaps and not interrupted:
                 self.exit_code = 3
-        elif not interrupted:
-            self.exit_code = 3
+        else:
+            if not interrupted:
+                self.exit_code = 3
+            # no summary could be made (fewer than 2 complete samples): still tell the others the run is over
+            self.pub_summary.publish(String(data=c.dumps({"graph": {"run_id": self.run_id}, "interrupted": True,
+                                                          "stalled": self.stalled})))
+        if interrupted:
+            from rclpy.duration import Duration
+
+            self.pub_summary.wait_for_all_acked(Duration(seconds=2.0))  # before this node goes away
         self.linger_until = time.monotonic() + 3.0
         if interrupted:
             self.done = True

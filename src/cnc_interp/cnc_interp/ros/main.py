@@ -170,6 +170,7 @@ def run_node(factory, name: str, args=None) -> int:
         code = getattr(node, "exit_code", 0)
         if _STOP["signal"] is not None or not getattr(node, "done", True):
             stopped = True  # exit 0, as ros2/examples nodes do; the summary says "interrupted"
+            code = 0
     except (KeyboardInterrupt, ExternalShutdownException):
         crashed = False
         stopped = True

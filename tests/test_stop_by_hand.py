@@ -1,0 +1,107 @@
+"""Stopping one node of a hand-started graph (Ctrl-C on one ``ros2 run``):
+the others end within a few seconds with the documented exit codes
+(docs/ros.md, "Exit codes"), the analysis' summary says what happened, and
+an interrupted run counts gaps only among the samples that were sent."""
+
+import json
+import os
+import signal
+import time
+
+import pytest
+
+from byhand import graph, graph_commands, log_of, wait_all
+from cnc_interp.ros import contract as c
+from cnc_interp.runspec import RunSpec
+from rosutil import ros_context
+
+pytestmark = pytest.mark.timeout(300)
+
+# 20 mm circle at 0.2 ms: about 6,400 samples, several seconds of streaming
+LONG = ["--diameter", "20", "--feed", "3000", "--ts-rule", "fixed", "--ts", "0.2", "--settle", "0.05"]
+
+
+def _wait_for_ack(run_id: str, k_min: int, timeout_s: float = 90.0) -> int:
+    """Until the analysis has acknowledged sample ``k_min`` (its /cnc/analysis/ack)."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import UInt64
+
+    seen = [-1]
+    with ros_context() as ctx:
+        node = rclpy.create_node("stop_test_probe", context=ctx, enable_rosout=False, start_parameter_services=False)
+        node.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK,
+                                 lambda m: seen.__setitem__(0, max(seen[0], c.ack_sample(m.data, run_id) or -1)),
+                                 c.ack_qos())
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        t_end = time.monotonic() + timeout_s
+        while seen[0] < k_min and time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.05)
+        ex.shutdown()
+        node.destroy_node()
+    assert seen[0] >= k_min, "the run did not start"
+    return seen[0]
+
+
+def _stop_one(tmp_path, victim: str):
+    out = tmp_path / victim
+    cmds = graph_commands(out, LONG)
+    info = json.loads((out / "run_info.json").read_text())
+    with graph(cmds, out) as procs:
+        _wait_for_ack(info["run_id"], 500)
+        os.killpg(procs[victim].pid, signal.SIGINT)
+        t0 = time.monotonic()
+        codes = wait_all(procs, 30)
+        took = time.monotonic() - t0
+    logs = {n: log_of(out, n)[-1200:] for n in procs}
+    assert None not in codes.values(), logs
+    summary = json.loads((out / "summary.json").read_text())
+    info["n_samples"] = RunSpec.from_dict(info).interpolator.n_samples  # the whole program's
+    return codes, took, summary, info, logs
+
+
+def _gaps_among_sent(summary) -> tuple[int, int]:
+    """``(gaps, sent)``: the summary's gaps, and the highest count of any topic's messages received."""
+    g = summary["graph"]
+    return summary["gaps"], max(g["received"].values())
+
+
+def test_stopping_the_interpolator_ends_the_run_at_once(tmp_path):
+    codes, took, s, info, logs = _stop_one(tmp_path, "interpolator")
+    assert codes == {"interpolator": 0, "analysis": 4, "x_drive": 4, "y_drive": 4}, logs
+    assert took < 10, took  # announced on /cnc/program_end: no stall timeout to wait for
+    assert s["interrupted"] is True
+    st = s["stalled"]
+    sent = s["graph"]["program_end"]["samples_sent"]
+    assert st["node"] == "interpolator" and st["stalled_at_sample"] == sent and st["timeout_s"] == 0.0
+    n = info["n_samples"]
+    assert 500 < sent < n and s["graph"]["program_end"]["n_samples"] == n
+    # every sample sent arrived: no gaps, although n - sent samples were never sent
+    assert s["gaps"] == 0 and s["received"] == sent
+    assert s["graph"]["received"] == dict.fromkeys(s["graph"]["received"], sent)
+
+
+def test_stopping_a_drive_ends_the_others_with_a_summary_naming_it(tmp_path):
+    codes, took, s, info, logs = _stop_one(tmp_path, "x_drive")
+    assert codes == {"interpolator": 4, "analysis": 4, "x_drive": 0, "y_drive": 4}, logs
+    assert took < 20, took  # the analysis' stall timeout (5 s) and the shutdown
+    assert s["interrupted"] is True and s["stalled"]["node"] == "x_drive"
+    gaps, sent = _gaps_among_sent(s)
+    n = info["n_samples"]
+    window = info["window"]
+    # gaps only among what was sent: the x feedback missing behind the setpoints, at most the window's
+    # worth and the queued history, never the samples after the stop that were never sent
+    assert sent < n and 0 < gaps <= 3 * c.data_depth(window)
+    miss = s["graph"]["missing"]
+    assert miss[c.TOPIC_SETPOINT] == 0 and miss[c.feedback_topic("x")] == gaps - miss[c.feedback_topic("y")]
+
+
+def test_stopping_the_analysis_ends_the_others_and_keeps_an_honest_summary(tmp_path):
+    codes, took, s, info, logs = _stop_one(tmp_path, "analysis")
+    assert codes == {"interpolator": 4, "analysis": 0, "x_drive": 4, "y_drive": 4}, logs
+    assert took < 10, took
+    assert s["interrupted"] is True
+    gaps, sent = _gaps_among_sent(s)
+    assert sent < info["n_samples"]
+    assert gaps <= 3 * c.data_depth(info["window"])  # not the samples that were never sent
