@@ -77,15 +77,36 @@ def ros_distro() -> str:
     return {3: "humble", 7: "jazzy", 9: "kilted"}.get(major, "unknown")
 
 
-def bag_qos(profile):
+def contract_history(topic: str, window: int) -> tuple[int, int] | None:
+    """``(history, depth)`` the contract's publishers of ``topic`` (a contract
+    name, ``cnc/setpoint``) use (rmw's numbers: 1 KEEP_LAST), or None for a
+    topic the contract does not publish itself (``/diagnostics``). DDS does
+    not tell a reader the writer's history, so the graph reports UNKNOWN and
+    depth 0; the recorder fills in what the contract says."""
+    keep_last = 1
+    if topic in (c.TOPIC_SETPOINT, c.TOPIC_CONTOUR_ERROR, c.feedback_topic("x"), c.feedback_topic("y")):
+        return keep_last, c.data_depth(window)
+    if topic in (c.TOPIC_RUN_INFO, c.TOPIC_PROGRAM_END, c.TOPIC_SUMMARY, c.drive_params_topic("x"),
+                 c.drive_params_topic("y")):
+        return keep_last, 1
+    if topic == c.TOPIC_ANALYSIS_ACK:
+        return keep_last, 16
+    if topic == c.TOPIC_CLOCK:
+        return keep_last, 10
+    return None
+
+
+def bag_qos(profile, history_depth: tuple[int, int] | None = None):
     """rosbags' :class:`Qos` of an rclpy ``QoSProfile`` (as the graph reports a
     publisher's offer: history UNKNOWN and depth 0 come from DDS, which does
-    not share them; infinite durations are ``RMW_DURATION_INFINITE``)."""
+    not share them, unless ``history_depth`` gives them, see
+    :func:`contract_history`; infinite durations are ``RMW_DURATION_INFINITE``)."""
     from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
     t = lambda d: QosTime(*divmod(int(d.nanoseconds), 1_000_000_000))  # noqa: E731
+    hist, depth = (int(profile.history), int(profile.depth)) if history_depth is None else history_depth
     return Qos(
-        history=QosHistory(int(profile.history)), depth=int(profile.depth),
+        history=QosHistory(hist), depth=int(depth),
         reliability=QosReliability(int(profile.reliability)), durability=QosDurability(int(profile.durability)),
         deadline=t(profile.deadline), lifespan=t(profile.lifespan), liveliness=QosLiveliness(int(profile.liveliness)),
         liveliness_lease_duration=t(profile.liveliness_lease_duration),
@@ -101,6 +122,34 @@ _HAND_OVER = 64  # background: messages handed to the writer thread at once (one
 _MCAP_MESSAGE = struct.Struct("<BQHIQQ")
 _MCAP_MESSAGE_FIELDS = 22  # the record's length without the data
 _MCAP_CHUNK_BYTES = 2**20  # rosbags' McapWriter closes a chunk past this many bytes
+
+
+def _add_type_hash_to_channels(writer) -> None:
+    """Make the writer's MCAP channels carry ``topic_type_hash`` (the type's
+    RIHS01 hash) beside ``offered_qos_profiles``, as Jazzy's rosbag2 MCAP
+    storage writes them; rosbags writes the QoS alone. The channel record is
+    otherwise rosbags' own (tests/test_bag_layout.py reads both keys back)."""
+    storage = getattr(writer, "storage", None)
+    if storage is None or not hasattr(storage, "channels") or not hasattr(storage, "chunk"):
+        return
+    from io import BytesIO
+
+    from rosbags.rosbag2 import storage_mcap as sm
+
+    def add_connection(connection, offered_qos_profiles: str) -> None:
+        metadata = BytesIO()
+        # an MCAP map: u32 byte length, then key and value strings
+        body = BytesIO()
+        for key, value in (("offered_qos_profiles", offered_qos_profiles), ("topic_type_hash", connection.digest)):
+            sm.write_string(body, key)
+            sm.write_string(body, value)
+        metadata.write(body.getvalue())
+        storage.channels.append(sm.Channel(connection.id, connection.msgtype, connection.topic,
+                                           connection.ext.serialization_format, metadata.getvalue()))
+        storage.channel_stats[connection.id] = 0
+        sm.write_channel(storage.chunk.bio, storage.channels[-1], storage.schemas)
+
+    storage.add_connection = add_connection
 
 
 class BagRecorder:
@@ -139,6 +188,7 @@ class BagRecorder:
         self.writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
         self._fast = _fast_mcap(self.writer)
+        _add_type_hash_to_channels(self.writer)
         self.types = dict(topics)
         self.namespace = namespace
         self.by_name = {c.qualified(t, namespace): t for t in topics}

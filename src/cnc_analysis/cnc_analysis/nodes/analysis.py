@@ -47,7 +47,7 @@ from cnc_interp.runspec import RunSpec
 
 from cnc_analysis.io.bags import (
     FB_CUR, FB_DAC, FB_ENC, FB_LOAD, HAVE_ALL, SP_X, SP_Y, RUN_TOPICS, BagRecorder, RunSamples, bag_qos, graph_extra,
-    machine_from_params, result_from_samples,
+    machine_from_params, result_from_samples, contract_history,
 )
 from cnc_analysis.metrics.contour import contour_error, lag_window_m
 from cnc_analysis.metrics.run_summary import RunSummary
@@ -98,8 +98,11 @@ class AnalysisNode(Node):
         # machine in the root namespace records it (the stamps hold the machine time anyway)
         self.record_clock = self.get_namespace() == "/"
         topics = {t: ty for t, ty in RUN_TOPICS.items() if t != c.TOPIC_CLOCK or self.record_clock}
+        # (history and depth, which DDS does not share, as the contract's publishers use them)
+        window = int(self.get_parameter("window").value)
         self.bag = BagRecorder(self.out_dir / "bag", topics, background=True, namespace=self.get_namespace(),
-                               offered=lambda name: [bag_qos(i.qos_profile)
+                               offered=lambda name: [bag_qos(i.qos_profile, contract_history(self.bag.by_name[name],
+                                                                                             window))
                                                      for i in self.get_publishers_info_by_topic(name)])
         # the bag thread must not hold the GIL for CPython's default 5 ms when a message comes in
         sys.setswitchinterval(min(sys.getswitchinterval(), 5e-4))
