@@ -261,3 +261,34 @@ def test_cnc_analyze_live_plays_the_bag_through_the_same_channels(live_run):
         assert (m["contour_error_um"] is None) if np.isnan(ce) else m["contour_error_um"] == ce * 1e6
     (_, summ), = client.by_topic(TOPICS["summary"])
     assert summ["n_samples"] == s.n and f"played {s.n} samples" in rest
+
+
+def test_cnc_replay_live_serves_the_replayed_run(live_run, tmp_path):
+    out, _, _ = live_run
+    cmd = [sys.executable, "-c", "import sys; from cnc_bringup.runner import replay_main; sys.exit(replay_main())",
+           str(out), "--progress", "off", "--no-plots", "--domain-id", DOMAIN, "--out", str(tmp_path / "replay"),
+           "--kpy-ratio", "1.2", "--live", "0", "--live-wait", "15"]
+    with started(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env()) as p:
+        url = None
+        t_end = time.monotonic() + 60
+        while url is None and time.monotonic() < t_end:
+            line = p.stdout.readline()
+            if not line:
+                break
+            m = re.search(r"live view on (ws://127\.0\.0\.1:\d+)", line)
+            url = m.group(1) if m else None
+        assert url, p.stderr.read()[-2000:]
+        client = FoxgloveClient(url)
+        client.wait_for_topics([TOPICS["samples"]])
+        client.subscribe({TOPICS["samples"]})
+        while not client.closed and p.poll() is None and time.monotonic() < t_end + 120:
+            client.pump(0.5)
+        client.close()
+        _, err = p.communicate(timeout=60)
+    assert p.returncode == 0, err[-2000:]
+    new = read_bag(tmp_path / "replay" / "bag").samples
+    msgs = client.by_topic(TOPICS["samples"])
+    assert sorted(m["k"] for _, m in msgs) == list(range(new.n))
+    for _, m in msgs:  # the replayed drives' feedback (Kpy 1.2 Kpx), not the recorded one
+        k = m["k"]
+        assert m["y"]["table_m"] == new.fb["y"][k, FB_LOAD] and m["x"]["setpoint_m"] == new.sp[k, SP_X]

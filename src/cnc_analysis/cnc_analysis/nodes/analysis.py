@@ -164,7 +164,9 @@ class AnalysisNode(Node):
         dq, lq, lqs = c.data_qos(self.window), c.latched_qos(), c.latched_sub_qos()
         dqs = c.data_sub_qos(self.window)
         self.pub_ce = self.create_publisher(Vector3Stamped, c.TOPIC_CONTOUR_ERROR, dq)
-        self.pub_ack = self.create_publisher(UInt64, c.TOPIC_ANALYSIS_ACK, c.ack_qos())
+        # with live_wait_s the acknowledgement publisher comes once a viewer subscribed (or the wait is
+        # over): the interpolator starts only when it sees it, so the run, realtime too, starts then
+        self.pub_ack = None if self.live is not None and self.live.wait_s > 0 else self._make_ack_publisher()
         self.pub_summary = self.create_publisher(String, c.TOPIC_SUMMARY, lq)
         raw = lambda topic: (lambda data: self._on_raw(topic, data))  # noqa: E731
         self.on_data = {t: self._data_callback(t) for t in self.received}  # the data topics' callbacks
@@ -181,6 +183,9 @@ class AnalysisNode(Node):
         # interpolator publishes only once the run streams (and not at all in realtime mode)
         self.create_timer(0.25, self._watchdog, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording to {self.bag.path}")
+
+    def _make_ack_publisher(self):
+        return self.create_publisher(UInt64, c.TOPIC_ANALYSIS_ACK, c.ack_qos())
 
     # ------------------------------------------------------------ input
     def _now_ns(self) -> int:
@@ -382,8 +387,8 @@ class AnalysisNode(Node):
         hi = self.complete_to
         if (hi == self.ce_done and hi - 1 == self.acked) or self._lag_m() is None:
             return  # the drives' parameters (latched) come first: the segment rule needs them
-        if self.live is not None and not self.live.ready():
-            return  # live_wait_s: the run waits for a viewer (the interpolator a window ahead at most)
+        if self.pub_ack is None:
+            return  # live_wait_s: the run waits for a viewer
         end = hi == s.n
         if hi - 1 > self.acked and (flush or end or hi - 1 - self.acked >= self.block):
             self.acked = hi - 1
@@ -452,6 +457,8 @@ class AnalysisNode(Node):
             if self.exit_on_end and (others == 0 or time.monotonic() > self.linger_until):
                 self.done = True
             return
+        if self.pub_ack is None and self.live.ready():
+            self.pub_ack = self._make_ack_publisher()
         now = time.monotonic()
         if now >= self.next_checkpoint:
             self.next_checkpoint = now + CHECKPOINT_S
