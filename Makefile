@@ -47,7 +47,8 @@ test: setup
 # hosts) on ROS 2 Kilted, in a venv of its own; docs/ros.md has the last counts.
 ROS_TESTS := tests/test_graph_inprocess.py tests/test_node_params.py tests/test_namespaces.py \
 	tests/test_bag_play.py tests/test_rely_lifetime.py tests/test_bag_metadata.py tests/test_rely_run_id.py \
-	tests/test_launch.py tests/test_ros2run_layout.py tests/test_two_hosts.py
+	tests/test_launch.py tests/test_ros2run_layout.py tests/test_two_hosts.py \
+	tests/test_live_graph.py tests/test_use_sim_time.py tests/test_stop_by_hand.py tests/test_bag_layout.py
 test-kilted:
 	$(MAKE) setup REQ=requirements-kilted.txt VENV=.venv-kilted
 	.venv-kilted/bin/python -m pytest -q $(ROS_TESTS) $(ARGS)
