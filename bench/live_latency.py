@@ -3,8 +3,9 @@
 Runs ``cnc-sim --mode realtime`` on a 20 mm circle at Ts = 1 ms, alternately
 without ``--live`` and with ``--live 0`` and a Foxglove-protocol client
 (tests/foxglove_client.py) subscribed to every live channel, ``--runs`` times
-each, and prints the interpolator's latency figures of each run and their
-medians, then one JSON line. Loopback only; takes about a minute per pair.
+each, and prints the interpolator's latency figures of each run, the CPU
+seconds of the analysis process and of all four nodes (CNC_PROFILE_DIR), and
+their medians, then one JSON line. Loopback only; takes about a minute per pair.
 """
 
 from __future__ import annotations
@@ -33,7 +34,8 @@ def one(out: Path, live: bool) -> dict:
     cmd = [sys.executable, "-m", "cnc_bringup.runner", *ARGS, "--out", str(out)]
     if live:
         cmd += ["--live", "0", "--live-wait", "10"]
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    prof = out.parent / (out.name + "-cpu")
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", CNC_PROFILE_DIR=str(prof))
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
                          start_new_session=True)
     n_msgs = 0
@@ -56,7 +58,8 @@ def one(out: Path, live: bool) -> dict:
     p.communicate(timeout=120)
     s = json.loads((out / "summary.json").read_text())
     lat = s["latency"]
-    return {"live": live, "p50_us": lat["p50_s"] * 1e6, "p99_us": lat["p99_s"] * 1e6, "max_ms": lat["max_s"] * 1e3,
+    cpu = {f.name.split(".")[0]: json.loads(f.read_text())["cpu_s"] for f in prof.glob("*.cpu.json")}
+    return {"analysis_cpu_s": cpu.get("analysis"), "graph_cpu_s": sum(cpu.values()),"live": live, "p50_us": lat["p50_s"] * 1e6, "p99_us": lat["p99_s"] * 1e6, "max_ms": lat["max_s"] * 1e3,
             "late_fraction": lat["late_fraction"], "live_messages": n_msgs,
             "gaps": s["gaps"]}
 
@@ -76,7 +79,8 @@ def main() -> int:
     out = {"load_avg_1_5_15": load, "time_utc": time.strftime("%Y-%m-%d %H:%M", time.gmtime())}
     for live in (False, True):
         key = "with_client" if live else "without_live"
-        out[key] = {f: statistics.median(r[f] for r in res[live]) for f in ("p50_us", "p99_us", "max_ms", "late_fraction")}
+        out[key] = {f: statistics.median(r[f] for r in res[live]) for f in ("p50_us", "p99_us", "max_ms", "late_fraction",
+                                                                       "analysis_cpu_s", "graph_cpu_s")}
     print(json.dumps(out))
     return 0
 
