@@ -105,3 +105,21 @@ def test_stopping_the_analysis_ends_the_others_and_keeps_an_honest_summary(tmp_p
     gaps, sent = _gaps_among_sent(s)
     assert sent < info["n_samples"]
     assert gaps <= 3 * c.data_depth(info["window"])  # not the samples that were never sent
+
+
+def test_gaps_are_counted_among_the_samples_sent():
+    from pathlib import Path
+
+    from cnc_analysis.io.bags import graph_extra
+
+    topics = (c.TOPIC_SETPOINT, c.feedback_topic("x"), c.feedback_topic("y"))
+    rx = dict(zip(topics, (500, 450, 500)))
+    dup = dict.fromkeys(topics, 0)
+    whole = graph_extra(1000, 450, rx, dup, 0, None, Path("bag"), True)
+    assert whole.gaps == 500 + 550 + 500  # against the whole program: what the issue saw
+    sent = graph_extra(1000, 450, rx, dup, 0, None, Path("bag"), True, sent=500)
+    assert sent.gaps == 50 and sent.missing == dict(zip(topics, (0, 50, 0)))
+    dup[c.feedback_topic("x")] = 5  # a duplicate does not count as received
+    assert graph_extra(1000, 450, rx, dup, 0, None, Path("bag"), True, sent=500).gaps == 55
+    assert graph_extra(1000, 1000, dict.fromkeys(topics, 1000), dict.fromkeys(topics, 0), 0, None, Path("bag"),
+                       False).gaps == 0
