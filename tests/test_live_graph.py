@@ -292,3 +292,34 @@ def test_cnc_replay_live_serves_the_replayed_run(live_run, tmp_path):
     for _, m in msgs:  # the replayed drives' feedback (Kpy 1.2 Kpx), not the recorded one
         k = m["k"]
         assert m["y"]["table_m"] == new.fb["y"][k, FB_LOAD] and m["x"]["setpoint_m"] == new.sp[k, SP_X]
+
+
+def test_realtime_samples_carry_their_arrival_lateness(tmp_path):
+    out = tmp_path / "rt"
+    cmd = _sim(out, "--mode", "realtime", "--max-late-fraction", "100", "--live", "0", "--live-wait", "15")
+    with started(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env()) as p:
+        url = None
+        t_end = time.monotonic() + 60
+        while url is None and time.monotonic() < t_end:
+            line = p.stdout.readline()
+            if not line:
+                break
+            m = re.search(r"live view on (ws://127\.0\.0\.1:\d+)", line)
+            url = m.group(1) if m else None
+        assert url, p.stderr.read()[-2000:]
+        client = FoxgloveClient(url)
+        client.wait_for_topics([TOPICS["samples"]])
+        client.subscribe({TOPICS["samples"]})
+        while not client.closed and p.poll() is None and time.monotonic() < t_end + 120:
+            client.pump(0.5)
+        client.close()
+        _, err = p.communicate(timeout=60)
+    assert p.returncode == 0, err[-2000:]
+    late = np.array([m["arrival_late_ms"] for _, m in client.by_topic(TOPICS["samples"])])
+    n = read_bag(out / "bag").samples.n
+    assert late.size == n and np.all(late >= 0) and late.min() == 0.0
+    # the same figure from the bag: in realtime mode its log times are the analysis' receive times
+    log_ns = read_bag(out / "bag").setpoint_log_ns
+    off = log_ns - np.arange(n) * read_bag(out / "bag").spec.interpolator.ts_ns
+    ref_ms = (off - np.nanmin(off)) * 1e-6  # the wall clock against the live view's monotonic one: within ms
+    assert np.median(np.abs(late - ref_ms)) < 5.0 and abs(late.max() - np.nanmax(ref_ms)) < 0.1 * late.max() + 5.0
