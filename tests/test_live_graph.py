@@ -159,8 +159,12 @@ def test_foxglove_schema_channels_validate_and_show_the_run(live_run):
             assert r_mag - arc.radius == pytest.approx(MAGNIFY * (r_tab - arc.radius), rel=1e-6, abs=1e-12)
     assert ks == sorted(ks) and ks[-1] == s.n - 1 and len(ks) >= 2
     # diagnostics and the summary
-    for _, m in client.by_topic(TOPICS["diagnostics"]):
+    diags = client.by_topic(TOPICS["diagnostics"])
+    names = set()
+    for _, m in diags:
         jsonschema.validate(m, core.DIAGNOSTICS_SCHEMA)
+        names |= {st["name"] for st in m["statuses"]}
+    assert {"x_drive: x axis drive", "y_drive: y axis drive"} <= names  # the drives' own statuses, as on /diagnostics
     (_, summ), = client.by_topic(TOPICS["summary"])
     jsonschema.validate(summ, core.SUMMARY_SCHEMA)
     on_disk = json.loads((out / "summary.json").read_text())
