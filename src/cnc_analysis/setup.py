@@ -8,7 +8,8 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(include=[package_name, package_name + ".*"]),
-    package_data={package_name + ".model": ["presets/*.yaml"]},
+    package_data={package_name + ".model": ["presets/*.yaml"],
+                  package_name + ".live": ["schemas/*.json"]},  # the presets; the vendored Foxglove JSON schemas
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),

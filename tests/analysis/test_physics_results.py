@@ -7,9 +7,9 @@ import math
 
 import numpy as np
 import pytest
-from cnc_base import exits
 
 from cnc_analysis.metrics import sanity
+from cnc_base import exits
 
 
 def test_coverage_of_points_on_a_circle():

@@ -7,7 +7,6 @@ import io
 import re
 
 import pytest
-from cnc_base.units import fmt_um
 
 from cnc_analysis.advice.diagnosis import diagnose
 from cnc_analysis.metrics.interpolator_error import interpolator_figures
@@ -17,6 +16,7 @@ from cnc_analysis.presentation import report
 from cnc_analysis.presentation.progress import is_enabled, progress
 from cnc_analysis.presentation.report import write_run_artifacts
 from cnc_analysis.simulation.batch import simulate
+from cnc_base.units import fmt_um
 from cnc_interp.program.geometry import circle_program
 
 TS = dict(ts_rule="fixed", ts_s=1e-3)

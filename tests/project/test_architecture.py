@@ -45,13 +45,13 @@ NODE_MODULES = re.compile(r"^(cnc_ros(\..*)?|cnc_interp\.node(\..*)?|cnc_axis_dr
                           r"cnc_analysis\.nodes(\..*)?|cnc_bringup(\..*)?)$")
 #: adapters of the rosbag2 file format and the commands around them: they may use the
 #: contract's topic names and CDR (cnc_ros.contract, cnc_ros.cdr), never rclpy
-BAG_ADAPTERS = re.compile(r"^cnc_analysis\.(io|cli)(\..*)?$")
+BAG_ADAPTERS = re.compile(r"^cnc_analysis\.(io|cli|live)(\..*)?$")
 PURE_ROS_VOCABULARY = ("cnc_ros", "cnc_ros.contract", "cnc_ros.cdr")
 #: layers inside a package, lowest first; a module may import its own layer or lower ones
 LAYERS = {
     "cnc_interp": [["program"], ["curves"], ["rs274", "drawing"], ["planner"],
                    ["interpolation"], ["runspec"], ["node"]],
-    "cnc_analysis": [["model"], ["metrics"], ["simulation"], ["advice"], ["io"], ["presentation"],
+    "cnc_analysis": [["model"], ["metrics"], ["simulation"], ["advice"], ["io"], ["presentation"], ["live"],
                      ["cli", "nodes"]],
 }
 

@@ -22,13 +22,15 @@ import sys
 from typing import NamedTuple
 
 import numpy as np
-from cnc_base import exits
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from cnc_base import exits
 from cnc_interp.planner.limits import limit_parameter_names
 from cnc_interp.runspec import RunSpec
 from cnc_ros import contract as c
@@ -151,7 +153,8 @@ class AxisDriveNode(Node):
         self.create_subscription(String, c.TOPIC_RUN_INFO, self._on_run_info, c.latched_sub_qos())
         self.create_subscription(JointState, c.TOPIC_SETPOINT, self._on_setpoint, c.data_sub_qos(window), raw=True)
         self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_sub_qos())
-        self.create_timer(DIAG_PERIOD_S, self._publish_diagnostics)
+        # the steady clock: 1 Hz of wall time whatever use_sim_time says (the stamps are ROS time)
+        self.create_timer(DIAG_PERIOD_S, self._publish_diagnostics, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
         self.other_enc: dict[int, float] = {}  # the other axis' encoder by sample (cross-coupling)
         self.segment = self.paths = None
         self.held: list[Setpoint] = []
@@ -330,9 +333,13 @@ class AxisDriveNode(Node):
             )
 
     def _on_summary(self, msg: String):
-        if not c.of_run(json.loads(msg.data).get("graph") or {}, self.run_id):
+        d = json.loads(msg.data)
+        if not c.of_run(d.get("graph") or {}, self.run_id):
             return self._ignore(c.TOPIC_SUMMARY)
         if self.exit_on_end:
+            if d.get("interrupted"):
+                self.exit_code = 4  # the run ended early (the summary's "stalled" names the node that stopped)
+                self.get_logger().warning("the run ended early (see its summary); exiting")
             self.done = True
 
     # ------------------------------------------------------------ diagnostics

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import math
 import os
 import stat
@@ -188,7 +189,6 @@ def guard_stdout(prog: str):
     """Decorate a command's ``main``: standard output that cannot be written
     (``> /dev/full``, a closed pipe) ends the command with one line on
     standard error and exit status 1, not a traceback at exit."""
-    import functools
 
     def wrap(main):
         @functools.wraps(main)

@@ -6,7 +6,6 @@ second (while numpy and the project load) ends with one line and exit code
 import sys
 
 from cnc_base import exits
-
 from cnc_bringup.signals import take_stop_signals
 
 

@@ -32,9 +32,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
-from cnc_base import exits
-from cnc_base.files import add_input_limit_argument, guard_stdout, write_atomic
-from cnc_base.timing import GRAPH_MODES, LOCKSTEP, REALTIME, REPLAY_MODES
 
 from cnc_analysis.cli.option_checks import check_number, check_run_options
 from cnc_analysis.cli.run_args import (
@@ -48,6 +45,8 @@ from cnc_analysis.cli.run_args import (
 )
 from cnc_analysis.io.bags import check_replayable, read_bag, result_from_bag
 from cnc_analysis.io.outdir import check_out_dir, make_new_dir
+from cnc_analysis.live.cli import HOST as LIVE_HOST
+from cnc_analysis.live.cli import add_live_arguments, check_live_arguments, live_node_parameters
 from cnc_analysis.metrics.run_summary import RunSummary, StallReport
 from cnc_analysis.metrics.stability import check_machine
 from cnc_analysis.metrics.summary import format_summary
@@ -56,6 +55,9 @@ from cnc_analysis.presentation.progress import is_enabled as progress_enabled
 from cnc_analysis.presentation.progress import progress
 from cnc_analysis.simulation.coupled import check_cross_coupling
 from cnc_axis_drive.cross_coupling import CrossCouplingParams
+from cnc_base import exits
+from cnc_base.files import add_input_limit_argument, guard_stdout, write_atomic
+from cnc_base.timing import GRAPH_MODES, LOCKSTEP, REALTIME, REPLAY_MODES
 from cnc_bringup.graph import ANALYSIS, INTERPOLATOR, REPLAY, graph_nodes
 from cnc_interp.node.realtime import DEFAULT_MAX_LATE_FRACTION, realtime_verdict
 from cnc_interp.runspec import RunSpec
@@ -94,7 +96,7 @@ class Proc:
 
 
 def node_commands(run_dir: Path, params_file: Path, spec: RunSpec, replay_bag: Path | None = None,
-                  namespace: str = "/") -> dict[str, list[str]]:
+                  namespace: str = "/", analysis_extra=()) -> dict[str, list[str]]:
     """The four processes of a run (the replay node in the interpolator's place),
     in the ROS ``namespace`` of the machine. The interpolator reads the run
     spec from ``run_dir/run_info.json``."""
@@ -102,7 +104,7 @@ def node_commands(run_dir: Path, params_file: Path, spec: RunSpec, replay_bag: P
           "-r", f"__ns:={namespace}"]
     window = ["-p", f"window:={spec.window}"]
     per_node = {
-        ANALYSIS.name: ["-p", f"out_dir:={run_dir}", *window],
+        ANALYSIS.name: ["-p", f"out_dir:={run_dir}", *window, *analysis_extra],
         REPLAY.name: ["-p", f"replay_bag:={replay_bag}", "-p", f"timing_mode:={spec.mode}", *window],
         INTERPOLATOR.name: ["-p", f"run_spec:={run_dir / 'run_info.json'}"],
     }
@@ -221,6 +223,7 @@ def parse_args(argv=None):
     ap.add_argument("--timeout", type=float, default=None, help="give up after this many seconds (default 120 + 20 x machine time)")
     ap.add_argument("--no-plots", action="store_true", help="do not write plots and the HTML report")
     ap.add_argument("--progress", choices=("auto", "on", "off"), default="auto", help="progress bar (auto: on a terminal)")
+    add_live_arguments(ap)
     return ap.parse_args(argv)
 
 
@@ -289,6 +292,7 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
             namespace = c.valid_namespace(getattr(args, "namespace", "/"))
         except ValueError as exc:
             raise ValueError(f"--namespace: {exc}") from None
+        live_port = check_live_arguments(args)
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
         run_dir = args.out or Path("runs") / f"{stamp}-{machine.name}"
         run_dir = make_new_dir(run_dir).resolve()
@@ -317,6 +321,9 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
     print(f"{prog}: {what} on {machine.name}, {it.n_samples} samples "
           f"({machine_s:.3f} s of machine time, Ts = {it.ts_ns / 1e3:.3f} us), {spec.mode}, "
           f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, output {run_dir}", flush=True)
+    if live_port is not None:
+        print(f"{prog}: live view on ws://{LIVE_HOST}:{live_port} (in Foxglove: Open connection > Foxglove "
+              f"WebSocket; layout share/cnc_bringup/foxglove/cnc.json)", flush=True)
 
     procs: list[Proc] = []
     interrupted = False
@@ -334,7 +341,8 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
     code = 0
     t0 = time.monotonic()
     try:
-        for name, cmd in node_commands(run_dir, params_file, spec, replay_bag, namespace).items():
+        for name, cmd in node_commands(run_dir, params_file, spec, replay_bag, namespace,
+                                       live_node_parameters(args, live_port)).items():
             log = run_dir / "logs" / f"{name}.log"
             fh = open(log, "w")
             popen = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env, start_new_session=True,
@@ -394,6 +402,10 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
             stop_all(procs)
     summary_path = run_dir / "summary.json"
     stalled = _stalled(summary_path) if rc == exits.STALLED else None
+    if stalled and not stalled.timeout_s:  # a node that was stopped and said so (the interpolator)
+        print(f"{prog}: error: node {stalled.node} was stopped after sample {stalled.stalled_at_sample - 1}; the run "
+              f"was ended (summary of the complete samples in {summary_path}, see {run_dir / 'logs'})", file=sys.stderr)
+        return 1
     if stalled:
         print(f"{prog}: error: node {stalled.node} stalled: nothing past sample {stalled.stalled_at_sample} "
               f"from it for {stalled.timeout_s:g} s while the others were at {stalled.others_at_sample}; "
@@ -512,6 +524,7 @@ def replay_main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=None)
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--progress", choices=("auto", "on", "off"), default="auto")
+    add_live_arguments(ap)
     args = ap.parse_args(argv)
     try:
         check_run_options(args)  # --kpy-ratio, --kcc, --timeout, --window in the units typed, before any work

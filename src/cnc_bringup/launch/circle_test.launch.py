@@ -12,12 +12,12 @@ processes and also prints the summary, picks a free ROS_DOMAIN_ID and never
 overwrites an output directory; here ``out_dir`` must be new too.
 """
 
-from cnc_base.timing import GRAPH_MODES, LOCKSTEP
-from cnc_base.units import M_S_TO_MM_MIN, M_TO_MM
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from cnc_base.timing import GRAPH_MODES, LOCKSTEP
+from cnc_base.units import M_S_TO_MM_MIN, M_TO_MM
 from cnc_bringup.graph import ANALYSIS, INTERPOLATOR, graph_nodes
 from cnc_bringup.launch_support import machine_params_file, out_dir
 from cnc_ros.contract import valid_namespace

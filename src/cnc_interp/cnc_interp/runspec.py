@@ -32,7 +32,6 @@ from functools import cached_property
 from pathlib import Path
 
 from cnc_base.timing import DEFAULT_WINDOW, LOCKSTEP, MODES, check_mode
-
 from cnc_interp.drawing.to_gcode import DxfOptions, DxfWarning, dxf_to_gcode
 from cnc_interp.interpolation.interpolators import SCHEMES, TS_RULES, Interpolator, sampling_period_ns
 from cnc_interp.planner import PlannerConfig

@@ -26,11 +26,11 @@ import time
 from pathlib import Path
 
 import rclpy
-from cnc_base import exits
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from cnc_base import exits
 from cnc_ros.parent_watch import parent_gone, watch_parent
 
 
@@ -171,6 +171,7 @@ def run_node(factory, name: str, args=None) -> int:
         code = getattr(node, "exit_code", 0)
         if _STOP["signal"] is not None or not getattr(node, "done", True):
             stopped = True  # exit 0, as ros2/examples nodes do; the summary says "interrupted"
+            code = 0
     except (KeyboardInterrupt, ExternalShutdownException):
         crashed = False
         stopped = True

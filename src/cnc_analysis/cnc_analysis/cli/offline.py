@@ -35,20 +35,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from cnc_base import exits
-from cnc_base.files import add_input_limit_argument, guard_stdout, read_input_bytes, write_atomic
-from cnc_base.jsonfmt import json_default
-from cnc_base.units import UM
 
 from cnc_analysis.cli.run_args import fail
 from cnc_analysis.io.bag_recovery import mcap_file
 from cnc_analysis.io.bags import HAVE_BIT, graph_extra, result_from_bag
 from cnc_analysis.io.measured import measured_circle_report, read_points
 from cnc_analysis.io.outdir import make_new_dir, refuse_existing
+from cnc_analysis.live.cli import HOST, add_live_arguments, check_live_arguments
 from cnc_analysis.metrics import iso230
 from cnc_analysis.metrics.iso230 import fit_circle, hysteresis
 from cnc_analysis.metrics.run_summary import GraphSummary, RunSummary
 from cnc_analysis.metrics.summary import circle_samples, format_summary, summarize
+from cnc_base import exits
+from cnc_base.files import add_input_limit_argument, guard_stdout, read_input_bytes, write_atomic
+from cnc_base.jsonfmt import json_default
+from cnc_base.units import UM
 from cnc_interp.program.geometry import MM
 from cnc_ros import contract as c
 
@@ -229,9 +230,12 @@ def analyze_main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=None,
                     help="write summary.json, plots/ (PNG, SVG) and report.html into this new directory")
     ap.add_argument("--no-plots", action="store_true", help="with --out, write summary.json only")
+
+    add_live_arguments(ap)  # --live: the bag played to Foxglove at machine speed
     args = ap.parse_args(argv)
     try:
         refuse_existing(args.out)
+        live_port = check_live_arguments(args)
         run = analyze_bag(args.bag)
     except ValueError as exc:
         return fail("cnc-analyze", exc)
@@ -256,6 +260,20 @@ def analyze_main(argv=None) -> int:
 
             art = write_run_artifacts(run.result, run.summary, args.out)
             print(f"wrote {len(art['plots'])} plots into {args.out / 'plots'} and {art['report']}")
+    if live_port is not None:
+        from cnc_analysis.live.playback import play  # lazy: foxglove-sdk loads only with --live
+
+        print(f"\ncnc-analyze: live view on ws://{HOST}:{live_port}: playing the bag at machine speed "
+              f"(Ctrl-C stops it)", flush=True)
+        try:
+            n = play(run.result, json.loads(json.dumps(run.summary.to_dict(), default=json_default)), live_port,
+                     args.live_wait, args.live_magnify, log=lambda m: print(f"cnc-analyze: {m}", flush=True))
+        except KeyboardInterrupt:
+            print("\ncnc-analyze: live view stopped", file=sys.stderr)
+            return 130
+        except ValueError as exc:
+            return fail("cnc-analyze", exc)
+        print(f"cnc-analyze: played {n} samples")
     return 0
 
 

@@ -10,11 +10,6 @@ import sys
 import warnings
 from pathlib import Path
 
-from cnc_base import exits
-from cnc_base.files import add_input_limit_argument, guard_stdout, write_atomic
-from cnc_base.jsonfmt import json_default
-from cnc_base.timing import BATCH
-
 from cnc_analysis.cli.option_checks import check_run_options
 from cnc_analysis.io.bag_writer import write_result_bag
 from cnc_analysis.io.outdir import make_new_dir, refuse_existing, write_failed
@@ -23,6 +18,10 @@ from cnc_analysis.metrics.summary import format_summary, summarize
 from cnc_analysis.model.machine import load_machine
 from cnc_analysis.simulation.batch import simulate_spec
 from cnc_axis_drive.cross_coupling import CrossCouplingParams
+from cnc_base import exits
+from cnc_base.files import add_input_limit_argument, guard_stdout, write_atomic
+from cnc_base.jsonfmt import json_default
+from cnc_base.timing import BATCH
 from cnc_interp.drawing.options import add_dxf_arguments, dxf_options_from_args, is_dxf
 from cnc_interp.interpolation.interpolators import SCHEMES, TS_RULES
 from cnc_interp.planner import MODES as PLANNER_MODES

@@ -14,8 +14,6 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-from cnc_base import exits
-from cnc_base.files import add_input_limit_argument, atomic_output, guard_stdout
 
 from cnc_analysis.cli.option_checks import check_run_options
 from cnc_analysis.io.outdir import check_out_dir, make_out_dir, write_failed
@@ -25,6 +23,8 @@ from cnc_analysis.presentation.study_plot import plot_study
 from cnc_analysis.simulation.planner_study import PLANNER_SWEEP, plot_pareto, run_planner_study
 from cnc_analysis.simulation.sweep import DEFAULT_PLOT_METRICS, METRICS, SWEEP_PARAMS, StudyResult, run_study
 from cnc_axis_drive.cross_coupling import CrossCouplingParams
+from cnc_base import exits
+from cnc_base.files import add_input_limit_argument, atomic_output, guard_stdout
 from cnc_interp.drawing.options import add_dxf_arguments, dxf_options_from_args, is_dxf
 from cnc_interp.planner.modes import MODES, REGISTRY, modes_help
 from cnc_interp.rs274.reader import read_program

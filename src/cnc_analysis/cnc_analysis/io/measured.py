@@ -28,10 +28,10 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
-from cnc_base.files import write_atomic
 
 from cnc_analysis.metrics.iso230 import CircleMetrics, circle_metrics, fit_circle, radial_profile
 from cnc_analysis.metrics.summary import circle_samples
+from cnc_base.files import write_atomic
 from cnc_interp.program.geometry import MM
 from cnc_interp.program.textfile import read_text
 

@@ -29,12 +29,11 @@ import time
 from pathlib import Path
 
 import numpy as np
-from cnc_base import exits
-from cnc_base.files import write_atomic
-from cnc_base.timing import LOCKSTEP
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
@@ -42,6 +41,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt64
 
 from cnc_analysis.io.bags import (
+    FB_CUR,
+    FB_DAC,
     FB_ENC,
     FB_LOAD,
     HAVE_ALL,
@@ -51,6 +52,7 @@ from cnc_analysis.io.bags import (
     BagRecorder,
     RunSamples,
     bag_qos,
+    contract_history,
     graph_extra,
     machine_from_params,
     result_from_samples,
@@ -59,6 +61,9 @@ from cnc_analysis.metrics.contour import contour_error, lag_window_m
 from cnc_analysis.metrics.run_summary import RunSummary
 from cnc_analysis.metrics.summary import format_summary, summarize
 from cnc_analysis.model.machine import AXES
+from cnc_base import exits
+from cnc_base.files import write_atomic
+from cnc_base.timing import LOCKSTEP
 from cnc_interp.runspec import RunSpec
 from cnc_ros import contract as c
 from cnc_ros.cdr import Vector3StampedEncoder, frame_id_of, header_stamp_ns, pack_uint64, parse_joint_states
@@ -73,6 +78,9 @@ PARAMS = {
     "end_timeout_s": (10.0, "after program end, give up waiting for missing samples after this long without progress [s]"),
     "exit_on_end": (True, "exit once the summary is written"),
     c.PARAM_RUN_ID: ("", c.RUN_ID_DESCRIPTION),
+    "live_port": (-1, "live view: serve the run to Foxglove on ws://127.0.0.1:<port> (0: a free port; -1: off)"),
+    "live_wait_s": (0.0, "live view: hold the run up to this long (at most 15 s) until a client subscribes [s]"),
+    "live_magnify": (1000.0, "live view: magnification of the contour error in the scene's table path"),
 }
 CHECKPOINT_S = 1.0  # the bag's metadata.yaml and file are brought up to date this often [s]
 # Once every sample is complete, the run waits this long at most for each
@@ -105,8 +113,11 @@ class AnalysisNode(Node):
         # machine in the root namespace records it (the stamps hold the machine time anyway)
         self.record_clock = self.get_namespace() == "/"
         topics = {t: ty for t, ty in RUN_TOPICS.items() if t != c.TOPIC_CLOCK or self.record_clock}
+        # (history and depth, which DDS does not share, as the contract's publishers use them)
+        window = int(self.get_parameter("window").value)
         self.bag = BagRecorder(self.out_dir / "bag", topics, background=True, namespace=self.get_namespace(),
-                               offered=lambda name: [bag_qos(i.qos_profile)
+                               offered=lambda name: [bag_qos(i.qos_profile, contract_history(self.bag.by_name[name],
+                                                                                             window))
                                                      for i in self.get_publishers_info_by_topic(name)])
         # the bag thread must not hold the GIL for CPython's default 5 ms when a message comes in
         sys.setswitchinterval(min(sys.getswitchinterval(), 5e-4))
@@ -132,6 +143,7 @@ class AnalysisNode(Node):
         self.drive_next_sample: dict = {}  # per axis: the next sample its drive expects, from its diagnostics
         self.complete_since: float | None = None  # when every sample became complete (monotonic)
         self.program_end: dict | None = None
+        self.sent: int | None = None  # samples the interpolator sent, when it announced an early end
         self.unrecorded: list[tuple[str, bytes, int]] = []  # what came before the run info: its log time needs it
         self.lockstep = True
         self.t_machine_ns = 0  # lockstep: the latest sample time k Ts seen
@@ -153,11 +165,23 @@ class AnalysisNode(Node):
         self.stream_t0: float | None = None  # when the watchdog first saw a setpoint
         self.summary: RunSummary | None = None
         self.next_checkpoint = time.monotonic() + CHECKPOINT_S
+        self.live = None  # the live view (cnc_analysis.live), with live_port >= 0
+        self._sp_recv: list[int] | None = None  # live, realtime: the setpoints' receive times (monotonic ns)
+        if int(self.get_parameter("live_port").value) >= 0:
+            from cnc_analysis.live.server import LiveView  # foxglove-sdk only with the live view
+
+            self.live = LiveView(int(self.get_parameter("live_port").value), self.get_namespace(),
+                                 float(self.get_parameter("live_wait_s").value),
+                                 float(self.get_parameter("live_magnify").value), log=self.get_logger().info)
+            self._sp_recv = []
+            self._recv_ns: np.ndarray | None = None
 
         dq, lq, lqs = c.data_qos(self.window), c.latched_qos(), c.latched_sub_qos()
         dqs = c.data_sub_qos(self.window)
         self.pub_ce = self.create_publisher(Vector3Stamped, c.TOPIC_CONTOUR_ERROR, dq)
-        self.pub_ack = self.create_publisher(UInt64, c.TOPIC_ANALYSIS_ACK, c.ack_qos())
+        # with live_wait_s the acknowledgement publisher comes once a viewer subscribed (or the wait is
+        # over): the interpolator starts only when it sees it, so the run, realtime too, starts then
+        self.pub_ack = None if self.live is not None and self.live.wait_s > 0 else self._make_ack_publisher()
         self.pub_summary = self.create_publisher(String, c.TOPIC_SUMMARY, lq)
         raw = lambda topic: (lambda data: self._on_raw(topic, data))  # noqa: E731
         self.on_data = {t: self._data_callback(t) for t in self.received}  # the data topics' callbacks
@@ -170,8 +194,13 @@ class AnalysisNode(Node):
         if self.record_clock:
             self.create_subscription(Clock, c.TOPIC_CLOCK, raw(c.TOPIC_CLOCK), 100, raw=True)
         self.create_subscription(String, c.TOPIC_PROGRAM_END, raw(c.TOPIC_PROGRAM_END), lqs, raw=True)
-        self.create_timer(0.25, self._watchdog)
+        # the steady clock: with use_sim_time:=true a ROS-time timer would wait for /clock, which the
+        # interpolator publishes only once the run streams (and not at all in realtime mode)
+        self.create_timer(0.25, self._watchdog, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording to {self.bag.path}")
+
+    def _make_ack_publisher(self):
+        return self.create_publisher(UInt64, c.TOPIC_ANALYSIS_ACK, c.ack_qos())
 
     # ------------------------------------------------------------ input
     def _now_ns(self) -> int:
@@ -214,6 +243,7 @@ class AnalysisNode(Node):
         tag = struct.pack("<I", len(rid) + 1) + rid  # header.frame_id == run_id, without its NUL
         hi = 12 + len(tag)
         inbox, record = self.inbox[topic], self._record
+        recv = self._sp_recv if topic == c.TOPIC_SETPOINT else None  # live view only
 
         def on_data(data: bytes):
             if self.finished:
@@ -222,6 +252,8 @@ class AnalysisNode(Node):
                 return self._ignore(topic, frame_id_of(data))
             record(topic, data)
             inbox.append(data)
+            if recv is not None:
+                recv.append(time.monotonic_ns())
             self.inbox_n += 1
             if self.inbox_n >= self.take_at and self.samples is not None:
                 self._take_inbox()
@@ -244,6 +276,8 @@ class AnalysisNode(Node):
             own = c.own_statuses(diag.status, self.get_namespace())
             if diag.status and not own:
                 return  # another machine's drive, on the same domain in another namespace
+            if self.live is not None and own:
+                self.live.diagnostics(self.t_machine_ns, own)
         else:
             d = json.loads(deserialize_message(data, String).data)
             if not c.of_run(d, self.run_id):
@@ -253,6 +287,10 @@ class AnalysisNode(Node):
         self._record(topic, data)
         if topic == c.TOPIC_PROGRAM_END:
             self.program_end = d
+            if d.get("interrupted"):  # the interpolator was stopped: it says how many samples it sent
+                self.sent = int(d.get("samples_sent", 0))
+                self.get_logger().warning(f"the interpolator was stopped after {self.sent} of {d.get('n_samples')} "
+                                          "samples; ending the run with them")
             self._check_end()
         elif topic == c.TOPIC_DIAGNOSTICS:
             for st in own:
@@ -288,6 +326,11 @@ class AnalysisNode(Node):
         self.ce_block = max(self.block, min(CE_BLOCK, self.spec.window))
         self._run_ns = np.arange(RUN_MAX, dtype=np.int64) * self.ts_ns  # stamps of a run of samples, from its first
         self.outside = self.interp.program.outside_sign()
+        if self.live is not None:
+            self.live.set_run(self.interp.program, self.ts_ns, self.interp.segment, self.interp.path_s,
+                              self.spec.program.name)
+            if not self.lockstep:
+                self._recv_ns = np.zeros(self.samples.n, dtype=np.int64)
         self._take_inbox()
 
     def _take_inbox(self):
@@ -299,6 +342,8 @@ class AnalysisNode(Node):
             if queued:
                 bufs = queued[:]
                 queued.clear()  # the same list: the topic's callback holds it
+                if topic == c.TOPIC_SETPOINT and self._sp_recv is not None:
+                    self._note_arrivals(bufs)
                 self._store(topic, bufs)
         self.inbox_n = 0
         s = self.samples
@@ -308,6 +353,16 @@ class AnalysisNode(Node):
             bad = np.flatnonzero(s.have[lo:upto] != HAVE_ALL)
             self.complete_to = lo + int(bad[0]) if bad.size else upto
             self._advance(flush=False)
+
+    def _note_arrivals(self, bufs: list[bytes]):
+        """Live view, realtime: each setpoint's receive time by its k (for its arrival lateness)."""
+        recv, self._sp_recv[:] = self._sp_recv[: len(bufs)], self._sp_recv[len(bufs):]
+        if self._recv_ns is None:
+            return
+        for data, t in zip(bufs, recv):
+            k = header_stamp_ns(data) // self.ts_ns
+            if 0 <= k < self._recv_ns.size:
+                self._recv_ns[k] = t
 
     def _store(self, topic: str, bufs: list[bytes]):
         """Samples of one topic into :class:`RunSamples` (by their stamp's k).
@@ -347,6 +402,8 @@ class AnalysisNode(Node):
         hi = self.complete_to
         if (hi == self.ce_done and hi - 1 == self.acked) or self._lag_m() is None:
             return  # the drives' parameters (latched) come first: the segment rule needs them
+        if self.pub_ack is None:
+            return  # live_wait_s: the run waits for a viewer
         end = hi == s.n
         if hi - 1 > self.acked and (flush or end or hi - 1 - self.acked >= self.block):
             self.acked = hi - 1
@@ -366,8 +423,22 @@ class AnalysisNode(Node):
             for data in self._ce_enc.pack_many(stamps, xyz):
                 publish(data)
                 record(c.TOPIC_CONTOUR_ERROR, data, t_ns)
+            if self.live is not None:
+                self._push_live(lo, hi, ce)
             self.ce_done = hi
         self._check_end()
+
+    def _push_live(self, lo: int, hi: int, ce: np.ndarray):
+        """The block's samples to the live view (copied; it never waits)."""
+        s = self.samples
+        fx, fy = s.fb["x"][lo:hi], s.fb["y"][lo:hi]
+        col = lambda j: np.column_stack([fx[:, j], fy[:, j]])  # noqa: E731
+        late = None
+        if self._recv_ns is not None:
+            late = self.live.arrival_lateness(np.arange(lo, hi), self._recv_ns[lo:hi])
+        self.live.set_lag(self._lag_m())
+        self.live.push(lo, s.sp[lo:hi, SP_X:SP_Y + 1], col(FB_ENC), col(FB_LOAD), col(FB_DAC), col(FB_CUR), ce,
+                       last=hi == s.n, late_ms=late)
 
     def _lag_m(self) -> float | None:
         """The contour error's look-back along the path (as the batch's), once
@@ -381,14 +452,18 @@ class AnalysisNode(Node):
     def _check_end(self):
         if self.finished or self.samples is None or self.program_end is None:
             return
-        if self.ce_done >= self.samples.n and all(ax in self.params for ax in AXES):
+        target = self.samples.n if self.sent is None else min(self.samples.n, self.sent)
+        if self.ce_done >= target and all(ax in self.params for ax in AXES):
             # every drive's own report must cover the last sample, so that a fault
             # event still in flight on /diagnostics is counted (graph == batch)
             if self.complete_since is None:
                 self.complete_since = time.monotonic()
-            reported = all(self.drive_next_sample.get(ax, 0) >= self.samples.n for ax in AXES)
+            reported = all(self.drive_next_sample.get(ax, 0) >= target for ax in AXES)
             if reported or time.monotonic() - self.complete_since > DRIVE_REPORT_GRACE_S:
-                self.finish()
+                if self.sent is None:
+                    self.finish()
+                else:
+                    self._ended_early()
 
     def _watchdog(self):
         if self.finished:
@@ -397,6 +472,8 @@ class AnalysisNode(Node):
             if self.exit_on_end and (others == 0 or time.monotonic() > self.linger_until):
                 self.done = True
             return
+        if self.pub_ack is None and self.live.ready():
+            self.pub_ack = self._make_ack_publisher()
         now = time.monotonic()
         if now >= self.next_checkpoint:
             self.next_checkpoint = now + CHECKPOINT_S
@@ -427,6 +504,16 @@ class AnalysisNode(Node):
                 f"after {self.end_timeout_s:.0f} s: finishing with gaps"
             )
             self.finish()
+
+    def _ended_early(self):
+        """The interpolator announced that it was stopped after ``sent``
+        samples and every one of them is complete: the run ends at once, its
+        summary names the interpolator (as a stall with no timeout) and goes
+        out, so that the drives end too."""
+        self.stalled = {"node": "interpolator", "stalled_at_sample": int(self.sent),
+                        "others_at_sample": int(self.stored_to), "timeout_s": 0.0}
+        self.exit_code = 4
+        self.finish(interrupted=True)
 
     def _on_stall(self):
         """No sample has become complete for stall_timeout_s: the stream that
@@ -466,9 +553,12 @@ class AnalysisNode(Node):
         if self.samples is not None and n_ok >= 2 and all(ax in self.params for ax in AXES):
             machine = machine_from_params(self.params["x"], self.params["y"], self.machine_name)
             result = result_from_samples(self.spec, machine, self.samples, n_ok, self.fault_samples, self.cross_coupling)
+            # an interrupted run counts gaps among the samples that were sent: as many as the
+            # interpolator announced, else up to the highest one received
+            sent = self.sent if self.sent is not None else (self.stored_to if interrupted else None)
             summary = summarize(result, graph=graph_extra(
                 self.samples.n, n_ok, self.received, self.duplicates, self.out_of_range, self.program_end,
-                self.bag.path, interrupted, run_id=self.run_id, stalled=self.stalled))
+                self.bag.path, interrupted, run_id=self.run_id, stalled=self.stalled, sent=sent))
             text = json.dumps(summary.to_dict(), indent=2, default=c.json_default)
             write_atomic(self.out_dir / "summary.json", text, "summary")
             self.bag.write_string(c.TOPIC_SUMMARY, self._log_ns(c.TOPIC_SUMMARY, b"", self._now_ns()), c.dumps(summary))
@@ -476,18 +566,33 @@ class AnalysisNode(Node):
             if not interrupted:
                 self.get_logger().info("summary:\n" + format_summary(summary))
         self.bag.close()
-        if summary is not None and not interrupted:
+        if self.live is not None:
+            self.live.finish(None if summary is None else json.loads(c.dumps(summary)),
+                             self.samples.n if self.samples is not None else 0, n_ok, interrupted)
+        if summary is not None:
+            # also when the run ended early: the drives and the interpolator (exit_on_end) end with it
             self.pub_summary.publish(String(data=c.dumps(summary)))
-            if summary.graph.gaps:
+            if summary.graph.gaps and not interrupted:
                 self.exit_code = exits.INCOMPLETE
-        elif not interrupted:
-            self.exit_code = exits.INCOMPLETE
+        else:
+            if not interrupted:
+                self.exit_code = exits.INCOMPLETE
+            # no summary could be made (fewer than 2 complete samples): still tell the others the run is over
+            self.pub_summary.publish(String(data=c.dumps({"graph": {"run_id": self.run_id}, "interrupted": True,
+                                                          "stalled": self.stalled})))
+        if interrupted:
+            from rclpy.duration import Duration  # lazy: only an interrupted run waits for its acks
+
+            self.pub_summary.wait_for_all_acked(Duration(seconds=2.0))  # before this node goes away
         self.linger_until = time.monotonic() + 3.0
         if interrupted:
             self.done = True
 
     def close(self, interrupted: bool = False):
         self.finish(interrupted=interrupted)
+        if self.live is not None:
+            self.live.close()
+            self.live = None
 
     def profile_extra(self) -> dict:
         """For ``CNC_PROFILE_DIR`` (cnc_ros.main): the bag writer thread's CPU seconds."""

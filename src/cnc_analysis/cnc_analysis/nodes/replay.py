@@ -16,10 +16,10 @@ import sys
 from dataclasses import dataclass
 
 import numpy as np
-from cnc_base.timing import ORIGINAL, REPLAY_MODES, check_mode
 from rcl_interfaces.msg import ParameterDescriptor
 
 from cnc_analysis.io.bags import SP_VX, SP_VY, SP_X, SP_Y, check_replayable, read_bag
+from cnc_base.timing import ORIGINAL, REPLAY_MODES, check_mode
 from cnc_interp.node.interpolator_node import InterpolatorNode
 from cnc_interp.runspec import RunSpec
 from cnc_ros.main import run_node

@@ -6,7 +6,6 @@ from __future__ import annotations
 import html
 
 from cnc_base.units import UM
-
 from cnc_interp.planner.modes import mode_of
 
 

@@ -37,14 +37,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from cnc_base.files import atomic_output
-from cnc_base.units import UM
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from cnc_analysis.metrics.contour import contour_error, nearest_segment, run_contour_error
 from cnc_analysis.metrics.iso230 import fit_circle, hysteresis, polar_about
 from cnc_analysis.metrics.summary import circle_samples
+from cnc_base.files import atomic_output
+from cnc_base.units import UM
 from cnc_interp.program.geometry import Arc
 from cnc_interp.program.table import points_at
 

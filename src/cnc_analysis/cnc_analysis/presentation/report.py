@@ -25,9 +25,6 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 import scipy
-from cnc_base.files import write_atomic
-from cnc_base.jsonfmt import json_default
-from cnc_base.units import UM, fmt_um
 
 from cnc_analysis.advice.advisor import advise_result
 from cnc_analysis.advice.diagnosis import diagnose
@@ -41,6 +38,9 @@ from cnc_analysis.presentation.motion_plots import energy_plot, feed_plot
 from cnc_analysis.presentation.motion_report import motion_diagnosis, motion_section
 from cnc_analysis.presentation.plots import plot_run
 from cnc_axis_drive.params import PARAM_SPECS
+from cnc_base.files import write_atomic
+from cnc_base.jsonfmt import json_default
+from cnc_base.units import UM, fmt_um
 from cnc_interp.program.geometry import Arc
 
 

@@ -18,7 +18,6 @@ from pathlib import Path
 from cnc_base import exits
 from cnc_base.files import add_input_limit_argument, guard_stdout, write_atomic
 from cnc_base.units import M_TO_MM, shop_units
-
 from cnc_interp.drawing.contours import CutOptions
 from cnc_interp.drawing.to_gcode import DxfOptions, dxf_to_gcode
 

@@ -39,15 +39,17 @@ import threading
 import time
 
 import numpy as np
-from cnc_base import exits
-from cnc_base.timing import GRAPH_MODES, LOCKSTEP, check_mode
-from cnc_base.units import M_S_TO_MM_MIN, shop_units
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt64
 
+from cnc_base import exits
+from cnc_base.timing import GRAPH_MODES, LOCKSTEP, check_mode
+from cnc_base.units import M_S_TO_MM_MIN, shop_units
 from cnc_interp.drawing.options import dxf_options_from_params, is_dxf, node_parameters
 from cnc_interp.interpolation.interpolators import SCHEMES, TS_RULES
 from cnc_interp.node.realtime import CatchUpSchedule, latency_report
@@ -199,7 +201,9 @@ class InterpolatorNode(Node):
         self.frame_id = self.run_id  # every message of this run carries its id
         self._sp_enc = JointStateEncoder(["x", "y"], 2, 2, 0, frame_id=self.frame_id)
         self._clock_every = max(1, round(1_000_000 / self.ts_ns))  # /clock at about 1 kHz of machine time
-        self._start_timer = self.create_timer(0.05, self._try_start)
+        # the steady clock: with use_sim_time:=true a ROS-time timer would wait for the /clock that this
+        # node publishes only after it has started
+        self._start_timer = self.create_timer(0.05, self._try_start, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
         self._rt_thread: threading.Thread | None = None
         self._ack_event = threading.Event()  # realtime: an acknowledgement arrived
         self._rt_stop = threading.Event()
@@ -372,10 +376,32 @@ class InterpolatorNode(Node):
             self._ack_event.set()
 
     def _on_summary(self, msg: String):
-        if not c.of_run(json.loads(msg.data).get("graph") or {}, self.run_id):
+        d = json.loads(msg.data)
+        if not c.of_run(d.get("graph") or {}, self.run_id):
             return self._ignore(c.TOPIC_SUMMARY)
         if self.exit_on_end:
+            if d.get("interrupted"):
+                self.exit_code = 4  # the run ended early (the summary's "stalled" names the node that stopped)
+                self.get_logger().warning("the run ended early (see its summary); exiting")
             self.done = True
+
+    def close(self, interrupted: bool = False):
+        """Stopped before the end of the program (Ctrl-C, SIGTERM): say on
+        /cnc/program_end how many samples were sent, so that the analysis
+        ends the run with them at once and the drives end with it."""
+        if not interrupted or not self.started or self.ended:
+            return
+        self.stop_realtime()
+        self.ended = True
+        sent = int(self.next_k)
+        self.pub_end.publish(String(data=c.dumps({
+            "n_samples": self.n, "samples_sent": sent, "interrupted": True, "mode": self.mode,
+            "wall_s": time.monotonic() - self.t_wall0, "machine_s": sent * self.ts_ns * 1e-9,
+            "late_samples": 0, "max_late_s": 0.0, "run_id": self.run_id})))
+        from rclpy.duration import Duration  # lazy: rclpy loads only when this is used
+
+        self.pub_end.wait_for_all_acked(Duration(seconds=2.0))  # before this node goes away
+        self.get_logger().info(f"stopped after {sent} of {self.n} samples")
 
     def stop_realtime(self):
         """Stop the realtime thread (on shutdown)."""

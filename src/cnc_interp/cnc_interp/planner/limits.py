@@ -32,6 +32,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from cnc_base.checks import positive_number
 
 #: the entries of a preset's ``limits:`` section: per axis, and for the machine

@@ -45,9 +45,9 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+
 from cnc_base.axes import AXES  # noqa: F401  (re-exported: the program's axes)
 from cnc_base.checks import positive_number
-
 from cnc_interp.program.table import outside_sign as table_outside_sign
 from cnc_interp.program.table import segment_table
 
