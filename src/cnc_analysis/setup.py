@@ -27,6 +27,7 @@ setup(
             'cnc-analyze = cnc_analysis.cli.offline:analyze_main',
             'cnc-compare = cnc_analysis.cli.offline:compare_main',
             'cnc-advise = cnc_analysis.cli.advise:main',
+            'cnc-preset = cnc_analysis.cli.preset:main',
         ],
     },
 )

@@ -79,6 +79,7 @@ def parse_gcode(
     block_delete: bool = False,
     max_blocks: int = MAX_BLOCKS,
     max_segments: int = MAX_SEGMENTS,
+    parameters: str | Path | dict | None = None,
 ) -> ParsedProgram:
     """Parse G-code ``text`` into a :class:`ParsedProgram` (no warnings issued).
 
@@ -122,6 +123,9 @@ def parse_gcode(
         Executed blocks after which the program is refused (an endless loop).
     max_segments : int
         Segments after which the program is refused (its memory).
+    parameters : path, dict or None
+        LinuxCNC parameter file (``NUMBER VALUE`` lines) or ``{number: value}``:
+        the numbered parameters at the start (offsets, G28/G30), native units.
 
     Raises
     ------
@@ -136,6 +140,9 @@ def parse_gcode(
     if kerf_mm is not None and not (math.isfinite(kerf_mm) and kerf_mm >= 0):
         raise ValueError(f"kerf_mm must be a finite number >= 0, got {kerf_mm!r}")
     table = read_tool_table(tool_table) if isinstance(tool_table, (str, Path)) else dict(tool_table or {})
+    from .rs274.varfile import read_parameter_file
+
+    params = read_parameter_file(parameters) if isinstance(parameters, (str, Path)) else dict(parameters or {})
     defs = {}
     for k, v in (defines or {}).items():
         fv = float(v)
@@ -145,7 +152,7 @@ def parse_gcode(
     it = Interpreter(src, rapid_feed_mm_min=rapid, max_feed_mm_min=fmax, min_feed_mm_min=fmin, start_mm=start_mm,
                      native_units=native_units, tool_table=table, kerf_mm=kerf_mm, defines=defs,
                      subroutine_path=subroutine_path, block_delete=block_delete, max_blocks=max_blocks,
-                     max_segments=max_segments,
+                     max_segments=max_segments, parameters=params,
                      program_dir=Path(source).parent if source else None)
     # the blocks and segments are many small long-lived objects without
     # cycles: the cyclic garbage collector would rescan them again and again

@@ -87,6 +87,7 @@ def sampling_period_ns(
     chord_tol_m: float = 1e-6,
     ts_s: float | None = None,
     max_ts_s: float = 0.01,
+    paper_max_ts_s: float | None = None,
 ) -> int:
     """The sampling period [ns] for ``program`` by ``rule``.
 
@@ -95,6 +96,9 @@ def sampling_period_ns(
     - ``chord``: the largest Ts whose chord (sagitta) error ``(F Ts)^2 / (8 R)``
       stays within ``chord_tol_m`` on every arc; ``max_ts_s`` without arcs.
     - ``fixed``: ``ts_s`` as given.
+
+    ``paper_max_ts_s``: the paper rule's Ts at most this (a program whose
+    fastest feed is slow would otherwise get a Ts of tens of ms).
     """
     if rule == "fixed":
         if ts_s is None or not math.isfinite(ts_s) or ts_s <= 0:
@@ -105,6 +109,8 @@ def sampling_period_ns(
             raise ValueError(f"blu_m must be > 0 [m] for the paper rule, got {blu_m!r}")
         fmax = max(s.feed_m_s for s in program.segments if not getattr(s, "rapid", False))
         ts = blu_m * math.pi / fmax
+        if paper_max_ts_s is not None:
+            ts = min(ts, float(paper_max_ts_s))
     elif rule == "chord":
         if not math.isfinite(chord_tol_m) or chord_tol_m <= 0:
             raise ValueError(f"chord_tol_m must be > 0 [m], got {chord_tol_m!r}")

@@ -113,6 +113,8 @@ class ProgramSource:
         opts = dict(self.options or {})
         if isinstance(opts.get("tool_table"), dict):
             opts["tool_table"] = {int(k): float(v) for k, v in opts["tool_table"].items()}
+        if isinstance(opts.get("parameters"), dict):
+            opts["parameters"] = {int(k): float(v) for k, v in opts["parameters"].items()}
         return parse_program(self.text, name=Path(path).name, source=path, **opts)
 
     def to_dict(self) -> dict:
@@ -146,7 +148,8 @@ class InterpOptions:
     words; ``accel_m_s2``: trapezoidal ramps (None: full feed at once, as in
     the paper); ``settle_s``: hold the end point this long after the program;
     ``planner``: the motion planner (:class:`cnc_interp.planner.PlannerConfig`,
-    None = the paper's constant feed).
+    None = the paper's constant feed); ``ts_max_s``: the paper rule's Ts at
+    most this (None: no bound).
     """
 
     ts_rule: str = "paper"
@@ -157,8 +160,11 @@ class InterpOptions:
     accel_m_s2: float | None = None
     settle_s: float = 0.1
     planner: PlannerConfig | None = None
+    ts_max_s: float | None = None  # the paper rule's longest Ts (programs: PROGRAM_TS_MAX_S)
 
     def __post_init__(self):
+        if self.ts_max_s is not None and not (math.isfinite(self.ts_max_s) and self.ts_max_s > 0):
+            raise ValueError(f"ts_max_s must be > 0 [s], got {self.ts_max_s!r}")
         if isinstance(self.planner, dict):  # read back from JSON
             object.__setattr__(self, "planner", PlannerConfig.from_dict(self.planner))
         if self.planner is not None and not self.planner.active:
@@ -174,7 +180,7 @@ class InterpOptions:
         rule takes the finer BLU of the two axes)."""
         bx, by = float(blu_m[0]), float(blu_m[1])
         ts_ns = sampling_period_ns(self.ts_rule, program, blu_m=min(bx, by), chord_tol_m=self.chord_tol_m,
-                                   ts_s=self.ts_s)
+                                   ts_s=self.ts_s, paper_max_ts_s=self.ts_max_s)
         return Interpolator(program, ts_ns, self.scheme, blu_m=(bx, by) if self.quantize_setpoints else None,
                             accel_m_s2=self.accel_m_s2, settle_s=self.settle_s, planner=self.planner)
 

@@ -35,8 +35,11 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--feed", type=float, default=2000.0,
                     help="feed F of the test circle and of a DXF drawing's cuts [mm/min] (default 2000); "
                          "a G-code program sets its own feeds with F")
-    ap.add_argument("--ts-rule", choices=TS_RULES, default="paper", help="sampling-period rule (default paper: Ts = BLU pi / F)")
-    ap.add_argument("--ts", type=float, default=None, help="sampling period [ms] for --ts-rule fixed")
+    ap.add_argument("--ts-rule", choices=TS_RULES, default=None,
+                    help="sampling-period rule; default: the test circle by the paper's rule (Ts = BLU pi / F), a "
+                         "program at the preset's servo period (machine.servo_period_s), else by the paper's rule "
+                         "at most 1 ms")
+    ap.add_argument("--ts", type=float, default=None, help="sampling period [ms] (--ts-rule fixed; alone it implies it)")
     ap.add_argument("--chord-tol", type=float, default=1.0, help="chord error tolerance [um] for --ts-rule chord")
     ap.add_argument("--scheme", choices=SCHEMES, default="exact", help="circular interpolation scheme")
     ap.add_argument("--no-quantize", action="store_true", help="do not quantise setpoints to BLU words")
@@ -67,6 +70,12 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     g.add_argument("--subroutine-path", action="append", default=[], metavar="DIR",
                    help="directory searched for O-word subroutine files <name>.ngc after the program's own (repeatable)")
     g.add_argument("--block-delete", action="store_true", help="skip blocks that start with '/' (block delete on)")
+    g.add_argument("--machine-units", choices=("mm", "inch"), default=None,
+                   help="machine units ([TRAJ]LINEAR_UNITS) in which the tool table, #5161-#5390 and #5410 are "
+                        "read, as rs274 does (default: the preset's machine.linear_units, else mm)")
+    g.add_argument("--parameter-file", default=None, metavar="FILE",
+                   help="LinuxCNC parameter file (NUMBER VALUE lines, machine units): numbered parameters at the "
+                        "start (default: the preset's machine.parameter_file)")
     add_dxf_arguments(ap)
 
 
@@ -89,7 +98,24 @@ def gcode_options(args, machine=None) -> dict:
         raise ValueError(f"--kerf must be a width >= 0 [mm], got {args.kerf}")
     opts = dict(defines=parse_defines(args.define), tool_table=args.tool_table, kerf_mm=args.kerf,
                 subroutine_path=list(args.subroutine_path), block_delete=args.block_delete)
-    if machine is not None:
+    units = getattr(args, "machine_units", None) or getattr(machine, "linear_units", "mm")
+    if units != "mm":
+        opts["native_units"] = units
+    pfile = getattr(args, "parameter_file", None) or getattr(machine, "parameter_file", "")
+    if pfile and not getattr(args, "parameter_file", None) and not Path(pfile).exists():
+        import warnings
+
+        warnings.warn(f"the preset's parameter file {pfile} does not exist (LinuxCNC makes it at its first run): "
+                      "starting with all numbered parameters 0", stacklevel=2)
+        pfile = ""
+    if pfile:
+        from cnc_interp.rs274.varfile import read_parameter_file
+
+        opts["parameters"] = {str(k): v for k, v in read_parameter_file(pfile).items()}
+    if machine is not None:  # the preset's controller keys where the command line gives none
+        if opts["tool_table"] is None and machine.tool_table:
+            opts["tool_table"] = machine.tool_table
+        opts["subroutine_path"] += list(machine.subroutine_path)
         opts["max_feed_mm_min"] = machine.fmax_mm_min
         opts["rapid_feed_mm_min"] = machine.fmax_mm_min
     return opts
@@ -155,14 +181,41 @@ def planner_from_args(args, machine):
     )
 
 
+#: the longest Ts the paper's rule gives a program on a preset without a servo period: LinuxCNC's default
+#: [EMCMOT]SERVO_PERIOD (a program whose fastest feed is F10 would get Ts = 75 ms by the rule alone)
+PROGRAM_TS_MAX_S = 1e-3
+
+
+def default_sampling(args, machine=None) -> tuple[str, float | None, float | None]:
+    """``(ts_rule, ts_s, ts_max_s)`` of the options: ``--ts-rule`` as given
+    (``--ts`` alone means fixed); without either, the test circle by the
+    paper's rule, a program at the preset's ``machine.servo_period_s`` (a
+    controller's fixed servo period) or, without one, by the paper's rule
+    at most :data:`PROGRAM_TS_MAX_S`."""
+    ts = None if args.ts is None else args.ts * 1e-3
+    rule = getattr(args, "ts_rule", None)
+    if rule is not None:
+        return rule, ts, None
+    if ts is not None:
+        return "fixed", ts, None
+    if not getattr(args, "program", None):
+        return "paper", None, None
+    sp = getattr(machine, "servo_period_s", None)
+    if sp:
+        return "fixed", float(sp), None
+    return "paper", None, PROGRAM_TS_MAX_S
+
+
 def interp_options(args, machine=None) -> InterpOptions:
     """The options in SI units: ``--ts`` [ms], ``--chord-tol`` [um] and
     ``--accel`` [mm/s^2] are converted here, once; the planner's need the
     machine (its limits)."""
+    rule, ts_s, ts_max = default_sampling(args, machine)
     return InterpOptions(
         planner=None if machine is None else planner_from_args(args, machine),
-        ts_rule=args.ts_rule,
-        ts_s=None if args.ts is None else args.ts * 1e-3,
+        ts_rule=rule,
+        ts_s=ts_s,
+        ts_max_s=ts_max,
         chord_tol_m=args.chord_tol * 1e-6,
         scheme=args.scheme,
         quantize_setpoints=not args.no_quantize,

@@ -5,8 +5,10 @@ line) for anything wrong with it.
 - not YAML: ``file:line:column`` and the parser's problem, on one line;
 - a key given twice in one mapping: refused (YAML says keys are unique;
   PyYAML would silently keep the last one), with both lines;
-- ``machine:`` keys other than ``name`` and ``fmax_mm_min`` are refused, as
-  unknown axis keys are; ``fmax_mm_min`` must be a number > 0 [mm/min].
+- ``machine:`` keys other than those of :data:`MACHINE_KEYS` are refused, as
+  unknown axis keys are; ``fmax_mm_min`` must be a number > 0 [mm/min]; the
+  controller's keys (``servo_period_s``, ``linear_units``, ``tool_table``,
+  ``subroutine_path``, ``parameter_file``) are read by :func:`controller_section`.
 """
 
 from __future__ import annotations
@@ -14,7 +16,12 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-MACHINE_KEYS = {"name": "machine name (for reports)", "fmax_mm_min": "highest feed [mm/min]"}
+MACHINE_KEYS = {"name": "machine name (for reports)", "fmax_mm_min": "highest feed [mm/min]",
+                "servo_period_s": "the controller's fixed servo period [s], the default Ts for programs",
+                "linear_units": "machine units (mm or inch): tool table and #5161-#5390, #5410",
+                "tool_table": "LinuxCNC tool table file (relative to the preset)",
+                "subroutine_path": "':'-separated directories searched for <name>.ngc",
+                "parameter_file": "LinuxCNC parameter (var) file: numbered parameters at the start"}
 
 
 def _loader():
@@ -82,3 +89,35 @@ def machine_section(meta, path) -> tuple[str, float]:
     if not (math.isfinite(fmax) and fmax > 0):
         raise ValueError(f"machine file {path}: machine.fmax_mm_min must be > 0 [mm/min], got {fmax!r}")
     return name, float(fmax)
+
+
+def controller_section(meta, path) -> dict:
+    """The controller's keys of the ``machine:`` section, checked: ``servo_period_s``
+    (None or > 0 [s]), ``linear_units`` ("mm" or "inch"), ``tool_table`` and
+    ``parameter_file`` (paths relative to the preset's directory, "" none),
+    ``subroutine_path`` (a tuple of directories)."""
+    meta = meta or {}
+    out = {"servo_period_s": None, "linear_units": "mm", "tool_table": "", "subroutine_path": (),
+           "parameter_file": ""}
+    sp = meta.get("servo_period_s")
+    if sp is not None:
+        if isinstance(sp, bool) or not isinstance(sp, (int, float)) or not (math.isfinite(sp) and sp > 0):
+            raise ValueError(f"machine file {path}: machine.servo_period_s must be a number > 0 [s], got {sp!r}")
+        if sp > 1.0:
+            raise ValueError(f"machine file {path}: machine.servo_period_s is in seconds (1 ms = 0.001), got {sp!r}")
+        out["servo_period_s"] = float(sp)
+    lu = meta.get("linear_units", "mm")
+    if lu not in ("mm", "inch"):
+        raise ValueError(f"machine file {path}: machine.linear_units must be mm or inch, got {lu!r}")
+    out["linear_units"] = lu
+    base = Path(path).parent
+    for key in ("tool_table", "parameter_file"):
+        v = meta.get(key, "")
+        if not isinstance(v, str):
+            raise ValueError(f"machine file {path}: machine.{key} must be a file name, got {v!r}")
+        out[key] = str(base / v) if v else ""
+    sub = meta.get("subroutine_path", "")
+    if not isinstance(sub, str):
+        raise ValueError(f"machine file {path}: machine.subroutine_path must be ':'-separated directories, got {sub!r}")
+    out["subroutine_path"] = tuple(str(base / d) for d in sub.split(":") if d.strip())
+    return out

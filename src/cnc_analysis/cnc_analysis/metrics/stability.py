@@ -133,7 +133,8 @@ def check_machine(machine: Machine, ts_ns: int, *, min_damping: float = MIN_DAMP
             raise UnstableSettingError(
                 f"{ax.upper()} axis unstable at Ts = {ts_ns * 1e-6:.3f} ms: K_s*Ts = {a.ks_ts:.3g}, "
                 f"largest closed-loop pole |z| = {a.spectral_radius:.4g} (must be < 1); "
-                f"lower Kp{ax} (K_s = {a.ks_per_s:.4g} 1/s) or the sampling period"
+                f"lower Kp{ax} (K_s = {a.ks_per_s:.4g} 1/s) or the sampling period (--ts MS, e.g. --ts 1; "
+                f"or the preset's machine.servo_period_s)"
             )
     msgs = []
     for ax, a in axes.items():

@@ -168,6 +168,6 @@ def check_cross_coupling(machine: Machine, ts_ns: int, cc: CrossCouplingParams, 
         raise UnstableSettingError(
             f"cross-coupled loop (X and Y) unstable at Ts = {ts_ns * 1e-6:.3f} ms: kcc = {cc.kcc:g}, "
             f"largest closed-loop pole |z| = {worst:.4g} with the path normal at {math.degrees(worst_a):.0f} deg; "
-            f"lower kcc"
+            f"lower kcc (--kcc) or the sampling period (--ts MS)"
         )
     return worst

@@ -28,6 +28,12 @@ class Machine:
     fmax_mm_min: float = 10000.0
     source: str = ""
     limits: MachineLimits | None = None  # the preset's limits: section (motion planning)
+    # the controller's (machine: section, e.g. imported by cnc-preset from a LinuxCNC INI)
+    servo_period_s: float | None = None  # fixed servo period [s]: the default Ts for programs
+    linear_units: str = "mm"  # machine units: the tool table, #5161-#5390 and #5410 are in them
+    tool_table: str = ""
+    subroutine_path: tuple = ()
+    parameter_file: str = ""
 
     def axis(self, name: str) -> DriveParams:
         if name not in AXES:
@@ -61,7 +67,7 @@ def preset_path(name_or_path: str | Path) -> Path:
 
 
 def load_machine(name_or_path: str | Path = "paper") -> Machine:
-    from cnc_analysis.io.machine_file import machine_section, read_yaml_file
+    from cnc_analysis.io.machine_file import controller_section, machine_section, read_yaml_file
     from cnc_axis_drive.params import ros_parameters
 
     path = preset_path(name_or_path)
@@ -73,4 +79,5 @@ def load_machine(name_or_path: str | Path = "paper") -> Machine:
     return Machine(
         axes["x"], axes["y"], name=name, fmax_mm_min=fmax, source=str(path),
         limits=None if lim is None else MachineLimits.from_mapping(lim, where=f"{path} (limits)"),
+        **controller_section(params.get("machine"), path),
     )

@@ -135,7 +135,7 @@ class Interpreter:
     def __init__(self, src: str, *, rapid_feed_mm_min=10000.0, max_feed_mm_min=None, min_feed_mm_min=1.0,
                  start_mm=(0.0, 0.0), native_units="mm", tool_table=None, kerf_mm=None, defines=None,
                  subroutine_path=(), block_delete=False, max_blocks=10_000_000, max_segments=5_000_000,
-                 program_dir=None):
+                 program_dir=None, parameters=None):
         self.src = src
         self.rapid_feed = float(rapid_feed_mm_min)
         self.max_feed = None if max_feed_mm_min is None else float(max_feed_mm_min)
@@ -184,9 +184,15 @@ class Interpreter:
         self.selected_tool = 0
         self.line_no = 0
         self.cur_file: NgcFile | None = None
-        self.num[P.COORD_SYSTEM] = 1.0
+        self.num.update({int(k): float(v) for k, v in (parameters or {}).items()})  # a parameter file's
+        self.coord_system = int(self.num.get(P.COORD_SYSTEM, 1.0)) or 1
+        self.num[P.COORD_SYSTEM] = float(self.coord_system)
         self.comp = Compensator(self)
         self.ended = None  # (file, index) of the program end
+        if parameters:  # a parameter file's work offsets (and G92, when its flag is set) apply from the start
+            self._select_coord_system(self.coord_system)
+            if self.num.get(P.G92_FLAG, 0.0):
+                self._change_offsets(g92=[self.native_to_units(self.num.get(P.G92_BASE + i, 0.0)) for i in range(3)])
 
     # ---------------------------------------------------------------- messages
 
@@ -623,6 +629,7 @@ class Interpreter:
                     raise self.err("M61 needs a Q word (the tool number)", text)
                 self.tool = int(round(words["q"][0]))
             self.num[P.TOOL_NUMBER] = float(self.tool)
+            self.num[P.TOOL_DIAMETER] = float(self.tool_table.get(self.tool, 0.0))  # machine units, as rs274
             self.warn("tool change (T, M6, M61) ignored: a laser has one beam (the tool sets only the G41/G42 kerf)")
         # -- 9: spindle = laser
         if "spindle" in ms:

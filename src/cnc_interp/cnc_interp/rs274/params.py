@@ -13,6 +13,7 @@ machine's ``[TRAJ]LINEAR_UNITS``; mm here unless told otherwise):
 #5221-#5229, #5230    G54 offsets X Y Z A B C U V W, XY rotation R [deg]
 #5241 ... #5390       G55 ... G59.3, every 20
 #5400                 tool number in the spindle
+#5410                 its diameter (the tool table's D, machine units)
 #5420-#5428           current position in program coordinates and units
 ====================  ==================================================
 
@@ -38,4 +39,5 @@ G92_BASE = 5211
 G92_FLAG = 5210
 COORD_SYSTEM = 5220
 TOOL_NUMBER = 5400
+TOOL_DIAMETER = 5410
 POSITION_BASE = 5420
