@@ -209,3 +209,25 @@ def test_a_late_joiner_on_the_setpoints_is_told_of_no_lost_message(durability, l
             finally:
                 ex.remove_node(node)
                 node.destroy_node()
+
+
+def test_ros2_param_load_of_an_imported_preset_succeeds(drive_and_client, tmp_path):
+    """A preset of cnc-preset (docs/presets.md) carries the controller's
+    machine.* entries; the drive declares them, so the whole file loads."""
+    import yaml
+
+    from cnc_analysis.cli.preset import main as preset_main
+
+    ini = tmp_path / "m.ini"
+    ini.write_text("[EMCMOT]\nSERVO_PERIOD = 500000\n[TRAJ]\nCOORDINATES = X Y Z\nLINEAR_UNITS = inch\n"
+                   "[RS274NGC]\nSUBROUTINE_PATH = subs:more\nPARAMETER_FILE = m.var\n[EMCIO]\nTOOL_TABLE = m.tbl\n"
+                   "[AXIS_X]\nMAX_VELOCITY = 2\nMAX_ACCELERATION = 20\n[AXIS_Y]\nMAX_VELOCITY = 2\nMAX_ACCELERATION = 20\n")
+    out = tmp_path / "m.yaml"
+    assert preset_main(["from-linuxcnc", str(ini), "--out", str(out)]) == 0
+    drive, client, ex = drive_and_client
+    results = call(ex, client.load_parameter_file(str(out), use_wildcard=True)).results
+    failed = [r.reason for r in results if not r.successful]
+    sections = yaml.safe_load(out.read_text())["/**"]["ros__parameters"]
+    assert {"servo_period_s", "tool_table", "subroutine_path", "parameter_file"} <= set(sections["machine"])
+    assert not failed, failed
+    assert drive.params == load_machine(out).x

@@ -76,8 +76,9 @@ def test_cnc_study_answers_in_the_units_typed_before_any_run(run, argv, needles)
     assert_one_line(run(main, "--sweep", "kpy_ratio=1", *argv), *needles)
 
 
-def test_ts_without_the_fixed_rule_is_refused(batch):
-    assert_one_line(batch("--ts", "5"), "--ts 5 ms", "--ts-rule fixed")
+def test_ts_with_another_rule_is_refused(batch):
+    # --ts alone means the fixed rule (tests/test_preset_import.py); with another rule it is refused
+    assert_one_line(batch("--ts-rule", "paper", "--ts", "5"), "--ts 5 ms", "--ts-rule fixed")
 
 
 def test_the_same_parameter_swept_twice_is_refused(run):

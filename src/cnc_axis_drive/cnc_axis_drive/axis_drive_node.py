@@ -97,7 +97,8 @@ class AxisDriveNode(Node):
         drive_doubles = [f.name for f in dataclasses.fields(DriveParams)
                          if f.name not in _BOOL_FIELDS and f.name not in _INT_FIELDS] + ["ks_per_s"]
         accept_whole_numbers_for_doubles(self, [f"{ax}.{n}" for ax in c.AXES for n in drive_doubles] + [
-            "cross_coupling.kcc", "cross_coupling.max_correction_m", "machine.fmax_mm_min", *limit_parameter_names()])
+            "cross_coupling.kcc", "cross_coupling.max_correction_m", "machine.fmax_mm_min", "machine.servo_period_s",
+            *limit_parameter_names()])
         self.declare_parameter("window", c.DEFAULT_WINDOW, ParameterDescriptor(description="lockstep window [samples] (QoS depth)", read_only=True))
         self.declare_parameter("machine.name", "machine", ParameterDescriptor(description="machine preset name (for reports)"))
         self.declare_parameter("exit_on_end", True, ParameterDescriptor(description="exit when the run's summary is published", read_only=True))
@@ -120,6 +121,14 @@ class AxisDriveNode(Node):
             self.unused[name] = (0.0, "the motion planner's machine limit (SI units; docs/planner.md)")
         for name, (default, owner) in self.unused.items():
             self.declare_parameter(name, default, _unused_descriptor(name.split(".", 1)[1], owner))
+        # the controller's entries of machine: (cnc-preset; docs/presets.md): declared so that the preset loads
+        self.declare_parameter("machine.servo_period_s", 0.0, _unused_descriptor(
+            "servo_period_s", "the controller's servo period [s], the default Ts of programs"))
+        for key in ("linear_units", "tool_table", "subroutine_path", "parameter_file"):
+            d = ParameterDescriptor(type=ParameterType.PARAMETER_STRING,
+                                    description=f"not used by this drive: the G-code reader's machine.{key} "
+                                                "(declared so that a whole preset file loads)")
+            self.declare_parameter(f"machine.{key}", "mm" if key == "linear_units" else "", d)
         self.declare_parameter("cross_coupling.kcc", 0.0, ParameterDescriptor(
             description="cross-coupled contour control gain [1] (Koren): metres of command per metre of contour "
                         "error, shared by both drives; 0 = off", type=ParameterType.PARAMETER_DOUBLE,

@@ -409,7 +409,7 @@ def preset_document(imp: Imported, base: str = "linuxcnc") -> tuple[dict, list]:
     limits["path_tol_m"] = float(imp.path_tol_m if imp.path_tol_m is not None else
                                  (lim_base.path_tol_m if lim_base else 5e-5))
     limits["naive_tol_m"] = float(lim_base.naive_tol_m if lim_base else 0.0)
-    fmax = imp.fmax_m_s if imp.fmax_m_s is not None else max(imp.vmax_m_s.values())
+    fmax = max(imp.vmax_m_s.values()) if imp.fmax_m_s is None else min(imp.fmax_m_s, max(imp.vmax_m_s.values()))
     machine = {"name": str(imp.name or Path(imp.source).stem), "fmax_mm_min": float(fmax * 60e3),
                "linear_units": imp.linear_units}
     if imp.servo_period_s is not None:
