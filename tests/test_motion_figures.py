@@ -58,7 +58,7 @@ def test_corner_figure_of_a_blend_is_its_closed_form():
     vel[:-1] = np.hypot(*np.diff(it.pos_unquantised, axis=0).T) / it.ts_s
     (c,) = corners(res, vel)
     R = P / (1 - math.cos(math.pi / 4))
-    v = math.sqrt(math.sqrt(3) / 2 * 2.0 * R)
+    v = math.sqrt(2.0 * R)  # the corner at the time optimum sqrt(amax R) (planner/arc_ladder.py)
     assert c.turn_deg == pytest.approx(90.0)
     assert c.planned_m == pytest.approx(R * (math.sqrt(2) - 1), abs=v * it.ts_s)
     assert c.planned_speed_m_s == pytest.approx(v, rel=0.01)

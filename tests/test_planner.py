@@ -111,24 +111,27 @@ def test_a_short_line_is_a_triangle():
 
 
 @pytest.mark.parametrize("radius_mm", [2.0, 5.0, 50.0])
-def test_arc_speed_is_at_most_sqrt_of_a_n_r(radius_mm):
-    """On a circle v^2/R <= a_n = (sqrt 3/2) amax: v = min(F, sqrt(a_n R))."""
+def test_arc_speed_is_at_most_sqrt_of_amax_r(radius_mm):
+    """On a circle v^2/R <= amax: at cruise, where the tangential
+    acceleration is 0, the normal one may take all of amax
+    (planner/arc_ladder.py): v = min(F, sqrt(amax R)), reached within 1 %."""
     lim = MachineLimits((0.3, 0.3), (2.0, 2.0))
     F = 0.25
     R = radius_mm * MM
     prog = gcode(f"G21 G90 G0 X{radius_mm} Y0\nG3 X{radius_mm} Y0 I{-radius_mm} J0 F{F * 60e3}\n")
     it = interp(prog, "exact-stop", lim)
-    vc = min(F, math.sqrt(math.sqrt(3) / 2 * 2.0 * R))
+    vc = min(F, math.sqrt(2.0 * R))
     cut = it.segment == 1
     assert np.max(it.planned_speed_m_s[cut]) <= vc * (1 + 1e-12)
-    assert np.max(it.planned_speed_m_s[cut]) == pytest.approx(vc, rel=2e-3)
+    assert np.max(it.planned_speed_m_s[cut]) >= 0.99 * vc
     assert_within_limits(it, lim)
 
 
 def test_a_90_degree_corner_has_the_closed_form_blend():
     """G64 P at a 90-degree corner: R = P / (1 - cos 45deg), the arc's
-    farthest point exactly P from the lines, and the corner speed
-    sqrt((sqrt 3/2) amax R)."""
+    farthest point exactly P from the lines, and the corner speed within
+    1 % below sqrt(amax R) (the time optimum: no tangential acceleration
+    at the corner's slowest point)."""
     lim = MachineLimits((0.2, 0.2), (2.0, 2.0))
     P = 0.05 * MM
     prog = gcode("G21 G90 G1 X50 Y0 F6000\nG1 X50 Y30\n")
@@ -141,14 +144,16 @@ def test_a_90_degree_corner_has_the_closed_form_blend():
     # the two halves meet on the bisector, P from both lines
     mid = pc.p0[np.flatnonzero(pc.blend)[1]]
     assert 50 * MM - mid[0] == pytest.approx(P, rel=1e-9) and mid[1] == pytest.approx(P, rel=1e-9)
-    v = math.sqrt(math.sqrt(3) / 2 * 2.0 * R)
-    assert pl.v_junction[np.flatnonzero(pc.blend)[1]] == pytest.approx(v, rel=1e-12)
+    k = np.flatnonzero(pc.blend)
+    v_opt = math.sqrt(2.0 * R)
+    v = pl.v_junction[k[1]]
+    assert 0.99 * v_opt <= v <= v_opt
+    # the blend is crossed at that one speed (no tangential acceleration on it)
+    assert pl.v_junction[k[0]] == pytest.approx(v, rel=1e-12) and pl.v_junction[k[1] + 1] == pytest.approx(v, rel=1e-12)
     # and the time: two trapezoids from rest to v and back, against the closed forms
     d = R  # tangent distance at 90 degrees: R tan 45deg
     F = 0.1
     t_line = lambda L: (L - (F * F) / 4.0 - (F * F - v * v) / 4.0) / F + F / 2.0 + (F - v) / 2.0  # noqa: E731
-    a_arc = math.sqrt(4.0 - (v * v / R) ** 2)
-    assert a_arc >= 1.0
     T = t_line(0.05 - d) + t_line(0.03 - d) + (math.pi / 2) * R / v
     assert pl.motion_time_s == pytest.approx(T, rel=1e-9)
 
@@ -195,7 +200,8 @@ def test_corners_with_arcs_are_blended_within_p(name):
         assert np.allclose(pc.point_at(np.array([q]), end)[0], pc.p0[q + 1], atol=1e-12)
         assert np.allclose(pc.tangent_at(np.array([q]), end)[0], pc.tangent_at(np.array([q + 1]), np.array([0.0]))[0],
                            atol=1e-6)
-    assert pl.v_junction[k[1]] == pytest.approx(min(0.1, math.sqrt(math.sqrt(3) / 2 * 2.0 * rho)), rel=1e-9)
+    v = min(0.1, math.sqrt(2.0 * rho))  # the time optimum (planner/arc_ladder.py), within 1 %
+    assert 0.99 * v <= pl.v_junction[k[1]] <= v * (1 + 1e-12)
     p = np.repeat(k, 400)
     s = np.tile(np.linspace(0, 1, 400), 2) * pc.length[p]
     d = distance_to_program(prog, pc.point_at(p, s))

@@ -43,7 +43,11 @@ def test_each_chunk_is_capped_at_what_all_its_directions_allow(vmax):
         assert c == pytest.approx(brute, rel=1e-6)
     # a diagonal chunk is faster than the slower axis allows on a whole circle
     assert np.max(caps) > 1.2 * min(vmax)
-    assert np.min(pl.vcap[arc]) == pytest.approx(min(vmax), rel=1e-9)
+    # the planned caps: never above what the directions allow; at it on most chunks (the ramps of the
+    # time-optimal ladder, planner/arc_ladder.py, lower a few near the ends and where the caps change)
+    assert np.all(pl.vcap[arc] <= caps * (1 + 1e-12))
+    assert np.median(pl.vcap[arc] / caps) == pytest.approx(1.0, rel=1e-9)
+    assert np.any(np.isclose(pl.vcap[arc], min(vmax), rtol=1e-9))
 
 
 def test_split_circle_keeps_the_limits_and_is_near_toppra():

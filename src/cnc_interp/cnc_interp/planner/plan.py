@@ -200,12 +200,21 @@ def choose_arc_limits(pieces, config, junction_caps):
             break
         prof = plan_of(vc_ad, acc_ad)[1]
         cands.append((vc_ad, acc_ad, prof.duration))
-    if len(cands) == 1:
-        return vc0, acc0
-    times = np.array([np.bincount(run, t, minlength=run[-1] + 1) for _, _, t in cands])
-    best = np.argmin(times, axis=0)[run]  # per piece: its run's fastest candidate
-    vc = np.choose(best, [c[0] for c in cands])
-    acc = np.choose(best, [c[1] for c in cands])
+    def best_of(cands):
+        times = np.array([np.bincount(run, t, minlength=run[-1] + 1) for _, _, t in cands])
+        best = np.argmin(times, axis=0)[run]  # per piece: its run's fastest candidate
+        return np.choose(best, [c[0] for c in cands]), np.choose(best, [c[1] for c in cands])
+
+    vc, acc = best_of(cands) if len(cands) > 1 else (vc0, acc0)
+    # the time optimum on arcs: normal acceleration from what the tangential leaves (arc_ladder.py)
+    from .arc_ladder import LADDER_ROUNDS, ladder_limits
+
+    vj, prof = plan_of(vc, acc)
+    for _ in range(LADDER_ROUNDS):
+        vcl, accl = ladder_limits(pieces, config, vj, vc, acc)
+        vjl, profl = plan_of(vcl, accl)
+        vc, acc = best_of([(vc, acc, prof.duration), (vcl, accl, profl.duration)])
+        vj, prof = plan_of(vc, acc)
     return vc, acc
 
 
