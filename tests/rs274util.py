@@ -148,6 +148,9 @@ def _moves(calls):
                 continue
             moves.append(("T", x, y) if name == "STRAIGHT_TRAVERSE" else ("F", x, y, feed))
             cur = (x, y)
+        elif name == "NURBS_FEED":  # rs274 prints only the number of control points (G5, G5.1, G5.2)
+            moves.append(("S", int(a[0])))
+            cur = (math.nan, math.nan)  # its end point is not printed
         elif name == "DWELL":
             moves.append(("D", a[0]))
     return moves, xy_only, inch
@@ -167,15 +170,28 @@ def _expand_arc(start, end, c, rot, feed):
     return out
 
 
-def our_moves(program) -> list:
-    """A :class:`Program` as oracle moves (mm, mm/min; dwells in order)."""
+def our_moves(program, splines=()) -> list:
+    """A :class:`Program` as oracle moves (mm, mm/min; dwells in order);
+    ``splines`` (``ParsedProgram.splines``): the segments of each spline
+    become one ``("S", control points)``, as rs274 prints a NURBS_FEED."""
     from cnc_interp.geometry import Arc
 
     dw = {}
     for d in program.dwells:
         dw.setdefault(d.after_segment, []).append(d.duration_s)
     out = [("D", s) for s in dw.get(-1, [])]
+    spline_at = {first: (end, n) for first, end, n in splines}
+    skip_to = -1
     for i, s in enumerate(program.segments):
+        if i < skip_to:
+            out.extend(("D", t) for t in dw.get(i, []))
+            continue
+        if i in spline_at:
+            skip_to, n = spline_at[i]
+            e = program.segments[skip_to - 1].end
+            out.append(("S", n, e[0] * 1e3, e[1] * 1e3))
+            out.extend(("D", t) for t in dw.get(i, []))
+            continue
         x, y = s.end[0] * 1e3, s.end[1] * 1e3
         f = s.feed_m_s * 60e3
         if getattr(s, "spiral_closure", False):
@@ -194,7 +210,10 @@ def our_moves(program) -> list:
 def compare_moves(ours: list, theirs: list, tol_mm: float, feed_rel: float = 1e-9) -> str:
     """'' when the two agree (points and centres to ``tol_mm``, feeds to
     ``feed_rel``, dwells exactly to rs274's 4 decimals), else the first
-    difference in words."""
+    difference in words. A spline (``"S"``): rs274 prints no end point, but
+    a move of Z alone after it (STRAIGHT_* at the spline's end) shows it:
+    such a move, where this reader has none, must be at our spline's end."""
+    theirs = _drop_z_moves_after_splines(ours, theirs, tol_mm)
     if len(ours) != len(theirs):
         k = next((i for i, (a, b) in enumerate(zip(ours, theirs)) if a[0] != b[0]), min(len(ours), len(theirs)))
         return (f"{len(ours)} moves here, {len(theirs)} in rs274; first difference at move {k}: "
@@ -202,6 +221,10 @@ def compare_moves(ours: list, theirs: list, tol_mm: float, feed_rel: float = 1e-
     for i, (a, b) in enumerate(zip(ours, theirs)):
         if a[0] != b[0]:
             return f"move {i}: {a} here, {b} in rs274"
+        if a[0] == "S":
+            if a[1] != b[1]:
+                return f"move {i}: a spline of {a[1]} control points here, {b[1]} in rs274"
+            continue
         if a[0] == "D":
             if abs(a[1] - b[1]) > 5e-5:
                 return f"move {i}: dwell {a[1]} s here, {b[1]} s in rs274"
@@ -219,3 +242,20 @@ def compare_moves(ours: list, theirs: list, tol_mm: float, feed_rel: float = 1e-
             if abs(fa - fb) > 5e-5 * INCH + feed_rel * abs(fb):
                 return f"move {i}: feed {fa} mm/min here, {fb} in rs274"
     return ""
+
+
+def _drop_z_moves_after_splines(ours, theirs, tol_mm):
+    out, j = [], 0
+    for i, a in enumerate(ours):
+        if j >= len(theirs):
+            break
+        out.append(theirs[j])
+        j += 1
+        if a[0] == "S" and out[-1][0] == "S" and j < len(theirs) and theirs[j][0] in "TF":
+            nxt = theirs[j]
+            at_end = max(abs(nxt[1] - a[2]), abs(nxt[2] - a[3])) <= tol_mm
+            ours_too = i + 1 < len(ours) and ours[i + 1][0] in "TF" and \
+                max(abs(ours[i + 1][1] - a[2]), abs(ours[i + 1][2] - a[3])) <= tol_mm
+            if at_end and not ours_too:
+                j += 1  # rs274's move of Z alone, at the spline's end point (checked)
+    return out + list(theirs[j:])

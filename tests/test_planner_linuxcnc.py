@@ -49,7 +49,7 @@ LIM = load_machine("linuxcnc").limits
 #: test_the_list_is_every_xy_sample keeps the list complete
 XY_SAMPLES = [
     "3D_Chips.ngc", "arcspiral.ngc", "cds.ngc", "comp-g1.ngc", "comp311.ngc", "comp311_2.ngc", "flowsnake.ngc",
-    "gmoccapy_2_tools_with_cutter_radius_compensation.ngc", "plasmatest.ngc", "spiral.ngc", "toplevel.ngc",
+    "gmoccapy_2_tools_with_cutter_radius_compensation.ngc", "plasmatest.ngc", "spiral.ngc", "systems.ngc", "toplevel.ngc",
 ] + [f"plasmac/{u}_{n}.ngc" for u in ("imperial", "metric") for n in (
     "air_scribe", "circles", "ihs_skip_thc_off", "ihs_skip_thc_on", "line", "material_change", "squares",
     "temporary_materials", "wrench")]

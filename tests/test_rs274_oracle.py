@@ -42,7 +42,6 @@ NOT_RUN = {
     "skeleton.ngc": "only rapid G0 moves: nothing to cut",
     "hole-circle.ngc": "G81 drilling cycle",
     "polar.ngc": "G81 drilling cycle",
-    "systems.ngc": "G5.1 spline",
     "threading.ngc": "G33 threading",
     "gridprobe.ngc": "G38.2 probing",
     "smartprobe.ngc": "G38.x probing",
@@ -60,7 +59,7 @@ def _ours(path: Path, **kw):
 def _check_same(path: Path, run, **kw):
     parsed = _ours(path, **kw)
     tol = PRINT_TOL * (INCH if run.inch else 1.0)
-    diff = compare_moves(our_moves(parsed.program), run.moves, tol)
+    diff = compare_moves(our_moves(parsed.program, parsed.splines), run.moves, tol)
     assert diff == "", f"{path}: {diff}"
 
 

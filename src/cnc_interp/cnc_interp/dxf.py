@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_interp.biarcs import fit_biarcs, tangent_from_derivative
+from cnc_interp.curves.fit import curve_edges
 from cnc_interp.edges import TWO_PI, Edge
 
 #: Entities shorter than this [mm] are zero-length (1 nm, as the G-code reader's moves).
@@ -173,8 +173,7 @@ class _Reader:
         n0 = len(self.edges)
         tol = self.tol
         pts_mm = lambda ts: point(np.asarray(ts, dtype=float)) * self.mm  # noqa: E731
-        tan = tangent_from_derivative(deriv, span)
-        self.edges.extend(fit_biarcs(pts_mm, tan, breaks, tol, ref))
+        self.edges.extend(curve_edges(pts_mm, deriv, breaks, span, tol, ref))  # the G5.x splines' fitter too
         if len(self.edges) == n0:
             p = pts[0] * self.mm
             self.zero.append(f"{ref} at ({p[0]:.4g}, {p[1]:.4g}) mm")

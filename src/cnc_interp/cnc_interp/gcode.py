@@ -54,12 +54,14 @@ class ParsedProgram:
     ``warnings`` holds one message per kind of ignored item,
     ``"<file>:<first line>: <message>"`` plus the other lines where it occurred.
     ``end_line`` is the line of ``M2``/``M30`` or the closing ``%`` (None if
-    the file just ends).
+    the file just ends). ``splines``: per G5/G5.1/G5.2 spline ``(first
+    segment, end segment, control points)``, the segments it was cut into.
     """
 
     program: Program
     warnings: tuple[str, ...] = ()
     end_line: int | None = None
+    splines: tuple = ()
 
 
 def parse_gcode(
@@ -181,7 +183,7 @@ def parse_gcode(
     if all(getattr(s, "rapid", False) for s in segs):
         raise GCodeError(src, 0, "program has only rapid G0 moves, no cutting move (G1/G2/G3): nothing to cut")
     prog = Program(tuple(segs), name=name, source=source, dwells=tuple(it.dwells))
-    return ParsedProgram(prog, it.warning_texts(), end_line)
+    return ParsedProgram(prog, it.warning_texts(), end_line, tuple(it.splines))
 
 
 def _after_end(it, main, k0):

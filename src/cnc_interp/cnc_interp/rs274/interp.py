@@ -25,6 +25,7 @@ from pathlib import Path
 
 from ..geometry import MM, MM_PER_MIN, Arc, Dwell, Line
 from . import params as P
+from . import splines
 from .comp import Compensator
 from .errors import GCodeError
 from .lexer import EvalError, OWord, ParamRef, ev
@@ -78,8 +79,6 @@ REFUSED_G = {
     330: "G33 spindle-synchronised motion (threading) is not possible on a laser cutter",
     331: "G33.1 rigid tapping is not possible on a laser cutter",
     **_each((382, 383, 384, 385), "G38.x probing is not emulated"),
-    50: "G5 cubic splines are not supported (give lines and arcs)", 51: "G5.1 quadratic splines are not supported",
-    52: "G5.2 NURBS are not supported", 53: "G5.3 NURBS are not supported",
     **_each((730, 760, *range(810, 900, 10)), _CANNED),
     930: "inverse-time feed (G93) is not supported; use G94 (units per minute)",
     950: "feed per revolution (G95) is not supported; use G94 (units per minute)",
@@ -189,6 +188,8 @@ class Interpreter:
         self.num[P.COORD_SYSTEM] = float(self.coord_system)
         self.comp = Compensator(self)
         self.ended = None  # (file, index) of the program end
+        self.nurbs = None  # an open G5.2 ... G5.3 block (rs274/splines.py)
+        self.splines: list = []  # (first segment, end segment, control points) of each spline
         if parameters:  # a parameter file's work offsets (and G92, when its flag is set) apply from the start
             self._select_coord_system(self.coord_system)
             if self.num.get(P.G92_FLAG, 0.0):
@@ -377,6 +378,7 @@ class Interpreter:
                 break
             k += 1
         self.comp.flush()
+        splines.check_open_at_end(self)
 
     # ---------------------------------------------------------------- O-words
 
@@ -579,15 +581,19 @@ class Interpreter:
             raise self.err(f"axis {letter.upper()} is not on this 2-axis XY machine", words[letter][1])
         nonmodal = groups["non-modal"][0] if "non-modal" in groups else None
         # words that need a user
+        new_motion = groups.get("motion", (self.motion,))[0]  # the motion this block runs in
+        if self.nurbs is not None and new_motion not in (52, 53):
+            raise self.err("between G5.2 and G5.3 only NURBS control points (G5.2) are allowed",
+                           groups["motion"][1] if "motion" in groups else "")
         if "p" in words:
             uses_p = nonmodal in (40, 100) or groups.get("path control", (None,))[0] == 640 or \
                 groups.get("motion", (None,))[0] in (20, 30) or (self.motion in (20, 30) and "motion" not in groups) or \
-                bool(mcodes)
+                bool(mcodes) or new_motion in (50, 52)
             if not uses_p:
                 raise self.err("P word with no G or M code that uses it", words["p"][1])
-        if "q" in words and not (groups.get("path control", (None,))[0] == 640 or mcodes):
+        if "q" in words and not (groups.get("path control", (None,))[0] == 640 or mcodes or new_motion == 50):
             raise self.err("Q word with no G or M code that uses it", words["q"][1])
-        if "l" in words and nonmodal != 100 and not mcodes:
+        if "l" in words and nonmodal != 100 and not mcodes and new_motion != 52:
             raise self.err("L word with no G10 to use it", words["l"][1])
         if "e" in words and not mcodes:
             raise self.err("E word with no M code that uses it", words["e"][1])
@@ -723,12 +729,17 @@ class Interpreter:
         if motion is not None:
             g = motion[0]
             self.motion = None if g == 800 else g
+            if g == 53:  # G5.3: the NURBS is cut now (rs274/splines.py)
+                splines.g53_close(self, motion[1])
+                self.motion = None
         g53 = nonmodal == 530
         if axis_words and nonmodal not in (100, 280, 300, 520, 920):
             if self.motion is None:
                 raise self.err("axis words without a G code that uses them (no G0/G1/G2/G3 in effect)",
                                next(iter(axis_words.values()))[1])
             self.move(words, axis_words, motion[1] if motion else next(iter(axis_words.values()))[1], g53)
+        elif self.motion == 52 and not axis_words and (motion is not None or "p" in words or "l" in words):
+            splines.g52_point(self, words, None, motion[1] if motion else "", axis=False)  # G5.2 P L
         elif motion is not None and self.motion in (20, 30) and not axis_words and ("i" in words or "j" in words):
             # a full circle with only I/J (end point = start point)
             self.move(words, {}, motion[1], g53)
@@ -909,11 +920,17 @@ class Interpreter:
             self.check_feed(mtext)
             self.comp.arc(m == 30, tgt, words, mtext)
             return
+        if m in (50, 51):
+            splines.g5(self, words, tgt, mtext)
+            return
+        if m == 52:
+            splines.g52_point(self, words, tgt, mtext, axis=True)
+            return
         raise self.err(f"motion mode G{m / 10:g} is not supported", mtext)
 
     def check_feed(self, mtext):
         if self.feed <= 0.0:
-            raise self.err(f"cannot do G{self.motion // 10} with zero feed rate: give F before the first cutting move",
+            raise self.err(f"cannot do G{self.motion / 10:g} with zero feed rate: give F before the first cutting move",
                            mtext)
         f = self.feed_mm
         if f < self.min_feed:
