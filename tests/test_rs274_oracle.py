@@ -40,8 +40,8 @@ HAL_FEED = 2000.0  # --define _hal[plasmac.cut-feed-rate]=2000 [mm/min; in/min f
 #: differently, with the reason (each is listed in docs/gcode.md)
 NOT_RUN = {
     "skeleton.ngc": "only rapid G0 moves: nothing to cut",
-    "hole-circle.ngc": "G81 drilling cycle",
-    "polar.ngc": "G81 drilling cycle",
+    "hole-circle.ngc": "G81 drilling cycles only: XY positioning by rapids, no cutting move",
+    "polar.ngc": "G81 drilling cycles only: XY positioning by rapids, no cutting move",
     "threading.ngc": "G33 threading",
     "gridprobe.ngc": "G38.2 probing",
     "smartprobe.ngc": "G38.x probing",
@@ -153,6 +153,11 @@ REFUSED = {
     "compensation entry move shorter than the tool radius": "G20 F10\nT1 M6\nG0 X0\nG41 G1 X0.05\nM2\n",
     "R too small for the chord": "F10\nG2 X10 R4\nM2\n",
     "arc right after G40": "G20 F10\nT1 M6\nG0 X-1\nG41 G1 X0\nG1 X1\nG40 G2 X2 I0.5\nM2\n",
+    "canned cycle without R": "G21 F100\nG0 Z5\nG81 X1 Y1 Z-1\nM2\n",
+    "canned cycle R below Z": "G21 F100\nG0 Z5\nG81 X1 Y1 R-2 Z-1\nM2\n",
+    "G5.2 with fewer control points than its order": "G21 F100\nG5.2 X1 Y1 P1 L4\nX2 Y0 P1\nG5.3\nM2\n",
+    "G5.3 without G5.2": "G21 F100\nG1 X1\nG5.3\nM2\n",
+    "G5.1 without J": "G21 F100\nG5.1 X10 I2\nM2\n",
 }
 
 

@@ -181,7 +181,8 @@ def parse_gcode(
     if not segs:
         raise GCodeError(src, 0, "program has no motion (no G0/G1/G2/G3 move that goes anywhere in XY)")
     if all(getattr(s, "rapid", False) for s in segs):
-        raise GCodeError(src, 0, "program has only rapid G0 moves, no cutting move (G1/G2/G3): nothing to cut")
+        what = " (canned cycles position in XY by rapids only)" if it.cycle_used else ""
+        raise GCodeError(src, 0, f"program has only rapid G0 moves{what}, no cutting move (G1/G2/G3): nothing to cut")
     prog = Program(tuple(segs), name=name, source=source, dwells=tuple(it.dwells))
     return ParsedProgram(prog, it.warning_texts(), end_line, tuple(it.splines))
 

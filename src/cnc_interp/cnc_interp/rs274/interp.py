@@ -25,7 +25,7 @@ from pathlib import Path
 
 from ..geometry import MM, MM_PER_MIN, Arc, Dwell, Line
 from . import params as P
-from . import splines
+from . import cycles, splines
 from .comp import Compensator
 from .errors import GCodeError
 from .lexer import EvalError, OWord, ParamRef, ev
@@ -74,12 +74,12 @@ def _each(codes, text: str) -> dict:
     return dict.fromkeys(codes, text)
 
 
-_CANNED = "canned cycles (G73, G76, G81-G89) are drilling/turning cycles, not supported on a laser cutter"
+_CANNED = "G84 tapping is spindle-synchronised motion, not possible on a laser cutter"
 REFUSED_G = {
     330: "G33 spindle-synchronised motion (threading) is not possible on a laser cutter",
     331: "G33.1 rigid tapping is not possible on a laser cutter",
     **_each((382, 383, 384, 385), "G38.x probing is not emulated"),
-    **_each((730, 760, *range(810, 900, 10)), _CANNED),
+    760: "G76 threading is spindle-synchronised motion, not possible on a laser cutter", 840: _CANNED,
     930: "inverse-time feed (G93) is not supported; use G94 (units per minute)",
     950: "feed per revolution (G95) is not supported; use G94 (units per minute)",
     **_each((171, 181, 191), "G17.1/G18.1/G19.1 planes (UVW) are not supported"),
@@ -190,6 +190,12 @@ class Interpreter:
         self.ended = None  # (file, index) of the program end
         self.nurbs = None  # an open G5.2 ... G5.3 block (rs274/splines.py)
         self.splines: list = []  # (first segment, end segment, control points) of each spline
+        # canned cycles (rs274/cycles.py): retract mode, initial level, the modal R, Z, P, Q, I J K
+        self.retract = "G99"
+        self.cycle_il = None
+        self.cycle_r = self.cycle_cc = self.cycle_p = self.cycle_q = 0.0
+        self.cycle_ijk = (0.0, 0.0, 0.0)
+        self.cycle_used = False
         if parameters:  # a parameter file's work offsets (and G92, when its flag is set) apply from the start
             self._select_coord_system(self.coord_system)
             if self.num.get(P.G92_FLAG, 0.0):
@@ -558,7 +564,11 @@ class Interpreter:
             if g10 in REFUSED_G:
                 raise self.err(f"G{val:g}: {REFUSED_G[g10]}", text)
             if grp in groups:
-                raise self.err(f"two G codes of the {grp} group in one block ({groups[grp][1]} and {text})", text)
+                if grp == "motion" and 800 in (g10, groups[grp][0]):  # G80 with a motion code: LinuxCNC runs it
+                    if g10 == 800:
+                        continue
+                else:
+                    raise self.err(f"two G codes of the {grp} group in one block ({groups[grp][1]} and {text})", text)
             groups[grp] = (g10, text)
         ms: dict = {}
         for val, text in mcodes:
@@ -588,12 +598,12 @@ class Interpreter:
         if "p" in words:
             uses_p = nonmodal in (40, 100) or groups.get("path control", (None,))[0] == 640 or \
                 groups.get("motion", (None,))[0] in (20, 30) or (self.motion in (20, 30) and "motion" not in groups) or \
-                bool(mcodes) or new_motion in (50, 52)
+                bool(mcodes) or new_motion in (50, 52) or new_motion in cycles.DWELL_CYCLES
             if not uses_p:
                 raise self.err("P word with no G or M code that uses it", words["p"][1])
-        if "q" in words and not (groups.get("path control", (None,))[0] == 640 or mcodes or new_motion == 50):
+        if "q" in words and not (groups.get("path control", (None,))[0] == 640 or mcodes or new_motion == 50 or new_motion in cycles.PECK_CYCLES):
             raise self.err("Q word with no G or M code that uses it", words["q"][1])
-        if "l" in words and nonmodal != 100 and not mcodes and new_motion != 52:
+        if "l" in words and nonmodal != 100 and not mcodes and new_motion != 52 and new_motion not in cycles.CYCLES:
             raise self.err("L word with no G10 to use it", words["l"][1])
         if "e" in words and not mcodes:
             raise self.err("E word with no M code that uses it", words["e"][1])
@@ -726,6 +736,9 @@ class Interpreter:
         elif nonmodal in (921, 922, 923):
             self._g92_reset(nonmodal)
         # -- 25: motion
+        prev_motion = self.motion
+        if "retract" in groups:
+            self.retract = "G98" if groups["retract"][0] == 980 else "G99"
         if motion is not None:
             g = motion[0]
             self.motion = None if g == 800 else g
@@ -733,7 +746,12 @@ class Interpreter:
                 splines.g53_close(self, motion[1])
                 self.motion = None
         g53 = nonmodal == 530
-        if axis_words and nonmodal not in (100, 280, 300, 520, 920):
+        if (motion is not None or axis_words) and self.motion not in cycles.CYCLES:
+            self.cycle_il = None  # a series of cycles ends with any other motion (LinuxCNC's cycle_il_flag)
+        if self.motion in cycles.CYCLES and (axis_words or motion is not None) and \
+                nonmodal not in (100, 280, 300, 520, 920):
+            cycles.run(self, words, axis_words, prev_motion, motion[1] if motion else next(iter(axis_words.values()))[1])
+        elif axis_words and nonmodal not in (100, 280, 300, 520, 920):
             if self.motion is None:
                 raise self.err("axis words without a G code that uses them (no G0/G1/G2/G3 in effect)",
                                next(iter(axis_words.values()))[1])
