@@ -170,10 +170,12 @@ def _expand_arc(start, end, c, rot, feed):
     return out
 
 
-def our_moves(program, splines=()) -> list:
+def our_moves(program, splines=(), spirals=()) -> list:
     """A :class:`Program` as oracle moves (mm, mm/min; dwells in order);
     ``splines`` (``ParsedProgram.splines``): the segments of each spline
-    become one ``("S", control points)``, as rs274 prints a NURBS_FEED."""
+    become one ``("S", control points)``, as rs274 prints a NURBS_FEED;
+    ``spirals`` (``ParsedProgram.spirals``): the biarcs of each spiral arc
+    become the one ARC_FEED rs274 prints (its end point, centre and turns)."""
     from cnc_interp.geometry import Arc
 
     dw = {}
@@ -181,9 +183,17 @@ def our_moves(program, splines=()) -> list:
         dw.setdefault(d.after_segment, []).append(d.duration_s)
     out = [("D", s) for s in dw.get(-1, [])]
     spline_at = {first: (end, n) for first, end, n in splines}
+    spiral_at = {first: (end, c, ccw, turns) for first, end, c, ccw, turns in spirals}
     skip_to = -1
     for i, s in enumerate(program.segments):
         if i < skip_to:
+            out.extend(("D", t) for t in dw.get(i, []))
+            continue
+        if i in spiral_at:
+            skip_to, c, ccw, turns = spiral_at[i]
+            st, en = program.segments[i].start, program.segments[skip_to - 1].end
+            out.extend(_expand_arc((st[0] * 1e3, st[1] * 1e3), (en[0] * 1e3, en[1] * 1e3),
+                                   (c[0] * 1e3, c[1] * 1e3), turns if ccw else -turns, s.feed_m_s * 60e3))
             out.extend(("D", t) for t in dw.get(i, []))
             continue
         if i in spline_at:

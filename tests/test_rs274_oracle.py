@@ -59,7 +59,7 @@ def _ours(path: Path, **kw):
 def _check_same(path: Path, run, **kw):
     parsed = _ours(path, **kw)
     tol = PRINT_TOL * (INCH if run.inch else 1.0)
-    diff = compare_moves(our_moves(parsed.program, parsed.splines), run.moves, tol)
+    diff = compare_moves(our_moves(parsed.program, parsed.splines, parsed.spirals), run.moves, tol)
     assert diff == "", f"{path}: {diff}"
 
 

@@ -55,13 +55,16 @@ class ParsedProgram:
     ``"<file>:<first line>: <message>"`` plus the other lines where it occurred.
     ``end_line`` is the line of ``M2``/``M30`` or the closing ``%`` (None if
     the file just ends). ``splines``: per G5/G5.1/G5.2 spline ``(first
-    segment, end segment, control points)``, the segments it was cut into.
+    segment, end segment, control points)``, the segments it was cut into;
+    ``spirals``: per spiral arc (rs274/spiral.py) ``(first segment, end
+    segment, centre [m], ccw, turns)``.
     """
 
     program: Program
     warnings: tuple[str, ...] = ()
     end_line: int | None = None
     splines: tuple = ()
+    spirals: tuple = ()
 
 
 def parse_gcode(
@@ -184,7 +187,7 @@ def parse_gcode(
         what = " (canned cycles position in XY by rapids only)" if it.cycle_used else ""
         raise GCodeError(src, 0, f"program has only rapid G0 moves{what}, no cutting move (G1/G2/G3): nothing to cut")
     prog = Program(tuple(segs), name=name, source=source, dwells=tuple(it.dwells))
-    return ParsedProgram(prog, it.warning_texts(), end_line, tuple(it.splines))
+    return ParsedProgram(prog, it.warning_texts(), end_line, tuple(it.splines), tuple(it.spirals))
 
 
 def _after_end(it, main, k0):

@@ -22,10 +22,9 @@ built in code such as :func:`circle_program`; read by the planner):
   planner blends as fast as it can);
 - ``naive_tol_m``: the ``G64 Q`` naive-CAM tolerance [m] (LinuxCNC takes
   ``Q = P`` when only ``P`` is given);
-- ``Line.spiral_closure``: the short radial step that ends a LinuxCNC
-  "spiral" arc (an arc whose end point is off its circle within the
-  tolerance, see ``docs/gcode.md``): the arc is kept on the circle through its
-  start point and this line goes to the programmed end point.
+- ``Line.spiral_closure``: formerly the short radial step that ended a
+  LinuxCNC "spiral" arc; the G-code reader now cuts such an arc as the
+  spiral itself (biarcs, ``cnc_interp/rs274/spiral.py``) and sets it no more.
 
 Dwells (``G4 P``) are :class:`Dwell` entries of :attr:`Program.dwells`: the
 machine stands still ``duration_s`` after segment ``after_segment`` (-1: before

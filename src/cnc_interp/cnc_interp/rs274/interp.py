@@ -25,7 +25,7 @@ from pathlib import Path
 
 from ..geometry import MM, MM_PER_MIN, Arc, Dwell, Line
 from . import params as P
-from . import cycles, splines
+from . import cycles, spiral, splines
 from .comp import Compensator
 from .errors import GCodeError
 from .lexer import EvalError, OWord, ParamRef, ev
@@ -190,6 +190,7 @@ class Interpreter:
         self.ended = None  # (file, index) of the program end
         self.nurbs = None  # an open G5.2 ... G5.3 block (rs274/splines.py)
         self.splines: list = []  # (first segment, end segment, control points) of each spline
+        self.spirals: list = []  # (first segment, end segment, centre, ccw, turns) of each spiral arc
         # canned cycles (rs274/cycles.py): retract mode, initial level, the modal R, Z, P, Q, I J K
         self.retract = "G99"
         self.cycle_il = None
@@ -1027,25 +1028,18 @@ class Interpreter:
         st = state or self._cut_state()
         same = math.hypot(end[0] - start[0], end[1] - start[1]) <= ZERO_LENGTH_M
         full = turns if same else turns - 1
+        r0 = math.hypot(start[0] - c[0], start[1] - c[1])
+        if not same and abs(math.hypot(end[0] - c[0], end[1] - c[1]) - r0) > ZERO_LENGTH_M:
+            # a LinuxCNC spiral: the radius linear in the angle (rs274/spiral.py)
+            spiral.emit_spiral(self, start, end, c, ccw, turns, n, feed, st)
+            self.warn("arc end point off its circle (within LinuxCNC's tolerance): cut as LinuxCNC does, a "
+                      "spiral (radius linear in the angle)")
+            return
         for _ in range(full):
             self._append(Arc(start, start, c, ccw, feed, full_circle=True, line_no=n, **st))
         if same:
             return
-        r0 = math.hypot(start[0] - c[0], start[1] - c[1])
-        r1 = math.hypot(end[0] - c[0], end[1] - c[1])
-        if abs(r1 - r0) <= ZERO_LENGTH_M:
-            self._append(Arc(start, end, c, ccw, feed, line_no=n, **st))
-            return
-        # a LinuxCNC spiral: the arc on the start circle, then the radial step
-        on = (c[0] + (end[0] - c[0]) * r0 / r1, c[1] + (end[1] - c[1]) * r0 / r1)
-        if math.hypot(on[0] - start[0], on[1] - start[1]) <= ZERO_LENGTH_M:
-            arc = Arc(start, start, c, ccw, feed, full_circle=True, line_no=n, **st)
-        else:
-            arc = Arc(start, on, c, ccw, feed, line_no=n, **st)
-        self._append(arc)
-        self._append(Line(on, end, feed, line_no=n, spiral_closure=True, **st))
-        self.warn("arc end point off its circle (within LinuxCNC's tolerance): the arc ends with a radial step "
-                  "(LinuxCNC cuts a spiral)")
+        self._append(Arc(start, end, c, ccw, feed, line_no=n, **st))
 
     def emit_dwell(self, secs):
         self.dwells.append(Dwell(len(self.segments) - 1, float(secs), self.line_no))
