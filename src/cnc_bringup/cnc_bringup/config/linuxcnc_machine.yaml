@@ -1,11 +1,12 @@
 # The paper's drives (see paper_machine.yaml) under the axis limits LinuxCNC's
-# planner was measured with (X/Y 166.67 mm/s, 2000 mm/s^2); run with
-# --ts-rule fixed --ts 1 for LinuxCNC's 1 ms servo period.
+# planner was measured with (X/Y 166.67 mm/s, 2000 mm/s^2); programs run at
+# LinuxCNC's 1 ms servo period ([EMCMOT]SERVO_PERIOD; --ts overrides it).
 /**:
   ros__parameters:
     machine:
       name: linuxcnc
       fmax_mm_min: 10000.0
+      servo_period_s: 0.001          # the default sampling period of programs (docs/presets.md)
     limits:                            # LinuxCNC's trajectory planner anchor (docs/planner.md)
       # the limits LinuxCNC 2.9 was measured with: [AXIS_X]/[AXIS_Y]
       # MAX_VELOCITY = 166.67 mm/s, MAX_ACCELERATION = 2000 mm/s^2

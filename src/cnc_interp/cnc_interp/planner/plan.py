@@ -16,7 +16,11 @@ Per piece the speed cap and the tangential acceleration are:
 
   so that the tangential and the normal acceleration together,
   ``sqrt(a^2 + (v^2/R)^2)``, never exceed ``amax`` (LinuxCNC keeps the same
-  split: half of amax for the tangential part on arcs).
+  split: half of amax for the tangential part on arcs). That split is the
+  first candidate only: :func:`choose_arc_limits` also plans each arc run on
+  the ladder of :mod:`.arc_ladder` (the normal acceleration takes what the
+  tangential one leaves; cruise at ``sqrt(amax R)``) and keeps, per run,
+  the faster.
 
 Junction caps (:mod:`.blend`), the passes (:mod:`.junction`) and a trapezoid
 per piece (:mod:`.profiles`) follow. The profile is split into runs at every
