@@ -201,3 +201,27 @@ def test_dxf_and_gcode_share_one_fitter():
 
     assert "curve_edges" in inspect.getsource(dxf) and "curve_edges" in inspect.getsource(splines)
     assert "fit_biarcs" not in inspect.getsource(dxf)  # no second copy of the fitting
+
+
+def test_exact_stop_stops_at_the_spline_ends_not_inside(tmp_path):
+    """A spline is one programmed move (LinuxCNC's NURBS_FEED): exact stop
+    (G61 / --planner exact-stop) stops before and after it, not between its
+    biarcs; the limits hold (finite differences)."""
+    from cnc_interp.interpolators import Interpolator
+    from cnc_interp.planner import MachineLimits, PlannerConfig
+    from plannerutil import assert_within_limits
+
+    p = tmp_path / "e.ngc"
+    p.write_text("G21 G90 G17 G61\nG0 X0 Y0\nG5 X10 Y0 I2 J5 P-2 Q5 F3000\nG1 X10 Y-5\nM2\n")
+    r = read(p)
+    (a, b, _), = r.splines
+    assert b - a > 2
+    lim = MachineLimits((0.1, 0.1), (1.0, 1.0))
+    it = Interpolator(r.program, 500_000, planner=PlannerConfig("exact-stop", lim), settle_s=0.0)
+    assert_within_limits(it, lim)
+    pl = it.plan
+    seg = pl.pieces.seg
+    inner = [k for k in range(1, len(seg)) if a <= seg[k - 1] < b and a < seg[k] < b and seg[k] != seg[k - 1]]
+    assert inner and all(pl.v_junction[k] > 0 for k in inner)
+    ends = [k for k in range(1, len(seg)) if (seg[k - 1] < a <= seg[k]) or (seg[k - 1] < b <= seg[k])]
+    assert ends and all(pl.v_junction[k] == 0 for k in ends)

@@ -107,6 +107,7 @@ class Line(_CutState):
     path_tol_m: float = 0.0
     naive_tol_m: float = 0.0
     spiral_closure: bool = False
+    continues: bool = False  # continues the previous segment's programmed move (a spline's or spiral's biarcs)
 
     def __post_init__(self):
         object.__setattr__(self, "start", _finite_point("line start", self.start))
@@ -176,6 +177,7 @@ class Arc(_CutState):
     path_mode: str = "G64"
     path_tol_m: float = 0.0
     naive_tol_m: float = 0.0
+    continues: bool = False  # continues the previous segment's programmed move (a spline's or spiral's biarcs)
     radius: float = field(init=False)
     start_angle: float = field(init=False)
     sweep: float = field(init=False)

@@ -44,6 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 SMOOTH_RAD = 1e-6  # junctions turning less than this are tangent (no speed limit)
+CONTINUES_RAD = 1e-4  # a junction inside one programmed move's biarcs turning less than this is tangent
 Q_RUN_MAX = 64  # longest run of lines straightened at once (keeps the merge linear)
 
 
@@ -66,6 +67,7 @@ class Blocks:
     path_tol: np.ndarray  # per block G64 P [m], NaN: not given (None or 0: the planner's default)
     naive_tol: np.ndarray
     exact_stop: np.ndarray
+    continues: np.ndarray  # the segment continues the previous one's programmed move (no stop between them)
 
     @classmethod
     def of(cls, program) -> "Blocks":
@@ -84,6 +86,7 @@ class Blocks:
                     sg.start_angle if arc else 0.0, sg.sweep if arc else 0.0, L, s0, sg.feed_m_s,
                     bool(getattr(sg, "rapid", False)), np.nan if not pt else float(pt),
                     np.nan if not nt else float(nt), bool(getattr(sg, "exact_stop", False)),
+                    bool(getattr(sg, "continues", False)),
                 ))
             s0 += L
         if not rows:
@@ -91,7 +94,7 @@ class Blocks:
         cols = list(zip(*rows))
         f = lambda j, dt=float: np.asarray(cols[j], dtype=dt)  # noqa: E731
         return cls(f(0, np.int64), f(1, bool), f(2), f(3), f(4), f(5), f(6), f(7), f(8), f(9), f(10),
-                   f(11, bool), f(12), f(13), f(14, bool))
+                   f(11, bool), f(12), f(13), f(14, bool), f(15, bool))
 
     def __len__(self) -> int:
         return int(self.index.size)
@@ -239,7 +242,10 @@ def build_pieces(program, mode: str, p_default: float, q_default: float, jd_cap=
     stop = (b.rapid[:-1] != b.rapid[1:]) | b.exact_stop[:-1]
     if mode == "exact-stop":
         stop[:] = True
-    smooth = (theta <= SMOOTH_RAD) & ~stop
+    # inside one programmed move cut into biarcs (a spline, a spiral) the junctions are tangent: never a stop
+    inner = b.continues[1:] & (b.rapid[:-1] == b.rapid[1:]) & (theta <= CONTINUES_RAD)
+    stop &= ~inner
+    smooth = ((theta <= SMOOTH_RAD) | inner) & ~stop
     ptol = np.where(np.isnan(b.path_tol[:-1]), p_default, b.path_tol[:-1])
     ptol = np.fmin(ptol, np.where(np.isnan(b.path_tol[1:]), p_default, b.path_tol[1:]))
     if p_margin_m > 0 and mode == "blend":

@@ -63,8 +63,9 @@ def emit_spiral(it, start, end, c, ccw: bool, turns: int, line_no: int, feed: fl
     edges = curve_edges(point, deriv, breaks, 1.0, SPIRAL_TOL_M, "spiral")
     for k, e in enumerate(edges):
         p1 = end if k == len(edges) - 1 else e.end
+        st = dict(state, continues=k > 0)  # one programmed move: no exact stop inside
         if e.is_arc:
-            it._append(Arc(e.start, p1, e.center, e.sweep_rad > 0, feed, line_no=line_no, **state))
+            it._append(Arc(e.start, p1, e.center, e.sweep_rad > 0, feed, line_no=line_no, **st))
         else:
-            it._append(Line(e.start, p1, feed, line_no=line_no, **state))
+            it._append(Line(e.start, p1, feed, line_no=line_no, **st))
     it.spirals.append((first, len(it.segments), tuple(c), bool(ccw), int(turns)))

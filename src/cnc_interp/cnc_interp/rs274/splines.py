@@ -56,10 +56,11 @@ def _cut(it, curve: Nurbs, end, z, name):
         it.emit_line(False, end[0], end[1], z)
     for k, e in enumerate(edges):
         x, y = (end if k == len(edges) - 1 else e.end)
+        st = dict(it._cut_state(), continues=len(it.segments) > first)  # one programmed move: no stop inside
         if e.is_arc:
-            it.emit_arc(e.sweep_rad > 0, x, y, z, e.center[0], e.center[1], 1)
+            it.emit_arc(e.sweep_rad > 0, x, y, z, e.center[0], e.center[1], 1, state=st)
         else:
-            it.emit_line(False, x, y, z)
+            it.emit_line(False, x, y, z, state=st)
     it.splines.append((first, len(it.segments), len(curve.points)))
 
 
