@@ -263,3 +263,28 @@ def test_parameter_file_offsets(tmp_path):
     prog.write_text("G21 G90\nG1 X1 Y1 F100\nM2\n")
     spec = _spec(["--program", str(prog), "--parameter-file", str(var)])
     assert spec.program.segments[-1].end == pytest.approx((0.011, -0.004))  # G54 offset applied from the start
+
+
+def test_joint_limits_when_the_axis_sections_lack_them(tmp_path):
+    """[JOINT_n] by [TRAJ]COORDINATES (the n-th letter is joint n); where
+    both [AXIS_L] and its joint give a limit the smaller holds; a gantry's
+    two Y joints: the smaller of them; a HAL pid FF2 [s] becomes kaff = FF2/tau."""
+    ini = tmp_path / "g.ini"
+    hal = tmp_path / "g.hal"
+    hal.write_text("loadrt pid names=pid.x,pid.y\nsetp pid.x.FF1 1.0\nsetp pid.x.FF2 0.0015\n"
+                   "net xpos joint.0.motor-pos-cmd => pid.x.command\n")
+    ini.write_text("[EMCMOT]\nSERVO_PERIOD = 250000\n[TRAJ]\nCOORDINATES = X Y Y Z\nLINEAR_UNITS = mm\n"
+                   "[HAL]\nHALFILE = g.hal\n"
+                   "[AXIS_X]\nMAX_ACCELERATION = 900\n"
+                   "[JOINT_0]\nMAX_VELOCITY = 50\nMAX_ACCELERATION = 800\n"
+                   "[JOINT_1]\nMAX_VELOCITY = 40\nMAX_ACCELERATION = 700\n"
+                   "[JOINT_2]\nMAX_VELOCITY = 45\nMAX_ACCELERATION = 600\n")
+    out = tmp_path / "g.yaml"
+    assert run_preset("from-linuxcnc", ini, "--out", out) == 0
+    m = load_machine(out)
+    assert m.limits.vmax_m_s == pytest.approx((0.050, 0.040))
+    assert m.limits.amax_m_s2 == pytest.approx((0.800, 0.600))
+    assert m.servo_period_s == pytest.approx(250e-6)
+    base = load_machine("linuxcnc")
+    assert m.x.kff == 1.0 and m.x.kaff == pytest.approx(0.0015 / base.x.tau_s)
+    assert m.y.kff == base.y.kff  # no PID of Y in the HAL file: the base drive's
