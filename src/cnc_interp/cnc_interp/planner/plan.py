@@ -214,11 +214,19 @@ def choose_arc_limits(pieces, config, junction_caps):
     from .arc_ladder import LADDER_ROUNDS, ladder_limits
 
     vj, prof = plan_of(vc, acc)
+    dur = prof.duration
+    nrun = run[-1] + 1
     for _ in range(LADDER_ROUNDS):
         vcl, accl = ladder_limits(pieces, config, vj, vc, acc)
         vjl, profl = plan_of(vcl, accl)
-        vc, acc = best_of([(vc, acc, prof.duration), (vcl, accl, profl.duration)])
-        vj, prof = plan_of(vc, acc)
+        better = np.bincount(run, profl.duration, minlength=nrun) < np.bincount(run, dur, minlength=nrun)
+        if not np.any(better):
+            break
+        # the runs plan independently (a stop between them): the faster run's plan is that run's plan
+        pick = better[run]
+        vc, acc = np.where(pick, vcl, vc), np.where(pick, accl, acc)
+        vj = np.where(np.append(pick, pick[-1]), vjl, vj)
+        dur = np.where(pick, profl.duration, dur)
     return vc, acc
 
 
