@@ -288,3 +288,37 @@ def test_joint_limits_when_the_axis_sections_lack_them(tmp_path):
     base = load_machine("linuxcnc")
     assert m.x.kff == 1.0 and m.x.kaff == pytest.approx(0.0015 / base.x.tau_s)
     assert m.y.kff == base.y.kff  # no PID of Y in the HAL file: the base drive's
+
+
+@needs_samples
+def test_every_linuxcnc_sample_ini_imports_or_is_refused_in_one_line(tmp_path, capsys):
+    """All of LinuxCNC's sample configurations: an XY machine's INI becomes a
+    preset that --machine reads; a lathe (X Z) or an INI without limits is
+    refused in one line naming it; never a traceback."""
+    inis = sorted(SAMPLES.rglob("*.ini"))
+    done = refused = 0
+    for k, ini in enumerate(inis):
+        out = tmp_path / f"{k}.yaml"
+        rc = run_preset("from-linuxcnc", ini, "--out", out)
+        err = capsys.readouterr().err.strip()
+        if rc == 0:
+            load_machine(out)
+            done += 1
+        else:
+            assert rc == 2 and "\n" not in err and str(ini) in err, err
+            refused += 1
+    assert done > 200 and done + refused == len(inis)
+
+
+@needs_samples
+def test_ini_with_includes(tmp_path):
+    """LinuxCNC's #INCLUDE demo: the limits come from its .inc files."""
+    demo = SAMPLES / "sim/axis/ini_with_includes/includes_demo.ini"
+    out = tmp_path / "inc.yaml"
+    assert run_preset("from-linuxcnc", demo, "--out", out) == 0
+    m = load_machine(out)
+    inc = demo.parent / "axis_x.inc"
+    v = float(re.search(r"^MAX_VELOCITY\s*=\s*(\S+)", inc.read_text(), re.M).group(1))
+    unit = 25.4e-3 if "inch" in (demo.parent / "traj.inc").read_text() else 1e-3
+    assert m.limits.vmax_m_s[0] == pytest.approx(v * unit)
+    assert "not found, ignored" in out.read_text()  # the demo's own #INCLUDE of a missing file: noted

@@ -61,10 +61,13 @@ class Imported:
 # LinuxCNC INI
 
 
-def read_ini(path: Path) -> tuple[dict, dict]:
+def read_ini(path: Path, notes: list | None = None) -> tuple[dict, dict]:
     """``(sections, lines)``: ``{SECTION: {KEY: [values]}}`` (LinuxCNC allows a
-    key more than once, e.g. HALFILE) and ``{(SECTION, KEY): first line}``.
-    Comments (``#``, ``;`` at the start of a line) and blank lines skipped."""
+    key more than once, e.g. HALFILE) and ``{(SECTION, KEY): (file, line)}``
+    of each key's first line. Read as LinuxCNC's INI reader does: comments
+    (``#``, ``;``) and blank lines skipped, a trailing backslash continues a
+    line, ``#INCLUDE file`` inserts the file, lines that are not ``KEY = VALUE``
+    or ``[SECTION]`` are ignored (counted in ``notes``)."""
     try:
         data = Path(path).read_bytes()
     except OSError as exc:
@@ -72,28 +75,57 @@ def read_ini(path: Path) -> tuple[dict, dict]:
     if b"\0" in data:
         raise PresetImportError(path, None, "not a text file (it holds NUL bytes); give a LinuxCNC INI file")
     text = data.decode("utf-8", errors="replace")
+    notes = [] if notes is None else notes
     sections: dict = {}
     lines: dict = {}
     cur = None
-    for n, raw in enumerate(text.splitlines(), start=1):
+    ignored = 0
+    pending = None  # a line continued by a trailing backslash
+    for where, n, raw in _with_includes(Path(path), text, notes):
+        if pending is not None:
+            where, n, head = pending
+            raw = head + " " + raw.strip()
+            pending = None
+        if raw.rstrip().endswith("\\"):
+            pending = (where, n, raw.rstrip()[:-1])
+            continue
         s = raw.strip()
         if not s or s[0] in "#;":
             continue
-        if s.startswith("["):
-            if not s.endswith("]") or len(s) < 3:
-                raise PresetImportError(path, n, f"a section header must be [NAME], got {s[:40]!r}")
-            cur = s[1:-1].strip().upper()
+        if s.startswith("[") and "]" in s:
+            cur = s[1:s.index("]")].strip().upper()
             sections.setdefault(cur, {})
             continue
-        if "=" not in s:
-            raise PresetImportError(path, n, f"expected KEY = VALUE or [SECTION], got {s[:40]!r}")
-        if cur is None:
-            raise PresetImportError(path, n, f"KEY = VALUE before the first [SECTION]: {s[:40]!r}")
+        if "=" not in s or cur is None:
+            ignored += 1
+            continue
         k, v = s.split("=", 1)
         k = k.strip().upper()
         sections[cur].setdefault(k, []).append(v.strip())
-        lines.setdefault((cur, k), n)
+        lines.setdefault((cur, k), (where, n))
+    if ignored:
+        notes.append(f"{ignored} INI line(s) that are not KEY = VALUE ignored, as LinuxCNC ignores them")
     return sections, lines
+
+
+def _with_includes(path: Path, text: str, notes: list, depth: int = 0) -> list:
+    """The INI's lines with LinuxCNC's ``#INCLUDE file`` lines replaced by the
+    file's (relative to the INI's directory), as the linuxcnc script expands them.
+    Each line as ``(file, line number, text)``, so that messages name the file it is in."""
+    out = []
+    for n, raw in enumerate(text.splitlines(), start=1):
+        s = raw.strip()
+        if s.upper().startswith("#INCLUDE"):
+            name = s[len("#INCLUDE"):].strip()
+            inc = Path(name).expanduser()
+            inc = inc if inc.is_absolute() else path.parent / inc
+            if not name or depth > 8 or not inc.is_file():
+                notes.append(f"{path.name}:{n}: #INCLUDE {name or '(no file)'} not found, ignored")
+                continue
+            out.extend(_with_includes(inc, inc.read_text(errors="replace"), notes, depth + 1))
+            continue
+        out.append((path, n, raw))
+    return out
 
 
 #: every INI key the importer reads: (section, key) -> what it becomes
@@ -126,12 +158,12 @@ def _ini_number(sections, lines, path, sec, key, *, positive=True):
     if not vals:
         return None
     v = vals[0]
-    n = lines.get((sec, key))
+    where, n = lines.get((sec, key), (path, None))
     if not _NUMBER.match(v):
-        raise PresetImportError(path, n, f"[{sec}]{key} must be a number, got {v!r}")
+        raise PresetImportError(where, n, f"[{sec}]{key} must be a number, got {v!r}")
     f = float(v)
     if positive and not (math.isfinite(f) and f > 0):
-        raise PresetImportError(path, n, f"[{sec}]{key} must be > 0, got {v!r}")
+        raise PresetImportError(where, n, f"[{sec}]{key} must be > 0, got {v!r}")
     return f
 
 
@@ -150,8 +182,8 @@ def _ini_units(sections, lines, path) -> tuple[str, float]:
         return "mm", 1e-3
     if math.isfinite(f) and abs(f - 1 / INCH_MM) < 1e-6:
         return "inch", INCH_MM * 1e-3
-    raise PresetImportError(path, lines.get(("TRAJ", "LINEAR_UNITS")),
-                            f"[TRAJ]LINEAR_UNITS must be mm or inch, got {v!r}")
+    where, n = lines.get(("TRAJ", "LINEAR_UNITS"), (path, None))
+    raise PresetImportError(where, n, f"[TRAJ]LINEAR_UNITS must be mm or inch, got {v!r}")
 
 
 def _joint_letters(sections, lines, path) -> dict:
@@ -235,10 +267,11 @@ def _hal_ff(sections, lines, path: Path, joints_of: dict, notes: list) -> dict:
 def import_linuxcnc(path: str | Path) -> Imported:
     """What a LinuxCNC INI gives for X and Y (see :data:`INI_KEYS_READ`)."""
     path = Path(path)
-    sections, lines = read_ini(path)
+    notes: list = []
+    sections, lines = read_ini(path, notes)
     units, m_per_unit = _ini_units(sections, lines, path)
     joints_of = _joint_letters(sections, lines, path)
-    imp = Imported(str(path), "linuxcnc", linear_units=units)
+    imp = Imported(str(path), "linuxcnc", linear_units=units, notes=notes)
     imp.name = (sections.get("EMC", {}).get("MACHINE") or [path.stem])[0]
     for ax in ("X", "Y"):
         for key, dest in (("MAX_VELOCITY", imp.vmax_m_s), ("MAX_ACCELERATION", imp.amax_m_s2)):
@@ -396,11 +429,23 @@ def preset_document(imp: Imported, base: str = "linuxcnc") -> tuple[dict, list]:
             if over["kaff"]:
                 notes.append(f"{ax.upper()}: FF2 {over['kaff'] * tau:g} s over the drive's tau {tau * 1e3:.3g} ms "
                              f"= kaff {over['kaff']:.4g}")
+        if over.get("kaff", 0.0) > 2.0:
+            raise PresetImportError(imp.source, None, f"{ax.upper()}: the HAL file's FF2 = {over['kaff'] * bm.axis(ax).tau_s:g} s "
+                                    f"is {over['kaff']:.3g} times the base drive's velocity-loop tau "
+                                    f"({bm.axis(ax).tau_s * 1e3:.3g} ms; kaff at most 2): give a --base preset whose "
+                                    "drive matches this machine")
         if "steps_per_m" in over:
             steps = over.pop("steps_per_m")
             over["ke_pulses_per_rad"] = d["kg_m_per_rad"] * steps
             over["quadrature"] = 1
         d.update(over)
+        from cnc_axis_drive.params import DriveParams
+
+        try:
+            DriveParams.from_mapping(d)
+        except ValueError as exc:
+            raise PresetImportError(imp.source, None, f"{ax.upper()} drive from it and the base preset {base}: {exc}") \
+                from None
         axes[ax] = d
     lim_base = bm.limits
     limits = {ax: {"vmax_m_s": float(imp.vmax_m_s[ax]), "amax_m_s2": float(imp.amax_m_s2[ax]), "jmax_m_s3": 0.0}
