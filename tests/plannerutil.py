@@ -72,12 +72,19 @@ def distance_to_own_block(prog, it):
 
 
 def assert_exact_stops(prog, it):
-    """Every block ends on its programmed target at rest."""
+    """Every programmed move ends on its target at rest; the biarcs of one
+    spline or spiral (``continues`` after the first) are one move, with no
+    stop between them."""
     segs = prog.segments
-    ends = np.flatnonzero(np.diff(it.segment) != 0)  # last sample of each block
-    assert ends.size == len([s for s in segs if s.length > 1e-12]) - 1
+    cont = np.array([bool(getattr(s, "continues", False)) for s in segs])
+    move = np.cumsum(~cont) - 1  # the programmed move of each segment
+    last = {m: i for i, m in enumerate(move.tolist())}  # its last segment
+    nonzero = {int(move[i]) for i, s in enumerate(segs) if s.length > 1e-12}
+    mid = move[it.segment]
+    ends = np.flatnonzero(np.diff(mid) != 0)  # last sample of each move
+    assert ends.size == len(nonzero) - 1
     for k in ends:
-        assert tuple(it.pos_unquantised[k]) == segs[it.segment[k]].end
+        assert tuple(it.pos_unquantised[k]) == segs[last[int(mid[k])]].end
         assert it.planned_speed_m_s[k] == 0.0
     assert tuple(it.pos_unquantised[-1]) == segs[-1].end
 
