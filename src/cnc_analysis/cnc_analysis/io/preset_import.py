@@ -320,7 +320,7 @@ def import_linuxcnc(path: str | Path) -> Imported:
         if "FF1" in ffs:
             d["kff"] = ffs["FF1"]
         if "FF2" in ffs:
-            d["kaff_seconds"] = ffs["FF2"]  # seconds: kaff = FF2 / tau of the base drive (write_preset)
+            d["ff2_s"] = ffs["FF2"]  # seconds: kaff = FF2 / tau of the base drive (write_preset)
         if ffs.get("FF0", 0.0) != 0.0:
             imp.notes.append(f"{ax.upper()}: FF0 = {ffs['FF0']:g} ignored (the drive model has no position "
                              "feed-forward)")
@@ -423,9 +423,9 @@ def preset_document(imp: Imported, base: str = "linuxcnc") -> tuple[dict, list]:
     for ax in ("x", "y"):
         d = bm.axis(ax).to_dict()
         over = dict(imp.drive.get(ax, {}))
-        if "kaff_seconds" in over:
+        if "ff2_s" in over:
             tau = bm.axis(ax).tau_s
-            over["kaff"] = over.pop("kaff_seconds") / tau
+            over["kaff"] = over.pop("ff2_s") / tau
             if over["kaff"]:
                 notes.append(f"{ax.upper()}: FF2 {over['kaff'] * tau:g} s over the drive's tau {tau * 1e3:.3g} ms "
                              f"= kaff {over['kaff']:.4g}")
