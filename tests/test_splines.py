@@ -225,3 +225,36 @@ def test_exact_stop_stops_at_the_spline_ends_not_inside(tmp_path):
     assert inner and all(pl.v_junction[k] > 0 for k in inner)
     ends = [k for k in range(1, len(seg)) if (seg[k - 1] < a <= seg[k]) or (seg[k - 1] < b <= seg[k])]
     assert ends and all(pl.v_junction[k] == 0 for k in ends)
+
+
+def test_lookahead_counts_a_spline_as_one_block(tmp_path):
+    """--lookahead 1: at every junction inside the spline the machine can stop
+    by the spline's end (its biarcs are one programmed block), and it cannot
+    count on the line after it."""
+    import numpy as np
+
+    from cnc_interp.planner import MachineLimits, PlannerConfig, plan
+
+    p = tmp_path / "w.ngc"
+    p.write_text("G21 G90 G17\nG0 X0 Y0\nG5 X30 Y0 I5 J10 P-5 Q10 F9000\nG1 X30 Y-40\nM2\n")
+    r = read(p)
+    (a, b, _), = r.splines
+    lim = MachineLimits((0.2, 0.2), (2.0, 2.0))
+    pl = plan(r.program, PlannerConfig("blend", lim, lookahead_blocks=1))
+    pc = pl.pieces
+    inside = np.flatnonzero((pc.seg >= a) & (pc.seg < b))
+    assert inside.size > 2
+    # the energy to stop: the pieces from each junction to the spline's end
+    rest = np.cumsum((2.0 * pl.acc[inside] * pc.length[inside])[::-1])[::-1]
+    assert np.all(pl.v_junction[inside] <= np.sqrt(rest) * (1 + 1e-12))
+    whole = plan(r.program, PlannerConfig("blend", lim))
+    assert pl.motion_time_s >= whole.motion_time_s
+    # the biarcs are one group of the window, the line after the spline another
+    from cnc_interp.planner.blend import build_pieces
+    from cnc_interp.planner.plan import _programmed_moves
+
+    pre = build_pieces(r.program, "blend", lim.path_tol_m, 0.0)
+    g = _programmed_moves(r.program, pre)
+    spline = (pre.seg >= a) & (pre.seg < b) & ~pre.blend
+    assert np.unique(g[spline]).size == 1 and np.unique(pre.seg[spline]).size == b - a
+    assert g[pre.seg == b].min() > g[spline].max()

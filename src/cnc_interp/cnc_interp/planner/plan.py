@@ -244,6 +244,20 @@ def jerk_filter_margin(config: PlannerConfig, ts_s: float | None) -> tuple[int, 
     return (1, 0.0) if delta == 0.0 else (window_samples(lim, ts_s), delta)
 
 
+def _programmed_moves(program, pieces) -> np.ndarray:
+    """Per piece a nondecreasing group number: each piece its own, except the
+    first piece of a segment that ``continues`` the previous one's programmed
+    move (a spline's or spiral's biarcs, tangent, no blend between them),
+    which joins the group before it."""
+    cont = np.array([bool(getattr(sg, "continues", False)) for sg in program.segments])
+    n = len(pieces)
+    seg = pieces.seg
+    join = np.zeros(n, dtype=bool)
+    if n > 1 and cont.any():
+        join[1:] = cont[seg[1:]] & (seg[1:] != seg[:-1]) & ~pieces.blend[1:] & ~pieces.blend[:-1]
+    return np.cumsum(~join) - 1
+
+
 def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
     """Plan ``program`` (linear in its blocks); ``ts_s`` [s] is needed by
     ``blend`` with ``jmax`` only (its jerk filter, :func:`jerk_filter_margin`)."""
@@ -267,7 +281,9 @@ def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
     group = None
     jerk_stop = config.mode == "exact-stop" and lim.jmax_m_s3 is not None
     if not jerk_stop:  # ruckig: one move per block
+        moves = _programmed_moves(program, pieces)
         pieces, group = split_arcs(pieces)
+        group = moves[group]  # a look-ahead window counts programmed moves (a spline's biarcs are one)
     n = len(pieces)
     vc, acc = piece_limits(pieces, config, directional=not jerk_stop)
 
