@@ -258,6 +258,22 @@ def test_imports_inside_functions_say_why():
     assert bad == [], "\n".join(bad)
 
 
+def test_every_project_import_names_a_module_that_exists():
+    """An import of this project's packages that names no module (left behind
+    by a move) would fail only when its line runs."""
+    bad = []
+    for mod, path in MODULES.items():
+        for target, names, line, _ in _imports(mod, path):
+            if target.split(".")[0] not in PACKAGES:
+                continue
+            if target in MODULES or (names and target in MODULES):
+                continue
+            if _resolve(target) is not None and target.rpartition(".")[0] in MODULES:
+                continue  # "from pkg import name" also adds pkg.name, which is a name, not a module
+            bad.append(f"{path.relative_to(ROOT)}:{line} imports {target}")
+    assert bad == [], "\n".join(bad)
+
+
 def test_no_private_names_across_modules():
     bad = []
     for mod, path in MODULES.items():

@@ -30,6 +30,10 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from cnc_axis_drive.cross_coupling import CrossCouplingParams, cross_coupling_correction, path_table
+from cnc_axis_drive.drive import DcServoDrive
+from cnc_axis_drive.kernel import FLAG_FAULT_TRIPPED, FLAG_SATURATED, N_O, O_CUR, O_DAC, O_ENC, O_FLAGS, O_LOAD, O_VEL
+from cnc_axis_drive.params import BOOL_FIELDS, INT_FIELDS, PARAM_SPECS, DriveParams
 from cnc_base import exits
 from cnc_interp.planner.limits import limit_parameter_names
 from cnc_interp.runspec import RunSpec
@@ -37,11 +41,6 @@ from cnc_ros import contract as c
 from cnc_ros.cdr import JointStateEncoder, frame_id_of, parse_joint_state
 from cnc_ros.main import run_node
 from cnc_ros.params import accept_whole_numbers_for_doubles
-
-from .cross_coupling import CrossCouplingParams, cross_coupling_correction, path_table
-from .drive import DcServoDrive
-from .kernel import FLAG_FAULT_TRIPPED, FLAG_SATURATED, N_O, O_CUR, O_DAC, O_ENC, O_FLAGS, O_LOAD, O_VEL
-from .params import BOOL_FIELDS, INT_FIELDS, PARAM_SPECS, DriveParams
 
 DIAG_PERIOD_S = 1.0
 
@@ -100,7 +99,8 @@ class AxisDriveNode(Node):
         drive_doubles = [f.name for f in dataclasses.fields(DriveParams)
                          if f.name not in BOOL_FIELDS and f.name not in INT_FIELDS] + ["ks_per_s"]
         accept_whole_numbers_for_doubles(self, [f"{ax}.{n}" for ax in c.AXES for n in drive_doubles] + [
-            "cross_coupling.kcc", "cross_coupling.max_correction_m", "machine.fmax_mm_min", *limit_parameter_names()])
+            "cross_coupling.kcc", "cross_coupling.max_correction_m", "machine.fmax_mm_min", "machine.servo_period_s",
+            *limit_parameter_names()])
         self.declare_parameter("window", c.DEFAULT_WINDOW, ParameterDescriptor(description="lockstep window [samples] (QoS depth)", read_only=True))
         self.declare_parameter("machine.name", "machine", ParameterDescriptor(description="machine preset name (for reports)"))
         self.declare_parameter("exit_on_end", True, ParameterDescriptor(description="exit when the run's summary is published", read_only=True))
@@ -123,6 +123,14 @@ class AxisDriveNode(Node):
             self.unused[name] = (0.0, "the motion planner's machine limit (SI units; docs/planner.md)")
         for name, (default, owner) in self.unused.items():
             self.declare_parameter(name, default, _unused_descriptor(name.split(".", 1)[1], owner))
+        # the controller's entries of machine: (cnc-preset; docs/presets.md): declared so that the preset loads
+        self.declare_parameter("machine.servo_period_s", 0.0, _unused_descriptor(
+            "servo_period_s", "the controller's servo period [s], the default Ts of programs"))
+        for key in ("linear_units", "tool_table", "subroutine_path", "parameter_file"):
+            d = ParameterDescriptor(type=ParameterType.PARAMETER_STRING,
+                                    description=f"not used by this drive: the G-code reader's machine.{key} "
+                                                "(declared so that a whole preset file loads)")
+            self.declare_parameter(f"machine.{key}", "mm" if key == "linear_units" else "", d)
         self.declare_parameter("cross_coupling.kcc", 0.0, ParameterDescriptor(
             description="cross-coupled contour control gain [1] (Koren): metres of command per metre of contour "
                         "error, shared by both drives; 0 = off", type=ParameterType.PARAMETER_DOUBLE,

@@ -19,9 +19,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numba import njit
 
+from cnc_axis_drive.kernel import S_TH, encoder_reading
 from cnc_interp.program.geometry import Arc, Program
-
-from .kernel import S_TH, encoder_reading
 
 # path row layout: [type, a, b, c, d]
 PATH_NONE, PATH_LINE, PATH_ARC = 0.0, 1.0, 2.0  # line: q_x, q_y, t_x, t_y; arc: c_x, c_y, R, 0

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernel import (
+from cnc_axis_drive.kernel import (
     FLAG_FAULT,
     FLAG_FAULT_TRIPPED,
     FLAG_SATURATED,
@@ -54,8 +54,8 @@ from .kernel import (
     open_loop,
     run_samples,
 )
-from .linear_model import DiscreteAxis
-from .params import DriveParams
+from cnc_axis_drive.linear_model import DiscreteAxis
+from cnc_axis_drive.params import DriveParams
 
 
 @dataclass(frozen=True)

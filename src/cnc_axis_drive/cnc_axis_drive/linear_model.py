@@ -38,7 +38,7 @@ from functools import cached_property
 import numpy as np
 from scipy.linalg import expm
 
-from .params import DriveParams
+from cnc_axis_drive.params import DriveParams
 
 
 def continuous_model(params: DriveParams) -> tuple[np.ndarray, np.ndarray]:

@@ -2,7 +2,7 @@
 
 import sys
 
-from .runner import replay_main as main
+from cnc_bringup.runner import replay_main as main
 
 if __name__ == "__main__":
     sys.exit(main())

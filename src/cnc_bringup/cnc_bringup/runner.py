@@ -58,13 +58,12 @@ from cnc_axis_drive.cross_coupling import CrossCouplingParams
 from cnc_base import exits
 from cnc_base.files import add_input_limit_argument, guard_stdout, write_atomic
 from cnc_base.timing import GRAPH_MODES, LOCKSTEP, REALTIME, REPLAY_MODES
+from cnc_bringup.domain import free_domain
 from cnc_bringup.graph import ANALYSIS, INTERPOLATOR, REPLAY, graph_nodes
 from cnc_interp.node.realtime import DEFAULT_MAX_LATE_FRACTION, realtime_verdict
 from cnc_interp.runspec import RunSpec
 from cnc_ros import contract as c
 from cnc_ros.parent_watch import PARENT_ENV
-
-from .domain import free_domain
 
 NODE_ORDER = ("analysis", "x_drive", "y_drive", "interpolator")
 

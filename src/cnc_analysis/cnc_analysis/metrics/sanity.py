@@ -68,11 +68,11 @@ def circle_support_problem(points, center, radius_m: float) -> str | None:
     otherwise why not (too few points, too little of the circle, another radius)."""
     p = np.asarray(points, dtype=float)
     if len(p) < MIN_POINTS:
-        return f"{len(p)} points; a circle test needs at least {MIN_POINTS} round the circle"
+        return f"{len(p)} points; a circle test needs at least {MIN_POINTS} round the circle (--points)"
     cov = coverage_deg(p, center)
     if cov < MIN_COVERAGE_DEG:
-        return (f"the points span {cov:.1f} degrees of the circle; a circle test needs at least "
-                f"{MIN_COVERAGE_DEG:g} (a fit to a short arc gives any radius)")
+        return (f"the points span {cov:.1f} degrees of the circle about its centre (--center); a circle test "
+                f"needs at least {MIN_COVERAGE_DEG:g} (a fit to a short arc gives any radius)")
     r = float(np.mean(np.hypot(p[:, 0] - center[0], p[:, 1] - center[1])))
     if abs(r - radius_m) > MAX_RADIUS_MISMATCH * radius_m:
         return (f"the points lie {r * 1e3:.4g} mm from the centre, not on the {2 * radius_m * 1e3:.4g} mm circle "

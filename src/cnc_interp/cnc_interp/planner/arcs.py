@@ -62,7 +62,7 @@ def split_arcs(pieces, chunk_rad: float = CHUNK_RAD):
     return replace(pieces, **out), p
 
 
-def _max_abs(lo: np.ndarray, hi: np.ndarray, phase: float) -> np.ndarray:
+def max_abs_trig(lo: np.ndarray, hi: np.ndarray, phase: float) -> np.ndarray:
     """``max |cos(a - phase)|`` over ``a`` in ``[lo, hi]``."""
     k_lo = np.ceil((lo - phase) / math.pi - 1e-12)
     k_hi = np.floor((hi - phase) / math.pi + 1e-12)
@@ -77,8 +77,8 @@ def arc_speed_caps(pieces, vmax) -> np.ndarray:
     a0 = pieces.th0
     a1 = pieces.th0 + pieces.sign * pieces.length / R
     lo, hi = np.minimum(a0, a1), np.maximum(a0, a1)
-    tx = _max_abs(lo, hi, math.pi / 2)  # |sin a|
-    ty = _max_abs(lo, hi, 0.0)  # |cos a|
+    tx = max_abs_trig(lo, hi, math.pi / 2)  # |sin a|
+    ty = max_abs_trig(lo, hi, 0.0)  # |cos a|
     with np.errstate(divide="ignore"):
         v = np.minimum(np.where(tx > 0, vmax[0] / tx, np.inf), np.where(ty > 0, vmax[1] / ty, np.inf))
     return np.where(pieces.is_arc, v, np.inf)

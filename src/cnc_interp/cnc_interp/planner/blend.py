@@ -44,10 +44,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from cnc_interp.planner.corner import blend_corners
-from cnc_interp.planner.modes import PlannerMode
+from cnc_interp.planner.modes import PlannerMode, mode_of
 from cnc_interp.program.geometry import Arc
 
 SMOOTH_RAD = 1e-6  # junctions turning less than this are tangent (no speed limit)
+CONTINUES_RAD = 1e-4  # a junction inside one programmed move's biarcs turning less than this is tangent
 Q_RUN_MAX = 64  # longest run of lines straightened at once (keeps the merge linear)
 
 
@@ -70,6 +71,7 @@ class Blocks:
     path_tol: np.ndarray  # per block G64 P [m], NaN: not given (None or 0: the planner's default)
     naive_tol: np.ndarray
     exact_stop: np.ndarray
+    continues: np.ndarray  # the segment continues the previous one's programmed move (no stop between them)
 
     @classmethod
     def of(cls, program) -> Blocks:
@@ -87,6 +89,7 @@ class Blocks:
                     sg.start_angle if arc else 0.0, sg.sweep if arc else 0.0, L, s0, sg.feed_m_s,
                     bool(getattr(sg, "rapid", False)), np.nan if not pt else float(pt),
                     np.nan if not nt else float(nt), bool(getattr(sg, "exact_stop", False)),
+                    bool(getattr(sg, "continues", False)),
                 ))
             s0 += L
         if not rows:
@@ -94,7 +97,7 @@ class Blocks:
         cols = list(zip(*rows))
         f = lambda j, dt=float: np.asarray(cols[j], dtype=dt)  # noqa: E731
         return cls(f(0, np.int64), f(1, bool), f(2), f(3), f(4), f(5), f(6), f(7), f(8), f(9), f(10),
-                   f(11, bool), f(12), f(13), f(14, bool))
+                   f(11, bool), f(12), f(13), f(14, bool), f(15, bool))
 
     def __len__(self) -> int:
         return int(self.index.size)
@@ -218,7 +221,7 @@ def junction_angles(t_out: np.ndarray, t_in: np.ndarray) -> tuple[np.ndarray, np
     return np.arctan2(np.abs(cross), dot), np.where(cross >= 0, 1.0, -1.0)
 
 
-def build_pieces(program, mode: PlannerMode, p_default: float, q_default: float, jd_cap=None,
+def build_pieces(program, mode: PlannerMode | str, p_default: float, q_default: float, jd_cap=None,
                  p_margin_m: float = 0.0, refuse_tol=None) -> Pieces:
     """The planned path of ``program`` for planner ``mode`` (its ``corners`` and
     ``merges_collinear``, :mod:`.modes`).
@@ -234,6 +237,8 @@ def build_pieces(program, mode: PlannerMode, p_default: float, q_default: float,
     where that leaves nothing (a corner that would blend, or an arc, whose P
     is at most the margin) ``refuse_tol(p_m, segment_index, own)`` raises.
     """
+    if isinstance(mode, str):
+        mode = mode_of(mode)
     b = Blocks.of(program)
     n = len(b)
     start, end = (straighten(b, q_default) if mode.merges_collinear else (b.start.copy(), b.end.copy()))
@@ -243,7 +248,10 @@ def build_pieces(program, mode: PlannerMode, p_default: float, q_default: float,
     stop = (b.rapid[:-1] != b.rapid[1:]) | b.exact_stop[:-1]
     if mode.corners == "stop":
         stop[:] = True
-    smooth = (theta <= SMOOTH_RAD) & ~stop
+    # inside one programmed move cut into biarcs (a spline, a spiral) the junctions are tangent: never a stop
+    inner = b.continues[1:] & (b.rapid[:-1] == b.rapid[1:]) & (theta <= CONTINUES_RAD)
+    stop &= ~inner
+    smooth = ((theta <= SMOOTH_RAD) | inner) & ~stop
     ptol = np.where(np.isnan(b.path_tol[:-1]), p_default, b.path_tol[:-1])
     ptol = np.fmin(ptol, np.where(np.isnan(b.path_tol[1:]), p_default, b.path_tol[1:]))
     if p_margin_m > 0 and mode.corners == "blend":

@@ -16,7 +16,11 @@ Per piece the speed cap and the tangential acceleration are:
 
   so that the tangential and the normal acceleration together,
   ``sqrt(a^2 + (v^2/R)^2)``, never exceed ``amax`` (LinuxCNC keeps the same
-  split: half of amax for the tangential part on arcs).
+  split: half of amax for the tangential part on arcs). That split is the
+  first candidate only: :func:`choose_arc_limits` also plans each arc run on
+  the ladder of :mod:`.arc_ladder` (the normal acceleration takes what the
+  tangential one leaves; cruise at ``sqrt(amax R)``) and keeps, per run,
+  the faster.
 
 Junction caps (:mod:`.blend`), the passes (:mod:`.junction`) and a trapezoid
 per piece (:mod:`.profiles`) follow. The profile is split into runs at every
@@ -200,12 +204,29 @@ def choose_arc_limits(pieces, config, junction_caps):
             break
         prof = plan_of(vc_ad, acc_ad)[1]
         cands.append((vc_ad, acc_ad, prof.duration))
-    if len(cands) == 1:
-        return vc0, acc0
-    times = np.array([np.bincount(run, t, minlength=run[-1] + 1) for _, _, t in cands])
-    best = np.argmin(times, axis=0)[run]  # per piece: its run's fastest candidate
-    vc = np.choose(best, [c[0] for c in cands])
-    acc = np.choose(best, [c[1] for c in cands])
+    def best_of(cands):
+        times = np.array([np.bincount(run, t, minlength=run[-1] + 1) for _, _, t in cands])
+        best = np.argmin(times, axis=0)[run]  # per piece: its run's fastest candidate
+        return np.choose(best, [c[0] for c in cands]), np.choose(best, [c[1] for c in cands])
+
+    vc, acc = best_of(cands) if len(cands) > 1 else (vc0, acc0)
+    # the time optimum on arcs: normal acceleration from what the tangential leaves (arc_ladder.py)
+    from cnc_interp.planner.arc_ladder import LADDER_ROUNDS, ladder_limits
+
+    vj, prof = plan_of(vc, acc)
+    dur = prof.duration
+    nrun = run[-1] + 1
+    for _ in range(LADDER_ROUNDS):
+        vcl, accl = ladder_limits(pieces, config, vj, vc, acc)
+        vjl, profl = plan_of(vcl, accl)
+        better = np.bincount(run, profl.duration, minlength=nrun) < np.bincount(run, dur, minlength=nrun)
+        if not np.any(better):
+            break
+        # the runs plan independently (a stop between them): the faster run's plan is that run's plan
+        pick = better[run]
+        vc, acc = np.where(pick, vcl, vc), np.where(pick, accl, acc)
+        vj = np.where(np.append(pick, pick[-1]), vjl, vj)
+        dur = np.where(pick, profl.duration, dur)
     return vc, acc
 
 
@@ -220,6 +241,20 @@ def jerk_filter_margin(config: PlannerConfig, ts_s: float | None) -> tuple[int, 
         raise ValueError("blend with jmax plans for a sampling period (its jerk filter): pass ts_s")
     delta = deviation_bound_m(lim, ts_s)
     return (1, 0.0) if delta == 0.0 else (window_samples(lim, ts_s), delta)
+
+
+def _programmed_moves(program, pieces) -> np.ndarray:
+    """Per piece a nondecreasing group number: each piece its own, except the
+    first piece of a segment that ``continues`` the previous one's programmed
+    move (a spline's or spiral's biarcs, tangent, no blend between them),
+    which joins the group before it."""
+    cont = np.array([bool(getattr(sg, "continues", False)) for sg in program.segments])
+    n = len(pieces)
+    seg = pieces.seg
+    join = np.zeros(n, dtype=bool)
+    if n > 1 and cont.any():
+        join[1:] = cont[seg[1:]] & (seg[1:] != seg[:-1]) & ~pieces.blend[1:] & ~pieces.blend[:-1]
+    return np.cumsum(~join) - 1
 
 
 def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
@@ -266,7 +301,9 @@ def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
     group = None
     jerk_stop = config.spec.jerk == "scurve" and lim.jmax_m_s3 is not None
     if not jerk_stop:  # ruckig: one move per block
+        moves = _programmed_moves(program, pieces)
         pieces, group = split_arcs(pieces)
+        group = moves[group]  # a look-ahead window counts programmed moves (a spline's biarcs are one)
     n = len(pieces)
     vc, acc = piece_limits(pieces, config, directional=not jerk_stop)
 

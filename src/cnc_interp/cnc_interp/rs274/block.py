@@ -23,6 +23,7 @@ from cnc_interp.rs274.codes import (
     ROTARY_OR_EXTRA,
     G,
 )
+from cnc_interp.rs274.cycles import CYCLES, DWELL_CYCLES, PECK_CYCLES
 
 
 @dataclass
@@ -97,7 +98,11 @@ def _g_groups(gcodes, err) -> dict:
         if g10 in REFUSED_G:
             raise err(f"G{val:g}: {REFUSED_G[g10]}", text)
         if grp in groups:
-            raise err(f"two G codes of the {grp} group in one block ({groups[grp][1]} and {text})", text)
+            if grp == "motion" and G.G80 in (g10, groups[grp][0]):  # G80 with a motion code: LinuxCNC runs it
+                if g10 == G.G80:
+                    continue
+            else:
+                raise err(f"two G codes of the {grp} group in one block ({groups[grp][1]} and {text})", text)
         groups[grp] = (G(g10), text)
     return groups
 
@@ -123,23 +128,31 @@ def _m_groups(mcodes, err) -> dict:
     return ms
 
 
-def check_block(b: Block, motion_in_effect, err) -> None:
+def check_block(b: Block, motion_in_effect, err, *, nurbs_open: bool = False) -> None:
     """Refuse axes this machine lacks and words that nothing uses: P (G4,
-    G10, G64, G2/G3 turns, M codes), Q (G64, M codes), L (G10), E, H (G43)."""
+    G10, G64, G2/G3 turns, G5/G5.2 weights, dwelling cycles, M codes), Q (G64,
+    G5, pecking cycles, M codes), L (G10, G5.2 order, cycle repeats), E, H
+    (G43); between G5.2 and G5.3 (``nurbs_open``) only G5.2 points."""
     words = b.words
     if not ROTARY_OR_EXTRA.isdisjoint(words):
         letter = next(a for a in sorted(ROTARY_OR_EXTRA) if a in words)
         raise err(f"axis {letter.upper()} is not on this 2-axis XY machine", words[letter][1])
     nonmodal = b.nonmodal
+    motion = b.code("motion")
+    new_motion = motion_in_effect if motion is None else motion  # the motion this block runs in
+    if nurbs_open and new_motion not in (G.G5_2, G.G5_3):
+        raise err("between G5.2 and G5.3 only NURBS control points (G5.2) are allowed",
+                  b.motion[1] if b.motion else "")
     if "p" in words:
-        motion = b.code("motion")
         uses_p = nonmodal in (G.G4, G.G10) or b.code("path control") == G.G64 or motion in ARCS or \
-            (motion_in_effect in ARCS and motion is None) or bool(b.mcodes)
+            (motion_in_effect in ARCS and motion is None) or bool(b.mcodes) or new_motion in (G.G5, G.G5_2) or \
+            new_motion in DWELL_CYCLES
         if not uses_p:
             raise err("P word with no G or M code that uses it", words["p"][1])
-    if "q" in words and not (b.code("path control") == G.G64 or b.mcodes):
+    if "q" in words and not (b.code("path control") == G.G64 or b.mcodes or new_motion == G.G5 or
+                             new_motion in PECK_CYCLES):
         raise err("Q word with no G or M code that uses it", words["q"][1])
-    if "l" in words and nonmodal != G.G10 and not b.mcodes:
+    if "l" in words and nonmodal != G.G10 and not b.mcodes and new_motion != G.G5_2 and new_motion not in CYCLES:
         raise err("L word with no G10 to use it", words["l"][1])
     if "e" in words and not b.mcodes:
         raise err("E word with no M code that uses it", words["e"][1])

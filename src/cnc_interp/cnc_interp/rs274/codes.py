@@ -5,7 +5,9 @@ G codes are keyed as LinuxCNC keys them internally: ten times the number
 apart. :class:`G` names each one; being an ``IntEnum``, ``G.G64 == 640``.
 To support a code that is refused today: take it out of :data:`REFUSED_G`,
 and give it a step in :meth:`cnc_interp.rs274.interp.Interpreter.execute`
-(motion codes in ``move``).
+(motion codes in ``move``; splines in :mod:`.splines`, canned cycles in
+:mod:`.cycles`, spiral arcs in :mod:`.spiral`, as G5.x, G73/G81-G89 and
+spiral arcs were added).
 """
 
 from __future__ import annotations
@@ -146,15 +148,13 @@ def _each(codes, text: str) -> dict:
     return dict.fromkeys(codes, text)
 
 
-_CANNED_TEXT = "canned cycles (G73, G76, G81-G89) are drilling/turning cycles, not supported on a laser cutter"
 #: codes LinuxCNC knows that a 2-axis laser cutter cannot run, with the reason
 REFUSED_G = {
     G.G33: "G33 spindle-synchronised motion (threading) is not possible on a laser cutter",
     G.G33_1: "G33.1 rigid tapping is not possible on a laser cutter",
     **_each((G.G38_2, G.G38_3, G.G38_4, G.G38_5), "G38.x probing is not emulated"),
-    G.G5: "G5 cubic splines are not supported (give lines and arcs)", G.G5_1: "G5.1 quadratic splines are not supported",
-    G.G5_2: "G5.2 NURBS are not supported", G.G5_3: "G5.3 NURBS are not supported",
-    **_each(CANNED, _CANNED_TEXT),
+    G.G76: "G76 threading is spindle-synchronised motion, not possible on a laser cutter",
+    G.G84: "G84 tapping is spindle-synchronised motion, not possible on a laser cutter",
     G.G93: "inverse-time feed (G93) is not supported; use G94 (units per minute)",
     G.G95: "feed per revolution (G95) is not supported; use G94 (units per minute)",
     **_each((G.G17_1, G.G18_1, G.G19_1), "G17.1/G18.1/G19.1 planes (UVW) are not supported"),

@@ -25,6 +25,7 @@ from pathlib import Path
 
 from cnc_interp.program.geometry import MM, MM_PER_MIN, Arc, Dwell, Line
 from cnc_interp.program.textfile import read_text
+from cnc_interp.rs274 import cycles, spiral, splines
 from cnc_interp.rs274 import params as P
 from cnc_interp.rs274.block import Block, check_block, read_block
 from cnc_interp.rs274.codes import (
@@ -87,7 +88,7 @@ class Interpreter:
     def __init__(self, src: str, *, rapid_feed_mm_min=10000.0, max_feed_mm_min=None, min_feed_mm_min=1.0,
                  start_mm=(0.0, 0.0), native_units="mm", tool_table=None, kerf_mm=None, defines=None,
                  subroutine_path=(), block_delete=False, max_blocks=10_000_000, max_segments=5_000_000,
-                 program_dir=None):
+                 program_dir=None, parameters=None):
         self.src = src
         self.rapid_feed = float(rapid_feed_mm_min)
         self.max_feed = None if max_feed_mm_min is None else float(max_feed_mm_min)
@@ -136,9 +137,24 @@ class Interpreter:
         self.selected_tool = 0
         self.line_no = 0
         self.cur_file: NgcFile | None = None
-        self.num[P.COORD_SYSTEM] = 1.0
+        self.num.update({int(k): float(v) for k, v in (parameters or {}).items()})  # a parameter file's
+        self.coord_system = int(self.num.get(P.COORD_SYSTEM, 1.0)) or 1
+        self.num[P.COORD_SYSTEM] = float(self.coord_system)
         self.comp = Compensator(self)
         self.ended = None  # (file, index) of the program end
+        self.nurbs = None  # an open G5.2 ... G5.3 block (rs274/splines.py)
+        self.splines: list = []  # (first segment, end segment, control points) of each spline
+        self.spirals: list = []  # (first segment, end segment, centre, ccw, turns) of each spiral arc
+        # canned cycles (rs274/cycles.py): retract mode, initial level, the modal R, Z, P, Q, I J K
+        self.retract = "G99"
+        self.cycle_il = None
+        self.cycle_r = self.cycle_cc = self.cycle_p = self.cycle_q = 0.0
+        self.cycle_ijk = (0.0, 0.0, 0.0)
+        self.cycle_used = False
+        if parameters:  # a parameter file's work offsets (and G92, when its flag is set) apply from the start
+            self._select_coord_system(self.coord_system)
+            if self.num.get(P.G92_FLAG, 0.0):
+                self._change_offsets(g92=[self.native_to_units(self.num.get(P.G92_BASE + i, 0.0)) for i in range(3)])
 
     # ---------------------------------------------------------------- messages
 
@@ -323,6 +339,7 @@ class Interpreter:
                 break
             k += 1
         self.comp.flush()
+        splines.check_open_at_end(self)
 
     # ---------------------------------------------------------------- O-words
 
@@ -471,7 +488,7 @@ class Interpreter:
         b = read_block(self, blk)
         if b is None:
             return False
-        check_block(b, self.motion, self.err)
+        check_block(b, self.motion, self.err, nurbs_open=self.nurbs is not None)
         return self.execute(b)
 
     def execute(self, b: Block) -> bool:
@@ -525,6 +542,7 @@ class Interpreter:
                     raise self.err("M61 needs a Q word (the tool number)", text)
                 self.tool = int(round(words["q"][0]))
             self.num[P.TOOL_NUMBER] = float(self.tool)
+            self.num[P.TOOL_DIAMETER] = float(self.tool_table.get(self.tool, 0.0))  # machine units, as rs274
             self.warn("tool change (T, M6, M61) ignored: a laser has one beam (the tool sets only the G41/G42 kerf)")
 
     def _m_codes(self, b: Block):
@@ -630,14 +648,26 @@ class Interpreter:
         (or a full circle with only I/J); words only a motion uses are refused
         without one."""
         words, axis_words, nonmodal, motion = b.words, b.axis_words, b.nonmodal, b.motion
+        prev_motion = self.motion
+        if "retract" in b.groups:
+            self.retract = "G98" if b.code("retract") == G.G98 else "G99"
         if motion is not None:
             self.motion = None if motion[0] == G.G80 else motion[0]
+            if motion[0] == G.G5_3:  # G5.3: the NURBS is cut now (rs274/splines.py)
+                splines.g53_close(self, motion[1])
+                self.motion = None
         g53 = nonmodal == G.G53
-        if axis_words and nonmodal not in USES_AXIS_WORDS:
+        if (motion is not None or axis_words) and self.motion not in cycles.CYCLES:
+            self.cycle_il = None  # a series of cycles ends with any other motion (LinuxCNC's cycle_il_flag)
+        if self.motion in cycles.CYCLES and (axis_words or motion is not None) and nonmodal not in USES_AXIS_WORDS:
+            cycles.run(self, words, axis_words, prev_motion, motion[1] if motion else next(iter(axis_words.values()))[1])
+        elif axis_words and nonmodal not in USES_AXIS_WORDS:
             if self.motion is None:
                 raise self.err("axis words without a G code that uses them (no G0/G1/G2/G3 in effect)",
                                next(iter(axis_words.values()))[1])
             self.move(words, axis_words, motion[1] if motion else next(iter(axis_words.values()))[1], g53)
+        elif self.motion == G.G5_2 and not axis_words and (motion is not None or "p" in words or "l" in words):
+            splines.g52_point(self, words, None, motion[1] if motion else "", axis=False)  # G5.2 P L
         elif motion is not None and self.motion in ARCS and not axis_words and ("i" in words or "j" in words):
             # a full circle with only I/J (end point = start point)
             self.move(words, {}, motion[1], g53)
@@ -814,6 +844,12 @@ class Interpreter:
             self.check_feed(mtext)
             self.comp.arc(m == G.G3, tgt, words, mtext)
             return
+        if m in (G.G5, G.G5_1):
+            splines.g5(self, words, tgt, mtext)
+            return
+        if m == G.G5_2:
+            splines.g52_point(self, words, tgt, mtext, axis=True)
+            return
         raise self.err(f"motion mode {g_text(m)} is not supported", mtext)
 
     def check_feed(self, mtext):
@@ -897,25 +933,18 @@ class Interpreter:
         st = state or self._cut_state()
         same = math.hypot(end[0] - start[0], end[1] - start[1]) <= ZERO_LENGTH_M
         full = turns if same else turns - 1
+        r0 = math.hypot(start[0] - c[0], start[1] - c[1])
+        if not same and abs(math.hypot(end[0] - c[0], end[1] - c[1]) - r0) > ZERO_LENGTH_M:
+            # a LinuxCNC spiral: the radius linear in the angle (rs274/spiral.py)
+            spiral.emit_spiral(self, start, end, c, ccw, turns, n, feed, st)
+            self.warn("arc end point off its circle (within LinuxCNC's tolerance): cut as LinuxCNC does, a "
+                      "spiral (radius linear in the angle)")
+            return
         for _ in range(full):
             self._append(Arc(start, start, c, ccw, feed, full_circle=True, line_no=n, **st))
         if same:
             return
-        r0 = math.hypot(start[0] - c[0], start[1] - c[1])
-        r1 = math.hypot(end[0] - c[0], end[1] - c[1])
-        if abs(r1 - r0) <= ZERO_LENGTH_M:
-            self._append(Arc(start, end, c, ccw, feed, line_no=n, **st))
-            return
-        # a LinuxCNC spiral: the arc on the start circle, then the radial step
-        on = (c[0] + (end[0] - c[0]) * r0 / r1, c[1] + (end[1] - c[1]) * r0 / r1)
-        if math.hypot(on[0] - start[0], on[1] - start[1]) <= ZERO_LENGTH_M:
-            arc = Arc(start, start, c, ccw, feed, full_circle=True, line_no=n, **st)
-        else:
-            arc = Arc(start, on, c, ccw, feed, line_no=n, **st)
-        self._append(arc)
-        self._append(Line(on, end, feed, line_no=n, spiral_closure=True, **st))
-        self.warn("arc end point off its circle (within LinuxCNC's tolerance): the arc ends with a radial step "
-                  "(LinuxCNC cuts a spiral)")
+        self._append(Arc(start, end, c, ccw, feed, line_no=n, **st))
 
     def emit_dwell(self, secs):
         self.dwells.append(Dwell(len(self.segments) - 1, float(secs), self.line_no))

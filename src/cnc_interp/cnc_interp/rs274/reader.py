@@ -39,6 +39,7 @@ from cnc_interp.program.geometry import Program
 from cnc_interp.rs274.errors import GCodeError, GCodeWarning
 from cnc_interp.rs274.interp import Interpreter, normalise_name
 from cnc_interp.rs274.tools import read_tool_table
+from cnc_interp.rs274.varfile import read_parameter_file
 
 #: executed blocks before a program is refused as an endless loop (about
 #: 10 minutes of reading at 16,000 blocks/s)
@@ -54,12 +55,17 @@ class ParsedProgram:
     ``warnings`` holds one message per kind of ignored item,
     ``"<file>:<first line>: <message>"`` plus the other lines where it occurred.
     ``end_line`` is the line of ``M2``/``M30`` or the closing ``%`` (None if
-    the file just ends).
+    the file just ends). ``splines``: per G5/G5.1/G5.2 spline ``(first
+    segment, end segment, control points)``, the segments it was cut into;
+    ``spirals``: per spiral arc (rs274/spiral.py) ``(first segment, end
+    segment, centre [m], ccw, turns)``.
     """
 
     program: Program
     warnings: tuple[str, ...] = ()
     end_line: int | None = None
+    splines: tuple = ()
+    spirals: tuple = ()
 
 
 def parse_gcode(
@@ -79,6 +85,7 @@ def parse_gcode(
     block_delete: bool = False,
     max_blocks: int = MAX_BLOCKS,
     max_segments: int = MAX_SEGMENTS,
+    parameters: str | Path | dict | None = None,
 ) -> ParsedProgram:
     """Parse G-code ``text`` into a :class:`ParsedProgram` (no warnings issued).
 
@@ -122,6 +129,9 @@ def parse_gcode(
         Executed blocks after which the program is refused (an endless loop).
     max_segments : int
         Segments after which the program is refused (its memory).
+    parameters : path, dict or None
+        LinuxCNC parameter file (``NUMBER VALUE`` lines) or ``{number: value}``:
+        the numbered parameters at the start (offsets, G28/G30), native units.
 
     Raises
     ------
@@ -136,6 +146,8 @@ def parse_gcode(
     if kerf_mm is not None and not (math.isfinite(kerf_mm) and kerf_mm >= 0):
         raise ValueError(f"kerf_mm must be a finite number >= 0, got {kerf_mm!r}")
     table = read_tool_table(tool_table) if isinstance(tool_table, (str, Path)) else dict(tool_table or {})
+
+    params = read_parameter_file(parameters) if isinstance(parameters, (str, Path)) else dict(parameters or {})
     defs = {}
     for k, v in (defines or {}).items():
         fv = float(v)
@@ -145,7 +157,7 @@ def parse_gcode(
     it = Interpreter(src, rapid_feed_mm_min=rapid, max_feed_mm_min=fmax, min_feed_mm_min=fmin, start_mm=start_mm,
                      native_units=native_units, tool_table=table, kerf_mm=kerf_mm, defines=defs,
                      subroutine_path=subroutine_path, block_delete=block_delete, max_blocks=max_blocks,
-                     max_segments=max_segments,
+                     max_segments=max_segments, parameters=params,
                      program_dir=Path(source).parent if source else None)
     # the blocks and segments are many small long-lived objects without
     # cycles: the cyclic garbage collector would rescan them again and again
@@ -172,9 +184,10 @@ def parse_gcode(
     if not segs:
         raise GCodeError(src, 0, "program has no motion (no G0/G1/G2/G3 move that goes anywhere in XY)")
     if all(getattr(s, "rapid", False) for s in segs):
-        raise GCodeError(src, 0, "program has only rapid G0 moves, no cutting move (G1/G2/G3): nothing to cut")
+        what = " (canned cycles position in XY by rapids only)" if it.cycle_used else ""
+        raise GCodeError(src, 0, f"program has only rapid G0 moves{what}, no cutting move (G1/G2/G3): nothing to cut")
     prog = Program(tuple(segs), name=name, source=source, dwells=tuple(it.dwells))
-    return ParsedProgram(prog, it.warning_texts(), end_line)
+    return ParsedProgram(prog, it.warning_texts(), end_line, tuple(it.splines), tuple(it.spirals))
 
 
 def _after_end(it, main, k0):
