@@ -44,19 +44,19 @@ def _wait_for_ack(run_id: str, k_min: int, timeout_s: float = 90.0) -> int:
     return seen[0]
 
 
-def _stop_one(tmp_path, victim: str):
+def _stop_one(tmp_path, victim: str, sig=signal.SIGINT, wait_s: float = 30):
     out = tmp_path / victim
     cmds = graph_commands(out, LONG)
     info = json.loads((out / "run_info.json").read_text())
     with graph(cmds, out) as procs:
         _wait_for_ack(info["run_id"], 500)
-        os.killpg(procs[victim].pid, signal.SIGINT)
+        os.killpg(procs[victim].pid, sig)
         t0 = time.monotonic()
-        codes = wait_all(procs, 30)
+        codes = wait_all(procs, wait_s)
         took = time.monotonic() - t0
     logs = {n: log_of(out, n)[-1200:] for n in procs}
     assert None not in codes.values(), logs
-    summary = json.loads((out / "summary.json").read_text())
+    summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").exists() else None
     info["n_samples"] = RunSpec.from_dict(info).interpolator.n_samples  # the whole program's
     return codes, took, summary, info, logs
 
@@ -105,6 +105,17 @@ def test_stopping_the_analysis_ends_the_others_and_keeps_an_honest_summary(tmp_p
     gaps, sent = _gaps_among_sent(s)
     assert sent < info["n_samples"]
     assert gaps <= 3 * c.data_depth(info["window"])  # not the samples that were never sent
+
+
+def test_killing_the_analysis_ends_the_others_once_dds_notices(tmp_path):
+    """kill -9: no summary can go out; the drives and the interpolator see the
+    analysis' publisher leave the graph (when DDS drops its participant) and
+    end 2 s later with exit code 4."""
+    codes, took, s, info, logs = _stop_one(tmp_path, "analysis", signal.SIGKILL, wait_s=60)
+    assert codes == {"interpolator": 4, "analysis": -signal.SIGKILL, "x_drive": 4, "y_drive": 4}, logs
+    assert s is None and "the analysis is gone" in logs["x_drive"]
+    assert (tmp_path / "analysis" / "bag" / "metadata.yaml").is_file()  # (reading it back: test_rely_bag_crash.py)
+    print(f"ended {took:.1f} s after kill -9 of the analysis")
 
 
 def test_gaps_are_counted_among_the_samples_sent():

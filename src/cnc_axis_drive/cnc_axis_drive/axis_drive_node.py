@@ -19,6 +19,7 @@ import dataclasses
 import json
 import math
 import sys
+import time
 from typing import NamedTuple
 
 import numpy as np
@@ -43,6 +44,7 @@ from .kernel import FLAG_FAULT_TRIPPED, FLAG_SATURATED, N_O, O_CUR, O_DAC, O_ENC
 from .params import _BOOL_FIELDS, _INT_FIELDS, PARAM_SPECS, DriveParams
 
 DIAG_PERIOD_S = 1.0
+ANALYSIS_GONE_S = 2.0  # the analysis' acknowledgement publisher gone this long: the run is over [s]
 
 
 class Setpoint(NamedTuple):
@@ -341,6 +343,26 @@ class AxisDriveNode(Node):
                 self.get_logger().warning("the run ended early (see its summary); exiting")
             self.done = True
 
+    _analysis_seen = False
+    _analysis_gone_since: float | None = None
+
+    def _check_analysis(self):
+        """(1 Hz) The analysis is gone (killed: it published no summary) for
+        ANALYSIS_GONE_S: the run is over, exit 4. A killed process leaves the
+        graph only when DDS notices it, within its participant lease."""
+        if not self.exit_on_end or self.done:
+            return
+        if self.count_publishers(c.TOPIC_ANALYSIS_ACK):
+            self._analysis_seen, self._analysis_gone_since = True, None
+        elif self._analysis_seen:
+            now = time.monotonic()
+            if self._analysis_gone_since is None:
+                self._analysis_gone_since = now
+            elif now - self._analysis_gone_since >= ANALYSIS_GONE_S:
+                self.get_logger().error("the analysis is gone without a summary; the run is over, exiting")
+                self.exit_code = 4
+                self.done = True
+
     # ------------------------------------------------------------ diagnostics
     def _status(self, level, message: str, k: int | None = None) -> DiagnosticStatus:
         # diagnostic_updater's naming, "node: task"; /diagnostics is global, so the machine's namespace goes along
@@ -368,6 +390,7 @@ class AxisDriveNode(Node):
             self.get_logger().warning(f"sample {k}: {message}")
 
     def _publish_diagnostics(self):
+        self._check_analysis()
         if self.fault_sample is not None:
             level, text = DiagnosticStatus.ERROR, f"following-error fault at sample {self.fault_sample}: output disabled"
         elif self.counts["gaps"] or self.counts["out_of_order"]:

@@ -239,6 +239,9 @@ class InterpolatorNode(Node):
             return
         self.started = True
         self._start_timer.cancel()
+        if self.wait_for_analysis and self.exit_on_end:
+            self._gone_since: float | None = None
+            self.create_timer(1.0, self._check_analysis, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
         self.t_wall0 = time.monotonic()
         if self.mode == "lockstep":
             self._pump()
@@ -357,6 +360,21 @@ class InterpolatorNode(Node):
             self._check_finished()
 
         return cb
+
+    def _check_analysis(self):
+        """(1 Hz, once started) The analysis is gone (killed: it published no
+        summary) for 2 s: the run is over, exit 4."""
+        if self.done or self.count_publishers(c.TOPIC_ANALYSIS_ACK):
+            self._gone_since = None
+            return
+        now = time.monotonic()
+        if self._gone_since is None:
+            self._gone_since = now
+        elif now - self._gone_since >= 2.0:
+            self.get_logger().error("the analysis is gone without a summary; the run is over, exiting")
+            self.stop_realtime()
+            self.exit_code = 4
+            self.done = True
 
     def _ignore(self, what: str) -> None:
         """A message of another run (another graph on this ROS domain)."""
