@@ -16,6 +16,7 @@ foxglove-sdk is imported only here, when ``--live`` asks for it.
 
 from __future__ import annotations
 
+import json
 import queue
 import socket
 import threading
@@ -81,8 +82,6 @@ class LiveView:
         self.ctx = foxglove.Context()
         ch = lambda name, schema: foxglove.Channel(self.topics[name], schema=schema, context=self.ctx)  # noqa: E731
         with open(_schema_path("SceneUpdate")) as f:
-            import json
-
             scene_schema = json.load(f)
         self.ch = {"path": ch("path", scene_schema), "scene": ch("scene", scene_schema),
                    "samples": ch("samples", core.SAMPLE_SCHEMA),
@@ -118,8 +117,6 @@ class LiveView:
         arc = program.circle() if program.is_single_circle or program.circle_pair() is not None else None
         circle = None if arc is None else (float(arc.center[0]), float(arc.center[1]), float(arc.radius))
         self.run = (program, int(ts_ns), segment, path_s, circle, name)
-        import json
-
         self.path_msg = json.dumps(core.path_update(program, name))
         self._path_due.set()
 
@@ -248,8 +245,6 @@ class LiveView:
 
 
 def _dumps(obj) -> str:
-    import json
-
     return json.dumps(obj, allow_nan=False)
 
 
