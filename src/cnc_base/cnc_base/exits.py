@@ -25,8 +25,11 @@ Nodes (``interpolator``, ``axis_drive``, ``analysis``, ``replay``), as
 2       ``USAGE``           refused parameters or parameter file
 3       ``INCOMPLETE``      the run did not complete: no drives at the start,
                             samples lost (gaps), or no summary
-4       ``STALLED``         (analysis) a node stopped sending; the run was
-                            ended with a summary of the complete samples
+4       ``STALLED``         (analysis) a node stopped sending or was stopped; the
+                            run was ended with a summary of the complete samples
+4       ``ENDED_EARLY``     (interpolator, drives) the run ended early because
+                            another node stalled or was stopped (the summary's
+                            ``stalled`` names it)
 ======  ==================  ===================================================
 """
 
@@ -37,6 +40,7 @@ FAILED = 1
 USAGE = 2
 INCOMPLETE = 3
 STALLED = 4
+ENDED_EARLY = 4
 NOT_KEPT = 4
 NO_MOTION = 5
 INTERRUPTED = 130

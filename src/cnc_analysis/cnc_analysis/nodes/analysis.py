@@ -512,7 +512,7 @@ class AnalysisNode(Node):
         out, so that the drives end too."""
         self.stalled = {"node": "interpolator", "stalled_at_sample": int(self.sent),
                         "others_at_sample": int(self.stored_to), "timeout_s": 0.0}
-        self.exit_code = 4
+        self.exit_code = exits.STALLED
         self.finish(interrupted=True)
 
     def _on_stall(self):
