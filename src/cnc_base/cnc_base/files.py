@@ -16,6 +16,8 @@ DXF drawing     256 MB    ezdxf holds the whole drawing; large sheets are tens o
 point cloud     256 MB    CMM exports of 10^6 points are about 30 MB
 machine file    1 MB      a preset is a few kB; PyYAML needs seconds per MB
 tool table      4 MB      thousands of tools fit in 100 kB
+INI, HAL file   4 MB      a LinuxCNC configuration's files are a few kB each
+grbl settings   1 MB      ``$$`` prints about 40 lines
 run summary     64 MB     ``summary.json`` of the largest runs is a few MB
 ==============  ========  ======================================================
 
@@ -49,6 +51,9 @@ LIMITS_MB = {
     "point cloud": 256,
     "machine file": 1,
     "tool table": 4,
+    "INI file": 4,
+    "HAL file": 4,
+    "grbl settings file": 1,
     "run summary": 64,
 }
 DEFAULT_LIMIT_MB = 64  # a kind of file not in the table

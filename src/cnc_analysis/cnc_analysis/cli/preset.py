@@ -18,11 +18,15 @@ from pathlib import Path
 
 from cnc_analysis.io.preset_import import import_grbl, import_linuxcnc, write_preset
 from cnc_analysis.model.machine import load_machine
+from cnc_base import exits
+from cnc_base.files import add_input_limit_argument, guard_stdout
 
 
+@guard_stdout("cnc-preset")
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="cnc-preset", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_input_limit_argument(ap)
     sub = ap.add_subparsers(dest="cmd", required=True)
     for cmd, what, base in (("from-linuxcnc", "a LinuxCNC INI file (its HAL files beside it)", "linuxcnc"),
                             ("from-grbl", "a grbl/grblHAL $$ dump (one $N=value a line)", "paper")):
@@ -44,7 +48,7 @@ def main(argv=None) -> int:
         m = load_machine(args.out)  # the written file reads back as a preset (else: a bug here, said in one line)
     except (ValueError, OSError) as exc:
         print(f"cnc-preset: error: {exc}", file=sys.stderr)
-        return 2
+        return exits.USAGE
     lim = m.limits
     assert lim is not None, "an imported preset always has its limits"
     print(f"wrote {args.out}: machine {m.name!r}, X vmax {lim.vmax_m_s[0] * 60e3:.6g} mm/min amax "

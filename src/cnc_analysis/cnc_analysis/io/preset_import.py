@@ -22,6 +22,7 @@ from pathlib import Path
 
 from cnc_analysis.model.machine import load_machine
 from cnc_axis_drive.params import DriveParams
+from cnc_base.files import InputFileError, read_input_bytes, write_atomic
 
 INCH_MM = 25.4
 HALLIB = Path("/usr/share/linuxcnc/hallib")  # where LinuxCNC finds HAL files an INI names without a path
@@ -72,9 +73,10 @@ def read_ini(path: Path, notes: list | None = None) -> tuple[dict, dict]:
     line, ``#INCLUDE file`` inserts the file, lines that are not ``KEY = VALUE``
     or ``[SECTION]`` are ignored (counted in ``notes``)."""
     try:
-        data = Path(path).read_bytes()
-    except OSError as exc:
-        raise PresetImportError(path, None, f"cannot read the INI file ({exc.strerror or exc})") from None
+        data = read_input_bytes(path, "INI file")
+    except InputFileError as exc:
+        why = f"cannot read the INI file ({exc.oserror.strerror or exc.oserror})" if exc.oserror else exc.reason
+        raise PresetImportError(path, None, why) from None
     if b"\0" in data:
         raise PresetImportError(path, None, "not a text file (it holds NUL bytes); give a LinuxCNC INI file")
     text = data.decode("utf-8", errors="replace")
@@ -125,7 +127,8 @@ def _with_includes(path: Path, text: str, notes: list, depth: int = 0) -> list:
             if not name or depth > 8 or not inc.is_file():
                 notes.append(f"{path.name}:{n}: #INCLUDE {name or '(no file)'} not found, ignored")
                 continue
-            out.extend(_with_includes(inc, inc.read_text(errors="replace"), notes, depth + 1))
+            text = read_input_bytes(inc, "INI file").decode("utf-8", errors="replace")
+            out.extend(_with_includes(inc, text, notes, depth + 1))
             continue
         out.append((path, n, raw))
     return out
@@ -229,7 +232,7 @@ def _hal_ff(sections, lines, path: Path, joints_of: dict, notes: list) -> dict:
         if not hp.is_file():
             notes.append(f"HAL file {f} not read (neither beside the INI nor in {HALLIB})")
             continue
-        for raw in hp.read_text(errors="replace").splitlines():
+        for raw in read_input_bytes(hp, "HAL file").decode("utf-8", errors="replace").splitlines():
             line = raw.split("#", 1)[0]
             m = _SETP.match(line)
             if m:
@@ -357,9 +360,10 @@ def import_grbl(path: str | Path) -> Imported:
     messages are skipped). Settings not in :data:`GRBL_SETTINGS` are ignored."""
     path = Path(path)
     try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise PresetImportError(path, None, f"cannot read the grbl settings ({exc.strerror or exc})") from None
+        data = read_input_bytes(path, "grbl settings file")
+    except InputFileError as exc:
+        why = f"cannot read the grbl settings ({exc.oserror.strerror or exc.oserror})" if exc.oserror else exc.reason
+        raise PresetImportError(path, None, why) from None
     if b"\0" in data:
         raise PresetImportError(path, None, "not a text file (it holds NUL bytes); give grbl's $$ output")
     vals: dict = {}
@@ -487,5 +491,5 @@ def write_preset(imp: Imported, out: Path, base: str) -> list:
             f"# by cnc-preset; the drives' servo parameters from the base preset {base!r}"]
     head += [f"# {n}" for n in notes]
     text = "\n".join(head) + "\n" + yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
-    Path(out).write_text(text)
+    write_atomic(out, text, "preset")
     return notes
