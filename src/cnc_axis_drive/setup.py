@@ -1,4 +1,3 @@
-
 from setuptools import setup
 
 package_name = "cnc_axis_drive"
@@ -19,7 +18,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            'axis_drive = cnc_axis_drive.axis_drive_node:main',
+            "axis_drive = cnc_axis_drive.axis_drive_node:main",
         ],
     },
 )

@@ -1,4 +1,3 @@
-
 from setuptools import find_packages, setup
 
 package_name = "cnc_interp"
@@ -19,8 +18,8 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            'interpolator = cnc_interp.node.interpolator_node:main',
-            'cnc-gcode = cnc_interp.drawing.options:gcode_main',
+            "interpolator = cnc_interp.node.interpolator_node:main",
+            "cnc-gcode = cnc_interp.drawing.options:gcode_main",
         ],
     },
 )

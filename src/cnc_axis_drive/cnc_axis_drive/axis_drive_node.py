@@ -88,8 +88,11 @@ def _unused_descriptor(name: str, owner: str) -> ParameterDescriptor:
 class AxisDriveNode(Node):
     def __init__(self, axis: str | None = None, **kwargs):
         super().__init__(kwargs.pop("node_name", None) or f"{axis or 'axis'}_drive", **kwargs)
-        self.declare_parameter("axis", axis, ParameterDescriptor(
-            description="which axis: x or y (required)", read_only=True, dynamic_typing=True))
+        self.declare_parameter(
+            "axis",
+            axis,
+            ParameterDescriptor(description="which axis: x or y (required)", read_only=True, dynamic_typing=True),
+        )
         self.axis = self.get_parameter("axis").value
         if self.axis is True:
             self.axis = "y"  # `-p axis:=y` reaches rclpy as YAML 1.1's boolean true
@@ -98,27 +101,53 @@ class AxisDriveNode(Node):
         if self.axis not in c.AXES:
             raise ValueError(f"parameter axis must be 'x' or 'y', got {self.axis!r}")
         self.other = "y" if self.axis == "x" else "x"
-        drive_doubles = [f.name for f in dataclasses.fields(DriveParams)
-                         if f.name not in BOOL_FIELDS and f.name not in INT_FIELDS] + ["ks_per_s"]
-        accept_whole_numbers_for_doubles(self, [f"{ax}.{n}" for ax in c.AXES for n in drive_doubles] + [
-            "cross_coupling.kcc", "cross_coupling.max_correction_m", "machine.fmax_mm_min", "machine.servo_period_s",
-            *limit_parameter_names()])
-        self.declare_parameter("window", c.DEFAULT_WINDOW, ParameterDescriptor(description="lockstep window [samples] (QoS depth)", read_only=True))
-        self.declare_parameter("machine.name", "machine", ParameterDescriptor(description="machine preset name (for reports)"))
-        self.declare_parameter("exit_on_end", True, ParameterDescriptor(description="exit when the run's summary is published", read_only=True))
-        self.declare_parameter(c.PARAM_RUN_ID, "", ParameterDescriptor(description=c.RUN_ID_DESCRIPTION, read_only=True))
+        drive_doubles = [
+            f.name for f in dataclasses.fields(DriveParams) if f.name not in BOOL_FIELDS and f.name not in INT_FIELDS
+        ] + ["ks_per_s"]
+        accept_whole_numbers_for_doubles(
+            self,
+            [f"{ax}.{n}" for ax in c.AXES for n in drive_doubles]
+            + [
+                "cross_coupling.kcc",
+                "cross_coupling.max_correction_m",
+                "machine.fmax_mm_min",
+                "machine.servo_period_s",
+                *limit_parameter_names(),
+            ],
+        )
+        self.declare_parameter(
+            "window",
+            c.DEFAULT_WINDOW,
+            ParameterDescriptor(description="lockstep window [samples] (QoS depth)", read_only=True),
+        )
+        self.declare_parameter(
+            "machine.name", "machine", ParameterDescriptor(description="machine preset name (for reports)")
+        )
+        self.declare_parameter(
+            "exit_on_end",
+            True,
+            ParameterDescriptor(description="exit when the run's summary is published", read_only=True),
+        )
+        self.declare_parameter(
+            c.PARAM_RUN_ID, "", ParameterDescriptor(description=c.RUN_ID_DESCRIPTION, read_only=True)
+        )
         self.run_id = str(self.get_parameter(c.PARAM_RUN_ID).value)
         self.foreign = 0  # messages of another run, ignored
         defaults = DriveParams()
         for f in dataclasses.fields(DriveParams):
             self.declare_parameter(f"{self.axis}.{f.name}", getattr(defaults, f.name), _descriptor(f.name))
         self.declare_parameter(
-            f"{self.axis}.ks_per_s", 0.0,
-            ParameterDescriptor(description="servo gain K_s [1/s]; > 0 sets Kp from it, 0 = use kp_bit_per_m",
-                                type=ParameterType.PARAMETER_DOUBLE),
+            f"{self.axis}.ks_per_s",
+            0.0,
+            ParameterDescriptor(
+                description="servo gain K_s [1/s]; > 0 sets Kp from it, 0 = use kp_bit_per_m",
+                type=ParameterType.PARAMETER_DOUBLE,
+            ),
         )
-        self.unused = {f"{self.other}.{f.name}": (getattr(defaults, f.name), f"the {self.other} drive's") for f in
-                       dataclasses.fields(DriveParams)}
+        self.unused = {
+            f"{self.other}.{f.name}": (getattr(defaults, f.name), f"the {self.other} drive's")
+            for f in dataclasses.fields(DriveParams)
+        }
         self.unused[f"{self.other}.ks_per_s"] = (0.0, f"the {self.other} drive's")
         self.unused["machine.fmax_mm_min"] = (10000.0, "the machine's maximum feed [mm/min], for the reports")
         for name in limit_parameter_names():  # the preset's limits: section is the planner's
@@ -126,19 +155,35 @@ class AxisDriveNode(Node):
         for name, (default, owner) in self.unused.items():
             self.declare_parameter(name, default, _unused_descriptor(name.split(".", 1)[1], owner))
         # the controller's entries of machine: (cnc-preset; docs/presets.md): declared so that the preset loads
-        self.declare_parameter("machine.servo_period_s", 0.0, _unused_descriptor(
-            "servo_period_s", "the controller's servo period [s], the default Ts of programs"))
+        self.declare_parameter(
+            "machine.servo_period_s",
+            0.0,
+            _unused_descriptor("servo_period_s", "the controller's servo period [s], the default Ts of programs"),
+        )
         for key in ("linear_units", "tool_table", "subroutine_path", "parameter_file"):
-            d = ParameterDescriptor(type=ParameterType.PARAMETER_STRING,
-                                    description=f"not used by this drive: the G-code reader's machine.{key} "
-                                                "(declared so that a whole preset file loads)")
+            d = ParameterDescriptor(
+                type=ParameterType.PARAMETER_STRING,
+                description=f"not used by this drive: the G-code reader's machine.{key} "
+                "(declared so that a whole preset file loads)",
+            )
             self.declare_parameter(f"machine.{key}", "mm" if key == "linear_units" else "", d)
-        self.declare_parameter("cross_coupling.kcc", 0.0, ParameterDescriptor(
-            description="cross-coupled contour control gain [1] (Koren): metres of command per metre of contour "
-                        "error, shared by both drives; 0 = off", type=ParameterType.PARAMETER_DOUBLE,
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=100.0, step=0.0)]))
-        self.declare_parameter("cross_coupling.max_correction_m", 0.001, ParameterDescriptor(
-            description="largest cross-coupling correction [m]", type=ParameterType.PARAMETER_DOUBLE))
+        self.declare_parameter(
+            "cross_coupling.kcc",
+            0.0,
+            ParameterDescriptor(
+                description="cross-coupled contour control gain [1] (Koren): metres of command per metre of contour "
+                "error, shared by both drives; 0 = off",
+                type=ParameterType.PARAMETER_DOUBLE,
+                floating_point_range=[FloatingPointRange(from_value=0.0, to_value=100.0, step=0.0)],
+            ),
+        )
+        self.declare_parameter(
+            "cross_coupling.max_correction_m",
+            0.001,
+            ParameterDescriptor(
+                description="largest cross-coupling correction [m]", type=ParameterType.PARAMETER_DOUBLE
+            ),
+        )
         self.params = self._params_from(self._current_values())  # ValueError: exit 2 at start-up
         self.cc = self._cc_from({n: p.value for n, p in self.get_parameters_by_prefix("cross_coupling").items()})
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -211,14 +256,18 @@ class AxisDriveNode(Node):
         pre = f"{self.axis}."
         for p in params:
             if p.name.startswith(pre):
-                values[p.name[len(pre):]] = p.value
+                values[p.name[len(pre) :]] = p.value
             elif p.name.startswith("cross_coupling."):
-                cc_values[p.name[len("cross_coupling."):]] = p.value
+                cc_values[p.name[len("cross_coupling.") :]] = p.value
         names = {p.name for p in params}
         if f"{pre}kp_bit_per_m" in names and values.get("ks_per_s") and f"{pre}ks_per_s" not in names:
-            return SetParametersResult(successful=False, reason=(
-                f"{pre}ks_per_s = {values['ks_per_s']:g} 1/s sets the position gain; set {pre}ks_per_s "
-                f"to 0 to give it as {pre}kp_bit_per_m"))
+            return SetParametersResult(
+                successful=False,
+                reason=(
+                    f"{pre}ks_per_s = {values['ks_per_s']:g} 1/s sets the position gain; set {pre}ks_per_s "
+                    f"to 0 to give it as {pre}kp_bit_per_m"
+                ),
+            )
         try:
             new = self._params_from(values)
             cc = self._cc_from(cc_values)
@@ -235,15 +284,26 @@ class AxisDriveNode(Node):
 
     def _publish_params(self, machine: str | None = None):
         machine = machine or self.get_parameter("machine.name").value
-        self.pub_params.publish(String(data=c.dumps({
-            "axis": self.axis, "run_id": self.run_id, "machine": machine, "params": self.params.to_dict(), "cross_coupling": self.cc.to_dict(),
-        })))
+        self.pub_params.publish(
+            String(
+                data=c.dumps(
+                    {
+                        "axis": self.axis,
+                        "run_id": self.run_id,
+                        "machine": machine,
+                        "params": self.params.to_dict(),
+                        "cross_coupling": self.cc.to_dict(),
+                    }
+                )
+            )
+        )
 
     # ------------------------------------------------------------ samples
     def _ensure_coupling_subscription(self):
         if self.cc.kcc > 0 and self._sub_other is None:
             self._sub_other = self.create_subscription(
-                JointState, c.feedback_topic(self.other), self._on_other_feedback, c.data_sub_qos(self._window))
+                JointState, c.feedback_topic(self.other), self._on_other_feedback, c.data_sub_qos(self._window)
+            )
 
     def _ignore(self, what: str) -> None:
         """A message of another run (another graph on this ROS domain)."""
@@ -325,8 +385,9 @@ class AxisDriveNode(Node):
         self.next_k = k + 1
         self.counts["samples"] += 1
         o = self.out
-        self.pub_fb.publish(self._fb_enc.pack2(
-            msg.sec, msg.nanosec, o[O_ENC], o[O_LOAD], o[O_VEL], o[O_VEL], o[O_CUR], o[O_DAC]))
+        self.pub_fb.publish(
+            self._fb_enc.pack2(msg.sec, msg.nanosec, o[O_ENC], o[O_LOAD], o[O_VEL], o[O_VEL], o[O_CUR], o[O_DAC])
+        )
         flags = int(o[O_FLAGS])
         sat = bool(flags & FLAG_SATURATED)
         if sat:
@@ -339,7 +400,8 @@ class AxisDriveNode(Node):
             self._event(
                 DiagnosticStatus.ERROR,
                 f"following error {abs(o[6]) * 1e3:.3f} mm over the limit {self.params.ferror_limit_m * 1e3:.3f} mm: "
-                "output disabled", k,
+                "output disabled",
+                k,
             )
 
     def _on_summary(self, msg: String):
@@ -348,7 +410,9 @@ class AxisDriveNode(Node):
             return self._ignore(c.TOPIC_SUMMARY)
         if self.exit_on_end:
             if d.get("interrupted"):
-                self.exit_code = exits.ENDED_EARLY  # the run ended early (the summary's "stalled" names the node that stopped)
+                self.exit_code = (
+                    exits.ENDED_EARLY
+                )  # the run ended early (the summary's "stalled" names the node that stopped)
                 self.get_logger().warning("the run ended early (see its summary); exiting")
             self.done = True
 
@@ -375,8 +439,12 @@ class AxisDriveNode(Node):
     # ------------------------------------------------------------ diagnostics
     def _status(self, level, message: str, k: int | None = None) -> DiagnosticStatus:
         # diagnostic_updater's naming, "node: task"; /diagnostics is global, so the machine's namespace goes along
-        st = DiagnosticStatus(level=level, name=f"{self.get_name()}: {self.axis} axis drive", message=message,
-                              hardware_id=f"axis_{self.axis}")
+        st = DiagnosticStatus(
+            level=level,
+            name=f"{self.get_name()}: {self.axis} axis drive",
+            message=message,
+            hardware_id=f"axis_{self.axis}",
+        )
         vals = {c.DIAG_NAMESPACE: self.get_namespace(), **self.counts}
         vals["next_sample"] = self.next_k
         vals["fault_sample"] = -1 if self.fault_sample is None else self.fault_sample
@@ -401,9 +469,15 @@ class AxisDriveNode(Node):
     def _publish_diagnostics(self):
         self._check_analysis()
         if self.fault_sample is not None:
-            level, text = DiagnosticStatus.ERROR, f"following-error fault at sample {self.fault_sample}: output disabled"
+            level, text = (
+                DiagnosticStatus.ERROR,
+                f"following-error fault at sample {self.fault_sample}: output disabled",
+            )
         elif self.counts["gaps"] or self.counts["out_of_order"]:
-            level, text = DiagnosticStatus.ERROR, f"{self.counts['missing']} samples missing, {self.counts['out_of_order']} out of order"
+            level, text = (
+                DiagnosticStatus.ERROR,
+                f"{self.counts['missing']} samples missing, {self.counts['out_of_order']} out of order",
+            )
         elif self.was_saturated:
             level, text = DiagnosticStatus.WARN, "DAC saturated"
         else:

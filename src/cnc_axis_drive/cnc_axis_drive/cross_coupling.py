@@ -31,7 +31,13 @@ KCC_MAX = 100.0  # the largest cross-coupling gain accepted [1]
 _CC_SPECS = {
     # name: (unit, description, min, min_inclusive, max)
     "kcc": ("1", "cross-coupling gain: metres of command per metre of contour error", 0.0, True, KCC_MAX),
-    "delay_samples": ("sample", "0 = encoders of sample k (one controller), 1 = of sample k-1 (the graph)", 0.0, True, 1.0),
+    "delay_samples": (
+        "sample",
+        "0 = encoders of sample k (one controller), 1 = of sample k-1 (the graph)",
+        0.0,
+        True,
+        1.0,
+    ),
     "max_correction_m": ("m", "largest correction vector length", 0.0, False, math.inf),
 }
 
@@ -74,8 +80,10 @@ class CrossCouplingParams:
     def from_mapping(cls, m: dict, where: str = "") -> CrossCouplingParams:
         unknown = set(m) - set(_CC_SPECS)
         if unknown:
-            raise ValueError(f"unknown cross-coupling parameter(s) {sorted(unknown)}{' in ' + where if where else ''}; "
-                             f"known: {sorted(_CC_SPECS)}")
+            raise ValueError(
+                f"unknown cross-coupling parameter(s) {sorted(unknown)}{' in ' + where if where else ''}; "
+                f"known: {sorted(_CC_SPECS)}"
+            )
         return cls(**m)
 
 
@@ -90,8 +98,13 @@ def path_row(segment) -> np.ndarray:
         L = segment.length
         if L <= 0.0:
             return r
-        r[:5] = (PATH_LINE, segment.start[0], segment.start[1],
-                 (segment.end[0] - segment.start[0]) / L, (segment.end[1] - segment.start[1]) / L)
+        r[:5] = (
+            PATH_LINE,
+            segment.start[0],
+            segment.start[1],
+            (segment.end[0] - segment.start[0]) / L,
+            (segment.end[1] - segment.start[1]) / L,
+        )
     return r
 
 
@@ -147,6 +160,12 @@ def cross_coupling_correction(enc_x_m: float, enc_y_m: float, path, params: Cros
     row = path if isinstance(path, np.ndarray) else path_row(path)
     out = np.zeros(2)
     if params.kcc > 0.0:
-        cc_correction(np.ascontiguousarray(row, dtype=float), float(enc_x_m), float(enc_y_m),
-                    params.kcc, params.max_correction_m, out)
+        cc_correction(
+            np.ascontiguousarray(row, dtype=float),
+            float(enc_x_m),
+            float(enc_y_m),
+            params.kcc,
+            params.max_correction_m,
+            out,
+        )
     return float(out[0]), float(out[1])

@@ -77,9 +77,16 @@ class DriveOutput:
     def from_array(cls, o: np.ndarray) -> DriveOutput:
         f = int(o[O_FLAGS])
         return cls(
-            float(o[O_ENC]), float(o[O_LOAD]), float(o[O_VEL]), float(o[O_CUR]), float(o[O_DAC]),
-            float(o[O_WORD]), float(o[O_FERR]),
-            bool(f & FLAG_SATURATED), bool(f & FLAG_FAULT), bool(f & FLAG_FAULT_TRIPPED),
+            float(o[O_ENC]),
+            float(o[O_LOAD]),
+            float(o[O_VEL]),
+            float(o[O_CUR]),
+            float(o[O_DAC]),
+            float(o[O_WORD]),
+            float(o[O_FERR]),
+            bool(f & FLAG_SATURATED),
+            bool(f & FLAG_FAULT),
+            bool(f & FLAG_FAULT_TRIPPED),
         )
 
 

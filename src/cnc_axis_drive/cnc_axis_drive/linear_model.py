@@ -155,4 +155,3 @@ class DiscreteAxis:
         c = np.zeros(n)
         c[n - 1] = self.params.kg_m_per_rad  # theta -> table position
         return np.array([c @ np.linalg.solve(zi * np.eye(n) - self.Ad, self.Bd[:, 0]) for zi in np.atleast_1d(z)])
-

@@ -36,8 +36,20 @@ PARAM_SPECS: dict[str, tuple[str, str, float, bool, float]] = {
     "kth_v_s_per_rad": ("V s/rad", "tachometer gain Kth", 0.0, True, math.inf),
     "kp_bit_per_m": ("bit/m", "position controller proportional gain Kp", 0.0, False, math.inf),
     "kd_bit_s_per_m": ("bit s/m", "position controller derivative gain Kd", 0.0, True, math.inf),
-    "kff": ("1", "velocity feed-forward gain (FF1), 1 = full: the DAC word that holds the commanded velocity", 0.0, True, 2.0),
-    "kaff": ("1", "acceleration feed-forward gain (FF2), 1 = full: tau times the commanded acceleration", 0.0, True, 2.0),
+    "kff": (
+        "1",
+        "velocity feed-forward gain (FF1), 1 = full: the DAC word that holds the commanded velocity",
+        0.0,
+        True,
+        2.0,
+    ),
+    "kaff": (
+        "1",
+        "acceleration feed-forward gain (FF2), 1 = full: tau times the commanded acceleration",
+        0.0,
+        True,
+        2.0,
+    ),
     "kc_v_per_bit": ("V/bit", "DAC gain Kc", 0.0, False, math.inf),
     "ke_pulses_per_rad": ("pulse/rad", "encoder gain Ke (lines per radian of the motor)", 0.0, False, math.inf),
     "kg_m_per_rad": ("m/rad", "lead screw gain Kg (pitch / 2 pi)", 0.0, False, math.inf),
@@ -46,10 +58,22 @@ PARAM_SPECS: dict[str, tuple[str, str, float, bool, float]] = {
     "quadrature": ("1", "encoder edge multiplication (1, 2 or 4)", 1.0, True, 4.0),
     "dac_bits": ("bit", "DAC word length incl. sign (0 = ideal, unquantised DAC)", 0.0, True, 32.0),
     "quantize_encoder": ("bool", "quantise the encoder to whole counts (BLU)", 0.0, True, 1.0),
-    "ferror_limit_m": ("m", "following-error alarm limit (0 = off); over it the drive disables its output", 0.0, True, math.inf),
+    "ferror_limit_m": (
+        "m",
+        "following-error alarm limit (0 = off); over it the drive disables its output",
+        0.0,
+        True,
+        math.inf,
+    ),
     "coulomb_nm": ("N m", "Coulomb (dry) friction torque on the motor shaft", 0.0, True, math.inf),
     "backlash_m": ("m", "backlash between motor (encoder) and table", 0.0, True, math.inf),
-    "delay_samples": ("sample", "computation delay: 0 = DAC updated at the sample, 1 = one sample later", 0.0, True, 1.0),
+    "delay_samples": (
+        "sample",
+        "computation delay: 0 = DAC updated at the sample, 1 = one sample later",
+        0.0,
+        True,
+        1.0,
+    ),
 }
 
 INT_FIELDS = {"quadrature", "dac_bits", "delay_samples"}
@@ -136,7 +160,9 @@ class DriveParams:
     @property
     def b_eq_nm_s_per_rad(self) -> float:
         """Equivalent damping of the velocity loop: B + Kt (Kv + Ka Kth) / R."""
-        return self.b_nm_s_per_rad + self.kt_nm_per_a * (self.kv_v_s_per_rad + self.ka * self.kth_v_s_per_rad) / self.r_ohm
+        return (
+            self.b_nm_s_per_rad + self.kt_nm_per_a * (self.kv_v_s_per_rad + self.ka * self.kth_v_s_per_rad) / self.r_ohm
+        )
 
     @property
     def tau_s(self) -> float:
@@ -208,7 +234,9 @@ class DriveParams:
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = set(m) - known - {"ks_per_s"}
         if unknown:
-            raise ValueError(f"unknown drive parameter(s) {sorted(unknown)}{ctx}; known: {sorted(known | {'ks_per_s'})}")
+            raise ValueError(
+                f"unknown drive parameter(s) {sorted(unknown)}{ctx}; known: {sorted(known | {'ks_per_s'})}"
+            )
         ks = m.pop("ks_per_s", None)
         if ks is not None and "kp_bit_per_m" in m:
             raise ValueError(f"give the position gain as kp_bit_per_m or ks_per_s, not both{ctx}")

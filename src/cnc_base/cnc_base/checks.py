@@ -12,8 +12,17 @@ from __future__ import annotations
 import math
 
 
-def number(name: str, v, *, unit: str = "", where: str = "", lo: float | None = None, lo_ok: bool = False,
-           hi: float | None = None, hi_ok: bool = True) -> float:
+def number(
+    name: str,
+    v,
+    *,
+    unit: str = "",
+    where: str = "",
+    lo: float | None = None,
+    lo_ok: bool = False,
+    hi: float | None = None,
+    hi_ok: bool = True,
+) -> float:
     """``v`` as a float, finite and within the bounds; otherwise a ValueError
     that names ``name`` (after ``where:`` when given), the bound, ``[unit]``
     and the value.

@@ -98,14 +98,25 @@ def check_input(path: str | Path, what: str = "file") -> int:
     if stat.S_ISDIR(st.st_mode):
         raise InputFileError(p, what, f"the {what} is a directory, not a file")
     if not stat.S_ISREG(st.st_mode):
-        kind = ("a FIFO" if stat.S_ISFIFO(st.st_mode) else "a character device" if stat.S_ISCHR(st.st_mode)
-                else "a block device" if stat.S_ISBLK(st.st_mode) else "a socket" if stat.S_ISSOCK(st.st_mode)
-                else "not a regular file")
+        kind = (
+            "a FIFO"
+            if stat.S_ISFIFO(st.st_mode)
+            else "a character device"
+            if stat.S_ISCHR(st.st_mode)
+            else "a block device"
+            if stat.S_ISBLK(st.st_mode)
+            else "a socket"
+            if stat.S_ISSOCK(st.st_mode)
+            else "not a regular file"
+        )
         raise InputFileError(p, what, f"the {what} is {kind}, not a regular file")
     limit = limit_bytes(what)
     if st.st_size > limit:
-        raise InputFileError(p, what, f"the {what} is {_mb(st.st_size)}, above the limit of {_mb(limit)} "
-                                      f"for a {what} ({OPTION} raises it)")
+        raise InputFileError(
+            p,
+            what,
+            f"the {what} is {_mb(st.st_size)}, above the limit of {_mb(limit)} for a {what} ({OPTION} raises it)",
+        )
     return st.st_size
 
 
@@ -121,8 +132,9 @@ def read_input_bytes(path: str | Path, what: str = "file") -> bytes:
     except OSError as exc:
         raise InputFileError(path, what, f"cannot read the {what}: {exc.strerror or exc}", exc) from None
     if len(data) > limit:
-        raise InputFileError(path, what, f"the {what} is larger than the limit of {_mb(limit)} "
-                                         f"for a {what} ({OPTION} raises it)")
+        raise InputFileError(
+            path, what, f"the {what} is larger than the limit of {_mb(limit)} for a {what} ({OPTION} raises it)"
+        )
     return data
 
 
@@ -140,9 +152,14 @@ class _SetInputLimit(argparse.Action):
 
 def add_input_limit_argument(ap: argparse.ArgumentParser) -> None:
     """``--max-input-mb N``: raise every input file's size limit to N MB."""
-    ap.add_argument(OPTION, action=_SetInputLimit, default=None, metavar="MB",
-                    help="raise the size limit of every file read to this many MB (defaults per kind of file: "
-                         "G-code 256, DXF 256, point cloud 256, machine file 1, tool table 4)")
+    ap.add_argument(
+        OPTION,
+        action=_SetInputLimit,
+        default=None,
+        metavar="MB",
+        help="raise the size limit of every file read to this many MB (defaults per kind of file: "
+        "G-code 256, DXF 256, point cloud 256, machine file 1, tool table 4)",
+    )
 
 
 class OutputFileError(OSError):
@@ -211,5 +228,7 @@ def guard_stdout(prog: str):
                 except OSError:
                     pass
                 return 1
+
         return guarded
+
     return wrap

@@ -56,6 +56,7 @@ def free_domain(ids=DOMAIN_IDS, rng: random.Random | None = None) -> int:
     busy = busy_domains(ids)
     free = [d for d in ids if d not in busy]
     if not free:
-        raise RuntimeError(f"every ROS domain id {ids[0]}..{ids[-1]} has participants on this host; "
-                           "give one with --domain-id")
+        raise RuntimeError(
+            f"every ROS domain id {ids[0]}..{ids[-1]} has participants on this host; give one with --domain-id"
+        )
     return (rng or random.Random()).choice(free)

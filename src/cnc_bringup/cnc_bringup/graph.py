@@ -28,8 +28,10 @@ class GraphNode:
 
 
 ANALYSIS = GraphNode("analysis", "cnc_analysis", "analysis", "cnc_analysis.nodes.analysis")
-DRIVES = tuple(GraphNode(f"{ax}_drive", "cnc_axis_drive", "axis_drive", "cnc_axis_drive.axis_drive_node", {"axis": ax})
-               for ax in AXES)
+DRIVES = tuple(
+    GraphNode(f"{ax}_drive", "cnc_axis_drive", "axis_drive", "cnc_axis_drive.axis_drive_node", {"axis": ax})
+    for ax in AXES
+)
 INTERPOLATOR = GraphNode("interpolator", "cnc_interp", "interpolator", "cnc_interp.node.interpolator_node")
 REPLAY = GraphNode("replay", "cnc_analysis", "replay", "cnc_analysis.nodes.replay")
 

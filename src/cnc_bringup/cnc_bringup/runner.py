@@ -94,13 +94,26 @@ class Proc:
         return "\n".join("    " + ln for ln in lines[-n:])
 
 
-def node_commands(run_dir: Path, params_file: Path, spec: RunSpec, replay_bag: Path | None = None,
-                  namespace: str = "/", analysis_extra=()) -> dict[str, list[str]]:
+def node_commands(
+    run_dir: Path,
+    params_file: Path,
+    spec: RunSpec,
+    replay_bag: Path | None = None,
+    namespace: str = "/",
+    analysis_extra=(),
+) -> dict[str, list[str]]:
     """The four processes of a run (the replay node in the interpolator's place),
     in the ROS ``namespace`` of the machine. The interpolator reads the run
     spec from ``run_dir/run_info.json``."""
-    ra = ["--ros-args", "--params-file", str(params_file), "-p", f"{c.PARAM_RUN_ID}:={spec.run_id}",
-          "-r", f"__ns:={namespace}"]
+    ra = [
+        "--ros-args",
+        "--params-file",
+        str(params_file),
+        "-p",
+        f"{c.PARAM_RUN_ID}:={spec.run_id}",
+        "-r",
+        f"__ns:={namespace}",
+    ]
     window = ["-p", f"window:={spec.window}"]
     per_node = {
         ANALYSIS.name: ["-p", f"out_dir:={run_dir}", *window, *analysis_extra],
@@ -111,8 +124,16 @@ def node_commands(run_dir: Path, params_file: Path, spec: RunSpec, replay_bag: P
     for n in graph_nodes(replay=replay_bag is not None):
         own = [a for k, v in n.params.items() for a in ("-p", f"{k}:={v}")]
         key = INTERPOLATOR.name if n is REPLAY else n.name  # the runner's name for the program's source
-        cmds[key] = [sys.executable, "-m", n.module, *ra, "-r", f"__node:={n.name}", *own,
-                     *per_node.get(n.name, window)]
+        cmds[key] = [
+            sys.executable,
+            "-m",
+            n.module,
+            *ra,
+            "-r",
+            f"__node:={n.name}",
+            *own,
+            *per_node.get(n.name, window),
+        ]
     return cmds
 
 
@@ -162,8 +183,13 @@ class Progress:
 
             self.ctx = Context()
             rclpy.init(context=self.ctx)
-            self.node = rclpy.create_node("cnc_sim_progress", context=self.ctx, enable_rosout=False,
-                                          start_parameter_services=False, namespace=namespace)
+            self.node = rclpy.create_node(
+                "cnc_sim_progress",
+                context=self.ctx,
+                enable_rosout=False,
+                start_parameter_services=False,
+                namespace=namespace,
+            )
             self.done = 0
             self.node.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, self._on_ack, c.ack_qos())
             self.executor = SingleThreadedExecutor(context=self.ctx)
@@ -205,23 +231,40 @@ class Progress:
 
 
 def parse_args(argv=None):
-    ap = argparse.ArgumentParser(prog="cnc-sim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="cnc-sim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     add_input_limit_argument(ap)
     add_run_arguments(ap)
     ap.add_argument("--mode", choices=GRAPH_MODES, default=LOCKSTEP, help="timing mode (default lockstep)")
-    ap.add_argument("--window", type=int, default=c.DEFAULT_WINDOW, help=f"lockstep window [samples] (default {c.DEFAULT_WINDOW})")
-    ap.add_argument("--max-late-fraction", type=float, default=DEFAULT_MAX_LATE_FRACTION * 100, metavar="PERCENT",
-                    help="realtime: fail the run (exit code 4) when more than this percentage of the samples were "
-                         "published more than one Ts after they fell due "
-                         f"(default {DEFAULT_MAX_LATE_FRACTION * 100:g} %%)")
+    ap.add_argument(
+        "--window", type=int, default=c.DEFAULT_WINDOW, help=f"lockstep window [samples] (default {c.DEFAULT_WINDOW})"
+    )
+    ap.add_argument(
+        "--max-late-fraction",
+        type=float,
+        default=DEFAULT_MAX_LATE_FRACTION * 100,
+        metavar="PERCENT",
+        help="realtime: fail the run (exit code 4) when more than this percentage of the samples were "
+        "published more than one Ts after they fell due "
+        f"(default {DEFAULT_MAX_LATE_FRACTION * 100:g} %%)",
+    )
     ap.add_argument("--out", type=Path, default=None, help="output directory (must not exist)")
     ap.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one per run)")
-    ap.add_argument("--namespace", default="/", metavar="NAME",
-                    help="ROS namespace of the whole machine (its topics become /NAME/cnc/...); several machines "
-                         "in their own namespaces share one domain (--domain-id)")
-    ap.add_argument("--timeout", type=float, default=None, help="give up after this many seconds (default 120 + 20 x machine time)")
+    ap.add_argument(
+        "--namespace",
+        default="/",
+        metavar="NAME",
+        help="ROS namespace of the whole machine (its topics become /NAME/cnc/...); several machines "
+        "in their own namespaces share one domain (--domain-id)",
+    )
+    ap.add_argument(
+        "--timeout", type=float, default=None, help="give up after this many seconds (default 120 + 20 x machine time)"
+    )
     ap.add_argument("--no-plots", action="store_true", help="do not write plots and the HTML report")
-    ap.add_argument("--progress", choices=("auto", "on", "off"), default="auto", help="progress bar (auto: on a terminal)")
+    ap.add_argument(
+        "--progress", choices=("auto", "on", "off"), default="auto", help="progress bar (auto: on a terminal)"
+    )
     add_live_arguments(ap)
     return ap.parse_args(argv)
 
@@ -309,7 +352,6 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
     if args.domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(args.domain_id)
     else:
-
         env["ROS_DOMAIN_ID"] = str(free_domain(rng=random.Random(os.getpid() ^ time.time_ns())))
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["PYTHONUNBUFFERED"] = "1"
@@ -317,12 +359,18 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
     machine_s = it.n_samples * it.ts_s
     timeout = args.timeout if args.timeout is not None else 120.0 + 20.0 * machine_s
     what = f"replay of {replay_bag}" if replay_bag else spec.program.name
-    print(f"{prog}: {what} on {machine.name}, {it.n_samples} samples "
-          f"({machine_s:.3f} s of machine time, Ts = {it.ts_ns / 1e3:.3f} us), {spec.mode}, "
-          f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, output {run_dir}", flush=True)
+    print(
+        f"{prog}: {what} on {machine.name}, {it.n_samples} samples "
+        f"({machine_s:.3f} s of machine time, Ts = {it.ts_ns / 1e3:.3f} us), {spec.mode}, "
+        f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, output {run_dir}",
+        flush=True,
+    )
     if live_port is not None:
-        print(f"{prog}: live view on ws://{LIVE_HOST}:{live_port} (in Foxglove: Open connection > Foxglove "
-              f"WebSocket; layout share/cnc_bringup/foxglove/cnc.json)", flush=True)
+        print(
+            f"{prog}: live view on ws://{LIVE_HOST}:{live_port} (in Foxglove: Open connection > Foxglove "
+            f"WebSocket; layout share/cnc_bringup/foxglove/cnc.json)",
+            flush=True,
+        )
 
     procs: list[Proc] = []
     interrupted = False
@@ -340,12 +388,14 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
     code = 0
     t0 = time.monotonic()
     try:
-        for name, cmd in node_commands(run_dir, params_file, spec, replay_bag, namespace,
-                                       live_node_parameters(args, live_port)).items():
+        for name, cmd in node_commands(
+            run_dir, params_file, spec, replay_bag, namespace, live_node_parameters(args, live_port)
+        ).items():
             log = run_dir / "logs" / f"{name}.log"
             fh = open(log, "w")
-            popen = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env, start_new_session=True,
-                                     stdin=subprocess.DEVNULL)
+            popen = subprocess.Popen(
+                cmd, stdout=fh, stderr=subprocess.STDOUT, env=env, start_new_session=True, stdin=subprocess.DEVNULL
+            )
             procs.append(Proc(name, popen, log, fh))
         by_name = {p.name: p for p in procs}
         failed = None
@@ -361,14 +411,20 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
                 break
             stopped = watch.stopped_too_long(procs)
             if stopped is not None:
-                print(f"{prog}: error: node {stopped.name} has been stopped (SIGSTOP, state T) for more than "
-                      f"{watch.limit_s:g} s; ending the run", file=sys.stderr)
+                print(
+                    f"{prog}: error: node {stopped.name} has been stopped (SIGSTOP, state T) for more than "
+                    f"{watch.limit_s:g} s; ending the run",
+                    file=sys.stderr,
+                )
                 code = 1
                 break
             if time.monotonic() - t0 > timeout:
                 running = ", ".join(p.name for p in procs if p.popen.poll() is None)
-                print(f"{prog}: error: the run did not finish within {timeout:.0f} s (still running: {running}; "
-                      f"see {run_dir / 'logs'}); stopping it", file=sys.stderr)
+                print(
+                    f"{prog}: error: the run did not finish within {timeout:.0f} s (still running: {running}; "
+                    f"see {run_dir / 'logs'}); stopping it",
+                    file=sys.stderr,
+                )
                 code = 1
                 break
             bar.poll(0.1)
@@ -379,8 +435,11 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
             return 128 + int(interrupted)  # 130 after Ctrl-C, 143 after SIGTERM
         if failed is not None:
             stop_all(procs)
-            print(f"{prog}: error: node {failed.name} failed (exit code {failed.popen.returncode}); "
-                  f"last lines of {failed.log}:\n{failed.tail()}", file=sys.stderr)
+            print(
+                f"{prog}: error: node {failed.name} failed (exit code {failed.popen.returncode}); "
+                f"last lines of {failed.log}:\n{failed.tail()}",
+                file=sys.stderr,
+            )
             return 1
         if code:
             stop_all(procs)
@@ -402,18 +461,25 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
     summary_path = run_dir / "summary.json"
     stalled = _stalled(summary_path) if rc == exits.STALLED else None
     if stalled and not stalled.timeout_s:  # a node that was stopped and said so (the interpolator)
-        print(f"{prog}: error: node {stalled.node} was stopped after sample {stalled.stalled_at_sample - 1}; the run "
-              f"was ended (summary of the complete samples in {summary_path}, see {run_dir / 'logs'})", file=sys.stderr)
+        print(
+            f"{prog}: error: node {stalled.node} was stopped after sample {stalled.stalled_at_sample - 1}; the run "
+            f"was ended (summary of the complete samples in {summary_path}, see {run_dir / 'logs'})",
+            file=sys.stderr,
+        )
         return 1
     if stalled:
-        print(f"{prog}: error: node {stalled.node} stalled: nothing past sample {stalled.stalled_at_sample} "
-              f"from it for {stalled.timeout_s:g} s while the others were at {stalled.others_at_sample}; "
-              f"the run was ended (summary of the complete samples in {summary_path}, see {run_dir / 'logs'})",
-              file=sys.stderr)
+        print(
+            f"{prog}: error: node {stalled.node} stalled: nothing past sample {stalled.stalled_at_sample} "
+            f"from it for {stalled.timeout_s:g} s while the others were at {stalled.others_at_sample}; "
+            f"the run was ended (summary of the complete samples in {summary_path}, see {run_dir / 'logs'})",
+            file=sys.stderr,
+        )
         return 1
     if rc != 0 or not summary_path.exists():
         a = by_name["analysis"]
-        print(f"{prog}: error: node analysis failed (exit code {rc}); last lines of {a.log}:\n{a.tail()}", file=sys.stderr)
+        print(
+            f"{prog}: error: node analysis failed (exit code {rc}); last lines of {a.log}:\n{a.tail()}", file=sys.stderr
+        )
         return 1
     summary = RunSummary.from_dict(json.loads(summary_path.read_text()))
     print()
@@ -421,16 +487,21 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
     end = (summary.graph.program_end if summary.graph is not None else None) or {}
     stream = end.get("wall_s")
     if stream:
-        print(f"\n{it.n_samples} samples, {machine_s:.3f} s of machine time streamed in {stream:.2f} s "
-              f"(real-time factor {machine_s / stream:.2f}); {wall:.2f} s with start-up and shut-down")
+        print(
+            f"\n{it.n_samples} samples, {machine_s:.3f} s of machine time streamed in {stream:.2f} s "
+            f"(real-time factor {machine_s / stream:.2f}); {wall:.2f} s with start-up and shut-down"
+        )
     else:
         print(f"\n{it.n_samples} samples, {machine_s:.3f} s of machine time in {wall:.2f} s of wall time")
     if not args.no_plots:
         try:
             _artifacts(run_dir, summary)
         except KeyboardInterrupt:
-            print(f"\n{prog}: interrupted while writing the plots and report; the bag and summary.json are complete "
-                  f"(cnc-analyze {run_dir} --out NEW_DIR writes them again)", file=sys.stderr)
+            print(
+                f"\n{prog}: interrupted while writing the plots and report; the bag and summary.json are complete "
+                f"(cnc-analyze {run_dir} --out NEW_DIR writes them again)",
+                file=sys.stderr,
+            )
             return exits.INTERRUPTED
     print(f"output: {run_dir}")
     if bad:
@@ -512,11 +583,17 @@ def replay_main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="cnc-replay", description=replay_main.__doc__)
     add_input_limit_argument(ap)
     ap.add_argument("bag", type=Path, help="a bag directory (or a run directory holding bag/) recorded by this project")
-    ap.add_argument("--machine", default=None, help="machine preset or parameter file (default: the recorded drives' parameters)")
+    ap.add_argument(
+        "--machine", default=None, help="machine preset or parameter file (default: the recorded drives' parameters)"
+    )
     ap.add_argument("--kpy-ratio", type=float, default=None, help="set Kpy = ratio * Kpx")
     ap.add_argument("--kcc", type=float, default=None, help="cross-coupling gain (default: as recorded)")
-    ap.add_argument("--timing", choices=REPLAY_MODES, default=LOCKSTEP,
-                    help="lockstep (default), realtime (k Ts) or original (as recorded)")
+    ap.add_argument(
+        "--timing",
+        choices=REPLAY_MODES,
+        default=LOCKSTEP,
+        help="lockstep (default), realtime (k Ts) or original (as recorded)",
+    )
     ap.add_argument("--window", type=int, default=c.DEFAULT_WINDOW, help="lockstep window [samples]")
     ap.add_argument("--out", type=Path, default=None, help="output directory (must not exist)")
     ap.add_argument("--domain-id", type=int, default=None)
@@ -538,8 +615,11 @@ def replay_main(argv=None) -> int:
             cc = CrossCouplingParams(kcc=args.kcc, delay_samples=1) if args.kcc else None
         else:
             rec = bag.cross_coupling or {}
-            cc = CrossCouplingParams(kcc=rec["kcc"], delay_samples=1, max_correction_m=rec["max_correction_m"]) \
-                if rec.get("kcc") else None
+            cc = (
+                CrossCouplingParams(kcc=rec["kcc"], delay_samples=1, max_correction_m=rec["max_correction_m"])
+                if rec.get("kcc")
+                else None
+            )
         check_window(args.window)
         check_number("--timeout", args.timeout, "s", 0.0, False)
         spec = bag.spec.replace(mode=args.timing, window=args.window, replayed_from=str(bag_path.resolve()))

@@ -40,16 +40,28 @@ def _nodes(context):
     ns = valid_namespace(arg("namespace"))  # the topics are relative: the namespace moves the whole machine
     per_node = {  # launch arguments in the CNC's units (mm/min, mm), node parameters in SI (REP 103)
         ANALYSIS.name: {"out_dir": out},
-        INTERPOLATOR.name: {"feed_m_s": float(arg("feed_mm_min")) / M_S_TO_MM_MIN,
-                            "circle_diameter_m": float(arg("circle_diameter_mm")) / M_TO_MM,
-                            "timing_mode": arg("timing_mode")},
+        INTERPOLATOR.name: {
+            "feed_m_s": float(arg("feed_mm_min")) / M_S_TO_MM_MIN,
+            "circle_diameter_m": float(arg("circle_diameter_mm")) / M_TO_MM,
+            "timing_mode": arg("timing_mode"),
+        },
     }
-    return [Node(package=n.package, executable=n.executable, name=n.name, namespace=ns, output="screen",
-                 parameters=[params, {**n.params, **per_node.get(n.name, {})}])
-            for n in graph_nodes()]
+    return [
+        Node(
+            package=n.package,
+            executable=n.executable,
+            name=n.name,
+            namespace=ns,
+            output="screen",
+            parameters=[params, {**n.params, **per_node.get(n.name, {})}],
+        )
+        for n in graph_nodes()
+    ]
 
 
 def generate_launch_description():
-    decl = [DeclareLaunchArgument(name, **({"default_value": d} if d is not None else {}), description=desc)
-            for name, (d, desc) in ARGS.items()]
+    decl = [
+        DeclareLaunchArgument(name, **({"default_value": d} if d is not None else {}), description=desc)
+        for name, (d, desc) in ARGS.items()
+    ]
     return LaunchDescription(decl + [OpaqueFunction(function=_nodes)])

@@ -128,8 +128,10 @@ class ProgramSource:
         names = {f.name for f in dataclasses.fields(cls)}
         d = dict(d)
         if d.pop("default_feed_mm_min", None) is not None:
-            raise ValueError("this run spec gives a default feed for its G-code program: no longer supported "
-                             "(a cutting move needs an F word, as in LinuxCNC)")
+            raise ValueError(
+                "this run spec gives a default feed for its G-code program: no longer supported "
+                "(a cutting move needs an F word, as in LinuxCNC)"
+            )
         unknown = set(d) - names
         if unknown:
             raise ValueError(f"unknown program field(s) {sorted(unknown)}")
@@ -177,10 +179,23 @@ class InterpOptions:
         the one rule the graph and the batch simulation share (the paper's Ts
         rule takes the finer BLU of the two axes)."""
         bx, by = float(blu_m[0]), float(blu_m[1])
-        ts_ns = sampling_period_ns(self.ts_rule, program, blu_m=min(bx, by), chord_tol_m=self.chord_tol_m,
-                                   ts_s=self.ts_s, paper_max_ts_s=self.ts_max_s)
-        return Interpolator(program, ts_ns, self.scheme, blu_m=(bx, by) if self.quantize_setpoints else None,
-                            accel_m_s2=self.accel_m_s2, settle_s=self.settle_s, planner=self.planner)
+        ts_ns = sampling_period_ns(
+            self.ts_rule,
+            program,
+            blu_m=min(bx, by),
+            chord_tol_m=self.chord_tol_m,
+            ts_s=self.ts_s,
+            paper_max_ts_s=self.ts_max_s,
+        )
+        return Interpolator(
+            program,
+            ts_ns,
+            self.scheme,
+            blu_m=(bx, by) if self.quantize_setpoints else None,
+            accel_m_s2=self.accel_m_s2,
+            settle_s=self.settle_s,
+            planner=self.planner,
+        )
 
     def to_dict(self) -> dict:
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
@@ -262,17 +277,30 @@ class RunSpec:
         given when the run was made)."""
         if d.get("version") != RUN_SPEC_VERSION:
             raise ValueError(f"run spec version {d.get('version')!r} is not {RUN_SPEC_VERSION}")
-        spec = cls(ProgramSource.from_dict(d["program"]), InterpOptions(**d["options"]), tuple(d["blu_m"]),
-                   d.get("mode", LOCKSTEP), int(d.get("window", DEFAULT_WINDOW)), d.get("replayed_from"),
-                   str(d.get("run_id", "")))
+        spec = cls(
+            ProgramSource.from_dict(d["program"]),
+            InterpOptions(**d["options"]),
+            tuple(d["blu_m"]),
+            d.get("mode", LOCKSTEP),
+            int(d.get("window", DEFAULT_WINDOW)),
+            d.get("replayed_from"),
+            str(d.get("run_id", "")),
+        )
         with warnings.catch_warnings():
             if quiet:
                 warnings.simplefilter("ignore")
             it = spec.interpolator
-        for key, have in (("ts_ns", it.ts_ns), ("n_samples", it.n_samples), ("n_program_samples", it.n_program_samples)):
+        for key, have in (
+            ("ts_ns", it.ts_ns),
+            ("n_samples", it.n_samples),
+            ("n_program_samples", it.n_program_samples),
+        ):
             if key in d and d[key] != have:
-                raise ValueError(f"run spec says {key} = {d[key]} but the program gives {have} samples"
-                                 if key != "ts_ns" else f"run spec says ts_ns = {d[key]} but its options give {have}")
+                raise ValueError(
+                    f"run spec says {key} = {d[key]} but the program gives {have} samples"
+                    if key != "ts_ns"
+                    else f"run spec says ts_ns = {d[key]} but its options give {have}"
+                )
         return spec
 
     @classmethod

@@ -178,10 +178,12 @@ class JointStateEncoder:
         pk = self._struct.pack
         if counts == (2, 2, 0):
             self.pack2 = lambda sec, nsec, p0, p1, v0, v1, _e0=0.0, _e1=0.0: pk(
-                c[0], sec, nsec, c[1], p0, p1, c[2], v0, v1, tail)
+                c[0], sec, nsec, c[1], p0, p1, c[2], v0, v1, tail
+            )
         elif counts == (2, 2, 2) and not tail:
             self.pack2 = lambda sec, nsec, p0, p1, v0, v1, e0, e1: pk(
-                c[0], sec, nsec, c[1], p0, p1, c[2], v0, v1, c[3], e0, e1)
+                c[0], sec, nsec, c[1], p0, p1, c[2], v0, v1, c[3], e0, e1
+            )
 
     def unpack(self, buf) -> tuple | None:
         """``(sec, nanosec, *doubles)`` of a message of exactly this shape (its
@@ -260,7 +262,7 @@ def _shape_of(buf: bytes) -> _Shape:
     var[list(enc.padding)] = True
     for off, n in zip(lay.offsets, lay.counts):
         if n:
-            var[off:off + 8 * n] = True
+            var[off : off + 8 * n] = True
     idx = np.flatnonzero(~var)
     fields = {"names": ["sec", "nsec"], "formats": ["<i4", "<u4"], "offsets": [4, 8], "itemsize": lay.size}
     for name, off, n in zip(("position", "velocity", "effort"), lay.offsets, lay.counts):
@@ -274,7 +276,7 @@ def _shape_of(buf: bytes) -> _Shape:
 
 def parse_frame_id(buf) -> str:
     (ln,) = _U32.unpack_from(buf, 12)
-    return bytes(buf[16:16 + ln - 1]).decode("utf-8")
+    return bytes(buf[16 : 16 + ln - 1]).decode("utf-8")
 
 
 def parse_joint_state_names(buf) -> list[str]:
@@ -287,7 +289,7 @@ def parse_joint_state_names(buf) -> list[str]:
     for _ in range(n_names):
         off = _align(off, 4)
         (ln,) = _U32.unpack_from(buf, off)
-        out.append(bytes(buf[off + 4:off + 3 + ln]).decode("utf-8"))
+        out.append(bytes(buf[off + 4 : off + 3 + ln]).decode("utf-8"))
         off += 4 + ln
     return out
 
@@ -390,11 +392,11 @@ class Vector3StampedEncoder:
         sec, nsec = np.divmod(np.asarray(stamp_ns, dtype=np.int64), 1_000_000_000)
         buf[:, 4:8] = sec.astype("<i4").view(np.uint8).reshape(m, 4)
         buf[:, 8:12] = nsec.astype("<u4").view(np.uint8).reshape(m, 4)
-        buf[:, 12:12 + len(self._head)] = np.frombuffer(self._head, np.uint8)
-        buf[:, self.size - 24:] = np.ascontiguousarray(xyz, dtype="<f8").view(np.uint8).reshape(m, 24)
+        buf[:, 12 : 12 + len(self._head)] = np.frombuffer(self._head, np.uint8)
+        buf[:, self.size - 24 :] = np.ascontiguousarray(xyz, dtype="<f8").view(np.uint8).reshape(m, 24)
         flat = buf.tobytes()
         s = self.size
-        return [flat[i * s:(i + 1) * s] for i in range(m)]
+        return [flat[i * s : (i + 1) * s] for i in range(m)]
 
 
 _ENCODERS: dict[tuple, JointStateEncoder] = {}
@@ -415,4 +417,4 @@ def pack_joint_state(sec: int, nanosec: int, frame_id: str, name, position, velo
 def frame_id_of(buf) -> str:
     """``header.frame_id`` of any serialised message that starts with a std_msgs/Header."""
     (ln,) = _U32.unpack_from(buf, 12)
-    return bytes(buf[16:16 + max(0, ln - 1)]).decode(errors="replace")
+    return bytes(buf[16 : 16 + max(0, ln - 1)]).decode(errors="replace")

@@ -99,8 +99,10 @@ def valid_namespace(name: str) -> str:
 
     ns = "/" + str(name).strip().strip("/")
     if ns != "/" and not re.fullmatch(r"(/[A-Za-z_][A-Za-z0-9_]*)+", ns):
-        raise ValueError(f"namespace {name!r} is not a valid ROS 2 namespace "
-                         "(tokens of letters, digits and _ separated by /, none starting with a digit)")
+        raise ValueError(
+            f"namespace {name!r} is not a valid ROS 2 namespace "
+            "(tokens of letters, digits and _ separated by /, none starting with a digit)"
+        )
     if "__" in ns:
         raise ValueError(f"namespace {name!r} is not a valid ROS 2 namespace (no double underscores)")
     return ns
@@ -165,8 +167,12 @@ def data_sub_qos(window: int = DEFAULT_WINDOW):
         ReliabilityPolicy,
     )
 
-    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=data_depth(window),
-                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL,
+        depth=data_depth(window),
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
 
 
 def latched_qos():

@@ -96,7 +96,6 @@ def _profiled_spin(node, context, name: str) -> None:
         spin_until_done(node, context)
         return
 
-
     prof = None
     mode = os.environ.get("CNC_PROFILE", "")
     if mode in ("cprofile", "cprofile-cpu"):
@@ -131,8 +130,9 @@ def _profiled_spin(node, context, name: str) -> None:
         d.mkdir(parents=True, exist_ok=True)
         stem = node.get_name() if node is not None else name
         extra = node.profile_extra() if hasattr(node, "profile_extra") else {}
-        (d / f"{stem}.cpu.json").write_text(json.dumps(
-            {"node": stem, "cpu_s": cpu, "wall_s": wall, "trace_monotonic_cpu_s": trace, **extra}))
+        (d / f"{stem}.cpu.json").write_text(
+            json.dumps({"node": stem, "cpu_s": cpu, "wall_s": wall, "trace_monotonic_cpu_s": trace, **extra})
+        )
         if prof is not None:
             prof.dump_stats(str(d / f"{stem}.pstats"))
 

@@ -89,8 +89,9 @@ def _phasor(t, v, w):
     return complex(c[1], -c[2])  # v ~ Re(P e^{j w t})
 
 
-def estimate_from_timeseries(t_s, cmd_xy, act_xy, omega_rad_s: float, *, radius_m: float, center=(0.0, 0.0),
-                             feed_m_s: float | None = None) -> GainEstimate:
+def estimate_from_timeseries(
+    t_s, cmd_xy, act_xy, omega_rad_s: float, *, radius_m: float, center=(0.0, 0.0), feed_m_s: float | None = None
+) -> GainEstimate:
     """The ``phase`` estimate from the steady part of a circle (module doc)."""
     t = np.asarray(t_s, dtype=float)
     cmd = np.asarray(cmd_xy, dtype=float)
@@ -104,17 +105,26 @@ def estimate_from_timeseries(t_s, cmd_xy, act_xy, omega_rad_s: float, *, radius_
         g = _phasor(t, act[:, i], omega_rad_s) / _phasor(t, cmd[:, i], omega_rad_s)
         lag = -math.atan2(g.imag, g.real)
         if not lag > 0:
-            raise ValueError(f"{'XY'[i]} axis does not lag its command (phase {-lag:.3g} rad): cannot estimate its gain")
+            raise ValueError(
+                f"{'XY'[i]} axis does not lag its command (phase {-lag:.3g} rad): cannot estimate its gain"
+            )
         ks.append(omega_rad_s / math.tan(lag))
     cm = circle_metrics(act, radius_m, center)
-    return GainEstimate("phase", ks[0], ks[1], cm.ellipse_amplitude_m, cm.ellipse_orientation_deg,
-                        cm.ellipse_amplitude_m * math.sin(math.radians(2 * cm.ellipse_orientation_deg)),
-                        cm.circular_deviation_m,
-                        "effective gains from the phase lag of each axis' fundamental against its command")
+    return GainEstimate(
+        "phase",
+        ks[0],
+        ks[1],
+        cm.ellipse_amplitude_m,
+        cm.ellipse_orientation_deg,
+        cm.ellipse_amplitude_m * math.sin(math.radians(2 * cm.ellipse_orientation_deg)),
+        cm.circular_deviation_m,
+        "effective gains from the phase lag of each axis' fundamental against its command",
+    )
 
 
-def estimate_from_points(points, *, center, radius_m: float, feed_m_s: float, ccw: bool, known_ks_per_s: float,
-                         known_axis: str = "x") -> GainEstimate:
+def estimate_from_points(
+    points, *, center, radius_m: float, feed_m_s: float, ccw: bool, known_ks_per_s: float, known_axis: str = "x"
+) -> GainEstimate:
     """The ``ellipse`` estimate from points alone, with one known gain (module doc)."""
     if known_axis not in ("x", "y"):
         raise ValueError(f"known_axis must be 'x' or 'y', got {known_axis!r}")
@@ -137,10 +147,17 @@ def estimate_from_points(points, *, center, radius_m: float, feed_m_s: float, cc
         ksx = 1.0 / inv if inv > 0 else math.inf
     if not (math.isfinite(ksx) and math.isfinite(ksy)):
         raise ValueError("the ellipse is too large for the known gain: the data do not fit a lag mismatch")
-    return GainEstimate("ellipse", ksx, ksy, cm.ellipse_amplitude_m, cm.ellipse_orientation_deg, b2,
-                        cm.circular_deviation_m,
-                        f"45-degree ellipse {b2 * 1e6:+.2f} um with K_s{known_axis} = {known_ks_per_s:.4g} 1/s known: "
-                        f"1/K_sx - 1/K_sy = 2 s b2 / F")
+    return GainEstimate(
+        "ellipse",
+        ksx,
+        ksy,
+        cm.ellipse_amplitude_m,
+        cm.ellipse_orientation_deg,
+        b2,
+        cm.circular_deviation_m,
+        f"45-degree ellipse {b2 * 1e6:+.2f} um with K_s{known_axis} = {known_ks_per_s:.4g} 1/s known: "
+        f"1/K_sx - 1/K_sy = 2 s b2 / F",
+    )
 
 
 def estimate_from_result(result) -> GainEstimate:
@@ -155,8 +172,15 @@ def estimate_from_result(result) -> GainEstimate:
     on = on[on < result.n_program_samples]
     t = result.t_s
     keep = on[t[on] >= t[on[0]] + skip]
-    return estimate_from_timeseries(t[keep], result.command_xy[keep], result.actual_xy[keep], arc.feed_m_s / arc.radius,
-                                    radius_m=arc.radius, center=arc.center, feed_m_s=arc.feed_m_s)
+    return estimate_from_timeseries(
+        t[keep],
+        result.command_xy[keep],
+        result.actual_xy[keep],
+        arc.feed_m_s / arc.radius,
+        radius_m=arc.radius,
+        center=arc.center,
+        feed_m_s=arc.feed_m_s,
+    )
 
 
 # ----------------------------------------------------------------- advice
@@ -168,17 +192,34 @@ def _predict(machine: Machine, ts_ns: int, radius_m: float, feed_m_s: float, ccw
     return {"ellipse_amplitude_m": cm.ellipse_amplitude_m, "circular_deviation_m": cm.circular_deviation_m}
 
 
-def advise(est: GainEstimate, *, machine: Machine | None = None, ts_ns: int | None = None, radius_m: float | None = None,
-           feed_m_s: float | None = None, ccw: bool = True, verify: bool = True, min_damping: float = 0.3,
-           tolerance: float = 0.005) -> Advice:
+def advise(
+    est: GainEstimate,
+    *,
+    machine: Machine | None = None,
+    ts_ns: int | None = None,
+    radius_m: float | None = None,
+    feed_m_s: float | None = None,
+    ccw: bool = True,
+    verify: bool = True,
+    min_damping: float = 0.3,
+    tolerance: float = 0.005,
+) -> Advice:
     """The gain change that equalises the effective gains of ``est``; with a
     ``machine`` (and ``ts_ns``, ``radius_m``, ``feed_m_s``) the predicted and
     the re-simulated improvement."""
     m = est.mismatch
     ratio0 = machine.y.kp_bit_per_m / machine.x.kp_bit_per_m if machine is not None else None
     if abs(m - 1.0) <= tolerance:
-        return Advice(est, ratio0, ratio0, "none", 1.0, "", machine,
-                      text=f"axes matched within {tolerance:.1%} (K_sx/K_sy = {m:.4f}): no gain change")
+        return Advice(
+            est,
+            ratio0,
+            ratio0,
+            "none",
+            1.0,
+            "",
+            machine,
+            text=f"axes matched within {tolerance:.1%} (K_sx/K_sy = {m:.4f}): no gain change",
+        )
     slow, fast = ("y", "x") if m > 1 else ("x", "y")
     up = m if m > 1 else 1.0 / m  # factor on the slower axis' Kp
     action, axis, factor = f"raise Kp{slow}", slow, up
@@ -202,37 +243,47 @@ def advise(est: GainEstimate, *, machine: Machine | None = None, ts_ns: int | No
     if have_model:
         b = _predict(machine, ts_ns, radius_m, feed_m_s, ccw)
         a = _predict(machine_after, ts_ns, radius_m, feed_m_s, ccw)
-        predicted = {"ellipse_before_m": b["ellipse_amplitude_m"], "ellipse_after_m": a["ellipse_amplitude_m"],
-                     "G_before_m": b["circular_deviation_m"], "G_after_m": a["circular_deviation_m"]}
+        predicted = {
+            "ellipse_before_m": b["ellipse_amplitude_m"],
+            "ellipse_after_m": a["ellipse_amplitude_m"],
+            "G_before_m": b["circular_deviation_m"],
+            "G_after_m": a["circular_deviation_m"],
+        }
         if verify:
             verified = verify_advice(machine, machine_after, ts_ns, radius_m, feed_m_s, ccw)
     else:
         # the lag part of the ellipse goes; what is left of the 2nd harmonic stays
         rest = math.sqrt(max(est.ellipse_amplitude_m**2 - est.ellipse_45_m**2, 0.0))
-        predicted = {"ellipse_before_m": est.ellipse_amplitude_m, "ellipse_after_m": rest,
-                     "G_before_m": est.circular_deviation_m,
-                     "G_after_m": max(est.circular_deviation_m - 2.0 * (est.ellipse_amplitude_m - rest), 0.0)}
+        predicted = {
+            "ellipse_before_m": est.ellipse_amplitude_m,
+            "ellipse_after_m": rest,
+            "G_before_m": est.circular_deviation_m,
+            "G_after_m": max(est.circular_deviation_m - 2.0 * (est.ellipse_amplitude_m - rest), 0.0),
+        }
     lines = [
         f"effective servo gains ({est.method} estimate): K_sx = {est.ks_x_per_s:.2f} 1/s, K_sy = {est.ks_y_per_s:.2f} 1/s "
         f"(K_sx/K_sy = {m:.4f}; {slow.upper()} is the slower axis)",
         f"mismatch ellipse {est.ellipse_amplitude_m * 1e6:.2f} um at {est.ellipse_orientation_deg:.0f} deg, "
         f"G = {est.circular_deviation_m * 1e6:.2f} um",
         f"recommendation: {action} by x{factor:.4f}"
-        + (f" -> Kpy/Kpx = {ratio1:.4f} (now {ratio0:.4f})" if ratio1 is not None else
-           f" (Kpy/Kpx x{m:.4f})"),
+        + (f" -> Kpy/Kpx = {ratio1:.4f} (now {ratio0:.4f})" if ratio1 is not None else f" (Kpy/Kpx x{m:.4f})"),
         f"predicted: ellipse {predicted['ellipse_before_m'] * 1e6:.2f} -> {predicted['ellipse_after_m'] * 1e6:.2f} um, "
         f"G {predicted['G_before_m'] * 1e6:.2f} -> {predicted['G_after_m'] * 1e6:.2f} um"
         + (" (linear closed form)" if have_model else " (the lag part of the ellipse removed)"),
     ]
     if verified:
-        lines.append(f"re-simulated: ellipse {verified['ellipse_before_m'] * 1e6:.2f} -> {verified['ellipse_after_m'] * 1e6:.2f} um, "
-                     f"G {verified['G_before_m'] * 1e6:.2f} -> {verified['G_after_m'] * 1e6:.2f} um, "
-                     f"max |contour error| {verified['max_contour_error_before_m'] * 1e6:.2f} -> "
-                     f"{verified['max_contour_error_after_m'] * 1e6:.2f} um")
+        lines.append(
+            f"re-simulated: ellipse {verified['ellipse_before_m'] * 1e6:.2f} -> {verified['ellipse_after_m'] * 1e6:.2f} um, "
+            f"G {verified['G_before_m'] * 1e6:.2f} -> {verified['G_after_m'] * 1e6:.2f} um, "
+            f"max |contour error| {verified['max_contour_error_before_m'] * 1e6:.2f} -> "
+            f"{verified['max_contour_error_after_m'] * 1e6:.2f} um"
+        )
     return Advice(est, ratio0, ratio1, action, factor, axis, machine_after, predicted, verified, "\n".join(lines))
 
 
-def verify_advice(machine: Machine, machine_after: Machine, ts_ns: int, radius_m: float, feed_m_s: float, ccw: bool) -> dict:
+def verify_advice(
+    machine: Machine, machine_after: Machine, ts_ns: int, radius_m: float, feed_m_s: float, ccw: bool
+) -> dict:
     """Re-simulate the circle on the machine before and after the change."""
     prog = circle_program(2e3 * radius_m, feed_m_s / MM_PER_MIN, ccw=ccw)
     out = {}
@@ -250,19 +301,43 @@ def advise_result(result, verify: bool = True) -> Advice:
     if arc is None:
         raise ValueError("the run has no full circle to analyse")
     est = estimate_from_result(result)
-    return advise(est, machine=result.machine, ts_ns=result.ts_ns, radius_m=arc.radius, feed_m_s=arc.feed_m_s,
-                  ccw=arc.ccw, verify=verify)
+    return advise(
+        est,
+        machine=result.machine,
+        ts_ns=result.ts_ns,
+        radius_m=arc.radius,
+        feed_m_s=arc.feed_m_s,
+        ccw=arc.ccw,
+        verify=verify,
+    )
 
 
-def advise_points(points, *, center, radius_m: float, feed_m_s: float, ccw: bool, machine: Machine | None = None,
-                  known_ks_per_s: float | None = None, known_axis: str = "x", ts_ns: int | None = None,
-                  verify: bool = True) -> Advice:
+def advise_points(
+    points,
+    *,
+    center,
+    radius_m: float,
+    feed_m_s: float,
+    ccw: bool,
+    machine: Machine | None = None,
+    known_ks_per_s: float | None = None,
+    known_axis: str = "x",
+    ts_ns: int | None = None,
+    verify: bool = True,
+) -> Advice:
     """Advice from a measured point cloud; the known gain defaults to the
     machine's ``known_axis`` K_s."""
     if known_ks_per_s is None:
         if machine is None:
             raise ValueError("a point cloud needs one known servo gain (known_ks_per_s) or the machine model")
         known_ks_per_s = machine.axis(known_axis).ks_per_s
-    est = estimate_from_points(points, center=center, radius_m=radius_m, feed_m_s=feed_m_s, ccw=ccw,
-                               known_ks_per_s=known_ks_per_s, known_axis=known_axis)
+    est = estimate_from_points(
+        points,
+        center=center,
+        radius_m=radius_m,
+        feed_m_s=feed_m_s,
+        ccw=ccw,
+        known_ks_per_s=known_ks_per_s,
+        known_axis=known_axis,
+    )
     return advise(est, machine=machine, ts_ns=ts_ns, radius_m=radius_m, feed_m_s=feed_m_s, ccw=ccw, verify=verify)

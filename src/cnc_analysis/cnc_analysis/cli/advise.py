@@ -35,15 +35,25 @@ from cnc_interp.program.geometry import MM, MM_PER_MIN
 
 @guard_stdout("cnc-advise")
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="cnc-advise", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="cnc-advise", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     add_input_limit_argument(ap)
-    ap.add_argument("run", nargs="?", type=Path, default=None,
-                    help="a recorded run: bag directory, its .mcap file or a cnc-sim run directory")
+    ap.add_argument(
+        "run",
+        nargs="?",
+        type=Path,
+        default=None,
+        help="a recorded run: bag directory, its .mcap file or a cnc-sim run directory",
+    )
     ap.add_argument("--points", type=Path, default=None, help="a measured circle: CSV or IGES point cloud [mm]")
     ap.add_argument("--center", default="0,0", help="with --points: nominal centre X,Y [mm] (default 0,0)")
-    ap.add_argument("--known-ks", type=float, default=None,
-                    help="with --points: the known servo gain K_s [1/s] of --known-axis (default: from --machine)")
+    ap.add_argument(
+        "--known-ks",
+        type=float,
+        default=None,
+        help="with --points: the known servo gain K_s [1/s] of --known-axis (default: from --machine)",
+    )
     ap.add_argument("--known-axis", choices=("x", "y"), default="x", help="with --points: the axis of the known gain")
     ap.add_argument("--no-verify", action="store_true", help="do not re-simulate the recommendation")
     add_run_arguments(ap)
@@ -83,10 +93,18 @@ def _from_points(args):
     pts = read_points(args.points)
     machine = machine_from_args(args)
     ts_ns = run_spec_from_args(args, machine.blu_m).interpolator.ts_ns  # the test's Ts by the run options' rule
-    return advise_points(pts, center=(cx * MM, cy * MM), radius_m=0.5 * args.diameter * MM,
-                         feed_m_s=args.feed * MM_PER_MIN, ccw=not args.cw, machine=machine,
-                         known_ks_per_s=args.known_ks, known_axis=args.known_axis, ts_ns=ts_ns,
-                         verify=not args.no_verify)
+    return advise_points(
+        pts,
+        center=(cx * MM, cy * MM),
+        radius_m=0.5 * args.diameter * MM,
+        feed_m_s=args.feed * MM_PER_MIN,
+        ccw=not args.cw,
+        machine=machine,
+        known_ks_per_s=args.known_ks,
+        known_axis=args.known_axis,
+        ts_ns=ts_ns,
+        verify=not args.no_verify,
+    )
 
 
 if __name__ == "__main__":

@@ -74,14 +74,18 @@ def resolve_bag(path) -> tuple[Path, Path | None]:
         if p.suffix == ".mcap" and mcap_file(p.parent) == p:
             p = p.parent  # the bag's .mcap on its own: its directory is the bag
         else:
-            raise ValueError(f"{p} is not a rosbag2 bag of this project (give the bag directory, its .mcap file "
-                             "or the run directory)")
+            raise ValueError(
+                f"{p} is not a rosbag2 bag of this project (give the bag directory, its .mcap file "
+                "or the run directory)"
+            )
     # a bag directory: metadata.yaml, or an .mcap alone (a recording killed before it wrote one)
     for d in (p, p / "bag"):
         if d.is_dir() and ((d / "metadata.yaml").is_file() or mcap_file(d) is not None):
             run = d.parent if (d.parent / "run_info.json").is_file() else None
             return d, run
-    raise ValueError(f"{p} is neither a rosbag2 bag directory (no metadata.yaml, no .mcap) nor a run directory holding bag/")
+    raise ValueError(
+        f"{p} is neither a rosbag2 bag directory (no metadata.yaml, no .mcap) nor a run directory holding bag/"
+    )
 
 
 # ----------------------------------------------------------------------------
@@ -127,8 +131,17 @@ def graph_figures(bag, bag_dir: Path, n_ok: int) -> GraphSummary:
     received = {t: int(np.count_nonzero(s.have & b)) + int(bag.duplicates[t]) for t, b in HAVE_BIT.items()}
     out_of_range = sum(int(bag.counts.get(t, 0)) - received[t] for t in HAVE_BIT)
     interrupted = RunSummary.from_dict(bag.summary).interrupted if bag.summary is not None else True
-    return graph_extra(n, n_ok, received, bag.duplicates, out_of_range, bag.program_end, bag_dir.resolve(), interrupted,
-                       run_id=str(bag.info.get("run_id", "")))
+    return graph_extra(
+        n,
+        n_ok,
+        received,
+        bag.duplicates,
+        out_of_range,
+        bag.program_end,
+        bag_dir.resolve(),
+        interrupted,
+        run_id=str(bag.info.get("run_id", "")),
+    )
 
 
 def analyze_bag(path) -> OfflineRun:
@@ -188,12 +201,16 @@ def format_graph(run: OfflineRun) -> str:
     names = {c.TOPIC_SETPOINT: "setpoints", c.feedback_topic("x"): "X feedback", c.feedback_topic("y"): "Y feedback"}
     rec = ", ".join(f"{names.get(t, t)} {v}" for t, v in g.received.items())
     dup = sum(g.duplicates.values())
-    lines = [f"recorded  {rec}; duplicates {dup}, out of range {g.out_of_range}, "
-             f"complete samples {run.n_complete} of {run.n_samples}"]
+    lines = [
+        f"recorded  {rec}; duplicates {dup}, out of range {g.out_of_range}, "
+        f"complete samples {run.n_complete} of {run.n_samples}"
+    ]
     if run.incomplete or run.interrupted:
         why = "interrupted" if run.interrupted else "finished with gaps"
-        lines.append(f"INCOMPLETE: the run was {why}; analysed the complete prefix, samples 0..{run.n_complete - 1} "
-                     f"({run.n_complete} of {run.n_samples}, {run.n_complete / run.n_samples:.1%})")
+        lines.append(
+            f"INCOMPLETE: the run was {why}; analysed the complete prefix, samples 0..{run.n_complete - 1} "
+            f"({run.n_complete} of {run.n_samples}, {run.n_complete / run.n_samples:.1%})"
+        )
     return "\n".join(lines)
 
 
@@ -206,15 +223,21 @@ def _check_against(run: OfflineRun) -> list[str]:
         live.append(("the summary recorded in the bag", run.bag.summary))
     if run.run_dir is not None and (run.run_dir / "summary.json").is_file():
         try:
-            live.append((str(run.run_dir / "summary.json"),
-                         json.loads(read_input_bytes(run.run_dir / "summary.json", "run summary"))))
+            live.append(
+                (
+                    str(run.run_dir / "summary.json"),
+                    json.loads(read_input_bytes(run.run_dir / "summary.json", "run summary")),
+                )
+            )
         except (OSError, ValueError):
             lines.append(f"warning: {run.run_dir / 'summary.json'} could not be read")
     for name, s in live:
         d = summary_differences(run.summary.to_dict(), s)
         if d:
-            lines.append(f"warning: differs from {name} in {len(d)} figure(s): {', '.join(d[:8])}"
-                         + (" ..." if len(d) > 8 else ""))
+            lines.append(
+                f"warning: differs from {name} in {len(d)} figure(s): {', '.join(d[:8])}"
+                + (" ..." if len(d) > 8 else "")
+            )
         else:
             lines.append(f"agrees with {name} (every figure, to 1e-12 relative)")
     return lines
@@ -224,11 +247,16 @@ def _check_against(run: OfflineRun) -> list[str]:
 def analyze_main(argv=None) -> int:
     ap = argparse.ArgumentParser(
         prog="cnc-analyze",
-        description="Summarise a recorded run from its bag: the same table and summary.json as the live run.")
+        description="Summarise a recorded run from its bag: the same table and summary.json as the live run.",
+    )
     add_input_limit_argument(ap)
     ap.add_argument("bag", type=Path, help="bag directory, its .mcap file, or a run directory holding bag/")
-    ap.add_argument("--out", type=Path, default=None,
-                    help="write summary.json, plots/ (PNG, SVG) and report.html into this new directory")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="write summary.json, plots/ (PNG, SVG) and report.html into this new directory",
+    )
     ap.add_argument("--no-plots", action="store_true", help="with --out, write summary.json only")
 
     add_live_arguments(ap)  # --live: the bag played to Foxglove at machine speed
@@ -252,8 +280,9 @@ def analyze_main(argv=None) -> int:
             make_new_dir(args.out)
         except ValueError as exc:
             return fail("cnc-analyze", exc)
-        write_atomic(args.out / "summary.json", json.dumps(run.summary.to_dict(), indent=2, default=json_default),
-                     "summary")
+        write_atomic(
+            args.out / "summary.json", json.dumps(run.summary.to_dict(), indent=2, default=json_default), "summary"
+        )
         print(f"\nwrote {args.out / 'summary.json'}")
         if not args.no_plots:
             from cnc_analysis.presentation.report import write_run_artifacts  # matplotlib only when plots are drawn
@@ -263,11 +292,19 @@ def analyze_main(argv=None) -> int:
     if live_port is not None:
         from cnc_analysis.live.playback import play  # lazy: foxglove-sdk loads only with --live
 
-        print(f"\ncnc-analyze: live view on ws://{HOST}:{live_port}: playing the bag at machine speed "
-              f"(Ctrl-C stops it)", flush=True)
+        print(
+            f"\ncnc-analyze: live view on ws://{HOST}:{live_port}: playing the bag at machine speed (Ctrl-C stops it)",
+            flush=True,
+        )
         try:
-            n = play(run.result, json.loads(json.dumps(run.summary.to_dict(), default=json_default)), live_port,
-                     args.live_wait, args.live_magnify, log=lambda m: print(f"cnc-analyze: {m}", flush=True))
+            n = play(
+                run.result,
+                json.loads(json.dumps(run.summary.to_dict(), default=json_default)),
+                live_port,
+                args.live_wait,
+                args.live_magnify,
+                log=lambda m: print(f"cnc-analyze: {m}", flush=True),
+            )
         except KeyboardInterrupt:
             print("\ncnc-analyze: live view stopped", file=sys.stderr)
             return 130
@@ -318,8 +355,17 @@ FIGURES = (
     ("contour_error_rms_m", f"RMS contour error [{UM}]", 1e6, "{:.4f}"),
 )
 
-CIRCLE_KEYS = ("n_points", "nominal_radius_m", "lsc_radius_m", "center_offset_m", "radial_deviation_max_m",
-               "radial_deviation_min_m", "circular_deviation_m", "ellipse_amplitude_m", "ellipse_orientation_deg")
+CIRCLE_KEYS = (
+    "n_points",
+    "nominal_radius_m",
+    "lsc_radius_m",
+    "center_offset_m",
+    "radial_deviation_max_m",
+    "radial_deviation_min_m",
+    "circular_deviation_m",
+    "ellipse_amplitude_m",
+    "ellipse_orientation_deg",
+)
 
 
 def side_from_run(path, label: str) -> Side:
@@ -342,8 +388,9 @@ def side_from_run(path, label: str) -> Side:
     desc = f"run {run.bag_dir}: {s.program.name} on {s.machine.name}, {run.n_complete} samples"
     if run.incomplete or run.interrupted:
         desc += f" (INCOMPLETE: complete prefix of {run.n_complete} of {run.n_samples} samples)"
-    return Side(label, "run", Path(path), pts, r_nom, centre, figs, desc, direction,
-                {"summary": s, "result": run.result})
+    return Side(
+        label, "run", Path(path), pts, r_nom, centre, figs, desc, direction, {"summary": s, "result": run.result}
+    )
 
 
 def side_from_points(path, label: str, diameter_mm: float, center_mm=(0.0, 0.0), diameter_from: str = "") -> Side:
@@ -356,8 +403,10 @@ def side_from_points(path, label: str, diameter_mm: float, center_mm=(0.0, 0.0),
     # as the summary defines it: nominal radius minus the mean radius about the nominal centre
     figs["radius_loss_m"] = m["nominal_radius_m"] - m["mean_radius_about_nominal_center_m"]
     centre = (center_mm[0] * MM, center_mm[1] * MM)
-    desc = (f"measured {path}: {len(pts)} points, nominal D {diameter_mm:g} mm{diameter_from}, "
-            f"centre ({center_mm[0]:g}, {center_mm[1]:g}) mm")
+    desc = (
+        f"measured {path}: {len(pts)} points, nominal D {diameter_mm:g} mm{diameter_from}, "
+        f"centre ({center_mm[0]:g}, {center_mm[1]:g}) mm"
+    )
     return Side(label, "measured", Path(path), pts, 0.5 * diameter_mm * MM, centre, figs, desc)
 
 
@@ -403,13 +452,14 @@ def profile_difference(a: Side, b: Side, bin_deg: float = 1.0) -> dict:
         "common_bins": int(both.sum()),
         "theta_deg": centre_deg[both],
         "difference_m": d,
-        "rms_m": float(np.sqrt(np.mean(d ** 2))) if d.size else None,
+        "rms_m": float(np.sqrt(np.mean(d**2))) if d.size else None,
         "max_abs_m": float(np.max(np.abs(d))) if d.size else None,
     }
 
 
-def draw_radial_comparison(a: Side, b: Side, out_dir, *, stem: str = "radial_comparison", formats=("png", "svg"),
-                           bin_deg: float = 1.0):
+def draw_radial_comparison(
+    a: Side, b: Side, out_dir, *, stem: str = "radial_comparison", formats=("png", "svg"), bin_deg: float = 1.0
+):
     """Radial deviation of both inputs against angle on the same axes (the
     programmed circle at 0), and below it B - A in common angle bins.
     Returns a :class:`plots.PlotData` with the arrays as drawn."""
@@ -433,13 +483,19 @@ def draw_radial_comparison(a: Side, b: Side, out_dir, *, stem: str = "radial_com
         gap = max(5.0 * float(np.median(np.diff(th))) if th.size > 2 else 0.0, 2.0)
         x, y = _with_breaks(th, dr * 1e6, gap)
         g = s.figures["circular_deviation_m"]
-        ln, = ax.plot(x, y, color=col, lw=1.1,
-                      label=plain_text(f"{s.label} ({s.kind}): G = {g * 1e6:.3f} {UM}"))
+        (ln,) = ax.plot(x, y, color=col, lw=1.1, label=plain_text(f"{s.label} ({s.kind}): G = {g * 1e6:.3f} {UM}"))
         xd, yd = line_data(ln)
         series[s.label] = {"theta_deg": xd, "dr_um": yd}
     pdiff = profile_difference(a, b, bin_deg)
-    ld, = axd.plot(pdiff["theta_deg"], pdiff["difference_m"] * 1e6, color="0.3", lw=0.9, marker=".", ms=2.5,
-                   label=plain_text(f"{b.label} \u2212 {a.label}, mean per {bin_deg:g}\u00b0 bin"))
+    (ld,) = axd.plot(
+        pdiff["theta_deg"],
+        pdiff["difference_m"] * 1e6,
+        color="0.3",
+        lw=0.9,
+        marker=".",
+        ms=2.5,
+        label=plain_text(f"{b.label} \u2212 {a.label}, mean per {bin_deg:g}\u00b0 bin"),
+    )
     axd.axhline(0.0, color=C_PROG, lw=0.8)
     series["difference"] = {"theta_deg": line_data(ld)[0], "dr_um": line_data(ld)[1]}
     ax.set_ylabel(f"radial deviation r \u2212 R about the LSC centre [{UM}]")
@@ -453,8 +509,11 @@ def draw_radial_comparison(a: Side, b: Side, out_dir, *, stem: str = "radial_com
     title = plain_text(f"Radial deviation against angle: {a.label} and {b.label}")
     fig.suptitle(title, fontsize=12)
     paths = save_figure(fig, out_dir, stem, formats)
-    meta = {"units": {"theta": "deg", "dr": "um"}, "bin_deg": bin_deg,
-            "nominal_radius_m": {a.label: a.nominal_radius_m, b.label: b.nominal_radius_m}}
+    meta = {
+        "units": {"theta": "deg", "dr": "um"},
+        "bin_deg": bin_deg,
+        "nominal_radius_m": {a.label: a.nominal_radius_m, b.label: b.nominal_radius_m},
+    }
     return PlotData("radial_comparison", title, paths, series, meta)
 
 
@@ -476,8 +535,20 @@ def compare_sides(a: Side, b: Side) -> dict:
     out = {
         "comparison_version": 1,
         "inputs": {
-            "a": {"label": a.label, "kind": a.kind, "path": str(a.path), "describe": a.describe, "direction": a.direction},
-            "b": {"label": b.label, "kind": b.kind, "path": str(b.path), "describe": b.describe, "direction": b.direction},
+            "a": {
+                "label": a.label,
+                "kind": a.kind,
+                "path": str(a.path),
+                "describe": a.describe,
+                "direction": a.direction,
+            },
+            "b": {
+                "label": b.label,
+                "kind": b.kind,
+                "path": str(b.path),
+                "describe": b.describe,
+                "direction": b.direction,
+            },
         },
         "figures": rows,
         "units": "SI (m); ellipse_orientation_deg in degrees; n_points a count",
@@ -485,9 +556,12 @@ def compare_sides(a: Side, b: Side) -> dict:
     if a.pts is not None and b.pts is not None:
         pd = profile_difference(a, b)
         out["profile_difference"] = {k: pd[k] for k in ("bin_deg", "common_bins", "rms_m", "max_abs_m")}
-        if (a.kind == b.kind == "run" and a.direction != b.direction
-                and abs(a.nominal_radius_m - b.nominal_radius_m) < 1e-9
-                and math.dist(a.nominal_center_m, b.nominal_center_m) < 1e-9):
+        if (
+            a.kind == b.kind == "run"
+            and a.direction != b.direction
+            and abs(a.nominal_radius_m - b.nominal_radius_m) < 1e-9
+            and math.dist(a.nominal_center_m, b.nominal_center_m) < 1e-9
+        ):
             out["hysteresis_m"] = hysteresis(a.pts, b.pts)
     return out
 
@@ -508,14 +582,20 @@ def format_comparison(cmp: dict) -> str:
 
     for key, label, scale, fmt in FIGURES:
         r = cmp["figures"][key]
-        lines.append(f"{label:<34}{cell(r['a'], scale, fmt)}{cell(r['b'], scale, fmt)}{cell(r['b_minus_a'], scale, fmt)}")
+        lines.append(
+            f"{label:<34}{cell(r['a'], scale, fmt)}{cell(r['b'], scale, fmt)}{cell(r['b_minus_a'], scale, fmt)}"
+        )
     pd = cmp.get("profile_difference")
     if pd and pd["common_bins"]:
         lines.append("")
-        lines.append(f"radial deviation B - A over {pd['common_bins']} common {pd['bin_deg']:g}-degree bins: "
-                     f"RMS {pd['rms_m'] * 1e6:.4f} {UM}, max |.| {pd['max_abs_m'] * 1e6:.4f} {UM}")
+        lines.append(
+            f"radial deviation B - A over {pd['common_bins']} common {pd['bin_deg']:g}-degree bins: "
+            f"RMS {pd['rms_m'] * 1e6:.4f} {UM}, max |.| {pd['max_abs_m'] * 1e6:.4f} {UM}"
+        )
     if cmp.get("hysteresis_m") is not None:
-        lines.append(f"circular hysteresis H of the {a['direction']}/{b['direction']} pair: {cmp['hysteresis_m'] * 1e6:.4f} {UM}")
+        lines.append(
+            f"circular hysteresis H of the {a['direction']}/{b['direction']} pair: {cmp['hysteresis_m'] * 1e6:.4f} {UM}"
+        )
     return "\n".join(lines)
 
 
@@ -545,16 +625,25 @@ def compare_main(argv=None) -> int:
     ap = argparse.ArgumentParser(
         prog="cnc-compare",
         description="Compare two runs (bags or run directories), or a run and a measured contour (CSV, IGES), "
-                    "on the ISO 230-4 circle figures and the radial deviation against angle.")
+        "on the ISO 230-4 circle figures and the radial deviation against angle.",
+    )
     add_input_limit_argument(ap)
     ap.add_argument("a", type=Path, help="run (bag, run directory) or measured contour (.csv, .igs, .iges)")
     ap.add_argument("b", type=Path, help="the same kinds as A")
-    ap.add_argument("--out", type=Path, default=None,
-                    help="write radial_comparison.png/.svg and comparison.json into this new directory")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="write radial_comparison.png/.svg and comparison.json into this new directory",
+    )
     ap.add_argument("--labels", default=None, help="names of A and B in the table and plot, 'a,b'")
-    ap.add_argument("--diameter", type=float, default=None,
-                    help="nominal diameter of a measured contour [mm] (default: the run's programmed circle when "
-                         "the other input is a run, else 44)")
+    ap.add_argument(
+        "--diameter",
+        type=float,
+        default=None,
+        help="nominal diameter of a measured contour [mm] (default: the run's programmed circle when "
+        "the other input is a run, else 44)",
+    )
     ap.add_argument("--center", default="0,0", help="nominal centre of a measured contour 'x,y' [mm] (default 0,0)")
     args = ap.parse_args(argv)
     try:
@@ -582,10 +671,15 @@ def compare_main(argv=None) -> int:
             other = sides[1 - i]
             if args.diameter is not None:
                 d, src = args.diameter, ""
-                if other is not None and other.nominal_radius_m is not None \
-                        and abs(2 * other.nominal_radius_m / MM - d) > 1e-6 * d:
-                    notes.append(f"warning: --diameter {d:g} mm differs from the programmed diameter "
-                                 f"{2 * other.nominal_radius_m / MM:g} mm of {other.label}")
+                if (
+                    other is not None
+                    and other.nominal_radius_m is not None
+                    and abs(2 * other.nominal_radius_m / MM - d) > 1e-6 * d
+                ):
+                    notes.append(
+                        f"warning: --diameter {d:g} mm differs from the programmed diameter "
+                        f"{2 * other.nominal_radius_m / MM:g} mm of {other.label}"
+                    )
             elif other is not None and other.nominal_radius_m is not None:
                 d, src = 2 * other.nominal_radius_m / MM, f" (from {other.label})"
             else:
@@ -630,9 +724,21 @@ def main(argv=None) -> int:
     return cmds[argv[0]](argv[1:])
 
 
-__all__ = ["OfflineRun", "Side", "analyze_bag", "analyze_main", "compare_main", "compare_sides",
-           "draw_radial_comparison", "profile_difference", "radial_deviation", "resolve_bag", "side_from_points",
-           "side_from_run", "summary_differences"]
+__all__ = [
+    "OfflineRun",
+    "Side",
+    "analyze_bag",
+    "analyze_main",
+    "compare_main",
+    "compare_sides",
+    "draw_radial_comparison",
+    "profile_difference",
+    "radial_deviation",
+    "resolve_bag",
+    "side_from_points",
+    "side_from_run",
+    "summary_differences",
+]
 
 if __name__ == "__main__":
     sys.exit(main())

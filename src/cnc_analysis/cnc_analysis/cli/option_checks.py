@@ -40,7 +40,11 @@ def check_run_options(args) -> None:
         raise ValueError(f"--kcc must be <= {KCC_MAX:g} (metres of command per metre of contour error), got {k:g}")
     d = getattr(args, "diameter", None)
     if d is not None and d > MAX_DIAMETER_MM:
-        raise ValueError(f"--diameter must be <= {MAX_DIAMETER_MM:g} [mm] (larger than any machine's travel), got {d:g}")
+        raise ValueError(
+            f"--diameter must be <= {MAX_DIAMETER_MM:g} [mm] (larger than any machine's travel), got {d:g}"
+        )
     if getattr(args, "ts", None) is not None and getattr(args, "ts_rule", "fixed") not in ("fixed", None):
-        raise ValueError(f"--ts {args.ts:g} ms is used only with --ts-rule fixed (the {args.ts_rule} rule sets Ts "
-                         "itself); add --ts-rule fixed")
+        raise ValueError(
+            f"--ts {args.ts:g} ms is used only with --ts-rule fixed (the {args.ts_rule} rule sets Ts "
+            "itself); add --ts-rule fixed"
+        )

@@ -24,17 +24,23 @@ from cnc_base.files import add_input_limit_argument, guard_stdout
 
 @guard_stdout("cnc-preset")
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="cnc-preset", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="cnc-preset", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     add_input_limit_argument(ap)
     sub = ap.add_subparsers(dest="cmd", required=True)
-    for cmd, what, base in (("from-linuxcnc", "a LinuxCNC INI file (its HAL files beside it)", "linuxcnc"),
-                            ("from-grbl", "a grbl/grblHAL $$ dump (one $N=value a line)", "paper")):
+    for cmd, what, base in (
+        ("from-linuxcnc", "a LinuxCNC INI file (its HAL files beside it)", "linuxcnc"),
+        ("from-grbl", "a grbl/grblHAL $$ dump (one $N=value a line)", "paper"),
+    ):
         p = sub.add_parser(cmd, help=f"a preset from {what}")
         p.add_argument("source", type=Path, help=what)
         p.add_argument("--out", type=Path, required=True, help="the preset YAML to write (for --machine)")
-        p.add_argument("--base", default=base,
-                       help=f"preset (name or YAML) whose drive parameters the result keeps (default {base})")
+        p.add_argument(
+            "--base",
+            default=base,
+            help=f"preset (name or YAML) whose drive parameters the result keeps (default {base})",
+        )
         p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     args = ap.parse_args(argv)
     try:
@@ -51,10 +57,12 @@ def main(argv=None) -> int:
         return exits.USAGE
     lim = m.limits
     assert lim is not None, "an imported preset always has its limits"
-    print(f"wrote {args.out}: machine {m.name!r}, X vmax {lim.vmax_m_s[0] * 60e3:.6g} mm/min amax "
-          f"{lim.amax_m_s2[0] * 1e3:.6g} mm/s^2, Y vmax {lim.vmax_m_s[1] * 60e3:.6g} mm/min amax "
-          f"{lim.amax_m_s2[1] * 1e3:.6g} mm/s^2, units {m.linear_units}"
-          + (f", servo period {m.servo_period_s * 1e3:g} ms" if m.servo_period_s else ""))
+    print(
+        f"wrote {args.out}: machine {m.name!r}, X vmax {lim.vmax_m_s[0] * 60e3:.6g} mm/min amax "
+        f"{lim.amax_m_s2[0] * 1e3:.6g} mm/s^2, Y vmax {lim.vmax_m_s[1] * 60e3:.6g} mm/min amax "
+        f"{lim.amax_m_s2[1] * 1e3:.6g} mm/s^2, units {m.linear_units}"
+        + (f", servo period {m.servo_period_s * 1e3:g} ms" if m.servo_period_s else "")
+    )
     for n in notes:
         print(f"  {n}")
     return 0

@@ -34,53 +34,115 @@ from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
 def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     """Options shared by cnc-batch and cnc-sim."""
-    ap.add_argument("--machine", default="paper", help="machine preset name (paper, mismatched) or a parameter YAML file")
-    ap.add_argument("--program", default=None, help="G-code file or DXF drawing (.dxf) (default: the circle given by --diameter)")
+    ap.add_argument(
+        "--machine", default="paper", help="machine preset name (paper, mismatched) or a parameter YAML file"
+    )
+    ap.add_argument(
+        "--program", default=None, help="G-code file or DXF drawing (.dxf) (default: the circle given by --diameter)"
+    )
     ap.add_argument("--diameter", type=float, default=44.0, help="test circle diameter [mm] (default 44)")
     ap.add_argument("--cw", action="store_true", help="run the test circle clockwise (default CCW)")
-    ap.add_argument("--feed", type=float, default=2000.0,
-                    help="feed F of the test circle and of a DXF drawing's cuts [mm/min] (default 2000); "
-                         "a G-code program sets its own feeds with F")
-    ap.add_argument("--ts-rule", choices=TS_RULES, default=None,
-                    help="sampling-period rule; default: the test circle by the paper's rule (Ts = BLU pi / F), a "
-                         "program at the preset's servo period (machine.servo_period_s), else by the paper's rule "
-                         "at most 1 ms")
-    ap.add_argument("--ts", type=float, default=None, help="sampling period [ms] (--ts-rule fixed; alone it implies it)")
+    ap.add_argument(
+        "--feed",
+        type=float,
+        default=2000.0,
+        help="feed F of the test circle and of a DXF drawing's cuts [mm/min] (default 2000); "
+        "a G-code program sets its own feeds with F",
+    )
+    ap.add_argument(
+        "--ts-rule",
+        choices=TS_RULES,
+        default=None,
+        help="sampling-period rule; default: the test circle by the paper's rule (Ts = BLU pi / F), a "
+        "program at the preset's servo period (machine.servo_period_s), else by the paper's rule "
+        "at most 1 ms",
+    )
+    ap.add_argument(
+        "--ts", type=float, default=None, help="sampling period [ms] (--ts-rule fixed; alone it implies it)"
+    )
     ap.add_argument("--chord-tol", type=float, default=1.0, help="chord error tolerance [um] for --ts-rule chord")
     ap.add_argument("--scheme", choices=SCHEMES, default="exact", help="circular interpolation scheme")
     ap.add_argument("--no-quantize", action="store_true", help="do not quantise setpoints to BLU words")
-    ap.add_argument("--accel", type=float, default=None, help="trapezoidal ramps with this acceleration [mm/s^2] (default off)")
+    ap.add_argument(
+        "--accel", type=float, default=None, help="trapezoidal ramps with this acceleration [mm/s^2] (default off)"
+    )
     ap.add_argument("--settle", type=float, default=0.1, help="hold the end point this long [s] after the program")
     ap.add_argument("--kpy-ratio", type=float, default=None, help="set Kpy = ratio * Kpx")
     g = ap.add_argument_group("motion planning (docs/planner.md)")
-    g.add_argument("--planner", choices=PLANNER_MODES, default="none",
-                   help=modes_help() + "; limits from the preset's limits: section")
-    g.add_argument("--blend-tol", type=float, default=None,
-                   help="G64 P [mm] for blocks without one (default: the preset's path_tol_m); "
-                        "junction-deviation: grbl's junction deviation")
-    g.add_argument("--naive-tol", type=float, default=None, help="G64 Q [mm]: merge collinear runs within it (default: the preset's)")
-    g.add_argument("--lookahead", type=int, default=0, help="look-ahead window [blocks]; 0 = the whole program (default)")
+    g.add_argument(
+        "--planner",
+        choices=PLANNER_MODES,
+        default="none",
+        help=modes_help() + "; limits from the preset's limits: section",
+    )
+    g.add_argument(
+        "--blend-tol",
+        type=float,
+        default=None,
+        help="G64 P [mm] for blocks without one (default: the preset's path_tol_m); "
+        "junction-deviation: grbl's junction deviation",
+    )
+    g.add_argument(
+        "--naive-tol",
+        type=float,
+        default=None,
+        help="G64 Q [mm]: merge collinear runs within it (default: the preset's)",
+    )
+    g.add_argument(
+        "--lookahead", type=int, default=0, help="look-ahead window [blocks]; 0 = the whole program (default)"
+    )
     g.add_argument("--amax", type=float, default=None, help="override both axes' acceleration limit [mm/s^2]")
     g.add_argument("--jmax", type=float, default=None, help="override both axes' jerk limit [mm/s^3]; 0 = none")
-    ap.add_argument("--kcc", type=float, default=0.0,
-                    help="cross-coupled contour control gain (Koren), 0 = off; corrections from the encoders of sample k-1")
+    ap.add_argument(
+        "--kcc",
+        type=float,
+        default=0.0,
+        help="cross-coupled contour control gain (Koren), 0 = off; corrections from the encoders of sample k-1",
+    )
     g = ap.add_argument_group("G-code (with --program)")
-    g.add_argument("--define", action="append", default=[], metavar="NAME=VALUE",
-                   help="set a named parameter before the program runs, e.g. --define '_hal[plasmac.cut-feed-rate]=2000' "
-                        "(repeatable)")
-    g.add_argument("--tool-table", default=None, metavar="FILE",
-                   help="LinuxCNC tool table (T1 P1 D0.2 ...): G41/G42 compensate by D/2 of the tool in use [mm]")
-    g.add_argument("--kerf", type=float, default=None, metavar="MM",
-                   help="kerf width [mm] for G41/G42 without a D word or tool table entry (compensates by half)")
-    g.add_argument("--subroutine-path", action="append", default=[], metavar="DIR",
-                   help="directory searched for O-word subroutine files <name>.ngc after the program's own (repeatable)")
+    g.add_argument(
+        "--define",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="set a named parameter before the program runs, e.g. --define '_hal[plasmac.cut-feed-rate]=2000' "
+        "(repeatable)",
+    )
+    g.add_argument(
+        "--tool-table",
+        default=None,
+        metavar="FILE",
+        help="LinuxCNC tool table (T1 P1 D0.2 ...): G41/G42 compensate by D/2 of the tool in use [mm]",
+    )
+    g.add_argument(
+        "--kerf",
+        type=float,
+        default=None,
+        metavar="MM",
+        help="kerf width [mm] for G41/G42 without a D word or tool table entry (compensates by half)",
+    )
+    g.add_argument(
+        "--subroutine-path",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="directory searched for O-word subroutine files <name>.ngc after the program's own (repeatable)",
+    )
     g.add_argument("--block-delete", action="store_true", help="skip blocks that start with '/' (block delete on)")
-    g.add_argument("--machine-units", choices=("mm", "inch"), default=None,
-                   help="machine units ([TRAJ]LINEAR_UNITS) in which the tool table, #5161-#5390 and #5410 are "
-                        "read, as rs274 does (default: the preset's machine.linear_units, else mm)")
-    g.add_argument("--parameter-file", default=None, metavar="FILE",
-                   help="LinuxCNC parameter file (NUMBER VALUE lines, machine units): numbered parameters at the "
-                        "start (default: the preset's machine.parameter_file)")
+    g.add_argument(
+        "--machine-units",
+        choices=("mm", "inch"),
+        default=None,
+        help="machine units ([TRAJ]LINEAR_UNITS) in which the tool table, #5161-#5390 and #5410 are "
+        "read, as rs274 does (default: the preset's machine.linear_units, else mm)",
+    )
+    g.add_argument(
+        "--parameter-file",
+        default=None,
+        metavar="FILE",
+        help="LinuxCNC parameter file (NUMBER VALUE lines, machine units): numbered parameters at the "
+        "start (default: the preset's machine.parameter_file)",
+    )
     add_dxf_arguments(ap)
 
 
@@ -100,19 +162,25 @@ def gcode_options(args, machine=None) -> dict:
 
     if args.kerf is not None and not (args.kerf >= 0 and args.kerf < float("inf")):
         raise ValueError(f"--kerf must be a width >= 0 [mm], got {args.kerf}")
-    opts = dict(defines=parse_defines(args.define), tool_table=args.tool_table, kerf_mm=args.kerf,
-                subroutine_path=list(args.subroutine_path), block_delete=args.block_delete)
+    opts = dict(
+        defines=parse_defines(args.define),
+        tool_table=args.tool_table,
+        kerf_mm=args.kerf,
+        subroutine_path=list(args.subroutine_path),
+        block_delete=args.block_delete,
+    )
     units = getattr(args, "machine_units", None) or getattr(machine, "linear_units", "mm")
     if units != "mm":
         opts["native_units"] = units
     pfile = getattr(args, "parameter_file", None) or getattr(machine, "parameter_file", "")
     if pfile and not getattr(args, "parameter_file", None) and not Path(pfile).exists():
-
-        warnings.warn(f"the preset's parameter file {pfile} does not exist (LinuxCNC makes it at its first run): "
-                      "starting with all numbered parameters 0", stacklevel=2)
+        warnings.warn(
+            f"the preset's parameter file {pfile} does not exist (LinuxCNC makes it at its first run): "
+            "starting with all numbered parameters 0",
+            stacklevel=2,
+        )
         pfile = ""
     if pfile:
-
         opts["parameters"] = {str(k): v for k, v in read_parameter_file(pfile).items()}
     if machine is not None:  # the preset's controller keys where the command line gives none
         if opts["tool_table"] is None and machine.tool_table:
@@ -162,8 +230,10 @@ def planner_from_args(args, machine):
         return None
     lim = machine.limits
     if lim is None:
-        raise ValueError(f"--planner {args.planner}: machine {machine.name!r} ({machine.source}) has no limits: section "
-                         "(per-axis vmax_m_s, amax_m_s2; see docs/planner.md)")
+        raise ValueError(
+            f"--planner {args.planner}: machine {machine.name!r} ({machine.source}) has no limits: section "
+            "(per-axis vmax_m_s, amax_m_s2; see docs/planner.md)"
+        )
     for opt, v in (("--blend-tol", args.blend_tol), ("--naive-tol", args.naive_tol)):
         if v is not None and not v >= 0:
             raise ValueError(f"{opt} must be >= 0 [mm], got {v}")
@@ -178,8 +248,11 @@ def planner_from_args(args, machine):
             raise ValueError(f"--jmax must be >= 0 [mm/s^3] (0 = no jerk limit), got {args.jmax}")
         lim = lim.replace(jmax_m_s3=(args.jmax * 1e-3,) * 2 if args.jmax > 0 else None)
     return PlannerConfig(
-        args.planner, lim, None if args.blend_tol is None else args.blend_tol * 1e-3,
-        None if args.naive_tol is None else args.naive_tol * 1e-3, args.lookahead,
+        args.planner,
+        lim,
+        None if args.blend_tol is None else args.blend_tol * 1e-3,
+        None if args.naive_tol is None else args.naive_tol * 1e-3,
+        args.lookahead,
     )
 
 
@@ -248,6 +321,7 @@ def warnings_as_lines(prog: str):
     """Within the block every warning is printed at once as one line
     ``PROG: warning: MESSAGE`` (not Python's form with a file, line and
     source line); the previous warning filters and printer come back after."""
+
     def show(message, category, filename, lineno, file=None, line=None):
         print(f"{prog}: warning: {message}", file=sys.stderr)
 
@@ -276,12 +350,19 @@ def batch_main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="cnc-batch", description=__doc__)
     add_input_limit_argument(ap)
     add_run_arguments(ap)
-    ap.add_argument("--out", type=Path, default=None,
-                    help="write summary.json, plots/ (PNG, SVG) and report.html into this new directory")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="write summary.json, plots/ (PNG, SVG) and report.html into this new directory",
+    )
     ap.add_argument("--no-plots", action="store_true", help="with --out, write summary.json only (no plots, no report)")
-    ap.add_argument("--bag", action="store_true",
-                    help="with --out, also write the run as the bag its graph run records (DIR/bag, for cnc-analyze, "
-                         "cnc-replay, ros2 bag, Foxglove)")
+    ap.add_argument(
+        "--bag",
+        action="store_true",
+        help="with --out, also write the run as the bag its graph run records (DIR/bag, for cnc-analyze, "
+        "cnc-replay, ros2 bag, Foxglove)",
+    )
     args = ap.parse_args(argv)
     try:
         check_run_options(args)

@@ -53,7 +53,10 @@ def format_table(study: StudyResult, metrics=DEFAULT_PLOT_METRICS) -> str:
     head += "".join(f"{METRICS[m][0].split(' [')[0][:14]:>16}" for m in metrics)
     lines = [head + "   [um]"]
     for r in study.rows:
-        s = "".join(f"{r[n]:13.5g}" for n in study.names) + f"{r['ks_x_per_s']:9.2f}{r['ks_y_per_s']:9.2f}{r['status']:>14}"
+        s = (
+            "".join(f"{r[n]:13.5g}" for n in study.names)
+            + f"{r['ks_x_per_s']:9.2f}{r['ks_y_per_s']:9.2f}{r['status']:>14}"
+        )
         s += "".join(f"{r.get(m, math.nan) * 1e6:16.3f}" for m in metrics)
         lines.append(s + ("   <- best" if r is study.best else ""))
     return "\n".join(lines)
@@ -82,8 +85,10 @@ def parse_sweep(text: str, allowed=SWEEP_PARAMS) -> tuple[str, list]:
         else:
             vals = [float(v) for v in spec.split(",") if v.strip()]
     except OverflowError:
-        raise ValueError(f"--sweep {name}: {n:,} values; a study runs at most {MAX_CONFIGS:,} configurations "
-                         "(each a whole circle simulation); use fewer points or split the range") from None
+        raise ValueError(
+            f"--sweep {name}: {n:,} values; a study runs at most {MAX_CONFIGS:,} configurations "
+            "(each a whole circle simulation); use fewer points or split the range"
+        ) from None
     except ValueError:
         raise ValueError(f"cannot read sweep values {spec!r} for {name}") from None
     if not vals or not all(math.isfinite(v) for v in vals):
@@ -135,7 +140,9 @@ def format_paper_table(rows: list[dict]) -> str:
             f"{um(r['max_following_error_x_m'])}{um(r['max_following_error_y_m'])}"
         )
     lines.append("dev X / dev Y: radial deviation where the circle crosses the X / Y axis (harmonic fit);")
-    lines.append("max|e|: largest |contour error|; G: circular deviation (ISO 230-4); ellipse: 2nd harmonic, tilt [deg];")
+    lines.append(
+        "max|e|: largest |contour error|; G: circular deviation (ISO 230-4); ellipse: 2nd harmonic, tilt [deg];"
+    )
     lines.append("r.loss: radius loss; FE X / FE Y: largest following error of each axis.")
     lines.append("paper X / Y: the paper's simulated figures (Fig. 5: Kpy = Kpx, Fig. 6: Kpy = 1.5 Kpx).")
     return "\n".join(lines)
@@ -156,8 +163,11 @@ def program_for_feed(args):
     def make(feed_mm_min: float):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            src = (ProgramSource.dxf(args.program, feed_mm_min, opts) if is_dxf(args.program)
-                   else ProgramSource.gcode(args.program))
+            src = (
+                ProgramSource.dxf(args.program, feed_mm_min, opts)
+                if is_dxf(args.program)
+                else ProgramSource.gcode(args.program)
+            )
             prog = src.build()
         for w in caught:
             if str(w.message) not in told:
@@ -170,15 +180,31 @@ def program_for_feed(args):
 
 @guard_stdout("cnc-study")
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="cnc-study", description="Sweep one or two parameters over circle tests "
-                                 "(batch simulation, all cores); writes study.csv and study.png, names the best setting.")
+    ap = argparse.ArgumentParser(
+        prog="cnc-study",
+        description="Sweep one or two parameters over circle tests "
+        "(batch simulation, all cores); writes study.csv and study.png, names the best setting.",
+    )
     add_input_limit_argument(ap)
-    ap.add_argument("--paper", action="store_true", help="reproduce the paper's study (Kpy/Kpx 1.0, 1.2, 1.5 on both presets)")
-    ap.add_argument("--machine", default="mismatched", help="machine preset (paper, mismatched) or a parameter YAML file")
-    ap.add_argument("--sweep", action="append", default=[], metavar="NAME=A:B:N|V1,V2,...",
-                    help=f"parameter and values (once or twice); names: {', '.join(SWEEP_PARAMS)}")
-    ap.add_argument("--program", default=None, help="G-code file or DXF drawing (.dxf) with a full circle, whose "
-                    "largest circle is measured (default: the test circle of --diameter)")
+    ap.add_argument(
+        "--paper", action="store_true", help="reproduce the paper's study (Kpy/Kpx 1.0, 1.2, 1.5 on both presets)"
+    )
+    ap.add_argument(
+        "--machine", default="mismatched", help="machine preset (paper, mismatched) or a parameter YAML file"
+    )
+    ap.add_argument(
+        "--sweep",
+        action="append",
+        default=[],
+        metavar="NAME=A:B:N|V1,V2,...",
+        help=f"parameter and values (once or twice); names: {', '.join(SWEEP_PARAMS)}",
+    )
+    ap.add_argument(
+        "--program",
+        default=None,
+        help="G-code file or DXF drawing (.dxf) with a full circle, whose "
+        "largest circle is measured (default: the test circle of --diameter)",
+    )
     ap.add_argument("--diameter", type=float, default=44.0, help="circle diameter [mm]")
     ap.add_argument("--feed", type=float, default=2000.0, help="feed F [mm/min] when not swept")
     ap.add_argument("--cw", action="store_true", help="clockwise circle")
@@ -188,12 +214,20 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="write study.csv and study.png into this directory")
     add_dxf_arguments(ap)
     g = ap.add_argument_group("planner trade-off on a part (docs/planner.md)")
-    g.add_argument("--part", type=Path, default=None,
-                   help="G-code part: sweep the planner's amax [mm/s^2], jmax [mm/s^3], blend_tol [mm], feed [mm/min] "
-                        "with --sweep; prints cycle time, contour error and overburn, the Pareto front")
+    g.add_argument(
+        "--part",
+        type=Path,
+        default=None,
+        help="G-code part: sweep the planner's amax [mm/s^2], jmax [mm/s^3], blend_tol [mm], feed [mm/min] "
+        "with --sweep; prints cycle time, contour error and overburn, the Pareto front",
+    )
     planned = [m for m in MODES if REGISTRY[m].plans]
-    g.add_argument("--planner", default="blend", choices=planned,
-                   help="planner of the --part study (default blend): " + modes_help(planned))
+    g.add_argument(
+        "--planner",
+        default="blend",
+        choices=planned,
+        help="planner of the --part study (default blend): " + modes_help(planned),
+    )
     args = ap.parse_args(argv)
     warnings.simplefilter("default")
     try:
@@ -208,8 +242,16 @@ def main(argv=None) -> int:
             if args.out is not None:
                 make_out_dir(args.out)
                 with atomic_output(args.out / "paper_study.csv", "table") as tmp, open(tmp, "w", newline="") as fh:
-                    keys = ["machine", "kpy_ratio", "ks_x_per_s", "ks_y_per_s", *METRICS, "ellipse_orientation_deg",
-                            "paper_x_um", "paper_y_um"]
+                    keys = [
+                        "machine",
+                        "kpy_ratio",
+                        "ks_x_per_s",
+                        "ks_y_per_s",
+                        *METRICS,
+                        "ellipse_orientation_deg",
+                        "paper_x_um",
+                        "paper_y_um",
+                    ]
                     w = csv.DictWriter(fh, keys, extrasaction="ignore")
                     w.writeheader()
                     w.writerows(rows)
@@ -221,18 +263,31 @@ def main(argv=None) -> int:
         sweeps = dict(parsed)
         if len(sweeps) < len(parsed):
             twice = sorted({n for n, _ in parsed if sum(m == n for m, _ in parsed) > 1})
-            raise ValueError(f"--sweep {', '.join(twice)} given more than once; give each parameter once "
-                             "(values as a:b:n or v1,v2,...)")
+            raise ValueError(
+                f"--sweep {', '.join(twice)} given more than once; give each parameter once "
+                "(values as a:b:n or v1,v2,...)"
+            )
         cc = CrossCouplingParams(kcc=args.kcc) if args.kcc is not None else None
         n_cfg = math.prod(len(v) for v in sweeps.values())
         if n_cfg > MAX_CONFIGS:
-            raise ValueError(f"--sweep: {' x '.join(f'{len(v):,}' for v in sweeps.values())} = {n_cfg:,} configurations; "
-                             f"a study runs at most {MAX_CONFIGS:,}; use fewer points")
+            raise ValueError(
+                f"--sweep: {' x '.join(f'{len(v):,}' for v in sweeps.values())} = {n_cfg:,} configurations; "
+                f"a study runs at most {MAX_CONFIGS:,}; use fewer points"
+            )
         with progress(total=n_cfg, desc="sweep", unit="cfg") as bar:
-            study = run_study(load_machine(args.machine), sweeps, diameter_mm=args.diameter, feed_mm_min=args.feed,
-                              ccw=not args.cw, ts_rule="fixed" if args.ts else "paper",
-                              ts_s=args.ts * 1e-3 if args.ts else None, objective=args.objective, cross_coupling=cc,
-                              progress=bar.update, program_for_feed=program_for_feed(args))
+            study = run_study(
+                load_machine(args.machine),
+                sweeps,
+                diameter_mm=args.diameter,
+                feed_mm_min=args.feed,
+                ccw=not args.cw,
+                ts_rule="fixed" if args.ts else "paper",
+                ts_s=args.ts * 1e-3 if args.ts else None,
+                objective=args.objective,
+                cross_coupling=cc,
+                progress=bar.update,
+                program_for_feed=program_for_feed(args),
+            )
     except ValueError as exc:
         print(f"cnc-study: error: {exc}", file=sys.stderr)
         return exits.USAGE
@@ -264,7 +319,6 @@ def planner_study_main(args) -> int:
     """``cnc-study --part FILE --sweep amax=...``: see
     :mod:`cnc_analysis.simulation.planner_study`."""
 
-
     if not args.sweep:
         raise ValueError("--part needs at least one --sweep of " + ", ".join(PLANNER_SWEEP))
     sweeps = dict(parse_sweep(s, PLANNER_SWEEP) for s in args.sweep)
@@ -274,18 +328,21 @@ def planner_study_main(args) -> int:
     machine = load_machine(args.machine)
     n_cfg = math.prod(len(v) for v in sweeps.values())
     with progress(total=n_cfg, desc="planner sweep", unit="cfg") as bar:
-        rows = run_planner_study(machine, prog, args.planner, sweeps, ts_s=(args.ts or 1.0) * 1e-3,
-                                 progress=bar.update)
+        rows = run_planner_study(machine, prog, args.planner, sweeps, ts_s=(args.ts or 1.0) * 1e-3, progress=bar.update)
     names = list(sweeps)
     head = "".join(f"{n + ' [' + PLANNER_SWEEP[n][0] + ']':>18}" for n in names)
     print(head + f"{'cycle [s]':>11}{'max |e| [um]':>14}{'worst corner [um]':>19}{'overburn':>10}  Pareto")
     for r in rows:
-        print("".join(f"{r[n]:18.5g}" for n in names) + f"{r['cycle_s']:11.3f}{r['max_contour_error_m'] * 1e6:14.1f}"
-              f"{r['worst_corner_m'] * 1e6:19.1f}{r['worst_overburn']:10.2f}  {'*' if r['pareto'] else ''}")
+        print(
+            "".join(f"{r[n]:18.5g}" for n in names) + f"{r['cycle_s']:11.3f}{r['max_contour_error_m'] * 1e6:14.1f}"
+            f"{r['worst_corner_m'] * 1e6:19.1f}{r['worst_overburn']:10.2f}  {'*' if r['pareto'] else ''}"
+        )
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
         with atomic_output(args.out / "planner_study.csv", "table") as tmp, open(tmp, "w", newline="") as fh:
-            w = csv.DictWriter(fh, names + ["cycle_s", "max_contour_error_m", "worst_corner_m", "worst_overburn", "pareto"])
+            w = csv.DictWriter(
+                fh, names + ["cycle_s", "max_contour_error_m", "worst_corner_m", "worst_overburn", "pareto"]
+            )
             w.writeheader()
             w.writerows(rows)
         with atomic_output(args.out / "planner_study.png", "plot") as tmp:

@@ -107,8 +107,9 @@ def scan_mcap(mcap_path: Path) -> ScannedMcap:
             body = f.read(length)
             try:
                 hints = _index_offsets(f, end, out.size) if op == 0x06 else None
-                records, messages = _records(op, body, Chunk, Schema, Channel, Message, get_chunk_data_stream,
-                                             ReadDataStream, hints)
+                records, messages = _records(
+                    op, body, Chunk, Schema, Channel, Message, get_chunk_data_stream, ReadDataStream, hints
+                )
             except (McapError, ValueError, struct.error, EOFError, UnicodeDecodeError, IndexError) as exc:
                 out.stopped_by = f"an unreadable record at byte {pos} ({type(exc).__name__})"
                 break
@@ -206,8 +207,11 @@ def _chunk_records(chunk, Schema, Channel, get_chunk_data_stream, ReadDataStream
 def _columns(walked: list) -> tuple:
     if not walked:
         return _NONE
-    return (np.array([w[1] for w in walked], np.int64), np.array([w[2] for w in walked], np.int64),
-            [w[3] for w in walked])
+    return (
+        np.array([w[1] for w in walked], np.int64),
+        np.array([w[2] for w in walked], np.int64),
+        [w[3] for w in walked],
+    )
 
 
 def _walk(data: bytes, off: int, stop: int, Schema, Channel, ReadDataStream) -> tuple[list, list]:
@@ -228,7 +232,7 @@ def _walk(data: bytes, off: int, stop: int, Schema, Channel, ReadDataStream) -> 
             if length < _MESSAGE_HEAD.size:
                 raise ValueError("a message record shorter than its header")
             cid, _, t, _ = head(data, body)
-            msgs.append((off, cid, t, data[body + _MESSAGE_HEAD.size:end]))
+            msgs.append((off, cid, t, data[body + _MESSAGE_HEAD.size : end]))
         elif op in (0x03, 0x04):
             rec = ReadDataStream(BytesIO(data[body:end]))
             meta.append(Schema.read(rec) if op == 0x03 else Channel.read(rec))
@@ -251,8 +255,12 @@ def _indexed_records(data: bytes, offs: np.ndarray, Schema, Channel, ReadDataStr
     buf = np.frombuffer(data, np.uint8)
     length = _gather(buf, offs + 1, 8).view(_U64)[:, 0].astype(np.int64)
     ends = offs + _HDR.size + length
-    if (buf[offs] != 0x05).any() or (length < _MESSAGE_HEAD.size).any() or ends[-1] > size \
-            or (ends[:-1] > offs[1:]).any():
+    if (
+        (buf[offs] != 0x05).any()
+        or (length < _MESSAGE_HEAD.size).any()
+        or ends[-1] > size
+        or (ends[:-1] > offs[1:]).any()
+    ):
         return None
     meta, walked = [], []
     gap_from = np.concatenate([[0], ends])
@@ -289,28 +297,41 @@ def metadata_dict(writer, counts: dict, distro: str = "rosbags") -> dict:
     start = writer.min_timestamp if count else 0
     duration = max(0, writer.max_timestamp - writer.min_timestamp) if count else 0
     name = writer.storage.path.name
-    return {"rosbag2_bagfile_information": {
-        "version": writer.version,
-        "storage_identifier": "mcap",
-        "relative_file_paths": [name],
-        "duration": {"nanoseconds": duration},
-        "starting_time": {"nanoseconds_since_epoch": start},
-        "message_count": count,
-        "topics_with_message_count": [
-            {"topic_metadata": {"name": x.topic, "type": x.msgtype,
-                                "serialization_format": x.ext.serialization_format,
-                                "offered_qos_profiles": dump_qos(x.ext.offered_qos_profiles),
-                                "type_description_hash": x.digest},
-             "message_count": int(counts.get(x.topic, 0))}
-            for x in writer.connections
-        ],
-        "compression_format": "",
-        "compression_mode": "",
-        "files": [{"path": name, "starting_time": {"nanoseconds_since_epoch": start},
-                   "duration": {"nanoseconds": duration}, "message_count": count}],
-        "custom_data": None,
-        "ros_distro": distro,
-    }}
+    return {
+        "rosbag2_bagfile_information": {
+            "version": writer.version,
+            "storage_identifier": "mcap",
+            "relative_file_paths": [name],
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": count,
+            "topics_with_message_count": [
+                {
+                    "topic_metadata": {
+                        "name": x.topic,
+                        "type": x.msgtype,
+                        "serialization_format": x.ext.serialization_format,
+                        "offered_qos_profiles": dump_qos(x.ext.offered_qos_profiles),
+                        "type_description_hash": x.digest,
+                    },
+                    "message_count": int(counts.get(x.topic, 0)),
+                }
+                for x in writer.connections
+            ],
+            "compression_format": "",
+            "compression_mode": "",
+            "files": [
+                {
+                    "path": name,
+                    "starting_time": {"nanoseconds_since_epoch": start},
+                    "duration": {"nanoseconds": duration},
+                    "message_count": count,
+                }
+            ],
+            "custom_data": None,
+            "ros_distro": distro,
+        }
+    }
 
 
 def checkpoint(writer, counts: dict, distro: str = "rosbags") -> None:

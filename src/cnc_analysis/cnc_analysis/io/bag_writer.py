@@ -29,11 +29,20 @@ def write_result_bag(result, spec: RunSpec, path: str | Path, *, run_id: str = "
     ts = int(result.ts_ns)
     try:
         rec.write_string(c.TOPIC_RUN_INFO, 0, spec.to_json())
-        cc = (result.config.get("cross_coupling") or {"kcc": 0.0, "delay_samples": 1, "max_correction_m": 0.001})
+        cc = result.config.get("cross_coupling") or {"kcc": 0.0, "delay_samples": 1, "max_correction_m": 0.001}
         for ax in AXES:
-            rec.write_string(c.drive_params_topic(ax), 0, c.dumps({
-                "axis": ax, "machine": result.machine.name, "params": result.machine.axis(ax).to_dict(),
-                "cross_coupling": cc}))
+            rec.write_string(
+                c.drive_params_topic(ax),
+                0,
+                c.dumps(
+                    {
+                        "axis": ax,
+                        "machine": result.machine.name,
+                        "params": result.machine.axis(ax).to_dict(),
+                        "cross_coupling": cc,
+                    }
+                ),
+            )
         x, y = result.x, result.y
         sp = (x.cmd_m, y.cmd_m, x.vel_cmd_m_s, y.vel_cmd_m_s)
         fbs = {ax: (a.enc_m, a.load_m, a.vel_m_s, a.current_a, a.dac_v) for ax, a in (("x", x), ("y", y))}
@@ -41,12 +50,20 @@ def write_result_bag(result, spec: RunSpec, path: str | Path, *, run_id: str = "
         for k in range(int(result.k.size)):
             sec, nsec = c.stamp_of(k, ts)
             t = k * ts  # log time: the machine time (a graph run logs receive times)
-            rec.write(c.TOPIC_SETPOINT, t, pack_joint_state(
-                sec, nsec, run_id, ("x", "y"), (sp[0][k], sp[1][k]), (sp[2][k], sp[3][k]), ()))
+            rec.write(
+                c.TOPIC_SETPOINT,
+                t,
+                pack_joint_state(sec, nsec, run_id, ("x", "y"), (sp[0][k], sp[1][k]), (sp[2][k], sp[3][k]), ()),
+            )
             for ax in AXES:
                 e, ld, v, cur, dac = fbs[ax]
-                rec.write(topics[ax], t, pack_joint_state(
-                    sec, nsec, run_id, (ax, f"{ax}_load"), (e[k], ld[k]), (v[k], v[k]), (cur[k], dac[k])))
+                rec.write(
+                    topics[ax],
+                    t,
+                    pack_joint_state(
+                        sec, nsec, run_id, (ax, f"{ax}_load"), (e[k], ld[k]), (v[k], v[k]), (cur[k], dac[k])
+                    ),
+                )
             if checkpoint_every and (k + 1) % checkpoint_every == 0:
                 rec.checkpoint()
     except BaseException:

@@ -80,7 +80,7 @@ def ros_distro() -> str:
     names = {(d.metadata["Name"] or "").lower() for d in metadata.distributions()}
     for name in sorted(names):
         if name.startswith("ros-") and name.endswith("-rclpy") and name != "ros-rclpy":
-            return name[len("ros-"):-len("-rclpy")]
+            return name[len("ros-") : -len("-rclpy")]
     try:
         major = int(metadata.version("ros-rclpy").split(".")[0])
     except (metadata.PackageNotFoundError, ValueError):
@@ -97,8 +97,13 @@ def contract_history(topic: str, window: int) -> tuple[int, int] | None:
     keep_last = 1
     if topic in (c.TOPIC_SETPOINT, c.TOPIC_CONTOUR_ERROR, c.feedback_topic("x"), c.feedback_topic("y")):
         return keep_last, c.data_depth(window)
-    if topic in (c.TOPIC_RUN_INFO, c.TOPIC_PROGRAM_END, c.TOPIC_SUMMARY, c.drive_params_topic("x"),
-                 c.drive_params_topic("y")):
+    if topic in (
+        c.TOPIC_RUN_INFO,
+        c.TOPIC_PROGRAM_END,
+        c.TOPIC_SUMMARY,
+        c.drive_params_topic("x"),
+        c.drive_params_topic("y"),
+    ):
         return keep_last, 1
     if topic == c.TOPIC_ANALYSIS_ACK:
         return keep_last, 16
@@ -124,9 +129,13 @@ def bag_qos(profile, history_depth: tuple[int, int] | None = None):
     t = lambda d: QosTime(*divmod(int(d.nanoseconds), 1_000_000_000))  # noqa: E731
     hist, depth = (int(profile.history), int(profile.depth)) if history_depth is None else history_depth
     return Qos(
-        history=QosHistory(hist), depth=int(depth),
-        reliability=QosReliability(int(profile.reliability)), durability=QosDurability(int(profile.durability)),
-        deadline=t(profile.deadline), lifespan=t(profile.lifespan), liveliness=QosLiveliness(int(profile.liveliness)),
+        history=QosHistory(hist),
+        depth=int(depth),
+        reliability=QosReliability(int(profile.reliability)),
+        durability=QosDurability(int(profile.durability)),
+        deadline=t(profile.deadline),
+        lifespan=t(profile.lifespan),
+        liveliness=QosLiveliness(int(profile.liveliness)),
         liveliness_lease_duration=t(profile.liveliness_lease_duration),
         avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions),
     )
@@ -161,8 +170,15 @@ def _add_type_hash_to_channels(writer) -> None:
             sm.write_string(body, key)
             sm.write_string(body, value)
         metadata.write(body.getvalue())
-        storage.channels.append(sm.Channel(connection.id, connection.msgtype, connection.topic,
-                                           connection.ext.serialization_format, metadata.getvalue()))
+        storage.channels.append(
+            sm.Channel(
+                connection.id,
+                connection.msgtype,
+                connection.topic,
+                connection.ext.serialization_format,
+                metadata.getvalue(),
+            )
+        )
         storage.channel_stats[connection.id] = 0
         sm.write_channel(storage.chunk.bio, storage.channels[-1], storage.schemas)
 
@@ -194,8 +210,15 @@ class BagRecorder:
     closes the bag. An error of the writer thread is raised by a later
     :meth:`write` or by :meth:`close`."""
 
-    def __init__(self, path: str | Path, topics: dict[str, str] = RUN_TOPICS, background: bool = False,
-                 offered=None, distro: str | None = None, namespace: str = "/"):
+    def __init__(
+        self,
+        path: str | Path,
+        topics: dict[str, str] = RUN_TOPICS,
+        background: bool = False,
+        offered=None,
+        distro: str | None = None,
+        namespace: str = "/",
+    ):
         from rosbags.rosbag2 import StoragePlugin, Writer  # rosbags only when a bag is read or written
 
         self.path = Path(path)
@@ -235,8 +258,8 @@ class BagRecorder:
         elif isinstance(item, tuple):  # ("connect", topic, offered profiles)
             _, topic, offers = item
             self.conns[topic] = self.writer.add_connection(
-                c.qualified(topic, self.namespace), self.types[topic], typestore=self.store,
-                offered_qos_profiles=offers)
+                c.qualified(topic, self.namespace), self.types[topic], typestore=self.store, offered_qos_profiles=offers
+            )
         else:
             self._write_many(item)
 
@@ -390,10 +413,14 @@ def _fast_mcap(writer) -> bool:
     from rosbags.rosbag2.enums import CompressionMode  # lazy: rosbags loads only when this is used
 
     st = writer.storage
-    return (type(st).__name__ == "McapWriter" and writer.compression_mode == CompressionMode.NONE
-            and all(hasattr(writer, a) for a in ("counts", "min_timestamp", "max_timestamp"))
-            and all(hasattr(st, a) for a in ("chunk", "channel_stats", "message_start_time", "message_end_time",
-                                             "close_chunk")))
+    return (
+        type(st).__name__ == "McapWriter"
+        and writer.compression_mode == CompressionMode.NONE
+        and all(hasattr(writer, a) for a in ("counts", "min_timestamp", "max_timestamp"))
+        and all(
+            hasattr(st, a) for a in ("chunk", "channel_stats", "message_start_time", "message_end_time", "close_chunk")
+        )
+    )
 
 
 # the named layout of the samples a graph run leaves (live in the analysis node, offline from its bag);
@@ -442,13 +469,13 @@ class RunSamples:
             rows = last_of_each(k)
             k, pos, vel, eff = k[rows], pos[rows], vel[rows], eff[rows]
         if bit == HAVE_SETPOINT:
-            self.sp[k, SP_X:SP_Y + 1] = pos[:, 0:2]
-            self.sp[k, SP_VX:SP_VY + 1] = vel[:, 0:2]
+            self.sp[k, SP_X : SP_Y + 1] = pos[:, 0:2]
+            self.sp[k, SP_VX : SP_VY + 1] = vel[:, 0:2]
         else:
             f = self.fb["x" if bit == HAVE_X else "y"]
-            f[k, FB_ENC:FB_LOAD + 1] = pos[:, 0:2]
+            f[k, FB_ENC : FB_LOAD + 1] = pos[:, 0:2]
             f[k, FB_VEL] = vel[:, 0]
-            f[k, FB_CUR:FB_DAC + 1] = eff[:, 0:2]
+            f[k, FB_CUR : FB_DAC + 1] = eff[:, 0:2]
         self.have[k] |= bit
         return dups
 
@@ -458,14 +485,14 @@ class RunSamples:
         bit = HAVE_BIT[topic]
         m = pos.shape[0]
         if bit == HAVE_SETPOINT:
-            self.sp[k0:k0 + m, SP_X:SP_Y + 1] = pos[:, 0:2]
-            self.sp[k0:k0 + m, SP_VX:SP_VY + 1] = vel[:, 0:2]
+            self.sp[k0 : k0 + m, SP_X : SP_Y + 1] = pos[:, 0:2]
+            self.sp[k0 : k0 + m, SP_VX : SP_VY + 1] = vel[:, 0:2]
         else:
             f = self.fb["x" if bit == HAVE_X else "y"]
-            f[k0:k0 + m, FB_ENC:FB_LOAD + 1] = pos[:, 0:2]
-            f[k0:k0 + m, FB_VEL] = vel[:, 0]
-            f[k0:k0 + m, FB_CUR:FB_DAC + 1] = eff[:, 0:2]
-        have = self.have[k0:k0 + m]
+            f[k0 : k0 + m, FB_ENC : FB_LOAD + 1] = pos[:, 0:2]
+            f[k0 : k0 + m, FB_VEL] = vel[:, 0]
+            f[k0 : k0 + m, FB_CUR : FB_DAC + 1] = eff[:, 0:2]
+        have = self.have[k0 : k0 + m]
         dup = int(np.count_nonzero(have & bit))
         have |= bit
         return dup
@@ -489,12 +516,20 @@ def last_of_each(k: np.ndarray) -> np.ndarray:
 
 def machine_from_params(px: dict, py: dict, name: str = "machine") -> Machine:
     return Machine(
-        DriveParams.from_mapping(px, where="x drive_params"), DriveParams.from_mapping(py, where="y drive_params"), name=name,
+        DriveParams.from_mapping(px, where="x drive_params"),
+        DriveParams.from_mapping(py, where="y drive_params"),
+        name=name,
     )
 
 
-def result_from_samples(spec: RunSpec, machine: Machine, s: RunSamples, n_used: int | None = None,
-                        fault_samples: dict | None = None, cross_coupling: dict | None = None) -> SimResult:
+def result_from_samples(
+    spec: RunSpec,
+    machine: Machine,
+    s: RunSamples,
+    n_used: int | None = None,
+    fault_samples: dict | None = None,
+    cross_coupling: dict | None = None,
+) -> SimResult:
     """A :class:`SimResult` of the first ``n_used`` samples of a graph run."""
     n = s.n if n_used is None else n_used
     axes = {}
@@ -516,18 +551,36 @@ def result_from_samples(spec: RunSpec, machine: Machine, s: RunSamples, n_used: 
         out[:, O_FLAGS] = flags
         axes[ax] = AxisResult.from_outputs(s.sp[:n, i_cmd].copy(), s.sp[:n, i_vel].copy(), out)
     o = spec.options
-    cfg = {"ts_rule": o.ts_rule, "scheme": o.scheme, "blu_m": list(spec.blu_m) if o.quantize_setpoints else None,
-           "accel_m_s2": o.accel_m_s2, "settle_s": o.settle_s, "mode": spec.mode, "window": spec.window,
-           "planner": None if o.planner is None else o.planner.to_dict()}
+    cfg = {
+        "ts_rule": o.ts_rule,
+        "scheme": o.scheme,
+        "blu_m": list(spec.blu_m) if o.quantize_setpoints else None,
+        "accel_m_s2": o.accel_m_s2,
+        "settle_s": o.settle_s,
+        "mode": spec.mode,
+        "window": spec.window,
+        "planner": None if o.planner is None else o.planner.to_dict(),
+    }
     if cross_coupling and cross_coupling.get("kcc"):
         cfg["cross_coupling"] = dict(cross_coupling)
-    return SimResult.from_axes(spec.interpolator, machine, axes["x"], axes["y"], cfg, spec, n_samples=n,
-                               replace_config=True)
+    return SimResult.from_axes(
+        spec.interpolator, machine, axes["x"], axes["y"], cfg, spec, n_samples=n, replace_config=True
+    )
 
 
-def graph_extra(n: int, n_ok: int, received: dict, duplicates: dict, out_of_range: int, program_end: dict | None,
-                bag: Path, interrupted: bool, run_id: str = "", stalled: dict | None = None,
-                sent: int | None = None) -> GraphSummary:
+def graph_extra(
+    n: int,
+    n_ok: int,
+    received: dict,
+    duplicates: dict,
+    out_of_range: int,
+    program_end: dict | None,
+    bag: Path,
+    interrupted: bool,
+    run_id: str = "",
+    stalled: dict | None = None,
+    sent: int | None = None,
+) -> GraphSummary:
     """The graph's part of a run summary (live and offline alike): what
     arrived per topic, what is missing (gaps), duplicates, complete samples;
     a realtime run's latency report comes in the interpolator's program end.
@@ -536,12 +589,19 @@ def graph_extra(n: int, n_ok: int, received: dict, duplicates: dict, out_of_rang
     expect = n if sent is None else max(0, min(n, int(sent)))
     missing = {t: int(max(0, expect - v + duplicates[t])) for t, v in received.items()}
     return GraphSummary(
-        received={t: int(v) for t, v in received.items()}, missing=missing,
-        duplicates={t: int(v) for t, v in duplicates.items()}, out_of_range=int(out_of_range),
-        complete_samples=int(n_ok), program_end=program_end, bag=str(bag), run_id=run_id,
-        gaps=int(sum(missing.values())), received_samples=int(n_ok),
+        received={t: int(v) for t, v in received.items()},
+        missing=missing,
+        duplicates={t: int(v) for t, v in duplicates.items()},
+        out_of_range=int(out_of_range),
+        complete_samples=int(n_ok),
+        program_end=program_end,
+        bag=str(bag),
+        run_id=run_id,
+        gaps=int(sum(missing.values())),
+        received_samples=int(n_ok),
         latency=LatencyReport.from_dict((program_end or {}).get("latency")),
-        interrupted=bool(interrupted), stalled=StallReport.from_dict(stalled),
+        interrupted=bool(interrupted),
+        stalled=StallReport.from_dict(stalled),
     )
 
 
@@ -645,8 +705,10 @@ def bag_messages(path: str | Path) -> tuple[BagMessages, str | None]:
         why = "not closed (the recorder was stopped before it finished)" if mcap.stat().st_size else "empty"
     scan = scan_mcap(mcap)
     msgs = BagMessages.of_scan(scan, time_order=False)
-    note = (f"bag {path}: {why}; recovered its complete prefix, {len(msgs)} messages "
-            f"({scan.end} of {scan.size} bytes" + (f", stopped at {scan.stopped_by})" if scan.stopped_by else ")"))
+    note = (
+        f"bag {path}: {why}; recovered its complete prefix, {len(msgs)} messages "
+        f"({scan.end} of {scan.size} bytes" + (f", stopped at {scan.stopped_by})" if scan.stopped_by else ")")
+    )
     return msgs, note
 
 
@@ -677,8 +739,9 @@ def bag_namespace(topics) -> str:
 _ENTRIES = {c.TOPIC_SETPOINT: (2, 2, 0), c.feedback_topic("x"): (2, 1, 2), c.feedback_topic("y"): (2, 1, 2)}
 
 
-def _store_block_of(s: RunSamples, topic: str, bufs: list, t_logs: np.ndarray, ts_ns: int, log_ns: np.ndarray,
-                    dup: dict) -> bool:
+def _store_block_of(
+    s: RunSamples, topic: str, bufs: list, t_logs: np.ndarray, ts_ns: int, log_ns: np.ndarray, dup: dict
+) -> bool:
     """Store a topic's recorded JointStates as one block (numpy columns,
     :func:`cnc_ros.cdr.parse_joint_states`, as the live analysis does)
     when every message has the contract's entries and a whole-sample stamp;
@@ -752,8 +815,10 @@ def read_bag(path: str | Path) -> BagContents:
         except (ValueError, KeyError, TypeError, AttributeError, IndexError, struct.error) as exc:
             raise ValueError(f"bag {path}: a {topic} message cannot be read ({type(exc).__name__}: {exc})") from None
     if info is None:
-        raise ValueError(f"bag {path} has no {c.TOPIC_RUN_INFO} message: not a run of this project"
-                         + (f" ({recovered})" if recovered else ""))
+        raise ValueError(
+            f"bag {path} has no {c.TOPIC_RUN_INFO} message: not a run of this project"
+            + (f" ({recovered})" if recovered else "")
+        )
     missing = [ax for ax in AXES if ax not in params]
     if missing:
         raise ValueError(f"bag {path} has no drive parameters for axis {', '.join(missing)}")
@@ -775,8 +840,20 @@ def read_bag(path: str | Path) -> BagContents:
                     log_ns[k] = t_log
                 dup[topic] += s.store(topic, k, pos, vel, eff)
     machine = machine_from_params(params["x"], params["y"], name=params.get("machine_name", "from bag"))
-    return BagContents(info, spec, machine, s, counts, dup, end, summary, fault_samples, log_ns,
-                       params.get("cross_coupling"), recovered)
+    return BagContents(
+        info,
+        spec,
+        machine,
+        s,
+        counts,
+        dup,
+        end,
+        summary,
+        fault_samples,
+        log_ns,
+        params.get("cross_coupling"),
+        recovered,
+    )
 
 
 def check_replayable(bag: BagContents, path) -> None:
@@ -785,9 +862,11 @@ def check_replayable(bag: BagContents, path) -> None:
     have_sp = (bag.samples.have & 1).astype(bool)
     if not have_sp.all():
         missing = np.nonzero(~have_sp)[0]
-        raise ValueError(f"bag {path} lacks {missing.size} of its {bag.samples.n} setpoints (first missing: "
-                         f"k = {missing[0]}{'; the recording was interrupted' if bag.summary is None else ''}); "
-                         "only complete recordings can be replayed")
+        raise ValueError(
+            f"bag {path} lacks {missing.size} of its {bag.samples.n} setpoints (first missing: "
+            f"k = {missing[0]}{'; the recording was interrupted' if bag.summary is None else ''}); "
+            "only complete recordings can be replayed"
+        )
 
 
 def result_from_bag(path: str | Path) -> tuple[SimResult, BagContents]:

@@ -37,12 +37,30 @@ from cnc_interp.program.textfile import read_text
 
 #: IGES Global field 14 (units flag) -> metres per unit
 IGES_UNITS_M = {
-    1: 0.0254, 2: 1e-3, 4: 0.3048, 5: 1609.344, 6: 1.0, 7: 1000.0, 8: 0.0254e-3, 9: 1e-6, 10: 1e-2, 11: 0.0254e-6,
+    1: 0.0254,
+    2: 1e-3,
+    4: 0.3048,
+    5: 1609.344,
+    6: 1.0,
+    7: 1000.0,
+    8: 0.0254e-3,
+    9: 1e-6,
+    10: 1e-2,
+    11: 0.0254e-6,
 }
 #: IGES Global field 15 (units name), used when the flag is 3
 IGES_UNIT_NAMES_M = {
-    "IN": 0.0254, "INCH": 0.0254, "MM": 1e-3, "FT": 0.3048, "MI": 1609.344, "M": 1.0, "KM": 1000.0,
-    "MIL": 0.0254e-3, "UM": 1e-6, "CM": 1e-2, "UIN": 0.0254e-6,
+    "IN": 0.0254,
+    "INCH": 0.0254,
+    "MM": 1e-3,
+    "FT": 0.3048,
+    "MI": 1609.344,
+    "M": 1.0,
+    "KM": 1000.0,
+    "MIL": 0.0254e-3,
+    "UM": 1e-6,
+    "CM": 1e-2,
+    "UIN": 0.0254e-6,
 }
 
 
@@ -67,15 +85,20 @@ def _check_points(pts: np.ndarray, src: str) -> np.ndarray:
         raise MeasuredDataError(src, 0, "holds coordinates that are not finite numbers (nan, inf)")
     big = float(np.max(np.abs(xy)))
     if big > MAX_COORD_M:
-        raise MeasuredDataError(src, 0, f"holds a coordinate of {big * 1e3:.3g} mm: beyond any machine "
-                                f"(|x|, |y| <= {MAX_COORD_M * 1e3:g} mm); is the unit right?")
+        raise MeasuredDataError(
+            src,
+            0,
+            f"holds a coordinate of {big * 1e3:.3g} mm: beyond any machine "
+            f"(|x|, |y| <= {MAX_COORD_M * 1e3:g} mm); is the unit right?",
+        )
     q = xy - xy.mean(axis=0)
     sv = np.linalg.svd(q, compute_uv=False)
     if sv[0] <= 1e-12:  # all within a picometre
         raise MeasuredDataError(src, 0, f"all {pts.shape[0]} points are the same point: there is no circle to fit")
     if sv[1] <= 1e-9 * sv[0]:
-        raise MeasuredDataError(src, 0, f"all {pts.shape[0]} points lie on one straight line: there is no circle "
-                                "to fit")
+        raise MeasuredDataError(
+            src, 0, f"all {pts.shape[0]} points lie on one straight line: there is no circle to fit"
+        )
     return pts
 
 
@@ -182,7 +205,7 @@ def _split_params(data: str, pdelim: str, rdelim: str) -> list[str]:
 
 def _hollerith(field: str) -> str:
     m = re.match(r"\s*(\d+)H", field)
-    return field[m.end():m.end() + int(m.group(1))] if m else field.strip()
+    return field[m.end() : m.end() + int(m.group(1))] if m else field.strip()
 
 
 def _global_delimiters(gdata: str) -> tuple[str, str]:
@@ -241,20 +264,30 @@ def parse_iges(text: str, name: str = "<string>") -> IgesPoints:
             continue
         line = raw.rstrip("\r\n").ljust(80)
         if len(line) > 80 and line[80:].strip():
-            raise MeasuredDataError(name, n, f"line is longer than 80 columns ({len(line.rstrip())}): not a fixed-format IGES file")
+            raise MeasuredDataError(
+                name, n, f"line is longer than 80 columns ({len(line.rstrip())}): not a fixed-format IGES file"
+            )
         sec = line[72]
         if sec == "C" or sec == "B":
-            raise MeasuredDataError(name, n, f"{'compressed' if sec == 'C' else 'binary'} IGES is not supported; export fixed-format ASCII")
+            raise MeasuredDataError(
+                name, n, f"{'compressed' if sec == 'C' else 'binary'} IGES is not supported; export fixed-format ASCII"
+            )
         if sec not in sections:
             raise MeasuredDataError(name, n, f"column 73 must be S, G, D, P or T (the section), got {sec!r}")
         k = order.index(sec)
         if k < last:
-            raise MeasuredDataError(name, n, f"section {sec} after section {order[last]}: sections must come in the order S, G, D, P, T")
+            raise MeasuredDataError(
+                name, n, f"section {sec} after section {order[last]}: sections must come in the order S, G, D, P, T"
+            )
         last = k
         sections[sec].append((n, line))
     for sec in "GDP":
         if not sections[sec]:
-            raise MeasuredDataError(name, 0, f"no {dict(G='Global', D='Directory Entry', P='Parameter Data')[sec]} section: not an IGES file")
+            raise MeasuredDataError(
+                name,
+                0,
+                f"no {dict(G='Global', D='Directory Entry', P='Parameter Data')[sec]} section: not an IGES file",
+            )
 
     # Global section
     gdata = "".join(l[:72] for _, l in sections["G"])
@@ -299,23 +332,33 @@ def parse_iges(text: str, name: str = "<string>") -> IgesPoints:
         (n1, l1), (n2, l2) = d[i], d[i + 1]
 
         def field(l, k, n, what):
-            t = l[8 * k: 8 * k + 8].strip()
+            t = l[8 * k : 8 * k + 8].strip()
             if not t:
                 return 0
             try:
                 return int(t)
             except ValueError:
-                raise MeasuredDataError(name, n, f"Directory Entry {what} (columns {8 * k + 1}-{8 * k + 8}) must be an integer, got {t!r}") from None
+                raise MeasuredDataError(
+                    name, n, f"Directory Entry {what} (columns {8 * k + 1}-{8 * k + 8}) must be an integer, got {t!r}"
+                ) from None
 
         try:
             seq = int(l1[73:80])
         except ValueError:
-            raise MeasuredDataError(name, n1, f"columns 74-80 must hold the sequence number, got {l1[73:80]!r}") from None
+            raise MeasuredDataError(
+                name, n1, f"columns 74-80 must hold the sequence number, got {l1[73:80]!r}"
+            ) from None
         etype = field(l1, 0, n1, "entity type")
         if field(l2, 0, n2, "entity type") != etype:
             raise MeasuredDataError(name, n2, f"second Directory Entry line has another entity type than line {n1}")
-        entities[seq] = dict(type=etype, pd=field(l1, 1, n1, "parameter data pointer"), tm=field(l1, 6, n1, "transformation matrix pointer"),
-                             count=field(l2, 3, n2, "parameter line count"), form=field(l2, 4, n2, "form number"), line=n1)
+        entities[seq] = dict(
+            type=etype,
+            pd=field(l1, 1, n1, "parameter data pointer"),
+            tm=field(l1, 6, n1, "transformation matrix pointer"),
+            count=field(l2, 3, n2, "parameter line count"),
+            form=field(l2, 4, n2, "form number"),
+            line=n1,
+        )
 
     def params(de: int, ent: dict) -> tuple[list[str], int]:
         first = ent["pd"]
@@ -334,7 +377,9 @@ def parse_iges(text: str, name: str = "<string>") -> IgesPoints:
         except MeasuredDataError:
             t = None
         if t != ent["type"]:
-            raise MeasuredDataError(name, n0, f"parameter record starts with {f[0].strip()!r}, not the entity type {ent['type']} of D{de}")
+            raise MeasuredDataError(
+                name, n0, f"parameter record starts with {f[0].strip()!r}, not the entity type {ent['type']} of D{de}"
+            )
         return f, n0
 
     def transform(de: int, depth=0):
@@ -362,7 +407,9 @@ def parse_iges(text: str, name: str = "<string>") -> IgesPoints:
         f, n0 = params(de, ent)
         if len(f) < 4:
             raise MeasuredDataError(name, n0, f"point entity D{de} needs x, y, z, got {len(f) - 1} parameter(s)")
-        xyz = np.array([_iges_float(f[k], name, n0, f"point D{de} {'xyz'[k - 1]}") if f[k].strip() else 0.0 for k in (1, 2, 3)])
+        xyz = np.array(
+            [_iges_float(f[k], name, n0, f"point D{de} {'xyz'[k - 1]}") if f[k].strip() else 0.0 for k in (1, 2, 3)]
+        )
         if ent["tm"]:
             r, t = transform(ent["tm"])
             xyz = r @ xyz + t
@@ -422,12 +469,38 @@ def write_iges_points(path, pts_mm, *, units: str = "mm", z_mm: float = 0.0) -> 
     stamp = datetime.now(UTC).strftime("%Y%m%d.%H%M%S")
     fname = Path(path).name
     maxc = float(np.max(np.abs(p))) or 1.0
-    g = [_hstr(","), _hstr(";"), _hstr("cnc_analysis point cloud"), _hstr(fname), _hstr("cnc_analysis"),
-         _hstr("cnc_analysis.measured"), "32", "38", "6", "308", "15", _hstr("cnc_analysis point cloud"), "1.0",
-         str(flag), _hstr(uname), "1", "1.0", _hstr(stamp), "1.0E-6", f"{maxc:.6G}", _hstr("cnc_analysis"),
-         _hstr("cnc_contouring"), "11", "0", _hstr(stamp)]
+    g = [
+        _hstr(","),
+        _hstr(";"),
+        _hstr("cnc_analysis point cloud"),
+        _hstr(fname),
+        _hstr("cnc_analysis"),
+        _hstr("cnc_analysis.measured"),
+        "32",
+        "38",
+        "6",
+        "308",
+        "15",
+        _hstr("cnc_analysis point cloud"),
+        "1.0",
+        str(flag),
+        _hstr(uname),
+        "1",
+        "1.0",
+        _hstr(stamp),
+        "1.0E-6",
+        f"{maxc:.6G}",
+        _hstr("cnc_analysis"),
+        _hstr("cnc_contouring"),
+        "11",
+        "0",
+        _hstr(stamp),
+    ]
     g_lines = _pack([f + "," for f in g[:-1]] + [g[-1] + ";"], 72)
-    s_lines = [f"Point cloud: {len(p)} point entities (116), {uname}", "written by cnc_analysis.measured.write_iges_points"]
+    s_lines = [
+        f"Point cloud: {len(p)} point entities (116), {uname}",
+        "written by cnc_analysis.measured.write_iges_points",
+    ]
     d_lines, p_lines = [], []
     for i, (x, y, z) in enumerate(p):
         de = 2 * i + 1
@@ -490,7 +563,9 @@ def measured_circle_report(pts, nominal_diameter_mm: float, nominal_center_mm=(0
     d = float(nominal_diameter_mm)
     if not (math.isfinite(d) and d > 0):
         raise ValueError(f"nominal_diameter_mm must be > 0, got {nominal_diameter_mm!r}")
-    m = circle_metrics(np.asarray(pts, dtype=float), 0.5 * d * MM, (nominal_center_mm[0] * MM, nominal_center_mm[1] * MM))
+    m = circle_metrics(
+        np.asarray(pts, dtype=float), 0.5 * d * MM, (nominal_center_mm[0] * MM, nominal_center_mm[1] * MM)
+    )
     return MeasuredCircleReport(
         metrics=m,
         nominal_diameter_mm=d,
@@ -526,7 +601,7 @@ class RadialComparison:
 
     @property
     def rms_difference_m(self) -> float:
-        return float(np.sqrt(np.mean(self.difference_m ** 2)))
+        return float(np.sqrt(np.mean(self.difference_m**2)))
 
 
 def _simulated_circle_points(simulated):
@@ -539,7 +614,9 @@ def _simulated_circle_points(simulated):
     return pts, arc.radius
 
 
-def compare_radial(measured_pts, simulated, nominal_diameter_mm: float | None = None, n_bins: int = 360) -> RadialComparison:
+def compare_radial(
+    measured_pts, simulated, nominal_diameter_mm: float | None = None, n_bins: int = 360
+) -> RadialComparison:
     """Radial deviation of a measured cloud and a simulated run against angle.
 
     Parameters

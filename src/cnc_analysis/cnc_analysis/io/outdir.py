@@ -33,8 +33,9 @@ def check_out_dir(path, option: str = "--out") -> Path:
     p = Path(path)
     if p.exists() or p.is_symlink():
         kind = "directory" if p.is_dir() else "file"
-        raise ValueError(f"{option} {p}: a {kind} of that name already exists; not overwriting it "
-                         f"(choose another {option})")
+        raise ValueError(
+            f"{option} {p}: a {kind} of that name already exists; not overwriting it (choose another {option})"
+        )
     base = _nearest_existing(p.parent if str(p.parent) else Path("."))
     if not base.is_dir():
         raise ValueError(f"{option} {p}: {base} is a file, not a directory")
@@ -57,8 +58,9 @@ def make_new_dir(path, option: str = "--out") -> Path:
     try:
         p.mkdir(parents=True)
     except FileExistsError:
-        raise ValueError(f"{option} {p}: it was created meanwhile by another process; already exists, "
-                         "not overwriting it") from None
+        raise ValueError(
+            f"{option} {p}: it was created meanwhile by another process; already exists, not overwriting it"
+        ) from None
     except OSError as exc:
         raise ValueError(f"{option} {p}: cannot create it ({_why(exc)})") from None
     return p
@@ -74,6 +76,8 @@ def _why(exc: OSError) -> str:
 def write_failed(prog: str, exc: OSError, out: Path) -> int:
     """One line for a write error (a full disk): the file, the reason, what is kept."""
     kept = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file() and not p.name.startswith("."))
-    print(f"{prog}: error: {exc}; kept in {out}: {', '.join(kept) if kept else 'nothing'} "
-          "(each file complete)", file=sys.stderr)
+    print(
+        f"{prog}: error: {exc}; kept in {out}: {', '.join(kept) if kept else 'nothing'} (each file complete)",
+        file=sys.stderr,
+    )
     return exits.FAILED

@@ -98,7 +98,7 @@ def read_ini(path: Path, notes: list | None = None) -> tuple[dict, dict]:
         if not s or s[0] in "#;":
             continue
         if s.startswith("[") and "]" in s:
-            cur = s[1:s.index("]")].strip().upper()
+            cur = s[1 : s.index("]")].strip().upper()
             sections.setdefault(cur, {})
             continue
         if "=" not in s or cur is None:
@@ -121,7 +121,7 @@ def _with_includes(path: Path, text: str, notes: list, depth: int = 0) -> list:
     for n, raw in enumerate(text.splitlines(), start=1):
         s = raw.strip()
         if s.upper().startswith("#INCLUDE"):
-            name = s[len("#INCLUDE"):].strip()
+            name = s[len("#INCLUDE") :].strip()
             inc = Path(name).expanduser()
             inc = inc if inc.is_absolute() else path.parent / inc
             if not name or depth > 8 or not inc.is_file():
@@ -298,12 +298,19 @@ def import_linuxcnc(path: str | Path) -> Imported:
                     vals.append(v)
             if vals:
                 dest[ax.lower()] = min(vals) * m_per_unit
-    missing = [f"{k} of {ax.upper()}" for ax in ("x", "y") for k, d in (("MAX_VELOCITY", imp.vmax_m_s),
-                                                                       ("MAX_ACCELERATION", imp.amax_m_s2))
-               if ax not in d]
+    missing = [
+        f"{k} of {ax.upper()}"
+        for ax in ("x", "y")
+        for k, d in (("MAX_VELOCITY", imp.vmax_m_s), ("MAX_ACCELERATION", imp.amax_m_s2))
+        if ax not in d
+    ]
     if missing:
-        raise PresetImportError(path, None, "no X/Y axis limits: " + ", ".join(missing) + " not found in "
-                                "[AXIS_X]/[AXIS_Y] or the [JOINT_n] of [TRAJ]COORDINATES (an XY machine's INI)")
+        raise PresetImportError(
+            path,
+            None,
+            "no X/Y axis limits: " + ", ".join(missing) + " not found in "
+            "[AXIS_X]/[AXIS_Y] or the [JOINT_n] of [TRAJ]COORDINATES (an XY machine's INI)",
+        )
     vt = _ini_number(sections, lines, path, "TRAJ", "MAX_LINEAR_VELOCITY")
     if vt is None:
         vt = _ini_number(sections, lines, path, "TRAJ", "MAX_VELOCITY")
@@ -328,8 +335,9 @@ def import_linuxcnc(path: str | Path) -> Imported:
         if "FF2" in ffs:
             d["ff2_s"] = ffs["FF2"]  # seconds: kaff = FF2 / tau of the base drive (write_preset)
         if ffs.get("FF0", 0.0) != 0.0:
-            imp.notes.append(f"{ax.upper()}: FF0 = {ffs['FF0']:g} ignored (the drive model has no position "
-                             "feed-forward)")
+            imp.notes.append(
+                f"{ax.upper()}: FF0 = {ffs['FF0']:g} ignored (the drive model has no position feed-forward)"
+            )
         imp.drive[ax] = d
     return imp
 
@@ -385,13 +393,19 @@ def import_grbl(path: str | Path) -> Imported:
         vals[k], where[k] = float(v), n
     need = [k for k in (110, 111, 120, 121) if k not in vals]
     if need:
-        raise PresetImportError(path, None, "no XY limits: " + ", ".join(f"${k} ({GRBL_SETTINGS[k][0]})" for k in need)
-                                + " missing; give the whole output of $$")
+        raise PresetImportError(
+            path,
+            None,
+            "no XY limits: "
+            + ", ".join(f"${k} ({GRBL_SETTINGS[k][0]})" for k in need)
+            + " missing; give the whole output of $$",
+        )
 
     def pos(k):
         if not (math.isfinite(vals[k]) and vals[k] > 0):
-            raise PresetImportError(path, where[k], f"${k} ({GRBL_SETTINGS[k][0]}) must be > 0 "
-                                    f"[{GRBL_SETTINGS[k][1]}], got {vals[k]:g}")
+            raise PresetImportError(
+                path, where[k], f"${k} ({GRBL_SETTINGS[k][0]}) must be > 0 [{GRBL_SETTINGS[k][1]}], got {vals[k]:g}"
+            )
         return vals[k]
 
     imp = Imported(str(path), "grbl", name=path.stem)
@@ -406,8 +420,9 @@ def import_grbl(path: str | Path) -> Imported:
         if k in vals:
             imp.drive[ax] = {"steps_per_m": pos(k) * 1e3}
     if 12 in vals:
-        imp.notes.append(f"$12 arc tolerance {vals[12]:g} mm: the emulator's arcs are exact (--scheme grbl for "
-                         "grbl's chords)")
+        imp.notes.append(
+            f"$12 arc tolerance {vals[12]:g} mm: the emulator's arcs are exact (--scheme grbl for grbl's chords)"
+        )
     if 32 in vals:
         imp.notes.append(f"$32 laser mode {'on' if vals[32] else 'off'}")
     ignored = sorted(set(vals) - set(GRBL_SETTINGS))
@@ -433,13 +448,19 @@ def preset_document(imp: Imported, base: str = "linuxcnc") -> tuple[dict, list]:
             tau = bm.axis(ax).tau_s
             over["kaff"] = over.pop("ff2_s") / tau
             if over["kaff"]:
-                notes.append(f"{ax.upper()}: FF2 {over['kaff'] * tau:g} s over the drive's tau {tau * 1e3:.3g} ms "
-                             f"= kaff {over['kaff']:.4g}")
+                notes.append(
+                    f"{ax.upper()}: FF2 {over['kaff'] * tau:g} s over the drive's tau {tau * 1e3:.3g} ms "
+                    f"= kaff {over['kaff']:.4g}"
+                )
         if over.get("kaff", 0.0) > 2.0:
-            raise PresetImportError(imp.source, None, f"{ax.upper()}: the HAL file's FF2 = {over['kaff'] * bm.axis(ax).tau_s:g} s "
-                                    f"is {over['kaff']:.3g} times the base drive's velocity-loop tau "
-                                    f"({bm.axis(ax).tau_s * 1e3:.3g} ms; kaff at most 2): give a --base preset whose "
-                                    "drive matches this machine")
+            raise PresetImportError(
+                imp.source,
+                None,
+                f"{ax.upper()}: the HAL file's FF2 = {over['kaff'] * bm.axis(ax).tau_s:g} s "
+                f"is {over['kaff']:.3g} times the base drive's velocity-loop tau "
+                f"({bm.axis(ax).tau_s * 1e3:.3g} ms; kaff at most 2): give a --base preset whose "
+                "drive matches this machine",
+            )
         if "steps_per_m" in over:
             steps = over.pop("steps_per_m")
             over["ke_pulses_per_rad"] = d["kg_m_per_rad"] * steps
@@ -449,19 +470,26 @@ def preset_document(imp: Imported, base: str = "linuxcnc") -> tuple[dict, list]:
         try:
             DriveParams.from_mapping(d)
         except ValueError as exc:
-            raise PresetImportError(imp.source, None, f"{ax.upper()} drive from it and the base preset {base}: {exc}") \
-                from None
+            raise PresetImportError(
+                imp.source, None, f"{ax.upper()} drive from it and the base preset {base}: {exc}"
+            ) from None
         axes[ax] = d
     lim_base = bm.limits
-    limits: dict = {ax: {"vmax_m_s": float(imp.vmax_m_s[ax]), "amax_m_s2": float(imp.amax_m_s2[ax]), "jmax_m_s3": 0.0}
-                    for ax in ("x", "y")}
+    limits: dict = {
+        ax: {"vmax_m_s": float(imp.vmax_m_s[ax]), "amax_m_s2": float(imp.amax_m_s2[ax]), "jmax_m_s3": 0.0}
+        for ax in ("x", "y")
+    }
     limits["rapid_m_s"] = float(imp.rapid_m_s if imp.rapid_m_s is not None else min(imp.vmax_m_s.values()))
-    limits["path_tol_m"] = float(imp.path_tol_m if imp.path_tol_m is not None else
-                                 (lim_base.path_tol_m if lim_base else 5e-5))
+    limits["path_tol_m"] = float(
+        imp.path_tol_m if imp.path_tol_m is not None else (lim_base.path_tol_m if lim_base else 5e-5)
+    )
     limits["naive_tol_m"] = float(lim_base.naive_tol_m if lim_base else 0.0)
     fmax = max(imp.vmax_m_s.values()) if imp.fmax_m_s is None else min(imp.fmax_m_s, max(imp.vmax_m_s.values()))
-    machine = {"name": str(imp.name or Path(imp.source).stem), "fmax_mm_min": float(fmax * 60e3),
-               "linear_units": imp.linear_units}
+    machine = {
+        "name": str(imp.name or Path(imp.source).stem),
+        "fmax_mm_min": float(fmax * 60e3),
+        "linear_units": imp.linear_units,
+    }
     if imp.servo_period_s is not None:
         machine["servo_period_s"] = float(imp.servo_period_s)
     elif bm.servo_period_s is not None:
@@ -476,8 +504,10 @@ def preset_document(imp: Imported, base: str = "linuxcnc") -> tuple[dict, list]:
     for ax in ("x", "y"):
         vdrive = bm.axis(ax).vmax_m_s
         if imp.vmax_m_s[ax] > vdrive * (1 + 1e-9):
-            notes.append(f"{ax.upper()}: vmax {imp.vmax_m_s[ax] * 60e3:.6g} mm/min is above where the base drive's "
-                         f"DAC saturates ({vdrive * 60e3:.6g} mm/min)")
+            notes.append(
+                f"{ax.upper()}: vmax {imp.vmax_m_s[ax] * 60e3:.6g} mm/min is above where the base drive's "
+                f"DAC saturates ({vdrive * 60e3:.6g} mm/min)"
+            )
     body = {"machine": machine, "limits": limits, "x": axes["x"], "y": axes["y"]}
     return {"/**": {"ros__parameters": body}}, notes
 
@@ -487,8 +517,10 @@ def write_preset(imp: Imported, out: Path, base: str) -> list:
     import yaml  # lazy: PyYAML loads only when this is used
 
     doc, notes = preset_document(imp, base)
-    head = [f"# machine preset imported from {imp.source} ({'LinuxCNC INI' if imp.kind == 'linuxcnc' else 'grbl $$'})",
-            f"# by cnc-preset; the drives' servo parameters from the base preset {base!r}"]
+    head = [
+        f"# machine preset imported from {imp.source} ({'LinuxCNC INI' if imp.kind == 'linuxcnc' else 'grbl $$'})",
+        f"# by cnc-preset; the drives' servo parameters from the base preset {base!r}",
+    ]
     head += [f"# {n}" for n in notes]
     text = "\n".join(head) + "\n" + yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
     write_atomic(out, text, "preset")

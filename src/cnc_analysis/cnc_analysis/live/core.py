@@ -93,7 +93,8 @@ SAMPLE_SCHEMA = {
         "angle_deg": _num_or_null("circle programs: angle of the table around the centre [deg]; else null"),
         "arrival_late_ms": _num_or_null(
             "realtime mode: how much later than the earliest sample (relative to k Ts) this sample's setpoint "
-            "reached the analysis [ms]; null in lockstep"),
+            "reached the analysis [ms]; null in lockstep"
+        ),
     },
     "required": ["k", "t_s", "x", "y", "contour_error_um", "radial_deviation_um", "angle_deg", "arrival_late_ms"],
 }
@@ -104,17 +105,20 @@ DIAGNOSTICS_SCHEMA = {
     "type": "object",
     "properties": {
         "t_s": _num("machine time of the newest sample when they came [s]"),
-        "statuses": {"type": "array", "items": {
-            "type": "object",
-            "properties": {
-                "level": {"type": "integer", "description": "0 OK, 1 WARN, 2 ERROR, 3 STALE"},
-                "name": {"type": "string"},
-                "message": {"type": "string"},
-                "hardware_id": {"type": "string"},
-                "values": {"type": "object", "additionalProperties": {"type": "string"}},
+        "statuses": {
+            "type": "array",
+            "items": {
+                "type": "object",
+                "properties": {
+                    "level": {"type": "integer", "description": "0 OK, 1 WARN, 2 ERROR, 3 STALE"},
+                    "name": {"type": "string"},
+                    "message": {"type": "string"},
+                    "hardware_id": {"type": "string"},
+                    "values": {"type": "object", "additionalProperties": {"type": "string"}},
+                },
+                "required": ["level", "name", "message", "hardware_id", "values"],
             },
-            "required": ["level", "name", "message", "hardware_id", "values"],
-        }},
+        },
     },
     "required": ["t_s", "statuses"],
 }
@@ -130,13 +134,22 @@ SUMMARY_SCHEMA = {
         "gaps": {"type": "integer"},
         "contour_error_max_um": _num_or_null("largest |contour error| [um]"),
         "contour_error_rms_um": _num_or_null("RMS contour error [um]"),
-        "display_dropped_blocks": {"type": "integer",
-                                   "description": "blocks of samples the live view could not keep up with "
-                                                  "(never the bag's)"},
+        "display_dropped_blocks": {
+            "type": "integer",
+            "description": "blocks of samples the live view could not keep up with (never the bag's)",
+        },
         "summary": {"type": ["object", "null"], "description": "summary.json"},
     },
-    "required": ["interrupted", "n_samples", "complete_samples", "gaps", "contour_error_max_um",
-                 "contour_error_rms_um", "display_dropped_blocks", "summary"],
+    "required": [
+        "interrupted",
+        "n_samples",
+        "complete_samples",
+        "gaps",
+        "contour_error_max_um",
+        "contour_error_rms_um",
+        "display_dropped_blocks",
+        "summary",
+    ],
 }
 
 
@@ -159,22 +172,44 @@ def _points(xy) -> list[dict]:
 
 def line_primitive(xy, color: dict, thickness_px: float = 2.0, line_type: int = 0) -> dict:
     """A foxglove.LinePrimitive in the XY plane (0 strip, 2 list), thickness in screen pixels."""
-    return {"type": line_type, "pose": _POSE0, "thickness": thickness_px, "scale_invariant": True,
-            "points": _points(xy), "color": color, "colors": [], "indices": []}
+    return {
+        "type": line_type,
+        "pose": _POSE0,
+        "thickness": thickness_px,
+        "scale_invariant": True,
+        "points": _points(xy),
+        "color": color,
+        "colors": [],
+        "indices": [],
+    }
 
 
 def sphere_primitive(x: float, y: float, size_m: float, color: dict) -> dict:
-    return {"pose": {"position": {"x": float(x), "y": float(y), "z": 0.0}, "orientation": _POSE0["orientation"]},
-            "size": {"x": size_m, "y": size_m, "z": size_m}, "color": color}
+    return {
+        "pose": {"position": {"x": float(x), "y": float(y), "z": 0.0}, "orientation": _POSE0["orientation"]},
+        "size": {"x": size_m, "y": size_m, "z": size_m},
+        "color": color,
+    }
 
 
 def scene_entity(eid: str, t_ns: int, *, lines=(), spheres=(), metadata: dict | None = None) -> dict:
     """A foxglove.SceneEntity in frame :data:`FRAME_ID` that stays until replaced (lifetime 0)."""
-    return {"timestamp": _time(t_ns), "frame_id": FRAME_ID, "id": eid, "lifetime": {"sec": 0, "nsec": 0},
-            "frame_locked": False,
-            "metadata": [{"key": str(k), "value": str(v)} for k, v in (metadata or {}).items()],
-            "arrows": [], "cubes": [], "spheres": list(spheres), "cylinders": [], "lines": list(lines),
-            "triangles": [], "texts": [], "models": []}
+    return {
+        "timestamp": _time(t_ns),
+        "frame_id": FRAME_ID,
+        "id": eid,
+        "lifetime": {"sec": 0, "nsec": 0},
+        "frame_locked": False,
+        "metadata": [{"key": str(k), "value": str(v)} for k, v in (metadata or {}).items()],
+        "arrows": [],
+        "cubes": [],
+        "spheres": list(spheres),
+        "cylinders": [],
+        "lines": list(lines),
+        "triangles": [],
+        "texts": [],
+        "models": [],
+    }
 
 
 def scene_update(entities, deletions=()) -> dict:
@@ -209,12 +244,14 @@ def path_update(program, name: str = "") -> dict:
     lines = [line_primitive(cut, _color(0.6, 0.6, 0.6), 1.5, line_type=2)]
     if rapid.size:
         lines.append(line_primitive(rapid, _color(0.3, 0.5, 1.0, 0.6), 1.0, line_type=2))
-    return scene_update([scene_entity("program", 0, lines=lines,
-                                      metadata={"program": name, "segments": len(program.segments)})])
+    return scene_update(
+        [scene_entity("program", 0, lines=lines, metadata={"program": name, "segments": len(program.segments)})]
+    )
 
 
-def magnified_points(program, pts: np.ndarray, hint: np.ndarray, path_s: np.ndarray, lag_m: float,
-                     magnify: float) -> np.ndarray:
+def magnified_points(
+    program, pts: np.ndarray, hint: np.ndarray, path_s: np.ndarray, lag_m: float, magnify: float
+) -> np.ndarray:
     """``f + M (p - f)`` for each table point p (N, 2), f its foot on the
     nearest cutting segment; on a rapid (no segment) the point itself."""
 
@@ -268,18 +305,40 @@ def sample_messages(k0: int, ts_ns: int, sp, enc, table, dac, cur, ce, circle=No
     else:
         rad_um = ang = np.full(n, np.nan)
     late = np.full(n, np.nan) if late_ms is None else np.asarray(late_ms, float)
-    cols = [x.tolist() for x in (sp[:, 0], enc[:, 0], table[:, 0], fe_um[:, 0], dac[:, 0], cur[:, 0],
-                                 sp[:, 1], enc[:, 1], table[:, 1], fe_um[:, 1], dac[:, 1], cur[:, 1],
-                                 ce_um, rad_um, ang, late)]
+    cols = [
+        x.tolist()
+        for x in (
+            sp[:, 0],
+            enc[:, 0],
+            table[:, 0],
+            fe_um[:, 0],
+            dac[:, 0],
+            cur[:, 0],
+            sp[:, 1],
+            enc[:, 1],
+            table[:, 1],
+            fe_um[:, 1],
+            dac[:, 1],
+            cur[:, 1],
+            ce_um,
+            rad_um,
+            ang,
+            late,
+        )
+    ]
     out = []
     for i, row in enumerate(zip(*cols)):
         k = k0 + i
         ax = []
         for a, o in (("x", 0), ("y", 6)):
-            ax.append(f'"{a}":{{"setpoint_m":{_j(row[o])},"encoder_m":{_j(row[o + 1])},"table_m":{_j(row[o + 2])},'
-                      f'"following_error_um":{_j(row[o + 3])},"dac_v":{_j(row[o + 4])},"current_a":{_j(row[o + 5])}}}')
-        out.append(f'{{"k":{k},"t_s":{_j(k * ts_ns * 1e-9)},{ax[0]},{ax[1]},"contour_error_um":{_j(row[12])},'
-                   f'"radial_deviation_um":{_j(row[13])},"angle_deg":{_j(row[14])},"arrival_late_ms":{_j(row[15])}}}')
+            ax.append(
+                f'"{a}":{{"setpoint_m":{_j(row[o])},"encoder_m":{_j(row[o + 1])},"table_m":{_j(row[o + 2])},'
+                f'"following_error_um":{_j(row[o + 3])},"dac_v":{_j(row[o + 4])},"current_a":{_j(row[o + 5])}}}'
+            )
+        out.append(
+            f'{{"k":{k},"t_s":{_j(k * ts_ns * 1e-9)},{ax[0]},{ax[1]},"contour_error_um":{_j(row[12])},'
+            f'"radial_deviation_um":{_j(row[13])},"angle_deg":{_j(row[14])},"arrival_late_ms":{_j(row[15])}}}'
+        )
     return out
 
 
@@ -289,14 +348,23 @@ def scene_frame(k: int, ts_ns: int, setpoint, table, trail, trail_id: int) -> di
     last) as the new piece ``trail/<trail_id>`` of the magnified path."""
     t_ns = k * ts_ns
     meta = {"k": k}
-    ents = [scene_entity("table", t_ns, spheres=[sphere_primitive(table[0], table[1], 0.0008, _color(1.0, 0.5, 0.0))],
-                         metadata=meta),
-            scene_entity("setpoint", t_ns,
-                         spheres=[sphere_primitive(setpoint[0], setpoint[1], 0.0005, _color(0.1, 0.8, 0.2))],
-                         metadata=meta)]
+    ents = [
+        scene_entity(
+            "table", t_ns, spheres=[sphere_primitive(table[0], table[1], 0.0008, _color(1.0, 0.5, 0.0))], metadata=meta
+        ),
+        scene_entity(
+            "setpoint",
+            t_ns,
+            spheres=[sphere_primitive(setpoint[0], setpoint[1], 0.0005, _color(0.1, 0.8, 0.2))],
+            metadata=meta,
+        ),
+    ]
     if len(trail) >= 2:
-        ents.append(scene_entity(f"trail/{trail_id}", t_ns, lines=[line_primitive(trail, _color(1.0, 0.2, 0.2), 2.0)],
-                                 metadata=meta))
+        ents.append(
+            scene_entity(
+                f"trail/{trail_id}", t_ns, lines=[line_primitive(trail, _color(1.0, 0.2, 0.2), 2.0)], metadata=meta
+            )
+        )
     return scene_update(ents)
 
 
@@ -357,10 +425,16 @@ def summary_message(summary: dict | None, n: int, complete: int, dropped: int, i
     def um(v):
         return None if v is None or v != v else float(v) * 1e6
 
-    return {"interrupted": bool(interrupted), "n_samples": int(n), "complete_samples": int(complete),
-            "gaps": int(g.get("gaps", (summary or {}).get("gaps", 0)) or 0),
-            "contour_error_max_um": um(ce.get("max_abs_m")), "contour_error_rms_um": um(ce.get("rms_m")),
-            "display_dropped_blocks": int(dropped), "summary": summary}
+    return {
+        "interrupted": bool(interrupted),
+        "n_samples": int(n),
+        "complete_samples": int(complete),
+        "gaps": int(g.get("gaps", (summary or {}).get("gaps", 0)) or 0),
+        "contour_error_max_um": um(ce.get("max_abs_m")),
+        "contour_error_rms_um": um(ce.get("rms_m")),
+        "display_dropped_blocks": int(dropped),
+        "summary": summary,
+    }
 
 
 def diagnostics_message(t_ns: int, statuses) -> dict:
@@ -370,6 +444,13 @@ def diagnostics_message(t_ns: int, statuses) -> dict:
     for st in statuses:
         lvl = st.level
         lvl = int.from_bytes(lvl, "little") if isinstance(lvl, (bytes, bytearray)) else int(lvl)
-        out.append({"level": lvl, "name": str(st.name), "message": str(st.message), "hardware_id": str(st.hardware_id),
-                    "values": {str(kv.key): str(kv.value) for kv in st.values}})
+        out.append(
+            {
+                "level": lvl,
+                "name": str(st.name),
+                "message": str(st.message),
+                "hardware_id": str(st.hardware_id),
+                "values": {str(kv.key): str(kv.value) for kv in st.values},
+            }
+        )
     return {"t_s": int(t_ns) * 1e-9, "statuses": out}

@@ -14,8 +14,9 @@ from cnc_analysis.metrics.contour import contour_error, lag_window_m
 BLOCK = 64  # samples per block, as the analysis node's contour error blocks
 
 
-def play(result, summary: dict, port: int, wait_s: float, magnify: float, log=print, speed: float = 1.0,
-         namespace: str = "/") -> int:
+def play(
+    result, summary: dict, port: int, wait_s: float, magnify: float, log=print, speed: float = 1.0, namespace: str = "/"
+) -> int:
     """Serve ``result`` (a :class:`SimResult` of a bag) live; returns the
     number of samples played."""
     from cnc_analysis.live.server import LiveView  # lazy: foxglove-sdk loads only with --live
@@ -25,15 +26,24 @@ def play(result, summary: dict, port: int, wait_s: float, magnify: float, log=pr
         program, ts_ns, n = result.program, int(result.ts_ns), int(result.k.size)
         segment = np.asarray(result.segment)
         path_s = result.path_s if result.path_s is not None else np.zeros(n)
-        view.set_run(program, ts_ns, segment, path_s, getattr(getattr(result, "spec", None), "program", None)
-                     and result.spec.program.name or "")
+        view.set_run(
+            program,
+            ts_ns,
+            segment,
+            path_s,
+            getattr(getattr(result, "spec", None), "program", None) and result.spec.program.name or "",
+        )
         lag = lag_window_m(result.machine, program)
         view.set_lag(lag)
         x, y = result.x, result.y
         table = np.column_stack([x.load_m, y.load_m])
         ce = contour_error(program, table, segment, path_s=result.path_s, lag_m=lag)
-        cols = {"sp": np.column_stack([x.cmd_m, y.cmd_m]), "enc": np.column_stack([x.enc_m, y.enc_m]),
-                "dac": np.column_stack([x.dac_v, y.dac_v]), "cur": np.column_stack([x.current_a, y.current_a])}
+        cols = {
+            "sp": np.column_stack([x.cmd_m, y.cmd_m]),
+            "enc": np.column_stack([x.enc_m, y.enc_m]),
+            "dac": np.column_stack([x.dac_v, y.dac_v]),
+            "cur": np.column_stack([x.current_a, y.current_a]),
+        }
         t_end = time.monotonic() + view.wait_s
         while not view.ready() and time.monotonic() < t_end:
             time.sleep(0.05)
@@ -43,8 +53,16 @@ def play(result, summary: dict, port: int, wait_s: float, magnify: float, log=pr
             delay = t0 + (hi - 1) * ts_ns * 1e-9 / speed - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
-            view.push(lo, cols["sp"][lo:hi], cols["enc"][lo:hi], table[lo:hi], cols["dac"][lo:hi],
-                      cols["cur"][lo:hi], ce[lo:hi], last=hi == n)
+            view.push(
+                lo,
+                cols["sp"][lo:hi],
+                cols["enc"][lo:hi],
+                table[lo:hi],
+                cols["dac"][lo:hi],
+                cols["cur"][lo:hi],
+                ce[lo:hi],
+                last=hi == n,
+            )
         view.finish(summary, n, n, False)
         return n
     finally:

@@ -48,8 +48,10 @@ def check_port(port: int, host: str = "127.0.0.1", option: str = "--live") -> in
         s.bind((host, port))
         return s.getsockname()[1]
     except OSError as exc:
-        raise ValueError(f"{option}: cannot listen on {host}:{port} ({exc.strerror or exc}); "
-                         "is another live view or program using that port? (--live 0 picks a free one)") from None
+        raise ValueError(
+            f"{option}: cannot listen on {host}:{port} ({exc.strerror or exc}); "
+            "is another live view or program using that port? (--live 0 picks a free one)"
+        ) from None
     finally:
         s.close()
 
@@ -70,8 +72,15 @@ class _Listener:
 class LiveView:
     """The WebSocket server and its channels for one run (see the module docstring)."""
 
-    def __init__(self, port: int, namespace: str = "/", wait_s: float = 0.0, magnify: float = core.DEFAULT_MAGNIFY,
-                 host: str = "127.0.0.1", log=print):
+    def __init__(
+        self,
+        port: int,
+        namespace: str = "/",
+        wait_s: float = 0.0,
+        magnify: float = core.DEFAULT_MAGNIFY,
+        host: str = "127.0.0.1",
+        log=print,
+    ):
         import foxglove  # only with --live
 
         if not magnify > 0:
@@ -84,16 +93,24 @@ class LiveView:
         ch = lambda name, schema: foxglove.Channel(self.topics[name], schema=schema, context=self.ctx)  # noqa: E731
         with open(_schema_path("SceneUpdate")) as f:
             scene_schema = json.load(f)
-        self.ch = {"path": ch("path", scene_schema), "scene": ch("scene", scene_schema),
-                   "samples": ch("samples", core.SAMPLE_SCHEMA),
-                   "diagnostics": ch("diagnostics", core.DIAGNOSTICS_SCHEMA),
-                   "summary": ch("summary", core.SUMMARY_SCHEMA)}
+        self.ch = {
+            "path": ch("path", scene_schema),
+            "scene": ch("scene", scene_schema),
+            "samples": ch("samples", core.SAMPLE_SCHEMA),
+            "diagnostics": ch("diagnostics", core.DIAGNOSTICS_SCHEMA),
+            "summary": ch("summary", core.SUMMARY_SCHEMA),
+        }
         self._sub_event = threading.Event()  # a client subscribed to the samples
         self._path_due = threading.Event()
         try:
-            self.server = foxglove.start_server(name="cnc live view", host=host, port=int(port), context=self.ctx,
-                                                server_listener=_Listener(self),  # type: ignore[arg-type]
-                                                message_backlog_size=BACKLOG)
+            self.server = foxglove.start_server(
+                name="cnc live view",
+                host=host,
+                port=int(port),
+                context=self.ctx,
+                server_listener=_Listener(self),  # type: ignore[arg-type]
+                message_backlog_size=BACKLOG,
+            )
         except Exception as exc:  # noqa: BLE001 - the SDK raises its own error types
             raise ValueError(f"live view: cannot listen on {host}:{port}: {exc}") from None
         self.port = self.server.port
@@ -132,15 +149,27 @@ class LiveView:
             return True
         if self.t_wait0 is None:
             self.t_wait0 = time.monotonic()
-            self.log(f"live view: holding the run up to {self.wait_s:g} s for a client to subscribe to "
-                     f"{self.topics['samples']}")
+            self.log(
+                f"live view: holding the run up to {self.wait_s:g} s for a client to subscribe to "
+                f"{self.topics['samples']}"
+            )
         return time.monotonic() - self.t_wait0 >= self.wait_s
 
     def push(self, lo: int, sp, enc, table, dac, cur, ce, last: bool = False, late_ms=None) -> None:
         """Samples lo .. lo + n - 1 (columns as :func:`core.sample_messages`);
         copied here, never waited for."""
-        item = ("block", lo, np.array(sp), np.array(enc), np.array(table), np.array(dac), np.array(cur),
-                np.array(ce), last, None if late_ms is None else np.array(late_ms))
+        item = (
+            "block",
+            lo,
+            np.array(sp),
+            np.array(enc),
+            np.array(table),
+            np.array(dac),
+            np.array(cur),
+            np.array(ce),
+            last,
+            None if late_ms is None else np.array(late_ms),
+        )
         try:
             self.q.put_nowait(item)
         except queue.Full:
@@ -210,8 +239,10 @@ class LiveView:
                         self.ch["diagnostics"].log(_dumps(item[1]), log_time=self.last_t_ns)
                 elif kind == "summary":
                     _, summary, n, complete, interrupted = item
-                    self.ch["summary"].log(_dumps(core.summary_message(summary, n, complete, self.dropped, interrupted)),
-                                           log_time=self.last_t_ns)
+                    self.ch["summary"].log(
+                        _dumps(core.summary_message(summary, n, complete, self.dropped, interrupted)),
+                        log_time=self.last_t_ns,
+                    )
             except Exception as exc:  # noqa: BLE001 - the display must never end the run
                 self.log(f"live view: {type(exc).__name__}: {exc}")
 
@@ -234,16 +265,16 @@ class LiveView:
             # the trail piece: from the previous frame's sample (if in this block, else its point) to this one
             prev = self.last_frame_k if self.last_frame_k is not None and self.last_frame_k >= lo else lo
             idx = core.trail_indices(prev, k)
-            trail = core.magnified_points(program, table[idx - lo], segment[idx], path_s[idx], self.lag_m,
-                                          self.magnify)
+            trail = core.magnified_points(program, table[idx - lo], segment[idx], path_s[idx], self.lag_m, self.magnify)
             if (self.last_frame_k is None or self.last_frame_k < lo) and self._prev_point is not None:
                 trail = np.vstack([self._prev_point[None, :], trail])
             self._prev_point = trail[-1].copy()
             self.last_frame_k = k
             self.trail_id += 1
             i = k - lo
-            self.ch["scene"].log(_dumps(core.scene_frame(k, ts_ns, sp[i], table[i], trail, self.trail_id)),
-                                 log_time=k * ts_ns)
+            self.ch["scene"].log(
+                _dumps(core.scene_frame(k, ts_ns, sp[i], table[i], trail, self.trail_id)), log_time=k * ts_ns
+            )
 
     _prev_point: np.ndarray | None = None
 

@@ -23,8 +23,14 @@ if TYPE_CHECKING:  # for the annotation only: the machine module imports nothing
     from cnc_analysis.model.machine import Machine
 
 
-def contour_error(program: Program, pts: np.ndarray, segment_hint: np.ndarray | None = None, window: int = 2,
-                  path_s: np.ndarray | None = None, lag_m: float | None = None) -> np.ndarray:
+def contour_error(
+    program: Program,
+    pts: np.ndarray,
+    segment_hint: np.ndarray | None = None,
+    window: int = 2,
+    path_s: np.ndarray | None = None,
+    lag_m: float | None = None,
+) -> np.ndarray:
     """Signed distance of each point to the nearest cutting segment.
 
     Parameters
@@ -45,8 +51,14 @@ def contour_error(program: Program, pts: np.ndarray, segment_hint: np.ndarray | 
     return nearest_segment(program, pts, segment_hint, window, path_s, lag_m)[1]
 
 
-def nearest_segment(program: Program, pts: np.ndarray, segment_hint: np.ndarray | None = None, window: int = 2,
-                    path_s: np.ndarray | None = None, lag_m: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+def nearest_segment(
+    program: Program,
+    pts: np.ndarray,
+    segment_hint: np.ndarray | None = None,
+    window: int = 2,
+    path_s: np.ndarray | None = None,
+    lag_m: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """``(which, e)``: for each point (N, 2) the cutting segment it is nearest
     to (-1 where none) and its signed distance ``e`` [m] to it (NaN where none);
     the one rule for the contour error and the plots' path position.
@@ -65,7 +77,6 @@ def nearest_segment(program: Program, pts: np.ndarray, segment_hint: np.ndarray 
     """
     pts = np.asarray(pts, dtype=float)
     if segment_hint is not None:  # O(samples + segments): see path_table
-
         t = path_table(program)
         hint = np.asarray(segment_hint, dtype=np.int64)
         if path_s is not None and lag_m is not None:
@@ -126,6 +137,10 @@ def run_contour_error(result) -> np.ndarray:
     """Signed contour error [m] of a run's table positions against its
     programmed path (a :class:`~cnc_analysis.model.result.SimResult`),
     segment chosen by the commanded path position within the lag window."""
-    return contour_error(result.program, result.actual_xy, result.segment, path_s=result.path_s,
-                         lag_m=lag_window_m(result.machine, result.program))
-
+    return contour_error(
+        result.program,
+        result.actual_xy,
+        result.segment,
+        path_s=result.path_s,
+        lag_m=lag_window_m(result.machine, result.program),
+    )

@@ -49,15 +49,20 @@ def _laser_state(program):
     without any S > 0 under M3/M4 the power is relative (1)."""
     segs = program.segments
     lasered = any(getattr(s, "laser_mode", "off") in ("M3", "M4") for s in segs)
-    mode = np.array([getattr(s, "laser_mode", "off") if lasered else ("off" if getattr(s, "rapid", False) else "M3")
-                     for s in segs])
+    mode = np.array(
+        [getattr(s, "laser_mode", "off") if lasered else ("off" if getattr(s, "rapid", False) else "M3") for s in segs]
+    )
     s_word = np.array([float(getattr(s, "power", 0.0)) for s in segs])
     powered = bool(np.any(s_word[np.isin(mode, ("M3", "M4"))] > 0))
     if not powered:
         s_word = np.ones(len(segs))
-    src = ("program S words, M3/M4" if powered else
-           "M3/M4 of the program at relative power 1 (no S word)" if lasered else
-           "no M3/M4 in the program: constant relative power 1 on cuts")
+    src = (
+        "program S words, M3/M4"
+        if powered
+        else "M3/M4 of the program at relative power 1 (no S word)"
+        if lasered
+        else "no M3/M4 in the program: constant relative power 1 on cuts"
+    )
     return mode, s_word, src
 
 
@@ -74,8 +79,9 @@ def laser_power(program, segment: np.ndarray, speed_m_s: np.ndarray) -> tuple[np
     return p, src
 
 
-def energy_per_mm(path_s: np.ndarray, power: np.ndarray, ts_s: float, step_m: np.ndarray,
-                  bin_m: float = 5e-4) -> tuple[np.ndarray, np.ndarray]:
+def energy_per_mm(
+    path_s: np.ndarray, power: np.ndarray, ts_s: float, step_m: np.ndarray, bin_m: float = 5e-4
+) -> tuple[np.ndarray, np.ndarray]:
     """``(bin centres [m], energy per metre [power-units s / m])`` along the
     programmed path; bins with no motion are NaN."""
     if path_s.size == 0:
@@ -132,16 +138,23 @@ def corners(result, planned_speed: np.ndarray) -> list[Corner]:
         turn = math.degrees(math.atan2(abs(t1[0] * t2[1] - t1[1] * t2[0]), float(t1 @ t2)))
         if turn < CORNER_MIN_DEG:
             continue
-        near = np.sort(order[lo[i]:hi[i + 1]])  # the samples on block i or i + 1, in sample order
+        near = np.sort(order[lo[i] : hi[i + 1]])  # the samples on block i or i + 1, in sample order
         if near.size == 0:
             continue
         v = np.asarray(a.end)
         dc = np.hypot(*(cmd[near] - v).T)
         k = int(np.argmin(dc))
-        out.append(Corner(
-            int(getattr(b, "line_no", 0)), i + 1, (float(v[0]), float(v[1])), turn,
-            float(dc[k]), float(np.min(np.hypot(*(act[near] - v).T))), float(planned_speed[near][k]),
-        ))
+        out.append(
+            Corner(
+                int(getattr(b, "line_no", 0)),
+                i + 1,
+                (float(v[0]), float(v[1])),
+                turn,
+                float(dc[k]),
+                float(np.min(np.hypot(*(act[near] - v).T))),
+                float(planned_speed[near][k]),
+            )
+        )
     return out
 
 
@@ -159,12 +172,15 @@ def motion_figures(result, bin_m: float = 5e-4) -> dict:
     seg = result.segment[:n]
     programmed = np.array([s.feed_m_s for s in segs])[seg]
     acc = np.abs(np.diff(vel, axis=0)) / ts
-    jerk = np.abs(np.diff(vel, 2, axis=0)) / ts ** 2
+    jerk = np.abs(np.diff(vel, 2, axis=0)) / ts**2
     lim = getattr(result.machine, "limits", None)
     use = {}
     for i, ax in enumerate("xy"):
-        u = {"v_peak_m_s": float(np.max(np.abs(vel[:, i]))), "a_peak_m_s2": float(acc[:, i].max(initial=0.0)),
-             "j_peak_m_s3": float(jerk[:, i].max(initial=0.0))}
+        u = {
+            "v_peak_m_s": float(np.max(np.abs(vel[:, i]))),
+            "a_peak_m_s2": float(acc[:, i].max(initial=0.0)),
+            "j_peak_m_s3": float(jerk[:, i].max(initial=0.0)),
+        }
         if lim is not None:
             u["vmax_m_s"] = lim.vmax_m_s[i]
             u["amax_m_s2"] = lim.amax_m_s2[i]
@@ -195,7 +211,14 @@ def motion_figures(result, bin_m: float = 5e-4) -> dict:
         "feed": {"programmed_m_s": programmed, "planned_m_s": planned, "achieved_m_s": achieved, "path_s_m": path_s},
         "limit_use": use,
         "corners": corners(result, planned),
-        "energy": {"bin_centres_m": centres, "per_m": epm, "ratio_to_nominal": ratio, "nominal_per_m": nominal_epm,
-                   "worst_ratio": None if k is None else float(ratio[k]), "worst_line": worst_line,
-                   "worst_path_s_m": None if k is None else float(centres[k]), "source": power_src},
+        "energy": {
+            "bin_centres_m": centres,
+            "per_m": epm,
+            "ratio_to_nominal": ratio,
+            "nominal_per_m": nominal_epm,
+            "worst_ratio": None if k is None else float(ratio[k]),
+            "worst_line": worst_line,
+            "worst_path_s_m": None if k is None else float(centres[k]),
+            "source": power_src,
+        },
     }

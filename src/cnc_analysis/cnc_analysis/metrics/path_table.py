@@ -82,9 +82,28 @@ def _build(program: Program) -> PathTable:
     factor = np.where(arc, out_sign * g.sg, out_sign)
     s1 = np.cumsum(g.length)
     s0 = s1 - g.length
-    return PathTable(cut=~g.rapid, s0=s0, s1=s1, arc=arc, full=full, sx=g.sx, sy=g.sy, ex=g.ex, ey=g.ey,
-                     dx=g.dx, dy=g.dy, length=np.where(line, g.length, nan), cx=g.cx, cy=g.cy, r=g.r, a0=g.a0,
-                     ds=g.sg, sweep=np.abs(g.sweep), factor=factor, s0_sorted=np.maximum.accumulate(s0))
+    return PathTable(
+        cut=~g.rapid,
+        s0=s0,
+        s1=s1,
+        arc=arc,
+        full=full,
+        sx=g.sx,
+        sy=g.sy,
+        ex=g.ex,
+        ey=g.ey,
+        dx=g.dx,
+        dy=g.dy,
+        length=np.where(line, g.length, nan),
+        cx=g.cx,
+        cy=g.cy,
+        r=g.r,
+        a0=g.a0,
+        ds=g.sg,
+        sweep=np.abs(g.sweep),
+        factor=factor,
+        s0_sorted=np.maximum.accumulate(s0),
+    )
 
 
 def pair_distances(t: PathTable, pts: np.ndarray, pj: np.ndarray, pi: np.ndarray) -> np.ndarray:
@@ -115,8 +134,9 @@ def pair_distances(t: PathTable, pts: np.ndarray, pj: np.ndarray, pi: np.ndarray
     return d * t.factor[pi]
 
 
-def nearest(t: PathTable, pts: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-            hint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def nearest(
+    t: PathTable, pts: np.ndarray, lo: np.ndarray, hi: np.ndarray, hint: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """``(which, e)``: per sample j, the nearest cutting segment among
     ``[lo_j, hi_j)`` and ``hint_j`` (the first in program order on a tie) and
     the signed distance to it; -1 and NaN where the sample's own segment is a

@@ -67,7 +67,9 @@ def mismatch_ellipse_m(feed_m_s: float, ks_x: float, ks_y: float) -> float:
     return 0.5 * feed_m_s * abs(1.0 / ks_x - 1.0 / ks_y)
 
 
-def steady_circle(px: DriveParams, py: DriveParams, ts_ns: int, radius_m: float, feed_m_s: float, ccw: bool = True, n: int = 3600):
+def steady_circle(
+    px: DriveParams, py: DriveParams, ts_ns: int, radius_m: float, feed_m_s: float, ccw: bool = True, n: int = 3600
+):
     """The steady-state actual circle (n, 2) from each axis' ``G``: the exact
     linear prediction, including mismatch of gains and of dynamics."""
     w = feed_m_s / radius_m

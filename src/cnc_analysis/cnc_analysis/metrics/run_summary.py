@@ -137,8 +137,12 @@ class SamplingSummary:
         return self.options.get("planner")
 
     def to_dict(self) -> dict:
-        return {"ts_ns": self.ts_ns, **_plain(self.options), "n_samples": self.n_samples,
-                "n_program_samples": self.n_program_samples}
+        return {
+            "ts_ns": self.ts_ns,
+            **_plain(self.options),
+            "n_samples": self.n_samples,
+            "n_program_samples": self.n_program_samples,
+        }
 
     @classmethod
     def from_dict(cls, d: Mapping) -> SamplingSummary:
@@ -244,18 +248,31 @@ class CircleSummary:
     hysteresis_m: float | None = None
 
     def to_dict(self) -> dict:
-        d = {**self.metrics.to_dict(), "direction": self.direction, "feed_m_s": self.feed_m_s,
-             "omega_rad_s": self.omega_rad_s, "transient_skipped_s": self.transient_skipped_s,
-             "radius_loss_m": self.radius_loss_m, "predicted": self.predicted.to_dict()}
+        d = {
+            **self.metrics.to_dict(),
+            "direction": self.direction,
+            "feed_m_s": self.feed_m_s,
+            "omega_rad_s": self.omega_rad_s,
+            "transient_skipped_s": self.transient_skipped_s,
+            "radius_loss_m": self.radius_loss_m,
+            "predicted": self.predicted.to_dict(),
+        }
         if self.hysteresis_m is not None:
             d["hysteresis_m"] = self.hysteresis_m
         return d
 
     @classmethod
     def from_dict(cls, d: Mapping) -> CircleSummary:
-        return cls(CircleMetrics(**_fields(CircleMetrics, d)), d["direction"], d["feed_m_s"], d["omega_rad_s"],
-                   d["transient_skipped_s"], d["radius_loss_m"], CirclePrediction.from_dict(d["predicted"]),
-                   d.get("hysteresis_m"))
+        return cls(
+            CircleMetrics(**_fields(CircleMetrics, d)),
+            d["direction"],
+            d["feed_m_s"],
+            d["omega_rad_s"],
+            d["transient_skipped_s"],
+            d["radius_loss_m"],
+            CirclePrediction.from_dict(d["predicted"]),
+            d.get("hysteresis_m"),
+        )
 
 
 # ----------------------------------------------------------------- graph run
@@ -314,12 +331,24 @@ class LatencyReport:
         """The report's JSON, keys sorted at every level: the order of the
         topic contract's JSON, in which the interpolator's program-end
         message brings the report to the analysis (live and from the bag)."""
-        d = {"samples": self.samples, "late_samples": self.late_samples, "late_fraction": self.late_fraction,
-             "late_after_s": self.late_after_s, "ts_s": self.ts_s}
+        d = {
+            "samples": self.samples,
+            "late_samples": self.late_samples,
+            "late_fraction": self.late_fraction,
+            "late_after_s": self.late_after_s,
+            "ts_s": self.ts_s,
+        }
         if self.samples:
-            d.update(p50_s=self.p50_s, p99_s=self.p99_s, p99_9_s=self.p99_9_s, max_s=self.max_s, min_s=self.min_s,
-                     mean_s=self.mean_s, histogram=self.histogram.to_dict() if self.histogram else None,
-                     worst_overruns=[w.to_dict() for w in self.worst_overruns])
+            d.update(
+                p50_s=self.p50_s,
+                p99_s=self.p99_s,
+                p99_9_s=self.p99_9_s,
+                max_s=self.max_s,
+                min_s=self.min_s,
+                mean_s=self.mean_s,
+                histogram=self.histogram.to_dict() if self.histogram else None,
+                worst_overruns=[w.to_dict() for w in self.worst_overruns],
+            )
         return _sorted({**d, **_plain(self.extra)})
 
     @classmethod
@@ -329,8 +358,9 @@ class LatencyReport:
         vals = _fields(cls, d)
         vals["extra"] = {k: v for k, v in d.items() if k not in vals}
         h = d.get("histogram")
-        vals["histogram"] = None if h is None else LatencyHistogram(h["bin_s"], tuple(h["counts"]), h.get("over", 0),
-                                                                    h.get("under", 0))
+        vals["histogram"] = (
+            None if h is None else LatencyHistogram(h["bin_s"], tuple(h["counts"]), h.get("over", 0), h.get("under", 0))
+        )
         vals["worst_overruns"] = tuple(Overrun.from_dict(w) for w in d.get("worst_overruns") or ())
         return cls(**vals)
 
@@ -382,10 +412,16 @@ class GraphSummary:
     def to_dict(self) -> dict:
         """The top-level entries of ``summary.json`` (``graph``, ``gaps``, ...)."""
         d = {
-            "graph": {"received": dict(self.received), "missing": dict(self.missing),
-                      "duplicates": dict(self.duplicates), "out_of_range": self.out_of_range,
-                      "complete_samples": self.complete_samples, "program_end": _plain(self.program_end),
-                      "bag": self.bag, "run_id": self.run_id},
+            "graph": {
+                "received": dict(self.received),
+                "missing": dict(self.missing),
+                "duplicates": dict(self.duplicates),
+                "out_of_range": self.out_of_range,
+                "complete_samples": self.complete_samples,
+                "program_end": _plain(self.program_end),
+                "bag": self.bag,
+                "run_id": self.run_id,
+            },
             "gaps": self.gaps,
             "received": self.received_samples,
             "latency": None if self.latency is None else self.latency.to_dict(),
@@ -399,10 +435,21 @@ class GraphSummary:
     def from_dict(cls, d: Mapping) -> GraphSummary:
         """From the top-level entries of a summary dict (``d["graph"]`` present)."""
         g = d["graph"]
-        return cls(g.get("received", {}), g.get("missing", {}), g.get("duplicates", {}), g.get("out_of_range", 0),
-                   g.get("complete_samples", d.get("received", 0)), g.get("program_end"), g.get("bag", ""),
-                   g.get("run_id", ""), d.get("gaps", 0), d.get("received", 0), LatencyReport.from_dict(d.get("latency")),
-                   bool(d.get("interrupted", False)), StallReport.from_dict(d.get("stalled")))
+        return cls(
+            g.get("received", {}),
+            g.get("missing", {}),
+            g.get("duplicates", {}),
+            g.get("out_of_range", 0),
+            g.get("complete_samples", d.get("received", 0)),
+            g.get("program_end"),
+            g.get("bag", ""),
+            g.get("run_id", ""),
+            d.get("gaps", 0),
+            d.get("received", 0),
+            LatencyReport.from_dict(d.get("latency")),
+            bool(d.get("interrupted", False)),
+            StallReport.from_dict(d.get("stalled")),
+        )
 
 
 GRAPH_KEYS = ("graph", "gaps", "received", "latency", "interrupted", "stalled")
@@ -480,8 +527,19 @@ class RunSummary:
     @classmethod
     def from_dict(cls, d: Mapping) -> RunSummary:
         """Read a ``summary.json`` dict back (module docstring)."""
-        known = {"summary_version", "program", "sampling", "machine", "axes", "contour_error", "circle",
-                 "circle_pair", "cross_coupling", "run_spec", *GRAPH_KEYS}
+        known = {
+            "summary_version",
+            "program",
+            "sampling",
+            "machine",
+            "axes",
+            "contour_error",
+            "circle",
+            "circle_pair",
+            "cross_coupling",
+            "run_spec",
+            *GRAPH_KEYS,
+        }
         try:
             axes = d["axes"]
             pair = d.get("circle_pair")
@@ -489,12 +547,15 @@ class RunSummary:
                 program=ProgramSummary.from_dict(d.get("program") or {}),
                 sampling=SamplingSummary.from_dict(d["sampling"]),
                 machine=MachineRef.from_dict(d.get("machine") or {}),
-                x=AxisSummary.from_dict(axes["x"]), y=AxisSummary.from_dict(axes["y"]),
+                x=AxisSummary.from_dict(axes["x"]),
+                y=AxisSummary.from_dict(axes["y"]),
                 contour_error=ContourErrorSummary.from_dict(d["contour_error"]),
                 circle=CircleSummary.from_dict(d["circle"]) if d.get("circle") else None,
-                circle_pair=None if pair is None else
-                {k: CircleMetrics(**_fields(CircleMetrics, v)) for k, v in pair.items()},
-                cross_coupling=d.get("cross_coupling"), run_spec=d.get("run_spec"),
+                circle_pair=None
+                if pair is None
+                else {k: CircleMetrics(**_fields(CircleMetrics, v)) for k, v in pair.items()},
+                cross_coupling=d.get("cross_coupling"),
+                run_spec=d.get("run_spec"),
                 graph=GraphSummary.from_dict(d) if d.get("graph") is not None else None,
                 extra={k: v for k, v in d.items() if k not in known},
                 summary_version=d.get("summary_version", SUMMARY_VERSION),

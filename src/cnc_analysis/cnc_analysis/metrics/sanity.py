@@ -24,12 +24,17 @@ MAX_RADIUS_MISMATCH = 0.1
 
 def fault_problem(result) -> str | None:
     """The axes whose drive faulted (following error over ``ferror_limit_m``), with the sample."""
-    bad = [f"{ax.upper()} at sample {result.axis(ax).fault_sample}" for ax in ("x", "y")
-           if result.axis(ax).fault_sample is not None]
+    bad = [
+        f"{ax.upper()} at sample {result.axis(ax).fault_sample}"
+        for ax in ("x", "y")
+        if result.axis(ax).fault_sample is not None
+    ]
     if not bad:
         return None
-    return (f"the drive faulted (following error over its limit) on {', '.join(bad)}: the figures after it are "
-            "not the machine's contouring")
+    return (
+        f"the drive faulted (following error over its limit) on {', '.join(bad)}: the figures after it are "
+        "not the machine's contouring"
+    )
 
 
 def motion_problem(result) -> str | None:
@@ -45,11 +50,15 @@ def motion_problem(result) -> str | None:
     length = float(result.program.length)
     blu = min(result.machine.blu_m)
     if length <= blu:
-        return (f"the program's path is {length * 1e3:.3g} mm long, not more than one BLU "
-                f"({blu * 1e6:.3g} um): nothing can move")
+        return (
+            f"the program's path is {length * 1e3:.3g} mm long, not more than one BLU "
+            f"({blu * 1e6:.3g} um): nothing can move"
+        )
     if travel < 0.5 * length:
-        return (f"the setpoints travel {travel * 1e3:.4g} mm of the program's {length * 1e3:.4g} mm: the run "
-                "did not cut its program (check the planner's limits --amax, --jmax and the feed)")
+        return (
+            f"the setpoints travel {travel * 1e3:.4g} mm of the program's {length * 1e3:.4g} mm: the run "
+            "did not cut its program (check the planner's limits --amax, --jmax and the feed)"
+        )
     return None
 
 
@@ -71,10 +80,14 @@ def circle_support_problem(points, center, radius_m: float) -> str | None:
         return f"{len(p)} points; a circle test needs at least {MIN_POINTS} round the circle (--points)"
     cov = coverage_deg(p, center)
     if cov < MIN_COVERAGE_DEG:
-        return (f"the points span {cov:.1f} degrees of the circle about its centre (--center); a circle test "
-                f"needs at least {MIN_COVERAGE_DEG:g} (a fit to a short arc gives any radius)")
+        return (
+            f"the points span {cov:.1f} degrees of the circle about its centre (--center); a circle test "
+            f"needs at least {MIN_COVERAGE_DEG:g} (a fit to a short arc gives any radius)"
+        )
     r = float(np.mean(np.hypot(p[:, 0] - center[0], p[:, 1] - center[1])))
     if abs(r - radius_m) > MAX_RADIUS_MISMATCH * radius_m:
-        return (f"the points lie {r * 1e3:.4g} mm from the centre, not on the {2 * radius_m * 1e3:.4g} mm circle "
-                "(--diameter, --center)")
+        return (
+            f"the points lie {r * 1e3:.4g} mm from the centre, not on the {2 * radius_m * 1e3:.4g} mm circle "
+            "(--diameter, --center)"
+        )
     return None

@@ -78,9 +78,11 @@ class AxisStability:
 
     def describe(self) -> str:
         z = self.least_damped_pole
-        return (f"{self.axis.upper()} axis at Ts = {self.ts_ns * 1e-6:.3f} ms: K_s*Ts = {self.ks_ts:.3g}, "
-                f"largest closed-loop pole |z| = {self.spectral_radius:.4g}, least damping ratio "
-                f"{self.min_damping:.3f} (pole {z.real:.4g}{z.imag:+.4g}j)")
+        return (
+            f"{self.axis.upper()} axis at Ts = {self.ts_ns * 1e-6:.3f} ms: K_s*Ts = {self.ks_ts:.3g}, "
+            f"largest closed-loop pole |z| = {self.spectral_radius:.4g}, least damping ratio "
+            f"{self.min_damping:.3f} (pole {z.real:.4g}{z.imag:+.4g}j)"
+        )
 
 
 @dataclass(frozen=True)
@@ -99,8 +101,15 @@ class StabilityReport:
             "ts_ns": self.ts_ns,
             "min_damping_required": self.min_damping_required,
             "warnings": list(self.warnings),
-            **{ax: {"ks_ts": a.ks_ts, "spectral_radius": a.spectral_radius, "min_damping": a.min_damping,
-                    "stable": a.stable} for ax, a in self.axes.items()},
+            **{
+                ax: {
+                    "ks_ts": a.ks_ts,
+                    "spectral_radius": a.spectral_radius,
+                    "min_damping": a.min_damping,
+                    "stable": a.stable,
+                }
+                for ax, a in self.axes.items()
+            },
         }
 
 
@@ -114,13 +123,20 @@ def axis_stability(params: DriveParams | DiscreteAxis, ts_ns: int | None = None,
     damp = [damping_ratio(complex(z), ts) for z in poles]
     i = int(np.argmin(damp))
     return AxisStability(
-        axis=axis, ts_ns=int(ts_ns), ks_per_s=params.ks_per_s, ks_ts=params.ks_per_s * ts,
-        poles=tuple(complex(z) for z in poles), spectral_radius=float(np.max(np.abs(poles))),
-        min_damping=float(damp[i]), least_damped_pole=complex(poles[i]),
+        axis=axis,
+        ts_ns=int(ts_ns),
+        ks_per_s=params.ks_per_s,
+        ks_ts=params.ks_per_s * ts,
+        poles=tuple(complex(z) for z in poles),
+        spectral_radius=float(np.max(np.abs(poles))),
+        min_damping=float(damp[i]),
+        least_damped_pole=complex(poles[i]),
     )
 
 
-def check_machine(machine: Machine, ts_ns: int, *, min_damping: float = MIN_DAMPING, warn: bool = True) -> StabilityReport:
+def check_machine(
+    machine: Machine, ts_ns: int, *, min_damping: float = MIN_DAMPING, warn: bool = True
+) -> StabilityReport:
     """Poles of both axes' loops at ``ts_ns``; raise :class:`UnstableSettingError`
     naming the axis and the figures if any loop is unstable, warn
     (:class:`BadlyDampedWarning`) if its damping ratio is below ``min_damping``."""
@@ -167,6 +183,7 @@ def settling_time_s(params: DriveParams, ts_ns: int, fraction: float = 1e-3) -> 
 def stability_limit_ks(params: DriveParams, ts_ns: int, hi: float = 1e5) -> float:
     """The servo gain K_s [1/s] at which this axis' loop reaches |z| = 1 at
     ``ts_ns`` (bisection on Kp, everything else as in ``params``)."""
+
     def radius(ks):
         return axis_stability(params.with_ks(ks), ts_ns).spectral_radius
 

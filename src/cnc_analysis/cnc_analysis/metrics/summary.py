@@ -49,7 +49,9 @@ def transient_skip_s(machine, ts_ns: int) -> float:
     return max(first_order, slowest) if math.isfinite(slowest) else first_order
 
 
-def circle_samples(result: SimResult, skip_s: float | None = None, arc: Arc | None = None) -> tuple[np.ndarray, Arc, float] | None:
+def circle_samples(
+    result: SimResult, skip_s: float | None = None, arc: Arc | None = None
+) -> tuple[np.ndarray, Arc, float] | None:
     """Table positions on the program's test circle (or on ``arc``) after the
     start transient (``skip_s``, default 6 / min K_s), or None without a circle."""
     got = steady_circle_indices(result, skip_s, arc)
@@ -59,8 +61,9 @@ def circle_samples(result: SimResult, skip_s: float | None = None, arc: Arc | No
     return result.actual_xy[keep], arc, skip_s
 
 
-def steady_circle_indices(result: SimResult, skip_s: float | None = None,
-                          arc: Arc | None = None) -> tuple[np.ndarray, Arc, float] | None:
+def steady_circle_indices(
+    result: SimResult, skip_s: float | None = None, arc: Arc | None = None
+) -> tuple[np.ndarray, Arc, float] | None:
     """``(k, arc, skip_s)``: the sample indices of :func:`circle_samples`, the
     one rule for the steady part of a circle test."""
     arc = result.program.circle() if arc is None else arc
@@ -109,7 +112,9 @@ def summarize(result: SimResult, graph: GraphSummary | None = None) -> RunSummar
         p = m.axis(ax)
         a = result.axis(ax)
         axes[ax] = AxisSummary(
-            kp_bit_per_m=p.kp_bit_per_m, kff=p.kff, **p.derived(),
+            kp_bit_per_m=p.kp_bit_per_m,
+            kff=p.kff,
+            **p.derived(),
             steady_following_error_at_feed_m=p.following_error_m(feed),
             max_following_error_m=float(np.max(np.abs(a.ferr_m))),
             max_abs_dac_v=float(np.max(np.abs(a.dac_v))),
@@ -130,15 +135,26 @@ def summarize(result: SimResult, graph: GraphSummary | None = None) -> RunSummar
             # cross-coupled control raises the radial loop gain about (1 + kcc) times: the
             # ellipse shrinks by about 1 / (1 + kcc) (tests/drive/test_crosscoupling.py has the exact form)
             pdx = circle.predicted
-            circle = replace(circle, predicted=replace(pdx, mismatch_ellipse_m=pdx.mismatch_ellipse_m / (1.0 + kcc),
-                                                       mismatch_ellipse_uncoupled_m=pdx.mismatch_ellipse_m))
+            circle = replace(
+                circle,
+                predicted=replace(
+                    pdx,
+                    mismatch_ellipse_m=pdx.mismatch_ellipse_m / (1.0 + kcc),
+                    mismatch_ellipse_uncoupled_m=pdx.mismatch_ellipse_m,
+                ),
+            )
             coupling = result.config["cross_coupling"]
     return RunSummary(
         program=ProgramSummary(prog.name, prog.source, len(prog.segments), int(cut.sum()), prog.length, feed),
-        sampling=SamplingSummary(result.ts_ns, int(result.k.size), int(result.n_program_samples),
-                                 {k: v for k, v in result.config.items() if k != "ts_ns"}),
+        sampling=SamplingSummary(
+            result.ts_ns,
+            int(result.k.size),
+            int(result.n_program_samples),
+            {k: v for k, v in result.config.items() if k != "ts_ns"},
+        ),
         machine=MachineRef(m.name, m.source),
-        x=axes["x"], y=axes["y"],
+        x=axes["x"],
+        y=axes["y"],
         contour_error=ContourErrorSummary(
             max_abs_m=float(np.max(np.abs(ce[sel]))) if sel.any() else 0.0,
             rms_m=float(np.sqrt(np.mean(ce[sel] ** 2))) if sel.any() else 0.0,
@@ -146,7 +162,9 @@ def summarize(result: SimResult, graph: GraphSummary | None = None) -> RunSummar
             max_inside_m=float(-np.min(ce[sel])) if sel.any() else 0.0,
             samples=int(sel.sum()),
         ),
-        circle=circle, circle_pair=pair_metrics, cross_coupling=coupling,
+        circle=circle,
+        circle_pair=pair_metrics,
+        cross_coupling=coupling,
         run_spec=None if result.spec is None else result.spec.to_dict(),
         graph=graph,
     )
@@ -164,12 +182,18 @@ def _circle(result: SimResult) -> CircleSummary | None:
     loss_x = predict.radius_loss_m(m.x, result.ts_ns, arc.radius, arc.feed_m_s)
     loss_y = predict.radius_loss_m(m.y, result.ts_ns, arc.radius, arc.feed_m_s)
     return CircleSummary(
-        metrics=cm, direction="CCW" if arc.ccw else "CW", feed_m_s=arc.feed_m_s,
-        omega_rad_s=arc.feed_m_s / arc.radius, transient_skipped_s=skip,
+        metrics=cm,
+        direction="CCW" if arc.ccw else "CW",
+        feed_m_s=arc.feed_m_s,
+        omega_rad_s=arc.feed_m_s / arc.radius,
+        transient_skipped_s=skip,
         radius_loss_m=arc.radius - cm.mean_radius_about_nominal_center_m,
         predicted=CirclePrediction(
-            radius_loss_m=0.5 * (loss_x + loss_y), radius_loss_x_m=loss_x, radius_loss_y_m=loss_y,
-            radius_loss_continuous_m=0.5 * (
+            radius_loss_m=0.5 * (loss_x + loss_y),
+            radius_loss_x_m=loss_x,
+            radius_loss_y_m=loss_y,
+            radius_loss_continuous_m=0.5
+            * (
                 predict.radius_loss_continuous_m(m.x, arc.radius, arc.feed_m_s)
                 + predict.radius_loss_continuous_m(m.y, arc.radius, arc.feed_m_s)
             ),
@@ -182,10 +206,13 @@ def format_summary(s: RunSummary) -> str:
     """A readable table of a :class:`RunSummary` (micrometres)."""
     lines = []
     pr, sa = s.program, s.sampling
-    lines.append(f"program   {pr.name}  ({pr.segments} segments, {pr.length_m * 1e3:.3f} mm, "
-                 f"F {pr.feed_m_s * 6e4:.0f} mm/min)")
-    lines.append(f"machine   {s.machine.name}   Ts {sa.ts_ns / 1e3:.3f} us ({sa.ts_rule or '?'} rule), "
-                 f"scheme {sa.scheme or '?'}, {sa.n_samples} samples")
+    lines.append(
+        f"program   {pr.name}  ({pr.segments} segments, {pr.length_m * 1e3:.3f} mm, F {pr.feed_m_s * 6e4:.0f} mm/min)"
+    )
+    lines.append(
+        f"machine   {s.machine.name}   Ts {sa.ts_ns / 1e3:.3f} us ({sa.ts_rule or '?'} rule), "
+        f"scheme {sa.scheme or '?'}, {sa.n_samples} samples"
+    )
     lines.append("")
     lines.append(f"{'axis':<34}{'X':>12}{'Y':>12}")
 
@@ -209,29 +236,39 @@ def format_summary(s: RunSummary) -> str:
     lines.append(f"{'fault at sample':<34}{faults[0]:>12}{faults[1]:>12}")
     ce = s.contour_error
     lines.append("")
-    lines.append(f"contour error  max |e| {ce.max_abs_m * 1e6:.3f} um   RMS {ce.rms_m * 1e6:.3f} um   "
-                 f"outside {ce.max_outside_m * 1e6:.3f} um   inside {ce.max_inside_m * 1e6:.3f} um")
+    lines.append(
+        f"contour error  max |e| {ce.max_abs_m * 1e6:.3f} um   RMS {ce.rms_m * 1e6:.3f} um   "
+        f"outside {ce.max_outside_m * 1e6:.3f} um   inside {ce.max_inside_m * 1e6:.3f} um"
+    )
     c = s.circle
     if c:
         cm, pdx = c.metrics, c.predicted
         lines.append("")
-        lines.append(f"circle test (ISO 230-4), {c.direction}, R {cm.nominal_radius_m * 1e3:.3f} mm, "
-                     f"first {c.transient_skipped_s * 1e3:.0f} ms skipped, {cm.n_points} points")
+        lines.append(
+            f"circle test (ISO 230-4), {c.direction}, R {cm.nominal_radius_m * 1e3:.3f} mm, "
+            f"first {c.transient_skipped_s * 1e3:.0f} ms skipped, {cm.n_points} points"
+        )
         lines.append(f"  {'':<36}{'simulated':>12}{'closed form':>14}")
         lines.append(f"  {'radius loss [um]':<36}{c.radius_loss_m * 1e6:12.4f}{pdx.radius_loss_m * 1e6:14.4f}")
-        lines.append(f"  {'45-deg mismatch ellipse [um]':<36}{cm.ellipse_amplitude_m * 1e6:12.4f}"
-                     f"{pdx.mismatch_ellipse_m * 1e6:14.4f}")
+        lines.append(
+            f"  {'45-deg mismatch ellipse [um]':<36}{cm.ellipse_amplitude_m * 1e6:12.4f}"
+            f"{pdx.mismatch_ellipse_m * 1e6:14.4f}"
+        )
         lines.append(f"  {'ellipse major axis [deg]':<36}{cm.ellipse_orientation_deg:12.1f}")
         lines.append(f"  {'LSC radius [mm]':<36}{cm.lsc_radius_m * 1e3:12.6f}")
         lines.append(f"  {'LSC centre offset [um]':<36}{cm.center_offset_m * 1e6:12.4f}")
-        lines.append(f"  {'radial deviation F max / min [um]':<36}{cm.radial_deviation_max_m * 1e6:12.4f}"
-                     f"{cm.radial_deviation_min_m * 1e6:14.4f}")
+        lines.append(
+            f"  {'radial deviation F max / min [um]':<36}{cm.radial_deviation_max_m * 1e6:12.4f}"
+            f"{cm.radial_deviation_min_m * 1e6:14.4f}"
+        )
         lines.append(f"  {'circular deviation G [um]':<36}{cm.circular_deviation_m * 1e6:12.4f}")
         if c.hysteresis_m is not None:
             lines.append(f"  {'circular hysteresis H (CW/CCW) [um]':<36}{c.hysteresis_m * 1e6:12.4f}")
         for d, pm in (s.circle_pair or {}).items():
-            lines.append(f"  {d + ': G / ellipse / major axis':<36}{pm.circular_deviation_m * 1e6:12.4f}"
-                         f"{pm.ellipse_amplitude_m * 1e6:14.4f}{pm.ellipse_orientation_deg:10.1f} deg")
+            lines.append(
+                f"  {d + ': G / ellipse / major axis':<36}{pm.circular_deviation_m * 1e6:12.4f}"
+                f"{pm.ellipse_amplitude_m * 1e6:14.4f}{pm.ellipse_orientation_deg:10.1f} deg"
+            )
     g = s.graph
     if g is not None:
         lines.append("")
@@ -239,12 +276,15 @@ def format_summary(s: RunSummary) -> str:
     lat = g.latency if g is not None else None
     if lat and lat.samples:
         lines.append("")
-        lines.append(f"realtime latency (publication after due time, {lat.samples} samples): "
-                     f"p50 {lat.p50_s * 1e6:.0f} us   p99 {lat.p99_s * 1e6:.0f} us   "
-                     f"p99.9 {lat.p99_9_s * 1e6:.0f} us   max {lat.max_s * 1e6:.0f} us")
-        lines.append(f"  late (more than {lat.late_after_s * 1e6:.0f} us): {lat.late_samples} samples "
-                     f"({lat.late_fraction * 100:.3f} %)")
+        lines.append(
+            f"realtime latency (publication after due time, {lat.samples} samples): "
+            f"p50 {lat.p50_s * 1e6:.0f} us   p99 {lat.p99_s * 1e6:.0f} us   "
+            f"p99.9 {lat.p99_9_s * 1e6:.0f} us   max {lat.max_s * 1e6:.0f} us"
+        )
+        lines.append(
+            f"  late (more than {lat.late_after_s * 1e6:.0f} us): {lat.late_samples} samples "
+            f"({lat.late_fraction * 100:.3f} %)"
+        )
         for w in lat.worst_overruns[:3]:
-            lines.append(f"  overrun: sample {w.sample} (due {w.due_s * 1e3:.3f} ms) "
-                         f"{w.lateness_s * 1e6:.0f} us late")
+            lines.append(f"  overrun: sample {w.sample} (due {w.due_s * 1e3:.3f} ms) {w.lateness_s * 1e6:.0f} us late")
     return "\n".join(lines)

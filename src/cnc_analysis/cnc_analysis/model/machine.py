@@ -97,7 +97,11 @@ def load_machine(name_or_path: str | Path = "paper") -> Machine:
     name, fmax = machine_section(params.get("machine"), path)
     lim = params.get("limits")
     return Machine(
-        axes["x"], axes["y"], name=name, fmax_mm_min=fmax, source=str(path),
+        axes["x"],
+        axes["y"],
+        name=name,
+        fmax_mm_min=fmax,
+        source=str(path),
         limits=None if lim is None else MachineLimits.from_mapping(lim, where=f"{path} (limits)"),
         **controller_section(params.get("machine"), path),
     )

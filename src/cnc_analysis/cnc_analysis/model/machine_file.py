@@ -18,12 +18,15 @@ from pathlib import Path
 
 from cnc_base.files import InputFileError, read_input_bytes
 
-MACHINE_KEYS = {"name": "machine name (for reports)", "fmax_mm_min": "highest feed [mm/min]",
-                "servo_period_s": "the controller's fixed servo period [s], the default Ts for programs",
-                "linear_units": "machine units (mm or inch): tool table and #5161-#5390, #5410",
-                "tool_table": "LinuxCNC tool table file (relative to the preset)",
-                "subroutine_path": "':'-separated directories searched for <name>.ngc",
-                "parameter_file": "LinuxCNC parameter (var) file: numbered parameters at the start"}
+MACHINE_KEYS = {
+    "name": "machine name (for reports)",
+    "fmax_mm_min": "highest feed [mm/min]",
+    "servo_period_s": "the controller's fixed servo period [s], the default Ts for programs",
+    "linear_units": "machine units (mm or inch): tool table and #5161-#5390, #5410",
+    "tool_table": "LinuxCNC tool table file (relative to the preset)",
+    "subroutine_path": "':'-separated directories searched for <name>.ngc",
+    "parameter_file": "LinuxCNC parameter (var) file: numbered parameters at the start",
+}
 
 
 def _loader():
@@ -42,8 +45,11 @@ def _loader():
                 continue  # the base constructor reports unhashable keys
             if key in seen:
                 raise yaml.constructor.ConstructorError(
-                    None, None, f"key {key!r} given twice (first on line {seen[key] + 1}); give each key once",
-                    key_node.start_mark)
+                    None,
+                    None,
+                    f"key {key!r} given twice (first on line {seen[key] + 1}); give each key once",
+                    key_node.start_mark,
+                )
             seen[key] = key_node.start_mark.line
         return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
 
@@ -64,8 +70,9 @@ def read_yaml_file(path: Path, what: str = "machine file"):
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise ValueError(f"{what} {path} is not a text file: byte 0x{data[exc.start]:02x} at offset {exc.start} "
-                         "is not UTF-8") from None
+        raise ValueError(
+            f"{what} {path} is not a text file: byte 0x{data[exc.start]:02x} at offset {exc.start} is not UTF-8"
+        ) from None
     try:
         return yaml.load(text, Loader=_loader())  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:
@@ -85,7 +92,9 @@ def machine_section(meta, path) -> tuple[str, float]:
         raise ValueError(f"machine file {path}: 'machine:' must be a mapping (name, fmax_mm_min), got {meta!r}")
     unknown = sorted(set(meta) - set(MACHINE_KEYS))
     if unknown:
-        raise ValueError(f"machine file {path}: unknown key(s) {unknown} under 'machine:'; known: {sorted(MACHINE_KEYS)}")
+        raise ValueError(
+            f"machine file {path}: unknown key(s) {unknown} under 'machine:'; known: {sorted(MACHINE_KEYS)}"
+        )
     name = str(meta.get("name", Path(path).stem))
     fmax = meta.get("fmax_mm_min", 10000.0)
     if isinstance(fmax, bool) or not isinstance(fmax, (int, float)):
@@ -101,8 +110,13 @@ def controller_section(meta, path) -> dict:
     ``parameter_file`` (paths relative to the preset's directory, "" none),
     ``subroutine_path`` (a tuple of directories)."""
     meta = meta or {}
-    out: dict = {"servo_period_s": None, "linear_units": "mm", "tool_table": "", "subroutine_path": (),
-                 "parameter_file": ""}
+    out: dict = {
+        "servo_period_s": None,
+        "linear_units": "mm",
+        "tool_table": "",
+        "subroutine_path": (),
+        "parameter_file": "",
+    }
     sp = meta.get("servo_period_s")
     if sp is not None:
         if isinstance(sp, bool) or not isinstance(sp, (int, float)) or not (math.isfinite(sp) and sp > 0):

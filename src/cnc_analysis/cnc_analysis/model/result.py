@@ -65,8 +65,15 @@ class AxisResult:
         the command the drive sees), as the graph's analysis computes it."""
         cmd = np.asarray(cmd)
         return cls(
-            cmd, np.asarray(vel), out[:, O_ENC].copy(), out[:, O_LOAD].copy(), out[:, O_VEL].copy(),
-            out[:, O_CUR].copy(), out[:, O_DAC].copy(), out[:, O_WORD].copy(), cmd - out[:, O_ENC],
+            cmd,
+            np.asarray(vel),
+            out[:, O_ENC].copy(),
+            out[:, O_LOAD].copy(),
+            out[:, O_VEL].copy(),
+            out[:, O_CUR].copy(),
+            out[:, O_DAC].copy(),
+            out[:, O_WORD].copy(),
+            cmd - out[:, O_ENC],
             out[:, O_FLAGS].astype(np.int64),
         )
 
@@ -88,9 +95,18 @@ class SimResult:
     spec: RunSpec | None = None  # the run's description, when the run was made from one
 
     @classmethod
-    def from_axes(cls, interp: Interpolator, machine: Machine, x: AxisResult, y: AxisResult,
-                  config: dict | None = None, spec: RunSpec | None = None, *, n_samples: int | None = None,
-                  replace_config: bool = False) -> SimResult:
+    def from_axes(
+        cls,
+        interp: Interpolator,
+        machine: Machine,
+        x: AxisResult,
+        y: AxisResult,
+        config: dict | None = None,
+        spec: RunSpec | None = None,
+        *,
+        n_samples: int | None = None,
+        replace_config: bool = False,
+    ) -> SimResult:
         """A run of both axes on the setpoints of ``interp`` (its sampling,
         scheme and path go into the result and its config; ``config``
         replaces them with ``replace_config``), over its first ``n_samples``
@@ -101,14 +117,27 @@ class SimResult:
         if replace_config:
             cfg = dict(config or {})
         else:
-            cfg = {"ts_ns": interp.ts_ns, "scheme": interp.scheme, "blu_m": interp.blu_m,
-                   "accel_m_s2": interp.accel_m_s2, "settle_s": interp.settle_s,
-                   "planner": None if interp.planner is None else interp.planner.to_dict()}
+            cfg = {
+                "ts_ns": interp.ts_ns,
+                "scheme": interp.scheme,
+                "blu_m": interp.blu_m,
+                "accel_m_s2": interp.accel_m_s2,
+                "settle_s": interp.settle_s,
+                "planner": None if interp.planner is None else interp.planner.to_dict(),
+            }
             cfg.update(config or {})
         return cls(
-            k=np.arange(n), ts_ns=interp.ts_ns, x=x, y=y, segment=interp.segment[:n],
-            n_program_samples=min(interp.n_program_samples, n), program=interp.program, machine=machine, config=cfg,
-            path_s=interp.path_s[:n], spec=spec,
+            k=np.arange(n),
+            ts_ns=interp.ts_ns,
+            x=x,
+            y=y,
+            segment=interp.segment[:n],
+            n_program_samples=min(interp.n_program_samples, n),
+            program=interp.program,
+            machine=machine,
+            config=cfg,
+            path_s=interp.path_s[:n],
+            spec=spec,
         )
 
     @property
@@ -126,4 +155,3 @@ class SimResult:
     @property
     def command_xy(self) -> np.ndarray:
         return np.column_stack([self.x.cmd_m, self.y.cmd_m])
-

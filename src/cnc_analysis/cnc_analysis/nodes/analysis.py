@@ -72,10 +72,16 @@ from cnc_ros.main import run_node
 PARAMS = {
     "out_dir": ("", "run output directory: the bag goes to <out_dir>/bag, the summary to <out_dir>/summary.json"),
     "window": (c.DEFAULT_WINDOW, "lockstep window [samples] (QoS depth)"),
-    "stall_timeout_s": (5.0, "a node whose stream makes no progress this long while the others wait is named and the "
-                             "run ends (the first sample gets at least FIRST_SAMPLE_GRACE_S = 20 s from the first "
-                             "setpoint) [s]"),
-    "end_timeout_s": (10.0, "after program end, give up waiting for missing samples after this long without progress [s]"),
+    "stall_timeout_s": (
+        5.0,
+        "a node whose stream makes no progress this long while the others wait is named and the "
+        "run ends (the first sample gets at least FIRST_SAMPLE_GRACE_S = 20 s from the first "
+        "setpoint) [s]",
+    ),
+    "end_timeout_s": (
+        10.0,
+        "after program end, give up waiting for missing samples after this long without progress [s]",
+    ),
     "exit_on_end": (True, "exit once the summary is written"),
     c.PARAM_RUN_ID: ("", c.RUN_ID_DESCRIPTION),
     "live_port": (-1, "live view: serve the run to Foxglove on ws://127.0.0.1:<port> (0: a free port; -1: off)"),
@@ -115,10 +121,16 @@ class AnalysisNode(Node):
         topics = {t: ty for t, ty in RUN_TOPICS.items() if t != c.TOPIC_CLOCK or self.record_clock}
         # (history and depth, which DDS does not share, as the contract's publishers use them)
         window = int(self.get_parameter("window").value)
-        self.bag = BagRecorder(self.out_dir / "bag", topics, background=True, namespace=self.get_namespace(),
-                               offered=lambda name: [bag_qos(i.qos_profile, contract_history(self.bag.by_name[name],
-                                                                                             window))
-                                                     for i in self.get_publishers_info_by_topic(name)])
+        self.bag = BagRecorder(
+            self.out_dir / "bag",
+            topics,
+            background=True,
+            namespace=self.get_namespace(),
+            offered=lambda name: [
+                bag_qos(i.qos_profile, contract_history(self.bag.by_name[name], window))
+                for i in self.get_publishers_info_by_topic(name)
+            ],
+        )
         # the bag thread must not hold the GIL for CPython's default 5 ms when a message comes in
         sys.setswitchinterval(min(sys.getswitchinterval(), 5e-4))
         self.window = int(self.get_parameter("window").value)
@@ -170,9 +182,13 @@ class AnalysisNode(Node):
         if int(self.get_parameter("live_port").value) >= 0:
             from cnc_analysis.live.server import LiveView  # foxglove-sdk only with the live view
 
-            self.live = LiveView(int(self.get_parameter("live_port").value), self.get_namespace(),
-                                 float(self.get_parameter("live_wait_s").value),
-                                 float(self.get_parameter("live_magnify").value), log=self.get_logger().info)
+            self.live = LiveView(
+                int(self.get_parameter("live_port").value),
+                self.get_namespace(),
+                float(self.get_parameter("live_wait_s").value),
+                float(self.get_parameter("live_magnify").value),
+                log=self.get_logger().info,
+            )
             self._sp_recv = []
             self._recv_ns: np.ndarray | None = None
 
@@ -183,12 +199,14 @@ class AnalysisNode(Node):
         # over): the interpolator starts only when it sees it, so the run, realtime too, starts then
         self.pub_ack = None if self.live is not None and self.live.wait_s > 0 else self._make_ack_publisher()
         self.pub_summary = self.create_publisher(String, c.TOPIC_SUMMARY, lq)
-        raw = lambda topic: (lambda data: self._on_raw(topic, data))  # noqa: E731
+        raw = lambda topic: lambda data: self._on_raw(topic, data)  # noqa: E731
         self.on_data = {t: self._data_callback(t) for t in self.received}  # the data topics' callbacks
         self.create_subscription(String, c.TOPIC_RUN_INFO, raw(c.TOPIC_RUN_INFO), lqs, raw=True)
         for ax in AXES:
             self.create_subscription(String, c.drive_params_topic(ax), raw(c.drive_params_topic(ax)), lqs, raw=True)
-            self.create_subscription(JointState, c.feedback_topic(ax), self.on_data[c.feedback_topic(ax)], dqs, raw=True)
+            self.create_subscription(
+                JointState, c.feedback_topic(ax), self.on_data[c.feedback_topic(ax)], dqs, raw=True
+            )
         self.create_subscription(JointState, c.TOPIC_SETPOINT, self.on_data[c.TOPIC_SETPOINT], dqs, raw=True)
         self.create_subscription(DiagnosticArray, c.TOPIC_DIAGNOSTICS, raw(c.TOPIC_DIAGNOSTICS), 100, raw=True)
         if self.record_clock:
@@ -289,8 +307,10 @@ class AnalysisNode(Node):
             self.program_end = d
             if d.get("interrupted"):  # the interpolator was stopped: it says how many samples it sent
                 self.sent = int(d.get("samples_sent", 0))
-                self.get_logger().warning(f"the interpolator was stopped after {self.sent} of {d.get('n_samples')} "
-                                          "samples; ending the run with them")
+                self.get_logger().warning(
+                    f"the interpolator was stopped after {self.sent} of {d.get('n_samples')} "
+                    "samples; ending the run with them"
+                )
             self._check_end()
         elif topic == c.TOPIC_DIAGNOSTICS:
             for st in own:
@@ -327,8 +347,9 @@ class AnalysisNode(Node):
         self._run_ns = np.arange(RUN_MAX, dtype=np.int64) * self.ts_ns  # stamps of a run of samples, from its first
         self.outside = self.interp.program.outside_sign()
         if self.live is not None:
-            self.live.set_run(self.interp.program, self.ts_ns, self.interp.segment, self.interp.path_s,
-                              self.spec.program.name)
+            self.live.set_run(
+                self.interp.program, self.ts_ns, self.interp.segment, self.interp.path_s, self.spec.program.name
+            )
             if not self.lockstep:
                 self._recv_ns = np.zeros(self.samples.n, dtype=np.int64)
         self._take_inbox()
@@ -356,7 +377,7 @@ class AnalysisNode(Node):
 
     def _note_arrivals(self, bufs: list[bytes]):
         """Live view, realtime: each setpoint's receive time by its k (for its arrival lateness)."""
-        recv, self._sp_recv[:] = self._sp_recv[: len(bufs)], self._sp_recv[len(bufs):]
+        recv, self._sp_recv[:] = self._sp_recv[: len(bufs)], self._sp_recv[len(bufs) :]
         if self._recv_ns is None:
             return
         for data, t in zip(bufs, recv):
@@ -381,8 +402,10 @@ class AnalysisNode(Node):
         k, rem = np.divmod(st, self.ts_ns)
         if np.any(rem):
             bad = int(st[np.flatnonzero(rem)[0]])
-            raise ValueError(f"stamp {bad // 1_000_000_000}.{bad % 1_000_000_000:09d} is not a whole number "
-                             f"of samples of {self.ts_ns} ns")
+            raise ValueError(
+                f"stamp {bad // 1_000_000_000}.{bad % 1_000_000_000:09d} is not a whole number "
+                f"of samples of {self.ts_ns} ns"
+            )
         ok = (k >= 0) & (k < s.n)
         self.out_of_range += int(np.count_nonzero(~ok))
         k = k[ok]
@@ -412,11 +435,17 @@ class AnalysisNode(Node):
         lo = self.ce_done
         if hi > lo and (flush or end or hi - lo >= self.ce_block):
             pts = np.column_stack([s.fb["x"][lo:hi, FB_LOAD], s.fb["y"][lo:hi, FB_LOAD]])
-            ce = contour_error(self.interp.program, pts, self.interp.segment[lo:hi],
-                               path_s=self.interp.path_s[lo:hi], lag_m=self._lag_m())
+            ce = contour_error(
+                self.interp.program,
+                pts,
+                self.interp.segment[lo:hi],
+                path_s=self.interp.path_s[lo:hi],
+                lag_m=self._lag_m(),
+            )
             # x: contour error (NaN on rapids, G0: no contour there); y, z: following error X, Y
-            xyz = np.column_stack([ce, s.sp[lo:hi, SP_X] - s.fb["x"][lo:hi, FB_ENC],
-                                   s.sp[lo:hi, SP_Y] - s.fb["y"][lo:hi, FB_ENC]])
+            xyz = np.column_stack(
+                [ce, s.sp[lo:hi, SP_X] - s.fb["x"][lo:hi, FB_ENC], s.sp[lo:hi, SP_Y] - s.fb["y"][lo:hi, FB_ENC]]
+            )
             stamps = np.arange(lo, hi, dtype=np.int64) * self.ts_ns
             t_ns = self._now_ns()
             publish, record = self.pub_ce.publish, self._record
@@ -437,8 +466,17 @@ class AnalysisNode(Node):
         if self._recv_ns is not None:
             late = self.live.arrival_lateness(np.arange(lo, hi), self._recv_ns[lo:hi])
         self.live.set_lag(self._lag_m())
-        self.live.push(lo, s.sp[lo:hi, SP_X:SP_Y + 1], col(FB_ENC), col(FB_LOAD), col(FB_DAC), col(FB_CUR), ce,
-                       last=hi == s.n, late_ms=late)
+        self.live.push(
+            lo,
+            s.sp[lo:hi, SP_X : SP_Y + 1],
+            col(FB_ENC),
+            col(FB_LOAD),
+            col(FB_DAC),
+            col(FB_CUR),
+            ce,
+            last=hi == s.n,
+            late_ms=late,
+        )
 
     def _lag_m(self) -> float | None:
         """The contour error's look-back along the path (as the batch's), once
@@ -468,7 +506,9 @@ class AnalysisNode(Node):
     def _watchdog(self):
         if self.finished:
             # linger until the other nodes have seen the summary and left (at most 3 s)
-            others = self.count_publishers(c.TOPIC_SETPOINT) + sum(self.count_publishers(c.feedback_topic(a)) for a in AXES)
+            others = self.count_publishers(c.TOPIC_SETPOINT) + sum(
+                self.count_publishers(c.feedback_topic(a)) for a in AXES
+            )
             if self.exit_on_end and (others == 0 or time.monotonic() > self.linger_until):
                 self.done = True
             return
@@ -494,8 +534,12 @@ class AnalysisNode(Node):
         # before the first complete sample the drives may still be building the program from
         # run_info and compiling their kernel: seconds on a loaded machine
         stall_s = self.stall_timeout_s if self.acked >= 0 else max(self.stall_timeout_s, FIRST_SAMPLE_GRACE_S)
-        if self.program_end is None and self.samples is not None and self.received[c.TOPIC_SETPOINT] \
-                and time.monotonic() - self.last_progress > stall_s:
+        if (
+            self.program_end is None
+            and self.samples is not None
+            and self.received[c.TOPIC_SETPOINT]
+            and time.monotonic() - self.last_progress > stall_s
+        ):
             self._on_stall()
             return
         if self.program_end is not None and time.monotonic() - self.last_progress > self.end_timeout_s:
@@ -510,8 +554,12 @@ class AnalysisNode(Node):
         samples and every one of them is complete: the run ends at once, its
         summary names the interpolator (as a stall with no timeout) and goes
         out, so that the drives end too."""
-        self.stalled = {"node": "interpolator", "stalled_at_sample": int(self.sent),
-                        "others_at_sample": int(self.stored_to), "timeout_s": 0.0}
+        self.stalled = {
+            "node": "interpolator",
+            "stalled_at_sample": int(self.sent),
+            "others_at_sample": int(self.stored_to),
+            "timeout_s": 0.0,
+        }
         self.exit_code = exits.STALLED
         self.finish(interrupted=True)
 
@@ -520,8 +568,11 @@ class AnalysisNode(Node):
         stops first names the node (setpoints: the interpolator, feedback:
         that axis' drive). The run ends with a summary of what is complete."""
         s = self.samples
-        names = {c.TOPIC_SETPOINT: ("interpolator", 1, "setpoints"), c.feedback_topic("x"): ("x_drive", 2, "feedback"),
-                 c.feedback_topic("y"): ("y_drive", 4, "feedback")}
+        names = {
+            c.TOPIC_SETPOINT: ("interpolator", 1, "setpoints"),
+            c.feedback_topic("x"): ("x_drive", 2, "feedback"),
+            c.feedback_topic("y"): ("y_drive", 4, "feedback"),
+        }
         upto = {}
         for topic, (_node, bit, _what) in names.items():
             miss = np.nonzero((s.have & bit) == 0)[0]
@@ -529,11 +580,16 @@ class AnalysisNode(Node):
         topic = min(upto, key=lambda t: (upto[t], t != c.TOPIC_SETPOINT))
         node, _bit, what = names[topic]
         ahead = max(upto.values())
-        self.stalled = {"node": node, "stalled_at_sample": upto[topic], "others_at_sample": ahead,
-                        "timeout_s": self.stall_timeout_s}
+        self.stalled = {
+            "node": node,
+            "stalled_at_sample": upto[topic],
+            "others_at_sample": ahead,
+            "timeout_s": self.stall_timeout_s,
+        }
         self.get_logger().error(
             f"node {node} stalled: its {what} stop at sample {upto[topic]} (others are at {ahead}) and nothing "
-            f"has progressed for {self.stall_timeout_s:g} s; ending the run")
+            f"has progressed for {self.stall_timeout_s:g} s; ending the run"
+        )
         self.exit_code = exits.STALLED
         self.finish(interrupted=True)
 
@@ -552,13 +608,28 @@ class AnalysisNode(Node):
         n_ok = self.samples.complete_prefix() if self.samples is not None else 0
         if self.samples is not None and n_ok >= 2 and all(ax in self.params for ax in AXES):
             machine = machine_from_params(self.params["x"], self.params["y"], self.machine_name)
-            result = result_from_samples(self.spec, machine, self.samples, n_ok, self.fault_samples, self.cross_coupling)
+            result = result_from_samples(
+                self.spec, machine, self.samples, n_ok, self.fault_samples, self.cross_coupling
+            )
             # an interrupted run counts gaps among the samples that were sent: as many as the
             # interpolator announced, else up to the highest one received
             sent = self.sent if self.sent is not None else (self.stored_to if interrupted else None)
-            summary = summarize(result, graph=graph_extra(
-                self.samples.n, n_ok, self.received, self.duplicates, self.out_of_range, self.program_end,
-                self.bag.path, interrupted, run_id=self.run_id, stalled=self.stalled, sent=sent))
+            summary = summarize(
+                result,
+                graph=graph_extra(
+                    self.samples.n,
+                    n_ok,
+                    self.received,
+                    self.duplicates,
+                    self.out_of_range,
+                    self.program_end,
+                    self.bag.path,
+                    interrupted,
+                    run_id=self.run_id,
+                    stalled=self.stalled,
+                    sent=sent,
+                ),
+            )
             text = json.dumps(summary.to_dict(), indent=2, default=c.json_default)
             write_atomic(self.out_dir / "summary.json", text, "summary")
             self.bag.write_string(c.TOPIC_SUMMARY, self._log_ns(c.TOPIC_SUMMARY, b"", self._now_ns()), c.dumps(summary))
@@ -567,8 +638,12 @@ class AnalysisNode(Node):
                 self.get_logger().info("summary:\n" + format_summary(summary))
         self.bag.close()
         if self.live is not None:
-            self.live.finish(None if summary is None else json.loads(c.dumps(summary)),
-                             self.samples.n if self.samples is not None else 0, n_ok, interrupted)
+            self.live.finish(
+                None if summary is None else json.loads(c.dumps(summary)),
+                self.samples.n if self.samples is not None else 0,
+                n_ok,
+                interrupted,
+            )
         if summary is not None:
             # also when the run ended early: the drives and the interpolator (exit_on_end) end with it
             self.pub_summary.publish(String(data=c.dumps(summary)))
@@ -578,8 +653,9 @@ class AnalysisNode(Node):
             if not interrupted:
                 self.exit_code = exits.INCOMPLETE
             # no summary could be made (fewer than 2 complete samples): still tell the others the run is over
-            self.pub_summary.publish(String(data=c.dumps({"graph": {"run_id": self.run_id}, "interrupted": True,
-                                                          "stalled": self.stalled})))
+            self.pub_summary.publish(
+                String(data=c.dumps({"graph": {"run_id": self.run_id}, "interrupted": True, "stalled": self.stalled}))
+            )
         if interrupted:
             from rclpy.duration import Duration  # lazy: only an interrupted run waits for its acks
 

@@ -49,8 +49,11 @@ def recorded_source(bag_path: str, mode: str, window: int) -> tuple[RunSpec, Rec
     s = bag.samples
     check_replayable(bag, bag_path)
     spec = bag.spec.replace(mode=mode, window=int(window), replayed_from=str(bag_path))
-    src = RecordedSetpoints(spec.interpolator.ts_ns, np.ascontiguousarray(s.sp[:, [SP_X, SP_Y]]),
-                             np.ascontiguousarray(s.sp[:, [SP_VX, SP_VY]]))
+    src = RecordedSetpoints(
+        spec.interpolator.ts_ns,
+        np.ascontiguousarray(s.sp[:, [SP_X, SP_Y]]),
+        np.ascontiguousarray(s.sp[:, [SP_VX, SP_VY]]),
+    )
     due = (bag.setpoint_log_ns - bag.setpoint_log_ns[0]) * 1e-9
     return spec, src, due
 
@@ -60,8 +63,11 @@ class ReplayNode(InterpolatorNode):
     MODES = REPLAY_MODES
 
     def _make_source(self, g):
-        self.declare_parameter("replay_bag", "", ParameterDescriptor(
-            description="the bag directory whose setpoints are replayed", read_only=True))
+        self.declare_parameter(
+            "replay_bag",
+            "",
+            ParameterDescriptor(description="the bag directory whose setpoints are replayed", read_only=True),
+        )
         path = self.get_parameter("replay_bag").value
         if not path:
             raise ValueError("parameter replay_bag is required (a bag directory recorded by this project)")

@@ -183,8 +183,9 @@ def path_position(program, pts: np.ndarray, segment_hint: np.ndarray, window: in
     full = arc & (np.abs(sweep - 2 * math.pi) < 1e-9)
     s_local = np.full(on.size, np.nan)
     li = ~arc
-    s_local[li] = np.clip((qx[li] - t.sx[i[li]]) * t.dx[i[li]] + (qy[li] - t.sy[i[li]]) * t.dy[i[li]], 0.0,
-                          t.length[i[li]])
+    s_local[li] = np.clip(
+        (qx[li] - t.sx[i[li]]) * t.dx[i[li]] + (qy[li] - t.sy[i[li]]) * t.dy[i[li]], 0.0, t.length[i[li]]
+    )
     pa = arc & ~full
     if pa.any():
         k = i[pa]
@@ -213,8 +214,16 @@ def _circle_test(result):
 # trajectory: whole and detail (paper Fig. 5/6)
 
 
-def trajectory_plot(result, out_dir, *, stem: str = "trajectory", half_width_m: float | None = None,
-                    formats=FORMATS, dpi: int = DPI, title: str | None = None) -> PlotData:
+def trajectory_plot(
+    result,
+    out_dir,
+    *,
+    stem: str = "trajectory",
+    half_width_m: float | None = None,
+    formats=FORMATS,
+    dpi: int = DPI,
+    title: str | None = None,
+) -> PlotData:
     """Programmed path, setpoints and actual (table) path of ``result``:
     the whole part, and a detail window centred on the largest contour error.
 
@@ -227,17 +236,42 @@ def trajectory_plot(result, out_dir, *, stem: str = "trajectory", half_width_m: 
     if not ok.any():
         raise ValueError("the run has no contour error samples (only rapids?) to draw a detail of")
     k = int(np.nanargmax(np.where(ok, np.abs(ce), -np.inf)))
-    step = float(np.median(np.hypot(*np.diff(result.command_xy[: result.n_program_samples], axis=0).T))) \
-        if result.n_program_samples > 2 else 0.0
+    step = (
+        float(np.median(np.hypot(*np.diff(result.command_xy[: result.n_program_samples], axis=0).T)))
+        if result.n_program_samples > 2
+        else 0.0
+    )
     return draw_trajectory(
-        result.program, result.command_xy, result.actual_xy, k, float(ce[k]), out_dir, stem=stem,
-        half_width_m=half_width_m, step_m=step, formats=formats, dpi=dpi,
+        result.program,
+        result.command_xy,
+        result.actual_xy,
+        k,
+        float(ce[k]),
+        out_dir,
+        stem=stem,
+        half_width_m=half_width_m,
+        step_m=step,
+        formats=formats,
+        dpi=dpi,
         title=title or plain_text(f"{result.program.name} on {result.machine.name}"),
     )
 
 
-def draw_trajectory(program, cmd_xy, act_xy, k_max: int, e_max_m: float, out_dir, *, stem="trajectory",
-                    half_width_m=None, step_m: float = 0.0, formats=FORMATS, dpi: int = DPI, title: str = "") -> PlotData:
+def draw_trajectory(
+    program,
+    cmd_xy,
+    act_xy,
+    k_max: int,
+    e_max_m: float,
+    out_dir,
+    *,
+    stem="trajectory",
+    half_width_m=None,
+    step_m: float = 0.0,
+    formats=FORMATS,
+    dpi: int = DPI,
+    title: str = "",
+) -> PlotData:
     """Draw the whole path and the detail around sample ``k_max`` (contour
     error ``e_max_m``) from plain arrays (N, 2) [m]."""
     act = np.asarray(act_xy, dtype=float)
@@ -257,8 +291,8 @@ def draw_trajectory(program, cmd_xy, act_xy, k_max: int, e_max_m: float, out_dir
     ax0, ax1 = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.0, 1.25]})
     # whole part, mm
     coarse = program_polyline(program, program.length / 4000.0 if program.length > 0 else 1e-4)
-    l_prog0, = ax0.plot(coarse[:, 0] * 1e3, coarse[:, 1] * 1e3, color=C_PROG, lw=1.0, label="programmed path")
-    l_act0, = ax0.plot(act[:, 0] * 1e3, act[:, 1] * 1e3, color=C_ACT, lw=1.0, ls="--", label="actual (table)")
+    (l_prog0,) = ax0.plot(coarse[:, 0] * 1e3, coarse[:, 1] * 1e3, color=C_PROG, lw=1.0, label="programmed path")
+    (l_act0,) = ax0.plot(act[:, 0] * 1e3, act[:, 1] * 1e3, color=C_ACT, lw=1.0, ls="--", label="actual (table)")
     ax0.plot([c[0] * 1e3], [c[1] * 1e3], "s", ms=11, mfc="none", mec=C_BAD, mew=1.5, label="detail window")
     ax0.set_aspect("equal", adjustable="datalim")
     ax0.set_xlabel("X [mm]")
@@ -282,25 +316,43 @@ def draw_trajectory(program, cmd_xy, act_xy, k_max: int, e_max_m: float, out_dir
     pd = window(dense)
     pa = window(act)
     pc = window(cmd)
-    l_prog, = ax1.plot(*rel(pd), color=C_PROG, lw=1.4, label="programmed path")
+    (l_prog,) = ax1.plot(*rel(pd), color=C_PROG, lw=1.4, label="programmed path")
     n_in = int(np.count_nonzero(np.isfinite(pc[:, 0])))
-    l_set, = ax1.plot(*rel(pc), ls="none", marker="+", ms=8 if n_in <= 40 else 5, color=C_SET, mew=1.2,
-                      label="setpoints (interpolated, BLU-quantised)")
+    (l_set,) = ax1.plot(
+        *rel(pc),
+        ls="none",
+        marker="+",
+        ms=8 if n_in <= 40 else 5,
+        color=C_SET,
+        mew=1.2,
+        label="setpoints (interpolated, BLU-quantised)",
+    )
     n_in = int(np.count_nonzero(np.isfinite(pa[:, 0])))
-    l_act, = ax1.plot(*rel(pa), color=C_ACT, lw=1.4, marker="." if n_in <= 80 else None, ms=5,
-                      label="actual (table)" + (", one dot per sample" if n_in <= 80 else ""))
+    (l_act,) = ax1.plot(
+        *rel(pa),
+        color=C_ACT,
+        lw=1.4,
+        marker="." if n_in <= 80 else None,
+        ms=5,
+        label="actual (table)" + (", one dot per sample" if n_in <= 80 else ""),
+    )
     ex = np.array([foot[0], p_max[0]])
     ey = np.array([foot[1], p_max[1]])
-    l_err, = ax1.plot((ex - c[0]) * 1e6, (ey - c[1]) * 1e6, color=C_BAD, lw=2.0,
-                      label=f"largest contour error {abs(e_max_m) * 1e6:.3f} {UM} "
-                            f"({'outside' if e_max_m > 0 else 'inside'})")
+    (l_err,) = ax1.plot(
+        (ex - c[0]) * 1e6,
+        (ey - c[1]) * 1e6,
+        color=C_BAD,
+        lw=2.0,
+        label=f"largest contour error {abs(e_max_m) * 1e6:.3f} {UM} ({'outside' if e_max_m > 0 else 'inside'})",
+    )
     ax1.set_xlim(-w * 1e6, w * 1e6)
     ax1.set_ylim(-w * 1e6, w * 1e6)
     ax1.set_aspect("equal", adjustable="box")
     ax1.set_xlabel(f"X {_offset_mm(c[0])} [{UM}]")
     ax1.set_ylabel(f"Y {_offset_mm(c[1])} [{UM}]")
-    ax1.set_title(f"detail at the largest contour error, window {2 * w * 1e6:.0f} {UM} wide (sample {k_max})",
-                  fontsize=10)
+    ax1.set_title(
+        f"detail at the largest contour error, window {2 * w * 1e6:.0f} {UM} wide (sample {k_max})", fontsize=10
+    )
     ax1.grid(True, alpha=0.3)
     ax1.legend(loc="upper left", fontsize=8, framealpha=0.9)
     full_title = f"Programmed and actual trajectory: {title}" if title else "Programmed and actual trajectory"
@@ -354,8 +406,10 @@ def polar_runs(result, pair=None) -> tuple[list[PolarRun], Arc, float]:
         if c2 is None:
             raise ValueError(f"pair program {pair.program.name!r} has no full circle")
         pts2, arc2, _ = c2
-        if abs(arc2.radius - arc.radius) > 1e-9 or math.hypot(arc2.center[0] - arc.center[0],
-                                                               arc2.center[1] - arc.center[1]) > 1e-9:
+        if (
+            abs(arc2.radius - arc.radius) > 1e-9
+            or math.hypot(arc2.center[0] - arc.center[0], arc2.center[1] - arc.center[1]) > 1e-9
+        ):
             raise ValueError("the pair's circle differs from the run's circle (radius or centre)")
         label2 = "CCW" if arc2.ccw else "CW"
         if label2 == runs[0].label:
@@ -364,18 +418,48 @@ def polar_runs(result, pair=None) -> tuple[list[PolarRun], Arc, float]:
     return runs, arc, skip
 
 
-def polar_plot(result, out_dir, pair=None, *, stem: str = "polar", magnification: float | None = None,
-               formats=FORMATS, dpi: int = DPI, title: str | None = None) -> PlotData:
+def polar_plot(
+    result,
+    out_dir,
+    pair=None,
+    *,
+    stem: str = "polar",
+    magnification: float | None = None,
+    formats=FORMATS,
+    dpi: int = DPI,
+    title: str | None = None,
+) -> PlotData:
     """Ballbar-style polar plot of the circle test of ``result`` (and of
     ``pair``, overlaid); see :func:`draw_polar`."""
     runs, arc, skip = polar_runs(result, pair)
     name = title or plain_text(f"{result.program.name.replace(' CCW', '').replace(' CW', '')} on {result.machine.name}")
-    return draw_polar(runs, arc.radius, arc.center, out_dir, stem=stem, magnification=magnification,
-                      formats=formats, dpi=dpi, title=name, note=f"first {skip * 1e3:.0f} ms of each run skipped")
+    return draw_polar(
+        runs,
+        arc.radius,
+        arc.center,
+        out_dir,
+        stem=stem,
+        magnification=magnification,
+        formats=formats,
+        dpi=dpi,
+        title=name,
+        note=f"first {skip * 1e3:.0f} ms of each run skipped",
+    )
 
 
-def draw_polar(runs, nominal_radius_m: float, nominal_center=(0.0, 0.0), out_dir=".", *, stem="polar",
-               magnification: float | None = None, formats=FORMATS, dpi: int = DPI, title: str = "", note: str = "") -> PlotData:
+def draw_polar(
+    runs,
+    nominal_radius_m: float,
+    nominal_center=(0.0, 0.0),
+    out_dir=".",
+    *,
+    stem="polar",
+    magnification: float | None = None,
+    formats=FORMATS,
+    dpi: int = DPI,
+    title: str = "",
+    note: str = "",
+) -> PlotData:
     """Radial deviation of ``runs`` (:class:`PolarRun`) about their LSC centre
     (one run: its own; two: their common centre, as for the hysteresis H),
     drawn at ``rho = R + M dr`` (module doc), with the nominal circle, the
@@ -420,17 +504,37 @@ def draw_polar(runs, nominal_radius_m: float, nominal_center=(0.0, 0.0), out_dir
     colours = [C_ACT, C_ALT, "#2ca02c", "#9467bd"]
     for i, q in enumerate(per):
         col = colours[i % len(colours)]
-        ln, = ax.plot(q["theta"], rho(q["dr"]), color=col, lw=1.2,
-                      label=f"{q['label']}: G = {(q['dr'].max() - q['dr'].min()) * 1e6:.3f} {UM}")
+        (ln,) = ax.plot(
+            q["theta"],
+            rho(q["dr"]),
+            color=col,
+            lw=1.2,
+            label=f"{q['label']}: G = {(q['dr'].max() - q['dr'].min()) * 1e6:.3f} {UM}",
+        )
         lines[q["label"]] = ln
-        lsc, = ax.plot(full, np.full_like(full, rho(q["lsc_dr"])), color=col, lw=0.9, ls="--",
-                       label=f"{q['label']} least-squares circle, R {q['lsc_dr'] * 1e6:+.3f} {UM}")
-        band = [ax.plot(full, np.full_like(full, rho(edge)), color=col, lw=0.7, ls=":")[0]
-                for edge in (q["dr"].min(), q["dr"].max())]
+        (lsc,) = ax.plot(
+            full,
+            np.full_like(full, rho(q["lsc_dr"])),
+            color=col,
+            lw=0.9,
+            ls="--",
+            label=f"{q['label']} least-squares circle, R {q['lsc_dr'] * 1e6:+.3f} {UM}",
+        )
+        band = [
+            ax.plot(full, np.full_like(full, rho(edge)), color=col, lw=0.7, ls=":")[0]
+            for edge in (q["dr"].min(), q["dr"].max())
+        ]
         lines[q["label"] + " lsc"] = lsc
         lines[q["label"] + " band"] = band
-        ax.fill_between(full, rho(q["dr"].min()), rho(q["dr"].max()), color=col, alpha=0.08, lw=0,
-                        label=f"{q['label']} G band (min / max radius)")
+        ax.fill_between(
+            full,
+            rho(q["dr"].min()),
+            rho(q["dr"].max()),
+            color=col,
+            alpha=0.08,
+            lw=0,
+            label=f"{q['label']} G band (min / max radius)",
+        )
     r_ticks = rho(ticks * 1e-6)
     ax.set_rorigin(0.0)
     ax.set_rlim(0.0, float(r_ticks[-1]) + 0.15 * (float(r_ticks[-1]) - float(r_ticks[0]) + 1e-9) + 0.02 * R * 1e3)
@@ -444,9 +548,10 @@ def draw_polar(runs, nominal_radius_m: float, nominal_center=(0.0, 0.0), out_dir
     ax.set_thetagrids(np.arange(0, 360, 45))
     ax.grid(True, alpha=0.4)
     centre_txt = "its LSC centre" if len(runs) == 1 else "the common LSC centre of both runs"
-    full_title = (f"Radial deviation {TIMES}{M:g} about the nominal radius: {title}\n"
-                  f"radial ticks: deviation in {UM} ({div:g} {UM}/div), about {centre_txt}"
-                  + (f"; {note}" if note else ""))
+    full_title = (
+        f"Radial deviation {TIMES}{M:g} about the nominal radius: {title}\n"
+        f"radial ticks: deviation in {UM} ({div:g} {UM}/div), about {centre_txt}" + (f"; {note}" if note else "")
+    )
     ax.set_title(full_title, fontsize=10, pad=14)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.05), ncol=2, fontsize=8, frameon=False)
     paths = save_figure(fig, out_dir, stem, formats, dpi)
@@ -454,7 +559,9 @@ def draw_polar(runs, nominal_radius_m: float, nominal_center=(0.0, 0.0), out_dir
     for q in per:
         th_d, rho_d = line_data(lines[q["label"]])
         series[q["label"]] = {
-            "theta_rad": th_d, "rho_mm": rho_d, "dr_um": (rho_d - R * 1e3) / M * 1e3,
+            "theta_rad": th_d,
+            "rho_mm": rho_d,
+            "dr_um": (rho_d - R * 1e3) / M * 1e3,
             "lsc_rho_mm": float(np.mean(line_data(lines[q["label"] + " lsc"])[1])),
             "band_rho_mm": tuple(float(np.mean(line_data(b)[1])) for b in lines[q["label"] + " band"]),
         }
@@ -464,9 +571,15 @@ def draw_polar(runs, nominal_radius_m: float, nominal_center=(0.0, 0.0), out_dir
         "center_m": (float(cx), float(cy)),
         "um_per_div": div,
         "tick_um": ticks,
-        "runs": {q["label"]: {"lsc_dr_m": float(q["lsc_dr"]), "dr_min_m": float(q["dr"].min()),
-                              "dr_max_m": float(q["dr"].max()),
-                              "g_m": float(q["dr"].max() - q["dr"].min())} for q in per},
+        "runs": {
+            q["label"]: {
+                "lsc_dr_m": float(q["lsc_dr"]),
+                "dr_min_m": float(q["dr"].min()),
+                "dr_max_m": float(q["dr"].max()),
+                "g_m": float(q["dr"].max() - q["dr"].min()),
+            }
+            for q in per
+        },
     }
     if len(runs) == 2:
         meta["hysteresis_m"] = hysteresis(runs[0].pts, runs[1].pts)
@@ -477,7 +590,9 @@ def draw_polar(runs, nominal_radius_m: float, nominal_center=(0.0, 0.0), out_dir
 # per-axis following error and DAC
 
 
-def axis_plot(result, out_dir, *, stem: str = "axes", formats=FORMATS, dpi: int = DPI, title: str | None = None) -> PlotData:
+def axis_plot(
+    result, out_dir, *, stem: str = "axes", formats=FORMATS, dpi: int = DPI, title: str | None = None
+) -> PlotData:
     """Following error (cmd - encoder) and DAC output of both axes against
     time, with the saturated samples, the fault trip and the end of the
     program marked."""
@@ -486,14 +601,31 @@ def axis_plot(result, out_dir, *, stem: str = "axes", formats=FORMATS, dpi: int 
     for ax in ("x", "y"):
         a = result.axis(ax)
         p = m.axis(ax)
-        axes[ax] = {"ferr_m": a.ferr_m, "dac_v": a.dac_v, "saturated": a.saturated, "fault": a.fault,
-                    "fault_sample": a.fault_sample, "umax_v": p.umax_v, "ferror_limit_m": p.ferror_limit_m}
+        axes[ax] = {
+            "ferr_m": a.ferr_m,
+            "dac_v": a.dac_v,
+            "saturated": a.saturated,
+            "fault": a.fault,
+            "fault_sample": a.fault_sample,
+            "umax_v": p.umax_v,
+            "ferror_limit_m": p.ferror_limit_m,
+        }
     t_end = result.n_program_samples * result.ts_ns * 1e-9
-    return draw_axes(result.t_s, axes, out_dir, stem=stem, t_program_end_s=t_end, formats=formats, dpi=dpi,
-                     title=title or plain_text(f"{result.program.name} on {result.machine.name}"))
+    return draw_axes(
+        result.t_s,
+        axes,
+        out_dir,
+        stem=stem,
+        t_program_end_s=t_end,
+        formats=formats,
+        dpi=dpi,
+        title=title or plain_text(f"{result.program.name} on {result.machine.name}"),
+    )
 
 
-def draw_axes(t_s, axes: dict, out_dir, *, stem="axes", t_program_end_s=None, formats=FORMATS, dpi: int = DPI, title="") -> PlotData:
+def draw_axes(
+    t_s, axes: dict, out_dir, *, stem="axes", t_program_end_s=None, formats=FORMATS, dpi: int = DPI, title=""
+) -> PlotData:
     """``axes``: ``{'x': {...}, 'y': {...}}`` with ``ferr_m``, ``dac_v``,
     ``saturated`` and ``fault`` arrays, and ``fault_sample``, ``umax_v``,
     ``ferror_limit_m`` (None or 0 when unknown)."""
@@ -509,33 +641,50 @@ def draw_axes(t_s, axes: dict, out_dir, *, stem="axes", t_program_end_s=None, fo
     markers = {}
     for name, a in axes.items():
         col = cols.get(name, None)
-        lf, = a0.plot(t, np.asarray(a["ferr_m"]) * scale, color=col, lw=1.1, label=f"{name.upper()} following error")
-        ld, = a1.plot(t, np.asarray(a["dac_v"]), color=col, lw=1.1, label=f"{name.upper()} DAC output")
+        (lf,) = a0.plot(t, np.asarray(a["ferr_m"]) * scale, color=col, lw=1.1, label=f"{name.upper()} following error")
+        (ld,) = a1.plot(t, np.asarray(a["dac_v"]), color=col, lw=1.1, label=f"{name.upper()} DAC output")
         drawn[f"{name}_ferr"] = lf
         drawn[f"{name}_dac"] = ld
         sat = np.asarray(a["saturated"], dtype=bool)
         if sat.any():
-            ls, = a1.plot(t[sat], np.asarray(a["dac_v"])[sat], ls="none", marker="x", ms=5, color=C_BAD,
-                          label=f"{name.upper()} saturated at \u00b1{a.get('umax_v', float('nan')):g} V "
-                                f"({int(sat.sum())} samples)")
+            (ls,) = a1.plot(
+                t[sat],
+                np.asarray(a["dac_v"])[sat],
+                ls="none",
+                marker="x",
+                ms=5,
+                color=C_BAD,
+                label=f"{name.upper()} saturated at \u00b1{a.get('umax_v', float('nan')):g} V "
+                f"({int(sat.sum())} samples)",
+            )
             markers[f"{name}_saturated_t_s"] = np.asarray(ls.get_xdata(), dtype=float)
         k = a.get("fault_sample")
         flt = np.asarray(a["fault"], dtype=bool)
         if k is not None or flt.any():
             k0 = int(k) if k is not None else int(np.nonzero(flt)[0][0])
             for axx in (a0, a1):
-                axx.axvline(t[k0], color=C_BAD, ls="--", lw=1.4,
-                            label=f"{name.upper()} fault: following error over limit (t = {t[k0]:.4f} s)"
-                            if axx is a0 else None)
+                axx.axvline(
+                    t[k0],
+                    color=C_BAD,
+                    ls="--",
+                    lw=1.4,
+                    label=f"{name.upper()} fault: following error over limit (t = {t[k0]:.4f} s)"
+                    if axx is a0
+                    else None,
+                )
             if flt.any():
                 idx = np.nonzero(flt)[0]
-                a1.axvspan(t[idx[0]], t[idx[-1]], color=C_BAD, alpha=0.08, lw=0,
-                           label=f"{name.upper()} drive disabled")
+                a1.axvspan(t[idx[0]], t[idx[-1]], color=C_BAD, alpha=0.08, lw=0, label=f"{name.upper()} drive disabled")
             markers[f"{name}_fault_t_s"] = float(t[k0])
     if show_lim:
         for sgn in (1, -1):
-            a0.axhline(sgn * lim * scale, color="0.3", ls=":", lw=1.0,
-                       label=f"alarm limit \u00b1{lim * scale:g} {unit}" if sgn > 0 else None)
+            a0.axhline(
+                sgn * lim * scale,
+                color="0.3",
+                ls=":",
+                lw=1.0,
+                label=f"alarm limit \u00b1{lim * scale:g} {unit}" if sgn > 0 else None,
+            )
     dmax = max(float(np.max(np.abs(a["dac_v"]))) for a in axes.values()) if t.size else 0.0
     umax = max(float(a.get("umax_v") or 0.0) for a in axes.values())
     if umax > 0 and dmax > 0.5 * umax:
@@ -543,8 +692,13 @@ def draw_axes(t_s, axes: dict, out_dir, *, stem="axes", t_program_end_s=None, fo
             a1.axhline(sgn * umax, color="0.3", ls=":", lw=1.0, label=f"\u00b1Umax = {umax:g} V" if sgn > 0 else None)
     if t_program_end_s is not None:
         for axx in (a0, a1):
-            axx.axvline(t_program_end_s, color="0.4", ls="-.", lw=0.9,
-                        label="program end (then settling)" if axx is a0 else None)
+            axx.axvline(
+                t_program_end_s,
+                color="0.4",
+                ls="-.",
+                lw=0.9,
+                label="program end (then settling)" if axx is a0 else None,
+            )
     a0.set_ylabel(f"following error cmd \u2212 encoder [{unit}]")
     a1.set_ylabel("DAC output [V]")
     a1.set_xlabel("time t = k Ts [s]")
@@ -560,8 +714,13 @@ def draw_axes(t_s, axes: dict, out_dir, *, stem="axes", t_program_end_s=None, fo
     series = {k: np.asarray(v.get_ydata(), dtype=float) for k, v in drawn.items()}
     series["t_s"] = np.asarray(drawn[next(iter(drawn))].get_xdata(), dtype=float)
     series.update(markers)
-    meta = {"ferr_unit": unit, "ferr_scale": scale, "umax_v": umax, "ferror_limit_m": lim,
-            "fault_t_s": {k[:-10]: v for k, v in markers.items() if k.endswith("_fault_t_s")}}
+    meta = {
+        "ferr_unit": unit,
+        "ferr_scale": scale,
+        "umax_v": umax,
+        "ferror_limit_m": lim,
+        "fault_t_s": {k[:-10]: v for k, v in markers.items() if k.endswith("_fault_t_s")},
+    }
     return PlotData("axes", full_title, paths, series, meta)
 
 
@@ -569,7 +728,9 @@ def draw_axes(t_s, axes: dict, out_dir, *, stem="axes", t_program_end_s=None, fo
 # contour error along the path
 
 
-def contour_plot(result, out_dir, *, stem: str = "contour", formats=FORMATS, dpi: int = DPI, title: str | None = None) -> PlotData:
+def contour_plot(
+    result, out_dir, *, stem: str = "contour", formats=FORMATS, dpi: int = DPI, title: str | None = None
+) -> PlotData:
     """Contour error of the table (and of the setpoints, i.e. the
     interpolator's own error with BLU quantisation) along the path: against
     the angle travelled for a circle test, against path length otherwise."""
@@ -600,12 +761,39 @@ def contour_plot(result, out_dir, *, stem: str = "contour", formats=FORMATS, dpi
             bounds.append(acc * 1e3)
         x_unit = "mm"
     name = title or plain_text(f"{prog.name} on {result.machine.name}")
-    return draw_contour(x, ce, xc, ce_cmd, out_dir, stem=stem, xlabel=xlabel, x_unit=x_unit,
-                        segment_bounds=bounds, skip_until=skip_x, formats=formats, dpi=dpi, title=name)
+    return draw_contour(
+        x,
+        ce,
+        xc,
+        ce_cmd,
+        out_dir,
+        stem=stem,
+        xlabel=xlabel,
+        x_unit=x_unit,
+        segment_bounds=bounds,
+        skip_until=skip_x,
+        formats=formats,
+        dpi=dpi,
+        title=name,
+    )
 
 
-def draw_contour(x, ce_m, x_cmd, ce_cmd_m, out_dir, *, stem="contour", xlabel="", x_unit="", segment_bounds=(),
-                 skip_until=None, formats=FORMATS, dpi: int = DPI, title="") -> PlotData:
+def draw_contour(
+    x,
+    ce_m,
+    x_cmd,
+    ce_cmd_m,
+    out_dir,
+    *,
+    stem="contour",
+    xlabel="",
+    x_unit="",
+    segment_bounds=(),
+    skip_until=None,
+    formats=FORMATS,
+    dpi: int = DPI,
+    title="",
+) -> PlotData:
     """Contour error [um] of the table against ``x``; ``ce_cmd_m`` of the
     setpoints for comparison (None to leave out)."""
     x = np.asarray(x, dtype=float)
@@ -618,13 +806,22 @@ def draw_contour(x, ce_m, x_cmd, ce_cmd_m, out_dir, *, stem="contour", xlabel=""
         xc = np.asarray(x_cmd, dtype=float)
         ec = np.asarray(ce_cmd_m, dtype=float)
         okc = np.isfinite(xc) & np.isfinite(ec)
-        lc, = ax.plot(xc[okc], ec[okc] * 1e6, color="0.72", lw=0.6,
-                      label="setpoints (interpolator error + BLU quantisation)")
-    la, = ax.plot(x[ok], e[ok] * 1e6, color=C_ACT, lw=1.2, label="actual (table): servo + interpolator")
+        (lc,) = ax.plot(
+            xc[okc], ec[okc] * 1e6, color="0.72", lw=0.6, label="setpoints (interpolator error + BLU quantisation)"
+        )
+    (la,) = ax.plot(x[ok], e[ok] * 1e6, color=C_ACT, lw=1.2, label="actual (table): servo + interpolator")
     k = int(np.argmax(np.where(ok, np.abs(e), -np.inf))) if ok.any() else None
     if k is not None:
-        ax.plot([x[k]], [e[k] * 1e6], "o", mfc="none", mec=C_BAD, ms=9, mew=1.5,
-                label=f"largest |error| {abs(e[k]) * 1e6:.3f} {UM} at {x[k]:.1f} {x_unit}")
+        ax.plot(
+            [x[k]],
+            [e[k] * 1e6],
+            "o",
+            mfc="none",
+            mec=C_BAD,
+            ms=9,
+            mew=1.5,
+            label=f"largest |error| {abs(e[k]) * 1e6:.3f} {UM} at {x[k]:.1f} {x_unit}",
+        )
     ax.axhline(0.0, color=C_PROG, lw=0.8)
     if len(segment_bounds):
         # one path (NaN between the boundaries), not an artist per boundary: a program may have 10^6 segments
@@ -647,8 +844,13 @@ def draw_contour(x, ce_m, x_cmd, ce_cmd_m, out_dir, *, stem="contour", xlabel=""
     if lc is not None:
         series["x_setpoints"] = np.asarray(lc.get_xdata(), dtype=float)
         series["setpoint_error_um"] = np.asarray(lc.get_ydata(), dtype=float)
-    meta = {"x_unit": x_unit, "xlabel": xlabel, "max_index": k,
-            "max_abs_error_m": float(abs(e[k])) if k is not None else None, "skip_until": skip_until}
+    meta = {
+        "x_unit": x_unit,
+        "xlabel": xlabel,
+        "max_index": k,
+        "max_abs_error_m": float(abs(e[k])) if k is not None else None,
+        "skip_until": skip_until,
+    }
     return PlotData("contour", full_title, paths, series, meta)
 
 

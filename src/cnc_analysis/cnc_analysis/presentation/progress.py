@@ -43,11 +43,28 @@ def is_enabled(enabled: bool | None = None, file=None) -> bool:
         return False
 
 
-def progress(iterable=None, *, total=None, desc: str | None = None, unit: str = "it", enabled: bool | None = None,
-             file=None, **tqdm_kwargs) -> tqdm:
+def progress(
+    iterable=None,
+    *,
+    total=None,
+    desc: str | None = None,
+    unit: str = "it",
+    enabled: bool | None = None,
+    file=None,
+    **tqdm_kwargs,
+) -> tqdm:
     """A tqdm bar over ``iterable`` (or a manual bar of ``total`` steps),
     disabled unless :func:`is_enabled`. Iterating or ``update()`` on a
     disabled bar costs next to nothing."""
     f = sys.stderr if file is None else file
-    return tqdm(iterable, total=total, desc=desc, unit=unit, file=f, disable=not is_enabled(enabled, f),
-                dynamic_ncols=True, leave=tqdm_kwargs.pop("leave", False), **tqdm_kwargs)
+    return tqdm(
+        iterable,
+        total=total,
+        desc=desc,
+        unit=unit,
+        file=f,
+        disable=not is_enabled(enabled, f),
+        dynamic_ncols=True,
+        leave=tqdm_kwargs.pop("leave", False),
+        **tqdm_kwargs,
+    )

@@ -80,8 +80,13 @@ def package_version() -> str:
 def git_revision() -> str | None:
     """``git describe --always --dirty`` of the source tree, if it is one."""
     try:
-        r = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=Path(__file__).resolve().parent,
-                           capture_output=True, text=True, timeout=5)
+        r = subprocess.run(
+            ["git", "describe", "--always", "--dirty"],
+            cwd=Path(__file__).resolve().parent,
+            capture_output=True,
+            text=True,
+            timeout=5,
+        )
     except (OSError, subprocess.SubprocessError):
         return None
     return r.stdout.strip() or None if r.returncode == 0 else None
@@ -118,9 +123,9 @@ font-size:.85em}.meta{color:#555;font-size:.9em}
 
 _FIG_CAPTIONS = {
     "trajectory": "Programmed path, setpoints and actual (table) path: whole part and the detail where the contour "
-                  "error is largest (as the paper's Fig. 5/6).",
+    "error is largest (as the paper's Fig. 5/6).",
     "polar": "Radial deviation about the least-squares centre, magnified about the nominal radius (ballbar style), "
-             "with the least-squares circle and the G band.",
+    "with the least-squares circle and the G band.",
     "contour": "Contour error along the path (signed, positive outside), of the table and of the setpoints.",
     "axes": "Following error and DAC output of each axis against time, with saturation and fault markers.",
     "trajectory_pair": "The other direction: programmed and actual trajectory.",
@@ -141,8 +146,9 @@ def _table(header, rows, num_cols=None, diff_rows=()) -> str:
     body = []
     for i, r in enumerate(rows):
         cls = ' class="diff"' if i in diff_rows else ""
-        cells = "".join(f'<td class="n">{_e(c)}</td>' if j in num_cols else f"<td>{_e(c)}</td>"
-                        for j, c in enumerate(r))
+        cells = "".join(
+            f'<td class="n">{_e(c)}</td>' if j in num_cols else f"<td>{_e(c)}</td>" for j, c in enumerate(r)
+        )
         body.append(f"<tr{cls}>{cells}</tr>")
     return f"<table><thead><tr>{h}</tr></thead><tbody>{''.join(body)}</tbody></table>"
 
@@ -186,6 +192,7 @@ def _derived_rows(s: RunSummary):
 
 def _iso_rows(circles):
     """Rows of the ISO 230-4 table, one column per :class:`CircleSummary`."""
+
     def r(label, key, nd=3):
         return [label] + [fmt_um(getattr(c.metrics, key), nd) for c in circles]
 
@@ -210,29 +217,55 @@ def _prediction_rows(s: RunSummary):
     c = s.circle
     p = c.predicted
     return [
-        [f"radius loss [{UM}], sampled loop R (1 - |G(e^jwTs)|), mean of X and Y", fmt_um(c.radius_loss_m),
-         fmt_um(p.radius_loss_m)],
+        [
+            f"radius loss [{UM}], sampled loop R (1 - |G(e^jwTs)|), mean of X and Y",
+            fmt_um(c.radius_loss_m),
+            fmt_um(p.radius_loss_m),
+        ],
         [f"radius loss of X alone / Y alone [{UM}]", "-", f"{fmt_um(p.radius_loss_x_m)} / {fmt_um(p.radius_loss_y_m)}"],
         [f"radius loss, continuous loop K_s/(tau s^2 + s + K_s) [{UM}]", "-", fmt_um(p.radius_loss_continuous_m)],
-        [f"45-deg mismatch ellipse (F/2)|1/K_sx - 1/K_sy| [{UM}]", fmt_um(c.metrics.ellipse_amplitude_m),
-         fmt_um(p.mismatch_ellipse_m)],
-        [f"X following error, max vs F/K_sx [{UM}]", fmt_um(s.x.max_following_error_m),
-         fmt_um(s.x.steady_following_error_at_feed_m)],
-        [f"Y following error, max vs F/K_sy [{UM}]", fmt_um(s.y.max_following_error_m),
-         fmt_um(s.y.steady_following_error_at_feed_m)],
+        [
+            f"45-deg mismatch ellipse (F/2)|1/K_sx - 1/K_sy| [{UM}]",
+            fmt_um(c.metrics.ellipse_amplitude_m),
+            fmt_um(p.mismatch_ellipse_m),
+        ],
+        [
+            f"X following error, max vs F/K_sx [{UM}]",
+            fmt_um(s.x.max_following_error_m),
+            fmt_um(s.x.steady_following_error_at_feed_m),
+        ],
+        [
+            f"Y following error, max vs F/K_sy [{UM}]",
+            fmt_um(s.y.max_following_error_m),
+            fmt_um(s.y.steady_following_error_at_feed_m),
+        ],
     ]
 
 
 def _program_rows(program, limit=200):
     rows = []
     for i, seg in enumerate(program.segments[:limit]):
-        kind = ("G0" if getattr(seg, "rapid", False) else "G1") if not isinstance(seg, Arc) else \
-            ("G3" if seg.ccw else "G2")
-        extra = f"centre ({seg.center[0] * 1e3:.4f}, {seg.center[1] * 1e3:.4f}) R {seg.radius * 1e3:.4f}" \
-            if isinstance(seg, Arc) else ""
-        rows.append([str(i), kind, f"({seg.start[0] * 1e3:.4f}, {seg.start[1] * 1e3:.4f})",
-                     f"({seg.end[0] * 1e3:.4f}, {seg.end[1] * 1e3:.4f})", extra, f"{seg.feed_m_s * 6e4:.1f}",
-                     str(getattr(seg, "line_no", "") or "")])
+        kind = (
+            ("G0" if getattr(seg, "rapid", False) else "G1")
+            if not isinstance(seg, Arc)
+            else ("G3" if seg.ccw else "G2")
+        )
+        extra = (
+            f"centre ({seg.center[0] * 1e3:.4f}, {seg.center[1] * 1e3:.4f}) R {seg.radius * 1e3:.4f}"
+            if isinstance(seg, Arc)
+            else ""
+        )
+        rows.append(
+            [
+                str(i),
+                kind,
+                f"({seg.start[0] * 1e3:.4f}, {seg.start[1] * 1e3:.4f})",
+                f"({seg.end[0] * 1e3:.4f}, {seg.end[1] * 1e3:.4f})",
+                extra,
+                f"{seg.feed_m_s * 6e4:.1f}",
+                str(getattr(seg, "line_no", "") or ""),
+            ]
+        )
     return rows
 
 
@@ -248,16 +281,20 @@ def _latency_svg(hist: LatencyHistogram, late_after_s: float, width: int = 640, 
         h = (height - 30) * math.log10(n + 1) / top
         x = 30 + i * bw
         color = "#c33" if i == nb - 1 else "#47a"
-        bars.append(f'<rect x="{x:.1f}" y="{height - 20 - h:.1f}" width="{max(bw - 1, 1):.1f}" height="{h:.1f}" '
-                    f'fill="{color}"><title>{_e(_bin_label(hist, i, nb))}: {n}</title></rect>')
+        bars.append(
+            f'<rect x="{x:.1f}" y="{height - 20 - h:.1f}" width="{max(bw - 1, 1):.1f}" height="{h:.1f}" '
+            f'fill="{color}"><title>{_e(_bin_label(hist, i, nb))}: {n}</title></rect>'
+        )
     xl = 30 + (late_after_s / hist.bin_s) * bw
     top_us = hist.bin_s * (nb - 1) * 1e6
-    return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" role="img" '
-            f'aria-label="latency histogram">{"".join(bars)}'
-            f'<line x1="{xl:.1f}" y1="5" x2="{xl:.1f}" y2="{height - 20}" stroke="#c00" stroke-dasharray="4 3"/>'
-            f'<text x="30" y="{height - 5}" font-size="11">0</text>'
-            f'<text x="{width - 130}" y="{height - 5}" font-size="11">{top_us:.0f} {_e(UM[0])}s | over</text>'
-            f'<text x="{xl + 3:.1f}" y="15" font-size="11" fill="#c00">late</text></svg>')
+    return (
+        f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" role="img" '
+        f'aria-label="latency histogram">{"".join(bars)}'
+        f'<line x1="{xl:.1f}" y1="5" x2="{xl:.1f}" y2="{height - 20}" stroke="#c00" stroke-dasharray="4 3"/>'
+        f'<text x="30" y="{height - 5}" font-size="11">0</text>'
+        f'<text x="{width - 130}" y="{height - 5}" font-size="11">{top_us:.0f} {_e(UM[0])}s | over</text>'
+        f'<text x="{xl + 3:.1f}" y="15" font-size="11" fill="#c00">late</text></svg>'
+    )
 
 
 def _bin_label(hist: LatencyHistogram, i: int, nb: int) -> str:
@@ -267,27 +304,48 @@ def _bin_label(hist: LatencyHistogram, i: int, nb: int) -> str:
 
 def _latency_parts(lat: LatencyReport) -> list[str]:
     us = lambda v: f"{v * 1e6:.1f}"  # noqa: E731
-    rows = [["p50", us(lat.p50_s)], ["p99", us(lat.p99_s)], ["p99.9", us(lat.p99_9_s)],
-            ["max", us(lat.max_s)], ["mean", us(lat.mean_s)]]
-    out = ["<h2>Real-time latency</h2>",
-           f"<p>Lateness of each of the {lat.samples} samples: the wall time it was published minus the time it "
-           f"fell due (k Ts after the start), as LinuxCNC's latency-histogram measures its servo thread. "
-           f"<b>{lat.late_samples}</b> samples ({lat.late_fraction * 100:.3f} %) were late, more than "
-           f"{us(lat.late_after_s)} {_e(UM[0])}s (one Ts) after due.</p>",
-           _table(["lateness", f"[{UM[0]}s]"], rows),
-           f"<figure>{_latency_svg(lat.histogram, lat.late_after_s)}<figcaption>samples per "
-           f"{us(lat.histogram.bin_s)} {_e(UM[0])}s bin (log scale); the dashed line is the late threshold, "
-           f"the last bar the samples beyond the range</figcaption></figure>"]
+    rows = [
+        ["p50", us(lat.p50_s)],
+        ["p99", us(lat.p99_s)],
+        ["p99.9", us(lat.p99_9_s)],
+        ["max", us(lat.max_s)],
+        ["mean", us(lat.mean_s)],
+    ]
+    out = [
+        "<h2>Real-time latency</h2>",
+        f"<p>Lateness of each of the {lat.samples} samples: the wall time it was published minus the time it "
+        f"fell due (k Ts after the start), as LinuxCNC's latency-histogram measures its servo thread. "
+        f"<b>{lat.late_samples}</b> samples ({lat.late_fraction * 100:.3f} %) were late, more than "
+        f"{us(lat.late_after_s)} {_e(UM[0])}s (one Ts) after due.</p>",
+        _table(["lateness", f"[{UM[0]}s]"], rows),
+        f"<figure>{_latency_svg(lat.histogram, lat.late_after_s)}<figcaption>samples per "
+        f"{us(lat.histogram.bin_s)} {_e(UM[0])}s bin (log scale); the dashed line is the late threshold, "
+        f"the last bar the samples beyond the range</figcaption></figure>",
+    ]
     if lat.worst_overruns:
-        out.append(_table(["overrun: sample", "due [ms]", f"lateness [{UM[0]}s]"],
-                          [[str(w.sample), f"{w.due_s * 1e3:.3f}", us(w.lateness_s)] for w in lat.worst_overruns]))
+        out.append(
+            _table(
+                ["overrun: sample", "due [ms]", f"lateness [{UM[0]}s]"],
+                [[str(w.sample), f"{w.due_s * 1e3:.3f}", us(w.lateness_s)] for w in lat.worst_overruns],
+            )
+        )
     return out
 
 
-def render_html(result, summary: RunSummary, plot_paths: dict | None = None, *, pair_summary: RunSummary | None = None,
-                diagnostics: list[str] | None = None, interpolator: dict | None = None,
-                hysteresis_m: float | None = None, now: _dt.datetime | None = None,
-                command: list[str] | None = None, advice=None, motion: dict | None = None) -> str:
+def render_html(
+    result,
+    summary: RunSummary,
+    plot_paths: dict | None = None,
+    *,
+    pair_summary: RunSummary | None = None,
+    diagnostics: list[str] | None = None,
+    interpolator: dict | None = None,
+    hysteresis_m: float | None = None,
+    now: _dt.datetime | None = None,
+    command: list[str] | None = None,
+    advice=None,
+    motion: dict | None = None,
+) -> str:
     """The report page as a string. ``plot_paths``: ``{name: {'png': path}}``
     (embedded as base64 PNG); ``advice``: an :class:`~cnc_analysis.advice.advisor.Advice`
     for the "Gain advice" section."""
@@ -295,53 +353,85 @@ def render_html(result, summary: RunSummary, plot_paths: dict | None = None, *, 
     s = summary
     prog, mach = result.program, result.machine
     title = f"Contouring report: {prog.name} on {mach.name}"
-    diags = diagnostics if diagnostics is not None else diagnose(
-        s, pair_summary=pair_summary, interpolator=interpolator, hysteresis_m=hysteresis_m)
+    diags = (
+        diagnostics
+        if diagnostics is not None
+        else diagnose(s, pair_summary=pair_summary, interpolator=interpolator, hysteresis_m=hysteresis_m)
+    )
     if motion is not None and diagnostics is None:
-
         diags = list(diags) + motion_diagnosis(motion, result.config.get("planner"))
     parts = [
-        "<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
         f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>",
         f"<h1>{_e(title)}</h1>",
         f'<p class="meta">{_e(now.isoformat(timespec="seconds"))} &middot; F {s.program.feed_m_s * 6e4:.0f} mm/min'
-        f' &middot; Ts {s.sampling.ts_ns / 1e3:.3f} {_e(UM[0])}s ({_e(s.sampling.options.get("ts_rule", "?"))} rule)'
-        f' &middot; scheme {_e(s.sampling.options.get("scheme", "?"))} &middot; {s.sampling.n_samples} samples</p>',
-        "<h2>Diagnosis</h2>", '<ul class="diag">', *[f"<li>{_e(d)}</li>" for d in diags], "</ul>",
+        f" &middot; Ts {s.sampling.ts_ns / 1e3:.3f} {_e(UM[0])}s ({_e(s.sampling.options.get('ts_rule', '?'))} rule)"
+        f" &middot; scheme {_e(s.sampling.options.get('scheme', '?'))} &middot; {s.sampling.n_samples} samples</p>",
+        "<h2>Diagnosis</h2>",
+        '<ul class="diag">',
+        *[f"<li>{_e(d)}</li>" for d in diags],
+        "</ul>",
     ]
     if advice is not None:
-        parts += ["<h2>Gain advice</h2>",
-                  "<p>Each axis' servo gain K_s estimated from this run's circle, and the change that "
-                  "re-matches them (also: <code>cnc-advise</code>).</p>",
-                  '<ul class="diag">', *[f"<li>{_e(ln)}</li>" for ln in advice.text.splitlines()], "</ul>"]
+        parts += [
+            "<h2>Gain advice</h2>",
+            "<p>Each axis' servo gain K_s estimated from this run's circle, and the change that "
+            "re-matches them (also: <code>cnc-advise</code>).</p>",
+            '<ul class="diag">',
+            *[f"<li>{_e(ln)}</li>" for ln in advice.text.splitlines()],
+            "</ul>",
+        ]
     ce = s.contour_error
-    parts += ["<h2>Contour error</h2>",
-              "<p>Signed perpendicular distance from the table to the programmed path, positive outside.</p>",
-              _table(["", f"max |e| [{UM}]", f"RMS [{UM}]", f"max outside [{UM}]", f"max inside [{UM}]", "samples"],
-                     [["table", fmt_um(ce.max_abs_m), fmt_um(ce.rms_m), fmt_um(ce.max_outside_m),
-                       fmt_um(ce.max_inside_m), str(ce.samples)]])]
+    parts += [
+        "<h2>Contour error</h2>",
+        "<p>Signed perpendicular distance from the table to the programmed path, positive outside.</p>",
+        _table(
+            ["", f"max |e| [{UM}]", f"RMS [{UM}]", f"max outside [{UM}]", f"max inside [{UM}]", "samples"],
+            [
+                [
+                    "table",
+                    fmt_um(ce.max_abs_m),
+                    fmt_um(ce.rms_m),
+                    fmt_um(ce.max_outside_m),
+                    fmt_um(ce.max_inside_m),
+                    str(ce.samples),
+                ]
+            ],
+        ),
+    ]
     lat = s.graph.latency if s.graph is not None else None
     if lat is not None and lat.samples:
         parts += _latency_parts(lat)
     if interpolator:
-        parts.append(_table(["interpolator (no servo)", "value"], [
-            ["scheme", interpolator["scheme"]],
-            [f"max radial drift on arcs [{UM}]", fmt_um(interpolator["max_radial_drift_m"])],
-            [f"chord error [{UM}]", fmt_um(interpolator["chord_error_m"])],
-            [f"setpoints' largest contour error (with BLU rounding) [{UM}]", fmt_um(interpolator["setpoint_max_abs_m"])],
-        ]))
+        parts.append(
+            _table(
+                ["interpolator (no servo)", "value"],
+                [
+                    ["scheme", interpolator["scheme"]],
+                    [f"max radial drift on arcs [{UM}]", fmt_um(interpolator["max_radial_drift_m"])],
+                    [f"chord error [{UM}]", fmt_um(interpolator["chord_error_m"])],
+                    [
+                        f"setpoints' largest contour error (with BLU rounding) [{UM}]",
+                        fmt_um(interpolator["setpoint_max_abs_m"]),
+                    ],
+                ],
+            )
+        )
     if motion is not None:
-
         parts.append(motion_section(motion, result.config.get("planner")))
     circles = [c for c in (s.circle, pair_summary.circle if pair_summary is not None else None) if c]
     if circles:
-        parts += ["<h2>Circle test (ISO 230-4)</h2>",
-                  _table([""] + [c.direction for c in circles], _iso_rows(circles))]
+        parts += ["<h2>Circle test (ISO 230-4)</h2>", _table([""] + [c.direction for c in circles], _iso_rows(circles))]
         if hysteresis_m is not None:
-            parts.append(f"<p>circular hysteresis H (CW against CCW, common LSC centre): "
-                         f"<b>{_e(fmt_um(hysteresis_m))} {_e(UM)}</b></p>")
-        parts += ["<h2>Closed-form predictions and simulation</h2>",
-                  _table(["quantity", "simulated", "closed form"], _prediction_rows(s))]
+            parts.append(
+                f"<p>circular hysteresis H (CW against CCW, common LSC centre): "
+                f"<b>{_e(fmt_um(hysteresis_m))} {_e(UM)}</b></p>"
+            )
+        parts += [
+            "<h2>Closed-form predictions and simulation</h2>",
+            _table(["quantity", "simulated", "closed form"], _prediction_rows(s)),
+        ]
     if plot_paths:
         parts.append("<h2>Figures</h2>")
         order = ["trajectory", "polar", "contour", "axes", "trajectory_pair", "contour_pair", "axes_pair"]
@@ -351,35 +441,42 @@ def render_html(result, summary: RunSummary, plot_paths: dict | None = None, *, 
                 continue
             parts.append(f"<figure>{_img(p)}<figcaption>{_e(_FIG_CAPTIONS.get(name, name))}</figcaption></figure>")
     rows, diff = _machine_rows(mach)
-    parts += [f"<h2>Machine parameters: {_e(mach.name)}</h2>",
-              f'<p class="meta">from {_e(mach.source or "(built in code)")}; rows that differ between the axes are '
-              f"highlighted; Fmax {mach.fmax_mm_min:g} mm/min</p>",
-              _table(["parameter", "unit", "X", "Y", "meaning"], rows, num_cols={2, 3}, diff_rows=diff),
-              "<h2>Derived figures</h2>", _table(["", "X", "Y"], _derived_rows(s))]
+    parts += [
+        f"<h2>Machine parameters: {_e(mach.name)}</h2>",
+        f'<p class="meta">from {_e(mach.source or "(built in code)")}; rows that differ between the axes are '
+        f"highlighted; Fmax {mach.fmax_mm_min:g} mm/min</p>",
+        _table(["parameter", "unit", "X", "Y", "meaning"], rows, num_cols={2, 3}, diff_rows=diff),
+        "<h2>Derived figures</h2>",
+        _table(["", "X", "Y"], _derived_rows(s)),
+    ]
     sampling = s.sampling.to_dict()
     cfg = {**sampling, **{k: v for k, v in result.config.items() if k not in sampling}}
-    parts += ["<h2>Provenance</h2>",
-              _table(["configuration", "value"], [[k, _f(v, "{:.6g}")] for k, v in cfg.items()], num_cols=set()),
-              f"<p>program <b>{_e(prog.name)}</b>, source {_e(prog.source or '(generated)')}, "
-              f"{len(prog.segments)} segments, {prog.length * 1e3:.3f} mm (coordinates in mm, feed in mm/min)</p>",
-              _table(["#", "move", "start", "end", "arc", "F", "line"], _program_rows(prog), num_cols={0, 5, 6}),
-              ]
+    parts += [
+        "<h2>Provenance</h2>",
+        _table(["configuration", "value"], [[k, _f(v, "{:.6g}")] for k, v in cfg.items()], num_cols=set()),
+        f"<p>program <b>{_e(prog.name)}</b>, source {_e(prog.source or '(generated)')}, "
+        f"{len(prog.segments)} segments, {prog.length * 1e3:.3f} mm (coordinates in mm, feed in mm/min)</p>",
+        _table(["#", "move", "start", "end", "arc", "F", "line"], _program_rows(prog), num_cols={0, 5, 6}),
+    ]
     if len(prog.segments) > 200:
         parts.append(f"<p>... and {len(prog.segments) - 200} more segments</p>")
     vers = software_versions()
     if command is None:
         command = list(sys.argv)
-    parts += [_table(["software", "version"], list(vers.items()), num_cols=set()),
-              f"<p>command: <code>{_e(' '.join(command))}</code></p>",
-              f"<p>report written {_e(now.isoformat(timespec='seconds'))}</p>",
-              "<details><summary>summary (JSON)</summary>",
-              f"<pre>{_e(json.dumps(s.to_dict(), indent=2, default=json_default))}</pre></details>",
-              "</body></html>"]
+    parts += [
+        _table(["software", "version"], list(vers.items()), num_cols=set()),
+        f"<p>command: <code>{_e(' '.join(command))}</code></p>",
+        f"<p>report written {_e(now.isoformat(timespec='seconds'))}</p>",
+        "<details><summary>summary (JSON)</summary>",
+        f"<pre>{_e(json.dumps(s.to_dict(), indent=2, default=json_default))}</pre></details>",
+        "</body></html>",
+    ]
     return "\n".join(parts)
 
 
-def write_run_artifacts(result, summary: RunSummary, out_dir, pair=None, *, formats=("png", "svg"),
-                        now: _dt.datetime | None = None) -> dict:
+def write_run_artifacts(
+    result, summary: RunSummary, out_dir, pair=None, *, formats=("png", "svg"), now: _dt.datetime | None = None
+) -> dict:
     """Write every plot into ``out_dir/plots/`` and ``out_dir/report.html``.
 
     ``out_dir`` must exist (the caller owns it and its summary.json);
@@ -411,8 +508,17 @@ def write_run_artifacts(result, summary: RunSummary, out_dir, pair=None, *, form
         advice = advise_result(result, verify=False) if result.program.circle() is not None else None
     except ValueError:  # e.g. an interrupted run that never reached its steady circle
         advice = None
-    page = render_html(result, summary, paths, pair_summary=pair_summary, interpolator=interp,
-                       hysteresis_m=hyst, now=now, advice=advice, motion=motion)
+    page = render_html(
+        result,
+        summary,
+        paths,
+        pair_summary=pair_summary,
+        interpolator=interp,
+        hysteresis_m=hyst,
+        now=now,
+        advice=advice,
+        motion=motion,
+    )
     rp = out / "report.html"
     write_atomic(rp, page, "report")
     return {"plots": paths, "report": rp}

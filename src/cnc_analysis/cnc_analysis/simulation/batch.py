@@ -26,8 +26,9 @@ def make_interpolator(program: Program, machine: Machine, **options) -> Interpol
     return InterpOptions(**options).interpolator(program, machine.blu_m)
 
 
-def simulate_interpolated(interp: Interpolator, machine: Machine, config: dict | None = None, *,
-                          spec: RunSpec | None = None) -> SimResult:
+def simulate_interpolated(
+    interp: Interpolator, machine: Machine, config: dict | None = None, *, spec: RunSpec | None = None
+) -> SimResult:
     """Run both drives on the setpoints of ``interp``; each starts at rest on
     the first setpoint. ``spec``: the run's description, if it has one."""
     axes = {}
@@ -40,8 +41,9 @@ def simulate_interpolated(interp: Interpolator, machine: Machine, config: dict |
     return SimResult.from_axes(interp, machine, axes["x"], axes["y"], config, spec)
 
 
-def simulate(program: Program, machine: Machine, *, check_stability: bool = True, cross_coupling=None,
-             **options) -> SimResult:
+def simulate(
+    program: Program, machine: Machine, *, check_stability: bool = True, cross_coupling=None, **options
+) -> SimResult:
     """Batch simulation of ``program`` on ``machine``: the interpolator's
     setpoints through both drives, sample by sample, as the graph runs them.
 
@@ -95,8 +97,14 @@ def simulate_spec(spec: RunSpec, machine: Machine, *, check_stability: bool = Tr
     return _simulate(spec.interpolator, spec.options, machine, check_stability, cross_coupling, spec)
 
 
-def _simulate(interp: Interpolator, opts: InterpOptions, machine: Machine, check_stability: bool, cross_coupling,
-              spec: RunSpec | None) -> SimResult:
+def _simulate(
+    interp: Interpolator,
+    opts: InterpOptions,
+    machine: Machine,
+    check_stability: bool,
+    cross_coupling,
+    spec: RunSpec | None,
+) -> SimResult:
     cfg = {"ts_rule": opts.ts_rule}
     if check_stability:
         check_machine(machine, interp.ts_ns)

@@ -91,8 +91,15 @@ def run_coupled(px, adx, bdx, stx, py, ady, bdy, sty, cmd, vel, seg, paths, cc, 
             control_step(py, ady, bdy, sty, cmd[k, 1], vel[k, 1], outy[k])
 
 
-def simulate_coupled(interp, machine: Machine, cc: CrossCouplingParams, config: dict | None = None, *,
-                     return_correction: bool = False, spec=None):
+def simulate_coupled(
+    interp,
+    machine: Machine,
+    cc: CrossCouplingParams,
+    config: dict | None = None,
+    *,
+    return_correction: bool = False,
+    spec=None,
+):
     """Both drives on the setpoints of ``interp`` with cross-coupled control;
     a :class:`~cnc_analysis.model.result.SimResult` whose ``cmd_m`` is the
     interpolator's setpoint (the drive saw ``cmd_m + correction``)."""
@@ -107,13 +114,31 @@ def simulate_coupled(interp, machine: Machine, cc: CrossCouplingParams, config: 
     outx = np.empty((n, N_O))
     outy = np.empty((n, N_O))
     corr = np.empty((n, 2))
-    run_coupled(drives[0].pvec, drives[0].Ad, drives[0].Bd, stx, drives[1].pvec, drives[1].Ad, drives[1].Bd, sty,
-                 cmd, vel, np.ascontiguousarray(interp.segment, dtype=np.int64), path_table(interp.program),
-                 cc.vector(), outx, outy, corr)
+    run_coupled(
+        drives[0].pvec,
+        drives[0].Ad,
+        drives[0].Bd,
+        stx,
+        drives[1].pvec,
+        drives[1].Ad,
+        drives[1].Bd,
+        sty,
+        cmd,
+        vel,
+        np.ascontiguousarray(interp.segment, dtype=np.int64),
+        path_table(interp.program),
+        cc.vector(),
+        outx,
+        outy,
+        corr,
+    )
     res = SimResult.from_axes(
-        interp, machine, AxisResult.from_outputs(cmd[:, 0].copy(), vel[:, 0].copy(), outx),
+        interp,
+        machine,
+        AxisResult.from_outputs(cmd[:, 0].copy(), vel[:, 0].copy(), outx),
         AxisResult.from_outputs(cmd[:, 1].copy(), vel[:, 1].copy(), outy),
-        {**(config or {}), "cross_coupling": cc.to_dict()}, spec,
+        {**(config or {}), "cross_coupling": cc.to_dict()},
+        spec,
     )
     return (res, corr) if return_correction else res
 
@@ -121,8 +146,13 @@ def simulate_coupled(interp, machine: Machine, cc: CrossCouplingParams, config: 
 # ---------------------------------------------------------------- stability
 
 
-def coupled_loop_matrix(machine: Machine, ts_ns: int, cc: CrossCouplingParams, normal_angle_rad: float,
-                        axes: tuple[DiscreteAxis, DiscreteAxis] | None = None) -> np.ndarray:
+def coupled_loop_matrix(
+    machine: Machine,
+    ts_ns: int,
+    cc: CrossCouplingParams,
+    normal_angle_rad: float,
+    axes: tuple[DiscreteAxis, DiscreteAxis] | None = None,
+) -> np.ndarray:
     """The closed-loop matrix of both axes with the correction along a frozen
     normal ``n = (cos a, sin a)`` (exact for a line, the frozen-angle
     linearisation for an arc): ``r = -kcc n n^T y`` (y the encoders, of

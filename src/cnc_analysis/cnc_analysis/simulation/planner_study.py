@@ -37,8 +37,9 @@ OBJECTIVES = ("cycle_s", "max_contour_error_m", "worst_overburn")
 
 
 def with_feed(program: Program, feed_m_s: float) -> Program:
-    segs = tuple(s if getattr(s, "rapid", False) else dataclasses.replace(s, feed_m_s=feed_m_s)
-                 for s in program.segments)
+    segs = tuple(
+        s if getattr(s, "rapid", False) else dataclasses.replace(s, feed_m_s=feed_m_s) for s in program.segments
+    )
     return dataclasses.replace(program, segments=segs)
 
 
@@ -52,8 +53,16 @@ def pareto(rows: list[dict], keys=OBJECTIVES) -> list[bool]:
     return out
 
 
-def run_planner_study(machine: Machine, program: Program, mode: str, sweeps: dict, *, ts_s: float = 1e-3,
-                      settle_s: float = 0.1, progress=None) -> list[dict]:
+def run_planner_study(
+    machine: Machine,
+    program: Program,
+    mode: str,
+    sweeps: dict,
+    *,
+    ts_s: float = 1e-3,
+    settle_s: float = 0.1,
+    progress=None,
+) -> list[dict]:
     """One row per combination of the ``sweeps`` ({name: [values]} in the
     units of :data:`PLANNER_SWEEP`)."""
     for name in sweeps:
@@ -87,10 +96,15 @@ def run_planner_study(machine: Machine, program: Program, mode: str, sweeps: dic
         mf = motion_figures(res)
         ce = run_contour_error(res)[: res.n_program_samples]
         corners = mf["corners"]
-        rows.append({**vals, "cycle_s": mf["cycle_s"],
-                     "max_contour_error_m": float(np.nanmax(np.abs(ce))) if np.isfinite(ce).any() else 0.0,
-                     "worst_corner_m": max((c.actual_m for c in corners), default=0.0),
-                     "worst_overburn": mf["energy"]["worst_ratio"] or 0.0})
+        rows.append(
+            {
+                **vals,
+                "cycle_s": mf["cycle_s"],
+                "max_contour_error_m": float(np.nanmax(np.abs(ce))) if np.isfinite(ce).any() else 0.0,
+                "worst_corner_m": max((c.actual_m for c in corners), default=0.0),
+                "worst_overburn": mf["energy"]["worst_ratio"] or 0.0,
+            }
+        )
         if progress:
             progress(1)
     for r, p in zip(rows, pareto(rows)):

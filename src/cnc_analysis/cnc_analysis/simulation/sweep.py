@@ -89,9 +89,24 @@ def _run_many(px, adx, bdx, py, ady, bdy, st, traj, offs, cmd, vel, seg, paths, 
         a = offs[t]
         b = offs[t + 1]
         n = b - a
-        run_coupled(px[i], adx[i], bdx[i], st[i, 0], py[i], ady[i], bdy[i], st[i, 1],
-                     cmd[a:b], vel[a:b], seg[a:b], paths[poff[t]:poff[t + 1]], cc[i],
-                     outx[i, :n], outy[i, :n], corr[i, :n])
+        run_coupled(
+            px[i],
+            adx[i],
+            bdx[i],
+            st[i, 0],
+            py[i],
+            ady[i],
+            bdy[i],
+            st[i, 1],
+            cmd[a:b],
+            vel[a:b],
+            seg[a:b],
+            paths[poff[t] : poff[t + 1]],
+            cc[i],
+            outx[i, :n],
+            outy[i, :n],
+            corr[i, :n],
+        )
 
 
 def simulate_many(interps, machines, ccs=None, chunk: int = 64, progress=None):
@@ -113,7 +128,7 @@ def simulate_many(interps, machines, ccs=None, chunk: int = 64, progress=None):
     next_out = 0
     for idx in groups.values():
         for c0 in range(0, len(idx), chunk):
-            part = idx[c0:c0 + chunk]
+            part = idx[c0 : c0 + chunk]
             tkeys, traj = {}, []
             for i in part:
                 traj.append(tkeys.setdefault(id(interps[i]), len(tkeys)))
@@ -142,17 +157,35 @@ def simulate_many(interps, machines, ccs=None, chunk: int = 64, progress=None):
             outy = np.empty((m, nmax, N_O))
             corr = np.empty((m, nmax, 2))
             _run_many(
-                np.array([d.pvec for d in dxs]), np.array([d.Ad for d in dxs]), np.array([d.Bd for d in dxs]),
-                np.array([d.pvec for d in dys]), np.array([d.Ad for d in dys]), np.array([d.Bd for d in dys]),
-                st, np.array(traj, dtype=np.int64), offs, cmd, vel, seg, paths, poff, ccv, outx, outy, corr,
+                np.array([d.pvec for d in dxs]),
+                np.array([d.Ad for d in dxs]),
+                np.array([d.Bd for d in dxs]),
+                np.array([d.pvec for d in dys]),
+                np.array([d.Ad for d in dys]),
+                np.array([d.Bd for d in dys]),
+                st,
+                np.array(traj, dtype=np.int64),
+                offs,
+                cmd,
+                vel,
+                seg,
+                paths,
+                poff,
+                ccv,
+                outx,
+                outy,
+                corr,
             )
             for j, i in enumerate(part):
                 it = interps[i]
                 n = it.n_samples
                 cfg = {"cross_coupling": ccs[i].to_dict()} if ccs is not None and ccs[i] is not None else None
                 done[i] = SimResult.from_axes(
-                    it, machines[i], AxisResult.from_outputs(it.pos[:, 0], it.vel[:, 0], outx[j, :n]),
-                    AxisResult.from_outputs(it.pos[:, 1], it.vel[:, 1], outy[j, :n]), cfg,
+                    it,
+                    machines[i],
+                    AxisResult.from_outputs(it.pos[:, 0], it.vel[:, 0], outx[j, :n]),
+                    AxisResult.from_outputs(it.pos[:, 1], it.vel[:, 1], outy[j, :n]),
+                    cfg,
                 )
             if progress is not None:
                 progress(m)
@@ -175,8 +208,14 @@ class Config:
     cross_coupling: CrossCouplingParams | None
 
 
-def configure(machine: Machine, values: dict, *, feed_mm_min: float = 2000.0, ts_s: float | None = None,
-              cross_coupling: CrossCouplingParams | None = None) -> Config:
+def configure(
+    machine: Machine,
+    values: dict,
+    *,
+    feed_mm_min: float = 2000.0,
+    ts_s: float | None = None,
+    cross_coupling: CrossCouplingParams | None = None,
+) -> Config:
     """Apply swept ``values`` to a copy of ``machine`` (order as in the module doc)."""
     unknown = set(values) - set(SWEEP_PARAMS)
     if unknown:
@@ -200,8 +239,9 @@ def configure(machine: Machine, values: dict, *, feed_mm_min: float = 2000.0, ts
     cc = cross_coupling
     if "kcc" in values:
         base = cc or CrossCouplingParams()
-        cc = CrossCouplingParams(kcc=float(values["kcc"]), delay_samples=base.delay_samples,
-                                 max_correction_m=base.max_correction_m)
+        cc = CrossCouplingParams(
+            kcc=float(values["kcc"]), delay_samples=base.delay_samples, max_correction_m=base.max_correction_m
+        )
     feed = float(values.get("feed_mm_min", feed_mm_min))
     ts = float(values["ts_ms"]) * 1e-3 if "ts_ms" in values else ts_s
     return Config(dict(values), m, feed, ts, cc)
@@ -223,10 +263,22 @@ class StudyResult:
         return f"best setting: {vals}  ({label.split(' [')[0]} {self.best[self.objective] * scale:.3f} um)"
 
 
-def run_study(machine: Machine, sweeps: dict, *, diameter_mm: float = 44.0, feed_mm_min: float = 2000.0,
-              ccw: bool = True, ts_rule: str = "paper", ts_s: float | None = None, objective: str = "circular_deviation_m",
-              cross_coupling: CrossCouplingParams | None = None, quantize_setpoints: bool = True,
-              progress=None, chunk: int = 64, program_for_feed=None) -> StudyResult:
+def run_study(
+    machine: Machine,
+    sweeps: dict,
+    *,
+    diameter_mm: float = 44.0,
+    feed_mm_min: float = 2000.0,
+    ccw: bool = True,
+    ts_rule: str = "paper",
+    ts_s: float | None = None,
+    objective: str = "circular_deviation_m",
+    cross_coupling: CrossCouplingParams | None = None,
+    quantize_setpoints: bool = True,
+    progress=None,
+    chunk: int = 64,
+    program_for_feed=None,
+) -> StudyResult:
     """Sweep ``sweeps`` (name -> values; one or two names) over their grid.
     ``progress``: a callable taking the number of configurations just finished
     (a progress bar's ``update``), or None. ``program_for_feed``: a callable
@@ -244,15 +296,24 @@ def run_study(machine: Machine, sweeps: dict, *, diameter_mm: float = 44.0, feed
         rule = "fixed" if cfg.ts_s is not None else ts_rule
         key = (cfg.feed_mm_min, rule, cfg.ts_s)
         if key not in interps:
-            prog = (program_for_feed(cfg.feed_mm_min) if program_for_feed is not None
-                    else circle_program(diameter_mm, cfg.feed_mm_min, ccw=ccw))
-            interps[key] = make_interpolator(prog, cfg.machine, ts_rule=rule, ts_s=cfg.ts_s,
-                                             quantize_setpoints=quantize_setpoints)
+            prog = (
+                program_for_feed(cfg.feed_mm_min)
+                if program_for_feed is not None
+                else circle_program(diameter_mm, cfg.feed_mm_min, ccw=ccw)
+            )
+            interps[key] = make_interpolator(
+                prog, cfg.machine, ts_rule=rule, ts_s=cfg.ts_s, quantize_setpoints=quantize_setpoints
+            )
         it = interps[key]
-        row = {**values, "ks_x_per_s": cfg.machine.x.ks_per_s, "ks_y_per_s": cfg.machine.y.ks_per_s,
-               "kpy_over_kpx": cfg.machine.y.kp_bit_per_m / cfg.machine.x.kp_bit_per_m,
-               "feed_mm_min": cfg.feed_mm_min, "ts_ms": it.ts_ns * 1e-6,
-               "kcc": cfg.cross_coupling.kcc if cfg.cross_coupling else 0.0}
+        row = {
+            **values,
+            "ks_x_per_s": cfg.machine.x.ks_per_s,
+            "ks_y_per_s": cfg.machine.y.ks_per_s,
+            "kpy_over_kpx": cfg.machine.y.kp_bit_per_m / cfg.machine.x.kp_bit_per_m,
+            "feed_mm_min": cfg.feed_mm_min,
+            "ts_ms": it.ts_ns * 1e-6,
+            "kcc": cfg.cross_coupling.kcc if cfg.cross_coupling else 0.0,
+        }
         try:
             rep = check_machine(cfg.machine, it.ts_ns, warn=False)
             if cfg.cross_coupling is not None and cfg.cross_coupling.kcc > 0:
@@ -264,8 +325,13 @@ def run_study(machine: Machine, sweeps: dict, *, diameter_mm: float = 44.0, feed
             row["status"] = "unstable"
             row["message"] = str(exc)
         rows.append(row)
-    results = simulate_many([c[1] for c in run_cfg], [c[2].machine for c in run_cfg],
-                            [c[2].cross_coupling for c in run_cfg], chunk=chunk, progress=progress)
+    results = simulate_many(
+        [c[1] for c in run_cfg],
+        [c[2].machine for c in run_cfg],
+        [c[2].cross_coupling for c in run_cfg],
+        chunk=chunk,
+        progress=progress,
+    )
     for j, res in results:
         row = rows[run_cfg[j][0]]
         row.update(circle_figures(res))
@@ -275,5 +341,10 @@ def run_study(machine: Machine, sweeps: dict, *, diameter_mm: float = 44.0, feed
             row["message"] = why
     ok = [r for r in rows if r["status"] in ("ok", "badly damped") and math.isfinite(r.get(objective, math.nan))]
     best = min(ok, key=lambda r: r[objective]) if ok else None
-    return StudyResult(names, rows, objective, best,
-                       {"machine": machine.name, "diameter_mm": diameter_mm, "ccw": ccw, "ts_rule": ts_rule})
+    return StudyResult(
+        names,
+        rows,
+        objective,
+        best,
+        {"machine": machine.name, "diameter_mm": diameter_mm, "ccw": ccw, "ts_rule": ts_rule},
+    )

@@ -86,8 +86,10 @@ class Edge:
         p = tuple(float(v) for v in self.point(u))
         if not self.is_arc:
             return Edge(self.start, p, None, 0.0, self.ref), Edge(p, self.end, None, 0.0, self.ref)
-        return (Edge(self.start, p, self.center, u * self.sweep_rad, self.ref),
-                Edge(p, self.end, self.center, (1.0 - u) * self.sweep_rad, self.ref))
+        return (
+            Edge(self.start, p, self.center, u * self.sweep_rad, self.ref),
+            Edge(p, self.end, self.center, (1.0 - u) * self.sweep_rad, self.ref),
+        )
 
     def area_term(self) -> float:
         """This edge's part of the signed area of a closed chain (module doc)."""

@@ -12,8 +12,14 @@ from cnc_interp.curves.biarcs import fit_biarcs, tangent_from_derivative
 from cnc_interp.curves.edges import Edge
 
 
-def curve_edges(point: Callable[[np.ndarray], np.ndarray], deriv: Callable[[float], tuple[float, float]],
-                breaks, span: float, tol: float, ref: str = "") -> list[Edge]:
+def curve_edges(
+    point: Callable[[np.ndarray], np.ndarray],
+    deriv: Callable[[float], tuple[float, float]],
+    breaks,
+    span: float,
+    tol: float,
+    ref: str = "",
+) -> list[Edge]:
     """Lines and arcs (:class:`~cnc_interp.curves.edges.Edge`) within ``tol`` of the
     curve ``point(t)`` for ``t`` over ``breaks`` (ascending; smooth between
     consecutive breaks); ``deriv(t)`` its first derivative; ``span`` the

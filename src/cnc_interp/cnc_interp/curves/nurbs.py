@@ -66,7 +66,7 @@ class Nurbs:
         p = self.order - 1
         if p >= 1:
             t = self.knots
-            dk = (t[p + 1: m + p] - t[1:m])[:, None]
+            dk = (t[p + 1 : m + p] - t[1:m])[:, None]
             self.dhom = p * (self.hom[1:] - self.hom[:-1]) / np.where(dk > 0, dk, 1.0)
             self.dknots = t[1:-1]
 

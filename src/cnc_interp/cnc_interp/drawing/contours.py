@@ -93,15 +93,25 @@ class CutOptions:
         if self.kerf_by not in ("drawing", "g41"):
             raise ContourError(f"--kerf-by must be drawing or g41, got {self.kerf_by!r}")
         r = 0.5 * self.kerf_mm
-        if self.kerf_by == "g41" and r > 0 and not (self.lead == "arc" and self.lead_in_mm > r
-                                                    and (self.lead_out_mm == 0 or self.lead_out_mm > r)):
+        if (
+            self.kerf_by == "g41"
+            and r > 0
+            and not (self.lead == "arc" and self.lead_in_mm > r and (self.lead_out_mm == 0 or self.lead_out_mm > r))
+        ):
             # a perpendicular entry leaves the kerf radius uncut where the contour closes
-            raise ContourError(f"--kerf-by g41 needs an arc lead-in (--lead arc) of radius above half the kerf "
-                               f"(--lead-in > {r:g} mm, and --lead-out 0 or > {r:g} mm): the G41/G42 entry move "
-                               f"must be tangent to the contour and longer than the compensation radius")
+            raise ContourError(
+                f"--kerf-by g41 needs an arc lead-in (--lead arc) of radius above half the kerf "
+                f"(--lead-in > {r:g} mm, and --lead-out 0 or > {r:g} mm): the G41/G42 entry move "
+                f"must be tangent to the contour and longer than the compensation radius"
+            )
 
 
-_OPTION_NAMES = {"join_tol_mm": "--join-tol", "lead_in_mm": "--lead-in", "lead_out_mm": "--lead-out", "kerf_mm": "--kerf"}
+_OPTION_NAMES = {
+    "join_tol_mm": "--join-tol",
+    "lead_in_mm": "--lead-in",
+    "lead_out_mm": "--lead-out",
+    "kerf_mm": "--kerf",
+}
 
 
 @dataclass
@@ -237,8 +247,10 @@ def chain(edges, join_tol_mm: float, src: str = "drawing"):
         e = e if forward else e.reversed()
         if a == b and e.is_arc and not e.is_full_circle:
             chord = math.hypot(e.end[0] - e.start[0], e.end[1] - e.start[1])
-            raise ContourError(f"{src}: {e.ref or 'an arc'}: both ends of the arc (chord {chord:.4g} mm) join into "
-                               f"one point at the join tolerance {join_tol_mm:g} mm; lower --join-tol")
+            raise ContourError(
+                f"{src}: {e.ref or 'an arc'}: both ends of the arc (chord {chord:.4g} mm) join into "
+                f"one point at the join tolerance {join_tol_mm:g} mm; lower --join-tol"
+            )
         return _snap(e, mean[a], mean[b]), int(a), int(b)
 
     def walk(i, forward):
@@ -254,7 +266,7 @@ def chain(edges, join_tol_mm: float, src: str = "drawing"):
                 return out, True
             if len(inc[b]) != 2:
                 return out, False
-            (j, kj), = [x for x in inc[b] if x != (cur, cur_end)]
+            ((j, kj),) = [x for x in inc[b] if x != (cur, cur_end)]
             if used[j]:
                 return out, False
             e, a, b = oriented(j, kj == 0)
@@ -274,7 +286,7 @@ def chain(edges, join_tol_mm: float, src: str = "drawing"):
         back = []
         a = int(node[i, 0])
         if len(inc[a]) == 2:
-            (j, kj), = [x for x in inc[a] if x != (i, 0)]
+            ((j, kj),) = [x for x in inc[a] if x != (i, 0)]
             if not used[j]:
                 back, _ = walk(j, kj == 0)
         open_.append([e.reversed() for e in reversed(back)] + fwd)
@@ -297,7 +309,7 @@ def _check_simple(c: Contour, src: str):
     poly = c.polygon
     if not poly.is_valid:
         why = explain_validity(poly)
-        at = why[why.find("[") + 1: why.find("]")].split() if "[" in why else []
+        at = why[why.find("[") + 1 : why.find("]")].split() if "[" in why else []
         where = f" at ({float(at[0]):.4g}, {float(at[1]):.4g}) mm" if len(at) == 2 else ""
         raise ContourError(f"{src}: contour of {c.refs} crosses itself{where}")
     if abs(c.area) <= 1e-12:
@@ -357,7 +369,7 @@ def _rotate_to(edges, u_edge: int, u: float):
     if u <= 0.0:
         return edges[u_edge:] + edges[:u_edge]
     a, b = e.split(u)
-    return [b] + edges[u_edge + 1:] + edges[:u_edge] + [a]
+    return [b] + edges[u_edge + 1 :] + edges[:u_edge] + [a]
 
 
 def start_candidates(edges, start_at: str, head) -> list:
@@ -453,9 +465,13 @@ def make_cuts(cs: list[Contour], opts: CutOptions, src: str = "drawing") -> tupl
     def full_leads_fit(i, edges):
         p0 = edges[0].start
         ref = cs[i].edges[0].ref
-        return all(_leads_fit(lead_edges(p0, t, length, opts.lead, right, into, ref), material)
-                   for length, into, t in ((opts.lead_in_mm, True, edges[0].tangent(0.0)),
-                                           (opts.lead_out_mm, False, edges[-1].tangent(1.0))))
+        return all(
+            _leads_fit(lead_edges(p0, t, length, opts.lead, right, into, ref), material)
+            for length, into, t in (
+                (opts.lead_in_mm, True, edges[0].tangent(0.0)),
+                (opts.lead_out_mm, False, edges[-1].tangent(1.0)),
+            )
+        )
 
     leads_wanted = opts.lead_in_mm > 0 or opts.lead_out_mm > 0
     for i, edges in order(cs, opts.start_at, accept=full_leads_fit if leads_wanted else None):
@@ -464,7 +480,10 @@ def make_cuts(cs: list[Contour], opts: CutOptions, src: str = "drawing") -> tupl
         t0 = edges[0].tangent(0.0)
         t1 = edges[-1].tangent(1.0)
         leads = []
-        for name, length, into, t in (("lead-in", opts.lead_in_mm, True, t0), ("lead-out", opts.lead_out_mm, False, t1)):
+        for name, length, into, t in (
+            ("lead-in", opts.lead_in_mm, True, t0),
+            ("lead-out", opts.lead_out_mm, False, t1),
+        ):
             L = length
             lead = lead_edges(p0, t, L, opts.lead, right, into, c.edges[0].ref)
             while lead and not _leads_fit(lead, material) and L > 0.05 * length:
@@ -485,17 +504,26 @@ def contours_of(edges, opts: CutOptions, src: str = "drawing") -> tuple[list[Cut
     closed, open_, gap = chain(edges, opts.join_tol_mm, src)
     warn = []
     if open_:
+
         def describe(ch):
             refs = list(dict.fromkeys(e.ref for e in ch))
             s, t = ch[0].start, ch[-1].end
-            return (f"{', '.join(refs[:3])}{' ...' if len(refs) > 3 else ''} "
-                    f"(ends at ({s[0]:.4g}, {s[1]:.4g}) and ({t[0]:.4g}, {t[1]:.4g}) mm)")
+            return (
+                f"{', '.join(refs[:3])}{' ...' if len(refs) > 3 else ''} "
+                f"(ends at ({s[0]:.4g}, {s[1]:.4g}) and ({t[0]:.4g}, {t[1]:.4g}) mm)"
+            )
+
         if not closed:
-            raise ContourError(f"{src}: no closed contour: {len(open_)} open contour{'s' if len(open_) > 1 else ''}, "
-                               f"e.g. {describe(open_[0])}; close it in the drawing or raise --join-tol "
-                               f"(now {opts.join_tol_mm:g} mm)")
-        warn.append(f"{src}: skipped {len(open_)} open contour{'s' if len(open_) > 1 else ''}: "
-                    + "; ".join(describe(ch) for ch in open_[:5]) + (" ..." if len(open_) > 5 else ""))
+            raise ContourError(
+                f"{src}: no closed contour: {len(open_)} open contour{'s' if len(open_) > 1 else ''}, "
+                f"e.g. {describe(open_[0])}; close it in the drawing or raise --join-tol "
+                f"(now {opts.join_tol_mm:g} mm)"
+            )
+        warn.append(
+            f"{src}: skipped {len(open_)} open contour{'s' if len(open_) > 1 else ''}: "
+            + "; ".join(describe(ch) for ch in open_[:5])
+            + (" ..." if len(open_) > 5 else "")
+        )
     cs = nest(closed, src)
     orient(cs, opts.outer_ccw)
     drawn = [list(c.edges) for c in cs]
@@ -563,11 +591,14 @@ def offset_contours(cs, d: float, scrap_right: bool, src: str = "drawing") -> No
         try:
             _check_simple(c, src)
         except ContourError:
-            raise ContourError(f"{src}: contour of {c.refs} crosses itself after the kerf offset of {d:.4g} mm "
-                               f"(a feature narrower than the kerf)") from None
+            raise ContourError(
+                f"{src}: contour of {c.refs} crosses itself after the kerf offset of {d:.4g} mm "
+                f"(a feature narrower than the kerf)"
+            ) from None
     for i, c in enumerate(cs):
         for j in range(i + 1, len(cs)):
             o = cs[j]
             if c.polygon.boundary.intersects(o.polygon.boundary):
-                raise ContourError(f"{src}: contours of {c.refs} and of {o.refs} touch after the kerf offset "
-                                   f"of {d:.4g} mm")
+                raise ContourError(
+                    f"{src}: contours of {c.refs} and of {o.refs} touch after the kerf offset of {d:.4g} mm"
+                )

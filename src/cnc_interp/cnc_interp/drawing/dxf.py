@@ -148,8 +148,10 @@ class _Reader:
         c = self.xy(ocs.to_wcs(c0))
         if abs(r) * self.mm * max(sweep, 0.0) <= ZERO_LENGTH_MM or r * self.mm <= ZERO_LENGTH_MM:
             if entity:
-                self.zero.append(f"{ref} at ({c[0]:.4g}, {c[1]:.4g}) mm (radius {r * self.mm:.4g} mm, "
-                                 f"sweep {math.degrees(sweep):.4g} deg)")
+                self.zero.append(
+                    f"{ref} at ({c[0]:.4g}, {c[1]:.4g}) mm (radius {r * self.mm:.4g} mm, "
+                    f"sweep {math.degrees(sweep):.4g} deg)"
+                )
             return
         ps = self.xy(ocs.to_wcs((c0[0] + r * math.cos(a0), c0[1] + r * math.sin(a0), c0[2])))
         if sweep >= TWO_PI:
@@ -263,7 +265,10 @@ def _load(path: Path):
         raise DxfError(f"{path}: not a readable DXF file ({type(first).__name__}: {_one_line(first)})") from None
     if not len(doc.modelspace()):
         raise DxfError(f"{path}: not a readable DXF file ({type(first).__name__}: {_one_line(first)})")
-    return doc, f"{path}: the file is damaged ({_one_line(first)}); read in ezdxf's recover mode, {len(auditor.fixes)} fixes"
+    return (
+        doc,
+        f"{path}: the file is damaged ({_one_line(first)}); read in ezdxf's recover mode, {len(auditor.fixes)} fixes",
+    )
 
 
 MIN_TOL_MM = 1e-6  # 1 nm
@@ -283,7 +288,9 @@ def read_drawing(path: str | Path, *, layers=(), units: str | None = None, tol_m
     if not (math.isfinite(tol_mm) and tol_mm > 0):
         raise DxfError(f"--dxf-tol must be > 0 [mm], got {tol_mm!r}")
     if tol_mm < MIN_TOL_MM:  # a smaller tolerance splits a curve into ever more biarcs: a hang, not a finer cut
-        raise DxfError(f"--dxf-tol must be >= {MIN_TOL_MM:g} [mm] (the G-code's own resolution is 1e-9 mm), got {tol_mm:g}")
+        raise DxfError(
+            f"--dxf-tol must be >= {MIN_TOL_MM:g} [mm] (the G-code's own resolution is 1e-9 mm), got {tol_mm:g}"
+        )
     doc, repaired = _load(path)
     warn = [repaired] if repaired else []
     if units:
@@ -305,7 +312,9 @@ def read_drawing(path: str | Path, *, layers=(), units: str | None = None, tol_m
             have.setdefault(e.dxf.get("layer", "0").upper(), e.dxf.get("layer", "0"))
         missing = [x for x in layers if x.upper() not in have]
         if missing:
-            raise DxfError(f"{path}: no layer {missing[0]!r} in the drawing (layers: {', '.join(sorted(have.values()))})")
+            raise DxfError(
+                f"{path}: no layer {missing[0]!r} in the drawing (layers: {', '.join(sorted(have.values()))})"
+            )
     rd = _Reader(str(path), mm, tol_mm, layers)
     for e in doc.modelspace():
         rd.entity(e, e.dxf.get("layer", "0"), entity_ref(e))
@@ -314,7 +323,9 @@ def read_drawing(path: str | Path, *, layers=(), units: str | None = None, tol_m
         raise DxfError(f"{path}: {rd.zero[0]}: zero length{more}; delete it from the drawing")
     if rd.skipped:
         shown = ", ".join(rd.skipped[:8]) + (f", ... ({len(rd.skipped)} in all)" if len(rd.skipped) > 8 else "")
-        warn.append(f"{path}: skipped {len(rd.skipped)} unsupported entit{'y' if len(rd.skipped) == 1 else 'ies'}: {shown}")
+        warn.append(
+            f"{path}: skipped {len(rd.skipped)} unsupported entit{'y' if len(rd.skipped) == 1 else 'ies'}: {shown}"
+        )
     if not rd.edges:
         what = f"on layer{'s' if len(layers) > 1 else ''} {', '.join(layers)}" if layers else "in model space"
         raise DxfError(f"{path}: nothing to cut: no LINE, ARC, CIRCLE, polyline, ELLIPSE or SPLINE {what}")

@@ -45,8 +45,9 @@ def offset_edge(e: Edge, d: float, right: bool, src: str) -> Edge:
     if not e.is_arc:
         t = e.tangent(0.0)
         n = _normal(t, right)
-        return Edge((e.start[0] + d * n[0], e.start[1] + d * n[1]), (e.end[0] + d * n[0], e.end[1] + d * n[1]),
-                    None, 0.0, e.ref)
+        return Edge(
+            (e.start[0] + d * n[0], e.start[1] + d * n[1]), (e.end[0] + d * n[0], e.end[1] + d * n[1]), None, 0.0, e.ref
+        )
     outward = (e.sweep_rad > 0) == right
     r = e.radius
     r2 = r + d if outward else r - d
@@ -149,8 +150,10 @@ def offset_closed(edges: list[Edge], d: float, right: bool, src: str = "drawing"
         else:
             pts = _intersections(off[i], off[j])
             if not pts:
-                raise OffsetError(f"{src}: {edges[i].ref}: the kerf offset of this corner does not close "
-                                  f"(a feature narrower than the kerf)")
+                raise OffsetError(
+                    f"{src}: {edges[i].ref}: the kerf offset of this corner does not close "
+                    f"(a feature narrower than the kerf)"
+                )
             x = min(pts, key=lambda p: math.hypot(p[0] - a[0], p[1] - a[1]) + math.hypot(p[0] - b[0], p[1] - b[1]))
             ends[i], starts[j] = x, x
     out = []

@@ -25,15 +25,51 @@ from cnc_interp.drawing.to_gcode import DxfOptions, dxf_to_gcode
 OPTIONS = {
     "layers": ("--layers", "dxf_layers", str, "", "DXF layers to cut, comma-separated (default: all)"),
     "units": ("--dxf-units", "dxf_units", str, "", "drawing units, overriding $INSUNITS: mm, cm, m, inch, ft, um, mil"),
-    "tol_mm": ("--dxf-tol", "dxf_tol_m", float, 0.001, "largest distance of the arcs from an ellipse or spline [mm] (default 0.001)"),
-    "join_tol_mm": ("--join-tol", "dxf_join_tol_m", float, 0.01, "end points closer than this are joined [mm] (default 0.01)"),
-    "kerf_mm": ("--kerf", "kerf_m", float, 0.0, "kerf width [mm]: contours offset by half of it towards the scrap (default 0)"),
-    "kerf_by": ("--kerf-by", "kerf_by", str, "drawing", "where the kerf is compensated: drawing (the G-code carries "
-                "the offset contours) or g41 (the drawn contours with G41.1/G42.1 D<kerf>; needs --lead arc)"),
-    "lead_in_mm": ("--lead-in", "lead_in_m", float, 0.0, "lead-in length (line) or radius (arc) [mm] (default 0: none)"),
+    "tol_mm": (
+        "--dxf-tol",
+        "dxf_tol_m",
+        float,
+        0.001,
+        "largest distance of the arcs from an ellipse or spline [mm] (default 0.001)",
+    ),
+    "join_tol_mm": (
+        "--join-tol",
+        "dxf_join_tol_m",
+        float,
+        0.01,
+        "end points closer than this are joined [mm] (default 0.01)",
+    ),
+    "kerf_mm": (
+        "--kerf",
+        "kerf_m",
+        float,
+        0.0,
+        "kerf width [mm]: contours offset by half of it towards the scrap (default 0)",
+    ),
+    "kerf_by": (
+        "--kerf-by",
+        "kerf_by",
+        str,
+        "drawing",
+        "where the kerf is compensated: drawing (the G-code carries "
+        "the offset contours) or g41 (the drawn contours with G41.1/G42.1 D<kerf>; needs --lead arc)",
+    ),
+    "lead_in_mm": (
+        "--lead-in",
+        "lead_in_m",
+        float,
+        0.0,
+        "lead-in length (line) or radius (arc) [mm] (default 0: none)",
+    ),
     "lead_out_mm": ("--lead-out", "lead_out_m", float, 0.0, "lead-out length or radius [mm] (default 0: none)"),
     "lead": ("--lead", "lead_shape", str, "line", "lead shape: line (perpendicular) or arc (tangent quarter arc)"),
-    "direction": ("--direction", "outer_direction", str, "ccw", "direction of outer contours, ccw or cw; holes the other way"),
+    "direction": (
+        "--direction",
+        "outer_direction",
+        str,
+        "ccw",
+        "direction of outer contours, ccw or cw; holes the other way",
+    ),
     "start_at": ("--start-at", "start_at", str, "midpoint", "contour start: midpoint (of the nearest edge) or vertex"),
 }
 #: the lengths: mm on the command line and in DxfOptions, metres as node parameters (REP 103)
@@ -58,9 +94,16 @@ def _options(get) -> DxfOptions:
     direction = str(get("direction")).lower()
     if direction not in ("ccw", "cw"):
         raise ValueError(f"--direction must be ccw or cw, got {direction!r}")
-    cut = CutOptions(join_tol_mm=float(get("join_tol_mm")), outer_ccw=direction == "ccw", start_at=str(get("start_at")),
-                     lead=str(get("lead")), lead_in_mm=float(get("lead_in_mm")), lead_out_mm=float(get("lead_out_mm")),
-                     kerf_mm=float(get("kerf_mm")), kerf_by=str(get("kerf_by")))
+    cut = CutOptions(
+        join_tol_mm=float(get("join_tol_mm")),
+        outer_ccw=direction == "ccw",
+        start_at=str(get("start_at")),
+        lead=str(get("lead")),
+        lead_in_mm=float(get("lead_in_mm")),
+        lead_out_mm=float(get("lead_out_mm")),
+        kerf_mm=float(get("kerf_mm")),
+        kerf_by=str(get("kerf_by")),
+    )
     layers = tuple(x.strip() for x in str(get("layers")).split(",") if x.strip())
     return DxfOptions(layers, str(get("units")) or None, float(get("tol_mm")), cut)
 
@@ -77,6 +120,7 @@ def dxf_options_from_args(args) -> DxfOptions:
 def dxf_options_from_params(get_param) -> DxfOptions:
     """From the node's parameters (``get_param(name)`` gives the value; the
     lengths in metres, as :func:`node_parameters` declares them)."""
+
     def get(f):
         v = get_param(OPTIONS[f][1])
         return shop_units(v, M_TO_MM) if f in LENGTH_FIELDS else v
@@ -98,8 +142,11 @@ def node_parameters() -> dict:
 @guard_stdout("cnc-gcode")
 def gcode_main(argv=None) -> int:
     """``cnc-gcode``: write the G-code that a DXF drawing becomes."""
-    ap = argparse.ArgumentParser(prog="cnc-gcode", description="Write the G-code a DXF drawing becomes: the same "
-                                 "program that --program part.dxf runs in cnc-batch, cnc-sim and cnc-study.")
+    ap = argparse.ArgumentParser(
+        prog="cnc-gcode",
+        description="Write the G-code a DXF drawing becomes: the same "
+        "program that --program part.dxf runs in cnc-batch, cnc-sim and cnc-study.",
+    )
     add_input_limit_argument(ap)
     ap.add_argument("dxf", type=Path, help="the drawing (.dxf)")
     ap.add_argument("--out", type=Path, default=None, help="the G-code file to write (default: standard output)")

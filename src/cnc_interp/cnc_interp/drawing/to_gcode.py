@@ -97,7 +97,9 @@ def write_gcode(cuts, feed_mm_min: float, header: list[str] = (), comp: tuple[st
     return "\n".join(out) + "\n"
 
 
-def dxf_to_gcode(path: str | Path, options: DxfOptions = DxfOptions(), feed_mm_min: float = 2000.0) -> tuple[str, tuple[str, ...]]:
+def dxf_to_gcode(
+    path: str | Path, options: DxfOptions = DxfOptions(), feed_mm_min: float = 2000.0
+) -> tuple[str, tuple[str, ...]]:
     """``(gcode text, warnings)`` of the drawing at ``path``."""
     path = Path(path)
     drawing = read_drawing(path, layers=options.layers, units=options.units, tol_mm=options.tol_mm)
@@ -111,6 +113,5 @@ def dxf_to_gcode(path: str | Path, options: DxfOptions = DxfOptions(), feed_mm_m
     ]
     comp = None
     if c.kerf_by == "g41" and c.kerf_mm > 0:
-
         comp = ("G42.1" if scrap_on_right(None, c.outer_ccw) else "G41.1", c.kerf_mm)
     return write_gcode(cuts, feed_mm_min, header, comp), drawing.warnings + tuple(warn)

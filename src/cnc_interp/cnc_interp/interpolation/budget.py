@@ -44,4 +44,5 @@ def check_samples(n_samples: int, ts_s: float, what: str = "the run") -> None:
         f"{what} has {n_samples:,} samples ({n_samples * ts_s:,.1f} s of machine time at Ts = {ts_s * 1e3:.4g} ms) "
         f"and needs about {_gb(need)} of memory ({BYTES_PER_SAMPLE} bytes per sample), but {_gb(avail)} are available; "
         f"lengthen Ts (--ts-rule fixed --ts MS, or a larger --chord-tol), raise the feed or shorten the program "
-        f"(at most about {int(USABLE_FRACTION * avail / BYTES_PER_SAMPLE):,} samples fit)")
+        f"(at most about {int(USABLE_FRACTION * avail / BYTES_PER_SAMPLE):,} samples fit)"
+    )

@@ -126,8 +126,10 @@ def sampling_period_ns(
     else:
         raise ValueError(f"unknown sampling-period rule {rule!r}; choose one of {', '.join(TS_RULES)}")
     if not ts * 1e9 < 2.0**62:  # the stamps k Ts are int64 nanoseconds
-        raise ValueError(f"sampling period Ts = {ts * 1e3:.6g} ms is longer than any run can be (stamps are "
-                         "64-bit nanoseconds); use a Ts of milliseconds")
+        raise ValueError(
+            f"sampling period Ts = {ts * 1e3:.6g} ms is longer than any run can be (stamps are "
+            "64-bit nanoseconds); use a Ts of milliseconds"
+        )
     ns = int(round(ts * 1e9))
     if ns < 1:
         raise ValueError(f"sampling period Ts = {ts * 1e3:.3g} ms rounds to 0 ns (Ts is a whole number of ns, >= 1 ns)")
@@ -146,8 +148,10 @@ def _step_count(length: float, feed: float, ts: float, accel: float | None) -> i
         t = length / v + v / accel
     steps = t / ts
     if not math.isfinite(steps) or steps > 1e15:
-        raise ValueError(f"a move of {length * 1e3:.6g} mm at F {feed * 6e4:.6g} mm/min needs {steps:.3g} samples "
-                         f"of Ts = {ts * 1e3:.6g} ms: far more than any memory holds")
+        raise ValueError(
+            f"a move of {length * 1e3:.6g} mm at F {feed * 6e4:.6g} mm/min needs {steps:.3g} samples "
+            f"of Ts = {ts * 1e3:.6g} ms: far more than any memory holds"
+        )
     return max(1, int(math.ceil(steps - 1e-9)))
 
 
@@ -328,12 +332,16 @@ class Interpolator:
 
         settle_steps = self.settle_s / self.ts_s
         if not math.isfinite(settle_steps) or settle_steps > 1e15:
-            raise ValueError(f"a settle (hold) time of {self.settle_s:g} s at Ts = {self.ts_s * 1e3:.6g} ms needs "
-                             f"{settle_steps:.3g} samples: far more than any memory holds")
+            raise ValueError(
+                f"a settle (hold) time of {self.settle_s:g} s at Ts = {self.ts_s * 1e3:.6g} ms needs "
+                f"{settle_steps:.3g} samples: far more than any memory holds"
+            )
         n_settle = int(math.ceil(settle_steps - 1e-9)) if self.settle_s > 0 else 0
         segs = self.program.segments
         rapid = [getattr(sg, "rapid", False) for sg in segs]
-        settle_after = [bool(n_settle) and rapid[i] and i + 1 < len(segs) and not rapid[i + 1] for i in range(len(segs))]
+        settle_after = [
+            bool(n_settle) and rapid[i] and i + 1 < len(segs) and not rapid[i + 1] for i in range(len(segs))
+        ]
         n_steps = [_step_count(sg.length, sg.feed_m_s, self.ts_s, self.accel_m_s2) for sg in segs]
         n_total = 1 + sum(n_steps) + n_settle * (1 + sum(settle_after))
         check_samples(n_total, self.ts_s)  # before anything is allocated
@@ -379,7 +387,6 @@ class Interpolator:
         segment's ``point_at`` give for that block alone (same operations,
         elementwise)."""
 
-
         prog = self.program
         t = prog.table
         S = t.size
@@ -394,14 +401,18 @@ class Interpolator:
         else:
             acc, ts = self.accel_m_s2, self.ts_s
             # per block as path_steps; a zero-length block (one sample at its start, no ramp) gives s = 0 here too
-            v = [min(f, math.sqrt(acc * ln)) if ln > 0.0 else 1.0 for f, ln in zip(t.feed_m_s.tolist(), t.length.tolist())]
+            v = [
+                min(f, math.sqrt(acc * ln)) if ln > 0.0 else 1.0
+                for f, ln in zip(t.feed_m_s.tolist(), t.length.tolist())
+            ]
             ta = [vi / acc if ln > 0.0 else 0.0 for vi, ln in zip(v, t.length.tolist())]
             T = [ln / vi + tai for ln, vi, tai in zip(t.length.tolist(), v, ta)]
             scale = [Ti / (ni * ts) for Ti, ni in zip(T, n_steps)]
             v, ta, T, scale = (np.asarray(c, dtype=float)[segi] for c in (v, ta, T, scale))
             tt = j * ts * scale
-            s = np.where(tt < ta, 0.5 * acc * tt * tt,
-                         np.where(tt <= T - ta, v * (tt - 0.5 * ta), L - 0.5 * acc * (T - tt) ** 2))
+            s = np.where(
+                tt < ta, 0.5 * acc * tt * tt, np.where(tt <= T - ta, v * (tt - 0.5 * ta), L - 0.5 * acc * (T - tt) ** 2)
+            )
         last = first + n - 1
         if self.accel_m_s2 is not None:
             s[last] = t.length
@@ -470,15 +481,15 @@ class Interpolator:
         for r, e in enumerate(ps.run_end.tolist()):
             if n_filter > 1:  # the jerk filter (planner/jerk_filter.py), run by run
                 c = lo + centre_index(e + 1 - lo, n_filter)
-                pts.append(moving_average(pos[lo:e + 1], prev, pos[e], n_filter))
+                pts.append(moving_average(pos[lo : e + 1], prev, pos[e], n_filter))
                 seg.append(ps.segment[c])
                 along.append(ps.path_s[c])
-                speed.append(moving_average(ps.speed[lo:e + 1], 0.0, 0.0, n_filter))
+                speed.append(moving_average(ps.speed[lo : e + 1], 0.0, 0.0, n_filter))
             else:
-                pts.append(pos[lo:e + 1])
-                seg.append(ps.segment[lo:e + 1])
-                along.append(ps.path_s[lo:e + 1])
-                speed.append(ps.speed[lo:e + 1])
+                pts.append(pos[lo : e + 1])
+                seg.append(ps.segment[lo : e + 1])
+                along.append(ps.path_s[lo : e + 1])
+                speed.append(ps.speed[lo : e + 1])
             prev = pos[e]
             lo = e + 1
             nxt = r + 1 < ps.run_end.size and not rapid[int(ps.run_first_piece[r + 1])]

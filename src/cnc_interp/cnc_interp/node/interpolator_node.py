@@ -61,9 +61,15 @@ from cnc_ros.params import accept_whole_numbers_for_doubles
 
 PARAMS = {
     # name: (default, description)
-    "run_spec": ("", "run description file (JSON, as cnc-sim writes run_info.json); if given, the parameters "
-                     "program .. window below are not read"),
-    "program": ("", "G-code program file or DXF drawing (.dxf, read with the dxf_* parameters); empty: the test circle below"),
+    "run_spec": (
+        "",
+        "run description file (JSON, as cnc-sim writes run_info.json); if given, the parameters "
+        "program .. window below are not read",
+    ),
+    "program": (
+        "",
+        "G-code program file or DXF drawing (.dxf, read with the dxf_* parameters); empty: the test circle below",
+    ),
     "circle_diameter_m": (0.044, "test circle diameter [m]"),
     "circle_ccw": (True, "test circle counter-clockwise (G3) if true, clockwise (G2) if false"),
     "feed_m_s": (2000.0 / 60000.0, "feed F [m/s] of the test circle (a G-code program sets its feeds with F)"),
@@ -75,8 +81,10 @@ PARAMS = {
     "accel_m_s2": (0.0, "trapezoidal ramp acceleration [m/s^2]; 0 = none (as in the paper)"),
     "settle_s": (0.1, "hold the end point this long [s] after the program"),
     "timing_mode": (LOCKSTEP, "lockstep (as fast as the graph allows) or realtime (wall clock)"),
-    "window": (c.DEFAULT_WINDOW, "lockstep: most samples ahead of the slowest acknowledgement; realtime: "
-               "the largest catch-up burst"),
+    "window": (
+        c.DEFAULT_WINDOW,
+        "lockstep: most samples ahead of the slowest acknowledgement; realtime: the largest catch-up burst",
+    ),
     "wait_for_analysis": (True, "count the analysis node in the flow control and wait for it at start"),
     "start_timeout_s": (30.0, "give up if the drives (and analysis) are not there after this [s]"),
     "exit_on_end": (True, "exit once the run's summary is published (or all samples acknowledged)"),
@@ -99,8 +107,11 @@ class InterpolatorNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(kwargs.pop("node_name", self.NODE_NAME), **kwargs)
-        accept_whole_numbers_for_doubles(self, [n for n, (d, _) in PARAMS.items() if isinstance(d, float)] + [
-            f"{ax}.{n}" for ax in c.AXES for n, (d, _) in AXIS_PARAMS.items() if isinstance(d, float)])
+        accept_whole_numbers_for_doubles(
+            self,
+            [n for n, (d, _) in PARAMS.items() if isinstance(d, float)]
+            + [f"{ax}.{n}" for ax in c.AXES for n, (d, _) in AXIS_PARAMS.items() if isinstance(d, float)],
+        )
         for name, (default, desc) in PARAMS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=desc, read_only=True))
         for ax in c.AXES:
@@ -116,8 +127,11 @@ class InterpolatorNode(Node):
         self.mode, self.window = self.spec.mode, self.spec.window
         check_mode(self.mode, self.MODES)
         # declared (and overridden) above; from now on nothing changes during a run
-        self.add_on_set_parameters_callback(lambda params: SetParametersResult(
-            successful=False, reason="the interpolator's parameters are fixed for a run; restart it to change them"))
+        self.add_on_set_parameters_callback(
+            lambda params: SetParametersResult(
+                successful=False, reason="the interpolator's parameters are fixed for a run; restart it to change them"
+            )
+        )
         self.ts_ns = self.interp.ts_ns
         self.n = self.interp.n_samples
         self._init_graph(g)
@@ -162,9 +176,13 @@ class InterpolatorNode(Node):
         )
         accel = float(g("accel_m_s2"))
         options = InterpOptions(
-            ts_rule=g("ts_rule"), ts_s=float(g("ts_s")), chord_tol_m=float(g("chord_tol_m")),
-            scheme=g("scheme"), quantize_setpoints=bool(g("quantize_setpoints")),
-            accel_m_s2=accel if accel > 0 else None, settle_s=float(g("settle_s")),
+            ts_rule=g("ts_rule"),
+            ts_s=float(g("ts_s")),
+            chord_tol_m=float(g("chord_tol_m")),
+            scheme=g("scheme"),
+            quantize_setpoints=bool(g("quantize_setpoints")),
+            accel_m_s2=accel if accel > 0 else None,
+            settle_s=float(g("settle_s")),
         )
         return RunSpec(source, options, blu, mode=mode, window=window)
 
@@ -186,7 +204,9 @@ class InterpolatorNode(Node):
             # the analysis acknowledges only samples it holds with both feedbacks, which
             # covers the drives too and spares this node two receptions per sample
             for ax in c.AXES:
-                self.create_subscription(JointState, c.feedback_topic(ax), self._on_feedback(ax), c.data_sub_qos(self.window))
+                self.create_subscription(
+                    JointState, c.feedback_topic(ax), self._on_feedback(ax), c.data_sub_qos(self.window)
+                )
         self.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, self._on_ack, c.ack_qos())
         self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_sub_qos())
 
@@ -340,8 +360,11 @@ class InterpolatorNode(Node):
         self.pub_end.publish(String(data=c.dumps(end)))
         self.get_logger().info(
             f"program end: {self.n} samples, {end['machine_s']:.3f} s of machine time in {wall:.3f} s"
-            + (f", {self.late} late (worst {self.max_late_s * 1e3:.3f} ms, p99 {lat['p99_s'] * 1e6:.0f} us)"
-               if lat is not None else "")
+            + (
+                f", {self.late} late (worst {self.max_late_s * 1e3:.3f} ms, p99 {lat['p99_s'] * 1e6:.0f} us)"
+                if lat is not None
+                else ""
+            )
         )
         self._check_finished()
 
@@ -399,7 +422,9 @@ class InterpolatorNode(Node):
             return self._ignore(c.TOPIC_SUMMARY)
         if self.exit_on_end:
             if d.get("interrupted"):
-                self.exit_code = exits.ENDED_EARLY  # the run ended early (the summary's "stalled" names the node that stopped)
+                self.exit_code = (
+                    exits.ENDED_EARLY
+                )  # the run ended early (the summary's "stalled" names the node that stopped)
                 self.get_logger().warning("the run ended early (see its summary); exiting")
             self.done = True
 
@@ -412,10 +437,23 @@ class InterpolatorNode(Node):
         self.stop_realtime()
         self.ended = True
         sent = int(self.next_k)
-        self.pub_end.publish(String(data=c.dumps({
-            "n_samples": self.n, "samples_sent": sent, "interrupted": True, "mode": self.mode,
-            "wall_s": time.monotonic() - self.t_wall0, "machine_s": sent * self.ts_ns * 1e-9,
-            "late_samples": 0, "max_late_s": 0.0, "run_id": self.run_id})))
+        self.pub_end.publish(
+            String(
+                data=c.dumps(
+                    {
+                        "n_samples": self.n,
+                        "samples_sent": sent,
+                        "interrupted": True,
+                        "mode": self.mode,
+                        "wall_s": time.monotonic() - self.t_wall0,
+                        "machine_s": sent * self.ts_ns * 1e-9,
+                        "late_samples": 0,
+                        "max_late_s": 0.0,
+                        "run_id": self.run_id,
+                    }
+                )
+            )
+        )
         from rclpy.duration import Duration  # lazy: rclpy loads only when this is used
 
         self.pub_end.wait_for_all_acked(Duration(seconds=2.0))  # before this node goes away

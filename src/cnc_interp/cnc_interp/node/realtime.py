@@ -85,8 +85,14 @@ class CatchUpSchedule:
         return self.due_time_s(next_k) if next_k < self.n else math.inf
 
 
-def latency_report(lateness_s: np.ndarray, ts_s: float, late_after_s: float | None = None,
-                   due_s: np.ndarray | None = None, bin_s: float | None = None, range_s: float | None = None) -> dict:
+def latency_report(
+    lateness_s: np.ndarray,
+    ts_s: float,
+    late_after_s: float | None = None,
+    due_s: np.ndarray | None = None,
+    bin_s: float | None = None,
+    range_s: float | None = None,
+) -> dict:
     """The latency report of per-sample lateness ``l_k`` [s] (see the module
     docstring): a JSON-able dict in seconds."""
     lat = np.asarray(lateness_s, dtype=float)
@@ -103,8 +109,15 @@ def latency_report(lateness_s: np.ndarray, ts_s: float, late_after_s: float | No
     counts[-1] -= int(np.count_nonzero(lat == edges[-1]))  # np.histogram closes its last bin: that is "over" here
     late = lat > late_after
     order = np.argsort(-lat, kind="stable")[:WORST_LISTED]
-    worst = [{"sample": int(k), "due_s": float(due_s[k]) if due_s is not None else float(k * ts_s),
-              "lateness_s": float(lat[k])} for k in order if late[k]]
+    worst = [
+        {
+            "sample": int(k),
+            "due_s": float(due_s[k]) if due_s is not None else float(k * ts_s),
+            "lateness_s": float(lat[k]),
+        }
+        for k in order
+        if late[k]
+    ]
     p50, p99, p999 = (float(v) for v in np.percentile(lat, [50.0, 99.0, 99.9]))
     return {
         "samples": n,
@@ -118,8 +131,12 @@ def latency_report(lateness_s: np.ndarray, ts_s: float, late_after_s: float | No
         "max_s": float(np.max(lat)),
         "min_s": float(np.min(lat)),
         "mean_s": float(np.mean(lat)),
-        "histogram": {"bin_s": bin_w, "counts": [int(v) for v in counts], "over": over,
-                      "under": int(np.count_nonzero(lat < 0))},
+        "histogram": {
+            "bin_s": bin_w,
+            "counts": [int(v) for v in counts],
+            "over": over,
+            "under": int(np.count_nonzero(lat < 0)),
+        },
         "worst_overruns": worst,
     }
 
@@ -135,8 +152,10 @@ def realtime_verdict(latency: dict | None, max_late_fraction: float) -> str | No
     if frac > max_late_fraction:
         worst = latency.get("worst_overruns") or [{}]
         w = worst[0]
-        where = (f"; worst: sample {w['sample']}, {w['lateness_s'] * 1e3:.3f} ms late" if w else "")
-        return (f"{latency['late_samples']} of {latency['samples']} samples late ({frac * 100:.3f} %, more than "
-                f"{latency['late_after_s'] * 1e6:.0f} us after due), over the allowed {max_late_fraction * 100:.3f} %"
-                f"{where}; p99 {latency['p99_s'] * 1e6:.0f} us")
+        where = f"; worst: sample {w['sample']}, {w['lateness_s'] * 1e3:.3f} ms late" if w else ""
+        return (
+            f"{latency['late_samples']} of {latency['samples']} samples late ({frac * 100:.3f} %, more than "
+            f"{latency['late_after_s'] * 1e6:.0f} us after due), over the allowed {max_late_fraction * 100:.3f} %"
+            f"{where}; p99 {latency['p99_s'] * 1e6:.0f} us"
+        )
     return None

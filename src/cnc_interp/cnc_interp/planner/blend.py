@@ -84,20 +84,49 @@ class Blocks:
                 arc = isinstance(sg, Arc)
                 pt = getattr(sg, "path_tol_m", None)
                 nt = getattr(sg, "naive_tol_m", None)
-                rows.append((
-                    i, arc, sg.start, sg.end, sg.center if arc else (0.0, 0.0), sg.radius if arc else 0.0,
-                    sg.start_angle if arc else 0.0, sg.sweep if arc else 0.0, L, s0, sg.feed_m_s,
-                    bool(getattr(sg, "rapid", False)), np.nan if not pt else float(pt),
-                    np.nan if not nt else float(nt), bool(getattr(sg, "exact_stop", False)),
-                    bool(getattr(sg, "continues", False)),
-                ))
+                rows.append(
+                    (
+                        i,
+                        arc,
+                        sg.start,
+                        sg.end,
+                        sg.center if arc else (0.0, 0.0),
+                        sg.radius if arc else 0.0,
+                        sg.start_angle if arc else 0.0,
+                        sg.sweep if arc else 0.0,
+                        L,
+                        s0,
+                        sg.feed_m_s,
+                        bool(getattr(sg, "rapid", False)),
+                        np.nan if not pt else float(pt),
+                        np.nan if not nt else float(nt),
+                        bool(getattr(sg, "exact_stop", False)),
+                        bool(getattr(sg, "continues", False)),
+                    )
+                )
             s0 += L
         if not rows:
             raise ValueError(f"program {program.name!r} has no move of non-zero length")
         cols = list(zip(*rows))
         f = lambda j, dt=float: np.asarray(cols[j], dtype=dt)  # noqa: E731
-        return cls(f(0, np.int64), f(1, bool), f(2), f(3), f(4), f(5), f(6), f(7), f(8), f(9), f(10),
-                   f(11, bool), f(12), f(13), f(14, bool), f(15, bool))
+        return cls(
+            f(0, np.int64),
+            f(1, bool),
+            f(2),
+            f(3),
+            f(4),
+            f(5),
+            f(6),
+            f(7),
+            f(8),
+            f(9),
+            f(10),
+            f(11, bool),
+            f(12),
+            f(13),
+            f(14, bool),
+            f(15, bool),
+        )
 
     def __len__(self) -> int:
         return int(self.index.size)
@@ -131,8 +160,15 @@ def straighten(b: Blocks, q_default: float) -> tuple[np.ndarray, np.ndarray]:
         # inner vertex stays within Q of the chord start[i] -> end[j]
         best = i
         j = i + 1
-        while j < n and j - i < Q_RUN_MAX and not b.is_arc[j] and b.rapid[j] == b.rapid[i] \
-                and not b.exact_stop[j - 1] and q[j] > 0 and b.feed[j] == b.feed[i]:
+        while (
+            j < n
+            and j - i < Q_RUN_MAX
+            and not b.is_arc[j]
+            and b.rapid[j] == b.rapid[i]
+            and not b.exact_stop[j - 1]
+            and q[j] > 0
+            and b.feed[j] == b.feed[i]
+        ):
             a, e = b.start[i], b.end[j]
             ch = e - a
             lc = math.hypot(ch[0], ch[1])
@@ -143,9 +179,14 @@ def straighten(b: Blocks, q_default: float) -> tuple[np.ndarray, np.ndarray]:
             rel = inner - a
             perp = np.abs(rel[:, 0] * u[1] - rel[:, 1] * u[0])
             along = rel @ u
-            seg_dir = (b.end[i:j + 1] - b.start[i:j + 1]) @ u
-            if np.all(perp <= np.minimum(q[i:j], q[i + 1:j + 1])) and np.all(np.diff(along) > 0) \
-                    and np.all(seg_dir > 0) and along[0] > 0 and along[-1] < lc:
+            seg_dir = (b.end[i : j + 1] - b.start[i : j + 1]) @ u
+            if (
+                np.all(perp <= np.minimum(q[i:j], q[i + 1 : j + 1]))
+                and np.all(np.diff(along) > 0)
+                and np.all(seg_dir > 0)
+                and along[0] > 0
+                and along[-1] < lc
+            ):
                 best = j
                 j += 1
             else:
@@ -155,7 +196,7 @@ def straighten(b: Blocks, q_default: float) -> tuple[np.ndarray, np.ndarray]:
             u = (e - a) / math.hypot(*(e - a))
             proj = a + np.outer((b.end[i:best] - a) @ u, u)
             end[i:best] = proj
-            start[i + 1:best + 1] = proj
+            start[i + 1 : best + 1] = proj
         i = best + 1 if best > i else i + 1
     return start, end
 
@@ -221,8 +262,15 @@ def junction_angles(t_out: np.ndarray, t_in: np.ndarray) -> tuple[np.ndarray, np
     return np.arctan2(np.abs(cross), dot), np.where(cross >= 0, 1.0, -1.0)
 
 
-def build_pieces(program, mode: PlannerMode | str, p_default: float, q_default: float, jd_cap=None,
-                 p_margin_m: float = 0.0, refuse_tol=None) -> Pieces:
+def build_pieces(
+    program,
+    mode: PlannerMode | str,
+    p_default: float,
+    q_default: float,
+    jd_cap=None,
+    p_margin_m: float = 0.0,
+    refuse_tol=None,
+) -> Pieces:
     """The planned path of ``program`` for planner ``mode`` (its ``corners`` and
     ``merges_collinear``, :mod:`.modes`).
 
@@ -241,7 +289,7 @@ def build_pieces(program, mode: PlannerMode | str, p_default: float, q_default: 
         mode = mode_of(mode)
     b = Blocks.of(program)
     n = len(b)
-    start, end = (straighten(b, q_default) if mode.merges_collinear else (b.start.copy(), b.end.copy()))
+    start, end = straighten(b, q_default) if mode.merges_collinear else (b.start.copy(), b.end.copy())
     t_in, t_out = b.tangents(start, end)
     llen = np.where(b.is_arc, b.length, np.hypot(*(end - start).T))
     theta, turn = junction_angles(t_out[:-1], t_in[1:])
@@ -301,7 +349,6 @@ def build_pieces(program, mode: PlannerMode | str, p_default: float, q_default: 
         # corners with an arc: found numerically (corner.py)
         g = np.flatnonzero(cand & ~lines)
         if g.size:
-
             ok, rho, Cg, T1, T2, a0g, phig, tin, tout = blend_corners(b, start, end, g, theta[g], turn[g], ptol[g])
             g = g[ok & (rho > 1e-9)]
             sel = ok & (rho > 1e-9)
@@ -381,8 +428,7 @@ def build_pieces(program, mode: PlannerMode | str, p_default: float, q_default: 
     j = np.flatnonzero(blend)
     for slot, p_start, p_end, ang, spa, spb, sg_idx in (
         (3 * j + 2, A[j], M[j], a0[j], seg_end[j] - trim_in[j] * scale[j], seg_end[j], b.index[j]),
-        (3 * (j + 1), M[j], Bt[j], amid[j], b.sp0[j + 1], b.sp0[j + 1] + trim_out[j] * scale[j + 1],
-         b.index[j + 1]),
+        (3 * (j + 1), M[j], Bt[j], amid[j], b.sp0[j + 1], b.sp0[j + 1] + trim_out[j] * scale[j + 1], b.index[j + 1]),
     ):
         is_arc[slot] = True
         p0[slot] = p_start
@@ -398,6 +444,22 @@ def build_pieces(program, mode: PlannerMode | str, p_default: float, q_default: 
         ctol[slot] = ptol[j]
         seg[slot] = sg_idx
     keep = length > 1e-15
-    return Pieces(is_arc[keep], p0[keep], p1[keep], u[keep], center[keep], radius[keep], th0[keep], sign[keep],
-                  length[keep], seg[keep], sp0[keep], sp1[keep], feed[keep], rapid[keep], isblend[keep],
-                  cap_after[keep], ctol[keep])
+    return Pieces(
+        is_arc[keep],
+        p0[keep],
+        p1[keep],
+        u[keep],
+        center[keep],
+        radius[keep],
+        th0[keep],
+        sign[keep],
+        length[keep],
+        seg[keep],
+        sp0[keep],
+        sp1[keep],
+        feed[keep],
+        rapid[keep],
+        isblend[keep],
+        cap_after[keep],
+        ctol[keep],
+    )

@@ -38,12 +38,16 @@ class PlannerConfig:
             if v is not None and (not math.isfinite(v) or v < 0):
                 raise ValueError(f"{name} must be >= 0 [m], got {v!r}")
         if int(self.lookahead_blocks) != self.lookahead_blocks or self.lookahead_blocks < 0:
-            raise ValueError(f"look-ahead must be a whole number of blocks >= 0 (0 = whole program), got {self.lookahead_blocks!r}")
+            raise ValueError(
+                f"look-ahead must be a whole number of blocks >= 0 (0 = whole program), got {self.lookahead_blocks!r}"
+            )
         object.__setattr__(self, "lookahead_blocks", int(self.lookahead_blocks))
         if spec.plans and spec.jerk == "refused" and self.limits.jmax_m_s3 is not None:
-            raise ValueError(f"planner {self.mode} has no jerk limit (grbl's model turns the velocity at each "
-                             "junction within one sample): drop --jmax (or the preset's jmax_m_s3), or use "
-                             "--planner blend or exact-stop")
+            raise ValueError(
+                f"planner {self.mode} has no jerk limit (grbl's model turns the velocity at each "
+                "junction within one sample): drop --jmax (or the preset's jmax_m_s3), or use "
+                "--planner blend or exact-stop"
+            )
 
     @property
     def spec(self) -> PlannerMode:
@@ -63,14 +67,23 @@ class PlannerConfig:
         return self.limits.naive_tol_m if self.naive_tol_m is None else float(self.naive_tol_m)
 
     def to_dict(self) -> dict:
-        return {"mode": self.mode, "limits": None if self.limits is None else self.limits.to_dict(),
-                "path_tol_m": self.path_tol_m, "naive_tol_m": self.naive_tol_m,
-                "lookahead_blocks": self.lookahead_blocks}
+        return {
+            "mode": self.mode,
+            "limits": None if self.limits is None else self.limits.to_dict(),
+            "path_tol_m": self.path_tol_m,
+            "naive_tol_m": self.naive_tol_m,
+            "lookahead_blocks": self.lookahead_blocks,
+        }
 
     @classmethod
     def from_dict(cls, d: dict | None) -> PlannerConfig | None:
         if not d:
             return None
         lim = d.get("limits")
-        return cls(d["mode"], None if lim is None else MachineLimits.from_dict(lim), d.get("path_tol_m"),
-                   d.get("naive_tol_m"), int(d.get("lookahead_blocks", 0)))
+        return cls(
+            d["mode"],
+            None if lim is None else MachineLimits.from_dict(lim),
+            d.get("path_tol_m"),
+            d.get("naive_tol_m"),
+            int(d.get("lookahead_blocks", 0)),
+        )

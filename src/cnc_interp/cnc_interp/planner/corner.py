@@ -174,8 +174,13 @@ def _try(c1, c2, V, sigma, rho, ptol):
     trim_in = c1.L - s1  # block j's length given to the blend
     trim_out = s2
     with np.errstate(invalid="ignore"):
-        ok = np.isfinite(C).all(axis=1) & (trim_in > 0) & (trim_in <= 0.5 * c1.L) & (trim_out > 0) \
+        ok = (
+            np.isfinite(C).all(axis=1)
+            & (trim_in > 0)
+            & (trim_in <= 0.5 * c1.L)
+            & (trim_out > 0)
             & (trim_out <= 0.5 * c2.L)
+        )
     # the blend leaves and joins each block along its direction
     a0 = np.arctan2(T1[:, 1] - C[:, 1], T1[:, 0] - C[:, 0])
     a1 = np.arctan2(T2[:, 1] - C[:, 1], T2[:, 0] - C[:, 0])

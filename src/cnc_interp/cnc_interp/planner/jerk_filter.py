@@ -77,8 +77,13 @@ def moving_average(x: np.ndarray, before, after, n: int) -> np.ndarray:
     if n <= 1:
         return x.copy()
     ref = np.asarray(before, dtype=float)
-    pad = np.concatenate([np.zeros((n - 1,) + x.shape[1:]), x - ref,
-                          np.broadcast_to(np.asarray(after, dtype=float) - ref, (n - 1,) + x.shape[1:])])
+    pad = np.concatenate(
+        [
+            np.zeros((n - 1,) + x.shape[1:]),
+            x - ref,
+            np.broadcast_to(np.asarray(after, dtype=float) - ref, (n - 1,) + x.shape[1:]),
+        ]
+    )
     w = np.full(n, 1.0 / n)
     if x.ndim == 1:
         y = np.convolve(pad, w, mode="valid")
@@ -102,6 +107,8 @@ def tolerance_error(limits, ts_s: float, p_m: float, where: str) -> str:
     a_vec = math.hypot(*limits.amax_m_s2)
     # the window that rounds by at most about half of P: T = sqrt(12 P / A)
     j_min = max(2.0 * a for a in limits.amax_m_s2) / math.sqrt(12.0 * max(p_m, 1e-12) / a_vec)
-    return (f"--jmax {min(limits.jmax_m_s3) * 1e3:.6g} mm/s^3: the jerk filter (2 amax/jmax = {t * 1e3:.4g} ms) "
-            f"rounds the path by up to {delta * 1e3:.4g} mm, not less than P = {p_m * 1e3:.4g} mm ({where}); "
-            f"raise --jmax (to about {j_min * 1e3:.3g} mm/s^3) or P")
+    return (
+        f"--jmax {min(limits.jmax_m_s3) * 1e3:.6g} mm/s^3: the jerk filter (2 amax/jmax = {t * 1e3:.4g} ms) "
+        f"rounds the path by up to {delta * 1e3:.4g} mm, not less than P = {p_m * 1e3:.4g} mm ({where}); "
+        f"raise --jmax (to about {j_min * 1e3:.3g} mm/s^3) or P"
+    )

@@ -63,7 +63,7 @@ def window_caps(acc: np.ndarray, length: np.ndarray, n_ahead: int, group: np.nda
     else:
         g = np.concatenate([group, [group[-1] + 1]])
         hi = np.minimum(np.searchsorted(group, g + n_ahead, side="left"), n)
-    return np.sqrt(np.maximum(e[hi] - e[:n + 1], 0.0))
+    return np.sqrt(np.maximum(e[hi] - e[: n + 1], 0.0))
 
 
 def plan_junction_speeds(cap: np.ndarray, acc: np.ndarray, length: np.ndarray) -> np.ndarray:

@@ -44,7 +44,8 @@ def limit_parameter_names(section: str = "limits") -> tuple[str, ...]:
     """The ROS parameter names of a preset's ``limits:`` section as a node
     sees them from a parameter file (``limits.x.vmax_m_s``, ...)."""
     return tuple(f"{section}.{a}.{k}" for a in ("x", "y") for k in AXIS_LIMIT_KEYS) + tuple(
-        f"{section}.{k}" for k in MACHINE_LIMIT_KEYS)
+        f"{section}.{k}" for k in MACHINE_LIMIT_KEYS
+    )
 
 
 def _pair(name: str, v, where: str) -> tuple[float, float]:
@@ -95,8 +96,10 @@ class MachineLimits:
         """``min_i limit_i / |t_i|`` for unit directions ``t`` (N, 2)."""
         t = np.abs(np.asarray(t, dtype=float))
         with np.errstate(divide="ignore"):
-            return np.minimum(np.where(t[..., 0] > 0, limit[0] / t[..., 0], np.inf),
-                              np.where(t[..., 1] > 0, limit[1] / t[..., 1], np.inf))
+            return np.minimum(
+                np.where(t[..., 0] > 0, limit[0] / t[..., 0], np.inf),
+                np.where(t[..., 1] > 0, limit[1] / t[..., 1], np.inf),
+            )
 
     def v_along(self, t) -> np.ndarray:
         return self._along(self.vmax_m_s, t)
@@ -114,16 +117,25 @@ class MachineLimits:
 
     def to_dict(self) -> dict:
         return {
-            "vmax_m_s": list(self.vmax_m_s), "amax_m_s2": list(self.amax_m_s2),
+            "vmax_m_s": list(self.vmax_m_s),
+            "amax_m_s2": list(self.amax_m_s2),
             "jmax_m_s3": None if self.jmax_m_s3 is None else list(self.jmax_m_s3),
-            "rapid_m_s": self.rapid_m_s, "path_tol_m": self.path_tol_m, "naive_tol_m": self.naive_tol_m,
+            "rapid_m_s": self.rapid_m_s,
+            "path_tol_m": self.path_tol_m,
+            "naive_tol_m": self.naive_tol_m,
         }
 
     @classmethod
     def from_dict(cls, d: dict) -> MachineLimits:
         j = d.get("jmax_m_s3")
-        return cls(tuple(d["vmax_m_s"]), tuple(d["amax_m_s2"]), None if j is None else tuple(j),
-                   d.get("rapid_m_s"), float(d.get("path_tol_m", 5e-5)), float(d.get("naive_tol_m", 0.0)))
+        return cls(
+            tuple(d["vmax_m_s"]),
+            tuple(d["amax_m_s2"]),
+            None if j is None else tuple(j),
+            d.get("rapid_m_s"),
+            float(d.get("path_tol_m", 5e-5)),
+            float(d.get("naive_tol_m", 0.0)),
+        )
 
     @classmethod
     def from_mapping(cls, m: dict, where: str = "limits") -> MachineLimits:
@@ -151,9 +163,12 @@ class MachineLimits:
             raise ValueError(f"{where}: jmax_m_s3 must be set (> 0) on both axes or on neither")
         try:
             return cls(
-                (ax["x"]["vmax_m_s"], ax["y"]["vmax_m_s"]), (ax["x"]["amax_m_s2"], ax["y"]["amax_m_s2"]),
-                (jx, jy) if jx > 0 else None, m.get("rapid_m_s"),
-                float(m.get("path_tol_m", 5e-5)), float(m.get("naive_tol_m", 0.0)),
+                (ax["x"]["vmax_m_s"], ax["y"]["vmax_m_s"]),
+                (ax["x"]["amax_m_s2"], ax["y"]["amax_m_s2"]),
+                (jx, jy) if jx > 0 else None,
+                m.get("rapid_m_s"),
+                float(m.get("path_tol_m", 5e-5)),
+                float(m.get("naive_tol_m", 0.0)),
             )
         except ValueError as exc:
             raise ValueError(f"{where}: {exc}".replace("machine limits: ", "")) from None

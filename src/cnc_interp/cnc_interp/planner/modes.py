@@ -36,13 +36,21 @@ class PlannerMode:
     jerk: str = "refused"
 
 
-REGISTRY: dict[str, PlannerMode] = {m.name: m for m in (
-    PlannerMode("none", "the paper's constant feed: no acceleration limit (default)", plans=False, corners="free"),
-    PlannerMode("exact-stop", "G61: every block starts and ends at rest", corners="stop", jerk="scurve"),
-    PlannerMode("blend", "G64 P Q: corners blended within P, collinear blocks within Q merged", corners="blend",
-                merges_collinear=True, jerk="filter"),
-    PlannerMode("junction-deviation", "grbl: each corner's speed from the junction deviation", corners="speed"),
-)}
+REGISTRY: dict[str, PlannerMode] = {
+    m.name: m
+    for m in (
+        PlannerMode("none", "the paper's constant feed: no acceleration limit (default)", plans=False, corners="free"),
+        PlannerMode("exact-stop", "G61: every block starts and ends at rest", corners="stop", jerk="scurve"),
+        PlannerMode(
+            "blend",
+            "G64 P Q: corners blended within P, collinear blocks within Q merged",
+            corners="blend",
+            merges_collinear=True,
+            jerk="filter",
+        ),
+        PlannerMode("junction-deviation", "grbl: each corner's speed from the junction deviation", corners="speed"),
+    )
+}
 MODES = tuple(REGISTRY)
 
 

@@ -126,16 +126,16 @@ class Plan:
         v[end] = 0.0  # a run ends at rest
         pos = self.pieces.point_at(p, s)
         pos[end] = self.pieces.p1[p[end]]  # on the target exactly
-        return PlanSamples(pos, p, self.pieces.seg[p], self.pieces.path_s_at(p, s), v, end,
-                           runs[:, 1], runs[:, 0])
+        return PlanSamples(pos, p, self.pieces.seg[p], self.pieces.path_s_at(p, s), v, end, runs[:, 1], runs[:, 0])
 
     def _scurve_at(self, p, t):
 
         return rest_to_rest_samples(self, p, t)
 
 
-def piece_limits(pieces: Pieces, config: PlannerConfig, directional: bool = True,
-                 normal_share: float = ARC_NORMAL_SHARE) -> tuple[np.ndarray, np.ndarray]:
+def piece_limits(
+    pieces: Pieces, config: PlannerConfig, directional: bool = True, normal_share: float = ARC_NORMAL_SHARE
+) -> tuple[np.ndarray, np.ndarray]:
     """Speed cap and tangential acceleration of every piece (module
     docstring); ``directional`` False: arcs at ``min_i vmax_i`` all round;
     ``normal_share`` the share ``a_n / amax`` an arc may spend on ``v^2/R``."""
@@ -204,6 +204,7 @@ def choose_arc_limits(pieces, config, junction_caps):
             break
         prof = plan_of(vc_ad, acc_ad)[1]
         cands.append((vc_ad, acc_ad, prof.duration))
+
     def best_of(cands):
         times = np.array([np.bincount(run, t, minlength=run[-1] + 1) for _, _, t in cands])
         best = np.argmin(times, axis=0)[run]  # per piece: its run's fastest candidate
@@ -289,13 +290,20 @@ def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
 
     def refuse_tol(p_m, seg_index, own):
 
-        where = (f"G64 P at line {getattr(program.segments[seg_index], 'line_no', 0)}" if own
-                 else "--blend-tol, or the preset's path_tol_m")
+        where = (
+            f"G64 P at line {getattr(program.segments[seg_index], 'line_no', 0)}"
+            if own
+            else "--blend-tol, or the preset's path_tol_m"
+        )
         raise ValueError(tolerance_error(lim, ts_s, p_m, where))
 
     pieces = build_pieces(
-        program, config.spec, config.p_m, config.q_m,
-        jd_cap=lambda th, to, ti, d: junction_deviation_speed(th, to, ti, d, lim), p_margin_m=margin,
+        program,
+        config.spec,
+        config.p_m,
+        config.q_m,
+        jd_cap=lambda th, to, ti, d: junction_deviation_speed(th, to, ti, d, lim),
+        p_margin_m=margin,
         refuse_tol=refuse_tol,
     )
     group = None
@@ -313,7 +321,6 @@ def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
         return np.minimum(cap, window_caps(acc, pieces.length, config.lookahead_blocks, group))
 
     if jerk_stop:
-
         vc, acc, jerk = scurve_limits(pieces, vc, acc, lim)
         vj = np.zeros(n + 1)
         return Plan(config, pieces, vc, acc, jerk, vj, None, scurve_durations(pieces.length, vc, acc, jerk))
@@ -321,5 +328,4 @@ def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
     cap = junction_caps(vc, acc)
     vj = plan_junction_speeds(cap, acc, pieces.length)
     prof = Trapezoids.of(vj[:-1], vj[1:], vc, acc, pieces.length)
-    return Plan(config, pieces, vc, acc, None, vj, prof, prof.duration, n_filter,
-                ts_s if n_filter > 1 else None)
+    return Plan(config, pieces, vc, acc, None, vj, prof, prof.duration, n_filter, ts_s if n_filter > 1 else None)

@@ -58,8 +58,11 @@ class Trapezoids:
         t1, t2 = self.t1[p], self.t2[p]
         tc = t - t1
         td = tc - t2
-        s = np.where(t < t1, v0 * t + 0.5 * a * t * t,
-                     np.where(tc < t2, self.d1[p] + vp * tc, self.d1[p] + self.d2[p] + vp * td - 0.5 * a * td * td))
+        s = np.where(
+            t < t1,
+            v0 * t + 0.5 * a * t * t,
+            np.where(tc < t2, self.d1[p] + vp * tc, self.d1[p] + self.d2[p] + vp * td - 0.5 * a * td * td),
+        )
         v = np.where(t < t1, v0 + a * t, np.where(tc < t2, vp, vp - a * td))
         acc = np.where(t < t1, a, np.where(tc < t2, 0.0, -a))
         return s, v, acc

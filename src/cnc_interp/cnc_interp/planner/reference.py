@@ -28,7 +28,7 @@ def _path_class():
         def __init__(self, pieces, lo: int, hi: int):
             self.pc = pieces
             self.idx = np.arange(lo, hi + 1)
-            self.cum = np.concatenate([[0.0], np.cumsum(pieces.length[lo:hi + 1])])
+            self.cum = np.concatenate([[0.0], np.cumsum(pieces.length[lo : hi + 1])])
 
         def locate(self, s):
             s = np.atleast_1d(np.asarray(s, dtype=float))
@@ -107,7 +107,7 @@ def toppra_time_s(plan, step_m: float = 2e-4, min_points: int = 20) -> float:
         if hi == lo and not pc.is_arc[lo] and pc.length[lo] < TINY_RUN_M:
             # a line between two stops shorter than toppra's LP resolves (LinuxCNC's plasmatest.ngc has
             # one of 1.8 nm): its optimum is the triangle from rest to rest, 2 sqrt(L / a)
-            total += 2.0 * math.sqrt(pc.length[lo] / float(lim.a_along(pc.u[lo:lo + 1])[0]))
+            total += 2.0 * math.sqrt(pc.length[lo] / float(lim.a_along(pc.u[lo : lo + 1])[0]))
             continue
         path = PiecesPath(pc, lo, hi)
 
@@ -118,7 +118,7 @@ def toppra_time_s(plan, step_m: float = 2e-4, min_points: int = 20) -> float:
             return np.column_stack([-up, up])
 
         vel = constraint.JointVelocityConstraintVarying(vlim)
-        v_lo = float(np.min(np.minimum(feed[lo:hi + 1], lim.v_iso_m_s)))
+        v_lo = float(np.min(np.minimum(feed[lo : hi + 1], lim.v_iso_m_s)))
         gp = _gridpoints(path.cum, step_m, min_points, v_lo * v_lo / (2.0 * max(lim.amax_m_s2)))
         inst = algo.TOPPRA([vel, acc], path, gridpoints=gp, parametrizer="ParametrizeConstAccel")
         traj = inst.compute_trajectory(0.0, 0.0)

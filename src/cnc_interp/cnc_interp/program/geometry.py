@@ -278,16 +278,16 @@ class Program:
         object.__setattr__(self, "dwells", tuple(self.dwells))
         for d in self.dwells:
             if not -1 <= d.after_segment < len(self.segments):
-                raise ValueError(f"program {self.name!r}: dwell after segment {d.after_segment} of {len(self.segments)}")
+                raise ValueError(
+                    f"program {self.name!r}: dwell after segment {d.after_segment} of {len(self.segments)}"
+                )
         segs = tuple(self.segments)
         if not segs:
             raise ValueError(f"program {self.name!r} has no motion segments")
         for i in range(1, len(segs)):
             a, b = segs[i - 1].end, segs[i].start
             if math.hypot(a[0] - b[0], a[1] - b[1]) > 1e-9:
-                raise ValueError(
-                    f"program {self.name!r}: segment {i} starts at {b} but segment {i-1} ends at {a}"
-                )
+                raise ValueError(f"program {self.name!r}: segment {i} starts at {b} but segment {i - 1} ends at {a}")
         object.__setattr__(self, "segments", segs)
 
     @property
@@ -303,8 +303,10 @@ class Program:
         """True when the cutting moves are one full circle (a circle test)."""
         cuts = [s for s in self.segments if not getattr(s, "rapid", False)]
         arcs = [s for s in cuts if isinstance(s, Arc)]
-        return len(arcs) == 1 and abs(abs(arcs[0].sweep) - 2 * math.pi) < 1e-9 and all(
-            isinstance(s, Arc) or s.length < arcs[0].radius for s in cuts
+        return (
+            len(arcs) == 1
+            and abs(abs(arcs[0].sweep) - 2 * math.pi) < 1e-9
+            and all(isinstance(s, Arc) or s.length < arcs[0].radius for s in cuts)
         )
 
     def circle(self) -> Arc | None:
@@ -317,8 +319,11 @@ class Program:
         opposite directions (an ISO 230-4 pair), or None."""
         full = [s for s in self.segments if isinstance(s, Arc) and abs(abs(s.sweep) - 2 * math.pi) < 1e-9]
         for i, a in enumerate(full):
-            for b in full[i + 1:]:
-                same = math.hypot(a.center[0] - b.center[0], a.center[1] - b.center[1]) < 1e-9 and abs(a.radius - b.radius) < 1e-9
+            for b in full[i + 1 :]:
+                same = (
+                    math.hypot(a.center[0] - b.center[0], a.center[1] - b.center[1]) < 1e-9
+                    and abs(a.radius - b.radius) < 1e-9
+                )
                 if same and a.ccw != b.ccw:
                     return (a, b) if a.ccw else (b, a)
         return None

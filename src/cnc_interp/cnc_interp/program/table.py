@@ -91,8 +91,9 @@ def segment_table(segments) -> SegmentTable:
         dy = np.where(pos, ddy / nrm, 0.0)
     dx[arc] = np.nan
     dy[arc] = np.nan
-    return SegmentTable(sx=sx, sy=sy, ex=ex, ey=ey, length=length, feed_m_s=feed, rapid=rapid, arc=arc, full=full,
-                        dx=dx, dy=dy, **cols)
+    return SegmentTable(
+        sx=sx, sy=sy, ex=ex, ey=ey, length=length, feed_m_s=feed, rapid=rapid, arc=arc, full=full, dx=dx, dy=dy, **cols
+    )
 
 
 def points_at(t: SegmentTable, seg: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -136,8 +137,8 @@ def outside_sign(t: SegmentTable) -> float:
         return 1.0
     p = np.empty((16 * cut.size, 2))
     for c0 in range(0, cut.size, CHUNK):  # the points in chunks: the temporaries stay small
-        c = cut[c0:c0 + CHUNK]
-        p[16 * c0:16 * (c0 + c.size)] = points_at(t, np.repeat(c, 16), linspace_16(t.length[c]).ravel())
+        c = cut[c0 : c0 + CHUNK]
+        p[16 * c0 : 16 * (c0 + c.size)] = points_at(t, np.repeat(c, 16), linspace_16(t.length[c]).ravel())
     area = 0.5 * np.sum(p[:-1, 0] * p[1:, 1] - p[1:, 0] * p[:-1, 1])
     area += 0.5 * (p[-1, 0] * p[0, 1] - p[0, 0] * p[-1, 1])
     return 1.0 if area >= 0 else -1.0

@@ -141,16 +141,22 @@ def check_block(b: Block, motion_in_effect, err, *, nurbs_open: bool = False) ->
     motion = b.code("motion")
     new_motion = motion_in_effect if motion is None else motion  # the motion this block runs in
     if nurbs_open and new_motion not in (G.G5_2, G.G5_3):
-        raise err("between G5.2 and G5.3 only NURBS control points (G5.2) are allowed",
-                  b.motion[1] if b.motion else "")
+        raise err("between G5.2 and G5.3 only NURBS control points (G5.2) are allowed", b.motion[1] if b.motion else "")
     if "p" in words:
-        uses_p = nonmodal in (G.G4, G.G10) or b.code("path control") == G.G64 or motion in ARCS or \
-            (motion_in_effect in ARCS and motion is None) or bool(b.mcodes) or new_motion in (G.G5, G.G5_2) or \
-            new_motion in DWELL_CYCLES
+        uses_p = (
+            nonmodal in (G.G4, G.G10)
+            or b.code("path control") == G.G64
+            or motion in ARCS
+            or (motion_in_effect in ARCS and motion is None)
+            or bool(b.mcodes)
+            or new_motion in (G.G5, G.G5_2)
+            or new_motion in DWELL_CYCLES
+        )
         if not uses_p:
             raise err("P word with no G or M code that uses it", words["p"][1])
-    if "q" in words and not (b.code("path control") == G.G64 or b.mcodes or new_motion == G.G5 or
-                             new_motion in PECK_CYCLES):
+    if "q" in words and not (
+        b.code("path control") == G.G64 or b.mcodes or new_motion == G.G5 or new_motion in PECK_CYCLES
+    ):
         raise err("Q word with no G or M code that uses it", words["q"][1])
     if "l" in words and nonmodal != G.G10 and not b.mcodes and new_motion != G.G5_2 and new_motion not in CYCLES:
         raise err("L word with no G10 to use it", words["l"][1])

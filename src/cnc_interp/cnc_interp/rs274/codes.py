@@ -113,9 +113,37 @@ def g_text(code: int) -> str:
 ROTARY_OR_EXTRA = frozenset("abcuvw")
 
 #: motion group (group 1)
-MOTION = frozenset({G.G0, G.G1, G.G2, G.G3, G.G33, G.G33_1, G.G38_2, G.G38_3, G.G38_4, G.G38_5, G.G73, G.G76,
-                    G.G80, G.G81, G.G82, G.G83, G.G84, G.G85, G.G86, G.G87, G.G88, G.G89,
-                    G.G5, G.G5_1, G.G5_2, G.G5_3, G.G5_4})
+MOTION = frozenset(
+    {
+        G.G0,
+        G.G1,
+        G.G2,
+        G.G3,
+        G.G33,
+        G.G33_1,
+        G.G38_2,
+        G.G38_3,
+        G.G38_4,
+        G.G38_5,
+        G.G73,
+        G.G76,
+        G.G80,
+        G.G81,
+        G.G82,
+        G.G83,
+        G.G84,
+        G.G85,
+        G.G86,
+        G.G87,
+        G.G88,
+        G.G89,
+        G.G5,
+        G.G5_1,
+        G.G5_2,
+        G.G5_3,
+        G.G5_4,
+    }
+)
 STRAIGHT = (G.G0, G.G1)
 ARCS = (G.G2, G.G3)
 CANNED = frozenset({G.G73, G.G76, *range(G.G81, G.G89 + 1, 10)})
@@ -163,9 +191,14 @@ REFUSED_G = {
 
 # M codes by group; the ones only warned about are named
 M_GROUP = {
-    **_each((0, 1, 2, 30, 60), "stop"), **_each((6, 61), "tool"), **_each((3, 4, 5), "spindle"),
-    **_each((7, 8, 9), "coolant"), **_each(range(48, 54), "override"), **_each(range(62, 69), "io"),
-    **_each(range(70, 74), "state"), 19: "spindle-orient",
+    **_each((0, 1, 2, 30, 60), "stop"),
+    **_each((6, 61), "tool"),
+    **_each((3, 4, 5), "spindle"),
+    **_each((7, 8, 9), "coolant"),
+    **_each(range(48, 54), "override"),
+    **_each(range(62, 69), "io"),
+    **_each(range(70, 74), "state"),
+    19: "spindle-orient",
 }
 M_USER = range(100, 200)  # M100-M199: user programs
 M_PAUSE = (0, 1, 60)

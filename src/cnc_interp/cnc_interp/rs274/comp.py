@@ -65,8 +65,23 @@ class _Q:
 
     __slots__ = ("kind", "x", "y", "z", "dx", "dy", "cx", "cy", "turn", "orig", "line_no", "feed", "state", "secs")
 
-    def __init__(self, kind, x=0.0, y=0.0, z=0.0, dx=0.0, dy=0.0, cx=0.0, cy=0.0, turn=0, orig=0.0, line_no=0,
-                 feed=0.0, state=None, secs=0.0):
+    def __init__(
+        self,
+        kind,
+        x=0.0,
+        y=0.0,
+        z=0.0,
+        dx=0.0,
+        dy=0.0,
+        cx=0.0,
+        cy=0.0,
+        turn=0,
+        orig=0.0,
+        line_no=0,
+        feed=0.0,
+        state=None,
+        secs=0.0,
+    ):
         self.kind, self.x, self.y, self.z, self.dx, self.dy = kind, x, y, z, dx, dy
         self.cx, self.cy, self.turn, self.orig, self.line_no = cx, cy, turn, orig, line_no
         self.feed, self.state, self.secs = feed, state, secs
@@ -166,8 +181,9 @@ class Compensator:
             if q.kind == "D":
                 it.emit_dwell(q.secs)
             elif q.kind == "A":
-                it.emit_arc(q.turn > 0, q.x, q.y, q.z, q.cx, q.cy, abs(q.turn), line_no=q.line_no, feed=q.feed,
-                            state=q.state)
+                it.emit_arc(
+                    q.turn > 0, q.x, q.y, q.z, q.cx, q.cy, abs(q.turn), line_no=q.line_no, feed=q.feed, state=q.state
+                )
             else:
                 it.emit_line(q.kind == "T", q.x, q.y, q.z, line_no=q.line_no, feed=q.feed, state=q.state)
         self.queue.clear()
@@ -270,8 +286,12 @@ class Compensator:
         front = self.queue[0] if self.queue else None
         if beta < -small or beta > math.pi + small:
             concave = True
-        elif beta > math.pi - small and front is not None and front.kind == "A" and \
-                ((side == RIGHT and front.turn > 0) or (side == LEFT and front.turn < 0)):
+        elif (
+            beta > math.pi - small
+            and front is not None
+            and front.kind == "A"
+            and ((side == RIGHT and front.turn > 0) or (side == LEFT and front.turn < 0))
+        ):
             concave = True  # LinuxCNC's "h" shape
         else:
             concave = False
@@ -303,13 +323,15 @@ class Compensator:
                 d = oldrad_uncomp * math.cos(th - phi)
                 if inside:
                     lv = (d - r) / oldrad
-                    self._check_l(lv, "arc to straight motion makes a corner the compensated tool can't fit in "
-                                      "without gouging")
+                    self._check_l(
+                        lv, "arc to straight motion makes a corner the compensated tool can't fit in without gouging"
+                    )
                     ang = (-math.acos(lv) if prev.turn > 0 else math.acos(lv)) + th + math.pi
                 else:
                     lv = (d + r) / oldrad
-                    self._check_l(lv, "arc to straight motion makes a corner the compensated tool can't fit in "
-                                      "without gouging")
+                    self._check_l(
+                        lv, "arc to straight motion makes a corner the compensated tool can't fit in without gouging"
+                    )
                     ang = (math.acos(lv) if prev.turn > 0 else -math.acos(lv)) + th + math.pi
                 mx = prev.cx + oldrad * math.cos(ang)
                 my = prev.cy + oldrad * math.sin(ang)
@@ -430,7 +452,7 @@ class Compensator:
                 arc_cc = math.hypot(prev.cy - ccy, prev.cx - ccx)
                 if oldrad == 0 or arc_cc == 0:
                     raise it.err("arc to arc motion is invalid because the arcs have the same centre", mtext)
-                a = (oldrad ** 2 + arc_cc ** 2 - newrad ** 2) / (2 * oldrad * arc_cc)
+                a = (oldrad**2 + arc_cc**2 - newrad**2) / (2 * oldrad * arc_cc)
                 self._check_l(a, "arc to arc motion makes a corner the compensated tool can't fit in without gouging")
                 pullback = math.acos(a)
                 cc_dir = math.atan2(ccy - prev.cy, ccx - prev.cx)
@@ -440,21 +462,24 @@ class Compensator:
                     d = cc_dir - pullback if turn > 0 else cc_dir + pullback
                 mx, my = prev.cx + oldrad * math.cos(d), prev.cy + oldrad * math.sin(d)
                 self.move_endpoint_and_flush(mx, my)
-            self._enqueue("A", nex, ney, ez, cx=ccx, cy=ccy, turn=turn,
-                          orig=find_turn(opx, opy, ccx, ccy, turn, ex, ey))
+            self._enqueue(
+                "A", nex, ney, ez, cx=ccx, cy=ccy, turn=turn, orig=find_turn(opx, opy, ccx, ccy, turn, ex, ey)
+            )
         elif beta > small:  # convex: two arcs
             mx, my = opx + r * math.cos(delta), opy + r * math.sin(delta)
             self.dequeue()
             self._enqueue("A", mx, my, cz, cx=opx, cy=opy, turn=(-1 if side == LEFT else 1), orig=0.0)
             self.dequeue()
             self.set_endpoint(mx, my)
-            self._enqueue("A", nex, ney, ez, cx=ccx, cy=ccy, turn=turn,
-                          orig=find_turn(opx, opy, ccx, ccy, turn, ex, ey))
+            self._enqueue(
+                "A", nex, ney, ez, cx=ccx, cy=ccy, turn=turn, orig=find_turn(opx, opy, ccx, ccy, turn, ex, ey)
+            )
         else:  # convex, one arc
             self.dequeue()
             self.set_endpoint(cx, cy)
-            self._enqueue("A", nex, ney, ez, cx=ccx, cy=ccy, turn=turn,
-                          orig=find_turn(opx, opy, ccx, ccy, turn, ex, ey))
+            self._enqueue(
+                "A", nex, ney, ez, cx=ccx, cy=ccy, turn=turn, orig=find_turn(opx, opy, ccx, ccy, turn, ex, ey)
+            )
         self.prog = [ex, ey, ez]
         it.pos = [nex, ney, ez]
 

@@ -46,8 +46,11 @@ def run(it, words, axis_words, prev_motion, mtext):
     m = it.motion
     name = _name(m)
     if it.plane != 170:
-        raise it.err(f"{name} in the {'XZ (G18)' if it.plane == 180 else 'YZ (G19)'} plane: canned cycles drill "
-                     "along Z here (G17), this XY machine has no other", mtext)
+        raise it.err(
+            f"{name} in the {'XZ (G18)' if it.plane == 180 else 'YZ (G19)'} plane: canned cycles drill "
+            "along Z here (G17), this XY machine has no other",
+            mtext,
+        )
     if it.comp.active:
         raise it.err(f"{name}: cannot use canned cycles with cutter radius compensation on", mtext)
     if it.feed <= 0.0:

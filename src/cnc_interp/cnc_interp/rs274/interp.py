@@ -57,6 +57,7 @@ TINY = 1e-12
 #: memory of one segment (a Line with its tuples, measured with tracemalloc)
 SEGMENT_BYTES = 320
 
+
 class _Frame:
     """A call frame: where to return, the caller's #1-#30, the named locals."""
 
@@ -85,10 +86,25 @@ class Interpreter:
     ``max_segments`` (segments before the program is refused for its memory).
     """
 
-    def __init__(self, src: str, *, rapid_feed_mm_min=10000.0, max_feed_mm_min=None, min_feed_mm_min=1.0,
-                 start_mm=(0.0, 0.0), native_units="mm", tool_table=None, kerf_mm=None, defines=None,
-                 subroutine_path=(), block_delete=False, max_blocks=10_000_000, max_segments=5_000_000,
-                 program_dir=None, parameters=None):
+    def __init__(
+        self,
+        src: str,
+        *,
+        rapid_feed_mm_min=10000.0,
+        max_feed_mm_min=None,
+        min_feed_mm_min=1.0,
+        start_mm=(0.0, 0.0),
+        native_units="mm",
+        tool_table=None,
+        kerf_mm=None,
+        defines=None,
+        subroutine_path=(),
+        block_delete=False,
+        max_blocks=10_000_000,
+        max_segments=5_000_000,
+        program_dir=None,
+        parameters=None,
+    ):
         self.src = src
         self.rapid_feed = float(rapid_feed_mm_min)
         self.max_feed = None if max_feed_mm_min is None else float(max_feed_mm_min)
@@ -182,7 +198,9 @@ class Interpreter:
             where = [where[0]] + rest
             if len(where) > 1:
                 lines = [str(m) for _, m in where[1:8]]
-                more = f" (also line{'s' if len(where) > 2 else ''} {', '.join(lines)}{', ...' if len(where) > 8 else ''})"
+                more = (
+                    f" (also line{'s' if len(where) > 2 else ''} {', '.join(lines)}{', ...' if len(where) > 8 else ''})"
+                )
             out.append(f"{f}:{n}: {msg}{more}")
         return tuple(out)
 
@@ -315,8 +333,11 @@ class Interpreter:
                 continue
             executed += 1
             if executed > self.max_blocks:
-                raise GCodeError(f.path, k + 1, f"more than {self.max_blocks:,} blocks executed: an endless loop? "
-                                                "(the run is refused)")
+                raise GCodeError(
+                    f.path,
+                    k + 1,
+                    f"more than {self.max_blocks:,} blocks executed: an endless loop? (the run is refused)",
+                )
             self.line_no = k + 1
             self.cur_file = f
             if blk.delete and self.block_delete:
@@ -448,8 +469,11 @@ class Interpreter:
             raise self.err(str(exc), f"o{ow.label} call") from None
         target = self.find_sub(f, ow.label)
         if target is None:
-            raise self.err(f"unknown subroutine o{ow.label}: not in this file, and no file {ow.label.strip('<>')}.ngc "
-                           "beside the program or on the subroutine path", f"o{ow.label} call")
+            raise self.err(
+                f"unknown subroutine o{ow.label}: not in this file, and no file {ow.label.strip('<>')}.ngc "
+                "beside the program or on the subroutine path",
+                f"o{ow.label} call",
+            )
         tf, (start, _end) = target
         saved = [self.num.get(i, 0.0) for i in range(1, P.SUB_PARAMS + 1)]
         for i in range(P.SUB_PARAMS):
@@ -660,11 +684,15 @@ class Interpreter:
         if (motion is not None or axis_words) and self.motion not in cycles.CYCLES:
             self.cycle_il = None  # a series of cycles ends with any other motion (LinuxCNC's cycle_il_flag)
         if self.motion in cycles.CYCLES and (axis_words or motion is not None) and nonmodal not in USES_AXIS_WORDS:
-            cycles.run(self, words, axis_words, prev_motion, motion[1] if motion else next(iter(axis_words.values()))[1])
+            cycles.run(
+                self, words, axis_words, prev_motion, motion[1] if motion else next(iter(axis_words.values()))[1]
+            )
         elif axis_words and nonmodal not in USES_AXIS_WORDS:
             if self.motion is None:
-                raise self.err("axis words without a G code that uses them (no G0/G1/G2/G3 in effect)",
-                               next(iter(axis_words.values()))[1])
+                raise self.err(
+                    "axis words without a G code that uses them (no G0/G1/G2/G3 in effect)",
+                    next(iter(axis_words.values()))[1],
+                )
             self.move(words, axis_words, motion[1] if motion else next(iter(axis_words.values()))[1], g53)
         elif self.motion == G.G5_2 and not axis_words and (motion is not None or "p" in words or "l" in words):
             splines.g52_point(self, words, None, motion[1] if motion else "", axis=False)  # G5.2 P L
@@ -673,8 +701,10 @@ class Interpreter:
             self.move(words, {}, motion[1], g53)
         else:
             if motion is not None and self.motion in ARCS and "r" in words:
-                raise self.err(f"{g_text(self.motion)} R arc without X or Y: an R arc cannot be a full circle; "
-                               "use I/J", words["r"][1])
+                raise self.err(
+                    f"{g_text(self.motion)} R arc without X or Y: an R arc cannot be a full circle; use I/J",
+                    words["r"][1],
+                )
             for a in "ijkr":
                 if a in words and not (nonmodal == G.G10 and a == "r"):
                     raise self.err(f"{a.upper()} word with no G2/G3 motion to use it", words[a][1])
@@ -728,8 +758,11 @@ class Interpreter:
                 off = v
             else:
                 # L20: the current position becomes v in that system
-                cur = self.pos[i] + self.g92[i] + (self.g5x[i] if k == self.coord_system else
-                                                   self.native_to_units(self.num.get(base + i, 0.0)))
+                cur = (
+                    self.pos[i]
+                    + self.g92[i]
+                    + (self.g5x[i] if k == self.coord_system else self.native_to_units(self.num.get(base + i, 0.0)))
+                )
                 if k != self.coord_system:
                     cur = self.pos[i] + self.g92[i] + self.g5x[i]
                 off = cur - v - self.g92[i]
@@ -839,8 +872,11 @@ class Interpreter:
             return
         if m in ARCS:
             if self.plane != G.G17:
-                raise self.err(f"{g_text(m)} arcs in the {'XZ (G18)' if self.plane == G.G18 else 'YZ (G19)'} plane are "
-                               "not possible on an XY machine", mtext)
+                raise self.err(
+                    f"{g_text(m)} arcs in the {'XZ (G18)' if self.plane == G.G18 else 'YZ (G19)'} plane are "
+                    "not possible on an XY machine",
+                    mtext,
+                )
             self.check_feed(mtext)
             self.comp.arc(m == G.G3, tgt, words, mtext)
             return
@@ -854,12 +890,14 @@ class Interpreter:
 
     def check_feed(self, mtext):
         if self.feed <= 0.0:
-            raise self.err(f"cannot do {g_text(self.motion)} with zero feed rate: give F before the first cutting move",
-                           mtext)
+            raise self.err(
+                f"cannot do {g_text(self.motion)} with zero feed rate: give F before the first cutting move", mtext
+            )
         f = self.feed_mm
         if f < self.min_feed:
-            raise self.err(f"feed {f:.3g} mm/min is below the smallest feed this emulator runs "
-                           f"({self.min_feed:g} mm/min)", mtext)
+            raise self.err(
+                f"feed {f:.3g} mm/min is below the smallest feed this emulator runs ({self.min_feed:g} mm/min)", mtext
+            )
 
     def feed_m_s(self) -> float:
         f = self.feed_mm
@@ -873,8 +911,13 @@ class Interpreter:
         if key != self._cut_key:
             u = self.units * MM
             self._cut_key = key
-            self._cut = dict(power=self.speed, laser_mode=self.spindle, path_mode=self.path_mode,
-                             path_tol_m=self.path_tol * u, naive_tol_m=self.naive_tol * u)
+            self._cut = dict(
+                power=self.speed,
+                laser_mode=self.spindle,
+                path_mode=self.path_mode,
+                path_tol_m=self.path_tol * u,
+                naive_tol_m=self.naive_tol * u,
+            )
         return self._cut
 
     _cut_key = None
@@ -888,8 +931,10 @@ class Interpreter:
 
     def _append(self, seg):
         if len(self.segments) >= self.max_segments:
-            raise self.err(f"the program makes more than {self.max_segments:,} segments (about "
-                           f"{self.max_segments * SEGMENT_BYTES / 1e9:.1f} GB): refused; split the program")
+            raise self.err(
+                f"the program makes more than {self.max_segments:,} segments (about "
+                f"{self.max_segments * SEGMENT_BYTES / 1e9:.1f} GB): refused; split the program"
+            )
         self.segments.append(seg)
 
     def _last_end(self, x, y):
@@ -914,8 +959,16 @@ class Interpreter:
             feed = self.rapid_feed * MM_PER_MIN
         elif feed is None:
             feed = self.feed_m_s()
-        self._append(Line(start, end, feed, rapid=rapid, line_no=self.line_no if line_no is None else line_no,
-                          **(state or self._cut_state())))
+        self._append(
+            Line(
+                start,
+                end,
+                feed,
+                rapid=rapid,
+                line_no=self.line_no if line_no is None else line_no,
+                **(state or self._cut_state()),
+            )
+        )
 
     def emit_arc(self, ccw, x, y, z, cx, cy, turns, line_no=None, feed=None, state=None):
         """ARC_FEED in XY: end (x, y), centre (cx, cy) in program coordinates;
@@ -937,8 +990,10 @@ class Interpreter:
         if not same and abs(math.hypot(end[0] - c[0], end[1] - c[1]) - r0) > ZERO_LENGTH_M:
             # a LinuxCNC spiral: the radius linear in the angle (rs274/spiral.py)
             spiral.emit_spiral(self, start, end, c, ccw, turns, n, feed, st)
-            self.warn("arc end point off its circle (within LinuxCNC's tolerance): cut as LinuxCNC does, a "
-                      "spiral (radius linear in the angle)")
+            self.warn(
+                "arc end point off its circle (within LinuxCNC's tolerance): cut as LinuxCNC does, a "
+                "spiral (radius linear in the angle)"
+            )
             return
         for _ in range(full):
             self._append(Arc(start, start, c, ccw, feed, full_circle=True, line_no=n, **st))
@@ -1009,9 +1064,12 @@ class Interpreter:
         if abs_err > atol * 100.0 or (rel_err > SPIRAL_REL_TOL and abs_err > atol):
             endw = words["x"][1] if "x" in words else (words["y"][1] if "y" in words else mtext)
             u = "mm" if self.units == 1.0 else "inch"
-            raise self.err(f"{g}: radius to the end point differs from the radius to the start point by "
-                           f"{abs_err:.4g} {u} ({100 * rel_err:.3g} %; LinuxCNC allows {atol:.4g} {u} or "
-                           f"{100 * SPIRAL_REL_TOL:g} %)", endw)
+            raise self.err(
+                f"{g}: radius to the end point differs from the radius to the start point by "
+                f"{abs_err:.4g} {u} ({100 * rel_err:.3g} %; LinuxCNC allows {atol:.4g} {u} or "
+                f"{100 * SPIRAL_REL_TOL:g} %)",
+                endw,
+            )
         return cx, cy, turns
 
 
@@ -1062,8 +1120,12 @@ PREDEFINED = {
     "_x": lambda s: s.pos[0],
     "_y": lambda s: s.pos[1],
     "_z": lambda s: s.pos[2],
-    "_a": lambda s: 0.0, "_b": lambda s: 0.0, "_c": lambda s: 0.0,
-    "_u": lambda s: 0.0, "_v": lambda s: 0.0, "_w": lambda s: 0.0,
+    "_a": lambda s: 0.0,
+    "_b": lambda s: 0.0,
+    "_c": lambda s: 0.0,
+    "_u": lambda s: 0.0,
+    "_v": lambda s: 0.0,
+    "_w": lambda s: 0.0,
     "_abs_x": lambda s: s.from_prog(s.pos[0], s.pos[1])[0] / s.units,
     "_abs_y": lambda s: s.from_prog(s.pos[0], s.pos[1])[1] / s.units,
     "_abs_z": lambda s: s.pos[2] + s.g5x[2] + s.g92[2],

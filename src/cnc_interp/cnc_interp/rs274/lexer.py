@@ -37,10 +37,24 @@ _NUMBER_RE = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)")
 _FAST_LINE_RE = re.compile(r"(?:[a-mp-z][+-]?(?:\d+\.?\d*|\.\d+))+")
 _FAST_WORD_RE = re.compile(r"([a-mp-z])([+-]?(?:\d+\.?\d*|\.\d+))")
 _NAME_RE = re.compile(r"<([^>]*)>")
-_OKEYWORDS = ("endrepeat", "endwhile", "continue", "elseif", "endsub", "repeat", "return", "endif", "break",
-              "while", "call", "else", "sub", "if", "do")
-_FUNCTIONS = ("exists", "round", "acos", "asin", "atan", "sqrt", "abs", "cos", "exp", "fix", "fup", "sin", "tan",
-              "ln")
+_OKEYWORDS = (
+    "endrepeat",
+    "endwhile",
+    "continue",
+    "elseif",
+    "endsub",
+    "repeat",
+    "return",
+    "endif",
+    "break",
+    "while",
+    "call",
+    "else",
+    "sub",
+    "if",
+    "do",
+)
+_FUNCTIONS = ("exists", "round", "acos", "asin", "atan", "sqrt", "abs", "cos", "exp", "fix", "fup", "sin", "tan", "ln")
 # binary operators by text, longest first, with (precedence, function)
 _BINOPS = ("**", "*", "/", "+", "-", "mod", "eq", "ne", "gt", "ge", "lt", "le", "and", "xor", "or")
 
@@ -215,17 +229,19 @@ def strip_comments(raw: str, src: str, n: int) -> tuple[str, tuple]:
     for i, ch in enumerate(raw):
         if start >= 0:
             if ch == ")":
-                comments.append(raw[start + 1:i])
+                comments.append(raw[start + 1 : i])
                 start = -1
             elif ch == "(":
-                raise GCodeError(src, n, "nested comment: '(' inside a comment", raw[max(start, i - 15): i + 1].strip())
+                raise GCodeError(
+                    src, n, "nested comment: '(' inside a comment", raw[max(start, i - 15) : i + 1].strip()
+                )
             continue
         if ch == "(":
             start = i
         elif ch == ")":
             raise GCodeError(src, n, "')' without an opening '('", ")")
         elif ch == ";":
-            comments.append(raw[i + 1:])
+            comments.append(raw[i + 1 :])
             break
         else:
             out.append(ch)
@@ -242,7 +258,7 @@ class _LineParser:
 
     def err(self, message: str, at: int | None = None) -> GCodeError:
         i = self.i if at is None else at
-        return GCodeError(self.src, self.n, message, self.s[max(0, i - 8): i + 8] or self.s[-8:])
+        return GCodeError(self.src, self.n, message, self.s[max(0, i - 8) : i + 8] or self.s[-8:])
 
     def peek(self) -> str:
         return self.s[self.i] if self.i < len(self.s) else ""
@@ -389,7 +405,7 @@ class _LineParser:
                 if c == "n":
                     raise self.err("N word (line number) only at the start of a line", start)
                 v = self.real_value()
-                blk.words.append((c, v, s[start:self.i].upper()))
+                blk.words.append((c, v, s[start : self.i].upper()))
             else:
                 raise self.err(f"bad character {_show(c)!r}")
         return blk
@@ -463,8 +479,13 @@ def parse_line(raw: str, src: str, n: int) -> Block:
         code_only, _ = strip_comments(raw, src, n)
         bad = _BAD_CHARS_RE.search(code_only)
         if bad is not None:
-            raise GCodeError(src, n, f"character {_show(bad.group(0))!r} is not G-code (binary data or a non-ASCII "
-                                     "letter outside a comment)", code_only[max(0, bad.start() - 6): bad.start() + 2])
+            raise GCodeError(
+                src,
+                n,
+                f"character {_show(bad.group(0))!r} is not G-code (binary data or a non-ASCII "
+                "letter outside a comment)",
+                code_only[max(0, bad.start() - 6) : bad.start() + 2],
+            )
     code, comments = strip_comments(raw, src, n)
     s = "".join(code.split()).lower()
     if not s:

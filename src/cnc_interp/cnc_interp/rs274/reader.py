@@ -154,11 +154,23 @@ def parse_gcode(
         if not math.isfinite(fv):
             raise ValueError(f"--define {k}: the value must be a finite number, got {v!r}")
         defs[normalise_name(k)] = fv
-    it = Interpreter(src, rapid_feed_mm_min=rapid, max_feed_mm_min=fmax, min_feed_mm_min=fmin, start_mm=start_mm,
-                     native_units=native_units, tool_table=table, kerf_mm=kerf_mm, defines=defs,
-                     subroutine_path=subroutine_path, block_delete=block_delete, max_blocks=max_blocks,
-                     max_segments=max_segments, parameters=params,
-                     program_dir=Path(source).parent if source else None)
+    it = Interpreter(
+        src,
+        rapid_feed_mm_min=rapid,
+        max_feed_mm_min=fmax,
+        min_feed_mm_min=fmin,
+        start_mm=start_mm,
+        native_units=native_units,
+        tool_table=table,
+        kerf_mm=kerf_mm,
+        defines=defs,
+        subroutine_path=subroutine_path,
+        block_delete=block_delete,
+        max_blocks=max_blocks,
+        max_segments=max_segments,
+        parameters=params,
+        program_dir=Path(source).parent if source else None,
+    )
     # the blocks and segments are many small long-lived objects without
     # cycles: the cyclic garbage collector would rescan them again and again
     # (time growing faster than the program); it is off while reading
@@ -178,8 +190,11 @@ def parse_gcode(
         end_line = main.percent_end + 1
         _after_end(it, main, main.percent_end + 1)
     elif it.ended is None:
-        it.warn("the program ends without M2/M30 or a closing '%' (LinuxCNC refuses this; read to the end here)",
-                line_no=len(main.blocks), path=src)
+        it.warn(
+            "the program ends without M2/M30 or a closing '%' (LinuxCNC refuses this; read to the end here)",
+            line_no=len(main.blocks),
+            path=src,
+        )
     segs = it.segments
     if not segs:
         raise GCodeError(src, 0, "program has no motion (no G0/G1/G2/G3 move that goes anywhere in XY)")
@@ -193,8 +208,11 @@ def parse_gcode(
 def _after_end(it, main, k0):
     after = [k + 1 for k in range(k0, len(main.blocks)) if main.blocks[k] is not None]
     if after:
-        it.warn(f"{len(after)} line{'s' if len(after) > 1 else ''} after the program end (line {k0}) ignored",
-                line_no=after[0], path=main.path)
+        it.warn(
+            f"{len(after)} line{'s' if len(after) > 1 else ''} after the program end (line {k0}) ignored",
+            line_no=after[0],
+            path=main.path,
+        )
 
 
 def _emit(parsed: ParsedProgram) -> Program:
@@ -272,7 +290,9 @@ def parse_defines(items) -> dict:
     for item in items or ():
         name, sep, value = str(item).partition("=")
         if not sep or not name.strip():
-            raise ValueError(f"--define {item!r}: expected NAME=VALUE, e.g. --define '_hal[plasmac.cut-feed-rate]=2000'")
+            raise ValueError(
+                f"--define {item!r}: expected NAME=VALUE, e.g. --define '_hal[plasmac.cut-feed-rate]=2000'"
+            )
         try:
             v = float(value)
         except ValueError:

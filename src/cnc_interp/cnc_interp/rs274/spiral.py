@@ -55,7 +55,10 @@ def emit_spiral(it, start, end, c, ccw: bool, turns: int, line_no: int, feed: fl
     def deriv(t):
         phi = float(t) * total
         r, th = r0 + dr * phi, a0 + sg * phi
-        return (total * (dr * math.cos(th) - sg * r * math.sin(th)), total * (dr * math.sin(th) + sg * r * math.cos(th)))
+        return (
+            total * (dr * math.cos(th) - sg * r * math.sin(th)),
+            total * (dr * math.sin(th) + sg * r * math.cos(th)),
+        )
 
     quarters = max(1, math.ceil(total / (0.5 * math.pi) - 1e-9))
     breaks = [k / quarters for k in range(quarters + 1)]

@@ -55,7 +55,7 @@ def _cut(it, curve: Nurbs, end, z, name):
     if not edges:  # a spline of no length
         it.emit_line(False, end[0], end[1], z)
     for k, e in enumerate(edges):
-        x, y = (end if k == len(edges) - 1 else e.end)
+        x, y = end if k == len(edges) - 1 else e.end
         st = dict(it._cut_state(), continues=len(it.segments) > first)  # one programmed move: no stop inside
         if e.center is not None:  # an arc (Edge.is_arc)
             it.emit_arc(e.sweep_rad > 0, x, y, z, e.center[0], e.center[1], 1, state=st)
@@ -138,8 +138,11 @@ def g53_close(it, mtext):
     it.nurbs = None
     k = st["order"]
     if len(st["pts"]) < k:
-        raise it.err(f"a NURBS of order L = {k} needs at least {k} control points (G5.2 ... G5.3 gave "
-                     f"{len(st['pts'])}, the start point included)", mtext)
+        raise it.err(
+            f"a NURBS of order L = {k} needs at least {k} control points (G5.2 ... G5.3 gave "
+            f"{len(st['pts'])}, the start point included)",
+            mtext,
+        )
     end = st["pts"][-1]
     curve = Nurbs(np.array(st["pts"]), np.array(st["w"]), k)
     _cut(it, curve, end, st["z"], "G5.2")

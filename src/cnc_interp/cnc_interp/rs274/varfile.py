@@ -27,7 +27,8 @@ def read_parameter_file(path: str | Path) -> dict[int, float]:
         except (ValueError, IndexError):
             raise GCodeError(str(path), n, "a parameter file line is NUMBER VALUE", raw.strip()[:20]) from None
         if not 1 <= k < MAX_PARAMETERS or not math.isfinite(v):
-            raise GCodeError(str(path), n, f"parameter number must be 1..{MAX_PARAMETERS - 1} with a finite value",
-                             raw.strip()[:20])
+            raise GCodeError(
+                str(path), n, f"parameter number must be 1..{MAX_PARAMETERS - 1} with a finite value", raw.strip()[:20]
+            )
         out[k] = v
     return out
