@@ -26,10 +26,15 @@ $(VENV)/.deps: $(REQ) | $(PY)
 
 # Non-editable install: puts the ament index markers, package.xml and presets
 # into $(VENV)/share, then the ros2-run launchers into $(VENV)/lib/<pkg>/.
-setup: $(VENV)/.deps
+# Done again only when a file under src/ changed (the stamp .installed).
+SRC_FILES := $(shell find src \( -name build -o -name '*.egg-info' -o -name __pycache__ \) -prune -o -type f -print)
+$(VENV)/.installed: $(VENV)/.deps $(SRC_FILES)
 	rm -rf $(addsuffix /build,$(PKGS))
 	$(PIP) install --quiet --no-deps --no-build-isolation --force-reinstall $(PKGS)
 	$(PY) -m cnc_bringup.ament_layout > /dev/null
+	touch $@
+
+setup: $(VENV)/.installed
 
 # The main job: the node graph on the paper's 44 mm circle at 2000 mm/min on
 # the paper machine; output in runs/<date>-<time>-paper/ (bag, summary, report).

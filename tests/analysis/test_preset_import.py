@@ -218,6 +218,7 @@ def test_preset_servo_period_is_the_programs_default(tmp_path):
     assert _spec(["--machine", str(mf), "--program", str(_slow(tmp_path)), "--ts", "0.5"]).interpolator.ts_ns == 500_000
 
 
+@pytest.mark.slow
 def test_instability_message_names_the_option(tmp_path):
     from cnc_analysis.cli.run_args import batch_main
 
@@ -290,6 +291,8 @@ def test_joint_limits_when_the_axis_sections_lack_them(tmp_path):
     assert m.y.kff == base.y.kff  # no PID of Y in the HAL file: the base drive's
 
 
+@pytest.mark.slow
+@pytest.mark.oracle
 @needs_samples
 def test_every_linuxcnc_sample_ini_imports_or_is_refused_in_one_line(tmp_path, capsys):
     """All of LinuxCNC's sample configurations: an XY machine's INI becomes a

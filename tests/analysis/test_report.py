@@ -19,6 +19,8 @@ from cnc_analysis.simulation.batch import simulate
 from cnc_base.units import fmt_um
 from cnc_interp.program.geometry import circle_program
 
+pytestmark = pytest.mark.slow  # every test here reads a whole run's report
+
 TS = dict(ts_rule="fixed", ts_s=1e-3)
 
 
@@ -41,7 +43,6 @@ def artefacts(mism_run, tmp_path_factory):
     return out, s, paths, paths["report"].read_text(encoding="utf-8")
 
 
-@pytest.mark.slow
 def test_artefacts_written(artefacts):
     out, _, paths, _ = artefacts
     assert paths["report"] == out / "report.html"
@@ -156,7 +157,6 @@ def test_diagnose_fault_and_saturation(paper_run):
 # the batch CLI
 
 
-@pytest.mark.slow
 def test_cnc_batch_writes_plots_and_report(tmp_path, capsys):
     from cnc_analysis.cli.run_args import batch_main
 

@@ -17,7 +17,7 @@ from cnc_analysis.io.bags import contract_history
 from cnc_ros import contract as c
 from rosutil import ros_context, ros_env
 
-pytestmark = [pytest.mark.ros, pytest.mark.timeout(240)]
+pytestmark = [pytest.mark.graph, pytest.mark.ros, pytest.mark.timeout(240)]
 
 # What ROS 2 Jazzy's rosbag2 (rosbag2_storage_mcap, mcap_storage.cpp) writes, written down:
 # the MCAP header's profile; per schema the type name and "ros2msg" (or "ros2idl") with the

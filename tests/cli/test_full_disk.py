@@ -77,6 +77,7 @@ def test_cnc_batch_on_a_full_disk_keeps_complete_files(small_fs, capsys):
     assert not any(p.name.startswith(".") for p in left)  # no temporary file left behind
 
 
+@pytest.mark.slow
 def test_standard_output_on_dev_full_is_one_line():
     with open("/dev/full", "w") as full:
         r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.run_args", *SMALL], stdout=full,

@@ -113,6 +113,7 @@ def test_g5_g51_are_the_bezier_curves(tmp_path):
     assert tangent_continuous(r.program.segments[r.splines[0][0]:r.splines[1][1]])
 
 
+@pytest.mark.slow
 def test_g52_nurbs_is_linuxcncs_nurbs(tmp_path):
     p = tmp_path / "n.ngc"
     p.write_text("G21 G90 G17\nG0 X40 Y0\nF600\nG5.2 P1 L4\nX45 Y10 P2\nX50 Y0 P1\nX55 Y8 P0.5\nX60 Y5 P1\n"

@@ -163,6 +163,7 @@ def test_check_port_refuses_a_port_in_use_and_out_of_range_in_one_line():
 @pytest.mark.parametrize("bad, says", [(["--live", "70000"], "--live: port must be within 0..65535, got 70000"),
                                        (["--live", "x1"], "argument --live: port must be a whole number"),
                                        (["--live", "0", "--live-wait", "99"], "--live-wait must be within 0..15")])
+@pytest.mark.slow
 def test_cnc_sim_refuses_bad_live_options_in_one_line(bad, says, tmp_path):
     r = subprocess.run([sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--out", str(tmp_path / "o"),
                         *bad], capture_output=True, text=True, timeout=120)
@@ -171,6 +172,7 @@ def test_cnc_sim_refuses_bad_live_options_in_one_line(bad, says, tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_cnc_sim_refuses_a_port_in_use(tmp_path):
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))

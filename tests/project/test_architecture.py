@@ -24,6 +24,7 @@ modules. Then:
 from __future__ import annotations
 
 import ast
+import functools
 import re
 from pathlib import Path
 
@@ -82,6 +83,7 @@ def _resolve(name: str) -> str | None:
     return None
 
 
+@functools.cache
 def _imports(mod: str, path: Path):
     """(imported module, imported names, line, inside a function) for each import."""
     tree = ast.parse(path.read_text(), str(path))
@@ -110,6 +112,7 @@ def _imports(mod: str, path: Path):
     return out
 
 
+@functools.cache
 def _graph():
     g = {}
     for mod, path in MODULES.items():
