@@ -1,4 +1,4 @@
-"""Issue 9, item 5: the contour error costs O(samples + segments). The
+"""The contour error costs O(samples + segments). The
 vectorised search over the commanded path position gives every value the
 per-segment evaluation (the geometry's own ``distance``) gives, bit for bit,
 and the work it does grows with samples + segments, not their product."""

@@ -1,4 +1,4 @@
-"""Issue 9, items 22 and 23: a DAC word that clips before +-Umax is reported
+"""A DAC word that clips before +-Umax is reported
 as saturation (batch, and the graph's bag path alike); the circle metrics skip
 the start transient until the slowest closed-loop pole has decayed to 1e-3,
 which for an underdamped loop is ``ln(1000) 2 tau``, not ``6 / K_s``."""

@@ -187,7 +187,7 @@ def test_out_exists_refused(tmp_path):
     assert run_preset("from-grbl", dump, "--out", out) == 2 and out.read_text() == "x"
 
 
-# -- default sampling period (item 6) -----------------------------------------------------
+# -- default sampling period ---------------------------------------------------------------
 
 
 def _slow(tmp_path):
@@ -228,7 +228,7 @@ def test_instability_message_names_the_option(tmp_path):
     assert batch_main  # imported: the console script is the same function
 
 
-# -- machine units (item 4) against rs274 ----------------------------------------------------
+# -- machine units against rs274 -------------------------------------------------------------
 
 from rs274util import RS274, compare_moves, our_moves, run_rs274  # noqa: E402
 

@@ -1,4 +1,4 @@
-"""Issue 9, item 3 (and 12): a recording killed with ``kill -9`` or cut short
+"""A recording killed with ``kill -9`` or cut short
 stays readable: metadata.yaml is written at the start and refreshed, and the
 offline tools read an unclosed or truncated bag over its complete prefix (as
 ``ros2 bag reindex`` does). Damaged files give one line, never a traceback."""

@@ -1,4 +1,4 @@
-"""The analysis' background bag writer (issue 13) writes each batch of
+"""The analysis' background bag writer writes each batch of
 messages straight into rosbags' MCAP chunk. Its bag must be the one rosbags'
 own ``Writer.write`` makes of the same messages, byte for byte: the .mcap
 file (records, chunks, indexes, statistics) and metadata.yaml, through

@@ -1,4 +1,4 @@
-"""Issue 9, items 11, 14-18: bad input answered in one line, in the user's
+"""Bad input answered in one line, in the user's
 units, naming the option or file (and line); degenerate point clouds and
 machine files refused instead of giving meaningless figures."""
 

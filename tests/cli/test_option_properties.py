@@ -1,4 +1,4 @@
-"""Issue 9, acceptance: property-based input fuzzing (hypothesis, pinned).
+"""Property-based input fuzzing (hypothesis, pinned).
 
 Random bytes and random token soup go into the G-code reader, the machine
 YAML reader, the CSV/IGES point readers and the DXF reader (and blocks of

@@ -1,4 +1,4 @@
-"""Issue 9, items 4 and 9: ``--out`` of all six commands goes through one
+"""``--out`` of all six commands goes through one
 rule (:mod:`cnc_analysis.io.outdir`): an existing directory, a path below a
 file or an unwritable place is refused with one line naming the option and
 the path, exit code 2, before any work (nothing printed, nothing written)."""

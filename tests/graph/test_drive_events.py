@@ -1,4 +1,4 @@
-"""Issue 9, item 1: a drive that logs a warning (DAC saturated) and later an
+"""A drive that logs a warning (DAC saturated) and later an
 error (following-error alarm) must not die on rclpy's "Logger severity cannot
 be changed between calls"; the graph run completes like the batch run."""
 

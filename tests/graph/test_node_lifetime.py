@@ -1,4 +1,4 @@
-"""Issue 9, items 7 and 8: no run is started that cannot fit in memory (the
+"""No run is started that cannot fit in memory (the
 estimate and the way out, before anything is allocated), and no node
 outlives its runner (kill -9 of cnc-sim), also when another node died first."""
 

@@ -1,4 +1,4 @@
-"""Issue 9, item 2: two runs on one ROS domain ignore each other (a run id in
+"""Two runs on one ROS domain ignore each other (a run id in
 every message, checked by every node), and the runner picks a domain with no
 other participant on this host."""
 

@@ -114,7 +114,7 @@ def test_killing_the_analysis_ends_the_others_once_dds_notices(tmp_path):
     codes, took, s, info, logs = _stop_one(tmp_path, "analysis", signal.SIGKILL, wait_s=60)
     assert codes == {"interpolator": 4, "analysis": -signal.SIGKILL, "x_drive": 4, "y_drive": 4}, logs
     assert s is None and "the analysis is gone" in logs["x_drive"]
-    assert (tmp_path / "analysis" / "bag" / "metadata.yaml").is_file()  # (reading it back: test_rely_bag_crash.py)
+    assert (tmp_path / "analysis" / "bag" / "metadata.yaml").is_file()  # (reading it back: bags/test_bag_crash_recovery.py)
     print(f"ended {took:.1f} s after kill -9 of the analysis")
 
 

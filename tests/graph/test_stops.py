@@ -1,4 +1,4 @@
-"""Issue 9, items 6, 13, 20 and 21: a stalled node is named and ends the run;
+"""A stalled node is named and ends the run;
 bad --timeout values are refused; Ctrl-C at any moment gives one line, never a
 traceback; SIGTERM gives 143 from the runner and a clean exit 0 from a node;
 an interrupted bag is refused by cnc-replay before a graph starts."""
