@@ -30,6 +30,7 @@ import time
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -84,7 +85,7 @@ class Proc:
     name: str
     popen: subprocess.Popen
     log: Path
-    log_file: object = field(repr=False, default=None)
+    log_file: Any = field(repr=False, default=None)
 
     def tail(self, n: int = 15) -> str:
         try:

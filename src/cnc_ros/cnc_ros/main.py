@@ -48,8 +48,8 @@ def make_executor(context):
     return SingleThreadedExecutor(context=context)
 
 
-_STOP = {"signal": None}
-_PARENT = {"pid": None}
+_STOP: dict = {"signal": None}
+_PARENT: dict = {"pid": None}
 
 
 def _on_signal(signum, frame):

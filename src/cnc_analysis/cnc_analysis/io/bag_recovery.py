@@ -139,7 +139,7 @@ def scan_mcap(mcap_path: Path) -> ScannedMcap:
 _MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time (22 bytes)
 
 
-_NONE = (np.empty(0, np.int64), np.empty(0, np.int64), [])
+_NONE: tuple = (np.empty(0, np.int64), np.empty(0, np.int64), [])
 
 
 def _records(op, body, Chunk, Schema, Channel, Message, get_chunk_data_stream, ReadDataStream, hints=None):

@@ -398,7 +398,8 @@ def parse_iges(text: str, name: str = "<string>") -> IgesPoints:
         r2, t2 = transform(ent["tm"], depth + 1)
         return r2 @ m[:, :3], r2 @ m[:, 3] + t2
 
-    pts, skipped = [], {}
+    pts: list = []
+    skipped: dict = {}
     for de, ent in entities.items():
         if ent["type"] != 116:
             if ent["type"] != 124:
@@ -501,7 +502,8 @@ def write_iges_points(path, pts_mm, *, units: str = "mm", z_mm: float = 0.0) -> 
         f"Point cloud: {len(p)} point entities (116), {uname}",
         "written by cnc_analysis.measured.write_iges_points",
     ]
-    d_lines, p_lines = [], []
+    d_lines: list = []
+    p_lines: list = []
     for i, (x, y, z) in enumerate(p):
         de = 2 * i + 1
         rec = _pack(["116,", f"{x:.15G},", f"{y:.15G},", f"{z:.15G},", "0;"], 64)

@@ -117,7 +117,7 @@ def corners(result, planned_speed: np.ndarray) -> list[Corner]:
     n = planned_speed.size
     cmd, act, segment = result.command_xy[:n], result.actual_xy[:n], result.segment[:n]
     t = prog.table
-    out = []
+    out: list = []
     if t.size < 2:
         return out
     t1s, t2s = _tangents(t, True)[:-1], _tangents(t, False)[1:]
@@ -176,7 +176,7 @@ def motion_figures(result, bin_m: float = 5e-4) -> dict:
     lim = getattr(result.machine, "limits", None)
     use = {}
     for i, ax in enumerate("xy"):
-        u = {
+        u: dict = {
             "v_peak_m_s": float(np.max(np.abs(vel[:, i]))),
             "a_peak_m_s2": float(acc[:, i].max(initial=0.0)),
             "j_peak_m_s3": float(jerk[:, i].max(initial=0.0)),

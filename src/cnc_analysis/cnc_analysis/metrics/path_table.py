@@ -65,7 +65,11 @@ def path_table(program: Program) -> PathTable:
     if hit is not None and hit[0]() is program:
         return hit[1]
     t = _build(program)
-    _TABLES[key] = (weakref.ref(program, lambda _r, k=key: _TABLES.pop(k, None)), t)
+
+    def forget(_ref, k=key) -> None:  # the program is gone: so is its table
+        _TABLES.pop(k, None)
+
+    _TABLES[key] = (weakref.ref(program, forget), t)
     return t
 
 

@@ -116,7 +116,12 @@ class StabilityReport:
 def axis_stability(params: DriveParams | DiscreteAxis, ts_ns: int | None = None, axis: str = "x") -> AxisStability:
     """Poles and damping of one axis' sampled loop (a :class:`DiscreteAxis`,
     or drive parameters and Ts [ns])."""
-    da = params if isinstance(params, DiscreteAxis) else DiscreteAxis.of(params, ts_ns)
+    if isinstance(params, DiscreteAxis):
+        da = params
+    elif ts_ns is None:
+        raise ValueError("axis_stability: drive parameters need ts_ns [ns]")
+    else:
+        da = DiscreteAxis.of(params, ts_ns)
     params, ts_ns = da.params, da.ts_ns
     ts = da.ts_s
     poles = da.poles

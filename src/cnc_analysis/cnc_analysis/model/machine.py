@@ -45,7 +45,8 @@ class Machine:
 
     def replace_axis(self, name: str, **changes) -> Machine:
         """A copy with drive parameters of one axis changed (validated)."""
-        return dataclasses.replace(self, **{name: self.axis(name).replace(**changes)})
+        new = self.axis(name).replace(**changes)
+        return dataclasses.replace(self, x=new) if name == "x" else dataclasses.replace(self, y=new)
 
     @property
     def blu_m(self) -> tuple[float, float]:

@@ -349,7 +349,7 @@ def orient(cs: list[Contour], outer_ccw: bool = True) -> None:
             c.edges = [e.reversed() for e in reversed(c.edges)]
 
 
-def scrap_on_right(c: Contour, outer_ccw: bool = True) -> bool:
+def scrap_on_right(c: Contour | None, outer_ccw: bool = True) -> bool:
     """With the contour oriented by :func:`orient`: is the scrap on the right
     of travel? (Outer CCW: the part is inside, on the left.)"""
     return outer_ccw

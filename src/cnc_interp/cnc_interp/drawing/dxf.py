@@ -251,6 +251,7 @@ def _load(path: Path):
         check_input(path, "DXF drawing")
     except InputFileError as exc:
         raise DxfError(str(exc)) from None
+    first: Exception
     try:
         return ezdxf.readfile(str(path)), None
     except ezdxf.DXFStructureError as exc:
@@ -303,7 +304,7 @@ def read_drawing(path: str | Path, *, layers=(), units: str | None = None, tol_m
             warn.append(f"{path}: the drawing has no units ($INSUNITS unset): taken as mm (override with --dxf-units)")
             code = 4
     try:
-        mm = float(ezu.conversion_factor(code, 4))
+        mm = float(ezu.conversion_factor(code, 4))  # type: ignore[arg-type]
     except Exception:  # noqa: BLE001
         raise DxfError(f"{path}: unknown $INSUNITS {code}; give the units with --dxf-units") from None
     if layers:

@@ -67,7 +67,9 @@ def _comment(text: str) -> str:
     return "(" + text.replace("(", "[").replace(")", "]") + ")"
 
 
-def write_gcode(cuts, feed_mm_min: float, header: list[str] = (), comp: tuple[str, float] | None = None) -> str:
+def write_gcode(
+    cuts, feed_mm_min: float, header: list[str] | tuple[str, ...] = (), comp: tuple[str, float] | None = None
+) -> str:
     """The G-code of ``cuts`` (:class:`cnc_interp.drawing.contours.Cut`) at
     ``feed_mm_min``; ``comp = ("G41.1" or "G42.1", kerf_mm)`` compensates
     each cut from its lead-in on (module doc)."""

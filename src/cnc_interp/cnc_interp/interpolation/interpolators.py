@@ -201,9 +201,9 @@ def arc_points(arc: Arc, s: np.ndarray, scheme: str, n_arc_correction: int = 12)
         # eq. (16): p(i+1) = R [A cos th(i) - B sin th(i), A sin th(i) + B cos th(i)]
         th_prev = np.concatenate([[arc.start_angle], theta[:-1]])
         alpha = sg * np.diff(np.concatenate([[0.0], s])) / R
-        A, B = np.cos(alpha), np.sin(alpha)
-        out[:, 0] = cx + R * (A * np.cos(th_prev) - B * np.sin(th_prev))
-        out[:, 1] = cy + R * (A * np.sin(th_prev) + B * np.cos(th_prev))
+        Av, Bv = np.cos(alpha), np.sin(alpha)
+        out[:, 0] = cx + R * (Av * np.cos(th_prev) - Bv * np.sin(th_prev))
+        out[:, 1] = cy + R * (Av * np.sin(th_prev) + Bv * np.cos(th_prev))
         return out
     x, y = arc.start[0] - cx, arc.start[1] - cy
     s_prev = 0.0
@@ -294,7 +294,7 @@ class Interpolator:
         ts_ns: int,
         scheme: str = "exact",
         *,
-        blu_m: float | None = None,
+        blu_m: float | tuple[float, float] | None = None,
         accel_m_s2: float | None = None,
         settle_s: float = 0.1,
         n_arc_correction: int = 12,

@@ -171,9 +171,8 @@ class InterpolatorNode(Node):
             if not feed > 0:
                 raise ValueError(f"parameter feed_m_s must be > 0 [m/s], got {g('feed_m_s')}")
             source = ProgramSource.circle(shop_units(g("circle_diameter_m"), 1e3), feed, g("circle_ccw"))
-        blu = tuple(
-            blu_of(g(f"{ax}.kg_m_per_rad"), g(f"{ax}.ke_pulses_per_rad"), g(f"{ax}.quadrature")) for ax in c.AXES
-        )
+        bx, by = (blu_of(g(f"{ax}.kg_m_per_rad"), g(f"{ax}.ke_pulses_per_rad"), g(f"{ax}.quadrature")) for ax in c.AXES)
+        blu = (bx, by)
         accel = float(g("accel_m_s2"))
         options = InterpOptions(
             ts_rule=g("ts_rule"),

@@ -60,11 +60,17 @@ class PlannerConfig:
 
     @property
     def p_m(self) -> float:
-        return self.limits.path_tol_m if self.path_tol_m is None else float(self.path_tol_m)
+        if self.path_tol_m is not None:
+            return float(self.path_tol_m)
+        assert self.limits is not None, "an active planner has limits (checked at construction)"
+        return self.limits.path_tol_m
 
     @property
     def q_m(self) -> float:
-        return self.limits.naive_tol_m if self.naive_tol_m is None else float(self.naive_tol_m)
+        if self.naive_tol_m is not None:
+            return float(self.naive_tol_m)
+        assert self.limits is not None, "an active planner has limits (checked at construction)"
+        return self.limits.naive_tol_m
 
     def to_dict(self) -> dict:
         return {

@@ -103,6 +103,7 @@ def centre_index(k: int, n: int) -> np.ndarray:
 def tolerance_error(limits, ts_s: float, p_m: float, where: str) -> str:
     """The one line refusing a tolerance ``p_m`` the filter's rounding does not fit."""
     t = window_s(limits)
+    assert t is not None, "the jerk filter exists only with a jerk limit"
     delta = deviation_bound_m(limits, ts_s)
     a_vec = math.hypot(*limits.amax_m_s2)
     # the window that rounds by at most about half of P: T = sqrt(12 P / A)

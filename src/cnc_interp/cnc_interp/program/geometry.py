@@ -79,6 +79,9 @@ def _check_cut_state(seg) -> None:
 class _CutState:
     """Properties shared by :class:`Line` and :class:`Arc`."""
 
+    laser_mode: str
+    path_mode: str
+
     @property
     def laser_on(self) -> bool:
         return self.laser_mode != "off"
