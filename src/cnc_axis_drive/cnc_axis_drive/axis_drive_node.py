@@ -42,6 +42,7 @@ from cnc_ros import contract as c
 from cnc_ros.cdr import JointStateEncoder, frame_id_of, parse_joint_state
 from cnc_ros.main import run_node
 from cnc_ros.params import accept_whole_numbers_for_doubles
+from cnc_ros.run_end import EndsWithTheRun
 
 DIAG_PERIOD_S = 1.0
 ANALYSIS_GONE_S = 2.0  # the analysis' acknowledgement publisher gone this long: the run is over [s]
@@ -85,7 +86,7 @@ def _unused_descriptor(name: str, owner: str) -> ParameterDescriptor:
     return d
 
 
-class AxisDriveNode(Node):
+class AxisDriveNode(EndsWithTheRun, Node):
     def __init__(self, axis: str | None = None, **kwargs):
         super().__init__(kwargs.pop("node_name", None) or f"{axis or 'axis'}_drive", **kwargs)
         self.declare_parameter(
@@ -403,18 +404,6 @@ class AxisDriveNode(Node):
                 "output disabled",
                 k,
             )
-
-    def _on_summary(self, msg: String):
-        d = json.loads(msg.data)
-        if not c.of_run(d.get("graph") or {}, self.run_id):
-            return self._ignore(c.TOPIC_SUMMARY)
-        if self.exit_on_end:
-            if d.get("interrupted"):
-                self.exit_code = (
-                    exits.ENDED_EARLY
-                )  # the run ended early (the summary's "stalled" names the node that stopped)
-                self.get_logger().warning("the run ended early (see its summary); exiting")
-            self.done = True
 
     _analysis_seen = False
     _analysis_gone_since: float | None = None

@@ -6,6 +6,7 @@
 - :mod:`cnc_ros.main`: a node's ``main``: context, executor, spin loop, signals.
 - :mod:`cnc_ros.params`: ROS parameter helpers (declare, read, whole numbers).
 - :mod:`cnc_ros.parent_watch`: ending a node whose parent (the runner) died.
+- :mod:`cnc_ros.run_end`: ending the interpolator and the drives with the run's summary.
 
 The cores (``cnc_interp`` apart from ``cnc_interp.node``, ``cnc_axis_drive``
 apart from ``axis_drive_node``, ``cnc_analysis`` apart from ``nodes``) never

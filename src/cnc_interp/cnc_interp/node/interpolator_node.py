@@ -32,7 +32,6 @@ serialisation of the JointState), not as message objects.
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import threading
@@ -58,6 +57,7 @@ from cnc_ros import contract as c
 from cnc_ros.cdr import JointStateEncoder, pack_clock
 from cnc_ros.main import run_node
 from cnc_ros.params import accept_whole_numbers_for_doubles
+from cnc_ros.run_end import EndsWithTheRun
 
 PARAMS = {
     # name: (default, description)
@@ -98,7 +98,7 @@ AXIS_PARAMS = {
 }
 
 
-class InterpolatorNode(Node):
+class InterpolatorNode(EndsWithTheRun, Node):
     """See the module docstring. Subclasses (the bag replay) override
     :meth:`_make_source` and may add timing modes."""
 
@@ -414,18 +414,6 @@ class InterpolatorNode(Node):
             self._pump()
         else:
             self._ack_event.set()
-
-    def _on_summary(self, msg: String):
-        d = json.loads(msg.data)
-        if not c.of_run(d.get("graph") or {}, self.run_id):
-            return self._ignore(c.TOPIC_SUMMARY)
-        if self.exit_on_end:
-            if d.get("interrupted"):
-                self.exit_code = (
-                    exits.ENDED_EARLY
-                )  # the run ended early (the summary's "stalled" names the node that stopped)
-                self.get_logger().warning("the run ended early (see its summary); exiting")
-            self.done = True
 
     def close(self, interrupted: bool = False):
         """Stopped before the end of the program (Ctrl-C, SIGTERM): say on
