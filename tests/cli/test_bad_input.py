@@ -2,28 +2,17 @@
 units, naming the option or file (and line); degenerate point clouds and
 machine files refused instead of giving meaningless figures."""
 
-from dataclasses import dataclass
-
 import numpy as np
 import pytest
 import yaml
 
-
-@dataclass
-class Ran:
-    returncode: int
-    stdout: str
-    stderr: str
+from cliutil import assert_one_line, runner
 
 
 @pytest.fixture
 def run(capsys):
     """A command's main in this process: (return code, its stdout, its stderr)."""
-    def go(main, *argv):
-        rc = main(list(argv))
-        out = capsys.readouterr()
-        return Ran(rc, out.out, out.err)
-    return go
+    return runner(capsys)
 
 
 @pytest.fixture
@@ -31,14 +20,6 @@ def batch(run):
     from cnc_analysis.cli.run_args import batch_main
 
     return lambda *argv: run(batch_main, *argv)
-
-
-def assert_one_line(r, *needles):
-    assert r.returncode == 2, (r.stdout[-1500:], r.stderr[-1500:])
-    err = r.stderr.strip().splitlines()
-    assert len(err) == 1 and "Traceback" not in r.stderr, r.stderr
-    for n in needles:
-        assert n in err[0], err[0]
 
 
 @pytest.mark.parametrize("argv, needles", [

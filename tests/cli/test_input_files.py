@@ -4,22 +4,15 @@ line naming it, and so is a file above its limit, naming the limit and
 --max-input-mb, which raises it."""
 
 import os
-from dataclasses import dataclass
 
 import pytest
 
+from cliutil import assert_one_line, runner
 from cnc_base import files
 
 pytestmark = pytest.mark.timeout(60)  # a FIFO read would block: the timeout fails the test instead
 
 TINY = "G21 G90 G17\nF2000\nG1 X1 Y0\nG1 X1 Y1\nM2\n"
-
-
-@dataclass
-class Ran:
-    returncode: int
-    stdout: str
-    stderr: str
 
 
 @pytest.fixture(autouse=True)
@@ -35,20 +28,7 @@ def no_limit_override():
 @pytest.fixture
 def run(capsys):
     """A command's main in this process."""
-    def go(main, *argv):
-        rc = main([str(a) for a in argv])
-        out = capsys.readouterr()
-        return Ran(rc, out.out, out.err)
-    return go
-
-
-def one_line(r, *needles):
-    assert r.returncode == 2, (r.stdout[-800:], r.stderr[-800:])
-    err = r.stderr.strip().splitlines()
-    assert len(err) == 1 and "Traceback" not in r.stderr, r.stderr
-    for n in needles:
-        assert n in err[0], err[0]
-    return err[0]
+    return runner(capsys)
 
 
 @pytest.fixture
@@ -68,13 +48,13 @@ def batch(run, *argv):
 def test_a_program_that_is_not_a_regular_file_is_refused(run, tmp_path, fifo, kind):
     path = {"device": "/dev/zero", "fifo": fifo, "directory": tmp_path}[kind]
     word = {"device": "character device", "fifo": "FIFO", "directory": "directory"}[kind]
-    one_line(batch(run, "--program", path), str(path), word)
+    assert_one_line(batch(run, "--program", path), str(path), word)
 
 
 def test_a_program_above_its_limit_names_the_limit_and_the_option(run, tmp_path):
     big = tmp_path / "big.ngc"
     big.write_text("(" + "x" * 1000 + ")\n" * 1 + ("(padding " + "y" * 200 + ")\n") * 6000 + TINY)  # about 1.2 MB
-    line = one_line(batch(run, "--max-input-mb", "1", "--program", big), str(big), "1 MB", "--max-input-mb")
+    line = assert_one_line(batch(run, "--max-input-mb", "1", "--program", big), str(big), "1 MB", "--max-input-mb")
     assert "above the limit" in line
     ok = batch(run, "--max-input-mb", "2", "--program", big)
     assert ok.returncode == 0, ok.stderr[-800:]
@@ -89,10 +69,10 @@ def test_the_default_limits_are_generous_for_real_work():
 
 
 def test_machine_file_that_is_a_device_or_too_large(run, tmp_path):
-    one_line(batch(run, "--machine", "/dev/zero"), "/dev/zero", "character device")
+    assert_one_line(batch(run, "--machine", "/dev/zero"), "/dev/zero", "character device")
     big = tmp_path / "huge_machine.yaml"
     big.write_text("# " + "z" * 100 + "\n" * 1 + ("# " + "z" * 100 + "\n") * 12000)  # 1.2 MB of comments
-    one_line(batch(run, "--machine", big), str(big), "above the limit of 1 MB", "--max-input-mb")
+    assert_one_line(batch(run, "--machine", big), str(big), "above the limit of 1 MB", "--max-input-mb")
 
 
 def test_tool_table_point_cloud_and_drawing_are_checked(run, tmp_path, fifo):
@@ -101,12 +81,12 @@ def test_tool_table_point_cloud_and_drawing_are_checked(run, tmp_path, fifo):
 
     prog = tmp_path / "p.ngc"
     prog.write_text(TINY)
-    one_line(batch(run, "--program", prog, "--tool-table", "/dev/zero"), "/dev/zero", "tool table")
-    one_line(run(advise_main, "--points", fifo, "--diameter", "44", "--feed", "2000"), str(fifo), "point cloud",
+    assert_one_line(batch(run, "--program", prog, "--tool-table", "/dev/zero"), "/dev/zero", "tool table")
+    assert_one_line(run(advise_main, "--points", fifo, "--diameter", "44", "--feed", "2000"), str(fifo), "point cloud",
              "FIFO")
     dxf_fifo = tmp_path / "pipe.dxf"
     os.mkfifo(dxf_fifo)
-    one_line(run(gcode_main, dxf_fifo), str(dxf_fifo), "DXF drawing", "FIFO")
+    assert_one_line(run(gcode_main, dxf_fifo), str(dxf_fifo), "DXF drawing", "FIFO")
 
 
 @pytest.mark.parametrize("value", ["0", "-3", "nan", "lots"])

@@ -1,0 +1,33 @@
+"""Running a command's main in the test process, and the one-line refusal
+every command gives bad input."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass
+class Ran:
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def runner(capsys):
+    """``go(main, *argv)``: a command's main in this process, as a :class:`Ran`."""
+    def go(main, *argv):
+        rc = main([str(a) for a in argv])
+        out = capsys.readouterr()
+        return Ran(rc, out.out, out.err)
+    return go
+
+
+def assert_one_line(r: Ran, *needles, returncode: int = 2) -> str:
+    """Exit status 2 (bad input), exactly one line on stderr, no traceback, and
+    each of ``needles`` in that line; the line."""
+    assert r.returncode == returncode, (r.stdout[-1500:], r.stderr[-1500:])
+    err = r.stderr.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in r.stderr, r.stderr
+    for n in needles:
+        assert n in err[0], err[0]
+    return err[0]
