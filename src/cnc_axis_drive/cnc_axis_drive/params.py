@@ -234,9 +234,16 @@ class DriveParams:
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = set(m) - known - {"ks_per_s"}
         if unknown:
+            import difflib  # lazy: only a misspelt key needs the suggestion
+
+            near = {k: difflib.get_close_matches(str(k), sorted(known | {"ks_per_s"}), n=1) for k in sorted(unknown)}
+            hint = "".join(f" ('{k}': did you mean '{v[0]}'?)" for k, v in near.items() if v)
             raise ValueError(
-                f"unknown drive parameter(s) {sorted(unknown)}{ctx}; known: {sorted(known | {'ks_per_s'})}"
+                f"unknown drive parameter(s) {sorted(unknown)}{ctx}{hint}; known: {sorted(known | {'ks_per_s'})}"
             )
+        for k, v in m.items():  # YAML reads "true" as a boolean: it is not a number here
+            if isinstance(v, bool) and k not in BOOL_FIELDS:
+                raise ValueError(f"{k} must be a number, got {v!r}{ctx}")
         ks = m.pop("ks_per_s", None)
         if ks is not None and "kp_bit_per_m" in m:
             raise ValueError(f"give the position gain as kp_bit_per_m or ks_per_s, not both{ctx}")

@@ -284,7 +284,7 @@ def prepare(args):
     print_warnings(caught, "cnc-sim")
     if not 0.0 <= getattr(args, "max_late_fraction", 0.0) <= 100.0:
         raise ValueError(f"--max-late-fraction must be within 0..100 [%], got {args.max_late_fraction:g}")
-    cc = cross_coupling_from_args(args)
+    cc = cross_coupling_from_args(args, machine)
     check_stable(machine, spec.interpolator.ts_ns, cc)
     return machine, spec, cc
 

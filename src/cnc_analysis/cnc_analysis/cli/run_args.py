@@ -96,8 +96,9 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument(
         "--kcc",
         type=float,
-        default=0.0,
-        help="cross-coupled contour control gain (Koren), 0 = off; corrections from the encoders of sample k-1",
+        default=None,
+        help="cross-coupled contour control gain (Koren), 0 = off; corrections from the encoders of sample k-1 "
+        "(default: the machine preset's cross_coupling: section, else off)",
     )
     g = ap.add_argument_group("G-code (with --program)")
     g.add_argument(
@@ -146,12 +147,18 @@ def add_run_arguments(ap: argparse.ArgumentParser) -> None:
     add_dxf_arguments(ap)
 
 
-def cross_coupling_from_args(args):
-    """The cross-coupling parameters of ``--kcc``, or None when off."""
+def cross_coupling_from_args(args, machine=None):
+    """The cross-coupling parameters of ``--kcc``; without ``--kcc``, the
+    machine preset's ``cross_coupling:`` section; None when off (``--kcc 0``)."""
+    if args.kcc is None:
+        return None if machine is None else machine.cross_coupling
     if not args.kcc:
         return None
+    mc = None if machine is None else machine.cross_coupling
     try:
-        return CrossCouplingParams(kcc=args.kcc, delay_samples=1)
+        return CrossCouplingParams(
+            kcc=args.kcc, delay_samples=1, **({} if mc is None else {"max_correction_m": mc.max_correction_m})
+        )
     except ValueError as exc:
         raise ValueError(f"--kcc: {exc}") from None
 
@@ -372,7 +379,7 @@ def batch_main(argv=None) -> int:
         machine = machine_from_args(args)
         with warnings_as_lines("cnc-batch"):  # the G-code reader's and the stability check's (badly damped)
             spec = run_spec_from_args(args, machine.blu_m, machine)
-            result = simulate_spec(spec, machine, cross_coupling=cross_coupling_from_args(args))
+            result = simulate_spec(spec, machine, cross_coupling=cross_coupling_from_args(args, machine))
     except ValueError as exc:
         return fail("cnc-batch", exc)
     s = summarize(result)

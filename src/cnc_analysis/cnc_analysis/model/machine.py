@@ -15,8 +15,16 @@ import dataclasses
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
-from cnc_analysis.model.machine_file import controller_section, machine_section, read_yaml_file, ros_parameters
+from cnc_analysis.model.machine_file import (
+    check_sections,
+    controller_section,
+    cross_coupling_section,
+    machine_section,
+    read_yaml_file,
+    ros_parameters,
+)
 from cnc_axis_drive.params import DriveParams, axis_params
 from cnc_base.files import check_input
 from cnc_interp.planner import MachineLimits
@@ -37,6 +45,8 @@ class Machine:
     tool_table: str = ""
     subroutine_path: tuple = ()
     parameter_file: str = ""
+    # the preset's cross_coupling: section (CrossCouplingParams), None when absent or kcc 0
+    cross_coupling: Any = None
 
     def axis(self, name: str) -> DriveParams:
         if name not in AXES:
@@ -94,6 +104,7 @@ def load_machine(name_or_path: str | Path = "paper") -> Machine:
     path = preset_path(name_or_path)
     # strict: one line naming the file (and line) for a binary, invalid or duplicate-key file
     params = ros_parameters(read_yaml_file(path), path)
+    check_sections(params, path)
     axes = {ax: axis_params(params, path, ax) for ax in AXES}
     name, fmax = machine_section(params.get("machine"), path)
     lim = params.get("limits")
@@ -104,5 +115,6 @@ def load_machine(name_or_path: str | Path = "paper") -> Machine:
         fmax_mm_min=fmax,
         source=str(path),
         limits=None if lim is None else MachineLimits.from_mapping(lim, where=f"{path} (limits)"),
+        cross_coupling=cross_coupling_section(params.get("cross_coupling"), path),
         **controller_section(params.get("machine"), path),
     )

@@ -95,7 +95,10 @@ def machine_section(meta, path) -> tuple[str, float]:
         raise ValueError(
             f"machine file {path}: unknown key(s) {unknown} under 'machine:'; known: {sorted(MACHINE_KEYS)}"
         )
-    name = str(meta.get("name", Path(path).stem))
+    name = meta.get("name", Path(path).stem)
+    if isinstance(name, (dict, list, bool)) or name is None:
+        raise ValueError(f"machine file {path}: machine.name must be a text (the machine's name), got {name!r}")
+    name = str(name)
     fmax = meta.get("fmax_mm_min", 10000.0)
     if isinstance(fmax, bool) or not isinstance(fmax, (int, float)):
         raise ValueError(f"machine file {path}: machine.fmax_mm_min [mm/min] must be a number, got {fmax!r}")
@@ -154,3 +157,50 @@ def ros_parameters(doc, path) -> dict:
             raise ValueError(f"{path}: 'ros__parameters' of section {node!r} must be a mapping, got {params!r}")
         out.update(params)
     return out
+
+
+#: the sections (mappings) of ``ros__parameters`` a reader takes; scalar keys are node parameters
+SECTIONS = {
+    "x": "the X drive",
+    "y": "the Y drive",
+    "machine": "name, fmax_mm_min and the controller's figures",
+    "limits": "motion planning limits",
+    "cross_coupling": "cross-coupled contour control (kcc, max_correction_m)",
+}
+
+
+def check_sections(params: dict, path) -> None:
+    """Refuse a section (a mapping) that no reader takes, naming the nearest
+    known one: a misspelt ``limts:`` would otherwise be ignored without a word."""
+    import difflib  # lazy: only a misspelt section needs the suggestion
+
+    for key, value in params.items():
+        if isinstance(value, dict) and key not in SECTIONS:
+            near = difflib.get_close_matches(str(key), SECTIONS, n=1)
+            hint = f" (did you mean '{near[0]}:'?)" if near else ""
+            raise ValueError(f"machine file {path}: unknown section '{key}:'{hint}; known: {', '.join(SECTIONS)}")
+
+
+def cross_coupling_section(section, path):
+    """The ``cross_coupling:`` section as
+    :class:`~cnc_axis_drive.cross_coupling.CrossCouplingParams` (None when
+    absent or ``kcc: 0``), checked like the drive parameters."""
+    from cnc_axis_drive.cross_coupling import CrossCouplingParams  # lazy: numba loads only with a section
+
+    if section is None:
+        return None
+    if not isinstance(section, dict):
+        raise ValueError(f"machine file {path}: 'cross_coupling:' must be a mapping (kcc, max_correction_m)")
+    unknown = sorted(set(section) - {"kcc", "max_correction_m"})
+    if unknown:
+        raise ValueError(
+            f"machine file {path}: unknown key(s) {unknown} under 'cross_coupling:'; known: kcc, max_correction_m"
+        )
+    for k, v in section.items():
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ValueError(f"machine file {path}: cross_coupling.{k} must be a number, got {v!r}")
+    try:
+        cc = CrossCouplingParams(delay_samples=1, **section)
+    except ValueError as exc:
+        raise ValueError(f"machine file {path}: cross_coupling: {exc}") from None
+    return cc if cc.kcc > 0 else None
