@@ -36,6 +36,31 @@ def _sim(out: Path, *extra) -> list[str]:
             "--out", str(out), *SMALL, *extra]
 
 
+def _watch(cmd, topics, *, env=None, run_s: float = 120.0, end_s: float = 60.0):
+    """Start ``cmd`` (a command serving ``--live 0``), read the ws:// address it
+    prints, subscribe to ``topics`` and take messages until the run ends:
+    ``(client, returncode, the rest of stdout, stderr)``."""
+    with started(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env) as p:
+        url = None
+        t_end = time.monotonic() + 60
+        while url is None and time.monotonic() < t_end:
+            line = p.stdout.readline()
+            if not line:
+                break
+            m = re.search(r"live view on (ws://127\.0\.0\.1:\d+)", line)
+            url = m.group(1) if m else None
+        assert url, p.stderr.read()[-2000:]
+        client = FoxgloveClient(url)
+        client.wait_for_topics(list(topics))
+        client.subscribe(set(topics))
+        while not client.closed and p.poll() is None and time.monotonic() < t_end + run_s:
+            client.pump(0.5)
+        client.pump(1.0)
+        client.close()
+        rest, err = p.communicate(timeout=end_s)
+    return client, p.returncode, rest, err
+
+
 @pytest.fixture(scope="module")
 def live_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("live") / "run"
@@ -235,25 +260,8 @@ def test_cnc_analyze_live_plays_the_bag_through_the_same_channels(live_run):
     out, _, _ = live_run
     cmd = [sys.executable, "-c", "import sys; from cnc_analysis.cli.offline import analyze_main; "
                                  "sys.exit(analyze_main(sys.argv[1:]))", str(out), "--live", "0", "--live-wait", "10"]
-    with started(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as p:
-        url = None
-        t_end = time.monotonic() + 60
-        while url is None and time.monotonic() < t_end:
-            line = p.stdout.readline()
-            if not line:
-                break
-            m = re.search(r"live view on (ws://127\.0\.0\.1:\d+)", line)
-            url = m.group(1) if m else None
-        assert url, p.stderr.read()[-2000:]
-        client = FoxgloveClient(url)
-        client.wait_for_topics([TOPICS["samples"], TOPICS["summary"]])
-        client.subscribe({TOPICS["samples"], TOPICS["summary"]})
-        while not client.closed and p.poll() is None and time.monotonic() < t_end + 60:
-            client.pump(0.5)
-        client.pump(1.0)
-        client.close()
-        rest, err = p.communicate(timeout=30)
-    assert p.returncode == 0, err[-2000:]
+    client, rc, rest, err = _watch(cmd, [TOPICS["samples"], TOPICS["summary"]], run_s=60.0, end_s=30.0)
+    assert rc == 0, err[-2000:]
     s = read_bag(out / "bag").samples
     msgs = client.by_topic(TOPICS["samples"])
     assert [m["k"] for _, m in msgs] == list(range(s.n))
@@ -272,24 +280,8 @@ def test_cnc_replay_live_serves_the_replayed_run(live_run, tmp_path):
     cmd = [sys.executable, "-c", "import sys; from cnc_bringup.runner import replay_main; sys.exit(replay_main())",
            str(out), "--progress", "off", "--no-plots", "--domain-id", DOMAIN, "--out", str(tmp_path / "replay"),
            "--kpy-ratio", "1.2", "--live", "0", "--live-wait", "15"]
-    with started(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env()) as p:
-        url = None
-        t_end = time.monotonic() + 60
-        while url is None and time.monotonic() < t_end:
-            line = p.stdout.readline()
-            if not line:
-                break
-            m = re.search(r"live view on (ws://127\.0\.0\.1:\d+)", line)
-            url = m.group(1) if m else None
-        assert url, p.stderr.read()[-2000:]
-        client = FoxgloveClient(url)
-        client.wait_for_topics([TOPICS["samples"]])
-        client.subscribe({TOPICS["samples"]})
-        while not client.closed and p.poll() is None and time.monotonic() < t_end + 120:
-            client.pump(0.5)
-        client.close()
-        _, err = p.communicate(timeout=60)
-    assert p.returncode == 0, err[-2000:]
+    client, rc, _, err = _watch(cmd, [TOPICS["samples"]], env=ros_env())
+    assert rc == 0, err[-2000:]
     new = read_bag(tmp_path / "replay" / "bag").samples
     msgs = client.by_topic(TOPICS["samples"])
     assert sorted(m["k"] for _, m in msgs) == list(range(new.n))
@@ -301,24 +293,8 @@ def test_cnc_replay_live_serves_the_replayed_run(live_run, tmp_path):
 def test_realtime_samples_carry_their_arrival_lateness(tmp_path):
     out = tmp_path / "rt"
     cmd = _sim(out, "--mode", "realtime", "--max-late-fraction", "100", "--live", "0", "--live-wait", "15")
-    with started(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env()) as p:
-        url = None
-        t_end = time.monotonic() + 60
-        while url is None and time.monotonic() < t_end:
-            line = p.stdout.readline()
-            if not line:
-                break
-            m = re.search(r"live view on (ws://127\.0\.0\.1:\d+)", line)
-            url = m.group(1) if m else None
-        assert url, p.stderr.read()[-2000:]
-        client = FoxgloveClient(url)
-        client.wait_for_topics([TOPICS["samples"]])
-        client.subscribe({TOPICS["samples"]})
-        while not client.closed and p.poll() is None and time.monotonic() < t_end + 120:
-            client.pump(0.5)
-        client.close()
-        _, err = p.communicate(timeout=60)
-    assert p.returncode == 0, err[-2000:]
+    client, rc, _, err = _watch(cmd, [TOPICS["samples"]], env=ros_env())
+    assert rc == 0, err[-2000:]
     late = np.array([m["arrival_late_ms"] for _, m in client.by_topic(TOPICS["samples"])])
     n = read_bag(out / "bag").samples.n
     assert late.size == n and np.all(late >= 0) and late.min() == 0.0
