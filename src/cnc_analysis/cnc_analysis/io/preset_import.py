@@ -65,6 +65,20 @@ class Imported:
 # LinuxCNC INI
 
 
+def _read_text(path, kind: str, what: str, give: str) -> str:
+    """The text of a ``kind`` file within its size limit (:mod:`cnc_base.files`),
+    refused in one line naming ``what`` when unreadable or binary (``give`` says
+    what to give instead)."""
+    try:
+        data = read_input_bytes(path, kind)
+    except InputFileError as exc:
+        why = f"cannot read {what} ({exc.oserror.strerror or exc.oserror})" if exc.oserror else exc.reason
+        raise PresetImportError(path, None, why) from None
+    if b"\0" in data:
+        raise PresetImportError(path, None, f"not a text file (it holds NUL bytes); give {give}")
+    return data.decode("utf-8", errors="replace")
+
+
 def read_ini(path: Path, notes: list | None = None) -> tuple[dict, dict]:
     """``(sections, lines)``: ``{SECTION: {KEY: [values]}}`` (LinuxCNC allows a
     key more than once, e.g. HALFILE) and ``{(SECTION, KEY): (file, line)}``
@@ -72,14 +86,7 @@ def read_ini(path: Path, notes: list | None = None) -> tuple[dict, dict]:
     (``#``, ``;``) and blank lines skipped, a trailing backslash continues a
     line, ``#INCLUDE file`` inserts the file, lines that are not ``KEY = VALUE``
     or ``[SECTION]`` are ignored (counted in ``notes``)."""
-    try:
-        data = read_input_bytes(path, "INI file")
-    except InputFileError as exc:
-        why = f"cannot read the INI file ({exc.oserror.strerror or exc.oserror})" if exc.oserror else exc.reason
-        raise PresetImportError(path, None, why) from None
-    if b"\0" in data:
-        raise PresetImportError(path, None, "not a text file (it holds NUL bytes); give a LinuxCNC INI file")
-    text = data.decode("utf-8", errors="replace")
+    text = _read_text(path, "INI file", "the INI file", "a LinuxCNC INI file")
     notes = [] if notes is None else notes
     sections: dict = {}
     lines: dict = {}
@@ -367,16 +374,10 @@ def import_grbl(path: str | Path) -> Imported:
     it, optionally with grbl 0.9's ``(comment)``; ``ok`` and ``[...]``
     messages are skipped). Settings not in :data:`GRBL_SETTINGS` are ignored."""
     path = Path(path)
-    try:
-        data = read_input_bytes(path, "grbl settings file")
-    except InputFileError as exc:
-        why = f"cannot read the grbl settings ({exc.oserror.strerror or exc.oserror})" if exc.oserror else exc.reason
-        raise PresetImportError(path, None, why) from None
-    if b"\0" in data:
-        raise PresetImportError(path, None, "not a text file (it holds NUL bytes); give grbl's $$ output")
+    data = _read_text(path, "grbl settings file", "the grbl settings", "grbl's $$ output")
     vals: dict = {}
     where: dict = {}
-    for n, raw in enumerate(data.decode("utf-8", errors="replace").splitlines(), start=1):
+    for n, raw in enumerate(data.splitlines(), start=1):
         s = raw.strip()
         if not s or s.lower() == "ok" or s.startswith("[") or s.startswith("<") or s.startswith(";"):
             continue
