@@ -3,9 +3,20 @@ lockstep mode, next to a raw rclpy publish/subscribe baseline with the same
 message type, QoS, flow control and number of processes, measured in the same
 run; the real-time factor at Ts = 1 ms and at the paper's Ts; and the
 realtime mode's lateness (p99, late fraction: samples published more than
-one Ts after due) at the paper's Ts and at 1 ms, and at the paper's Ts with
-a CPU hog on one core (a busy loop pinned to core 0 that this script starts
-before the run and stops after it; bounded to 120 s in any case).
+one Ts after due, and the drives' receive lateness) at the paper's Ts and at
+1 ms, at the paper's Ts with a CPU hog on one core (a normal-priority busy
+loop pinned to core 0 that this script starts before the run and stops after
+it; bounded to 120 s in any case), and at the paper's Ts with
+``--rt-priority off`` (normal scheduling, for comparison).
+
+Goals (issue 23): lockstep real-time factor >= 2.5 at the paper's Ts and
+>= 1.2 times the raw baseline; realtime at the paper's Ts under 0.1 % late
+with p99 under 1 Ts, under 1 % with the hog, under 0.01 % at 1 ms.
+
+Measure on a quiet machine only: the script prints the 1-minute load average
+at its start and end and marks the run NOT COMPARABLE when either is above
+1.0 (on 2 cores the four processes of a graph need both; anything else
+running changes every figure). The JSON has ``comparable`` for it.
 
 Baseline graph (4 processes, like the real one): a source publishes
 JointState setpoints no more than a window ahead of the sink's
@@ -187,7 +198,12 @@ def realtime(args: list[str], hog: bool = False) -> dict:
         if p is not None:
             os.killpg(p.pid, signal.SIGKILL)
             p.wait()
-    return s["latency"]
+    lat = dict(s["latency"])
+    drives = [d for d in (s.get("drive_latency") or {}).values() if d]
+    if drives:  # the worse of the two drives, per figure
+        for key in ("p50_s", "p99_s", "p99_9_s", "max_s", "late_fraction"):
+            lat[f"drive_{key}"] = max(d[key] for d in drives)
+    return lat
 
 
 def main() -> dict:
@@ -208,16 +224,21 @@ def main() -> dict:
     base = statistics.median(baseline(n_paper, a.window) for _ in range(a.repeat))
     g = n_paper / wall_paper
 
+    keys = ("p50_s", "p99_s", "p99_9_s", "max_s", "late_fraction")
+    keys = (*keys, *(f"drive_{k}" for k in keys))
+
     def median_rt(extra, hog=False):
         reps = [realtime([*extra, "--window", str(a.window)], hog) for _ in range(a.repeat)]
-        return {key: statistics.median(r[key] for r in reps) for key in ("p50_s", "p99_s", "p99_9_s", "max_s", "late_fraction")}
+        return {key: statistics.median(r[key] for r in reps) for key in keys if all(key in r for r in reps)}
 
     rt = {
         "ts_paper": median_rt([]),
         "ts_1ms": median_rt(["--ts-rule", "fixed", "--ts", "1"]),
         "ts_paper_cpu_hog": median_rt([], hog=True),
+        "ts_paper_rt_off": median_rt(["--rt-priority", "off"]),
     }
     load1 = os.getloadavg()[0]
+    comparable = max(load0, load1) <= 1.0
     res = {
         "samples": n_paper,
         "graph_samples_per_s": g,
@@ -228,18 +249,26 @@ def main() -> dict:
         "realtime": rt,
         "ts_paper_s": machine_paper / n_paper,
         "load_avg": [load0, load1],
+        "comparable": comparable,
     }
     print(f"graph (cnc-sim, lockstep, 44 mm circle)  {g:10.0f} samples/s   ({n_paper} samples)")
     print(f"raw rclpy baseline (same msgs, 4 procs)  {base:10.0f} samples/s")
-    print(f"ratio                                    {g / base:10.2f}        (goal >= 0.8)")
+    print(f"ratio                                    {g / base:10.2f}        (goal >= 1.2)")
     print(f"real-time factor at Ts = 1 ms            {res['rtf_ts_1ms']:10.2f}        ({machine_1ms:.3f} s in {wall_1ms:.3f} s)")
-    print(f"real-time factor at the paper's Ts       {res['rtf_ts_paper']:10.2f}        ({machine_paper:.3f} s in {wall_paper:.3f} s; goal >= 2)")
-    ts_us = {"ts_paper": machine_paper / n_paper * 1e6, "ts_1ms": 1000.0, "ts_paper_cpu_hog": machine_paper / n_paper * 1e6}
+    print(f"real-time factor at the paper's Ts       {res['rtf_ts_paper']:10.2f}        ({machine_paper:.3f} s in {wall_paper:.3f} s; goal >= 2.5)")
+    ts_paper_us = machine_paper / n_paper * 1e6
+    ts_us = {"ts_paper": ts_paper_us, "ts_1ms": 1000.0, "ts_paper_cpu_hog": ts_paper_us, "ts_paper_rt_off": ts_paper_us}
     for case, r in rt.items():
         print(f"realtime {case:<18} p50 {r['p50_s'] * 1e6:8.0f} us  p99 {r['p99_s'] * 1e6:8.0f} us "
               f"({r['p99_s'] * 1e6 / ts_us[case]:.2f} Ts)  max {r['max_s'] * 1e3:8.2f} ms  "
               f"late {r['late_fraction'] * 100:7.3f} %")
+        if "drive_p99_s" in r:
+            print(f"  {'drives (receive)':<25} p50 {r['drive_p50_s'] * 1e6:8.0f} us  p99 {r['drive_p99_s'] * 1e6:8.0f} us "
+                  f"({r['drive_p99_s'] * 1e6 / ts_us[case]:.2f} Ts)  max {r['drive_max_s'] * 1e3:8.2f} ms  "
+                  f"late {r['drive_late_fraction'] * 100:7.3f} %")
     print(f"load average (1 min): {load0:.2f} at the start, {load1:.2f} at the end")
+    if not comparable:
+        print("NOT COMPARABLE: the load average was above 1.0; measure again on a quiet machine")
     print(json.dumps(res))
     return res
 

@@ -132,7 +132,7 @@ def legacy_graph_extra(n: int, n_ok: int, received: dict, duplicates: dict, out_
     }
 
 
-def legacy_json(result, extra: dict | None = None, stalled: dict | None = None) -> str:
+def legacy_json(result, extra: dict | None = None, stalled: dict | None = None, realtime: dict | None = None) -> str:
     """summary.json as the dict path wrote it (the analysis node added ``stalled`` last)."""
     import json
 
@@ -141,7 +141,29 @@ def legacy_json(result, extra: dict | None = None, stalled: dict | None = None) 
     d = legacy_summary_dict(result, extra)
     if stalled is not None:
         d["stalled"] = stalled
+    d.update(realtime or {})
     return json.dumps(d, indent=2, default=json_default)
+
+
+def realtime_entries(program_end: dict | None, drive_reports: dict) -> dict:
+    """What a realtime run adds after the legacy keys: each drive's receive
+    lateness report (keys sorted at every level, as the contract's JSON) and
+    the servo path's scheduling records, as the nodes sent them."""
+    import json
+
+    if not drive_reports:
+        return {}
+    out = {"drive_latency": {ax: json.loads(json.dumps(drive_reports[ax]["latency"], sort_keys=True))
+                             for ax in sorted(drive_reports)}}
+    sched = {}
+    if (program_end or {}).get("rt") is not None:
+        sched["interpolator"] = program_end["rt"]
+    for ax in sorted(drive_reports):
+        if drive_reports[ax].get("rt") is not None:
+            sched[f"{ax}_drive"] = drive_reports[ax]["rt"]
+    if sched:
+        out["scheduling"] = sched
+    return out
 
 
 def assert_live_summary_is_legacy(an) -> None:
@@ -155,4 +177,4 @@ def assert_live_summary_is_legacy(an) -> None:
     extra = legacy_graph_extra(an.samples.n, n_ok, an.received, an.duplicates, an.out_of_range, an.program_end,
                                an.bag.path, an.summary.interrupted, run_id=an.run_id)
     written = (an.out_dir / "summary.json").read_text()
-    assert written == legacy_json(result, extra, an.stalled)
+    assert written == legacy_json(result, extra, an.stalled, realtime_entries(an.program_end, an.drive_reports))

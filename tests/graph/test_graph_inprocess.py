@@ -82,6 +82,9 @@ def test_graph_samples_equal_batch(tmp_path, mode):
         end = an.summary.graph.program_end
         assert end["mode"] == "realtime"
         assert end["wall_s"] >= 0.9 * end["machine_s"]  # it kept to the wall clock
+        # each drive's receive lateness, of every sample
+        for ax in ("x", "y"):
+            assert an.summary.graph.drive_latency[ax].samples == s.n
 
 
 PART = """(a small part: lines, arcs both ways, a rapid and a hole)

@@ -26,7 +26,7 @@ def test_a_run_that_misses_its_schedule_is_refused_with_one_line(tmp_path):
     # Ts = 10 us (100 kHz): no Python graph publishes its samples within 10 us of their due time
     out = tmp_path / "rt"
     r = cnc_sim("--out", str(out), "--mode", "realtime", "--diameter", "0.5", "--feed", "3000", "--ts-rule", "fixed",
-                "--ts", "0.01", "--settle", "0.005", "--max-late-fraction", "0.5")
+                "--ts", "0.01", "--settle", "0.005", "--max-late-fraction", "0.5", "--rt-priority", "off")
     assert r.returncode == 4, r.stderr[-3000:]
     errors = [ln for ln in r.stderr.splitlines() if "error" in ln]
     assert len(errors) == 1 and "realtime run not kept" in errors[0] and "--max-late-fraction" in errors[0]
@@ -40,10 +40,21 @@ def test_a_run_that_misses_its_schedule_is_refused_with_one_line(tmp_path):
     assert lat["worst_overruns"][0]["lateness_s"] == lat["max_s"]
     # the samples are the same as ever: every one arrived, none lost to the schedule
     assert s["gaps"] == 0
+    # each drive's receive lateness: every sample, and never earlier than its publication could be
+    for ax in ("x", "y"):
+        d = s["drive_latency"][ax]
+        assert d["samples"] == lat["samples"] and d["ts_s"] == pytest.approx(1e-5)
+        assert d["min_s"] >= lat["min_s"] - 1e-6 and d["p50_s"] >= lat["p50_s"] - 1e-6
+        assert f"{ax} drive receive lateness" in r.stdout
+    # --rt-priority off: asked for nothing, and the run says so
+    assert set(s["scheduling"]) == {"interpolator", "x_drive", "y_drive"}
+    assert all(v["requested_priority"] == 0 and v["policy"] == "SCHED_OTHER" for v in s["scheduling"].values())
+    assert "real-time scheduling: off" in r.stdout
     # the terminal table and the report show the latency, overruns named
     assert "realtime latency" in r.stdout and "overrun: sample" in r.stdout
     page = (out / "report.html").read_text()
     assert "Real-time latency" in page and "overrun: sample" in page and "<svg" in page
+    assert "Drive receive lateness" in page and "normal (--rt-priority off)" in page
     assert f"{lat['late_samples']}</b> samples" in page
     # the same figures from the summary's own verdict function: not good at 0.5 %, good at 100 %
     from cnc_interp.node.realtime import realtime_verdict
@@ -56,4 +67,24 @@ def test_a_run_that_misses_its_schedule_is_refused_with_one_line(tmp_path):
 def test_max_late_fraction_out_of_range_is_refused_before_start(tmp_path):
     r = cnc_sim("--out", str(tmp_path / "r"), "--mode", "realtime", "--max-late-fraction", "-1", timeout=60)
     assert r.returncode == 2 and "--max-late-fraction" in r.stderr
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="SCHED_FIFO needs root (or RLIMIT_RTPRIO) here")
+def test_a_realtime_run_puts_the_servo_path_at_sched_fifo(tmp_path):
+    out = tmp_path / "fifo"
+    r = cnc_sim("--out", str(out), "--mode", "realtime", "--diameter", "2", "--feed", "3000", "--ts-rule", "fixed",
+                "--ts", "1", "--settle", "0.02", "--rt-priority", "20", "--max-late-fraction", "100", "--no-plots")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "real-time scheduling: the interpolator's publisher and the drives at SCHED_FIFO 20" in r.stdout
+    s = json.loads((out / "summary.json").read_text())
+    for node in ("interpolator", "x_drive", "y_drive"):
+        st = s["scheduling"][node]
+        assert st == {**st, "requested_priority": 20, "policy": "SCHED_FIFO", "priority": 20, "memory_locked": True}
+    assert s["gaps"] == 0 and s["drive_latency"]["x"]["samples"] == s["sampling"]["n_samples"]
+
+
+def test_bad_rt_priority_is_refused_before_start(tmp_path):
+    r = cnc_sim("--out", str(tmp_path / "r"), "--mode", "realtime", "--rt-priority", "120", timeout=60)
+    assert r.returncode == 2 and "--rt-priority" in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "r").exists()

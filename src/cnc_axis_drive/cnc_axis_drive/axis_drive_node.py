@@ -11,6 +11,20 @@ publishes ``/cnc/<axis>/feedback`` with the setpoint's stamp, and
 ``/diagnostics`` (following-error fault, DAC saturation, gaps and
 out-of-order samples). The sampling period comes from ``/cnc/run_info``;
 setpoints that arrive before it are held until it does.
+
+Ready, acknowledged, real time. Once the run info is read the drive warms
+up (its kernel compiled by a step on a scratch state, its encoder run once,
+its buffers allocated) and only then creates its acknowledgement publisher
+``/cnc/<axis>/ack``: the interpolator takes t0 when it sees both drives'. It
+acknowledges every ``ACK_EVERY`` samples (the interpolator's flow control in
+realtime mode, and without the analysis). In realtime mode the whole process
+(its executor and the middleware's threads) runs at SCHED_FIFO
+``rt_priority`` with memory locked and the garbage collector frozen
+(:mod:`cnc_ros.rt`), blocking between samples; where that is not allowed it
+says so once and goes on. It records when each setpoint arrived and, once
+the interpolator's ``/cnc/program_end`` gives t0, publishes its receive
+lateness report (``t_recv,k - (t0 + k Ts)``, as the interpolator's publish
+lateness) on ``/cnc/<axis>/latency``.
 """
 
 from __future__ import annotations
@@ -18,6 +32,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 import sys
 import time
 from typing import NamedTuple
@@ -29,17 +44,19 @@ from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
+from std_msgs.msg import String, UInt64
 
 from cnc_axis_drive.cross_coupling import CrossCouplingParams, cross_coupling_correction, path_table
 from cnc_axis_drive.drive import DcServoDrive
 from cnc_axis_drive.kernel import FLAG_FAULT_TRIPPED, FLAG_SATURATED, N_O, O_CUR, O_DAC, O_ENC, O_FLAGS, O_LOAD, O_VEL
 from cnc_axis_drive.params import BOOL_FIELDS, INT_FIELDS, PARAM_SPECS, DriveParams
 from cnc_base import exits
+from cnc_interp.node.realtime import latency_report
 from cnc_interp.planner.limits import limit_parameter_names
 from cnc_interp.runspec import RunSpec
 from cnc_ros import contract as c
-from cnc_ros.cdr import JointStateEncoder, frame_id_of, parse_joint_state
+from cnc_ros import rt
+from cnc_ros.cdr import JointStateEncoder, frame_id_of, pack_uint64, parse_joint_state
 from cnc_ros.main import run_node
 from cnc_ros.params import accept_whole_numbers_for_doubles
 from cnc_ros.run_end import EndsWithTheRun
@@ -132,6 +149,10 @@ class AxisDriveNode(EndsWithTheRun, Node):
         self.declare_parameter(
             c.PARAM_RUN_ID, "", ParameterDescriptor(description=c.RUN_ID_DESCRIPTION, read_only=True)
         )
+        self.declare_parameter(c.PARAM_DEPTH, 0, ParameterDescriptor(description=c.DEPTH_DESCRIPTION, read_only=True))
+        self.declare_parameter(
+            c.PARAM_RT_PRIORITY, 0, ParameterDescriptor(description=c.RT_PRIORITY_DESCRIPTION, read_only=True)
+        )
         self.run_id = str(self.get_parameter(c.PARAM_RUN_ID).value)
         self.foreign = 0  # messages of another run, ignored
         defaults = DriveParams()
@@ -190,6 +211,19 @@ class AxisDriveNode(EndsWithTheRun, Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         window = int(self.get_parameter("window").value)
+        depth = int(self.get_parameter(c.PARAM_DEPTH).value)
+        self.rt_priority = rt.check_priority(
+            int(self.get_parameter(c.PARAM_RT_PRIORITY).value), "parameter rt_priority"
+        )
+        self.rt_status: dict | None = None
+        self.pub_ack = None  # created once warmed up: the interpolator starts when it sees it
+        self.n_samples = 0
+        self.realtime = False
+        self.recv_ns: np.ndarray | None = None  # realtime: each setpoint's arrival (monotonic ns)
+        self._t_in = 0
+        self.program_end: dict | None = None
+        self.latency_sent = False
+        self.latency_report: dict | None = None
         self.exit_on_end = bool(self.get_parameter("exit_on_end").value)
         self.exit_code = exits.OK
         self.done = False
@@ -203,18 +237,25 @@ class AxisDriveNode(EndsWithTheRun, Node):
         self.was_saturated = False
         self.index = c.AXES.index(self.axis)
 
-        self.pub_fb = self.create_publisher(JointState, c.feedback_topic(self.axis), c.data_qos(window))
+        self.pub_fb = self.create_publisher(JointState, c.feedback_topic(self.axis), c.data_qos(window, depth))
+        self.pub_latency = self.create_publisher(String, c.drive_latency_topic(self.axis), c.latched_qos())
         self.pub_params = self.create_publisher(String, c.drive_params_topic(self.axis), c.latched_qos())
         self.pub_diag = self.create_publisher(DiagnosticArray, c.TOPIC_DIAGNOSTICS, 50)
         self.create_subscription(String, c.TOPIC_RUN_INFO, self._on_run_info, c.latched_sub_qos())
-        self.create_subscription(JointState, c.TOPIC_SETPOINT, self._on_setpoint, c.data_sub_qos(window), raw=True)
+        self.create_subscription(
+            JointState, c.TOPIC_SETPOINT, self._on_setpoint, c.data_sub_qos(window, depth), raw=True
+        )
         self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_sub_qos())
+        self.create_subscription(String, c.TOPIC_PROGRAM_END, self._on_program_end, c.latched_sub_qos())
         # the steady clock: 1 Hz of wall time whatever use_sim_time says (the stamps are ROS time)
         self.create_timer(DIAG_PERIOD_S, self._publish_diagnostics, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
         self.other_enc: dict[int, float] = {}  # the other axis' encoder by sample (cross-coupling)
         self.segment = self.paths = None
         self.held: list[Setpoint] = []
         self._window = window
+        self._depth = depth
+        # acknowledged every ACK_EVERY samples, but never so seldom that a small window stalls
+        self.ack_every = max(1, min(c.ACK_EVERY, window // 2))
         self._sub_other = None
         self._ensure_coupling_subscription()
         self.frame_id = self.run_id  # every message of this run carries its id
@@ -303,7 +344,10 @@ class AxisDriveNode(EndsWithTheRun, Node):
     def _ensure_coupling_subscription(self):
         if self.cc.kcc > 0 and self._sub_other is None:
             self._sub_other = self.create_subscription(
-                JointState, c.feedback_topic(self.other), self._on_other_feedback, c.data_sub_qos(self._window)
+                JointState,
+                c.feedback_topic(self.other),
+                self._on_other_feedback,
+                c.data_sub_qos(self._window, self._depth),
             )
 
     def _ignore(self, what: str) -> None:
@@ -316,15 +360,122 @@ class AxisDriveNode(EndsWithTheRun, Node):
         info = json.loads(msg.data)
         if not c.of_run(info, self.run_id):  # checked before the (maybe large) program is built
             return self._ignore(f"{c.TOPIC_RUN_INFO} {info.get('run_id', '')!r}")
-        interp = RunSpec.from_dict(info).interpolator
+        spec = RunSpec.from_dict(info)
+        interp = spec.interpolator
         ts_ns = interp.ts_ns
         if self.drive is None or self.drive.ts_ns != ts_ns:
             self.drive = DcServoDrive(self.params, ts_ns)
             self.segment = interp.segment
             self.paths = path_table(interp.program)
+        self.n_samples = interp.n_samples
+        self.realtime = spec.mode != c.LOCKSTEP  # a wall-clock mode: realtime, or a replay's original timing
+        self.mode = spec.mode
+        if self.pub_ack is None:
+            self._warm_up()
+            if self.realtime:
+                self._enter_realtime()
+            self.pub_ack = self.create_publisher(UInt64, c.drive_ack_topic(self.axis), c.ack_qos())
         pending, self.pending = self.pending, []
         for m in pending:
             self._accept(m)
+
+    def _warm_up(self):
+        """Before this drive says it is ready: the kernel compiled (one step on
+        a scratch state), the feedback encoder run once, the buffers allocated."""
+        scratch = self.drive.initial_state(0.0)
+        out = np.zeros(N_O)
+        self.drive.step_array(scratch, 0.0, 0.0, out)
+        self._fb_enc.pack2(0, 0, *(float(v) for v in out[[O_ENC, O_LOAD, O_VEL, O_VEL, O_CUR, O_DAC]]))
+        if self.realtime:
+            self.recv_ns = np.zeros(self.n_samples, dtype=np.int64)
+
+    def _enter_realtime(self):
+        """Every thread of this process (the executor's, the middleware's) at
+        SCHED_FIFO ``rt_priority``, memory locked, no garbage collection while
+        the run streams (:mod:`cnc_ros.rt`)."""
+        if not self.rt_priority:
+            self.rt_status = rt.OFF.to_dict()
+            return
+        status = rt.enter(self.rt_priority)
+        if status.granted:
+            for tid in os.listdir("/proc/self/task"):  # the threads rclpy and the middleware made before
+                try:
+                    os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(self.rt_priority))
+                except OSError:
+                    pass
+            rt.begin_stream()
+            self.get_logger().info(f"real-time scheduling: SCHED_FIFO {status.priority}, memory locked")
+        else:
+            self.get_logger().warning(f"real-time scheduling: {status.reason}; the run goes on without it")
+        self.rt_status = status.to_dict()
+
+    def _leave_realtime(self, dropped: str = ""):
+        """Every thread back to normal scheduling (the end of the stream, or
+        ``dropped``: why the drive gave real time up during it)."""
+        if self.rt_status and self.rt_status.get("policy") == "SCHED_FIFO":
+            rt.end_stream()
+            for tid in os.listdir("/proc/self/task"):
+                try:
+                    os.sched_setscheduler(int(tid), os.SCHED_OTHER, os.sched_param(0))
+                except OSError:
+                    pass
+            if dropped:
+                self.rt_status = {**self.rt_status, "policy": "SCHED_OTHER", "dropped": dropped}
+                self.get_logger().warning(f"real-time scheduling: {dropped}")
+
+    _cpu_mark: tuple[float, float] | None = None
+
+    def _check_overload(self):
+        """(1 Hz) At SCHED_FIFO and busy more than :data:`cnc_ros.rt.OVERLOAD_BUSY`
+        of the last second: the drive cannot keep Ts, normal priority from here."""
+        now = (time.monotonic(), time.process_time())
+        last, self._cpu_mark = self._cpu_mark, now
+        if last is None or not self.rt_status or self.rt_status.get("policy") != "SCHED_FIFO":
+            return
+        busy = (now[1] - last[1]) / max(1e-9, now[0] - last[0])
+        if busy > rt.OVERLOAD_BUSY:
+            self._leave_realtime(
+                f"busy {busy * 100:.0f} % of a core at sample {self.next_k}: the drive cannot keep Ts; "
+                "normal priority from here"
+            )
+
+    def _on_program_end(self, msg: String):
+        d = json.loads(msg.data)
+        if not c.of_run(d, self.run_id):
+            return self._ignore(c.TOPIC_PROGRAM_END)
+        self.program_end = d
+        self._program_end_at = time.monotonic()
+        self._maybe_report_latency()
+
+    _program_end_at = 0.0
+
+    def _maybe_report_latency(self, force: bool = False):
+        """Realtime: once the interpolator's t0 is known and every sample it
+        sent has been stepped, the receive lateness report on
+        ``/cnc/<axis>/latency`` (and normal scheduling again)."""
+        end = self.program_end
+        if end is None or self.latency_sent or self.drive is None or not self.realtime:
+            return
+        sent = int(end.get("samples_sent", end.get("n_samples", self.n_samples)))
+        if self.next_k < sent and not end.get("interrupted") and not force:
+            return
+        self.latency_sent = True
+        self._leave_realtime()
+        report = None
+        t0 = end.get("t0_monotonic_ns")
+        if self.mode == c.REALTIME and self.recv_ns is not None and t0 is not None:
+            m = min(self.next_k, self.recv_ns.size)
+            got = self.recv_ns[:m] > 0
+            k = np.flatnonzero(got)
+            lat = (self.recv_ns[k] - int(t0) - k * self.drive.ts_ns) * 1e-9
+            report = latency_report(lat, self.drive.ts_ns * 1e-9)
+            for w in report.get("worst_overruns", []):  # by the sample's own index (only received ones counted)
+                w["sample"] = int(k[w["sample"]])
+                w["due_s"] = w["sample"] * self.drive.ts_ns * 1e-9
+        self.latency_report = report
+        self.pub_latency.publish(
+            String(data=c.dumps({"axis": self.axis, "run_id": self.run_id, "latency": report, "rt": self.rt_status}))
+        )
 
     def _on_other_feedback(self, msg: JointState):
         if msg.header.frame_id != self.run_id:
@@ -346,6 +497,7 @@ class AxisDriveNode(EndsWithTheRun, Node):
         return k == 0 or (k - 1) * self.drive.ts_ns in self.other_enc
 
     def _on_setpoint(self, raw: bytes):
+        self._t_in = time.monotonic_ns()
         v = self._sp_dec(raw)  # the interpolator's own bytes: one struct.unpack, the run id included
         if v is not None:
             self._accept(Setpoint(v[0], v[1], (v[2], v[3]), (v[4], v[5])))
@@ -383,12 +535,18 @@ class AxisDriveNode(EndsWithTheRun, Node):
             ex, ey = (own, other) if self.axis == "x" else (other, own)
             pos = pos + cross_coupling_correction(ex, ey, self.paths[self.segment[k]], self.cc)[self.index]
         self.drive.step_array(self.state, pos, msg.velocity[self.index], self.out)
+        if self.recv_ns is not None and k < self.recv_ns.size:
+            self.recv_ns[k] = self._t_in
         self.next_k = k + 1
         self.counts["samples"] += 1
         o = self.out
         self.pub_fb.publish(
             self._fb_enc.pack2(msg.sec, msg.nanosec, o[O_ENC], o[O_LOAD], o[O_VEL], o[O_VEL], o[O_CUR], o[O_DAC])
         )
+        if self.pub_ack is not None and (k % self.ack_every == self.ack_every - 1 or k + 1 >= self.n_samples):
+            self.pub_ack.publish(pack_uint64(c.ack_word(k, self.run_id)))
+            if k + 1 >= self.n_samples and self.program_end is not None:
+                self._maybe_report_latency()
         flags = int(o[O_FLAGS])
         sat = bool(flags & FLAG_SATURATED)
         if sat:
@@ -457,6 +615,9 @@ class AxisDriveNode(EndsWithTheRun, Node):
 
     def _publish_diagnostics(self):
         self._check_analysis()
+        self._check_overload()
+        if self.program_end is not None and time.monotonic() - self._program_end_at > 2 * DIAG_PERIOD_S:
+            self._maybe_report_latency(force=True)  # samples still missing after the end: report what came
         if self.fault_sample is not None:
             level, text = (
                 DiagnosticStatus.ERROR,

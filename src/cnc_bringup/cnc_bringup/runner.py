@@ -64,6 +64,7 @@ from cnc_bringup.graph import ANALYSIS, INTERPOLATOR, REPLAY, graph_nodes
 from cnc_interp.node.realtime import DEFAULT_MAX_LATE_FRACTION, realtime_verdict
 from cnc_interp.runspec import RunSpec
 from cnc_ros import contract as c
+from cnc_ros import rt
 from cnc_ros.parent_watch import PARENT_ENV
 
 NODE_ORDER = ("analysis", "x_drive", "y_drive", "interpolator")
@@ -102,10 +103,13 @@ def node_commands(
     replay_bag: Path | None = None,
     namespace: str = "/",
     analysis_extra=(),
+    rt_priority: int = 0,
 ) -> dict[str, list[str]]:
     """The four processes of a run (the replay node in the interpolator's place),
     in the ROS ``namespace`` of the machine. The interpolator reads the run
-    spec from ``run_dir/run_info.json``."""
+    spec from ``run_dir/run_info.json``. Every node gets the run's queue
+    depth (:func:`cnc_ros.contract.queue_depth`); the servo path (interpolator
+    or replay, drives) its real-time priority (wall-clock modes; 0: off)."""
     ra = [
         "--ros-args",
         "--params-file",
@@ -115,11 +119,14 @@ def node_commands(
         "-r",
         f"__ns:={namespace}",
     ]
-    window = ["-p", f"window:={spec.window}"]
+    it = spec.interpolator
+    depth = c.queue_depth(spec.mode, spec.window, it.ts_ns, it.n_samples)
+    window = ["-p", f"window:={spec.window}", "-p", f"{c.PARAM_DEPTH}:={depth}"]
+    servo = ["-p", f"{c.PARAM_RT_PRIORITY}:={rt_priority if spec.mode != LOCKSTEP else 0}"]
     per_node = {
         ANALYSIS.name: ["-p", f"out_dir:={run_dir}", *window, *analysis_extra],
-        REPLAY.name: ["-p", f"replay_bag:={replay_bag}", "-p", f"timing_mode:={spec.mode}", *window],
-        INTERPOLATOR.name: ["-p", f"run_spec:={run_dir / 'run_info.json'}"],
+        REPLAY.name: ["-p", f"replay_bag:={replay_bag}", "-p", f"timing_mode:={spec.mode}", *window, *servo],
+        INTERPOLATOR.name: ["-p", f"run_spec:={run_dir / 'run_info.json'}", "-p", f"{c.PARAM_DEPTH}:={depth}", *servo],
     }
     cmds = {}
     for n in graph_nodes(replay=replay_bag is not None):
@@ -133,7 +140,7 @@ def node_commands(
             "-r",
             f"__node:={n.name}",
             *own,
-            *per_node.get(n.name, window),
+            *per_node.get(n.name, [*window, *servo]),
         ]
     return cmds
 
@@ -250,6 +257,7 @@ def parse_args(argv=None):
         "published more than one Ts after they fell due "
         f"(default {DEFAULT_MAX_LATE_FRACTION * 100:g} %%)",
     )
+    add_rt_argument(ap)
     ap.add_argument("--out", type=Path, default=None, help="output directory (must not exist)")
     ap.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one per run)")
     ap.add_argument(
@@ -270,11 +278,30 @@ def parse_args(argv=None):
     return ap.parse_args(argv)
 
 
+def add_rt_argument(ap) -> None:
+    """``--rt-priority N|on|off`` (cnc-sim, cnc-replay)."""
+    ap.add_argument(
+        "--rt-priority",
+        default="on",
+        metavar="N|on|off",
+        help="wall-clock timing (realtime, original): run the servo path (the interpolator's publisher and "
+        f"the two drives) at SCHED_FIFO priority N (1..99; on = {rt.DEFAULT_PRIORITY}) with memory locked, "
+        "as LinuxCNC's servo thread; off: normal scheduling. Where the system does not allow it (not root, "
+        "no RLIMIT_RTPRIO) the run says so and goes on without it (default on)",
+    )
+
+
+def rt_priority_of(args) -> int:
+    """The ``--rt-priority`` as a number (0: off); ValueError names the option."""
+    return rt.parse_priority(getattr(args, "rt_priority", "off"))
+
+
 def prepare(args):
     """Everything that can be checked before a process starts: the options
     (in the user's units), the machine, the run spec (made here, once) and
     the cross-coupling."""
     check_run_options(args)
+    rt_priority_of(args)  # a bad --rt-priority before anything is built
     machine = machine_from_args(args)
     check_window(args.window)
     with warnings.catch_warnings(record=True) as caught:
@@ -336,6 +363,7 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
         except ValueError as exc:
             raise ValueError(f"--namespace: {exc}") from None
         live_port = check_live_arguments(args)
+        rt_priority = rt_priority_of(args)
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
         run_dir = args.out or Path("runs") / f"{stamp}-{machine.name}"
         run_dir = make_new_dir(run_dir).resolve()
@@ -366,6 +394,18 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
         f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, output {run_dir}",
         flush=True,
     )
+    if spec.mode != LOCKSTEP:
+        why = rt.probe(rt_priority)
+        if not why:
+            print(
+                f"{prog}: real-time scheduling: the interpolator's publisher and the drives at SCHED_FIFO "
+                f"{rt_priority}, memory locked",
+                flush=True,
+            )
+        elif not rt_priority:
+            print(f"{prog}: real-time scheduling: {why}: every node at normal priority", flush=True)
+        else:
+            print(f"{prog}: real-time scheduling: {why}; the run goes on at normal priority", flush=True)
     if live_port is not None:
         print(
             f"{prog}: live view on ws://{LIVE_HOST}:{live_port} (in Foxglove: Open connection > Foxglove "
@@ -390,7 +430,7 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
     t0 = time.monotonic()
     try:
         for name, cmd in node_commands(
-            run_dir, params_file, spec, replay_bag, namespace, live_node_parameters(args, live_port)
+            run_dir, params_file, spec, replay_bag, namespace, live_node_parameters(args, live_port), rt_priority
         ).items():
             log = run_dir / "logs" / f"{name}.log"
             fh = open(log, "w")
@@ -596,6 +636,7 @@ def replay_main(argv=None) -> int:
         help="lockstep (default), realtime (k Ts) or original (as recorded)",
     )
     ap.add_argument("--window", type=int, default=c.DEFAULT_WINDOW, help="lockstep window [samples]")
+    add_rt_argument(ap)
     ap.add_argument("--out", type=Path, default=None, help="output directory (must not exist)")
     ap.add_argument("--domain-id", type=int, default=None)
     ap.add_argument("--timeout", type=float, default=None)

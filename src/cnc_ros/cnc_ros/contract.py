@@ -26,6 +26,11 @@ topic                       type                         content
 /cnc/run_info               std_msgs/String (latched)    JSON: program, Ts, sample count, options
 /cnc/<axis>/drive_params    std_msgs/String (latched)    JSON: the drive's parameters
 /cnc/analysis/ack           std_msgs/UInt64              highest k the analysis holds complete
+/cnc/<axis>/ack             std_msgs/UInt64              highest k the drive has stepped (every
+                                                         ACK_EVERY samples); its publisher appears
+                                                         once the drive is warmed up (ready)
+/cnc/<axis>/latency         std_msgs/String (latched)    JSON: realtime, the drive's receive
+                                                         lateness report and its scheduling
 /cnc/program_end            std_msgs/String (latched)    JSON: samples published, timing figures
 /cnc/summary                std_msgs/String (latched)    JSON: the end-of-run summary
 /diagnostics                diagnostic_msgs/DiagnosticArray  faults, saturation, gaps
@@ -37,6 +42,18 @@ The sample index travels in the stamp: ``stamp_ns = k * ts_ns`` exactly, so
 depth larger than the lockstep window, so a sample is never lost silently: a
 subscriber that matches late still gets the window's history, and a gap in k
 is counted.
+
+Readiness and flow control. A node shows that it is ready by creating its
+acknowledgement publisher only once it is warmed up (run info read, kernels
+compiled, buffers allocated, its peers matched): the drives their
+``/cnc/<axis>/ack``, the analysis ``/cnc/analysis/ack``. The interpolator
+takes t0 (sample 0 falls due) only when it sees all three. In lockstep it
+never runs more than a window ahead of the slowest acknowledgement (the
+analysis', which covers the drives); in realtime the flow control is between
+the interpolator and the drives alone, as on a fieldbus, and the analysis
+falls behind as far as it must: the data topics' history is then
+:func:`queue_depth` deep (:data:`REALTIME_QUEUE_S` of samples), so it loses
+nothing.
 """
 
 from __future__ import annotations
@@ -62,11 +79,22 @@ TOPIC_SUMMARY = "cnc/summary"
 TOPIC_DIAGNOSTICS = "/diagnostics"
 TOPIC_CLOCK = "/clock"
 
-ACK_EVERY = 8  # the analysis acknowledges every this many samples
+ACK_EVERY = 8  # the analysis and the drives acknowledge every this many samples
+REALTIME_QUEUE_S = 10.0  # realtime: the data topics hold this much machine time the analysis may lag [s]
 
 
 def feedback_topic(axis: str) -> str:
     return f"cnc/{axis}/feedback"
+
+
+def drive_ack_topic(axis: str) -> str:
+    """``cnc/<axis>/ack``: the drive's highest stepped sample (and, by its publisher, its readiness)."""
+    return f"cnc/{axis}/ack"
+
+
+def drive_latency_topic(axis: str) -> str:
+    """``cnc/<axis>/latency``: realtime, the drive's receive lateness report (latched JSON)."""
+    return f"cnc/{axis}/latency"
 
 
 def drive_params_topic(axis: str) -> str:
@@ -128,6 +156,18 @@ def data_depth(window: int) -> int:
     return int(window) * 2 + 4 * ACK_EVERY + 16
 
 
+def queue_depth(mode: str, window: int, ts_ns: int, n_samples: int) -> int:
+    """History depth of a run's data topics [samples]. Lockstep:
+    :func:`data_depth` (the window bounds what is in flight). Realtime: the
+    analysis is outside the flow control, so the history holds
+    :data:`REALTIME_QUEUE_S` of machine time (never more than the run), and
+    at least :func:`data_depth`."""
+    base = data_depth(window)
+    if mode == LOCKSTEP:
+        return base
+    return max(base, min(int(n_samples) + ACK_EVERY, int(REALTIME_QUEUE_S * 1e9 // max(1, int(ts_ns)))))
+
+
 def _reliable_qos(depth: int, transient_local: bool):
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # rclpy only for the nodes
 
@@ -139,7 +179,7 @@ def _reliable_qos(depth: int, transient_local: bool):
     )
 
 
-def data_qos(window: int = DEFAULT_WINDOW):
+def data_qos(window: int = DEFAULT_WINDOW, depth: int = 0):
     """Setpoints, feedback, contour error: reliable, transient-local, deep.
 
     Transient-local, the setpoints too: a reader that matches late (a drive
@@ -149,11 +189,12 @@ def data_qos(window: int = DEFAULT_WINDOW):
     interpolator run further ahead of this run's acknowledgements than that
     history holds. A late ``ros2 topic echo`` is therefore told of the
     samples older than the history as lost; ``--qos-durability volatile`` (or
-    ``--no-lost-messages``) asks for the live samples alone."""
-    return _reliable_qos(data_depth(window), True)
+    ``--no-lost-messages``) asks for the live samples alone. ``depth``: the
+    history (:func:`queue_depth`); 0: :func:`data_depth` of the window."""
+    return _reliable_qos(depth or data_depth(window), True)
 
 
-def data_sub_qos(window: int = DEFAULT_WINDOW):
+def data_sub_qos(window: int = DEFAULT_WINDOW, depth: int = 0):
     """Subscriptions to the data topics: as :func:`data_qos`, but the reader
     keeps every sample it has not taken yet (KEEP_ALL; reliable delivery
     then holds a writer back instead of a full reader dropping). With one run
@@ -169,7 +210,7 @@ def data_sub_qos(window: int = DEFAULT_WINDOW):
 
     return QoSProfile(
         history=HistoryPolicy.KEEP_ALL,
-        depth=data_depth(window),
+        depth=depth or data_depth(window),
         reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL,
     )
@@ -216,6 +257,13 @@ def k_of(sec: int, nanosec: int, ts_ns: int) -> int:
 # run id (ros2 run by hand) use "" and accept only "".
 
 PARAM_RUN_ID = "run_id"
+PARAM_DEPTH = "depth"
+DEPTH_DESCRIPTION = "history depth of the data topics [samples] (queue_depth of the run); 0: from the window"
+PARAM_RT_PRIORITY = "rt_priority"
+RT_PRIORITY_DESCRIPTION = (
+    "realtime: SCHED_FIFO priority (1..99) of the servo path (the interpolator's publisher, the drives), "
+    "memory locked; 0: normal scheduling"
+)
 RUN_ID_DESCRIPTION = "the run's id: every message of the run carries it, messages of other runs are ignored"
 _K_BITS = 48
 _K_MASK = (1 << _K_BITS) - 1
@@ -234,7 +282,7 @@ def run_tag(run_id: str) -> int:
 
 
 def ack_word(k: int, run_id: str) -> int:
-    """The /cnc/analysis/ack value for sample k of run ``run_id``."""
+    """The acknowledgement value (/cnc/analysis/ack, /cnc/<axis>/ack) for sample k of run ``run_id``."""
     return (run_tag(run_id) << _K_BITS) | (int(k) & _K_MASK)
 
 

@@ -57,6 +57,8 @@ def _on_signal(signum, frame):
 
 
 SPIN_SLICE_S = 0.02  # EventsExecutor: the longest stretch handled in C++ before the flags are read again [s]
+BURST_SLICE_S = 0.002  # batched wake-ups: how long one burst of queued messages is handled [s]
+BUSY_FRACTION = 0.5  # ... and a burst that kept the thread this busy means more are queued: no pause
 
 
 def spin_until_done(node, context) -> None:
@@ -69,7 +71,16 @@ def spin_until_done(node, context) -> None:
     every message: a Python round of ``spin_once`` per message added 50-80 %
     to the CPU each message costs (measured in docs/performance.md). With
     the SingleThreadedExecutor, ``spin_once`` for at most 0.1 s. Either way the wait blocks in the middleware (no busy
-    polling), so an idle node uses no CPU and still sees its flags."""
+    polling), so an idle node uses no CPU and still sees its flags.
+
+    Batched wake-ups: a node whose ``spin_batch_s`` is > 0 (the analysis in
+    realtime mode) is not woken per message. It sleeps ``spin_batch_s``
+    while the middleware queues what arrives, then handles the queue in a
+    burst of :data:`BURST_SLICE_S`; a burst that kept its thread busy more
+    than :data:`BUSY_FRACTION` of the slice (by the thread's CPU clock) is
+    followed by the next at once, so a node that is behind catches up at full
+    speed. A message handled in a burst costs about a quarter of one that
+    wakes the process alone (docs/performance.md)."""
     from rclpy.task import Future  # lazy: rclpy loads only when this is used
 
     ex = make_executor(context)
@@ -78,7 +89,13 @@ def spin_until_done(node, context) -> None:
     i = 0
     try:
         while context.ok() and not node.done and _STOP["signal"] is None:
-            if batched:
+            pause = getattr(node, "spin_batch_s", 0.0)
+            if batched and pause > 0:
+                c0 = time.thread_time()
+                ex.spin_until_future_complete(Future(), timeout_sec=BURST_SLICE_S)
+                if time.thread_time() - c0 < BUSY_FRACTION * BURST_SLICE_S:
+                    time.sleep(pause)
+            elif batched:
                 ex.spin_until_future_complete(Future(), timeout_sec=SPIN_SLICE_S)
             else:
                 ex.spin_once(timeout_sec=0.1)

@@ -141,6 +141,7 @@ def graph_figures(bag, bag_dir: Path, n_ok: int) -> GraphSummary:
         bag_dir.resolve(),
         interrupted,
         run_id=str(bag.info.get("run_id", "")),
+        drives=bag.drives,
     )
 
 

@@ -61,6 +61,8 @@ RUN_TOPICS = {
     c.TOPIC_CLOCK: "rosgraph_msgs/msg/Clock",
     c.TOPIC_PROGRAM_END: "std_msgs/msg/String",
     c.TOPIC_SUMMARY: "std_msgs/msg/String",
+    c.drive_latency_topic("x"): "std_msgs/msg/String",
+    c.drive_latency_topic("y"): "std_msgs/msg/String",
 }
 
 
@@ -88,21 +90,24 @@ def ros_distro() -> str:
     return {3: "humble", 7: "jazzy", 9: "kilted"}.get(major, "unknown")
 
 
-def contract_history(topic: str, window: int) -> tuple[int, int] | None:
+def contract_history(topic: str, window: int, depth: int = 0) -> tuple[int, int] | None:
     """``(history, depth)`` the contract's publishers of ``topic`` (a contract
     name, ``cnc/setpoint``) use (rmw's numbers: 1 KEEP_LAST), or None for a
     topic the contract does not publish itself (``/diagnostics``). DDS does
     not tell a reader the writer's history, so the graph reports UNKNOWN and
-    depth 0; the recorder fills in what the contract says."""
+    depth 0; the recorder fills in what the contract says (``depth``: the
+    run's :func:`cnc_ros.contract.queue_depth`, 0: from the window)."""
     keep_last = 1
     if topic in (c.TOPIC_SETPOINT, c.TOPIC_CONTOUR_ERROR, c.feedback_topic("x"), c.feedback_topic("y")):
-        return keep_last, c.data_depth(window)
+        return keep_last, depth or c.data_depth(window)
     if topic in (
         c.TOPIC_RUN_INFO,
         c.TOPIC_PROGRAM_END,
         c.TOPIC_SUMMARY,
         c.drive_params_topic("x"),
         c.drive_params_topic("y"),
+        c.drive_latency_topic("x"),
+        c.drive_latency_topic("y"),
     ):
         return keep_last, 1
     if topic == c.TOPIC_ANALYSIS_ACK:
@@ -580,13 +585,23 @@ def graph_extra(
     run_id: str = "",
     stalled: dict | None = None,
     sent: int | None = None,
+    drives: dict | None = None,
 ) -> GraphSummary:
     """The graph's part of a run summary (live and offline alike): what
     arrived per topic, what is missing (gaps), duplicates, complete samples;
     a realtime run's latency report comes in the interpolator's program end.
     ``sent``: how many samples (0 .. sent - 1) the interpolator sent, when a
-    run ended before all ``n`` were (the gaps are counted among those)."""
+    run ended before all ``n`` were (the gaps are counted among those).
+    ``drives``: realtime, each axis' ``/cnc/<axis>/latency`` message (its
+    receive lateness report and scheduling)."""
     expect = n if sent is None else max(0, min(n, int(sent)))
+    drives = drives or {}
+    scheduling = {}
+    if (program_end or {}).get("rt") is not None:
+        scheduling["interpolator"] = (program_end or {})["rt"]
+    for ax, d in sorted(drives.items()):
+        if d.get("rt") is not None:
+            scheduling[f"{ax}_drive"] = d["rt"]
     missing = {t: int(max(0, expect - v + duplicates[t])) for t, v in received.items()}
     return GraphSummary(
         received={t: int(v) for t, v in received.items()},
@@ -602,6 +617,8 @@ def graph_extra(
         latency=LatencyReport.from_dict((program_end or {}).get("latency")),
         interrupted=bool(interrupted),
         stalled=StallReport.from_dict(stalled),
+        drive_latency={ax: LatencyReport.from_dict(d.get("latency")) for ax, d in sorted(drives.items())},
+        scheduling=scheduling,
     )
 
 
@@ -619,6 +636,7 @@ class BagContents:
     setpoint_log_ns: np.ndarray  # receive time of each setpoint k in the bag (NaN where missing)
     cross_coupling: dict | None = None
     recovered: str | None = None  # for an unclosed bag: what was recovered (see bag_messages)
+    drives: dict = field(default_factory=dict)  # realtime: each axis' /cnc/<axis>/latency message (JSON)
 
 
 @dataclass
@@ -779,6 +797,7 @@ def read_bag(path: str | Path) -> BagContents:
     params = {}
     end = summary = None
     fault_samples: dict = {}
+    drives: dict = {}
     messages, recovered = bag_messages(path)
     ns = bag_namespace({topic for topic, _ in messages.channels.values()})
     names = {c.qualified(t, ns): t for t in RUN_TOPICS}
@@ -803,6 +822,9 @@ def read_bag(path: str | Path) -> BagContents:
                 params["cross_coupling"] = d.get("cross_coupling")
             elif topic == c.TOPIC_PROGRAM_END:
                 end = json.loads(msg.data)
+            elif topic in (c.drive_latency_topic("x"), c.drive_latency_topic("y")):
+                d = json.loads(msg.data)
+                drives[d["axis"]] = d
             elif topic == c.TOPIC_SUMMARY:
                 summary = json.loads(msg.data)
             elif topic == c.TOPIC_DIAGNOSTICS:
@@ -853,6 +875,7 @@ def read_bag(path: str | Path) -> BagContents:
         log_ns,
         params.get("cross_coupling"),
         recovered,
+        drives,
     )
 
 

@@ -389,7 +389,10 @@ class GraphSummary:
     path and the run id. In ``summary.json`` these are the ``graph`` entry;
     ``gaps`` (all missing messages), ``received_samples`` (the complete
     samples, JSON ``received``), ``latency``, ``interrupted`` and ``stalled``
-    sit beside it at the top level."""
+    sit beside it at the top level. A realtime run adds ``drive_latency``
+    (per axis, the drive's receive lateness ``t_recv,k - (t0 + k Ts)`` as a
+    :class:`LatencyReport`) and ``scheduling`` (per node of the servo path,
+    what real-time scheduling it asked for and got: :mod:`cnc_ros.rt`)."""
 
     received: Mapping[str, int]
     missing: Mapping[str, int]
@@ -404,9 +407,12 @@ class GraphSummary:
     latency: LatencyReport | None
     interrupted: bool
     stalled: StallReport | None = None
+    drive_latency: Mapping[str, LatencyReport | None] = field(default_factory=dict)
+    scheduling: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self):
-        for name in ("received", "missing", "duplicates", "program_end"):
+        object.__setattr__(self, "drive_latency", dict(self.drive_latency))
+        for name in ("received", "missing", "duplicates", "program_end", "scheduling"):
             object.__setattr__(self, name, _copy(getattr(self, name)))
 
     def to_dict(self) -> dict:
@@ -429,6 +435,10 @@ class GraphSummary:
         }
         if self.stalled is not None:
             d["stalled"] = self.stalled.to_dict()
+        if self.drive_latency:
+            d["drive_latency"] = {ax: None if r is None else r.to_dict() for ax, r in self.drive_latency.items()}
+        if self.scheduling:
+            d["scheduling"] = _plain(self.scheduling)
         return d
 
     @classmethod
@@ -449,10 +459,12 @@ class GraphSummary:
             LatencyReport.from_dict(d.get("latency")),
             bool(d.get("interrupted", False)),
             StallReport.from_dict(d.get("stalled")),
+            {ax: LatencyReport.from_dict(r) for ax, r in (d.get("drive_latency") or {}).items()},
+            d.get("scheduling") or {},
         )
 
 
-GRAPH_KEYS = ("graph", "gaps", "received", "latency", "interrupted", "stalled")
+GRAPH_KEYS = ("graph", "gaps", "received", "latency", "interrupted", "stalled", "drive_latency", "scheduling")
 
 
 # ----------------------------------------------------------------- the run

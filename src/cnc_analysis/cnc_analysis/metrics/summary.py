@@ -11,6 +11,7 @@ Values are SI (metres, seconds); the table shows micrometres.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import replace
 
 import numpy as np
@@ -287,4 +288,25 @@ def format_summary(s: RunSummary) -> str:
         )
         for w in lat.worst_overruns[:3]:
             lines.append(f"  overrun: sample {w.sample} (due {w.due_s * 1e3:.3f} ms) {w.lateness_s * 1e6:.0f} us late")
+    for ax, dl in (g.drive_latency if g is not None else {}).items():
+        if dl is None or not dl.samples:
+            continue
+        lines.append(
+            f"{ax} drive receive lateness (arrival after due time, {dl.samples} samples): "
+            f"p50 {dl.p50_s * 1e6:.0f} us   p99 {dl.p99_s * 1e6:.0f} us   "
+            f"p99.9 {dl.p99_9_s * 1e6:.0f} us   max {dl.max_s * 1e6:.0f} us; late {dl.late_samples} "
+            f"({dl.late_fraction * 100:.3f} %)"
+        )
+    for node, st in (g.scheduling if g is not None else {}).items():
+        lines.append(f"  scheduling of {node}: {scheduling_text(st)}")
     return "\n".join(lines)
+
+
+def scheduling_text(st: Mapping) -> str:
+    """One node's real-time scheduling (:mod:`cnc_ros.rt`'s record) in words."""
+    if not st.get("requested_priority"):
+        return "normal (--rt-priority off)"
+    got = f"{st.get('policy')} {st.get('priority')}" if st.get("policy") == "SCHED_FIFO" else "normal"
+    locked = ", memory locked" if st.get("memory_locked") else ""
+    why = f" ({st['reason']})" if st.get("reason") else ""
+    return f"{got}{locked}{why}"

@@ -9,7 +9,17 @@ Output directory layout (``out_dir`` must not hold a bag already)::
     <out_dir>/summary.json
 
 It acknowledges on ``/cnc/analysis/ack`` the highest k it holds complete, so
-the interpolator never runs more than a window ahead of it.
+the interpolator never runs more than a window ahead of it in lockstep. That
+publisher is made only once the node is ready (the run info read, its
+buffers allocated, the contour error computed once, the setpoint and both
+feedback publishers matched, and with ``live_wait_s`` a viewer there): the
+interpolator starts the run when it sees it. In realtime mode the analysis
+is outside the flow control: its queues (``depth``) hold every sample while
+it falls behind, and it takes its messages in bursts (:data:`BATCH_S`
+between wake-ups, :func:`cnc_ros.main.spin_until_done`), so that it never
+delays the servo path, which runs at real-time priority. It waits for each
+drive's receive lateness report (``/cnc/<axis>/latency``) before it writes
+the summary.
 
 Per message the executor only queues the raw bytes (for the bag, written by
 a thread of its own, and for the analysis); the samples are decoded, stored,
@@ -87,6 +97,7 @@ PARAMS = {
     "live_port": (-1, "live view: serve the run to Foxglove on ws://127.0.0.1:<port> (0: a free port; -1: off)"),
     "live_wait_s": (0.0, "live view: hold the run up to this long (at most 15 s) until a client subscribes [s]"),
     "live_magnify": (1000.0, "live view: magnification of the contour error in the scene's table path"),
+    c.PARAM_DEPTH: (0, c.DEPTH_DESCRIPTION),
 }
 CHECKPOINT_S = 1.0  # the bag's metadata.yaml and file are brought up to date this often [s]
 # Once every sample is complete, the run waits this long at most for each
@@ -100,6 +111,7 @@ DRIVE_REPORT_GRACE_S = 3.0
 FIRST_SAMPLE_GRACE_S = 20.0
 CE_BLOCK = 64  # the contour error is computed and published every this many complete samples (at most a window)
 RUN_MAX = 4096  # a block of more consecutive samples than this is stored by index
+BATCH_S = 0.005  # realtime: the analysis sleeps this long between bursts of messages [s]
 
 
 class AnalysisNode(Node):
@@ -121,13 +133,14 @@ class AnalysisNode(Node):
         topics = {t: ty for t, ty in RUN_TOPICS.items() if t != c.TOPIC_CLOCK or self.record_clock}
         # (history and depth, which DDS does not share, as the contract's publishers use them)
         window = int(self.get_parameter("window").value)
+        self.depth = int(self.get_parameter(c.PARAM_DEPTH).value)
         self.bag = BagRecorder(
             self.out_dir / "bag",
             topics,
             background=True,
             namespace=self.get_namespace(),
             offered=lambda name: [
-                bag_qos(i.qos_profile, contract_history(self.bag.by_name[name], window))
+                bag_qos(i.qos_profile, contract_history(self.bag.by_name[name], window, self.depth))
                 for i in self.get_publishers_info_by_topic(name)
             ],
         )
@@ -153,6 +166,8 @@ class AnalysisNode(Node):
         self.machine_name = "machine"
         self.fault_samples: dict = {}
         self.drive_next_sample: dict = {}  # per axis: the next sample its drive expects, from its diagnostics
+        self.drive_reports: dict = {}  # realtime: per axis, its /cnc/<axis>/latency message
+        self.spin_batch_s = 0.0  # realtime: BATCH_S (cnc_ros.main.spin_until_done reads it)
         self.complete_since: float | None = None  # when every sample became complete (monotonic)
         self.program_end: dict | None = None
         self.sent: int | None = None  # samples the interpolator sent, when it announced an early end
@@ -192,18 +207,19 @@ class AnalysisNode(Node):
             self._sp_recv = []
             self._recv_ns: np.ndarray | None = None
 
-        dq, lq, lqs = c.data_qos(self.window), c.latched_qos(), c.latched_sub_qos()
-        dqs = c.data_sub_qos(self.window)
+        dq, lq, lqs = c.data_qos(self.window, self.depth), c.latched_qos(), c.latched_sub_qos()
+        dqs = c.data_sub_qos(self.window, self.depth)
         self.pub_ce = self.create_publisher(Vector3Stamped, c.TOPIC_CONTOUR_ERROR, dq)
-        # with live_wait_s the acknowledgement publisher comes once a viewer subscribed (or the wait is
-        # over): the interpolator starts only when it sees it, so the run, realtime too, starts then
-        self.pub_ack = None if self.live is not None and self.live.wait_s > 0 else self._make_ack_publisher()
+        # the acknowledgement publisher comes once this node is ready (_maybe_ready): the interpolator
+        # starts only when it sees it, so the run, realtime too, starts then
+        self.pub_ack = None
         self.pub_summary = self.create_publisher(String, c.TOPIC_SUMMARY, lq)
         raw = lambda topic: lambda data: self._on_raw(topic, data)  # noqa: E731
         self.on_data = {t: self._data_callback(t) for t in self.received}  # the data topics' callbacks
         self.create_subscription(String, c.TOPIC_RUN_INFO, raw(c.TOPIC_RUN_INFO), lqs, raw=True)
         for ax in AXES:
             self.create_subscription(String, c.drive_params_topic(ax), raw(c.drive_params_topic(ax)), lqs, raw=True)
+            self.create_subscription(String, c.drive_latency_topic(ax), raw(c.drive_latency_topic(ax)), lqs, raw=True)
             self.create_subscription(
                 JointState, c.feedback_topic(ax), self.on_data[c.feedback_topic(ax)], dqs, raw=True
             )
@@ -217,8 +233,27 @@ class AnalysisNode(Node):
         self.create_timer(0.25, self._watchdog, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording to {self.bag.path}")
 
-    def _make_ack_publisher(self):
-        return self.create_publisher(UInt64, c.TOPIC_ANALYSIS_ACK, c.ack_qos())
+    def _maybe_ready(self) -> None:
+        """Make the acknowledgement publisher (this node is ready) once the
+        run info is read and warmed up, every data publisher is matched and,
+        with ``live_wait_s``, a viewer is there (or the wait is over)."""
+        if self.pub_ack is not None or self.samples is None:
+            return
+        if self.live is not None and self.live.wait_s > 0 and not self.live.ready():
+            return
+        if any(self.count_publishers(t) < 1 for t in self.received):
+            return
+        self.pub_ack = self.create_publisher(UInt64, c.TOPIC_ANALYSIS_ACK, c.ack_qos())
+
+    def _warm_up(self) -> None:
+        """The contour error and the block decoding once, on the run's first
+        two path samples, before this node says it is ready."""
+        n = min(2, self.samples.n)
+        if n < 1:
+            return
+        pos = self.interp.sample(0)[0]
+        pts = np.tile(np.asarray(pos, dtype=float), (n, 1))
+        contour_error(self.interp.program, pts, self.interp.segment[:n], path_s=self.interp.path_s[:n], lag_m=0.0)
 
     # ------------------------------------------------------------ input
     def _now_ns(self) -> int:
@@ -321,6 +356,9 @@ class AnalysisNode(Node):
                     elif kv.key == "next_sample" and ax in AXES:
                         self.drive_next_sample[ax] = max(self.drive_next_sample.get(ax, 0), int(kv.value))
             self._check_end()
+        elif topic in (c.drive_latency_topic("x"), c.drive_latency_topic("y")):
+            self.drive_reports[d["axis"]] = d
+            self._check_end()
         elif topic in (c.drive_params_topic("x"), c.drive_params_topic("y")):
             self.params[d["axis"]] = d["params"]
             self.cross_coupling = d.get("cross_coupling")
@@ -352,7 +390,11 @@ class AnalysisNode(Node):
             )
             if not self.lockstep:
                 self._recv_ns = np.zeros(self.samples.n, dtype=np.int64)
+        if not self.lockstep:
+            self.spin_batch_s = BATCH_S
+        self._warm_up()
         self._take_inbox()
+        self._maybe_ready()
 
     def _take_inbox(self):
         """Decode and store every queued sample (per topic, as numpy columns),
@@ -497,6 +539,8 @@ class AnalysisNode(Node):
             if self.complete_since is None:
                 self.complete_since = time.monotonic()
             reported = all(self.drive_next_sample.get(ax, 0) >= target for ax in AXES)
+            if not self.lockstep:  # and each drive's receive lateness report
+                reported = reported and all(ax in self.drive_reports for ax in AXES)
             if reported or time.monotonic() - self.complete_since > DRIVE_REPORT_GRACE_S:
                 if self.sent is None:
                     self.finish()
@@ -512,8 +556,7 @@ class AnalysisNode(Node):
             if self.exit_on_end and (others == 0 or time.monotonic() > self.linger_until):
                 self.done = True
             return
-        if self.pub_ack is None and self.live.ready():
-            self.pub_ack = self._make_ack_publisher()
+        self._maybe_ready()
         now = time.monotonic()
         if now >= self.next_checkpoint:
             self.next_checkpoint = now + CHECKPOINT_S
@@ -628,6 +671,7 @@ class AnalysisNode(Node):
                     run_id=self.run_id,
                     stalled=self.stalled,
                     sent=sent,
+                    drives=self.drive_reports,
                 ),
             )
             text = json.dumps(summary.to_dict(), indent=2, default=c.json_default)

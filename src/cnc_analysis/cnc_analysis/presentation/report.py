@@ -32,7 +32,7 @@ from cnc_analysis.metrics.circle import pair_figures
 from cnc_analysis.metrics.interpolator_error import interpolator_figures
 from cnc_analysis.metrics.motion import motion_figures
 from cnc_analysis.metrics.run_summary import LatencyHistogram, LatencyReport, RunSummary
-from cnc_analysis.metrics.summary import summarize
+from cnc_analysis.metrics.summary import scheduling_text, summarize
 from cnc_analysis.model.machine import AXES
 from cnc_analysis.presentation.motion_plots import energy_plot, feed_plot
 from cnc_analysis.presentation.motion_report import motion_diagnosis, motion_section
@@ -332,6 +332,38 @@ def _latency_parts(lat: LatencyReport) -> list[str]:
     return out
 
 
+def _drive_latency_parts(reports, scheduling) -> list[str]:
+    """Realtime: each drive's receive lateness (arrival of setpoint k after
+    t0 + k Ts) and the scheduling each servo-path node got."""
+    us = lambda v: f"{v * 1e6:.1f}"  # noqa: E731
+    out: list[str] = []
+    rows = [
+        [f"{ax} drive", str(r.samples), us(r.p50_s), us(r.p99_s), us(r.p99_9_s), us(r.max_s), str(r.late_samples)]
+        for ax, r in reports.items()
+        if r is not None and r.samples
+    ]
+    if rows:
+        out.append("<h2>Drive receive lateness</h2>")
+        out.append(
+            "<p>When each setpoint reached the drive, after it fell due (t0 + k Ts): the publisher's "
+            "lateness plus the middleware's delivery. A sample is late when it arrives more than one Ts "
+            "after due.</p>"
+        )
+        out.append(
+            _table(
+                ["drive", "samples", "p50 [us]", "p99 [us]", "p99.9 [us]", "max [us]", "late"],
+                rows,
+            )
+        )
+    if scheduling:
+        out.append(
+            _table(
+                ["servo-path node", "scheduling"], [[_e(n), _e(scheduling_text(st))] for n, st in scheduling.items()]
+            )
+        )
+    return out
+
+
 def render_html(
     result,
     summary: RunSummary,
@@ -403,6 +435,8 @@ def render_html(
     lat = s.graph.latency if s.graph is not None else None
     if lat is not None and lat.samples:
         parts += _latency_parts(lat)
+    if s.graph is not None:
+        parts += _drive_latency_parts(s.graph.drive_latency, s.graph.scheduling)
     if interpolator:
         parts.append(
             _table(

@@ -17,13 +17,23 @@ Timing modes:
   samples ahead of the analysis' acknowledgement, so nothing is dropped
   however fast it runs. The analysis acknowledges a sample only once it holds
   its setpoint and both drives' feedback, so the drives are covered too;
-  without the analysis (``wait_for_analysis`` false) the drives' feedback is
-  the acknowledgement.
+  without the analysis (``wait_for_analysis`` false) the drives'
+  acknowledgements (``/cnc/<axis>/ack``) are.
 - ``realtime``: a thread of its own sleeps until the next sample falls due
-  (``k Ts`` after the start) and publishes it, catching up after a stall in
+  (``k Ts`` after t0) and publishes it, catching up after a stall in
   bursts of at most ``window`` samples (:class:`cnc_interp.node.realtime.CatchUpSchedule`);
   the lateness of every sample is measured and its latency report (p50, p99,
   p99.9, max, histogram, the worst overruns) goes out in ``/cnc/program_end``.
+  Flow control is with the drives' acknowledgements alone, never the
+  analysis' (which may fall behind: the history is ``depth`` deep). The
+  thread runs at SCHED_FIFO ``rt_priority`` with memory locked and the garbage
+  collector frozen while it streams (:mod:`cnc_ros.rt`); where that is not
+  allowed it says so once and goes on at normal priority.
+
+Start-up: every peer shows that it is warmed up by its acknowledgement
+publisher (the drives' and, with ``wait_for_analysis``, the analysis');
+t0, the due time of sample 0, is taken only once all are there and this
+node's own publishing path has run once.
 
 Setpoints go out as CDR bytes packed in one ``struct.pack``
 (:class:`cnc_ros.cdr.JointStateEncoder`, byte-identical to rclpy's
@@ -54,6 +64,7 @@ from cnc_interp.interpolation.interpolators import SCHEMES, TS_RULES
 from cnc_interp.node.realtime import CatchUpSchedule, latency_report
 from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec, blu_of
 from cnc_ros import contract as c
+from cnc_ros import rt
 from cnc_ros.cdr import JointStateEncoder, pack_clock
 from cnc_ros.main import run_node
 from cnc_ros.params import accept_whole_numbers_for_doubles
@@ -85,7 +96,9 @@ PARAMS = {
         c.DEFAULT_WINDOW,
         "lockstep: most samples ahead of the slowest acknowledgement; realtime: the largest catch-up burst",
     ),
-    "wait_for_analysis": (True, "count the analysis node in the flow control and wait for it at start"),
+    "wait_for_analysis": (True, "count the analysis node in the flow control (lockstep) and wait for it at start"),
+    c.PARAM_DEPTH: (0, c.DEPTH_DESCRIPTION),
+    c.PARAM_RT_PRIORITY: (0, c.RT_PRIORITY_DESCRIPTION),
     "start_timeout_s": (30.0, "give up if the drives (and analysis) are not there after this [s]"),
     "exit_on_end": (True, "exit once the run's summary is published (or all samples acknowledged)"),
     c.PARAM_RUN_ID: ("", c.RUN_ID_DESCRIPTION),
@@ -187,25 +200,26 @@ class InterpolatorNode(EndsWithTheRun, Node):
 
     def _init_graph(self, g):
         self.wait_for_analysis = bool(g("wait_for_analysis"))
+        self.depth = int(g(c.PARAM_DEPTH)) or c.queue_depth(self.mode, self.window, self.ts_ns, self.n)
+        self.rt_priority = int(g(c.PARAM_RT_PRIORITY))
+        self.rt_status: dict | None = None
         self.start_timeout_s = float(g("start_timeout_s"))
         self.exit_on_end = bool(g("exit_on_end"))
         self.exit_code = exits.OK
         self.done = False
 
-        self.pub_sp = self.create_publisher(JointState, c.TOPIC_SETPOINT, c.data_qos(self.window))
+        self.pub_sp = self.create_publisher(JointState, c.TOPIC_SETPOINT, c.data_qos(self.window, self.depth))
         self.pub_info = self.create_publisher(String, c.TOPIC_RUN_INFO, c.latched_qos())
         self.pub_end = self.create_publisher(String, c.TOPIC_PROGRAM_END, c.latched_qos())
         self.pub_clock = self.create_publisher(Clock, c.TOPIC_CLOCK, 10) if self.mode == LOCKSTEP else None
         self.acks = {ax: -1 for ax in c.AXES}
         self.acks["analysis"] = -1
-        if not self.wait_for_analysis:
-            # without the analysis the drives' feedback is the acknowledgement; with it,
-            # the analysis acknowledges only samples it holds with both feedbacks, which
-            # covers the drives too and spares this node two receptions per sample
+        if not self.wait_for_analysis or self.mode != LOCKSTEP:
+            # realtime, or without the analysis: the drives' acknowledgements (every ACK_EVERY samples);
+            # in lockstep with it, the analysis acknowledges only samples it holds with both feedbacks,
+            # which covers the drives too
             for ax in c.AXES:
-                self.create_subscription(
-                    JointState, c.feedback_topic(ax), self._on_feedback(ax), c.data_sub_qos(self.window)
-                )
+                self.create_subscription(UInt64, c.drive_ack_topic(ax), self._on_drive_ack(ax), c.ack_qos())
         self.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, self._on_ack, c.ack_qos())
         self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_sub_qos())
 
@@ -214,6 +228,7 @@ class InterpolatorNode(EndsWithTheRun, Node):
         self.started = False
         self.ended = False
         self.t_wall0 = 0.0
+        self.t0_ns = 0
         self.late = 0
         self.max_late_s = 0.0
         self.t_create = time.monotonic()
@@ -237,7 +252,8 @@ class InterpolatorNode(EndsWithTheRun, Node):
         need = 2 + (1 if self.wait_for_analysis else 0)
         if self.pub_sp.get_subscription_count() < need:
             return False
-        if any(self.count_publishers(c.feedback_topic(ax)) < 1 for ax in c.AXES):
+        # a drive's acknowledgement publisher appears once it has read the run info and warmed up
+        if any(self.count_publishers(c.drive_ack_topic(ax)) < 1 for ax in c.AXES):
             return False
         if self.wait_for_analysis and self.count_publishers(c.TOPIC_ANALYSIS_ACK) < 1:
             return False
@@ -261,7 +277,9 @@ class InterpolatorNode(EndsWithTheRun, Node):
         if self.wait_for_analysis and self.exit_on_end:
             self._gone_since: float | None = None
             self.create_timer(1.0, self._check_analysis, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
-        self.t_wall0 = time.monotonic()
+        self._warm_up()
+        self.t0_ns = time.monotonic_ns()
+        self.t_wall0 = self.t0_ns * 1e-9
         if self.mode == LOCKSTEP:
             self._pump()
         else:  # realtime, or a source's own timing
@@ -270,6 +288,15 @@ class InterpolatorNode(EndsWithTheRun, Node):
             sys.setswitchinterval(min(sys.getswitchinterval(), 1e-4))
             self._rt_thread = threading.Thread(target=self._realtime_loop, name="realtime", daemon=True)
             self._rt_thread.start()
+
+    def _warm_up(self):
+        """This node's own publishing path once before t0: the sample source
+        and the encoder have run (and allocated) when sample 0 falls due."""
+        pos, vel = self.interp.sample(0)
+        sec, nsec = c.stamp_of(0, self.ts_ns)
+        self._sp_enc.pack2(sec, nsec, float(pos[0]), float(pos[1]), float(vel[0]), float(vel[1]))
+        if self.mode != LOCKSTEP:
+            self.lateness_s = np.full(self.n, np.nan)
 
     # ------------------------------------------------------------ publishing
     def _publish(self, k: int):
@@ -280,7 +307,7 @@ class InterpolatorNode(EndsWithTheRun, Node):
             self.pub_clock.publish(pack_clock(sec, nsec))  # CDR bytes, as the setpoint
 
     def _slowest_ack(self) -> int:
-        if self.wait_for_analysis:
+        if self.wait_for_analysis and self.mode == LOCKSTEP:
             return self.acks["analysis"]
         return min(self.acks["x"], self.acks["y"])
 
@@ -295,19 +322,40 @@ class InterpolatorNode(EndsWithTheRun, Node):
             self._end()
 
     def _flow_limit(self) -> int:
-        """Realtime: the highest k the subscribers' queues take. Flow control
+        """Realtime: the highest k the drives' queues take. Flow control
         still applies: a drive that cannot keep up stalls the stream (its
-        samples come out late), it never loses one."""
-        return self._slowest_ack() + max(self.window, c.data_depth(self.window) // 2)
+        samples come out late), it never loses one. The analysis is not
+        counted: its queue is ``depth`` deep."""
+        return self._slowest_ack() + max(self.window, self.depth // 2)
 
     def _realtime_loop(self):
-        """The realtime publisher (own thread): sleep until the next sample is
-        due, publish what the schedule releases, record each sample's lateness."""
+        """The realtime publisher (own thread): real-time scheduling, then t0;
+        sleep until the next sample is due, publish what the schedule
+        releases, record each sample's lateness."""
+        status = rt.enter(self.rt_priority)
+        self.rt_status = status.to_dict()
+        if self.rt_priority and status.reason:
+            self.get_logger().warning(f"real-time scheduling: {status.reason}; the run goes on without it")
+        elif status.granted:
+            self.get_logger().info(f"real-time scheduling: publisher at SCHED_FIFO {status.priority}, memory locked")
         sched = CatchUpSchedule(self.ts_ns * 1e-9, self.n, burst=self.window, due_s=self.due_times_s)
-        lat = np.full(self.n, np.nan)
-        self.lateness_s = lat
+        lat = self.lateness_s
+        assert lat is not None  # allocated by _warm_up
+        rt.begin_stream()
+        try:
+            self.t0_ns = time.monotonic_ns()  # t0: sample 0 falls due now
+            self.t_wall0 = self.t0_ns * 1e-9
+            self._stream(sched, lat)
+        finally:
+            rt.end_stream()
+            rt.leave()
+        if self.next_k >= self.n:
+            self._end()
+
+    def _stream(self, sched: CatchUpSchedule, lat: np.ndarray):
         t0 = self.t_wall0
         clock = time.monotonic
+        fifo = bool(self.rt_status and self.rt_status.get("policy") == "SCHED_FIFO")
         while not self._rt_stop.is_set() and self.next_k < self.n:
             now = clock() - t0
             limit = self._flow_limit()
@@ -317,6 +365,9 @@ class InterpolatorNode(EndsWithTheRun, Node):
                     lat[k] = clock() - t0 - sched.due_time_s(k)
                     self._publish(k)
                 self.next_k = burst.stop
+                if fifo and lat[burst.stop - 1] > rt.OVERLOAD_S:
+                    fifo = False
+                    self._drop_realtime(burst.stop - 1, float(lat[burst.stop - 1]))
                 continue
             if self.next_k > limit:  # due, but the window is full: wait for an acknowledgement
                 self._ack_event.wait(0.01)
@@ -325,8 +376,15 @@ class InterpolatorNode(EndsWithTheRun, Node):
             delay = sched.wake_s(self.next_k) - (clock() - t0)
             if delay > 0:
                 time.sleep(delay)
-        if self.next_k >= self.n:
-            self._end()
+
+    def _drop_realtime(self, k: int, late_s: float) -> None:
+        """The servo path cannot keep its period (sample k is more than
+        :data:`cnc_ros.rt.OVERLOAD_S` late): back to normal priority, so that
+        a publisher that is always behind never starves the rest of the machine."""
+        rt.leave()
+        why = f"sample {k} was {late_s * 1e3:.0f} ms late: the servo path cannot keep Ts; normal priority from here"
+        self.rt_status = {**(self.rt_status or {}), "policy": "SCHED_OTHER", "dropped": why}
+        self.get_logger().warning(f"real-time scheduling: {why}")
 
     def latency(self) -> dict | None:
         """The latency report of the samples published so far (realtime)."""
@@ -348,6 +406,9 @@ class InterpolatorNode(EndsWithTheRun, Node):
             "max_late_s": self.max_late_s,
             "run_id": self.run_id,
             "t0_monotonic_s": self.t_wall0,  # the streaming's start on this host's monotonic clock (profiling)
+            # t0 in integer ns: the drives measure their receive lateness against t0 + k Ts
+            "t0_monotonic_ns": self.t0_ns,
+            "rt": self.rt_status,
         }
         lat = self.latency()
         if lat is not None:
@@ -368,11 +429,11 @@ class InterpolatorNode(EndsWithTheRun, Node):
         self._check_finished()
 
     # ------------------------------------------------------------ acknowledgements
-    def _on_feedback(self, axis):
-        def cb(msg: JointState):
-            if msg.header.frame_id != self.run_id:
-                return self._ignore(f"{axis} feedback")
-            k = c.k_of(msg.header.stamp.sec, msg.header.stamp.nanosec, self.ts_ns)
+    def _on_drive_ack(self, axis):
+        def cb(msg: UInt64):
+            k = c.ack_sample(msg.data, self.run_id)
+            if k is None:
+                return self._ignore(c.drive_ack_topic(axis))
             if k > self.acks[axis]:
                 self.acks[axis] = k
             if self.mode == LOCKSTEP:
