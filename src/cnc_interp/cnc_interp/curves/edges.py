@@ -45,13 +45,19 @@ class Edge:
         return self.is_arc and abs(abs(self.sweep_rad) - TWO_PI) < 1e-12
 
     @property
+    def arc_center(self) -> tuple[float, float]:
+        """The centre of an arc [mm] (``center``, known not to be ``None``)."""
+        assert self.center is not None, f"{self.ref or 'the edge'} is a line: it has no centre"
+        return self.center
+
+    @property
     def radius(self) -> float:
-        c = self.center
+        c = self.arc_center
         return math.hypot(self.start[0] - c[0], self.start[1] - c[1])
 
     @property
     def start_angle(self) -> float:
-        c = self.center
+        c = self.arc_center
         return math.atan2(self.start[1] - c[1], self.start[0] - c[0])
 
     @property
@@ -83,7 +89,8 @@ class Edge:
 
     def split(self, u: float) -> tuple[Edge, Edge]:
         """The edge cut at the fraction ``u`` (0 < u < 1) into two."""
-        p = tuple(float(v) for v in self.point(u))
+        x, y = self.point(u)
+        p = (float(x), float(y))
         if not self.is_arc:
             return Edge(self.start, p, None, 0.0, self.ref), Edge(p, self.end, None, 0.0, self.ref)
         return (

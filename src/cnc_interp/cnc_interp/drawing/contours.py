@@ -46,6 +46,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import reduce
+from typing import Any
 
 import numpy as np
 
@@ -121,7 +122,7 @@ class Contour:
     edges: list
     depth: int = 0
     inner: set = field(default_factory=set)  # indices of contours inside this one
-    polygon: object = None
+    polygon: Any = None  # a shapely Polygon once nest() ran (shapely ships no type hints)
 
     @property
     def refs(self) -> str:
@@ -209,7 +210,7 @@ def _snap(e: Edge, p, q) -> Edge:
         return e
     if not e.is_arc:
         return Edge(p, q, None, 0.0, e.ref)
-    c = e.center
+    c = e.arc_center
     if e.is_full_circle:
         return Edge(p, p, (c[0] + p[0] - e.start[0], c[1] + p[1] - e.start[1]), e.sweep_rad, e.ref)
     m = (0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1]))
@@ -404,6 +405,7 @@ def order(cs: list[Contour], start_at: str, head=(0.0, 0.0), accept=None):
             cands = start_candidates(c.edges, start_at, head)
             if best is None or cands[0][0] < best[0] - 1e-12:
                 best = (cands[0][0], i, cands)
+        assert best is not None, "some uncut contour has all its inner contours cut (nesting is acyclic)"
         _, i, cands = best
         edges = None
         if accept is not None:
@@ -542,7 +544,8 @@ def _fraction_on(e: Edge, p) -> float:
         d = (e.end[0] - e.start[0], e.end[1] - e.start[1])
         u = ((p[0] - e.start[0]) * d[0] + (p[1] - e.start[1]) * d[1]) / (d[0] * d[0] + d[1] * d[1])
         return min(max(u, 0.0), 1.0)
-    ang = math.atan2(p[1] - e.center[1], p[0] - e.center[0])
+    c = e.arc_center
+    ang = math.atan2(p[1] - c[1], p[0] - c[0])
     s = 1.0 if e.sweep_rad > 0 else -1.0
     return min(((ang - e.start_angle) * s) % TWO_PI / abs(e.sweep_rad), 1.0)
 

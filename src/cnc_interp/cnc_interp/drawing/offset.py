@@ -53,7 +53,7 @@ def offset_edge(e: Edge, d: float, right: bool, src: str) -> Edge:
     r2 = r + d if outward else r - d
     if r2 <= 1e-6:
         raise OffsetError(f"{src}: {e.ref}: arc of radius {r:.4g} mm is tighter than half the kerf ({d:.4g} mm)")
-    c = e.center
+    c = e.arc_center
     k = r2 / r
     s = (c[0] + k * (e.start[0] - c[0]), c[1] + k * (e.start[1] - c[1]))
     q = (c[0] + k * (e.end[0] - c[0]), c[1] + k * (e.end[1] - c[1]))
@@ -77,7 +77,7 @@ def _intersections(a: Edge, b: Edge):
     if not a.is_arc:  # line a, circle b
         p = a.start
         t = a.tangent(0.0)
-        c, R = b.center, b.radius
+        c, R = b.arc_center, b.radius
         f = (p[0] - c[0], p[1] - c[1])
         bb = f[0] * t[0] + f[1] * t[1]
         cc = f[0] * f[0] + f[1] * f[1] - R * R
@@ -89,7 +89,7 @@ def _intersections(a: Edge, b: Edge):
                 return []
         sq = math.sqrt(disc)
         return [(p[0] + u * t[0], p[1] + u * t[1]) for u in (-bb - sq, -bb + sq)]
-    c1, r1, c2, r2 = a.center, a.radius, b.center, b.radius
+    c1, r1, c2, r2 = a.arc_center, a.radius, b.arc_center, b.radius
     dx, dy = c2[0] - c1[0], c2[1] - c1[1]
     D = math.hypot(dx, dy)
     if D == 0.0:
@@ -115,7 +115,7 @@ def _retrim(e: Edge, p, q, src: str) -> Edge:
         if along <= 1e-9:
             raise OffsetError(f"{src}: {e.ref}: a feature here is narrower than the kerf")
         return Edge(tuple(p), tuple(q), None, 0.0, e.ref)
-    c = e.center
+    c = e.arc_center
     a0 = math.atan2(p[1] - c[1], p[0] - c[0])
     a1 = math.atan2(q[1] - c[1], q[0] - c[0])
     sw = (a1 - a0) % TWO_PI if e.sweep_rad > 0 else -((a0 - a1) % TWO_PI)
