@@ -117,6 +117,7 @@ class Plan:
         if self.jerk is not None:
             s, v = self._scurve_at(p, tg - t0[p])
         else:
+            assert self.profile is not None, "a plan without S-curves has its trapezoids"
             s, v, _ = self.profile.at(p, tg - t0[p])
         L = self.pieces.length[p]
         s = np.clip(s, 0.0, L)
@@ -140,6 +141,8 @@ def piece_limits(
     docstring); ``directional`` False: arcs at ``min_i vmax_i`` all round;
     ``normal_share`` the share ``a_n / amax`` an arc may spend on ``v^2/R``."""
     lim = config.limits
+    assert lim is not None, "an active planner has limits (checked at construction)"
+    assert lim.rapid_m_s is not None, "MachineLimits sets the rapid rate (min vmax when not given)"
     feed = np.where(pieces.rapid, lim.rapid_m_s, pieces.feed)
     vc_line = np.minimum(feed, lim.v_along(pieces.u))
     a_line = lim.a_along(pieces.u)
@@ -236,7 +239,10 @@ def jerk_filter_margin(config: PlannerConfig, ts_s: float | None) -> tuple[int, 
     bound [m] for ``blend`` with ``jmax`` (``(1, 0)`` otherwise)."""
 
     lim = config.limits
-    if config.spec.jerk != "filter" or lim.jmax_m_s3 is None:
+    if config.spec.jerk != "filter":
+        return 1, 0.0
+    assert lim is not None, "an active planner has limits (checked at construction)"
+    if lim.jmax_m_s3 is None:
         return 1, 0.0
     if ts_s is None or not ts_s > 0:
         raise ValueError("blend with jmax plans for a sampling period (its jerk filter): pass ts_s")
@@ -286,6 +292,7 @@ def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
     if not config.active:
         raise ValueError("planner 'none' has no plan: the interpolator runs the paper's constant feed")
     lim = config.limits
+    assert lim is not None, "an active planner has limits (checked at construction)"
     n_filter, margin = jerk_filter_margin(config, ts_s)
 
     def refuse_tol(p_m, seg_index, own):
