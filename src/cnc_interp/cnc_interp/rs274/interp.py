@@ -141,7 +141,7 @@ class Interpreter:
         self.plane = G.G17
         self.absolute = True
         self.ijk_absolute = False
-        self.motion = None
+        self.motion: int | None = None
         self.feed = 0.0
         self.feed_mm = 0.0
         self.speed = 0.0
@@ -157,7 +157,7 @@ class Interpreter:
         self.coord_system = int(self.num.get(P.COORD_SYSTEM, 1.0)) or 1
         self.num[P.COORD_SYSTEM] = float(self.coord_system)
         self.comp = Compensator(self)
-        self.ended = None  # (file, index) of the program end
+        self.ended: tuple[NgcFile, int] | None = None  # (file, index) of the program end
         self.nurbs = None  # an open G5.2 ... G5.3 block (rs274/splines.py)
         self.splines: list = []  # (first segment, end segment, control points) of each spline
         self.spirals: list = []  # (first segment, end segment, centre, ccw, turns) of each spiral arc
@@ -238,6 +238,7 @@ class Interpreter:
         return scope.get(name)
 
     def exists(self, ref: ParamRef) -> float:
+        assert ref.name is not None, "exists[] takes a named parameter (the lexer refuses others)"
         return 0.0 if self._named(ref.name) is None else 1.0
 
     def set_param(self, ref: ParamRef, value: float):
@@ -374,7 +375,7 @@ class Interpreter:
         """Execute an O-word at index ``k``; None to go on with k + 1, else
         the (file, index) to go to."""
         kw = ow.keyword
-        j = f.jumps.get(k)
+        j = f.jumps.get(k, ())  # () for a program number or a call (not read for them)
         if kw == "":
             return None  # program number
         if kw == "sub":
@@ -920,7 +921,7 @@ class Interpreter:
             )
         return self._cut
 
-    _cut_key = None
+    _cut_key: tuple | None = None
     _cut: dict = {}
 
     def note_z(self, z_new):
@@ -1082,7 +1083,7 @@ def normalise_name(name: str) -> str:
     return n
 
 
-READ_ONLY_NUM = set()
+READ_ONLY_NUM: set[int] = set()
 
 PREDEFINED = {
     "_vmajor": lambda s: 2.0,

@@ -29,7 +29,7 @@ class NgcFile:
     path: str
     blocks: list
     subs: dict = field(default_factory=dict)  # label -> (sub index, endsub index)
-    jumps: dict = field(default_factory=dict)  # index -> data, see scan()
+    jumps: dict[int, tuple] = field(default_factory=dict)  # index -> data, see _scan()
     first: int = 0  # first index to execute
     stop: int = 0  # index after the last one (a closing '%')
     percent_end: int | None = None  # index of the closing '%', if any
