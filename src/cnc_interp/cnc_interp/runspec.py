@@ -30,6 +30,7 @@ import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
+from typing import Any
 
 from cnc_base.timing import DEFAULT_WINDOW, LOCKSTEP, MODES, check_mode
 from cnc_interp.drawing.to_gcode import DxfOptions, DxfWarning, dxf_to_gcode
@@ -105,6 +106,7 @@ class ProgramSource:
     def build(self) -> Program:
         """The program (G-code warnings are given here)."""
         if self.kind == "circle":
+            assert self.diameter_mm is not None and self.feed_mm_min is not None, "a circle has its diameter and feed"
             return circle_program(self.diameter_mm, self.feed_mm_min, ccw=self.ccw)
         path = self.path or "<program>"
         # as cnc_interp.rs274.reader.read_program names it: the file name, the path as source
@@ -113,12 +115,18 @@ class ProgramSource:
             opts["tool_table"] = {int(k): float(v) for k, v in opts["tool_table"].items()}
         if isinstance(opts.get("parameters"), dict):
             opts["parameters"] = {int(k): float(v) for k, v in opts["parameters"].items()}
+        assert self.text is not None, "a G-code or DXF source carries its text (read when it was made)"
         return parse_program(self.text, name=Path(path).name, source=path, **opts)
 
     def to_dict(self) -> dict:
         if self.kind == "circle":
             return {"kind": "circle", "diameter_mm": self.diameter_mm, "feed_mm_min": self.feed_mm_min, "ccw": self.ccw}
-        d = {"kind": self.kind, "path": self.path, "text": self.text, "options": dict(self.options or {})}
+        d: dict[str, Any] = {
+            "kind": self.kind,
+            "path": self.path,
+            "text": self.text,
+            "options": dict(self.options or {}),
+        }
         if self.kind == "dxf":
             d.update(feed_mm_min=self.feed_mm_min, dxf_options=self.dxf_options)
         return d
