@@ -146,6 +146,12 @@ def simulate_coupled(
 # ---------------------------------------------------------------- stability
 
 
+def _sampled_axes(machine: Machine, ts_ns: int) -> tuple[DiscreteAxis, DiscreteAxis]:
+    """Both axes' sampled loops (X, Y) at the period ``ts_ns`` [ns]."""
+    x, y = (DiscreteAxis.of(machine.axis(ax), ts_ns) for ax in AXES)
+    return x, y
+
+
 def coupled_loop_matrix(
     machine: Machine,
     ts_ns: int,
@@ -159,7 +165,7 @@ def coupled_loop_matrix(
     sample k-1 with ``delay_samples = 1``). ``axes``: both axes' sampled
     loops, if already built."""
     if axes is None:
-        axes = tuple(DiscreteAxis.of(machine.axis(ax), ts_ns) for ax in AXES)
+        axes = _sampled_axes(machine, ts_ns)
     (Px, Gx, Hx), (Py, Gy, Hy) = (a.loop for a in axes)
     mx, my = Px.shape[0], Py.shape[0]
     n = np.array([math.cos(normal_angle_rad), math.sin(normal_angle_rad)])
@@ -188,7 +194,7 @@ def check_cross_coupling(machine: Machine, ts_ns: int, cc: CrossCouplingParams, 
     """Largest |z| of the coupled loop over normal directions 0..180 degrees;
     raises :class:`~cnc_analysis.metrics.stability.UnstableSettingError` if >= 1."""
     worst, worst_a = 0.0, 0.0
-    axes = tuple(DiscreteAxis.of(machine.axis(ax), ts_ns) for ax in AXES)  # sampled once for every direction
+    axes = _sampled_axes(machine, ts_ns)  # sampled once for every direction
     for a in np.linspace(0.0, math.pi, n_angles, endpoint=False):
         r = float(np.max(np.abs(np.linalg.eigvals(coupled_loop_matrix(machine, ts_ns, cc, a, axes)))))
         if r > worst:

@@ -32,6 +32,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numba import njit, prange
@@ -46,6 +47,7 @@ from cnc_analysis.simulation.coupled import check_cross_coupling, run_coupled
 from cnc_axis_drive.cross_coupling import CrossCouplingParams, path_table
 from cnc_axis_drive.drive import DcServoDrive
 from cnc_axis_drive.kernel import N_O, N_S
+from cnc_interp.interpolation.interpolators import Interpolator
 from cnc_interp.program.geometry import circle_program
 
 SWEEP_PARAMS = {
@@ -129,12 +131,15 @@ def simulate_many(interps, machines, ccs=None, chunk: int = 64, progress=None):
     for idx in groups.values():
         for c0 in range(0, len(idx), chunk):
             part = idx[c0 : c0 + chunk]
-            tkeys, traj = {}, []
+            # the distinct trajectories of this chunk (an interpolator may serve many configurations)
+            tkeys: dict[int, int] = {}  # id of an interpolator -> its index in tlist
+            tlist: list[Interpolator] = []
+            traj = []
             for i in part:
-                traj.append(tkeys.setdefault(id(interps[i]), len(tkeys)))
-            tlist = [None] * len(tkeys)
-            for i in part:
-                tlist[tkeys[id(interps[i])]] = interps[i]
+                t = tkeys.setdefault(id(interps[i]), len(tkeys))
+                if t == len(tlist):
+                    tlist.append(interps[i])
+                traj.append(t)
             lens = [it.n_samples for it in tlist]
             offs = np.concatenate([[0], np.cumsum(lens)]).astype(np.int64)
             cmd = np.ascontiguousarray(np.concatenate([it.pos for it in tlist]), dtype=float)
@@ -290,7 +295,9 @@ def run_study(
         raise ValueError(f"unknown objective {objective!r}; choose from {', '.join(METRICS)}")
     names = tuple(sweeps)
     grid = [dict(zip(names, v)) for v in itertools.product(*(list(sweeps[n]) for n in names))]
-    rows, run_cfg, interps = [], [], {}
+    rows: list[dict[str, Any]] = []  # StudyResult.rows
+    run_cfg: list[tuple[int, Interpolator, Config]] = []  # (row, interpolator, configuration) of each run
+    interps: dict[tuple, Interpolator] = {}  # one per (feed, Ts rule, Ts)
     for values in grid:
         cfg = configure(machine, values, feed_mm_min=feed_mm_min, ts_s=ts_s, cross_coupling=cross_coupling)
         rule = "fixed" if cfg.ts_s is not None else ts_rule
