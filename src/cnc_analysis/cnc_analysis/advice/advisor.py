@@ -241,6 +241,9 @@ def advise(
     predicted, verified = {}, {}
     have_model = machine is not None and ts_ns is not None and radius_m is not None and feed_m_s is not None
     if have_model:
+        # narrowed as have_model says (machine_after is made whenever there is a machine)
+        assert machine is not None and machine_after is not None
+        assert ts_ns is not None and radius_m is not None and feed_m_s is not None
         b = _predict(machine, ts_ns, radius_m, feed_m_s, ccw)
         a = _predict(machine_after, ts_ns, radius_m, feed_m_s, ccw)
         predicted = {
