@@ -75,8 +75,8 @@ def parse_sweep(text: str, allowed=SWEEP_PARAMS) -> tuple[str, list]:
         raise ValueError(f"unknown sweep parameter {name!r}; choose from {', '.join(allowed)}")
     try:
         if ":" in spec:
-            a, b, n = spec.split(":")
-            n = int(n)
+            a, b, count = spec.split(":")
+            n = int(count)
             if n < 1:
                 raise ValueError
             if n > MAX_CONFIGS:
