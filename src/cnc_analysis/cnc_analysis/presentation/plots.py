@@ -35,10 +35,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.projections.polar import PolarAxes
 
 from cnc_analysis.metrics.contour import contour_error, nearest_segment, run_contour_error
 from cnc_analysis.metrics.iso230 import fit_circle, hysteresis, polar_about
@@ -497,10 +500,11 @@ def draw_polar(
         return R * 1e3 + M * np.asarray(dr_m) * 1e3  # mm on the plot
 
     fig = new_figure(7.6, 7.4)
-    ax = fig.add_subplot(projection="polar")
+    ax = cast(PolarAxes, fig.add_subplot(projection="polar"))  # what matplotlib makes for "polar"
     full = np.linspace(-math.pi, math.pi, 721)
     ax.plot(full, np.full_like(full, rho(0.0)), color=C_PROG, lw=1.0, label=f"nominal R = {R * 1e3:.3f} mm")
-    lines = {}
+    lines: dict[str, Line2D] = {}  # per run its curve and its least-squares circle
+    bands: dict[str, list[Line2D]] = {}  # per run its min and max radius
     colours = [C_ACT, C_ALT, "#2ca02c", "#9467bd"]
     for i, q in enumerate(per):
         col = colours[i % len(colours)]
@@ -525,7 +529,7 @@ def draw_polar(
             for edge in (q["dr"].min(), q["dr"].max())
         ]
         lines[q["label"] + " lsc"] = lsc
-        lines[q["label"] + " band"] = band
+        bands[q["label"]] = band
         ax.fill_between(
             full,
             rho(q["dr"].min()),
@@ -563,7 +567,7 @@ def draw_polar(
             "rho_mm": rho_d,
             "dr_um": (rho_d - R * 1e3) / M * 1e3,
             "lsc_rho_mm": float(np.mean(line_data(lines[q["label"] + " lsc"])[1])),
-            "band_rho_mm": tuple(float(np.mean(line_data(b)[1])) for b in lines[q["label"] + " band"]),
+            "band_rho_mm": tuple(float(np.mean(line_data(b)[1])) for b in bands[q["label"]]),
         }
     meta = {
         "magnification": M,
@@ -638,7 +642,7 @@ def draw_axes(
     a0, a1 = fig.subplots(2, 1, sharex=True)
     cols = {"x": C_ACT, "y": C_ALT}
     drawn = {}
-    markers = {}
+    markers: dict[str, np.ndarray | float] = {}  # saturated samples' times, fault times [s]
     for name, a in axes.items():
         col = cols.get(name, None)
         (lf,) = a0.plot(t, np.asarray(a["ferr_m"]) * scale, color=col, lw=1.1, label=f"{name.upper()} following error")
@@ -711,7 +715,7 @@ def draw_axes(
     full_title = f"Feed drives: {title}" if title else "Feed drives"
     fig.suptitle(full_title, fontsize=12)
     paths = save_figure(fig, out_dir, stem, formats, dpi)
-    series = {k: np.asarray(v.get_ydata(), dtype=float) for k, v in drawn.items()}
+    series: dict[str, np.ndarray | float] = {k: np.asarray(v.get_ydata(), dtype=float) for k, v in drawn.items()}
     series["t_s"] = np.asarray(drawn[next(iter(drawn))].get_xdata(), dtype=float)
     series.update(markers)
     meta = {
