@@ -38,7 +38,7 @@ import numpy as np
 
 from cnc_analysis.cli.run_args import fail
 from cnc_analysis.io.bag_recovery import mcap_file
-from cnc_analysis.io.bags import HAVE_BIT, graph_extra, result_from_bag
+from cnc_analysis.io.bags import HAVE_BIT, BagContents, graph_extra, result_from_bag
 from cnc_analysis.io.measured import measured_circle_report, read_points
 from cnc_analysis.io.outdir import make_new_dir, refuse_existing
 from cnc_analysis.live.cli import HOST, add_live_arguments, check_live_arguments
@@ -46,6 +46,7 @@ from cnc_analysis.metrics import iso230
 from cnc_analysis.metrics.iso230 import fit_circle, hysteresis
 from cnc_analysis.metrics.run_summary import GraphSummary, RunSummary
 from cnc_analysis.metrics.summary import circle_samples, format_summary, summarize
+from cnc_analysis.model.result import SimResult
 from cnc_base import exits
 from cnc_base.files import add_input_limit_argument, guard_stdout, read_input_bytes, write_atomic
 from cnc_base.jsonfmt import json_default
@@ -100,8 +101,8 @@ class OfflineRun:
     path: Path  # as given
     bag_dir: Path
     run_dir: Path | None
-    result: object  # SimResult of the complete prefix
-    bag: object  # cnc_analysis.io.bags.BagContents
+    result: SimResult  # of the complete prefix
+    bag: BagContents
     summary: RunSummary
     n_complete: int
     n_samples: int
@@ -198,6 +199,7 @@ def summary_differences(a: dict, b: dict, rel: float = 1e-12, skip=NON_RESULT_KE
 def format_graph(run: OfflineRun) -> str:
     """The recording figures: messages per topic, duplicates, completeness."""
     g = run.summary.graph
+    assert g is not None, "analyze_bag summarises with the graph figures"
     names = {c.TOPIC_SETPOINT: "setpoints", c.feedback_topic("x"): "X feedback", c.feedback_topic("y"): "Y feedback"}
     rec = ", ".join(f"{names.get(t, t)} {v}" for t, v in g.received.items())
     dup = sum(g.duplicates.values())
@@ -380,7 +382,9 @@ def side_from_run(path, label: str) -> Side:
     direction = None
     c = s.circle
     if c is not None:
-        pts, arc, _ = circle_samples(run.result)
+        got = circle_samples(run.result)
+        assert got is not None, "the summary has a circle: so has its result"
+        pts, arc, _ = got
         r_nom, centre, direction = arc.radius, (float(arc.center[0]), float(arc.center[1])), c.direction
         for k in CIRCLE_KEYS:
             figs[k] = getattr(c.metrics, k)
@@ -419,6 +423,7 @@ def radial_deviation(side: Side) -> tuple[np.ndarray, np.ndarray]:
     """``(theta_deg, dr_m)`` of the side's circle points about their own LSC
     centre, sorted by angle in [0, 360) (module docstring)."""
     p = np.asarray(side.pts, dtype=float)
+    assert side.nominal_radius_m is not None, "a side with circle points has their nominal radius"
     cx, cy, _ = fit_circle(p)
     th, dr = iso230.radial_deviation(p, (cx, cy), side.nominal_radius_m)
     th = np.degrees(th) % 360.0
@@ -556,6 +561,7 @@ def compare_sides(a: Side, b: Side) -> dict:
     if a.pts is not None and b.pts is not None:
         pd = profile_difference(a, b)
         out["profile_difference"] = {k: pd[k] for k in ("bin_deg", "common_bins", "rms_m", "max_abs_m")}
+        assert a.nominal_radius_m is not None and b.nominal_radius_m is not None, "sides with circle points"
         if (
             a.kind == b.kind == "run"
             and a.direction != b.direction
@@ -686,6 +692,7 @@ def compare_main(argv=None) -> int:
                 d, src = 44.0, " (default)"
             sides[i] = side_from_points(p, labels[i], d, center, src)
         a, b = sides
+        assert a is not None and b is not None, "each input was read as a run or as measured points"
         cmp = compare_sides(a, b)
     except ValueError as exc:  # MeasuredDataError is a ValueError and names the file and line
         print(f"cnc-compare: error: {exc}", file=sys.stderr)
