@@ -70,6 +70,11 @@ class PlanSamples:
 
 @dataclass(frozen=True)
 class Plan:
+    """A planned speed profile along the pieces of a program (:func:`plan`):
+    per piece its speed cap, tangential acceleration and duration, the
+    junction speeds, and the trapezoids (or, for ``exact-stop`` with
+    ``jmax``, the jerks of the S-curves); :meth:`sample` gives the setpoints."""
+
     config: PlannerConfig
     pieces: Pieces
     vcap: np.ndarray  # per piece [m/s]
@@ -99,7 +104,20 @@ class Plan:
         return list(zip(firsts.tolist(), lasts.tolist()))
 
     def sample(self, ts_s: float) -> PlanSamples:
-        """The profile at ``t = k Ts`` (see the module docstring)."""
+        """The profile at ``t = k Ts`` (see the module docstring).
+
+        Parameters
+        ----------
+        ts_s : float
+            The sampling period Ts [s].
+
+        Returns
+        -------
+        PlanSamples
+            Position [m], piece, segment, path position [m] and speed [m/s]
+            at every sample after the start; each run between two stops is
+            stretched to end exactly on a sample, on its target, at rest.
+        """
         runs = np.asarray(self.runs(), dtype=np.int64)
         t0 = np.concatenate([[0.0], np.cumsum(self.durations)])
         r_t0 = t0[runs[:, 0]]
@@ -283,6 +301,15 @@ def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
     Plan
         Pieces, their speed and acceleration caps, junction speeds and
         profiles; ``Plan.sample(ts_s)`` gives the setpoints.
+
+    Raises
+    ------
+    ValueError
+        For planner ``none`` (no plan: the constant feed); for ``blend`` with
+        ``jmax`` without a positive ``ts_s``, or with a path tolerance P (G64
+        P or the preset's) smaller than the jerk filter's rounding; for a
+        program with no move of non-zero length; when ruckig cannot plan an
+        ``exact-stop`` S-curve.
 
     Notes
     -----

@@ -133,11 +133,23 @@ def parse_gcode(
         LinuxCNC parameter file (``NUMBER VALUE`` lines) or ``{number: value}``:
         the numbered parameters at the start (offsets, G28/G30), native units.
 
+    Returns
+    -------
+    ParsedProgram
+        The program (lines, arcs and dwells in machine coordinates [m, m/s]),
+        the warnings (one per kind of ignored item), the line of the program
+        end, and the splines and spiral arcs it was cut into.
+
     Raises
     ------
     GCodeError
         On anything LinuxCNC refuses or this machine cannot do, naming the
-        file, the line and the word.
+        file, the line and the word; also a tool table or parameter file that
+        cannot be read, and a program with no motion or with rapid moves only.
+    ValueError
+        A feed option that is not a positive number [mm/min], a ``kerf_mm``
+        below 0 or not finite, or a ``defines`` value that is not a finite
+        number.
     """
     src = source or name
     rapid = positive_number("rapid_feed_mm_min", rapid_feed_mm_min, unit="mm/min")
@@ -244,6 +256,8 @@ def parse_program(text: str, name: str = "<string>", **options) -> Program:
     GCodeError
         One line naming the file, line and word LinuxCNC would refuse, or
         that a 2-axis laser cutter cannot run.
+    ValueError
+        An option out of range, as :func:`parse_gcode`.
 
     Notes
     -----
@@ -260,7 +274,27 @@ def read_text(path: str | Path) -> str:
 
 def read_gcode(path: str | Path, **options) -> ParsedProgram:
     """Read a G-code file to a :class:`ParsedProgram` (``Program.source`` is
-    the path, ``Program.name`` the file name). Options as :func:`parse_gcode`."""
+    the path, ``Program.name`` the file name); no warnings are issued.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file; UTF-8, or Latin-1 for comments in an 8-bit code page.
+    **options
+        As :func:`parse_gcode` (all but ``source``, which is the path).
+
+    Returns
+    -------
+    ParsedProgram
+        As :func:`parse_gcode`.
+
+    Raises
+    ------
+    GCodeError
+        The file cannot be read, or a block is refused (file, line, word).
+    ValueError
+        An option out of range, as :func:`parse_gcode`.
+    """
     return parse_gcode(read_text(path), Path(path).name, source=str(path), **options)
 
 
@@ -273,12 +307,20 @@ def read_program(path: str | Path, **options) -> Program:
     path : str or Path
         The file; UTF-8, or Latin-1 for comments in an 8-bit code page.
     **options
-        As :func:`parse_gcode`.
+        As :func:`parse_gcode` (all but ``source``, which is the path).
+
+    Returns
+    -------
+    Program
+        Lines, arcs and dwells in machine coordinates [m, m/s]; what was read
+        and ignored is issued as :class:`GCodeWarning`.
 
     Raises
     ------
     GCodeError
         The file cannot be read, or a block is refused (file, line, word).
+    ValueError
+        An option out of range, as :func:`parse_gcode`.
     """
     return _emit(read_gcode(path, **options))
 
