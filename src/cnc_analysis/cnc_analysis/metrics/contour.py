@@ -59,9 +59,9 @@ def nearest_segment(
     path_s: np.ndarray | None = None,
     lag_m: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``(which, e)``: for each point (N, 2) the cutting segment it is nearest
-    to (-1 where none) and its signed distance ``e`` [m] to it (NaN where none);
-    the one rule for the contour error and the plots' path position.
+    """For each point the cutting segment it is nearest to and its signed
+    distance to it: the one rule for the contour error and the plots' path
+    position.
 
     With ``segment_hint`` (the segment each sample was commanded on), only the
     segments within ``window`` of the hint are searched (O(N)); samples
@@ -74,6 +74,33 @@ def nearest_segment(
     the command (and a quarter of it ahead): the table trails its setpoint
     along the path, so a point near the end of a tangent lead-in inside a
     circle is not taken for the circle's end, nor the other way round.
+
+    Parameters
+    ----------
+    program : Program
+        The programmed path.
+    pts : ndarray, shape (N, 2)
+        Table positions [m].
+    segment_hint : ndarray of int, shape (N,), optional
+        The segment each point was commanded on; None: every cutting segment
+        is searched for every point.
+    window : int
+        With ``segment_hint`` and without ``path_s``/``lag_m``: the segments
+        up to this many before and after the hint are searched (default 2).
+    path_s : ndarray, shape (N,), optional
+        Each point's commanded position along the path [m] (with
+        ``segment_hint`` and ``lag_m``).
+    lag_m : float, optional
+        How far the table can trail its command along the path [m]
+        (:func:`lag_window_m`).
+
+    Returns
+    -------
+    which : ndarray of int, shape (N,)
+        The nearest cutting segment's index, -1 where none applies.
+    e : ndarray, shape (N,)
+        The signed distance [m] to it, positive outside the part; NaN where
+        no segment applies.
     """
     pts = np.asarray(pts, dtype=float)
     if segment_hint is not None:  # O(samples + segments): see path_table
@@ -127,16 +154,42 @@ def lag_window_m(machine: Machine, program: Program) -> float:
     """How far back along the path the table may trail its command while
     cutting: four times the steady following error F / K_s of the slower axis
     at the highest cutting feed, plus ten BLU (for the contour error's choice
-    of segment)."""
+    of segment).
+
+    Parameters
+    ----------
+    machine : Machine
+        The servo gains K_s [1/s] of both axes and their BLU [m].
+    program : Program
+        The path; its highest cutting feed F [m/s] (0 with no cutting move).
+
+    Returns
+    -------
+    float
+        The lag window [m] (``lag_m`` of :func:`nearest_segment`).
+    """
     feed = max((s.feed_m_s for s in program.segments if not getattr(s, "rapid", False)), default=0.0)
     ks = min(machine.x.ks_per_s, machine.y.ks_per_s)
     return 4.0 * feed / ks + 10.0 * max(machine.blu_m)
 
 
 def run_contour_error(result) -> np.ndarray:
-    """Signed contour error [m] of a run's table positions against its
-    programmed path (a :class:`~cnc_analysis.model.result.SimResult`),
-    segment chosen by the commanded path position within the lag window."""
+    """Signed contour error of a run's table positions against its
+    programmed path, the segment chosen by the commanded path position within
+    the lag window (:func:`lag_window_m`).
+
+    Parameters
+    ----------
+    result : SimResult
+        The run (:class:`~cnc_analysis.model.result.SimResult`): its program,
+        machine, table positions, commanded segments and path positions.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        The contour error [m] per sample: positive outside the part, NaN on
+        rapid moves.
+    """
     return contour_error(
         result.program,
         result.actual_xy,

@@ -20,9 +20,26 @@ from cnc_interp.runspec import InterpOptions, RunSpec
 
 
 def make_interpolator(program: Program, machine: Machine, **options) -> Interpolator:
-    """The interpolator a run of ``program`` on ``machine`` uses: ``options``
-    are the fields of :class:`~cnc_interp.runspec.InterpOptions` (``ts_rule``,
-    ``ts_s``, ``scheme``, ...), the BLU the machine's."""
+    """The interpolator a run of ``program`` on ``machine`` uses.
+
+    Parameters
+    ----------
+    program : Program
+        The path.
+    machine : Machine
+        Its BLU (x, y) [m]: the setpoints are quantised to them (unless
+        ``quantize_setpoints`` is False) and the paper's Ts rule takes the
+        finer of the two.
+    **options
+        The fields of :class:`~cnc_interp.runspec.InterpOptions`: ``ts_rule``,
+        ``ts_s``, ``scheme``, ``planner``, ...
+
+    Returns
+    -------
+    Interpolator
+        The setpoints of every sample (``pos`` [m], ``vel`` [m/s]) at the
+        sampling period ``ts_ns`` [ns].
+    """
     return InterpOptions(**options).interpolator(program, machine.blu_m)
 
 
@@ -30,7 +47,25 @@ def simulate_interpolated(
     interp: Interpolator, machine: Machine, config: dict | None = None, *, spec: RunSpec | None = None
 ) -> SimResult:
     """Run both drives on the setpoints of ``interp``; each starts at rest on
-    the first setpoint. ``spec``: the run's description, if it has one."""
+    the first setpoint. No stability check (see :func:`simulate`).
+
+    Parameters
+    ----------
+    interp : Interpolator
+        The setpoints (:func:`make_interpolator`).
+    machine : Machine
+        The two drives.
+    config : dict, optional
+        Added to the result's config, beside the interpolator's sampling,
+        scheme and planner (e.g. ``ts_rule``).
+    spec : RunSpec, optional
+        The run's description, if it has one; the result carries it.
+
+    Returns
+    -------
+    SimResult
+        Setpoints, encoder and load positions, currents, DAC words per sample.
+    """
     axes = {}
     for i, ax in enumerate(AXES):
         drive = DcServoDrive(machine.axis(ax), interp.ts_ns)
@@ -73,6 +108,9 @@ def simulate(
     ValueError
         An unstable loop (naming the option that changes Ts), or an option
         out of range.
+    TypeError
+        An option that is not a field of
+        :class:`~cnc_interp.runspec.InterpOptions`.
     """
     opts = InterpOptions(**options)
     return _simulate(opts.interpolator(program, machine.blu_m), opts, machine, check_stability, cross_coupling, None)
@@ -93,6 +131,12 @@ def simulate_spec(spec: RunSpec, machine: Machine, *, check_stability: bool = Tr
     SimResult
         The samples, equal bit for bit to a graph run of ``spec``; the
         result carries the spec.
+
+    Raises
+    ------
+    UnstableSettingError
+        With ``check_stability``, a sampled loop (or the cross-coupled loop)
+        with a pole on or outside the unit circle (a ``ValueError``).
     """
     return _simulate(spec.interpolator, spec.options, machine, check_stability, cross_coupling, spec)
 
