@@ -70,6 +70,11 @@ class PlanSamples:
 
 @dataclass(frozen=True)
 class Plan:
+    """A planned speed profile along the pieces of a program (:func:`plan`):
+    per piece its speed cap, tangential acceleration and duration, the
+    junction speeds, and the trapezoids (or, for ``exact-stop`` with
+    ``jmax``, the jerks of the S-curves); :meth:`sample` gives the setpoints."""
+
     config: PlannerConfig
     pieces: Pieces
     vcap: np.ndarray  # per piece [m/s]
@@ -99,7 +104,20 @@ class Plan:
         return list(zip(firsts.tolist(), lasts.tolist()))
 
     def sample(self, ts_s: float) -> PlanSamples:
-        """The profile at ``t = k Ts`` (see the module docstring)."""
+        """The profile at ``t = k Ts`` (see the module docstring).
+
+        Parameters
+        ----------
+        ts_s : float
+            The sampling period Ts [s].
+
+        Returns
+        -------
+        PlanSamples
+            Position [m], piece, segment, path position [m] and speed [m/s]
+            at every sample after the start; each run between two stops is
+            stretched to end exactly on a sample, on its target, at rest.
+        """
         runs = np.asarray(self.runs(), dtype=np.int64)
         t0 = np.concatenate([[0.0], np.cumsum(self.durations)])
         r_t0 = t0[runs[:, 0]]
@@ -117,6 +135,7 @@ class Plan:
         if self.jerk is not None:
             s, v = self._scurve_at(p, tg - t0[p])
         else:
+            assert self.profile is not None, "a plan without S-curves has its trapezoids"
             s, v, _ = self.profile.at(p, tg - t0[p])
         L = self.pieces.length[p]
         s = np.clip(s, 0.0, L)
@@ -140,6 +159,8 @@ def piece_limits(
     docstring); ``directional`` False: arcs at ``min_i vmax_i`` all round;
     ``normal_share`` the share ``a_n / amax`` an arc may spend on ``v^2/R``."""
     lim = config.limits
+    assert lim is not None, "an active planner has limits (checked at construction)"
+    assert lim.rapid_m_s is not None, "MachineLimits sets the rapid rate (min vmax when not given)"
     feed = np.where(pieces.rapid, lim.rapid_m_s, pieces.feed)
     vc_line = np.minimum(feed, lim.v_along(pieces.u))
     a_line = lim.a_along(pieces.u)
@@ -236,7 +257,10 @@ def jerk_filter_margin(config: PlannerConfig, ts_s: float | None) -> tuple[int, 
     bound [m] for ``blend`` with ``jmax`` (``(1, 0)`` otherwise)."""
 
     lim = config.limits
-    if config.spec.jerk != "filter" or lim.jmax_m_s3 is None:
+    if config.spec.jerk != "filter":
+        return 1, 0.0
+    assert lim is not None, "an active planner has limits (checked at construction)"
+    if lim.jmax_m_s3 is None:
         return 1, 0.0
     if ts_s is None or not ts_s > 0:
         raise ValueError("blend with jmax plans for a sampling period (its jerk filter): pass ts_s")
@@ -278,6 +302,15 @@ def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
         Pieces, their speed and acceleration caps, junction speeds and
         profiles; ``Plan.sample(ts_s)`` gives the setpoints.
 
+    Raises
+    ------
+    ValueError
+        For planner ``none`` (no plan: the constant feed); for ``blend`` with
+        ``jmax`` without a positive ``ts_s``, or with a path tolerance P (G64
+        P or the preset's) smaller than the jerk filter's rounding; for a
+        program with no move of non-zero length; when ruckig cannot plan an
+        ``exact-stop`` S-curve.
+
     Notes
     -----
     Linear in the number of blocks: junction speeds by one forward and one
@@ -286,6 +319,7 @@ def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
     if not config.active:
         raise ValueError("planner 'none' has no plan: the interpolator runs the paper's constant feed")
     lim = config.limits
+    assert lim is not None, "an active planner has limits (checked at construction)"
     n_filter, margin = jerk_filter_margin(config, ts_s)
 
     def refuse_tol(p_m, seg_index, own):
