@@ -395,17 +395,17 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
         flush=True,
     )
     if spec.mode != LOCKSTEP:
-        why = rt.probe(rt_priority)
-        if not why:
+        refused = rt.probe(rt_priority)
+        if not refused:
             print(
                 f"{prog}: real-time scheduling: the interpolator's publisher and the drives at SCHED_FIFO "
                 f"{rt_priority}, memory locked",
                 flush=True,
             )
         elif not rt_priority:
-            print(f"{prog}: real-time scheduling: {why}: every node at normal priority", flush=True)
+            print(f"{prog}: real-time scheduling: {refused}: every node at normal priority", flush=True)
         else:
-            print(f"{prog}: real-time scheduling: {why}; the run goes on at normal priority", flush=True)
+            print(f"{prog}: real-time scheduling: {refused}; the run goes on at normal priority", flush=True)
     if live_port is not None:
         print(
             f"{prog}: live view on ws://{LIVE_HOST}:{live_port} (in Foxglove: Open connection > Foxglove "

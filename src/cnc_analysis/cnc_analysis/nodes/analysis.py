@@ -292,21 +292,22 @@ class AnalysisNode(Node):
         message. It checks the run id on the serialised header (the frame_id's
         length and bytes, as :func:`frame_id_of` reads them), hands the bytes to
         the bag and queues them; the decoding is per block (:meth:`_take_inbox`).
-        The bag's log time in realtime mode is the middleware's receive time
-        (the message info's ``received_timestamp``, as rosbag2 records it), not
-        when this node took the message: the analysis may lag the stream."""
+        In realtime mode the bag's log time is when this node took the
+        message; the middleware's own receive time (a callback with message
+        info) fails in rclpy 7.1's EventsExecutor ("SystemError: null argument
+        to internal routine"), so a lagging analysis logs late."""
         rid = self.run_id.encode()
         tag = struct.pack("<I", len(rid) + 1) + rid  # header.frame_id == run_id, without its NUL
         hi = 12 + len(tag)
         inbox, record = self.inbox[topic], self._record
         recv = self._sp_recv if topic == c.TOPIC_SETPOINT else None  # live view only
 
-        def on_data(data: bytes, info):
+        def on_data(data: bytes):
             if self.finished:
                 return
             if data[12:hi] != tag:
                 return self._ignore(topic, frame_id_of(data))
-            record(topic, data, None if info is None else info["received_timestamp"])
+            record(topic, data)
             inbox.append(data)
             if recv is not None:
                 recv.append(time.monotonic_ns())
@@ -320,7 +321,7 @@ class AnalysisNode(Node):
         if self.finished:
             return
         if topic in self.received:
-            return self.on_data[topic](data, None)  # a data topic's message (its subscription calls that directly)
+            return self.on_data[topic](data)  # a data topic's message (its subscription calls that directly)
         if topic == c.TOPIC_CLOCK:  # rosgraph_msgs/Clock has no field for a run id
             self._record(topic, data)
             return
