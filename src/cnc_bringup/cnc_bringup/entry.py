@@ -12,6 +12,10 @@ from cnc_bringup.signals import take_stop_signals
 def _run(prog: str, func: str) -> int:
     take_stop_signals()
     try:
+        if func == "replay":  # cnc_bringup.replay.main: the runner's replay_main, its --timing known to the bag checks
+            from cnc_bringup import replay  # lazy: the guard above (a Ctrl-C during the imports ends in one line)
+
+            return replay.main()
         from cnc_bringup import runner  # lazy: the guard above (a Ctrl-C during the imports ends in one line)
 
         return getattr(runner, func)()
@@ -25,4 +29,4 @@ def sim() -> int:
 
 
 def replay() -> int:
-    return _run("cnc-replay", "replay_main")
+    return _run("cnc-replay", "replay")

@@ -123,14 +123,33 @@ def graph_figures(bag, bag_dir: Path, n_ok: int) -> GraphSummary:
     range, and as a duplicate when that k was already held; so received =
     (samples holding the message) + duplicates, and out-of-range = all
     messages - received. ``interrupted`` is the live summary's flag when the
-    bag holds that summary; a bag without one was never finished, so it was
-    interrupted.
+    bag holds that summary; a bag without one whose recorder stopped before
+    closing it was interrupted; one still being recorded, or closed (its
+    summary lost with a corrupt chunk), was not.
+
+    Gaps are counted among the samples that were sent, as the node counts
+    them: all of them for a finished run, else as many as the interpolator
+    announced when it was stopped, else up to the highest sample recorded
+    (a bag still being recorded, an interrupted one): the samples not yet
+    sent are no gaps.
     """
     s = bag.samples
     n = s.n
     received = {t: int(np.count_nonzero(s.have & b)) + int(bag.duplicates[t]) for t, b in HAVE_BIT.items()}
     out_of_range = sum(int(bag.counts.get(t, 0)) - received[t] for t in HAVE_BIT)
-    interrupted = RunSummary.from_dict(bag.summary).interrupted if bag.summary is not None else True
+    if bag.summary is not None:
+        interrupted = RunSummary.from_dict(bag.summary).interrupted
+    else:
+        interrupted = bag.state == "unclosed"
+    end = bag.program_end or {}
+    held = np.flatnonzero(s.have)
+    stored_to = int(held[-1]) + 1 if held.size else 0
+    if end.get("interrupted") and "samples_sent" in end:
+        sent = int(end["samples_sent"])
+    elif interrupted or bag.state == "recording":
+        sent = stored_to
+    else:
+        sent = None
     return graph_extra(
         n,
         n_ok,
@@ -141,6 +160,7 @@ def graph_figures(bag, bag_dir: Path, n_ok: int) -> GraphSummary:
         bag_dir.resolve(),
         interrupted,
         run_id=str(bag.info.get("run_id", "")),
+        sent=sent,
     )
 
 
@@ -205,7 +225,17 @@ def format_graph(run: OfflineRun) -> str:
         f"recorded  {rec}; duplicates {dup}, out of range {g.out_of_range}, "
         f"complete samples {run.n_complete} of {run.n_samples}"
     ]
-    if run.incomplete or run.interrupted:
+    if run.bag.state == "recording":
+        lines.append(
+            f"INCOMPLETE: the bag is still being recorded; analysed what it holds so far, samples "
+            f"0..{run.n_complete - 1} ({run.n_complete} of the run's {run.n_samples})"
+        )
+    elif run.bag.state == "corrupt":
+        lines.append(
+            f"INCOMPLETE: the bag has a corrupt chunk (above); analysed the complete prefix, samples "
+            f"0..{run.n_complete - 1} ({run.n_complete} of {run.n_samples}, {run.n_complete / run.n_samples:.1%})"
+        )
+    elif run.incomplete or run.interrupted:
         why = "interrupted" if run.interrupted else "finished with gaps"
         lines.append(
             f"INCOMPLETE: the run was {why}; analysed the complete prefix, samples 0..{run.n_complete - 1} "

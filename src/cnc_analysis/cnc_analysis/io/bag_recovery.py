@@ -52,6 +52,36 @@ def is_closed(mcap_path: Path) -> bool:
     return head == MCAP_MAGIC and tail[-8:] == MCAP_MAGIC and tail[0] == 0x02
 
 
+def writer_of(path: Path) -> str | None:
+    """``"process PID (NAME)"`` of a process that holds ``path`` open for
+    writing (a recorder still at work), from ``/proc/*/fd`` and the open
+    flags in ``/proc/*/fdinfo``; None when there is none, or none this user
+    may see (other users' processes, no ``/proc``)."""
+    try:
+        target = os.path.realpath(path)
+        pids = [d for d in os.listdir("/proc") if d.isdigit() and int(d) != os.getpid()]
+    except OSError:
+        return None
+    for pid in pids:
+        fd_dir = f"/proc/{pid}/fd"
+        try:
+            fds = os.listdir(fd_dir)
+        except OSError:
+            continue  # gone, or another user's
+        for fd in fds:
+            try:
+                if os.readlink(f"{fd_dir}/{fd}") != target:
+                    continue
+                with open(f"/proc/{pid}/fdinfo/{fd}") as info:
+                    flags = next((int(ln.split()[1], 8) for ln in info if ln.startswith("flags:")), 0)
+                if flags & os.O_ACCMODE in (os.O_WRONLY, os.O_RDWR):
+                    with open(f"/proc/{pid}/comm") as comm:
+                        return f"process {pid} ({comm.read().strip()})"
+            except (OSError, ValueError, IndexError):
+                continue
+    return None
+
+
 @dataclass
 class ScannedMcap:
     """The complete prefix of an MCAP file: its channels (id -> (topic,
@@ -68,6 +98,7 @@ class ScannedMcap:
     size: int = 0
     closed: bool = False
     stopped_by: str = ""
+    corrupt: list = field(default_factory=list)  # "the chunk at byte P (...): why" per chunk skipped
 
     @property
     def messages(self) -> list:
@@ -101,6 +132,9 @@ def scan_mcap(mcap_path: Path) -> ScannedMcap:
             f.seek(pos)
             op, length = _HDR.unpack(f.read(_HDR.size))
             end = pos + _HDR.size + length
+            if op == 0x00:  # no MCAP record has opcode 0: zeroed bytes (a torn or zero-filled block)
+                out.stopped_by = f"zeroed bytes at byte {pos}"
+                break
             if end > out.size:
                 out.stopped_by = f"a record cut at byte {out.size} (it needs {end})"
                 break
@@ -110,7 +144,15 @@ def scan_mcap(mcap_path: Path) -> ScannedMcap:
                 records, messages = _records(
                     op, body, Chunk, Schema, Channel, Message, get_chunk_data_stream, ReadDataStream, hints
                 )
+            except CorruptChunk as exc:  # a whole chunk whose content is damaged: skipped, its messages lost
+                out.corrupt.append(f"the chunk at byte {pos} ({length} bytes): {exc.why(end)}")
+                pos = out.end = end
+                continue
             except (McapError, ValueError, struct.error, EOFError, UnicodeDecodeError, IndexError) as exc:
+                if op == 0x06:  # the chunk record is whole (its length fits the file): its content is bad
+                    out.corrupt.append(f"the chunk at byte {pos} ({length} bytes): unreadable ({type(exc).__name__})")
+                    pos = out.end = end
+                    continue
                 out.stopped_by = f"an unreadable record at byte {pos} ({type(exc).__name__})"
                 break
             for r in records:
@@ -135,6 +177,27 @@ def scan_mcap(mcap_path: Path) -> ScannedMcap:
         out.msg_time_ns = np.concatenate(time_parts)
     return out
 
+
+class CorruptChunk(ValueError):
+    """A chunk whose records are damaged: ``at`` is the offset into its
+    records where (zeroed bytes, a bad CRC: None), ``size`` their length."""
+
+    def __init__(self, what: str, at: int | None = None, size: int = 0):
+        super().__init__(what)
+        self.what, self.at, self.size = what, at, size
+
+    def why(self, chunk_end: int) -> str:
+        """The damage, at its byte in the file when known (an uncompressed
+        chunk ends with its records)."""
+        if self.at is None:
+            return self.what
+        return f"{self.what} at byte {chunk_end - self.size + self.at}"
+
+
+#: the shortest run of zero bytes taken for a zero-filled block; this project's messages hold at
+#: most a few zero doubles in a row (JointState: arrays of two, each after a non-zero length)
+ZERO_RUN = 128
+_ZEROS = bytes(ZERO_RUN)
 
 _MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time (22 bytes)
 
@@ -192,10 +255,16 @@ def _chunk_records(chunk, Schema, Channel, get_chunk_data_stream, ReadDataStream
     result is the record-by-record walk's); else every record is walked. An
     object per record (the mcap package's ``breakup_chunk``) cost several
     microseconds each, and a bag holds three or four messages per sample."""
-    stream, size = get_chunk_data_stream(chunk, validate_crc=True)
+    try:
+        stream, size = get_chunk_data_stream(chunk, validate_crc=True)
+    except Exception as exc:  # noqa: BLE001 - the mcap package's CRC or decompression error
+        raise CorruptChunk(f"{type(exc).__name__}: {exc}".replace("\n", " ")) from None
     data = stream.read(size)
     if len(data) != size:
-        raise ValueError(f"a chunk of {len(data)} bytes where its header says {size}")
+        raise CorruptChunk(f"{len(data)} bytes of records where its header says {size}")
+    zeros = data.find(_ZEROS)
+    if zeros >= 0:
+        raise CorruptChunk(f"{ZERO_RUN}+ zeroed bytes", zeros, size)
     if hints is not None and hints.size:
         got = _indexed_records(data, hints, Schema, Channel, ReadDataStream)
         if got is not None:
@@ -228,6 +297,8 @@ def _walk(data: bytes, off: int, stop: int, Schema, Channel, ReadDataStream) -> 
         end = body + length
         if end > stop:
             raise ValueError("a record cut inside a chunk")
+        if op == 0x00:
+            raise CorruptChunk("zeroed bytes", off, len(data))
         if op == 0x05:
             if length < _MESSAGE_HEAD.size:
                 raise ValueError("a message record shorter than its header")
@@ -268,6 +339,8 @@ def _indexed_records(data: bytes, offs: np.ndarray, Schema, Channel, ReadDataStr
     for a, b in zip(*(x[gap_from < gap_to].tolist() for x in (gap_from, gap_to))):
         try:
             m, w = _walk(data, a, b, Schema, Channel, ReadDataStream)
+        except CorruptChunk:
+            raise
         except ValueError:
             return None
         meta += m

@@ -16,6 +16,7 @@ import re
 import struct
 import threading
 import time
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 from importlib import metadata
 from io import BytesIO
@@ -23,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cnc_analysis.io.bag_recovery import checkpoint, is_closed, mcap_file, scan_mcap
+from cnc_analysis.io.bag_recovery import checkpoint, is_closed, mcap_file, scan_mcap, writer_of
 from cnc_analysis.metrics.run_summary import GraphSummary, LatencyReport, StallReport
 from cnc_analysis.model.machine import AXES, Machine
 from cnc_analysis.model.result import AxisResult, SimResult
@@ -41,6 +42,7 @@ from cnc_axis_drive.kernel import (
     O_WORD,
 )
 from cnc_axis_drive.params import DriveParams
+from cnc_base.timing import ORIGINAL
 from cnc_interp.runspec import RunSpec
 from cnc_ros import contract as c
 from cnc_ros.cdr import parse_joint_state, parse_joint_states
@@ -618,7 +620,10 @@ class BagContents:
     fault_samples: dict
     setpoint_log_ns: np.ndarray  # receive time of each setpoint k in the bag (NaN where missing)
     cross_coupling: dict | None = None
-    recovered: str | None = None  # for an unclosed bag: what was recovered (see bag_messages)
+    recovered: str | None = None  # for an unclosed or damaged bag: what was recovered (see bag_messages)
+    # "closed"; "recording" (a process writes it now); "unclosed" (its recorder stopped before closing
+    # it); "corrupt" (closed, but chunks or records of it are damaged)
+    state: str = "closed"
 
 
 @dataclass
@@ -665,13 +670,31 @@ class BagMessages:
         return np.flatnonzero(np.isin(self.channel, ids))
 
 
+@dataclass(frozen=True)
+class BagState:
+    """What :func:`bag_messages` found besides the messages: ``state`` (see
+    :attr:`BagContents.state`) and ``note``, one line saying it (None for a
+    closed, sound bag)."""
+
+    state: str = "closed"
+    note: str | None = None
+
+
 def bag_messages(path: str | Path) -> tuple[BagMessages, str | None]:
     """``(messages, recovered)``: every message of the bag at ``path``
     (:class:`BagMessages`) and None for a closed bag, in the order rosbags'
     reader gives them (by log time, equal times in file order); or, for an
-    unclosed or truncated bag (a crashed recorder), the messages of its
-    complete prefix in file order (:func:`bag_recovery.scan_mcap`) and a line
-    saying so. Raises ValueError naming the path when it is no bag."""
+    unclosed or truncated bag (a crashed recorder, or one still at work),
+    the messages of its complete prefix in file order
+    (:func:`bag_recovery.scan_mcap`) and a line saying so; a chunk whose
+    content is damaged (zeroed bytes) is skipped and named. Raises
+    ValueError naming the path when it is no bag."""
+    msgs, st = bag_messages_state(path)
+    return msgs, st.note
+
+
+def bag_messages_state(path: str | Path) -> tuple[BagMessages, BagState]:
+    """:func:`bag_messages` with the bag's :class:`BagState`."""
     path = Path(path)
     if not path.is_dir():
         raise ValueError(f"{path} is not a rosbag2 bag directory")
@@ -680,12 +703,16 @@ def bag_messages(path: str | Path) -> tuple[BagMessages, str | None]:
         if (path / "metadata.yaml").is_file():
             raise ValueError(f"bag {path} has a metadata.yaml but not one .mcap file (only MCAP bags are read)")
         raise ValueError(f"{path} is not a rosbag2 bag directory (no metadata.yaml, no .mcap file)")
+    writer = None
     if (path / "metadata.yaml").is_file() and is_closed(mcap):
         scan = scan_mcap(mcap)
         if scan.closed and not scan.stopped_by:
             # every record read, footer included: a record walk costs about a microsecond per
             # message, where rosbags' reader (a heap merge of per-message objects) costs tens
-            return BagMessages.of_scan(scan, time_order=True), None
+            msgs = BagMessages.of_scan(scan, time_order=True)
+            if not scan.corrupt:
+                return msgs, BagState()
+            return msgs, BagState("corrupt", _corrupt_note(path, mcap, scan, len(msgs)))
         from rosbags.highlevel import AnyReader  # rosbags only when a bag is read or written
 
         try:
@@ -696,20 +723,51 @@ def bag_messages(path: str | Path) -> tuple[BagMessages, str | None]:
                     cols[0].append(conn.id)
                     cols[1].append(t)
                     cols[2].append(raw)
-                return BagMessages(ids, np.asarray(cols[0], np.int64), np.asarray(cols[1], np.int64), cols[2]), None
+                msgs = BagMessages(ids, np.asarray(cols[0], np.int64), np.asarray(cols[1], np.int64), cols[2])
+            # the walk stopped where the index reader went past: the damage is named, not left to "gaps"
+            damage = "; ".join([*scan.corrupt, *([scan.stopped_by] if scan.stopped_by else [])])
+            if not damage:  # pragma: no cover - a closed file the walk read to its footer comes back above
+                return msgs, BagState()
+            note = (
+                f"bag {path}: {mcap.name} is damaged, {damage}; read the other {len(msgs)} messages "
+                "through the file's chunk index (the damaged records' messages are lost)"
+            )
+            return msgs, BagState("corrupt", note)
         except Exception as exc:  # noqa: BLE001 - a damaged closed bag: read what the file holds
             why = f"{type(exc).__name__}: {exc}"
         else:  # pragma: no cover
             why = ""
+    elif not mcap.stat().st_size:
+        why = "empty"
     else:
-        why = "not closed (the recorder was stopped before it finished)" if mcap.stat().st_size else "empty"
+        writer = writer_of(mcap)
+        why = "not closed: no end record (MCAP footer); the recorder stopped before it closed the bag"
     scan = scan_mcap(mcap)
     msgs = BagMessages.of_scan(scan, time_order=False)
+    if writer is not None:
+        # a recording at work: its summary and footer come when it ends; not "interrupted"
+        note = (
+            f"bag {path} is still being recorded ({writer} is writing {mcap.name}; no end record yet): "
+            f"read what it holds so far, {len(msgs)} messages in {scan.end} of {scan.size} bytes"
+        )
+        return msgs, BagState("recording", note)
+    if scan.corrupt:  # an unclosed file with damaged chunks: its recorder stopped too
+        return msgs, BagState("unclosed", _corrupt_note(path, mcap, scan, len(msgs), why))
     note = (
         f"bag {path}: {why}; recovered its complete prefix, {len(msgs)} messages "
         f"({scan.end} of {scan.size} bytes" + (f", stopped at {scan.stopped_by})" if scan.stopped_by else ")")
     )
-    return msgs, note
+    return msgs, BagState("unclosed", note)
+
+
+def _corrupt_note(path: Path, mcap: Path, scan, n: int, also: str = "") -> str:
+    """One line naming the damaged chunks of ``mcap`` and what was read."""
+    first = scan.corrupt[0] + (f"; and {len(scan.corrupt) - 1} more" if len(scan.corrupt) > 1 else "")
+    return (
+        f"bag {path}: {mcap.name} has {len(scan.corrupt)} corrupt chunk{'s' if len(scan.corrupt) > 1 else ''}, "
+        f"{first}; their messages are lost, read the other {n}"
+        + (f" ({also}" + (f", stopped at {scan.stopped_by})" if scan.stopped_by else ")") if also else "")
+    )
 
 
 def joint_state_fields(raw: bytes, topic: str, path: Path) -> tuple:
@@ -779,7 +837,8 @@ def read_bag(path: str | Path) -> BagContents:
     params = {}
     end = summary = None
     fault_samples: dict = {}
-    messages, recovered = bag_messages(path)
+    messages, state = bag_messages_state(path)
+    recovered = state.note
     ns = bag_namespace({topic for topic, _ in messages.channels.values()})
     names = {c.qualified(t, ns): t for t in RUN_TOPICS}
     # the channels by contract name (a machine in a namespace records /cell4/cnc/setpoint as cnc/setpoint)
@@ -853,12 +912,22 @@ def read_bag(path: str | Path) -> BagContents:
         log_ns,
         params.get("cross_coupling"),
         recovered,
+        state.state,
     )
 
 
-def check_replayable(bag: BagContents, path) -> None:
+#: cnc-replay's ``--timing`` while it runs (set by :func:`cnc_bringup.replay.main`), for
+#: :func:`check_replayable` called without one
+REPLAY_TIMING: ContextVar[str | None] = ContextVar("replay_timing", default=None)
+
+
+def check_replayable(bag: BagContents, path, timing: str | None = None) -> None:
     """Refuse (ValueError) a bag that lacks setpoints: only a complete
-    recording can be replayed (cnc-replay checks before starting a graph)."""
+    recording can be replayed (cnc-replay checks before starting a graph).
+    With ``timing`` ``original`` (default: :data:`REPLAY_TIMING`), each
+    setpoint is due at its recorded time, so those times must not go
+    backwards from one sample to the next (a bag whose stamps decrease was
+    replayed "100 % late" before)."""
     have_sp = (bag.samples.have & 1).astype(bool)
     if not have_sp.all():
         missing = np.nonzero(~have_sp)[0]
@@ -867,6 +936,17 @@ def check_replayable(bag: BagContents, path) -> None:
             f"k = {missing[0]}{'; the recording was interrupted' if bag.summary is None else ''}); "
             "only complete recordings can be replayed"
         )
+    if (REPLAY_TIMING.get() if timing is None else timing) == ORIGINAL:
+        t = np.asarray(bag.setpoint_log_ns, dtype=float)
+        back = np.flatnonzero(~(t[1:] >= t[:-1]))  # NaN counts as going back: no time to be due at
+        if back.size:
+            k = int(back[0]) + 1
+            raise ValueError(
+                f"bag {path}: --timing original cannot replay it: the recorded time of setpoint k = {k} "
+                f"({(t[k] - t[0]) * 1e-6:.3f} ms after k = 0) is before that of k = {k - 1} "
+                f"({(t[k - 1] - t[0]) * 1e-6:.3f} ms): its stamps go backwards "
+                f"({back.size} time{'s' if back.size > 1 else ''}); use --timing lockstep or realtime"
+            )
 
 
 def result_from_bag(path: str | Path) -> tuple[SimResult, BagContents]:

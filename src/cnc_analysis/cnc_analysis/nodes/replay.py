@@ -45,9 +45,8 @@ def recorded_source(bag_path: str, mode: str, window: int) -> tuple[RunSpec, Rec
     """``(run spec, setpoints, due times [s])`` of a recorded bag: the
     recorded spec with this replay's timing mode and window."""
     bag = read_bag(bag_path)
-    check_replayable(bag, bag_path)
+    check_replayable(bag, bag_path, mode)
     s = bag.samples
-    check_replayable(bag, bag_path)
     spec = bag.spec.replace(mode=mode, window=int(window), replayed_from=str(bag_path))
     src = RecordedSetpoints(
         spec.interpolator.ts_ns,
