@@ -73,3 +73,21 @@ def test_the_presets_cross_coupling_section_is_the_runs(tmp_path, capsys):
     assert by_section["cross_coupling"]["kcc"] == 0.5
     assert off["contour_error"] == plain["contour_error"] and "cross_coupling" not in off
     assert by_section["contour_error"]["max_abs_m"] != plain["contour_error"]["max_abs_m"]
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "named"),
+    [("ka", 1e308, "ka"), ("ka", 1e200, "ka"), ("j_kg_m2", 1e-300, "j_kg_m2"), ("kp_bit_per_m", 1e300, "kp_bit_per_m")],
+)
+def test_a_value_that_overflows_the_drive_model_is_refused_by_its_key(tmp_path, key, value, named):
+    """``ka: 1e308`` ended in numpy's "Array must not contain infs or NaNs"."""
+    from cnc_analysis.simulation.batch import simulate
+    from cnc_interp.program.geometry import circle_program
+
+    p = preset(tmp_path, lambda d: d["x"].__setitem__(key, value))
+    with pytest.raises(ValueError, match=rf"^{named} = .* makes the drive model overflow.* in .*x axis") as e:
+        load_machine(p)
+    assert str(p) in str(e.value) and "NaN" not in str(e.value)
+    ok = preset(tmp_path, lambda d: d["x"].__setitem__("ka", 1e4), "ok.yaml")  # large, and still a model
+    r = simulate(circle_program(10.0, 2000.0), load_machine(ok), ts_rule="fixed", ts_s=1e-3, settle_s=0.02)
+    assert r.k.size > 10

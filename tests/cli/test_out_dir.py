@@ -84,3 +84,43 @@ def test_a_new_directory_below_new_parents_is_made(tmp_path):
 
     p = make_out_dir(tmp_path / "a" / "b" / "c")
     assert p.is_dir() and list(tmp_path.glob(".cnc-probe-*")) == []
+
+
+@pytest.mark.parametrize("case", ["missing directory", "below a file", "unwritable directory"])
+def test_cnc_gcode_out_that_cannot_be_written_is_one_line(tmp_path, case):
+    """``cnc-gcode --out`` into a missing or read-only directory: one line
+    naming the file and why, exit status 2, before the drawing is read (a
+    traceback of OutputFileError before)."""
+    dxf = tmp_path / "part.dxf"
+    dxf.write_text("not read: the output is checked first")
+    (tmp_path / "file").write_text("x")
+    out = {
+        "missing directory": tmp_path / "no" / "such" / "part.ngc",
+        "below a file": tmp_path / "file" / "part.ngc",
+        # /proc takes no new files, for root too (a chmod 555 directory does not stop root)
+        "unwritable directory": "/proc/part.ngc",
+    }[case]
+    r = subprocess.run(
+        [sys.executable, "-m", "cnc_interp.drawing.options", str(dxf), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    err = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert len(err) == 1 and str(out) in err[0] and "cannot write the G-code file" in err[0], err
+    assert not os.path.exists(out) and list(tmp_path.glob(".part.ngc.*")) == []
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into a read-only directory")
+def test_cnc_gcode_out_into_a_read_only_directory_is_one_line(tmp_path):
+    from cnc_base.files import check_output_file
+
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        with pytest.raises(ValueError, match=r"cannot write the G-code file .*ro/part.ngc: .*ro: Permission denied"):
+            check_output_file(ro / "part.ngc", "G-code file")
+    finally:
+        ro.chmod(0o755)

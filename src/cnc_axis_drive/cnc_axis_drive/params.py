@@ -23,6 +23,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from cnc_base.checks import positive_number
 
 # name: (unit, description, min, min_inclusive, max)
@@ -77,6 +79,9 @@ PARAM_SPECS: dict[str, tuple[str, str, float, bool, float]] = {
 }
 
 INT_FIELDS = {"quadrature", "dac_bits", "delay_samples"}
+#: the largest rate [1/s] of a drive's continuous model taken (an entry of its A or B matrix, or the servo
+#: gain K_s): the paper's drive has 1.1e4 1/s; far beyond, the ZOH's matrix exponential overflows
+MAX_MODEL_RATE = 1e12
 BOOL_FIELDS = {"quantize_encoder"}
 
 
@@ -138,6 +143,63 @@ class DriveParams:
             raise ValueError(f"quadrature [1] must be 1, 2 or 4, got {self.quadrature!r}")
         if self.dac_bits == 1:
             raise ValueError("dac_bits [bit] must be 0 (ideal) or >= 2 (sign + magnitude), got 1")
+        self._check_model_rates()
+
+    def _check_model_rates(self) -> None:
+        """Refuse parameters whose drive model (:mod:`.linear_model`) has a rate
+        beyond :data:`MAX_MODEL_RATE`: its matrix exponential overflows there
+        (``ka: 1e308`` ended in numpy's "Array must not contain infs or NaNs").
+        The message names the parameter furthest from the paper's value in the
+        direction that raises the rate."""
+        r, j, kt, ka = self.r_ohm, self.j_kg_m2, self.kt_nm_per_a, self.ka
+        kv, kth, b, lh = self.kv_v_s_per_rad, self.kth_v_s_per_rad, self.b_nm_s_per_rad, self.l_h
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            f = np.float64
+            beq = f(b) + f(kt) * (f(kv) + f(ka) * f(kth)) / f(r)
+            # (formula, rate [1/s], parameters that raise it, parameters that lower it)
+            rates = [
+                ("Kt Ka / (R J)", f(kt) * f(ka) / (f(r) * f(j)), ("kt_nm_per_a", "ka"), ("r_ohm", "j_kg_m2")),
+                (
+                    "B_eq / J = (B + Kt (Kv + Ka Kth) / R) / J",
+                    beq / f(j),
+                    ("b_nm_s_per_rad", "kt_nm_per_a", "kv_v_s_per_rad", "ka", "kth_v_s_per_rad"),
+                    ("r_ohm", "j_kg_m2"),
+                ),
+                (
+                    "K_s = Kp Kc K_omega Kg",
+                    f(self.kp_bit_per_m) * f(self.kc_v_per_bit) * f(kt) * f(ka) / (f(r) * beq) * f(self.kg_m_per_rad),
+                    ("kp_bit_per_m", "kc_v_per_bit", "kg_m_per_rad"),
+                    (),
+                ),
+            ]
+            if lh > 0:
+                rates += [
+                    ("R / L", f(r) / f(lh), ("r_ohm",), ("l_h",)),
+                    (
+                        "(Kv + Ka Kth) / L",
+                        (f(kv) + f(ka) * f(kth)) / f(lh),
+                        ("kv_v_s_per_rad", "ka", "kth_v_s_per_rad"),
+                        ("l_h",),
+                    ),
+                    ("Ka / L", f(ka) / f(lh), ("ka",), ("l_h",)),
+                    ("Kt / J", f(kt) / f(j), ("kt_nm_per_a",), ("j_kg_m2",)),
+                ]
+        paper = {fl.name: fl.default for fl in dataclasses.fields(self)}
+
+        def excess(name: str, raises: bool) -> float:
+            """How far ``name`` is from the paper's value, in the direction that raises the rate."""
+            v, ref = float(getattr(self, name)), float(paper[name]) or 1.0
+            return (v / ref if raises else ref / v) if v > 0 else 0.0
+
+        for formula, rate, up, down in rates:
+            if np.isfinite(rate) and abs(rate) <= MAX_MODEL_RATE:
+                continue
+            name = max([(excess(n, True), n) for n in up] + [(excess(n, False), n) for n in down])[1]
+            unit, desc = PARAM_SPECS[name][:2]
+            raise ValueError(
+                f"{name} = {getattr(self, name):g} [{unit}] ({desc}) makes the drive model overflow: "
+                f"{formula} = {rate:.3g} 1/s, above {MAX_MODEL_RATE:g} 1/s (a time constant below 1 ps)"
+            )
 
     # ------------------------------------------------------------- derived
     @property

@@ -198,6 +198,29 @@ def atomic_output(path: str | Path, what: str = "file"):
         raise
 
 
+def check_output_file(path: str | Path, what: str = "file") -> None:
+    """Refuse (ValueError, one line) an output file that cannot be written,
+    before any work: one that exists (never overwritten), or whose directory
+    is missing, no directory, or not writable (tried by making and removing
+    a temporary file there, so a read-only mount is caught as root too)."""
+    path = Path(path)
+    if path.exists() or path.is_symlink():
+        raise ValueError(f"{path} already exists; not overwriting it")
+    parent = path.parent
+    if not parent.exists():
+        raise ValueError(f"cannot write the {what} {path}: its directory {parent} does not exist")
+    if not parent.is_dir():
+        raise ValueError(f"cannot write the {what} {path}: {parent} is not a directory")
+    probe = _tmp_name(path)
+    try:
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    except OSError as exc:
+        raise ValueError(f"cannot write the {what} {path}: {parent}: {exc.strerror or exc}") from None
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(probe)
+
+
 def write_atomic(path: str | Path, data: str | bytes, what: str = "file") -> Path:
     """Write ``data`` (text as UTF-8) to ``path``, complete or not at all."""
     raw = data.encode("utf-8") if isinstance(data, str) else bytes(data)

@@ -217,7 +217,10 @@ def with_kpy_ratio(machine, kpy_ratio: float | None):
         raise ValueError(f"--kpy-ratio must be > 0, got {kpy_ratio}")
     if not abs(machine.x.kp_bit_per_m * kpy_ratio) < float("inf"):  # a finite ratio whose Kpy overflows
         raise ValueError(f"--kpy-ratio {kpy_ratio:g} makes Kpy overflow; give a ratio near 1 (e.g. 0.5 to 2)")
-    return machine.replace_axis("y", kp_bit_per_m=machine.x.kp_bit_per_m * kpy_ratio)
+    try:
+        return machine.replace_axis("y", kp_bit_per_m=machine.x.kp_bit_per_m * kpy_ratio)
+    except ValueError as exc:  # a Kpy the drive model cannot take (DriveParams names the key)
+        raise ValueError(f"--kpy-ratio {kpy_ratio:g}: {exc}") from None
 
 
 def check_window(window: int) -> None:

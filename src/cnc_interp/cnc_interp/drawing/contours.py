@@ -231,6 +231,7 @@ def chain(edges, join_tol_mm: float, src: str = "drawing"):
     tolerance) is refused: it would have no chord to rebuild it on."""
     edges = list(edges)
     node, mean = _nodes(edges, join_tol_mm)
+    edges, node, dropped = _drop_degenerate(edges, node, join_tol_mm)
     gap = 0.0
     for i, e in enumerate(edges):
         for k, p in enumerate((e.start, e.end)):
@@ -290,7 +291,50 @@ def chain(edges, join_tol_mm: float, src: str = "drawing"):
             if not used[j]:
                 back, _ = walk(j, kj == 0)
         open_.append([e.reversed() for e in reversed(back)] + fwd)
-    return closed, open_, gap
+    return closed, open_, gap, dropped
+
+
+@dataclass
+class Dropped:
+    """Edges :func:`chain` left out: ``duplicates`` (the edge's entity, the
+    entity it repeats), ``vanished`` (an entity every edge of which joined
+    into one point: its name, its edge count, its longest edge [mm])."""
+
+    duplicates: list = field(default_factory=list)
+    vanished: list = field(default_factory=list)
+
+
+def _drop_degenerate(edges: list, node: np.ndarray, tol: float) -> tuple[list, np.ndarray, Dropped]:
+    """Edges without the lines whose two ends join into one node (shorter
+    than the join tolerance: nothing to cut at this tolerance) and without
+    an edge that repeats one of another entity (two identical circles, a
+    line drawn twice: the same nodes, the same centre and turn). An entity
+    that loses every edge to the first rule is named in ``vanished``."""
+    out = Dropped()
+    keep: list[int] = []
+    seen: dict[tuple, str] = {}
+    short: dict[str, list[float]] = {}
+    total: dict[str, int] = {}
+    for i, e in enumerate(edges):
+        a, b = int(node[i, 0]), int(node[i, 1])
+        total[e.ref] = total.get(e.ref, 0) + 1
+        if not e.is_arc and a == b:
+            short.setdefault(e.ref, []).append(e.length)
+            continue
+        if e.is_arc:  # the same arc drawn either way round: key it from its lower node
+            c = e.center
+            turn = e.sweep_rad if a <= b else -e.sweep_rad
+            key = ("arc", min(a, b), max(a, b), round(c[0] / tol), round(c[1] / tol), turn > 0, e.is_full_circle)
+        else:
+            key = ("line", min(a, b), max(a, b))
+        first = seen.get(key)
+        if first is not None and first != e.ref:
+            out.duplicates.append((e.ref, first))
+            continue
+        seen.setdefault(key, e.ref)
+        keep.append(i)
+    out.vanished = [(ref, len(ls), max(ls)) for ref, ls in short.items() if len(ls) == total[ref]]
+    return [edges[i] for i in keep], node[keep] if keep else node[:0], out
 
 
 # ----------------------------------------------------------------- 2. nesting
@@ -307,6 +351,8 @@ def _check_simple(c: Contour, src: str):
     from shapely.validation import explain_validity  # lazy: shapely loads only when this is used
 
     poly = c.polygon
+    if not poly.is_valid and poly.buffer(0).area <= 1e-12:  # a polyline back along itself: invalid, but no crossing
+        raise ContourError(f"{src}: contour of {c.refs} encloses no area (its edges run back along themselves)")
     if not poly.is_valid:
         why = explain_validity(poly)
         at = why[why.find("[") + 1 : why.find("]")].split() if "[" in why else []
@@ -320,7 +366,12 @@ def nest(closed, src: str = "drawing") -> list[Contour]:
     """Contours with their depth and inner contours (module doc 2)."""
     cs = [Contour(list(edges)) for edges in closed]
     for c in cs:
-        c.polygon = _polygon(c.edges)
+        try:
+            c.polygon = _polygon(c.edges)
+        except ValueError:  # shapely: "A linearring requires at least 4 coordinates"
+            raise ContourError(
+                f"{src}: contour of {c.refs} encloses no area (its {len(c.edges)} edges run back along themselves)"
+            ) from None
         _check_simple(c, src)
     from shapely.strtree import STRtree  # lazy: shapely loads only when this is used
 
@@ -501,8 +552,22 @@ def make_cuts(cs: list[Contour], opts: CutOptions, src: str = "drawing") -> tupl
 
 def contours_of(edges, opts: CutOptions, src: str = "drawing") -> tuple[list[Cut], list[str]]:
     """Steps 1-7 of the module doc: loose edges to the cuts, in order."""
-    closed, open_, gap = chain(edges, opts.join_tol_mm, src)
+    closed, open_, gap, dropped = chain(edges, opts.join_tol_mm, src)
     warn = []
+    for ref, first in dropped.duplicates[:5]:
+        warn.append(f"{src}: dropped {ref}: it repeats {first} (the same edge drawn twice)")
+    if len(dropped.duplicates) > 5:
+        warn.append(f"{src}: dropped {len(dropped.duplicates) - 5} more edges that repeat others")
+    if dropped.vanished:
+        ref, n, longest = dropped.vanished[0]
+        more = f" (and {len(dropped.vanished) - 1} more entities)" if len(dropped.vanished) > 1 else ""
+        why = (
+            f"{src}: {ref} joins into one point: its {n} edge{'s are' if n > 1 else ' is'} shorter than the join "
+            f"tolerance (the longest {longest:.3g} mm, --join-tol {opts.join_tol_mm:g} mm){more}"
+        )
+        if not closed:
+            raise ContourError(f"{why}; lower --join-tol or draw it larger")
+        warn.append(f"{why}; skipped")
     if open_:
 
         def describe(ch):

@@ -16,7 +16,13 @@ import warnings
 from pathlib import Path
 
 from cnc_base import exits
-from cnc_base.files import add_input_limit_argument, guard_stdout, write_atomic
+from cnc_base.files import (
+    OutputFileError,
+    add_input_limit_argument,
+    check_output_file,
+    guard_stdout,
+    write_atomic,
+)
 from cnc_base.units import M_TO_MM, shop_units
 from cnc_interp.drawing.contours import CutOptions
 from cnc_interp.drawing.to_gcode import DxfOptions, dxf_to_gcode
@@ -155,8 +161,8 @@ def gcode_main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     try:
-        if args.out is not None and args.out.exists():
-            raise ValueError(f"{args.out} already exists; not overwriting it")
+        if args.out is not None:
+            check_output_file(args.out, "G-code file")  # exists, a missing or read-only directory: before any work
         text, warn = dxf_to_gcode(args.dxf, dxf_options_from_args(args), args.feed)
     except ValueError as exc:
         print(f"cnc-gcode: error: {exc}", file=sys.stderr)
@@ -166,7 +172,11 @@ def gcode_main(argv=None) -> int:
     if args.out is None:
         sys.stdout.write(text)
     else:
-        write_atomic(args.out, text, "G-code file")
+        try:
+            write_atomic(args.out, text, "G-code file")
+        except OutputFileError as exc:  # the disk filled, or the directory went away, meanwhile
+            print(f"cnc-gcode: error: {exc}", file=sys.stderr)
+            return exits.FAILED
         n = sum(1 for ln in text.splitlines() if ln.startswith(("G0 ", "G1 ", "G2 ", "G3 ")))
         print(f"wrote {args.out} ({n} moves)")
     return 0
