@@ -112,3 +112,27 @@ def test_work_grows_with_samples_plus_segments(monkeypatch):
         seg_len = 2 * math.pi * 0.2 / n_seg
         assert v <= lag / seg_len + 3, (n_seg, v)
     assert per_sample[20000] < 20
+
+
+def test_passes_of_bounded_pairs_give_the_same_values(monkeypatch):
+    """The pairs are evaluated in passes of at most PAIR_CHUNK (a fine contour
+    has hundreds of segments within each sample's window: 850 MB of pair
+    arrays at 20,000 edges of 6 um before); any pass size gives the same
+    values, and no pass holds more pairs than its bound (or one sample's)."""
+    from cnc_analysis.metrics import path_table
+    from cnc_analysis.metrics.contour import contour_error, lag_window_m
+
+    prog = parse_program(polygon_gcode(3000, radius_mm=5.0, feed=3000.0), name="fine")
+    r = simulated(prog, ts_s=1e-3)
+    lag = lag_window_m(r.machine, prog)
+    whole = contour_error(prog, r.actual_xy, r.segment, path_s=r.path_s, lag_m=lag)
+    sizes = []
+    real = path_table.pair_distances
+    monkeypatch.setattr(path_table, "pair_distances", lambda t, pts, pj, pi: sizes.append(pj.size) or real(t, pts, pj, pi))
+    for bound in (1, 97, 5000):
+        sizes.clear()
+        monkeypatch.setattr(path_table, "PAIR_CHUNK", bound)
+        got = contour_error(prog, r.actual_xy, r.segment, path_s=r.path_s, lag_m=lag)
+        np.testing.assert_array_equal(got, whole)
+        per_sample_max = lag / (2 * math.pi * 0.005 / 3000) * 1.3 + 3
+        assert len(sizes) > 1 and max(sizes) <= max(bound, per_sample_max)

@@ -32,6 +32,7 @@ from cnc_interp.program.geometry import Program
 
 _TABLES: dict[int, tuple] = {}
 CHUNK = 1 << 16  # samples per vectorised pass (bounds the pair arrays)
+PAIR_CHUNK = 1 << 20  # (sample, segment) pairs per pass: about 100 MB of pair arrays
 
 
 @dataclass(frozen=True)
@@ -149,16 +150,25 @@ def nearest(
     val = np.full(n, np.nan)
     which = np.full(n, -1, dtype=np.int64)
     S = t.cut.size
-    for c0 in range(0, n, CHUNK):
-        c1 = min(n, c0 + CHUNK)
+    hint = np.asarray(hint, dtype=np.int64)
+    a_all = np.clip(lo, 0, S)
+    b_all = np.clip(hi, 0, S)
+    on_all = t.cut[hint]
+    cnt_all = np.where(on_all, np.maximum(b_all - a_all, 0), 0)
+    tot_all = cnt_all + (on_all & ((hint < a_all) | (hint >= b_all)))  # the hint outside the range: one more pair
+    # passes of at most CHUNK samples and PAIR_CHUNK pairs (a sample alone may have more): the pair arrays
+    # stay bounded when many segments fall within the lag window (a fine polyline: 300 per sample)
+    done = np.concatenate([[0], np.cumsum(tot_all)])
+    bounds = [0]
+    while bounds[-1] < n:
+        c0 = bounds[-1]
+        c1 = int(np.searchsorted(done, done[c0] + PAIR_CHUNK, side="right")) - 1
+        bounds.append(min(n, c0 + CHUNK, max(c1, c0 + 1)))
+    for c0, c1 in zip(bounds[:-1], bounds[1:]):
         h = hint[c0:c1]
-        a = np.clip(lo[c0:c1], 0, S)
-        b = np.clip(hi[c0:c1], 0, S)
-        cnt = np.maximum(b - a, 0)
-        on_cut = t.cut[h]
-        cnt = np.where(on_cut, cnt, 0)
-        outside = on_cut & ((h < a) | (h >= b))  # the hint is outside the range: one more pair
-        tot = cnt + outside
+        a = a_all[c0:c1]
+        cnt = cnt_all[c0:c1]
+        tot = tot_all[c0:c1]
         if not tot.any():
             continue
         pj = np.repeat(np.arange(c0, c1), tot)

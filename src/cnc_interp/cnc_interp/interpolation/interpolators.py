@@ -459,9 +459,18 @@ class Interpolator:
         on a sample; the pierce dwell after a rapid that precedes a cut."""
 
         self.plan = plan(self.program, self.planner, self.ts_s)
-        ps = self.plan.sample(self.ts_s)
         n_filter = self.plan.filter_samples
-        check_samples(ps.pos.shape[0] + ps.run_end.size * (n_filter - 1 + n_settle), self.ts_s)
+        # counted before the samples are made (--amax 1e-20 asked numpy for 3 PiB before)
+        m, n_runs = self.plan.sample_count(self.ts_s)
+        total = m + n_runs * (n_filter - 1 + n_settle)
+        if not total <= 1e15:
+            raise ValueError(
+                f"the planned motion ({self.plan.motion_time_s:.3g} s at the planner's limits) needs "
+                f"{total:.3g} samples at Ts = {self.ts_s * 1e3:.6g} ms: far more than any memory holds; "
+                "raise --amax / --jmax (or the preset's limits)"
+            )
+        check_samples(int(total), self.ts_s)  # before anything is allocated
+        ps = self.plan.sample(self.ts_s)
         pos = ps.pos
         if self.scheme != "exact":
             pos = pos.copy()

@@ -98,6 +98,19 @@ class Plan:
         lasts = np.concatenate([stops - 1, [n - 1]])
         return list(zip(firsts.tolist(), lasts.tolist()))
 
+    def sample_count(self, ts_s: float) -> tuple[float, int]:
+        """``(samples, runs)`` :meth:`sample` would give at ``ts_s``, counted
+        without allocating them (a float: inf, or beyond any memory, for a
+        plan whose limits forbid motion, e.g. ``--amax 1e-20``)."""
+        runs = np.asarray(self.runs(), dtype=np.int64)
+        t0 = np.concatenate([[0.0], np.cumsum(self.durations)])
+        r_T = t0[runs[:, 1] + 1] - t0[runs[:, 0]]
+        with np.errstate(over="ignore", invalid="ignore"):
+            steps = np.ceil(r_T / ts_s - 1e-9)
+        if not np.all(np.isfinite(steps)):
+            return math.inf, int(runs.shape[0])
+        return float(np.maximum(1.0, steps).sum()), int(runs.shape[0])
+
     def sample(self, ts_s: float) -> PlanSamples:
         """The profile at ``t = k Ts`` (see the module docstring)."""
         runs = np.asarray(self.runs(), dtype=np.int64)

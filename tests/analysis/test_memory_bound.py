@@ -1,0 +1,95 @@
+"""The memory admission holds: a command run in a child process on
+adversarial inputs either refuses before it allocates (one line with the
+estimate, exit status 2) or stays within the estimate it admitted
+(``BYTES_PER_SAMPLE`` per sample above the interpreter's own footprint).
+The peak is the child's ``ru_maxrss`` (``RUSAGE_CHILDREN`` of a wrapper
+process of its own, so earlier children do not count)."""
+
+import json
+import math
+import re
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from cnc_interp.interpolation.budget import BYTES_PER_SAMPLE
+
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
+
+# runs argv as a child and prints its exit status, stderr and peak RSS [bytes] as JSON
+WRAP = textwrap.dedent("""
+    import json, resource, subprocess, sys
+    p = subprocess.run(sys.argv[1:], capture_output=True, text=True, timeout=60)
+    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024
+    print(json.dumps({"rc": p.returncode, "out": p.stdout, "err": p.stderr, "peak": peak}))
+""")
+BATCH = [sys.executable, "-m", "cnc_analysis.cli.run_args"]
+
+
+def measured(*args):
+    p = subprocess.run([sys.executable, "-c", WRAP, *BATCH, *args], capture_output=True, text=True, timeout=100)
+    assert p.returncode == 0, p.stderr
+    return json.loads(p.stdout)
+
+
+def samples_of(out: str) -> int:
+    return int(re.search(r"scheme \w+, (\d+) samples", out).group(1))
+
+
+@pytest.fixture(scope="module")
+def footprint():
+    """The peak of a small run: the interpreter, numpy, scipy, numba and the project loaded."""
+    r = measured("--diameter", "2", "--feed", "3000", "--no-plots")
+    assert r["rc"] == 0, r["err"]
+    return r["peak"], samples_of(r["out"])
+
+
+@pytest.mark.parametrize("limit", [("--amax", "1e-20"), ("--jmax", "1e-20")], ids=["amax", "jmax"])
+def test_a_planner_that_forbids_motion_is_refused_before_it_allocates(footprint, limit):
+    """--planner exact-stop --amax 1e-20 asked numpy for 3 PiB (a traceback) before."""
+    r = measured("--diameter", "10", "--planner", "exact-stop", *limit, "--no-plots")
+    err = r["err"].strip().splitlines()
+    assert r["rc"] == 2 and len(err) == 1 and "Traceback" not in r["err"], r["err"]
+    need = re.search(r"needs about ([\d.]+) (GB|MB) of memory", err[0])
+    assert need and "samples" in err[0]
+    assert r["peak"] < footprint[0] + 100e6  # refused before the samples were made
+
+
+def test_an_admitted_planned_run_stays_within_its_estimate(footprint):
+    """exact-stop at --amax 1e-3 mm/s^2: 1.4 million samples of a 10 mm circle."""
+    base, n0 = footprint
+    r = measured("--diameter", "10", "--planner", "exact-stop", "--amax", "1e-3", "--no-plots")
+    assert r["rc"] == 0, r["err"]
+    n = samples_of(r["out"])
+    assert n > 10**6
+    assert r["peak"] - base <= (n - n0) * BYTES_PER_SAMPLE
+
+
+def _polyline(path, n: int, r_mm: float):
+    import ezdxf
+
+    doc = ezdxf.new("R2010")
+    doc.units = ezdxf.units.MM
+    pts = [(r_mm * math.cos(2 * math.pi * i / n), r_mm * math.sin(2 * math.pi * i / n)) for i in range(n)]
+    doc.modelspace().add_lwpolyline(pts, close=True)
+    doc.saveas(path)
+    return path
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="not yet an upper bound: a fine DXF polyline costs about 13 kB per segment above the footprint "
+    "(reading, contours, G-code), which the per-sample estimate does not count (issue 21, item 2)",
+)
+def test_a_fine_closed_polyline_stays_within_its_estimate(footprint, tmp_path):
+    """20,000 points on R 20 mm (6 um edges: 300 segments within the servo lag
+    of each sample; the contour error's pairs took 850 MB before they were
+    evaluated in bounded passes)."""
+    base, n0 = footprint
+    p = _polyline(tmp_path / "fine.dxf", 20_000, 20.0)
+    r = measured("--program", str(p), "--join-tol", "0.001", "--no-plots")
+    assert r["rc"] == 0, r["err"]
+    n = samples_of(r["out"])
+    assert r["peak"] - base <= (n - n0) * BYTES_PER_SAMPLE
