@@ -1,7 +1,8 @@
 """The memory admission holds: a command run in a child process on
 adversarial inputs either refuses before it allocates (one line with the
 estimate, exit status 2) or stays within the estimate it admitted
-(``BYTES_PER_SAMPLE`` per sample above the interpreter's own footprint).
+(``estimate_bytes``: per sample and per segment, above the interpreter's
+own footprint).
 The peak is the child's ``ru_maxrss`` (``RUSAGE_CHILDREN`` of a wrapper
 process of its own, so earlier children do not count)."""
 
@@ -14,7 +15,7 @@ import textwrap
 
 import pytest
 
-from cnc_interp.interpolation.budget import BYTES_PER_SAMPLE
+from cnc_interp.interpolation.budget import estimate_bytes
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
 
@@ -64,7 +65,7 @@ def test_an_admitted_planned_run_stays_within_its_estimate(footprint):
     assert r["rc"] == 0, r["err"]
     n = samples_of(r["out"])
     assert n > 10**6
-    assert r["peak"] - base <= (n - n0) * BYTES_PER_SAMPLE
+    assert r["peak"] - base <= estimate_bytes(n - n0, 4)
 
 
 def _polyline(path, n: int, r_mm: float):
@@ -78,18 +79,14 @@ def _polyline(path, n: int, r_mm: float):
     return path
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="not yet an upper bound: a fine DXF polyline costs about 13 kB per segment above the footprint "
-    "(reading, contours, G-code), which the per-sample estimate does not count (issue 21, item 2)",
-)
 def test_a_fine_closed_polyline_stays_within_its_estimate(footprint, tmp_path):
     """20,000 points on R 20 mm (6 um edges: 300 segments within the servo lag
     of each sample; the contour error's pairs took 850 MB before they were
-    evaluated in bounded passes)."""
+    evaluated in bounded passes; the estimate counts the segments beside
+    the samples)."""
     base, n0 = footprint
     p = _polyline(tmp_path / "fine.dxf", 20_000, 20.0)
     r = measured("--program", str(p), "--join-tol", "0.001", "--no-plots")
     assert r["rc"] == 0, r["err"]
     n = samples_of(r["out"])
-    assert r["peak"] - base <= (n - n0) * BYTES_PER_SAMPLE
+    assert r["peak"] - base <= estimate_bytes(n - n0, 20_000)

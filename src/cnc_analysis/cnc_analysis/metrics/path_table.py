@@ -32,7 +32,7 @@ from cnc_interp.program.geometry import Program
 
 _TABLES: dict[int, tuple] = {}
 CHUNK = 1 << 16  # samples per vectorised pass (bounds the pair arrays)
-PAIR_CHUNK = 1 << 20  # (sample, segment) pairs per pass: about 100 MB of pair arrays
+PAIR_CHUNK = 1 << 18  # (sample, segment) pairs per pass: about 30 MB of pair arrays
 
 
 @dataclass(frozen=True)

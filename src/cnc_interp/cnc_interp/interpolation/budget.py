@@ -15,6 +15,10 @@ ways out, instead of ending in a MemoryError after minutes of work.
 from __future__ import annotations
 
 BYTES_PER_SAMPLE = 3000  # bench/scale.py: cnc-batch about 470 B per added sample, cnc-analyze 990; margin for the graph
+#: bench/scale.py: 1,420 (cnc-batch) and 1,970 bytes (cnc-analyze) per added segment with its sample; a
+#: program of many moves shorter than the servo lag (a 20,000-point polyline of 6 um edges: 3.4 kB per
+#: sample above the footprint, where each sample has about one segment) needs it beside the samples'
+BYTES_PER_SEGMENT = 2000
 USABLE_FRACTION = 0.8
 
 
@@ -34,15 +38,24 @@ def _gb(b: float) -> str:
     return f"{b / 1e9:.1f} GB" if b >= 1e8 else f"{b / 1e6:.0f} MB"
 
 
-def check_samples(n_samples: int, ts_s: float, what: str = "the run") -> None:
-    """Refuse (ValueError) a run of ``n_samples`` samples that cannot fit in memory."""
-    need = float(n_samples) * BYTES_PER_SAMPLE
+def estimate_bytes(n_samples: int, n_segments: int = 0) -> float:
+    """The memory [bytes] a run of ``n_samples`` samples over ``n_segments``
+    program segments needs above the interpreter's own footprint."""
+    return float(n_samples) * BYTES_PER_SAMPLE + float(n_segments) * BYTES_PER_SEGMENT
+
+
+def check_samples(n_samples: int, ts_s: float, what: str = "the run", n_segments: int = 0) -> None:
+    """Refuse (ValueError) a run of ``n_samples`` samples (over ``n_segments``
+    segments) that cannot fit in memory."""
+    need = estimate_bytes(n_samples, n_segments)
     avail = available_bytes()
     if avail is None or need <= USABLE_FRACTION * avail:
         return
     raise ValueError(
         f"{what} has {n_samples:,} samples ({n_samples * ts_s:,.1f} s of machine time at Ts = {ts_s * 1e3:.4g} ms) "
-        f"and needs about {_gb(need)} of memory ({BYTES_PER_SAMPLE} bytes per sample), but {_gb(avail)} are available; "
+        f"and needs about {_gb(need)} of memory ({BYTES_PER_SAMPLE} bytes per sample"
+        + (f", {BYTES_PER_SEGMENT} per segment of {n_segments:,}" if n_segments else "")
+        + f"), but {_gb(avail)} are available; "
         f"lengthen Ts (--ts-rule fixed --ts MS, or a larger --chord-tol), raise the feed or shorten the program "
         f"(at most about {int(USABLE_FRACTION * avail / BYTES_PER_SAMPLE):,} samples fit)"
     )

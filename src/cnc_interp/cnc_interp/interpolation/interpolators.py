@@ -344,7 +344,7 @@ class Interpolator:
         ]
         n_steps = [_step_count(sg.length, sg.feed_m_s, self.ts_s, self.accel_m_s2) for sg in segs]
         n_total = 1 + sum(n_steps) + n_settle * (1 + sum(settle_after))
-        check_samples(n_total, self.ts_s)  # before anything is allocated
+        check_samples(n_total, self.ts_s, n_segments=len(segs))  # before anything is allocated
         if self.planner is None:
             exact, segment, path_s = self._constant_feed(n_steps, settle_after, n_settle)
         else:
@@ -469,7 +469,7 @@ class Interpolator:
                 f"{total:.3g} samples at Ts = {self.ts_s * 1e3:.6g} ms: far more than any memory holds; "
                 "raise --amax / --jmax (or the preset's limits)"
             )
-        check_samples(int(total), self.ts_s)  # before anything is allocated
+        check_samples(int(total), self.ts_s, n_segments=len(self.program.segments))  # before anything is allocated
         ps = self.plan.sample(self.ts_s)
         pos = ps.pos
         if self.scheme != "exact":
