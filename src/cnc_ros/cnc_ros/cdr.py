@@ -27,8 +27,8 @@ from __future__ import annotations
 
 import operator
 import struct
-from collections.abc import Sequence
-from typing import NamedTuple
+from collections.abc import Callable, Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -169,13 +169,14 @@ class JointStateEncoder:
         self._const_of = operator.itemgetter(*const_at)
         self._var_of = operator.itemgetter(*var_at)
         self._const_val = tuple(consts) + ((tail,) if tail else ())
-        self.layout = JointStateLayout(tuple(offsets), counts, self._struct.size)
+        self.layout = JointStateLayout((offsets[0], offsets[1], offsets[2]), counts, self._struct.size)
         #: offsets of the alignment padding (zero here; rclpy's serialiser leaves whatever was in its buffer)
         self.padding = tuple(pads)
         # the graph's two shapes (setpoint: 2, 2, 0; feedback: 2, 2, 2) get a closure
         # without argument juggling: ``pack2(sec, nsec, p0, p1, v0, v1[, e0, e1])``
         c = consts
         pk = self._struct.pack
+        self.pack2: Callable[..., bytes]
         if counts == (2, 2, 0):
             self.pack2 = lambda sec, nsec, p0, p1, v0, v1, _e0=0.0, _e1=0.0: pk(
                 c[0], sec, nsec, c[1], p0, p1, c[2], v0, v1, tail
@@ -230,7 +231,7 @@ def joint_state_layout(buf) -> JointStateLayout:
             off += 8 * n
         else:
             offsets.append(-1)
-    return JointStateLayout(tuple(offsets), tuple(counts), off)
+    return JointStateLayout((offsets[0], offsets[1], offsets[2]), (counts[0], counts[1], counts[2]), off)
 
 
 class JointStateBlock(NamedTuple):
@@ -264,14 +265,17 @@ def _shape_of(buf: bytes) -> _Shape:
         if n:
             var[off : off + 8 * n] = True
     idx = np.flatnonzero(~var)
-    fields = {"names": ["sec", "nsec"], "formats": ["<i4", "<u4"], "offsets": [4, 8], "itemsize": lay.size}
+    f_names = ["sec", "nsec"]
+    f_formats: list[Any] = ["<i4", "<u4"]
+    f_offsets = [4, 8]
     for name, off, n in zip(("position", "velocity", "effort"), lay.offsets, lay.counts):
         if n:
-            fields["names"].append(name)
-            fields["formats"].append(("<f8", (n,)))
-            fields["offsets"].append(off)
+            f_names.append(name)
+            f_formats.append(("<f8", (n,)))
+            f_offsets.append(off)
     ref = np.frombuffer(bytes(buf[: lay.size]), np.uint8)
-    return _Shape(lay.size, idx, ref[idx].copy(), np.dtype(fields), lay.counts)
+    dtype = np.dtype({"names": f_names, "formats": f_formats, "offsets": f_offsets, "itemsize": lay.size})
+    return _Shape(lay.size, idx, ref[idx].copy(), dtype, lay.counts)
 
 
 def parse_frame_id(buf) -> str:
@@ -332,7 +336,7 @@ def parse_joint_states(bufs: Sequence[bytes]) -> JointStateBlock:
     ok[np.flatnonzero(same_len)[ok_rows]] = True
     arr = arr[ok_rows]
     others = [parse_joint_state(b) for b, o in zip(bufs, ok) if not o]
-    ncol = [max([n] + [len(p[2 + j]) for p in others]) for j, n in enumerate(sh.counts)]
+    ncol = [max([n] + [len(p[2:][j]) for p in others]) for j, n in enumerate(sh.counts)]
     good = np.flatnonzero(ok)
     stamp = np.empty(m, np.int64)
     stamp[good] = arr["sec"].astype(np.int64) * 1_000_000_000 + arr["nsec"]
@@ -343,7 +347,7 @@ def parse_joint_states(bufs: Sequence[bytes]) -> JointStateBlock:
     for i, p in zip(np.flatnonzero(~ok), others):
         stamp[i] = int(p[0]) * 1_000_000_000 + int(p[1])
         for j in range(3):
-            cols[j][i, : len(p[2 + j])] = p[2 + j]
+            cols[j][i, : len(p[2:][j])] = p[2:][j]
     return JointStateBlock(stamp, *cols)
 
 
