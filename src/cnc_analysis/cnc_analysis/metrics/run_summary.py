@@ -32,7 +32,7 @@ import copy
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from cnc_analysis.metrics.iso230 import CircleMetrics
 from cnc_interp.runspec import RunSpec
@@ -72,6 +72,9 @@ def _fields(cls, d: Mapping) -> dict:
 
 class _Record:
     """A flat part of the summary: its JSON is its fields, in their order."""
+
+    if TYPE_CHECKING:  # every subclass is a dataclass (for dataclasses.asdict)
+        __dataclass_fields__: ClassVar[dict[str, dataclasses.Field[Any]]]
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -186,7 +189,7 @@ class AxisSummary(_Record):
 
     @classmethod
     def from_dict(cls, d: Mapping) -> AxisSummary:
-        vals = {f.name: d.get(f.name) for f in dataclasses.fields(cls)}
+        vals: dict[str, Any] = {f.name: d.get(f.name) for f in dataclasses.fields(cls)}
         vals["saturated_samples"] = vals["saturated_samples"] or 0
         return cls(**vals)
 
@@ -331,7 +334,7 @@ class LatencyReport:
         """The report's JSON, keys sorted at every level: the order of the
         topic contract's JSON, in which the interpolator's program-end
         message brings the report to the analysis (live and from the bag)."""
-        d = {
+        d: dict[str, Any] = {
             "samples": self.samples,
             "late_samples": self.late_samples,
             "late_fraction": self.late_fraction,
