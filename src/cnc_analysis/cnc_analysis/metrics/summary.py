@@ -127,8 +127,9 @@ def summarize(result: SimResult, graph: GraphSummary | None = None) -> RunSummar
     if circle is not None:
         pair = prog.circle_pair()
         if pair is not None:
-            both = [circle_samples(result, arc=a) for a in pair]
-            if all(b is not None for b in both):
+            got = [circle_samples(result, arc=a) for a in pair]
+            both = [b for b in got if b is not None]
+            if len(both) == len(got):
                 circle = replace(circle, hysteresis_m=hysteresis(both[1][0], both[0][0]))
                 pair_metrics = {("CCW" if a.ccw else "CW"): circle_metrics(p, a.radius, a.center) for p, a, _ in both}
         kcc = (result.config.get("cross_coupling") or {}).get("kcc", 0.0)
@@ -276,6 +277,9 @@ def format_summary(s: RunSummary) -> str:
         lines.append(f"samples received {g.received_samples}, gaps {g.gaps}")
     lat = g.latency if g is not None else None
     if lat and lat.samples:
+        assert lat.p50_s is not None and lat.p99_s is not None and lat.p99_9_s is not None and lat.max_s is not None, (
+            "a latency report of samples has its percentiles"
+        )
         lines.append("")
         lines.append(
             f"realtime latency (publication after due time, {lat.samples} samples): "
@@ -291,6 +295,9 @@ def format_summary(s: RunSummary) -> str:
     for ax, dl in (g.drive_latency if g is not None else {}).items():
         if dl is None or not dl.samples:
             continue
+        assert dl.p50_s is not None and dl.p99_s is not None and dl.p99_9_s is not None and dl.max_s is not None, (
+            "a latency report of samples has its percentiles"
+        )
         lines.append(
             f"{ax} drive receive lateness (arrival after due time, {dl.samples} samples): "
             f"p50 {dl.p50_s * 1e6:.0f} us   p99 {dl.p99_s * 1e6:.0f} us   "
