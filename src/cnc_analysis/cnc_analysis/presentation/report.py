@@ -215,6 +215,7 @@ def _iso_rows(circles):
 
 def _prediction_rows(s: RunSummary):
     c = s.circle
+    assert c is not None, "the closed forms are those of the summary's circle test"
     p = c.predicted
     return [
         [
@@ -304,6 +305,7 @@ def _bin_label(hist: LatencyHistogram, i: int, nb: int) -> str:
 
 def _latency_parts(lat: LatencyReport) -> list[str]:
     us = lambda v: f"{v * 1e6:.1f}"  # noqa: E731
+    assert lat.histogram is not None, "a latency report of samples has its histogram"
     rows = [
         ["p50", us(lat.p50_s)],
         ["p99", us(lat.p99_s)],
