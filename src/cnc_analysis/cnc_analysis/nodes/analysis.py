@@ -248,6 +248,7 @@ class AnalysisNode(Node):
     def _warm_up(self) -> None:
         """The contour error and the block decoding once, on the run's first
         two path samples, before this node says it is ready."""
+        assert self.samples is not None, "the run info came first"
         n = min(2, self.samples.n)
         if n < 1:
             return
@@ -351,6 +352,7 @@ class AnalysisNode(Node):
                 )
             self._check_end()
         elif topic == c.TOPIC_DIAGNOSTICS:
+            assert own is not None, "a diagnostics message has its statuses (above)"
             for st in own:
                 ax = st.hardware_id.removeprefix("axis_")
                 for kv in st.values:
@@ -422,6 +424,7 @@ class AnalysisNode(Node):
 
     def _note_arrivals(self, bufs: list[bytes]):
         """Live view, realtime: each setpoint's receive time by its k (for its arrival lateness)."""
+        assert self._sp_recv is not None, "called when the setpoints' receive times are kept"
         recv, self._sp_recv[:] = self._sp_recv[: len(bufs)], self._sp_recv[len(bufs) :]
         if self._recv_ns is None:
             return
@@ -437,6 +440,7 @@ class AnalysisNode(Node):
         blk = parse_joint_states(bufs)
         st = blk.stamp_ns
         s = self.samples
+        assert s is not None, "the run info came first"
         m = st.size
         k0, r0 = divmod(int(st[0]), self.ts_ns)
         if r0 == 0 and 0 <= k0 and k0 + m <= s.n and m <= self._run_ns.size and (st - st[0] == self._run_ns[:m]).all():
@@ -472,6 +476,7 @@ class AnalysisNode(Node):
             return  # the drives' parameters (latched) come first: the segment rule needs them
         if self.pub_ack is None:
             return  # live_wait_s: the run waits for a viewer
+        assert s is not None, "the acknowledgement publisher comes after the run info"
         end = hi == s.n
         if hi - 1 > self.acked and (flush or end or hi - 1 - self.acked >= self.block):
             self.acked = hi - 1
@@ -505,6 +510,7 @@ class AnalysisNode(Node):
     def _push_live(self, lo: int, hi: int, ce: np.ndarray):
         """The block's samples to the live view (copied; it never waits)."""
         s = self.samples
+        assert s is not None, "the run info came first"
         fx, fy = s.fb["x"][lo:hi], s.fb["y"][lo:hi]
         col = lambda j: np.column_stack([fx[:, j], fy[:, j]])  # noqa: E731
         late = None
@@ -654,6 +660,7 @@ class AnalysisNode(Node):
         n_ok = self.samples.complete_prefix() if self.samples is not None else 0
         if self.samples is not None and n_ok >= 2 and all(ax in self.params for ax in AXES):
             machine = machine_from_params(self.params["x"], self.params["y"], self.machine_name)
+            assert self.spec is not None, "the samples come with the run info's spec"
             result = result_from_samples(
                 self.spec, machine, self.samples, n_ok, self.fault_samples, self.cross_coupling
             )
@@ -694,6 +701,7 @@ class AnalysisNode(Node):
         if summary is not None:
             # also when the run ended early: the drives and the interpolator (exit_on_end) end with it
             self.pub_summary.publish(String(data=c.dumps(summary)))
+            assert summary.graph is not None, "the node's summary has its graph part"
             if summary.graph.gaps and not interrupted:
                 self.exit_code = exits.INCOMPLETE
         else:
