@@ -35,7 +35,7 @@ import math
 import os
 import sys
 import time
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -43,6 +43,8 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt64
 
@@ -101,6 +103,12 @@ def _unused_descriptor(name: str, owner: str) -> ParameterDescriptor:
     d.description = f"not used by this drive: {owner} (declared so that a whole preset file loads)"
     d.floating_point_range, d.integer_range, d.additional_constraints = [], [], ""
     return d
+
+
+def _by_prefix(node: Node, prefix: str) -> dict[str, Parameter]:
+    """``node.get_parameters_by_prefix(prefix)``: the Parameter objects it
+    returns (rclpy annotates them as bare parameter values)."""
+    return cast("dict[str, Parameter]", node.get_parameters_by_prefix(prefix))
 
 
 class AxisDriveNode(EndsWithTheRun, Node):
@@ -207,7 +215,7 @@ class AxisDriveNode(EndsWithTheRun, Node):
             ),
         )
         self.params = self._params_from(self._current_values())  # ValueError: exit 2 at start-up
-        self.cc = self._cc_from({n: p.value for n, p in self.get_parameters_by_prefix("cross_coupling").items()})
+        self.cc = self._cc_from({n: p.value for n, p in _by_prefix(self, "cross_coupling").items()})
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         window = int(self.get_parameter("window").value)
@@ -216,7 +224,7 @@ class AxisDriveNode(EndsWithTheRun, Node):
             int(self.get_parameter(c.PARAM_RT_PRIORITY).value), "parameter rt_priority"
         )
         self.rt_status: dict | None = None
-        self.pub_ack = None  # created once warmed up: the interpolator starts when it sees it
+        self.pub_ack: Publisher | None = None  # created once warmed up: the interpolator starts when it sees it
         self.n_samples = 0
         self.realtime = False
         self.recv_ns: np.ndarray | None = None  # realtime: each setpoint's arrival (monotonic ns)
@@ -250,7 +258,8 @@ class AxisDriveNode(EndsWithTheRun, Node):
         # the steady clock: 1 Hz of wall time whatever use_sim_time says (the stamps are ROS time)
         self.create_timer(DIAG_PERIOD_S, self._publish_diagnostics, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
         self.other_enc: dict[int, float] = {}  # the other axis' encoder by sample (cross-coupling)
-        self.segment = self.paths = None
+        self.segment: np.ndarray | None = None
+        self.paths: np.ndarray | None = None
         self.held: list[Setpoint] = []
         self._window = window
         self._depth = depth
@@ -272,7 +281,7 @@ class AxisDriveNode(EndsWithTheRun, Node):
 
     # ------------------------------------------------------------ parameters
     def _current_values(self) -> dict:
-        return {n: p.value for n, p in self.get_parameters_by_prefix(self.axis).items()}
+        return {n: p.value for n, p in _by_prefix(self, self.axis).items()}
 
     def _params_from(self, values: dict) -> DriveParams:
         values = dict(values)
@@ -294,7 +303,7 @@ class AxisDriveNode(EndsWithTheRun, Node):
             self.get_logger().warning(f"{', '.join(ignored)}: not used by the {self.axis} drive; ignored")
         params = [p for p in params if p.name not in self.unused]
         values = self._current_values()
-        cc_values = {n: p.value for n, p in self.get_parameters_by_prefix("cross_coupling").items()}
+        cc_values = {n: p.value for n, p in _by_prefix(self, "cross_coupling").items()}
         pre = f"{self.axis}."
         for p in params:
             if p.name.startswith(pre):
@@ -493,6 +502,7 @@ class AxisDriveNode(EndsWithTheRun, Node):
         """With cross-coupling on, sample k waits for the other axis' encoder of k-1."""
         if self.cc.kcc <= 0:
             return True
+        assert self.drive is not None, "samples are held once the run info made the drive"
         k = c.k_of(msg.sec, msg.nanosec, self.drive.ts_ns)
         return k == 0 or (k - 1) * self.drive.ts_ns in self.other_enc
 
@@ -518,6 +528,7 @@ class AxisDriveNode(EndsWithTheRun, Node):
         self._drain()
 
     def _process(self, msg: Setpoint):
+        assert self.drive is not None, "samples are processed once the run info made the drive"
         k = c.k_of(msg.sec, msg.nanosec, self.drive.ts_ns)
         if k < self.next_k:
             self.counts["out_of_order"] += 1
@@ -532,6 +543,7 @@ class AxisDriveNode(EndsWithTheRun, Node):
             self._event(DiagnosticStatus.ERROR, f"samples {self.next_k}..{k - 1} missing", k)
         if self.cc.kcc > 0 and k > 0:
             own, other = self.out[O_ENC], self.other_enc.pop((k - 1) * self.drive.ts_ns)
+            assert self.paths is not None and self.segment is not None, "set with the drive"
             ex, ey = (own, other) if self.axis == "x" else (other, own)
             pos = pos + cross_coupling_correction(ex, ey, self.paths[self.segment[k]], self.cc)[self.index]
         self.drive.step_array(self.state, pos, msg.velocity[self.index], self.out)
