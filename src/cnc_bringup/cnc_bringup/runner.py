@@ -395,7 +395,7 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
         flush=True,
     )
     if spec.mode != LOCKSTEP:
-        why = rt.probe(rt_priority)
+        why: str | None = rt.probe(rt_priority)
         if not why:
             print(
                 f"{prog}: real-time scheduling: the interpolator's publisher and the drives at SCHED_FIFO "
