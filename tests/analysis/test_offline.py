@@ -154,7 +154,8 @@ def test_an_interrupted_bag_is_analysed_over_its_complete_prefix(run, tmp_path, 
     s = json.loads((out / "summary.json").read_text())
     assert s["interrupted"] is True and s["received"] == 280 and s["graph"]["complete_samples"] == 280
     assert s["graph"]["received"] == {t.lstrip("/"): v for t, v in keep.items()}  # contract names and s["graph"]["program_end"] is None
-    assert s["gaps"] == sum(n - v for v in keep.values())
+    # gaps among the samples sent (up to the highest one recorded, 300), as the live node counts them
+    assert s["gaps"] == sum(max(keep.values()) - v for v in keep.values())
     # the figures are those of the first 280 samples of the full recording
     full = read_bag(run / "bag")
     want = summarize(result_from_samples(full.spec, full.machine, full.samples, 280, full.fault_samples))

@@ -124,9 +124,9 @@ def graph_figures(bag, bag_dir: Path, n_ok: int) -> GraphSummary:
     range, and as a duplicate when that k was already held; so received =
     (samples holding the message) + duplicates, and out-of-range = all
     messages - received. ``interrupted`` is the live summary's flag when the
-    bag holds that summary; a bag without one whose recorder stopped before
-    closing it was interrupted; one still being recorded, or closed (its
-    summary lost with a corrupt chunk), was not.
+    bag holds that summary; a bag without one was interrupted (its recorder
+    stopped before the summary, closed or not), unless it is still being
+    recorded or its summary may have been lost with a corrupt chunk.
 
     Gaps are counted among the samples that were sent, as the node counts
     them: all of them for a finished run, else as many as the interpolator
@@ -141,7 +141,7 @@ def graph_figures(bag, bag_dir: Path, n_ok: int) -> GraphSummary:
     if bag.summary is not None:
         interrupted = RunSummary.from_dict(bag.summary).interrupted
     else:
-        interrupted = bag.state == "unclosed"
+        interrupted = bag.state in ("unclosed", "closed")
     end = bag.program_end or {}
     held = np.flatnonzero(s.have)
     stored_to = int(held[-1]) + 1 if held.size else 0
