@@ -14,9 +14,11 @@ Goals (issue 23): lockstep real-time factor >= 2.5 at the paper's Ts and
 with p99 under 1 Ts, under 1 % with the hog, under 0.01 % at 1 ms.
 
 Measure on a quiet machine only: the script prints the 1-minute load average
-at its start and end and marks the run NOT COMPARABLE when either is above
+at its start and end and marks the run NOT COMPARABLE when it starts above
 1.0 (on 2 cores the four processes of a graph need both; anything else
-running changes every figure). The JSON has ``comparable`` for it.
+running changes every figure). The end figure is for the record: the
+benchmark's own graphs and hog raise it to 3-5 by themselves. The JSON has
+``comparable`` for it.
 
 Baseline graph (4 processes, like the real one): a source publishes
 JointState setpoints no more than a window ahead of the sink's
@@ -238,7 +240,7 @@ def main() -> dict:
         "ts_paper_rt_off": median_rt(["--rt-priority", "off"]),
     }
     load1 = os.getloadavg()[0]
-    comparable = max(load0, load1) <= 1.0
+    comparable = load0 <= 1.0
     res = {
         "samples": n_paper,
         "graph_samples_per_s": g,
@@ -268,7 +270,7 @@ def main() -> dict:
                   f"late {r['drive_late_fraction'] * 100:7.3f} %")
     print(f"load average (1 min): {load0:.2f} at the start, {load1:.2f} at the end")
     if not comparable:
-        print("NOT COMPARABLE: the load average was above 1.0; measure again on a quiet machine")
+        print("NOT COMPARABLE: the load average was above 1.0 at the start; measure again on a quiet machine")
     print(json.dumps(res))
     return res
 

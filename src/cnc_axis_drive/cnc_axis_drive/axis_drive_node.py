@@ -377,6 +377,8 @@ class AxisDriveNode(EndsWithTheRun, Node):
             self.segment = interp.segment
             self.paths = path_table(interp.program)
         self.n_samples = interp.n_samples
+        if spec.mode != c.LOCKSTEP:  # wall-clock modes: the interpolator's flow limit is a queue depth away
+            self.ack_every = max(1, min(c.REALTIME_ACK_EVERY, self._window // 2))
         self.realtime = spec.mode != c.LOCKSTEP  # a wall-clock mode: realtime, or a replay's original timing
         self.mode = spec.mode
         if self.pub_ack is None:

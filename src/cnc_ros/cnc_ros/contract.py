@@ -80,6 +80,7 @@ TOPIC_DIAGNOSTICS = "/diagnostics"
 TOPIC_CLOCK = "/clock"
 
 ACK_EVERY = 8  # the analysis and the drives acknowledge every this many samples
+REALTIME_ACK_EVERY = 64  # ... the drives in realtime mode, where the flow limit is half the queue depth away
 REALTIME_QUEUE_S = 10.0  # realtime: the data topics hold this much machine time the analysis may lag [s]
 
 
