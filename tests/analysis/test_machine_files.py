@@ -91,3 +91,25 @@ def test_a_value_that_overflows_the_drive_model_is_refused_by_its_key(tmp_path, 
     ok = preset(tmp_path, lambda d: d["x"].__setitem__("ka", 1e4), "ok.yaml")  # large, and still a model
     r = simulate(circle_program(10.0, 2000.0), load_machine(ok), ts_rule="fixed", ts_s=1e-3, settle_s=0.02)
     assert r.k.size > 10
+
+
+def test_a_missing_drive_key_is_named_in_one_warning_line_with_the_value_taken(tmp_path):
+    """A machine file without ka on x runs with the paper's Ka, and the
+    command says so in one line naming the file, the axis, the key, the value
+    and its unit; a complete file (every shipped preset) says nothing."""
+    import subprocess
+    import sys
+
+    p = preset(tmp_path, lambda d: d["x"].pop("ka"))
+    with pytest.warns(UserWarning, match=r"\(x axis\) does not give ka = 8\.557 V/V: the paper's values taken"):
+        assert load_machine(p).axis("x").ka == load_machine("paper").axis("x").ka
+    small = ["--diameter", "10", "--ts-rule", "fixed", "--ts", "1", "--settle", "0.02", "--no-plots"]
+    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.run_args", *small, "--machine", str(p),
+                        "--out", str(tmp_path / "run")], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if "does not give" in ln]
+    assert lines == [f"cnc-batch: warning: machine file {p} (x axis) does not give ka = 8.557 V/V: "
+                     "the paper's values taken"], r.stderr
+    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.run_args", *small, "--machine", "paper",
+                        "--out", str(tmp_path / "run2")], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and "warning" not in r.stderr, r.stderr

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -323,4 +324,11 @@ def axis_params(params: dict, path: str | Path, axis: str) -> DriveParams:
     """One axis' :class:`DriveParams` from a preset's ``ros__parameters``."""
     if not isinstance(params.get(axis), dict):
         raise ValueError(f"machine file {path} has no '{axis}:' section under ros__parameters")
-    return DriveParams.from_mapping(params[axis], where=f"{path} ({axis} axis)")
+    section = params[axis]
+    p = DriveParams.from_mapping(section, where=f"{path} ({axis} axis)")
+    given = set(section) | ({"kp_bit_per_m"} if "ks_per_s" in section else set())
+    missing = [f for f in dataclasses.fields(DriveParams) if f.name not in given]
+    if missing:
+        taken = ", ".join(f"{f.name} = {f.default} {PARAM_SPECS[f.name][0]}" for f in missing)
+        warnings.warn(f"machine file {path} ({axis} axis) does not give {taken}: the paper's values taken", stacklevel=2)
+    return p

@@ -41,6 +41,7 @@ import math
 import os
 import stat
 import sys
+import warnings
 from pathlib import Path
 
 MB = 1024 * 1024
@@ -233,11 +234,18 @@ def write_atomic(path: str | Path, data: str | bytes, what: str = "file") -> Pat
 def guard_stdout(prog: str):
     """Decorate a command's ``main``: standard output that cannot be written
     (``> /dev/full``, a closed pipe) ends the command with one line on
-    standard error and exit status 1, not a traceback at exit."""
+    standard error and exit status 1, not a traceback at exit; and a warning
+    that reaches the user (one not caught by the command itself) is one line
+    ``PROG: warning: MESSAGE``, not Python's form with a file and source line."""
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"{prog}: warning: {message}", file=sys.stderr)
 
     def wrap(main):
         @functools.wraps(main)
         def guarded(*args, **kwargs):
+            shown = warnings.showwarning
+            warnings.showwarning = show
             try:
                 rc = main(*args, **kwargs)
                 sys.stdout.flush()
@@ -251,6 +259,8 @@ def guard_stdout(prog: str):
                 except OSError:
                     pass
                 return 1
+            finally:
+                warnings.showwarning = shown
 
         return guarded
 
