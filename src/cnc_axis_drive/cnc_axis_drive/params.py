@@ -330,5 +330,7 @@ def axis_params(params: dict, path: str | Path, axis: str) -> DriveParams:
     missing = [f for f in dataclasses.fields(DriveParams) if f.name not in given]
     if missing:
         taken = ", ".join(f"{f.name} = {f.default} {PARAM_SPECS[f.name][0]}" for f in missing)
-        warnings.warn(f"machine file {path} ({axis} axis) does not give {taken}: the paper's values taken", stacklevel=2)
+        warnings.warn(
+            f"machine file {path} ({axis} axis) does not give {taken}: the paper's values taken", stacklevel=2
+        )
     return p
