@@ -24,10 +24,13 @@ sides (Z is not emulated).
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import math
 import re
 import shutil
 import subprocess
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -50,6 +53,21 @@ class OracleRun:
     inch: bool  # any move in inch units (for the tolerance)
 
 
+@contextlib.contextmanager
+def _one_rs274_at_a_time():
+    """rs274 runs one at a time on this host: two at once (two pytest-xdist
+    workers with different tool tables) were seen to give one of them the
+    other's tools ("Requested tool 4 not found in the tool table" for
+    comp311.ngc, whose table has tool 4), as LinuxCNC keeps the tool data
+    in a shared place. A file lock in the temporary directory serialises them."""
+    with open(Path(tempfile.gettempdir()) / "cnc-tests-rs274.lock", "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
 def run_rs274(path: Path, tool_table: Path | None = None, cwd: Path | None = None, timeout_s: float = 20.0,
               extra=()) -> OracleRun:
     """Run ``rs274`` on ``path`` and parse its canonical output."""
@@ -58,8 +76,9 @@ def run_rs274(path: Path, tool_table: Path | None = None, cwd: Path | None = Non
         cmd += ["-t", str(tool_table)]
     cmd.append(str(Path(path).name if cwd else path))
     for _attempt in range(2):
-        p = subprocess.run(cmd, stdin=subprocess.DEVNULL, capture_output=True, text=True, errors="replace",
-                           cwd=cwd, timeout=timeout_s)
+        with _one_rs274_at_a_time():
+            p = subprocess.run(cmd, stdin=subprocess.DEVNULL, capture_output=True, text=True, errors="replace",
+                               cwd=cwd, timeout=timeout_s)
         # rs274 always names what it refuses; a failure that prints nothing (seen once
         # on a machine at load 12) is the process, not the program: run it once more
         said = [ln for ln in p.stderr.splitlines() if ln.strip() and ln.strip() != "executing"]
