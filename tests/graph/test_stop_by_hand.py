@@ -17,8 +17,10 @@ from rosutil import ros_context
 
 pytestmark = [pytest.mark.graph, pytest.mark.ros, pytest.mark.timeout(300)]
 
-# 20 mm circle at 0.2 ms: about 6,400 samples, several seconds of streaming
-LONG = ["--diameter", "20", "--feed", "3000", "--ts-rule", "fixed", "--ts", "0.2", "--settle", "0.05"]
+# 40 mm circle at 0.2 ms: about 12,700 samples, several seconds of streaming, so that the stop lands
+# mid-stream even when the probe sees its first acknowledgement late (with 6,500 samples a fresh-clone
+# CI once stopped the analysis after the last sample, while it waited for the drives' reports)
+LONG = ["--diameter", "40", "--feed", "3000", "--ts-rule", "fixed", "--ts", "0.2", "--settle", "0.05"]
 
 
 def _wait_for_ack(run_id: str, k_min: int, timeout_s: float = 90.0) -> int:
