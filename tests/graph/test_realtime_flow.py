@@ -3,6 +3,8 @@ interpolator starts only once both drives say they are ready, never waits
 for the analysis in realtime mode (it would in lockstep), and each drive
 reports the receive lateness of every sample it stepped."""
 
+import contextlib
+
 import numpy as np
 import pytest
 
@@ -52,22 +54,32 @@ def _graph(ctx, mode, window=c.DEFAULT_WINDOW):
     return interp, drives
 
 
-def _run(mode, window, timeout_s):
+@contextlib.contextmanager
+def _started(mode, window=c.DEFAULT_WINDOW, without_y=False):
+    """``(interpolator, drives, silent analysis, executor)`` of a graph in its own
+    Context, every node destroyed after; ``without_y``: the y drive is never there."""
     with ros_context() as ctx:
         interp, drives = _graph(ctx, mode, window)
+        if without_y:
+            drives.pop().destroy_node()
         analysis = SilentAnalysis(ctx)
         ex = make_executor(ctx)
         nodes = [interp, *drives, analysis]
         for n in nodes:
             ex.add_node(n)
         try:
-            spin_until(ex, lambda: interp.ended and all(d.next_k == interp.n for d in drives)
-                       and analysis.got == interp.n, timeout_s)
-            return interp.ended, interp.next_k, interp.n, [d.next_k for d in drives], analysis.got
+            yield interp, drives, analysis, ex
         finally:
             for n in nodes:
                 ex.remove_node(n)
                 n.destroy_node()
+
+
+def _run(mode, window, timeout_s):
+    with _started(mode, window) as (interp, drives, analysis, ex):
+        spin_until(ex, lambda: interp.ended and all(d.next_k == interp.n for d in drives)
+                   and analysis.got == interp.n, timeout_s)
+        return interp.ended, interp.next_k, interp.n, [d.next_k for d in drives], analysis.got
 
 
 def test_realtime_never_waits_for_the_analysis():
@@ -86,48 +98,26 @@ def test_lockstep_waits_for_the_analysis():
 
 
 def test_the_interpolator_starts_only_when_both_drives_are_ready():
-    with ros_context() as ctx:
-        interp, drives = _graph(ctx, "realtime")
-        analysis = SilentAnalysis(ctx)
-        ex = make_executor(ctx)
-        # the y drive is not there: its acknowledgement publisher never appears
-        drives[1].destroy_node()
-        for n in (interp, drives[0], analysis):
-            ex.add_node(n)
-        try:
-            spin_until(ex, lambda: drives[0].pub_ack is not None, 20)
-            assert drives[0].pub_ack is not None  # the x drive read the run info and warmed up
-            spin_until(ex, lambda: interp.started, 1.5)
-            assert not interp.started and interp.next_k == 0
-        finally:
-            for n in (interp, drives[0], analysis):
-                ex.remove_node(n)
-                n.destroy_node()
+    # the y drive is not there: its acknowledgement publisher never appears
+    with _started("realtime", without_y=True) as (interp, drives, analysis, ex):
+        spin_until(ex, lambda: drives[0].pub_ack is not None, 20)
+        assert drives[0].pub_ack is not None  # the x drive read the run info and warmed up
+        spin_until(ex, lambda: interp.started, 1.5)
+        assert not interp.started and interp.next_k == 0
 
 
 def test_each_drive_reports_the_receive_lateness_of_every_sample():
-    with ros_context() as ctx:
-        interp, drives = _graph(ctx, "realtime")
-        analysis = SilentAnalysis(ctx)
-        ex = make_executor(ctx)
-        nodes = [interp, *drives, analysis]
-        for n in nodes:
-            ex.add_node(n)
-        try:
-            assert spin_until(ex, lambda: all(d.latency_sent for d in drives), 30)
-            t0 = interp.t0_ns
-            for d in drives:
-                rep = d.latency_report
-                assert rep is not None and rep["samples"] == interp.n
-                # each arrival is after its sample was published, which is after it fell due
-                due = t0 + np.arange(interp.n, dtype=np.int64) * interp.ts_ns
-                lat = (d.recv_ns - due) * 1e-9
-                assert np.all(lat >= interp.lateness_s - 1e-9)
-                assert rep["max_s"] == pytest.approx(lat.max(), abs=1e-9)
-                assert rep["p50_s"] == pytest.approx(np.percentile(lat, 50), abs=1e-9)
-                assert rep["late_samples"] == int(np.count_nonzero(lat > interp.ts_ns * 1e-9))
-                assert d.rt_status["requested_priority"] == 0  # a node's default: normal scheduling
-        finally:
-            for n in nodes:
-                ex.remove_node(n)
-                n.destroy_node()
+    with _started("realtime") as (interp, drives, analysis, ex):
+        assert spin_until(ex, lambda: all(d.latency_sent for d in drives), 30)
+        t0 = interp.t0_ns
+        for d in drives:
+            rep = d.latency_report
+            assert rep is not None and rep["samples"] == interp.n
+            # each arrival is after its sample was published, which is after it fell due
+            due = t0 + np.arange(interp.n, dtype=np.int64) * interp.ts_ns
+            lat = (d.recv_ns - due) * 1e-9
+            assert np.all(lat >= interp.lateness_s - 1e-9)
+            assert rep["max_s"] == pytest.approx(lat.max(), abs=1e-9)
+            assert rep["p50_s"] == pytest.approx(np.percentile(lat, 50), abs=1e-9)
+            assert rep["late_samples"] == int(np.count_nonzero(lat > interp.ts_ns * 1e-9))
+            assert d.rt_status["requested_priority"] == 0  # a node's default: normal scheduling

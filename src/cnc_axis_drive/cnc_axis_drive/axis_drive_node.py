@@ -32,7 +32,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import sys
 import time
 from typing import NamedTuple, cast
@@ -409,11 +408,7 @@ class AxisDriveNode(EndsWithTheRun, Node):
             return
         status = rt.enter(self.rt_priority)
         if status.granted:
-            for tid in os.listdir("/proc/self/task"):  # the threads rclpy and the middleware made before
-                try:
-                    os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(self.rt_priority))
-                except OSError:
-                    pass
+            rt.every_thread(self.rt_priority)
             rt.begin_stream()
             self.get_logger().info(f"real-time scheduling: SCHED_FIFO {status.priority}, memory locked")
         else:
@@ -425,11 +420,7 @@ class AxisDriveNode(EndsWithTheRun, Node):
         ``dropped``: why the drive gave real time up during it)."""
         if self.rt_status and self.rt_status.get("policy") == "SCHED_FIFO":
             rt.end_stream()
-            for tid in os.listdir("/proc/self/task"):
-                try:
-                    os.sched_setscheduler(int(tid), os.SCHED_OTHER, os.sched_param(0))
-                except OSError:
-                    pass
+            rt.every_thread(0)
             if dropped:
                 self.rt_status = {**self.rt_status, "policy": "SCHED_OTHER", "dropped": dropped}
                 self.get_logger().warning(f"real-time scheduling: {dropped}")
@@ -440,8 +431,14 @@ class AxisDriveNode(EndsWithTheRun, Node):
         """(1 Hz) At SCHED_FIFO and busy more than :data:`cnc_ros.rt.OVERLOAD_BUSY`
         of the last second: the drive cannot keep Ts, normal priority from here."""
         now = (time.monotonic(), time.process_time())
-        last, self._cpu_mark = self._cpu_mark, now
-        if last is None or not self.rt_status or self.rt_status.get("policy") != "SCHED_FIFO":
+        last = self._cpu_mark
+        if last is None or self.next_k == 0:  # the second is counted from the first sample on
+            self._cpu_mark = now
+            return
+        if now[0] - last[0] < 0.5 * DIAG_PERIOD_S:  # too short a window to call the drive overloaded
+            return
+        self._cpu_mark = now
+        if not self.rt_status or self.rt_status.get("policy") != "SCHED_FIFO":
             return
         busy = (now[1] - last[1]) / max(1e-9, now[0] - last[0])
         if busy > rt.OVERLOAD_BUSY:

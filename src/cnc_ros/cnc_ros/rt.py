@@ -106,21 +106,27 @@ def _lock_memory() -> str:
     return f"mlockall refused ({os.strerror(err)}; needs root, CAP_IPC_LOCK or a larger RLIMIT_MEMLOCK)"
 
 
+def _to_fifo(priority: int) -> str:
+    """The calling thread at SCHED_FIFO ``priority``: "" if granted, else why not."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        return ""
+    except PermissionError:
+        return (
+            f"SCHED_FIFO {priority} not allowed (needs root, CAP_SYS_NICE or RLIMIT_RTPRIO >= {priority}; "
+            "e.g. a line '@realtime - rtprio 99' in /etc/security/limits.conf)"
+        )
+    except OSError as exc:
+        return f"SCHED_FIFO {priority} refused ({exc.strerror})"
+
+
 def enter(priority: int, lock_memory: bool = True) -> RtStatus:
     """Put the calling thread at SCHED_FIFO ``priority`` and lock the
     process' memory. ``priority`` 0: nothing is changed (:data:`OFF`)."""
     if priority <= 0:
         return OFF
-    reasons = []
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    except PermissionError:
-        reasons.append(
-            f"SCHED_FIFO {priority} not allowed (needs root, CAP_SYS_NICE or RLIMIT_RTPRIO >= {priority}; "
-            "e.g. a line '@realtime - rtprio 99' in /etc/security/limits.conf)"
-        )
-    except OSError as exc:
-        reasons.append(f"SCHED_FIFO {priority} refused ({exc.strerror})")
+    why = _to_fifo(priority)
+    reasons = [why] if why else []
     locked = False
     if lock_memory:
         why = _lock_memory()
@@ -135,6 +141,18 @@ def current(requested: int, locked: bool, reason: str = "") -> RtStatus:
     pol = os.sched_getscheduler(0)
     name = "SCHED_FIFO" if pol == os.SCHED_FIFO else "SCHED_RR" if pol == os.SCHED_RR else "SCHED_OTHER"
     return RtStatus(requested, name, os.sched_getparam(0).sched_priority, locked, reason)
+
+
+def every_thread(fifo_priority: int) -> None:
+    """Every thread of this process (those rclpy and the middleware made
+    before, too) at SCHED_FIFO ``fifo_priority``, or back to normal
+    scheduling with 0; a thread that ends meanwhile is passed over."""
+    policy = os.SCHED_FIFO if fifo_priority > 0 else os.SCHED_OTHER
+    for tid in os.listdir("/proc/self/task"):
+        try:
+            os.sched_setscheduler(int(tid), policy, os.sched_param(max(0, fifo_priority)))
+        except OSError:
+            pass
 
 
 def leave() -> None:
@@ -152,17 +170,7 @@ def probe(priority: int) -> str:
     if priority <= 0:
         return OFF.reason
     out: list[str] = []
-
-    def attempt():
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-            out.append("")
-        except PermissionError:
-            out.append(f"SCHED_FIFO {priority} not allowed (needs root, CAP_SYS_NICE or RLIMIT_RTPRIO >= {priority})")
-        except OSError as exc:
-            out.append(f"SCHED_FIFO {priority} refused ({exc.strerror})")
-
-    t = threading.Thread(target=attempt, name="rt-probe")
+    t = threading.Thread(target=lambda: out.append(_to_fifo(priority)), name="rt-probe")
     t.start()
     t.join()
     return out[0] if out else "the probe thread failed"
