@@ -107,9 +107,10 @@ def test_ctrl_c_early_gives_one_line(tmp_path, delay_s, inherited):
             os.kill(p.pid, signal.SIGINT)
             _, err = p.communicate(timeout=60)
         # on a loaded machine the signal can still land inside CPython's own start-up
-        # (importing site), before any line of the program ran: that is Python's
-        # message, not ours, so the signal is sent again a little later
-        if "init_import_site" not in err:
+        # (importing site, or the installed script finding the package) before any
+        # line of the project ran: that is Python's message, not ours (no frame of
+        # the project's files in it), so the signal is sent again a little later
+        if "Traceback" not in err or "/cnc_" in err:
             break
     # -2: the signal came before the interpreter had installed any handler (its first milliseconds)
     assert p.returncode in (130, -signal.SIGINT), err
@@ -117,6 +118,20 @@ def test_ctrl_c_early_gives_one_line(tmp_path, delay_s, inherited):
     assert processes_mentioning(str(out)) == []
     if (out / "bag" / "bag.mcap").exists():
         assert "no bag was written" not in err
+
+
+@pytest.mark.parametrize("inherited", ["default", "ignored"])
+def test_ctrl_c_while_the_entry_point_loads_gives_one_line(inherited):
+    """The moment the installed script's import of the entry module ends and before the
+    runner is imported (the window the timed test above can only hit by chance): a
+    SIGINT there is the one line and exit code 130, whatever the inherited disposition."""
+    code = ("import os, signal, time, sys; sys.argv[0] = 'cnc-sim'; import cnc_bringup.entry; "
+            "os.kill(os.getpid(), signal.SIGINT); time.sleep(10)")
+    disposition = signal.SIG_IGN if inherited == "ignored" else signal.SIG_DFL
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                       preexec_fn=lambda: signal.signal(signal.SIGINT, disposition))
+    assert r.returncode == 130, r.stderr
+    assert r.stderr.strip() == "cnc-sim: interrupted before the run started; nothing was written"
 
 
 def test_ctrl_c_while_plots_are_written(tmp_path, monkeypatch, capsys):
