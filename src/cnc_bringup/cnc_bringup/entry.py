@@ -14,10 +14,9 @@ ends with one line and exit code 130, never a KeyboardInterrupt traceback:
 A SIGINT that lands while CPython itself starts (before this file runs) is
 Python's, not ours."""
 
+import _signal  # built in: the handler below is set before any file of the project is read
 import os
 import sys
-
-import _signal  # built in: the handler below is set before any file of the project is read
 
 
 def _prog() -> str:
