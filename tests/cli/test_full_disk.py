@@ -18,20 +18,32 @@ pytestmark = pytest.mark.timeout(180)
 SMALL = ["--diameter", "10", "--feed", "3000", "--ts-rule", "fixed", "--ts", "1", "--settle", "0.05"]
 
 
-@pytest.fixture
-def small_fs(tmp_path):
-    """A 160 kB tmpfs: room for a summary, not for the plots and report."""
+def _tmpfs(mnt, size: str):
+    """A tmpfs of ``size`` mounted at ``mnt`` (skips where that cannot be done), unmounted after."""
     if os.geteuid() != 0:
         pytest.skip("mounting a tmpfs needs root")
-    mnt = tmp_path / "fs"
     mnt.mkdir()
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=160k", "tmpfs", str(mnt)], capture_output=True, text=True)
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(mnt)], capture_output=True,
+                       text=True)
     if r.returncode != 0:
         pytest.skip(f"cannot mount a tmpfs here: {r.stderr.strip()}")
     try:
         yield mnt
     finally:
         subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+
+
+@pytest.fixture
+def small_fs(tmp_path):
+    """A 160 kB tmpfs: room for a summary, not for the plots and report."""
+    yield from _tmpfs(tmp_path / "fs", "160k")
+
+
+@pytest.fixture
+def bag_fs(tmp_path):
+    """A 600 kB tmpfs: room for the summary and the bag's first checkpoint
+    (1,000 samples, about 400 kB), not for its second."""
+    yield from _tmpfs(tmp_path / "fs", "600k")
 
 
 def complete(path):
@@ -86,3 +98,86 @@ def test_standard_output_on_dev_full_is_one_line():
     lines = r.stderr.strip().splitlines()
     assert "Traceback" not in r.stderr and "Exception ignored" not in r.stderr, r.stderr[-2000:]
     assert lines[-1] == "cnc-batch: error: cannot write the standard output: No space left on device", lines
+
+
+def _mcap_counts(mcap) -> dict:
+    """Messages per topic in an MCAP file, read record by record from its chunks
+    (the mcap library's own reader, no index: the file has no footer)."""
+    from mcap.records import Channel, Message
+    from mcap.stream_reader import StreamReader
+
+    topics, n = {}, {}
+    with open(mcap, "rb") as f:
+        try:
+            for rec in StreamReader(f, skip_magic=False).records:
+                if isinstance(rec, Channel):
+                    topics[rec.id] = rec.topic
+                elif isinstance(rec, Message):
+                    n[topics[rec.channel_id]] = n.get(topics[rec.channel_id], 0) + 1
+        except Exception:  # noqa: BLE001 - the end of a file without its footer
+            pass
+    return n
+
+
+def test_a_bag_on_a_full_disk_keeps_its_last_checkpoint(bag_fs, tmp_path, capsys):
+    """cnc-batch --bag on a disk that fills: one line saying how many samples the
+    bag keeps; the MCAP is cut back to its last checkpoint, metadata.yaml counts
+    exactly the messages it holds, and cnc-analyze reads it (it said 0 messages
+    while the MCAP held 5,071 samples, after two tracebacks, before)."""
+    import yaml
+
+    from cnc_analysis.cli.offline import analyze_main
+    from cnc_analysis.cli.run_args import batch_main
+    from cnc_analysis.io.bags import read_bag
+
+    out = bag_fs / "run"
+    rc = batch_main(["--diameter", "40", "--feed", "3000", "--ts-rule", "fixed", "--ts", "1", "--no-plots",
+                     "--bag", "--out", str(out)])
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert rc == exits.FAILED and len(lines) == 1 and "Traceback" not in err, err
+    assert f"cannot write the bag {out / 'bag'}: No space left on device" in lines[0], lines[0]
+    assert "it keeps the first 1,000 samples" in lines[0] and "summary.json" in lines[0], lines[0]
+    assert sorted(p.name for p in (out / "bag").iterdir()) == ["bag.mcap", "metadata.yaml"]  # no temporary left
+    meta = yaml.safe_load((out / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    listed = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    held = _mcap_counts(out / "bag" / "bag.mcap")
+    assert {t: n for t, n in listed.items() if n} == held  # metadata.yaml agrees with the file
+    assert meta["message_count"] == sum(held.values()) and held["/cnc/setpoint"] == 1000
+    b = read_bag(out / "bag")
+    assert b.samples.complete_prefix() == 1000
+    rc = analyze_main([str(out / "bag"), "--no-plots", "--out", str(tmp_path / "again")])
+    err = capsys.readouterr().err
+    assert rc in (0, exits.INCOMPLETE), err
+    assert json.loads((tmp_path / "again" / "summary.json").read_text())["graph"]["complete_samples"] == 1000
+
+
+@pytest.mark.graph
+@pytest.mark.ros
+def test_a_graph_run_on_a_full_disk_ends_in_one_line_with_a_readable_bag(bag_fs):
+    """cnc-sim --out on a disk that fills while it records: the analysis node cuts
+    its bag back to the last checkpoint and ends the run; cnc-sim says so in one line
+    (what is free, how many samples the bag keeps) and exits 1, every node stopped
+    (the node's traceback and a 0-byte summary.json before)."""
+    import yaml
+
+    from cnc_analysis.io.bags import read_bag
+    from rosutil import processes_mentioning, ros_env
+
+    out = bag_fs / "run"
+    r = subprocess.run([sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--no-plots",
+                        "--domain-id", str(int(os.environ["ROS_DOMAIN_ID"])), "--out", str(out),
+                        "--diameter", "40", "--feed", "3000", "--ts-rule", "fixed", "--ts", "1"],
+                       capture_output=True, text=True, timeout=150, env=ros_env())
+    assert r.returncode == exits.FAILED, r.stderr[-3000:]
+    assert "Traceback" not in r.stderr, r.stderr[-3000:]
+    last = r.stderr.strip().splitlines()[-1]
+    assert last.startswith(f"cnc-sim: error: no space left on the file system of {out}"), r.stderr[-3000:]
+    assert processes_mentioning(str(out)) == []
+    b = read_bag(out / "bag")
+    n = b.samples.complete_prefix()
+    assert 0 < n < 2614 and f"keeps {n:,} complete samples" in last, last
+    meta = yaml.safe_load((out / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    listed = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    assert {t: k for t, k in listed.items() if k} == _mcap_counts(out / "bag" / "bag.mcap")
+    assert all(complete(p) for p in out.rglob("*.json"))

@@ -35,14 +35,14 @@ def _run(prog: str, func: str) -> int:
     # the imports run under the handler above: a KeyboardInterrupt raised inside them
     # is not always one (Python turns it into a RuntimeError when it lands in a class
     # body's __set_name__, as numba's have), so none is raised until they are done
-    from cnc_bringup.signals import take_stop_signals
+    from cnc_bringup.signals import take_stop_signals  # lazy: under the loading handler above
 
     if func == "replay":  # cnc_bringup.replay.main: the runner's replay_main, its --timing known to the bag checks
-        from cnc_bringup import replay
+        from cnc_bringup import replay  # lazy: under the loading handler above
 
         main = replay.main
     else:
-        from cnc_bringup import runner
+        from cnc_bringup import runner  # lazy: under the loading handler above
 
         main = getattr(runner, func)
     take_stop_signals()

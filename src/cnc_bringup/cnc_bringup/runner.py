@@ -476,6 +476,10 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
             return 128 + int(interrupted)  # 130 after Ctrl-C, 143 after SIGTERM
         if failed is not None:
             stop_all(procs)
+            full = _disk_full(run_dir)  # the analysis ended the run for it: the others leave "ended early"
+            if full is not None:
+                print(f"{prog}: error: {full}", file=sys.stderr)
+                return 1
             print(
                 f"{prog}: error: node {failed.name} failed (exit code {failed.popen.returncode}); "
                 f"last lines of {failed.log}:\n{failed.tail()}",
@@ -517,6 +521,10 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
         )
         return 1
     if rc != 0 or not summary_path.exists():
+        full = _disk_full(run_dir)
+        if full is not None:
+            print(f"{prog}: error: {full}", file=sys.stderr)
+            return 1
         a = by_name["analysis"]
         print(
             f"{prog}: error: node analysis failed (exit code {rc}); last lines of {a.log}:\n{a.tail()}", file=sys.stderr
@@ -602,6 +610,34 @@ def _artifacts(run_dir: Path, summary: RunSummary) -> None:
     rep = paths.get("report") if isinstance(paths, dict) else None
     if rep:
         print(f"report: {rep}")
+
+
+DISK_FULL_BYTES = 1 << 20  # less free space than this on the run's file system: a write error was a full disk
+
+
+def _disk_full(run_dir: Path) -> str | None:
+    """The one line for a run the analysis could not record because the disk
+    filled (its own message may not have reached its log, on the same disk):
+    what is free, what the bag kept (cut back to its last checkpoint by the
+    recorder, cnc_analysis.io.bags.BagWriteError) and whether summary.json is
+    there. None when the disk has room (another failure)."""
+    try:
+        st = os.statvfs(run_dir)
+    except OSError:
+        return None
+    free = st.f_bavail * st.f_frsize
+    if free >= DISK_FULL_BYTES:
+        return None
+    bag = run_dir / "bag"
+    try:
+        kept = f"the bag {bag} keeps {read_bag(bag).samples.complete_prefix():,} complete samples"
+    except (ValueError, OSError):
+        kept = f"the bag {bag} holds no complete sample"
+    summary = "summary.json is complete" if (run_dir / "summary.json").exists() else "summary.json was not written"
+    return (
+        f"no space left on the file system of {run_dir} ({free // 1024} kB free): the analysis could not record "
+        f"and ended the run; {kept} (cnc-analyze {bag} --out NEW_DIR reads it), {summary}"
+    )
 
 
 def _report_partial(run_dir: Path) -> None:

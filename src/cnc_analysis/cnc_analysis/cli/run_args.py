@@ -346,7 +346,10 @@ def write_outputs(args, spec, result, s) -> None:
     write_atomic(args.out / "summary.json", json.dumps(s.to_dict(), indent=2, default=json_default), "summary")
     print(f"\nwrote {args.out / 'summary.json'}")
     if args.bag:
-        bag = write_result_bag(result, spec.replace(mode=BATCH), args.out / "bag")
+        # brought up to date once a second of machine time, as the recording node does: a write
+        # error (a full disk) keeps what was checkpointed, a readable prefix
+        every = max(1, round(1e9 / float(result.ts_ns)))
+        bag = write_result_bag(result, spec.replace(mode=BATCH), args.out / "bag", checkpoint_every=every)
         print(f"wrote {bag}")
     if not args.no_plots:
         from cnc_analysis.presentation.report import write_run_artifacts  # keeps matplotlib out of this import

@@ -9,6 +9,7 @@ messages the analysis writes itself are serialised with rosbags.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import queue
@@ -42,6 +43,7 @@ from cnc_axis_drive.kernel import (
     O_WORD,
 )
 from cnc_axis_drive.params import DriveParams
+from cnc_base.files import OutputFileError, write_atomic
 from cnc_base.timing import ORIGINAL
 from cnc_interp.runspec import RunSpec
 from cnc_ros import contract as c
@@ -51,6 +53,7 @@ BAG_VERSION = 8
 
 #: every topic of a run (contract names, relative to the machine's namespace)
 #: and its type (rosbag2 "pkg/msg/Type" names)
+_DATA_TOPICS = (c.TOPIC_SETPOINT, c.feedback_topic("x"), c.feedback_topic("y"))  # a sample is one of each
 RUN_TOPICS = {
     c.TOPIC_RUN_INFO: "std_msgs/msg/String",
     c.drive_params_topic("x"): "std_msgs/msg/String",
@@ -192,6 +195,25 @@ def _add_type_hash_to_channels(writer) -> None:
     storage.add_connection = add_connection
 
 
+class BagWriteError(OutputFileError):
+    """The bag could not be written on (a full disk, an I/O error).
+
+    The recorder has cut its MCAP file back to the end of its last
+    checkpoint (:meth:`BagRecorder.checkpoint`: every message before it in
+    whole chunks on disk) and left the metadata.yaml of that checkpoint, so
+    the two agree and the bag reads as an interrupted recording of its
+    first ``kept_samples`` samples."""
+
+    def __init__(self, path, reason: str, kept_samples: int):
+        super().__init__(path, "bag", reason)
+        self.kept_samples = kept_samples
+        kept = f"the first {kept_samples:,} samples" if kept_samples else "no sample"
+        self.args = (f"{self.args[0]}; it keeps {kept} (up to its last checkpoint, readable)",)
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
 class BagRecorder:
     """Writes a run's topics into a new bag directory (never overwrites).
 
@@ -251,6 +273,9 @@ class BagRecorder:
         self._error: BaseException | None = None
         self._on_disk = dict(self.counts)  # what the writer has written (the writer thread's, in background)
         self.writer_cpu_s: float | None = None  # the writer thread's CPU time, once it has ended (background)
+        # (MCAP bytes, messages per topic) at the last checkpoint: what a write error cuts the bag back to
+        self._kept: tuple[int, dict] = (self.writer.storage.bio.tell() if self._fast else 0, dict(self.counts))
+        self.failed: BagWriteError | None = None
         if background:
             self._queue = queue.SimpleQueue()
             self._pending = []
@@ -354,7 +379,7 @@ class BagRecorder:
             self._hand_over()
             self._queue.put(item)
         else:
-            self._do(item)
+            self._foreground(item)
 
     def _announce(self, topic: str) -> None:
         if topic not in self._announced:
@@ -369,8 +394,43 @@ class BagRecorder:
 
     def _checkpoint_now(self) -> None:
         checkpoint(self.writer, {c.qualified(t, self.namespace): n for t, n in self._on_disk.items()}, self.distro)
+        storage = getattr(self.writer, "storage", None)
+        if storage is not None and hasattr(storage, "bio"):
+            self._kept = (storage.bio.tell(), dict(self._on_disk))
+
+    def _foreground(self, item) -> None:
+        """One item done in the caller's thread; a write error ends the recording."""
+        try:
+            self._do(item)
+        except OSError as exc:
+            raise self._salvage(exc) from None
+
+    def _salvage(self, exc: BaseException) -> BagWriteError:
+        """Cut the bag back to its last checkpoint after a failed write (class doc)."""
+        if self.failed is not None:
+            return self.failed
+        self.closed = True
+        if self._thread is not None:  # the writer thread does nothing more after its error: let it end
+            self._queue.put(None)
+            self._thread.join()
+        offset, counts = self._kept
+        storage = getattr(self.writer, "storage", None)
+        mcap = getattr(storage, "path", None)
+        with contextlib.suppress(OSError, AttributeError):
+            storage.bio.close()  # what is still buffered lies after the checkpoint: it may fail to go out
+        if mcap is not None and self._fast:
+            with contextlib.suppress(OSError):
+                os.truncate(mcap, offset)  # freeing bytes works on a full disk
+        with contextlib.suppress(OSError):
+            self.writer.metapath.with_suffix(".yaml.tmp").unlink(missing_ok=True)  # a checkpoint cut short
+        data = [n for t, n in counts.items() if t in _DATA_TOPICS]
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        self.failed = BagWriteError(self.path, reason, min(data) if data else 0)
+        return self.failed
 
     def write(self, topic: str, t_ns: int, data: bytes) -> None:
+        if self.failed is not None:
+            raise self.failed
         topic = self.by_name.get(topic, topic)
         if topic not in self._announced:
             self._announce(topic)
@@ -379,11 +439,21 @@ class BagRecorder:
             self._pending.append((topic, t_ns, data))
             if len(self._pending) >= _HAND_OVER:
                 if self._error is not None:
-                    raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
+                    self._raise_error()
                 self._hand_over()
             return
-        self.writer.write(self.conns[topic], int(t_ns), bytes(data))
+        try:
+            self.writer.write(self.conns[topic], int(t_ns), bytes(data))
+        except OSError as exc:
+            raise self._salvage(exc) from None
         self._on_disk[topic] += 1
+
+    def _raise_error(self):
+        """The writer thread's error, in the caller's thread."""
+        exc = self._error
+        if isinstance(exc, OSError):
+            raise self._salvage(exc) from None
+        raise RuntimeError(f"writing the bag {self.path} failed: {exc}") from exc
 
     def write_string(self, topic: str, t_ns: int, text: str) -> None:
         String = self.store.types["std_msgs/msg/String"]
@@ -396,19 +466,29 @@ class BagRecorder:
             return
         for topic in self.types:  # every topic recorded is listed, as rosbag2 lists a topic without messages
             self._announce(topic)
-        self.closed = True
         if self._thread is not None:
             self._hand_over()
             self._queue.put(None)
             self._thread.join()
+            self._thread = None
+            if isinstance(self._error, OSError):
+                raise self._salvage(self._error) from None
+        self.closed = True
         pattern = re.compile(r"^(\s*ros_distro: )rosbags$", re.M)
         fix = lambda text: pattern.sub(lambda m: m.group(1) + self.distro, text)  # noqa: E731
         storage = self.writer.storage
         close_storage = storage.close
         storage.close = lambda version, text: close_storage(version, fix(text))
-        self.writer.close()
         meta = self.path / "metadata.yaml"
-        meta.write_text(fix(meta.read_text()))
+        kept = meta.with_name(".metadata.yaml.checkpoint")  # rosbags rewrites metadata.yaml in place
+        os.replace(meta, kept)
+        try:
+            self.writer.close()  # the summary section, the footer and metadata.yaml
+            write_atomic(meta, fix(meta.read_text()), "bag's metadata")
+        except OSError as exc:
+            os.replace(kept, meta)  # the last checkpoint's, which the salvage cuts the MCAP back to
+            raise self._salvage(exc) from None
+        kept.unlink()
         if self._error is not None:
             raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
 

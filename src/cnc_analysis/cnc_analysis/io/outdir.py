@@ -76,8 +76,10 @@ def _why(exc: OSError) -> str:
 def write_failed(prog: str, exc: OSError, out: Path) -> int:
     """One line for a write error (a full disk): the file, the reason, what is kept."""
     kept = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file() and not p.name.startswith("."))
-    print(
-        f"{prog}: error: {exc}; kept in {out}: {', '.join(kept) if kept else 'nothing'} (each file complete)",
-        file=sys.stderr,
+    whole = (
+        "each file complete"
+        if getattr(exc, "what", "") != "bag"
+        else "each file complete, the bag up to its checkpoint"
     )
+    print(f"{prog}: error: {exc}; kept in {out}: {', '.join(kept) if kept else 'nothing'} ({whole})", file=sys.stderr)
     return exits.FAILED

@@ -60,6 +60,7 @@ from cnc_analysis.io.bags import (
     SP_X,
     SP_Y,
     BagRecorder,
+    BagWriteError,
     RunSamples,
     bag_qos,
     contract_history,
@@ -72,7 +73,7 @@ from cnc_analysis.metrics.run_summary import RunSummary
 from cnc_analysis.metrics.summary import format_summary, summarize
 from cnc_analysis.model.machine import AXES
 from cnc_base import exits
-from cnc_base.files import write_atomic
+from cnc_base.files import OutputFileError, write_atomic
 from cnc_base.timing import LOCKSTEP
 from cnc_interp.runspec import RunSpec
 from cnc_ros import contract as c
@@ -156,6 +157,7 @@ class AnalysisNode(Node):
         self.exit_code = exits.OK
         self.done = False
         self.finished = False
+        self.bag_error: BagWriteError | None = None  # the bag could not be written on (a full disk)
 
         self.spec: RunSpec | None = None
         self.interp = None
@@ -280,7 +282,19 @@ class AnalysisNode(Node):
         if self.spec is None:
             self.unrecorded.append((topic, bytes(data), wall_ns))
         else:
-            self.bag.write(topic, self._log_ns(topic, data, wall_ns), data)
+            self._to_bag(self.bag.write, topic, self._log_ns(topic, data, wall_ns), data)
+
+    def _to_bag(self, write, *args) -> None:
+        """A write into the bag; one that fails (a full disk) ends the run, once."""
+        if self.bag_error is not None:
+            return
+        try:
+            write(*args)
+        except BagWriteError as exc:
+            self.bag_error = exc
+            self.exit_code = exits.FAILED
+            self.get_logger().error(f"{exc}; ending the run")
+            self.finish(interrupted=True)
 
     def _ignore(self, topic: str, run_id: str) -> None:
         """A message of another run (another graph on this ROS domain): not recorded."""
@@ -570,7 +584,7 @@ class AnalysisNode(Node):
         now = time.monotonic()
         if now >= self.next_checkpoint:
             self.next_checkpoint = now + CHECKPOINT_S
-            self.bag.checkpoint()  # a crash loses at most the last CHECKPOINT_S of the recording
+            self._to_bag(self.bag.checkpoint)  # a crash loses at most the last CHECKPOINT_S of the recording
         if self.samples is not None:
             self._take_inbox()
             self._advance()  # whatever is complete but not yet a whole block
@@ -655,7 +669,7 @@ class AnalysisNode(Node):
             return
         self.finished = True
         for topic, data, wall_ns in self.unrecorded:  # no run info ever came: the receive times
-            self.bag.write(topic, wall_ns, data)
+            self._to_bag(self.bag.write, topic, wall_ns, data)
         self.unrecorded = []
         summary = None
         n_ok = self.samples.complete_prefix() if self.samples is not None else 0
@@ -686,12 +700,17 @@ class AnalysisNode(Node):
                 ),
             )
             text = json.dumps(summary.to_dict(), indent=2, default=c.json_default)
-            write_atomic(self.out_dir / "summary.json", text, "summary")
-            self.bag.write_string(c.TOPIC_SUMMARY, self._log_ns(c.TOPIC_SUMMARY, b"", self._now_ns()), c.dumps(summary))
+            try:
+                write_atomic(self.out_dir / "summary.json", text, "summary")
+            except OutputFileError as exc:  # a full disk: no summary.json rather than a cut one
+                self.exit_code = exits.FAILED
+                self.get_logger().error(str(exc))
+            log_ns = self._log_ns(c.TOPIC_SUMMARY, b"", self._now_ns())
+            self._to_bag(self.bag.write_string, c.TOPIC_SUMMARY, log_ns, c.dumps(summary))
             self.summary = summary
             if not interrupted:
                 self.get_logger().info("summary:\n" + format_summary(summary))
-        self.bag.close()
+        self._to_bag(self.bag.close)
         if self.live is not None:
             self.live.finish(
                 None if summary is None else json.loads(c.dumps(summary)),
