@@ -90,3 +90,22 @@ def test_a_fine_closed_polyline_stays_within_its_estimate(footprint, tmp_path):
     assert r["rc"] == 0, r["err"]
     n = samples_of(r["out"])
     assert r["peak"] - base <= estimate_bytes(n - n0, 20_000)
+
+
+def test_an_o_word_loop_of_tiny_moves_stays_within_its_estimate(footprint, tmp_path):
+    """10,000 moves of 1.4 um made by an O-word loop (a zigzag: about 1,400
+    segments within the servo lag of each sample, the contour error's worst
+    case of samples x window; a 10^6-move loop took 10.5 GB against an
+    estimate of 3.0 GB before the pairs were evaluated in bounded passes)."""
+    base, n0 = footprint
+    n_moves = 10_000
+    prog = tmp_path / "loop.ngc"
+    prog.write_text(
+        "G21 G90 G17\nG0 X0 Y0\nF2000\n#1=0\n"
+        f"o100 while [#1 LT {n_moves}]\n  G1 X[#1*0.001] Y[[#1 MOD 2]*0.001]\n  #1=[#1+1]\no100 endwhile\nM2\n"
+    )
+    r = measured("--program", str(prog), "--no-plots")
+    assert r["rc"] == 0, r["err"]
+    assert f"({n_moves - 1} segments" in r["out"]
+    n = samples_of(r["out"])
+    assert r["peak"] - base <= estimate_bytes(n - n0, n_moves)

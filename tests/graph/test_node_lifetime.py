@@ -36,7 +36,7 @@ def test_a_run_too_large_for_memory_is_refused_with_the_figure(monkeypatch):
         Interpolator(prog, 1000, settle_s=0.1)  # 1 us: about 4.2 million samples
     msg = str(e.value)
     n = count(1e-6, 0.1)
-    assert f"{n:,} samples" in msg and f"{n * budget.BYTES_PER_SAMPLE / 1e9:.1f} GB of memory" in msg
+    assert f"{n:,} samples" in msg and f"{budget.estimate_bytes(n, len(prog.segments)) / 1e9:.1f} GB of memory" in msg
     assert "1.0 GB are available" in msg and "--ts" in msg
 
 

@@ -19,6 +19,11 @@ BYTES_PER_SAMPLE = 3000  # bench/scale.py: cnc-batch about 470 B per added sampl
 #: program of many moves shorter than the servo lag (a 20,000-point polyline of 6 um edges: 3.4 kB per
 #: sample above the footprint, where each sample has about one segment) needs it beside the samples'
 BYTES_PER_SEGMENT = 2000
+#: what a run needs whatever its size, beyond the footprint of a small one: the contour error's pair
+#: passes (cnc_analysis.metrics.path_table.PAIR_CHUNK pairs, about 30 MB, filled only when many segments
+#: lie within each sample's servo lag: an O-word loop of 10^4 moves of 1.4 um peaked 12.7 MB above the
+#: per-sample and per-segment terms, tests/analysis/test_memory_bound.py)
+WORKING_BYTES = 40_000_000
 USABLE_FRACTION = 0.8
 
 
@@ -41,7 +46,7 @@ def _gb(b: float) -> str:
 def estimate_bytes(n_samples: int, n_segments: int = 0) -> float:
     """The memory [bytes] a run of ``n_samples`` samples over ``n_segments``
     program segments needs above the interpreter's own footprint."""
-    return float(n_samples) * BYTES_PER_SAMPLE + float(n_segments) * BYTES_PER_SEGMENT
+    return WORKING_BYTES + float(n_samples) * BYTES_PER_SAMPLE + float(n_segments) * BYTES_PER_SEGMENT
 
 
 def check_samples(n_samples: int, ts_s: float, what: str = "the run", n_segments: int = 0) -> None:
@@ -53,7 +58,8 @@ def check_samples(n_samples: int, ts_s: float, what: str = "the run", n_segments
         return
     raise ValueError(
         f"{what} has {n_samples:,} samples ({n_samples * ts_s:,.1f} s of machine time at Ts = {ts_s * 1e3:.4g} ms) "
-        f"and needs about {_gb(need)} of memory ({BYTES_PER_SAMPLE} bytes per sample"
+        f"and needs about {_gb(need)} of memory ({WORKING_BYTES / 1e6:.0f} MB of working passes, "
+        f"{BYTES_PER_SAMPLE} bytes per sample"
         + (f", {BYTES_PER_SEGMENT} per segment of {n_segments:,}" if n_segments else "")
         + f"), but {_gb(avail)} are available; "
         f"lengthen Ts (--ts-rule fixed --ts MS, or a larger --chord-tol), raise the feed or shorten the program "
