@@ -12,6 +12,8 @@ import textwrap
 import numpy as np
 import pytest
 
+from cnc_base import exits
+
 pytestmark = [pytest.mark.timeout(120)]
 
 
@@ -138,7 +140,7 @@ def test_zeroed_bytes_are_a_corrupt_chunk_named_with_its_byte(closed_bag, tmp_pa
     data[at : at + 3000] = bytes(3000)  # a zero-filled block, as a crashed file system leaves it
     mcap.write_bytes(bytes(data))
     rc, text, s = _analyze(bag, tmp_path / "a", capsys)
-    assert rc == 0
+    assert rc == exits.INCOMPLETE  # samples were lost to the damage (it exited 0 before); the prefix is written
     line = next(ln for ln in text.splitlines() if "cnc-analyze: bag" in ln)
     assert "bag.mcap" in line and "zeroed bytes at byte" in line
     byte = int(line.split("zeroed bytes at byte ")[1].split()[0].rstrip(";,"))

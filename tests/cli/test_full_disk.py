@@ -100,6 +100,12 @@ def test_standard_output_on_dev_full_is_one_line():
     assert lines[-1] == "cnc-batch: error: cannot write the standard output: No space left on device", lines
 
 
+@pytest.fixture
+def graph_fs(tmp_path):
+    """A 2 MB tmpfs: room for a graph run's first chunk of bag (1 MB, about 1,500 samples), not its whole bag."""
+    yield from _tmpfs(tmp_path / "fs", "2m")
+
+
 def _mcap_counts(mcap) -> dict:
     """Messages per topic in an MCAP file, read record by record from its chunks
     (the mcap library's own reader, no index: the file has no footer)."""
@@ -154,9 +160,10 @@ def test_a_bag_on_a_full_disk_keeps_its_last_checkpoint(bag_fs, tmp_path, capsys
 
 @pytest.mark.graph
 @pytest.mark.ros
-def test_a_graph_run_on_a_full_disk_ends_in_one_line_with_a_readable_bag(bag_fs):
-    """cnc-sim --out on a disk that fills while it records: the analysis node cuts
-    its bag back to the last checkpoint and ends the run; cnc-sim says so in one line
+def test_a_graph_run_on_a_full_disk_ends_in_one_line_with_a_readable_bag(graph_fs):
+    """cnc-sim --out on a disk that fills while it records (a 100 mm circle, 6,285
+    samples, about 4.3 MB of bag on 2 MB): the analysis node cuts its bag back to
+    the last checkpoint (once a second, and at every whole chunk) and ends the run; cnc-sim says so in one line
     (what is free, how many samples the bag keeps) and exits 1, every node stopped
     (the node's traceback and a 0-byte summary.json before)."""
     import yaml
@@ -164,19 +171,19 @@ def test_a_graph_run_on_a_full_disk_ends_in_one_line_with_a_readable_bag(bag_fs)
     from cnc_analysis.io.bags import read_bag
     from rosutil import processes_mentioning, ros_env
 
-    out = bag_fs / "run"
+    out = graph_fs / "run"
     r = subprocess.run([sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--no-plots",
                         "--domain-id", str(int(os.environ["ROS_DOMAIN_ID"])), "--out", str(out),
-                        "--diameter", "40", "--feed", "3000", "--ts-rule", "fixed", "--ts", "1"],
+                        "--diameter", "100", "--feed", "3000", "--ts-rule", "fixed", "--ts", "1"],
                        capture_output=True, text=True, timeout=150, env=ros_env())
     assert r.returncode == exits.FAILED, r.stderr[-3000:]
     assert "Traceback" not in r.stderr, r.stderr[-3000:]
     last = r.stderr.strip().splitlines()[-1]
-    assert last.startswith(f"cnc-sim: error: no space left on the file system of {out}"), r.stderr[-3000:]
+    assert last.startswith(f"cnc-sim: error: the analysis could not write into {out} (a full disk"), r.stderr[-3000:]
     assert processes_mentioning(str(out)) == []
     b = read_bag(out / "bag")
     n = b.samples.complete_prefix()
-    assert 0 < n < 2614 and f"keeps {n:,} complete samples" in last, last
+    assert 1000 < n < 6285 and f"keeps {n:,} complete samples" in last, last  # at least one whole chunk
     meta = yaml.safe_load((out / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     listed = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
     assert {t: k for t, k in listed.items() if k} == _mcap_counts(out / "bag" / "bag.mcap")

@@ -8,6 +8,9 @@ status  name                meaning
 0       ``OK``              done; the outputs are complete
 1       ``FAILED``          a node failed or stalled; the run dir says which
 2       ``USAGE``           bad input (file, line, option named); nothing ran
+3       ``INCOMPLETE``      (``cnc-analyze``) the bag lost samples: a corrupt
+                            chunk was skipped, or the run it records had gaps;
+                            the analysis of the complete prefix is written
 4       ``NOT_KEPT``        a realtime run missed ``--max-late-fraction``
 5       ``NO_MOTION``       the run completed but its setpoints did not cut the
                             program (nothing moved): its figures mean nothing
@@ -30,6 +33,9 @@ Nodes (``interpolator``, ``axis_drive``, ``analysis``, ``replay``), as
 4       ``ENDED_EARLY``     (interpolator, drives) the run ended early because
                             another node stalled or was stopped (the summary's
                             ``stalled`` names it)
+6       ``WRITE_FAILED``    (analysis) its bag or summary.json could not be
+                            written (a full disk); it ended the run, and the
+                            bag keeps its last checkpoint
 ======  ==================  ===================================================
 """
 
@@ -43,4 +49,5 @@ STALLED = 4
 ENDED_EARLY = 4
 NOT_KEPT = 4
 NO_MOTION = 5
+WRITE_FAILED = 6
 INTERRUPTED = 130

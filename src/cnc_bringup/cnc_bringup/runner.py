@@ -475,11 +475,13 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
             _report_partial(run_dir)
             return 128 + int(interrupted)  # 130 after Ctrl-C, 143 after SIGTERM
         if failed is not None:
-            stop_all(procs)
-            full = _disk_full(run_dir)  # the analysis ended the run for it: the others leave "ended early"
-            if full is not None:
-                print(f"{prog}: error: {full}", file=sys.stderr)
+            if failed.popen.returncode == exits.ENDED_EARLY:  # the analysis ended the run: its code says why
+                _wait_for(by_name["analysis"].popen, 5.0)
+            if by_name["analysis"].popen.poll() == exits.WRITE_FAILED:
+                stop_all(procs)
+                print(f"{prog}: error: {_write_failed(run_dir)}", file=sys.stderr)
                 return 1
+            stop_all(procs)
             print(
                 f"{prog}: error: node {failed.name} failed (exit code {failed.popen.returncode}); "
                 f"last lines of {failed.log}:\n{failed.tail()}",
@@ -520,11 +522,10 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
             file=sys.stderr,
         )
         return 1
+    if rc == exits.WRITE_FAILED:
+        print(f"{prog}: error: {_write_failed(run_dir)}", file=sys.stderr)
+        return 1
     if rc != 0 or not summary_path.exists():
-        full = _disk_full(run_dir)
-        if full is not None:
-            print(f"{prog}: error: {full}", file=sys.stderr)
-            return 1
         a = by_name["analysis"]
         print(
             f"{prog}: error: node analysis failed (exit code {rc}); last lines of {a.log}:\n{a.tail()}", file=sys.stderr
@@ -612,22 +613,25 @@ def _artifacts(run_dir: Path, summary: RunSummary) -> None:
         print(f"report: {rep}")
 
 
-DISK_FULL_BYTES = 1 << 20  # less free space than this on the run's file system: a write error was a full disk
+def _wait_for(popen, timeout_s: float) -> None:
+    """Until ``popen`` has exited, at most ``timeout_s``."""
+    try:
+        popen.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        pass
 
 
-def _disk_full(run_dir: Path) -> str | None:
-    """The one line for a run the analysis could not record because the disk
-    filled (its own message may not have reached its log, on the same disk):
-    what is free, what the bag kept (cut back to its last checkpoint by the
-    recorder, cnc_analysis.io.bags.BagWriteError) and whether summary.json is
-    there. None when the disk has room (another failure)."""
+def _write_failed(run_dir: Path) -> str:
+    """The one line for a run the analysis could not record (exit code
+    WRITE_FAILED: a full disk; its own line may not have reached its log, on the
+    same disk): what is free, what the bag kept (cut back to its last checkpoint
+    by the recorder, cnc_analysis.io.bags.BagWriteError) and whether summary.json
+    is there."""
     try:
         st = os.statvfs(run_dir)
+        free = f"{st.f_bavail * st.f_frsize // 1024:,} kB free now"
     except OSError:
-        return None
-    free = st.f_bavail * st.f_frsize
-    if free >= DISK_FULL_BYTES:
-        return None
+        free = "its free space unknown"
     bag = run_dir / "bag"
     try:
         kept = f"the bag {bag} keeps {read_bag(bag).samples.complete_prefix():,} complete samples"
@@ -635,8 +639,9 @@ def _disk_full(run_dir: Path) -> str | None:
         kept = f"the bag {bag} holds no complete sample"
     summary = "summary.json is complete" if (run_dir / "summary.json").exists() else "summary.json was not written"
     return (
-        f"no space left on the file system of {run_dir} ({free // 1024} kB free): the analysis could not record "
-        f"and ended the run; {kept} (cnc-analyze {bag} --out NEW_DIR reads it), {summary}"
+        f"the analysis could not write into {run_dir} (a full disk or a write error, {free}; its own line is in "
+        f"logs/analysis.log if it fitted) and ended the run; {kept} (cnc-analyze {bag} --out NEW_DIR reads it), "
+        f"{summary}"
     )
 
 

@@ -344,7 +344,20 @@ def analyze_main(argv=None) -> int:
         except ValueError as exc:
             return fail("cnc-analyze", exc)
         print(f"cnc-analyze: played {n} samples")
-    return 0
+    return _analysis_status(run)
+
+
+def _analysis_status(run: OfflineRun) -> int:
+    """0, or INCOMPLETE when the bag lost samples: a corrupt chunk was skipped, or
+    the run it records finished with gaps (as the analysis node exits after such
+    a run). The prefix of an interrupted run, or of a bag still being recorded, is
+    everything that exists: 0."""
+    g = run.summary.graph
+    if run.bag.state == "corrupt" or (
+        g is not None and g.gaps and not run.interrupted and run.bag.state != "recording"
+    ):
+        return exits.INCOMPLETE
+    return exits.OK
 
 
 # ----------------------------------------------------------------------------

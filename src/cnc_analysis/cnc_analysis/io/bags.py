@@ -362,7 +362,7 @@ class BagRecorder:
             if pos > _MCAP_CHUNK_BYTES:
                 chunk.bio.write(b"".join(parts))
                 parts = []
-                st.close_chunk()
+                self._checkpoint_now()  # the chunk goes to disk, described: a full disk keeps every whole chunk
                 chunk = st.chunk
                 pos = chunk.bio.tell()
         if parts:

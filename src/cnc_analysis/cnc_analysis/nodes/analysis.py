@@ -292,7 +292,7 @@ class AnalysisNode(Node):
             write(*args)
         except BagWriteError as exc:
             self.bag_error = exc
-            self.exit_code = exits.FAILED
+            self.exit_code = exits.WRITE_FAILED
             self.get_logger().error(f"{exc}; ending the run")
             self.finish(interrupted=True)
 
@@ -703,7 +703,7 @@ class AnalysisNode(Node):
             try:
                 write_atomic(self.out_dir / "summary.json", text, "summary")
             except OutputFileError as exc:  # a full disk: no summary.json rather than a cut one
-                self.exit_code = exits.FAILED
+                self.exit_code = exits.WRITE_FAILED
                 self.get_logger().error(str(exc))
             log_ns = self._log_ns(c.TOPIC_SUMMARY, b"", self._now_ns())
             self._to_bag(self.bag.write_string, c.TOPIC_SUMMARY, log_ns, c.dumps(summary))
