@@ -204,10 +204,12 @@ def _num(v: float) -> str:
 
 @pytest.fixture
 def small_memory(monkeypatch):
-    """A 32 MB memory budget: any run larger than that is refused (quickly) instead of simulated."""
+    """A 32 MB memory budget beside the working passes: any run larger than that is refused
+    (quickly) instead of simulated."""
     from cnc_interp.interpolation import budget
 
-    monkeypatch.setattr(budget, "available_bytes", lambda: 40 * 10**6)
+    avail = int((budget.WORKING_BYTES + 32 * 10**6) / budget.USABLE_FRACTION)
+    monkeypatch.setattr(budget, "available_bytes", lambda: avail)
 
 
 RUN_OPTIONS = ["--diameter", "--feed", "--ts", "--chord-tol", "--accel", "--settle", "--kpy-ratio", "--kcc"]

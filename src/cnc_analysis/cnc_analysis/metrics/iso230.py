@@ -22,7 +22,6 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
 
 
 def fit_circle(pts: np.ndarray) -> tuple[float, float, float]:
@@ -50,6 +49,8 @@ def fit_circle(pts: np.ndarray) -> tuple[float, float, float]:
         d = np.hypot(q[:, 0] - v[0], q[:, 1] - v[1])
         d = np.where(d == 0, 1e-30, d)
         return np.column_stack([-(q[:, 0] - v[0]) / d, -(q[:, 1] - v[1]) / d, -np.ones(len(q))])
+
+    from scipy.optimize import least_squares  # lazy: 0.4 s of import that every command and node paid
 
     fit = least_squares(res, np.array([c0[0], c0[1], r0]), jac=jac, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
     cx, cy, r = fit.x

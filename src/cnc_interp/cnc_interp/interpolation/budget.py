@@ -63,5 +63,5 @@ def check_samples(n_samples: int, ts_s: float, what: str = "the run", n_segments
         + (f", {BYTES_PER_SEGMENT} per segment of {n_segments:,}" if n_segments else "")
         + f"), but {_gb(avail)} are available; "
         f"lengthen Ts (--ts-rule fixed --ts MS, or a larger --chord-tol), raise the feed or shorten the program "
-        f"(at most about {int(USABLE_FRACTION * avail / BYTES_PER_SAMPLE):,} samples fit)"
+        f"(at most about {max(0, int((USABLE_FRACTION * avail - WORKING_BYTES) / BYTES_PER_SAMPLE)):,} samples fit)"
     )
