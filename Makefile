@@ -45,13 +45,18 @@ run: setup
 batch: setup
 	$(VENV)/bin/cnc-batch $(ARGS)
 
+# pytest keeps the test modules it has rewritten (its assertion messages) as
+# bytecode beside them, also where the environment says PYTHONDONTWRITEBYTECODE:
+# collecting the suite again then takes 7.5 s instead of 16.5 s per worker.
+PYTEST := PYTHONDONTWRITEBYTECODE= $(PY) -m pytest
+
 # The whole suite on both cores (pytest-xdist; each worker has its own ROS domain).
 test: setup lint
-	$(PY) -m pytest -q -n 2 tests $(ARGS)
+	$(PYTEST) -q -n 2 tests $(ARGS)
 
 # The fast lane for development: no node graph, no LinuxCNC oracle, nothing slow.
 test-fast: setup
-	$(PY) -m pytest -q -n 2 -m "not graph and not oracle and not slow" tests $(ARGS)
+	$(PYTEST) -q -n 2 -m "not graph and not oracle and not slow" tests $(ARGS)
 
 # Habits: ruff (lint and format) and mypy, configured in pyproject.toml.
 lint: setup
@@ -63,7 +68,7 @@ lint: setup
 # lifetimes, two hosts) on ROS 2 Kilted, in a venv of its own; docs/ros.md has the last counts.
 test-kilted:
 	$(MAKE) setup REQ=requirements-kilted.txt VENV=.venv-kilted
-	.venv-kilted/bin/python -m pytest -q -n 2 -m ros tests $(ARGS)
+	PYTHONDONTWRITEBYTECODE= .venv-kilted/bin/python -m pytest -q -n 2 -m ros tests $(ARGS)
 
 bench: setup
 	$(PY) bench/core_speed.py
