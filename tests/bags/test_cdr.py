@@ -222,3 +222,31 @@ def test_vector3_stamped_many_equal_rclpy():
             assert np.array_equal([back.vector.x, back.vector.y, back.vector.z], xyz[i], equal_nan=True)
             if frame == "":
                 assert got[i] == pack_vector3_stamped(m.header.stamp.sec, m.header.stamp.nanosec, *xyz[i])
+
+
+@pytest.mark.parametrize("n_status, n_values", [(0, 0), (1, 0), (1, 11), (2, 3)])
+def test_diagnostic_array_bytes_equal_rosbags_and_rclpy_reads_them(n_status, n_values):
+    """The drives' diagnostics go out as these bytes (odd string lengths: every pad)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rosbags.typesys import Stores, get_typestore
+
+    from cnc_ros.cdr import pack_diagnostic_array
+
+    statuses = [(i + 1, f"x_drive: x axis drive{'!' * i}", f"{123 + i} samples", f"axis_{'x' * (i + 1)}",
+                 [(f"key{'k' * j}", str(10**j)) for j in range(n_values)]) for i in range(n_status)]
+    data = pack_diagnostic_array(12, 376_991_000, "run-7f3a", statuses)
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    t = ts.types
+    msg = t["diagnostic_msgs/msg/DiagnosticArray"](
+        header=t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=12, nanosec=376_991_000),
+                                        frame_id="run-7f3a"),
+        status=[t["diagnostic_msgs/msg/DiagnosticStatus"](
+            level=lv, name=nm, message=ms, hardware_id=hw,
+            values=[t["diagnostic_msgs/msg/KeyValue"](key=k, value=v) for k, v in vals])
+            for lv, nm, ms, hw, vals in statuses],
+    )
+    assert data == bytes(ts.serialize_cdr(msg, "diagnostic_msgs/msg/DiagnosticArray"))
+    back = deserialize_message(data, DiagnosticArray)
+    assert (back.header.stamp.sec, back.header.stamp.nanosec, back.header.frame_id) == (12, 376_991_000, "run-7f3a")
+    assert [(int.from_bytes(s.level, "little") if isinstance(s.level, bytes) else s.level, s.name, s.message,
+             s.hardware_id, [(kv.key, kv.value) for kv in s.values]) for s in back.status] == statuses

@@ -37,7 +37,7 @@ import time
 from typing import NamedTuple, cast
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
@@ -57,7 +57,7 @@ from cnc_interp.planner.limits import limit_parameter_names
 from cnc_interp.runspec import RunSpec
 from cnc_ros import contract as c
 from cnc_ros import rt
-from cnc_ros.cdr import JointStateEncoder, frame_id_of, pack_uint64, parse_joint_state
+from cnc_ros.cdr import JointStateEncoder, frame_id_of, pack_diagnostic_array, pack_uint64, parse_joint_state
 from cnc_ros.main import run_node
 from cnc_ros.params import accept_whole_numbers_for_doubles
 from cnc_ros.run_end import EndsWithTheRun
@@ -595,28 +595,24 @@ class AxisDriveNode(EndsWithTheRun, Node):
                 self.done = True
 
     # ------------------------------------------------------------ diagnostics
-    def _status(self, level, message: str, k: int | None = None) -> DiagnosticStatus:
+    def _status(self, level, message: str, k: int | None = None) -> tuple:
+        """One status for :func:`pack_diagnostic_array`."""
         # diagnostic_updater's naming, "node: task"; /diagnostics is global, so the machine's namespace goes along
-        st = DiagnosticStatus(
-            level=level,
-            name=f"{self.get_name()}: {self.axis} axis drive",
-            message=message,
-            hardware_id=f"axis_{self.axis}",
-        )
         vals = {c.DIAG_NAMESPACE: self.get_namespace(), **self.counts}
         vals["next_sample"] = self.next_k
         vals["fault_sample"] = -1 if self.fault_sample is None else self.fault_sample
         if k is not None:
             vals["sample"] = k
-        st.values = [KeyValue(key=key, value=str(v)) for key, v in vals.items()]
-        return st
+        values = [(key, str(v)) for key, v in vals.items()]
+        return (level, f"{self.get_name()}: {self.axis} axis drive", message, f"axis_{self.axis}", values)
+
+    def _publish_status(self, level, message: str, k: int | None = None) -> None:
+        """One DiagnosticArray as CDR bytes (the servo thread's: no rclpy message objects)."""
+        sec, nsec = self.get_clock().now().seconds_nanoseconds()
+        self.pub_diag.publish(pack_diagnostic_array(sec, nsec, self.run_id, [self._status(level, message, k)]))
 
     def _event(self, level, message: str, k: int):
-        arr = DiagnosticArray()
-        arr.header.stamp = self.get_clock().now().to_msg()
-        arr.header.frame_id = self.run_id
-        arr.status = [self._status(level, message, k)]
-        self.pub_diag.publish(arr)
+        self._publish_status(level, message, k)
         # one call site per severity: rclpy refuses a call site whose severity changes
         # ("Logger severity cannot be changed between calls")
         if level == DiagnosticStatus.ERROR:
@@ -643,11 +639,7 @@ class AxisDriveNode(EndsWithTheRun, Node):
             level, text = DiagnosticStatus.WARN, "DAC saturated"
         else:
             level, text = DiagnosticStatus.OK, f"{self.counts['samples']} samples"
-        arr = DiagnosticArray()
-        arr.header.stamp = self.get_clock().now().to_msg()
-        arr.header.frame_id = self.run_id
-        arr.status = [self._status(level, text)]
-        self.pub_diag.publish(arr)
+        self._publish_status(level, text)
 
 
 def _axis_from_argv(argv) -> str | None:

@@ -1,6 +1,7 @@
 """Just enough CDR (XCDR1, little endian, as ROS 2 puts on the wire) to read
-and write the graph's ``sensor_msgs/JointState`` samples and the analysis'
-``geometry_msgs/Vector3Stamped`` without building message objects.
+and write the graph's ``sensor_msgs/JointState`` samples, the analysis'
+``geometry_msgs/Vector3Stamped`` and the drives' ``diagnostic_msgs/DiagnosticArray``
+without building message objects.
 
 Layout of a JointState (offsets count from the end of the 4-byte
 encapsulation header; a primitive of size n sits at an offset that is a
@@ -401,6 +402,33 @@ class Vector3StampedEncoder:
         flat = buf.tobytes()
         s = self.size
         return [flat[i * s : (i + 1) * s] for i in range(m)]
+
+
+def pack_diagnostic_array(sec: int, nanosec: int, frame_id: str, statuses: Sequence[tuple]) -> bytes:
+    """A serialised ``diagnostic_msgs/DiagnosticArray``: ``statuses`` holds
+    ``(level, name, message, hardware_id, values)`` per status (``level`` an
+    int or one byte, as rclpy's ``DiagnosticStatus.WARN``), ``values``
+    ``(key, value)`` string pairs. Layout: the header, then ``uint32 count``
+    and each status as ``byte level``, three strings and ``uint32 count`` of
+    key/value string pairs. A drive publishes these once a second and at
+    every event from its servo thread: built here in tens of microseconds,
+    where rclpy's message objects took a millisecond or more."""
+    out = bytearray(_ENCAP_LE)
+    out.extend(_STAMP.pack(sec, nanosec))
+    _put_string(out, frame_id)
+    _pad(out, 4)
+    out.extend(_U32.pack(len(statuses)))
+    for level, name, message, hardware_id, values in statuses:
+        out.append(level[0] if isinstance(level, bytes | bytearray) else int(level) & 0xFF)  # rclpy's are bytes
+        _put_string(out, name)
+        _put_string(out, message)
+        _put_string(out, hardware_id)
+        _pad(out, 4)
+        out.extend(_U32.pack(len(values)))
+        for key, value in values:
+            _put_string(out, key)
+            _put_string(out, value)
+    return bytes(out)
 
 
 _ENCODERS: dict[tuple, JointStateEncoder] = {}
