@@ -109,3 +109,35 @@ def test_an_o_word_loop_of_tiny_moves_stays_within_its_estimate(footprint, tmp_p
     assert f"({n_moves - 1} segments" in r["out"]
     n = samples_of(r["out"])
     assert r["peak"] - base <= estimate_bytes(n - n0, n_moves)
+
+
+def test_cnc_gcode_of_a_huge_circle_stays_within_a_small_drawing_s_memory(tmp_path):
+    """A circle of R 1e12 mm (a drawing in the wrong units): its containment
+    polygon had 7e7 points, 8 GB and 88 s of cnc-gcode; now at most
+    MAX_POLYLINE_POINTS per arc, the peak of a 10 mm circle's run plus 50 MB."""
+    import ezdxf
+
+    from cnc_interp.curves.edges import MAX_POLYLINE_POINTS, Edge
+
+    def drawing(r_mm):
+        doc = ezdxf.new("R2010")
+        doc.units = ezdxf.units.MM
+        doc.modelspace().add_circle((0.0, 0.0), r_mm)
+        path = tmp_path / f"c{r_mm:g}.dxf"
+        doc.saveas(path)
+        return path
+
+    gcode = [sys.executable, "-m", "cnc_interp.drawing.options"]
+    runs = {}
+    for r_mm in (10.0, 1e12):
+        p = subprocess.run([sys.executable, "-c", WRAP, *gcode, str(drawing(r_mm))], capture_output=True, text=True,
+                           timeout=100)
+        runs[r_mm] = json.loads(p.stdout)
+        out = runs[r_mm]["out"]
+        assert runs[r_mm]["rc"] == 0 and ("G2" in out or "G3" in out), runs[r_mm]["err"]
+    assert runs[1e12]["peak"] <= runs[10.0]["peak"] + 50e6
+    # an ordinary arc keeps its 1 um chords; only a huge one is capped
+    small = Edge((10.0, 0.0), (10.0, 0.0), (0.0, 0.0), 2 * math.pi, "c")
+    assert len(small.polyline()) == math.ceil(2 * math.pi / (2 * math.acos(1 - 1e-3 / 10.0))) + 1
+    huge = Edge((1e12, 0.0), (1e12, 0.0), (0.0, 0.0), 2 * math.pi, "c")
+    assert len(huge.polyline()) == MAX_POLYLINE_POINTS

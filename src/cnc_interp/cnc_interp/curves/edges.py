@@ -24,6 +24,10 @@ from dataclasses import dataclass
 import numpy as np
 
 TWO_PI = 2.0 * math.pi
+#: the most points :meth:`Edge.polyline` puts on one arc: 1 um of sag up to a radius of about 50 m;
+#: a larger arc gets a larger sag at the same relative accuracy (a circle of R 1e12 mm took 8 GB and 88 s
+#: of cnc-gcode, 7e7 points, for its containment polygon)
+MAX_POLYLINE_POINTS = 20_000
 
 
 @dataclass(frozen=True)
@@ -110,12 +114,14 @@ class Edge:
     def polyline(self, sag_mm: float = 1e-3) -> np.ndarray:
         """Points along the edge, start and end included; an arc's chords
         stay within ``sag_mm`` of it (steps ``2 acos(1 - sag / r)``, at most
-        5 degrees), for containment tests and pictures."""
+        5 degrees, and at most :data:`MAX_POLYLINE_POINTS` points), for
+        containment tests and pictures."""
         if not self.is_arc:
             return np.array([self.start, self.end], dtype=float)
         r = self.radius
         step = math.radians(5.0) if sag_mm >= r else min(math.radians(5.0), 2.0 * math.acos(1.0 - sag_mm / r))
-        n = max(2, int(math.ceil(abs(self.sweep_rad) / step)) + 1)
+        step = max(step, abs(self.sweep_rad) / (MAX_POLYLINE_POINTS - 1))
+        n = max(2, min(MAX_POLYLINE_POINTS, int(math.ceil(abs(self.sweep_rad) / step)) + 1))
         pts = self.point(np.linspace(0.0, 1.0, n))
         pts[0], pts[-1] = self.start, self.end
         return pts
