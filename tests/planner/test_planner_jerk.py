@@ -111,6 +111,25 @@ def test_a_tolerance_the_filter_does_not_fit_is_refused_in_user_units():
         interp(gcode("G21 G90 G1 X50 Y0 F6000\nG64 P0.001 G1 X50 Y30\n"), "blend", ok, path_tol_m=0.05 * MM)
 
 
+@pytest.mark.parametrize("mode", ["blend", "exact-stop"])
+def test_a_jerk_limit_no_motion_could_use_is_refused_naming_jmax(mode):
+    """--jmax 1e-300: the ramp amax / jmax lasts 2e303 s; blend's jerk filter
+    overflowed (OverflowError) and exact-stop failed inside ruckig before.
+    The bound is the ramp, MAX_RAMP_S: just under it a plan is made."""
+    from cnc_interp.planner.plan import MAX_RAMP_S
+
+    prog = gcode("G21 G90 G1 X50 Y0 F6000\nG1 X50 Y30\n")
+    lim = MachineLimits((0.2, 0.2), (2.0, 2.0), jmax_m_s3=(1e-303, 1e-303))
+    with pytest.raises(ValueError, match=r"the jerk limit 1e-300 mm/s\^3 needs 2e\+303 s .* raise --jmax"):
+        plan(prog, PlannerConfig(mode, lim), 1e-3)
+    at = lim.replace(jmax_m_s3=(2.0 / (MAX_RAMP_S * 1.01),) * 2)  # a ramp of 1.01 MAX_RAMP_S
+    with pytest.raises(ValueError, match="raise --jmax"):
+        plan(prog, PlannerConfig(mode, at), 1e-3)
+    from cnc_interp.planner.plan import check_jerk
+
+    check_jerk(lim.replace(jmax_m_s3=(2.0 / (MAX_RAMP_S * 0.99),) * 2))  # within the bound: no refusal here
+
+
 def test_junction_deviation_refuses_a_jerk_limit():
     lim = MachineLimits((0.2, 0.2), (2.0, 2.0), jmax_m_s3=(400.0, 400.0))
     with pytest.raises(ValueError, match="junction-deviation has no jerk limit"):

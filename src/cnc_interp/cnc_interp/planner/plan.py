@@ -265,6 +265,25 @@ def choose_arc_limits(pieces, config, junction_caps):
     return vc, acc
 
 
+MAX_RAMP_S = 1e6  # the longest acceleration ramp amax / jmax [s] a plan is made for (11 days)
+
+
+def check_jerk(lim) -> None:
+    """Refuse (ValueError, naming --jmax) a jerk limit so low that one
+    acceleration ramp, ``amax / jmax``, lasts more than :data:`MAX_RAMP_S`:
+    no such motion fits in memory, and ``--jmax 1e-300`` overflowed the jerk
+    filter's length (blend) or failed inside ruckig (exact-stop) before."""
+    if lim.jmax_m_s3 is None:
+        return
+    ramp = max(a / j for a, j in zip(lim.amax_m_s2, lim.jmax_m_s3))
+    if not (math.isfinite(ramp) and ramp <= MAX_RAMP_S):
+        raise ValueError(
+            f"the jerk limit {min(lim.jmax_m_s3) * 1e3:.3g} mm/s^3 needs {ramp:.3g} s to reach the acceleration "
+            f"limit {max(lim.amax_m_s2) * 1e3:.3g} mm/s^2 (more than {MAX_RAMP_S:.0e} s: no such motion fits in "
+            f"memory); raise --jmax (or the preset's jmax_m_s3)"
+        )
+
+
 def jerk_filter_margin(config: PlannerConfig, ts_s: float | None) -> tuple[int, float]:
     """``(L, delta)``: the jerk filter's length [samples] and its rounding
     bound [m] for ``blend`` with ``jmax`` (``(1, 0)`` otherwise)."""
@@ -333,6 +352,7 @@ def plan(program, config: PlannerConfig, ts_s: float | None = None) -> Plan:
         raise ValueError("planner 'none' has no plan: the interpolator runs the paper's constant feed")
     lim = config.limits
     assert lim is not None, "an active planner has limits (checked at construction)"
+    check_jerk(lim)
     n_filter, margin = jerk_filter_margin(config, ts_s)
 
     def refuse_tol(p_m, seg_index, own):
