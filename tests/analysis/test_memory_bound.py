@@ -47,14 +47,19 @@ def footprint():
     return r["peak"], samples_of(r["out"])
 
 
-@pytest.mark.parametrize("limit", [("--amax", "1e-20"), ("--jmax", "1e-20")], ids=["amax", "jmax"])
-def test_a_planner_that_forbids_motion_is_refused_before_it_allocates(footprint, limit):
-    """--planner exact-stop --amax 1e-20 asked numpy for 3 PiB (a traceback) before."""
+@pytest.mark.parametrize("limit, says", [
+    (("--amax", "1e-20"), r"samples .* needs about [\d.]+ (GB|MB) of memory"),
+    # a jerk limit within MAX_RAMP_S moves a 10 mm circle in minutes (--jmax 0.01: 119 s of S-curve, 316,086 samples), so
+    # the one that forbids motion is refused for its ramp before the samples are counted
+    (("--jmax", "1e-20"), r"the jerk limit 1e-20 mm/s\^3 needs 3e\+23 s .* raise --jmax"),
+], ids=["amax", "jmax"])
+def test_a_planner_that_forbids_motion_is_refused_before_it_allocates(footprint, limit, says):
+    """--planner exact-stop --amax 1e-20 asked numpy for 3 PiB (a traceback) before,
+    --jmax 1e-20 7 PiB; a jerk limit whose ramp outlasts MAX_RAMP_S is refused for it."""
     r = measured("--diameter", "10", "--planner", "exact-stop", *limit, "--no-plots")
     err = r["err"].strip().splitlines()
     assert r["rc"] == 2 and len(err) == 1 and "Traceback" not in r["err"], r["err"]
-    need = re.search(r"needs about ([\d.]+) (GB|MB) of memory", err[0])
-    assert need and "samples" in err[0]
+    assert re.search(says, err[0]), err[0]
     assert r["peak"] < footprint[0] + 100e6  # refused before the samples were made
 
 
