@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 import yaml
 
@@ -187,8 +188,10 @@ def test_ctrl_c_stops_every_node_and_keeps_the_bag(tmp_path):
     assert 100 < n < bag.samples.n
     # every sample recorded so far is there: setpoints are contiguous from 0
     have_sp = (bag.samples.have & 1).astype(bool)
-    assert have_sp[: have_sp.sum()].all()
     s = json.loads((out / "summary.json").read_text())
+    missing = np.flatnonzero(~have_sp[: have_sp.sum()])
+    assert missing.size == 0, (f"setpoints missing from the bag: {missing[:20].tolist()} of {have_sp.sum()} recorded "
+                               f"(bag {bag.recovered or 'closed'}; summary graph {s.get('graph')})")
     assert s["interrupted"] is True and s["received"] == n
 
 
