@@ -477,11 +477,10 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
         if failed is not None:
             if failed.popen.returncode == exits.ENDED_EARLY:  # the analysis ended the run: its code says why
                 _wait_for(by_name["analysis"].popen, 5.0)
-            if by_name["analysis"].popen.poll() == exits.WRITE_FAILED:
-                stop_all(procs)
+            stop_all(procs)
+            if by_name["analysis"].popen.returncode == exits.WRITE_FAILED:
                 print(f"{prog}: error: {_write_failed(run_dir)}", file=sys.stderr)
                 return 1
-            stop_all(procs)
             print(
                 f"{prog}: error: node {failed.name} failed (exit code {failed.popen.returncode}); "
                 f"last lines of {failed.log}:\n{failed.tail()}",

@@ -237,7 +237,14 @@ class BagRecorder:
     (:meth:`_write_many`): the same bytes rosbags' ``Writer.write`` writes,
     at a fraction of its cost. :meth:`close` writes what is queued, then
     closes the bag. An error of the writer thread is raised by a later
-    :meth:`write` or by :meth:`close`."""
+    :meth:`write` or by :meth:`close`.
+
+    A write that fails with an OSError (a full disk) ends the recording: the
+    MCAP file is cut back to the end of the last :meth:`checkpoint` (in
+    background mode one is also made whenever a chunk is full), whose
+    metadata.yaml is the one left, and :class:`BagWriteError` says how many
+    samples that keeps. The recorder is closed from then on: a later
+    :meth:`write` raises the same error, :meth:`close` does nothing."""
 
     def __init__(
         self,
@@ -394,9 +401,8 @@ class BagRecorder:
 
     def _checkpoint_now(self) -> None:
         checkpoint(self.writer, {c.qualified(t, self.namespace): n for t, n in self._on_disk.items()}, self.distro)
-        storage = getattr(self.writer, "storage", None)
-        if storage is not None and hasattr(storage, "bio"):
-            self._kept = (storage.bio.tell(), dict(self._on_disk))
+        if self._fast:  # rosbags' uncompressed MCAP: its file offset is what a failed write cuts back to
+            self._kept = (self.writer.storage.bio.tell(), dict(self._on_disk))
 
     def _foreground(self, item) -> None:
         """One item done in the caller's thread; a write error ends the recording."""
@@ -414,13 +420,12 @@ class BagRecorder:
             self._queue.put(None)
             self._thread.join()
         offset, counts = self._kept
-        storage = getattr(self.writer, "storage", None)
-        mcap = getattr(storage, "path", None)
+        storage = self.writer.storage
         with contextlib.suppress(OSError, AttributeError):
             storage.bio.close()  # what is still buffered lies after the checkpoint: it may fail to go out
-        if mcap is not None and self._fast:
+        if self._fast:
             with contextlib.suppress(OSError):
-                os.truncate(mcap, offset)  # freeing bytes works on a full disk
+                os.truncate(storage.path, offset)  # freeing bytes works on a full disk
         with contextlib.suppress(OSError):
             self.writer.metapath.with_suffix(".yaml.tmp").unlink(missing_ok=True)  # a checkpoint cut short
         data = [n for t, n in counts.items() if t in _DATA_TOPICS]
@@ -489,8 +494,8 @@ class BagRecorder:
             os.replace(kept, meta)  # the last checkpoint's, which the salvage cuts the MCAP back to
             raise self._salvage(exc) from None
         kept.unlink()
-        if self._error is not None:
-            raise RuntimeError(f"writing the bag {self.path} failed: {self._error}") from self._error
+        if self._error is not None:  # not an OSError (that one was salvaged above)
+            self._raise_error()
 
 
 def _fast_mcap(writer) -> bool:
