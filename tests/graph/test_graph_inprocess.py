@@ -34,17 +34,25 @@ def preset_overrides(machine, axis=None):
     return out
 
 
-def run_graph(tmp_path, mode, machine_name="mismatched", drive_extra=(), **interp):
+def run_graph(tmp_path, mode, machine_name="mismatched", drive_extra=(), composed=False, **interp):
+    """The four nodes on one executor; ``composed``: the servo path wired as
+    ``cnc_bringup.servo`` wires it (the drives stepped by the interpolator)."""
     machine = load_machine(machine_name)
     with ros_context() as ctx:
         nodes = [
             InterpolatorNode(context=ctx, parameter_overrides=P(timing_mode=mode, **interp) + [
                 Parameter(f"{ax}.{k}", value=machine.axis(ax).to_dict()[k])
                 for ax in ("x", "y") for k in ("kg_m_per_rad", "ke_pulses_per_rad", "quadrature")]),
-            AxisDriveNode("x", context=ctx, parameter_overrides=preset_overrides(machine, "x") + list(drive_extra)),
-            AxisDriveNode("y", context=ctx, parameter_overrides=preset_overrides(machine, "y") + list(drive_extra)),
+            AxisDriveNode("x", context=ctx, composed=composed,
+                          parameter_overrides=preset_overrides(machine, "x") + list(drive_extra)),
+            AxisDriveNode("y", context=ctx, composed=composed,
+                          parameter_overrides=preset_overrides(machine, "y") + list(drive_extra)),
             AnalysisNode(context=ctx, parameter_overrides=P(out_dir=str(tmp_path / "run"))),
         ]
+        if composed:
+            nodes[1].couple_with(nodes[2])
+            nodes[2].couple_with(nodes[1])
+            nodes[0].compose(nodes[1:3])
         ex = make_executor(ctx)
         for n in nodes:
             ex.add_node(n)
@@ -58,10 +66,11 @@ def run_graph(tmp_path, mode, machine_name="mismatched", drive_extra=(), **inter
                 n.destroy_node()
 
 
+@pytest.mark.parametrize("composed", [False, True], ids=["per-node", "servo-process"])
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
-def test_graph_samples_equal_batch(tmp_path, mode):
+def test_graph_samples_equal_batch(tmp_path, mode, composed):
     interp = dict(circle_diameter_m=0.010, feed_m_s=0.05, ts_rule="fixed", ts_s=0.001, settle_s=0.05)
-    machine, nodes, spec, an = run_graph(tmp_path, mode, **interp)
+    machine, nodes, spec, an = run_graph(tmp_path, mode, composed=composed, **interp)
     batch = simulate_interpolated(spec.interpolator, machine)
     s = an.samples
     assert s.complete_prefix() == s.n == batch.k.size
@@ -125,13 +134,16 @@ def test_part_program_graph_equals_batch(tmp_path):
     assert an.summary.contour_error.samples == np.count_nonzero(np.isfinite(ce))
 
 
-def test_cross_coupled_graph_equals_the_coupled_batch(tmp_path):
+@pytest.mark.parametrize("composed", [False, True], ids=["per-node", "servo-process"])
+def test_cross_coupled_graph_equals_the_coupled_batch(tmp_path, composed):
     from cnc_analysis.simulation.coupled import simulate_coupled
     from cnc_axis_drive.cross_coupling import CrossCouplingParams
 
     interp = dict(circle_diameter_m=0.010, feed_m_s=0.05, ts_rule="fixed", ts_s=0.001, settle_s=0.05)
     machine, nodes, spec, an = run_graph(tmp_path, "lockstep", drive_extra=[Parameter("cross_coupling.kcc", value=2.0)],
-                                         **interp)
+                                         composed=composed, **interp)
+    if composed:  # the encoders went from drive to drive in the process, not over the feedback topics
+        assert nodes[1]._sub_other is None and nodes[2]._sub_other is None
     it = spec.interpolator
     coupled = simulate_coupled(it, machine, CrossCouplingParams(kcc=2.0, delay_samples=1))
     plain = simulate_interpolated(it, machine)

@@ -71,12 +71,19 @@ def test_max_late_fraction_out_of_range_is_refused_before_start(tmp_path):
 
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="SCHED_FIFO needs root (or RLIMIT_RTPRIO) here")
-def test_a_realtime_run_puts_the_servo_path_at_sched_fifo(tmp_path):
+@pytest.mark.parametrize("servo_process", ["one", "per-node"])
+def test_a_realtime_run_puts_the_servo_path_at_sched_fifo(tmp_path, servo_process):
     out = tmp_path / "fifo"
     r = cnc_sim("--out", str(out), "--mode", "realtime", "--diameter", "2", "--feed", "3000", "--ts-rule", "fixed",
-                "--ts", "1", "--settle", "0.02", "--rt-priority", "20", "--max-late-fraction", "100", "--no-plots")
+                "--ts", "1", "--settle", "0.02", "--rt-priority", "20", "--max-late-fraction", "100", "--no-plots",
+                "--servo-process", servo_process)
     assert r.returncode == 0, r.stderr[-3000:]
-    assert "real-time scheduling: the interpolator's publisher and the drives at SCHED_FIFO 20" in r.stdout
+    who = ("the servo path (the interpolator and both drives in one thread of one process)" if servo_process == "one"
+           else "the interpolator's publisher and the drives")
+    assert f"real-time scheduling: {who} at SCHED_FIFO 20" in r.stdout
+    logs = sorted(p.name for p in (out / "logs").iterdir())
+    assert logs == (["analysis.log", "servo.log"] if servo_process == "one"
+                    else ["analysis.log", "interpolator.log", "x_drive.log", "y_drive.log"])
     s = json.loads((out / "summary.json").read_text())
     for node in ("interpolator", "x_drive", "y_drive"):
         st = s["scheduling"][node]

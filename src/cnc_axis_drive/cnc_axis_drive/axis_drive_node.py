@@ -111,8 +111,16 @@ def _by_prefix(node: Node, prefix: str) -> dict[str, Parameter]:
 
 
 class AxisDriveNode(EndsWithTheRun, Node):
-    def __init__(self, axis: str | None = None, **kwargs):
+    """See the module docstring. ``composed``: this drive runs in the
+    interpolator's process (``cnc_bringup.servo``), which hands it each
+    setpoint in the servo thread (:meth:`take_setpoint`) instead of the
+    ``/cnc/setpoint`` subscription, and the other axis' encoder for
+    cross-coupling directly (:meth:`couple_with`)."""
+
+    def __init__(self, axis: str | None = None, composed: bool = False, **kwargs):
         super().__init__(kwargs.pop("node_name", None) or f"{axis or 'axis'}_drive", **kwargs)
+        self.composed = composed
+        self.peer: AxisDriveNode | None = None  # composed: the other axis' drive, for cross-coupling
         self.declare_parameter(
             "axis",
             axis,
@@ -249,9 +257,10 @@ class AxisDriveNode(EndsWithTheRun, Node):
         self.pub_params = self.create_publisher(String, c.drive_params_topic(self.axis), c.latched_qos())
         self.pub_diag = self.create_publisher(DiagnosticArray, c.TOPIC_DIAGNOSTICS, 50)
         self.create_subscription(String, c.TOPIC_RUN_INFO, self._on_run_info, c.latched_sub_qos())
-        self.create_subscription(
-            JointState, c.TOPIC_SETPOINT, self._on_setpoint, c.data_sub_qos(window, depth), raw=True
-        )
+        if not composed:  # composed: the interpolator's servo thread calls take_setpoint
+            self.create_subscription(
+                JointState, c.TOPIC_SETPOINT, self._on_setpoint, c.data_sub_qos(window, depth), raw=True
+            )
         self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_sub_qos())
         self.create_subscription(String, c.TOPIC_PROGRAM_END, self._on_program_end, c.latched_sub_qos())
         # the steady clock: 1 Hz of wall time whatever use_sim_time says (the stamps are ROS time)
@@ -349,7 +358,26 @@ class AxisDriveNode(EndsWithTheRun, Node):
         )
 
     # ------------------------------------------------------------ samples
+    def couple_with(self, peer: AxisDriveNode) -> None:
+        """Composed: the other axis' drive in this process; each of its
+        encoder readings reaches this drive as it is stepped (cross-coupling),
+        not over ``/cnc/<other>/feedback``."""
+        self.peer = peer
+
+    def take_setpoint(self, sec: int, nanosec: int, position: tuple, velocity: tuple) -> None:
+        """Composed: setpoint k from the interpolator's servo thread, stepped
+        at once (its receive time is now)."""
+        self._t_in = time.monotonic_ns()
+        self._accept(Setpoint(sec, nanosec, position, velocity))
+
+    def _take_other_encoder(self, stamp_ns: int, position: float) -> None:
+        self.other_enc[stamp_ns] = position  # by stamp: Ts may not be known yet
+        if self.drive is not None:
+            self._drain()
+
     def _ensure_coupling_subscription(self):
+        if self.composed:  # the peer hands its encoder over in _process
+            return
         if self.cc.kcc > 0 and self._sub_other is None:
             self._sub_other = self.create_subscription(
                 JointState,
@@ -406,6 +434,8 @@ class AxisDriveNode(EndsWithTheRun, Node):
         if not self.rt_priority:
             self.rt_status = rt.OFF.to_dict()
             return
+        if self.composed:  # stepped in the interpolator's servo thread, which takes real time (servo_thread)
+            return
         status = rt.enter(self.rt_priority)
         if status.granted:
             rt.every_thread(self.rt_priority)
@@ -418,6 +448,8 @@ class AxisDriveNode(EndsWithTheRun, Node):
     def _leave_realtime(self, dropped: str = ""):
         """Every thread back to normal scheduling (the end of the stream, or
         ``dropped``: why the drive gave real time up during it)."""
+        if self.composed:
+            return
         if self.rt_status and self.rt_status.get("policy") == "SCHED_FIFO":
             rt.end_stream()
             rt.every_thread(0)
@@ -430,6 +462,8 @@ class AxisDriveNode(EndsWithTheRun, Node):
     def _check_overload(self):
         """(1 Hz) At SCHED_FIFO and busy more than :data:`cnc_ros.rt.OVERLOAD_BUSY`
         of the last second: the drive cannot keep Ts, normal priority from here."""
+        if self.composed:  # the servo thread is the interpolator's; it gives real time up itself
+            return
         now = (time.monotonic(), time.process_time())
         last = self._cpu_mark
         if last is None or self.next_k == 0:  # the second is counted from the first sample on
@@ -489,9 +523,7 @@ class AxisDriveNode(EndsWithTheRun, Node):
         if msg.header.frame_id != self.run_id:
             return self._ignore(f"{self.other} feedback")
         st = msg.header.stamp
-        self.other_enc[st.sec * 1_000_000_000 + st.nanosec] = msg.position[0]  # by stamp: Ts may not be known yet
-        if self.drive is not None:
-            self._drain()
+        self._take_other_encoder(st.sec * 1_000_000_000 + st.nanosec, msg.position[0])
 
     def _drain(self):
         while self.held and self._ready(self.held[0]):
@@ -554,6 +586,9 @@ class AxisDriveNode(EndsWithTheRun, Node):
         self.pub_fb.publish(
             self._fb_enc.pack2(msg.sec, msg.nanosec, o[O_ENC], o[O_LOAD], o[O_VEL], o[O_VEL], o[O_CUR], o[O_DAC])
         )
+        peer = self.peer
+        if peer is not None and peer.cc.kcc > 0:
+            peer._take_other_encoder(msg.sec * 1_000_000_000 + msg.nanosec, float(o[O_ENC]))
         if self.pub_ack is not None and (k % self.ack_every == self.ack_every - 1 or k + 1 >= self.n_samples):
             self.pub_ack.publish(pack_uint64(c.ack_word(k, self.run_id)))
             if k + 1 >= self.n_samples and self.program_end is not None:
@@ -642,7 +677,7 @@ class AxisDriveNode(EndsWithTheRun, Node):
         self._publish_status(level, text)
 
 
-def _axis_from_argv(argv) -> str | None:
+def axis_from_argv(argv) -> str | None:
     """The ``axis:=...`` given with ``-p``, to name the node before rclpy parses it."""
     for a in argv:
         if a.startswith("axis:="):
@@ -651,7 +686,7 @@ def _axis_from_argv(argv) -> str | None:
 
 
 def main(args=None) -> int:
-    axis = _axis_from_argv(sys.argv if args is None else args)
+    axis = axis_from_argv(sys.argv if args is None else args)
     return run_node(lambda: AxisDriveNode(axis), "axis_drive", args)
 
 

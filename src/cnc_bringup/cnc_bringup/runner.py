@@ -67,6 +67,8 @@ from cnc_ros import contract as c
 from cnc_ros import rt
 from cnc_ros.parent_watch import PARENT_ENV
 
+ONE, PER_NODE = "one", "per-node"  # --servo-process
+SERVO = "servo"  # the composed process' name (its log: logs/servo.log)
 NODE_ORDER = ("analysis", "x_drive", "y_drive", "interpolator")
 
 
@@ -104,12 +106,15 @@ def node_commands(
     namespace: str = "/",
     analysis_extra=(),
     rt_priority: int = 0,
+    servo_process: str = ONE,
 ) -> dict[str, list[str]]:
-    """The four processes of a run (the replay node in the interpolator's place),
-    in the ROS ``namespace`` of the machine. The interpolator reads the run
-    spec from ``run_dir/run_info.json``. Every node gets the run's queue
-    depth (:func:`cnc_ros.contract.queue_depth`); the servo path (interpolator
-    or replay, drives) its real-time priority (wall-clock modes; 0: off)."""
+    """The processes of a run, in the ROS ``namespace`` of the machine: the
+    analysis and, with ``servo_process`` "one", the servo path composed in
+    one process (``servo``: the interpolator, or the replay node, and both
+    drives; :mod:`cnc_bringup.servo`), with "per-node" one process per node.
+    The interpolator reads the run spec from ``run_dir/run_info.json``. Every
+    node gets the run's queue depth (:func:`cnc_ros.contract.queue_depth`);
+    the servo path its real-time priority (wall-clock modes; 0: off)."""
     ra = [
         "--ros-args",
         "--params-file",
@@ -142,7 +147,39 @@ def node_commands(
             *own,
             *per_node.get(n.name, [*window, *servo]),
         ]
+    if servo_process == ONE:
+        groups = []
+        for n in graph_nodes(replay=replay_bag is not None):
+            if n is ANALYSIS:
+                continue
+            key = INTERPOLATOR.name if n is REPLAY else n.name
+            groups += ["--node", n.name, *cmds.pop(key)[3:]]  # the node's own arguments, without python -m module
+        cmds[SERVO] = [sys.executable, "-m", "cnc_bringup.servo", *groups]
     return cmds
+
+
+
+def servo_process_of(args, mode: str) -> str:
+    """``--servo-process``: "one" or "per-node" ("auto": one in the wall-clock
+    modes, where the servo path keeps Ts only so, per-node in lockstep)."""
+    v = getattr(args, "servo_process", "auto")
+    if v == "auto":
+        return PER_NODE if mode == LOCKSTEP else ONE
+    return v
+
+
+def add_servo_process_argument(ap) -> None:
+    """``--servo-process auto|one|per-node`` (cnc-sim, cnc-replay)."""
+    ap.add_argument(
+        "--servo-process",
+        choices=("auto", ONE, PER_NODE),
+        default="auto",
+        help="one: the servo path (interpolator and both drives) as three nodes in one process, each sample "
+        "computed, published and stepped by both drives in one thread, as LinuxCNC's servo thread and "
+        "ros2_control's controller manager run it; per-node: a process per node, the setpoint crossing the "
+        "middleware to each drive. Same topics, nodes, parameters and samples either way (default auto: "
+        "one in realtime and original timing, per-node in lockstep)",
+    )
 
 
 def stop_all(procs: list[Proc], grace_s: float = 5.0) -> None:
@@ -275,6 +312,7 @@ def parse_args(argv=None):
         "--progress", choices=("auto", "on", "off"), default="auto", help="progress bar (auto: on a terminal)"
     )
     add_live_arguments(ap)
+    add_servo_process_argument(ap)
     return ap.parse_args(argv)
 
 
@@ -394,14 +432,16 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
         f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, output {run_dir}",
         flush=True,
     )
+    servo_process = servo_process_of(args, spec.mode)
     if spec.mode != LOCKSTEP:
         refused = rt.probe(rt_priority)
+        who = (
+            "the servo path (the interpolator and both drives in one thread of one process)"
+            if servo_process == ONE
+            else "the interpolator's publisher and the drives"
+        )
         if not refused:
-            print(
-                f"{prog}: real-time scheduling: the interpolator's publisher and the drives at SCHED_FIFO "
-                f"{rt_priority}, memory locked",
-                flush=True,
-            )
+            print(f"{prog}: real-time scheduling: {who} at SCHED_FIFO {rt_priority}, memory locked", flush=True)
         elif not rt_priority:
             print(f"{prog}: real-time scheduling: {refused}: every node at normal priority", flush=True)
         else:
@@ -430,7 +470,14 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
     t0 = time.monotonic()
     try:
         for name, cmd in node_commands(
-            run_dir, params_file, spec, replay_bag, namespace, live_node_parameters(args, live_port), rt_priority
+            run_dir,
+            params_file,
+            spec,
+            replay_bag,
+            namespace,
+            live_node_parameters(args, live_port),
+            rt_priority,
+            servo_process,
         ).items():
             log = run_dir / "logs" / f"{name}.log"
             fh = open(log, "w")
@@ -683,6 +730,7 @@ def replay_main(argv=None) -> int:
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--progress", choices=("auto", "on", "off"), default="auto")
     add_live_arguments(ap)
+    add_servo_process_argument(ap)
     args = ap.parse_args(argv)
     try:
         check_run_options(args)  # --kpy-ratio, --kcc, --timeout, --window in the units typed, before any work

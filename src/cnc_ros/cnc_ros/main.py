@@ -62,7 +62,8 @@ BUSY_FRACTION = 0.5  # ... and a burst that kept the thread this busy means more
 
 
 def spin_until_done(node, context) -> None:
-    """Spin ``node`` until its ``done`` flag is set, a SIGINT/SIGTERM arrives
+    """Spin ``node`` (or a list of nodes in one process: until every one is
+    done) until its ``done`` flag is set, a SIGINT/SIGTERM arrives
     (between callbacks, never inside one) or the context shuts down.
 
     With rclpy's EventsExecutor the callbacks run from its C++ event loop for
@@ -83,13 +84,15 @@ def spin_until_done(node, context) -> None:
     wakes the process alone (docs/performance.md)."""
     from rclpy.task import Future  # lazy: rclpy loads only when this is used
 
+    nodes = list(node) if isinstance(node, (list, tuple)) else [node]
     ex = make_executor(context)
-    ex.add_node(node)
+    for n in nodes:
+        ex.add_node(n)
     batched = not isinstance(ex, SingleThreadedExecutor)
     i = 0
     try:
-        while context.ok() and not node.done and _STOP["signal"] is None:
-            pause = getattr(node, "spin_batch_s", 0.0)
+        while context.ok() and not all(n.done for n in nodes) and _STOP["signal"] is None:
+            pause = max(getattr(n, "spin_batch_s", 0.0) for n in nodes)
             if batched and pause > 0:
                 c0 = time.thread_time()
                 ex.spin_until_future_complete(Future(), timeout_sec=BURST_SLICE_S)
@@ -103,7 +106,8 @@ def spin_until_done(node, context) -> None:
             if (batched or i % 64 == 0) and parent_gone(_PARENT["pid"]):
                 _STOP["signal"] = signal.SIGTERM  # the runner died: stop as on SIGTERM
     finally:
-        ex.remove_node(node)
+        for n in nodes:
+            ex.remove_node(n)
 
 
 def _profiled_spin(node, context, name: str) -> None:
@@ -145,8 +149,9 @@ def _profiled_spin(node, context, name: str) -> None:
         wall, cpu = time.monotonic() - t0, time.process_time() - c0
         d = Path(out)
         d.mkdir(parents=True, exist_ok=True)
-        stem = node.get_name() if node is not None else name
-        extra = node.profile_extra() if hasattr(node, "profile_extra") else {}
+        nodes = node if isinstance(node, (list, tuple)) else [node]
+        stem = name if len(nodes) != 1 else nodes[0].get_name()  # a composed process: by its own name
+        extra = {k: v for n in nodes if hasattr(n, "profile_extra") for k, v in n.profile_extra().items()}
         (d / f"{stem}.cpu.json").write_text(
             json.dumps({"node": stem, "cpu_s": cpu, "wall_s": wall, "trace_monotonic_cpu_s": trace, **extra})
         )
@@ -160,6 +165,14 @@ def run_node(factory, name: str, args=None) -> int:
     A bad parameter (``ValueError`` while building) prints a clear error and
     exits 2 before anything starts.
     """
+    return run_nodes(lambda: [factory()], name, args)
+
+
+def run_nodes(build, name: str, args=None) -> int:
+    """:func:`run_node` of several nodes in one process (a composition, as
+    ``cnc_bringup.servo`` runs the servo path): ``build()`` returns the nodes,
+    one executor spins them all until every one is done, and the process'
+    exit code is the first non-zero one of theirs."""
     try:
         # our own handlers: a signal only sets a flag the spin loop reads, so a
         # callback (a bag write, say) is never cut in half
@@ -172,31 +185,32 @@ def run_node(factory, name: str, args=None) -> int:
     except RuntimeError as exc:  # rcl refuses the arguments or the parameter file
         print(f"{name}: error: {exc}", file=sys.stderr)
         return exits.USAGE
-    node = None
+    nodes: list = []
     code = 0
     stopped = False  # stopped from outside (SIGINT, SIGTERM, the runner's death): a clean stop, exit 0
     crashed = True  # until the spin ends normally: an exception in a callback is not a finished run
     try:
         try:
-            node = factory()
+            nodes = list(build())
         except (ValueError, ParameterException) as exc:
             crashed = False
             print(f"{name}: error: {exc}", file=sys.stderr)
             return exits.USAGE
-        _profiled_spin(node, node.context, name)
+        _profiled_spin(nodes if len(nodes) != 1 else nodes[0], nodes[0].context, name)
         crashed = False
-        code = getattr(node, "exit_code", 0)
-        if _STOP["signal"] is not None or not getattr(node, "done", True):
+        code = next((c for c in (getattr(n, "exit_code", 0) for n in nodes) if c), 0)
+        if _STOP["signal"] is not None or not all(getattr(n, "done", True) for n in nodes):
             stopped = True  # exit 0, as ros2/examples nodes do; the summary says "interrupted"
             code = 0
     except (KeyboardInterrupt, ExternalShutdownException):
         crashed = False
         stopped = True
     finally:
-        if node is not None:
+        for node in nodes:
             close = getattr(node, "close", None)
             if close is not None:
                 close(interrupted=crashed or stopped)
+        for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -199,6 +199,7 @@ class InterpolatorNode(EndsWithTheRun, Node):
         return RunSpec(source, options, blu, mode=mode, window=window)
 
     def _init_graph(self, g):
+        self.drives: list = []  # composed (cnc_bringup.servo): the drive nodes this process steps
         self.wait_for_analysis = bool(g("wait_for_analysis"))
         self.depth = int(g(c.PARAM_DEPTH)) or c.queue_depth(self.mode, self.window, self.ts_ns, self.n)
         self.rt_priority = int(g(c.PARAM_RT_PRIORITY))
@@ -214,13 +215,17 @@ class InterpolatorNode(EndsWithTheRun, Node):
         self.pub_clock = self.create_publisher(Clock, c.TOPIC_CLOCK, 10) if self.mode == LOCKSTEP else None
         self.acks = {ax: -1 for ax in c.AXES}
         self.acks["analysis"] = -1
+        self._drive_ack_subs: list = []
         if not self.wait_for_analysis or self.mode != LOCKSTEP:
             # realtime, or without the analysis: the drives' acknowledgements (every ACK_EVERY samples);
             # in lockstep with it, the analysis acknowledges only samples it holds with both feedbacks,
             # which covers the drives too
-            for ax in c.AXES:
+            self._drive_ack_subs = [
                 self.create_subscription(UInt64, c.drive_ack_topic(ax), self._on_drive_ack(ax), c.ack_qos())
-        self.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, self._on_ack, c.ack_qos())
+                for ax in c.AXES
+            ]
+        if self.mode == LOCKSTEP:  # the wall-clock modes never wait for the analysis (its queue is depth deep)
+            self.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, self._on_ack, c.ack_qos())
         self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_sub_qos())
 
         self.pub_info.publish(String(data=self.spec.to_json()))
@@ -247,9 +252,21 @@ class InterpolatorNode(EndsWithTheRun, Node):
             f"({self.spec.options.ts_rule} rule), scheme {self.spec.options.scheme}, {self.mode}"
         )
 
+    def compose(self, drives) -> None:
+        """The servo path in one process (``cnc_bringup.servo``): ``drives``,
+        the two axis drive nodes of this process (``composed=True``), are
+        handed each setpoint as it is published, in the publishing thread (in
+        realtime mode the servo thread), and the flow control reads how far
+        they are directly. Their topics, parameters and diagnostics are as
+        before; only the setpoint no longer crosses the middleware to them."""
+        self.drives = list(drives)
+        for sub in self._drive_ack_subs:  # how far they are is read directly
+            self.destroy_subscription(sub)
+        self._drive_ack_subs = []
+
     # ------------------------------------------------------------ start-up
     def _peers_ready(self) -> bool:
-        need = 2 + (1 if self.wait_for_analysis else 0)
+        need = (0 if self.drives else 2) + (1 if self.wait_for_analysis else 0)
         if self.pub_sp.get_subscription_count() < need:
             return False
         # a drive's acknowledgement publisher appears once it has read the run info and warmed up
@@ -302,13 +319,18 @@ class InterpolatorNode(EndsWithTheRun, Node):
     def _publish(self, k: int):
         pos, vel = self.interp.sample(k)
         sec, nsec = c.stamp_of(k, self.ts_ns)
-        self.pub_sp.publish(self._sp_enc.pack2(sec, nsec, float(pos[0]), float(pos[1]), float(vel[0]), float(vel[1])))
+        px, py, vx, vy = float(pos[0]), float(pos[1]), float(vel[0]), float(vel[1])
+        self.pub_sp.publish(self._sp_enc.pack2(sec, nsec, px, py, vx, vy))
         if self.pub_clock is not None and k % self._clock_every == 0:
             self.pub_clock.publish(pack_clock(sec, nsec))  # CDR bytes, as the setpoint
+        for d in self.drives:  # composed: each drive steps sample k now, in this thread
+            d.take_setpoint(sec, nsec, (px, py), (vx, vy))
 
     def _slowest_ack(self) -> int:
         if self.wait_for_analysis and self.mode == LOCKSTEP:
             return self.acks["analysis"]
+        if self.drives:  # composed: stepped in this thread, so as far as they are
+            return min(d.next_k for d in self.drives) - 1
         return min(self.acks["x"], self.acks["y"])
 
     def _pump(self):
@@ -334,10 +356,19 @@ class InterpolatorNode(EndsWithTheRun, Node):
         releases, record each sample's lateness."""
         status = rt.enter(self.rt_priority)
         self.rt_status = status.to_dict()
+        every = bool(self.drives) and status.granted
+        if every:
+            # composed: the middleware's threads of this process as well, which send the drives' feedback
+            # and take the readers' acknowledgements under the writers' locks; at normal priority a busy
+            # analysis on the other core preempts them for a time slice (1-3 ms) while this thread waits
+            rt.every_thread(status.priority)
+        for d in self.drives:  # composed: the drives are stepped in this thread
+            d.rt_status = {**self.rt_status, "thread": "the interpolator's servo thread (composed)"}
         if self.rt_priority and status.reason:
             self.get_logger().warning(f"real-time scheduling: {status.reason}; the run goes on without it")
         elif status.granted:
-            self.get_logger().info(f"real-time scheduling: publisher at SCHED_FIFO {status.priority}, memory locked")
+            who = "the servo path (interpolator and drives, one process)" if self.drives else "publisher"
+            self.get_logger().info(f"real-time scheduling: {who} at SCHED_FIFO {status.priority}, memory locked")
         sched = CatchUpSchedule(self.ts_ns * 1e-9, self.n, burst=self.window, due_s=self.due_times_s)
         lat = self.lateness_s
         assert lat is not None  # allocated by _warm_up
@@ -348,7 +379,10 @@ class InterpolatorNode(EndsWithTheRun, Node):
             self._stream(sched, lat)
         finally:
             rt.end_stream()
-            rt.leave()
+            if every:
+                rt.every_thread(0)
+            else:
+                rt.leave()
         if self.next_k >= self.n:
             self._end()
 
@@ -381,9 +415,14 @@ class InterpolatorNode(EndsWithTheRun, Node):
         """The servo path cannot keep its period (sample k is more than
         :data:`cnc_ros.rt.OVERLOAD_S` late): back to normal priority, so that
         a publisher that is always behind never starves the rest of the machine."""
-        rt.leave()
+        if self.drives:
+            rt.every_thread(0)
+        else:
+            rt.leave()
         why = f"sample {k} was {late_s * 1e3:.0f} ms late: the servo path cannot keep Ts; normal priority from here"
         self.rt_status = {**(self.rt_status or {}), "policy": "SCHED_OTHER", "dropped": why}
+        for d in self.drives:
+            d.rt_status = {**self.rt_status, "thread": "the interpolator's servo thread (composed)"}
         self.get_logger().warning(f"real-time scheduling: {why}")
 
     def latency(self) -> dict | None:
@@ -519,8 +558,13 @@ class InterpolatorNode(EndsWithTheRun, Node):
 
     def _check_finished(self):
         if self.ended and self.exit_on_end and not self.wait_for_analysis:
-            if min(self.acks["x"], self.acks["y"]) >= self.n - 1:
+            if self._drives_acked() >= self.n - 1:
                 self.done = True
+
+    def _drives_acked(self) -> int:
+        if self.drives:
+            return min(d.next_k for d in self.drives) - 1
+        return min(self.acks["x"], self.acks["y"])
 
 
 def main(args=None) -> int:
