@@ -158,7 +158,6 @@ def node_commands(
     return cmds
 
 
-
 def servo_process_of(args, mode: str) -> str:
     """``--servo-process``: "one" or "per-node" ("auto": one in the wall-clock
     modes, where the servo path keeps Ts only so, per-node in lockstep)."""

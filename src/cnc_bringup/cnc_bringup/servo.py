@@ -74,10 +74,13 @@ def build(groups: dict[str, list[str]]):
     # lazy: the node classes load rclpy, numba and the G-code reader, only when the process runs
     from cnc_axis_drive.axis_drive_node import AxisDriveNode, axis_from_argv
 
+    from cnc_interp.node.interpolator_node import InterpolatorNode
+
+    source_class: type[InterpolatorNode] = InterpolatorNode
     if REPLAY.name in groups:
-        from cnc_analysis.nodes.replay import ReplayNode as Source
-    else:
-        from cnc_interp.node.interpolator_node import InterpolatorNode as Source
+        from cnc_analysis.nodes.replay import ReplayNode
+
+        source_class = ReplayNode
 
     def own(name: str) -> dict:
         return {"cli_args": ["--ros-args", *_ros_args(groups[name])], "use_global_arguments": False}
@@ -86,7 +89,7 @@ def build(groups: dict[str, list[str]]):
     drives = [AxisDriveNode(axis_from_argv(groups[n]), composed=True, **own(n)) for n in DRIVE_NAMES]
     drives[0].couple_with(drives[1])
     drives[1].couple_with(drives[0])
-    source = Source(**own(source_name))
+    source = source_class(**own(source_name))
     source.compose(drives)
     return [source, *drives]
 
