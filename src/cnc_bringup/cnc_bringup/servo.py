@@ -73,7 +73,6 @@ def build(groups: dict[str, list[str]]):
     each drive gives the other its encoder (cross-coupling)."""
     # lazy: the node classes load rclpy, numba and the G-code reader, only when the process runs
     from cnc_axis_drive.axis_drive_node import AxisDriveNode, axis_from_argv
-
     from cnc_interp.node.interpolator_node import InterpolatorNode
 
     source_class: type[InterpolatorNode] = InterpolatorNode
