@@ -29,6 +29,7 @@ setup(
         "console_scripts": [
             "cnc-sim = cnc_bringup.entry:sim",
             "cnc-replay = cnc_bringup.entry:replay",
+            "servo = cnc_bringup.servo:main",
         ],
     },
 )

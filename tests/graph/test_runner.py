@@ -148,10 +148,13 @@ def test_bad_machine_file_refused_before_start(tmp_path):
     assert r.returncode == 2 and "umax_v" in r.stderr
 
 
-def test_a_failing_node_is_named_and_ends_the_run(tmp_path):
+@pytest.mark.parametrize("servo_process", ["per-node", "one"])
+def test_a_failing_node_is_named_and_ends_the_run(tmp_path, servo_process):
+    # per-node: the y drive's process is killed; one: the servo process, which holds it
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--domain-id", DOMAIN, "--out", str(out),
-           "--no-plots", "--mode", "realtime", "--ts-rule", "fixed", "--ts", "1", "--diameter", "200"]
+           "--no-plots", "--mode", "realtime", "--ts-rule", "fixed", "--ts", "1", "--diameter", "200",
+           "--servo-process", servo_process]
     with started(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env()) as p:
         t_end = time.monotonic() + 60
         victim = []
@@ -163,7 +166,10 @@ def test_a_failing_node_is_named_and_ends_the_run(tmp_path):
         os.kill(int(victim[0].split(":")[0]), signal.SIGKILL)
         _, err = p.communicate(timeout=60)
     assert p.returncode == 1
-    assert "node y_drive failed" in err
+    if servo_process == "one":
+        assert "the servo process (interpolator, x_drive, y_drive) failed (exit code -9)" in err
+    else:
+        assert "node y_drive failed" in err
     assert processes_mentioning(str(out)) == []
 
 

@@ -35,7 +35,7 @@ def _wait_for(out: Path, name: str, timeout_s: float = 60.0) -> int:
 
 def test_a_stopped_drive_is_named_and_ends_the_run(tmp_path):
     out = tmp_path / "stalled"
-    with started([*RUNNER, "--out", str(out), *LONG], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    with started([*RUNNER, "--out", str(out), *LONG, "--servo-process", "per-node"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                  env=ros_env()) as p:
         pid = _wait_for(out, "y_drive")
         assert wait_until_recorded(p, out / "bag", 2000, timeout_s=150) > 2000  # streaming: stopped in the middle of the run

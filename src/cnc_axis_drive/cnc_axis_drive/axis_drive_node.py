@@ -33,6 +33,7 @@ import dataclasses
 import json
 import math
 import sys
+import threading
 import time
 from typing import NamedTuple, cast
 
@@ -238,6 +239,7 @@ class AxisDriveNode(EndsWithTheRun, Node):
         self._t_in = 0
         self.program_end: dict | None = None
         self.latency_sent = False
+        self._latency_lock = threading.Lock()
         self.latency_report: dict | None = None
         self.exit_on_end = bool(self.get_parameter("exit_on_end").value)
         self.exit_code = exits.OK
@@ -495,13 +497,14 @@ class AxisDriveNode(EndsWithTheRun, Node):
         """Realtime: once the interpolator's t0 is known and every sample it
         sent has been stepped, the receive lateness report on
         ``/cnc/<axis>/latency`` (and normal scheduling again)."""
-        end = self.program_end
-        if end is None or self.latency_sent or self.drive is None or not self.realtime:
-            return
-        sent = int(end.get("samples_sent", end.get("n_samples", self.n_samples)))
-        if self.next_k < sent and not end.get("interrupted") and not force:
-            return
-        self.latency_sent = True
+        with self._latency_lock:  # composed: the servo thread (last sample) and the executor (program_end) both ask
+            end = self.program_end
+            if end is None or self.latency_sent or self.drive is None or not self.realtime:
+                return
+            sent = int(end.get("samples_sent", end.get("n_samples", self.n_samples)))
+            if self.next_k < sent and not end.get("interrupted") and not force:
+                return
+            self.latency_sent = True
         self._leave_realtime()
         report = None
         t0 = end.get("t0_monotonic_ns")

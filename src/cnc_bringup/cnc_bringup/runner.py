@@ -60,7 +60,7 @@ from cnc_base import exits
 from cnc_base.files import add_input_limit_argument, guard_stdout, write_atomic
 from cnc_base.timing import GRAPH_MODES, LOCKSTEP, REALTIME, REPLAY_MODES
 from cnc_bringup.domain import free_domain
-from cnc_bringup.graph import ANALYSIS, INTERPOLATOR, REPLAY, graph_nodes
+from cnc_bringup.graph import ANALYSIS, DRIVES, INTERPOLATOR, REPLAY, graph_nodes
 from cnc_interp.node.realtime import DEFAULT_MAX_LATE_FRACTION, realtime_verdict
 from cnc_interp.runspec import RunSpec
 from cnc_ros import contract as c
@@ -106,7 +106,7 @@ def node_commands(
     namespace: str = "/",
     analysis_extra=(),
     rt_priority: int = 0,
-    servo_process: str = ONE,
+    servo_process: str = PER_NODE,
 ) -> dict[str, list[str]]:
     """The processes of a run, in the ROS ``namespace`` of the machine: the
     analysis and, with ``servo_process`` "one", the servo path composed in
@@ -156,6 +156,14 @@ def node_commands(
             groups += ["--node", n.name, *cmds.pop(key)[3:]]  # the node's own arguments, without python -m module
         cmds[SERVO] = [sys.executable, "-m", "cnc_bringup.servo", *groups]
     return cmds
+
+
+def _process(name: str) -> str:
+    """A process of the run as the user knows it: ``node x_drive``, or the
+    composed one with the nodes it holds."""
+    if name == SERVO:
+        return f"the servo process ({INTERPOLATOR.name}, {', '.join(d.name for d in DRIVES)})"
+    return f"node {name}"
 
 
 def servo_process_of(args, mode: str) -> str:
@@ -499,7 +507,7 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
             stopped = watch.stopped_too_long(procs)
             if stopped is not None:
                 print(
-                    f"{prog}: error: node {stopped.name} has been stopped (SIGSTOP, state T) for more than "
+                    f"{prog}: error: {_process(stopped.name)} has been stopped (SIGSTOP, state T) for more than "
                     f"{watch.limit_s:g} s; ending the run",
                     file=sys.stderr,
                 )
@@ -528,7 +536,7 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
                 print(f"{prog}: error: {_write_failed(run_dir)}", file=sys.stderr)
                 return 1
             print(
-                f"{prog}: error: node {failed.name} failed (exit code {failed.popen.returncode}); "
+                f"{prog}: error: {_process(failed.name)} failed (exit code {failed.popen.returncode}); "
                 f"last lines of {failed.log}:\n{failed.tail()}",
                 file=sys.stderr,
             )
@@ -601,7 +609,10 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
     print(f"output: {run_dir}")
     if bad:
         for p in bad:
-            print(f"{prog}: warning: node {p.name} exited with code {p.popen.returncode}:\n{p.tail()}", file=sys.stderr)
+            print(
+                f"{prog}: warning: {_process(p.name)} exited with code {p.popen.returncode}:\n{p.tail()}",
+                file=sys.stderr,
+            )
     if spec.mode == REALTIME and getattr(args, "max_late_fraction", None) is not None:
         lat = summary.graph.latency if summary.graph is not None else None
         why = realtime_verdict(None if lat is None else lat.to_dict(), args.max_late_fraction / 100.0)

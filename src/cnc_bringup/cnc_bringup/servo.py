@@ -32,8 +32,10 @@ from __future__ import annotations
 
 import sys
 
+from cnc_axis_drive.axis_drive_node import AxisDriveNode, axis_from_argv
 from cnc_base import exits
 from cnc_bringup.graph import DRIVES, INTERPOLATOR, REPLAY
+from cnc_interp.node.interpolator_node import InterpolatorNode
 from cnc_ros.main import run_nodes
 
 SOURCES = (INTERPOLATOR.name, REPLAY.name)
@@ -71,13 +73,10 @@ def split_groups(argv: list[str]) -> dict[str, list[str]]:
 def build(groups: dict[str, list[str]]):
     """The three nodes, wired: the source hands each sample to the drives,
     each drive gives the other its encoder (cross-coupling)."""
-    # lazy: the node classes load rclpy, numba and the G-code reader, only when the process runs
-    from cnc_axis_drive.axis_drive_node import AxisDriveNode, axis_from_argv
-    from cnc_interp.node.interpolator_node import InterpolatorNode
 
     source_class: type[InterpolatorNode] = InterpolatorNode
     if REPLAY.name in groups:
-        from cnc_analysis.nodes.replay import ReplayNode
+        from cnc_analysis.nodes.replay import ReplayNode  # lazy: the bag reader loads only for a replay
 
         source_class = ReplayNode
 
