@@ -116,7 +116,6 @@ def test_ros2_run_servo_composes_three_nodes_in_one_process(tmp_path):
                 axis = None
                 if want <= names:
                     from rcl_interfaces.srv import GetParameters
-
                     from rclpy.executors import SingleThreadedExecutor
 
                     cli = node.create_client(GetParameters, "/y_drive/get_parameters")
