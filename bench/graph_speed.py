@@ -9,9 +9,9 @@ loop pinned to core 0 that this script starts before the run and stops after
 it; bounded to 120 s in any case), and at the paper's Ts with
 ``--rt-priority off`` (normal scheduling, for comparison).
 
-Realtime runs use cnc-sim's default, the servo path in one process
-(``--servo-process one``), and once per-node for comparison; lockstep runs
-both ways (per-node is lockstep's default).
+Every mode runs cnc-sim's default, the servo path in one process
+(``--servo-process one``), and lockstep and realtime at the paper's Ts once
+more with ``--servo-process per-node`` for comparison.
 
 Goals (issue 23): lockstep real-time factor >= 2.5 at the paper's Ts and
 >= 1.2 times the raw baseline; realtime at the paper's Ts under 0.1 % late
@@ -39,7 +39,7 @@ scatter by +-30 %.
 
 The last line is one JSON object with ``graph_samples_per_s``,
 ``baseline_samples_per_s``, ``ratio``, ``rtf_ts_1ms``, ``rtf_ts_paper``,
-``one_process`` (the lockstep figures with ``--servo-process one``),
+``per_node`` (the lockstep figures with ``--servo-process per-node``),
 ``realtime`` (per case: ``p99_s``, ``late_fraction``, ``p50_s``, ``max_s``)
 and ``load_avg`` (the 1-minute load average before and after: the figures
 of a shared machine are only comparable at the same load).
@@ -228,12 +228,12 @@ def main() -> dict:
     print(f"load average (1 min) at the start: {load0:.2f} on {os.cpu_count()} cores", flush=True)
     n_paper, machine_paper, wall_paper = median_run([])  # the paper's Ts (377 us)
     n_1ms, machine_1ms, wall_1ms = median_run(["--ts-rule", "fixed", "--ts", "1"])
-    # the servo path in one process (cnc_bringup.servo) in lockstep too: the analysis is then the bottleneck
-    _, _, wall_one = median_run(["--servo-process", "one"])
-    _, machine_1ms_one, wall_1ms_one = median_run(["--ts-rule", "fixed", "--ts", "1", "--servo-process", "one"])
+    # one process per node, for comparison (the default is the servo path in one process)
+    _, _, wall_pn = median_run(["--servo-process", "per-node"])
+    _, machine_1ms_pn, wall_1ms_pn = median_run(["--ts-rule", "fixed", "--ts", "1", "--servo-process", "per-node"])
     base = statistics.median(baseline(n_paper, a.window) for _ in range(a.repeat))
     g = n_paper / wall_paper
-    g_one = n_paper / wall_one
+    g_pn = n_paper / wall_pn
 
     keys = ("p50_s", "p99_s", "p99_9_s", "max_s", "late_fraction")
     keys = (*keys, *(f"drive_{k}" for k in keys))
@@ -258,11 +258,11 @@ def main() -> dict:
         "ratio": g / base,
         "rtf_ts_1ms": machine_1ms / wall_1ms,
         "rtf_ts_paper": machine_paper / wall_paper,
-        "one_process": {
-            "graph_samples_per_s": g_one,
-            "ratio": g_one / base,
-            "rtf_ts_paper": machine_paper / wall_one,
-            "rtf_ts_1ms": machine_1ms_one / wall_1ms_one,
+        "per_node": {
+            "graph_samples_per_s": g_pn,
+            "ratio": g_pn / base,
+            "rtf_ts_paper": machine_paper / wall_pn,
+            "rtf_ts_1ms": machine_1ms_pn / wall_1ms_pn,
         },
         "realtime": rt,
         "ts_paper_s": machine_paper / n_paper,
@@ -274,9 +274,9 @@ def main() -> dict:
     print(f"ratio                                    {g / base:10.2f}        (goal >= 1.2)")
     print(f"real-time factor at Ts = 1 ms            {res['rtf_ts_1ms']:10.2f}        ({machine_1ms:.3f} s in {wall_1ms:.3f} s)")
     print(f"real-time factor at the paper's Ts       {res['rtf_ts_paper']:10.2f}        ({machine_paper:.3f} s in {wall_paper:.3f} s; goal >= 2.5)")
-    one = res["one_process"]
-    print(f"servo path in one process (lockstep)     {g_one:10.0f} samples/s   ratio {one['ratio']:.2f}, real-time factor "
-          f"{one['rtf_ts_paper']:.2f} at the paper's Ts, {one['rtf_ts_1ms']:.2f} at 1 ms")
+    pn = res["per_node"]
+    print(f"per-node (lockstep, a process per node)  {g_pn:10.0f} samples/s   ratio {pn['ratio']:.2f}, real-time factor "
+          f"{pn['rtf_ts_paper']:.2f} at the paper's Ts, {pn['rtf_ts_1ms']:.2f} at 1 ms")
     ts_paper_us = machine_paper / n_paper * 1e6
     ts_us = {"ts_paper": ts_paper_us, "ts_1ms": 1000.0, "ts_paper_cpu_hog": ts_paper_us, "ts_paper_rt_off": ts_paper_us,
              "ts_paper_per_node": ts_paper_us}

@@ -64,8 +64,9 @@ def test_cnc_study_refuses_a_sweep_of_1e8_configurations():
     assert len(err) == 1 and "Traceback" not in r.stderr and "100,000,000" in err[0], r.stderr
 
 
-def _started_run(out):
-    return started(sim_command(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ros_env())
+def _started_run(out, *extra):
+    return started(sim_command(out, *extra), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                   env=ros_env())
 
 
 def _wait_until_gone(out, timeout_s: float = 45.0) -> list[str]:
@@ -75,16 +76,17 @@ def _wait_until_gone(out, timeout_s: float = 45.0) -> list[str]:
     return processes_mentioning(str(out))
 
 
-def test_nodes_end_when_the_runner_is_killed(tmp_path):
+@pytest.mark.parametrize("servo_process, processes", [("one", 3), ("per-node", 5)])
+def test_nodes_end_when_the_runner_is_killed(tmp_path, servo_process, processes):
     """kill -9 of cnc-sim in the middle of the paper circle: every node ends
     by itself (PR_SET_PDEATHSIG / parent watch) and the bag is left closed."""
     from cnc_analysis.io.bags import read_bag
 
     out = tmp_path / "run"
-    with _started_run(out) as p:
+    with _started_run(out, "--servo-process", servo_process) as p:
         assert wait_until_recorded(p, out / "bag", 2000, timeout_s=150) > 2000, "the run did not record enough"
         nodes = processes_mentioning(str(out))
-        assert len(nodes) >= 4, nodes  # runner + 4 nodes
+        assert len(nodes) == processes, nodes  # the runner, the analysis and the servo process or each node's
         os.kill(p.pid, signal.SIGKILL)  # the runner alone, not its group
         p.wait(timeout=10)
         assert _wait_until_gone(out) == []
@@ -108,7 +110,7 @@ def test_nodes_end_when_the_runner_is_killed_after_another_node_died(tmp_path):
     from cnc_analysis.io.bags import read_bag
 
     out = tmp_path / "run"
-    with _started_run(out) as p:
+    with _started_run(out, "--servo-process", "per-node") as p:  # a drive's own process dies
         assert wait_until_recorded(p, out / "bag", 2000, timeout_s=150) > 2000, "the run did not record enough"
         drive = _node_pid(out, "x_drive")
         os.kill(drive, signal.SIGKILL)

@@ -166,26 +166,22 @@ def _process(name: str) -> str:
     return f"node {name}"
 
 
-def servo_process_of(args, mode: str) -> str:
-    """``--servo-process``: "one" or "per-node" ("auto": one in the wall-clock
-    modes, where the servo path keeps Ts only so, per-node in lockstep)."""
-    v = getattr(args, "servo_process", "auto")
-    if v == "auto":
-        return PER_NODE if mode == LOCKSTEP else ONE
-    return v
+def servo_process_of(args) -> str:
+    """``--servo-process``: "one" (the default) or "per-node"."""
+    return getattr(args, "servo_process", ONE)
 
 
 def add_servo_process_argument(ap) -> None:
-    """``--servo-process auto|one|per-node`` (cnc-sim, cnc-replay)."""
+    """``--servo-process one|per-node`` (cnc-sim, cnc-replay)."""
     ap.add_argument(
         "--servo-process",
-        choices=("auto", ONE, PER_NODE),
-        default="auto",
-        help="one: the servo path (interpolator and both drives) as three nodes in one process, each sample "
-        "computed, published and stepped by both drives in one thread, as LinuxCNC's servo thread and "
-        "ros2_control's controller manager run it; per-node: a process per node, the setpoint crossing the "
-        "middleware to each drive. Same topics, nodes, parameters and samples either way (default auto: "
-        "one in realtime and original timing, per-node in lockstep)",
+        choices=(ONE, PER_NODE),
+        default=ONE,
+        help="one (default): the servo path (the interpolator and both drives) as three nodes in one process, "
+        "each sample computed, published and stepped by both drives in one thread, as LinuxCNC's servo thread "
+        "and ros2_control's controller manager run it; per-node: a process per node, the setpoint crossing the "
+        "middleware to each drive (the drives may then run on another host). Same nodes, topics, parameters and "
+        "samples either way",
     )
 
 
@@ -439,7 +435,7 @@ def execute(args, machine: Machine, spec: RunSpec, cc, replay_bag: Path | None =
         f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, output {run_dir}",
         flush=True,
     )
-    servo_process = servo_process_of(args, spec.mode)
+    servo_process = servo_process_of(args)
     if spec.mode != LOCKSTEP:
         refused = rt.probe(rt_priority)
         who = (
