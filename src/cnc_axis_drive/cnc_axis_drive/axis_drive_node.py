@@ -436,7 +436,7 @@ class AxisDriveNode(EndsWithTheRun, Node):
         if not self.rt_priority:
             self.rt_status = rt.OFF.to_dict()
             return
-        if self.composed:  # stepped in the interpolator's servo thread, which takes real time (servo_thread)
+        if self.composed:  # stepped in the interpolator's servo thread, which takes real time (its _realtime_loop)
             return
         status = rt.enter(self.rt_priority)
         if status.granted:

@@ -134,26 +134,16 @@ def node_commands(
         INTERPOLATOR.name: ["-p", f"run_spec:={run_dir / 'run_info.json'}", "-p", f"{c.PARAM_DEPTH}:={depth}", *servo],
     }
     cmds = {}
+    groups = []  # servo_process "one": the servo path's nodes, each with its own arguments
     for n in graph_nodes(replay=replay_bag is not None):
         own = [a for k, v in n.params.items() for a in ("-p", f"{k}:={v}")]
+        args = [*ra, "-r", f"__node:={n.name}", *own, *per_node.get(n.name, [*window, *servo])]
+        if servo_process == ONE and n is not ANALYSIS:
+            groups += ["--node", n.name, *args]
+            continue
         key = INTERPOLATOR.name if n is REPLAY else n.name  # the runner's name for the program's source
-        cmds[key] = [
-            sys.executable,
-            "-m",
-            n.module,
-            *ra,
-            "-r",
-            f"__node:={n.name}",
-            *own,
-            *per_node.get(n.name, [*window, *servo]),
-        ]
-    if servo_process == ONE:
-        groups = []
-        for n in graph_nodes(replay=replay_bag is not None):
-            if n is ANALYSIS:
-                continue
-            key = INTERPOLATOR.name if n is REPLAY else n.name
-            groups += ["--node", n.name, *cmds.pop(key)[3:]]  # the node's own arguments, without python -m module
+        cmds[key] = [sys.executable, "-m", n.module, *args]
+    if groups:
         cmds[SERVO] = [sys.executable, "-m", "cnc_bringup.servo", *groups]
     return cmds
 

@@ -24,8 +24,8 @@ parameters, remappings), read by that node alone
 (``use_global_arguments=False``). NAME is ``interpolator`` or ``replay`` (the
 source, first) and ``x_drive``, ``y_drive``.
 
-``cnc-sim --servo-process one`` (the default in realtime mode) starts the
-graph so; ``per-node`` starts one process per node.
+``cnc-sim`` and ``cnc-replay`` start the graph so (``--servo-process one``,
+the default); ``per-node`` starts one process per node.
 """
 
 from __future__ import annotations
@@ -73,7 +73,6 @@ def split_groups(argv: list[str]) -> dict[str, list[str]]:
 def build(groups: dict[str, list[str]]):
     """The three nodes, wired: the source hands each sample to the drives,
     each drive gives the other its encoder (cross-coupling)."""
-
     source_class: type[InterpolatorNode] = InterpolatorNode
     if REPLAY.name in groups:
         from cnc_analysis.nodes.replay import ReplayNode  # lazy: the bag reader loads only for a replay

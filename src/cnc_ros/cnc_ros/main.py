@@ -61,9 +61,9 @@ BURST_SLICE_S = 0.002  # batched wake-ups: how long one burst of queued messages
 BUSY_FRACTION = 0.5  # ... and a burst that kept the thread this busy means more are queued: no pause
 
 
-def spin_until_done(node, context) -> None:
-    """Spin ``node`` (or a list of nodes in one process: until every one is
-    done) until its ``done`` flag is set, a SIGINT/SIGTERM arrives
+def spin_until_done(nodes, context) -> None:
+    """Spin ``nodes`` (one, or those composed in one process) until the
+    ``done`` flag of every one is set, a SIGINT/SIGTERM arrives
     (between callbacks, never inside one) or the context shuts down.
 
     With rclpy's EventsExecutor the callbacks run from its C++ event loop for
@@ -84,7 +84,6 @@ def spin_until_done(node, context) -> None:
     wakes the process alone (docs/performance.md)."""
     from rclpy.task import Future  # lazy: rclpy loads only when this is used
 
-    nodes = list(node) if isinstance(node, (list, tuple)) else [node]
     ex = make_executor(context)
     for n in nodes:
         ex.add_node(n)
@@ -110,11 +109,11 @@ def spin_until_done(node, context) -> None:
             ex.remove_node(n)
 
 
-def _profiled_spin(node, context, name: str) -> None:
+def _profiled_spin(nodes, context, name: str) -> None:
     """:func:`spin_until_done`, measured when ``CNC_PROFILE_DIR`` is set."""
     out = os.environ.get("CNC_PROFILE_DIR")
     if not out:
-        spin_until_done(node, context)
+        spin_until_done(nodes, context)
         return
 
     prof = None
@@ -139,9 +138,9 @@ def _profiled_spin(node, context, name: str) -> None:
     sampler.start()
     try:
         if prof is not None:
-            prof.runcall(spin_until_done, node, context)
+            prof.runcall(spin_until_done, nodes, context)
         else:
-            spin_until_done(node, context)
+            spin_until_done(nodes, context)
     finally:
         stop.set()
         sampler.join()
@@ -149,7 +148,6 @@ def _profiled_spin(node, context, name: str) -> None:
         wall, cpu = time.monotonic() - t0, time.process_time() - c0
         d = Path(out)
         d.mkdir(parents=True, exist_ok=True)
-        nodes = node if isinstance(node, (list, tuple)) else [node]
         stem = name if len(nodes) != 1 else nodes[0].get_name()  # a composed process: by its own name
         extra = {k: v for n in nodes if hasattr(n, "profile_extra") for k, v in n.profile_extra().items()}
         (d / f"{stem}.cpu.json").write_text(
@@ -196,7 +194,7 @@ def run_nodes(build, name: str, args=None) -> int:
             crashed = False
             print(f"{name}: error: {exc}", file=sys.stderr)
             return exits.USAGE
-        _profiled_spin(nodes if len(nodes) != 1 else nodes[0], nodes[0].context, name)
+        _profiled_spin(nodes, nodes[0].context, name)
         crashed = False
         code = next((c for c in (getattr(n, "exit_code", 0) for n in nodes) if c), 0)
         if _STOP["signal"] is not None or not all(getattr(n, "done", True) for n in nodes):

@@ -329,9 +329,7 @@ class InterpolatorNode(EndsWithTheRun, Node):
     def _slowest_ack(self) -> int:
         if self.wait_for_analysis and self.mode == LOCKSTEP:
             return self.acks["analysis"]
-        if self.drives:  # composed: stepped in this thread, so as far as they are
-            return min(d.next_k for d in self.drives) - 1
-        return min(self.acks["x"], self.acks["y"])
+        return self._drives_acked()
 
     def _pump(self):
         if not self.started or self.ended:
@@ -356,14 +354,12 @@ class InterpolatorNode(EndsWithTheRun, Node):
         releases, record each sample's lateness."""
         status = rt.enter(self.rt_priority)
         self.rt_status = status.to_dict()
-        every = bool(self.drives) and status.granted
-        if every:
+        if self.drives and status.granted:
             # composed: the middleware's threads of this process as well, which send the drives' feedback
             # and take the readers' acknowledgements under the writers' locks; at normal priority a busy
             # analysis on the other core preempts them for a time slice (1-3 ms) while this thread waits
             rt.every_thread(status.priority)
-        for d in self.drives:  # composed: the drives are stepped in this thread
-            d.rt_status = {**self.rt_status, "thread": "the interpolator's servo thread (composed)"}
+        self._share_rt_status()
         if self.rt_priority and status.reason:
             self.get_logger().warning(f"real-time scheduling: {status.reason}; the run goes on without it")
         elif status.granted:
@@ -379,10 +375,7 @@ class InterpolatorNode(EndsWithTheRun, Node):
             self._stream(sched, lat)
         finally:
             rt.end_stream()
-            if every:
-                rt.every_thread(0)
-            else:
-                rt.leave()
+            self._normal_priority()
         if self.next_k >= self.n:
             self._end()
 
@@ -415,15 +408,26 @@ class InterpolatorNode(EndsWithTheRun, Node):
         """The servo path cannot keep its period (sample k is more than
         :data:`cnc_ros.rt.OVERLOAD_S` late): back to normal priority, so that
         a publisher that is always behind never starves the rest of the machine."""
+        self._normal_priority()
+        why = f"sample {k} was {late_s * 1e3:.0f} ms late: the servo path cannot keep Ts; normal priority from here"
+        self.rt_status = {**(self.rt_status or {}), "policy": "SCHED_OTHER", "dropped": why}
+        self._share_rt_status()
+        self.get_logger().warning(f"real-time scheduling: {why}")
+
+    def _normal_priority(self) -> None:
+        """The servo thread back to normal scheduling, and composed every
+        thread of the process (which :meth:`_realtime_loop` put at SCHED_FIFO
+        with it; a no-op for threads that never left normal scheduling)."""
         if self.drives:
             rt.every_thread(0)
         else:
             rt.leave()
-        why = f"sample {k} was {late_s * 1e3:.0f} ms late: the servo path cannot keep Ts; normal priority from here"
-        self.rt_status = {**(self.rt_status or {}), "policy": "SCHED_OTHER", "dropped": why}
+
+    def _share_rt_status(self) -> None:
+        """Composed: the drives are stepped in the servo thread, so its
+        scheduling is theirs (summary.json's ``scheduling``)."""
         for d in self.drives:
-            d.rt_status = {**self.rt_status, "thread": "the interpolator's servo thread (composed)"}
-        self.get_logger().warning(f"real-time scheduling: {why}")
+            d.rt_status = {**(self.rt_status or {}), "thread": "the interpolator's servo thread (composed)"}
 
     def latency(self) -> dict | None:
         """The latency report of the samples published so far (realtime)."""
@@ -562,6 +566,8 @@ class InterpolatorNode(EndsWithTheRun, Node):
                 self.done = True
 
     def _drives_acked(self) -> int:
+        """The last sample both drives have stepped: their acknowledgements, or
+        composed (stepped in this process' publishing thread) how far they are."""
         if self.drives:
             return min(d.next_k for d in self.drives) - 1
         return min(self.acks["x"], self.acks["y"])
