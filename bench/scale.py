@@ -84,7 +84,7 @@ def spiral_gcode(n_seg: int, chord_mm: float = 0.5, feed: float = 3000.0, r0_mm:
     return "\n".join(lines) + "\nM2\n"
 
 
-BATCH = "from cnc_analysis.cli.run_args import batch_main"
+BATCH = "from cnc_analysis.cli.batch import batch_main"
 ANALYZE = "from cnc_analysis.cli.offline import analyze_main"
 
 

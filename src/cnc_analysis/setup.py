@@ -27,7 +27,7 @@ setup(
         "console_scripts": [
             "analysis = cnc_analysis.nodes.analysis:main",
             "replay = cnc_analysis.nodes.replay:main",
-            "cnc-batch = cnc_analysis.cli.run_args:batch_main",
+            "cnc-batch = cnc_analysis.cli.batch:batch_main",
             "cnc-study = cnc_analysis.cli.study:main",
             "cnc-analyze = cnc_analysis.cli.offline:analyze_main",
             "cnc-compare = cnc_analysis.cli.offline:compare_main",

@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from cnc_analysis.cli.advise import main as advise_main
-from cnc_analysis.cli.run_args import batch_main
+from cnc_analysis.cli.batch import batch_main
 from cnc_analysis.io.measured import write_csv_points
 from cnc_analysis.metrics.summary import circle_samples
 from cnc_analysis.model.machine import load_machine, preset_path

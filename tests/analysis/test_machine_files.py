@@ -52,7 +52,7 @@ def test_a_bad_cross_coupling_section_is_refused(tmp_path, section, why):
 
 def test_the_presets_cross_coupling_section_is_the_runs(tmp_path, capsys):
     """cnc-batch with the section gives the samples --kcc gives; --kcc 0 turns it off."""
-    from cnc_analysis.cli.run_args import batch_main
+    from cnc_analysis.cli.batch import batch_main
 
     with_cc = preset(tmp_path, lambda d: d.__setitem__("cross_coupling", {"kcc": 0.5, "max_correction_m": 0.001}))
     assert load_machine(with_cc).cross_coupling.kcc == 0.5
@@ -104,12 +104,12 @@ def test_a_missing_drive_key_is_named_in_one_warning_line_with_the_value_taken(t
     with pytest.warns(UserWarning, match=r"\(x axis\) does not give ka = 8\.557 V/V: the paper's values taken"):
         assert load_machine(p).axis("x").ka == load_machine("paper").axis("x").ka
     small = ["--diameter", "10", "--ts-rule", "fixed", "--ts", "1", "--settle", "0.02", "--no-plots"]
-    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.run_args", *small, "--machine", str(p),
+    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.batch", *small, "--machine", str(p),
                         "--out", str(tmp_path / "run")], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     lines = [ln for ln in r.stderr.splitlines() if "does not give" in ln]
     assert lines == [f"cnc-batch: warning: machine file {p} (x axis) does not give ka = 8.557 V/V: "
                      "the paper's values taken"], r.stderr
-    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.run_args", *small, "--machine", "paper",
+    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.batch", *small, "--machine", "paper",
                         "--out", str(tmp_path / "run2")], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and "warning" not in r.stderr, r.stderr

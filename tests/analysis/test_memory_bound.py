@@ -26,7 +26,7 @@ WRAP = textwrap.dedent("""
     peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024
     print(json.dumps({"rc": p.returncode, "out": p.stdout, "err": p.stderr, "peak": peak}))
 """)
-BATCH = [sys.executable, "-m", "cnc_analysis.cli.run_args"]
+BATCH = [sys.executable, "-m", "cnc_analysis.cli.batch"]
 
 
 def measured(*args):

@@ -59,7 +59,7 @@ def test_a_faulting_gain_is_never_the_best_setting():
 
 
 def test_a_run_that_does_not_move_exits_with_its_status(capsys):
-    from cnc_analysis.cli.run_args import batch_main
+    from cnc_analysis.cli.batch import batch_main
 
     rc = batch_main(["--diameter", "1e-9", "--ts-rule", "fixed", "--ts", "1"])
     err = capsys.readouterr().err

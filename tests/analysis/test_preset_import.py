@@ -220,7 +220,7 @@ def test_preset_servo_period_is_the_programs_default(tmp_path):
 
 @pytest.mark.slow
 def test_instability_message_names_the_option(tmp_path):
-    from cnc_analysis.cli.run_args import batch_main
+    from cnc_analysis.cli.batch import batch_main
 
     p = subprocess.run([str(Path(sys.executable).parent / "cnc-batch"), "--program", str(_slow(tmp_path)),
                         "--ts-rule", "paper"], capture_output=True, text=True)

@@ -158,7 +158,7 @@ def test_diagnose_fault_and_saturation(paper_run):
 
 
 def test_cnc_batch_writes_plots_and_report(tmp_path, capsys):
-    from cnc_analysis.cli.run_args import batch_main
+    from cnc_analysis.cli.batch import batch_main
 
     small = ["--diameter", "10", "--ts-rule", "fixed", "--ts", "1"]
     assert batch_main(["--out", str(tmp_path / "a"), *small]) == 0

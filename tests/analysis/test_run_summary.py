@@ -91,7 +91,7 @@ def test_gcode_program_with_the_planner(tmp_path):
 
 @pytest.mark.slow
 def test_cross_coupled_run():
-    from cnc_axis_drive.cross_coupling import CrossCouplingParams
+    from cnc_axis_drive.params import CrossCouplingParams
 
     r = simulate(circle_program(10.0, 3000.0), load_machine("mismatched"), settle_s=0.05,
                  cross_coupling=CrossCouplingParams(kcc=2.0), **TS)

@@ -246,8 +246,8 @@ def test_kill_9_of_the_analysis_node_keeps_the_recording(tmp_path):
 def test_cnc_batch_bag_reads_back_as_the_batch_summary(tmp_path):
     """``cnc-batch --bag``: cnc-analyze of the bag gives the batch run's own
     summary figure for figure (the graph's entries aside)."""
+    from cnc_analysis.cli.batch import batch_main
     from cnc_analysis.cli.offline import analyze_bag
-    from cnc_analysis.cli.run_args import batch_main
 
     out = tmp_path / "b"
     assert batch_main(["--machine", "mismatched", "--diameter", "10", "--feed", "3000", "--ts-rule", "fixed",

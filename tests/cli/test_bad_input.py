@@ -17,7 +17,7 @@ def run(capsys):
 
 @pytest.fixture
 def batch(run):
-    from cnc_analysis.cli.run_args import batch_main
+    from cnc_analysis.cli.batch import batch_main
 
     return lambda *argv: run(batch_main, *argv)
 
@@ -150,7 +150,7 @@ def test_cnc_batch_prints_warnings_as_one_line_each(tmp_path):
 
     p = tmp_path / "fast.ngc"
     p.write_text("G21 F1000000000\nG1 X2\nM2\n")
-    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.run_args", "--program", str(p), "--ts-rule", "fixed",
+    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.batch", "--program", str(p), "--ts-rule", "fixed",
                         "--ts", "18", "--settle", "0.01"], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     err = r.stderr.strip().splitlines()

@@ -74,7 +74,7 @@ def test_write_atomic_is_complete_or_absent(small_fs):
 
 
 def test_cnc_batch_on_a_full_disk_keeps_complete_files(small_fs, capsys):
-    from cnc_analysis.cli.run_args import batch_main
+    from cnc_analysis.cli.batch import batch_main
 
     out = small_fs / "run"
     rc = batch_main([*SMALL, "--out", str(out)])
@@ -92,7 +92,7 @@ def test_cnc_batch_on_a_full_disk_keeps_complete_files(small_fs, capsys):
 @pytest.mark.slow
 def test_standard_output_on_dev_full_is_one_line():
     with open("/dev/full", "w") as full:
-        r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.run_args", *SMALL], stdout=full,
+        r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.batch", *SMALL], stdout=full,
                            stderr=subprocess.PIPE, text=True, timeout=150)
     assert r.returncode == exits.FAILED, r.stderr[-2000:]
     lines = r.stderr.strip().splitlines()
@@ -132,8 +132,8 @@ def test_a_bag_on_a_full_disk_keeps_its_last_checkpoint(bag_fs, tmp_path, capsys
     while the MCAP held 5,071 samples, after two tracebacks, before)."""
     import yaml
 
+    from cnc_analysis.cli.batch import batch_main
     from cnc_analysis.cli.offline import analyze_main
-    from cnc_analysis.cli.run_args import batch_main
     from cnc_analysis.io.bags import read_bag
 
     out = bag_fs / "run"

@@ -39,7 +39,7 @@ def fifo(tmp_path):
 
 
 def batch(run, *argv):
-    from cnc_analysis.cli.run_args import batch_main
+    from cnc_analysis.cli.batch import batch_main
 
     return run(batch_main, *argv)
 
@@ -91,7 +91,7 @@ def test_tool_table_point_cloud_and_drawing_are_checked(run, tmp_path, fifo):
 
 @pytest.mark.parametrize("value", ["0", "-3", "nan", "lots"])
 def test_a_bad_limit_is_refused(run, value):
-    from cnc_analysis.cli.run_args import batch_main
+    from cnc_analysis.cli.batch import batch_main
 
     with pytest.raises(SystemExit) as e:
         batch_main(["--max-input-mb", value])

@@ -28,7 +28,7 @@ def commands(tmp_path):
         "cnc-sim": [PY, "-m", "cnc_bringup.runner", "--progress", "off", "--domain-id",
                     str(int(os.environ["ROS_DOMAIN_ID"])), *SMALL],
         "cnc-replay": [PY, "-m", "cnc_bringup.replay", nobag],
-        "cnc-batch": [PY, "-m", "cnc_analysis.cli.run_args", *SMALL],
+        "cnc-batch": [PY, "-m", "cnc_analysis.cli.batch", *SMALL],
         "cnc-analyze": [*_cli("cnc_analysis.cli.offline:analyze_main"), nobag],
         "cnc-compare": [*_cli("cnc_analysis.cli.offline:compare_main"), nobag, nobag],
         "cnc-study": [PY, "-m", "cnc_analysis.cli.study", "--sweep", "kpy_ratio=1:2:3"],

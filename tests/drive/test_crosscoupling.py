@@ -30,7 +30,8 @@ from cnc_analysis.metrics.stability import UnstableSettingError
 from cnc_analysis.model.machine import Machine, load_machine
 from cnc_analysis.simulation.batch import simulate
 from cnc_analysis.simulation.coupled import simulate_coupled
-from cnc_axis_drive.cross_coupling import CrossCouplingParams, cross_coupling_correction, path_row
+from cnc_axis_drive.cross_coupling import cross_coupling_correction, path_row
+from cnc_axis_drive.params import CrossCouplingParams
 from cnc_interp.interpolation.interpolators import Interpolator
 from cnc_interp.program.geometry import MM_PER_MIN, Line, Program, circle_program
 

@@ -31,7 +31,7 @@ def weak_machine(tmp_path):
 
 def test_saturation_warning_then_fault_error_keeps_the_drive_alive(tmp_path):
     machine = weak_machine(tmp_path)
-    b = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.run_args", "--machine", str(machine), *SMALL,
+    b = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.batch", "--machine", str(machine), *SMALL,
                         "--out", str(tmp_path / "batch"), "--no-plots"], capture_output=True, text=True, timeout=120)
     assert b.returncode == 0, b.stderr
     sb = json.loads((tmp_path / "batch" / "summary.json").read_text())

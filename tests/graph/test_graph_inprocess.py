@@ -137,7 +137,7 @@ def test_part_program_graph_equals_batch(tmp_path):
 @pytest.mark.parametrize("composed", [False, True], ids=["per-node", "servo-process"])
 def test_cross_coupled_graph_equals_the_coupled_batch(tmp_path, composed):
     from cnc_analysis.simulation.coupled import simulate_coupled
-    from cnc_axis_drive.cross_coupling import CrossCouplingParams
+    from cnc_axis_drive.params import CrossCouplingParams
 
     interp = dict(circle_diameter_m=0.010, feed_m_s=0.05, ts_rule="fixed", ts_s=0.001, settle_s=0.05)
     machine, nodes, spec, an = run_graph(tmp_path, "lockstep", drive_extra=[Parameter("cross_coupling.kcc", value=2.0)],

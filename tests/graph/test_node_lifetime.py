@@ -48,7 +48,7 @@ def test_a_run_too_large_for_memory_is_refused_with_the_figure(monkeypatch):
 ])
 def test_cnc_batch_refuses_unbounded_runs_in_one_line(argv, tmp_path):
     t0 = time.monotonic()
-    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.run_args", *argv], capture_output=True, text=True,
+    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.batch", *argv], capture_output=True, text=True,
                        timeout=120)
     assert r.returncode == 2, (r.stdout[-2000:], r.stderr[-2000:])
     err = r.stderr.strip().splitlines()

@@ -59,7 +59,7 @@ def test_free_domain_avoids_a_domain_with_a_participant():
 
 def _batch_summary(tmp_path, name, machine):
     out = tmp_path / f"batch_{name}"
-    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.run_args", "--machine", machine, *SMALL, "--out", str(out),
+    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.batch", "--machine", machine, *SMALL, "--out", str(out),
                         "--no-plots"], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     return json.loads((out / "summary.json").read_text())

@@ -244,7 +244,7 @@ def test_planner_options_travel_to_the_graph(tmp_path):
                 "--amax", "1500")
     assert r.returncode == 0, r.stderr[-3000:]
     s = json.loads((out / "summary.json").read_text())
-    b = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.run_args", "--machine", "linuxcnc", *SMALL, "--planner",
+    b = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.batch", "--machine", "linuxcnc", *SMALL, "--planner",
                         "exact-stop", "--amax", "1500", "--out", str(tmp_path / "batch"), "--no-plots"],
                        capture_output=True, text=True, timeout=120)
     assert b.returncode == 0, b.stderr[-3000:]
@@ -263,7 +263,7 @@ def test_planner_options_travel_to_the_graph(tmp_path):
     (["--planner", "junction-deviation", "--machine", "paper", "--jmax", "1e6"], "junction-deviation has no jerk limit"),
 ])
 def test_bad_planner_options_refused_in_user_units(bad, needle):
-    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.run_args", *SMALL, *bad], capture_output=True, text=True, timeout=60)
+    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.batch", *SMALL, *bad], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2
     assert needle in r.stderr and "Traceback" not in r.stderr
 

@@ -261,7 +261,7 @@ def test_mirrored_insert_keeps_holes_cw(tmp_path):
 
 
 def _batch(tmp_path, name, *args):
-    from cnc_analysis.cli.run_args import batch_main
+    from cnc_analysis.cli.batch import batch_main
 
     out = tmp_path / name
     rc = batch_main(["--ts-rule", "fixed", "--ts", "1", "--out", str(out), "--no-plots", *args])
@@ -555,7 +555,7 @@ def test_gaps_within_the_join_tolerance_close_beyond_it_do_not(tmp_path):
 
 
 def _cli_error(tmp_path, capsys, path, *args):
-    from cnc_analysis.cli.run_args import batch_main
+    from cnc_analysis.cli.batch import batch_main
 
     rc = batch_main(["--program", str(path), "--ts-rule", "fixed", "--ts", "1", *args])
     err = capsys.readouterr().err.strip()
@@ -602,7 +602,7 @@ def test_zero_length_entity(tmp_path, capsys):
 
 
 def test_unsupported_entities_listed_and_skipped(tmp_path, capsys):
-    from cnc_analysis.cli.run_args import batch_main
+    from cnc_analysis.cli.batch import batch_main
 
     doc, msp = new_doc()
     msp.add_circle((0, 0), 5)

@@ -8,7 +8,7 @@ import warnings
 
 import pytest
 
-from cnc_analysis.cli.run_args import batch_main
+from cnc_analysis.cli.batch import batch_main
 from cnc_interp.program.geometry import MM_PER_MIN
 from cnc_interp.rs274.reader import GCodeError, GCodeWarning, parse_defines, parse_gcode
 

@@ -81,6 +81,7 @@ CORE_MODULES = [
     "cnc_axis_drive.params", "cnc_axis_drive.linear_model", "cnc_axis_drive.kernel", "cnc_axis_drive.drive",
     "cnc_analysis.model.machine", "cnc_analysis.metrics.contour", "cnc_analysis.metrics.iso230", "cnc_analysis.metrics.predict",
     "cnc_analysis.simulation.batch", "cnc_analysis.metrics.summary", "cnc_analysis.cli.run_args",
+    "cnc_analysis.cli.batch",
 ]
 
 
@@ -100,4 +101,24 @@ def test_core_imports_without_rclpy():
     """)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "ok"
+
+
+#: processes that only read the drives' outputs or start the graph: they load without numba (about
+#: 0.6 s of start-up each, and the first call of a compiled kernel loads its cache, 0.5 s more)
+WITHOUT_NUMBA = ["cnc_analysis.nodes.analysis", "cnc_bringup.runner", "cnc_analysis.cli.offline",
+                 "cnc_analysis.io.bags", "cnc_analysis.metrics.stability"]
+
+
+@pytest.mark.slow
+def test_the_analysis_and_the_runner_load_without_numba():
+    code = textwrap.dedent(f"""
+        import sys, importlib
+        for m in {WITHOUT_NUMBA!r}:
+            importlib.import_module(m)
+            assert 'numba' not in sys.modules, m
+        print('ok')
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.strip() == "ok"

@@ -48,10 +48,10 @@ from rclpy.publisher import Publisher
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt64
 
-from cnc_axis_drive.cross_coupling import CrossCouplingParams, cross_coupling_correction, path_table
+from cnc_axis_drive.cross_coupling import cross_coupling_correction, path_table
 from cnc_axis_drive.drive import DcServoDrive
-from cnc_axis_drive.kernel import FLAG_FAULT_TRIPPED, FLAG_SATURATED, N_O, O_CUR, O_DAC, O_ENC, O_FLAGS, O_LOAD, O_VEL
-from cnc_axis_drive.params import BOOL_FIELDS, INT_FIELDS, PARAM_SPECS, DriveParams
+from cnc_axis_drive.layout import FLAG_FAULT_TRIPPED, FLAG_SATURATED, N_O, O_CUR, O_DAC, O_ENC, O_FLAGS, O_LOAD, O_VEL
+from cnc_axis_drive.params import BOOL_FIELDS, INT_FIELDS, PARAM_SPECS, CrossCouplingParams, DriveParams
 from cnc_base import exits
 from cnc_interp.node.realtime import latency_report
 from cnc_interp.planner.limits import limit_parameter_names

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cnc_axis_drive.kernel import (
+from cnc_axis_drive.kernel import control_step, open_loop, run_samples
+from cnc_axis_drive.layout import (
     FLAG_FAULT,
     FLAG_FAULT_TRIPPED,
     FLAG_SATURATED,
@@ -50,9 +51,6 @@ from cnc_axis_drive.kernel import (
     P_WORDMAX,
     S_TH,
     S_XL,
-    control_step,
-    open_loop,
-    run_samples,
 )
 from cnc_axis_drive.linear_model import DiscreteAxis
 from cnc_axis_drive.params import DriveParams

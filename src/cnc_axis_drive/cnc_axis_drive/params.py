@@ -21,7 +21,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -334,3 +334,64 @@ def axis_params(params: dict, path: str | Path, axis: str) -> DriveParams:
             f"machine file {path} ({axis} axis) does not give {taken}: the paper's values taken", stacklevel=2
         )
     return p
+
+
+KCC_MAX = 100.0  # the largest cross-coupling gain accepted [1]
+
+_CC_SPECS = {
+    # name: (unit, description, min, min_inclusive, max)
+    "kcc": ("1", "cross-coupling gain: metres of command per metre of contour error", 0.0, True, KCC_MAX),
+    "delay_samples": (
+        "sample",
+        "0 = encoders of sample k (one controller), 1 = of sample k-1 (the graph)",
+        0.0,
+        True,
+        1.0,
+    ),
+    "max_correction_m": ("m", "largest correction vector length", 0.0, False, math.inf),
+}
+
+
+@dataclass(frozen=True)
+class CrossCouplingParams:
+    """Cross-coupled contour control, validated like the drive parameters."""
+
+    kcc: float = 1.0
+    delay_samples: int = 1
+    max_correction_m: float = 0.001
+
+    def __post_init__(self):
+        for name, (unit, desc, lo, lo_incl, hi) in _CC_SPECS.items():
+            v = getattr(self, name)
+            try:
+                x = float(v)
+            except (TypeError, ValueError):
+                raise ValueError(f"{name} [{unit}] ({desc}) must be a number, got {v!r}") from None
+            if not math.isfinite(x):
+                raise ValueError(f"{name} [{unit}] ({desc}) must be finite, got {v!r}")
+            if x < lo or (x == lo and not lo_incl) or x > hi:
+                lo_txt = f">= {lo:g}" if lo_incl else f"> {lo:g}"
+                rng = lo_txt if hi == math.inf else f"{lo_txt} and <= {hi:g}"
+                raise ValueError(f"{name} [{unit}] ({desc}) must be {rng}, got {v!r}")
+            if name == "delay_samples":
+                if x != int(x):
+                    raise ValueError(f"{name} [{unit}] must be 0 or 1, got {v!r}")
+                x = int(x)
+            object.__setattr__(self, name, x)
+
+    def vector(self) -> np.ndarray:
+        """``[kcc, delay, max_correction_m]`` as the kernel takes it."""
+        return np.array([self.kcc, float(self.delay_samples), self.max_correction_m])
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_mapping(cls, m: dict, where: str = "") -> CrossCouplingParams:
+        unknown = set(m) - set(_CC_SPECS)
+        if unknown:
+            raise ValueError(
+                f"unknown cross-coupling parameter(s) {sorted(unknown)}{' in ' + where if where else ''}; "
+                f"known: {sorted(_CC_SPECS)}"
+            )
+        return cls(**m)

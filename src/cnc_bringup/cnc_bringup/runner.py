@@ -49,13 +49,12 @@ from cnc_analysis.io.outdir import check_out_dir, make_new_dir
 from cnc_analysis.live.cli import HOST as LIVE_HOST
 from cnc_analysis.live.cli import add_live_arguments, check_live_arguments, live_node_parameters
 from cnc_analysis.metrics.run_summary import RunSummary, StallReport
-from cnc_analysis.metrics.stability import check_machine
+from cnc_analysis.metrics.stability import check_cross_coupling, check_machine
 from cnc_analysis.metrics.summary import format_summary
 from cnc_analysis.model.machine import AXES, Machine, load_machine
 from cnc_analysis.presentation.progress import is_enabled as progress_enabled
 from cnc_analysis.presentation.progress import progress
-from cnc_analysis.simulation.coupled import check_cross_coupling
-from cnc_axis_drive.cross_coupling import CrossCouplingParams
+from cnc_axis_drive.params import CrossCouplingParams
 from cnc_base import exits
 from cnc_base.files import add_input_limit_argument, guard_stdout, write_atomic
 from cnc_base.timing import GRAPH_MODES, LOCKSTEP, REALTIME, REPLAY_MODES

@@ -4,7 +4,7 @@ commands print as ``<command>: error: ...`` with exit code 2)."""
 
 from __future__ import annotations
 
-from cnc_axis_drive.cross_coupling import KCC_MAX
+from cnc_axis_drive.params import KCC_MAX
 from cnc_base.checks import number
 
 MAX_DIAMETER_MM = 1e6  # 1 km: beyond any machine's travel, still far from float overflow

@@ -22,7 +22,7 @@ from cnc_analysis.presentation.progress import progress
 from cnc_analysis.presentation.study_plot import plot_study
 from cnc_analysis.simulation.planner_study import PLANNER_SWEEP, plot_pareto, run_planner_study
 from cnc_analysis.simulation.sweep import DEFAULT_PLOT_METRICS, METRICS, SWEEP_PARAMS, StudyResult, run_study
-from cnc_axis_drive.cross_coupling import CrossCouplingParams
+from cnc_axis_drive.params import CrossCouplingParams
 from cnc_base import exits
 from cnc_base.files import add_input_limit_argument, atomic_output, guard_stdout
 from cnc_interp.drawing.options import add_dxf_arguments, dxf_options_from_args, is_dxf

@@ -29,7 +29,7 @@ from cnc_analysis.io.bag_recovery import checkpoint, is_closed, mcap_file, scan_
 from cnc_analysis.metrics.run_summary import GraphSummary, LatencyReport, StallReport
 from cnc_analysis.model.machine import AXES, Machine
 from cnc_analysis.model.result import AxisResult, SimResult
-from cnc_axis_drive.kernel import (
+from cnc_axis_drive.layout import (
     FLAG_FAULT,
     FLAG_FAULT_TRIPPED,
     FLAG_SATURATED,

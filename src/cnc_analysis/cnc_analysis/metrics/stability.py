@@ -30,7 +30,7 @@ import numpy as np
 
 from cnc_analysis.model.machine import AXES, Machine
 from cnc_axis_drive.linear_model import DiscreteAxis
-from cnc_axis_drive.params import DriveParams
+from cnc_axis_drive.params import CrossCouplingParams, DriveParams
 
 MIN_DAMPING = 0.3
 
@@ -202,3 +202,68 @@ def stability_limit_ks(params: DriveParams, ts_ns: int, hi: float = 1e5) -> floa
         else:
             hi = mid
     return 0.5 * (lo + hi)
+
+
+# ---------------------------------------------------------------- cross-coupled loop
+
+
+def _sampled_axes(machine: Machine, ts_ns: int) -> tuple[DiscreteAxis, DiscreteAxis]:
+    """Both axes' sampled loops (X, Y) at the period ``ts_ns`` [ns]."""
+    x, y = (DiscreteAxis.of(machine.axis(ax), ts_ns) for ax in AXES)
+    return x, y
+
+
+def coupled_loop_matrix(
+    machine: Machine,
+    ts_ns: int,
+    cc: CrossCouplingParams,
+    normal_angle_rad: float,
+    axes: tuple[DiscreteAxis, DiscreteAxis] | None = None,
+) -> np.ndarray:
+    """The closed-loop matrix of both axes with the correction along a frozen
+    normal ``n = (cos a, sin a)`` (exact for a line, the frozen-angle
+    linearisation for an arc): ``r = -kcc n n^T y`` (y the encoders, of
+    sample k-1 with ``delay_samples = 1``). ``axes``: both axes' sampled
+    loops, if already built."""
+    if axes is None:
+        axes = _sampled_axes(machine, ts_ns)
+    (Px, Gx, Hx), (Py, Gy, Hy) = (a.loop for a in axes)
+    mx, my = Px.shape[0], Py.shape[0]
+    n = np.array([math.cos(normal_angle_rad), math.sin(normal_angle_rad)])
+    K = -cc.kcc * np.outer(n, n)  # r = K y
+    Gam = np.zeros((mx + my, 2))
+    Gam[:mx, 0] = Gx
+    Gam[mx:, 1] = Gy
+    Hm = np.zeros((2, mx + my))
+    Hm[0, :mx] = Hx
+    Hm[1, mx:] = Hy
+    Phi = np.zeros((mx + my, mx + my))
+    Phi[:mx, :mx] = Px
+    Phi[mx:, mx:] = Py
+    if cc.delay_samples == 0:
+        return Phi + Gam @ K @ Hm
+    # extra states: y of the previous sample
+    m = mx + my
+    M = np.zeros((m + 2, m + 2))
+    M[:m, :m] = Phi
+    M[:m, m:] = Gam @ K
+    M[m:, :m] = Hm
+    return M
+
+
+def check_cross_coupling(machine: Machine, ts_ns: int, cc: CrossCouplingParams, n_angles: int = 36) -> float:
+    """Largest |z| of the coupled loop over normal directions 0..180 degrees;
+    raises :class:`UnstableSettingError` if >= 1."""
+    worst, worst_a = 0.0, 0.0
+    axes = _sampled_axes(machine, ts_ns)  # sampled once for every direction
+    for a in np.linspace(0.0, math.pi, n_angles, endpoint=False):
+        r = float(np.max(np.abs(np.linalg.eigvals(coupled_loop_matrix(machine, ts_ns, cc, a, axes)))))
+        if r > worst:
+            worst, worst_a = r, a
+    if worst >= 1.0:
+        raise UnstableSettingError(
+            f"cross-coupled loop (X and Y) unstable at Ts = {ts_ns * 1e-6:.3f} ms: kcc = {cc.kcc:g}, "
+            f"largest closed-loop pole |z| = {worst:.4g} with the path normal at {math.degrees(worst_a):.0f} deg; "
+            f"lower kcc (--kcc) or the sampling period (--ts MS)"
+        )
+    return worst

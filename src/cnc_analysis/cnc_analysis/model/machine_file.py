@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from cnc_axis_drive.params import CrossCouplingParams
 from cnc_base.files import InputFileError, read_input_bytes
 
 MACHINE_KEYS = {
@@ -183,9 +184,8 @@ def check_sections(params: dict, path) -> None:
 
 def cross_coupling_section(section, path):
     """The ``cross_coupling:`` section as
-    :class:`~cnc_axis_drive.cross_coupling.CrossCouplingParams` (None when
+    :class:`~cnc_axis_drive.params.CrossCouplingParams` (None when
     absent or ``kcc: 0``), checked like the drive parameters."""
-    from cnc_axis_drive.cross_coupling import CrossCouplingParams  # lazy: numba loads only with a section
 
     if section is None:
         return None

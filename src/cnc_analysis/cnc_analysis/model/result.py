@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cnc_analysis.model.machine import Machine
-from cnc_axis_drive.kernel import (
+from cnc_axis_drive.layout import (
     FLAG_FAULT,
     FLAG_FAULT_TRIPPED,
     FLAG_SATURATED,

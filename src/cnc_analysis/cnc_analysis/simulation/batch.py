@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from cnc_analysis.metrics.stability import check_machine
+from cnc_analysis.metrics.stability import check_cross_coupling, check_machine
 from cnc_analysis.model.machine import AXES, Machine
 from cnc_analysis.model.result import AxisResult, SimResult
-from cnc_analysis.simulation.coupled import check_cross_coupling, simulate_coupled
+from cnc_analysis.simulation.coupled import simulate_coupled
 from cnc_axis_drive.drive import DcServoDrive
 from cnc_interp.interpolation.interpolators import Interpolator
 from cnc_interp.program.geometry import Program
@@ -93,7 +93,7 @@ def simulate(
         (:func:`cnc_analysis.metrics.stability.check_machine`; warns if badly damped).
     cross_coupling : CrossCouplingParams, optional
         Run both axes with cross-coupled contour control
-        (:class:`cnc_axis_drive.cross_coupling.CrossCouplingParams`).
+        (:class:`cnc_axis_drive.params.CrossCouplingParams`).
     **options
         The fields of :class:`~cnc_interp.runspec.InterpOptions`: ``ts_rule``,
         ``ts_s``, ``scheme``, ``planner``, ...

@@ -39,14 +39,15 @@ from numba import njit, prange
 
 from cnc_analysis.metrics.circle import circle_figures
 from cnc_analysis.metrics.sanity import fault_problem, motion_problem
-from cnc_analysis.metrics.stability import UnstableSettingError, check_machine
+from cnc_analysis.metrics.stability import UnstableSettingError, check_cross_coupling, check_machine
 from cnc_analysis.model.machine import AXES, Machine
 from cnc_analysis.model.result import AxisResult, SimResult
 from cnc_analysis.simulation.batch import make_interpolator
-from cnc_analysis.simulation.coupled import check_cross_coupling, run_coupled
-from cnc_axis_drive.cross_coupling import CrossCouplingParams, path_table
+from cnc_analysis.simulation.coupled import run_coupled
+from cnc_axis_drive.cross_coupling import path_table
 from cnc_axis_drive.drive import DcServoDrive
-from cnc_axis_drive.kernel import N_O, N_S
+from cnc_axis_drive.layout import N_O, N_S
+from cnc_axis_drive.params import CrossCouplingParams
 from cnc_interp.interpolation.interpolators import Interpolator
 from cnc_interp.program.geometry import circle_program
 
