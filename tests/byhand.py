@@ -34,15 +34,16 @@ def graph_commands(out: Path, args=SMALL, extra: dict | None = None, mode: str =
 
 
 @contextlib.contextmanager
-def graph(cmds: dict[str, list[str]], out: Path):
-    """Start every node (logs in ``out/logs``); on exit stop each process group still there."""
+def graph(cmds: dict[str, list[str]], out: Path, env: dict | None = None):
+    """Start every node (logs in ``out/logs``; ``env``: more environment
+    variables for each); on exit stop each process group still there."""
     (out / "logs").mkdir(exist_ok=True)
     procs = {}
     try:
         for name, cmd in cmds.items():
             log = open(out / "logs" / f"{name}.log", "w")
             procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                           env=ros_env(), start_new_session=True)
+                                           env=ros_env(**(env or {})), start_new_session=True)
             log.close()
         yield procs
     finally:

@@ -1,6 +1,6 @@
 """A namespace moves a whole machine: two machines in their own namespaces
-run at once on one ROS domain, and each gives the samples of its solo run
-(and of the batch simulation)."""
+run at once on one ROS domain, and each gives the samples and figures of its
+batch simulation (as a solo graph run does: tests/graph/test_graph_inprocess.py)."""
 
 import json
 import os
@@ -37,40 +37,34 @@ def finish(p):
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("ns")
-    # the solo runs first, in the root namespace; then both machines at once, in their namespaces
-    solo = {m: base / f"solo_{m}" for m in ("paper", "mismatched")}
-    for m, out in solo.items():
-        finish(sim(out, "--machine", m))
     both = {"paper": base / "cell1", "mismatched": base / "cell2"}
     procs = [sim(both["paper"], "--machine", "paper", "--namespace", "cell1"),
              sim(both["mismatched"], "--machine", "mismatched", "--namespace", "/cell2")]
     for p in procs:
         finish(p)
-    for out in list(solo.values()) + list(both.values()):
+    for out in both.values():
         assert processes_mentioning(str(out)) == []
-    return solo, both
+    return both
 
 
-def test_each_namespaced_machine_equals_its_solo_run(runs):
+def test_each_namespaced_machine_equals_its_batch_run(runs):
+    from batchref import assert_samples_equal_batch, batch_of
     from cnc_analysis.io.bags import read_bag
 
-    solo, both = runs
-    for m in solo:
-        a, b = read_bag(solo[m] / "bag"), read_bag(both[m] / "bag")
-        assert a.machine.name == b.machine.name == m
-        assert b.samples.complete_prefix() == b.samples.n == a.samples.n
-        assert np.array_equal(a.samples.sp, b.samples.sp)
-        for ax in "xy":
-            assert np.array_equal(a.samples.fb[ax], b.samples.fb[ax])
-        sa, sb = (json.loads((d / "summary.json").read_text()) for d in (solo[m], both[m]))
-        assert sb["gaps"] == 0 and sb["contour_error"] == sa["contour_error"]
-        assert sb["graph"]["received"] == sa["graph"]["received"]
+    for m, out in runs.items():
+        b = read_bag(out / "bag")
+        assert b.machine.name == m
+        result, want = batch_of(out, m)
+        assert_samples_equal_batch(b.samples, result)
+        s = json.loads((out / "summary.json").read_text())
+        assert s["gaps"] == 0 and s["contour_error"] == want["contour_error"] and s["axes"] == want["axes"]
+        assert s["graph"]["received"] == dict.fromkeys(s["graph"]["received"], result.k.size)
 
 
 def test_the_machines_differ_so_no_sample_crossed_over(runs):
     from cnc_analysis.io.bags import read_bag
 
-    _, both = runs
+    both = runs
     p, m = read_bag(both["paper"] / "bag"), read_bag(both["mismatched"] / "bag")
     # same setpoints, different Y drives: the Y feedback tells the machines apart
     assert np.array_equal(p.samples.sp, m.samples.sp)
@@ -80,7 +74,7 @@ def test_the_machines_differ_so_no_sample_crossed_over(runs):
 def test_namespaced_bag_names_and_diagnostics(runs):
     from rosbags.highlevel import AnyReader
 
-    _, both = runs
+    both = runs
     with AnyReader([both["mismatched"] / "bag"]) as r:
         topics = {c.topic for c in r.connections}
         assert {"/cell2/cnc/setpoint", "/cell2/cnc/x/feedback", "/cell2/cnc/y/feedback", "/cell2/cnc/run_info",

@@ -9,6 +9,7 @@ import sys
 
 import pytest
 
+from batchref import batch_of
 from rosutil import processes_mentioning, ros_env, started
 
 pytestmark = [pytest.mark.graph, pytest.mark.ros, pytest.mark.timeout(300)]
@@ -57,14 +58,6 @@ def test_free_domain_avoids_a_domain_with_a_participant():
         rclpy.try_shutdown(context=ctx)
 
 
-def _batch_summary(tmp_path, name, machine):
-    out = tmp_path / f"batch_{name}"
-    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.batch", "--machine", machine, *SMALL, "--out", str(out),
-                        "--no-plots"], capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stderr
-    return json.loads((out / "summary.json").read_text())
-
-
 def test_two_runs_on_one_domain_ignore_each_other(tmp_path):
     """The issue's reproduction (--domain-id 7 twice, at once): both runs
     complete without a gap and each gives its batch run's figures."""
@@ -89,7 +82,8 @@ def test_two_runs_on_one_domain_ignore_each_other(tmp_path):
         assert s["gaps"] == 0 and s["interrupted"] is False
         info = json.loads((out / "run_info.json").read_text())
         assert s["graph"]["run_id"] == info["run_id"]
-        want = _batch_summary(tmp_path, name, machine)
+        _, want = batch_of(out, machine)  # the batch run of this run's spec on the preset
+        assert want["machine"]["name"] == s["machine"]["name"] == machine
         assert s["contour_error"] == want["contour_error"] and s["axes"] == want["axes"]
         text = "".join(p.read_text(errors="replace") for p in (out / "logs").glob("*.log"))
         assert "arrived after" not in text

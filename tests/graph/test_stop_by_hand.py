@@ -46,11 +46,31 @@ def _wait_for_ack(run_id: str, k_min: int, timeout_s: float = 90.0) -> int:
     return seen[0]
 
 
-def _stop_one(tmp_path, victim: str, sig=signal.SIGINT, wait_s: float = 30):
+#: Fast DDS's participant lease (how long the others take to drop a participant that stopped
+#: announcing itself, a process killed with -9), 20 s by default, here 2 s: a profile for every
+#: participant of the test's graph (FASTDDS_DEFAULT_PROFILES_FILE)
+SHORT_LEASE = """<?xml version="1.0" encoding="UTF-8" ?>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="short_lease" is_default_profile="true">
+    <rtps><builtin><discovery_config>
+      <leaseDuration><sec>2</sec></leaseDuration>
+      <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
+    </discovery_config></builtin></rtps>
+  </participant>
+</profiles>
+"""
+
+
+def _stop_one(tmp_path, victim: str, sig=signal.SIGINT, wait_s: float = 30, lease_s: float | None = None):
     out = tmp_path / victim
     cmds = graph_commands(out, LONG)
     info = json.loads((out / "run_info.json").read_text())
-    with graph(cmds, out) as procs:
+    env = None
+    if lease_s is not None:
+        profile = tmp_path / "short_lease.xml"
+        profile.write_text(SHORT_LEASE.replace("<sec>2</sec>", f"<sec>{lease_s:g}</sec>"))
+        env = {"FASTDDS_DEFAULT_PROFILES_FILE": str(profile)}
+    with graph(cmds, out, env) as procs:
         _wait_for_ack(info["run_id"], 500)
         os.killpg(procs[victim].pid, sig)
         t0 = time.monotonic()
@@ -111,12 +131,14 @@ def test_stopping_the_analysis_ends_the_others_and_keeps_an_honest_summary(tmp_p
 
 def test_killing_the_analysis_ends_the_others_once_dds_notices(tmp_path):
     """kill -9: no summary can go out; the drives and the interpolator see the
-    analysis' publisher leave the graph (when DDS drops its participant) and
-    end 2 s later with exit code 4."""
-    codes, took, s, info, logs = _stop_one(tmp_path, "analysis", signal.SIGKILL, wait_s=60)
+    analysis' publisher leave the graph (when DDS drops its participant, after
+    the participant lease: 20 s by default, 2 s here) and end 2 s later with
+    exit code 4."""
+    codes, took, s, info, logs = _stop_one(tmp_path, "analysis", signal.SIGKILL, wait_s=60, lease_s=2)
     assert codes == {"interpolator": 4, "analysis": -signal.SIGKILL, "x_drive": 4, "y_drive": 4}, logs
     assert s is None and "the analysis is gone" in logs["x_drive"]
     assert (tmp_path / "analysis" / "bag" / "metadata.yaml").is_file()  # (reading it back: bags/test_bag_crash_recovery.py)
+    assert took < 15, took  # the 2 s lease, not the default 20 s: the profile reached every participant
     print(f"ended {took:.1f} s after kill -9 of the analysis")
 
 
