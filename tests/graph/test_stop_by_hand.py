@@ -48,7 +48,7 @@ def _wait_for_ack(run_id: str, k_min: int, timeout_s: float = 90.0) -> int:
 
 #: Fast DDS's participant lease (how long the others take to drop a participant that stopped
 #: announcing itself, a process killed with -9), 20 s by default, here 2 s: a profile for every
-#: participant of the test's graph (FASTDDS_DEFAULT_PROFILES_FILE)
+#: participant of the test's graph (FASTRTPS_DEFAULT_PROFILES_FILE for Fast DDS 2, Jazzy; FASTDDS_ for 3, Kilted)
 SHORT_LEASE = """<?xml version="1.0" encoding="UTF-8" ?>
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <participant profile_name="short_lease" is_default_profile="true">
@@ -69,7 +69,7 @@ def _stop_one(tmp_path, victim: str, sig=signal.SIGINT, wait_s: float = 30, leas
     if lease_s is not None:
         profile = tmp_path / "short_lease.xml"
         profile.write_text(SHORT_LEASE.replace("<sec>2</sec>", f"<sec>{lease_s:g}</sec>"))
-        env = {"FASTDDS_DEFAULT_PROFILES_FILE": str(profile)}
+        env = {"FASTRTPS_DEFAULT_PROFILES_FILE": str(profile), "FASTDDS_DEFAULT_PROFILES_FILE": str(profile)}
     with graph(cmds, out, env) as procs:
         _wait_for_ack(info["run_id"], 500)
         os.killpg(procs[victim].pid, sig)

@@ -33,7 +33,11 @@ MACHINE_KEYS = {
 def _loader():
     import yaml  # lazy: PyYAML loads only when this is used
 
-    class StrictLoader(yaml.SafeLoader):
+    # libyaml's parser where PyYAML has it (its wheels do): about 10 times the pure-Python one's speed,
+    # with the same safe constructor and the same marks (line, column) in its errors
+    base = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+    class StrictLoader(base):  # type: ignore[valid-type,misc]
         """SafeLoader that refuses duplicate keys."""
 
     def construct_mapping(loader, node, deep=False):
@@ -52,7 +56,7 @@ def _loader():
                     key_node.start_mark,
                 )
             seen[key] = key_node.start_mark.line
-        return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+        return base.construct_mapping(loader, node, deep=deep)
 
     StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, construct_mapping)
     return StrictLoader
@@ -75,7 +79,7 @@ def read_yaml_file(path: Path, what: str = "machine file"):
             f"{what} {path} is not a text file: byte 0x{data[exc.start]:02x} at offset {exc.start} is not UTF-8"
         ) from None
     try:
-        return yaml.load(text, Loader=_loader())  # noqa: S506 - a SafeLoader subclass
+        return yaml.load(text, Loader=_loader())  # noqa: S506 - a (C)SafeLoader subclass
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
         where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark is not None else str(path)
