@@ -37,7 +37,7 @@ def _loader():
     # with the same safe constructor and the same marks (line, column) in its errors
     base = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
-    class StrictLoader(base):  # type: ignore[valid-type,misc]
+    class StrictLoader(base):
         """SafeLoader that refuses duplicate keys."""
 
     def construct_mapping(loader, node, deep=False):
