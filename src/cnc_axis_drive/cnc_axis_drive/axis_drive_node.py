@@ -64,6 +64,7 @@ from cnc_ros.params import accept_whole_numbers_for_doubles
 from cnc_ros.run_end import EndsWithTheRun
 
 DIAG_PERIOD_S = 1.0
+READY_POLL_S = 0.02  # how often a drive that has read the run info looks whether its readers are matched
 ANALYSIS_GONE_S = 2.0  # the analysis' acknowledgement publisher gone this long: the run is over [s]
 
 
@@ -259,10 +260,12 @@ class AxisDriveNode(EndsWithTheRun, Node):
         self.pub_params = self.create_publisher(String, c.drive_params_topic(self.axis), c.latched_qos())
         self.pub_diag = self.create_publisher(DiagnosticArray, c.TOPIC_DIAGNOSTICS, 50)
         self.create_subscription(String, c.TOPIC_RUN_INFO, self._on_run_info, c.latched_sub_qos())
+        self._sub_sp = None
         if not composed:  # composed: the interpolator's servo thread calls take_setpoint
-            self.create_subscription(
+            self._sub_sp = self.create_subscription(
                 JointState, c.TOPIC_SETPOINT, self._on_setpoint, c.data_sub_qos(window, depth), raw=True
             )
+        self._ready_timer = None
         self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_sub_qos())
         self.create_subscription(String, c.TOPIC_PROGRAM_END, self._on_program_end, c.latched_sub_qos())
         # the steady clock: 1 Hz of wall time whatever use_sim_time says (the stamps are ROS time)
@@ -410,14 +413,34 @@ class AxisDriveNode(EndsWithTheRun, Node):
             self.ack_every = max(1, min(c.REALTIME_ACK_EVERY, self._window // 2))
         self.realtime = spec.mode != c.LOCKSTEP  # a wall-clock mode: realtime, or a replay's original timing
         self.mode = spec.mode
-        if self.pub_ack is None:
+        if self.pub_ack is None and self._ready_timer is None:
             self._warm_up()
             if self.realtime:
                 self._enter_realtime()
-            self.pub_ack = self.create_publisher(UInt64, c.drive_ack_topic(self.axis), c.ack_qos())
+            if not self._maybe_ready():
+                self._ready_timer = self.create_timer(
+                    READY_POLL_S, self._maybe_ready, clock=RclpyClock(clock_type=ClockType.STEADY_TIME)
+                )
         pending, self.pending = self.pending, []
         for m in pending:
             self._accept(m)
+
+    def _maybe_ready(self) -> bool:
+        """Make the acknowledgement publisher (this drive is ready: the
+        interpolator starts when every peer's is there) once the setpoint
+        subscription, and with cross-coupling the other axis' feedback
+        subscription, has matched its publisher. A reliable sample sent before
+        its reader knows the writer is dropped and sent again only at the
+        writer's next heartbeat (3 s in Fast DDS): a stall at the start."""
+        if self.pub_ack is None:
+            for sub in (self._sub_sp, self._sub_other):
+                if sub is not None and sub.get_publisher_count() < 1:
+                    return False
+            self.pub_ack = self.create_publisher(UInt64, c.drive_ack_topic(self.axis), c.ack_qos())
+        if self._ready_timer is not None:
+            self.destroy_timer(self._ready_timer)
+            self._ready_timer = None
+        return True
 
     def _warm_up(self):
         """Before this drive says it is ready: the kernel compiled (one step on

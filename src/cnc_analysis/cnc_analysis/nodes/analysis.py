@@ -222,10 +222,10 @@ class AnalysisNode(Node):
         for ax in AXES:
             self.create_subscription(String, c.drive_params_topic(ax), raw(c.drive_params_topic(ax)), lqs, raw=True)
             self.create_subscription(String, c.drive_latency_topic(ax), raw(c.drive_latency_topic(ax)), lqs, raw=True)
-            self.create_subscription(
-                JointState, c.feedback_topic(ax), self.on_data[c.feedback_topic(ax)], dqs, raw=True
-            )
-        self.create_subscription(JointState, c.TOPIC_SETPOINT, self.on_data[c.TOPIC_SETPOINT], dqs, raw=True)
+        # the data topics' subscriptions: this node is ready once each has matched its writer
+        self.data_subs = {
+            t: self.create_subscription(JointState, t, self.on_data[t], dqs, raw=True) for t in self.received
+        }
         self.create_subscription(DiagnosticArray, c.TOPIC_DIAGNOSTICS, raw(c.TOPIC_DIAGNOSTICS), 100, raw=True)
         if self.record_clock:
             self.create_subscription(Clock, c.TOPIC_CLOCK, raw(c.TOPIC_CLOCK), 100, raw=True)
@@ -237,13 +237,20 @@ class AnalysisNode(Node):
 
     def _maybe_ready(self) -> None:
         """Make the acknowledgement publisher (this node is ready) once the
-        run info is read and warmed up, every data publisher is matched and,
-        with ``live_wait_s``, a viewer is there (or the wait is over)."""
+        run info is read and warmed up, every data subscription has matched its
+        publisher and, with ``live_wait_s``, a viewer is there (or the wait is
+        over).
+
+        Matched by this node's own readers, not only seen in the graph: DDS
+        discovers the two ends of a topic one after the other, and a sample a
+        reliable writer sends before the reader knows the writer is dropped
+        there and sent again only at the writer's next heartbeat (3 s in Fast
+        DDS), a stall at the start of the run."""
         if self.pub_ack is not None or self.samples is None:
             return
         if self.live is not None and self.live.wait_s > 0 and not self.live.ready():
             return
-        if any(self.count_publishers(t) < 1 for t in self.received):
+        if any(sub.get_publisher_count() < 1 for sub in self.data_subs.values()):
             return
         self.pub_ack = self.create_publisher(UInt64, c.TOPIC_ANALYSIS_ACK, c.ack_qos())
 

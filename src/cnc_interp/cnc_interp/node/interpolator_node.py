@@ -224,8 +224,9 @@ class InterpolatorNode(EndsWithTheRun, Node):
                 self.create_subscription(UInt64, c.drive_ack_topic(ax), self._on_drive_ack(ax), c.ack_qos())
                 for ax in c.AXES
             ]
+        self._analysis_ack_sub = None
         if self.mode == LOCKSTEP:  # the wall-clock modes never wait for the analysis (its queue is depth deep)
-            self.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, self._on_ack, c.ack_qos())
+            self._analysis_ack_sub = self.create_subscription(UInt64, c.TOPIC_ANALYSIS_ACK, self._on_ack, c.ack_qos())
         self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_sub_qos())
 
         self.pub_info.publish(String(data=self.spec.to_json()))
@@ -266,14 +267,23 @@ class InterpolatorNode(EndsWithTheRun, Node):
 
     # ------------------------------------------------------------ start-up
     def _peers_ready(self) -> bool:
+        """Every reader of the setpoints is matched, and every peer says it is
+        ready: a drive's or the analysis' acknowledgement publisher appears
+        once it has read the run info, warmed up and matched its own data
+        readers. Where this node reads those acknowledgements, its reader must
+        have matched them too (not only seen them in the graph)."""
         need = (0 if self.drives else 2) + (1 if self.wait_for_analysis else 0)
         if self.pub_sp.get_subscription_count() < need:
             return False
-        # a drive's acknowledgement publisher appears once it has read the run info and warmed up
-        if any(self.count_publishers(c.drive_ack_topic(ax)) < 1 for ax in c.AXES):
+        if self._drive_ack_subs:
+            if any(sub.get_publisher_count() < 1 for sub in self._drive_ack_subs):
+                return False
+        elif any(self.count_publishers(c.drive_ack_topic(ax)) < 1 for ax in c.AXES):
             return False
-        if self.wait_for_analysis and self.count_publishers(c.TOPIC_ANALYSIS_ACK) < 1:
-            return False
+        if self.wait_for_analysis:
+            sub = self._analysis_ack_sub
+            if (sub.get_publisher_count() if sub is not None else self.count_publishers(c.TOPIC_ANALYSIS_ACK)) < 1:
+                return False
         return True
 
     def _try_start(self):
