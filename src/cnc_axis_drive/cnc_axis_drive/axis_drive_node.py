@@ -45,6 +45,7 @@ from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
+from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String, UInt64
 
@@ -265,7 +266,7 @@ class AxisDriveNode(EndsWithTheRun, Node):
             self._sub_sp = self.create_subscription(
                 JointState, c.TOPIC_SETPOINT, self._on_setpoint, c.data_sub_qos(window, depth), raw=True
             )
-        self._ready_timer = None
+        self._ready_timer: Timer | None = None
         self.create_subscription(String, c.TOPIC_SUMMARY, self._on_summary, c.latched_sub_qos())
         self.create_subscription(String, c.TOPIC_PROGRAM_END, self._on_program_end, c.latched_sub_qos())
         # the steady clock: 1 Hz of wall time whatever use_sim_time says (the stamps are ROS time)
