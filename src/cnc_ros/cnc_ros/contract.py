@@ -157,6 +157,25 @@ def data_depth(window: int) -> int:
     return int(window) * 2 + 4 * ACK_EVERY + 16
 
 
+#: samples in flight before the first acknowledgement (lockstep's start, see :func:`lockstep_window`)
+START_WINDOW = 4 * ACK_EVERY
+
+
+def lockstep_window(window: int, acked: int) -> int:
+    """How far ahead of the slowest acknowledgement (sample ``acked``; -1:
+    none yet) lockstep publishes: the window, opened gradually at the start
+    as TCP's slow start does, ``min(window, START_WINDOW + 2 (acked + 1))``.
+
+    A whole window at once (256 setpoints, and the drives' 512 feedbacks
+    with them, within a millisecond) overflows a starting reader's
+    shared-memory port queue (512 messages in Fast DDS); what it drops, the
+    writer sends again at its next heartbeat, 3 s later: the run stood still
+    for 3 s after about 46 samples. Opened this way the window is whole
+    after ``(window - START_WINDOW) / 2`` acknowledged samples (112 with
+    the default window), a few milliseconds of the run."""
+    return min(int(window), START_WINDOW + 2 * (int(acked) + 1))
+
+
 def queue_depth(mode: str, window: int, ts_ns: int, n_samples: int) -> int:
     """History depth of a run's data topics [samples]. Lockstep:
     :func:`data_depth` (the window bounds what is in flight). Realtime: the

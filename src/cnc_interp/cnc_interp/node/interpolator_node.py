@@ -344,7 +344,8 @@ class InterpolatorNode(EndsWithTheRun, Node):
     def _pump(self):
         if not self.started or self.ended:
             return
-        limit = min(self.n - 1, self._slowest_ack() + self.window)
+        acked = self._slowest_ack()
+        limit = min(self.n - 1, acked + c.lockstep_window(self.window, acked))
         while self.next_k <= limit:
             self._publish(self.next_k)
             self.next_k += 1
