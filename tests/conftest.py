@@ -67,7 +67,9 @@ SMALL_RUN = ["--machine", "mismatched", "--diameter", "10", "--feed", "3000", "-
 @pytest.fixture(scope="session")
 def small_run(tmp_path_factory):
     """One ``cnc-sim`` run of :data:`SMALL_RUN` per test process, shared by the
-    modules that only read it (bag metadata, offline analysis): its run dir."""
+    modules that only read it (the runner's output, bag metadata and layout,
+    offline analysis): its run dir; what cnc-sim printed is beside it, in
+    ``cnc-sim.stdout``."""
     import subprocess
 
     from rosutil import processes_mentioning, ros_env, sim_command, started
@@ -75,7 +77,8 @@ def small_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("small") / "run"
     with started(sim_command(out, *SMALL_RUN), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                  env=ros_env()) as p:
-        _, se = p.communicate(timeout=240)
+        so, se = p.communicate(timeout=240)
     assert p.returncode == 0, se[-3000:]
+    (out.parent / "cnc-sim.stdout").write_text(so)
     assert processes_mentioning(str(out)) == []  # the runner stopped every node
     return out

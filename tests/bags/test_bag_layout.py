@@ -6,16 +6,13 @@ info, from the type support: independent of rosbags' own hashing), and the
 offered QoS carries the contract's real history and depth."""
 
 import json
-import os
-import subprocess
-import sys
 
 import pytest
 import yaml
 
 from cnc_analysis.io.bags import contract_history
 from cnc_ros import contract as c
-from rosutil import ros_context, ros_env
+from rosutil import ros_context
 
 pytestmark = [pytest.mark.graph, pytest.mark.ros, pytest.mark.timeout(240)]
 
@@ -29,17 +26,10 @@ JAZZY_CHANNEL_METADATA_KEYS = {"offered_qos_profiles", "topic_type_hash"}
 JAZZY_MESSAGE_ENCODING = "cdr"
 JAZZY_SCHEMA_ENCODINGS = {"ros2msg", "ros2idl"}
 
-SMALL = ["--diameter", "10", "--feed", "3000", "--ts-rule", "fixed", "--ts", "1", "--settle", "0.05"]
-
-
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("layout") / "run"
-    r = subprocess.run([sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--no-plots",
-                        "--domain-id", str(int(os.environ["ROS_DOMAIN_ID"])), "--out", str(out), *SMALL],
-                       capture_output=True, text=True, timeout=200, env=ros_env())
-    assert r.returncode == 0, r.stderr[-2000:]
-    return out
+def run(small_run):
+    """The session's small cnc-sim run (tests/conftest.py)."""
+    return small_run
 
 
 def graph_type_hashes(types) -> dict[str, str]:

@@ -14,26 +14,28 @@ from rosutil import ros_env
 pytestmark = [pytest.mark.graph, pytest.mark.ros, pytest.mark.timeout(120)]
 
 SMALL = ["--diameter", "10", "--feed", "3000", "--ts-rule", "fixed", "--ts", "1", "--settle", "0.05"]
-PY = sys.executable
 
 
-def _cli(fn: str) -> list[str]:
-    mod, name = fn.rsplit(":", 1)
-    return [PY, "-c", f"import sys; from {mod} import {name}; sys.exit({name}(sys.argv[1:]))"]
+#: each command's main, as its console script calls it
+MAINS = {
+    "cnc-sim": ("cnc_bringup.runner", "main", ["--progress", "off", "--domain-id", str(int(os.environ["ROS_DOMAIN_ID"])),
+                                               *SMALL]),
+    "cnc-replay": ("cnc_bringup.replay", "main", ["{nobag}"]),
+    "cnc-batch": ("cnc_analysis.cli.batch", "batch_main", SMALL),
+    "cnc-analyze": ("cnc_analysis.cli.offline", "analyze_main", ["{nobag}"]),
+    "cnc-compare": ("cnc_analysis.cli.offline", "compare_main", ["{nobag}", "{nobag}"]),
+    "cnc-study": ("cnc_analysis.cli.study", "main", ["--sweep", "kpy_ratio=1:2:3"]),
+    "cnc-study --paper": ("cnc_analysis.cli.study", "main", ["--paper"]),
+}
 
 
-def commands(tmp_path):
+def argv_of(tmp_path, cmd: str) -> tuple:
+    """``(main, argv)`` of ``cmd``."""
+    import importlib
+
+    mod, name, args = MAINS[cmd]
     nobag = str(tmp_path / "no_such_bag")
-    return {
-        "cnc-sim": [PY, "-m", "cnc_bringup.runner", "--progress", "off", "--domain-id",
-                    str(int(os.environ["ROS_DOMAIN_ID"])), *SMALL],
-        "cnc-replay": [PY, "-m", "cnc_bringup.replay", nobag],
-        "cnc-batch": [PY, "-m", "cnc_analysis.cli.batch", *SMALL],
-        "cnc-analyze": [*_cli("cnc_analysis.cli.offline:analyze_main"), nobag],
-        "cnc-compare": [*_cli("cnc_analysis.cli.offline:compare_main"), nobag, nobag],
-        "cnc-study": [PY, "-m", "cnc_analysis.cli.study", "--sweep", "kpy_ratio=1:2:3"],
-        "cnc-study --paper": [PY, "-m", "cnc_analysis.cli.study", "--paper"],
-    }
+    return getattr(importlib.import_module(mod), name), [a.format(nobag=nobag) for a in args]
 
 
 def bad_outs(tmp_path):
@@ -49,20 +51,33 @@ def bad_outs(tmp_path):
     }
 
 
-@pytest.mark.parametrize("case", ["existing", "under a file", "unwritable"])
-@pytest.mark.parametrize("cmd", ["cnc-sim", "cnc-replay", "cnc-batch", "cnc-analyze", "cnc-compare", "cnc-study",
-                                 "cnc-study --paper"])
-def test_bad_out_is_refused_before_any_work(tmp_path, cmd, case):
-    out, needle = bad_outs(tmp_path)[case]
-    r = subprocess.run([*commands(tmp_path)[cmd], "--out", str(out)], capture_output=True, text=True, timeout=100,
-                       env=ros_env())
-    assert r.returncode == 2, (r.stdout, r.stderr)
-    err = r.stderr.strip().splitlines()
-    assert len(err) == 1 and "Traceback" not in r.stderr, r.stderr
+def _check_refused(tmp_path, out, needle, rc, stdout, stderr):
+    assert rc == 2, (stdout, stderr)
+    err = stderr.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in stderr, stderr
     assert "--out" in err[0] and str(out) in err[0] and needle in err[0], err[0]
-    assert r.stdout.strip() == ""  # no work was done
+    assert stdout.strip() == ""  # no work was done
     assert (tmp_path / "existing" / "study.csv").read_text() == "precious\n"
     assert sorted(p.name for p in (tmp_path / "existing").iterdir()) == ["study.csv"]
+
+
+@pytest.mark.parametrize("case", ["existing", "under a file", "unwritable"])
+@pytest.mark.parametrize("cmd", list(MAINS))
+def test_bad_out_is_refused_before_any_work(tmp_path, cmd, case, capsys):
+    out, needle = bad_outs(tmp_path)[case]
+    main, argv = argv_of(tmp_path, cmd)
+    rc = main([*argv, "--out", str(out)])
+    ran = capsys.readouterr()
+    _check_refused(tmp_path, out, needle, rc, ran.out, ran.err)
+
+
+def test_cnc_sim_refuses_an_existing_out_as_a_process(tmp_path):
+    """The same, as ``python -m cnc_bringup.runner`` (a process of its own)."""
+    out, needle = bad_outs(tmp_path)["existing"]
+    _, argv = argv_of(tmp_path, "cnc-sim")
+    r = subprocess.run([sys.executable, "-m", "cnc_bringup.runner", *argv, "--out", str(out)], capture_output=True,
+                       text=True, timeout=100, env=ros_env())
+    _check_refused(tmp_path, out, needle, r.returncode, r.stdout, r.stderr)
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes into a read-only directory")

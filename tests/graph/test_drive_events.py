@@ -10,6 +10,7 @@ import sys
 import pytest
 import yaml
 
+from batchref import batch_of
 from rosutil import ros_env
 
 pytestmark = [pytest.mark.graph, pytest.mark.ros, pytest.mark.timeout(240)]
@@ -31,14 +32,6 @@ def weak_machine(tmp_path):
 
 def test_saturation_warning_then_fault_error_keeps_the_drive_alive(tmp_path):
     machine = weak_machine(tmp_path)
-    b = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.batch", "--machine", str(machine), *SMALL,
-                        "--out", str(tmp_path / "batch"), "--no-plots"], capture_output=True, text=True, timeout=120)
-    assert b.returncode == 0, b.stderr
-    sb = json.loads((tmp_path / "batch" / "summary.json").read_text())
-    faults = {ax: sb["axes"][ax]["fault_sample"] for ax in ("x", "y")}
-    assert any(f is not None for f in faults.values())  # the reproduction does trip the alarm
-    assert all(sb["axes"][ax]["saturated_samples"] > 0 for ax in ("x", "y"))
-
     out = tmp_path / "graph"
     r = subprocess.run([sys.executable, "-m", "cnc_bringup.runner", "--progress", "off",
                         "--domain-id", str(int(os.environ["ROS_DOMAIN_ID"])), "--machine", str(machine), *SMALL,
@@ -47,6 +40,10 @@ def test_saturation_warning_then_fault_error_keeps_the_drive_alive(tmp_path):
     logs = "".join(p.read_text(errors="replace") for p in (out / "logs").glob("*.log"))
     assert "Logger severity cannot be changed" not in logs
     assert "DAC saturated" in logs and "following error" in logs  # both severities were logged
+    _, sb = batch_of(out, str(machine))  # the batch run of the same spec on the same machine file
+    faults = {ax: sb["axes"][ax]["fault_sample"] for ax in ("x", "y")}
+    assert any(f is not None for f in faults.values())  # the reproduction does trip the alarm
+    assert all(sb["axes"][ax]["saturated_samples"] > 0 for ax in ("x", "y"))
     sg = json.loads((out / "summary.json").read_text())
     assert sg["interrupted"] is False and sg["gaps"] == 0
     assert {ax: sg["axes"][ax]["fault_sample"] for ax in ("x", "y")} == faults  # graph == batch

@@ -7,7 +7,6 @@ import math
 import os
 import signal
 import subprocess
-import sys
 import time
 
 import pytest
@@ -46,22 +45,21 @@ def test_a_run_too_large_for_memory_is_refused_with_the_figure(monkeypatch):
     ["--settle", "1e308"],
     ["--ts-rule", "fixed", "--ts", "1e308"],
 ])
-def test_cnc_batch_refuses_unbounded_runs_in_one_line(argv, tmp_path):
+def test_cnc_batch_refuses_unbounded_runs_in_one_line(argv, capsys):
+    from cliutil import assert_one_line, runner
+    from cnc_analysis.cli.batch import batch_main
+
     t0 = time.monotonic()
-    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.batch", *argv], capture_output=True, text=True,
-                       timeout=120)
-    assert r.returncode == 2, (r.stdout[-2000:], r.stderr[-2000:])
-    err = r.stderr.strip().splitlines()
-    assert len(err) == 1 and "Traceback" not in r.stderr and err[0].startswith("cnc-batch: error:"), r.stderr
+    line = assert_one_line(runner(capsys)(batch_main, *argv))
+    assert line.startswith("cnc-batch: error:")
     assert time.monotonic() - t0 < 60  # refused, not attempted
 
 
-def test_cnc_study_refuses_a_sweep_of_1e8_configurations():
-    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.study", "--sweep", "kpy_ratio=1:2:100000000"],
-                       capture_output=True, text=True, timeout=60)
-    assert r.returncode == 2, r.stderr[-2000:]
-    err = r.stderr.strip().splitlines()
-    assert len(err) == 1 and "Traceback" not in r.stderr and "100,000,000" in err[0], r.stderr
+def test_cnc_study_refuses_a_sweep_of_1e8_configurations(capsys):
+    from cliutil import assert_one_line, runner
+    from cnc_analysis.cli.study import main as study_main
+
+    assert_one_line(runner(capsys)(study_main, "--sweep", "kpy_ratio=1:2:100000000"), "100,000,000")
 
 
 def _started_run(out, *extra):

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
+from batchref import batch_of
 from rosutil import processes_mentioning, ros_env, started
 
 pytestmark = [pytest.mark.graph, pytest.mark.ros, pytest.mark.timeout(240)]
@@ -25,17 +26,10 @@ def cnc_sim(*args, timeout=180):
                           capture_output=True, text=True, timeout=timeout, env=ros_env())
 
 
-@pytest.fixture(scope="module")
-def small_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("runs") / "small"
-    r = cnc_sim("--out", str(out), "--no-plots", "--machine", "mismatched", *SMALL)
-    assert r.returncode == 0, r.stderr[-3000:]
-    return out, r
-
-
 def test_runner_prints_the_summary_table(small_run):
-    out, r = small_run
-    assert "circle test (ISO 230-4)" in r.stdout and "K_s servo gain" in r.stdout
+    out = small_run  # the session's run of SMALL_RUN (tests/conftest.py): the mismatched machine, SMALL
+    stdout = (out.parent / "cnc-sim.stdout").read_text()
+    assert "circle test (ISO 230-4)" in stdout and "K_s servo gain" in stdout
     s = json.loads((out / "summary.json").read_text())
     assert s["gaps"] == 0 and s["interrupted"] is False
     assert processes_mentioning(str(out)) == []  # every node is gone
@@ -45,7 +39,7 @@ def test_run_info_bag_and_summary_carry_the_same_run_spec(small_run):
     from cnc_analysis.io.bags import read_bag
     from cnc_interp.runspec import RunSpec
 
-    out, _ = small_run
+    out = small_run
     written = json.loads((out / "run_info.json").read_text())
     bag = read_bag(out / "bag")
     summary = json.loads((out / "summary.json").read_text())
@@ -62,7 +56,7 @@ def test_run_info_bag_and_summary_carry_the_same_run_spec(small_run):
 def test_bag_holds_every_sample_once(small_run):
     from rosbags.highlevel import AnyReader
 
-    out, _ = small_run
+    out = small_run
     info = json.loads((out / "run_info.json").read_text())
     n, ts = info["n_samples"], info["ts_ns"]
     ks = {"/cnc/setpoint": [], "/cnc/x/feedback": [], "/cnc/y/feedback": []}
@@ -80,7 +74,7 @@ def test_bag_opens_with_mcap_reader_and_metadata_is_rosbag2(small_run):
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
-    out, _ = small_run
+    out = small_run
     info = json.loads((out / "run_info.json").read_text())
     meta = yaml.safe_load((out / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["version"] in (8, 9)
@@ -104,7 +98,7 @@ def test_offline_summary_of_the_bag_equals_the_live_one(small_run):
     from cnc_analysis.io.bags import result_from_bag
     from cnc_analysis.metrics.summary import summarize
 
-    out, _ = small_run
+    out = small_run
     live = json.loads((out / "summary.json").read_text())
     result, bag = result_from_bag(out / "bag")
     offline = summarize(result).to_dict()
@@ -244,11 +238,7 @@ def test_planner_options_travel_to_the_graph(tmp_path):
                 "--amax", "1500")
     assert r.returncode == 0, r.stderr[-3000:]
     s = json.loads((out / "summary.json").read_text())
-    b = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.batch", "--machine", "linuxcnc", *SMALL, "--planner",
-                        "exact-stop", "--amax", "1500", "--out", str(tmp_path / "batch"), "--no-plots"],
-                       capture_output=True, text=True, timeout=120)
-    assert b.returncode == 0, b.stderr[-3000:]
-    sb = json.loads((tmp_path / "batch" / "summary.json").read_text())
+    _, sb = batch_of(out, "linuxcnc")  # the batch run of the spec the graph ran
     assert s["contour_error"]["max_abs_m"] == pytest.approx(sb["contour_error"]["max_abs_m"], rel=1e-9)
     assert s["sampling"]["n_samples"] == sb["sampling"]["n_samples"]
     assert s["sampling"]["planner"]["mode"] == "exact-stop"
@@ -262,8 +252,9 @@ def test_planner_options_travel_to_the_graph(tmp_path):
     (["--planner", "blend", "--machine", "paper", "--jmax", "1000"], "--jmax 1000 mm/s^3: the jerk filter"),
     (["--planner", "junction-deviation", "--machine", "paper", "--jmax", "1e6"], "junction-deviation has no jerk limit"),
 ])
-def test_bad_planner_options_refused_in_user_units(bad, needle):
-    r = subprocess.run([sys.executable, "-m", "cnc_analysis.cli.batch", *SMALL, *bad], capture_output=True, text=True, timeout=60)
-    assert r.returncode == 2
-    assert needle in r.stderr and "Traceback" not in r.stderr
+def test_bad_planner_options_refused_in_user_units(bad, needle, capsys):
+    from cliutil import assert_one_line, runner
+    from cnc_analysis.cli.batch import batch_main
+
+    assert_one_line(runner(capsys)(batch_main, *SMALL, *bad), needle)
 
