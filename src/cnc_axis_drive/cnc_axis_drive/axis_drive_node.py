@@ -616,9 +616,10 @@ class AxisDriveNode(EndsWithTheRun, Node):
         peer = self.peer
         if peer is not None and peer.cc.kcc > 0:
             peer._take_other_encoder(msg.sec * 1_000_000_000 + msg.nanosec, float(o[O_ENC]))
-        if self.pub_ack is not None and (k % self.ack_every == self.ack_every - 1 or k + 1 >= self.n_samples):
+        last = k + 1 >= self.n_samples
+        if self.pub_ack is not None and (k % self.ack_every == self.ack_every - 1 or last):
             self.pub_ack.publish(pack_uint64(c.ack_word(k, self.run_id)))
-            if k + 1 >= self.n_samples and self.program_end is not None:
+            if last and self.program_end is not None:
                 self._maybe_report_latency()
         flags = int(o[O_FLAGS])
         sat = bool(flags & FLAG_SATURATED)
@@ -635,6 +636,10 @@ class AxisDriveNode(EndsWithTheRun, Node):
                 "output disabled",
                 k,
             )
+        if last:
+            # the report that covers the last sample, at once: the analysis ends the run on it (the 1 Hz
+            # status would keep it waiting up to a second)
+            self._publish_status(*self._current_status())
 
     _analysis_seen = False
     _analysis_gone_since: float | None = None
@@ -687,21 +692,20 @@ class AxisDriveNode(EndsWithTheRun, Node):
         self._check_overload()
         if self.program_end is not None and time.monotonic() - self._program_end_at > 2 * DIAG_PERIOD_S:
             self._maybe_report_latency(force=True)  # samples still missing after the end: report what came
+        self._publish_status(*self._current_status())
+
+    def _current_status(self) -> tuple:
+        """``(level, message)`` of the drive as it is now."""
         if self.fault_sample is not None:
-            level, text = (
-                DiagnosticStatus.ERROR,
-                f"following-error fault at sample {self.fault_sample}: output disabled",
-            )
-        elif self.counts["gaps"] or self.counts["out_of_order"]:
-            level, text = (
+            return DiagnosticStatus.ERROR, f"following-error fault at sample {self.fault_sample}: output disabled"
+        if self.counts["gaps"] or self.counts["out_of_order"]:
+            return (
                 DiagnosticStatus.ERROR,
                 f"{self.counts['missing']} samples missing, {self.counts['out_of_order']} out of order",
             )
-        elif self.was_saturated:
-            level, text = DiagnosticStatus.WARN, "DAC saturated"
-        else:
-            level, text = DiagnosticStatus.OK, f"{self.counts['samples']} samples"
-        self._publish_status(level, text)
+        if self.was_saturated:
+            return DiagnosticStatus.WARN, "DAC saturated"
+        return DiagnosticStatus.OK, f"{self.counts['samples']} samples"
 
 
 def axis_from_argv(argv) -> str | None:
