@@ -24,6 +24,46 @@ def test_fit_recovers_centre_and_radius():
     assert (cx, cy, r) == pytest.approx((0.003, -0.001, 0.022), abs=1e-8)
 
 
+def _lm_fit(pts):
+    """The geometric fit by MINPACK's Levenberg-Marquardt (scipy), the reference."""
+    from scipy.optimize import least_squares
+
+    m = pts.mean(axis=0)
+    q = pts - m
+
+    def res(v):
+        return np.hypot(q[:, 0] - v[0], q[:, 1] - v[1]) - v[2]
+
+    r0 = float(np.mean(np.hypot(q[:, 0], q[:, 1])))
+    fit = least_squares(res, np.array([0.0, 0.0, r0]), method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    return fit.x[0] + m[0], fit.x[1] + m[1], abs(fit.x[2]), float(np.sum(res(fit.x) ** 2))
+
+
+@pytest.mark.parametrize("span_deg, amp, noise, seed", [
+    (360, 0.0, 1e-7, 1), (360, 5e-6, 0.0, 2), (360, 40e-6, 2e-6, 3),  # rings: exact, elliptic, noisy
+    (90, 0.0, 1e-6, 4), (20, 0.0, 1e-7, 5), (180, 1e-5, 1e-6, 6),  # arcs: quarter, short, half and noisy
+])
+def test_fit_is_the_least_squares_optimum_scipy_finds(span_deg, amp, noise, seed):
+    """fit_circle (Gauss-Newton from the algebraic fit) and scipy's
+    Levenberg-Marquardt reach the same circle, and no nearby circle has a
+    smaller sum of squared radial residuals."""
+    rng = np.random.default_rng(seed)
+    th = np.linspace(0.0, math.radians(span_deg), 1500, endpoint=span_deg < 360) + rng.uniform(0, 2 * math.pi)
+    rr = 0.022 + amp * np.cos(2 * (th - 0.7)) + noise * rng.standard_normal(th.size)
+    pts = np.column_stack([0.003 + rr * np.cos(th), -0.001 + rr * np.sin(th)])
+    cx, cy, r = fit_circle(pts)
+    lx, ly, lr, lcost = _lm_fit(pts)
+    # the same circle to 0.01 nm (the reports print 0.1 nm); the optimum is that flat in a noisy ring
+    assert (cx, cy, r) == pytest.approx((lx, ly, lr), abs=1e-11 if span_deg >= 90 else 1e-10)
+
+    def cost(x, y, rad):
+        return float(np.sum((np.hypot(pts[:, 0] - x, pts[:, 1] - y) - rad) ** 2))
+
+    assert cost(cx, cy, r) <= lcost * (1 + 1e-9) + 1e-30
+    for d in ((1e-9, 0, 0), (0, -1e-9, 0), (0, 0, 1e-9)):
+        assert cost(cx, cy, r) <= cost(cx + d[0], cy + d[1], r + d[2])
+
+
 @pytest.mark.parametrize("orient", [45.0, -45.0, 10.0])
 def test_ellipse_amplitude_and_tilt(orient):
     cm = circle_metrics(ring(0.022, amp=5e-6, orient_deg=orient), 0.022)

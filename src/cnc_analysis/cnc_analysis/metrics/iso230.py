@@ -25,8 +25,17 @@ import numpy as np
 
 
 def fit_circle(pts: np.ndarray) -> tuple[float, float, float]:
-    """Geometric least-squares circle ``(cx, cy, r)`` [m] through (N, 2) points
-    (algebraic Kasa fit as the start of a Gauss-Newton refinement)."""
+    """Geometric least-squares circle ``(cx, cy, r)`` [m] through (N, 2) points.
+
+    Minimises ``sum (|p_i - c| - r)^2``: the algebraic Kasa fit (linear in
+    ``c`` and ``r^2 - |c|^2``) starts a Gauss-Newton iteration on the
+    geometric residuals, whose Jacobian rows are ``-(p_i - c) / |p_i - c|``
+    and ``-1``; each step is the least-squares solution of ``J dv = -res``,
+    halved until the sum of squares does not grow, until the step is below
+    1e-15 of the (normalised) coordinates. The same optimum as MINPACK's
+    Levenberg-Marquardt (tests/analysis/test_iso230.py checks it against
+    scipy's ``least_squares``), without importing scipy.optimize (0.7 s of
+    start-up at the end of every run)."""
     p = np.asarray(pts, dtype=float)
     if p.ndim != 2 or p.shape[1] != 2 or p.shape[0] < 3:
         raise ValueError(f"a circle fit needs at least 3 points (N, 2), got shape {p.shape}")
@@ -39,8 +48,7 @@ def fit_circle(pts: np.ndarray) -> tuple[float, float, float]:
     A = np.column_stack([2 * q[:, 0], 2 * q[:, 1], np.ones(len(q))])
     b = np.sum(q * q, axis=1)
     sol, *_ = np.linalg.lstsq(A, b, rcond=None)
-    c0 = sol[:2]
-    r0 = math.sqrt(max(sol[2] + c0 @ c0, 1e-30))
+    v = np.array([sol[0], sol[1], math.sqrt(max(sol[2] + sol[:2] @ sol[:2], 1e-30))])
 
     def res(v):
         return np.hypot(q[:, 0] - v[0], q[:, 1] - v[1]) - v[2]
@@ -50,11 +58,29 @@ def fit_circle(pts: np.ndarray) -> tuple[float, float, float]:
         d = np.where(d == 0, 1e-30, d)
         return np.column_stack([-(q[:, 0] - v[0]) / d, -(q[:, 1] - v[1]) / d, -np.ones(len(q))])
 
-    from scipy.optimize import least_squares  # lazy: 0.4 s of import that every command and node paid
+    r = res(v)
+    cost = float(r @ r)
+    for _ in range(_FIT_MAX_STEPS):
+        step, *_ = np.linalg.lstsq(jac(v), -r, rcond=None)
+        t = 1.0
+        while True:
+            nv = v + t * step
+            nr = res(nv)
+            ncost = float(nr @ nr)
+            if ncost <= cost or t < 1e-6:
+                break
+            t *= 0.5
+        if ncost > cost:
+            break  # no step lowers the sum of squares: the optimum
+        done = float(np.max(np.abs(nv - v))) <= 1e-15 * (1.0 + float(np.max(np.abs(v))))
+        v, r, cost = nv, nr, ncost
+        if done:
+            break
+    cx, cy, rad = v
+    return float(cx * scale + m[0]), float(cy * scale + m[1]), float(abs(rad) * scale)
 
-    fit = least_squares(res, np.array([c0[0], c0[1], r0]), jac=jac, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
-    cx, cy, r = fit.x
-    return float(cx * scale + m[0]), float(cy * scale + m[1]), float(abs(r) * scale)
+
+_FIT_MAX_STEPS = 100  # Gauss-Newton steps of fit_circle (it converges in a few from the algebraic fit)
 
 
 def harmonics(theta: np.ndarray, dr: np.ndarray, order: int = 2) -> np.ndarray:
