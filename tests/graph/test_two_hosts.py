@@ -91,7 +91,11 @@ def run_graph(out, params, split: bool):
         for p in procs:
             if p.poll() is None:
                 os.killpg(p.pid, 2)
-            logs.append(p.communicate(timeout=20)[0][-2000:])
+            try:
+                logs.append(p.communicate(timeout=20)[0][-2000:])
+            except subprocess.TimeoutExpired:  # name it and show its log, not only the timeout
+                os.killpg(p.pid, 9)
+                logs.append(f"{p.args[3:]}: still running 20 s after SIGINT, killed\n" + p.communicate()[0][-2000:])
         assert all(p.returncode == 0 for p in procs), "\n----\n".join(logs)
     finally:
         for p in procs:
