@@ -21,6 +21,14 @@ SMALL = ["--diameter", "10", "--feed", "3000", "--ts-rule", "fixed", "--ts", "1"
 DOMAIN = str(int(os.environ["ROS_DOMAIN_ID"]))
 
 
+def cnc_sim_here(capsys, *args):
+    """cnc-sim's main in this process (a refusal starts nothing): a ``cliutil.Ran``."""
+    from cliutil import runner
+    from cnc_bringup.runner import main
+
+    return runner(capsys)(main, "--progress", "off", "--domain-id", DOMAIN, *args)
+
+
 def cnc_sim(*args, timeout=180):
     return subprocess.run([sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--domain-id", DOMAIN, *args],
                           capture_output=True, text=True, timeout=timeout, env=ros_env())
@@ -106,11 +114,11 @@ def test_offline_summary_of_the_bag_equals_the_live_one(small_run):
     assert offline["circle"]["ellipse_amplitude_m"] == pytest.approx(live["circle"]["ellipse_amplitude_m"])
 
 
-def test_refuses_existing_output_directory(tmp_path):
+def test_refuses_existing_output_directory(tmp_path, capsys):
     out = tmp_path / "taken"
     out.mkdir()
     (out / "keep.txt").write_text("recorded before")
-    r = cnc_sim("--out", str(out), *SMALL, timeout=60)
+    r = cnc_sim_here(capsys, "--out", str(out), *SMALL)
     assert r.returncode == 2
     assert "already exists" in r.stderr and str(out) in r.stderr
     assert [p.name for p in out.iterdir()] == ["keep.txt"]
@@ -124,13 +132,13 @@ def test_refuses_existing_output_directory(tmp_path):
     (["--ts-rule", "fixed", "--ts", "30"], "X axis unstable at Ts = 30.000 ms: K_s*Ts = 3.14"),
     (["--kcc", "-1"], "kcc"),
 ])
-def test_bad_input_refused_before_start(tmp_path, bad, needle):
-    r = cnc_sim("--out", str(tmp_path / "r"), *bad, timeout=60)
+def test_bad_input_refused_before_start(tmp_path, bad, needle, capsys):
+    r = cnc_sim_here(capsys, "--out", str(tmp_path / "r"), *bad)
     assert r.returncode == 2 and needle in r.stderr and "error" in r.stderr
     assert not (tmp_path / "r").exists()
 
 
-def test_bad_machine_file_refused_before_start(tmp_path):
+def test_bad_machine_file_refused_before_start(tmp_path, capsys):
     bad = tmp_path / "bad_machine.yaml"
     from cnc_analysis.model.machine import preset_path
 
@@ -138,7 +146,7 @@ def test_bad_machine_file_refused_before_start(tmp_path):
     doc["/**"]["ros__parameters"]["y"] = dict(doc["/**"]["ros__parameters"]["x"], umax_v=-1.0)
     bad.write_text(yaml.safe_dump(doc))
     # the runner validates the file itself first ...
-    r = cnc_sim("--out", str(tmp_path / "r"), "--machine", str(bad), *SMALL, timeout=60)
+    r = cnc_sim_here(capsys, "--out", str(tmp_path / "r"), "--machine", str(bad), *SMALL)
     assert r.returncode == 2 and "umax_v" in r.stderr
 
 
@@ -195,10 +203,10 @@ def test_ctrl_c_stops_every_node_and_keeps_the_bag(tmp_path):
     assert s["interrupted"] is True and s["received"] == n
 
 
-def test_bad_gcode_refused_naming_file_line_and_word(tmp_path):
+def test_bad_gcode_refused_naming_file_line_and_word(tmp_path, capsys):
     prog = tmp_path / "bad.ngc"
     prog.write_text("G21 G90\nG1 X10 Y0 F1000\nG2 X20 Y2 I5 J0\nM2\n")  # 0.39 mm off: LinuxCNC refuses it
-    r = cnc_sim("--out", str(tmp_path / "r"), "--program", str(prog), timeout=60)
+    r = cnc_sim_here(capsys, "--out", str(tmp_path / "r"), "--program", str(prog))
     assert r.returncode == 2
     assert f"{prog}:3:" in r.stderr and "'X20'" in r.stderr
     assert not (tmp_path / "r").exists()

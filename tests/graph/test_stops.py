@@ -69,11 +69,12 @@ def _assert_closed_bag_of_a_cut_run(out: Path, stalled_node: str | None = None) 
 
 
 @pytest.mark.parametrize("bad", ["nan", "inf", "0", "-1"])
-def test_bad_timeout_is_refused(tmp_path, bad):
-    r = subprocess.run([*RUNNER, "--out", str(tmp_path / "o"), *SMALL, "--timeout", bad], capture_output=True,
-                       text=True, timeout=60, env=ros_env())
-    assert r.returncode == 2 and "--timeout" in r.stderr and "Traceback" not in r.stderr, r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "o").exists()
+def test_bad_timeout_is_refused(tmp_path, bad, capsys):
+    from cliutil import assert_one_line, runner
+    from cnc_bringup.runner import main
+
+    assert_one_line(runner(capsys)(main, *RUNNER[3:], "--out", tmp_path / "o", *SMALL, "--timeout", bad), "--timeout")
+    assert not (tmp_path / "o").exists()
 
 
 def _loading_numpy(pid: int) -> bool:
