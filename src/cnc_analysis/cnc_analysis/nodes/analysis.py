@@ -329,10 +329,10 @@ class AnalysisNode(Node):
                 return
             if data[12:hi] != tag:
                 return self._ignore(topic, frame_id_of(data))
+            if recv is not None:  # taken before the bag write: the first one (the channel, a chunk) takes ms
+                recv.append(time.monotonic_ns())
             record(topic, data)
             inbox.append(data)
-            if recv is not None:
-                recv.append(time.monotonic_ns())
             self.inbox_n += 1
             if self.inbox_n >= self.take_at and self.samples is not None:
                 self._take_inbox()
