@@ -9,6 +9,7 @@ rclpy = pytest.importorskip("rclpy")
 
 from rclpy.parameter import Parameter  # noqa: E402
 
+from batchref import assert_samples_equal_batch  # noqa: E402
 from cnc_analysis.metrics.contour import run_contour_error  # noqa: E402
 from cnc_analysis.model.machine import load_machine  # noqa: E402
 from cnc_analysis.nodes.analysis import AnalysisNode  # noqa: E402
@@ -73,17 +74,9 @@ def test_graph_samples_equal_batch(tmp_path, mode, composed):
     machine, nodes, spec, an = run_graph(tmp_path, mode, composed=composed, **interp)
     batch = simulate_interpolated(spec.interpolator, machine)
     s = an.samples
-    assert s.complete_prefix() == s.n == batch.k.size
+    assert_samples_equal_batch(s, batch)
     assert an.summary.graph.gaps == 0
     assert_live_summary_is_legacy(an)  # summary.json as the dict path wrote it, byte for byte
-    for i, ax in enumerate("xy"):
-        b = batch.axis(ax)
-        assert np.array_equal(s.sp[:, i], b.cmd_m)
-        assert np.max(np.abs(s.fb[ax][:, 0] - b.enc_m)) <= 1e-12
-        assert np.max(np.abs(s.fb[ax][:, 1] - b.load_m)) <= 1e-12
-        assert np.max(np.abs(s.fb[ax][:, 2] - b.vel_m_s)) <= 1e-12
-        assert np.max(np.abs(s.fb[ax][:, 3] - b.current_a)) <= 1e-9
-        assert np.max(np.abs(s.fb[ax][:, 4] - b.dac_v)) <= 1e-12
     # the live summary's contour error is the batch's
     ce = run_contour_error(batch)
     assert an.summary.contour_error.max_abs_m == pytest.approx(np.nanmax(np.abs(ce)), rel=1e-9)

@@ -432,7 +432,8 @@ class AxisDriveNode(EndsWithTheRun, Node):
         subscription, and with cross-coupling the other axis' feedback
         subscription, has matched its publisher. A reliable sample sent before
         its reader knows the writer is dropped and sent again only at the
-        writer's next heartbeat (3 s in Fast DDS): a stall at the start."""
+        writer's next heartbeat (3 s in Fast DDS); see the analysis'
+        ``_maybe_ready``."""
         if self.pub_ack is None:
             for sub in (self._sub_sp, self._sub_other):
                 if sub is not None and sub.get_publisher_count() < 1:

@@ -23,6 +23,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+_FIT_MAX_STEPS = 100  # Gauss-Newton steps of fit_circle (it converges in a few from the algebraic fit)
+
 
 def fit_circle(pts: np.ndarray) -> tuple[float, float, float]:
     """Geometric least-squares circle ``(cx, cy, r)`` [m] through (N, 2) points.
@@ -78,9 +80,6 @@ def fit_circle(pts: np.ndarray) -> tuple[float, float, float]:
             break
     cx, cy, rad = v
     return float(cx * scale + m[0]), float(cy * scale + m[1]), float(abs(rad) * scale)
-
-
-_FIT_MAX_STEPS = 100  # Gauss-Newton steps of fit_circle (it converges in a few from the algebraic fit)
 
 
 def harmonics(theta: np.ndarray, dr: np.ndarray, order: int = 2) -> np.ndarray:

@@ -190,7 +190,6 @@ def cross_coupling_section(section, path):
     """The ``cross_coupling:`` section as
     :class:`~cnc_axis_drive.params.CrossCouplingParams` (None when
     absent or ``kcc: 0``), checked like the drive parameters."""
-
     if section is None:
         return None
     if not isinstance(section, dict):

@@ -245,7 +245,9 @@ class AnalysisNode(Node):
         discovers the two ends of a topic one after the other, and a sample a
         reliable writer sends before the reader knows the writer is dropped
         there and sent again only at the writer's next heartbeat (3 s in Fast
-        DDS), a stall at the start of the run."""
+        DDS). (The 3 s stall measured at the start of lockstep runs had
+        another cause, the first window's burst: see
+        :func:`cnc_ros.contract.lockstep_window`.)"""
         if self.pub_ack is not None or self.samples is None:
             return
         if self.live is not None and self.live.wait_s > 0 and not self.live.ready():
