@@ -3,6 +3,7 @@ the others end within a few seconds with the documented exit codes
 (docs/ros.md, "Exit codes"), the analysis' summary says what happened, and
 an interrupted run counts gaps only among the samples that were sent."""
 
+import contextlib
 import json
 import os
 import signal
@@ -23,8 +24,12 @@ pytestmark = [pytest.mark.graph, pytest.mark.ros, pytest.mark.timeout(300)]
 LONG = ["--diameter", "40", "--feed", "3000", "--ts-rule", "fixed", "--ts", "0.2", "--settle", "0.05"]
 
 
-def _wait_for_ack(run_id: str, k_min: int, timeout_s: float = 90.0) -> int:
-    """Until the analysis has acknowledged sample ``k_min`` (its /cnc/analysis/ack)."""
+@contextlib.contextmanager
+def _ack_probe(run_id: str):
+    """A reader of the analysis' /cnc/analysis/ack, made before the graph starts
+    (so that it has matched its writer before the first sample; made after the
+    start, its discovery took longer than a whole run on a fast day); yields
+    ``wait(k_min)``: spin until the analysis has acknowledged sample ``k_min``."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import UInt64
@@ -37,13 +42,19 @@ def _wait_for_ack(run_id: str, k_min: int, timeout_s: float = 90.0) -> int:
                                  c.ack_qos())
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
-        t_end = time.monotonic() + timeout_s
-        while seen[0] < k_min and time.monotonic() < t_end:
-            ex.spin_once(timeout_sec=0.05)
-        ex.shutdown()
-        node.destroy_node()
-    assert seen[0] >= k_min, "the run did not start"
-    return seen[0]
+
+        def wait(k_min: int, timeout_s: float = 90.0) -> int:
+            t_end = time.monotonic() + timeout_s
+            while seen[0] < k_min and time.monotonic() < t_end:
+                ex.spin_once(timeout_sec=0.01)
+            assert seen[0] >= k_min, "the run did not start"
+            return seen[0]
+
+        try:
+            yield wait
+        finally:
+            ex.shutdown()
+            node.destroy_node()
 
 
 #: Fast DDS's participant lease (how long the others take to drop a participant that stopped
@@ -70,8 +81,8 @@ def _stop_one(tmp_path, victim: str, sig=signal.SIGINT, wait_s: float = 30, leas
         profile = tmp_path / "short_lease.xml"
         profile.write_text(SHORT_LEASE.replace("<sec>2</sec>", f"<sec>{lease_s:g}</sec>"))
         env = {"FASTRTPS_DEFAULT_PROFILES_FILE": str(profile), "FASTDDS_DEFAULT_PROFILES_FILE": str(profile)}
-    with graph(cmds, out, env) as procs:
-        _wait_for_ack(info["run_id"], 500)
+    with _ack_probe(info["run_id"]) as wait_for_ack, graph(cmds, out, env) as procs:
+        wait_for_ack(500)
         os.killpg(procs[victim].pid, sig)
         t0 = time.monotonic()
         codes = wait_all(procs, wait_s)

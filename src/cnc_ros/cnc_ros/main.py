@@ -48,12 +48,20 @@ def make_executor(context):
     return SingleThreadedExecutor(context=context)
 
 
-_STOP: dict = {"signal": None}
+_STOP: dict = {"signal": None, "wake": None}
 _PARENT: dict = {"pid": None}
 
 
 def _on_signal(signum, frame):
+    """SIGINT/SIGTERM: set the flag the spin loop reads, and complete the
+    future the EventsExecutor spins on, so that it returns now: rclpy 7.1's
+    EventsExecutor ignores ``timeout_sec`` while callbacks keep coming (an
+    analysis in a lockstep stream always has the next sample queued, and a
+    Ctrl-C was read only at the end of the program)."""
     _STOP["signal"] = signum
+    wake = _STOP["wake"]
+    if wake is not None and not wake.done():
+        wake.set_result(signum)
 
 
 SPIN_SLICE_S = 0.02  # EventsExecutor: the longest stretch handled in C++ before the flags are read again [s]
@@ -68,9 +76,12 @@ def spin_until_done(nodes, context) -> None:
 
     With rclpy's EventsExecutor the callbacks run from its C++ event loop for
     up to :data:`SPIN_SLICE_S` at a time (``spin_until_future_complete`` on a
-    future that never completes), so the flags are read every 20 ms, not after
+    future that only a signal completes), so the flags are read every 20 ms, not after
     every message: a Python round of ``spin_once`` per message added 50-80 %
-    to the CPU each message costs (measured in docs/performance.md). With
+    to the CPU each message costs (measured in docs/performance.md). rclpy
+    7.1's EventsExecutor keeps handling callbacks past that timeout while
+    more keep coming; a signal therefore completes the future as well, and
+    the spin returns after the callback it interrupted. With
     the SingleThreadedExecutor, ``spin_once`` for at most 0.1 s. Either way the wait blocks in the middleware (no busy
     polling), so an idle node uses no CPU and still sees its flags.
 
@@ -88,23 +99,28 @@ def spin_until_done(nodes, context) -> None:
     for n in nodes:
         ex.add_node(n)
     batched = not isinstance(ex, SingleThreadedExecutor)
+    wake = Future()  # completed by a signal (_on_signal): ends a spin that has work without a pause
+    _STOP["wake"] = wake
+    if _STOP["signal"] is not None:
+        wake.set_result(_STOP["signal"])
     i = 0
     try:
         while context.ok() and not all(n.done for n in nodes) and _STOP["signal"] is None:
             pause = max(getattr(n, "spin_batch_s", 0.0) for n in nodes)
             if batched and pause > 0:
                 c0 = time.thread_time()
-                ex.spin_until_future_complete(Future(), timeout_sec=BURST_SLICE_S)
+                ex.spin_until_future_complete(wake, timeout_sec=BURST_SLICE_S)
                 if time.thread_time() - c0 < BUSY_FRACTION * BURST_SLICE_S:
                     time.sleep(pause)
             elif batched:
-                ex.spin_until_future_complete(Future(), timeout_sec=SPIN_SLICE_S)
+                ex.spin_until_future_complete(wake, timeout_sec=SPIN_SLICE_S)
             else:
                 ex.spin_once(timeout_sec=0.1)
             i += 1
             if (batched or i % 64 == 0) and parent_gone(_PARENT["pid"]):
                 _STOP["signal"] = signal.SIGTERM  # the runner died: stop as on SIGTERM
     finally:
+        _STOP["wake"] = None
         for n in nodes:
             ex.remove_node(n)
 
