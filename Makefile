@@ -18,10 +18,14 @@ $(PY):
 
 # A venv is made from one set of pins: when they change it is made anew, so
 # that the wheels of two ROS distributions never share one site-packages.
+# pip compiles the installed modules to bytecode one file at a time; without
+# it, and compileall on every core afterwards, the same venv takes 40 s
+# instead of 65 s (2026-12-24, 2 cores, load about 1).
 $(VENV)/.deps: $(REQ) | $(PY)
 	@if [ -f $@ ]; then echo "$(REQ) changed: making $(VENV) anew"; rm -rf $(VENV); $(PYTHON) -m venv $(VENV); fi
 	$(PIP) install --quiet --upgrade pip==25.3
-	$(PIP) install --quiet -r $(REQ)
+	$(PIP) install --quiet --no-compile -r $(REQ)
+	$(PY) -m compileall -q -j 0 $$($(PY) -c 'import sysconfig; print(sysconfig.get_path("purelib"))') > /dev/null
 	touch $@
 
 # Non-editable install: puts the ament index markers, package.xml and presets

@@ -14,9 +14,13 @@ class Ran:
 
 
 def runner(capsys):
-    """``go(main, *argv)``: a command's main in this process, as a :class:`Ran`."""
+    """``go(main, *argv)``: a command's main in this process, as a :class:`Ran`
+    (argparse's own refusals end in ``SystemExit``, as the process would)."""
     def go(main, *argv):
-        rc = main([str(a) for a in argv])
+        try:
+            rc = main([str(a) for a in argv])
+        except SystemExit as exc:
+            rc = exc.code
         out = capsys.readouterr()
         return Ran(rc, out.out, out.err)
     return go

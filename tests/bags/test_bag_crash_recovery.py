@@ -200,11 +200,26 @@ def test_a_recorder_killed_with_sigkill_leaves_a_bag_that_is_analysed(closed_bag
 
 
 @pytest.mark.parametrize("content", [b"", b"\x89MCAP0\r\n", bytes(range(256)) * 40, b"\x89MCAP0\r\n" + os.urandom(3000)])
-@pytest.mark.parametrize("tool", ["cnc_analysis.cli.offline", "replay"])
-def test_empty_or_random_mcap_gives_one_line(tmp_path, content, tool):
+@pytest.mark.parametrize("tool", ["cnc-analyze", "replay"])
+def test_empty_or_random_mcap_gives_one_line(tmp_path, content, tool, capsys):
+    from cliutil import assert_one_line, runner
+
+    if tool == "replay":
+        from cnc_bringup.replay import main
+    else:
+        from cnc_analysis.cli.offline import analyze_main as main
     bag = tmp_path / "bag"
     bag.mkdir()
     (bag / "bag.mcap").write_bytes(content)
+    assert_one_line(runner(capsys)(main, bag, *(["--out", tmp_path / "o"] if tool == "replay" else [])), str(bag))
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("tool", ["cnc_analysis.cli.offline", "replay"])
+def test_an_empty_mcap_gives_one_line_from_the_command_s_own_process(tmp_path, tool):
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    (bag / "bag.mcap").write_bytes(b"")
     if tool == "replay":
         cmd = [sys.executable, "-m", "cnc_bringup.replay", str(bag), "--out", str(tmp_path / "o")]
     else:

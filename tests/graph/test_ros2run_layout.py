@@ -145,9 +145,17 @@ def test_ros2_run_servo_composes_three_nodes_in_one_process(tmp_path):
     (["--node", "interpolator", "--node", "x_drive"], "--node y_drive missing"),
     (["--node", "interpolator", "--node", "x_drive", "--node", "x_drive"], "--node x_drive given twice"),
 ])
-def test_servo_refuses_bad_node_groups_in_one_line(argv, says):
-    r = subprocess.run([str(executable("cnc_bringup", "servo")), *argv], capture_output=True, text=True, timeout=60,
-                       env=ros_env())
+def test_servo_refuses_bad_node_groups_in_one_line(argv, says, capsys):
+    from cliutil import assert_one_line, runner
+    from cnc_bringup.servo import main
+
+    line = assert_one_line(runner(capsys)(main, *argv), says)  # before rclpy starts: safe in this process
+    assert line.startswith("servo: error:")
+
+
+def test_the_installed_servo_refuses_bad_node_groups_in_one_line():
+    r = subprocess.run([str(executable("cnc_bringup", "servo")), "--node", "z_drive"], capture_output=True, text=True,
+                       timeout=60, env=ros_env())
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("servo: error:") and says in lines[0], r.stderr
+    assert len(lines) == 1 and lines[0].startswith("servo: error: --node: expected one of"), r.stderr

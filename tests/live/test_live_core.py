@@ -163,12 +163,11 @@ def test_check_port_refuses_a_port_in_use_and_out_of_range_in_one_line():
 @pytest.mark.parametrize("bad, says", [(["--live", "70000"], "--live: port must be within 0..65535, got 70000"),
                                        (["--live", "x1"], "argument --live: port must be a whole number"),
                                        (["--live", "0", "--live-wait", "99"], "--live-wait must be within 0..15")])
-@pytest.mark.slow
-def test_cnc_sim_refuses_bad_live_options_in_one_line(bad, says, tmp_path):
-    r = subprocess.run([sys.executable, "-m", "cnc_bringup.runner", "--progress", "off", "--out", str(tmp_path / "o"),
-                        *bad], capture_output=True, text=True, timeout=120)
-    assert r.returncode == 2, r.stderr
-    assert says in r.stderr and "Traceback" not in r.stderr
+def test_cnc_sim_refuses_bad_live_options_in_one_line(bad, says, tmp_path, capsys):
+    from cliutil import assert_one_line, runner
+    from cnc_bringup.runner import main
+
+    assert_one_line(runner(capsys)(main, "--progress", "off", "--out", tmp_path / "o", *bad), says)
     assert not (tmp_path / "o").exists()
 
 

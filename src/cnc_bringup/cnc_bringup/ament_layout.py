@@ -18,6 +18,8 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
+from cnc_base.cli import ArgumentParser
+
 PROJECT_PREFIX = "cnc_"  # every package of this project is named cnc_<something>
 
 
@@ -57,7 +59,7 @@ def write_layout(prefix: Path, python: str) -> list[Path]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--prefix", type=Path, default=Path(sys.prefix), help="install prefix (default: this environment)")
     args = ap.parse_args(argv)
     for p in write_layout(args.prefix, sys.executable):

@@ -56,6 +56,7 @@ from cnc_analysis.presentation.progress import is_enabled as progress_enabled
 from cnc_analysis.presentation.progress import progress
 from cnc_axis_drive.params import CrossCouplingParams
 from cnc_base import exits
+from cnc_base.cli import ArgumentParser
 from cnc_base.files import add_input_limit_argument, guard_stdout, write_atomic
 from cnc_base.timing import GRAPH_MODES, LOCKSTEP, REALTIME, REPLAY_MODES
 from cnc_bringup.domain import free_domain
@@ -268,9 +269,7 @@ class Progress:
 
 
 def parse_args(argv=None):
-    ap = argparse.ArgumentParser(
-        prog="cnc-sim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+    ap = ArgumentParser(prog="cnc-sim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_input_limit_argument(ap)
     add_run_arguments(ap)
     ap.add_argument("--mode", choices=GRAPH_MODES, default=LOCKSTEP, help="timing mode (default lockstep)")
@@ -703,7 +702,7 @@ def _report_partial(run_dir: Path) -> None:
 def replay_main(argv=None) -> int:
     """``cnc-replay``: the setpoints of a recorded bag into drives with other
     parameters; a new bag, summary and report, as cnc-sim writes them."""
-    ap = argparse.ArgumentParser(prog="cnc-replay", description=replay_main.__doc__)
+    ap = ArgumentParser(prog="cnc-replay", description=replay_main.__doc__)
     add_input_limit_argument(ap)
     ap.add_argument("bag", type=Path, help="a bag directory (or a run directory holding bag/) recorded by this project")
     ap.add_argument(

@@ -29,15 +29,14 @@ from cnc_analysis.cli.run_args import add_run_arguments, fail, machine_from_args
 from cnc_analysis.io.bags import result_from_bag
 from cnc_analysis.io.measured import read_points
 from cnc_analysis.simulation.batch import simulate_spec
+from cnc_base.cli import ArgumentParser
 from cnc_base.files import add_input_limit_argument, guard_stdout
 from cnc_interp.program.geometry import MM, MM_PER_MIN
 
 
 @guard_stdout("cnc-advise")
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(
-        prog="cnc-advise", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+    ap = ArgumentParser(prog="cnc-advise", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_input_limit_argument(ap)
     ap.add_argument(
         "run",

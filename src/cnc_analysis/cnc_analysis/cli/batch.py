@@ -3,7 +3,6 @@ without ROS; prints the summary table (and writes summary.json with --out)."""
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
@@ -23,6 +22,7 @@ from cnc_analysis.metrics.sanity import fault_problem, motion_problem
 from cnc_analysis.metrics.summary import format_summary, summarize
 from cnc_analysis.simulation.batch import simulate_spec
 from cnc_base import exits
+from cnc_base.cli import ArgumentParser
 from cnc_base.files import add_input_limit_argument, guard_stdout, write_atomic
 from cnc_base.jsonfmt import json_default
 from cnc_base.timing import BATCH
@@ -47,7 +47,7 @@ def write_outputs(args, spec, result, s) -> None:
 
 @guard_stdout("cnc-batch")
 def batch_main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="cnc-batch", description=__doc__)
+    ap = ArgumentParser(prog="cnc-batch", description=__doc__)
     add_input_limit_argument(ap)
     add_run_arguments(ap)
     ap.add_argument(

@@ -27,7 +27,6 @@ those of the summary (:func:`summary.circle_samples`).
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -48,6 +47,7 @@ from cnc_analysis.metrics.run_summary import GraphSummary, RunSummary
 from cnc_analysis.metrics.summary import circle_samples, format_summary, summarize
 from cnc_analysis.model.result import SimResult
 from cnc_base import exits
+from cnc_base.cli import ArgumentParser
 from cnc_base.files import add_input_limit_argument, guard_stdout, read_input_bytes, write_atomic
 from cnc_base.jsonfmt import json_default
 from cnc_base.units import UM
@@ -278,7 +278,7 @@ def _check_against(run: OfflineRun) -> list[str]:
 
 @guard_stdout("cnc-analyze")
 def analyze_main(argv=None) -> int:
-    ap = argparse.ArgumentParser(
+    ap = ArgumentParser(
         prog="cnc-analyze",
         description="Summarise a recorded run from its bag: the same table and summary.json as the live run.",
     )
@@ -672,7 +672,7 @@ def _default_labels(a: Path, b: Path) -> tuple[str, str]:
 
 @guard_stdout("cnc-compare")
 def compare_main(argv=None) -> int:
-    ap = argparse.ArgumentParser(
+    ap = ArgumentParser(
         prog="cnc-compare",
         description="Compare two runs (bags or run directories), or a run and a measured contour (CSV, IGES), "
         "on the ISO 230-4 circle figures and the radial deviation against angle.",

@@ -19,14 +19,13 @@ from pathlib import Path
 from cnc_analysis.io.preset_import import import_grbl, import_linuxcnc, write_preset
 from cnc_analysis.model.machine import load_machine
 from cnc_base import exits
+from cnc_base.cli import ArgumentParser
 from cnc_base.files import add_input_limit_argument, guard_stdout
 
 
 @guard_stdout("cnc-preset")
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(
-        prog="cnc-preset", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+    ap = ArgumentParser(prog="cnc-preset", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_input_limit_argument(ap)
     sub = ap.add_subparsers(dest="cmd", required=True)
     for cmd, what, base in (

@@ -6,7 +6,6 @@ module reads the options, prints the tables and writes study.csv/study.png.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import math
 import sys
@@ -24,6 +23,7 @@ from cnc_analysis.simulation.planner_study import PLANNER_SWEEP, plot_pareto, ru
 from cnc_analysis.simulation.sweep import DEFAULT_PLOT_METRICS, METRICS, SWEEP_PARAMS, StudyResult, run_study
 from cnc_axis_drive.params import CrossCouplingParams
 from cnc_base import exits
+from cnc_base.cli import ArgumentParser
 from cnc_base.files import add_input_limit_argument, atomic_output, guard_stdout
 from cnc_interp.drawing.options import add_dxf_arguments, dxf_options_from_args, is_dxf
 from cnc_interp.planner.modes import MODES, REGISTRY, modes_help
@@ -180,7 +180,7 @@ def program_for_feed(args):
 
 @guard_stdout("cnc-study")
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(
+    ap = ArgumentParser(
         prog="cnc-study",
         description="Sweep one or two parameters over circle tests "
         "(batch simulation, all cores); writes study.csv and study.png, names the best setting.",

@@ -16,6 +16,7 @@ import warnings
 from pathlib import Path
 
 from cnc_base import exits
+from cnc_base.cli import ArgumentParser
 from cnc_base.files import (
     OutputFileError,
     add_input_limit_argument,
@@ -148,7 +149,7 @@ def node_parameters() -> dict:
 @guard_stdout("cnc-gcode")
 def gcode_main(argv=None) -> int:
     """``cnc-gcode``: write the G-code that a DXF drawing becomes."""
-    ap = argparse.ArgumentParser(
+    ap = ArgumentParser(
         prog="cnc-gcode",
         description="Write the G-code a DXF drawing becomes: the same "
         "program that --program part.dxf runs in cnc-batch, cnc-sim and cnc-study.",
