@@ -54,9 +54,14 @@ batch: setup
 # collecting the suite again then takes 7.5 s instead of 16.5 s per worker.
 PYTEST := PYTHONDONTWRITEBYTECODE= $(PY) -m pytest
 
-# The whole suite on both cores (pytest-xdist; each worker has its own ROS domain).
+# The whole suite on every core (pytest-xdist; each worker has its own ROS domain),
+# with one worker more than there are cores: a graph test spends part of its time
+# waiting (process start-up, DDS discovery and leases, a stall timeout), and the
+# extra worker fills it. On 2 cores: 233-253 s with 3 workers, 274-286 s with 2
+# (2026-12-24, load 1-1.5 at the start).
+WORKERS := $(shell echo $$(( $$(nproc) + 1 )))
 test: setup lint
-	$(PYTEST) -q -n 2 tests $(ARGS)
+	$(PYTEST) -q -n $(WORKERS) tests $(ARGS)
 
 # The fast lane for development: no node graph, no LinuxCNC oracle, nothing slow.
 test-fast: setup

@@ -2,6 +2,7 @@
 
 import os
 import sys
+import zlib
 from pathlib import Path
 
 import pytest
@@ -9,10 +10,16 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 # Every test process gets its own ROS domain, and discovery stays on this host.
+# The IDs 1..101 (whose ports stay clear of the ephemeral range, ROS 2 docs) are
+# cut into blocks of one ID per worker: the workers of one run take one block
+# (chosen by the run's id, so that two suites at once most likely differ) and
+# never share a domain, however many there are.
 _worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
 _wid = int("".join(c for c in _worker if c.isdigit()) or 0)
-# 1..101: the IDs whose ports stay clear of the ephemeral range (ROS 2 docs)
-os.environ["ROS_DOMAIN_ID"] = str(1 + (_wid * 13 + os.getpid()) % 101)
+_workers = max(1, int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")))
+_run = os.environ.get("PYTEST_XDIST_TESTRUNUID", str(os.getpid()))
+_block = zlib.crc32(_run.encode()) % max(1, 101 // _workers)
+os.environ["ROS_DOMAIN_ID"] = str(1 + (_block * _workers + _wid) % 101)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 
