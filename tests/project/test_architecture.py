@@ -288,3 +288,14 @@ def test_no_private_names_across_modules():
                 if n.startswith("_") and not n.startswith("__") and f"{t}.{n}" not in MODULES:
                     bad.append(f"{path.relative_to(ROOT)}:{line} imports {n} from {t}")
     assert bad == []
+
+
+def test_mypy_checks_every_package():
+    """``make lint``'s mypy reads ``files`` and ``mypy_path`` of pyproject.toml:
+    a package missing there is not checked, and its imports elsewhere count as
+    untyped (cnc_base was missing so)."""
+    import tomllib
+
+    cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["mypy"]
+    assert sorted(cfg["files"]) == sorted(f"src/{p}/{p}" for p in PACKAGES)
+    assert sorted(cfg["mypy_path"]) == sorted(f"src/{p}" for p in PACKAGES)

@@ -14,6 +14,7 @@ import argparse
 import sys
 import warnings
 from pathlib import Path
+from typing import cast
 
 from cnc_base import exits
 from cnc_base.cli import ArgumentParser
@@ -141,7 +142,7 @@ def node_parameters() -> dict:
     out = {}
     for f, (_, p, _, d, h) in OPTIONS.items():
         if f in LENGTH_FIELDS:
-            d, h = d / M_TO_MM, h.replace("[mm]", "[m]").split(" (default")[0]
+            d, h = cast(float, d) / M_TO_MM, h.replace("[mm]", "[m]").split(" (default")[0]  # a length field: a float
         out[p] = (d, h)
     return out
 

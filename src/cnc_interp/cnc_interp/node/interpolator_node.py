@@ -116,7 +116,7 @@ class InterpolatorNode(EndsWithTheRun, Node):
     :meth:`_make_source` and may add timing modes."""
 
     NODE_NAME = "interpolator"
-    MODES = GRAPH_MODES
+    MODES: tuple[str, ...] = GRAPH_MODES
 
     def __init__(self, **kwargs):
         super().__init__(kwargs.pop("node_name", self.NODE_NAME), **kwargs)
