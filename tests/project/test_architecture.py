@@ -10,15 +10,18 @@ modules. Then:
   vocabulary) <- ``cnc_interp`` <- ``cnc_axis_drive`` <- ``cnc_analysis`` <-
   ``cnc_bringup``; so colcon finds no package cycle either;
 - no core module imports rclpy or ``cnc_ros``: the cores run without ROS.
-  The bag adapters (``cnc_analysis.io``, ``cnc_analysis.cli``) may use the
-  contract's topic names and CDR encoders, which load without rclpy;
+  The bag adapters (``cnc_analysis.io``, ``cnc_analysis.cli``) and the live
+  view (``cnc_analysis.live``) may use the contract's topic names and CDR
+  encoders, which load without rclpy;
 - inside ``cnc_analysis`` the sub-packages are layered
-  (model < metrics < simulation < advice < io < presentation < cli, nodes);
+  (model < metrics < simulation < advice < io < presentation < live < cli, nodes);
 - inside ``cnc_interp`` (program < curves < rs274, drawing < planner <
   interpolation < runspec < node);
-- an import inside a function carries a comment saying why (a heavy or
-  optional library kept out of a core import, or a loop it avoids);
-- no module imports another package's private (``_name``) names.
+- an import inside a function carries a comment, on its line or the line
+  before, saying why (a heavy or optional library kept out of a core import,
+  or an order of loading);
+- no module imports another module's private (``_name``) names;
+- mypy's ``files`` and ``mypy_path`` name every package.
 """
 
 from __future__ import annotations
