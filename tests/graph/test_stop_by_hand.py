@@ -27,8 +27,8 @@ LONG = ["--diameter", "40", "--feed", "3000", "--ts-rule", "fixed", "--ts", "0.2
 @contextlib.contextmanager
 def _ack_probe(run_id: str):
     """A reader of the analysis' /cnc/analysis/ack, made before the graph starts
-    (so that it has matched its writer before the first sample; made after the
-    start, its discovery took longer than a whole run on a fast day); yields
+    so that it has matched its writer by the first sample and the stop lands
+    early in the stream, however fast the machine streams; yields
     ``wait(k_min)``: spin until the analysis has acknowledged sample ``k_min``."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
