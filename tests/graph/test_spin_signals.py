@@ -1,7 +1,7 @@
 """A node stops on SIGINT/SIGTERM while its callbacks never pause.
 
 An analysis in a lockstep stream always has the next sample queued. rclpy
-7.1's EventsExecutor does not return from ``spin_until_future_complete``
+7.1's EventsExecutor (and Kilted's 9.1) does not return from ``spin_until_future_complete``
 at its timeout while callbacks keep coming, so a Ctrl-C on the analysis was
 read only when the program had ended (measured: 4.9 s after the signal, at
 the last of 12,818 samples). ``cnc_ros.main`` completes the future it spins

@@ -54,8 +54,8 @@ _PARENT: dict = {"pid": None}
 
 def _on_signal(signum, frame):
     """SIGINT/SIGTERM: set the flag the spin loop reads, and complete the
-    future the EventsExecutor spins on, so that it returns now: rclpy 7.1's
-    EventsExecutor ignores ``timeout_sec`` while callbacks keep coming (an
+    future the EventsExecutor spins on, so that it returns now: rclpy's
+    EventsExecutor (7.1 on Jazzy, 9.1 on Kilted) ignores ``timeout_sec`` while callbacks keep coming (an
     analysis in a lockstep stream always has the next sample queued, and a
     Ctrl-C was read only at the end of the program)."""
     _STOP["signal"] = signum
@@ -79,7 +79,7 @@ def spin_until_done(nodes, context) -> None:
     future that only a signal completes), so the flags are read every 20 ms, not after
     every message: a Python round of ``spin_once`` per message added 50-80 %
     to the CPU each message costs (measured in docs/performance.md). rclpy
-    7.1's EventsExecutor keeps handling callbacks past that timeout while
+    7.1's and 9.1's EventsExecutor keeps handling callbacks past that timeout while
     more keep coming; a signal therefore completes the future as well, and
     the spin returns after the callback it interrupted. With
     the SingleThreadedExecutor, ``spin_once`` for at most 0.1 s. Either way the wait blocks in the middleware (no busy
