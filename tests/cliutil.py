@@ -3,7 +3,28 @@ every command gives bad input."""
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
+
+#: the user's commands (console scripts cnc-*) -> the main that takes argv; cnc-sim's and
+#: cnc-replay's console scripts (cnc_bringup.entry) call these with sys.argv
+MAINS = {
+    "cnc-sim": "cnc_bringup.runner:main",
+    "cnc-replay": "cnc_bringup.replay:main",
+    "cnc-batch": "cnc_analysis.cli.batch:batch_main",
+    "cnc-study": "cnc_analysis.cli.study:main",
+    "cnc-analyze": "cnc_analysis.cli.offline:analyze_main",
+    "cnc-compare": "cnc_analysis.cli.offline:compare_main",
+    "cnc-advise": "cnc_analysis.cli.advise:main",
+    "cnc-preset": "cnc_analysis.cli.preset:main",
+    "cnc-gcode": "cnc_interp.drawing.options:gcode_main",
+}
+
+
+def main_of(cmd: str):
+    """The main of command ``cmd`` (a key of :data:`MAINS`)."""
+    mod, name = MAINS[cmd].split(":")
+    return getattr(importlib.import_module(mod), name)
 
 
 @dataclass

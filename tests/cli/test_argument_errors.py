@@ -3,7 +3,6 @@ a bad choice, a missing argument) is one line naming the option, exit status
 2, as every other refusal: no usage block of 15 lines above it
 (:class:`cnc_base.cli.ArgumentParser`)."""
 
-import importlib
 import re
 import subprocess
 import sys
@@ -11,28 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from cliutil import assert_one_line, runner
+from cliutil import MAINS, assert_one_line, main_of, runner
 
 SRC = Path(__file__).resolve().parents[2] / "src"
-
-#: the user's commands (console scripts cnc-*) -> the main that takes argv; cnc-sim's and cnc-replay's
-#: console scripts (cnc_bringup.entry) call these with sys.argv
-MAINS = {
-    "cnc-sim": "cnc_bringup.runner:main",
-    "cnc-replay": "cnc_bringup.replay:main",
-    "cnc-batch": "cnc_analysis.cli.batch:batch_main",
-    "cnc-study": "cnc_analysis.cli.study:main",
-    "cnc-analyze": "cnc_analysis.cli.offline:analyze_main",
-    "cnc-compare": "cnc_analysis.cli.offline:compare_main",
-    "cnc-advise": "cnc_analysis.cli.advise:main",
-    "cnc-preset": "cnc_analysis.cli.preset:main",
-    "cnc-gcode": "cnc_interp.drawing.options:gcode_main",
-}
-
-
-def _main(cmd: str):
-    mod, name = MAINS[cmd].split(":")
-    return getattr(importlib.import_module(mod), name)
 
 
 def test_every_command_is_in_the_table():
@@ -50,7 +30,7 @@ NEEDS = {"cnc-replay": ["bag"], "cnc-analyze": ["bag"], "cnc-compare": ["a", "b"
 @pytest.mark.parametrize("cmd", list(MAINS))
 def test_an_unknown_option_is_one_line(cmd, capsys):
     argv = [*NEEDS.get(cmd, []), "--no-such-option"]
-    line = assert_one_line(runner(capsys)(_main(cmd), *argv), "unrecognized arguments: --no-such-option")
+    line = assert_one_line(runner(capsys)(main_of(cmd), *argv), "unrecognized arguments: --no-such-option")
     assert line.startswith(f"{cmd}: error: ") and f"{cmd} --help" in line
 
 
@@ -63,7 +43,7 @@ def test_an_unknown_option_is_one_line(cmd, capsys):
     ("cnc-compare", ["a"], "the following arguments are required"),
 ])
 def test_a_bad_value_is_one_line_naming_the_option(cmd, argv, says, capsys):
-    assert_one_line(runner(capsys)(_main(cmd), *argv), says)
+    assert_one_line(runner(capsys)(main_of(cmd), *argv), says)
 
 
 def test_the_installed_command_answers_so_too():

@@ -16,26 +16,24 @@ pytestmark = [pytest.mark.graph, pytest.mark.ros, pytest.mark.timeout(120)]
 SMALL = ["--diameter", "10", "--feed", "3000", "--ts-rule", "fixed", "--ts", "1", "--settle", "0.05"]
 
 
-#: each command's main, as its console script calls it
-MAINS = {
-    "cnc-sim": ("cnc_bringup.runner", "main", ["--progress", "off", "--domain-id", str(int(os.environ["ROS_DOMAIN_ID"])),
-                                               *SMALL]),
-    "cnc-replay": ("cnc_bringup.replay", "main", ["{nobag}"]),
-    "cnc-batch": ("cnc_analysis.cli.batch", "batch_main", SMALL),
-    "cnc-analyze": ("cnc_analysis.cli.offline", "analyze_main", ["{nobag}"]),
-    "cnc-compare": ("cnc_analysis.cli.offline", "compare_main", ["{nobag}", "{nobag}"]),
-    "cnc-study": ("cnc_analysis.cli.study", "main", ["--sweep", "kpy_ratio=1:2:3"]),
-    "cnc-study --paper": ("cnc_analysis.cli.study", "main", ["--paper"]),
+#: the commands whose --out is checked (cliutil.MAINS names their mains) and their other arguments
+OUT_ARGS = {
+    "cnc-sim": ["--progress", "off", "--domain-id", str(int(os.environ["ROS_DOMAIN_ID"])), *SMALL],
+    "cnc-replay": ["{nobag}"],
+    "cnc-batch": SMALL,
+    "cnc-analyze": ["{nobag}"],
+    "cnc-compare": ["{nobag}", "{nobag}"],
+    "cnc-study": ["--sweep", "kpy_ratio=1:2:3"],
+    "cnc-study --paper": ["--paper"],
 }
 
 
 def argv_of(tmp_path, cmd: str) -> tuple:
     """``(main, argv)`` of ``cmd``."""
-    import importlib
+    from cliutil import main_of
 
-    mod, name, args = MAINS[cmd]
     nobag = str(tmp_path / "no_such_bag")
-    return getattr(importlib.import_module(mod), name), [a.format(nobag=nobag) for a in args]
+    return main_of(cmd.split()[0]), [a.format(nobag=nobag) for a in OUT_ARGS[cmd]]
 
 
 def bad_outs(tmp_path):
@@ -62,7 +60,7 @@ def _check_refused(tmp_path, out, needle, rc, stdout, stderr):
 
 
 @pytest.mark.parametrize("case", ["existing", "under a file", "unwritable"])
-@pytest.mark.parametrize("cmd", list(MAINS))
+@pytest.mark.parametrize("cmd", list(OUT_ARGS))
 def test_bad_out_is_refused_before_any_work(tmp_path, cmd, case, capsys):
     out, needle = bad_outs(tmp_path)[case]
     main, argv = argv_of(tmp_path, cmd)

@@ -100,9 +100,7 @@ def spin_until_done(nodes, context) -> None:
         ex.add_node(n)
     batched = not isinstance(ex, SingleThreadedExecutor)
     wake = Future()  # completed by a signal (_on_signal): ends a spin that has work without a pause
-    _STOP["wake"] = wake
-    if _STOP["signal"] is not None:
-        wake.set_result(_STOP["signal"])
+    _STOP["wake"] = wake  # (a signal before this point: the loop below does not start)
     i = 0
     try:
         while context.ok() and not all(n.done for n in nodes) and _STOP["signal"] is None:
