@@ -47,7 +47,7 @@ def read(path):
 def linuxcnc_xy_samples():
     """``[(name, Program)]`` of every LinuxCNC sample the G-code reader runs,
     read as the rs274 oracle tests read them (native inch; the reader refuses
-    every sample that moves other axes, tests/test_rs274_oracle.py)."""
+    every sample that moves other axes, tests/interp/test_rs274_oracle.py)."""
     out = []
     if not NCFILES.is_dir():
         return out

@@ -1,7 +1,7 @@
 """The summary dict as cnc_analysis built it before the typed RunSummary
 (the body of ``summarize`` up to that change, kept verbatim): the reference
 the typed summary's ``to_dict()`` is checked against, byte for byte once
-written as JSON (tests/test_run_summary.py)."""
+written as JSON (tests/analysis/test_run_summary.py)."""
 
 import numpy as np
 

@@ -21,7 +21,7 @@
 
   <test_depend>python3-pytest</test_depend>
   <!-- test reference, pip only (requirements.txt): toppra, the time-optimal parametrisation that
-       planner/reference.py wraps for tests/test_planner.py and bench/planner.py -->
+       planner/reference.py wraps for tests/planner/test_planner.py and bench/planner.py -->
 
   <export>
     <build_type>ament_python</build_type>

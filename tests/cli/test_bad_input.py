@@ -58,7 +58,7 @@ def test_cnc_study_answers_in_the_units_typed_before_any_run(run, argv, needles)
 
 
 def test_ts_with_another_rule_is_refused(batch):
-    # --ts alone means the fixed rule (tests/test_preset_import.py); with another rule it is refused
+    # --ts alone means the fixed rule (tests/analysis/test_preset_import.py); with another rule it is refused
     assert_one_line(batch("--ts-rule", "paper", "--ts", "5"), "--ts 5 ms", "--ts-rule fixed")
 
 

@@ -153,7 +153,7 @@ def test_tool_change_and_coolant_warn_once_each():
 def test_arc_end_point_tolerance_and_spiral_as_linuxcnc():
     # LinuxCNC (interp_arc.cc): refused when |r_end - r_start| > 100 * 0.0283 mm,
     # or when it exceeds both 0.0283 mm (2 * 0.01 * sqrt 2) and 0.1 % of the radius
-    # within it, a spiral (tests/test_spiral.py): from the start to the programmed end point, radius 10 -> 10.001
+    # within it, a spiral (tests/interp/test_spiral.py): from the start to the programmed end point, radius 10 -> 10.001
     segs = quiet("F100 G1 X10\nG3 X0 Y10.001 I-10 J0\n").segments[1:]
     assert xy(segs[0].start) == pytest.approx((10, 0), abs=1e-12) and xy(segs[-1].end) == pytest.approx((0, 10.001), abs=1e-12)
     assert all(isinstance(sg, Arc) for sg in segs)

@@ -1,6 +1,6 @@
 """The motion planner on LinuxCNC's own sample programs that move in XY
 (/usr/share/linuxcnc/ncfiles, Debian package linuxcnc-uspace), read as the
-rs274 oracle tests read them (tests/test_rs274_oracle.py: native unit inch,
+rs274 oracle tests read them (tests/interp/test_rs274_oracle.py: native unit inch,
 the oracle's tool table, the plasmac samples' HAL feed defined).
 
 Per sample, at the ``linuxcnc`` preset's limits, for ``blend`` and
@@ -39,7 +39,7 @@ pytestmark = [pytest.mark.oracle, pytest.mark.skipif(not NCFILES.is_dir(), reaso
                                                              "installed (apt-get install linuxcnc-uspace); skipped")]
 
 TOOLS = Path(__file__).resolve().parents[1] / "gcode_samples" / "tools_inch.tbl"
-HAL = {"_hal[plasmac.cut-feed-rate]": 2000.0}  # as tests/test_rs274_oracle.py defines it
+HAL = {"_hal[plasmac.cut-feed-rate]": 2000.0}  # as tests/interp/test_rs274_oracle.py defines it
 TS_NS = 5_000_000
 LIM = load_machine("linuxcnc").limits
 

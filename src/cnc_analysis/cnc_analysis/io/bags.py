@@ -165,7 +165,7 @@ def _add_type_hash_to_channels(writer) -> None:
     """Make the writer's MCAP channels carry ``topic_type_hash`` (the type's
     RIHS01 hash) beside ``offered_qos_profiles``, as Jazzy's rosbag2 MCAP
     storage writes them; rosbags writes the QoS alone. The channel record is
-    otherwise rosbags' own (tests/test_bag_layout.py reads both keys back)."""
+    otherwise rosbags' own (tests/bags/test_bag_layout.py reads both keys back)."""
     storage = getattr(writer, "storage", None)
     if storage is None or not hasattr(storage, "channels") or not hasattr(storage, "chunk"):
         return

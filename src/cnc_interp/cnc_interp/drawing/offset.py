@@ -21,7 +21,7 @@ and ``t2`` (out):
   (a feature narrower than the kerf).
 
 The offset contour must still be simple and keep its nesting; shapely
-checks that, and ``tests/test_dxf.py`` compares the result with shapely's
+checks that, and ``tests/interp/test_dxf.py`` compares the result with shapely's
 own buffer of the contour.
 """
 

@@ -20,7 +20,7 @@ compensates the kerf itself: ``G42.1 D<kerf>`` (``G41.1`` with
 contour's arc lead-in (the entry move, tangent to the contour), ``G40``
 after its lead-out. The G-code reader's cutter compensation (LinuxCNC's
 algorithm, :mod:`cnc_interp.rs274.comp`) then offsets the contour by half
-the kerf: the same path as the drawing's own offset (tests/test_dxf.py).
+the kerf: the same path as the drawing's own offset (tests/interp/test_dxf.py).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 The dialect is LinuxCNC's (its G-code reference, O-codes, parameters and
 expressions), checked against LinuxCNC's own interpreter ``rs274`` (see
-``tests/test_rs274_oracle.py`` and ``docs/gcode.md`` for the table of every
+``tests/interp/test_rs274_oracle.py`` and ``docs/gcode.md`` for the table of every
 code, what LinuxCNC does and what this emulator does). The interpreter is the
 package :mod:`cnc_interp.rs274`; this module is its entry point:
 
