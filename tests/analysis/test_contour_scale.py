@@ -48,7 +48,7 @@ def polygon_gcode(n_seg: int, radius_mm: float = 20.0, feed: float = 3000.0, arc
             lines.append(f"G3 X{x:.6f} Y{y:.6f} R{radius_mm * 1.5:.6f}")
         else:
             lines.append(f"G1 X{x:.6f} Y{y:.6f}")
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\nM2\n"
 
 
 def simulated(program, ts_s=5e-4):

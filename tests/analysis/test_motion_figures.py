@@ -50,7 +50,7 @@ def test_corner_figure_of_a_blend_is_its_closed_form():
     """The setpoints' closest approach to the vertex of a 90-degree corner
     blended within P is R (sqrt 2 - 1), R = P / (1 - cos 45deg)."""
     P = 5e-5
-    prog = parse_program("G21 G90 G1 X20 Y0 F6000\nG1 X20 Y10\n")
+    prog = parse_program("G21 G90 G1 X20 Y0 F6000\nG1 X20 Y10\nM2\n")
     it = Interpolator(prog, 50_000, planner=PlannerConfig("blend", LIM, path_tol_m=P), settle_s=0.0)
     res = SimpleNamespace(program=prog, command_xy=it.pos_unquantised, actual_xy=it.pos_unquantised,
                           segment=it.segment)
@@ -73,7 +73,7 @@ def test_report_has_the_motion_section_and_plots(tmp_path):
     from cnc_interp.runspec import InterpOptions, ProgramSource, RunSpec
 
     prog = tmp_path / "l.ngc"
-    prog.write_text("G21 G90 G1 X20 Y0 F3000\nG1 X20 Y10\nG1 X0 Y10\n")
+    prog.write_text("G21 G90 G1 X20 Y0 F3000\nG1 X20 Y10\nG1 X0 Y10\nM2\n")
     m = load_machine("linuxcnc")
     spec = RunSpec(ProgramSource.gcode(prog), InterpOptions(ts_rule="fixed", ts_s=1e-3,
                                                            planner=PlannerConfig("blend", m.limits)), m.blu_m)
@@ -102,7 +102,7 @@ def test_planner_study_trades_cycle_time_for_error_and_marks_the_pareto_front(ca
                        "--sweep", "blend_tol=0.01,0.05", "--out", str(tmp_path / "o")]) == 0
     import csv
 
-    rows = list(csv.DictReader(open(tmp_path / "o" / "planner_study.csv")))
+    rows = list(csv.DictReader((tmp_path / "o" / "planner_study.csv").read_text().splitlines()))
     assert len(rows) == 4 and (tmp_path / "o" / "planner_study.png").is_file()
     t = {(float(r["amax"]), float(r["blend_tol"])): float(r["cycle_s"]) for r in rows}
     assert t[(4000, 0.01)] < t[(1000, 0.01)] and t[(4000, 0.05)] <= t[(4000, 0.01)]
