@@ -99,10 +99,12 @@ def test_bad_rt_priority_is_refused_before_start(tmp_path):
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="SCHED_FIFO needs root (or RLIMIT_RTPRIO) here")
 def test_a_servo_path_that_cannot_keep_ts_gives_up_real_time_priority_and_the_run_ends(tmp_path):
-    # Ts = 10 us at SCHED_FIFO (6,800 samples): the publisher is always behind; once a sample is 0.5 s late it
-    # drops to normal priority (said in the summary), so nothing starves and the run ends as usual
+    # Ts = 10 us at SCHED_FIFO (31,900 samples): the publisher is always behind; once a sample is 0.5 s late it
+    # drops to normal priority (said in the summary), so nothing starves and the run ends as usual. The run must
+    # fall 0.5 s behind on a fast machine too: at 6,800 samples (a 1 mm circle) it did not on 2026-12-24, when the
+    # servo path took about 70 us a sample; 31,900 samples reach 0.5 s at anything above 26 us a sample
     out = tmp_path / "over"
-    r = cnc_sim("--out", str(out), "--mode", "realtime", "--diameter", "1", "--feed", "3000", "--ts-rule", "fixed",
+    r = cnc_sim("--out", str(out), "--mode", "realtime", "--diameter", "5", "--feed", "3000", "--ts-rule", "fixed",
                 "--ts", "0.01", "--settle", "0.005", "--no-plots")
     assert r.returncode == 4, r.stderr[-3000:]
     s = json.loads((out / "summary.json").read_text())
