@@ -57,8 +57,8 @@ PYTEST := PYTHONDONTWRITEBYTECODE= $(PY) -m pytest
 # The whole suite on every core (pytest-xdist; each worker has its own ROS domain),
 # with one worker more than there are cores: a graph test spends part of its time
 # waiting (process start-up, DDS discovery and leases, a stall timeout), and the
-# extra worker fills it. On 2 cores: 233-253 s with 3 workers, 274-286 s with 2
-# (2026-12-24, load 1-1.5 at the start).
+# extra worker fills it. On 2 cores: 204 s with 3 workers, 230 s with 2
+# (2026-12-24 22:34-22:44 UTC, load 0.35-0.52 at the start).
 WORKERS := $(shell echo $$(( $$(nproc) + 1 )))
 test: setup lint
 	$(PYTEST) -q -n $(WORKERS) tests $(ARGS)
