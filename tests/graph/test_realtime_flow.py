@@ -92,9 +92,13 @@ def test_realtime_never_waits_for_the_analysis():
 
 
 def test_lockstep_waits_for_the_analysis():
-    # the same silent analysis in lockstep: the interpolator stops a window ahead of it
-    ended, sent, n, stepped, got = _run("lockstep", 16, 3)
-    assert not ended and sent == 16 < n
+    # the same silent analysis in lockstep: the interpolator stops a window ahead of it. The start (run info,
+    # both drives warmed up) gets a bounded wait of its own; only "it sends no more" is a fixed 1.5 s, in
+    # which a stream without flow control would have sent all its samples many times over
+    with _started("lockstep", 16) as (interp, drives, analysis, ex):
+        assert spin_until(ex, lambda: interp.next_k >= 16 or interp.ended, 30), "the stream never started"
+        spin_until(ex, lambda: interp.ended, 1.5)
+        assert not interp.ended and interp.next_k == 16 < interp.n
 
 
 def test_the_interpolator_starts_only_when_both_drives_are_ready():

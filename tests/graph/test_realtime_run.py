@@ -99,13 +99,14 @@ def test_bad_rt_priority_is_refused_before_start(tmp_path):
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="SCHED_FIFO needs root (or RLIMIT_RTPRIO) here")
 def test_a_servo_path_that_cannot_keep_ts_gives_up_real_time_priority_and_the_run_ends(tmp_path):
-    # Ts = 10 us at SCHED_FIFO (31,900 samples): the publisher is always behind; once a sample is 0.5 s late it
+    # Ts = 1 us at SCHED_FIFO (36,400 samples): the publisher is always behind; once a sample is 0.5 s late it
     # drops to normal priority (said in the summary), so nothing starves and the run ends as usual. The run must
-    # fall 0.5 s behind on a fast machine too: at 6,800 samples (a 1 mm circle) it did not on 2026-12-24, when the
-    # servo path took about 70 us a sample; 31,900 samples reach 0.5 s at anything above 26 us a sample
+    # fall 0.5 s behind on a fast machine too: it does at anything above 1 + 0.5 s / 36,400 = 15 us a sample,
+    # and the servo path took 70-86 us a sample on 2026-12-24 (a 1 mm circle at Ts = 10 us, 6,800 samples,
+    # needed more than 84 us and once did not drop)
     out = tmp_path / "over"
-    r = cnc_sim("--out", str(out), "--mode", "realtime", "--diameter", "5", "--feed", "3000", "--ts-rule", "fixed",
-                "--ts", "0.01", "--settle", "0.005", "--no-plots")
+    r = cnc_sim("--out", str(out), "--mode", "realtime", "--diameter", "0.5", "--feed", "3000", "--ts-rule", "fixed",
+                "--ts", "0.001", "--settle", "0.005", "--no-plots")
     assert r.returncode == 4, r.stderr[-3000:]
     s = json.loads((out / "summary.json").read_text())
     assert s["gaps"] == 0 and s["received"] == s["sampling"]["n_samples"]

@@ -18,10 +18,12 @@ from rosutil import ros_context
 
 pytestmark = [pytest.mark.graph, pytest.mark.ros, pytest.mark.timeout(300)]
 
-# 40 mm circle at 0.2 ms: about 12,700 samples, several seconds of streaming, so that the stop lands
-# mid-stream even when the probe sees its first acknowledgement late (with 6,500 samples a fresh-clone
-# CI once stopped the analysis after the last sample, while it waited for the drives' reports)
-LONG = ["--diameter", "40", "--feed", "3000", "--ts-rule", "fixed", "--ts", "0.2", "--settle", "0.05"]
+# 40 mm circle at F600 and 0.2 ms: about 63,000 samples, 8 s of lockstep streaming on a fast machine, so that
+# the stop lands mid-stream even when the probe matches the analysis' writer late. The run stops at sample
+# 500 or so, so the length costs nothing. At F3000 (12,818 samples) the stream took 1.6 s on 2026-12-24 and,
+# with SCHED_FIFO runs of another worker beside it, once ended before the probe had matched; with 6,500
+# samples a fresh-clone CI once stopped the analysis after the last sample
+LONG = ["--diameter", "40", "--feed", "600", "--ts-rule", "fixed", "--ts", "0.2", "--settle", "0.05"]
 
 
 @contextlib.contextmanager
@@ -47,7 +49,8 @@ def _ack_probe(run_id: str):
             t_end = time.monotonic() + timeout_s
             while seen[0] < k_min and time.monotonic() < t_end:
                 ex.spin_once(timeout_sec=0.01)
-            assert seen[0] >= k_min, "the run did not start"
+            assert seen[0] >= k_min, (f"no acknowledgement of sample {k_min} in {timeout_s:g} s: last seen {seen[0]}, "
+                                      f"{node.count_publishers(c.TOPIC_ANALYSIS_ACK)} writer(s) of it matched")
             return seen[0]
 
         try:
@@ -103,7 +106,9 @@ def _gaps_among_sent(summary) -> tuple[int, int]:
 def test_stopping_the_interpolator_ends_the_run_at_once(tmp_path):
     codes, took, s, info, logs = _stop_one(tmp_path, "interpolator")
     assert codes == {"interpolator": 0, "analysis": 4, "x_drive": 4, "y_drive": 4}, logs
-    assert took < 10, took  # announced on /cnc/program_end: no stall timeout to wait for
+    # announced on /cnc/program_end: no stall timeout to wait for (timeout_s == 0 below says so); the bound is
+    # loose, as the ending waits for the drives' last reports (up to 3 s) and four processes' shutdown
+    assert took < 20, took
     assert s["interrupted"] is True
     st = s["stalled"]
     sent = s["graph"]["program_end"]["samples_sent"]
@@ -133,7 +138,8 @@ def test_stopping_a_drive_ends_the_others_with_a_summary_naming_it(tmp_path):
 def test_stopping_the_analysis_ends_the_others_and_keeps_an_honest_summary(tmp_path):
     codes, took, s, info, logs = _stop_one(tmp_path, "analysis")
     assert codes == {"interpolator": 4, "analysis": 0, "x_drive": 4, "y_drive": 4}, logs
-    assert took < 10, took
+    # a loose bound, as above: the drives' last reports (up to 3 s) and four processes' shutdown, at any load
+    assert took < 20, took
     assert s["interrupted"] is True
     gaps, sent = _gaps_among_sent(s)
     assert sent < info["n_samples"]
@@ -149,7 +155,7 @@ def test_killing_the_analysis_ends_the_others_once_dds_notices(tmp_path):
     assert codes == {"interpolator": 4, "analysis": -signal.SIGKILL, "x_drive": 4, "y_drive": 4}, logs
     assert s is None and "the analysis is gone" in logs["x_drive"]
     assert (tmp_path / "analysis" / "bag" / "metadata.yaml").is_file()  # (reading it back: bags/test_bag_crash_recovery.py)
-    assert took < 15, took  # the 2 s lease, not the default 20 s: the profile reached every participant
+    assert took < 19, took  # the 2 s lease, not the default 20 s (+ 2 s): the profile reached every participant
     print(f"ended {took:.1f} s after kill -9 of the analysis")
 
 
