@@ -39,6 +39,29 @@ def ideal_machine(ideal_params):
     return Machine(ideal_params, ideal_params, name="ideal paper")
 
 
+@pytest.fixture
+def sched_fifo_slot(tmp_path_factory):
+    """One test at a time, across the suite's workers, for the runs at
+    SCHED_FIFO: an exclusive lock on a file every worker of this run shares
+    (the parent of the workers' basetemp). pytest-xdist's ``xdist_group`` would
+    do it, but with pytest 9.2 its ``--dist loadgroup`` groups nothing (it
+    renames ``item._nodeid``, which pytest 9 no longer reads). Two FIFO runs
+    on two workers compete for the 2 cores above everything else: the
+    overloaded servo path holds a core at FIFO 50 until it is 0.5 s late, and
+    a FIFO 20 run beside it once fell 822 ms behind at sample 146 and dropped
+    its priority (2026-12-24, fresh-clone CI)."""
+    import fcntl
+
+    base = tmp_path_factory.getbasetemp()
+    shared = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    with open(shared / "sched_fifo.lock", "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
 def pytest_report_header(config):
     return f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} python={sys.executable}"
 

@@ -72,7 +72,7 @@ def test_max_late_fraction_out_of_range_is_refused_before_start(tmp_path):
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="SCHED_FIFO needs root (or RLIMIT_RTPRIO) here")
 @pytest.mark.parametrize("servo_process", ["one", "per-node"])
-def test_a_realtime_run_puts_the_servo_path_at_sched_fifo(tmp_path, servo_process):
+def test_a_realtime_run_puts_the_servo_path_at_sched_fifo(tmp_path, servo_process, sched_fifo_slot):
     out = tmp_path / "fifo"
     r = cnc_sim("--out", str(out), "--mode", "realtime", "--diameter", "2", "--feed", "3000", "--ts-rule", "fixed",
                 "--ts", "1", "--settle", "0.02", "--rt-priority", "20", "--max-late-fraction", "100", "--no-plots",
@@ -98,7 +98,7 @@ def test_bad_rt_priority_is_refused_before_start(tmp_path):
 
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="SCHED_FIFO needs root (or RLIMIT_RTPRIO) here")
-def test_a_servo_path_that_cannot_keep_ts_gives_up_real_time_priority_and_the_run_ends(tmp_path):
+def test_a_servo_path_that_cannot_keep_ts_gives_up_real_time_priority_and_the_run_ends(tmp_path, sched_fifo_slot):
     # Ts = 1 us at SCHED_FIFO (36,400 samples): the publisher is always behind; once a sample is 0.5 s late it
     # drops to normal priority (said in the summary), so nothing starves and the run ends as usual. The run must
     # fall 0.5 s behind on a fast machine too: it does at anything above 1 + 0.5 s / 36,400 = 15 us a sample,
