@@ -21,8 +21,8 @@ pytestmark = [pytest.mark.graph, pytest.mark.ros, pytest.mark.timeout(300)]
 # 40 mm circle at F600 and 0.2 ms: about 63,000 samples, 8 s of lockstep streaming on a fast machine, so that
 # the stop lands mid-stream even when the probe matches the analysis' writer late. The run stops at sample
 # 500 or so, so the length costs nothing. At F3000 (12,818 samples) the stream took 1.6 s on 2026-12-24 and,
-# with SCHED_FIFO runs of another worker beside it, once ended before the probe had matched; with 6,500
-# samples a fresh-clone CI once stopped the analysis after the last sample
+# with SCHED_FIFO runs of another worker beside it, twice ended before the probe had seen one acknowledgement;
+# with 6,500 samples a fresh-clone CI once stopped the analysis after the last sample
 LONG = ["--diameter", "40", "--feed", "600", "--ts-rule", "fixed", "--ts", "0.2", "--settle", "0.05"]
 
 
