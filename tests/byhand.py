@@ -62,11 +62,20 @@ def graph(cmds: dict[str, list[str]], out: Path, env: dict | None = None):
 
 
 def wait_all(procs: dict, timeout_s: float) -> dict[str, int | None]:
-    """Exit codes after at most ``timeout_s`` (None: still running)."""
+    """Exit codes after at most ``timeout_s`` (None: still running). A node
+    still running then is asked for its threads' stacks (SIGUSR1, cnc_ros.main),
+    which land at the end of its log: where it hangs."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline and any(p.poll() is None for p in procs.values()):
         time.sleep(0.1)
-    return {n: p.poll() for n, p in procs.items()}
+    codes = {n: p.poll() for n, p in procs.items()}
+    for n, code in codes.items():
+        if code is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(procs[n].pid, signal.SIGUSR1)
+    if None in codes.values():
+        time.sleep(1.0)  # for the dumps to be written
+    return codes
 
 
 def log_of(out: Path, name: str) -> str:

@@ -13,10 +13,15 @@ the functions by the thread's CPU time instead of the wall clock (time blocked
 in the middleware's wait, or waiting for the GIL, then counts nothing). A node
 with a ``profile_extra()`` method adds what it returns to its ``.cpu.json``
 (the analysis: its bag writer thread's CPU).
+
+A node that hangs tells where: ``kill -USR1 <pid>`` prints the Python stack
+of every thread of its process to its stderr (:mod:`faulthandler`), and the
+node goes on.
 """
 
 from __future__ import annotations
 
+import faulthandler
 import json
 import os
 import signal
@@ -191,6 +196,7 @@ def run_nodes(build, name: str, args=None) -> int:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         signal.signal(signal.SIGINT, _on_signal)
         signal.signal(signal.SIGTERM, _on_signal)
+        faulthandler.register(signal.SIGUSR1, all_threads=True)  # kill -USR1: every thread's stack, to stderr
         _PARENT["pid"] = watch_parent()
         if parent_gone(_PARENT["pid"]):
             _STOP["signal"] = signal.SIGTERM
